@@ -1,0 +1,1 @@
+//! shtool: spherical-harmonic particle shapes.
