@@ -1,1 +1,8 @@
-//! shtool: spherical-harmonic particle shapes.
+//! shtool: spherical-harmonic particle shapes, after Capozza & Hanley (2020), *A hierarchical,
+//! spherical harmonic-based approach to simulate abradable, irregularly shaped particles in DEM*,
+//! Powder Technology. Equation numbers in the docs are the paper's.
+//!
+//! Layers (lowest first): [`math`] (SH engine), shapes and measures, fitting and statistics,
+//! I/O and the CLI at the edge. See `docs/architecture.md`.
+
+pub mod math;

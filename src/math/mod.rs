@@ -1,0 +1,57 @@
+//! The math core: spherical-harmonic basis, normalised associated Legendre functions,
+//! Gauss–Legendre quadrature, transforms and evaluators. Nothing here knows about particles.
+//!
+//! Conventions (see `docs/conventions.md`): θ is the polar angle from +z in [0, π], φ the
+//! azimuth from +x in [0, 2π). The internal basis is the real orthonormal one,
+//! ∫ Y² dΩ = 1, **without** the Condon–Shortley phase:
+//!
+//! Ȳ_n^m(θ, φ) = P̄_n^m(cos θ) cos(mφ) (m ≥ 0) and P̄_n^m(cos θ) sin(mφ) (m > 0), with
+//! P̄_n^m = sqrt((2 − δ_m0)(2n + 1)/(4π) · (n − m)!/(n + m)!) · P_n^m and
+//! P_n^m(x) = (1 − x²)^{m/2} dᵐ/dxᵐ P_n(x).
+
+pub mod coeffs;
+pub mod eval;
+pub mod grid;
+pub mod legendre;
+pub mod normalization;
+pub mod quadrature;
+pub mod sht;
+pub mod simd;
+pub mod tabulated;
+pub mod xnum;
+
+pub use coeffs::ShCoeffs;
+
+pub use grid::{GlGeometry, GlGrid};
+pub use quadrature::GaussLegendre;
+pub use sht::{ShtPlan, ShtWorkspace};
+
+
+/// Largest degree any routine of shtool accepts. Legendre functions stay finite and accurate
+/// up to here; transforms above a few thousand need a lot of memory (reported by the planner).
+pub const MAX_DEGREE: usize = 10_000;
+
+/// Errors of the math core.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum MathError {
+    #[error("degree {0} is above the supported maximum {MAX_DEGREE}; choose a lower degree")]
+    DegreeTooHigh(usize),
+    #[error("degree {requested} is above the degree {available} of these coefficients")]
+    DegreeNotAvailable { requested: usize, available: usize },
+    #[error("order m = {m} is outside [-{n}, {n}] for degree n = {n}")]
+    OrderOutOfRange { n: usize, m: i64 },
+    #[error("grid for degree {grid} cannot represent degree {needed}: need at least {needed_lat} latitudes and {needed_lon} longitudes")]
+    GridTooSmall { grid: usize, needed: usize, needed_lat: usize, needed_lon: usize },
+    #[error("grid has shape {got_lat}×{got_lon} but the plan expects {want_lat}×{want_lon}")]
+    GridShapeMismatch { got_lat: usize, got_lon: usize, want_lat: usize, want_lon: usize },
+    #[error("non-finite value ({value}) in {what}")]
+    NonFinite { what: String, value: f64 },
+    #[error("length mismatch: {what}: expected {expected}, got {got}")]
+    LengthMismatch { what: String, expected: usize, got: usize },
+    #[error("{0}")]
+    Invalid(String),
+}
+
+pub(crate) fn check_degree(degree: usize) -> Result<(), MathError> {
+    if degree > MAX_DEGREE { Err(MathError::DegreeTooHigh(degree)) } else { Ok(()) }
+}

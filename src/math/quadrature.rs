@@ -1,0 +1,203 @@
+//! Gauss–Legendre quadrature on [−1, 1], computed in the polar angle θ so that sin θ keeps full
+//! relative accuracy near the poles.
+//!
+//! Nodes: Newton iteration on P_n(cos θ) in the variable θ, started from Tricomi's asymptotic
+//! guess θ_k ≈ π(4k − 1)/(4n + 2) (Tricomi 1950; Abramowitz & Stegun 22.16.6); weights
+//! w_k = 2 sin²θ_k / (n P_{n−1}(cos θ_k))². O(n²) work, done once by a planner.
+
+use std::f64::consts::PI;
+
+/// Double-double number hi + lo (|lo| ≤ ulp(hi)/2), for the final Newton step and weights.
+#[derive(Clone, Copy)]
+struct Dd(f64, f64);
+
+impl Dd {
+    #[inline]
+    fn two_sum(a: f64, b: f64) -> Dd {
+        let s = a + b;
+        let bb = s - a;
+        Dd(s, (a - (s - bb)) + (b - bb))
+    }
+    #[inline]
+    fn add(self, o: Dd) -> Dd {
+        let Dd(s, e) = Dd::two_sum(self.0, o.0);
+        let e = e + self.1 + o.1;
+        let h = s + e;
+        Dd(h, e - (h - s))
+    }
+    #[inline]
+    fn neg(self) -> Dd {
+        Dd(-self.0, -self.1)
+    }
+    #[inline]
+    fn mul_f(self, b: f64) -> Dd {
+        let p = self.0 * b;
+        let e = self.0.mul_add(b, -p) + self.1 * b;
+        let h = p + e;
+        Dd(h, e - (h - p))
+    }
+    #[inline]
+    fn mul(self, o: Dd) -> Dd {
+        let p = self.0 * o.0;
+        let e = self.0.mul_add(o.0, -p) + (self.0 * o.1 + self.1 * o.0);
+        let h = p + e;
+        Dd(h, e - (h - p))
+    }
+    #[inline]
+    fn div_f(self, b: f64) -> Dd {
+        let q = self.0 / b;
+        let r = self.add(Dd(q, 0.0).mul_f(b).neg());
+        let q2 = r.0 / b;
+        let h = q + q2;
+        Dd(h, q2 - (h - q))
+    }
+}
+
+/// P_n(x) and P_{n−1}(x) in double-double, x = x.0 + x.1.
+fn legendre_pair_dd(n: usize, x: Dd) -> (Dd, Dd) {
+    let mut p0 = Dd(1.0, 0.0);
+    let mut p1 = x;
+    for k in 1..n {
+        let kf = k as f64;
+        let t = x.mul(p1).mul_f(2.0 * kf + 1.0).add(p0.mul_f(kf).neg());
+        p0 = p1;
+        p1 = t.div_f(kf + 1.0);
+    }
+    (p1, p0)
+}
+
+/// Nodes ordered from the north pole (θ small, x = cos θ near +1) to the south pole.
+#[derive(Debug, Clone)]
+pub struct GaussLegendre {
+    /// θ_k in (0, π), increasing.
+    pub theta: Vec<f64>,
+    /// cos θ_k, decreasing.
+    pub cos_theta: Vec<f64>,
+    /// sin θ_k, accurate to full relative precision.
+    pub sin_theta: Vec<f64>,
+    /// Weights, Σ w = 2.
+    pub weights: Vec<f64>,
+}
+
+/// P_n(cos θ) and P_{n−1}(cos θ) by the three-term recurrence.
+fn legendre_pair(n: usize, x: f64) -> (f64, f64) {
+    let mut p0 = 1.0;
+    let mut p1 = x;
+    if n == 0 {
+        return (1.0, 0.0);
+    }
+    for k in 1..n {
+        let kf = k as f64;
+        let p2 = ((2.0 * kf + 1.0) * x * p1 - kf * p0) / (kf + 1.0);
+        p0 = p1;
+        p1 = p2;
+    }
+    (p1, p0)
+}
+
+impl GaussLegendre {
+    /// `n ≥ 1` points; exact for polynomials of degree ≤ 2n − 1.
+    pub fn new(n: usize) -> Self {
+        assert!(n >= 1, "Gauss–Legendre needs at least one node");
+        let mut theta = vec![0.0; n];
+        let mut weights = vec![0.0; n];
+        let mut sin_theta = vec![0.0; n];
+        let mut cos_theta = vec![0.0; n];
+        let nf = n as f64;
+        let half = n.div_ceil(2);
+        for k in 0..half {
+            // k-th node from the north pole.
+            let mut t = PI * (4.0 * (k as f64 + 1.0) - 1.0) / (4.0 * nf + 2.0);
+            // Tricomi's second-order correction in x, carried to θ.
+            let x0 = (1.0 - (nf - 1.0) / (8.0 * nf * nf * nf)) * t.cos();
+            t = x0.clamp(-1.0, 1.0).acos();
+            for it in 0..100 {
+                let (x, s) = (t.cos(), t.sin());
+                let (p, q) = legendre_pair(n, x);
+                // d/dθ P_n(cos θ) = n (x P_n − P_{n−1}) / sin θ
+                let dp = nf * (x * p - q) / s;
+                let dt = p / dp;
+                t -= dt;
+                if dt.abs() <= 1e-15 * t && it > 0 {
+                    break;
+                }
+            }
+            // Final Newton steps in x = cos θ in double-double, with 1 − x² formed as (1 − x)(1 + x):
+            // node and weight then carry ~1e-16 relative error even next to the poles, where
+            // P_{n−1}(x_k) is sensitive to the node (relative error ×n).
+            let mut x = Dd(t.cos(), 0.0);
+            let one = Dd(1.0, 0.0);
+            for _ in 0..2 {
+                let (p, q) = legendre_pair_dd(n, x);
+                let omx2 = one.add(x.neg()).mul(one.add(x));
+                // P'_n(x) = n (x P_n − P_{n−1}) / (x² − 1)
+                let dp = nf * (x.0 * p.0 - q.0) / (-omx2.0);
+                x = x.add(Dd(-p.0 / dp, 0.0));
+            }
+            let (_, q) = legendre_pair_dd(n, x);
+            let omx = one.add(x.neg());
+            let s2 = omx.mul(one.add(x)).0;
+            let s = s2.sqrt();
+            let c = x.0;
+            let t = s.atan2(c);
+            let w = 2.0 * s2 / (nf * nf * q.0 * q.0);
+            theta[k] = t;
+            weights[k] = w;
+            theta[n - 1 - k] = PI - t;
+            weights[n - 1 - k] = w;
+            sin_theta[k] = s;
+            sin_theta[n - 1 - k] = s;
+            cos_theta[k] = c;
+            cos_theta[n - 1 - k] = -c;
+        }
+        if n % 2 == 1 {
+            let k = n / 2;
+            theta[k] = PI / 2.0;
+            sin_theta[k] = 1.0;
+            cos_theta[k] = 0.0;
+        }
+        GaussLegendre { theta, cos_theta, sin_theta, weights }
+    }
+
+    pub fn len(&self) -> usize {
+        self.theta.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.theta.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn integrates_polynomials_exactly() {
+        for n in [1usize, 2, 3, 10, 33, 200] {
+            let gl = GaussLegendre::new(n);
+            let sw: f64 = gl.weights.iter().sum();
+            assert!((sw - 2.0).abs() < 1e-14, "n={n} sum w={sw}");
+            for deg in 0..(2 * n).min(40) {
+                let exact = if deg % 2 == 1 { 0.0 } else { 2.0 / (deg as f64 + 1.0) };
+                let q: f64 = gl.cos_theta.iter().zip(&gl.weights).map(|(x, w)| w * x.powi(deg as i32)).sum();
+                assert!((q - exact).abs() < 1e-13, "n={n} deg={deg} q={q} exact={exact}");
+            }
+        }
+    }
+
+    #[test]
+    fn symmetric_and_pole_accurate() {
+        let gl = GaussLegendre::new(2001);
+        for k in 0..gl.len() {
+            let j = gl.len() - 1 - k;
+            assert_eq!(gl.weights[k], gl.weights[j]);
+            assert_eq!(gl.sin_theta[k], gl.sin_theta[j]);
+        }
+        // sin θ near the pole equals θ to relative accuracy for tiny θ.
+        let t = gl.theta[0];
+        assert!(((gl.sin_theta[0] - t) / t - (-t * t / 6.0)).abs() < 1e-12);
+        let sw: f64 = gl.weights.iter().sum();
+        assert!((sw - 2.0).abs() < 1e-13);
+    }
+}

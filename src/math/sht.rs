@@ -1,0 +1,702 @@
+//! Spherical-harmonic transforms on a Gauss–Legendre grid: synthesis (coefficients → grid) and
+//! analysis by quadrature of Eq. 3 (grid → coefficients), exact for band-limited data.
+//!
+//! Plan once, transform many times: [`ShtPlan::new`] computes the Gauss–Legendre nodes,
+//! the Legendre recurrence coefficients α_nm, β_nm, the extended-range seeds of every
+//! (m, ring) (where the recurrence first leaves the range below 2^-480, so nothing underflows
+//! up to very high degree), the FFT plans and an optional thread pool. Calls with a
+//! [`ShtWorkspace`] then allocate nothing (single thread).
+//!
+//! Algorithm: for each order m, the Legendre sums over n run for blocks of 8 ring pairs
+//! (north/south symmetric rings share the recurrence; even and odd n − m give the symmetric and
+//! antisymmetric parts), vectorised by the compiler for AVX2/AVX-512 with run-time dispatch;
+//! then one real FFT per ring (realfft/rustfft). Work O(N³), memory O(N²).
+
+use super::MathError;
+use super::coeffs::{ShCoeffs, tri_index};
+use super::grid::{GlGeometry, GlGrid};
+use super::legendre::{P00, alpha, beta, sectoral_factor};
+use super::xnum::{BIG_INV, XNum};
+use realfft::num_complex::Complex;
+use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
+use std::f64::consts::PI;
+use std::sync::Arc;
+
+/// Lanes per kernel block (ring pairs processed together).
+const B: usize = 8;
+const NEVER: u32 = u32::MAX;
+const SQRT_BIG: f64 = f64::from_bits(((1023 + 480) as u64) << 52);
+
+/// Options of a plan.
+#[derive(Debug, Clone, Copy)]
+pub struct ShtOptions {
+    /// Band limit of the grid (≥ the transform degree): oversampling for analysis of data that are
+    /// not band-limited (for example ray-cast scans). `None`: the transform degree.
+    pub grid_band_limit: Option<usize>,
+    /// Threads for the transforms (1 = the calling thread only).
+    pub threads: usize,
+}
+
+impl Default for ShtOptions {
+    fn default() -> Self {
+        ShtOptions { grid_band_limit: None, threads: 1 }
+    }
+}
+
+/// Where the recurrence of each (m, ring pair) starts: degree `n0` and the values at n0 − 1, n0.
+struct Seeds {
+    n0: Vec<u32>,
+    prev: Vec<f64>,
+    cur: Vec<f64>,
+    /// Smallest n0 of each (m, block).
+    block_start: Vec<u32>,
+}
+
+/// A planned transform of degree `lmax` on a fixed Gauss–Legendre grid.
+pub struct ShtPlan {
+    lmax: usize,
+    geometry: Arc<GlGeometry>,
+    npairs: usize,
+    nblocks: usize,
+    /// cos θ of the northern ring of each pair, padded to a multiple of B with zeros.
+    x: Vec<f64>,
+    /// Start of order m in `alpha`/`beta` (index n − m).
+    rec_offset: Vec<usize>,
+    alpha: Vec<f64>,
+    beta: Vec<f64>,
+    seeds: Seeds,
+    r2c: Arc<dyn RealToComplex<f64>>,
+    c2r: Arc<dyn ComplexToReal<f64>>,
+    pool: Option<rayon::ThreadPool>,
+    threads: usize,
+}
+
+/// Scratch of one worker.
+struct Scratch {
+    ca: Vec<f64>,
+    cb: Vec<f64>,
+    acc: Vec<f64>,
+    ring_real: Vec<f64>,
+    ring_spec: Vec<Complex<f64>>,
+    fft_scratch: Vec<Complex<f64>>,
+}
+
+/// Reusable buffers for [`ShtPlan`] calls; make one with [`ShtPlan::workspace`].
+pub struct ShtWorkspace {
+    /// Fourier coefficients, order-major: `spec[m * nlat + ring]`.
+    spec: Vec<Complex<f64>>,
+    scratch: Vec<Scratch>,
+}
+
+#[derive(Clone, Copy)]
+struct SyncPtr<T>(*mut T);
+unsafe impl<T> Send for SyncPtr<T> {}
+unsafe impl<T> Sync for SyncPtr<T> {}
+impl<T> SyncPtr<T> {
+    #[inline(always)]
+    fn at(&self, i: usize) -> *mut T {
+        // SAFETY: callers stay inside the allocation.
+        unsafe { self.0.add(i) }
+    }
+}
+
+impl ShtPlan {
+    /// Plan for degree `lmax` on the smallest exact grid, single thread.
+    pub fn new(lmax: usize) -> Result<Self, MathError> {
+        Self::with_options(lmax, ShtOptions::default())
+    }
+
+    pub fn with_options(lmax: usize, opts: ShtOptions) -> Result<Self, MathError> {
+        super::check_degree(lmax)?;
+        let gl = opts.grid_band_limit.unwrap_or(lmax);
+        if gl < lmax {
+            return Err(MathError::GridTooSmall { grid: gl, needed: lmax, needed_lat: lmax + 1, needed_lon: 2 * lmax + 1 });
+        }
+        super::check_degree(gl)?;
+        Self::with_geometry(lmax, Arc::new(GlGeometry::for_band_limit(gl)), opts.threads)
+    }
+
+    /// Plan on a given grid (must be exact for `lmax`).
+    pub fn with_geometry(lmax: usize, geometry: Arc<GlGeometry>, threads: usize) -> Result<Self, MathError> {
+        super::check_degree(lmax)?;
+        let nlat = geometry.nlat();
+        if nlat < lmax + 1 || geometry.nlon < 2 * lmax + 1 {
+            return Err(MathError::GridTooSmall { grid: geometry.band_limit, needed: lmax, needed_lat: lmax + 1, needed_lon: 2 * lmax + 1 });
+        }
+        let npairs = nlat.div_ceil(2);
+        let nblocks = npairs.div_ceil(B);
+        let npad = nblocks * B;
+        let mut x = vec![0.0; npad];
+        x[..npairs].copy_from_slice(&geometry.gl.cos_theta[..npairs]);
+
+        let mut rec_offset = Vec::with_capacity(lmax + 2);
+        let mut alpha_v = Vec::new();
+        let mut beta_v = Vec::new();
+        for m in 0..=lmax {
+            rec_offset.push(alpha_v.len());
+            alpha_v.push(0.0);
+            beta_v.push(0.0);
+            for n in m + 1..=lmax {
+                alpha_v.push(alpha(n, m));
+                beta_v.push(beta(n, m));
+            }
+        }
+        rec_offset.push(alpha_v.len());
+
+        let seeds = compute_seeds(lmax, &geometry, npairs, nblocks, &rec_offset, &alpha_v, &beta_v);
+
+        let mut planner = RealFftPlanner::<f64>::new();
+        let r2c = planner.plan_fft_forward(geometry.nlon);
+        let c2r = planner.plan_fft_inverse(geometry.nlon);
+        let threads = threads.max(1);
+        let pool = if threads > 1 {
+            Some(rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| MathError::Invalid(format!("cannot start {threads} threads: {e}")))?)
+        } else {
+            None
+        };
+        Ok(ShtPlan { lmax, geometry, npairs, nblocks, x, rec_offset, alpha: alpha_v, beta: beta_v, seeds, r2c, c2r, pool, threads })
+    }
+
+    pub fn lmax(&self) -> usize {
+        self.lmax
+    }
+
+    pub fn geometry(&self) -> &Arc<GlGeometry> {
+        &self.geometry
+    }
+
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// Buffers for repeated calls.
+    pub fn workspace(&self) -> ShtWorkspace {
+        let nlat = self.geometry.nlat();
+        let nlon = self.geometry.nlon;
+        let nfreq = nlon / 2 + 1;
+        let fft_len = self.r2c.get_scratch_len().max(self.c2r.get_scratch_len());
+        let scratch = (0..self.threads)
+            .map(|_| Scratch {
+                ca: vec![0.0; self.lmax + 1],
+                cb: vec![0.0; self.lmax + 1],
+                acc: vec![0.0; (self.lmax + 1) * 2 * B],
+                ring_real: vec![0.0; nlon],
+                ring_spec: vec![Complex::new(0.0, 0.0); nfreq],
+                fft_scratch: vec![Complex::new(0.0, 0.0); fft_len],
+            })
+            .collect();
+        ShtWorkspace { spec: vec![Complex::new(0.0, 0.0); (self.lmax + 1) * nlat], scratch }
+    }
+
+    /// Synthesis: r(θ_i, φ_j) = Σ P̄_n^m (a cos mφ + b sin mφ). Coefficients of degree below the
+    /// plan's are zero-padded; above it is an error.
+    pub fn synthesis(&self, c: &ShCoeffs) -> Result<GlGrid, MathError> {
+        let mut g = GlGrid::zeros(self.geometry.clone());
+        let mut ws = self.workspace();
+        self.synthesis_into(c, &mut g, &mut ws)?;
+        Ok(g)
+    }
+
+    /// Analysis by Gauss–Legendre quadrature: a_n^m = ∫ r Ȳ_n^m dΩ (Eq. 3), degree `lmax`.
+    pub fn analysis(&self, g: &GlGrid) -> Result<ShCoeffs, MathError> {
+        let mut c = ShCoeffs::zeros(self.lmax);
+        let mut ws = self.workspace();
+        self.analysis_into(g, &mut c, &mut ws)?;
+        Ok(c)
+    }
+
+    fn check_grid(&self, g: &GlGrid) -> Result<(), MathError> {
+        let (nl, no) = (self.geometry.nlat(), self.geometry.nlon);
+        if g.nlat() != nl || g.nlon() != no || g.values.len() != nl * no {
+            return Err(MathError::GridShapeMismatch { got_lat: g.nlat(), got_lon: g.nlon(), want_lat: nl, want_lon: no });
+        }
+        Ok(())
+    }
+
+    /// Run `f(worker, m)` for every order, spread over the workers (zig-zag for balance).
+    fn for_each_order(&self, ws_scratch: &mut [Scratch], f: impl Fn(&mut Scratch, usize) + Sync) {
+        let lmax = self.lmax;
+        match &self.pool {
+            None => {
+                let s = &mut ws_scratch[0];
+                for m in 0..=lmax {
+                    f(s, m);
+                }
+            }
+            Some(pool) => {
+                let t = self.threads;
+                pool.scope(|scope| {
+                    for (w, s) in ws_scratch.iter_mut().enumerate() {
+                        let f = &f;
+                        scope.spawn(move |_| {
+                            let mut m0 = 0;
+                            while m0 <= lmax {
+                                // zig-zag: orders w, 2t−1−w, 2t+w, …
+                                let m = if (m0 / t) % 2 == 0 { m0 + w } else { m0 + t - 1 - w };
+                                if m <= lmax {
+                                    f(s, m);
+                                }
+                                m0 += t;
+                            }
+                        });
+                    }
+                });
+            }
+        }
+    }
+
+    /// Run `f(worker, ring)` for every ring, contiguous ranges per worker.
+    fn for_each_ring(&self, ws_scratch: &mut [Scratch], f: impl Fn(&mut Scratch, usize) + Sync) {
+        let nlat = self.geometry.nlat();
+        match &self.pool {
+            None => {
+                let s = &mut ws_scratch[0];
+                for i in 0..nlat {
+                    f(s, i);
+                }
+            }
+            Some(pool) => {
+                let t = self.threads;
+                let per = nlat.div_ceil(t);
+                pool.scope(|scope| {
+                    for (w, s) in ws_scratch.iter_mut().enumerate() {
+                        let f = &f;
+                        scope.spawn(move |_| {
+                            for i in (w * per)..((w + 1) * per).min(nlat) {
+                                f(s, i);
+                            }
+                        });
+                    }
+                });
+            }
+        }
+    }
+
+    pub fn synthesis_into(&self, c: &ShCoeffs, out: &mut GlGrid, ws: &mut ShtWorkspace) -> Result<(), MathError> {
+        if c.degree() > self.lmax {
+            return Err(MathError::Invalid(format!("coefficients of degree {} given to a plan of degree {}; truncate them or plan a higher degree", c.degree(), self.lmax)));
+        }
+        self.check_grid(out)?;
+        let lmax = self.lmax;
+        let nlat = self.geometry.nlat();
+        let nlon = self.geometry.nlon;
+        let cdeg = c.degree();
+        let spec = SyncPtr(ws.spec.as_mut_ptr());
+        self.for_each_order(&mut ws.scratch, |s, m| {
+            let kmax = lmax - m;
+            for k in 0..=kmax {
+                let n = m + k;
+                let (a, b) = if n <= cdeg { (c.a(n, m), c.b(n, m)) } else { (0.0, 0.0) };
+                s.ca[k] = a;
+                s.cb[k] = b;
+            }
+            let scale = if m == 0 { 1.0 } else { 0.5 };
+            let (r0, r1) = (self.rec_offset[m], self.rec_offset[m + 1]);
+            let al = &self.alpha[r0..r1];
+            let be = &self.beta[r0..r1];
+            let npad = self.nblocks * B;
+            for blk in 0..self.nblocks {
+                let base = blk * B;
+                let start = self.seeds.block_start[m * self.nblocks + blk];
+                let mut acc = [[0.0; B]; 4];
+                if (start as usize) <= lmax {
+                    let so = m * npad + base;
+                    synth_kernel(
+                        m,
+                        lmax,
+                        al,
+                        be,
+                        &s.ca[..=kmax],
+                        &s.cb[..=kmax],
+                        lanes(&self.x[base..base + B]),
+                        lanes_u(&self.seeds.n0[so..so + B]),
+                        lanes(&self.seeds.prev[so..so + B]),
+                        lanes(&self.seeds.cur[so..so + B]),
+                        &mut acc,
+                    );
+                }
+                let [ea, eb, oa, ob] = acc;
+                for l in 0..B {
+                    let j = base + l;
+                    if j >= self.npairs {
+                        break;
+                    }
+                    let north = Complex::new(ea[l] + oa[l], -(eb[l] + ob[l])) * scale;
+                    let south = Complex::new(ea[l] - oa[l], -(eb[l] - ob[l])) * scale;
+                    // SAFETY: order m owns spec[m * nlat .. (m + 1) * nlat].
+                    unsafe {
+                        *spec.at(m * nlat + j) = north;
+                        let js = nlat - 1 - j;
+                        if js != j {
+                            *spec.at(m * nlat + js) = south;
+                        }
+                    }
+                }
+            }
+        });
+        let spec = SyncPtr(ws.spec.as_mut_ptr());
+        let outp = SyncPtr(out.values.as_mut_ptr());
+        self.for_each_ring(&mut ws.scratch, |s, i| {
+            for m in 0..=lmax {
+                // SAFETY: read-only here.
+                s.ring_spec[m] = unsafe { *spec.at(m * nlat + i) };
+            }
+            for v in s.ring_spec[lmax + 1..].iter_mut() {
+                *v = Complex::new(0.0, 0.0);
+            }
+            // SAFETY: ring i owns its output row.
+            let row = unsafe { std::slice::from_raw_parts_mut(outp.at(i * nlon), nlon) };
+            // Imaginary parts of DC (b_n^0 = 0) and Nyquist (> lmax) are exactly zero.
+            self.c2r.process_with_scratch(&mut s.ring_spec, row, &mut s.fft_scratch).expect("FFT sizes fixed by the plan");
+        });
+        Ok(())
+    }
+
+    pub fn analysis_into(&self, g: &GlGrid, out: &mut ShCoeffs, ws: &mut ShtWorkspace) -> Result<(), MathError> {
+        self.check_grid(g)?;
+        if out.degree() != self.lmax {
+            *out = ShCoeffs::zeros(self.lmax);
+        }
+        let lmax = self.lmax;
+        let nlat = self.geometry.nlat();
+        let nlon = self.geometry.nlon;
+        let dphi = 2.0 * PI / nlon as f64;
+        let spec = SyncPtr(ws.spec.as_mut_ptr());
+        let w = &self.geometry.gl.weights;
+        self.for_each_ring(&mut ws.scratch, |s, i| {
+            s.ring_real.copy_from_slice(g.row(i));
+            self.r2c.process_with_scratch(&mut s.ring_real, &mut s.ring_spec, &mut s.fft_scratch).expect("FFT sizes fixed by the plan");
+            let f = w[i] * dphi;
+            for m in 0..=lmax {
+                // SAFETY: ring i writes only entries (m, i).
+                unsafe { *spec.at(m * nlat + i) = s.ring_spec[m] * f };
+            }
+        });
+        let spec = SyncPtr(ws.spec.as_mut_ptr());
+        let (a_out, b_out) = out.slices_mut();
+        let ap = SyncPtr(a_out.as_mut_ptr());
+        let bp = SyncPtr(b_out.as_mut_ptr());
+        self.for_each_order(&mut ws.scratch, |s, m| {
+            let kmax = lmax - m;
+            let acc = &mut s.acc[..(kmax + 1) * 2 * B];
+            acc.fill(0.0);
+            let (r0, r1) = (self.rec_offset[m], self.rec_offset[m + 1]);
+            let al = &self.alpha[r0..r1];
+            let be = &self.beta[r0..r1];
+            let npad = self.nblocks * B;
+            for blk in 0..self.nblocks {
+                let base = blk * B;
+                let start = self.seeds.block_start[m * self.nblocks + blk];
+                if start as usize > lmax {
+                    continue;
+                }
+                let mut gs = [[0.0; B]; 4];
+                for l in 0..B {
+                    let j = base + l;
+                    if j >= self.npairs {
+                        break;
+                    }
+                    let js = nlat - 1 - j;
+                    // SAFETY: read-only in this phase.
+                    let gn = unsafe { *spec.at(m * nlat + j) };
+                    let gsouth = if js != j { unsafe { *spec.at(m * nlat + js) } } else { Complex::new(0.0, 0.0) };
+                    let (sym, anti) = if js != j { (gn + gsouth, gn - gsouth) } else { (gn, gn) };
+                    gs[0][l] = sym.re;
+                    gs[1][l] = sym.im;
+                    gs[2][l] = anti.re;
+                    gs[3][l] = anti.im;
+                }
+                let so = m * npad + base;
+                analysis_kernel(
+                    m,
+                    lmax,
+                    al,
+                    be,
+                    lanes(&self.x[base..base + B]),
+                    lanes_u(&self.seeds.n0[so..so + B]),
+                    lanes(&self.seeds.prev[so..so + B]),
+                    lanes(&self.seeds.cur[so..so + B]),
+                    &gs,
+                    acc,
+                );
+            }
+            for k in 0..=kmax {
+                let re: f64 = acc[k * 2 * B..k * 2 * B + B].iter().sum();
+                let im: f64 = acc[k * 2 * B + B..(k + 1) * 2 * B].iter().sum();
+                let idx = tri_index(m + k, m);
+                // SAFETY: (n, m) entries are owned by order m.
+                unsafe {
+                    *ap.at(idx) = re;
+                    *bp.at(idx) = if m == 0 { 0.0 } else { -im };
+                }
+            }
+        });
+        Ok(())
+    }
+}
+
+#[inline(always)]
+fn lanes(s: &[f64]) -> &[f64; B] {
+    s.try_into().expect("block of B lanes")
+}
+
+#[inline(always)]
+fn lanes_u(s: &[u32]) -> &[u32; B] {
+    s.try_into().expect("block of B lanes")
+}
+
+/// Where each (m, ring pair) recurrence reaches 2^-480; extended-range seeds (Fukushima 2012).
+fn compute_seeds(lmax: usize, geom: &GlGeometry, npairs: usize, nblocks: usize, rec_offset: &[usize], al: &[f64], be: &[f64]) -> Seeds {
+    let npad = nblocks * B;
+    let total = (lmax + 1) * npad;
+    let mut n0 = vec![NEVER; total];
+    let mut prev = vec![0.0; total];
+    let mut cur = vec![0.0; total];
+    for j in 0..npairs {
+        let x = geom.gl.cos_theta[j];
+        let s = geom.gl.sin_theta[j];
+        let mut sect = XNum::new(P00);
+        for m in 0..=lmax {
+            if m > 0 {
+                sect = sect.mul_f64(sectoral_factor(m) * s);
+            }
+            let idx = m * npad + j;
+            if sect.f == 0.0 {
+                break;
+            }
+            if sect.e == 0 {
+                n0[idx] = m as u32;
+                cur[idx] = sect.f;
+                continue;
+            }
+            let (mut pv, mut cv, mut e) = (0.0f64, sect.f, sect.e);
+            let off = rec_offset[m];
+            for n in m + 1..=lmax {
+                let k = n - m;
+                let nv = al[off + k] * x * cv - be[off + k] * pv;
+                pv = cv;
+                cv = nv;
+                if cv.abs() >= SQRT_BIG {
+                    cv *= BIG_INV;
+                    pv *= BIG_INV;
+                    e += 1;
+                    if e == 0 {
+                        n0[idx] = n as u32;
+                        prev[idx] = pv;
+                        cur[idx] = cv;
+                        break;
+                    }
+                }
+            }
+        }
+    }
+    let mut block_start = vec![NEVER; (lmax + 1) * nblocks];
+    for m in 0..=lmax {
+        for b in 0..nblocks {
+            block_start[m * nblocks + b] = (0..B).map(|l| n0[m * npad + b * B + l]).min().unwrap_or(NEVER);
+        }
+    }
+    Seeds { n0, prev, cur, block_start }
+}
+
+/// The next injection degree after `n` in a block (NEVER if none).
+#[inline(always)]
+fn next_after(n0: &[u32; B], n: usize) -> usize {
+    let mut best = NEVER as usize;
+    for &v in n0 {
+        let v = v as usize;
+        if v > n && v < best {
+            best = v;
+        }
+    }
+    best
+}
+
+/// One recurrence step for all lanes, with seeds injected at their start degree.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn step(
+    n: usize,
+    a: f64,
+    b: f64,
+    x: &[f64; B],
+    prev: &mut [f64; B],
+    cur: &mut [f64; B],
+    next_inj: &mut usize,
+    n0: &[u32; B],
+    sp: &[f64; B],
+    sc: &[f64; B],
+) -> [f64; B] {
+    let mut nx = [0.0; B];
+    for l in 0..B {
+        nx[l] = a * x[l] * cur[l] - b * prev[l];
+    }
+    if n == *next_inj {
+        for l in 0..B {
+            if n0[l] as usize == n {
+                nx[l] = sc[l];
+                cur[l] = sp[l];
+            }
+        }
+        *next_inj = next_after(n0, n);
+    }
+    *prev = *cur;
+    *cur = nx;
+    nx
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn synth_block_impl(
+    m: usize,
+    lmax: usize,
+    al: &[f64],
+    be: &[f64],
+    ca: &[f64],
+    cb: &[f64],
+    x: &[f64; B],
+    n0: &[u32; B],
+    sp: &[f64; B],
+    sc: &[f64; B],
+    out: &mut [[f64; B]; 4],
+) {
+    let start = n0.iter().copied().min().unwrap_or(NEVER) as usize;
+    let kmax = lmax - m;
+    let (mut ea, mut eb, mut oa, mut ob) = ([0.0; B], [0.0; B], [0.0; B], [0.0; B]);
+    let (mut prev, mut cur) = ([0.0; B], [0.0; B]);
+    let mut next_inj = start;
+    let mut k = start - m;
+    let al = &al[..=kmax];
+    let be = &be[..=kmax];
+    let ca = &ca[..=kmax];
+    let cb = &cb[..=kmax];
+    if k % 2 == 1 && k <= kmax {
+        let p = step(m + k, al[k], be[k], x, &mut prev, &mut cur, &mut next_inj, n0, sp, sc);
+        for l in 0..B {
+            oa[l] += ca[k] * p[l];
+            ob[l] += cb[k] * p[l];
+        }
+        k += 1;
+    }
+    while k < kmax {
+        let p = step(m + k, al[k], be[k], x, &mut prev, &mut cur, &mut next_inj, n0, sp, sc);
+        let q = step(m + k + 1, al[k + 1], be[k + 1], x, &mut prev, &mut cur, &mut next_inj, n0, sp, sc);
+        let (c0, d0, c1, d1) = (ca[k], cb[k], ca[k + 1], cb[k + 1]);
+        for l in 0..B {
+            ea[l] += c0 * p[l];
+            eb[l] += d0 * p[l];
+            oa[l] += c1 * q[l];
+            ob[l] += d1 * q[l];
+        }
+        k += 2;
+    }
+    if k == kmax {
+        let p = step(m + k, al[k], be[k], x, &mut prev, &mut cur, &mut next_inj, n0, sp, sc);
+        for l in 0..B {
+            ea[l] += ca[k] * p[l];
+            eb[l] += cb[k] * p[l];
+        }
+    }
+    *out = [ea, eb, oa, ob];
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn analysis_block_impl(
+    m: usize,
+    lmax: usize,
+    al: &[f64],
+    be: &[f64],
+    x: &[f64; B],
+    n0: &[u32; B],
+    sp: &[f64; B],
+    sc: &[f64; B],
+    g: &[[f64; B]; 4],
+    acc: &mut [f64],
+) {
+    let start = n0.iter().copied().min().unwrap_or(NEVER) as usize;
+    let kmax = lmax - m;
+    let (mut prev, mut cur) = ([0.0; B], [0.0; B]);
+    let mut next_inj = start;
+    let al = &al[..=kmax];
+    let be = &be[..=kmax];
+    let acc = &mut acc[..(kmax + 1) * 2 * B];
+    for k in (start - m)..=kmax {
+        let p = step(m + k, al[k], be[k], x, &mut prev, &mut cur, &mut next_inj, n0, sp, sc);
+        let (gr, gi) = if k % 2 == 0 { (&g[0], &g[1]) } else { (&g[2], &g[3]) };
+        let row: &mut [f64; 2 * B] = (&mut acc[k * 2 * B..(k + 1) * 2 * B]).try_into().expect("row");
+        for l in 0..B {
+            row[l] += p[l] * gr[l];
+            row[B + l] += p[l] * gi[l];
+        }
+    }
+}
+
+crate::dispatch_kernel!(fn synth_kernel(m: usize, lmax: usize, al: &[f64], be: &[f64], ca: &[f64], cb: &[f64], x: &[f64; B], n0: &[u32; B], sp: &[f64; B], sc: &[f64; B], out: &mut [[f64; B]; 4]) => synth_block_impl);
+crate::dispatch_kernel!(fn analysis_kernel(m: usize, lmax: usize, al: &[f64], be: &[f64], x: &[f64; B], n0: &[u32; B], sp: &[f64; B], sc: &[f64; B], g: &[[f64; B]; 4], acc: &mut [f64]) => analysis_block_impl);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::legendre::pbar;
+
+    fn random_coeffs(l: usize, seed: u64) -> ShCoeffs {
+        let mut c = ShCoeffs::zeros(l);
+        let mut s = seed;
+        let mut rnd = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        for n in 0..=l {
+            for m in 0..=n {
+                c.set(n, m as i64, rnd()).unwrap();
+                if m > 0 {
+                    c.set(n, -(m as i64), rnd()).unwrap();
+                }
+            }
+        }
+        c
+    }
+
+    #[test]
+    fn synthesis_matches_direct_sum() {
+        let l = 13;
+        let c = random_coeffs(l, 3);
+        let plan = ShtPlan::new(l).unwrap();
+        let g = plan.synthesis(&c).unwrap();
+        let geom = plan.geometry();
+        for &(i, j) in &[(0usize, 0usize), (3, 5), (7, 11), (13, 26)] {
+            let (t, p) = (geom.gl.theta[i], geom.phi[j]);
+            let mut r = 0.0;
+            for n in 0..=l {
+                for m in 0..=n {
+                    r += pbar(n, m, t) * (c.a(n, m) * (m as f64 * p).cos() + c.b(n, m) * (m as f64 * p).sin());
+                }
+            }
+            let got = g.values[i * geom.nlon + j];
+            assert!((got - r).abs() < 1e-12, "({i},{j}) got {got} want {r}");
+        }
+    }
+
+    #[test]
+    fn round_trip_exact() {
+        for &l in &[0usize, 1, 2, 7, 16, 33, 64] {
+            let c = random_coeffs(l, l as u64 + 1);
+            for threads in [1, 2] {
+                let plan = ShtPlan::with_options(l, ShtOptions { grid_band_limit: None, threads }).unwrap();
+                let back = plan.analysis(&plan.synthesis(&c).unwrap()).unwrap();
+                let err = back.a_slice().iter().zip(c.a_slice()).chain(back.b_slice().iter().zip(c.b_slice())).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max);
+                assert!(err < 1e-13, "l={l} threads={threads} err={err}");
+            }
+        }
+    }
+
+    #[test]
+    fn oversampled_grid_analysis() {
+        let c = random_coeffs(10, 9);
+        let plan = ShtPlan::with_options(10, ShtOptions { grid_band_limit: Some(25), threads: 1 }).unwrap();
+        let back = plan.analysis(&plan.synthesis(&c).unwrap()).unwrap();
+        let err = back.a_slice().iter().zip(c.a_slice()).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max);
+        assert!(err < 1e-13);
+    }
+}

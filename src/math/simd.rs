@@ -1,0 +1,70 @@
+//! Run-time CPU feature dispatch for the hot kernels.
+//!
+//! Kernels are written once as `#[inline(always)]` generic code over fixed-size lane arrays;
+//! thin wrappers compiled with `#[target_feature]` let LLVM vectorise them for AVX2+FMA or
+//! AVX-512 where the CPU has it, with a portable fallback. Results differ between paths only by
+//! rounding (FMA contraction).
+
+/// Which instruction set the kernels use on this machine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Isa {
+    Avx512,
+    Avx2Fma,
+    Portable,
+}
+
+/// The best ISA available; `SHTOOL_ISA=portable|avx2|avx512` overrides it (for testing).
+pub fn isa() -> Isa {
+    use std::sync::OnceLock;
+    static ISA: OnceLock<Isa> = OnceLock::new();
+    *ISA.get_or_init(|| {
+        let forced = std::env::var("SHTOOL_ISA").ok();
+        let detected = detect();
+        match forced.as_deref() {
+            Some("portable") => Isa::Portable,
+            Some("avx2") if detected != Isa::Portable => Isa::Avx2Fma,
+            _ => detected,
+        }
+    })
+}
+
+#[cfg(target_arch = "x86_64")]
+fn detect() -> Isa {
+    if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("fma") {
+        Isa::Avx512
+    } else if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        Isa::Avx2Fma
+    } else {
+        Isa::Portable
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn detect() -> Isa {
+    Isa::Portable
+}
+
+/// Define `$name` dispatching to `$impl` compiled for each ISA. The impl must be
+/// `#[inline(always)]` and take only the listed arguments.
+#[macro_export]
+#[doc(hidden)]
+macro_rules! dispatch_kernel {
+    ($vis:vis fn $name:ident($($arg:ident : $ty:ty),* $(,)?) $(-> $ret:ty)? => $imp:path) => {
+        $vis fn $name($($arg: $ty),*) $(-> $ret)? {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+                fn k512($($arg: $ty),*) $(-> $ret)? { $imp($($arg),*) }
+                #[target_feature(enable = "avx2,fma")]
+                fn k256($($arg: $ty),*) $(-> $ret)? { $imp($($arg),*) }
+                match $crate::math::simd::isa() {
+                    // SAFETY: the CPU was checked for these features at run time.
+                    $crate::math::simd::Isa::Avx512 => return unsafe { k512($($arg),*) },
+                    $crate::math::simd::Isa::Avx2Fma => return unsafe { k256($($arg),*) },
+                    $crate::math::simd::Isa::Portable => {}
+                }
+            }
+            $imp($($arg),*)
+        }
+    };
+}
