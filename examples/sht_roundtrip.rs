@@ -5,10 +5,23 @@ use shtool::math::{GlGrid, ShCoeffs};
 use std::time::Instant;
 
 fn main() {
-    let l: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(100);
-    let threads: usize = std::env::args().nth(2).and_then(|s| s.parse().ok()).unwrap_or(1);
+    let l: usize = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(100);
+    let threads: usize = std::env::args()
+        .nth(2)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1);
     let t0 = Instant::now();
-    let plan = ShtPlan::with_options(l, ShtOptions { grid_band_limit: None, threads }).unwrap();
+    let plan = ShtPlan::with_options(
+        l,
+        ShtOptions {
+            grid_band_limit: None,
+            threads,
+        },
+    )
+    .unwrap();
     let tplan = t0.elapsed().as_secs_f64();
     let mut c = ShCoeffs::zeros(l);
     let mut s = 12345u64;
@@ -18,7 +31,9 @@ fn main() {
                 if m == 0 && sign < 0 {
                     continue;
                 }
-                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
                 let v = ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0;
                 c.set(n, sign * m as i64, v).unwrap();
             }
@@ -39,6 +54,17 @@ fn main() {
     }
     ts.sort_by(f64::total_cmp);
     ta.sort_by(f64::total_cmp);
-    let err = back.a_slice().iter().zip(c.a_slice()).chain(back.b_slice().iter().zip(c.b_slice())).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max);
-    println!("L={l} threads={threads} plan={tplan:.3}s synthesis={:.4}s analysis={:.4}s max_err/max|c|={:.2e}", ts[2], ta[2], err / c.max_abs());
+    let err = back
+        .a_slice()
+        .iter()
+        .zip(c.a_slice())
+        .chain(back.b_slice().iter().zip(c.b_slice()))
+        .map(|(u, v)| (u - v).abs())
+        .fold(0.0, f64::max);
+    println!(
+        "L={l} threads={threads} plan={tplan:.3}s synthesis={:.4}s analysis={:.4}s max_err/max|c|={:.2e}",
+        ts[2],
+        ta[2],
+        err / c.max_abs()
+    );
 }

@@ -5,4 +5,5 @@
 //! Layers (lowest first): [`math`] (SH engine), shapes and measures, fitting and statistics,
 //! I/O and the CLI at the edge. See `docs/architecture.md`.
 
+pub mod io;
 pub mod math;

@@ -32,7 +32,11 @@ impl ShCoeffs {
     /// All zero, degree `degree`.
     pub fn zeros(degree: usize) -> Self {
         let n = tri_len(degree);
-        ShCoeffs { degree, a: vec![0.0; n], b: vec![0.0; n] }
+        ShCoeffs {
+            degree,
+            a: vec![0.0; n],
+            b: vec![0.0; n],
+        }
     }
 
     /// From cos and sin arrays in the triangular layout. Fails on wrong lengths, non-finite
@@ -42,14 +46,20 @@ impl ShCoeffs {
         let n = tri_len(degree);
         for (what, v) in [("cos coefficients", &a), ("sin coefficients", &b)] {
             if v.len() != n {
-                return Err(MathError::LengthMismatch { what: what.into(), expected: n, got: v.len() });
+                return Err(MathError::LengthMismatch {
+                    what: what.into(),
+                    expected: n,
+                    got: v.len(),
+                });
             }
         }
         let c = ShCoeffs { degree, a, b };
         c.check_finite()?;
         for l in 0..=degree {
             if c.b[tri_index(l, 0)] != 0.0 {
-                return Err(MathError::Invalid(format!("sin coefficient b_{l}^0 must be 0")));
+                return Err(MathError::Invalid(format!(
+                    "sin coefficient b_{l}^0 must be 0"
+                )));
             }
         }
         Ok(c)
@@ -84,7 +94,10 @@ impl ShCoeffs {
     /// m < 0 → b_n^{|m|}.
     pub fn get(&self, n: usize, m: i64) -> Result<f64, MathError> {
         if n > self.degree {
-            return Err(MathError::DegreeNotAvailable { requested: n, available: self.degree });
+            return Err(MathError::DegreeNotAvailable {
+                requested: n,
+                available: self.degree,
+            });
         }
         if m.unsigned_abs() as usize > n {
             return Err(MathError::OrderOutOfRange { n, m });
@@ -96,7 +109,10 @@ impl ShCoeffs {
     /// Set a coefficient (signed-order convention as in [`Self::get`]).
     pub fn set(&mut self, n: usize, m: i64, value: f64) -> Result<(), MathError> {
         if n > self.degree {
-            return Err(MathError::DegreeNotAvailable { requested: n, available: self.degree });
+            return Err(MathError::DegreeNotAvailable {
+                requested: n,
+                available: self.degree,
+            });
         }
         if m.unsigned_abs() as usize > n || (m == 0 && value.is_nan()) {
             return Err(MathError::OrderOutOfRange { n, m });
@@ -126,10 +142,17 @@ impl ShCoeffs {
     /// The expansion cut at degree `k` (paper's r_SH(K)). `k` above the degree is an error.
     pub fn truncated(&self, k: usize) -> Result<Self, MathError> {
         if k > self.degree {
-            return Err(MathError::DegreeNotAvailable { requested: k, available: self.degree });
+            return Err(MathError::DegreeNotAvailable {
+                requested: k,
+                available: self.degree,
+            });
         }
         let n = tri_len(k);
-        Ok(ShCoeffs { degree: k, a: self.a[..n].to_vec(), b: self.b[..n].to_vec() })
+        Ok(ShCoeffs {
+            degree: k,
+            a: self.a[..n].to_vec(),
+            b: self.b[..n].to_vec(),
+        })
     }
 
     /// Zero-padded to a higher degree (the same function).
@@ -143,20 +166,31 @@ impl ShCoeffs {
 
     /// Multiply the function by `s` (paper's S_K, s_K scalings).
     pub fn scaled(&self, s: f64) -> Self {
-        ShCoeffs { degree: self.degree, a: self.a.iter().map(|v| v * s).collect(), b: self.b.iter().map(|v| v * s).collect() }
+        ShCoeffs {
+            degree: self.degree,
+            a: self.a.iter().map(|v| v * s).collect(),
+            b: self.b.iter().map(|v| v * s).collect(),
+        }
     }
 
     /// Power per degree S_n = Σ_m (a_n^m² + b_n^m²) = (1/…) the mean-square of degree n over
     /// the sphere times 4π (orthonormal basis: ∫ r_n² dΩ = S_n).
     pub fn power_per_degree(&self) -> Vec<f64> {
         (0..=self.degree)
-            .map(|n| (0..=n).map(|m| self.a(n, m).powi(2) + self.b(n, m).powi(2)).sum())
+            .map(|n| {
+                (0..=n)
+                    .map(|m| self.a(n, m).powi(2) + self.b(n, m).powi(2))
+                    .sum()
+            })
             .collect()
     }
 
     /// Largest |coefficient|.
     pub fn max_abs(&self) -> f64 {
-        self.a.iter().chain(&self.b).fold(0.0f64, |m, v| m.max(v.abs()))
+        self.a
+            .iter()
+            .chain(&self.b)
+            .fold(0.0f64, |m, v| m.max(v.abs()))
     }
 
     /// Mean value of r over the sphere, a_0^0 · P̄_0^0.
@@ -170,7 +204,10 @@ impl ShCoeffs {
             for m in 0..=n {
                 for (v, sign) in [(self.a(n, m), 1i64), (self.b(n, m), -1)] {
                     if !v.is_finite() {
-                        return Err(MathError::NonFinite { what: format!("coefficient (n={n}, m={})", sign * m as i64), value: v });
+                        return Err(MathError::NonFinite {
+                            what: format!("coefficient (n={n}, m={})", sign * m as i64),
+                            value: v,
+                        });
                     }
                 }
             }

@@ -40,8 +40,15 @@ impl GlGeometry {
     /// Explicit shape; `nlat ≥ l + 1` and `nlon ≥ 2l + 1` are required for exactness.
     pub fn with_shape(band_limit: usize, nlat: usize, nlon: usize) -> Self {
         let gl = GaussLegendre::new(nlat);
-        let phi = (0..nlon).map(|j| 2.0 * PI * j as f64 / nlon as f64).collect();
-        GlGeometry { band_limit, nlon, gl, phi }
+        let phi = (0..nlon)
+            .map(|j| 2.0 * PI * j as f64 / nlon as f64)
+            .collect();
+        GlGeometry {
+            band_limit,
+            nlon,
+            gl,
+            phi,
+        }
     }
 
     pub fn nlat(&self) -> usize {
@@ -66,7 +73,10 @@ pub struct GlGrid {
 impl GlGrid {
     pub fn zeros(geometry: Arc<GlGeometry>) -> Self {
         let n = geometry.nlat() * geometry.nlon;
-        GlGrid { geometry, values: vec![0.0; n] }
+        GlGrid {
+            geometry,
+            values: vec![0.0; n],
+        }
     }
 
     /// Fill from a function of (θ, φ).
@@ -99,11 +109,16 @@ impl GlGrid {
     pub fn integrate(&self) -> f64 {
         let nlon = self.nlon();
         let dphi = 2.0 * PI / nlon as f64;
-        (0..self.nlat()).map(|i| self.geometry.gl.weights[i] * self.row(i).iter().sum::<f64>() * dphi).sum()
+        (0..self.nlat())
+            .map(|i| self.geometry.gl.weights[i] * self.row(i).iter().sum::<f64>() * dphi)
+            .sum()
     }
 
     pub fn max(&self) -> f64 {
-        self.values.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+        self.values
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max)
     }
 
     pub fn min(&self) -> f64 {

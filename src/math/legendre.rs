@@ -21,7 +21,11 @@ pub const P00: f64 = 0.282_094_791_773_878_14;
 #[inline]
 pub fn alpha(n: usize, m: usize) -> f64 {
     let (nf, mf) = (n as f64, m as f64);
-    if n == m + 1 { (2.0 * mf + 3.0).sqrt() } else { ((4.0 * nf * nf - 1.0) / ((nf - mf) * (nf + mf))).sqrt() }
+    if n == m + 1 {
+        (2.0 * mf + 3.0).sqrt()
+    } else {
+        ((4.0 * nf * nf - 1.0) / ((nf - mf) * (nf + mf))).sqrt()
+    }
 }
 
 /// β_nm (n ≥ m + 2; zero for n = m + 1).
@@ -31,20 +35,30 @@ pub fn beta(n: usize, m: usize) -> f64 {
         return 0.0;
     }
     let (nf, mf) = (n as f64, m as f64);
-    ((2.0 * nf + 1.0) * (nf - 1.0 - mf) * (nf - 1.0 + mf) / ((2.0 * nf - 3.0) * (nf - mf) * (nf + mf))).sqrt()
+    ((2.0 * nf + 1.0) * (nf - 1.0 - mf) * (nf - 1.0 + mf)
+        / ((2.0 * nf - 3.0) * (nf - mf) * (nf + mf)))
+        .sqrt()
 }
 
 /// e_nm of the derivative relation.
 #[inline]
 pub fn deriv_e(n: usize, m: usize) -> f64 {
     let (nf, mf) = (n as f64, m as f64);
-    if n == 0 { 0.0 } else { ((2.0 * nf + 1.0) * (nf - mf) * (nf + mf) / (2.0 * nf - 1.0)).sqrt() }
+    if n == 0 {
+        0.0
+    } else {
+        ((2.0 * nf + 1.0) * (nf - mf) * (nf + mf) / (2.0 * nf - 1.0)).sqrt()
+    }
 }
 
 /// Factor from P̄_{m−1}^{m−1} to P̄_m^m, divided by sin θ.
 #[inline]
 pub fn sectoral_factor(m: usize) -> f64 {
-    if m == 1 { 3f64.sqrt() } else { ((2.0 * m as f64 + 1.0) / (2.0 * m as f64)).sqrt() }
+    if m == 1 {
+        3f64.sqrt()
+    } else {
+        ((2.0 * m as f64 + 1.0) / (2.0 * m as f64)).sqrt()
+    }
 }
 
 /// P̄_m^m(θ) in extended range, given sin θ.
@@ -181,7 +195,10 @@ mod tests {
                 let h = 1e-6;
                 let fd = (pbar(n, m, t + h) - pbar(n, m, t - h)) / (2.0 * h);
                 let d = dpbar_dtheta(n, m, t);
-                assert!((fd - d).abs() < 1e-6 * (1.0 + d.abs()), "n={n} m={m} t={t} fd={fd} d={d}");
+                assert!(
+                    (fd - d).abs() < 1e-6 * (1.0 + d.abs()),
+                    "n={n} m={m} t={t} fd={fd} d={d}"
+                );
             }
         }
     }

@@ -26,7 +26,6 @@ pub use grid::{GlGeometry, GlGrid};
 pub use quadrature::GaussLegendre;
 pub use sht::{ShtPlan, ShtWorkspace};
 
-
 /// Largest degree any routine of shtool accepts. Legendre functions stay finite and accurate
 /// up to here; transforms above a few thousand need a lot of memory (reported by the planner).
 pub const MAX_DEGREE: usize = 10_000;
@@ -40,18 +39,38 @@ pub enum MathError {
     DegreeNotAvailable { requested: usize, available: usize },
     #[error("order m = {m} is outside [-{n}, {n}] for degree n = {n}")]
     OrderOutOfRange { n: usize, m: i64 },
-    #[error("grid for degree {grid} cannot represent degree {needed}: need at least {needed_lat} latitudes and {needed_lon} longitudes")]
-    GridTooSmall { grid: usize, needed: usize, needed_lat: usize, needed_lon: usize },
+    #[error(
+        "grid for degree {grid} cannot represent degree {needed}: need at least {needed_lat} latitudes and {needed_lon} longitudes"
+    )]
+    GridTooSmall {
+        grid: usize,
+        needed: usize,
+        needed_lat: usize,
+        needed_lon: usize,
+    },
     #[error("grid has shape {got_lat}×{got_lon} but the plan expects {want_lat}×{want_lon}")]
-    GridShapeMismatch { got_lat: usize, got_lon: usize, want_lat: usize, want_lon: usize },
+    GridShapeMismatch {
+        got_lat: usize,
+        got_lon: usize,
+        want_lat: usize,
+        want_lon: usize,
+    },
     #[error("non-finite value ({value}) in {what}")]
     NonFinite { what: String, value: f64 },
     #[error("length mismatch: {what}: expected {expected}, got {got}")]
-    LengthMismatch { what: String, expected: usize, got: usize },
+    LengthMismatch {
+        what: String,
+        expected: usize,
+        got: usize,
+    },
     #[error("{0}")]
     Invalid(String),
 }
 
 pub(crate) fn check_degree(degree: usize) -> Result<(), MathError> {
-    if degree > MAX_DEGREE { Err(MathError::DegreeTooHigh(degree)) } else { Ok(()) }
+    if degree > MAX_DEGREE {
+        Err(MathError::DegreeTooHigh(degree))
+    } else {
+        Ok(())
+    }
 }

@@ -46,9 +46,15 @@ pub struct RealConvention {
 }
 
 impl RealConvention {
-    pub const INTERNAL: RealConvention = RealConvention { normalization: Normalization::Orthonormal, cs_phase: CsPhase::Excluded };
+    pub const INTERNAL: RealConvention = RealConvention {
+        normalization: Normalization::Orthonormal,
+        cs_phase: CsPhase::Excluded,
+    };
     /// SHTOOLS' default (`normalization='4pi'`, `csphase=1`, i.e. phase excluded).
-    pub const SHTOOLS_DEFAULT: RealConvention = RealConvention { normalization: Normalization::FourPi, cs_phase: CsPhase::Excluded };
+    pub const SHTOOLS_DEFAULT: RealConvention = RealConvention {
+        normalization: Normalization::FourPi,
+        cs_phase: CsPhase::Excluded,
+    };
 }
 
 /// ln((n − m)!/(n + m)!) by summation (exact enough; n ≤ 10 000).
@@ -60,7 +66,11 @@ fn ln_factorial_ratio(n: usize, m: usize) -> f64 {
 pub fn factor_to_internal(conv: RealConvention, n: usize, m: usize) -> f64 {
     let delta = if m == 0 { 1.0 } else { 2.0 };
     let nf = n as f64;
-    let sign = if conv.cs_phase == CsPhase::Included && m % 2 == 1 { -1.0 } else { 1.0 };
+    let sign = if conv.cs_phase == CsPhase::Included && m % 2 == 1 {
+        -1.0
+    } else {
+        1.0
+    };
     let f = match conv.normalization {
         Normalization::Orthonormal => 1.0,
         Normalization::FourPi => (4.0 * PI).sqrt(),
@@ -75,10 +85,19 @@ pub fn factor_to_internal(conv: RealConvention, n: usize, m: usize) -> f64 {
 
 impl ShCoeffs {
     /// From arrays (triangular layout `tri_index(n, m)`) in a given real convention.
-    pub fn from_convention(degree: usize, conv: RealConvention, cos: &[f64], sin: &[f64]) -> Result<Self, MathError> {
+    pub fn from_convention(
+        degree: usize,
+        conv: RealConvention,
+        cos: &[f64],
+        sin: &[f64],
+    ) -> Result<Self, MathError> {
         let len = tri_len(degree);
         if cos.len() != len || sin.len() != len {
-            return Err(MathError::LengthMismatch { what: "coefficient arrays".into(), expected: len, got: cos.len().min(sin.len()) });
+            return Err(MathError::LengthMismatch {
+                what: "coefficient arrays".into(),
+                expected: len,
+                got: cos.len().min(sin.len()),
+            });
         }
         let mut a = vec![0.0; len];
         let mut b = vec![0.0; len];
@@ -105,7 +124,10 @@ impl ShCoeffs {
                 cos[k] = self.a(n, m) / f;
                 sin[k] = self.b(n, m) / f;
                 if !cos[k].is_finite() || !sin[k].is_finite() {
-                    return Err(MathError::NonFinite { what: format!("converted coefficient (n={n}, m={m}) in {conv:?}"), value: cos[k] });
+                    return Err(MathError::NonFinite {
+                        what: format!("converted coefficient (n={n}, m={m}) in {conv:?}"),
+                        value: cos[k],
+                    });
                 }
             }
         }
@@ -116,7 +138,10 @@ impl ShCoeffs {
     /// `get(n, m)` returns (Re, Im) of a_nm for −n ≤ m ≤ n. Uses r = Re Σ a_nm Y_nm, so files
     /// whose negative orders do not satisfy the reality condition are still read exactly as
     /// that sum defines them.
-    pub fn from_complex_cs(degree: usize, get: impl Fn(usize, i64) -> (f64, f64)) -> Result<Self, MathError> {
+    pub fn from_complex_cs(
+        degree: usize,
+        get: impl Fn(usize, i64) -> (f64, f64),
+    ) -> Result<Self, MathError> {
         let mut c = ShCoeffs::zeros(degree);
         {
             let (a, b) = c.slices_mut();
@@ -147,7 +172,11 @@ impl ShCoeffs {
         }
         let (a, b) = (self.a(n, mu), self.b(n, mu));
         let sgn = if mu % 2 == 1 { -1.0 } else { 1.0 };
-        if m > 0 { (sgn * a / SQRT_2, -sgn * b / SQRT_2) } else { (a / SQRT_2, b / SQRT_2) }
+        if m > 0 {
+            (sgn * a / SQRT_2, -sgn * b / SQRT_2)
+        } else {
+            (a / SQRT_2, b / SQRT_2)
+        }
     }
 }
 
@@ -162,13 +191,22 @@ mod tests {
             for m in 0..=n {
                 c.set(n, m as i64, (n * 7 + m) as f64 * 0.01 - 0.3).unwrap();
                 if m > 0 {
-                    c.set(n, -(m as i64), 0.2 - (n + 3 * m) as f64 * 0.005).unwrap();
+                    c.set(n, -(m as i64), 0.2 - (n + 3 * m) as f64 * 0.005)
+                        .unwrap();
                 }
             }
         }
-        for norm in [Normalization::Orthonormal, Normalization::FourPi, Normalization::Schmidt, Normalization::Unnormalized] {
+        for norm in [
+            Normalization::Orthonormal,
+            Normalization::FourPi,
+            Normalization::Schmidt,
+            Normalization::Unnormalized,
+        ] {
             for cs in [CsPhase::Excluded, CsPhase::Included] {
-                let conv = RealConvention { normalization: norm, cs_phase: cs };
+                let conv = RealConvention {
+                    normalization: norm,
+                    cs_phase: cs,
+                };
                 let (x, y) = c.to_convention(conv).unwrap();
                 let back = ShCoeffs::from_convention(12, conv, &x, &y).unwrap();
                 for (u, v) in back.a_slice().iter().zip(c.a_slice()) {
@@ -177,7 +215,12 @@ mod tests {
             }
         }
         let back = ShCoeffs::from_complex_cs(12, |n, m| c.complex_cs(n, m)).unwrap();
-        for (u, v) in back.a_slice().iter().zip(c.a_slice()).chain(back.b_slice().iter().zip(c.b_slice())) {
+        for (u, v) in back
+            .a_slice()
+            .iter()
+            .zip(c.a_slice())
+            .chain(back.b_slice().iter().zip(c.b_slice()))
+        {
             assert!((u - v).abs() <= 1e-15 * v.abs().max(1.0));
         }
     }
@@ -188,7 +231,10 @@ mod tests {
         let f = factor_to_internal(RealConvention::SHTOOLS_DEFAULT, 1, 0);
         assert!((f - (4.0 * PI).sqrt()).abs() < 1e-15);
         // Unnormalised P_1^1 = sin θ; orthonormal real P̄_1^1 = sqrt(3/(4π)) sin θ.
-        let u = RealConvention { normalization: Normalization::Unnormalized, cs_phase: CsPhase::Excluded };
+        let u = RealConvention {
+            normalization: Normalization::Unnormalized,
+            cs_phase: CsPhase::Excluded,
+        };
         assert!((factor_to_internal(u, 1, 1) - (4.0 * PI / 3.0).sqrt()).abs() < 1e-14);
     }
 }

@@ -156,7 +156,12 @@ impl GaussLegendre {
             sin_theta[k] = 1.0;
             cos_theta[k] = 0.0;
         }
-        GaussLegendre { theta, cos_theta, sin_theta, weights }
+        GaussLegendre {
+            theta,
+            cos_theta,
+            sin_theta,
+            weights,
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -179,9 +184,21 @@ mod tests {
             let sw: f64 = gl.weights.iter().sum();
             assert!((sw - 2.0).abs() < 1e-14, "n={n} sum w={sw}");
             for deg in 0..(2 * n).min(40) {
-                let exact = if deg % 2 == 1 { 0.0 } else { 2.0 / (deg as f64 + 1.0) };
-                let q: f64 = gl.cos_theta.iter().zip(&gl.weights).map(|(x, w)| w * x.powi(deg as i32)).sum();
-                assert!((q - exact).abs() < 1e-13, "n={n} deg={deg} q={q} exact={exact}");
+                let exact = if deg % 2 == 1 {
+                    0.0
+                } else {
+                    2.0 / (deg as f64 + 1.0)
+                };
+                let q: f64 = gl
+                    .cos_theta
+                    .iter()
+                    .zip(&gl.weights)
+                    .map(|(x, w)| w * x.powi(deg as i32))
+                    .sum();
+                assert!(
+                    (q - exact).abs() < 1e-13,
+                    "n={n} deg={deg} q={q} exact={exact}"
+                );
             }
         }
     }

@@ -39,7 +39,10 @@ pub struct ShtOptions {
 
 impl Default for ShtOptions {
     fn default() -> Self {
-        ShtOptions { grid_band_limit: None, threads: 1 }
+        ShtOptions {
+            grid_band_limit: None,
+            threads: 1,
+        }
     }
 }
 
@@ -110,18 +113,32 @@ impl ShtPlan {
         super::check_degree(lmax)?;
         let gl = opts.grid_band_limit.unwrap_or(lmax);
         if gl < lmax {
-            return Err(MathError::GridTooSmall { grid: gl, needed: lmax, needed_lat: lmax + 1, needed_lon: 2 * lmax + 1 });
+            return Err(MathError::GridTooSmall {
+                grid: gl,
+                needed: lmax,
+                needed_lat: lmax + 1,
+                needed_lon: 2 * lmax + 1,
+            });
         }
         super::check_degree(gl)?;
         Self::with_geometry(lmax, Arc::new(GlGeometry::for_band_limit(gl)), opts.threads)
     }
 
     /// Plan on a given grid (must be exact for `lmax`).
-    pub fn with_geometry(lmax: usize, geometry: Arc<GlGeometry>, threads: usize) -> Result<Self, MathError> {
+    pub fn with_geometry(
+        lmax: usize,
+        geometry: Arc<GlGeometry>,
+        threads: usize,
+    ) -> Result<Self, MathError> {
         super::check_degree(lmax)?;
         let nlat = geometry.nlat();
         if nlat < lmax + 1 || geometry.nlon < 2 * lmax + 1 {
-            return Err(MathError::GridTooSmall { grid: geometry.band_limit, needed: lmax, needed_lat: lmax + 1, needed_lon: 2 * lmax + 1 });
+            return Err(MathError::GridTooSmall {
+                grid: geometry.band_limit,
+                needed: lmax,
+                needed_lat: lmax + 1,
+                needed_lon: 2 * lmax + 1,
+            });
         }
         let npairs = nlat.div_ceil(2);
         let nblocks = npairs.div_ceil(B);
@@ -143,18 +160,47 @@ impl ShtPlan {
         }
         rec_offset.push(alpha_v.len());
 
-        let seeds = compute_seeds(lmax, &geometry, npairs, nblocks, &rec_offset, &alpha_v, &beta_v);
+        let seeds = compute_seeds(
+            lmax,
+            &geometry,
+            npairs,
+            nblocks,
+            &rec_offset,
+            &alpha_v,
+            &beta_v,
+        );
 
         let mut planner = RealFftPlanner::<f64>::new();
         let r2c = planner.plan_fft_forward(geometry.nlon);
         let c2r = planner.plan_fft_inverse(geometry.nlon);
         let threads = threads.max(1);
         let pool = if threads > 1 {
-            Some(rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| MathError::Invalid(format!("cannot start {threads} threads: {e}")))?)
+            Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .map_err(|e| {
+                        MathError::Invalid(format!("cannot start {threads} threads: {e}"))
+                    })?,
+            )
         } else {
             None
         };
-        Ok(ShtPlan { lmax, geometry, npairs, nblocks, x, rec_offset, alpha: alpha_v, beta: beta_v, seeds, r2c, c2r, pool, threads })
+        Ok(ShtPlan {
+            lmax,
+            geometry,
+            npairs,
+            nblocks,
+            x,
+            rec_offset,
+            alpha: alpha_v,
+            beta: beta_v,
+            seeds,
+            r2c,
+            c2r,
+            pool,
+            threads,
+        })
     }
 
     pub fn lmax(&self) -> usize {
@@ -185,7 +231,10 @@ impl ShtPlan {
                 fft_scratch: vec![Complex::new(0.0, 0.0); fft_len],
             })
             .collect();
-        ShtWorkspace { spec: vec![Complex::new(0.0, 0.0); (self.lmax + 1) * nlat], scratch }
+        ShtWorkspace {
+            spec: vec![Complex::new(0.0, 0.0); (self.lmax + 1) * nlat],
+            scratch,
+        }
     }
 
     /// Synthesis: r(θ_i, φ_j) = Σ P̄_n^m (a cos mφ + b sin mφ). Coefficients of degree below the
@@ -208,7 +257,12 @@ impl ShtPlan {
     fn check_grid(&self, g: &GlGrid) -> Result<(), MathError> {
         let (nl, no) = (self.geometry.nlat(), self.geometry.nlon);
         if g.nlat() != nl || g.nlon() != no || g.values.len() != nl * no {
-            return Err(MathError::GridShapeMismatch { got_lat: g.nlat(), got_lon: g.nlon(), want_lat: nl, want_lon: no });
+            return Err(MathError::GridShapeMismatch {
+                got_lat: g.nlat(),
+                got_lon: g.nlon(),
+                want_lat: nl,
+                want_lon: no,
+            });
         }
         Ok(())
     }
@@ -232,7 +286,11 @@ impl ShtPlan {
                             let mut m0 = 0;
                             while m0 <= lmax {
                                 // zig-zag: orders w, 2t−1−w, 2t+w, …
-                                let m = if (m0 / t) % 2 == 0 { m0 + w } else { m0 + t - 1 - w };
+                                let m = if (m0 / t) % 2 == 0 {
+                                    m0 + w
+                                } else {
+                                    m0 + t - 1 - w
+                                };
                                 if m <= lmax {
                                     f(s, m);
                                 }
@@ -272,9 +330,18 @@ impl ShtPlan {
         }
     }
 
-    pub fn synthesis_into(&self, c: &ShCoeffs, out: &mut GlGrid, ws: &mut ShtWorkspace) -> Result<(), MathError> {
+    pub fn synthesis_into(
+        &self,
+        c: &ShCoeffs,
+        out: &mut GlGrid,
+        ws: &mut ShtWorkspace,
+    ) -> Result<(), MathError> {
         if c.degree() > self.lmax {
-            return Err(MathError::Invalid(format!("coefficients of degree {} given to a plan of degree {}; truncate them or plan a higher degree", c.degree(), self.lmax)));
+            return Err(MathError::Invalid(format!(
+                "coefficients of degree {} given to a plan of degree {}; truncate them or plan a higher degree",
+                c.degree(),
+                self.lmax
+            )));
         }
         self.check_grid(out)?;
         let lmax = self.lmax;
@@ -286,7 +353,11 @@ impl ShtPlan {
             let kmax = lmax - m;
             for k in 0..=kmax {
                 let n = m + k;
-                let (a, b) = if n <= cdeg { (c.a(n, m), c.b(n, m)) } else { (0.0, 0.0) };
+                let (a, b) = if n <= cdeg {
+                    (c.a(n, m), c.b(n, m))
+                } else {
+                    (0.0, 0.0)
+                };
                 s.ca[k] = a;
                 s.cb[k] = b;
             }
@@ -347,12 +418,19 @@ impl ShtPlan {
             // SAFETY: ring i owns its output row.
             let row = unsafe { std::slice::from_raw_parts_mut(outp.at(i * nlon), nlon) };
             // Imaginary parts of DC (b_n^0 = 0) and Nyquist (> lmax) are exactly zero.
-            self.c2r.process_with_scratch(&mut s.ring_spec, row, &mut s.fft_scratch).expect("FFT sizes fixed by the plan");
+            self.c2r
+                .process_with_scratch(&mut s.ring_spec, row, &mut s.fft_scratch)
+                .expect("FFT sizes fixed by the plan");
         });
         Ok(())
     }
 
-    pub fn analysis_into(&self, g: &GlGrid, out: &mut ShCoeffs, ws: &mut ShtWorkspace) -> Result<(), MathError> {
+    pub fn analysis_into(
+        &self,
+        g: &GlGrid,
+        out: &mut ShCoeffs,
+        ws: &mut ShtWorkspace,
+    ) -> Result<(), MathError> {
         self.check_grid(g)?;
         if out.degree() != self.lmax {
             *out = ShCoeffs::zeros(self.lmax);
@@ -365,7 +443,9 @@ impl ShtPlan {
         let w = &self.geometry.gl.weights;
         self.for_each_ring(&mut ws.scratch, |s, i| {
             s.ring_real.copy_from_slice(g.row(i));
-            self.r2c.process_with_scratch(&mut s.ring_real, &mut s.ring_spec, &mut s.fft_scratch).expect("FFT sizes fixed by the plan");
+            self.r2c
+                .process_with_scratch(&mut s.ring_real, &mut s.ring_spec, &mut s.fft_scratch)
+                .expect("FFT sizes fixed by the plan");
             let f = w[i] * dphi;
             for m in 0..=lmax {
                 // SAFETY: ring i writes only entries (m, i).
@@ -399,8 +479,16 @@ impl ShtPlan {
                     let js = nlat - 1 - j;
                     // SAFETY: read-only in this phase.
                     let gn = unsafe { *spec.at(m * nlat + j) };
-                    let gsouth = if js != j { unsafe { *spec.at(m * nlat + js) } } else { Complex::new(0.0, 0.0) };
-                    let (sym, anti) = if js != j { (gn + gsouth, gn - gsouth) } else { (gn, gn) };
+                    let gsouth = if js != j {
+                        unsafe { *spec.at(m * nlat + js) }
+                    } else {
+                        Complex::new(0.0, 0.0)
+                    };
+                    let (sym, anti) = if js != j {
+                        (gn + gsouth, gn - gsouth)
+                    } else {
+                        (gn, gn)
+                    };
                     gs[0][l] = sym.re;
                     gs[1][l] = sym.im;
                     gs[2][l] = anti.re;
@@ -446,7 +534,15 @@ fn lanes_u(s: &[u32]) -> &[u32; B] {
 }
 
 /// Where each (m, ring pair) recurrence reaches 2^-480; extended-range seeds (Fukushima 2012).
-fn compute_seeds(lmax: usize, geom: &GlGeometry, npairs: usize, nblocks: usize, rec_offset: &[usize], al: &[f64], be: &[f64]) -> Seeds {
+fn compute_seeds(
+    lmax: usize,
+    geom: &GlGeometry,
+    npairs: usize,
+    nblocks: usize,
+    rec_offset: &[usize],
+    al: &[f64],
+    be: &[f64],
+) -> Seeds {
     let npad = nblocks * B;
     let total = (lmax + 1) * npad;
     let mut n0 = vec![NEVER; total];
@@ -493,10 +589,18 @@ fn compute_seeds(lmax: usize, geom: &GlGeometry, npairs: usize, nblocks: usize, 
     let mut block_start = vec![NEVER; (lmax + 1) * nblocks];
     for m in 0..=lmax {
         for b in 0..nblocks {
-            block_start[m * nblocks + b] = (0..B).map(|l| n0[m * npad + b * B + l]).min().unwrap_or(NEVER);
+            block_start[m * nblocks + b] = (0..B)
+                .map(|l| n0[m * npad + b * B + l])
+                .min()
+                .unwrap_or(NEVER);
         }
     }
-    Seeds { n0, prev, cur, block_start }
+    Seeds {
+        n0,
+        prev,
+        cur,
+        block_start,
+    }
 }
 
 /// The next injection degree after `n` in a block (NEVER if none).
@@ -571,7 +675,18 @@ fn synth_block_impl(
     let ca = &ca[..=kmax];
     let cb = &cb[..=kmax];
     if k % 2 == 1 && k <= kmax {
-        let p = step(m + k, al[k], be[k], x, &mut prev, &mut cur, &mut next_inj, n0, sp, sc);
+        let p = step(
+            m + k,
+            al[k],
+            be[k],
+            x,
+            &mut prev,
+            &mut cur,
+            &mut next_inj,
+            n0,
+            sp,
+            sc,
+        );
         for l in 0..B {
             oa[l] += ca[k] * p[l];
             ob[l] += cb[k] * p[l];
@@ -579,8 +694,30 @@ fn synth_block_impl(
         k += 1;
     }
     while k < kmax {
-        let p = step(m + k, al[k], be[k], x, &mut prev, &mut cur, &mut next_inj, n0, sp, sc);
-        let q = step(m + k + 1, al[k + 1], be[k + 1], x, &mut prev, &mut cur, &mut next_inj, n0, sp, sc);
+        let p = step(
+            m + k,
+            al[k],
+            be[k],
+            x,
+            &mut prev,
+            &mut cur,
+            &mut next_inj,
+            n0,
+            sp,
+            sc,
+        );
+        let q = step(
+            m + k + 1,
+            al[k + 1],
+            be[k + 1],
+            x,
+            &mut prev,
+            &mut cur,
+            &mut next_inj,
+            n0,
+            sp,
+            sc,
+        );
         let (c0, d0, c1, d1) = (ca[k], cb[k], ca[k + 1], cb[k + 1]);
         for l in 0..B {
             ea[l] += c0 * p[l];
@@ -591,7 +728,18 @@ fn synth_block_impl(
         k += 2;
     }
     if k == kmax {
-        let p = step(m + k, al[k], be[k], x, &mut prev, &mut cur, &mut next_inj, n0, sp, sc);
+        let p = step(
+            m + k,
+            al[k],
+            be[k],
+            x,
+            &mut prev,
+            &mut cur,
+            &mut next_inj,
+            n0,
+            sp,
+            sc,
+        );
         for l in 0..B {
             ea[l] += ca[k] * p[l];
             eb[l] += cb[k] * p[l];
@@ -622,9 +770,26 @@ fn analysis_block_impl(
     let be = &be[..=kmax];
     let acc = &mut acc[..(kmax + 1) * 2 * B];
     for k in (start - m)..=kmax {
-        let p = step(m + k, al[k], be[k], x, &mut prev, &mut cur, &mut next_inj, n0, sp, sc);
-        let (gr, gi) = if k % 2 == 0 { (&g[0], &g[1]) } else { (&g[2], &g[3]) };
-        let row: &mut [f64; 2 * B] = (&mut acc[k * 2 * B..(k + 1) * 2 * B]).try_into().expect("row");
+        let p = step(
+            m + k,
+            al[k],
+            be[k],
+            x,
+            &mut prev,
+            &mut cur,
+            &mut next_inj,
+            n0,
+            sp,
+            sc,
+        );
+        let (gr, gi) = if k % 2 == 0 {
+            (&g[0], &g[1])
+        } else {
+            (&g[2], &g[3])
+        };
+        let row: &mut [f64; 2 * B] = (&mut acc[k * 2 * B..(k + 1) * 2 * B])
+            .try_into()
+            .expect("row");
         for l in 0..B {
             row[l] += p[l] * gr[l];
             row[B + l] += p[l] * gi[l];
@@ -644,7 +809,9 @@ mod tests {
         let mut c = ShCoeffs::zeros(l);
         let mut s = seed;
         let mut rnd = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
         };
         for n in 0..=l {
@@ -670,7 +837,8 @@ mod tests {
             let mut r = 0.0;
             for n in 0..=l {
                 for m in 0..=n {
-                    r += pbar(n, m, t) * (c.a(n, m) * (m as f64 * p).cos() + c.b(n, m) * (m as f64 * p).sin());
+                    r += pbar(n, m, t)
+                        * (c.a(n, m) * (m as f64 * p).cos() + c.b(n, m) * (m as f64 * p).sin());
                 }
             }
             let got = g.values[i * geom.nlon + j];
@@ -683,9 +851,22 @@ mod tests {
         for &l in &[0usize, 1, 2, 7, 16, 33, 64] {
             let c = random_coeffs(l, l as u64 + 1);
             for threads in [1, 2] {
-                let plan = ShtPlan::with_options(l, ShtOptions { grid_band_limit: None, threads }).unwrap();
+                let plan = ShtPlan::with_options(
+                    l,
+                    ShtOptions {
+                        grid_band_limit: None,
+                        threads,
+                    },
+                )
+                .unwrap();
                 let back = plan.analysis(&plan.synthesis(&c).unwrap()).unwrap();
-                let err = back.a_slice().iter().zip(c.a_slice()).chain(back.b_slice().iter().zip(c.b_slice())).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max);
+                let err = back
+                    .a_slice()
+                    .iter()
+                    .zip(c.a_slice())
+                    .chain(back.b_slice().iter().zip(c.b_slice()))
+                    .map(|(u, v)| (u - v).abs())
+                    .fold(0.0, f64::max);
                 assert!(err < 1e-13, "l={l} threads={threads} err={err}");
             }
         }
@@ -694,9 +875,21 @@ mod tests {
     #[test]
     fn oversampled_grid_analysis() {
         let c = random_coeffs(10, 9);
-        let plan = ShtPlan::with_options(10, ShtOptions { grid_band_limit: Some(25), threads: 1 }).unwrap();
+        let plan = ShtPlan::with_options(
+            10,
+            ShtOptions {
+                grid_band_limit: Some(25),
+                threads: 1,
+            },
+        )
+        .unwrap();
         let back = plan.analysis(&plan.synthesis(&c).unwrap()).unwrap();
-        let err = back.a_slice().iter().zip(c.a_slice()).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max);
+        let err = back
+            .a_slice()
+            .iter()
+            .zip(c.a_slice())
+            .map(|(u, v)| (u - v).abs())
+            .fold(0.0, f64::max);
         assert!(err < 1e-13);
     }
 }

@@ -44,7 +44,11 @@ impl XNum {
 
     #[inline]
     pub fn mul_f64(self, g: f64) -> Self {
-        XNum { f: self.f * g, e: self.e }.normalized()
+        XNum {
+            f: self.f * g,
+            e: self.e,
+        }
+        .normalized()
     }
 
     /// a·x + b·y, with exponents aligned.
@@ -56,11 +60,20 @@ impl XNum {
         } else if y.f == 0.0 {
             XNum { f: a * x.f, e: x.e }
         } else if d == 0 {
-            XNum { f: a * x.f + b * y.f, e: x.e }
+            XNum {
+                f: a * x.f + b * y.f,
+                e: x.e,
+            }
         } else if d == 1 {
-            XNum { f: a * x.f + b * y.f * BIG_INV, e: x.e }
+            XNum {
+                f: a * x.f + b * y.f * BIG_INV,
+                e: x.e,
+            }
         } else if d == -1 {
-            XNum { f: a * x.f * BIG_INV + b * y.f, e: y.e }
+            XNum {
+                f: a * x.f * BIG_INV + b * y.f,
+                e: y.e,
+            }
         } else if d > 1 {
             XNum { f: a * x.f, e: x.e }
         } else {

@@ -1,0 +1,82 @@
+//! Files in and out: coefficient formats (shtool JSON, NIST/VCCTL `anm`, SHTOOLS text) and
+//! small tables. Readers never panic on bad input: every failure is a [`FormatError`] naming the
+//! file and, where there is one, the line.
+
+pub mod coeff_file;
+pub mod directions;
+
+pub use coeff_file::{CoeffFile, CoeffFormat, ReadOptions};
+
+use std::path::PathBuf;
+
+/// What went wrong reading or writing a file.
+#[derive(Debug, thiserror::Error)]
+pub enum FormatError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: line {line}: {msg}")]
+    Line {
+        path: PathBuf,
+        line: usize,
+        msg: String,
+    },
+    #[error("{path}: {msg}")]
+    File { path: PathBuf, msg: String },
+    #[error(
+        "{path}: refusing to overwrite an existing file (use --force, or choose another output name)"
+    )]
+    WouldOverwrite { path: PathBuf },
+}
+
+impl FormatError {
+    pub fn file(path: impl Into<PathBuf>, msg: impl Into<String>) -> Self {
+        FormatError::File {
+            path: path.into(),
+            msg: msg.into(),
+        }
+    }
+    pub fn line(path: impl Into<PathBuf>, line: usize, msg: impl Into<String>) -> Self {
+        FormatError::Line {
+            path: path.into(),
+            line,
+            msg: msg.into(),
+        }
+    }
+}
+
+/// Read a whole file as UTF-8 text with a path-bearing error.
+pub fn read_text(path: &std::path::Path) -> Result<String, FormatError> {
+    let bytes = std::fs::read(path).map_err(|source| FormatError::Io {
+        path: path.into(),
+        source,
+    })?;
+    String::from_utf8(bytes).map_err(|e| {
+        FormatError::file(
+            path,
+            format!(
+                "not a text file (invalid UTF-8 at byte {})",
+                e.utf8_error().valid_up_to()
+            ),
+        )
+    })
+}
+
+/// Write bytes, refusing to replace an existing file unless `force`.
+pub fn write_new(path: &std::path::Path, bytes: &[u8], force: bool) -> Result<(), FormatError> {
+    if !force && path.exists() {
+        return Err(FormatError::WouldOverwrite { path: path.into() });
+    }
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|source| FormatError::Io {
+            path: dir.into(),
+            source,
+        })?;
+    }
+    std::fs::write(path, bytes).map_err(|source| FormatError::Io {
+        path: path.into(),
+        source,
+    })
+}
