@@ -22,6 +22,7 @@ pub mod xnum;
 
 pub use coeffs::ShCoeffs;
 
+pub use eval::PointEvaluator;
 pub use grid::{GlGeometry, GlGrid};
 pub use quadrature::GaussLegendre;
 pub use sht::{ShtPlan, ShtWorkspace};
