@@ -26,6 +26,7 @@ pub use eval::PointEvaluator;
 pub use grid::{GlGeometry, GlGrid};
 pub use quadrature::GaussLegendre;
 pub use sht::{ShtPlan, ShtWorkspace};
+pub use tabulated::TabulatedEvaluator;
 
 /// Largest degree any routine of shtool accepts. Legendre functions stay finite and accurate
 /// up to here; transforms above a few thousand need a lot of memory (reported by the planner).
