@@ -5,5 +5,6 @@
 //! Layers (lowest first): [`math`] (SH engine), shapes and measures, fitting and statistics,
 //! I/O and the CLI at the edge. See `docs/architecture.md`.
 
+pub mod cli;
 pub mod io;
 pub mod math;

@@ -137,6 +137,11 @@ impl TabulatedEvaluator {
         (self.ntheta, self.nphi)
     }
 
+    /// Cell size (hθ, hφ) in radians.
+    pub fn spacing(&self) -> (f64, f64) {
+        (self.h_theta, self.h_phi)
+    }
+
     /// Bytes of the table.
     pub fn memory_bytes(&self) -> usize {
         self.table.len() * 8

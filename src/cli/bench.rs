@@ -1,0 +1,185 @@
+//! `shtool bench sht`: the speed of the engine on this machine (like `openssl speed`).
+
+use crate::math::sht::{ShtOptions, ShtPlan};
+use crate::math::{GlGrid, PointEvaluator, ShCoeffs, TabulatedEvaluator};
+use anyhow::Result;
+use clap::{Args, Subcommand};
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use serde::Serialize;
+use std::time::Instant;
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    #[command(subcommand)]
+    pub what: BenchWhat,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum BenchWhat {
+    /// Synthesis, analysis and pointwise evaluation on random coefficients.
+    Sht(BenchShtArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct BenchShtArgs {
+    /// Degrees to time, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "20,50,100")]
+    pub degrees: Vec<usize>,
+    /// Threads for the transforms.
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+    /// Repetitions per measurement (the median is reported).
+    #[arg(long, default_value_t = 0, hide_default_value = true)]
+    pub repeats: usize,
+    /// Points for the pointwise evaluation.
+    #[arg(long, default_value_t = 200_000)]
+    pub points: usize,
+    /// Also time the tabulated evaluator at this absolute tolerance (relative to the mean radius).
+    #[arg(long)]
+    pub tabulated_tolerance: Option<f64>,
+    /// Print a JSON array of records.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Serialize)]
+struct Record {
+    op: &'static str,
+    degree: usize,
+    threads: usize,
+    seconds: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    seconds_min: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    seconds_max: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    repeats: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    points_per_second: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    roundtrip_max_abs_error: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    error_bound: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    max_abs_error: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    grid: Option<[usize; 2]>,
+}
+
+/// Random coefficients with a decaying spectrum: a_n^m, b_n^m ~ N(0, 1)/(n + 1), a_0^0 = 10.
+pub fn random_coeffs(l: usize, seed: u64) -> ShCoeffs {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let mut c = ShCoeffs::zeros(l);
+    for n in 0..=l {
+        for m in 0..=n {
+            let s = 1.0 / (n as f64 + 1.0);
+            let z: f64 = rng.sample(rand_distr::StandardNormal);
+            c.set(n, m as i64, z * s).expect("in range");
+            if m > 0 {
+                let z: f64 = rng.sample(rand_distr::StandardNormal);
+                c.set(n, -(m as i64), z * s).expect("in range");
+            }
+        }
+    }
+    c.set(0, 0, 10.0).expect("in range");
+    c
+}
+
+fn stats(mut v: Vec<f64>) -> (f64, f64, f64) {
+    v.sort_by(f64::total_cmp);
+    (v[v.len() / 2], v[0], v[v.len() - 1])
+}
+
+fn time_repeated(repeats: usize, mut f: impl FnMut()) -> (f64, f64, f64) {
+    f(); // warm up
+    stats(
+        (0..repeats)
+            .map(|_| {
+                let t = Instant::now();
+                f();
+                t.elapsed().as_secs_f64()
+            })
+            .collect(),
+    )
+}
+
+pub fn run(args: BenchArgs) -> Result<()> {
+    let BenchWhat::Sht(a) = args.what;
+    let mut records = Vec::new();
+    for &l in &a.degrees {
+        crate::math::check_degree(l)?;
+        let reps = if a.repeats > 0 { a.repeats } else { (2_000_000_000 / ((l + 1).pow(3) * 4)).clamp(3, 200) };
+        let c = random_coeffs(l, 42 + l as u64);
+        let plan = ShtPlan::with_options(l, ShtOptions { grid_band_limit: None, threads: a.threads })?;
+        let mut ws = plan.workspace();
+        let mut g = GlGrid::zeros(plan.geometry().clone());
+        let mut back = ShCoeffs::zeros(l);
+        let grid = [g.nlat(), g.nlon()];
+        let (s_med, s_min, s_max) = time_repeated(reps, || plan.synthesis_into(&c, &mut g, &mut ws).expect("planned sizes"));
+        let (a_med, a_min, a_max) = time_repeated(reps, || plan.analysis_into(&g, &mut back, &mut ws).expect("planned sizes"));
+        let err = back.a_slice().iter().zip(c.a_slice()).chain(back.b_slice().iter().zip(c.b_slice())).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max);
+        let base = |op, seconds, smin, smax| Record {
+            op,
+            degree: l,
+            threads: a.threads,
+            seconds,
+            seconds_min: Some(smin),
+            seconds_max: Some(smax),
+            repeats: Some(reps),
+            points_per_second: None,
+            roundtrip_max_abs_error: None,
+            error_bound: None,
+            max_abs_error: None,
+            grid: Some(grid),
+        };
+        records.push(base("synthesis", s_med, s_min, s_max));
+        let mut r = base("analysis", a_med, a_min, a_max);
+        r.roundtrip_max_abs_error = Some(err);
+        records.push(r);
+        if l <= 1500 {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+            let dirs: Vec<(f64, f64)> =
+                (0..a.points).map(|_| ((1.0 - 2.0 * rng.random::<f64>()).acos(), 2.0 * std::f64::consts::PI * rng.random::<f64>())).collect();
+            let mut out = vec![0.0; dirs.len()];
+            let ev = PointEvaluator::new(&c);
+            let prep = (a.points as f64 * ((l + 1) * (l + 1)) as f64 / 2e9).max(1.0) as usize;
+            let (p_med, p_min, p_max) = time_repeated(5usize.max(10 / prep), || ev.eval_batch(&dirs, &mut out));
+            let mut r = base("points", p_med, p_min, p_max);
+            r.points_per_second = Some(a.points as f64 / p_med);
+            r.grid = None;
+            records.push(r);
+            if let Some(tol) = a.tabulated_tolerance {
+                let tab = TabulatedEvaluator::with_tolerance(&c, tol * c.mean())?;
+                let mut out2 = vec![0.0; dirs.len()];
+                let (t_med, t_min, t_max) = time_repeated(11, || tab.eval_batch(&dirs, &mut out2));
+                let worst = out.iter().zip(&out2).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max);
+                let mut r = base("tabulated_points", t_med, t_min, t_max);
+                r.points_per_second = Some(a.points as f64 / t_med);
+                r.error_bound = Some(tab.error_bound());
+                r.max_abs_error = Some(worst);
+                r.grid = Some([tab.shape().0, tab.shape().1]);
+                records.push(r);
+            }
+        }
+        if !a.json {
+            for r in records.iter().filter(|r| r.degree == l) {
+                print!("{:>16} N={:<5} threads={} median {:.3e} s (min {:.3e}, max {:.3e})", r.op, r.degree, r.threads, r.seconds, r.seconds_min.unwrap_or(0.0), r.seconds_max.unwrap_or(0.0));
+                if let Some(p) = r.points_per_second {
+                    print!("  {:.2} M points/s", p / 1e6);
+                }
+                if let Some(e) = r.roundtrip_max_abs_error {
+                    print!("  round-trip error {e:.2e}");
+                }
+                if let (Some(b), Some(e)) = (r.error_bound, r.max_abs_error) {
+                    print!("  bound {b:.2e} measured {e:.2e}");
+                }
+                println!();
+            }
+        }
+    }
+    if a.json {
+        super::common::print_json(&records)?;
+    }
+    Ok(())
+}
