@@ -55,7 +55,7 @@ def timeit(fn, min_time):
         t0 = time.perf_counter()
         fn()
         ts.append(time.perf_counter() - t0)
-    return statistics.median(ts), len(ts)
+    return statistics.median(ts), len(ts), min(ts)
 
 
 def random_real_coeffs(N, rng):
@@ -83,10 +83,10 @@ def bench_pyshtools(N, min_time, backend):
     grid = ex.MakeGridGLQ(cilm, zero, norm=4, csphase=1)
     back = ex.SHExpandGLQ(grid, w, zero, norm=4, csphase=1)
     err = float(np.max(np.abs(back - cilm)) / np.max(np.abs(cilm)))
-    ts, ns = timeit(lambda: ex.MakeGridGLQ(cilm, zero, norm=4, csphase=1), min_time)
-    ta, na = timeit(lambda: ex.SHExpandGLQ(grid, w, zero, norm=4, csphase=1), min_time)
+    ts, ns, ts_min = timeit(lambda: ex.MakeGridGLQ(cilm, zero, norm=4, csphase=1), min_time)
+    ta, na, ta_min = timeit(lambda: ex.SHExpandGLQ(grid, w, zero, norm=4, csphase=1), min_time)
     pysh.backends.select_preferred_backend("shtools")
-    return {"synthesis": ts, "analysis": ta, "reps": [ns, na], "grid": list(grid.shape), "roundtrip_max_abs_error": err}
+    return {"synthesis": ts, "analysis": ta, "reps": [ns, na], "min": [ts_min, ta_min], "grid": list(grid.shape), "roundtrip_max_abs_error": err}
 
 
 def bench_shtns(N, min_time):
@@ -106,9 +106,9 @@ def bench_shtns(N, min_time):
     sh.SH_to_spat(qlm, spat)
     sh.spat_to_SH(spat, back)
     err = float(np.max(np.abs(back - qlm)) / np.max(np.abs(qlm)))
-    ts, ns = timeit(lambda: sh.SH_to_spat(qlm, spat), min_time)
-    ta, na = timeit(lambda: sh.spat_to_SH(spat, back), min_time)
-    return {"synthesis": ts, "analysis": ta, "reps": [ns, na], "grid": [int(sh.nlat), int(sh.nphi)],
+    ts, ns, ts_min = timeit(lambda: sh.SH_to_spat(qlm, spat), min_time)
+    ta, na, ta_min = timeit(lambda: sh.spat_to_SH(spat, back), min_time)
+    return {"synthesis": ts, "analysis": ta, "reps": [ns, na], "min": [ts_min, ta_min], "grid": [int(sh.nlat), int(sh.nphi)],
             "roundtrip_max_abs_error": err}
 
 
@@ -128,9 +128,9 @@ def bench_ducc0(N, min_time):
     ducc0.sht.synthesis_2d(alm=alm, ntheta=ntheta, nphi=nphi, map=m, **kw)
     ducc0.sht.analysis_2d(map=m, alm=back, **kw)
     err = float(np.max(np.abs(back - alm)) / np.max(np.abs(alm)))
-    ts, ns = timeit(lambda: ducc0.sht.synthesis_2d(alm=alm, ntheta=ntheta, nphi=nphi, map=m, **kw), min_time)
-    ta, na = timeit(lambda: ducc0.sht.analysis_2d(map=m, alm=back, **kw), min_time)
-    return {"synthesis": ts, "analysis": ta, "reps": [ns, na], "grid": [ntheta, nphi], "roundtrip_max_abs_error": err}
+    ts, ns, ts_min = timeit(lambda: ducc0.sht.synthesis_2d(alm=alm, ntheta=ntheta, nphi=nphi, map=m, **kw), min_time)
+    ta, na, ta_min = timeit(lambda: ducc0.sht.analysis_2d(map=m, alm=back, **kw), min_time)
+    return {"synthesis": ts, "analysis": ta, "reps": [ns, na], "min": [ts_min, ta_min], "grid": [ntheta, nphi], "roundtrip_max_abs_error": err}
 
 
 # --------------------------------------------------------------------------------------
@@ -208,7 +208,7 @@ def fmt_r(x):
     return "–" if x is None else f"{x:.2f}"
 
 
-def table(results, ours):
+def table(results, ours, ours_pps=None):
     libs = ["pyshtools", "shtns", "ducc0"]
     extra = "pyshtools-ducc" in next(iter(results.values()), {})
     head = ["N", "op", "pyshtools (Fortran)", "shtns", "ducc0"]
@@ -233,7 +233,9 @@ def table(results, ours):
     if ours:
         pts = sorted((N, s) for (N, op), s in ours.items() if op == "points")
         for N, s in pts:
-            lines.append(f"| {N} | points | – | – | – |" + (" – |" if extra else "") + f" – | {fmt_t(s)} | – | – |")
+            pps = (ours_pps or {}).get(N)
+            cell = f"{pps / 1e6:.1f} M points/s" if pps else fmt_t(s)
+            lines.append(f"| {N} | points | – | – | – |" + (" – |" if extra else "") + f" – | {cell} | – | – |")
     return "\n".join(lines)
 
 
@@ -271,15 +273,19 @@ def main():
                       f"  grid {r['grid']}  roundtrip {r['roundtrip_max_abs_error']:.1e}", file=sys.stderr)
 
     ours = None
+    ours_pps = None
     ours_raw = None
     cmd = None
     if not args.python_only:
         ours_raw, cmd = run_shtool(args.shtool, degrees)
         if ours_raw:
             ours = {}
+            ours_pps = {}
             for rec in ours_raw:
                 if rec.get("threads", 1) == 1 and "op" in rec and "degree" in rec:
                     ours[(int(rec["degree"]), rec["op"])] = float(rec["seconds"])
+                    if rec["op"] == "points" and rec.get("points_per_second"):
+                        ours_pps[int(rec["degree"])] = float(rec["points_per_second"])
 
     mi = machine_info()
     ver = versions()
@@ -294,7 +300,7 @@ def main():
     else:
         report.append("shtool: not run")
     report.append("")
-    report.append(table(results, ours))
+    report.append(table(results, ours, ours_pps))
     text = "\n".join(report)
     print(text)
     if args.out:
