@@ -15,9 +15,13 @@ Every library does the real-valued scalar transform of band limit N
              norm=4 (orthonormal), csphase=1, grid (N+1) x (2N+1)
   shtns      sht(N, N, 1, orthonormal, nthreads=1), set_grid(nlat, nphi, sht_gauss),
              in-place SH_to_spat / spat_to_SH on preallocated arrays
-             (nlat = N+1 rounded up to even and >= 32, shtns' own minimum; nphi = 2N+2)
+             (nlat = N+1 rounded up to even and >= 32, shtns' own minimum)
   ducc0      sht.synthesis_2d / sht.analysis_2d, geometry="GL", spin 0,
-             ntheta = N+1, nphi = 2N+1, nthreads=1, preallocated output
+             ntheta = N+1, nthreads=1, preallocated output
+  (shtns and ducc0: nphi = the smallest even 2,3,5,7-smooth length >= 2N+1,
+   e.g. 42, 108, 210, 420, 1008, 2016: with 2N+1 or 2N+2 some N give a
+   prime factor such as 101 and a slow FFT, which would flatter shtool;
+   pyshtools' GLQ routines only take (N+1) x (2N+1))
   shtool     whatever `shtool bench sht --degrees ... --threads 1 --json` reports
 
 Timing: one warm-up call, then repeated calls until at least --min-time seconds
@@ -58,6 +62,20 @@ def timeit(fn, min_time):
     return statistics.median(ts), len(ts), min(ts)
 
 
+def fft_nphi(N):
+    """Smallest even 7-smooth length >= 2N+1 (FFT-friendly ring length, used for shtns and ducc0)."""
+    n = 2 * N + 1
+    while True:
+        if n % 2 == 0:
+            k = n
+            for p in (2, 3, 5, 7):
+                while k % p == 0:
+                    k //= p
+            if k == 1:
+                return n
+        n += 1
+
+
 def random_real_coeffs(N, rng):
     """cilm[2, N+1, N+1] with a decaying spectrum; sine part of m = 0 zero."""
     n = np.arange(N + 1)[:, None]
@@ -94,7 +112,7 @@ def bench_shtns(N, min_time):
 
     sh = shtns.sht(N, N, 1, shtns.sht_orthonormal | shtns.SHT_NO_CS_PHASE, 1)
     nlat = max(32, N + 1 + ((N + 1) % 2))
-    nphi = 2 * N + 2
+    nphi = fft_nphi(N)
     sh.set_grid(nlat, nphi, shtns.sht_gauss, 1.0e-10)
     rng = np.random.default_rng(N)
     qlm = sh.spec_array()
@@ -115,7 +133,7 @@ def bench_shtns(N, min_time):
 def bench_ducc0(N, min_time):
     import ducc0
 
-    ntheta, nphi = N + 1, 2 * N + 1
+    ntheta, nphi = N + 1, fft_nphi(N)
     rng = np.random.default_rng(N)
     nalm = (N + 1) * (N + 2) // 2
     alm = (rng.standard_normal((1, nalm)) + 1j * rng.standard_normal((1, nalm)))
@@ -247,6 +265,9 @@ def main():
     ap.add_argument("--out", help="also write the markdown report here")
     ap.add_argument("--json-out", help="write raw results (JSON) here")
     ap.add_argument("--python-only", action="store_true", help="do not run shtool")
+    ap.add_argument("--runs", type=int, default=1,
+                    help="repeat the whole sweep; each entry keeps the lowest of the runs' medians "
+                         "(damps the effect of other jobs on a shared machine)")
     ap.add_argument("--no-pyshtools-ducc", action="store_true", help="skip pyshtools' ducc backend column")
     args = ap.parse_args()
     degrees = [int(x) for x in args.degrees.split(",") if x.strip()]
@@ -258,34 +279,56 @@ def main():
         benches.append(("pyshtools-ducc", lambda N: bench_pyshtools(N, args.min_time, "ducc")))
 
     t_all = time.time()
-    results = {}
-    for N in degrees:
-        results[N] = {}
-        for name, fn in benches:
-            try:
-                r = fn(N)
-            except Exception as e:
-                print(f"# {name} N={N} failed: {e.__class__.__name__}: {e}", file=sys.stderr)
-                r = None
-            results[N][name] = r
-            if r:
-                print(f"# N={N:5d} {name:15s} synth {fmt_t(r['synthesis']):>10s}  analysis {fmt_t(r['analysis']):>10s}"
-                      f"  grid {r['grid']}  roundtrip {r['roundtrip_max_abs_error']:.1e}", file=sys.stderr)
+    results = {N: {} for N in degrees}
+    all_runs = []
+    for run in range(args.runs):
+        this = {}
+        for N in degrees:
+            this[N] = {}
+            for name, fn in benches:
+                try:
+                    r = fn(N)
+                except Exception as e:
+                    print(f"# {name} N={N} failed: {e.__class__.__name__}: {e}", file=sys.stderr)
+                    r = None
+                this[N][name] = r
+                if r:
+                    print(f"# run {run + 1} N={N:5d} {name:15s} synth {fmt_t(r['synthesis']):>10s}  "
+                          f"analysis {fmt_t(r['analysis']):>10s}  grid {r['grid']}  "
+                          f"roundtrip {r['roundtrip_max_abs_error']:.1e}", file=sys.stderr)
+                # keep, per entry, the run with the lowest median
+                best = results[N].get(name)
+                if r and (best is None or best is False):
+                    results[N][name] = dict(r)
+                elif r:
+                    for op in ("synthesis", "analysis"):
+                        if r[op] < best[op]:
+                            best[op] = r[op]
+                elif name not in results[N]:
+                    results[N][name] = None
+        all_runs.append({str(N): v for N, v in this.items()})
 
     ours = None
     ours_pps = None
     ours_raw = None
     cmd = None
     if not args.python_only:
-        ours_raw, cmd = run_shtool(args.shtool, degrees)
-        if ours_raw:
-            ours = {}
-            ours_pps = {}
-            for rec in ours_raw:
+        ours_raw = []
+        for run in range(args.runs):
+            recs, cmd = run_shtool(args.shtool, degrees)
+            if not recs:
+                break
+            ours_raw.append(recs)
+            ours = ours if ours is not None else {}
+            ours_pps = ours_pps if ours_pps is not None else {}
+            for rec in recs:
                 if rec.get("threads", 1) == 1 and "op" in rec and "degree" in rec:
-                    ours[(int(rec["degree"]), rec["op"])] = float(rec["seconds"])
+                    key = (int(rec["degree"]), rec["op"])
+                    ours[key] = min(float(rec["seconds"]), ours.get(key, float("inf")))
                     if rec["op"] == "points" and rec.get("points_per_second"):
-                        ours_pps[int(rec["degree"])] = float(rec["points_per_second"])
+                        N = int(rec["degree"])
+                        ours_pps[N] = max(float(rec["points_per_second"]), ours_pps.get(N, 0.0))
+        ours_raw = ours_raw or None
 
     mi = machine_info()
     ver = versions()
@@ -294,7 +337,8 @@ def main():
                   f"{mi['platform']}; 1-min load average at the end: {mi['loadavg_1min_at_end']}")
     report.append("Versions: " + ", ".join(f"{k} {v}" for k, v in ver.items()))
     report.append("Single thread (OMP_NUM_THREADS=1, nthreads=1); median of >= 5 calls and >= "
-                  f"{args.min_time} s per entry; {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
+                  f"{args.min_time} s per entry" + (f", lowest median of {args.runs} sweeps" if args.runs > 1 else "")
+                  + f"; {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
     if cmd:
         report.append("shtool: `" + " ".join(cmd) + "`" + ("" if ours else " (failed, see stderr)"))
     else:
@@ -310,7 +354,9 @@ def main():
         doc = {"machine": mi, "versions": ver, "min_time": args.min_time, "degrees": degrees,
                "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                "wall_seconds": round(time.time() - t_all, 1),
+               "runs": args.runs,
                "results": {str(N): v for N, v in results.items()},
+               "results_per_run": all_runs,
                "shtool_command": cmd, "shtool_records": ours_raw}
         with open(args.json_out, "w") as f:
             json.dump(doc, f, indent=1)
