@@ -109,16 +109,38 @@ pub fn run(args: BenchArgs) -> Result<()> {
     let mut records = Vec::new();
     for &l in &a.degrees {
         crate::math::check_degree(l)?;
-        let reps = if a.repeats > 0 { a.repeats } else { (2_000_000_000 / ((l + 1).pow(3) * 4)).clamp(3, 200) };
+        let reps = if a.repeats > 0 {
+            a.repeats
+        } else {
+            (2_000_000_000 / ((l + 1).pow(3) * 4)).clamp(3, 200)
+        };
         let c = random_coeffs(l, 42 + l as u64);
-        let plan = ShtPlan::with_options(l, ShtOptions { grid_band_limit: None, threads: a.threads })?;
+        let plan = ShtPlan::with_options(
+            l,
+            ShtOptions {
+                grid_band_limit: None,
+                threads: a.threads,
+            },
+        )?;
         let mut ws = plan.workspace();
         let mut g = GlGrid::zeros(plan.geometry().clone());
         let mut back = ShCoeffs::zeros(l);
         let grid = [g.nlat(), g.nlon()];
-        let (s_med, s_min, s_max) = time_repeated(reps, || plan.synthesis_into(&c, &mut g, &mut ws).expect("planned sizes"));
-        let (a_med, a_min, a_max) = time_repeated(reps, || plan.analysis_into(&g, &mut back, &mut ws).expect("planned sizes"));
-        let err = back.a_slice().iter().zip(c.a_slice()).chain(back.b_slice().iter().zip(c.b_slice())).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max);
+        let (s_med, s_min, s_max) = time_repeated(reps, || {
+            plan.synthesis_into(&c, &mut g, &mut ws)
+                .expect("planned sizes")
+        });
+        let (a_med, a_min, a_max) = time_repeated(reps, || {
+            plan.analysis_into(&g, &mut back, &mut ws)
+                .expect("planned sizes")
+        });
+        let err = back
+            .a_slice()
+            .iter()
+            .zip(c.a_slice())
+            .chain(back.b_slice().iter().zip(c.b_slice()))
+            .map(|(u, v)| (u - v).abs())
+            .fold(0.0, f64::max);
         let base = |op, seconds, smin, smax| Record {
             op,
             degree: l,
@@ -139,12 +161,19 @@ pub fn run(args: BenchArgs) -> Result<()> {
         records.push(r);
         if l <= 1500 {
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
-            let dirs: Vec<(f64, f64)> =
-                (0..a.points).map(|_| ((1.0 - 2.0 * rng.random::<f64>()).acos(), 2.0 * std::f64::consts::PI * rng.random::<f64>())).collect();
+            let dirs: Vec<(f64, f64)> = (0..a.points)
+                .map(|_| {
+                    (
+                        (1.0 - 2.0 * rng.random::<f64>()).acos(),
+                        2.0 * std::f64::consts::PI * rng.random::<f64>(),
+                    )
+                })
+                .collect();
             let mut out = vec![0.0; dirs.len()];
             let ev = PointEvaluator::new(&c);
             let prep = (a.points as f64 * ((l + 1) * (l + 1)) as f64 / 2e9).max(1.0) as usize;
-            let (p_med, p_min, p_max) = time_repeated(5usize.max(10 / prep), || ev.eval_batch(&dirs, &mut out));
+            let (p_med, p_min, p_max) =
+                time_repeated(5usize.max(10 / prep), || ev.eval_batch(&dirs, &mut out));
             let mut r = base("points", p_med, p_min, p_max);
             r.points_per_second = Some(a.points as f64 / p_med);
             r.grid = None;
@@ -153,7 +182,11 @@ pub fn run(args: BenchArgs) -> Result<()> {
                 let tab = TabulatedEvaluator::with_tolerance(&c, tol * c.mean())?;
                 let mut out2 = vec![0.0; dirs.len()];
                 let (t_med, t_min, t_max) = time_repeated(11, || tab.eval_batch(&dirs, &mut out2));
-                let worst = out.iter().zip(&out2).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max);
+                let worst = out
+                    .iter()
+                    .zip(&out2)
+                    .map(|(u, v)| (u - v).abs())
+                    .fold(0.0, f64::max);
                 let mut r = base("tabulated_points", t_med, t_min, t_max);
                 r.points_per_second = Some(a.points as f64 / t_med);
                 r.error_bound = Some(tab.error_bound());
@@ -164,7 +197,15 @@ pub fn run(args: BenchArgs) -> Result<()> {
         }
         if !a.json {
             for r in records.iter().filter(|r| r.degree == l) {
-                print!("{:>16} N={:<5} threads={} median {:.3e} s (min {:.3e}, max {:.3e})", r.op, r.degree, r.threads, r.seconds, r.seconds_min.unwrap_or(0.0), r.seconds_max.unwrap_or(0.0));
+                print!(
+                    "{:>16} N={:<5} threads={} median {:.3e} s (min {:.3e}, max {:.3e})",
+                    r.op,
+                    r.degree,
+                    r.threads,
+                    r.seconds,
+                    r.seconds_min.unwrap_or(0.0),
+                    r.seconds_max.unwrap_or(0.0)
+                );
                 if let Some(p) = r.points_per_second {
                     print!("  {:.2} M points/s", p / 1e6);
                 }

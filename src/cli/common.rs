@@ -18,16 +18,21 @@ pub struct ReadArgs {
 }
 
 pub fn parse_format(s: &str) -> Result<CoeffFormat, String> {
-    CoeffFormat::from_name(s).ok_or_else(|| format!("unknown coefficient format {s:?}: use json, anm or shtools"))
+    CoeffFormat::from_name(s)
+        .ok_or_else(|| format!("unknown coefficient format {s:?}: use json, anm or shtools"))
 }
 
 impl ReadArgs {
     pub fn options(&self) -> ReadOptions {
-        ReadOptions { max_degree: self.max_degree, format: self.format }
+        ReadOptions {
+            max_degree: self.max_degree,
+            format: self.format,
+        }
     }
 
     pub fn read(&self, path: &Path) -> Result<CoeffFile> {
-        CoeffFile::read(path, self.options()).with_context(|| format!("cannot read coefficients from {}", path.display()))
+        CoeffFile::read(path, self.options())
+            .with_context(|| format!("cannot read coefficients from {}", path.display()))
     }
 }
 
@@ -39,7 +44,11 @@ pub fn expand_inputs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
             let mut v: Vec<PathBuf> = std::fs::read_dir(p)
                 .with_context(|| format!("cannot list {}", p.display()))?
                 .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|q| q.is_file() && CoeffFormat::from_path(q).is_some() && !q.to_string_lossy().ends_with("-geom.csv"))
+                .filter(|q| {
+                    q.is_file()
+                        && CoeffFormat::from_path(q).is_some()
+                        && !q.to_string_lossy().ends_with("-geom.csv")
+                })
                 .collect();
             v.sort();
             out.extend(v);
@@ -48,7 +57,9 @@ pub fn expand_inputs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
         }
     }
     if out.is_empty() {
-        anyhow::bail!(super::exit::BadInput("no input files given (or the directories hold no .json/.anm/.dat/.sh files)".into()));
+        anyhow::bail!(super::exit::BadInput(
+            "no input files given (or the directories hold no .json/.anm/.dat/.sh files)".into()
+        ));
     }
     Ok(out)
 }
@@ -57,7 +68,11 @@ pub fn expand_inputs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
 pub fn progress(len: usize, what: &str) -> indicatif::ProgressBar {
     if std::io::stderr().is_terminal() && len > 1 {
         let pb = indicatif::ProgressBar::new(len as u64);
-        pb.set_style(indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} ({eta})").expect("template").progress_chars("=> "));
+        pb.set_style(
+            indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} ({eta})")
+                .expect("template")
+                .progress_chars("=> "),
+        );
         pb.set_message(what.to_string());
         pb
     } else {

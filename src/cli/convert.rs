@@ -34,13 +34,20 @@ pub fn run(args: ConvertArgs) -> Result<()> {
         f.coeffs = f.coeffs.truncated(k)?;
         f.meta.provenance.push(format!("truncated to degree {k}"));
     }
-    let fmt = args.to.or_else(|| CoeffFormat::from_path(&args.output)).ok_or_else(|| {
-        super::exit::BadInput(format!("cannot tell the output format of {}: use a .json, .anm or .sh extension, or --to", args.output.display()))
-    })?;
+    let fmt = args
+        .to
+        .or_else(|| CoeffFormat::from_path(&args.output))
+        .ok_or_else(|| {
+            super::exit::BadInput(format!(
+                "cannot tell the output format of {}: use a .json, .anm or .sh extension, or --to",
+                args.output.display()
+            ))
+        })?;
     let text = match fmt {
         CoeffFormat::Anm => f.to_anm(args.decimals),
         other => f.to_string(other)?,
     };
-    crate::io::write_new(&args.output, text.as_bytes(), args.force).with_context(|| format!("cannot write {}", args.output.display()))?;
+    crate::io::write_new(&args.output, text.as_bytes(), args.force)
+        .with_context(|| format!("cannot write {}", args.output.display()))?;
     Ok(())
 }

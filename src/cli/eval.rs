@@ -35,7 +35,8 @@ pub fn run(args: EvalArgs) -> Result<()> {
         Some(k) => f.coeffs.truncated(k)?,
         None => f.coeffs,
     };
-    let dirs = read_directions_csv(&args.directions).with_context(|| "cannot read the directions")?;
+    let dirs =
+        read_directions_csv(&args.directions).with_context(|| "cannot read the directions")?;
     let ev = PointEvaluator::new(&c);
     let mut out = vec![RGrad::default(); dirs.len()];
     ev.eval_grad_batch(&dirs, &mut out);

@@ -40,7 +40,9 @@ pub fn code_for(err: &anyhow::Error) -> i32 {
         if cause.downcast_ref::<CheckFailed>().is_some() {
             return CHECK_FAILED;
         }
-        if cause.downcast_ref::<BadInput>().is_some() || cause.downcast_ref::<crate::math::MathError>().is_some() {
+        if cause.downcast_ref::<BadInput>().is_some()
+            || cause.downcast_ref::<crate::math::MathError>().is_some()
+        {
             return BAD_INPUT;
         }
     }

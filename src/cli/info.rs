@@ -42,7 +42,13 @@ pub fn run(args: InfoArgs) -> Result<()> {
         let c = &f.coeffs;
         let l = c.degree();
         // r sampled on a grid 4× finer than the expansion's own (band limit 4N).
-        let plan = ShtPlan::with_options(l, ShtOptions { grid_band_limit: Some((4 * l).max(8)), threads: 1 })?;
+        let plan = ShtPlan::with_options(
+            l,
+            ShtOptions {
+                grid_band_limit: Some((4 * l).max(8)),
+                threads: 1,
+            },
+        )?;
         let g = plan.synthesis(c)?;
         let info = Info {
             file: path.display().to_string(),
@@ -60,10 +66,23 @@ pub fn run(args: InfoArgs) -> Result<()> {
         if !args.json {
             println!("{}", info.file);
             println!("  degree            {}", info.degree);
-            println!("  convention        {} , Condon-Shortley phase {}", info.normalization, info.cs_phase);
-            println!("  centre            {:?}{}", info.centre, info.units.as_deref().map(|u| format!(" {u}")).unwrap_or_default());
+            println!(
+                "  convention        {} , Condon-Shortley phase {}",
+                info.normalization, info.cs_phase
+            );
+            println!(
+                "  centre            {:?}{}",
+                info.centre,
+                info.units
+                    .as_deref()
+                    .map(|u| format!(" {u}"))
+                    .unwrap_or_default()
+            );
             println!("  mean radius       {:.6}", info.mean_radius);
-            println!("  r min / max       {:.6} / {:.6}  ({})", info.r_min, info.r_max, info.r_sampling);
+            println!(
+                "  r min / max       {:.6} / {:.6}  ({})",
+                info.r_min, info.r_max, info.r_sampling
+            );
             println!("  power per degree  n: S_n = sum_m (a^2 + b^2)");
             for (n, p) in info.power_per_degree.iter().enumerate() {
                 println!("    {n:4}  {p:.6e}");
@@ -72,7 +91,11 @@ pub fn run(args: InfoArgs) -> Result<()> {
         all.push(info);
     }
     if args.json {
-        if all.len() == 1 { super::common::print_json(&all[0])? } else { super::common::print_json(&all)? }
+        if all.len() == 1 {
+            super::common::print_json(&all[0])?
+        } else {
+            super::common::print_json(&all)?
+        }
     }
     Ok(())
 }

@@ -35,13 +35,19 @@ pub enum Command {
     #[command(after_help = "Example:\n  shtool info data/ellipsoid-1-2-5.json --json")]
     Info(info::InfoArgs),
     /// Convert coefficients between json, anm and shtools formats.
-    #[command(after_help = "Examples:\n  shtool convert ma165-anm-00001.dat p1.json\n  shtool convert p1.json p1.sh --to shtools\n  shtool convert bad.dat ok.json --max-degree 28")]
+    #[command(
+        after_help = "Examples:\n  shtool convert ma165-anm-00001.dat p1.json\n  shtool convert p1.json p1.sh --to shtools\n  shtool convert bad.dat ok.json --max-degree 28"
+    )]
     Convert(convert::ConvertArgs),
     /// r and its gradient at directions given in a CSV file.
-    #[command(after_help = "Example:\n  shtool eval data/ellipsoid-1-2-5.json --directions data/directions.csv -o r.csv\n\nDIRS.csv has a header `theta,phi` (radians); OUT.csv has `theta,phi,r,dr_dtheta,dr_dphi`, one row per input row.")]
+    #[command(
+        after_help = "Example:\n  shtool eval data/ellipsoid-1-2-5.json --directions data/directions.csv -o r.csv\n\nDIRS.csv has a header `theta,phi` (radians); OUT.csv has `theta,phi,r,dr_dtheta,dr_dphi`, one row per input row."
+    )]
     Eval(eval::EvalArgs),
     /// Time the engine on this machine.
-    #[command(after_help = "Example:\n  shtool bench sht --degrees 20,50,100,200 --threads 1 --json")]
+    #[command(
+        after_help = "Example:\n  shtool bench sht --degrees 20,50,100,200 --threads 1 --json"
+    )]
     Bench(bench::BenchArgs),
 }
 

@@ -89,11 +89,106 @@ pub fn column_x(m: usize, lmax: usize, cos_theta: f64, sin_theta: f64, out: &mut
     }
 }
 
+/// P̄_n^m(cos θ) for n = m..=lmax at an angle, in extended range. Near the poles the rounding
+/// of cos θ to a double would shift every term coherently (relative error ~n²ε/θ at degree n), so
+/// the recurrence is written with u = 1 − cos θ = 2 sin²(θ/2), computed from θ:
+/// α x P = α (P − u P); the southern hemisphere uses P̄_n^m(−x) = (−1)^{n+m} P̄_n^m(x).
+pub fn column_x_theta(m: usize, lmax: usize, theta: f64, out: &mut Vec<XNum>) {
+    out.clear();
+    if m > lmax {
+        return;
+    }
+    let south = theta > PI / 2.0;
+    let t = if south { (PI - theta) + PI_LO } else { theta };
+    let (c, s) = (t.cos(), t.sin());
+    let half = (0.5 * t).sin();
+    let u = 2.0 * half * half;
+    let seed = sectoral_x(m, s);
+    if m <= DD_MAX_ORDER && seed.e == 0 && seed.f.abs() > 1e-280 {
+        column_dd(m, lmax, c, u, s, out);
+    } else {
+        column_scaled(m, lmax, c, u, seed, out);
+    }
+    if south {
+        for (k, v) in out.iter_mut().enumerate() {
+            if k % 2 == 1 {
+                v.f = -v.f;
+            }
+        }
+    }
+}
+
+/// Orders up to this use double-double columns in [`column_x_theta`]: near the poles the
+/// forward recurrence of low orders accumulates rounding coherently (error ~n²ε/6 at x ≈ ±1).
+const DD_MAX_ORDER: usize = 16;
+
+fn column_dd(m: usize, lmax: usize, c: f64, u: f64, s: f64, out: &mut Vec<XNum>) {
+    use super::dd::Dd;
+    let one = Dd(1.0, 0.0);
+    let x = if c > 0.5 {
+        one.add(Dd(-u, 0.0))
+    } else {
+        Dd(c, 0.0)
+    };
+    let four_pi = Dd(4.0 * PI, 4.0 * PI_LO);
+    let mut seed = one.div(four_pi.sqrt());
+    for k in 1..=m {
+        let kf = k as f64;
+        let f = if k == 1 {
+            Dd(3.0, 0.0).sqrt()
+        } else {
+            Dd(2.0 * kf + 1.0, 0.0).div_f(2.0 * kf).sqrt()
+        };
+        seed = seed.mul(f).mul_f(s);
+    }
+    out.push(XNum::new(seed.0));
+    let mf = m as f64;
+    let mut prev = Dd(0.0, 0.0);
+    let mut cur = seed;
+    for n in m + 1..=lmax {
+        let nf = n as f64;
+        let den = (nf - mf) * (nf + mf);
+        let a = Dd(4.0 * nf * nf - 1.0, 0.0).div_f(den).sqrt();
+        let mut next = a.mul(x.mul(cur));
+        if n >= m + 2 {
+            let b = Dd((2.0 * nf + 1.0) * (nf - 1.0 - mf) * (nf - 1.0 + mf), 0.0)
+                .div_f((2.0 * nf - 3.0) * den)
+                .sqrt();
+            next = next.add(b.mul(prev).neg());
+        }
+        out.push(XNum::new(next.0));
+        prev = cur;
+        cur = next;
+    }
+}
+
+fn column_scaled(m: usize, lmax: usize, c: f64, u: f64, seed: XNum, out: &mut Vec<XNum>) {
+    out.push(seed);
+    let mut prev = XNum::ZERO;
+    let mut cur = seed;
+    for n in m + 1..=lmax {
+        let xc = if c > 0.5 {
+            XNum {
+                f: cur.f - u * cur.f,
+                e: cur.e,
+            }
+        } else {
+            XNum {
+                f: c * cur.f,
+                e: cur.e,
+            }
+        };
+        let next = XNum::lin2(alpha(n, m), xc, -beta(n, m), prev);
+        out.push(next);
+        prev = cur;
+        cur = next;
+    }
+}
+
 /// P̄_n^m(cos θ) as an [`XNum`] (exact extended range). θ in [0, π].
 pub fn pbar_x(n: usize, m: usize, theta: f64) -> XNum {
-    let (c, s) = cos_sin_accurate(theta);
     let mut col = Vec::with_capacity(n + 1 - m.min(n));
-    column_x(m, n, c, s, &mut col);
+    column_x_theta(m, n, theta, &mut col);
     col.last().copied().unwrap_or(XNum::ZERO)
 }
 
@@ -136,13 +231,17 @@ pub fn dpbar_dtheta(n: usize, m: usize, theta: f64) -> f64 {
     XNum::lin2(nf * c, cur, -deriv_e(n, m), prev).to_f64()
 }
 
+/// π − f64(π).
+const PI_LO: f64 = 1.224_646_799_147_353_2e-16;
+
 /// cos θ and sin θ with full relative accuracy near both poles.
 #[inline]
 pub fn cos_sin_accurate(theta: f64) -> (f64, f64) {
     if theta <= PI / 2.0 {
         (theta.cos(), theta.sin())
     } else {
-        let t = PI - theta;
+        // π − θ with the low part of π, so sin θ keeps its relative accuracy next to θ = π.
+        let t = (PI - theta) + PI_LO;
         (-t.cos(), t.sin())
     }
 }

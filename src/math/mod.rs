@@ -10,6 +10,7 @@
 //! P_n^m(x) = (1 − x²)^{m/2} dᵐ/dxᵐ P_n(x).
 
 pub mod coeffs;
+pub mod dd;
 pub mod eval;
 pub mod grid;
 pub mod legendre;

@@ -5,53 +5,8 @@
 //! guess θ_k ≈ π(4k − 1)/(4n + 2) (Tricomi 1950; Abramowitz & Stegun 22.16.6); weights
 //! w_k = 2 sin²θ_k / (n P_{n−1}(cos θ_k))². O(n²) work, done once by a planner.
 
+use super::dd::Dd;
 use std::f64::consts::PI;
-
-/// Double-double number hi + lo (|lo| ≤ ulp(hi)/2), for the final Newton step and weights.
-#[derive(Clone, Copy)]
-struct Dd(f64, f64);
-
-impl Dd {
-    #[inline]
-    fn two_sum(a: f64, b: f64) -> Dd {
-        let s = a + b;
-        let bb = s - a;
-        Dd(s, (a - (s - bb)) + (b - bb))
-    }
-    #[inline]
-    fn add(self, o: Dd) -> Dd {
-        let Dd(s, e) = Dd::two_sum(self.0, o.0);
-        let e = e + self.1 + o.1;
-        let h = s + e;
-        Dd(h, e - (h - s))
-    }
-    #[inline]
-    fn neg(self) -> Dd {
-        Dd(-self.0, -self.1)
-    }
-    #[inline]
-    fn mul_f(self, b: f64) -> Dd {
-        let p = self.0 * b;
-        let e = self.0.mul_add(b, -p) + self.1 * b;
-        let h = p + e;
-        Dd(h, e - (h - p))
-    }
-    #[inline]
-    fn mul(self, o: Dd) -> Dd {
-        let p = self.0 * o.0;
-        let e = self.0.mul_add(o.0, -p) + (self.0 * o.1 + self.1 * o.0);
-        let h = p + e;
-        Dd(h, e - (h - p))
-    }
-    #[inline]
-    fn div_f(self, b: f64) -> Dd {
-        let q = self.0 / b;
-        let r = self.add(Dd(q, 0.0).mul_f(b).neg());
-        let q2 = r.0 / b;
-        let h = q + q2;
-        Dd(h, q2 - (h - q))
-    }
-}
 
 /// P_n(x) and P_{n−1}(x) in double-double, x = x.0 + x.1.
 fn legendre_pair_dd(n: usize, x: Dd) -> (Dd, Dd) {
