@@ -43,7 +43,11 @@ pub fn run(args: EvalArgs) -> Result<()> {
     let mut s = String::with_capacity(dirs.len() * 80 + 40);
     s.push_str("theta,phi,r,dr_dtheta,dr_dphi\n");
     for (d, g) in dirs.iter().zip(&out) {
-        let _ = writeln!(s, "{},{},{},{},{}", d.0, d.1, g.r, g.dr_dtheta, g.dr_dphi);
+        let _ = writeln!(
+            s,
+            "{:?},{:?},{:?},{:?},{:?}",
+            d.0, d.1, g.r, g.dr_dtheta, g.dr_dphi
+        );
     }
     match &args.output {
         Some(p) => crate::io::write_new(p, s.as_bytes(), args.force)?,

@@ -1,9 +1,11 @@
 //! The `shtool` command line. Each subcommand lives in its own file with its clap `Args` and a
 //! `run` function; this file only lists them.
 
+pub mod analytic;
 pub mod bench;
 pub mod common;
 pub mod convert;
+pub mod directions;
 pub mod eval;
 pub mod exit;
 pub mod info;
@@ -44,6 +46,14 @@ pub enum Command {
         after_help = "Example:\n  shtool eval data/ellipsoid-1-2-5.json --directions data/directions.csv -o r.csv\n\nDIRS.csv has a header `theta,phi` (radians); OUT.csv has `theta,phi,r,dr_dtheta,dr_dphi`, one row per input row."
     )]
     Eval(eval::EvalArgs),
+    /// Expand an analytic shape (sphere, ellipsoid, superellipsoid) into coefficients.
+    #[command(
+        after_help = "Example:\n  shtool analytic ellipsoid --axes 1,2,5 --degree 20 -o ellipsoid.json"
+    )]
+    Analytic(analytic::AnalyticArgs),
+    /// Write a CSV table of directions (theta, phi) for `shtool eval`.
+    #[command(after_help = "Example:\n  shtool directions -n 100 -o dirs.csv")]
+    Directions(directions::DirectionsArgs),
     /// Time the engine on this machine.
     #[command(
         after_help = "Example:\n  shtool bench sht --degrees 20,50,100,200 --threads 1 --json"
@@ -58,5 +68,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Convert(a) => convert::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Analytic(a) => analytic::run(a),
+        Command::Directions(a) => directions::run(a),
     }
 }
