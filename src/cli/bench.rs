@@ -41,6 +41,10 @@ pub struct BenchShtArgs {
     /// Print a JSON array of records.
     #[arg(long)]
     pub json: bool,
+    /// Measure the calling thread's CPU time instead of wall-clock time (robust on a loaded
+    /// machine; meaningful with --threads 1 only).
+    #[arg(long)]
+    pub cpu_time: bool,
 }
 
 #[derive(Serialize)]
@@ -91,14 +95,28 @@ fn stats(mut v: Vec<f64>) -> (f64, f64, f64) {
     (v[v.len() / 2], v[0], v[v.len() - 1])
 }
 
-fn time_repeated(repeats: usize, mut f: impl FnMut()) -> (f64, f64, f64) {
+/// CPU time of the calling thread, seconds.
+fn thread_cpu_seconds() -> f64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: a valid pointer to a timespec; CLOCK_THREAD_CPUTIME_ID is supported on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+fn time_repeated(repeats: usize, cpu: bool, mut f: impl FnMut()) -> (f64, f64, f64) {
     f(); // warm up
     stats(
         (0..repeats)
             .map(|_| {
-                let t = Instant::now();
-                f();
-                t.elapsed().as_secs_f64()
+                if cpu {
+                    let t = thread_cpu_seconds();
+                    f();
+                    thread_cpu_seconds() - t
+                } else {
+                    let t = Instant::now();
+                    f();
+                    t.elapsed().as_secs_f64()
+                }
             })
             .collect(),
     )
@@ -126,11 +144,11 @@ pub fn run(args: BenchArgs) -> Result<()> {
         let mut g = GlGrid::zeros(plan.geometry().clone());
         let mut back = ShCoeffs::zeros(l);
         let grid = [g.nlat(), g.nlon()];
-        let (s_med, s_min, s_max) = time_repeated(reps, || {
+        let (s_med, s_min, s_max) = time_repeated(reps, a.cpu_time, || {
             plan.synthesis_into(&c, &mut g, &mut ws)
                 .expect("planned sizes")
         });
-        let (a_med, a_min, a_max) = time_repeated(reps, || {
+        let (a_med, a_min, a_max) = time_repeated(reps, a.cpu_time, || {
             plan.analysis_into(&g, &mut back, &mut ws)
                 .expect("planned sizes")
         });
@@ -173,7 +191,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
             let ev = PointEvaluator::new(&c);
             let prep = (a.points as f64 * ((l + 1) * (l + 1)) as f64 / 2e9).max(1.0) as usize;
             let (p_med, p_min, p_max) =
-                time_repeated(5usize.max(10 / prep), || ev.eval_batch(&dirs, &mut out));
+                time_repeated(5usize.max(10 / prep), a.cpu_time, || ev.eval_batch(&dirs, &mut out));
             let mut r = base("points", p_med, p_min, p_max);
             r.points_per_second = Some(a.points as f64 / p_med);
             r.grid = None;
@@ -181,7 +199,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
             if let Some(tol) = a.tabulated_tolerance {
                 let tab = TabulatedEvaluator::with_tolerance(&c, tol * c.mean())?;
                 let mut out2 = vec![0.0; dirs.len()];
-                let (t_med, t_min, t_max) = time_repeated(11, || tab.eval_batch(&dirs, &mut out2));
+                let (t_med, t_min, t_max) = time_repeated(11, a.cpu_time, || tab.eval_batch(&dirs, &mut out2));
                 let worst = out
                     .iter()
                     .zip(&out2)

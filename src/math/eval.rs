@@ -15,6 +15,7 @@
 
 use super::coeffs::ShCoeffs;
 use super::legendre::{P00, alpha, beta, deriv_e, sectoral_factor};
+use super::simd::MulAdd;
 use super::xnum::XNum;
 
 /// Largest degree handled by the vectorised path; higher degrees use extended-range seeds.
@@ -495,7 +496,7 @@ impl PointEvaluator {
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn eval_lanes_value_impl(
+fn eval_lanes_value_impl<F: MulAdd>(
     l: usize,
     terms: &[Term],
     offsets: &[usize],
@@ -536,11 +537,11 @@ fn eval_lanes_value_impl(
         }
         for t in &tm[1..] {
             for k in 0..W {
-                let nx = t.al * x[k] * cur[k] - t.be * prev[k];
+                let nx = F::fma(t.al * x[k], cur[k], -(t.be * prev[k]));
                 prev[k] = cur[k];
                 cur[k] = nx;
-                sa[k] += t.a * nx;
-                sb[k] += t.b * nx;
+                sa[k] = F::fma(t.a, nx, sa[k]);
+                sb[k] = F::fma(t.b, nx, sb[k]);
             }
         }
         for k in 0..W {
@@ -559,7 +560,7 @@ fn eval_lanes_value_impl(
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn eval_lanes_grad_impl(
+fn eval_lanes_grad_impl<F: MulAdd>(
     l: usize,
     terms: &[Term],
     offsets: &[usize],
@@ -609,15 +610,15 @@ fn eval_lanes_grad_impl(
             for (i, t) in tm.iter().enumerate() {
                 if i > 0 {
                     for k in 0..W {
-                        let nx = t.al * x[k] * cur[k] - t.be * prev[k];
-                        ea[k] += t.ea * cur[k];
-                        eb[k] += t.eb * cur[k];
+                        let nx = F::fma(t.al * x[k], cur[k], -(t.be * prev[k]));
+                        ea[k] = F::fma(t.ea, cur[k], ea[k]);
+                        eb[k] = F::fma(t.eb, cur[k], eb[k]);
                         prev[k] = cur[k];
                         cur[k] = nx;
-                        sa[k] += t.a * nx;
-                        sb[k] += t.b * nx;
-                        na[k] += t.na * nx;
-                        nb[k] += t.nb * nx;
+                        sa[k] = F::fma(t.a, nx, sa[k]);
+                        sb[k] = F::fma(t.b, nx, sb[k]);
+                        na[k] = F::fma(t.na, nx, na[k]);
+                        nb[k] = F::fma(t.nb, nx, nb[k]);
                     }
                 }
                 for k in 0..W {
@@ -627,15 +628,15 @@ fn eval_lanes_grad_impl(
         } else {
             for t in &tm[1..] {
                 for k in 0..W {
-                    let nx = t.al * x[k] * cur[k] - t.be * prev[k];
-                    ea[k] += t.ea * cur[k];
-                    eb[k] += t.eb * cur[k];
+                    let nx = F::fma(t.al * x[k], cur[k], -(t.be * prev[k]));
+                    ea[k] = F::fma(t.ea, cur[k], ea[k]);
+                    eb[k] = F::fma(t.eb, cur[k], eb[k]);
                     prev[k] = cur[k];
                     cur[k] = nx;
-                    sa[k] += t.a * nx;
-                    sb[k] += t.b * nx;
-                    na[k] += t.na * nx;
-                    nb[k] += t.nb * nx;
+                    sa[k] = F::fma(t.a, nx, sa[k]);
+                    sb[k] = F::fma(t.b, nx, sb[k]);
+                    na[k] = F::fma(t.na, nx, na[k]);
+                    nb[k] = F::fma(t.nb, nx, nb[k]);
                 }
             }
         }

@@ -16,6 +16,7 @@ use super::MathError;
 use super::coeffs::{ShCoeffs, tri_index};
 use super::grid::{GlGeometry, GlGrid};
 use super::legendre::{P00, alpha, beta, sectoral_factor};
+use super::simd::MulAdd;
 use super::xnum::{BIG_INV, XNum};
 use realfft::num_complex::Complex;
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
@@ -619,7 +620,7 @@ fn next_after(n0: &[u32; B], n: usize) -> usize {
 /// One recurrence step for all lanes, with seeds injected at their start degree.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn step(
+fn step<F: MulAdd>(
     n: usize,
     a: f64,
     b: f64,
@@ -633,7 +634,8 @@ fn step(
 ) -> [f64; B] {
     let mut nx = [0.0; B];
     for l in 0..B {
-        nx[l] = a * x[l] * cur[l] - b * prev[l];
+        // one FMA on the dependency chain through `cur`
+        nx[l] = F::fma(a * x[l], cur[l], -(b * prev[l]));
     }
     if n == *next_inj {
         for l in 0..B {
@@ -651,7 +653,7 @@ fn step(
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn synth_block_impl(
+fn synth_block_impl<F: MulAdd>(
     m: usize,
     lmax: usize,
     al: &[f64],
@@ -675,7 +677,7 @@ fn synth_block_impl(
     let ca = &ca[..=kmax];
     let cb = &cb[..=kmax];
     if k % 2 == 1 && k <= kmax {
-        let p = step(
+        let p = step::<F>(
             m + k,
             al[k],
             be[k],
@@ -688,13 +690,13 @@ fn synth_block_impl(
             sc,
         );
         for l in 0..B {
-            oa[l] += ca[k] * p[l];
-            ob[l] += cb[k] * p[l];
+            oa[l] = F::fma(ca[k], p[l], oa[l]);
+            ob[l] = F::fma(cb[k], p[l], ob[l]);
         }
         k += 1;
     }
     while k < kmax {
-        let p = step(
+        let p = step::<F>(
             m + k,
             al[k],
             be[k],
@@ -706,7 +708,7 @@ fn synth_block_impl(
             sp,
             sc,
         );
-        let q = step(
+        let q = step::<F>(
             m + k + 1,
             al[k + 1],
             be[k + 1],
@@ -720,15 +722,15 @@ fn synth_block_impl(
         );
         let (c0, d0, c1, d1) = (ca[k], cb[k], ca[k + 1], cb[k + 1]);
         for l in 0..B {
-            ea[l] += c0 * p[l];
-            eb[l] += d0 * p[l];
-            oa[l] += c1 * q[l];
-            ob[l] += d1 * q[l];
+            ea[l] = F::fma(c0, p[l], ea[l]);
+            eb[l] = F::fma(d0, p[l], eb[l]);
+            oa[l] = F::fma(c1, q[l], oa[l]);
+            ob[l] = F::fma(d1, q[l], ob[l]);
         }
         k += 2;
     }
     if k == kmax {
-        let p = step(
+        let p = step::<F>(
             m + k,
             al[k],
             be[k],
@@ -741,8 +743,8 @@ fn synth_block_impl(
             sc,
         );
         for l in 0..B {
-            ea[l] += ca[k] * p[l];
-            eb[l] += cb[k] * p[l];
+            ea[l] = F::fma(ca[k], p[l], ea[l]);
+            eb[l] = F::fma(cb[k], p[l], eb[l]);
         }
     }
     *out = [ea, eb, oa, ob];
@@ -750,7 +752,7 @@ fn synth_block_impl(
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn analysis_block_impl(
+fn analysis_block_impl<F: MulAdd>(
     m: usize,
     lmax: usize,
     al: &[f64],
@@ -770,7 +772,7 @@ fn analysis_block_impl(
     let be = &be[..=kmax];
     let acc = &mut acc[..(kmax + 1) * 2 * B];
     for k in (start - m)..=kmax {
-        let p = step(
+        let p = step::<F>(
             m + k,
             al[k],
             be[k],
@@ -791,8 +793,8 @@ fn analysis_block_impl(
             .try_into()
             .expect("row");
         for l in 0..B {
-            row[l] += p[l] * gr[l];
-            row[B + l] += p[l] * gi[l];
+            row[l] = F::fma(p[l], gr[l], row[l]);
+            row[B + l] = F::fma(p[l], gi[l], row[B + l]);
         }
     }
 }

@@ -47,19 +47,45 @@ fn detect() -> Isa {
     Isa::Portable
 }
 
+/// Fused multiply-add as the kernels see it: hardware FMA inside the `target_feature` wrappers,
+/// a plain multiply and add in the portable path (where `mul_add` would call a slow libm).
+pub trait MulAdd {
+    fn fma(a: f64, b: f64, c: f64) -> f64;
+}
+
+/// Hardware fused multiply-add (only used where the CPU has FMA).
+pub struct HwFma;
+/// Separate multiply and add.
+pub struct NoFma;
+
+impl MulAdd for HwFma {
+    #[inline(always)]
+    fn fma(a: f64, b: f64, c: f64) -> f64 {
+        a.mul_add(b, c)
+    }
+}
+
+impl MulAdd for NoFma {
+    #[inline(always)]
+    fn fma(a: f64, b: f64, c: f64) -> f64 {
+        a * b + c
+    }
+}
+
 /// Define `$name` dispatching to `$impl` compiled for each ISA. The impl must be
-/// `#[inline(always)]` and take only the listed arguments.
+/// `#[inline(always)]`, generic over one [`MulAdd`] type parameter, and take only the listed
+/// arguments.
 #[macro_export]
 #[doc(hidden)]
 macro_rules! dispatch_kernel {
-    ($vis:vis fn $name:ident($($arg:ident : $ty:ty),* $(,)?) $(-> $ret:ty)? => $imp:path) => {
+    ($vis:vis fn $name:ident($($arg:ident : $ty:ty),* $(,)?) $(-> $ret:ty)? => $imp:ident) => {
         $vis fn $name($($arg: $ty),*) $(-> $ret)? {
             #[cfg(target_arch = "x86_64")]
             {
                 #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-                fn k512($($arg: $ty),*) $(-> $ret)? { $imp($($arg),*) }
+                fn k512($($arg: $ty),*) $(-> $ret)? { $imp::<$crate::math::simd::HwFma>($($arg),*) }
                 #[target_feature(enable = "avx2,fma")]
-                fn k256($($arg: $ty),*) $(-> $ret)? { $imp($($arg),*) }
+                fn k256($($arg: $ty),*) $(-> $ret)? { $imp::<$crate::math::simd::HwFma>($($arg),*) }
                 match $crate::math::simd::isa() {
                     // SAFETY: the CPU was checked for these features at run time.
                     $crate::math::simd::Isa::Avx512 => return unsafe { k512($($arg),*) },
@@ -67,7 +93,7 @@ macro_rules! dispatch_kernel {
                     $crate::math::simd::Isa::Portable => {}
                 }
             }
-            $imp($($arg),*)
+            $imp::<$crate::math::simd::NoFma>($($arg),*)
         }
     };
 }
