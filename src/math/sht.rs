@@ -24,7 +24,9 @@ use std::f64::consts::PI;
 use std::sync::Arc;
 
 /// Lanes per kernel block (ring pairs processed together).
-const B: usize = 8;
+const B: usize = 16;
+/// Width of the analysis accumulator rows (lanes are folded pairwise into them).
+const R: usize = B / 2;
 const NEVER: u32 = u32::MAX;
 const SQRT_BIG: f64 = f64::from_bits(((1023 + 480) as u64) << 52);
 
@@ -226,7 +228,7 @@ impl ShtPlan {
             .map(|_| Scratch {
                 ca: vec![0.0; self.lmax + 1],
                 cb: vec![0.0; self.lmax + 1],
-                acc: vec![0.0; (self.lmax + 1) * 2 * B],
+                acc: vec![0.0; (self.lmax + 1) * 2 * R],
                 ring_real: vec![0.0; nlon],
                 ring_spec: vec![Complex::new(0.0, 0.0); nfreq],
                 fft_scratch: vec![Complex::new(0.0, 0.0); fft_len],
@@ -459,7 +461,7 @@ impl ShtPlan {
         let bp = SyncPtr(b_out.as_mut_ptr());
         self.for_each_order(&mut ws.scratch, |s, m| {
             let kmax = lmax - m;
-            let acc = &mut s.acc[..(kmax + 1) * 2 * B];
+            let acc = &mut s.acc[..(kmax + 1) * 2 * R];
             acc.fill(0.0);
             let (r0, r1) = (self.rec_offset[m], self.rec_offset[m + 1]);
             let al = &self.alpha[r0..r1];
@@ -510,8 +512,8 @@ impl ShtPlan {
                 );
             }
             for k in 0..=kmax {
-                let re: f64 = acc[k * 2 * B..k * 2 * B + B].iter().sum();
-                let im: f64 = acc[k * 2 * B + B..(k + 1) * 2 * B].iter().sum();
+                let re: f64 = acc[k * 2 * R..k * 2 * R + R].iter().sum();
+                let im: f64 = acc[k * 2 * R + R..(k + 1) * 2 * R].iter().sum();
                 let idx = tri_index(m + k, m);
                 // SAFETY: (n, m) entries are owned by order m.
                 unsafe {
@@ -770,7 +772,7 @@ fn analysis_block_impl<F: MulAdd>(
     let mut next_inj = start;
     let al = &al[..=kmax];
     let be = &be[..=kmax];
-    let acc = &mut acc[..(kmax + 1) * 2 * B];
+    let acc = &mut acc[..(kmax + 1) * 2 * R];
     for k in (start - m)..=kmax {
         let p = step::<F>(
             m + k,
@@ -789,12 +791,13 @@ fn analysis_block_impl<F: MulAdd>(
         } else {
             (&g[2], &g[3])
         };
-        let row: &mut [f64; 2 * B] = (&mut acc[k * 2 * B..(k + 1) * 2 * B])
+        let row: &mut [f64; 2 * R] = (&mut acc[k * 2 * R..(k + 1) * 2 * R])
             .try_into()
             .expect("row");
-        for l in 0..B {
-            row[l] = F::fma(p[l], gr[l], row[l]);
-            row[B + l] = F::fma(p[l], gi[l], row[B + l]);
+        for l in 0..R {
+            let h = l + R;
+            row[l] = F::fma(p[l], gr[l], F::fma(p[h], gr[h], row[l]));
+            row[R + l] = F::fma(p[l], gi[l], F::fma(p[h], gi[h], row[R + l]));
         }
     }
 }
