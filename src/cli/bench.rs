@@ -179,7 +179,9 @@ pub fn run(args: BenchArgs) -> Result<()> {
         records.push(r);
         if l <= 1500 {
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
-            let dirs: Vec<(f64, f64)> = (0..a.points)
+            // keep the pointwise timing around a second even at high degree
+            let npts = a.points.min((4e8 / ((l + 1) * (l + 1)) as f64) as usize).max(1000);
+            let dirs: Vec<(f64, f64)> = (0..npts)
                 .map(|_| {
                     (
                         (1.0 - 2.0 * rng.random::<f64>()).acos(),
@@ -189,11 +191,11 @@ pub fn run(args: BenchArgs) -> Result<()> {
                 .collect();
             let mut out = vec![0.0; dirs.len()];
             let ev = PointEvaluator::new(&c);
-            let prep = (a.points as f64 * ((l + 1) * (l + 1)) as f64 / 2e9).max(1.0) as usize;
+            let prep = (npts as f64 * ((l + 1) * (l + 1)) as f64 / 2e9).max(1.0) as usize;
             let (p_med, p_min, p_max) =
                 time_repeated(5usize.max(10 / prep), a.cpu_time, || ev.eval_batch(&dirs, &mut out));
             let mut r = base("points", p_med, p_min, p_max);
-            r.points_per_second = Some(a.points as f64 / p_med);
+            r.points_per_second = Some(npts as f64 / p_med);
             r.grid = None;
             records.push(r);
             if let Some(tol) = a.tabulated_tolerance {
@@ -206,7 +208,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
                     .map(|(u, v)| (u - v).abs())
                     .fold(0.0, f64::max);
                 let mut r = base("tabulated_points", t_med, t_min, t_max);
-                r.points_per_second = Some(a.points as f64 / t_med);
+                r.points_per_second = Some(npts as f64 / t_med);
                 r.error_bound = Some(tab.error_bound());
                 r.max_abs_error = Some(worst);
                 r.grid = Some([tab.shape().0, tab.shape().1]);
