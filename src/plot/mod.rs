@@ -1,0 +1,3 @@
+//! Hand-written SVG plots.
+
+pub mod hist;

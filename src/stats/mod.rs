@@ -1,0 +1,56 @@
+//! Populations → fingerprints → samples (issue 5; paper Sec. 2: "the statistics of coefficients
+//! represent the fingerprint of that particular sample").
+//!
+//! * [`descriptors`]: the shape measures the statistics need (volume, area, inertia and principal
+//!   axes, L/W/T, sphericity, power per degree), computed exactly by quadrature on Gauss–Legendre
+//!   grids. Kept behind [`descriptors::ShapeMeasurer`] so that it can later be pointed at
+//!   `src/shape/`.
+//! * [`normalise`]: size (equivalent radius, modelled as its own distribution) and pose
+//!   (principal-axis alignment, by re-expanding the rotated function).
+//! * [`models`]: independent per-coefficient, PCA Gaussian, Gaussian copula on PC scores.
+//! * [`fingerprint`]: the self-describing JSON file.
+//! * [`sample`]: reproducible sampling with certified positivity.
+//! * [`compare`]: descriptor distributions and two-sample Kolmogorov–Smirnov tests.
+//! * [`rng`]: the version-stable random streams (one per sample index).
+
+pub mod compare;
+pub mod descriptors;
+pub mod fingerprint;
+pub mod models;
+pub mod normalise;
+pub mod rng;
+pub mod sample;
+
+use crate::math::MathError;
+
+/// Errors of the statistics layer.
+#[derive(Debug, thiserror::Error)]
+pub enum StatsError {
+    #[error("empty population: {0}")]
+    EmptyPopulation(String),
+    #[error("population too small: {got} particles, at least {need} are needed for {what}")]
+    TooFew {
+        got: usize,
+        need: usize,
+        what: String,
+    },
+    #[error("mixed degrees in the population: {0}")]
+    MixedDegrees(String),
+    #[error("invalid particle {what}: {msg}")]
+    InvalidParticle { what: String, msg: String },
+    #[error("fingerprint: {0}")]
+    Fingerprint(String),
+    #[error(
+        "too many invalid draws: {invalid} of {attempts} attempts failed for sample {index} ({reason}); the model produces non-physical shapes — try another model, a smaller variance fraction or, in uniform mode, a larger --decay"
+    )]
+    TooManyInvalid {
+        index: usize,
+        attempts: usize,
+        invalid: usize,
+        reason: String,
+    },
+    #[error("invalid argument: {0}")]
+    Invalid(String),
+    #[error(transparent)]
+    Math(#[from] MathError),
+}

@@ -1,0 +1,324 @@
+//! Drawing particles from a fingerprint (or from the paper's Fig. 1 uniform recipe), each one
+//! checked: finite coefficients and r > 0 **everywhere** on the sphere, certified.
+//!
+//! Certificate. For a spherical polynomial f of degree N, Bernstein's inequality on the sphere
+//! gives |∇_S f| ≤ N · max|f|. Apply it to g = f − c (c = midpoint of the grid values, same
+//! gradient): if every point of the sphere is within angular distance h of a grid node, then
+//! M = max|g| ≤ G/(1 − N h) with G the largest |g| at the nodes (when N h < 1), and
+//! min f ≥ (grid min) − N h M. If that lower bound is > 0 the draw is certified; if a node has
+//! r ≤ 0 it is certainly invalid; otherwise the grid is refined (band limit ×2, up to 32N).
+//! A cheap first test skips the grids: |f − a_0^0 Ȳ_0^0| ≤ Σ_{n≥1} √((2n+1)/4π) √S_n.
+//!
+//! Reproducibility: sample i uses its own stream ([`super::rng::Stream::new`]`(seed, i)`) for its
+//! redraws, size and orientation, so the output is identical whatever the number of threads.
+
+use super::StatsError;
+use super::descriptors::{GridMeasurer, ShapeMeasurer};
+use super::fingerprint::Fingerprint;
+use super::models::from_vec;
+use super::normalise::{Rotator, random_rotation};
+use super::rng::Stream;
+use crate::math::coeffs::tri_index;
+use crate::math::{GlGeometry, ShCoeffs, ShtPlan};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+use std::sync::Arc;
+
+/// Where the coefficients come from.
+#[derive(Debug, Clone)]
+pub enum Source<'a> {
+    Fingerprint(&'a Fingerprint),
+    /// Paper Fig. 1: every a_n^m, b_n^m (b_n^0 = 0) uniform in [lo, hi], times (n + 1)^(−decay),
+    /// in shtool's real orthonormal basis.
+    Uniform {
+        lo: f64,
+        hi: f64,
+        degree: usize,
+        decay: f64,
+    },
+}
+
+impl Source<'_> {
+    pub fn degree(&self) -> usize {
+        match self {
+            Source::Fingerprint(f) => f.degree,
+            Source::Uniform { degree, .. } => *degree,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+pub struct SampleOptions {
+    pub count: usize,
+    pub seed: u64,
+    pub random_orientation: bool,
+    /// Draws allowed per sample before giving up.
+    pub max_attempts: usize,
+    /// Worker threads (0: rayon's default).
+    pub threads: usize,
+}
+
+/// Why a draw was rejected.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reject {
+    NonFinite,
+    /// r ≤ 0 at a grid node: certainly not a valid star-shaped particle.
+    NotPositive,
+    /// r > 0 at every node of the finest grid but positivity could not be certified.
+    Uncertified,
+}
+
+/// One accepted particle.
+#[derive(Debug, Clone)]
+pub struct Drawn {
+    pub index: usize,
+    pub coeffs: ShCoeffs,
+    pub attempts: usize,
+    pub rejected: [usize; 3],
+    pub rotation: Option<[[f64; 3]; 3]>,
+    /// Lower bound on min r proved by the certificate.
+    pub certified_min: f64,
+}
+
+/// What happened, for the summary file (no timings: it must be reproducible).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SampleSummary {
+    pub source: String,
+    pub degree: usize,
+    pub seed: u64,
+    pub requested: usize,
+    pub produced: usize,
+    pub draws: usize,
+    pub invalid_draws: usize,
+    pub invalid_rate: f64,
+    pub rejected_non_finite: usize,
+    pub rejected_not_positive: usize,
+    pub rejected_uncertified: usize,
+    pub random_orientation: bool,
+    pub size: String,
+    pub certificate: String,
+}
+
+/// Positivity certificate on a ladder of grids.
+pub struct Certifier {
+    degree: usize,
+    levels: Vec<(ShtPlan, f64)>,
+}
+
+/// Largest angular distance from any point of the sphere to the nearest node of `g`.
+pub fn covering_radius(g: &GlGeometry) -> f64 {
+    let dphi = 2.0 * PI / g.nlon as f64;
+    let th = &g.gl.theta;
+    let st = &g.gl.sin_theta;
+    let n = th.len();
+    let mut h = (th[0] + st[0] * dphi / 2.0).max(PI - th[n - 1] + st[n - 1] * dphi / 2.0);
+    for i in 0..n.saturating_sub(1) {
+        h = h.max((th[i + 1] - th[i]) / 2.0 + st[i].max(st[i + 1]) * dphi / 2.0);
+    }
+    h
+}
+
+impl Certifier {
+    pub fn new(degree: usize) -> Result<Self, StatsError> {
+        let mut levels = Vec::new();
+        let mut l = (4 * degree).max(16);
+        while l <= (32 * degree).max(64) {
+            let geom = Arc::new(GlGeometry::for_band_limit(l));
+            let h = covering_radius(&geom);
+            levels.push((ShtPlan::with_geometry(degree, geom, 1)?, h));
+            l *= 2;
+        }
+        Ok(Certifier { degree, levels })
+    }
+
+    /// Ok(lower bound on min r) or the reason for rejection.
+    pub fn certify(&self, c: &ShCoeffs) -> Result<f64, Reject> {
+        if c.check_finite().is_err() {
+            return Err(Reject::NonFinite);
+        }
+        let p = c.power_per_degree();
+        let mean = c.mean();
+        let fluct: f64 = (1..p.len())
+            .map(|n| ((2 * n + 1) as f64 / (4.0 * PI)).sqrt() * p[n].sqrt())
+            .sum();
+        if mean - fluct > 0.0 {
+            return Ok(mean - fluct);
+        }
+        if mean <= 0.0 {
+            return Err(Reject::NotPositive);
+        }
+        let nf = self.degree as f64;
+        for (plan, h) in &self.levels {
+            let g = plan.synthesis(c).map_err(|_| Reject::NonFinite)?;
+            let (gmin, gmax) = (g.min(), g.max());
+            if !(gmin.is_finite() && gmax.is_finite()) {
+                return Err(Reject::NonFinite);
+            }
+            if gmin <= 0.0 {
+                return Err(Reject::NotPositive);
+            }
+            let nh = nf * h;
+            if nh < 1.0 {
+                let m = 0.5 * (gmax - gmin) / (1.0 - nh);
+                let lower = gmin - nh * m;
+                if lower > 0.0 {
+                    return Ok(lower);
+                }
+            }
+        }
+        Err(Reject::Uncertified)
+    }
+}
+
+/// Draw `opts.count` particles. Errors if a sample needs more than `max_attempts` draws.
+pub fn sample(source: &Source, opts: &SampleOptions) -> Result<(Vec<Drawn>, SampleSummary), StatsError> {
+    if opts.count == 0 {
+        return Err(StatsError::Invalid("-n 0: nothing to sample; ask for at least one particle".into()));
+    }
+    if opts.max_attempts == 0 {
+        return Err(StatsError::Invalid("--max-attempts must be at least 1".into()));
+    }
+    let degree = source.degree();
+    if let Source::Uniform { lo, hi, decay, .. } = source
+        && !(lo.is_finite() && hi.is_finite() && lo < hi && decay.is_finite())
+    {
+        return Err(StatsError::Invalid(format!(
+            "uniform range [{lo}, {hi}] with decay {decay}: need finite lo < hi"
+        )));
+    }
+    let cert = Certifier::new(degree)?;
+    let measurer = GridMeasurer::new(degree)?;
+    let rotator = Rotator::new(degree)?;
+    let one = |i: usize| -> Result<Drawn, StatsError> {
+        let mut st = Stream::new(opts.seed, i as u64);
+        let mut rejected = [0usize; 3];
+        for attempt in 1..=opts.max_attempts {
+            let c = draw_once(source, &mut st)?;
+            match cert.certify(&c) {
+                Ok(lower) => {
+                    let mut c = c;
+                    let mut certified_min = lower;
+                    if let Source::Fingerprint(fp) = source {
+                        let req = (3.0 * measurer.volume(&c)? / (4.0 * PI)).cbrt();
+                        let s = fp.size.draw(st.uniform()) / req;
+                        c = c.scaled(s);
+                        certified_min *= s;
+                    }
+                    let rotation = if opts.random_orientation {
+                        let r = random_rotation(&mut st);
+                        c = rotator.rotate(&c, &r)?;
+                        Some(r)
+                    } else {
+                        None
+                    };
+                    return Ok(Drawn {
+                        index: i,
+                        coeffs: c,
+                        attempts: attempt,
+                        rejected,
+                        rotation,
+                        certified_min,
+                    });
+                }
+                Err(r) => rejected[r as usize] += 1,
+            }
+        }
+        let reason = ["non-finite coefficients", "r <= 0 somewhere", "positivity not certifiable"]
+            [(0..3).max_by_key(|&k| rejected[k]).unwrap_or(0)];
+        Err(StatsError::TooManyInvalid {
+            index: i + 1,
+            attempts: opts.max_attempts,
+            invalid: rejected.iter().sum(),
+            reason: reason.into(),
+        })
+    };
+    let run = || (0..opts.count).into_par_iter().map(one).collect::<Vec<_>>();
+    let results = if opts.threads > 0 {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(opts.threads)
+            .build()
+            .map_err(|e| StatsError::Invalid(format!("cannot start {} threads: {e}", opts.threads)))?
+            .install(run)
+    } else {
+        run()
+    };
+    let mut out = Vec::with_capacity(opts.count);
+    for r in results {
+        out.push(r?);
+    }
+    let draws: usize = out.iter().map(|d| d.attempts).sum();
+    let rej = |k: usize| out.iter().map(|d| d.rejected[k]).sum::<usize>();
+    let summary = SampleSummary {
+        source: match source {
+            Source::Fingerprint(f) => format!("fingerprint, model {}, {} particles of degree {}", f.model.name(), f.count, f.degree),
+            Source::Uniform { lo, hi, degree, decay } => format!(
+                "uniform: a_n^m, b_n^m ~ U[{lo}, {hi}] x (n+1)^-{decay}, degree {degree}, real orthonormal basis without Condon-Shortley phase (b_n^0 = 0)"
+            ),
+        },
+        degree,
+        seed: opts.seed,
+        requested: opts.count,
+        produced: out.len(),
+        draws,
+        invalid_draws: draws - out.len(),
+        invalid_rate: (draws - out.len()) as f64 / draws as f64,
+        rejected_non_finite: rej(0),
+        rejected_not_positive: rej(1),
+        rejected_uncertified: rej(2),
+        random_orientation: opts.random_orientation,
+        size: match source {
+            Source::Fingerprint(_) => "each shape rescaled to an equivalent radius drawn from the fingerprint's size distribution".into(),
+            Source::Uniform { .. } => "as drawn (no size normalisation)".into(),
+        },
+        certificate: "r > 0 everywhere: Bernstein bound |grad f| <= N max|f - c| on Gauss-Legendre grids refined up to band limit 32N".into(),
+    };
+    Ok((out, summary))
+}
+
+fn draw_once(source: &Source, st: &mut Stream) -> Result<ShCoeffs, StatsError> {
+    match source {
+        Source::Fingerprint(fp) => {
+            let v = fp.model.draw(st);
+            from_vec(fp.degree, &v)
+        }
+        Source::Uniform { lo, hi, degree, decay } => {
+            let mut c = ShCoeffs::zeros(*degree);
+            let (a, b) = c.slices_mut();
+            for n in 0..=*degree {
+                let f = ((n + 1) as f64).powf(-decay);
+                for m in 0..=n {
+                    a[tri_index(n, m)] = f * st.uniform_in(*lo, *hi);
+                    if m > 0 {
+                        b[tri_index(n, m)] = f * st.uniform_in(*lo, *hi);
+                    }
+                }
+            }
+            Ok(c)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn certificate_accepts_and_rejects() {
+        let cert = Certifier::new(8).unwrap();
+        let mut c = ShCoeffs::sphere(1.0, 8);
+        c.set(8, 3, 0.2).unwrap();
+        assert!(cert.certify(&c).is_ok());
+        let mut bad = ShCoeffs::sphere(1.0, 8);
+        bad.set(2, 0, 3.0).unwrap();
+        assert_eq!(cert.certify(&bad), Err(Reject::NotPositive));
+        // A deep but positive dimple: needs the grid, still certified.
+        let mut d = ShCoeffs::sphere(1.0, 4);
+        d.set(1, 0, 1.7).unwrap();
+        let cert4 = Certifier::new(4).unwrap();
+        let lower = cert4.certify(&d).unwrap();
+        // True minimum at the south pole: 1 − 1.7·sqrt(3/4π)... r = P00·sqrt(4π) − 1.7·sqrt(3/(4π)).
+        let true_min = 1.0 - 1.7 * (3.0 / (4.0 * PI)).sqrt();
+        assert!(lower > 0.0 && lower <= true_min + 1e-12, "{lower} {true_min}");
+    }
+}
