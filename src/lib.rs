@@ -9,3 +9,4 @@ pub mod io;
 pub mod math;
 pub mod plot;
 pub mod stats;
+pub mod cli;

@@ -11,11 +11,19 @@
 //!   (Zhou & Wang 2015, *Granular Matter* 17:769); the discarded variance is put back as
 //!   independent Gaussian noise per coefficient (diagonal residual) so that the roughness spectrum
 //!   is not cut off.
-//! * [`Model::Copula`] — the same principal-component basis, but the component scores keep their
-//!   empirical marginal distributions and are coupled by a Gaussian copula (the correlation of
-//!   their normal scores) — a translation process in the sense of Grigoriu, Garboczi & Kafali
-//!   (2006, *Powder Technology* 166:123), x = F⁻¹(Φ(G)) with G Gaussian, applied to PC scores.
-//!   Residual as for PCA.
+//! * [`Model::Copula`] — a non-Gaussian model that keeps the marginals of the real population:
+//!   a Gaussian copula with empirical marginals (a translation model in the sense of Grigoriu,
+//!   Garboczi & Kafali 2006, *Powder Technology* 166:123: x = F⁻¹(Φ(G)), G Gaussian). Its
+//!   variables are the low-degree coefficients (n < `phase_degree`, default 9: the form of the
+//!   pose-aligned particle, including the even-degree terms that make a flat grain flat) **and
+//!   the log power ln S_n of every degree n ≥ `split_degree`** (default 5: the roughness spectrum
+//!   of that particle), all coupled by the correlation of their normal scores. A draw takes the
+//!   coefficients of n < `split_degree` as drawn; for `split_degree` ≤ n < `phase_degree` it keeps
+//!   the drawn direction of the degree block and rescales it to the drawn √S_n; above, the phases
+//!   are isotropic (each degree block a uniform direction in ℝ^{2n+1}, scaled to √S_n). Why: real grains differ in *how rough* they are (the per-particle
+//!   spectrum varies), a scale mixture no Gaussian over coefficients reproduces — with hundreds of
+//!   independent-ish high-degree coefficients, the power per degree of a Gaussian draw
+//!   concentrates at its mean.
 //!
 //! Principal components come from the n × n Gram matrix of the centred data (n particles ≪
 //! (N+1)² coefficients), eigen-decomposed with nalgebra.
@@ -192,10 +200,16 @@ pub enum Model {
         basis: PcaBasis,
     },
     Copula {
-        basis: PcaBasis,
-        /// Empirical marginal of each component score (sorted).
-        score_marginals: Vec<Vec<f64>>,
-        /// Lower Cholesky factor (row-major k × k) of the correlation of the normal scores.
+        degree: usize,
+        /// Degrees from this one on have their power set by the modelled ln S_n.
+        split_degree: usize,
+        /// Degrees below this are modelled coefficient by coefficient (their phases are kept);
+        /// from it on, phases are isotropic.
+        phase_degree: usize,
+        /// Empirical marginal (sorted values) of every copula variable: the (phase_degree)²
+        /// low-degree coefficients in vector layout, then ln S_n for n = split_degree…degree.
+        marginals: Vec<Vec<f64>>,
+        /// Lower Cholesky factor (row k has k + 1 entries) of the normal-score correlation.
         copula_cholesky: Vec<Vec<f64>>,
     },
 }
@@ -216,6 +230,10 @@ pub struct FitOptions {
     pub marginal: MarginalKind,
     pub variance_fraction: f64,
     pub residual: bool,
+    /// Copula: first degree whose power is modelled by ln S_n.
+    pub split_degree: usize,
+    /// Copula: first degree with isotropic phases (≥ split_degree).
+    pub phase_degree: usize,
 }
 
 impl Default for FitOptions {
@@ -225,6 +243,8 @@ impl Default for FitOptions {
             marginal: MarginalKind::Empirical,
             variance_fraction: 0.99,
             residual: true,
+            split_degree: 5,
+            phase_degree: 9,
         }
     }
 }
@@ -338,12 +358,23 @@ pub fn fit(x: &[Vec<f64>], opts: FitOptions) -> Result<Model, StatsError> {
             Ok(Model::Pca { basis })
         }
         ModelKind::Copula => {
-            let (basis, scores) = pca_basis(x, opts.variance_fraction, opts.residual)?;
-            let (n, k) = scores.shape();
-            let mut score_marginals = Vec::with_capacity(k);
-            let mut z = DMatrix::zeros(n, k);
-            for c in 0..k {
-                let col: Vec<f64> = scores.column(c).iter().copied().collect();
+            let degree = ((p as f64).sqrt().round() as usize).saturating_sub(1);
+            if opts.split_degree > opts.phase_degree {
+                return Err(StatsError::Invalid(format!(
+                    "split degree {} is above the phase degree {}",
+                    opts.split_degree, opts.phase_degree
+                )));
+            }
+            let split = opts.split_degree.min(degree + 1);
+            let phase = opts.phase_degree.min(degree + 1);
+            let vars: Vec<Vec<f64>> =
+                x.iter().map(|v| copula_variables(v, degree, split, phase)).collect();
+            let q = vars[0].len();
+            let n = vars.len();
+            let mut marginals = Vec::with_capacity(q);
+            let mut z = DMatrix::zeros(n, q);
+            for c in 0..q {
+                let col: Vec<f64> = vars.iter().map(|v| v[c]).collect();
                 let mut idx: Vec<usize> = (0..n).collect();
                 idx.sort_by(|&a, &b| col[a].total_cmp(&col[b]));
                 for (rank, &i) in idx.iter().enumerate() {
@@ -351,60 +382,78 @@ pub fn fit(x: &[Vec<f64>], opts: FitOptions) -> Result<Model, StatsError> {
                 }
                 let mut s = col;
                 s.sort_by(f64::total_cmp);
-                score_marginals.push(s);
+                marginals.push(s);
             }
-            let mut corr = DMatrix::identity(k, k);
-            for a in 0..k {
-                for b in 0..a {
-                    let (ca, cb) = (z.column(a), z.column(b));
-                    let r = ca.dot(&cb) / (ca.norm() * cb.norm());
-                    corr[(a, b)] = r;
-                    corr[(b, a)] = r;
-                }
-            }
-            let mut jitter = 0.0;
-            let chol = loop {
-                let mut m = corr.clone();
-                for d in 0..k {
-                    m[(d, d)] += jitter;
-                }
-                if let Some(c) = m.cholesky() {
-                    let mut l = c.unpack();
-                    if jitter > 0.0 {
-                        // Renormalise rows so the diagonal of L Lᵀ stays 1.
-                        for r in 0..k {
-                            let s = l.row(r).norm();
-                            for q in 0..k {
-                                l[(r, q)] /= s;
-                            }
-                        }
-                    }
-                    break l;
-                }
-                jitter = if jitter == 0.0 { 1e-10 } else { jitter * 10.0 };
-                if jitter > 1.0 {
-                    return Err(StatsError::Invalid(
-                        "copula correlation matrix is not positive definite".into(),
-                    ));
-                }
-            };
-            let copula_cholesky = (0..k)
-                .map(|r| (0..=r).map(|q| chol[(r, q)]).collect())
-                .collect();
+            let copula_cholesky = normal_score_cholesky(&z)?;
             Ok(Model::Copula {
-                basis,
-                score_marginals,
+                degree,
+                split_degree: split,
+                phase_degree: phase,
+                marginals,
                 copula_cholesky,
             })
         }
     }
 }
 
+/// Copula variables of one coefficient vector: low-degree coefficients, then ln S_n.
+fn copula_variables(v: &[f64], degree: usize, split: usize, phase: usize) -> Vec<f64> {
+    let mut out = v[..phase * phase].to_vec();
+    for n in split..=degree {
+        let s: f64 = v[n * n..(n + 1) * (n + 1)].iter().map(|c| c * c).sum();
+        out.push(s.max(1e-300).ln());
+    }
+    out
+}
+
+/// Cholesky factor of the correlation of the columns of `z` (normal scores), jittered if needed.
+fn normal_score_cholesky(z: &DMatrix<f64>) -> Result<Vec<Vec<f64>>, StatsError> {
+    let k = z.ncols();
+    let mut corr = DMatrix::identity(k, k);
+    for a in 0..k {
+        for b in 0..a {
+            let (ca, cb) = (z.column(a), z.column(b));
+            let den = ca.norm() * cb.norm();
+            let r = if den > 0.0 { ca.dot(&cb) / den } else { 0.0 };
+            corr[(a, b)] = r;
+            corr[(b, a)] = r;
+        }
+    }
+    let mut jitter = 0.0;
+    let chol = loop {
+        let mut m = corr.clone();
+        for d in 0..k {
+            m[(d, d)] += jitter;
+        }
+        if let Some(c) = m.cholesky() {
+            let mut l = c.unpack();
+            if jitter > 0.0 {
+                // Renormalise rows so the diagonal of L Lᵀ stays 1.
+                for r in 0..k {
+                    let s = l.row(r).norm();
+                    for q in 0..k {
+                        l[(r, q)] /= s;
+                    }
+                }
+            }
+            break l;
+        }
+        jitter = if jitter == 0.0 { 1e-10 } else { jitter * 10.0 };
+        if jitter > 1.0 {
+            return Err(StatsError::Invalid(
+                "copula correlation matrix is not positive definite".into(),
+            ));
+        }
+    };
+    Ok((0..k).map(|r| (0..=r).map(|q| chol[(r, q)]).collect()).collect())
+}
+
 impl Model {
     pub fn dimension(&self) -> usize {
         match self {
             Model::Independent { coefficients, .. } => coefficients.len(),
-            Model::Pca { basis } | Model::Copula { basis, .. } => basis.mean.len(),
+            Model::Pca { basis } => basis.mean.len(),
+            Model::Copula { degree, .. } => (degree + 1).pow(2),
         }
     }
 
@@ -431,7 +480,7 @@ impl Model {
                     m.check().map_err(|e| format!("coefficient {j}: {e}"))?;
                 }
             }
-            Model::Pca { basis } | Model::Copula { basis, .. } => {
+            Model::Pca { basis } => {
                 let k = basis.components.len();
                 if basis.variances.len() != k
                     || basis.components.iter().any(|c| c.len() != p)
@@ -443,23 +492,33 @@ impl Model {
                 if !finite || basis.variances.iter().any(|v| *v < 0.0) {
                     return Err("non-finite or negative values in the principal-component basis".into());
                 }
-                if let Model::Copula {
-                    score_marginals,
-                    copula_cholesky,
-                    ..
-                } = self
+            }
+            Model::Copula {
+                degree,
+                split_degree,
+                phase_degree,
+                marginals,
+                copula_cholesky,
+            } => {
+                if split_degree > phase_degree || *phase_degree > degree + 1 {
+                    return Err(format!(
+                        "need split degree {split_degree} ≤ phase degree {phase_degree} ≤ degree {degree} + 1"
+                    ));
+                }
+                let q = phase_degree * phase_degree + (degree + 1 - split_degree);
+                if marginals.len() != q
+                    || copula_cholesky.len() != q
+                    || copula_cholesky.iter().enumerate().any(|(r, row)| row.len() != r + 1)
                 {
-                    if score_marginals.len() != k
-                        || copula_cholesky.len() != k
-                        || copula_cholesky.iter().enumerate().any(|(r, row)| row.len() != r + 1)
-                    {
-                        return Err("copula arrays have inconsistent lengths".into());
-                    }
-                    for (c, s) in score_marginals.iter().enumerate() {
-                        Marginal::Empirical { sorted: s.clone() }
-                            .check()
-                            .map_err(|e| format!("score marginal {c}: {e}"))?;
-                    }
+                    return Err(format!("copula arrays have inconsistent lengths (want {q} variables)"));
+                }
+                for (c, s) in marginals.iter().enumerate() {
+                    Marginal::Empirical { sorted: s.clone() }
+                        .check()
+                        .map_err(|e| format!("copula marginal {c}: {e}"))?;
+                }
+                if copula_cholesky.iter().flatten().any(|v| !v.is_finite()) {
+                    return Err("non-finite copula correlation".into());
                 }
             }
         }
@@ -475,19 +534,33 @@ impl Model {
                 reconstruct(basis, &scores, s)
             }
             Model::Copula {
-                basis,
-                score_marginals,
+                degree,
+                split_degree,
+                phase_degree,
+                marginals,
                 copula_cholesky,
             } => {
-                let k = score_marginals.len();
-                let w: Vec<f64> = (0..k).map(|_| s.normal()).collect();
-                let scores: Vec<f64> = (0..k)
+                let q = marginals.len();
+                let w: Vec<f64> = (0..q).map(|_| s.normal()).collect();
+                let v: Vec<f64> = (0..q)
                     .map(|r| {
                         let z: f64 = copula_cholesky[r].iter().zip(&w).map(|(l, w)| l * w).sum();
-                        empirical_quantile(&score_marginals[r], norm_cdf(z))
+                        empirical_quantile(&marginals[r], norm_cdf(z))
                     })
                     .collect();
-                reconstruct(basis, &scores, s)
+                let np = phase_degree * phase_degree;
+                let mut x = v[..split_degree * split_degree].to_vec();
+                for (k, n) in (*split_degree..=*degree).enumerate() {
+                    let amp = v[np + k].exp().sqrt();
+                    let dir: Vec<f64> = if n < *phase_degree {
+                        v[n * n..(n + 1) * (n + 1)].to_vec()
+                    } else {
+                        (0..2 * n + 1).map(|_| s.normal()).collect()
+                    };
+                    let norm = dir.iter().map(|d| d * d).sum::<f64>().sqrt().max(1e-300);
+                    x.extend(dir.iter().map(|d| d * amp / norm));
+                }
+                x
             }
         }
     }
@@ -539,5 +612,11 @@ mod tests {
         let m = fit(&x, FitOptions::default()).unwrap();
         m.validate().unwrap();
         assert_eq!(m.draw(&mut Stream::new(1, 2)).len(), 4);
+        let m = fit(&x, FitOptions { split_degree: 1, phase_degree: 1, ..Default::default() }).unwrap();
+        m.validate().unwrap();
+        let v = m.draw(&mut Stream::new(1, 2));
+        assert_eq!(v.len(), 4);
+        let p1: f64 = v[1..].iter().map(|c| c * c).sum();
+        assert!(p1 > 0.0);
     }
 }

@@ -6,7 +6,12 @@
 //! gradient): if every point of the sphere is within angular distance h of a grid node, then
 //! M = max|g| ≤ G/(1 − N h) with G the largest |g| at the nodes (when N h < 1), and
 //! min f ≥ (grid min) − N h M. If that lower bound is > 0 the draw is certified; if a node has
-//! r ≤ 0 it is certainly invalid; otherwise the grid is refined (band limit ×2, up to 32N).
+//! r ≤ 0 it is certainly invalid. If the first-order bound fails, a second-order one is tried:
+//! along any great circle f is a trigonometric polynomial of degree ≤ N, so its second derivative
+//! is bounded by N²M, and for the node y nearest to x (distance d ≤ h)
+//! f(x) ≥ f(y) − |∇f(y)| h − ½ N² M h², with |∇f|² = ½Δ(f²) − fΔf computed exactly at the nodes.
+//! This converges quadratically near a shallow minimum. Otherwise the grid is refined (band
+//! limit ×2, up to 32N) and a draw that is still not certified is rejected.
 //! A cheap first test skips the grids: |f − a_0^0 Ȳ_0^0| ≤ Σ_{n≥1} √((2n+1)/4π) √S_n.
 //!
 //! Reproducibility: sample i uses its own stream ([`super::rng::Stream::new`]`(seed, i)`) for its
@@ -103,7 +108,22 @@ pub struct SampleSummary {
 /// Positivity certificate on a ladder of grids.
 pub struct Certifier {
     degree: usize,
-    levels: Vec<(ShtPlan, f64)>,
+    /// (plan of degree N, plan of degree 2N, covering radius) on each grid.
+    levels: Vec<(ShtPlan, ShtPlan, f64)>,
+}
+
+fn laplacian_scaled(c: &ShCoeffs, s: f64) -> ShCoeffs {
+    let mut out = c.clone();
+    let deg = c.degree();
+    let (a, b) = out.slices_mut();
+    for n in 0..=deg {
+        let f = -((n * (n + 1)) as f64) * s;
+        for m in 0..=n {
+            a[tri_index(n, m)] *= f;
+            b[tri_index(n, m)] *= f;
+        }
+    }
+    out
 }
 
 /// Largest angular distance from any point of the sphere to the nearest node of `g`.
@@ -126,7 +146,11 @@ impl Certifier {
         while l <= (32 * degree).max(64) {
             let geom = Arc::new(GlGeometry::for_band_limit(l));
             let h = covering_radius(&geom);
-            levels.push((ShtPlan::with_geometry(degree, geom, 1)?, h));
+            levels.push((
+                ShtPlan::with_geometry(degree, geom.clone(), 1)?,
+                ShtPlan::with_geometry(2 * degree, geom, 1)?,
+                h,
+            ));
             l *= 2;
         }
         Ok(Certifier { degree, levels })
@@ -149,7 +173,7 @@ impl Certifier {
             return Err(Reject::NotPositive);
         }
         let nf = self.degree as f64;
-        for (plan, h) in &self.levels {
+        for (plan, plan2, h) in &self.levels {
             let g = plan.synthesis(c).map_err(|_| Reject::NonFinite)?;
             let (gmin, gmax) = (g.min(), g.max());
             if !(gmin.is_finite() && gmax.is_finite()) {
@@ -162,6 +186,29 @@ impl Certifier {
             if nh < 1.0 {
                 let m = 0.5 * (gmax - gmin) / (1.0 - nh);
                 let lower = gmin - nh * m;
+                if lower > 0.0 {
+                    return Ok(lower);
+                }
+                // Second order: f(x) ≥ f(y) − |∇f(y)| h − ½ N² M h².
+                let mut g2 = g.clone();
+                for v in &mut g2.values {
+                    *v *= *v;
+                }
+                let c2 = plan2.analysis(&g2).map_err(|_| Reject::NonFinite)?;
+                let half_lap_f2 = plan2
+                    .synthesis(&laplacian_scaled(&c2, 0.5))
+                    .map_err(|_| Reject::NonFinite)?;
+                let lap_f = plan
+                    .synthesis(&laplacian_scaled(c, 1.0))
+                    .map_err(|_| Reject::NonFinite)?;
+                let quad = 0.5 * nf * nf * m * h * h;
+                let lower = (0..g.values.len())
+                    .map(|k| {
+                        let f = g.values[k];
+                        let grad = (half_lap_f2.values[k] - f * lap_f.values[k]).max(0.0).sqrt();
+                        f - grad * h - quad
+                    })
+                    .fold(f64::INFINITY, f64::min);
                 if lower > 0.0 {
                     return Ok(lower);
                 }
@@ -310,8 +357,14 @@ mod tests {
         c.set(8, 3, 0.2).unwrap();
         assert!(cert.certify(&c).is_ok());
         let mut bad = ShCoeffs::sphere(1.0, 8);
-        bad.set(2, 0, 3.0).unwrap();
+        bad.set(2, 0, 4.0).unwrap();
         assert_eq!(cert.certify(&bad), Err(Reject::NotPositive));
+        // Thin but positive waist (min r = 1 − 3·sqrt(5/4π)/2 ≈ 0.054): needs the second order.
+        let mut thin = ShCoeffs::sphere(1.0, 8);
+        thin.set(2, 0, 3.0).unwrap();
+        let lower = cert.certify(&thin).unwrap();
+        let true_min = 1.0 - 1.5 * (5.0 / (4.0 * PI)).sqrt();
+        assert!(lower > 0.0 && lower <= true_min, "{lower} {true_min}");
         // A deep but positive dimple: needs the grid, still certified.
         let mut d = ShCoeffs::sphere(1.0, 4);
         d.set(1, 0, 1.7).unwrap();

@@ -1,0 +1,92 @@
+//! `shtool compare-populations A… --against B… [--json] [--plot compare.svg]`
+
+use super::population::read_population;
+use crate::plot::hist::{HistPanel, histograms_svg};
+use crate::stats::compare::{compare, describe_population};
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use std::path::PathBuf;
+
+/// Compare the descriptor distributions of two populations (two-sample Kolmogorov–Smirnov).
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// First population: coefficient files or folders.
+    #[arg(required = true, num_args = 1..)]
+    pub a: Vec<PathBuf>,
+    /// Second population: coefficient files or folders.
+    #[arg(long, required = true, num_args = 1..)]
+    pub against: Vec<PathBuf>,
+    /// Print the table as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Write side-by-side histograms to this SVG file.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Significance level of the pass/fail column.
+    #[arg(long, default_value_t = 0.01)]
+    pub alpha: f64,
+    /// Replace an existing plot file.
+    #[arg(long)]
+    pub force: bool,
+}
+
+pub fn run(args: CompareArgs) -> Result<()> {
+    if let Some(p) = &args.plot
+        && !args.force
+        && p.exists()
+    {
+        bail!("{}: refusing to overwrite an existing file (use --force, or choose another output name)", p.display());
+    }
+    let pa = read_population(&args.a, None).context("population A")?;
+    let pb = read_population(&args.against, None).context("population B (--against)")?;
+    let da = describe_population(&pa.coeffs, &pa.names).context("population A")?;
+    let db = describe_population(&pb.coeffs, &pb.names).context("population B (--against)")?;
+    let rows = compare(&da, &db)?;
+    if args.json {
+        let doc = serde_json::json!({
+            "a": {"label": pa.label, "count": pa.coeffs.len()},
+            "b": {"label": pb.label, "count": pb.coeffs.len()},
+            "test": "two-sample Kolmogorov-Smirnov, two-sided (statrs)",
+            "alpha": args.alpha,
+            "rows": rows,
+        });
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+    } else {
+        println!("A: {} ({} particles)   B: {} ({} particles)", pa.label, pa.coeffs.len(), pb.label, pb.coeffs.len());
+        println!("{:<20} {:>12} {:>12} {:>10} {:>10} {:>8} {:>10}  at α={}", "descriptor", "mean A", "mean B", "sd A", "sd B", "KS D", "p", args.alpha);
+        for r in &rows {
+            println!(
+                "{:<20} {:>12.5} {:>12.5} {:>10.5} {:>10.5} {:>8.4} {:>10.3e}  {}",
+                r.descriptor,
+                r.mean_a,
+                r.mean_b,
+                r.sd_a,
+                r.sd_b,
+                r.ks_statistic,
+                r.p_value,
+                if r.p_value >= args.alpha { "same" } else { "DIFFERENT" }
+            );
+        }
+    }
+    if let Some(p) = &args.plot {
+        let panels: Vec<HistPanel> = rows
+            .iter()
+            .map(|r| HistPanel {
+                title: r.descriptor.clone(),
+                note: format!("KS D = {:.3}, p = {:.2e}", r.ks_statistic, r.p_value),
+                a: da.get(&r.descriptor).unwrap_or(&[]).to_vec(),
+                b: db.get(&r.descriptor).unwrap_or(&[]).to_vec(),
+            })
+            .collect();
+        let svg = histograms_svg(
+            "Descriptor distributions (density)",
+            &format!("A: {} (n = {})", pa.label, pa.coeffs.len()),
+            &format!("B: {} (n = {})", pb.label, pb.coeffs.len()),
+            &panels,
+            3,
+        );
+        crate::io::write_new(p, svg.as_bytes(), args.force)?;
+        eprintln!("plot written to {}", p.display());
+    }
+    Ok(())
+}
