@@ -1,9 +1,9 @@
 //! `shtool compare-populations A… --against B… [--json] [--plot compare.svg]`
 
-use super::population::read_population;
+use super::population::{read_population, refuse_overwrite, stats_error};
 use crate::plot::hist::{HistPanel, histograms_svg};
 use crate::stats::compare::{compare, describe_population};
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -31,17 +31,18 @@ pub struct CompareArgs {
 }
 
 pub fn run(args: CompareArgs) -> Result<()> {
-    if let Some(p) = &args.plot
-        && !args.force
-        && p.exists()
-    {
-        bail!("{}: refusing to overwrite an existing file (use --force, or choose another output name)", p.display());
+    if let Some(p) = &args.plot {
+        refuse_overwrite(p, args.force)?;
     }
     let pa = read_population(&args.a, None).context("population A")?;
     let pb = read_population(&args.against, None).context("population B (--against)")?;
-    let da = describe_population(&pa.coeffs, &pa.names).context("population A")?;
-    let db = describe_population(&pb.coeffs, &pb.names).context("population B (--against)")?;
-    let rows = compare(&da, &db)?;
+    let da = describe_population(&pa.coeffs, &pa.names)
+        .map_err(stats_error)
+        .context("population A")?;
+    let db = describe_population(&pb.coeffs, &pb.names)
+        .map_err(stats_error)
+        .context("population B (--against)")?;
+    let rows = compare(&da, &db).map_err(stats_error)?;
     if args.json {
         let doc = serde_json::json!({
             "a": {"label": pa.label, "count": pa.coeffs.len()},

@@ -1,10 +1,11 @@
 //! `shtool fingerprint COEFFS… [--model independent|pca|copula] [--degree N] -o FP.json`
 
-use super::population::read_population;
+use super::population::{read_population, refuse_overwrite, stats_error};
 use crate::stats::fingerprint::{BuildOptions, build};
 use crate::stats::models::{FitOptions, MarginalKind, ModelKind};
 use crate::stats::normalise::PoseNormalisation;
 use anyhow::{Context, Result};
+
 use clap::Args;
 use std::path::PathBuf;
 
@@ -57,12 +58,7 @@ pub struct FingerprintArgs {
 }
 
 pub fn run(args: FingerprintArgs) -> Result<()> {
-    if !args.force && args.output.exists() {
-        anyhow::bail!(
-            "{}: refusing to overwrite an existing file (use --force, or choose another output name)",
-            args.output.display()
-        );
-    }
+    refuse_overwrite(&args.output, args.force)?;
     let pop = read_population(&args.coeffs, args.degree)?;
     let opts = BuildOptions {
         fit: FitOptions {
@@ -81,7 +77,9 @@ pub fn run(args: FingerprintArgs) -> Result<()> {
         units: pop.units.clone(),
         label: pop.label.clone(),
     };
-    let fp = build(&pop.coeffs, &pop.names, &opts).context("building the fingerprint")?;
+    let fp = build(&pop.coeffs, &pop.names, &opts)
+        .map_err(stats_error)
+        .context("building the fingerprint")?;
     for n in &fp.notes {
         eprintln!("note: {n}");
     }

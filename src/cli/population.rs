@@ -1,6 +1,8 @@
 //! Reading a population of coefficient files (shared by `fingerprint` and `compare-populations`).
 
-use crate::io::{CoeffFile, ReadOptions};
+use super::exit::{BadInput, CheckFailed};
+use crate::io::{CoeffFile, FormatError, ReadOptions};
+use crate::stats::StatsError;
 use crate::math::ShCoeffs;
 use anyhow::{Context, Result, bail};
 use rayon::prelude::*;
@@ -27,7 +29,10 @@ pub fn expand_paths(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
                 .collect();
             v.sort();
             if v.is_empty() {
-                bail!("empty population: folder {} holds no coefficient files (.json, .anm, .dat, .sh)", p.display());
+                bail!(BadInput(format!(
+                    "empty population: folder {} holds no coefficient files (.json, .anm, .dat, .sh)",
+                    p.display()
+                )));
             }
             out.extend(v);
         } else {
@@ -35,7 +40,7 @@ pub fn expand_paths(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
         }
     }
     if out.is_empty() {
-        bail!("empty population: no coefficient files given");
+        bail!(BadInput("empty population: no coefficient files given".into()));
     }
     Ok(out)
 }
@@ -85,4 +90,21 @@ fn label_of(paths: &[PathBuf]) -> String {
         Some(p) if parents.iter().all(|q| q == p) => format!("{} files in {}", paths.len(), p.display()),
         _ => format!("{} files", paths.len()),
     }
+}
+
+/// A statistics error with the CLI's exit-code marker: bad input (3) or failed check (4).
+pub fn stats_error(e: StatsError) -> anyhow::Error {
+    match e {
+        StatsError::TooManyInvalid { .. } => CheckFailed(e.to_string()).into(),
+        StatsError::Math(m) => m.into(),
+        other => BadInput(other.to_string()).into(),
+    }
+}
+
+/// Refuse to replace `path` unless `force` (exit code 5).
+pub fn refuse_overwrite(path: &Path, force: bool) -> Result<()> {
+    if !force && path.exists() {
+        return Err(FormatError::WouldOverwrite { path: path.into() }.into());
+    }
+    Ok(())
 }

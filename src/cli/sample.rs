@@ -2,6 +2,8 @@
 //! [--random-orientation]` and the paper's Fig. 1 mode `shtool sample --uniform LO,HI --degree N
 //! [--decay P] …`.
 
+use super::exit::BadInput;
+use super::population::{refuse_overwrite, stats_error};
 use crate::io::{CoeffFile, CoeffFormat};
 use crate::stats::fingerprint::Fingerprint;
 use crate::stats::sample::{SampleOptions, Source, sample};
@@ -75,7 +77,7 @@ fn parse_range(s: &str) -> Result<(f64, f64)> {
 
 pub fn run(args: SampleArgs) -> Result<()> {
     if args.count == 0 {
-        bail!("-n 0: nothing to sample; ask for at least one particle");
+        bail!(BadInput("-n 0: nothing to sample; ask for at least one particle".into()));
     }
     let fmt = match args.format {
         SampleFormat::Json => CoeffFormat::Json,
@@ -88,7 +90,9 @@ pub fn run(args: SampleArgs) -> Result<()> {
     let fp;
     let (source, src_text) = if let Some(path) = &args.fingerprint {
         let text = crate::io::read_text(path)?;
-        fp = Fingerprint::from_json(&text).with_context(|| format!("{}", path.display()))?;
+        fp = Fingerprint::from_json(&text)
+            .map_err(stats_error)
+            .with_context(|| format!("{}", path.display()))?;
         (Source::Fingerprint(&fp), format!("fingerprint {}", path.display()))
     } else {
         let (lo, hi) = parse_range(args.uniform.as_deref().unwrap_or(""))?;
@@ -107,10 +111,8 @@ pub fn run(args: SampleArgs) -> Result<()> {
         .map(|i| args.output.join(format!("sample-{i:0width$}.{ext}")))
         .collect();
     let summary_path = args.output.join("summary.json");
-    if !args.force {
-        if let Some(p) = names.iter().chain(std::iter::once(&summary_path)).find(|p| p.exists()) {
-            bail!("{}: refusing to overwrite an existing file (use --force, or choose another output folder)", p.display());
-        }
+    for p in names.iter().chain(std::iter::once(&summary_path)) {
+        refuse_overwrite(p, args.force)?;
     }
     std::fs::create_dir_all(&args.output).with_context(|| format!("cannot create {}", args.output.display()))?;
     let opts = SampleOptions {
@@ -120,7 +122,7 @@ pub fn run(args: SampleArgs) -> Result<()> {
         max_attempts: args.max_attempts,
         threads: args.threads,
     };
-    let (drawn, summary) = sample(&source, &opts)?;
+    let (drawn, summary) = sample(&source, &opts).map_err(stats_error)?;
     let units = match &source {
         Source::Fingerprint(f) => f.size.units.clone(),
         _ => None,
