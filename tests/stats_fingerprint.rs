@@ -14,11 +14,9 @@ fn ma165(count: usize, degree: usize) -> Option<Vec<ShCoeffs>> {
         return None;
     }
     Some(
-        (1..=count)
-            .map(|i| {
-                let p = dir.join(format!("ma165-anm-{i:05}.dat"));
-                CoeffFile::read(&p, ReadOptions { max_degree: Some(degree), format: None }).unwrap().coeffs
-            })
+        ma165_files(&dir)[..count]
+            .iter()
+            .map(|p| CoeffFile::read(p, ReadOptions { max_degree: Some(degree), format: None }).unwrap().coeffs)
             .collect(),
     )
 }
@@ -89,4 +87,14 @@ fn empty_and_mixed_degree_populations() {
     // Too few particles for a model.
     let e = build(&pop[..2], &names, &BuildOptions::default()).unwrap_err();
     assert!(matches!(e, StatsError::TooFew { .. }), "{e}");
+}
+
+fn ma165_files(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.to_string_lossy().contains("-anm-"))
+        .collect();
+    v.sort();
+    v
 }

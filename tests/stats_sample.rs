@@ -39,7 +39,7 @@ fn same_seed_gives_byte_identical_files_with_1_and_2_threads() {
     let Some(src) = data() else { return };
     let t = tmp("det");
     let fp = t.join("fp.json");
-    let files: Vec<PathBuf> = (1..=40).map(|i| src.join(format!("ma165-anm-{i:05}.dat"))).collect();
+    let files: Vec<PathBuf> = ma165_files(&src)[..40].to_vec();
     let st = shtool().arg("fingerprint").args(&files).args(["--degree", "12", "-o"]).arg(&fp).status().unwrap();
     assert!(st.success());
     for (threads, dir) in [("1", "t1"), ("2", "t2")] {
@@ -99,19 +99,20 @@ fn bad_input_is_a_clear_error_not_a_panic() {
     if let Some(src) = data() {
         // Mixed degrees: handled by truncation, with a note.
         let p1 = t.join("low.json");
-        let st = shtool().args(["convert"]).arg(src.join("ma165-anm-00001.dat")).arg(&p1).args(["--max-degree", "8"]).status().unwrap();
+        let files = ma165_files(&src);
+        let st = shtool().args(["convert"]).arg(&files[0]).arg(&p1).args(["--max-degree", "8"]).status().unwrap();
         if st.success() {
             let mut cmd = shtool();
             cmd.arg("fingerprint").arg(&p1);
-            for i in 2..=6 {
-                cmd.arg(src.join(format!("ma165-anm-{i:05}.dat")));
+            for f in &files[1..6] {
+                cmd.arg(f);
             }
             let out = cmd.args(["--model", "pca", "-o"]).arg(t.join("mixed.json")).output().unwrap();
             let err = String::from_utf8_lossy(&out.stderr);
             assert!(out.status.success(), "{err}");
             assert!(err.contains("mixed degrees") && err.contains("truncated to degree 8"), "{err}");
             check(
-                &["fingerprint", p1.to_str().unwrap(), src.join("ma165-anm-00002.dat").to_str().unwrap(), "--degree", "20", "-o", &format!("{o}2.json")],
+                &["fingerprint", p1.to_str().unwrap(), files[1].to_str().unwrap(), "--degree", "20", "-o", &format!("{o}2.json")],
                 "choose --degree",
             );
         }
@@ -142,9 +143,10 @@ fn uniform_mode_is_certified_and_counts_invalid_draws() {
     assert!(e.contains("--decay") || e.contains("invalid"), "{e}");
     // Library-level determinism over threads.
     let Some(dir) = data() else { return };
-    let pop: Vec<_> = (1..=20)
-        .map(|i| {
-            shtool::io::CoeffFile::read(&dir.join(format!("ma165-anm-{i:05}.dat")), shtool::io::ReadOptions { max_degree: Some(10), format: None })
+    let pop: Vec<_> = ma165_files(&dir)[..20]
+        .iter()
+        .map(|p| {
+            shtool::io::CoeffFile::read(p, shtool::io::ReadOptions { max_degree: Some(10), format: None })
                 .unwrap()
                 .coeffs
         })
@@ -156,4 +158,14 @@ fn uniform_mode_is_certified_and_counts_invalid_draws() {
     for (x, y) in a.iter().zip(&b) {
         assert_eq!(x.coeffs, y.coeffs);
     }
+}
+
+fn ma165_files(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.to_string_lossy().contains("-anm-"))
+        .collect();
+    v.sort();
+    v
 }
