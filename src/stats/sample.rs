@@ -4,8 +4,9 @@
 //! Certificate. For a spherical polynomial f of degree N, Bernstein's inequality on the sphere
 //! gives |∇_S f| ≤ N · max|f|. Apply it to g = f − c (c = midpoint of the grid values, same
 //! gradient): if every point of the sphere is within angular distance h of a grid node, then
-//! M = max|g| ≤ G/(1 − N h) with G the largest |g| at the nodes (when N h < 1), and
-//! min f ≥ (grid min) − N h M. If that lower bound is > 0 the draw is certified; if a node has
+//! M = max|g| ≤ G/(1 − N h) with G the largest |g| at the nodes (when N h < 1), and also
+//! M ≤ |ā − c| + Σ_{n≥1} √((2n+1)/4π) √S_n (ā the mean of f; addition theorem and
+//! Cauchy–Schwarz per degree); the smaller is used, and min f ≥ (grid min) − N h M. If that lower bound is > 0 the draw is certified; if a node has
 //! r ≤ 0 it is certainly invalid. If the first-order bound fails, a second-order one is tried:
 //! along any great circle f is a trigonometric polynomial of degree ≤ N, so its second derivative
 //! is bounded by N²M, and for the node y nearest to x (distance d ≤ h)
@@ -126,15 +127,20 @@ fn laplacian_scaled(c: &ShCoeffs, s: f64) -> ShCoeffs {
     out
 }
 
-/// Largest angular distance from any point of the sphere to the nearest node of `g`.
+/// An upper bound on the largest angular distance from any point of the sphere to the nearest
+/// node of `g`. A point in the band between rings i and i + 1 is within Δθ/2 of one of them and
+/// within Δφ/2 of a node's meridian; the straight path in (θ, φ) to that node has length
+/// ≤ √((Δθ/2)² + (s Δφ/2)²), s the largest sin θ on the band, and bounds the geodesic distance.
 pub fn covering_radius(g: &GlGeometry) -> f64 {
     let dphi = 2.0 * PI / g.nlon as f64;
     let th = &g.gl.theta;
     let st = &g.gl.sin_theta;
     let n = th.len();
-    let mut h = (th[0] + st[0] * dphi / 2.0).max(PI - th[n - 1] + st[n - 1] * dphi / 2.0);
+    let cell = |dt: f64, s: f64| (dt * dt + (s * dphi / 2.0).powi(2)).sqrt();
+    let mut h = cell(th[0], st[0]).max(cell(PI - th[n - 1], st[n - 1]));
     for i in 0..n.saturating_sub(1) {
-        h = h.max((th[i + 1] - th[i]) / 2.0 + st[i].max(st[i + 1]) * dphi / 2.0);
+        let s = if th[i] <= PI / 2.0 && th[i + 1] >= PI / 2.0 { 1.0 } else { st[i].max(st[i + 1]) };
+        h = h.max(cell((th[i + 1] - th[i]) / 2.0, s));
     }
     h
 }
@@ -183,8 +189,13 @@ impl Certifier {
                 return Err(Reject::NotPositive);
             }
             let nh = nf * h;
-            if nh < 1.0 {
-                let m = 0.5 * (gmax - gmin) / (1.0 - nh);
+            // M ≥ max|f − c|, c the grid midpoint: from the grid (if N h < 1) or from the
+            // coefficients (|f − mean| ≤ Σ_{n≥1} √((2n+1)/4π) √S_n everywhere), whichever is smaller.
+            let c0 = 0.5 * (gmax + gmin);
+            let m_coef = (mean - c0).abs() + fluct;
+            let m_grid = if nh < 1.0 { 0.5 * (gmax - gmin) / (1.0 - nh) } else { f64::INFINITY };
+            let m = m_coef.min(m_grid);
+            {
                 let lower = gmin - nh * m;
                 if lower > 0.0 {
                     return Ok(lower);
