@@ -16,7 +16,17 @@ fn ma165(count: usize, degree: usize) -> Option<Vec<ShCoeffs>> {
     Some(
         ma165_files(&dir)[..count]
             .iter()
-            .map(|p| CoeffFile::read(p, ReadOptions { max_degree: Some(degree), format: None }).unwrap().coeffs)
+            .map(|p| {
+                CoeffFile::read(
+                    p,
+                    ReadOptions {
+                        max_degree: Some(degree),
+                        format: None,
+                    },
+                )
+                .unwrap()
+                .coeffs
+            })
             .collect(),
     )
 }
@@ -33,7 +43,11 @@ fn every_model_builds_roundtrips_and_validates() {
         (ModelKind::Copula, MarginalKind::Empirical),
     ] {
         let opts = BuildOptions {
-            fit: FitOptions { kind, marginal, ..Default::default() },
+            fit: FitOptions {
+                kind,
+                marginal,
+                ..Default::default()
+            },
             ..Default::default()
         };
         let fp = build(&pop, &names, &opts).unwrap();
@@ -49,7 +63,13 @@ fn every_model_builds_roundtrips_and_validates() {
         assert_eq!(v["version"], 1);
         assert_eq!(v["normalisation"]["size"], "equivalent-radius");
         assert_eq!(v["normalisation"]["pose"], "principal-axes");
-        assert!(v["source"]["descriptors"].as_array().unwrap().iter().any(|d| d["name"] == "sphericity"));
+        assert!(
+            v["source"]["descriptors"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|d| d["name"] == "sphericity")
+        );
     }
 }
 
@@ -59,13 +79,25 @@ fn wrong_version_and_foreign_files_are_refused() {
     let fp = build(&pop, &[], &BuildOptions::default()).unwrap();
     let mut v: serde_json::Value = serde_json::from_str(&fp.to_json()).unwrap();
     v["version"] = serde_json::json!(2);
-    let e = Fingerprint::from_json(&v.to_string()).unwrap_err().to_string();
-    assert!(e.contains("version 2") && e.contains("reads version 1"), "{e}");
+    let e = Fingerprint::from_json(&v.to_string())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("version 2") && e.contains("reads version 1"),
+        "{e}"
+    );
     v["version"] = serde_json::json!(1);
     v["format"] = serde_json::json!("shtool-coefficients");
-    let e = Fingerprint::from_json(&v.to_string()).unwrap_err().to_string();
+    let e = Fingerprint::from_json(&v.to_string())
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("not a shtool fingerprint"), "{e}");
-    assert!(Fingerprint::from_json("{").unwrap_err().to_string().contains("not valid JSON"));
+    assert!(
+        Fingerprint::from_json("{")
+            .unwrap_err()
+            .to_string()
+            .contains("not valid JSON")
+    );
     // Damaged parameters are caught by validation, not by a panic later.
     v["format"] = serde_json::json!("shtool-fingerprint");
     v["degree"] = serde_json::json!(7);
@@ -81,9 +113,24 @@ fn empty_and_mixed_degree_populations() {
     let names: Vec<String> = (0..pop.len()).map(|i| format!("p{i}")).collect();
     let fp = build(&pop, &names, &BuildOptions::default()).unwrap();
     assert_eq!(fp.degree, 6);
-    assert!(fp.notes.iter().any(|n| n.contains("mixed degrees")), "{:?}", fp.notes);
-    let e = build(&pop, &names, &BuildOptions { degree: Some(8), ..Default::default() }).unwrap_err();
-    assert!(matches!(e, StatsError::MixedDegrees(_)) && e.to_string().contains("p3"), "{e}");
+    assert!(
+        fp.notes.iter().any(|n| n.contains("mixed degrees")),
+        "{:?}",
+        fp.notes
+    );
+    let e = build(
+        &pop,
+        &names,
+        &BuildOptions {
+            degree: Some(8),
+            ..Default::default()
+        },
+    )
+    .unwrap_err();
+    assert!(
+        matches!(e, StatsError::MixedDegrees(_)) && e.to_string().contains("p3"),
+        "{e}"
+    );
     // Too few particles for a model.
     let e = build(&pop[..2], &names, &BuildOptions::default()).unwrap_err();
     assert!(matches!(e, StatsError::TooFew { .. }), "{e}");

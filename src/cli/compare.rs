@@ -53,8 +53,17 @@ pub fn run(args: CompareArgs) -> Result<()> {
         });
         println!("{}", serde_json::to_string_pretty(&doc)?);
     } else {
-        println!("A: {} ({} particles)   B: {} ({} particles)", pa.label, pa.coeffs.len(), pb.label, pb.coeffs.len());
-        println!("{:<20} {:>12} {:>12} {:>10} {:>10} {:>8} {:>10}  at α={}", "descriptor", "mean A", "mean B", "sd A", "sd B", "KS D", "p", args.alpha);
+        println!(
+            "A: {} ({} particles)   B: {} ({} particles)",
+            pa.label,
+            pa.coeffs.len(),
+            pb.label,
+            pb.coeffs.len()
+        );
+        println!(
+            "{:<20} {:>12} {:>12} {:>10} {:>10} {:>8} {:>10}  at α={}",
+            "descriptor", "mean A", "mean B", "sd A", "sd B", "KS D", "p", args.alpha
+        );
         for r in &rows {
             println!(
                 "{:<20} {:>12.5} {:>12.5} {:>10.5} {:>10.5} {:>8.4} {:>10.3e}  {}",
@@ -65,7 +74,11 @@ pub fn run(args: CompareArgs) -> Result<()> {
                 r.sd_b,
                 r.ks_statistic,
                 r.p_value,
-                if r.p_value >= args.alpha { "same" } else { "DIFFERENT" }
+                if r.p_value >= args.alpha {
+                    "same"
+                } else {
+                    "DIFFERENT"
+                }
             );
         }
     }

@@ -90,7 +90,12 @@ pub fn run(args: FingerprintArgs) -> Result<()> {
             basis.components.len(),
             100.0 * basis.explained_fraction
         ),
-        crate::stats::models::Model::Copula { split_degree, phase_degree, marginals, .. } => format!(
+        crate::stats::models::Model::Copula {
+            split_degree,
+            phase_degree,
+            marginals,
+            ..
+        } => format!(
             ", {} variables: coefficients of degree < {phase_degree} and ln S_n from degree {split_degree}",
             marginals.len()
         ),

@@ -2,8 +2,8 @@
 
 use super::exit::{BadInput, CheckFailed};
 use crate::io::{CoeffFile, FormatError, ReadOptions};
-use crate::stats::StatsError;
 use crate::math::ShCoeffs;
+use crate::stats::StatsError;
 use anyhow::{Context, Result, bail};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -40,7 +40,9 @@ pub fn expand_paths(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
         }
     }
     if out.is_empty() {
-        bail!(BadInput("empty population: no coefficient files given".into()));
+        bail!(BadInput(
+            "empty population: no coefficient files given".into()
+        ));
     }
     Ok(out)
 }
@@ -87,7 +89,9 @@ fn label_of(paths: &[PathBuf]) -> String {
     }
     let parents: Vec<&Path> = paths.iter().filter_map(|p| p.parent()).collect();
     match parents.first() {
-        Some(p) if parents.iter().all(|q| q == p) => format!("{} files in {}", paths.len(), p.display()),
+        Some(p) if parents.iter().all(|q| q == p) => {
+            format!("{} files in {}", paths.len(), p.display())
+        }
         _ => format!("{} files", paths.len()),
     }
 }

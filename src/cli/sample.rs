@@ -28,7 +28,12 @@ pub struct SampleArgs {
     pub fingerprint: Option<PathBuf>,
     /// Paper Fig. 1 mode: every coefficient a_n^m, b_n^m uniform in [LO, HI] (real orthonormal
     /// basis, no Condon–Shortley phase, b_n^0 = 0), times (n+1)^(−decay). Example: -0.2,0.8
-    #[arg(long, value_name = "LO,HI", allow_hyphen_values = true, requires = "degree")]
+    #[arg(
+        long,
+        value_name = "LO,HI",
+        allow_hyphen_values = true,
+        requires = "degree"
+    )]
     pub uniform: Option<String>,
     /// Degree of the uniform mode.
     #[arg(long)]
@@ -67,8 +72,12 @@ fn parse_range(s: &str) -> Result<(f64, f64)> {
     if parts.len() != 2 {
         bail!("--uniform wants LO,HI (for example -0.2,0.8), got {s:?}");
     }
-    let lo: f64 = parts[0].parse().with_context(|| format!("--uniform: bad number {:?}", parts[0]))?;
-    let hi: f64 = parts[1].parse().with_context(|| format!("--uniform: bad number {:?}", parts[1]))?;
+    let lo: f64 = parts[0]
+        .parse()
+        .with_context(|| format!("--uniform: bad number {:?}", parts[0]))?;
+    let hi: f64 = parts[1]
+        .parse()
+        .with_context(|| format!("--uniform: bad number {:?}", parts[1]))?;
     if !(lo.is_finite() && hi.is_finite() && lo < hi) {
         bail!("--uniform {s}: need finite LO < HI");
     }
@@ -77,7 +86,9 @@ fn parse_range(s: &str) -> Result<(f64, f64)> {
 
 pub fn run(args: SampleArgs) -> Result<()> {
     if args.count == 0 {
-        bail!(BadInput("-n 0: nothing to sample; ask for at least one particle".into()));
+        bail!(BadInput(
+            "-n 0: nothing to sample; ask for at least one particle".into()
+        ));
     }
     let fmt = match args.format {
         SampleFormat::Json => CoeffFormat::Json,
@@ -93,7 +104,10 @@ pub fn run(args: SampleArgs) -> Result<()> {
         fp = Fingerprint::from_json(&text)
             .map_err(stats_error)
             .with_context(|| format!("{}", path.display()))?;
-        (Source::Fingerprint(&fp), format!("fingerprint {}", path.display()))
+        (
+            Source::Fingerprint(&fp),
+            format!("fingerprint {}", path.display()),
+        )
     } else {
         let (lo, hi) = parse_range(args.uniform.as_deref().unwrap_or(""))?;
         let degree = args.degree.context("--uniform needs --degree")?;
@@ -101,11 +115,20 @@ pub fn run(args: SampleArgs) -> Result<()> {
             bail!("--decay {} must be a finite number ≥ 0", args.decay);
         }
         (
-            Source::Uniform { lo, hi, degree, decay: args.decay },
+            Source::Uniform {
+                lo,
+                hi,
+                degree,
+                decay: args.decay,
+            },
             format!("uniform [{lo}, {hi}], decay {}", args.decay),
         )
     };
-    let ext = if fmt == CoeffFormat::Json { "json" } else { "anm" };
+    let ext = if fmt == CoeffFormat::Json {
+        "json"
+    } else {
+        "anm"
+    };
     let width = args.count.to_string().len().max(5);
     let names: Vec<PathBuf> = (1..=args.count)
         .map(|i| args.output.join(format!("sample-{i:0width$}.{ext}")))
@@ -114,7 +137,8 @@ pub fn run(args: SampleArgs) -> Result<()> {
     for p in names.iter().chain(std::iter::once(&summary_path)) {
         refuse_overwrite(p, args.force)?;
     }
-    std::fs::create_dir_all(&args.output).with_context(|| format!("cannot create {}", args.output.display()))?;
+    std::fs::create_dir_all(&args.output)
+        .with_context(|| format!("cannot create {}", args.output.display()))?;
     let opts = SampleOptions {
         count: args.count,
         seed: args.seed,
@@ -147,7 +171,10 @@ pub fn run(args: SampleArgs) -> Result<()> {
             })
     };
     if args.threads > 0 {
-        rayon::ThreadPoolBuilder::new().num_threads(args.threads).build()?.install(write_all)?;
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(args.threads)
+            .build()?
+            .install(write_all)?;
     } else {
         write_all()?;
     }

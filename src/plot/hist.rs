@@ -14,7 +14,9 @@ pub struct HistPanel {
 }
 
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }
 
 fn fmt_num(v: f64) -> String {
@@ -31,7 +33,13 @@ fn fmt_num(v: f64) -> String {
 }
 
 /// The SVG document: `cols` panels per row.
-pub fn histograms_svg(title: &str, label_a: &str, label_b: &str, panels: &[HistPanel], cols: usize) -> String {
+pub fn histograms_svg(
+    title: &str,
+    label_a: &str,
+    label_b: &str,
+    panels: &[HistPanel],
+    cols: usize,
+) -> String {
     let cols = cols.max(1);
     let (pw, ph) = (300.0, 220.0);
     let rows = panels.len().div_ceil(cols).max(1);
@@ -42,7 +50,11 @@ pub fn histograms_svg(title: &str, label_a: &str, label_b: &str, panels: &[HistP
         r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="11">"#
     );
     let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
-    let _ = writeln!(s, r#"<text x="10" y="20" font-size="15" font-weight="bold">{}</text>"#, esc(title));
+    let _ = writeln!(
+        s,
+        r#"<text x="10" y="20" font-size="15" font-weight="bold">{}</text>"#,
+        esc(title)
+    );
     let _ = writeln!(
         s,
         r##"<rect x="10" y="32" width="14" height="10" fill="#1f77b4" fill-opacity="0.45" stroke="#1f77b4"/><text x="30" y="41">{}</text>"##,
@@ -59,7 +71,9 @@ pub fn histograms_svg(title: &str, label_a: &str, label_b: &str, panels: &[HistP
         let (ox, oy) = (10.0 + pw * (k % cols) as f64, 55.0 + ph * (k / cols) as f64);
         let (x0, x1, y0, y1) = (ox + 45.0, ox + pw - 15.0, oy + ph - 35.0, oy + 38.0);
         let all = p.a.iter().chain(&p.b).copied().filter(|v| v.is_finite());
-        let (mut lo, mut hi) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
+        let (mut lo, mut hi) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+            (l.min(v), h.max(v))
+        });
         if !lo.is_finite() {
             continue;
         }
@@ -79,12 +93,33 @@ pub fn histograms_svg(title: &str, label_a: &str, label_b: &str, panels: &[HistP
             c
         };
         let (da, db) = (dens(&p.a), dens(&p.b));
-        let ymax = da.iter().chain(&db).copied().fold(0.0, f64::max).max(1e-300) * 1.08;
+        let ymax = da
+            .iter()
+            .chain(&db)
+            .copied()
+            .fold(0.0, f64::max)
+            .max(1e-300)
+            * 1.08;
         let sx = |v: f64| x0 + (v - lo) / (hi - lo) * (x1 - x0);
         let sy = |d: f64| y0 - d / ymax * (y0 - y1);
-        let _ = writeln!(s, r#"<text x="{}" y="{}" font-weight="bold">{}</text>"#, ox + 5.0, oy + 14.0, esc(&p.title));
-        let _ = writeln!(s, r##"<text x="{}" y="{}" fill="#444">{}</text>"##, ox + 5.0, oy + 28.0, esc(&p.note));
-        let _ = writeln!(s, r#"<line x1="{x0}" y1="{y0}" x2="{x1}" y2="{y0}" stroke="black"/><line x1="{x0}" y1="{y0}" x2="{x0}" y2="{y1}" stroke="black"/>"#);
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="{}" font-weight="bold">{}</text>"#,
+            ox + 5.0,
+            oy + 14.0,
+            esc(&p.title)
+        );
+        let _ = writeln!(
+            s,
+            r##"<text x="{}" y="{}" fill="#444">{}</text>"##,
+            ox + 5.0,
+            oy + 28.0,
+            esc(&p.note)
+        );
+        let _ = writeln!(
+            s,
+            r#"<line x1="{x0}" y1="{y0}" x2="{x1}" y2="{y0}" stroke="black"/><line x1="{x0}" y1="{y0}" x2="{x0}" y2="{y1}" stroke="black"/>"#
+        );
         for t in 0..=4 {
             let v = lo + (hi - lo) * t as f64 / 4.0;
             let x = sx(v);
@@ -106,7 +141,12 @@ pub fn histograms_svg(title: &str, label_a: &str, label_b: &str, panels: &[HistP
                 fmt_num(d)
             );
         }
-        let _ = writeln!(s, r#"<text x="{}" y="{}" text-anchor="middle" font-size="9">density</text>"#, ox + 10.0, oy + 34.0);
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="{}" text-anchor="middle" font-size="9">density</text>"#,
+            ox + 10.0,
+            oy + 34.0
+        );
         let step = |d: &[f64]| -> String {
             let mut path = format!("M{:.2},{:.2}", sx(lo), sy(0.0));
             for (i, &v) in d.iter().enumerate() {
@@ -116,8 +156,16 @@ pub fn histograms_svg(title: &str, label_a: &str, label_b: &str, panels: &[HistP
             let _ = write!(path, " L{:.2},{:.2}", sx(hi), sy(0.0));
             path
         };
-        let _ = writeln!(s, r##"<path d="{} Z" fill="#1f77b4" fill-opacity="0.45" stroke="#1f77b4"/>"##, step(&da));
-        let _ = writeln!(s, r##"<path d="{}" fill="none" stroke="#ff7f0e" stroke-width="2"/>"##, step(&db));
+        let _ = writeln!(
+            s,
+            r##"<path d="{} Z" fill="#1f77b4" fill-opacity="0.45" stroke="#1f77b4"/>"##,
+            step(&da)
+        );
+        let _ = writeln!(
+            s,
+            r##"<path d="{}" fill="none" stroke="#ff7f0e" stroke-width="2"/>"##,
+            step(&db)
+        );
     }
     s.push_str("</svg>\n");
     s

@@ -20,7 +20,10 @@ pub struct PopulationDescriptors {
 
 impl PopulationDescriptors {
     pub fn get(&self, name: &str) -> Option<&[f64]> {
-        self.names.iter().position(|n| n == name).map(|k| self.values[k].as_slice())
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .map(|k| self.values[k].as_slice())
     }
     pub fn len(&self) -> usize {
         self.values.first().map_or(0, |v| v.len())
@@ -37,7 +40,9 @@ pub fn describe_population(
     labels: &[String],
 ) -> Result<PopulationDescriptors, StatsError> {
     if particles.is_empty() {
-        return Err(StatsError::EmptyPopulation("no particles to describe".into()));
+        return Err(StatsError::EmptyPopulation(
+            "no particles to describe".into(),
+        ));
     }
     let mut measurers = BTreeMap::new();
     for c in particles {
@@ -50,7 +55,10 @@ pub fn describe_population(
         .enumerate()
         .map(|(i, c)| {
             describe(&measurers[&c.degree()], c).map_err(|e| StatsError::InvalidParticle {
-                what: labels.get(i).cloned().unwrap_or_else(|| format!("particle {}", i + 1)),
+                what: labels
+                    .get(i)
+                    .cloned()
+                    .unwrap_or_else(|| format!("particle {}", i + 1)),
                 msg: e.to_string(),
             })
         })
@@ -84,7 +92,10 @@ pub struct KsRow {
 fn mean_sd(x: &[f64]) -> (f64, f64) {
     let n = x.len() as f64;
     let m = x.iter().sum::<f64>() / n;
-    (m, (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt())
+    (
+        m,
+        (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt(),
+    )
 }
 
 /// Two-sample KS statistic and p-value.
@@ -99,7 +110,10 @@ pub fn ks(a: &[f64], b: &[f64]) -> Result<(f64, f64), StatsError> {
 }
 
 /// KS test of every descriptor the two populations share.
-pub fn compare(a: &PopulationDescriptors, b: &PopulationDescriptors) -> Result<Vec<KsRow>, StatsError> {
+pub fn compare(
+    a: &PopulationDescriptors,
+    b: &PopulationDescriptors,
+) -> Result<Vec<KsRow>, StatsError> {
     let mut rows = Vec::new();
     for (k, name) in a.names.iter().enumerate() {
         let Some(vb) = b.get(name) else { continue };

@@ -149,7 +149,9 @@ impl ShapeMeasurer for GridMeasurer {
         if let Some(v) = r.values.iter().find(|v| !v.is_finite() || **v <= 0.0) {
             return Err(StatsError::InvalidParticle {
                 what: "shape".into(),
-                msg: format!("r = {v} at a grid point: not a star-shaped particle about its origin"),
+                msg: format!(
+                    "r = {v} at a grid point: not a star-shaped particle about its origin"
+                ),
             });
         }
         let w = &self.weights;
@@ -167,12 +169,15 @@ impl ShapeMeasurer for GridMeasurer {
         let eig = SymmetricEigen::new(s);
         let mut idx = [0usize, 1, 2];
         idx.sort_by(|&i, &j| eig.eigenvalues[j].total_cmp(&eig.eigenvalues[i]));
-        let mut e: Vec<Vector3<f64>> = idx.iter().map(|&i| eig.eigenvectors.column(i).into_owned()).collect();
+        let mut e: Vec<Vector3<f64>> = idx
+            .iter()
+            .map(|&i| eig.eigenvectors.column(i).into_owned())
+            .collect();
         // Signs: third moment along e1, e2 non-negative.
-        for k in 0..2 {
-            let t = third_moment(&r.values, &self.dirs, w, &cen, &e[k]);
+        for ek in e.iter_mut().take(2) {
+            let t = third_moment(&r.values, &self.dirs, w, &cen, ek);
             if t < 0.0 {
-                e[k] = -e[k];
+                *ek = -*ek;
             }
         }
         e[2] = e[0].cross(&e[1]);
@@ -200,10 +205,9 @@ impl ShapeMeasurer for GridMeasurer {
         let half_lap_r2 = self.plan2.synthesis(&laplacian(&c2).scaled(0.5))?;
         let lap_r = self.plan.synthesis(&laplacian(&c.padded(self.degree)))?;
         let mut area = 0.0;
-        for k in 0..r.values.len() {
-            let rv = r.values[k];
+        for (k, (&rv, &wk)) in r.values.iter().zip(w).enumerate() {
             let g2 = (half_lap_r2.values[k] - rv * lap_r.values[k]).max(0.0);
-            area += w[k] * rv * (rv * rv + g2).sqrt();
+            area += wk * rv * (rv * rv + g2).sqrt();
         }
         let row = |v: &Vector3<f64>| [v[0], v[1], v[2]];
         Ok(Measures {
@@ -231,7 +235,13 @@ fn integrate_map(g: &GlGrid, f: impl Fn(f64) -> f64) -> f64 {
 }
 
 /// ∫ ((x − c)·e)³ dV over the star-shaped solid, exact on the grid.
-fn third_moment(r: &[f64], dirs: &[[f64; 3]], w: &[f64], c: &Vector3<f64>, e: &Vector3<f64>) -> f64 {
+fn third_moment(
+    r: &[f64],
+    dirs: &[[f64; 3]],
+    w: &[f64],
+    c: &Vector3<f64>,
+    e: &Vector3<f64>,
+) -> f64 {
     let b = c.dot(e);
     let mut t = 0.0;
     for ((&rv, u), &wk) in r.iter().zip(dirs).zip(w) {
@@ -297,7 +307,10 @@ pub struct Descriptors {
 
 impl Descriptors {
     pub fn get(&self, name: &str) -> Option<f64> {
-        self.names.iter().position(|n| n == name).map(|i| self.values[i])
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .map(|i| self.values[i])
     }
 }
 

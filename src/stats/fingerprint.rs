@@ -135,7 +135,8 @@ impl Default for BuildOptions {
     }
 }
 
-pub const VECTOR_LAYOUT: &str = "for n = 0..N: a_n^0, then a_n^m, b_n^m for m = 1..n; length (N+1)^2";
+pub const VECTOR_LAYOUT: &str =
+    "for n = 0..N: a_n^0, then a_n^m, b_n^m for m = 1..n; length (N+1)^2";
 
 /// Build a fingerprint from particles (`names` are used in error messages).
 pub fn build(
@@ -148,7 +149,12 @@ pub fn build(
             "no particles given: pass coefficient files or a folder holding them".into(),
         ));
     }
-    let name = |i: usize| names.get(i).cloned().unwrap_or_else(|| format!("particle {}", i + 1));
+    let name = |i: usize| {
+        names
+            .get(i)
+            .cloned()
+            .unwrap_or_else(|| format!("particle {}", i + 1))
+    };
     let dmin = particles.iter().map(|c| c.degree()).min().unwrap_or(0);
     let dmax = particles.iter().map(|c| c.degree()).max().unwrap_or(0);
     let mut notes = Vec::new();
@@ -169,7 +175,9 @@ pub fn build(
             "population of mixed degrees ({dmin}..{dmax}): every particle truncated to degree {degree}"
         ));
     } else if degree < dmin {
-        notes.push(format!("particles of degree {dmin} truncated to degree {degree}"));
+        notes.push(format!(
+            "particles of degree {dmin} truncated to degree {degree}"
+        ));
     }
     let measurer = GridMeasurer::new(degree)?;
     let rotator = Rotator::new(degree)?;
@@ -250,14 +258,18 @@ impl Fingerprint {
         if format != FORMAT_NAME {
             return Err(StatsError::Fingerprint(format!(
                 "not a shtool fingerprint (\"format\" is {:?}, expected \"{FORMAT_NAME}\")",
-                v.get("format").map(|f| f.to_string()).unwrap_or_else(|| "missing".into())
+                v.get("format")
+                    .map(|f| f.to_string())
+                    .unwrap_or_else(|| "missing".into())
             )));
         }
         let version = v.get("version").and_then(|f| f.as_u64());
         if version != Some(FORMAT_VERSION as u64) {
             return Err(StatsError::Fingerprint(format!(
                 "fingerprint version {} is not supported: this shtool reads version {FORMAT_VERSION}; rebuild it with `shtool fingerprint`",
-                v.get("version").map(|f| f.to_string()).unwrap_or_else(|| "missing".into())
+                v.get("version")
+                    .map(|f| f.to_string())
+                    .unwrap_or_else(|| "missing".into())
             )));
         }
         let fp: Fingerprint = serde_json::from_value(v)
@@ -274,7 +286,9 @@ impl Fingerprint {
         if fp.size.sorted_log_radius.is_empty()
             || fp.size.sorted_log_radius.iter().any(|v| !v.is_finite())
         {
-            return Err(StatsError::Fingerprint("size distribution is empty or not finite".into()));
+            return Err(StatsError::Fingerprint(
+                "size distribution is empty or not finite".into(),
+            ));
         }
         Ok(fp)
     }

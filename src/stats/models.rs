@@ -85,11 +85,19 @@ pub enum MarginalKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "dist", rename_all = "kebab-case")]
 pub enum Marginal {
-    Normal { mean: f64, sd: f64 },
-    Uniform { lo: f64, hi: f64 },
+    Normal {
+        mean: f64,
+        sd: f64,
+    },
+    Uniform {
+        lo: f64,
+        hi: f64,
+    },
     /// Sorted sample; quantile function by linear interpolation between the plotting positions
     /// (i + ½)/n, constant beyond the extremes.
-    Empirical { sorted: Vec<f64> },
+    Empirical {
+        sorted: Vec<f64>,
+    },
 }
 
 impl Marginal {
@@ -142,7 +150,11 @@ impl Marginal {
                     && sorted.windows(2).all(|w| w[0] <= w[1])
             }
         };
-        if ok { Ok(()) } else { Err(format!("bad marginal {self:?}")) }
+        if ok {
+            Ok(())
+        } else {
+            Err(format!("bad marginal {self:?}"))
+        }
     }
 }
 
@@ -249,7 +261,11 @@ impl Default for FitOptions {
     }
 }
 
-fn pca_basis(x: &[Vec<f64>], fraction: f64, residual: bool) -> Result<(PcaBasis, DMatrix<f64>), StatsError> {
+fn pca_basis(
+    x: &[Vec<f64>],
+    fraction: f64,
+    residual: bool,
+) -> Result<(PcaBasis, DMatrix<f64>), StatsError> {
     let n = x.len();
     let p = x[0].len();
     let mut mean = vec![0.0; p];
@@ -297,7 +313,11 @@ fn pca_basis(x: &[Vec<f64>], fraction: f64, residual: bool) -> Result<(PcaBasis,
         (0..p)
             .map(|j| {
                 let tot = xc.column(j).iter().map(|v| v * v).sum::<f64>() / (n as f64 - 1.0);
-                let kept: f64 = components.iter().zip(&variances).map(|(u, l)| l * u[j] * u[j]).sum();
+                let kept: f64 = components
+                    .iter()
+                    .zip(&variances)
+                    .map(|(u, l)| l * u[j] * u[j])
+                    .sum();
                 (tot - kept).max(0.0).sqrt()
             })
             .collect()
@@ -367,8 +387,10 @@ pub fn fit(x: &[Vec<f64>], opts: FitOptions) -> Result<Model, StatsError> {
             }
             let split = opts.split_degree.min(degree + 1);
             let phase = opts.phase_degree.min(degree + 1);
-            let vars: Vec<Vec<f64>> =
-                x.iter().map(|v| copula_variables(v, degree, split, phase)).collect();
+            let vars: Vec<Vec<f64>> = x
+                .iter()
+                .map(|v| copula_variables(v, degree, split, phase))
+                .collect();
             let q = vars[0].len();
             let n = vars.len();
             let mut marginals = Vec::with_capacity(q);
@@ -445,7 +467,9 @@ fn normal_score_cholesky(z: &DMatrix<f64>) -> Result<Vec<Vec<f64>>, StatsError> 
             ));
         }
     };
-    Ok((0..k).map(|r| (0..=r).map(|q| chol[(r, q)]).collect()).collect())
+    Ok((0..k)
+        .map(|r| (0..=r).map(|q| chol[(r, q)]).collect())
+        .collect())
 }
 
 impl Model {
@@ -472,7 +496,9 @@ impl Model {
         let p = self.dimension();
         let deg = (p as f64).sqrt().round() as usize;
         if deg * deg != p || p == 0 {
-            return Err(format!("coefficient vector length {p} is not a square (N+1)²"));
+            return Err(format!(
+                "coefficient vector length {p} is not a square (N+1)²"
+            ));
         }
         match self {
             Model::Independent { coefficients, .. } => {
@@ -488,9 +514,17 @@ impl Model {
                 {
                     return Err("principal-component arrays have inconsistent lengths".into());
                 }
-                let finite = basis.mean.iter().chain(basis.components.iter().flatten()).chain(&basis.variances).chain(&basis.residual_sd).all(|v| v.is_finite());
+                let finite = basis
+                    .mean
+                    .iter()
+                    .chain(basis.components.iter().flatten())
+                    .chain(&basis.variances)
+                    .chain(&basis.residual_sd)
+                    .all(|v| v.is_finite());
                 if !finite || basis.variances.iter().any(|v| *v < 0.0) {
-                    return Err("non-finite or negative values in the principal-component basis".into());
+                    return Err(
+                        "non-finite or negative values in the principal-component basis".into(),
+                    );
                 }
             }
             Model::Copula {
@@ -508,9 +542,14 @@ impl Model {
                 let q = phase_degree * phase_degree + (degree + 1 - split_degree);
                 if marginals.len() != q
                     || copula_cholesky.len() != q
-                    || copula_cholesky.iter().enumerate().any(|(r, row)| row.len() != r + 1)
+                    || copula_cholesky
+                        .iter()
+                        .enumerate()
+                        .any(|(r, row)| row.len() != r + 1)
                 {
-                    return Err(format!("copula arrays have inconsistent lengths (want {q} variables)"));
+                    return Err(format!(
+                        "copula arrays have inconsistent lengths (want {q} variables)"
+                    ));
                 }
                 for (c, s) in marginals.iter().enumerate() {
                     Marginal::Empirical { sorted: s.clone() }
@@ -528,9 +567,15 @@ impl Model {
     /// One draw of a normalised coefficient vector.
     pub fn draw(&self, s: &mut Stream) -> Vec<f64> {
         match self {
-            Model::Independent { coefficients, .. } => coefficients.iter().map(|m| m.draw(s)).collect(),
+            Model::Independent { coefficients, .. } => {
+                coefficients.iter().map(|m| m.draw(s)).collect()
+            }
             Model::Pca { basis } => {
-                let scores: Vec<f64> = basis.variances.iter().map(|l| l.sqrt() * s.normal()).collect();
+                let scores: Vec<f64> = basis
+                    .variances
+                    .iter()
+                    .map(|l| l.sqrt() * s.normal())
+                    .collect();
                 reconstruct(basis, &scores, s)
             }
             Model::Copula {
@@ -605,14 +650,30 @@ mod tests {
                 vec![1.0 + a, a - b, b, 2.0 * a]
             })
             .collect();
-        let m = fit(&x, FitOptions { kind: ModelKind::Pca, variance_fraction: 0.999, ..Default::default() }).unwrap();
+        let m = fit(
+            &x,
+            FitOptions {
+                kind: ModelKind::Pca,
+                variance_fraction: 0.999,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         let Model::Pca { basis } = &m else { panic!() };
         assert_eq!(basis.components.len(), 2);
         m.validate().unwrap();
         let m = fit(&x, FitOptions::default()).unwrap();
         m.validate().unwrap();
         assert_eq!(m.draw(&mut Stream::new(1, 2)).len(), 4);
-        let m = fit(&x, FitOptions { split_degree: 1, phase_degree: 1, ..Default::default() }).unwrap();
+        let m = fit(
+            &x,
+            FitOptions {
+                split_degree: 1,
+                phase_degree: 1,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         m.validate().unwrap();
         let v = m.draw(&mut Stream::new(1, 2));
         assert_eq!(v.len(), 4);

@@ -34,7 +34,11 @@ pub fn eval_dir(c: &ShCoeffs, u: [f64; 3], p: &mut Vec<f64>) -> f64 {
     let n_max = c.degree();
     let s = (u[0] * u[0] + u[1] * u[1]).sqrt();
     let z = u[2];
-    let (cp, sp) = if s > 0.0 { (u[0] / s, u[1] / s) } else { (1.0, 0.0) };
+    let (cp, sp) = if s > 0.0 {
+        (u[0] / s, u[1] / s)
+    } else {
+        (1.0, 0.0)
+    };
     p.clear();
     p.resize(n_max + 1, 0.0);
     let mut sect = P00;
@@ -168,9 +172,21 @@ pub fn random_rotation(s: &mut super::rng::Stream) -> [[f64; 3]; 3] {
     }
     let [w, x, y, z] = q;
     [
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
-        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y - w * z),
+            2.0 * (x * z + w * y),
+        ],
+        [
+            2.0 * (x * y + w * z),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z - w * x),
+        ],
+        [
+            2.0 * (x * z - w * y),
+            2.0 * (y * z + w * x),
+            1.0 - 2.0 * (x * x + y * y),
+        ],
     ]
 }
 
@@ -201,7 +217,9 @@ mod tests {
         let u = [0.3f64, -0.5, 0.81];
         let nu = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
         let u = [u[0] / nu, u[1] / nu, u[2] / nu];
-        let ru: Vec<f64> = (0..3).map(|j| (0..3).map(|i| r[i][j] * u[i]).sum()).collect();
+        let ru: Vec<f64> = (0..3)
+            .map(|j| (0..3).map(|i| r[i][j] * u[i]).sum())
+            .collect();
         let want = eval_dir(&c, [ru[0], ru[1], ru[2]], &mut p);
         let got = eval_dir(&c2, u, &mut p);
         assert!((want - got).abs() < 1e-12, "{want} {got}");

@@ -139,7 +139,11 @@ pub fn covering_radius(g: &GlGeometry) -> f64 {
     let cell = |dt: f64, s: f64| (dt * dt + (s * dphi / 2.0).powi(2)).sqrt();
     let mut h = cell(th[0], st[0]).max(cell(PI - th[n - 1], st[n - 1]));
     for i in 0..n.saturating_sub(1) {
-        let s = if th[i] <= PI / 2.0 && th[i + 1] >= PI / 2.0 { 1.0 } else { st[i].max(st[i + 1]) };
+        let s = if th[i] <= PI / 2.0 && th[i + 1] >= PI / 2.0 {
+            1.0
+        } else {
+            st[i].max(st[i + 1])
+        };
         h = h.max(cell((th[i + 1] - th[i]) / 2.0, s));
     }
     h
@@ -193,7 +197,11 @@ impl Certifier {
             // coefficients (|f − mean| ≤ Σ_{n≥1} √((2n+1)/4π) √S_n everywhere), whichever is smaller.
             let c0 = 0.5 * (gmax + gmin);
             let m_coef = (mean - c0).abs() + fluct;
-            let m_grid = if nh < 1.0 { 0.5 * (gmax - gmin) / (1.0 - nh) } else { f64::INFINITY };
+            let m_grid = if nh < 1.0 {
+                0.5 * (gmax - gmin) / (1.0 - nh)
+            } else {
+                f64::INFINITY
+            };
             let m = m_coef.min(m_grid);
             {
                 let lower = gmin - nh * m;
@@ -216,7 +224,9 @@ impl Certifier {
                 let lower = (0..g.values.len())
                     .map(|k| {
                         let f = g.values[k];
-                        let grad = (half_lap_f2.values[k] - f * lap_f.values[k]).max(0.0).sqrt();
+                        let grad = (half_lap_f2.values[k] - f * lap_f.values[k])
+                            .max(0.0)
+                            .sqrt();
                         f - grad * h - quad
                     })
                     .fold(f64::INFINITY, f64::min);
@@ -230,12 +240,19 @@ impl Certifier {
 }
 
 /// Draw `opts.count` particles. Errors if a sample needs more than `max_attempts` draws.
-pub fn sample(source: &Source, opts: &SampleOptions) -> Result<(Vec<Drawn>, SampleSummary), StatsError> {
+pub fn sample(
+    source: &Source,
+    opts: &SampleOptions,
+) -> Result<(Vec<Drawn>, SampleSummary), StatsError> {
     if opts.count == 0 {
-        return Err(StatsError::Invalid("-n 0: nothing to sample; ask for at least one particle".into()));
+        return Err(StatsError::Invalid(
+            "-n 0: nothing to sample; ask for at least one particle".into(),
+        ));
     }
     if opts.max_attempts == 0 {
-        return Err(StatsError::Invalid("--max-attempts must be at least 1".into()));
+        return Err(StatsError::Invalid(
+            "--max-attempts must be at least 1".into(),
+        ));
     }
     let degree = source.degree();
     if let Source::Uniform { lo, hi, decay, .. } = source
@@ -282,8 +299,11 @@ pub fn sample(source: &Source, opts: &SampleOptions) -> Result<(Vec<Drawn>, Samp
                 Err(r) => rejected[r as usize] += 1,
             }
         }
-        let reason = ["non-finite coefficients", "r <= 0 somewhere", "positivity not certifiable"]
-            [(0..3).max_by_key(|&k| rejected[k]).unwrap_or(0)];
+        let reason = [
+            "non-finite coefficients",
+            "r <= 0 somewhere",
+            "positivity not certifiable",
+        ][(0..3).max_by_key(|&k| rejected[k]).unwrap_or(0)];
         Err(StatsError::TooManyInvalid {
             index: i + 1,
             attempts: opts.max_attempts,
@@ -296,7 +316,9 @@ pub fn sample(source: &Source, opts: &SampleOptions) -> Result<(Vec<Drawn>, Samp
         rayon::ThreadPoolBuilder::new()
             .num_threads(opts.threads)
             .build()
-            .map_err(|e| StatsError::Invalid(format!("cannot start {} threads: {e}", opts.threads)))?
+            .map_err(|e| {
+                StatsError::Invalid(format!("cannot start {} threads: {e}", opts.threads))
+            })?
             .install(run)
     } else {
         run()
@@ -340,7 +362,12 @@ fn draw_once(source: &Source, st: &mut Stream) -> Result<ShCoeffs, StatsError> {
             let v = fp.model.draw(st);
             from_vec(fp.degree, &v)
         }
-        Source::Uniform { lo, hi, degree, decay } => {
+        Source::Uniform {
+            lo,
+            hi,
+            degree,
+            decay,
+        } => {
             let mut c = ShCoeffs::zeros(*degree);
             let (a, b) = c.slices_mut();
             for n in 0..=*degree {
@@ -383,6 +410,9 @@ mod tests {
         let lower = cert4.certify(&d).unwrap();
         // True minimum at the south pole: 1 − 1.7·sqrt(3/4π)... r = P00·sqrt(4π) − 1.7·sqrt(3/(4π)).
         let true_min = 1.0 - 1.7 * (3.0 / (4.0 * PI)).sqrt();
-        assert!(lower > 0.0 && lower <= true_min + 1e-12, "{lower} {true_min}");
+        assert!(
+            lower > 0.0 && lower <= true_min + 1e-12,
+            "{lower} {true_min}"
+        );
     }
 }
