@@ -49,6 +49,10 @@ pub struct FingerprintArgs {
     /// Pose normalisation before the statistics.
     #[arg(long, value_enum, default_value_t = PoseArg::PrincipalAxes)]
     pub pose: PoseArg,
+    /// Length unit of the coefficients, recorded with the size distribution (e.g. voxel, mm);
+    /// default: the unit recorded in the first input file, if any.
+    #[arg(long)]
+    pub units: Option<String>,
     /// Output fingerprint (JSON).
     #[arg(short, long)]
     pub output: PathBuf,
@@ -74,7 +78,7 @@ pub fn run(args: FingerprintArgs) -> Result<()> {
             PoseArg::PrincipalAxes => PoseNormalisation::PrincipalAxes,
             PoseArg::None => PoseNormalisation::None,
         },
-        units: pop.units.clone(),
+        units: args.units.clone().or_else(|| pop.units.clone()),
         label: pop.label.clone(),
     };
     let fp = build(&pop.coeffs, &pop.names, &opts)

@@ -1,0 +1,73 @@
+//! The statistics' own descriptors against independent numbers: NIST's table of volume and area
+//! for cement141 (computed from the series cut at degree Nnn, column 13) and closed forms.
+
+use shtool::io::{CoeffFile, ReadOptions};
+use shtool::math::ShCoeffs;
+use shtool::stats::descriptors::{GridMeasurer, ShapeMeasurer, describe};
+use std::path::PathBuf;
+
+#[test]
+fn volume_and_area_match_the_nist_table() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist/cement141");
+    let Ok(table) = std::fs::read_to_string(dir.join("cement141-geom.csv")) else {
+        eprintln!("skipping: cement141 not found");
+        return;
+    };
+    let mut checked = 0;
+    for line in table.lines().take(20) {
+        let f: Vec<&str> = line.split(',').collect();
+        let (vol, area): (f64, f64) = (f[7].parse().unwrap(), f[8].parse().unwrap());
+        let nnn: usize = f[12].parse().unwrap();
+        let c = CoeffFile::read(
+            &dir.join(f[0]),
+            ReadOptions {
+                max_degree: Some(nnn),
+                format: None,
+            },
+        )
+        .unwrap()
+        .coeffs;
+        let m = GridMeasurer::new(nnn).unwrap().measure(&c).unwrap();
+        assert!(
+            (m.volume - vol).abs() < 1e-6 * vol,
+            "{}: V {} vs {}",
+            f[0],
+            m.volume,
+            vol
+        );
+        assert!(
+            (m.area - area).abs() < 2e-4 * area,
+            "{}: A {} vs {}",
+            f[0],
+            m.area,
+            area
+        );
+        checked += 1;
+    }
+    assert_eq!(checked, 20);
+}
+
+#[test]
+fn ellipsoid_like_shape_has_consistent_axes_and_ratios() {
+    // r = 1 + ε P̄_2^0-ish: prolate along z. Long axis must come out as e1 = ±z.
+    let mut c = ShCoeffs::sphere(1.0, 8);
+    c.set(2, 0, 0.4).unwrap();
+    c.set(2, 2, 0.1).unwrap();
+    let m = GridMeasurer::new(8).unwrap();
+    let d = describe(&m, &c).unwrap();
+    let ms = &d.measures;
+    assert!(ms.axes[0][2].abs() > 0.999, "{:?}", ms.axes);
+    assert!(ms.extents[0] >= ms.extents[1] && ms.extents[1] >= ms.extents[2]);
+    // Proper rotation.
+    let a = ms.axes;
+    let det = a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
+        - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+        + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]);
+    assert!((det - 1.0).abs() < 1e-12);
+    let (psi, sav) = (
+        d.get("sphericity").unwrap(),
+        d.get("area_volume_ratio").unwrap(),
+    );
+    assert!(psi < 1.0 && (psi * sav - 1.0).abs() < 1e-12);
+    assert!((m.volume(&c).unwrap() - ms.volume).abs() < 1e-12 * ms.volume);
+}
