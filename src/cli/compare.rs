@@ -86,7 +86,11 @@ pub fn run(args: CompareArgs) -> Result<()> {
         let panels: Vec<HistPanel> = rows
             .iter()
             .map(|r| HistPanel {
-                title: r.descriptor.clone(),
+                title: if r.descriptor.starts_with("power_n") {
+                    format!("{} (log10 of S/S0)", r.descriptor)
+                } else {
+                    r.descriptor.clone()
+                },
                 note: format!("KS D = {:.3}, p = {:.2e}", r.ks_statistic, r.p_value),
                 a: da.get(&r.descriptor).unwrap_or(&[]).to_vec(),
                 b: db.get(&r.descriptor).unwrap_or(&[]).to_vec(),

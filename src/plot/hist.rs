@@ -69,7 +69,7 @@ pub fn histograms_svg(
     );
     for (k, p) in panels.iter().enumerate() {
         let (ox, oy) = (10.0 + pw * (k % cols) as f64, 55.0 + ph * (k / cols) as f64);
-        let (x0, x1, y0, y1) = (ox + 45.0, ox + pw - 15.0, oy + ph - 35.0, oy + 38.0);
+        let (x0, x1, y0, y1) = (ox + 45.0, ox + pw - 15.0, oy + ph - 35.0, oy + 44.0);
         let all = p.a.iter().chain(&p.b).copied().filter(|v| v.is_finite());
         let (mut lo, mut hi) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
             (l.min(v), h.max(v))
@@ -141,12 +141,6 @@ pub fn histograms_svg(
                 fmt_num(d)
             );
         }
-        let _ = writeln!(
-            s,
-            r#"<text x="{}" y="{}" text-anchor="middle" font-size="9">density</text>"#,
-            ox + 10.0,
-            oy + 34.0
-        );
         let step = |d: &[f64]| -> String {
             let mut path = format!("M{:.2},{:.2}", sx(lo), sy(0.0));
             for (i, &v) in d.iter().enumerate() {
