@@ -13,6 +13,7 @@
 
 use super::StatsError;
 use super::descriptors::ShapeMeasurer;
+use crate::math::eval::PointEvaluator;
 use crate::math::legendre::{P00, alpha, beta, sectoral_factor};
 use crate::math::{GlGeometry, GlGrid, ShCoeffs, ShtPlan};
 use serde::{Deserialize, Serialize};
@@ -30,6 +31,7 @@ pub enum PoseNormalisation {
 }
 
 /// r at a unit direction `u`, direct summation with the f64 recurrences (fine to degree ~1000).
+/// A plain reference; [`Rotator`] uses the math core's vectorised [`PointEvaluator`].
 pub fn eval_dir(c: &ShCoeffs, u: [f64; 3], p: &mut Vec<f64>) -> f64 {
     let n_max = c.degree();
     let s = (u[0] * u[0] + u[1] * u[1]).sqrt();
@@ -97,14 +99,18 @@ impl Rotator {
             )));
         }
         let mut g = GlGrid::zeros(self.plan.geometry().clone());
-        let mut p = Vec::new();
-        for (k, u) in self.dirs.iter().enumerate() {
-            let mut v = [0.0; 3];
-            for (j, vj) in v.iter_mut().enumerate() {
-                *vj = rot[0][j] * u[0] + rot[1][j] * u[1] + rot[2][j] * u[2];
-            }
-            g.values[k] = eval_dir(c, v, &mut p);
-        }
+        let turned: Vec<[f64; 3]> = self
+            .dirs
+            .iter()
+            .map(|u| {
+                let mut v = [0.0; 3];
+                for (j, vj) in v.iter_mut().enumerate() {
+                    *vj = rot[0][j] * u[0] + rot[1][j] * u[1] + rot[2][j] * u[2];
+                }
+                v
+            })
+            .collect();
+        PointEvaluator::new(c).eval_dirs(&turned, &mut g.values);
         let mut out = self.plan.analysis(&g)?;
         // b_n^0 must stay exactly 0.
         let deg = out.degree();
