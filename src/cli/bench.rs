@@ -41,6 +41,10 @@ pub struct BenchShtArgs {
     /// Print a JSON array of records.
     #[arg(long)]
     pub json: bool,
+    /// Measure the calling thread's CPU time instead of wall-clock time (robust on a loaded
+    /// machine; meaningful with --threads 1 only).
+    #[arg(long)]
+    pub cpu_time: bool,
 }
 
 #[derive(Serialize)]
@@ -91,14 +95,28 @@ fn stats(mut v: Vec<f64>) -> (f64, f64, f64) {
     (v[v.len() / 2], v[0], v[v.len() - 1])
 }
 
-fn time_repeated(repeats: usize, mut f: impl FnMut()) -> (f64, f64, f64) {
+/// CPU time of the calling thread, seconds.
+fn thread_cpu_seconds() -> f64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: a valid pointer to a timespec; CLOCK_THREAD_CPUTIME_ID is supported on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+fn time_repeated(repeats: usize, cpu: bool, mut f: impl FnMut()) -> (f64, f64, f64) {
     f(); // warm up
     stats(
         (0..repeats)
             .map(|_| {
-                let t = Instant::now();
-                f();
-                t.elapsed().as_secs_f64()
+                if cpu {
+                    let t = thread_cpu_seconds();
+                    f();
+                    thread_cpu_seconds() - t
+                } else {
+                    let t = Instant::now();
+                    f();
+                    t.elapsed().as_secs_f64()
+                }
             })
             .collect(),
     )
@@ -109,16 +127,38 @@ pub fn run(args: BenchArgs) -> Result<()> {
     let mut records = Vec::new();
     for &l in &a.degrees {
         crate::math::check_degree(l)?;
-        let reps = if a.repeats > 0 { a.repeats } else { (2_000_000_000 / ((l + 1).pow(3) * 4)).clamp(3, 200) };
+        let reps = if a.repeats > 0 {
+            a.repeats
+        } else {
+            (2_000_000_000 / ((l + 1).pow(3) * 4)).clamp(3, 200)
+        };
         let c = random_coeffs(l, 42 + l as u64);
-        let plan = ShtPlan::with_options(l, ShtOptions { grid_band_limit: None, threads: a.threads })?;
+        let plan = ShtPlan::with_options(
+            l,
+            ShtOptions {
+                grid_band_limit: None,
+                threads: a.threads,
+            },
+        )?;
         let mut ws = plan.workspace();
         let mut g = GlGrid::zeros(plan.geometry().clone());
         let mut back = ShCoeffs::zeros(l);
         let grid = [g.nlat(), g.nlon()];
-        let (s_med, s_min, s_max) = time_repeated(reps, || plan.synthesis_into(&c, &mut g, &mut ws).expect("planned sizes"));
-        let (a_med, a_min, a_max) = time_repeated(reps, || plan.analysis_into(&g, &mut back, &mut ws).expect("planned sizes"));
-        let err = back.a_slice().iter().zip(c.a_slice()).chain(back.b_slice().iter().zip(c.b_slice())).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max);
+        let (s_med, s_min, s_max) = time_repeated(reps, a.cpu_time, || {
+            plan.synthesis_into(&c, &mut g, &mut ws)
+                .expect("planned sizes")
+        });
+        let (a_med, a_min, a_max) = time_repeated(reps, a.cpu_time, || {
+            plan.analysis_into(&g, &mut back, &mut ws)
+                .expect("planned sizes")
+        });
+        let err = back
+            .a_slice()
+            .iter()
+            .zip(c.a_slice())
+            .chain(back.b_slice().iter().zip(c.b_slice()))
+            .map(|(u, v)| (u - v).abs())
+            .fold(0.0, f64::max);
         let base = |op, seconds, smin, smax| Record {
             op,
             degree: l,
@@ -139,12 +179,19 @@ pub fn run(args: BenchArgs) -> Result<()> {
         records.push(r);
         if l <= 1500 {
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
-            let dirs: Vec<(f64, f64)> =
-                (0..a.points).map(|_| ((1.0 - 2.0 * rng.random::<f64>()).acos(), 2.0 * std::f64::consts::PI * rng.random::<f64>())).collect();
+            let dirs: Vec<(f64, f64)> = (0..a.points)
+                .map(|_| {
+                    (
+                        (1.0 - 2.0 * rng.random::<f64>()).acos(),
+                        2.0 * std::f64::consts::PI * rng.random::<f64>(),
+                    )
+                })
+                .collect();
             let mut out = vec![0.0; dirs.len()];
             let ev = PointEvaluator::new(&c);
             let prep = (a.points as f64 * ((l + 1) * (l + 1)) as f64 / 2e9).max(1.0) as usize;
-            let (p_med, p_min, p_max) = time_repeated(5usize.max(10 / prep), || ev.eval_batch(&dirs, &mut out));
+            let (p_med, p_min, p_max) =
+                time_repeated(5usize.max(10 / prep), a.cpu_time, || ev.eval_batch(&dirs, &mut out));
             let mut r = base("points", p_med, p_min, p_max);
             r.points_per_second = Some(a.points as f64 / p_med);
             r.grid = None;
@@ -152,8 +199,12 @@ pub fn run(args: BenchArgs) -> Result<()> {
             if let Some(tol) = a.tabulated_tolerance {
                 let tab = TabulatedEvaluator::with_tolerance(&c, tol * c.mean())?;
                 let mut out2 = vec![0.0; dirs.len()];
-                let (t_med, t_min, t_max) = time_repeated(11, || tab.eval_batch(&dirs, &mut out2));
-                let worst = out.iter().zip(&out2).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max);
+                let (t_med, t_min, t_max) = time_repeated(11, a.cpu_time, || tab.eval_batch(&dirs, &mut out2));
+                let worst = out
+                    .iter()
+                    .zip(&out2)
+                    .map(|(u, v)| (u - v).abs())
+                    .fold(0.0, f64::max);
                 let mut r = base("tabulated_points", t_med, t_min, t_max);
                 r.points_per_second = Some(a.points as f64 / t_med);
                 r.error_bound = Some(tab.error_bound());
@@ -164,7 +215,15 @@ pub fn run(args: BenchArgs) -> Result<()> {
         }
         if !a.json {
             for r in records.iter().filter(|r| r.degree == l) {
-                print!("{:>16} N={:<5} threads={} median {:.3e} s (min {:.3e}, max {:.3e})", r.op, r.degree, r.threads, r.seconds, r.seconds_min.unwrap_or(0.0), r.seconds_max.unwrap_or(0.0));
+                print!(
+                    "{:>16} N={:<5} threads={} median {:.3e} s (min {:.3e}, max {:.3e})",
+                    r.op,
+                    r.degree,
+                    r.threads,
+                    r.seconds,
+                    r.seconds_min.unwrap_or(0.0),
+                    r.seconds_max.unwrap_or(0.0)
+                );
                 if let Some(p) = r.points_per_second {
                     print!("  {:.2} M points/s", p / 1e6);
                 }

@@ -35,14 +35,19 @@ pub fn run(args: EvalArgs) -> Result<()> {
         Some(k) => f.coeffs.truncated(k)?,
         None => f.coeffs,
     };
-    let dirs = read_directions_csv(&args.directions).with_context(|| "cannot read the directions")?;
+    let dirs =
+        read_directions_csv(&args.directions).with_context(|| "cannot read the directions")?;
     let ev = PointEvaluator::new(&c);
     let mut out = vec![RGrad::default(); dirs.len()];
     ev.eval_grad_batch(&dirs, &mut out);
     let mut s = String::with_capacity(dirs.len() * 80 + 40);
     s.push_str("theta,phi,r,dr_dtheta,dr_dphi\n");
     for (d, g) in dirs.iter().zip(&out) {
-        let _ = writeln!(s, "{},{},{},{},{}", d.0, d.1, g.r, g.dr_dtheta, g.dr_dphi);
+        let _ = writeln!(
+            s,
+            "{:?},{:?},{:?},{:?},{:?}",
+            d.0, d.1, g.r, g.dr_dtheta, g.dr_dphi
+        );
     }
     match &args.output {
         Some(p) => crate::io::write_new(p, s.as_bytes(), args.force)?,

@@ -1,10 +1,12 @@
 //! The `shtool` command line. Each subcommand lives in its own file with its clap `Args` and a
 //! `run` function; this file only lists them.
 
+pub mod analytic;
 pub mod bench;
 pub mod common;
 pub mod compare;
 pub mod convert;
+pub mod directions;
 pub mod eval;
 pub mod exit;
 pub mod fingerprint;
@@ -39,22 +41,42 @@ pub enum Command {
     #[command(after_help = "Example:\n  shtool info data/ellipsoid-1-2-5.json --json")]
     Info(info::InfoArgs),
     /// Convert coefficients between json, anm and shtools formats.
-    #[command(after_help = "Examples:\n  shtool convert ma165-anm-00001.dat p1.json\n  shtool convert p1.json p1.sh --to shtools\n  shtool convert bad.dat ok.json --max-degree 28")]
+    #[command(
+        after_help = "Examples:\n  shtool convert ma165-anm-00001.dat p1.json\n  shtool convert p1.json p1.sh --to shtools\n  shtool convert bad.dat ok.json --max-degree 28"
+    )]
     Convert(convert::ConvertArgs),
     /// r and its gradient at directions given in a CSV file.
-    #[command(after_help = "Example:\n  shtool eval data/ellipsoid-1-2-5.json --directions data/directions.csv -o r.csv\n\nDIRS.csv has a header `theta,phi` (radians); OUT.csv has `theta,phi,r,dr_dtheta,dr_dphi`, one row per input row.")]
+    #[command(
+        after_help = "Example:\n  shtool eval data/ellipsoid-1-2-5.json --directions data/directions.csv -o r.csv\n\nDIRS.csv has a header `theta,phi` (radians); OUT.csv has `theta,phi,r,dr_dtheta,dr_dphi`, one row per input row."
+    )]
     Eval(eval::EvalArgs),
+    /// Expand an analytic shape (sphere, ellipsoid, superellipsoid) into coefficients.
+    #[command(
+        after_help = "Example:\n  shtool analytic ellipsoid --axes 1,2,5 --degree 20 -o ellipsoid.json"
+    )]
+    Analytic(analytic::AnalyticArgs),
+    /// Write a CSV table of directions (theta, phi) for `shtool eval`.
+    #[command(after_help = "Example:\n  shtool directions -n 100 -o dirs.csv")]
+    Directions(directions::DirectionsArgs),
     /// Time the engine on this machine.
-    #[command(after_help = "Example:\n  shtool bench sht --degrees 20,50,100,200 --threads 1 --json")]
+    #[command(
+        after_help = "Example:\n  shtool bench sht --degrees 20,50,100,200 --threads 1 --json"
+    )]
     Bench(bench::BenchArgs),
     /// Build a statistical model (fingerprint) of a particle population.
-    #[command(after_help = "Examples:\n  shtool fingerprint ../shared/data/sh/nist/ma165 -o ma165-fingerprint.json\n  shtool fingerprint p*.json --model pca --variance-fraction 0.95 -o fp.json")]
+    #[command(
+        after_help = "Examples:\n  shtool fingerprint ../shared/data/sh/nist/ma165 -o ma165-fingerprint.json\n  shtool fingerprint p*.json --model pca --variance-fraction 0.95 -o fp.json"
+    )]
     Fingerprint(fingerprint::FingerprintArgs),
     /// Draw new particles from a fingerprint, or from uniform coefficients (paper Fig. 1).
-    #[command(after_help = "Examples:\n  shtool sample --fingerprint data/ma165-fingerprint.json -n 100 --seed 1 -o samples/\n  shtool sample --uniform -0.2,0.8 --degree 20 --decay 2 -n 10 -o fig1/")]
+    #[command(
+        after_help = "Examples:\n  shtool sample --fingerprint data/ma165-fingerprint.json -n 100 --seed 1 -o samples/\n  shtool sample --uniform -0.2,0.8 --degree 20 --decay 2 -n 10 -o fig1/"
+    )]
     Sample(sample::SampleArgs),
     /// Compare the descriptor distributions of two populations (KS tests, histograms).
-    #[command(after_help = "Example:\n  shtool compare-populations samples/ --against ../shared/data/sh/nist/ma165 --plot compare.svg")]
+    #[command(
+        after_help = "Example:\n  shtool compare-populations samples/ --against ../shared/data/sh/nist/ma165 --plot compare.svg"
+    )]
     ComparePopulations(compare::CompareArgs),
 }
 
@@ -65,6 +87,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Convert(a) => convert::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Analytic(a) => analytic::run(a),
+        Command::Directions(a) => directions::run(a),
         Command::Fingerprint(a) => fingerprint::run(a),
         Command::Sample(a) => sample::run(a),
         Command::ComparePopulations(a) => compare::run(a),
