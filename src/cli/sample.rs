@@ -35,8 +35,8 @@ pub struct SampleArgs {
         requires = "degree"
     )]
     pub uniform: Option<String>,
-    /// Degree of the uniform mode.
-    #[arg(long)]
+    /// Degree of the uniform mode (a fingerprint fixes its own degree).
+    #[arg(long, conflicts_with = "fingerprint")]
     pub degree: Option<usize>,
     /// Uniform mode: the range of degree n is scaled by (n+1)^(−P) so that shapes stay physical
     /// (P = 0 is the paper's literal recipe; most such draws have r < 0 somewhere).
@@ -51,6 +51,8 @@ pub struct SampleArgs {
     /// Output folder (created if missing).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Output format: coefficient files (json, anm); ply and stl meshes need the SH-surface
+    /// mesher (src/mesh/), not in this build yet.
     #[arg(long, value_enum, default_value_t = SampleFormat::Json)]
     pub format: SampleFormat,
     /// Turn every particle by a uniformly random rotation (otherwise principal axes on x, y, z).
