@@ -8,3 +8,5 @@
 pub mod cli;
 pub mod io;
 pub mod math;
+pub mod plot;
+pub mod stats;

@@ -4,11 +4,15 @@
 pub mod analytic;
 pub mod bench;
 pub mod common;
+pub mod compare;
 pub mod convert;
 pub mod directions;
 pub mod eval;
 pub mod exit;
+pub mod fingerprint;
 pub mod info;
+pub mod population;
+pub mod sample;
 
 use clap::{Parser, Subcommand};
 
@@ -59,6 +63,21 @@ pub enum Command {
         after_help = "Example:\n  shtool bench sht --degrees 20,50,100,200 --threads 1 --json"
     )]
     Bench(bench::BenchArgs),
+    /// Build a statistical model (fingerprint) of a particle population.
+    #[command(
+        after_help = "Examples:\n  shtool fingerprint ../shared/data/sh/nist/ma165 -o ma165-fingerprint.json\n  shtool fingerprint p*.json --model pca --variance-fraction 0.95 -o fp.json"
+    )]
+    Fingerprint(fingerprint::FingerprintArgs),
+    /// Draw new particles from a fingerprint, or from uniform coefficients (paper Fig. 1).
+    #[command(
+        after_help = "Examples:\n  shtool sample --fingerprint data/ma165-fingerprint.json -n 100 --seed 1 -o samples/\n  shtool sample --uniform -0.2,0.8 --degree 20 --decay 2 -n 10 -o fig1/"
+    )]
+    Sample(sample::SampleArgs),
+    /// Compare the descriptor distributions of two populations (KS tests, histograms).
+    #[command(
+        after_help = "Example:\n  shtool compare-populations samples/ --against ../shared/data/sh/nist/ma165 --plot compare.svg"
+    )]
+    ComparePopulations(compare::CompareArgs),
 }
 
 /// Run a parsed command line.
@@ -70,5 +89,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bench(a) => bench::run(a),
         Command::Analytic(a) => analytic::run(a),
         Command::Directions(a) => directions::run(a),
+        Command::Fingerprint(a) => fingerprint::run(a),
+        Command::Sample(a) => sample::run(a),
+        Command::ComparePopulations(a) => compare::run(a),
     }
 }

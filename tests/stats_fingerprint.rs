@@ -1,0 +1,147 @@
+//! Fingerprints: building, the file format, bad input (issue 5).
+
+use shtool::io::{CoeffFile, ReadOptions};
+use shtool::math::ShCoeffs;
+use shtool::stats::StatsError;
+use shtool::stats::fingerprint::{BuildOptions, Fingerprint, build};
+use shtool::stats::models::{FitOptions, MarginalKind, ModelKind};
+use std::path::PathBuf;
+
+fn ma165(count: usize, degree: usize) -> Option<Vec<ShCoeffs>> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist/ma165");
+    if !dir.is_dir() {
+        eprintln!("skipping: {} not found", dir.display());
+        return None;
+    }
+    Some(
+        ma165_files(&dir)[..count]
+            .iter()
+            .map(|p| {
+                CoeffFile::read(
+                    p,
+                    ReadOptions {
+                        max_degree: Some(degree),
+                        format: None,
+                    },
+                )
+                .unwrap()
+                .coeffs
+            })
+            .collect(),
+    )
+}
+
+#[test]
+fn every_model_builds_roundtrips_and_validates() {
+    let Some(pop) = ma165(30, 10) else { return };
+    let names: Vec<String> = (0..pop.len()).map(|i| format!("p{i}")).collect();
+    for (kind, marginal) in [
+        (ModelKind::Independent, MarginalKind::Uniform),
+        (ModelKind::Independent, MarginalKind::Normal),
+        (ModelKind::Independent, MarginalKind::Empirical),
+        (ModelKind::Pca, MarginalKind::Empirical),
+        (ModelKind::Copula, MarginalKind::Empirical),
+    ] {
+        let opts = BuildOptions {
+            fit: FitOptions {
+                kind,
+                marginal,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let fp = build(&pop, &names, &opts).unwrap();
+        assert_eq!(fp.degree, 10);
+        assert_eq!(fp.count, 30);
+        assert_eq!(fp.model.dimension(), 121);
+        let text = fp.to_json();
+        let back = Fingerprint::from_json(&text).unwrap();
+        assert_eq!(back, fp, "{kind:?} round trip");
+        // Self-describing: format, version, normalisation, source summary.
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(v["format"], "shtool-fingerprint");
+        assert_eq!(v["version"], 1);
+        assert_eq!(v["normalisation"]["size"], "equivalent-radius");
+        assert_eq!(v["normalisation"]["pose"], "principal-axes");
+        assert!(
+            v["source"]["descriptors"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|d| d["name"] == "sphericity")
+        );
+    }
+}
+
+#[test]
+fn wrong_version_and_foreign_files_are_refused() {
+    let Some(pop) = ma165(10, 6) else { return };
+    let fp = build(&pop, &[], &BuildOptions::default()).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&fp.to_json()).unwrap();
+    v["version"] = serde_json::json!(2);
+    let e = Fingerprint::from_json(&v.to_string())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("version 2") && e.contains("reads version 1"),
+        "{e}"
+    );
+    v["version"] = serde_json::json!(1);
+    v["format"] = serde_json::json!("shtool-coefficients");
+    let e = Fingerprint::from_json(&v.to_string())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not a shtool fingerprint"), "{e}");
+    assert!(
+        Fingerprint::from_json("{")
+            .unwrap_err()
+            .to_string()
+            .contains("not valid JSON")
+    );
+    // Damaged parameters are caught by validation, not by a panic later.
+    v["format"] = serde_json::json!("shtool-fingerprint");
+    v["degree"] = serde_json::json!(7);
+    assert!(Fingerprint::from_json(&v.to_string()).is_err());
+}
+
+#[test]
+fn empty_and_mixed_degree_populations() {
+    let e = build(&[], &[], &BuildOptions::default()).unwrap_err();
+    assert!(matches!(e, StatsError::EmptyPopulation(_)), "{e}");
+    let Some(mut pop) = ma165(12, 8) else { return };
+    pop[3] = pop[3].truncated(6).unwrap();
+    let names: Vec<String> = (0..pop.len()).map(|i| format!("p{i}")).collect();
+    let fp = build(&pop, &names, &BuildOptions::default()).unwrap();
+    assert_eq!(fp.degree, 6);
+    assert!(
+        fp.notes.iter().any(|n| n.contains("mixed degrees")),
+        "{:?}",
+        fp.notes
+    );
+    let e = build(
+        &pop,
+        &names,
+        &BuildOptions {
+            degree: Some(8),
+            ..Default::default()
+        },
+    )
+    .unwrap_err();
+    assert!(
+        matches!(e, StatsError::MixedDegrees(_)) && e.to_string().contains("p3"),
+        "{e}"
+    );
+    // Too few particles for a model.
+    let e = build(&pop[..2], &names, &BuildOptions::default()).unwrap_err();
+    assert!(matches!(e, StatsError::TooFew { .. }), "{e}");
+}
+
+fn ma165_files(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.to_string_lossy().contains("-anm-"))
+        .collect();
+    v.sort();
+    v
+}
