@@ -7,3 +7,5 @@
 
 pub mod io;
 pub mod math;
+pub mod plot;
+pub mod shape;

@@ -1,0 +1,1 @@
+//! Plots written by hand as SVG.

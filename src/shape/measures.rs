@@ -1,0 +1,621 @@
+//! Measures of a particle at any degree K, by Gauss–Legendre quadrature on the sphere.
+//!
+//! * Exact (band-limited integrands): volume V = ⅓∫r³ dΩ (Eq. 14, degree 3K), centroid
+//!   c = (1/V)∫¼r⁴ û dΩ (4K + 1) and inertia about O, J = ∫⅕r⁵(I − ûûᵀ) dΩ (5K + 2), on one
+//!   grid exact for degree 5K + 2; the inertia tensor about the centroid (unit density) is
+//!   J − V(|c|²I − ccᵀ).
+//! * Converged (not band-limited): area A = ∫ r (r² + r_θ² + (r_φ/sin θ)²)^{1/2} dΩ (Eq. 15,
+//!   written with the correct surface element |X_θ × X_φ|), the integrals of Gaussian and mean
+//!   curvature, on grids refined by ×1.5 until two successive values agree to
+//!   `MeasureOptions::area_rel_tol` (area) and `curvature_abs_tol` (∫K dA).
+//! * Dimensions (Bullard & Garboczi 2013, after ASTM D 4791): length L = longest segment between
+//!   two surface points (the largest caliper width); width W = largest caliper width
+//!   perpendicular to L; thickness T = caliper width perpendicular to both L and W. Computed
+//!   from the surface points of the finest grid (caliper accuracy ~ (grid spacing)²).
+
+use super::ShapeError;
+use super::certify::{CertifyOptions, RatioPair, certify_ratios};
+use super::particle::Particle;
+use super::sheval::{DegreeEvaluator, LegendreRec, degree_sup_bounds};
+use crate::math::coeffs::{tri_index, tri_len};
+use crate::math::grid::good_fft_size;
+use crate::math::{GaussLegendre, ShCoeffs};
+use serde::Serialize;
+use std::f64::consts::PI;
+
+#[derive(Debug, Clone, Copy)]
+pub struct MeasureOptions {
+    /// Relative change of the area between the last two grids at which it counts as converged.
+    pub area_rel_tol: f64,
+    /// Absolute change of ∫K dA between the last two grids.
+    pub curvature_abs_tol: f64,
+    /// Largest number of rings tried.
+    pub max_nlat: usize,
+    /// Compute length, width, thickness (the costliest part after the area).
+    pub dimensions: bool,
+    /// Certify r_min and r_max (branch and bound) instead of taking them on the grid.
+    pub certify_radii: bool,
+}
+
+impl Default for MeasureOptions {
+    fn default() -> Self {
+        MeasureOptions {
+            area_rel_tol: 1e-9,
+            curvature_abs_tol: 1e-8,
+            max_nlat: 2048,
+            dimensions: true,
+            certify_radii: true,
+        }
+    }
+}
+
+/// Everything `shtool measure` reports.
+#[derive(Debug, Clone, Serialize)]
+pub struct Measures {
+    pub degree: usize,
+    pub volume: f64,
+    pub area: f64,
+    /// Relative difference of the area between the last two grids.
+    pub area_convergence: f64,
+    /// Centroid in the input frame (origin O + offset).
+    pub centroid: [f64; 3],
+    /// Inertia tensor about the centroid, unit density.
+    pub inertia: [[f64; 3]; 3],
+    /// Ascending.
+    pub principal_moments: [f64; 3],
+    /// Unit axes, one per principal moment.
+    pub principal_axes: [[f64; 3]; 3],
+    pub r_min: f64,
+    pub r_max: f64,
+    pub equivalent_diameter: f64,
+    pub length: f64,
+    pub width: f64,
+    pub thickness: f64,
+    /// Wadell: π^{1/3}(6V)^{2/3}/A.
+    pub sphericity: f64,
+    /// A / (π d_eq²) (geom.csv column 10).
+    pub normalized_area: f64,
+    /// ∫K dA (4π for every closed star-shaped surface).
+    pub gauss_curvature_integral: f64,
+    /// ∫H dA (H = mean curvature, positive on a sphere).
+    pub mean_curvature_integral: f64,
+    /// Trace of the inertia tensor over that of the equivalent sphere (geom.csv Itrace).
+    pub normalized_inertia_trace: f64,
+    /// Rings × longitudes of the finest grid.
+    pub grid: [usize; 2],
+}
+
+/// Quadrature grid: Gauss–Legendre in cos θ, uniform in φ.
+pub(crate) struct Grid {
+    pub gl: GaussLegendre,
+    pub nlon: usize,
+    /// cos(mφ_j), sin(mφ_j) at [j * (lmax + 1) + m].
+    pub cosm: Vec<f64>,
+    pub sinm: Vec<f64>,
+    pub lmax: usize,
+}
+
+impl Grid {
+    /// Grid exact for integrands of band limit `band` (≥ 2 rings), with tables up to `lmax`.
+    pub fn for_band(band: usize, lmax: usize) -> Self {
+        let nlat = (band + 2).div_ceil(2).max(2);
+        let nlon = good_fft_size((band + 1).max(2 * nlat).max(4));
+        Self::with_shape(nlat, nlon, lmax)
+    }
+
+    pub fn with_shape(nlat: usize, nlon: usize, lmax: usize) -> Self {
+        let gl = GaussLegendre::new(nlat);
+        let mut cosm = vec![0.0; nlon * (lmax + 1)];
+        let mut sinm = vec![0.0; nlon * (lmax + 1)];
+        for j in 0..nlon {
+            let phi = 2.0 * PI * j as f64 / nlon as f64;
+            for m in 0..=lmax {
+                let (s, c) = (m as f64 * phi).sin_cos();
+                cosm[j * (lmax + 1) + m] = c;
+                sinm[j * (lmax + 1) + m] = s;
+            }
+        }
+        Grid {
+            gl,
+            nlon,
+            cosm,
+            sinm,
+            lmax,
+        }
+    }
+
+    pub fn nlat(&self) -> usize {
+        self.gl.len()
+    }
+}
+
+/// Per-node surface values: r and its first and second derivatives.
+#[derive(Debug, Clone, Copy, Default)]
+struct Node {
+    r: f64,
+    rt: f64,
+    rp: f64,
+    rtt: f64,
+    rtp: f64,
+    rpp: f64,
+}
+
+/// Visit every node of `grid` with r and derivatives of `c` (degree ≤ grid.lmax).
+/// `f(ring, j, sinθ, cosθ, φ-weight·θ-weight, node)`.
+fn for_each_node(c: &ShCoeffs, grid: &Grid, second: bool, mut f: impl FnMut(usize, usize, f64, f64, f64, &Node)) {
+    let l = c.degree();
+    let rec = LegendreRec::new(l);
+    let n = tri_len(l);
+    let (mut p, mut dp, mut q, mut d2p) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    // Fourier coefficients per m: [A0, B0, A1, B1, A2, B2]
+    let mut fm = vec![[0.0f64; 6]; l + 1];
+    let stride = grid.lmax + 1;
+    let dphi = 2.0 * PI / grid.nlon as f64;
+    for i in 0..grid.nlat() {
+        let (ct, st) = (grid.gl.cos_theta[i], grid.gl.sin_theta[i]);
+        rec.compute(ct, st, &mut p, &mut dp, &mut q);
+        if second {
+            rec.second_derivative(ct, st, &p, &dp, &mut d2p);
+        }
+        for (m, fmm) in fm.iter_mut().enumerate() {
+            let mut acc = [0.0; 6];
+            for nn in m..=l {
+                let k = tri_index(nn, m);
+                let (a, b) = (c.a_slice()[k], c.b_slice()[k]);
+                acc[0] += a * p[k];
+                acc[1] += b * p[k];
+                acc[2] += a * dp[k];
+                acc[3] += b * dp[k];
+                if second {
+                    acc[4] += a * d2p[k];
+                    acc[5] += b * d2p[k];
+                }
+            }
+            *fmm = acc;
+        }
+        let w = grid.gl.weights[i] * dphi;
+        for j in 0..grid.nlon {
+            let cs = &grid.cosm[j * stride..j * stride + l + 1];
+            let sn = &grid.sinm[j * stride..j * stride + l + 1];
+            let mut nd = Node::default();
+            for m in 0..=l {
+                let (cm, sm) = (cs[m], sn[m]);
+                let f = &fm[m];
+                let mf = m as f64;
+                nd.r += f[0] * cm + f[1] * sm;
+                nd.rt += f[2] * cm + f[3] * sm;
+                nd.rp += mf * (f[1] * cm - f[0] * sm);
+                if second {
+                    nd.rtt += f[4] * cm + f[5] * sm;
+                    nd.rtp += mf * (f[3] * cm - f[2] * sm);
+                    nd.rpp -= mf * mf * (f[0] * cm + f[1] * sm);
+                }
+            }
+            f(i, j, st, ct, w, &nd);
+        }
+    }
+}
+
+#[inline]
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+#[inline]
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// Surface integrals on one grid.
+struct SurfaceSums {
+    volume: f64,
+    m1: [f64; 3],
+    j: [[f64; 3]; 3],
+    area: f64,
+    gauss: f64,
+    mean: f64,
+    points: Vec<[f64; 3]>,
+    rmin: f64,
+    rmax: f64,
+}
+
+fn surface_sums(c: &ShCoeffs, grid: &Grid, keep_points: bool) -> SurfaceSums {
+    let mut s = SurfaceSums {
+        volume: 0.0,
+        m1: [0.0; 3],
+        j: [[0.0; 3]; 3],
+        area: 0.0,
+        gauss: 0.0,
+        mean: 0.0,
+        points: Vec::new(),
+        rmin: f64::INFINITY,
+        rmax: f64::NEG_INFINITY,
+    };
+    if keep_points {
+        s.points.reserve(grid.nlat() * grid.nlon);
+    }
+    let dphi = 2.0 * PI / grid.nlon as f64;
+    for_each_node(c, grid, true, |_, j, st, ct, w, nd| {
+        let phi = j as f64 * dphi;
+        let (sp, cp) = phi.sin_cos();
+        let u = [st * cp, st * sp, ct];
+        let ut = [ct * cp, ct * sp, -st];
+        let up = [-st * sp, st * cp, 0.0];
+        let upp = [-st * cp, -st * sp, 0.0];
+        let utp = [-ct * sp, ct * cp, 0.0];
+        let r = nd.r;
+        s.rmin = s.rmin.min(r);
+        s.rmax = s.rmax.max(r);
+        // volume, first and second moments (dΩ weights)
+        let r3 = r * r * r;
+        s.volume += w * r3 / 3.0;
+        let r4 = r3 * r * 0.25 * w;
+        for a in 0..3 {
+            s.m1[a] += r4 * u[a];
+        }
+        let r5 = r3 * r * r * 0.2 * w;
+        for a in 0..3 {
+            for b in 0..3 {
+                let d = if a == b { 1.0 } else { 0.0 };
+                s.j[a][b] += r5 * (d - u[a] * u[b]);
+            }
+        }
+        // surface
+        let xt = [nd.rt * u[0] + r * ut[0], nd.rt * u[1] + r * ut[1], nd.rt * u[2] + r * ut[2]];
+        let xp = [nd.rp * u[0] + r * up[0], nd.rp * u[1] + r * up[1], nd.rp * u[2] + r * up[2]];
+        let mut xtt = [0.0; 3];
+        let mut xtp = [0.0; 3];
+        let mut xpp = [0.0; 3];
+        for a in 0..3 {
+            xtt[a] = nd.rtt * u[a] + 2.0 * nd.rt * ut[a] - r * u[a];
+            xtp[a] = nd.rtp * u[a] + nd.rt * up[a] + nd.rp * ut[a] + r * utp[a];
+            xpp[a] = nd.rpp * u[a] + 2.0 * nd.rp * up[a] + r * upp[a];
+        }
+        let nv = cross(xt, xp);
+        let jac = dot(nv, nv).sqrt(); // |X_θ × X_φ|
+        let nn = [nv[0] / jac, nv[1] / jac, nv[2] / jac];
+        let (e, f, g) = (dot(xt, xt), dot(xt, xp), dot(xp, xp));
+        let (l2, m2, n2) = (dot(xtt, nn), dot(xtp, nn), dot(xpp, nn));
+        // weights w are for dΩ = sinθ dθ dφ: divide by sinθ for dθ dφ
+        let wq = w / st;
+        s.area += wq * jac;
+        let egf = e * g - f * f;
+        s.gauss += wq * (l2 * n2 - m2 * m2) / egf * jac;
+        s.mean += -wq * (e * n2 - 2.0 * f * m2 + g * l2) / (2.0 * egf) * jac;
+        if keep_points {
+            s.points.push([r * u[0], r * u[1], r * u[2]]);
+        }
+    });
+    s
+}
+
+fn fib_dirs(n: usize) -> Vec<[f64; 3]> {
+    let ga = PI * (3.0 - 5f64.sqrt());
+    (0..n)
+        .map(|i| {
+            let z = 1.0 - (2.0 * i as f64 + 1.0) / n as f64;
+            let r = (1.0 - z * z).sqrt();
+            let t = ga * i as f64;
+            [r * t.cos(), r * t.sin(), z]
+        })
+        .collect()
+}
+
+fn width_along(points: &[[f64; 3]], d: [f64; 3]) -> (f64, usize, usize) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let (mut ilo, mut ihi) = (0, 0);
+    for (i, p) in points.iter().enumerate() {
+        let v = dot(*p, d);
+        if v < lo {
+            lo = v;
+            ilo = i;
+        }
+        if v > hi {
+            hi = v;
+            ihi = i;
+        }
+    }
+    (hi - lo, ilo, ihi)
+}
+
+/// Length, width, thickness of a point set (Bullard & Garboczi 2013 / ASTM D 4791).
+pub fn dimensions(points: &[[f64; 3]]) -> (f64, f64, f64) {
+    if points.len() < 2 {
+        return (0.0, 0.0, 0.0);
+    }
+    // candidates: extreme points over many directions, then the exact diameter among them
+    let mut cand: Vec<usize> = Vec::new();
+    for d in fib_dirs(300) {
+        let (_, a, b) = width_along(points, d);
+        cand.push(a);
+        cand.push(b);
+    }
+    cand.sort_unstable();
+    cand.dedup();
+    let (mut best, mut pa, mut pb) = (0.0, 0, 0);
+    for (x, &i) in cand.iter().enumerate() {
+        for &k in &cand[x + 1..] {
+            let d = [
+                points[i][0] - points[k][0],
+                points[i][1] - points[k][1],
+                points[i][2] - points[k][2],
+            ];
+            let l2 = dot(d, d);
+            if l2 > best {
+                best = l2;
+                pa = i;
+                pb = k;
+            }
+        }
+    }
+    let length = best.sqrt();
+    let lv = [
+        (points[pa][0] - points[pb][0]) / length,
+        (points[pa][1] - points[pb][1]) / length,
+        (points[pa][2] - points[pb][2]) / length,
+    ];
+    // orthonormal frame ⊥ L
+    let helper = if lv[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
+    let mut e1 = cross(lv, helper);
+    let n1 = dot(e1, e1).sqrt();
+    e1 = [e1[0] / n1, e1[1] / n1, e1[2] / n1];
+    let e2 = cross(lv, e1);
+    let dir = |a: f64| {
+        let (s, c) = a.sin_cos();
+        [c * e1[0] + s * e2[0], c * e1[1] + s * e2[1], c * e1[2] + s * e2[2]]
+    };
+    let steps = 180;
+    let mut bw = (0.0, 0.0);
+    for k in 0..steps {
+        let a = PI * k as f64 / steps as f64;
+        let (w, _, _) = width_along(points, dir(a));
+        if w > bw.0 {
+            bw = (w, a);
+        }
+    }
+    // golden-section refinement around the best angle
+    let (mut lo, mut hi) = (bw.1 - PI / steps as f64, bw.1 + PI / steps as f64);
+    let gr = 0.5 * (5f64.sqrt() - 1.0);
+    for _ in 0..30 {
+        let a1 = hi - gr * (hi - lo);
+        let a2 = lo + gr * (hi - lo);
+        if width_along(points, dir(a1)).0 > width_along(points, dir(a2)).0 {
+            hi = a2;
+        } else {
+            lo = a1;
+        }
+    }
+    let am = 0.5 * (lo + hi);
+    let wm = width_along(points, dir(am)).0;
+    let (width, aw) = if wm > bw.0 { (wm, am) } else { bw };
+    let thick = width_along(points, dir(aw + 0.5 * PI)).0;
+    (length, width, thick)
+}
+
+fn sym_eigen(m: [[f64; 3]; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
+    let mat = nalgebra::Matrix3::from_fn(|i, j| m[i][j]);
+    let eig = nalgebra::SymmetricEigen::new(mat);
+    let mut idx = [0usize, 1, 2];
+    idx.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+    let mut vals = [0.0; 3];
+    let mut axes = [[0.0; 3]; 3];
+    for (o, &i) in idx.iter().enumerate() {
+        vals[o] = eig.eigenvalues[i];
+        let col = eig.eigenvectors.column(i);
+        // sign convention: largest component positive
+        let mut v = [col[0], col[1], col[2]];
+        let big = (0..3).max_by(|&a, &b| v[a].abs().total_cmp(&v[b].abs())).unwrap_or(0);
+        if v[big] < 0.0 {
+            v = [-v[0], -v[1], -v[2]];
+        }
+        axes[o] = v;
+    }
+    (vals, axes)
+}
+
+/// Volume (Eq. 14) of the expansion `c`, exact (grid for degree 3K).
+pub fn volume(c: &ShCoeffs) -> f64 {
+    let grid = Grid::for_band(3 * c.degree(), c.degree());
+    let mut v = 0.0;
+    for_each_node(c, &grid, false, |_, _, _, _, w, nd| v += w * nd.r.powi(3) / 3.0);
+    v
+}
+
+/// All measures of `particle` truncated at `degree` (None: its full degree).
+pub fn measure(
+    particle: &Particle,
+    degree: Option<usize>,
+    opts: &MeasureOptions,
+) -> Result<Measures, ShapeError> {
+    let k = degree.unwrap_or(particle.degree());
+    let c = particle.coeffs().truncated(k)?;
+    let band = 5 * k + 2;
+    let mut grid = Grid::for_band(band, k);
+    let mut cur = surface_sums(&c, &grid, false);
+    let mut conv_a;
+    loop {
+        let nlat = (grid.nlat() * 3).div_ceil(2);
+        if nlat > opts.max_nlat {
+            return Err(ShapeError::NotCertified(format!(
+                "area did not converge to {:e} within {} rings",
+                opts.area_rel_tol, opts.max_nlat
+            )));
+        }
+        let next_grid = Grid::with_shape(nlat, good_fft_size(2 * nlat), k);
+        let next = surface_sums(&c, &next_grid, false);
+        conv_a = ((next.area - cur.area) / next.area).abs();
+        let conv_k = (next.gauss - cur.gauss).abs();
+        grid = next_grid;
+        cur = next;
+        if conv_a <= opts.area_rel_tol && conv_k <= opts.curvature_abs_tol {
+            break;
+        }
+    }
+    if cur.rmin <= 0.0 {
+        return Err(ShapeError::NotPositive {
+            degree: k,
+            theta: f64::NAN,
+            phi: f64::NAN,
+            value: cur.rmin,
+        });
+    }
+    let v = cur.volume;
+    let cen = [cur.m1[0] / v, cur.m1[1] / v, cur.m1[2] / v];
+    let c2 = dot(cen, cen);
+    let mut inertia = [[0.0; 3]; 3];
+    for a in 0..3 {
+        for b in 0..3 {
+            let d = if a == b { 1.0 } else { 0.0 };
+            inertia[a][b] = cur.j[a][b] - v * (c2 * d - cen[a] * cen[b]);
+        }
+    }
+    let (principal_moments, principal_axes) = sym_eigen(inertia);
+    let deq = (6.0 * v / PI).cbrt();
+    let area = cur.area;
+    let (length, width, thickness) = if opts.dimensions {
+        // surface points on a grid of ~2K+ rings: spacing small enough for 1e-4-level calipers
+        let pg = Grid::with_shape((2 * k + 8).max(48), good_fft_size((4 * k + 16).max(96)), k);
+        let pts = surface_sums(&c, &pg, true).points;
+        dimensions(&pts)
+    } else {
+        (f64::NAN, f64::NAN, f64::NAN)
+    };
+    let (r_min, r_max) = if opts.certify_radii && k > 0 {
+        let mut ev = DegreeEvaluator::new(&c);
+        let sup = degree_sup_bounds(&c);
+        let r0 = c.mean();
+        let res = certify_ratios(
+            &mut ev,
+            &sup,
+            &[RatioPair { num: k, den: 0 }, RatioPair { num: 0, den: k }],
+            &CertifyOptions {
+                rel_tol: 1e-7,
+                ..Default::default()
+            },
+        )?;
+        // r_max ≤ r0·upper; r_min ≥ r0/upper — report the attained values (within 1e-7)
+        (r0 / res[1].lower, r0 * res[0].lower)
+    } else {
+        (cur.rmin, cur.rmax)
+    };
+    let itrace = inertia[0][0] + inertia[1][1] + inertia[2][2];
+    let rs = deq / 2.0;
+    let sphere_trace = 3.0 * 0.4 * v * rs * rs;
+    let o = particle.centre();
+    Ok(Measures {
+        degree: k,
+        volume: v,
+        area,
+        area_convergence: conv_a,
+        centroid: [o[0] + cen[0], o[1] + cen[1], o[2] + cen[2]],
+        inertia,
+        principal_moments,
+        principal_axes,
+        r_min,
+        r_max,
+        equivalent_diameter: deq,
+        length,
+        width,
+        thickness,
+        sphericity: PI.cbrt() * (6.0 * v).powf(2.0 / 3.0) / area,
+        normalized_area: area / (PI * deq * deq),
+        gauss_curvature_integral: cur.gauss,
+        mean_curvature_integral: cur.mean,
+        normalized_inertia_trace: itrace / sphere_trace,
+        grid: [grid.nlat(), grid.nlon],
+    })
+}
+
+/// Unscaled volume and area of every truncation r_SH(k), k = 0..=N, from one pass over each
+/// grid (per-degree contributions, prefix sums). Returns (volumes, areas, area convergence).
+pub fn volume_area_by_degree(
+    c: &ShCoeffs,
+    area_rel_tol: f64,
+    max_nlat: usize,
+) -> Result<(Vec<f64>, Vec<f64>, f64), ShapeError> {
+    let n = c.degree();
+    // start: exact for r³ of degree 3N, then ×1.5 until the areas of all degrees settle
+    let mut nlat = (3 * n + 2).div_ceil(2).max(8);
+    let mut prev: Option<Vec<f64>> = None;
+    loop {
+        let grid = Grid::with_shape(nlat, good_fft_size((2 * nlat).max(3 * n + 1)), n);
+        let (vol, area) = by_degree_sums(c, &grid);
+        if let Some(pa) = prev {
+            let conv = area
+                .iter()
+                .zip(&pa)
+                .map(|(a, b)| ((a - b) / a).abs())
+                .fold(0.0, f64::max);
+            if conv <= area_rel_tol {
+                return Ok((vol, area, conv));
+            }
+        }
+        prev = Some(area);
+        nlat = (nlat * 3).div_ceil(2);
+        if nlat > max_nlat {
+            return Err(ShapeError::NotCertified(format!(
+                "areas did not converge to {area_rel_tol:e} within {max_nlat} rings"
+            )));
+        }
+    }
+}
+
+fn by_degree_sums(c: &ShCoeffs, grid: &Grid) -> (Vec<f64>, Vec<f64>) {
+    let l = c.degree();
+    let rec = LegendreRec::new(l);
+    let nt = tri_len(l);
+    let (mut p, mut dp, mut q) = (vec![0.0; nt], vec![0.0; nt], vec![0.0; nt]);
+    // per (n, m) products: aP, bP, adP, bdP, m a Q, m b Q
+    let mut ap = vec![0.0; nt];
+    let mut bp = vec![0.0; nt];
+    let mut adp = vec![0.0; nt];
+    let mut bdp = vec![0.0; nt];
+    let mut aq = vec![0.0; nt];
+    let mut bq = vec![0.0; nt];
+    let mut vol = vec![0.0; l + 1];
+    let mut area = vec![0.0; l + 1];
+    let stride = grid.lmax + 1;
+    let dphi = 2.0 * PI / grid.nlon as f64;
+    let (a, b) = (c.a_slice(), c.b_slice());
+    for i in 0..grid.nlat() {
+        let (ct, st) = (grid.gl.cos_theta[i], grid.gl.sin_theta[i]);
+        rec.compute(ct, st, &mut p, &mut dp, &mut q);
+        for nn in 0..=l {
+            for m in 0..=nn {
+                let k = tri_index(nn, m);
+                ap[k] = a[k] * p[k];
+                bp[k] = b[k] * p[k];
+                adp[k] = a[k] * dp[k];
+                bdp[k] = b[k] * dp[k];
+                aq[k] = m as f64 * a[k] * q[k];
+                bq[k] = m as f64 * b[k] * q[k];
+            }
+        }
+        let w = grid.gl.weights[i] * dphi;
+        for j in 0..grid.nlon {
+            let cs = &grid.cosm[j * stride..j * stride + l + 1];
+            let sn = &grid.sinm[j * stride..j * stride + l + 1];
+            let (mut r, mut rt, mut rp) = (0.0, 0.0, 0.0);
+            for nn in 0..=l {
+                let base = tri_index(nn, 0);
+                let (mut dv, mut dt, mut dpp) = (0.0, 0.0, 0.0);
+                for m in 0..=nn {
+                    let k = base + m;
+                    let (cm, sm) = (cs[m], sn[m]);
+                    dv += ap[k] * cm + bp[k] * sm;
+                    dt += adp[k] * cm + bdp[k] * sm;
+                    dpp += bq[k] * cm - aq[k] * sm;
+                }
+                r += dv;
+                rt += dt;
+                rp += dpp;
+                vol[nn] += w * r * r * r / 3.0;
+                area[nn] += w * r * (r * r + rt * rt + rp * rp).sqrt();
+            }
+        }
+    }
+    (vol, area)
+}

@@ -1,0 +1,40 @@
+//! Shapes and measures: a particle is spherical-harmonic coefficients plus the origin they are
+//! centred on. Its measures at any degree (volume, area, inertia, curvature), the bounding
+//! hierarchy S_K of Eq. 5–6 and the abrasion sequence s_K of Eq. 12, with maxima over the whole
+//! sphere certified by branch and bound (see [`certify`] and `docs/hierarchy-abrasion.md`).
+
+pub mod abrasion;
+pub mod certify;
+pub mod hierarchy;
+pub mod measures;
+pub mod particle;
+pub mod sheval;
+
+pub use abrasion::{AbrasionCurve, AbrasionRow, abrasion_curve};
+pub use hierarchy::{Hierarchy, HierarchyLevel, hierarchy};
+pub use measures::{Measures, MeasureOptions, measure};
+pub use particle::Particle;
+
+use crate::math::MathError;
+
+/// Errors of the shape layer.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum ShapeError {
+    #[error(
+        "the expansion truncated at degree {degree} is not positive everywhere: r = {value:.6e} at theta = {theta:.6}, phi = {phi:.6} (radians); it cannot describe a star-shaped particle"
+    )]
+    NotPositive {
+        degree: usize,
+        theta: f64,
+        phi: f64,
+        value: f64,
+    },
+    #[error("invalid level list: {0}")]
+    BadLevels(String),
+    #[error("cannot certify: {0}")]
+    NotCertified(String),
+    #[error("{0}")]
+    Invalid(String),
+    #[error(transparent)]
+    Math(#[from] MathError),
+}

@@ -1,0 +1,121 @@
+//! A particle: coefficients r_SH(N) in the internal real orthonormal convention plus the
+//! origin O (in the input frame) that r(θ, φ) is measured from.
+
+use super::ShapeError;
+use super::sheval::{DegreeEvaluator, DegreeGrad, angles_of};
+use crate::math::ShCoeffs;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Particle {
+    coeffs: ShCoeffs,
+    centre: [f64; 3],
+}
+
+impl Particle {
+    /// Coefficients must be finite.
+    pub fn new(coeffs: ShCoeffs, centre: [f64; 3]) -> Result<Self, ShapeError> {
+        coeffs.check_finite()?;
+        if centre.iter().any(|v| !v.is_finite()) {
+            return Err(ShapeError::Invalid(format!("non-finite centre {centre:?}")));
+        }
+        Ok(Particle { coeffs, centre })
+    }
+
+    /// From a coefficient file (its `meta.centre`).
+    pub fn from_file(f: &crate::io::CoeffFile) -> Result<Self, ShapeError> {
+        Self::new(f.coeffs.clone(), f.meta.centre)
+    }
+
+    pub fn coeffs(&self) -> &ShCoeffs {
+        &self.coeffs
+    }
+
+    pub fn centre(&self) -> [f64; 3] {
+        self.centre
+    }
+
+    pub fn degree(&self) -> usize {
+        self.coeffs.degree()
+    }
+
+    /// r_SH(K): the expansion cut at degree K.
+    pub fn truncated(&self, k: usize) -> Result<Self, ShapeError> {
+        Ok(Particle {
+            coeffs: self.coeffs.truncated(k)?,
+            centre: self.centre,
+        })
+    }
+
+    /// s · r_SH (the scaled representations r^S(K) = S_K r_SH(K), r^s(K) = s_K r_SH(K)),
+    /// about the same origin.
+    pub fn scaled(&self, s: f64) -> Self {
+        Particle {
+            coeffs: self.coeffs.scaled(s),
+            centre: self.centre,
+        }
+    }
+
+    /// S · r_SH(K) in one step.
+    pub fn scaled_truncation(&self, k: usize, s: f64) -> Result<Self, ShapeError> {
+        Ok(self.truncated(k)?.scaled(s))
+    }
+
+    /// A reusable evaluator (per thread) for many directions.
+    pub fn evaluator(&self) -> DegreeEvaluator {
+        DegreeEvaluator::new(&self.coeffs)
+    }
+
+    /// r(θ, φ).
+    pub fn radius(&self, theta: f64, phi: f64) -> f64 {
+        self.evaluator()
+            .eval(super::sheval::direction(theta, phi))
+    }
+
+    /// Whether point `x` (input frame) is inside or on the surface: |x − O| ≤ r(direction).
+    pub fn contains(&self, x: [f64; 3]) -> bool {
+        self.contains_with(&mut self.evaluator(), x)
+    }
+
+    /// [`Self::contains`] with a reused evaluator.
+    pub fn contains_with(&self, ev: &mut DegreeEvaluator, x: [f64; 3]) -> bool {
+        let d = [
+            x[0] - self.centre[0],
+            x[1] - self.centre[1],
+            x[2] - self.centre[2],
+        ];
+        let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        if len == 0.0 {
+            return true;
+        }
+        len <= ev.eval(d)
+    }
+
+    /// Outward unit normal of the surface at direction (θ, φ):
+    /// n ∝ r·û − ∇_S r (∇_S r = r_θ θ̂ + (r_φ / sin θ) φ̂), finite at the poles.
+    pub fn normal(&self, theta: f64, phi: f64) -> [f64; 3] {
+        let d = super::sheval::direction(theta, phi);
+        self.normal_at(d)
+    }
+
+    /// Outward unit normal at a direction vector.
+    pub fn normal_at(&self, d: [f64; 3]) -> [f64; 3] {
+        let mut ev = self.evaluator();
+        let mut g = vec![DegreeGrad::default(); self.degree() + 1];
+        ev.eval_grad_by_degree(d, &mut g);
+        let (r, gt, gp) = g
+            .iter()
+            .fold((0.0, 0.0, 0.0), |a, x| (a.0 + x.v, a.1 + x.gt, a.2 + x.gp));
+        let (c, s, phi) = angles_of(d);
+        let (sp, cp) = phi.sin_cos();
+        let u = [s * cp, s * sp, c];
+        let th = [c * cp, c * sp, -s];
+        let ph = [-sp, cp, 0.0];
+        let n = [
+            r * u[0] - gt * th[0] - gp * ph[0],
+            r * u[1] - gt * th[1] - gp * ph[1],
+            r * u[2] - gt * th[2] - gp * ph[2],
+        ];
+        let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        [n[0] / l, n[1] / l, n[2] / l]
+    }
+}
