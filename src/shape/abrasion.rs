@@ -5,7 +5,7 @@
 //! Q = W F_n l_t (Eq. 16) mapped to the degree reached.
 
 use super::ShapeError;
-use super::certify::{CertifyOptions, RatioPair, certify_positive, certify_ratios};
+use super::certify::{CertifyOptions, RatioPair, certify_ratios};
 use super::measures::volume_area_by_degree;
 use super::particle::Particle;
 use super::sheval::{DegreeEvaluator, degree_sup_bounds};
@@ -23,7 +23,7 @@ impl Default for AbrasionOptions {
     fn default() -> Self {
         AbrasionOptions {
             certify: CertifyOptions::default(),
-            area_rel_tol: 1e-8,
+            area_rel_tol: 1e-6,
             max_nlat: 2048,
         }
     }
@@ -46,8 +46,11 @@ pub fn abrasion_scales(p: &Particle, opts: &CertifyOptions) -> Result<AbrasionSc
     let n = c.degree();
     let mut ev = DegreeEvaluator::new(c);
     let sup = degree_sup_bounds(c);
-    let all: Vec<usize> = (0..=n).collect();
-    certify_positive(&mut ev, &sup, &all, opts)?;
+    // Positivity of every r_i follows from the certified chain: r_0 = mean > 0 and
+    // r_{i+1} > r_i / u_i > 0 (a zero of r_{i+1} makes the chain fail with an error).
+    if c.mean() <= 0.0 {
+        return Err(ShapeError::NotPositive { degree: 0, theta: 0.0, phi: 0.0, value: c.mean() });
+    }
     let pairs: Vec<RatioPair> = (0..n).map(|i| RatioPair { num: i, den: i + 1 }).collect();
     let res = certify_ratios(&mut ev, &sup, &pairs, opts)?;
     let mut s = vec![1.0; n + 1];

@@ -20,7 +20,7 @@
 //! (up to `max_rel_tol`), else the bound is reported as not certifiable.
 
 use super::ShapeError;
-use super::sheval::{DegreeEvaluator, DegreeGrad};
+use super::sheval::{DegreeEvaluator, DegreeGrad, DegreeHess};
 
 /// max over the sphere of r_num / r_den.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -175,8 +175,116 @@ fn second_bound(sup: &[f64], pair: RatioPair, v: f64) -> f64 {
         .sum()
 }
 
+/// Σ_n n³ |α_n| sup_n: Bernstein bound of the third derivative along great circles.
+fn third_bound(sup: &[f64], pair: RatioPair, v: f64) -> f64 {
+    let top = pair.num.max(pair.den);
+    (1..=top)
+        .map(|n| {
+            let a = (if n <= pair.num { 1.0 } else { 0.0 }) - v * (if n <= pair.den { 1.0 } else { 0.0 });
+            (n * n * n) as f64 * a.abs() * sup[n]
+        })
+        .sum()
+}
+
+/// max over t ∈ [0, δ] of g t + ½ λ t² + (c3/6) t³ (g, c3 ≥ 0).
+fn cubic_max(g: f64, lam: f64, c3: f64, delta: f64) -> f64 {
+    let phi = |t: f64| t * (g + t * (0.5 * lam + t * c3 / 6.0));
+    let mut best = phi(delta).max(0.0);
+    // φ'(t) = g + λ t + (c3/2) t²
+    let (a, b, c) = (0.5 * c3, lam, g);
+    if a > 0.0 {
+        let disc = b * b - 4.0 * a * c;
+        if disc >= 0.0 {
+            let sq = disc.sqrt();
+            for t in [(-b - sq) / (2.0 * a), (-b + sq) / (2.0 * a)] {
+                if t > 0.0 && t < delta {
+                    best = best.max(phi(t));
+                }
+            }
+        }
+    } else if b < 0.0 {
+        let t = -c / b;
+        if t > 0.0 && t < delta {
+            best = best.max(phi(t));
+        }
+    }
+    best
+}
+
+/// Local ascent (Newton on the sphere, gradient steps where the Hessian is not negative
+/// definite) of g = r_num/r_den from `y0`. Returns the best (g, y) seen.
+fn refine_max(ev: &mut DegreeEvaluator, hs: &mut [DegreeHess], pair: RatioPair, y0: [f64; 3]) -> (f64, [f64; 3]) {
+    let sums = |hs: &[DegreeHess], k: usize| {
+        let mut a = [0.0; 6];
+        for d in &hs[..=k] {
+            a[0] += d.v;
+            a[1] += d.gt;
+            a[2] += d.gp;
+            a[3] += d.htt;
+            a[4] += d.htp;
+            a[5] += d.hpp;
+        }
+        a
+    };
+    let mut y = y0;
+    let mut best = f64::NEG_INFINITY;
+    let mut step_cap = 0.05;
+    for _ in 0..25 {
+        if !ev.eval_hess_by_degree(y, hs, 0.05) {
+            break;
+        }
+        let a = sums(hs, pair.num);
+        let b = sums(hs, pair.den);
+        let g = a[0] / b[0];
+        if g < best {
+            break;
+        }
+        best = g;
+        let gr = [(a[1] - g * b[1]) / b[0], (a[2] - g * b[2]) / b[0]];
+        let h = [(a[3] - g * b[3]) / b[0], (a[4] - g * b[4]) / b[0], (a[5] - g * b[5]) / b[0]];
+        let det = h[0] * h[2] - h[1] * h[1];
+        let mut st = if h[0] < 0.0 && det > 0.0 {
+            [-(h[2] * gr[0] - h[1] * gr[1]) / det, -(-h[1] * gr[0] + h[0] * gr[1]) / det]
+        } else {
+            [gr[0] * 0.01, gr[1] * 0.01]
+        };
+        let len = st[0].hypot(st[1]);
+        if len < 1e-12 {
+            break;
+        }
+        if len > step_cap {
+            st = [st[0] * step_cap / len, st[1] * step_cap / len];
+        }
+        let (c, s, phi) = super::sheval::angles_of(y);
+        let (sp, cp) = phi.sin_cos();
+        let th = [c * cp, c * sp, -s];
+        let ph = [-sp, cp, 0.0];
+        let mut ny = [
+            y[0] + st[0] * th[0] + st[1] * ph[0],
+            y[1] + st[0] * th[1] + st[1] * ph[1],
+            y[2] + st[0] * th[2] + st[1] * ph[2],
+        ];
+        let n = (ny[0] * ny[0] + ny[1] * ny[1] + ny[2] * ny[2]).sqrt();
+        ny = [ny[0] / n, ny[1] / n, ny[2] / n];
+        // accept only improvements (checked at the next iteration); keep the old point otherwise
+        let mut vals = vec![DegreeGrad::default(); hs.len()];
+        ev.eval_grad_by_degree(ny, &mut vals);
+        let an: f64 = vals[..=pair.num].iter().map(|d| d.v).sum();
+        let bn: f64 = vals[..=pair.den].iter().map(|d| d.v).sum();
+        if an / bn > g {
+            y = ny;
+        } else {
+            step_cap = len * 0.25;
+            if step_cap < 1e-12 {
+                break;
+            }
+        }
+    }
+    (best, y)
+}
+
 fn default_per_face(degree: usize) -> usize {
-    degree.clamp(4, 64)
+    std::env::var("SHAPE_PF").ok().and_then(|s| s.parse().ok()).unwrap_or(degree.clamp(4, 64))
 }
 
 /// Certified maxima of r_num / r_den for all `pairs` (denominators must be positive: certify
@@ -204,6 +312,9 @@ pub fn certify_ratios(
     let mut eps = vec![opts.rel_tol; np];
     let mut v = vec![f64::INFINITY; np];
     let mut cbound = vec![0.0; np];
+    let mut c3bound = vec![0.0; np];
+    let mut hs = vec![DegreeHess::default(); deg + 1];
+    let mut ph = [vec![0.0; deg + 1], vec![0.0; deg + 1], vec![0.0; deg + 1]];
     let mut g = vec![DegreeGrad::default(); deg + 1];
     let (mut pv, mut pt, mut pp) = (vec![0.0; deg + 1], vec![0.0; deg + 1], vec![0.0; deg + 1]);
     let per_face = if opts.init_per_face > 0 {
@@ -225,11 +336,42 @@ pub fn certify_ratios(
             }
         }
     }
+    // polish the lower bounds by local ascent from the best initial centres
+    {
+        let mut top: Vec<Vec<(f64, [f64; 3])>> = vec![Vec::new(); np];
+        for (y, _) in &geo {
+            ev.eval_grad_by_degree(*y, &mut g);
+            prefix(&g, &mut pv, &mut pt, &mut pp);
+            for (i, p) in pairs.iter().enumerate() {
+                let r = pv[p.num] / pv[p.den];
+                let t = &mut top[i];
+                if t.len() < 3 || r > t[t.len() - 1].0 {
+                    t.push((r, *y));
+                    t.sort_by(|a, b| b.0.total_cmp(&a.0));
+                    t.truncate(3);
+                }
+            }
+        }
+        for (i, p) in pairs.iter().enumerate() {
+            for &(_, y0) in &top[i] {
+                let (r, y) = refine_max(ev, &mut hs, *p, y0);
+                if r > lower[i] {
+                    lower[i] = r;
+                    argmax[i] = y;
+                }
+            }
+        }
+    }
     for i in 0..np {
         v[i] = lower[i] * (1.0 + eps[i]);
         cbound[i] = second_bound(sup, pairs[i], v[i]);
+        c3bound[i] = third_bound(sup, pairs[i], v[i]);
     }
     let mut evaluated = 0usize;
+    let dbg = std::env::var("SHAPE_DEBUG").is_ok();
+    let mut hist: Vec<usize> = Vec::new();
+    let mut deep = vec![0usize; np];
+
     let mut pending: Vec<(Cell, [f64; 3], f64)> = stack
         .drain(..)
         .zip(geo.drain(..))
@@ -238,19 +380,57 @@ pub fn certify_ratios(
     let mut children = Vec::new();
     while let Some((cell, y, delta)) = pending.pop() {
         evaluated += 1;
+        if dbg {
+            let lvl = (per_face as f64 * cell.size / 2.0).log2().round().abs() as usize;
+            if hist.len() <= lvl { hist.resize(lvl + 1, 0); }
+            hist[lvl] += 1;
+            if lvl >= 9 { for &i in &cell.active { deep[i as usize] += 1; } }
+
+        }
         if evaluated > opts.max_cells {
             return Err(ShapeError::NotCertified(format!(
                 "the bound did not converge within {} cells",
                 opts.max_cells
             )));
         }
-        ev.eval_grad_by_degree(y, &mut g);
-        prefix(&g, &mut pv, &mut pt, &mut pp);
+        let kmax = cell
+            .active
+            .iter()
+            .map(|&i| pairs[i as usize].num.max(pairs[i as usize].den))
+            .max()
+            .unwrap_or(0);
+        let has_h = ev.eval_hess_upto(y, &mut hs, kmax, 0.05);
+        {
+            let (mut acc, mut hh) = ([0.0; 3], [0.0; 3]);
+            for (k, d) in hs[..=kmax].iter().enumerate() {
+                acc[0] += d.v;
+                acc[1] += d.gt;
+                acc[2] += d.gp;
+                hh[0] += d.htt;
+                hh[1] += d.htp;
+                hh[2] += d.hpp;
+                pv[k] = acc[0];
+                pt[k] = acc[1];
+                pp[k] = acc[2];
+                ph[0][k] = hh[0];
+                ph[1][k] = hh[1];
+                ph[2][k] = hh[2];
+            }
+        }
         let mut failed: Vec<u32> = Vec::new();
         for &i in &cell.active {
             let iu = i as usize;
             let p = pairs[iu];
             let (a, b) = (pv[p.num], pv[p.den]);
+            if b <= 0.0 {
+                let (c, s, phi) = super::sheval::angles_of(y);
+                return Err(ShapeError::NotPositive {
+                    degree: p.den,
+                    theta: s.atan2(c),
+                    phi,
+                    value: b,
+                });
+            }
             let r = a / b;
             if r > lower[iu] {
                 lower[iu] = r;
@@ -259,14 +439,24 @@ pub fn certify_ratios(
                 if nv > v[iu] {
                     v[iu] = nv;
                     cbound[iu] = second_bound(sup, p, nv);
+                    c3bound[iu] = third_bound(sup, p, nv);
                 }
             }
             let vi = v[iu];
             let h = a - vi * b;
             let gt = pt[p.num] - vi * pt[p.den];
             let gp = pp[p.num] - vi * pp[p.den];
-            let bound = h + delta * gt.hypot(gp) + 0.5 * delta * delta * cbound[iu];
+            let gn = gt.hypot(gp);
+            let mut bound = h + delta * gn + 0.5 * delta * delta * cbound[iu];
+            if has_h {
+                let a = ph[0][p.num] - vi * ph[0][p.den];
+                let b = ph[1][p.num] - vi * ph[1][p.den];
+                let c = ph[2][p.num] - vi * ph[2][p.den];
+                let lam = 0.5 * (a + c) + (0.25 * (a - c) * (a - c) + b * b).sqrt();
+                bound = bound.min(h + cubic_max(gn, lam, c3bound[iu], delta));
+            }
             let slack = 1e-13 * (a.abs() + vi * b.abs());
+
             if bound + slack >= 0.0 {
                 if delta < opts.min_delta {
                     // widen this pair's gap: v grows, earlier passes stay valid
@@ -279,6 +469,7 @@ pub fn certify_ratios(
                     }
                     v[iu] = lower[iu] * (1.0 + eps[iu]);
                     cbound[iu] = second_bound(sup, p, v[iu]);
+                    c3bound[iu] = third_bound(sup, p, v[iu]);
                 }
                 failed.push(i);
             }
@@ -291,6 +482,9 @@ pub fn certify_ratios(
                 pending.push((c, yc, dc));
             }
         }
+    }
+    if std::env::var("SHAPE_DEBUG").is_ok() {
+        eprintln!("certify_ratios: {} pairs, {} cells, eps {:?} levels {:?}\n deep {:?}\n eps {:?}\n gap {:?}", np, evaluated, &eps[..np.min(4)], hist, deep, eps, (0..np).map(|i| v[i]/lower[i]-1.0).collect::<Vec<_>>());
     }
     Ok((0..np)
         .map(|i| CertifiedMax {
@@ -368,6 +562,9 @@ pub fn certify_positive(
             split(&cell, failed, &mut children);
             pending.append(&mut children);
         }
+    }
+    if std::env::var("SHAPE_DEBUG").is_ok() {
+        eprintln!("certify_positive: {} degrees, {} cells", nd, evaluated);
     }
     Ok(lowest)
 }

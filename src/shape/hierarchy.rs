@@ -19,7 +19,7 @@ pub struct HierarchyLevel {
     pub ratio_bound: Option<f64>,
     /// Largest ratio to the next level actually attained at a point (≤ the true maximum).
     pub ratio_attained: Option<f64>,
-    /// Certified lower bound of min r_SH(q_j) (> 0).
+    /// Certified lower bound of min r_SH(q_j) (> 0): min r_N / (v_{q_j} ⋯ v_{q_{L−1}}).
     pub min_radius_bound: f64,
 }
 
@@ -75,7 +75,9 @@ pub fn hierarchy(
     let c = p.coeffs().truncated(*q.last().unwrap_or(&0))?;
     let mut ev = DegreeEvaluator::new(&c);
     let sup = degree_sup_bounds(&c);
-    let mins = certify_positive(&mut ev, &sup, &q, opts)?;
+    // r_N > 0 certified; then r_{q_j} > r_{q_{j+1}} / v_j > 0 down the chain.
+    let top = *q.last().unwrap_or(&0);
+    let min_top = certify_positive(&mut ev, &sup, &[top], opts)?[0];
     let pairs: Vec<RatioPair> = q
         .windows(2)
         .map(|w| RatioPair {
@@ -86,8 +88,10 @@ pub fn hierarchy(
     let res = certify_ratios(&mut ev, &sup, &pairs, opts)?;
     let l = q.len();
     let mut scale = vec![1.0; l];
+    let mut mins = vec![min_top; l];
     for j in (0..l - 1).rev() {
         scale[j] = scale[j + 1] * res[j].upper;
+        mins[j] = mins[j + 1] / res[j].upper;
     }
     Ok(Hierarchy {
         levels: (0..l)

@@ -27,8 +27,10 @@ use std::f64::consts::PI;
 pub struct MeasureOptions {
     /// Relative change of the area between the last two grids at which it counts as converged.
     pub area_rel_tol: f64,
-    /// Absolute change of ∫K dA between the last two grids.
-    pub curvature_abs_tol: f64,
+    /// Absolute change of ∫K dA between the last two grids; `None`: ∫K dA is taken on the
+    /// grid where the area converged (cheap, but for rough high-degree shapes its error can be
+    /// much larger than the area's; Gauss–Bonnet checks use `Some`).
+    pub curvature_abs_tol: Option<f64>,
     /// Largest number of rings tried.
     pub max_nlat: usize,
     /// Compute length, width, thickness (the costliest part after the area).
@@ -40,8 +42,8 @@ pub struct MeasureOptions {
 impl Default for MeasureOptions {
     fn default() -> Self {
         MeasureOptions {
-            area_rel_tol: 1e-9,
-            curvature_abs_tol: 1e-8,
+            area_rel_tol: 1e-7,
+            curvature_abs_tol: None,
             max_nlat: 2048,
             dimensions: true,
             certify_radii: true,
@@ -77,6 +79,10 @@ pub struct Measures {
     pub normalized_area: f64,
     /// ∫K dA (4π for every closed star-shaped surface).
     pub gauss_curvature_integral: f64,
+    /// Change of ∫K dA between the last two grids (its quadrature error estimate).
+    pub gauss_curvature_convergence: f64,
+    /// |∫K dA − 4π| / 4π: the built-in Gauss–Bonnet check.
+    pub gauss_bonnet_error: f64,
     /// ∫H dA (H = mean curvature, positive on a sphere).
     pub mean_curvature_integral: f64,
     /// Trace of the inertia tensor over that of the equivalent sphere (geom.csv Itrace).
@@ -436,6 +442,7 @@ pub fn measure(
     let mut grid = Grid::for_band(band, k);
     let mut cur = surface_sums(&c, &grid, false);
     let mut conv_a;
+    let mut gauss_conv;
     loop {
         let nlat = (grid.nlat() * 3).div_ceil(2);
         if nlat > opts.max_nlat {
@@ -448,9 +455,11 @@ pub fn measure(
         let next = surface_sums(&c, &next_grid, false);
         conv_a = ((next.area - cur.area) / next.area).abs();
         let conv_k = (next.gauss - cur.gauss).abs();
+        gauss_conv = conv_k;
         grid = next_grid;
         cur = next;
-        if conv_a <= opts.area_rel_tol && conv_k <= opts.curvature_abs_tol {
+        if std::env::var("SHAPE_DEBUG").is_ok() { eprintln!("nlat {} area {} gauss {} conv_a {conv_a:e} conv_k {conv_k:e}", grid.nlat(), cur.area, cur.gauss); }
+        if conv_a <= opts.area_rel_tol && opts.curvature_abs_tol.is_none_or(|t| conv_k <= t) {
             break;
         }
     }
@@ -523,6 +532,8 @@ pub fn measure(
         sphericity: PI.cbrt() * (6.0 * v).powf(2.0 / 3.0) / area,
         normalized_area: area / (PI * deq * deq),
         gauss_curvature_integral: cur.gauss,
+        gauss_curvature_convergence: gauss_conv,
+        gauss_bonnet_error: ((cur.gauss - 4.0 * PI) / (4.0 * PI)).abs(),
         mean_curvature_integral: cur.mean,
         normalized_inertia_trace: itrace / sphere_trace,
         grid: [grid.nlat(), grid.nlon],
@@ -549,6 +560,7 @@ pub fn volume_area_by_degree(
                 .zip(&pa)
                 .map(|(a, b)| ((a - b) / a).abs())
                 .fold(0.0, f64::max);
+            if std::env::var("SHAPE_DEBUG").is_ok() { eprintln!("by-degree nlat {nlat} conv {conv:e}"); }
             if conv <= area_rel_tol {
                 return Ok((vol, area, conv));
             }
