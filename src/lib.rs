@@ -7,5 +7,6 @@
 
 pub mod io;
 pub mod math;
+pub mod cli;
 pub mod plot;
 pub mod shape;

@@ -1,1 +1,7 @@
-//! Plots written by hand as SVG.
+//! Plots, written by hand as SVG (no plotting crate): [`line`] draws stacked line-plot panels
+//! with labelled axes, ticks, a legend and an optional second y axis. PNG is not produced:
+//! callers report a clear error and suggest SVG.
+
+pub mod line;
+
+pub use line::{Axis, Figure, Panel, Series};
