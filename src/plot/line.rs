@@ -120,8 +120,8 @@ fn range(series: &[&Series]) -> Option<(f64, f64)> {
 
 impl Figure {
     pub fn to_svg(&self) -> String {
-        let (ml, mr, mt, mb) = (80.0, 80.0, 48.0, 56.0);
-        let gap = 36.0;
+        let (ml, mr, mt, mb) = (80.0, 80.0, 72.0, 56.0);
+        let gap = 48.0;
         let np = self.panels.len().max(1) as f64;
         let height = mt + mb + np * self.panel_height + (np - 1.0) * gap;
         let w = self.width;

@@ -137,7 +137,7 @@ pub fn abrasion_curve(
                 rel_area_change: rel(&area, i),
                 mass_fraction: mf,
                 volume_lost: vn - vol[i],
-                distance: k.map(|kv| -mf.ln() / kv),
+                distance: k.map(|kv| if mf >= 1.0 { 0.0 } else { -mf.ln() / kv }),
             }
         })
         .collect();

@@ -545,7 +545,7 @@ pub fn certify_positive(
                 });
             }
             let lb = r - delta * pt[k].hypot(pp[k]) - 0.5 * delta * delta * cb[iu];
-            if lb > 1e-13 * r {
+            if lb > 0.5 * r {
                 lowest[iu] = lowest[iu].min(lb);
             } else {
                 if delta < opts.min_delta {

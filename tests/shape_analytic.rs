@@ -1,0 +1,194 @@
+//! Sphere (exact) and the 1, 2, 5 ellipsoid (convergence to the analytic V and A as N grows).
+
+use shtool::math::sht::ShtOptions;
+use shtool::math::{GlGrid, ShCoeffs, ShtPlan};
+use shtool::shape::abrasion::{AbrasionOptions, abrasion_curve};
+use shtool::shape::certify::CertifyOptions;
+use shtool::shape::{MeasureOptions, Particle, hierarchy, measure};
+use std::f64::consts::PI;
+
+/// Carlson's R_F (Carlson 1995, duplication).
+fn rf(mut x: f64, mut y: f64, mut z: f64) -> f64 {
+    for _ in 0..200 {
+        let l = (x * y).sqrt() + (y * z).sqrt() + (z * x).sqrt();
+        x = 0.25 * (x + l);
+        y = 0.25 * (y + l);
+        z = 0.25 * (z + l);
+        let m = (x + y + z) / 3.0;
+        if (x - m).abs().max((y - m).abs()).max((z - m).abs()) < 1e-15 * m {
+            break;
+        }
+    }
+    let m = (x + y + z) / 3.0;
+    let (dx, dy, dz) = (1.0 - x / m, 1.0 - y / m, 1.0 - z / m);
+    let e2 = dx * dy - dz * dz;
+    let e3 = dx * dy * dz;
+    (1.0 - e2 / 10.0 + e3 / 14.0 + e2 * e2 / 24.0 - 3.0 * e2 * e3 / 44.0) / m.sqrt()
+}
+
+/// Carlson's R_D.
+fn rd(mut x: f64, mut y: f64, mut z: f64) -> f64 {
+    let mut sum = 0.0;
+    let mut fac = 1.0;
+    for _ in 0..200 {
+        let l = (x * y).sqrt() + (y * z).sqrt() + (z * x).sqrt();
+        sum += fac / (z.sqrt() * (z + l));
+        fac *= 0.25;
+        x = 0.25 * (x + l);
+        y = 0.25 * (y + l);
+        z = 0.25 * (z + l);
+        let m = (x + y + 3.0 * z) / 5.0;
+        if (x - m).abs().max((y - m).abs()).max((z - m).abs()) < 1e-15 * m {
+            break;
+        }
+    }
+    let m = (x + y + 3.0 * z) / 5.0;
+    let (dx, dy, dz) = (1.0 - x / m, 1.0 - y / m, 1.0 - z / m);
+    let ea = dx * dy;
+    let eb = dz * dz;
+    let ec = ea - eb;
+    let ed = ea - 6.0 * eb;
+    let ee = ed + ec + ec;
+    3.0 * sum
+        + fac * (1.0 + ed * (-3.0 / 14.0 + 9.0 / 88.0 * ed - 4.5 / 26.0 * dz * ee)
+            + dz * (ee / 6.0 + dz * (-9.0 / 22.0 * ec + dz * 3.0 / 26.0 * ea)))
+            / (m * m.sqrt())
+}
+
+/// Area of the ellipsoid a ≥ b ≥ c (Legendre's formula with incomplete elliptic integrals).
+pub fn ellipsoid_area(a: f64, b: f64, c: f64) -> f64 {
+    let phi = (c / a).acos();
+    let (s, co) = phi.sin_cos();
+    let k2 = a * a * (b * b - c * c) / (b * b * (a * a - c * c));
+    let y = 1.0 - k2 * s * s;
+    let f = s * rf(co * co, y, 1.0);
+    let e = f - k2 * s * s * s * rd(co * co, y, 1.0) / 3.0;
+    2.0 * PI * c * c + 2.0 * PI * a * b / s * (e * s * s + f * co * co)
+}
+
+/// The ellipsoid with semi-axes (ax, ay, az) along x, y, z expanded to degree n by
+/// Gauss–Legendre analysis of its exact r(θ, φ) on an oversampled grid.
+pub fn ellipsoid_coeffs(n: usize, ax: f64, ay: f64, az: f64) -> ShCoeffs {
+    let plan = ShtPlan::with_options(
+        n,
+        ShtOptions {
+            grid_band_limit: Some(3 * n + 8),
+            threads: 1,
+        },
+    )
+    .unwrap();
+    let g = GlGrid::from_fn(plan.geometry().clone(), |t, p| {
+        let (s, c) = t.sin_cos();
+        let (x, y, z) = (s * p.cos(), s * p.sin(), c);
+        1.0 / ((x / ax).powi(2) + (y / ay).powi(2) + (z / az).powi(2)).sqrt()
+    });
+    plan.analysis(&g).unwrap()
+}
+
+#[test]
+fn elliptic_area_formula_is_right() {
+    // sphere limit and a prolate spheroid closed form
+    assert!((ellipsoid_area(1.0, 1.0 - 1e-9, 1.0 - 2e-9) - 4.0 * PI).abs() < 1e-6);
+    let (a, c) = (3.0f64, 1.0f64);
+    let e = (1.0 - c * c / (a * a)).sqrt();
+    let prolate = 2.0 * PI * c * c * (1.0 + a / (c * e) * e.asin());
+    assert!((ellipsoid_area(a, 1.0 + 1e-12, c) - prolate).abs() < 1e-8 * prolate);
+}
+
+#[test]
+fn sphere_is_exact() {
+    for &(r, deg) in &[(1.0, 0usize), (2.5, 6), (7.0, 30)] {
+        let p = Particle::new(ShCoeffs::sphere(r, deg), [0.0; 3]).unwrap();
+        let m = measure(&p, None, &MeasureOptions::default()).unwrap();
+        let v = 4.0 / 3.0 * PI * r * r * r;
+        let a = 4.0 * PI * r * r;
+        assert!(((m.volume - v) / v).abs() < 1e-12, "V {} vs {v}", m.volume);
+        assert!(((m.area - a) / a).abs() < 1e-12, "A {} vs {a}", m.area);
+        assert!(((m.gauss_curvature_integral - 4.0 * PI) / (4.0 * PI)).abs() < 1e-12);
+        assert!(((m.mean_curvature_integral - 4.0 * PI * r) / (4.0 * PI * r)).abs() < 1e-12);
+        assert!(((m.equivalent_diameter - 2.0 * r) / r).abs() < 1e-12);
+        assert!((m.sphericity - 1.0).abs() < 1e-12);
+        assert!(((m.r_min - r) / r).abs() < 1e-9 && ((m.r_max - r) / r).abs() < 1e-9);
+        for i in 0..3 {
+            assert!((m.principal_moments[i] - 0.4 * v * r * r).abs() < 1e-11 * v * r * r);
+            assert!(m.centroid[i].abs() < 1e-12 * r);
+        }
+        assert!(((m.length - 2.0 * r) / r).abs() < 2e-3, "L {}", m.length);
+    }
+}
+
+#[test]
+fn sphere_hierarchy_and_abrasion_are_trivial() {
+    let p = Particle::new(ShCoeffs::sphere(2.0, 10), [0.0; 3]).unwrap();
+    let h = hierarchy(&p, &[0, 4, 10], &CertifyOptions::default()).unwrap();
+    for l in &h.levels {
+        assert!((l.scale - 1.0).abs() < 1e-5, "{l:?}");
+        assert!(l.scale >= 1.0);
+    }
+    let c = abrasion_curve(&p, Some(0.1), &AbrasionOptions::default()).unwrap();
+    assert_eq!(c.rows.len(), 11);
+    for r in &c.rows {
+        assert!(r.scale <= 1.0 && r.scale > 1.0 - 1e-4);
+    }
+}
+
+#[test]
+fn ellipsoid_converges_to_analytic_values() {
+    let (ax, ay, az) = (1.0, 2.0, 5.0);
+    let v_exact = 4.0 / 3.0 * PI * ax * ay * az;
+    let a_exact = ellipsoid_area(az, ay, ax);
+    let mut last = (f64::INFINITY, f64::INFINITY);
+    for n in [8usize, 16, 32, 64] {
+        let p = Particle::new(ellipsoid_coeffs(n, ax, ay, az), [0.0; 3]).unwrap();
+        let m = measure(
+            &p,
+            None,
+            &MeasureOptions {
+                dimensions: n == 64,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let ev = ((m.volume - v_exact) / v_exact).abs();
+        let ea = ((m.area - a_exact) / a_exact).abs();
+        assert!(ev < last.0 && ea < last.1, "N={n}: errors must fall ({ev:e}, {ea:e}) vs {last:?}");
+        last = (ev, ea);
+        if n == 64 {
+            assert!(ev < 1e-6 && ea < 1e-6, "N=64: {ev:e} {ea:e}");
+            // L, W, T of the ellipsoid are its axes
+            assert!((m.length - 10.0).abs() < 1e-2, "{}", m.length);
+            assert!((m.width - 4.0).abs() < 1e-2, "{}", m.width);
+            assert!((m.thickness - 2.0).abs() < 1e-2, "{}", m.thickness);
+            // inertia about the centroid: V/5 (b² + c²), …
+            let want = [v_exact / 5.0 * (ay * ay + az * az), v_exact / 5.0 * (ax * ax + az * az), v_exact / 5.0 * (ax * ax + ay * ay)];
+            let mut w = want;
+            w.sort_by(f64::total_cmp);
+            for i in 0..3 {
+                assert!(((m.principal_moments[i] - w[i]) / w[i]).abs() < 1e-5, "{:?} {w:?}", m.principal_moments);
+            }
+            assert!((m.gauss_curvature_integral - 4.0 * PI).abs() < 1e-6);
+        }
+    }
+}
+
+#[test]
+fn particle_inside_outside_and_normal() {
+    let p = Particle::new(ellipsoid_coeffs(32, 1.0, 2.0, 5.0), [1.0, -2.0, 0.5]).unwrap();
+    assert!(p.contains([1.0, -2.0, 0.5 + 4.9]));
+    assert!(!p.contains([1.0, -2.0, 0.5 + 5.1]));
+    assert!(p.contains([1.0 + 0.9, -2.0, 0.5]));
+    assert!(!p.contains([1.0 + 1.1, -2.0, 0.5]));
+    // normal of the ellipsoid at direction d: ∝ (x/a², y/b², z/c²)
+    let (t, ph) = (0.8f64, 0.6f64);
+    let n = p.normal(t, ph);
+    let r = p.radius(t, ph);
+    let x = [r * t.sin() * ph.cos(), r * t.sin() * ph.sin(), r * t.cos()];
+    let g = [x[0], x[1] / 4.0, x[2] / 25.0];
+    let gl = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+    for i in 0..3 {
+        assert!((n[i] - g[i] / gl).abs() < 1e-3, "{n:?} vs {g:?}");
+    }
+    // at the pole too
+    let np = p.normal(0.0, 0.0);
+    assert!((np[2] - 1.0).abs() < 1e-6, "{np:?}");
+}
