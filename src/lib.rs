@@ -5,8 +5,8 @@
 //! Layers (lowest first): [`math`] (SH engine), shapes and measures, fitting and statistics,
 //! I/O and the CLI at the edge. See `docs/architecture.md`.
 
+pub mod cli;
 pub mod io;
 pub mod math;
-pub mod cli;
 pub mod plot;
 pub mod shape;

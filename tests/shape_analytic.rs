@@ -7,64 +7,7 @@ use shtool::shape::certify::CertifyOptions;
 use shtool::shape::{MeasureOptions, Particle, hierarchy, measure};
 use std::f64::consts::PI;
 
-/// Carlson's R_F (Carlson 1995, duplication).
-fn rf(mut x: f64, mut y: f64, mut z: f64) -> f64 {
-    for _ in 0..200 {
-        let l = (x * y).sqrt() + (y * z).sqrt() + (z * x).sqrt();
-        x = 0.25 * (x + l);
-        y = 0.25 * (y + l);
-        z = 0.25 * (z + l);
-        let m = (x + y + z) / 3.0;
-        if (x - m).abs().max((y - m).abs()).max((z - m).abs()) < 1e-15 * m {
-            break;
-        }
-    }
-    let m = (x + y + z) / 3.0;
-    let (dx, dy, dz) = (1.0 - x / m, 1.0 - y / m, 1.0 - z / m);
-    let e2 = dx * dy - dz * dz;
-    let e3 = dx * dy * dz;
-    (1.0 - e2 / 10.0 + e3 / 14.0 + e2 * e2 / 24.0 - 3.0 * e2 * e3 / 44.0) / m.sqrt()
-}
-
-/// Carlson's R_D.
-fn rd(mut x: f64, mut y: f64, mut z: f64) -> f64 {
-    let mut sum = 0.0;
-    let mut fac = 1.0;
-    for _ in 0..200 {
-        let l = (x * y).sqrt() + (y * z).sqrt() + (z * x).sqrt();
-        sum += fac / (z.sqrt() * (z + l));
-        fac *= 0.25;
-        x = 0.25 * (x + l);
-        y = 0.25 * (y + l);
-        z = 0.25 * (z + l);
-        let m = (x + y + 3.0 * z) / 5.0;
-        if (x - m).abs().max((y - m).abs()).max((z - m).abs()) < 1e-15 * m {
-            break;
-        }
-    }
-    let m = (x + y + 3.0 * z) / 5.0;
-    let (dx, dy, dz) = (1.0 - x / m, 1.0 - y / m, 1.0 - z / m);
-    let ea = dx * dy;
-    let eb = dz * dz;
-    let ec = ea - eb;
-    let ed = ea - 6.0 * eb;
-    let ee = ed + ec + ec;
-    3.0 * sum
-        + fac * (1.0 + ed * (-3.0 / 14.0 + 9.0 / 88.0 * ed - 4.5 / 26.0 * dz * ee)
-            + dz * (ee / 6.0 + dz * (-9.0 / 22.0 * ec + dz * 3.0 / 26.0 * ea)))
-            / (m * m.sqrt())
-}
-
-/// Area of the ellipsoid a ≥ b ≥ c (Legendre's formula with incomplete elliptic integrals).
-pub fn ellipsoid_area(a: f64, b: f64, c: f64) -> f64 {
-    let phi = (c / a).acos();
-    let (s, co) = phi.sin_cos();
-    let k2 = a * a * (b * b - c * c) / (b * b * (a * a - c * c));
-    let y = 1.0 - k2 * s * s;
-    let f = s * rf(co * co, y, 1.0);
-    let e = f - k2 * s * s * s * rd(co * co, y, 1.0) / 3.0;
-    2.0 * PI * c * c + 2.0 * PI * a * b / s * (e * s * s + f * co * co)
-}
+use shtool::shape::analytic::ellipsoid_area;
 
 /// The ellipsoid with semi-axes (ax, ay, az) along x, y, z expanded to degree n by
 /// Gauss–Legendre analysis of its exact r(θ, φ) on an oversampled grid.
@@ -151,7 +94,10 @@ fn ellipsoid_converges_to_analytic_values() {
         .unwrap();
         let ev = ((m.volume - v_exact) / v_exact).abs();
         let ea = ((m.area - a_exact) / a_exact).abs();
-        assert!(ev < last.0 && ea < last.1, "N={n}: errors must fall ({ev:e}, {ea:e}) vs {last:?}");
+        assert!(
+            ev < last.0 && ea < last.1,
+            "N={n}: errors must fall ({ev:e}, {ea:e}) vs {last:?}"
+        );
         last = (ev, ea);
         if n == 64 {
             assert!(ev < 1e-6 && ea < 1e-6, "N=64: {ev:e} {ea:e}");
@@ -160,11 +106,19 @@ fn ellipsoid_converges_to_analytic_values() {
             assert!((m.width - 4.0).abs() < 1e-2, "{}", m.width);
             assert!((m.thickness - 2.0).abs() < 1e-2, "{}", m.thickness);
             // inertia about the centroid: V/5 (b² + c²), …
-            let want = [v_exact / 5.0 * (ay * ay + az * az), v_exact / 5.0 * (ax * ax + az * az), v_exact / 5.0 * (ax * ax + ay * ay)];
+            let want = [
+                v_exact / 5.0 * (ay * ay + az * az),
+                v_exact / 5.0 * (ax * ax + az * az),
+                v_exact / 5.0 * (ax * ax + ay * ay),
+            ];
             let mut w = want;
             w.sort_by(f64::total_cmp);
             for i in 0..3 {
-                assert!(((m.principal_moments[i] - w[i]) / w[i]).abs() < 1e-5, "{:?} {w:?}", m.principal_moments);
+                assert!(
+                    ((m.principal_moments[i] - w[i]) / w[i]).abs() < 1e-5,
+                    "{:?} {w:?}",
+                    m.principal_moments
+                );
             }
             assert!((m.gauss_curvature_integral - 4.0 * PI).abs() < 1e-6);
         }

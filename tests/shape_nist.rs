@@ -18,7 +18,8 @@ fn nist() -> PathBuf {
 }
 
 fn geom(family: &str) -> Vec<Vec<String>> {
-    let text = std::fs::read_to_string(nist().join(family).join(format!("{family}-geom.csv"))).unwrap();
+    let text =
+        std::fs::read_to_string(nist().join(family).join(format!("{family}-geom.csv"))).unwrap();
     text.lines()
         .filter(|l| !l.trim().is_empty())
         .map(|l| l.split(',').map(|s| s.trim().to_string()).collect())
@@ -52,7 +53,11 @@ fn cement141_volume_and_area_match_geom_csv() {
             .unwrap();
             let v: f64 = r[7].parse().unwrap();
             let a: f64 = r[8].parse().unwrap();
-            (r[0].clone(), ((m.volume - v) / v).abs(), ((m.area - a) / a).abs())
+            (
+                r[0].clone(),
+                ((m.volume - v) / v).abs(),
+                ((m.area - a) / a).abs(),
+            )
         })
         .collect();
     let mv = worst.iter().map(|w| w.1).fold(0.0, f64::max);
@@ -94,7 +99,10 @@ fn gauss_bonnet_holds_for_every_nist_particle() {
         })
         .collect();
     let worst = errs.iter().map(|e| e.1).fold(0.0, f64::max);
-    eprintln!("Gauss-Bonnet: worst |∫K dA/4π − 1| over {} particles = {worst:.3e}", errs.len());
+    eprintln!(
+        "Gauss-Bonnet: worst |∫K dA/4π − 1| over {} particles = {worst:.3e}",
+        errs.len()
+    );
     for (n, e) in &errs {
         assert!(*e <= 1e-6, "{n}: Gauss-Bonnet error {e:e}");
     }
@@ -113,7 +121,13 @@ impl Rng {
 
 /// Prefix sums r_k (k = 0..=N) at `rings` random latitudes (cos θ uniform) × `per_ring`
 /// random longitudes: rings·per_ring uniformly distributed random directions.
-fn for_random_directions(c: &ShCoeffs, rings: usize, per_ring: usize, seed: u64, mut f: impl FnMut([f64; 3], &[f64])) {
+fn for_random_directions(
+    c: &ShCoeffs,
+    rings: usize,
+    per_ring: usize,
+    seed: u64,
+    mut f: impl FnMut([f64; 3], &[f64]),
+) {
     let n = c.degree();
     let rec = LegendreRec::new(n);
     let mut p = vec![0.0; (n + 1) * (n + 2) / 2];
@@ -162,14 +176,26 @@ fn polish(ev: &mut DegreeEvaluator, y: [f64; 3], num: usize, den: usize) -> f64 
     let mut best = (ratio(y, &mut out), y);
     for h in [4e-4, 2e-5] {
         let c = best.1;
-        let t1 = if c[2].abs() < 0.9 { [-c[1], c[0], 0.0] } else { [0.0, -c[2], c[1]] };
+        let t1 = if c[2].abs() < 0.9 {
+            [-c[1], c[0], 0.0]
+        } else {
+            [0.0, -c[2], c[1]]
+        };
         let l = (t1[0] * t1[0] + t1[1] * t1[1] + t1[2] * t1[2]).sqrt();
         let t1 = [t1[0] / l, t1[1] / l, t1[2] / l];
-        let t2 = [c[1] * t1[2] - c[2] * t1[1], c[2] * t1[0] - c[0] * t1[2], c[0] * t1[1] - c[1] * t1[0]];
+        let t2 = [
+            c[1] * t1[2] - c[2] * t1[1],
+            c[2] * t1[0] - c[0] * t1[2],
+            c[0] * t1[1] - c[1] * t1[0],
+        ];
         for i in -10i32..=10 {
             for j in -10i32..=10 {
                 let (u, v) = (i as f64 * h, j as f64 * h);
-                let d = [c[0] + u * t1[0] + v * t2[0], c[1] + u * t1[1] + v * t2[1], c[2] + u * t1[2] + v * t2[2]];
+                let d = [
+                    c[0] + u * t1[0] + v * t2[0],
+                    c[1] + u * t1[1] + v * t2[1],
+                    c[2] + u * t1[2] + v * t2[2],
+                ];
                 let r = ratio(d, &mut out);
                 if r > best.0 {
                     best = (r, d);
@@ -230,7 +256,15 @@ fn ma165_hierarchy_and_abrasion_are_nested_at_a_million_directions() {
             let mut worst_chain: f64 = 0.0;
             let mut s_sampled = 1.0;
             for j in (0..nl - 1).rev() {
-                let m = polish(&mut ev, hmax[j].1, q[j + 1], q[j]).max(hmax[j].0);
+                // dense patches around the best random sample and around the certified argmax
+                let m = polish(&mut ev, hmax[j].1, q[j + 1], q[j])
+                    .max(polish(
+                        &mut ev,
+                        h.levels[j].ratio_argmax.unwrap(),
+                        q[j + 1],
+                        q[j],
+                    ))
+                    .max(hmax[j].0);
                 let v = h.levels[j].ratio_bound.unwrap();
                 assert!(v >= m, "{}: certified v {v} below sampled max {m}", r[0]);
                 worst_gap = worst_gap.max(v / m - 1.0);
@@ -239,9 +273,15 @@ fn ma165_hierarchy_and_abrasion_are_nested_at_a_million_directions() {
             }
             let mut s_samp = 1.0;
             for k in (0..n).rev() {
-                let m = polish(&mut ev, amax[k].1, k, k + 1).max(amax[k].0);
+                let m = polish(&mut ev, amax[k].1, k, k + 1)
+                    .max(polish(&mut ev, sc.argmax[k], k, k + 1))
+                    .max(amax[k].0);
                 let u = sc.u[k];
-                assert!(u >= m, "{}: certified u_{k} {u} below sampled max {m}", r[0]);
+                assert!(
+                    u >= m,
+                    "{}: certified u_{k} {u} below sampled max {m}",
+                    r[0]
+                );
                 worst_gap = worst_gap.max(u / m - 1.0);
                 s_samp /= m;
                 worst_chain = worst_chain.max(s_samp / sc.s[k] - 1.0);

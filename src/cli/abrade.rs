@@ -6,8 +6,8 @@
 use super::shape_common::{emit, json_one_or_many, par_files, report_failures, short_name};
 use crate::io::{CoeffFile, ReadOptions};
 use crate::plot::{Figure, Panel, Series};
-use crate::shape::abrasion::{AbrasionCurve, AbrasionOptions, abrasion_curve};
 use crate::shape::Particle;
+use crate::shape::abrasion::{AbrasionCurve, AbrasionOptions, abrasion_curve};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -32,7 +32,7 @@ pub struct Args {
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Relative convergence of every A_K between successive quadrature grids.
-    #[arg(long, default_value_t = 1e-6)]
+    #[arg(long, default_value_t = 1e-5)]
     pub area_tol: f64,
     /// Relative tightness of each certified u_i.
     #[arg(long, default_value_t = 2e-6)]
@@ -47,7 +47,9 @@ fn csv_text(curves: &[(&PathBuf, &AbrasionCurve)], with_distance: bool) -> Strin
     if many {
         s.push_str("file,");
     }
-    s.push_str("degree,scale,volume,area,rel_volume_change,rel_area_change,mass_fraction,volume_lost");
+    s.push_str(
+        "degree,scale,volume,area,rel_volume_change,rel_area_change,mass_fraction,volume_lost",
+    );
     if with_distance {
         s.push_str(",distance");
     }
@@ -103,12 +105,16 @@ pub fn abrasion_figure(name: &str, unit: &str, c: &AbrasionCurve) -> Figure {
                 y2_label: Some(format!("area A_K ({unit}²)")),
                 series: vec![
                     Series::new("V_K (left axis)", v, "#1f77b4"),
-                    Series::new("A_K (right axis)", a, "#d62728").right().dashed(),
+                    Series::new("A_K (right axis)", a, "#d62728")
+                        .right()
+                        .dashed(),
                 ],
                 zero_line: false,
             },
             Panel {
-                title: Some("Relative changes V_K^r = (V_K − V_{K−1})/V_ave, A_K^r likewise".into()),
+                title: Some(
+                    "Relative changes V_K^r = (V_K − V_{K−1})/V_ave, A_K^r likewise".into(),
+                ),
                 y_label: "relative change (%)".into(),
                 y2_label: None,
                 series: vec![
@@ -135,7 +141,10 @@ fn write_plot(path: &Path, svg: &str, force: bool) -> anyhow::Result<()> {
             "{}: PNG output is not supported; write the plot as .svg (any SVG viewer or converter can turn it into PNG)",
             path.display()
         ),
-        _ => anyhow::bail!("{}: unknown plot format; use a .svg file name", path.display()),
+        _ => anyhow::bail!(
+            "{}: unknown plot format; use a .svg file name",
+            path.display()
+        ),
     }
 }
 
@@ -146,16 +155,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         anyhow::bail!("--k must be a positive number, got {k}");
     }
     if args.plot.is_some() && args.files.len() != 1 {
-        anyhow::bail!("--plot takes exactly one input file ({} given)", args.files.len());
+        anyhow::bail!(
+            "--plot takes exactly one input file ({} given)",
+            args.files.len()
+        );
     }
     if let Some(p) = &args.plot {
         // check the format before the work
-        let ext = p.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
+        let ext = p
+            .extension()
+            .map(|e| e.to_string_lossy().to_ascii_lowercase());
         if ext.as_deref() != Some("svg") {
             write_plot(p, "", args.force)?;
         }
         if !args.force && p.exists() {
-            anyhow::bail!("{}: refusing to overwrite an existing file (use --force)", p.display());
+            anyhow::bail!(
+                "{}: refusing to overwrite an existing file (use --force)",
+                p.display()
+            );
         }
     }
     let mut opts = AbrasionOptions {
@@ -198,7 +215,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             );
             emit(None, &text, args.force)?;
         } else {
-            emit(args.output.as_deref(), &csv_text(&ok, args.k.is_some()), args.force)?;
+            emit(
+                args.output.as_deref(),
+                &csv_text(&ok, args.k.is_some()),
+                args.force,
+            )?;
         }
         if let (Some(plot), Some(Ok((c, unit)))) = (&args.plot, results.first()) {
             let fig = abrasion_figure(&short_name(&args.files[0]), unit, c);

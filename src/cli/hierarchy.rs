@@ -2,7 +2,9 @@
 //! scale factors S_K of Eq. 5–6 (certified). `scale` multiplies the expansion truncated at
 //! `degree`. The file's degree N is appended to the levels when the list stops below it.
 
-use super::shape_common::{json_one_or_many, load_particle, par_files, report_failures, short_name, emit};
+use super::shape_common::{
+    emit, json_one_or_many, load_particle, par_files, report_failures, short_name,
+};
 use crate::io::{CoeffFile, CoeffFormat};
 use crate::shape::certify::CertifyOptions;
 use crate::shape::hierarchy;
@@ -100,8 +102,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     "  {:>6} {:>22.15} {:>22} {:>22}",
                     l.degree,
                     l.scale,
-                    l.ratio_bound.map(|v| format!("{v:.15}")).unwrap_or_else(|| "-".into()),
-                    l.ratio_attained.map(|v| format!("{v:.15}")).unwrap_or_else(|| "-".into())
+                    l.ratio_bound
+                        .map(|v| format!("{v:.15}"))
+                        .unwrap_or_else(|| "-".into()),
+                    l.ratio_attained
+                        .map(|v| format!("{v:.15}"))
+                        .unwrap_or_else(|| "-".into())
                 );
             }
         }

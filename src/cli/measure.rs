@@ -2,7 +2,9 @@
 //! moments and axes, r min/max, equivalent diameter, length/width/thickness, sphericity and the
 //! Gauss–Bonnet check of each particle, at degree K (default: the file's degree).
 
-use super::shape_common::{emit, json_one_or_many, load_particle, par_files, report_failures, short_name};
+use super::shape_common::{
+    emit, json_one_or_many, load_particle, par_files, report_failures, short_name,
+};
 use crate::shape::{MeasureOptions, measure};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -84,7 +86,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let _ = writeln!(
             s,
             "{:<28} {:>4} {:>14} {:>14} {:>10} {:>10} {:>10} {:>10} {:>8} {:>12}",
-            "file", "K", "volume", "area", "d_eq", "length", "width", "thickness", "spher.", "∫KdA/4π−1"
+            "file",
+            "K",
+            "volume",
+            "area",
+            "d_eq",
+            "length",
+            "width",
+            "thickness",
+            "spher.",
+            "∫KdA/4π−1"
         );
         for (f, m) in &ok {
             let _ = writeln!(

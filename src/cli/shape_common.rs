@@ -30,9 +30,9 @@ pub fn par_files<T: Send>(
 ) -> Vec<anyhow::Result<T>> {
     let bar = if std::io::stderr().is_terminal() && files.len() > 1 {
         let b = indicatif::ProgressBar::new(files.len() as u64);
-        if let Ok(st) = indicatif::ProgressStyle::with_template(
-            "{msg} [{bar:40}] {pos}/{len} ({eta})",
-        ) {
+        if let Ok(st) =
+            indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} ({eta})")
+        {
             b.set_style(st.progress_chars("=> "));
         }
         b.set_message(what.to_string());

@@ -21,7 +21,11 @@ pub struct Series {
 }
 
 impl Series {
-    pub fn new(label: impl Into<String>, points: Vec<(f64, f64)>, color: impl Into<String>) -> Self {
+    pub fn new(
+        label: impl Into<String>,
+        points: Vec<(f64, f64)>,
+        color: impl Into<String>,
+    ) -> Self {
         Series {
             label: label.into(),
             points,
@@ -101,7 +105,9 @@ fn fmt_tick(v: f64, step: f64) -> String {
 }
 
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }
 
 fn range(series: &[&Series]) -> Option<(f64, f64)> {
@@ -196,9 +202,7 @@ impl Figure {
                 }
             }
             let draw_axis = |series: &[&Series], right_side: bool, label: &str, s: &mut String| {
-                let Some((lo, hi)) = range(series) else {
-                    return None;
-                };
+                let (lo, hi) = range(series)?;
                 let (ya, yb, yt) = nice_ticks(lo, hi, 6);
                 let ystep = if yt.len() > 1 { yt[1] - yt[0] } else { 1.0 };
                 let ymap = move |y: f64| bot - (y - ya) / (yb - ya) * (bot - top);
@@ -259,7 +263,11 @@ impl Figure {
                     .filter(|(_, y)| y.is_finite())
                     .map(|&(x, y)| format!("{:.2},{:.2}", xmap(x), map(y)))
                     .collect();
-                let dash = if se.dashed { r#" stroke-dasharray="6,4""# } else { "" };
+                let dash = if se.dashed {
+                    r#" stroke-dasharray="6,4""#
+                } else {
+                    ""
+                };
                 let _ = writeln!(
                     s,
                     r#"<polyline points="{}" fill="none" stroke="{}" stroke-width="2"{dash}/>"#,
@@ -280,7 +288,12 @@ impl Figure {
             }
             // legend (top-right inside the panel)
             let lw = 10.0
-                + 8.0 * p.series.iter().map(|x| x.label.chars().count()).max().unwrap_or(0) as f64
+                + 8.0
+                    * p.series
+                        .iter()
+                        .map(|x| x.label.chars().count())
+                        .max()
+                        .unwrap_or(0) as f64
                 + 34.0;
             let lx = ml + pw - lw - 8.0;
             let ly = top + 8.0;
@@ -291,7 +304,11 @@ impl Figure {
             );
             for (k, se) in p.series.iter().enumerate() {
                 let y = ly + 16.0 + 18.0 * k as f64;
-                let dash = if se.dashed { r#" stroke-dasharray="6,4""# } else { "" };
+                let dash = if se.dashed {
+                    r#" stroke-dasharray="6,4""#
+                } else {
+                    ""
+                };
                 let _ = writeln!(
                     s,
                     r#"<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="{}" stroke-width="2"{dash}/><text x="{}" y="{}">{}</text>"#,

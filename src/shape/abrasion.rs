@@ -23,7 +23,7 @@ impl Default for AbrasionOptions {
     fn default() -> Self {
         AbrasionOptions {
             certify: CertifyOptions::default(),
-            area_rel_tol: 1e-6,
+            area_rel_tol: 1e-5,
             max_nlat: 2048,
         }
     }
@@ -36,6 +36,8 @@ pub struct AbrasionScales {
     pub u: Vec<f64>,
     /// Attained values of r_i/r_{i+1} (≤ true max).
     pub u_attained: Vec<f64>,
+    /// Directions where `u_attained` occur.
+    pub argmax: Vec<[f64; 3]>,
     /// s_K, K = 0..=N.
     pub s: Vec<f64>,
 }
@@ -49,7 +51,12 @@ pub fn abrasion_scales(p: &Particle, opts: &CertifyOptions) -> Result<AbrasionSc
     // Positivity of every r_i follows from the certified chain: r_0 = mean > 0 and
     // r_{i+1} > r_i / u_i > 0 (a zero of r_{i+1} makes the chain fail with an error).
     if c.mean() <= 0.0 {
-        return Err(ShapeError::NotPositive { degree: 0, theta: 0.0, phi: 0.0, value: c.mean() });
+        return Err(ShapeError::NotPositive {
+            degree: 0,
+            theta: 0.0,
+            phi: 0.0,
+            value: c.mean(),
+        });
     }
     let pairs: Vec<RatioPair> = (0..n).map(|i| RatioPair { num: i, den: i + 1 }).collect();
     let res = certify_ratios(&mut ev, &sup, &pairs, opts)?;
@@ -60,6 +67,7 @@ pub fn abrasion_scales(p: &Particle, opts: &CertifyOptions) -> Result<AbrasionSc
     Ok(AbrasionScales {
         u: res.iter().map(|r| r.upper).collect(),
         u_attained: res.iter().map(|r| r.lower).collect(),
+        argmax: res.iter().map(|r| r.argmax).collect(),
         s,
     })
 }

@@ -169,7 +169,8 @@ fn second_bound(sup: &[f64], pair: RatioPair, v: f64) -> f64 {
     let top = pair.num.max(pair.den);
     (1..=top)
         .map(|n| {
-            let a = (if n <= pair.num { 1.0 } else { 0.0 }) - v * (if n <= pair.den { 1.0 } else { 0.0 });
+            let a = (if n <= pair.num { 1.0 } else { 0.0 })
+                - v * (if n <= pair.den { 1.0 } else { 0.0 });
             (n * n) as f64 * a.abs() * sup[n]
         })
         .sum()
@@ -180,7 +181,8 @@ fn third_bound(sup: &[f64], pair: RatioPair, v: f64) -> f64 {
     let top = pair.num.max(pair.den);
     (1..=top)
         .map(|n| {
-            let a = (if n <= pair.num { 1.0 } else { 0.0 }) - v * (if n <= pair.den { 1.0 } else { 0.0 });
+            let a = (if n <= pair.num { 1.0 } else { 0.0 })
+                - v * (if n <= pair.den { 1.0 } else { 0.0 });
             (n * n * n) as f64 * a.abs() * sup[n]
         })
         .sum()
@@ -213,7 +215,12 @@ fn cubic_max(g: f64, lam: f64, c3: f64, delta: f64) -> f64 {
 
 /// Local ascent (Newton on the sphere, gradient steps where the Hessian is not negative
 /// definite) of g = r_num/r_den from `y0`. Returns the best (g, y) seen.
-fn refine_max(ev: &mut DegreeEvaluator, hs: &mut [DegreeHess], pair: RatioPair, y0: [f64; 3]) -> (f64, [f64; 3]) {
+fn refine_max(
+    ev: &mut DegreeEvaluator,
+    hs: &mut [DegreeHess],
+    pair: RatioPair,
+    y0: [f64; 3],
+) -> (f64, [f64; 3]) {
     let sums = |hs: &[DegreeHess], k: usize| {
         let mut a = [0.0; 6];
         for d in &hs[..=k] {
@@ -241,10 +248,17 @@ fn refine_max(ev: &mut DegreeEvaluator, hs: &mut [DegreeHess], pair: RatioPair, 
         }
         best = g;
         let gr = [(a[1] - g * b[1]) / b[0], (a[2] - g * b[2]) / b[0]];
-        let h = [(a[3] - g * b[3]) / b[0], (a[4] - g * b[4]) / b[0], (a[5] - g * b[5]) / b[0]];
+        let h = [
+            (a[3] - g * b[3]) / b[0],
+            (a[4] - g * b[4]) / b[0],
+            (a[5] - g * b[5]) / b[0],
+        ];
         let det = h[0] * h[2] - h[1] * h[1];
         let mut st = if h[0] < 0.0 && det > 0.0 {
-            [-(h[2] * gr[0] - h[1] * gr[1]) / det, -(-h[1] * gr[0] + h[0] * gr[1]) / det]
+            [
+                -(h[2] * gr[0] - h[1] * gr[1]) / det,
+                -(-h[1] * gr[0] + h[0] * gr[1]) / det,
+            ]
         } else {
             [gr[0] * 0.01, gr[1] * 0.01]
         };
@@ -284,7 +298,10 @@ fn refine_max(ev: &mut DegreeEvaluator, hs: &mut [DegreeHess], pair: RatioPair, 
 }
 
 fn default_per_face(degree: usize) -> usize {
-    std::env::var("SHAPE_PF").ok().and_then(|s| s.parse().ok()).unwrap_or(degree.clamp(4, 64))
+    std::env::var("SHAPE_PF")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(degree.clamp(4, 64))
 }
 
 /// Certified maxima of r_num / r_den for all `pairs` (denominators must be positive: certify
@@ -382,10 +399,15 @@ pub fn certify_ratios(
         evaluated += 1;
         if dbg {
             let lvl = (per_face as f64 * cell.size / 2.0).log2().round().abs() as usize;
-            if hist.len() <= lvl { hist.resize(lvl + 1, 0); }
+            if hist.len() <= lvl {
+                hist.resize(lvl + 1, 0);
+            }
             hist[lvl] += 1;
-            if lvl >= 9 { for &i in &cell.active { deep[i as usize] += 1; } }
-
+            if lvl >= 9 {
+                for &i in &cell.active {
+                    deep[i as usize] += 1;
+                }
+            }
         }
         if evaluated > opts.max_cells {
             return Err(ShapeError::NotCertified(format!(
@@ -484,7 +506,16 @@ pub fn certify_ratios(
         }
     }
     if std::env::var("SHAPE_DEBUG").is_ok() {
-        eprintln!("certify_ratios: {} pairs, {} cells, eps {:?} levels {:?}\n deep {:?}\n eps {:?}\n gap {:?}", np, evaluated, &eps[..np.min(4)], hist, deep, eps, (0..np).map(|i| v[i]/lower[i]-1.0).collect::<Vec<_>>());
+        eprintln!(
+            "certify_ratios: {} pairs, {} cells, eps {:?} levels {:?}\n deep {:?}\n eps {:?}\n gap {:?}",
+            np,
+            evaluated,
+            &eps[..np.min(4)],
+            hist,
+            deep,
+            eps,
+            (0..np).map(|i| v[i] / lower[i] - 1.0).collect::<Vec<_>>()
+        );
     }
     Ok((0..np)
         .map(|i| CertifiedMax {

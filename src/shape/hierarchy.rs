@@ -19,6 +19,8 @@ pub struct HierarchyLevel {
     pub ratio_bound: Option<f64>,
     /// Largest ratio to the next level actually attained at a point (≤ the true maximum).
     pub ratio_attained: Option<f64>,
+    /// Direction (unit vector) where `ratio_attained` occurs.
+    pub ratio_argmax: Option<[f64; 3]>,
     /// Certified lower bound of min r_SH(q_j) (> 0): min r_N / (v_{q_j} ⋯ v_{q_{L−1}}).
     pub min_radius_bound: f64,
 }
@@ -31,9 +33,10 @@ pub struct Hierarchy {
 impl Hierarchy {
     /// The scaled level shape S_K r_SH(K) of level `j`.
     pub fn level_shape(&self, p: &Particle, j: usize) -> Result<Particle, ShapeError> {
-        let l = self.levels.get(j).ok_or_else(|| {
-            ShapeError::BadLevels(format!("level index {j} out of range"))
-        })?;
+        let l = self
+            .levels
+            .get(j)
+            .ok_or_else(|| ShapeError::BadLevels(format!("level index {j} out of range")))?;
         p.scaled_truncation(l.degree, l.scale)
     }
 }
@@ -100,6 +103,7 @@ pub fn hierarchy(
                 scale: scale[j],
                 ratio_bound: res.get(j).map(|r| r.upper),
                 ratio_attained: res.get(j).map(|r| r.lower),
+                ratio_argmax: res.get(j).map(|r| r.argmax),
                 min_radius_bound: mins[j],
             })
             .collect(),

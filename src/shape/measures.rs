@@ -148,7 +148,12 @@ struct Node {
 
 /// Visit every node of `grid` with r and derivatives of `c` (degree ≤ grid.lmax).
 /// `f(ring, j, sinθ, cosθ, φ-weight·θ-weight, node)`.
-fn for_each_node(c: &ShCoeffs, grid: &Grid, second: bool, mut f: impl FnMut(usize, usize, f64, f64, f64, &Node)) {
+fn for_each_node(
+    c: &ShCoeffs,
+    grid: &Grid,
+    second: bool,
+    mut f: impl FnMut(usize, usize, f64, f64, f64, &Node),
+) {
     let l = c.degree();
     let rec = LegendreRec::new(l);
     let n = tri_len(l);
@@ -228,6 +233,7 @@ struct SurfaceSums {
     rmax: f64,
 }
 
+#[allow(clippy::needless_range_loop)]
 fn surface_sums(c: &ShCoeffs, grid: &Grid, keep_points: bool) -> SurfaceSums {
     let mut s = SurfaceSums {
         volume: 0.0,
@@ -270,8 +276,16 @@ fn surface_sums(c: &ShCoeffs, grid: &Grid, keep_points: bool) -> SurfaceSums {
             }
         }
         // surface
-        let xt = [nd.rt * u[0] + r * ut[0], nd.rt * u[1] + r * ut[1], nd.rt * u[2] + r * ut[2]];
-        let xp = [nd.rp * u[0] + r * up[0], nd.rp * u[1] + r * up[1], nd.rp * u[2] + r * up[2]];
+        let xt = [
+            nd.rt * u[0] + r * ut[0],
+            nd.rt * u[1] + r * ut[1],
+            nd.rt * u[2] + r * ut[2],
+        ];
+        let xp = [
+            nd.rp * u[0] + r * up[0],
+            nd.rp * u[1] + r * up[1],
+            nd.rp * u[2] + r * up[2],
+        ];
         let mut xtt = [0.0; 3];
         let mut xtp = [0.0; 3];
         let mut xpp = [0.0; 3];
@@ -364,14 +378,22 @@ pub fn dimensions(points: &[[f64; 3]]) -> (f64, f64, f64) {
         (points[pa][2] - points[pb][2]) / length,
     ];
     // orthonormal frame ⊥ L
-    let helper = if lv[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
+    let helper = if lv[0].abs() < 0.9 {
+        [1.0, 0.0, 0.0]
+    } else {
+        [0.0, 1.0, 0.0]
+    };
     let mut e1 = cross(lv, helper);
     let n1 = dot(e1, e1).sqrt();
     e1 = [e1[0] / n1, e1[1] / n1, e1[2] / n1];
     let e2 = cross(lv, e1);
     let dir = |a: f64| {
         let (s, c) = a.sin_cos();
-        [c * e1[0] + s * e2[0], c * e1[1] + s * e2[1], c * e1[2] + s * e2[2]]
+        [
+            c * e1[0] + s * e2[0],
+            c * e1[1] + s * e2[1],
+            c * e1[2] + s * e2[2],
+        ]
     };
     let steps = 180;
     let mut bw = (0.0, 0.0);
@@ -413,7 +435,9 @@ fn sym_eigen(m: [[f64; 3]; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
         let col = eig.eigenvectors.column(i);
         // sign convention: largest component positive
         let mut v = [col[0], col[1], col[2]];
-        let big = (0..3).max_by(|&a, &b| v[a].abs().total_cmp(&v[b].abs())).unwrap_or(0);
+        let big = (0..3)
+            .max_by(|&a, &b| v[a].abs().total_cmp(&v[b].abs()))
+            .unwrap_or(0);
         if v[big] < 0.0 {
             v = [-v[0], -v[1], -v[2]];
         }
@@ -426,7 +450,9 @@ fn sym_eigen(m: [[f64; 3]; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
 pub fn volume(c: &ShCoeffs) -> f64 {
     let grid = Grid::for_band(3 * c.degree(), c.degree());
     let mut v = 0.0;
-    for_each_node(c, &grid, false, |_, _, _, _, w, nd| v += w * nd.r.powi(3) / 3.0);
+    for_each_node(c, &grid, false, |_, _, _, _, w, nd| {
+        v += w * nd.r.powi(3) / 3.0
+    });
     v
 }
 
@@ -458,7 +484,14 @@ pub fn measure(
         gauss_conv = conv_k;
         grid = next_grid;
         cur = next;
-        if std::env::var("SHAPE_DEBUG").is_ok() { eprintln!("nlat {} area {} gauss {} conv_a {conv_a:e} conv_k {conv_k:e}", grid.nlat(), cur.area, cur.gauss); }
+        if std::env::var("SHAPE_DEBUG").is_ok() {
+            eprintln!(
+                "nlat {} area {} gauss {} conv_a {conv_a:e} conv_k {conv_k:e}",
+                grid.nlat(),
+                cur.area,
+                cur.gauss
+            );
+        }
         if conv_a <= opts.area_rel_tol && opts.curvature_abs_tol.is_none_or(|t| conv_k <= t) {
             break;
         }
@@ -560,7 +593,9 @@ pub fn volume_area_by_degree(
                 .zip(&pa)
                 .map(|(a, b)| ((a - b) / a).abs())
                 .fold(0.0, f64::max);
-            if std::env::var("SHAPE_DEBUG").is_ok() { eprintln!("by-degree nlat {nlat} conv {conv:e}"); }
+            if std::env::var("SHAPE_DEBUG").is_ok() {
+                eprintln!("by-degree nlat {nlat} conv {conv:e}");
+            }
             if conv <= area_rel_tol {
                 return Ok((vol, area, conv));
             }

@@ -4,6 +4,7 @@
 //! sphere certified by branch and bound (see [`certify`] and `docs/hierarchy-abrasion.md`).
 
 pub mod abrasion;
+pub mod analytic;
 pub mod certify;
 pub mod hierarchy;
 pub mod measures;
@@ -12,7 +13,7 @@ pub mod sheval;
 
 pub use abrasion::{AbrasionCurve, AbrasionRow, abrasion_curve};
 pub use hierarchy::{Hierarchy, HierarchyLevel, hierarchy};
-pub use measures::{Measures, MeasureOptions, measure};
+pub use measures::{MeasureOptions, Measures, measure};
 pub use particle::Particle;
 
 use crate::math::MathError;

@@ -67,8 +67,7 @@ impl Particle {
 
     /// r(θ, φ).
     pub fn radius(&self, theta: f64, phi: f64) -> f64 {
-        self.evaluator()
-            .eval(super::sheval::direction(theta, phi))
+        self.evaluator().eval(super::sheval::direction(theta, phi))
     }
 
     /// Whether point `x` (input frame) is inside or on the surface: |x − O| ≤ r(direction).

@@ -75,7 +75,8 @@ impl LegendreRec {
         }
         for l in 2..=lmax {
             let k = tri_index(l, 0);
-            p[k] = self.alpha[k] * c * p[tri_index(l - 1, 0)] - self.beta[k] * p[tri_index(l - 2, 0)];
+            p[k] =
+                self.alpha[k] * c * p[tri_index(l - 1, 0)] - self.beta[k] * p[tri_index(l - 2, 0)];
             q[k] = 0.0;
         }
         // m ≥ 1: Q recurrence, P = s Q.
@@ -253,7 +254,11 @@ impl DegreeEvaluator {
         tmp.resize(l + 1, DegreeHess::default());
         self.eval_hess_upto(d, &mut tmp, l, f64::INFINITY);
         for (o, h) in out.iter_mut().zip(&tmp) {
-            *o = DegreeGrad { v: h.v, gt: h.gt, gp: h.gp };
+            *o = DegreeGrad {
+                v: h.v,
+                gt: h.gt,
+                gp: h.gp,
+            };
         }
         self.hbuf = tmp;
     }
@@ -261,18 +266,33 @@ impl DegreeEvaluator {
     /// Like [`Self::eval_grad_by_degree`] plus the covariant Hessian of each r_n in the
     /// orthonormal frame (θ̂, φ̂). Returns false (Hessian left 0) within `pole_guard` of a
     /// pole, where the frame is singular.
-    pub fn eval_hess_by_degree(&mut self, d: [f64; 3], out: &mut [DegreeHess], pole_guard: f64) -> bool {
+    pub fn eval_hess_by_degree(
+        &mut self,
+        d: [f64; 3],
+        out: &mut [DegreeHess],
+        pole_guard: f64,
+    ) -> bool {
         let l = self.rec.lmax;
         self.eval_hess_upto(d, out, l, pole_guard)
     }
 
     /// [`Self::eval_hess_by_degree`] for degrees n ≤ `kmax` only (cost ∝ kmax²).
-    pub fn eval_hess_upto(&mut self, d: [f64; 3], out: &mut [DegreeHess], kmax: usize, pole_guard: f64) -> bool {
+    pub fn eval_hess_upto(
+        &mut self,
+        d: [f64; 3],
+        out: &mut [DegreeHess],
+        kmax: usize,
+        pole_guard: f64,
+    ) -> bool {
         let kmax = kmax.min(self.rec.lmax);
         let (c, s, phi) = angles_of(d);
         self.trig(phi);
         let hess = s > pole_guard;
-        let (cot, is2) = if hess { (c / s, 1.0 / (s * s)) } else { (0.0, 0.0) };
+        let (cot, is2) = if hess {
+            (c / s, 1.0 / (s * s))
+        } else {
+            (0.0, 0.0)
+        };
         for o in out[..=kmax].iter_mut() {
             *o = DegreeHess::default();
         }
@@ -289,7 +309,11 @@ impl DegreeEvaluator {
             let seed = rec.sect[m] * s.powi(m as i32 - 1);
             for n in m..=kmax {
                 let k = tri_index(n, m);
-                let q = if n == m { seed } else { rec.alpha[k] * c * qm1 - rec.beta[k] * qm2 };
+                let q = if n == m {
+                    seed
+                } else {
+                    rec.alpha[k] * c * qm1 - rec.beta[k] * qm2
+                };
                 let p = s * q;
                 let dp = n as f64 * c * q - rec.e[k] * qm1;
                 if m == 1 {
@@ -315,7 +339,11 @@ impl DegreeEvaluator {
         let (mut pm2, mut pm1) = (0.0, 0.0);
         for n in 0..=kmax {
             let k = tri_index(n, 0);
-            let p = if n == 0 { P00 } else { rec.alpha[k] * c * pm1 - rec.beta[k] * pm2 };
+            let p = if n == 0 {
+                P00
+            } else {
+                rec.alpha[k] * c * pm1 - rec.beta[k] * pm2
+            };
             let dp = if n == 0 { 0.0 } else { -rec.d0[n] * p1[n] };
             let f = a[k];
             let o = &mut out[n];
@@ -403,9 +431,11 @@ mod tests {
         let mut c = ShCoeffs::zeros(12);
         for n in 0..=12 {
             for m in 0..=n as i64 {
-                c.set(n, m, ((n * 7 + m as usize * 3) % 11) as f64 / 11.0 - 0.4).unwrap();
+                c.set(n, m, ((n * 7 + m as usize * 3) % 11) as f64 / 11.0 - 0.4)
+                    .unwrap();
                 if m > 0 {
-                    c.set(n, -m, ((n * 5 + m as usize) % 7) as f64 / 7.0 - 0.5).unwrap();
+                    c.set(n, -m, ((n * 5 + m as usize) % 7) as f64 / 7.0 - 0.5)
+                        .unwrap();
                 }
             }
         }
@@ -415,12 +445,21 @@ mod tests {
             let y = direction(t, p);
             assert!(ev.eval_hess_by_degree(y, &mut out, 0.01));
             let sum = out.iter().fold([0.0; 6], |a, h| {
-                [a[0] + h.v, a[1] + h.gt, a[2] + h.gp, a[3] + h.htt, a[4] + h.htp, a[5] + h.hpp]
+                [
+                    a[0] + h.v,
+                    a[1] + h.gt,
+                    a[2] + h.gp,
+                    a[3] + h.htt,
+                    a[4] + h.htp,
+                    a[5] + h.hpp,
+                ]
             });
             let th = [t.cos() * p.cos(), t.cos() * p.sin(), -t.sin()];
             let ph = [-p.sin(), p.cos(), 0.0];
             for beta in [0.0f64, 0.6, 1.3, 2.5] {
-                let w: Vec<f64> = (0..3).map(|i| beta.cos() * th[i] + beta.sin() * ph[i]).collect();
+                let w: Vec<f64> = (0..3)
+                    .map(|i| beta.cos() * th[i] + beta.sin() * ph[i])
+                    .collect();
                 let at = |x: f64| {
                     let d = [
                         y[0] * x.cos() + w[0] * x.sin(),
@@ -435,8 +474,14 @@ mod tests {
                 let (cb, sb) = (beta.cos(), beta.sin());
                 let want2 = cb * cb * sum[3] + 2.0 * cb * sb * sum[4] + sb * sb * sum[5];
                 let want1 = cb * sum[1] + sb * sum[2];
-                assert!((fd1 - want1).abs() < 1e-6 * (1.0 + want1.abs()), "{fd1} {want1}");
-                assert!((fd2 - want2).abs() < 1e-4 * (1.0 + want2.abs()), "{fd2} {want2}");
+                assert!(
+                    (fd1 - want1).abs() < 1e-6 * (1.0 + want1.abs()),
+                    "{fd1} {want1}"
+                );
+                assert!(
+                    (fd2 - want2).abs() < 1e-4 * (1.0 + want2.abs()),
+                    "{fd2} {want2}"
+                );
             }
         }
     }

@@ -1,0 +1,77 @@
+//! Closed forms used as references: the ellipsoid's area by Legendre's formula with
+//! incomplete elliptic integrals (Carlson's symmetric forms R_F, R_D; Carlson 1995,
+//! Numer. Algorithms 10:13–26).
+
+use std::f64::consts::PI;
+
+/// Carlson's R_F (Carlson 1995, duplication).
+pub fn rf(mut x: f64, mut y: f64, mut z: f64) -> f64 {
+    for _ in 0..200 {
+        let l = (x * y).sqrt() + (y * z).sqrt() + (z * x).sqrt();
+        x = 0.25 * (x + l);
+        y = 0.25 * (y + l);
+        z = 0.25 * (z + l);
+        let m = (x + y + z) / 3.0;
+        if (x - m).abs().max((y - m).abs()).max((z - m).abs()) < 1e-15 * m {
+            break;
+        }
+    }
+    let m = (x + y + z) / 3.0;
+    let (dx, dy, dz) = (1.0 - x / m, 1.0 - y / m, 1.0 - z / m);
+    let e2 = dx * dy - dz * dz;
+    let e3 = dx * dy * dz;
+    (1.0 - e2 / 10.0 + e3 / 14.0 + e2 * e2 / 24.0 - 3.0 * e2 * e3 / 44.0) / m.sqrt()
+}
+
+/// Carlson's R_D.
+pub fn rd(mut x: f64, mut y: f64, mut z: f64) -> f64 {
+    let mut sum = 0.0;
+    let mut fac = 1.0;
+    for _ in 0..200 {
+        let l = (x * y).sqrt() + (y * z).sqrt() + (z * x).sqrt();
+        sum += fac / (z.sqrt() * (z + l));
+        fac *= 0.25;
+        x = 0.25 * (x + l);
+        y = 0.25 * (y + l);
+        z = 0.25 * (z + l);
+        let m = (x + y + 3.0 * z) / 5.0;
+        if (x - m).abs().max((y - m).abs()).max((z - m).abs()) < 1e-15 * m {
+            break;
+        }
+    }
+    let m = (x + y + 3.0 * z) / 5.0;
+    let (dx, dy, dz) = (1.0 - x / m, 1.0 - y / m, 1.0 - z / m);
+    let ea = dx * dy;
+    let eb = dz * dz;
+    let ec = ea - eb;
+    let ed = ea - 6.0 * eb;
+    let ee = ed + ec + ec;
+    3.0 * sum
+        + fac
+            * (1.0
+                + ed * (-3.0 / 14.0 + 9.0 / 88.0 * ed - 4.5 / 26.0 * dz * ee)
+                + dz * (ee / 6.0 + dz * (-9.0 / 22.0 * ec + dz * 3.0 / 26.0 * ea)))
+            / (m * m.sqrt())
+}
+
+/// Area of the ellipsoid a ≥ b ≥ c (Legendre's formula with incomplete elliptic integrals).
+pub fn ellipsoid_area(a: f64, b: f64, c: f64) -> f64 {
+    let mut s = [a, b, c];
+    s.sort_by(|x, y| y.total_cmp(x));
+    let [a, b, c] = s;
+    if (a - c).abs() <= 1e-15 * a {
+        return 4.0 * PI * a * a;
+    }
+    let phi = (c / a).acos();
+    let (s, co) = phi.sin_cos();
+    let k2 = a * a * (b * b - c * c) / (b * b * (a * a - c * c));
+    let y = 1.0 - k2 * s * s;
+    let f = s * rf(co * co, y, 1.0);
+    let e = f - k2 * s * s * s * rd(co * co, y, 1.0) / 3.0;
+    2.0 * PI * c * c + 2.0 * PI * a * b / s * (e * s * s + f * co * co)
+}
+
+/// Volume of the ellipsoid with semi-axes a, b, c.
+pub fn ellipsoid_volume(a: f64, b: f64, c: f64) -> f64 {
+    4.0 / 3.0 * PI * a * b * c
+}

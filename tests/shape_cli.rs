@@ -1,0 +1,215 @@
+//! `measure`, `hierarchy`, `abrade-curve` on real files and on bad input: clear errors,
+//! non-zero exit, no panic, no silent overwrite.
+
+use shtool::io::CoeffFile;
+use shtool::math::ShCoeffs;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_shtool"))
+}
+
+fn real(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/sh/nist/ma165")
+        .join(name)
+}
+
+fn tmpdir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("shtool-shape-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn run(cmd: &mut Command) -> (i32, String, String) {
+    let o = cmd.output().unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// r_2 = 1 − 1.5 P₂(cos θ) is negative at the poles; r_4 = r_2 + P₄(cos θ) is positive.
+fn bad_low_level_file(dir: &Path) -> PathBuf {
+    let mut c = ShCoeffs::zeros(4);
+    let norm = |n: usize| ((2 * n + 1) as f64 / (4.0 * std::f64::consts::PI)).sqrt();
+    c.set(0, 0, 1.0 / norm(0)).unwrap();
+    c.set(2, 0, -1.5 / norm(2)).unwrap();
+    c.set(4, 0, 1.0 / norm(4)).unwrap();
+    let p = dir.join("bad-low.json");
+    CoeffFile::new(c).write(&p, None, true).unwrap();
+    p
+}
+
+#[test]
+fn measure_json_has_the_keys() {
+    let (code, out, err) = run(bin()
+        .args(["measure", "--json", "--degree", "18"])
+        .arg(real("ma165-anm-00001.dat")));
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    for k in [
+        "degree",
+        "volume",
+        "area",
+        "centroid",
+        "inertia",
+        "principal_moments",
+        "principal_axes",
+        "r_min",
+        "r_max",
+        "equivalent_diameter",
+        "length",
+        "width",
+        "thickness",
+        "sphericity",
+        "gauss_curvature_integral",
+    ] {
+        assert!(v.get(k).is_some(), "missing key {k}");
+    }
+    let vol = v["volume"].as_f64().unwrap();
+    assert!((vol - 1881.7341).abs() < 1e-3, "{vol}");
+    // several files → an array
+    let (code, out, _) = run(bin()
+        .args(["measure", "--json", "--no-dimensions"])
+        .arg(real("ma165-anm-00001.dat"))
+        .arg(real("ma165-anm-00002.dat")));
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v.as_array().unwrap().len(), 2);
+}
+
+#[test]
+fn hierarchy_and_abrade_json_shapes() {
+    let (code, out, err) = run(bin()
+        .args(["hierarchy", "--levels", "0,8,20", "--json"])
+        .arg(real("ma165-anm-00002.dat")));
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let lv = v["levels"].as_array().unwrap();
+    assert_eq!(lv.len(), 4); // N = 30 appended
+    assert_eq!(lv[3]["degree"], 30);
+    assert_eq!(lv[3]["scale"], 1.0);
+    let s: Vec<f64> = lv.iter().map(|l| l["scale"].as_f64().unwrap()).collect();
+    assert!(s[0] >= s[1] && s[1] >= s[2] && s[2] >= 1.0);
+
+    let d = tmpdir("abr");
+    let svg = d.join("curve.svg");
+    let (code, out, err) = run(bin()
+        .args(["abrade-curve", "--json", "--k", "0.01", "--plot"])
+        .arg(&svg)
+        .arg(real("ma165-anm-00002.dat")));
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 31);
+    for k in [
+        "degree",
+        "scale",
+        "volume",
+        "area",
+        "rel_volume_change",
+        "rel_area_change",
+        "mass_fraction",
+        "volume_lost",
+        "distance",
+    ] {
+        assert!(rows[1].get(k).is_some(), "missing {k}");
+    }
+    assert_eq!(rows[0]["degree"], 30);
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("<svg") && text.contains("volume V_K"));
+    // never overwrite silently
+    let (code, _, err) = run(bin()
+        .args(["abrade-curve", "--plot"])
+        .arg(&svg)
+        .arg(real("ma165-anm-00002.dat")));
+    assert_ne!(code, 0);
+    assert!(err.contains("overwrite"), "{err}");
+    let csv = d.join("c.csv");
+    let (code, _, _) = run(bin()
+        .args(["abrade-curve", "-o"])
+        .arg(&csv)
+        .arg(real("ma165-anm-00002.dat")));
+    assert_eq!(code, 0);
+    let (code, _, err) = run(bin()
+        .args(["abrade-curve", "-o"])
+        .arg(&csv)
+        .arg(real("ma165-anm-00002.dat")));
+    assert_ne!(code, 0);
+    assert!(err.contains("overwrite"), "{err}");
+    // png: clear error
+    let (code, _, err) = run(bin()
+        .args(["abrade-curve", "--plot"])
+        .arg(d.join("c.png"))
+        .arg(real("ma165-anm-00002.dat")));
+    assert_ne!(code, 0);
+    assert!(err.contains("PNG") && err.contains("svg"), "{err}");
+}
+
+#[test]
+fn bad_input_gives_clear_errors() {
+    let d = tmpdir("bad");
+    let bad = bad_low_level_file(&d);
+    let (code, _, err) = run(bin().args(["hierarchy", "--levels", "0,2,4"]).arg(&bad));
+    assert_ne!(code, 0);
+    assert!(
+        err.contains("not positive") && err.contains("degree 2"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    let (code, _, err) = run(bin().args(["abrade-curve"]).arg(&bad));
+    assert_ne!(code, 0);
+    assert!(err.contains("not positive"), "{err}");
+
+    let f = real("ma165-anm-00001.dat");
+    for (levels, want) in [
+        ("0,20,8", "increasing"),
+        ("0,8,31", "above the degree"),
+        ("8,8", "increasing"),
+    ] {
+        let (code, _, err) = run(bin().args(["hierarchy", "--levels", levels]).arg(&f));
+        assert_ne!(code, 0, "{levels}");
+        assert!(err.contains(want), "{levels}: {err}");
+        assert!(!err.contains("panicked"));
+    }
+    let (code, _, err) = run(bin().args(["hierarchy", "--levels", "0,x"]).arg(&f));
+    assert_ne!(code, 0);
+    assert!(!err.contains("panicked"), "{err}");
+
+    // NaN in a file: refused, with the line; readable below the bad terms with --max-degree
+    let text = std::fs::read_to_string(&f).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let idx = lines
+        .iter()
+        .position(|l| l.split_whitespace().take(2).collect::<Vec<_>>() == ["30", "29"])
+        .unwrap();
+    lines[idx] = "  30  29                 NaN                 NaN".into();
+    let nanf = d.join("nan-anm.dat");
+    std::fs::write(&nanf, lines.join("\n") + "\n").unwrap();
+    for cmd in [
+        vec!["measure"],
+        vec!["hierarchy", "--levels", "0,8"],
+        vec!["abrade-curve"],
+    ] {
+        let (code, _, err) = run(bin().args(&cmd).arg(&nanf));
+        assert_ne!(code, 0, "{cmd:?}");
+        assert!(
+            err.to_lowercase().contains("nan") && err.contains("line"),
+            "{cmd:?}: {err}"
+        );
+        assert!(!err.contains("panicked"));
+    }
+    let (code, out, err) = run(bin()
+        .args(["measure", "--max-degree", "28", "--json", "--no-dimensions"])
+        .arg(&nanf));
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("\"degree\": 28"));
+    // missing file
+    let (code, _, err) = run(bin().args(["measure"]).arg(d.join("nope.dat")));
+    assert_ne!(code, 0);
+    assert!(err.contains("nope.dat"), "{err}");
+}
