@@ -346,6 +346,15 @@ pub fn certify_ratios(
         ev.eval_grad_by_degree(*y, &mut g);
         prefix(&g, &mut pv, &mut pt, &mut pp);
         for (i, p) in pairs.iter().enumerate() {
+            if pv[p.den] <= 0.0 {
+                let (c, s, phi) = super::sheval::angles_of(*y);
+                return Err(ShapeError::NotPositive {
+                    degree: p.den,
+                    theta: s.atan2(c),
+                    phi,
+                    value: pv[p.den],
+                });
+            }
             let r = pv[p.num] / pv[p.den];
             if r > lower[i] {
                 lower[i] = r;
@@ -485,8 +494,8 @@ pub fn certify_ratios(
                     eps[iu] *= 2.0;
                     if eps[iu] > opts.max_rel_tol {
                         return Err(ShapeError::NotCertified(format!(
-                            "max of r_{}/r_{} could not be bounded within relative {:e}",
-                            p.num, p.den, opts.max_rel_tol
+                            "max of r_{}/r_{} could not be bounded within relative {:e} (does r_{} come close to zero?)",
+                            p.num, p.den, opts.max_rel_tol, p.den
                         )));
                     }
                     v[iu] = lower[iu] * (1.0 + eps[iu]);
