@@ -1,1 +1,3 @@
 //! shtool: spherical-harmonic particle shapes.
+
+pub mod mesh;

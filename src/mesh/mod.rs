@@ -1,0 +1,150 @@
+//! Triangle meshes and point clouds: cleaning, components, topology, BVH, ray casting,
+//! star-shapedness and SH-surface meshing.
+
+pub mod bvh;
+pub mod clean;
+pub mod components;
+pub mod props;
+pub mod star;
+pub mod topology;
+
+pub use bvh::{Bvh, RayHit};
+pub use star::{StarReport, star_report};
+pub use topology::Topology;
+
+use nalgebra::Vector3;
+
+/// 3-vector of f64 used throughout the geometry layer.
+pub type V3 = Vector3<f64>;
+
+/// Errors of the geometry layer.
+#[derive(Debug, thiserror::Error)]
+pub enum MeshError {
+    #[error("the mesh has no vertices")]
+    NoVertices,
+    #[error("the mesh has no faces (a point cloud cannot go through the mesh path; use --method lsq)")]
+    NoFaces,
+    #[error("vertex {index} is not finite ({x}, {y}, {z})")]
+    NonFiniteVertex { index: usize, x: f64, y: f64, z: f64 },
+    #[error("face {face} refers to vertex {vertex} but the mesh has only {count} vertices")]
+    BadIndex { face: usize, vertex: usize, count: usize },
+    #[error("all faces are degenerate (zero area)")]
+    Degenerate,
+}
+
+/// An indexed triangle mesh in f64.
+#[derive(Debug, Clone, Default)]
+pub struct TriMesh {
+    pub vertices: Vec<V3>,
+    pub faces: Vec<[u32; 3]>,
+    /// Optional per-vertex normals (only used by writers).
+    pub normals: Option<Vec<V3>>,
+}
+
+impl TriMesh {
+    pub fn new(vertices: Vec<V3>, faces: Vec<[u32; 3]>) -> Self {
+        TriMesh {
+            vertices,
+            faces,
+            normals: None,
+        }
+    }
+
+    /// Check indices and finiteness; `NoFaces` if the mesh has no faces.
+    pub fn validate(&self) -> Result<(), MeshError> {
+        if self.vertices.is_empty() {
+            return Err(MeshError::NoVertices);
+        }
+        validate_points(&self.vertices)?;
+        if self.faces.is_empty() {
+            return Err(MeshError::NoFaces);
+        }
+        let n = self.vertices.len();
+        for (fi, f) in self.faces.iter().enumerate() {
+            for &v in f {
+                if v as usize >= n {
+                    return Err(MeshError::BadIndex {
+                        face: fi,
+                        vertex: v as usize,
+                        count: n,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The three corner positions of face `f`.
+    #[inline]
+    pub fn tri(&self, f: usize) -> [V3; 3] {
+        let [a, b, c] = self.faces[f];
+        [
+            self.vertices[a as usize],
+            self.vertices[b as usize],
+            self.vertices[c as usize],
+        ]
+    }
+
+    /// Multiply every coordinate by `s`.
+    pub fn scale(&mut self, s: f64) {
+        for v in &mut self.vertices {
+            *v *= s;
+        }
+    }
+
+    /// Translate by `-c`.
+    pub fn translate(&mut self, d: V3) {
+        for v in &mut self.vertices {
+            *v += d;
+        }
+    }
+
+    /// Axis-aligned bounding box (min, max).
+    pub fn bbox(&self) -> (V3, V3) {
+        bbox(&self.vertices)
+    }
+
+    /// Length of the bounding-box diagonal.
+    pub fn diameter(&self) -> f64 {
+        let (lo, hi) = self.bbox();
+        (hi - lo).norm()
+    }
+
+    /// Flip the orientation of every face.
+    pub fn flip(&mut self) {
+        for f in &mut self.faces {
+            f.swap(1, 2);
+        }
+        if let Some(n) = &mut self.normals {
+            for v in n {
+                *v = -*v;
+            }
+        }
+    }
+}
+
+/// Axis-aligned bounding box of a set of points.
+pub fn bbox(p: &[V3]) -> (V3, V3) {
+    let mut lo = V3::repeat(f64::INFINITY);
+    let mut hi = V3::repeat(f64::NEG_INFINITY);
+    for v in p {
+        lo = lo.inf(v);
+        hi = hi.sup(v);
+    }
+    (lo, hi)
+}
+
+/// Fail on non-finite coordinates.
+pub fn validate_points(p: &[V3]) -> Result<(), MeshError> {
+    for (i, v) in p.iter().enumerate() {
+        if !(v.x.is_finite() && v.y.is_finite() && v.z.is_finite()) {
+            return Err(MeshError::NonFiniteVertex {
+                index: i,
+                x: v.x,
+                y: v.y,
+                z: v.z,
+            });
+        }
+    }
+    Ok(())
+}
