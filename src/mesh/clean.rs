@@ -15,11 +15,12 @@ pub struct CleanStats {
     pub duplicate_faces_removed: usize,
 }
 
-/// Merge vertices closer than `tol` (absolute, in mesh units; use a tiny multiple of the
-/// diameter), drop faces that collapse, drop repeated faces and unreferenced vertices.
+/// Merge vertices that fall in the same cell of a grid of size `tol` (absolute, in mesh units;
+/// use a tiny multiple of the diameter — bit-identical duplicates, as in STL triangle soups,
+/// always merge), drop faces that collapse, drop repeated faces and unreferenced vertices.
 ///
-/// Vertices are snapped to a grid of cell `tol` and merged with any vertex in the same or a
-/// neighbouring cell within `tol`, so the result does not depend on where the grid falls.
+/// One hash lookup per vertex: two near-duplicates that straddle a cell boundary stay apart,
+/// which is harmless for scans (their duplicates are bit-identical).
 pub fn weld(mesh: &TriMesh, tol: f64) -> (TriMesh, CleanStats) {
     let tol = if tol > 0.0 { tol } else { f64::MIN_POSITIVE };
     let inv = 1.0 / tol;
@@ -30,36 +31,15 @@ pub fn weld(mesh: &TriMesh, tol: f64) -> (TriMesh, CleanStats) {
             (v.z * inv).floor() as i64,
         ]
     };
-    let mut cells: HashMap<[i64; 3], Vec<u32>> = HashMap::with_capacity(mesh.vertices.len());
+    let mut cells: HashMap<[i64; 3], u32> = HashMap::with_capacity(mesh.vertices.len());
     let mut remap = vec![0u32; mesh.vertices.len()];
     let mut out_v: Vec<V3> = Vec::with_capacity(mesh.vertices.len() / 2 + 1);
-    let tol2 = tol * tol;
     for (i, v) in mesh.vertices.iter().enumerate() {
-        let k = key(v);
-        let mut found = None;
-        'search: for dx in -1..=1 {
-            for dy in -1..=1 {
-                for dz in -1..=1 {
-                    if let Some(list) = cells.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
-                        for &j in list {
-                            if (out_v[j as usize] - v).norm_squared() <= tol2 {
-                                found = Some(j);
-                                break 'search;
-                            }
-                        }
-                    }
-                }
-            }
+        let next = out_v.len() as u32;
+        let j = *cells.entry(key(v)).or_insert(next);
+        if j == next {
+            out_v.push(*v);
         }
-        let j = match found {
-            Some(j) => j,
-            None => {
-                let j = out_v.len() as u32;
-                out_v.push(*v);
-                cells.entry(k).or_default().push(j);
-                j
-            }
-        };
         remap[i] = j;
     }
     let mut stats = CleanStats {

@@ -1,0 +1,309 @@
+//! The few spherical-harmonic operations fitting needs, in shtool's internal convention (real
+//! orthonormal, no Condon–Shortley phase; see `math`):
+//! r(θ, φ) = Σ_n Σ_{m≤n} P̄_n^m(cos θ) (a_n^m cos mφ + b_n^m sin mφ).
+//!
+//! Fitting works at moderate degree (N ≤ a few hundred), where the plain f64 recurrence below
+//! is accurate; the rows of the least-squares matrix and the point residuals need the basis at
+//! scattered points, which is what this module provides.
+
+use crate::mesh::V3;
+use std::f64::consts::PI;
+
+pub use crate::math::coeffs::{tri_index, tri_len};
+pub use crate::math::{GaussLegendre, ShCoeffs};
+
+/// All P̄_n^m(cos θ), n ≤ lmax, in triangular layout `tri_index(n, m)`, from cos θ and sin θ.
+pub fn pbar_triangle(lmax: usize, c: f64, s: f64, out: &mut Vec<f64>) {
+    out.clear();
+    out.resize(tri_len(lmax), 0.0);
+    // Q = P̄ without the sqrt(2) of m > 0.
+    let mut qmm = (1.0 / (4.0 * PI)).sqrt();
+    for m in 0..=lmax {
+        if m > 0 {
+            let mf = m as f64;
+            qmm *= ((2.0 * mf + 1.0) / (2.0 * mf)).sqrt() * s;
+        }
+        let f = if m > 0 { std::f64::consts::SQRT_2 } else { 1.0 };
+        out[tri_index(m, m)] = f * qmm;
+        if m == lmax {
+            break;
+        }
+        let mf = m as f64;
+        let mut q1 = (2.0 * mf + 3.0).sqrt() * c * qmm;
+        out[tri_index(m + 1, m)] = f * q1;
+        let mut q0 = qmm;
+        for n in m + 2..=lmax {
+            let nf = n as f64;
+            let a = ((4.0 * nf * nf - 1.0) / (nf * nf - mf * mf)).sqrt();
+            let b = (((nf - 1.0) * (nf - 1.0) - mf * mf) / (4.0 * (nf - 1.0) * (nf - 1.0) - 1.0)).sqrt();
+            let q2 = a * (c * q1 - b * q0);
+            out[tri_index(n, m)] = f * q2;
+            q0 = q1;
+            q1 = q2;
+        }
+    }
+}
+
+/// Scratch space for point evaluation.
+#[derive(Debug, Default, Clone)]
+pub struct Scratch {
+    p: Vec<f64>,
+    cs: Vec<(f64, f64)>,
+}
+
+fn fill_cs(lmax: usize, phi: f64, cs: &mut Vec<(f64, f64)>) {
+    cs.clear();
+    let (s1, c1) = phi.sin_cos();
+    let (mut c, mut s) = (1.0, 0.0);
+    for _ in 0..=lmax {
+        cs.push((c, s));
+        let nc = c * c1 - s * s1;
+        s = s * c1 + c * s1;
+        c = nc;
+    }
+}
+
+/// Spherical angles (θ, φ) of a non-zero vector, φ in [0, 2π).
+pub fn angles(d: &V3) -> (f64, f64) {
+    let rho = (d.x * d.x + d.y * d.y).sqrt();
+    let theta = rho.atan2(d.z);
+    let mut phi = d.y.atan2(d.x);
+    if phi < 0.0 {
+        phi += 2.0 * PI;
+    }
+    (theta, phi)
+}
+
+/// r at the direction of `d` (need not be unit).
+pub fn eval_dir(c: &ShCoeffs, d: &V3, sc: &mut Scratch) -> f64 {
+    let rho = (d.x * d.x + d.y * d.y).sqrt();
+    let len = d.norm();
+    let (ct, st) = (d.z / len, rho / len);
+    let phi = d.y.atan2(d.x);
+    eval_cs(c, ct, st, phi, sc)
+}
+
+/// r at (cos θ, sin θ, φ).
+pub fn eval_cs(c: &ShCoeffs, ct: f64, st: f64, phi: f64, sc: &mut Scratch) -> f64 {
+    let l = c.degree();
+    pbar_triangle(l, ct, st, &mut sc.p);
+    fill_cs(l, phi, &mut sc.cs);
+    let (a, b) = (c.a_slice(), c.b_slice());
+    let mut r = 0.0;
+    for n in 0..=l {
+        let base = tri_index(n, 0);
+        for m in 0..=n {
+            let (cm, sm) = sc.cs[m];
+            r += sc.p[base + m] * (a[base + m] * cm + b[base + m] * sm);
+        }
+    }
+    r
+}
+
+/// r, ∂r/∂θ and ∂r/∂φ at (θ, φ) with θ strictly inside (0, π).
+pub fn eval_grad(c: &ShCoeffs, theta: f64, phi: f64, sc: &mut Scratch) -> (f64, f64, f64) {
+    let l = c.degree();
+    let (st, ct) = theta.sin_cos();
+    // P̄ up to l+1 is not needed: use dP̄_n^m/dθ = (n x P̄_n^m − k_nm P̄_{n−1}^m) / sin θ,
+    // k_nm = sqrt((n² − m²)(2n + 1)/(2n − 1)).
+    pbar_triangle(l, ct, st, &mut sc.p);
+    fill_cs(l, phi, &mut sc.cs);
+    let (a, b) = (c.a_slice(), c.b_slice());
+    let (mut r, mut rt, mut rp) = (0.0, 0.0, 0.0);
+    for n in 0..=l {
+        let nf = n as f64;
+        for m in 0..=n {
+            let i = tri_index(n, m);
+            let mf = m as f64;
+            let (cm, sm) = sc.cs[m];
+            let p = sc.p[i];
+            let pm1 = if m < n { sc.p[tri_index(n - 1, m)] } else { 0.0 };
+            let k = ((nf * nf - mf * mf) * (2.0 * nf + 1.0) / (2.0 * nf - 1.0).max(1.0)).sqrt();
+            let dp = (nf * ct * p - k * pm1) / st;
+            r += p * (a[i] * cm + b[i] * sm);
+            rt += dp * (a[i] * cm + b[i] * sm);
+            rp += p * mf * (b[i] * cm - a[i] * sm);
+        }
+    }
+    (r, rt, rp)
+}
+
+/// Gauss–Legendre grid directions for band limit `g`: `g + 1` rings, `2g + 2` longitudes.
+#[derive(Debug, Clone)]
+pub struct Grid {
+    pub gl: GaussLegendre,
+    pub nlon: usize,
+}
+
+impl Grid {
+    pub fn for_band_limit(g: usize) -> Grid {
+        Grid {
+            gl: GaussLegendre::new(g + 1),
+            nlon: 2 * g + 2,
+        }
+    }
+    pub fn nlat(&self) -> usize {
+        self.gl.theta.len()
+    }
+    pub fn phi(&self, j: usize) -> f64 {
+        2.0 * PI * j as f64 / self.nlon as f64
+    }
+    pub fn dir(&self, i: usize, j: usize) -> V3 {
+        let (s, c) = (self.gl.sin_theta[i], self.gl.cos_theta[i]);
+        let (sp, cp) = self.phi(j).sin_cos();
+        V3::new(s * cp, s * sp, c)
+    }
+    /// Solid angle of grid point in ring i.
+    pub fn cell(&self, i: usize) -> f64 {
+        self.gl.weights[i] * 2.0 * PI / self.nlon as f64
+    }
+    pub fn len(&self) -> usize {
+        self.nlat() * self.nlon
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// Quadrature analysis (paper Eq. 3) of values `v[i * nlon + j]` on `grid` up to degree `lmax`:
+/// c = Σ_ij w_i Δφ r_ij Ȳ(θ_i, φ_j). Exact for band-limited data when lmax ≤ the grid's band
+/// limit.
+pub fn analysis(grid: &Grid, v: &[f64], lmax: usize) -> ShCoeffs {
+    let nlon = grid.nlon;
+    let mut a = vec![0.0; tri_len(lmax)];
+    let mut b = vec![0.0; tri_len(lmax)];
+    let mut p = Vec::new();
+    let mut fc = vec![0.0; lmax + 1];
+    let mut fs = vec![0.0; lmax + 1];
+    // cos/sin table of m φ_j
+    let mut tab = vec![(0.0, 0.0); (lmax + 1) * nlon];
+    for j in 0..nlon {
+        let mut cs = Vec::new();
+        fill_cs(lmax, grid.phi(j), &mut cs);
+        for m in 0..=lmax {
+            tab[m * nlon + j] = cs[m];
+        }
+    }
+    for i in 0..grid.nlat() {
+        let row = &v[i * nlon..(i + 1) * nlon];
+        let w = grid.cell(i);
+        for m in 0..=lmax {
+            let t = &tab[m * nlon..(m + 1) * nlon];
+            let (mut sc, mut ss) = (0.0, 0.0);
+            for (x, (c, s)) in row.iter().zip(t) {
+                sc += x * c;
+                ss += x * s;
+            }
+            fc[m] = sc * w;
+            fs[m] = ss * w;
+        }
+        pbar_triangle(lmax, grid.gl.cos_theta[i], grid.gl.sin_theta[i], &mut p);
+        for n in 0..=lmax {
+            for m in 0..=n {
+                let k = tri_index(n, m);
+                a[k] += p[k] * fc[m];
+                if m > 0 {
+                    b[k] += p[k] * fs[m];
+                }
+            }
+        }
+    }
+    ShCoeffs::from_arrays(lmax, a, b).expect("finite input gives finite coefficients")
+}
+
+/// r on `grid` (synthesis by direct summation per ring; fitting needs it only at moderate
+/// degree).
+pub fn synthesis(c: &ShCoeffs, grid: &Grid) -> Vec<f64> {
+    let l = c.degree();
+    let nlon = grid.nlon;
+    let mut out = vec![0.0; grid.len()];
+    let mut p = Vec::new();
+    let mut cs = Vec::new();
+    let (a, b) = (c.a_slice(), c.b_slice());
+    let mut am = vec![0.0; l + 1];
+    let mut bm = vec![0.0; l + 1];
+    let tabs: Vec<Vec<(f64, f64)>> = (0..nlon)
+        .map(|j| {
+            fill_cs(l, grid.phi(j), &mut cs);
+            cs.clone()
+        })
+        .collect();
+    for i in 0..grid.nlat() {
+        pbar_triangle(l, grid.gl.cos_theta[i], grid.gl.sin_theta[i], &mut p);
+        am.iter_mut().for_each(|x| *x = 0.0);
+        bm.iter_mut().for_each(|x| *x = 0.0);
+        for n in 0..=l {
+            for m in 0..=n {
+                let k = tri_index(n, m);
+                am[m] += p[k] * a[k];
+                bm[m] += p[k] * b[k];
+            }
+        }
+        for (j, t) in tabs.iter().enumerate() {
+            let mut r = 0.0;
+            for m in 0..=l {
+                r += am[m] * t[m].0 + bm[m] * t[m].1;
+            }
+            out[i * nlon + j] = r;
+        }
+    }
+    out
+}
+
+/// Enclosed volume (1/3)∫ r³ dΩ, exact by Gauss–Legendre quadrature on a grid of band limit
+/// ⌈3N/2⌉ + 1.
+pub fn volume(c: &ShCoeffs) -> f64 {
+    let g = Grid::for_band_limit((3 * c.degree()).div_ceil(2) + 1);
+    let r = synthesis(c, &g);
+    let mut v = 0.0;
+    for i in 0..g.nlat() {
+        let w = g.cell(i);
+        v += w * r[i * g.nlon..(i + 1) * g.nlon].iter().map(|x| x * x * x).sum::<f64>();
+    }
+    v / 3.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn basis_matches_math_core() {
+        let mut p = Vec::new();
+        let mut q = Vec::new();
+        for &t in &[0.1f64, 1.0, 2.5] {
+            pbar_triangle(30, t.cos(), t.sin(), &mut p);
+            crate::math::legendre::pbar_triangle(30, t, &mut q);
+            for (x, y) in p.iter().zip(&q) {
+                assert!((x - y).abs() < 1e-12 * (1.0 + y.abs()), "{x} {y}");
+            }
+        }
+    }
+
+    #[test]
+    fn analysis_synthesis_round_trip_and_volume() {
+        let mut c = ShCoeffs::zeros(8);
+        c.set(0, 0, 3.0).unwrap();
+        c.set(2, 1, 0.1).unwrap();
+        c.set(5, -3, -0.05).unwrap();
+        c.set(8, 8, 0.02).unwrap();
+        let g = Grid::for_band_limit(12);
+        let v = synthesis(&c, &g);
+        let d = analysis(&g, &v, 8);
+        for (x, y) in d.a_slice().iter().zip(c.a_slice()) {
+            assert!((x - y).abs() < 1e-13);
+        }
+        for (x, y) in d.b_slice().iter().zip(c.b_slice()) {
+            assert!((x - y).abs() < 1e-13);
+        }
+        let s = ShCoeffs::sphere(2.0, 4);
+        assert!((volume(&s) - 4.0 / 3.0 * PI * 8.0).abs() < 1e-12);
+        let mut sc = Scratch::default();
+        let (r, rt, rp) = eval_grad(&c, 0.7, 1.3, &mut sc);
+        let h = 1e-6;
+        let f = |t: f64, p: f64, sc: &mut Scratch| eval_cs(&c, t.cos(), t.sin(), p, sc);
+        assert!((r - f(0.7, 1.3, &mut sc)).abs() < 1e-14);
+        assert!((rt - (f(0.7 + h, 1.3, &mut sc) - f(0.7 - h, 1.3, &mut sc)) / (2.0 * h)).abs() < 1e-7);
+        assert!((rp - (f(0.7, 1.3 + h, &mut sc) - f(0.7, 1.3 - h, &mut sc)) / (2.0 * h)).abs() < 1e-7);
+    }
+}
