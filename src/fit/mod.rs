@@ -1,3 +1,34 @@
-//! Scan → coefficients: preparation, quadrature and least-squares fits, alignment, reports.
+//! Scan → coefficients: preparation, quadrature (paper Eq. 3) and least-squares fits,
+//! principal-axis alignment, fit reports.
 
+pub mod align;
+pub mod lsq;
+pub mod pipeline;
+pub mod prepare;
+pub mod quadrature;
+pub mod report;
 pub mod sh;
+
+pub use pipeline::{FitMethod, FitOptions, FitOutput, fit_loaded, fit_path};
+
+use crate::io::mesh::MeshReadError;
+use crate::mesh::MeshError;
+
+/// Errors of fitting.
+#[derive(Debug, thiserror::Error)]
+pub enum FitError {
+    #[error(transparent)]
+    Read(#[from] MeshReadError),
+    #[error("{0}")]
+    Mesh(#[from] MeshError),
+    #[error(
+        "not star-shaped from the centre: {what}. A radial function r(θ, φ) cannot represent this surface; {advice}"
+    )]
+    NotStarShaped { what: String, advice: String },
+    #[error("least squares: {0}")]
+    LeastSquares(String),
+    #[error("invalid option: {0}")]
+    Invalid(String),
+    #[error("point cloud: {0}")]
+    PointCloud(String),
+}

@@ -5,6 +5,7 @@ pub mod bvh;
 pub mod clean;
 pub mod components;
 pub mod props;
+pub mod shsurface;
 pub mod star;
 pub mod topology;
 

@@ -1,0 +1,269 @@
+//! Least-squares fit of r(θ, φ) to scattered surface points (point clouds, partial scans).
+//!
+//! Solved by normal equations that we accumulate ourselves (symmetric upper triangle, blocks of
+//! 8 points so that each row of the Gram matrix stays in L1 while it is updated) and a
+//! nalgebra Cholesky factorisation. Unknowns are ordered by degree, index n² + n + m with
+//! m < 0 standing for the sin coefficient b_n^|m|, so the leading (K+1)² block of the Gram
+//! matrix is the Gram matrix of the degree-K fit: one pass over the points serves every
+//! candidate degree of the held-out selection.
+//!
+//! Objective: Σ w_k (r_k − r_SH(θ_k, φ_k))² / Σ w_k + λ Σ_nm (n(n+1))² c_nm², i.e. Tikhonov
+//! regularisation by the squared surface Laplacian (it damps rough, high-degree terms where
+//! the points leave gaps).
+
+use super::FitError;
+use super::sh::{ShCoeffs, pbar_triangle, tri_index, tri_len};
+use crate::mesh::V3;
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+/// Number of unknowns at degree `n`.
+pub const fn n_unknowns(n: usize) -> usize {
+    (n + 1) * (n + 1)
+}
+
+/// Basis values at one direction in the degree-ordered layout.
+pub fn basis_row(n: usize, d: &V3, p: &mut Vec<f64>, out: &mut [f64]) {
+    let len = d.norm();
+    let rho = (d.x * d.x + d.y * d.y).sqrt();
+    pbar_triangle(n, d.z / len, rho / len, p);
+    let phi = d.y.atan2(d.x);
+    let (s1, c1) = phi.sin_cos();
+    let (mut c, mut s) = (1.0, 0.0);
+    for m in 0..=n {
+        for l in m..=n {
+            let pv = p[tri_index(l, m)];
+            out[l * l + l + m] = pv * c;
+            if m > 0 {
+                out[l * l + l - m] = pv * s;
+            }
+        }
+        let nc = c * c1 - s * s1;
+        s = s * c1 + c * s1;
+        c = nc;
+    }
+}
+
+/// Accumulated normal equations.
+#[derive(Debug, Clone)]
+pub struct Normal {
+    pub n: usize,
+    /// Upper triangle, row-major M×M.
+    pub g: Vec<f64>,
+    pub h: Vec<f64>,
+    pub wsum: f64,
+    pub count: usize,
+}
+
+impl Normal {
+    pub fn new(n: usize) -> Normal {
+        let m = n_unknowns(n);
+        Normal {
+            n,
+            g: vec![0.0; m * m],
+            h: vec![0.0; m],
+            wsum: 0.0,
+            count: 0,
+        }
+    }
+
+    /// Add points `p` (relative to the centre) with weights.
+    pub fn add(&mut self, pts: &[V3], w: &[f64]) {
+        const B: usize = 8;
+        let m = n_unknowns(self.n);
+        let mut rows = vec![0.0; B * m];
+        let mut ws = [0.0; B];
+        let mut rs = [0.0; B];
+        let mut p = Vec::new();
+        for (chunk, wc) in pts.chunks(B).zip(w.chunks(B)) {
+            let k = chunk.len();
+            for (t, (q, wq)) in chunk.iter().zip(wc).enumerate() {
+                basis_row(self.n, q, &mut p, &mut rows[t * m..(t + 1) * m]);
+                ws[t] = *wq;
+                rs[t] = q.norm();
+                self.wsum += wq;
+                self.count += 1;
+            }
+            for i in 0..m {
+                let grow = &mut self.g[i * m + i..(i + 1) * m];
+                for t in 0..k {
+                    let y = &rows[t * m..(t + 1) * m];
+                    let a = ws[t] * y[i];
+                    if a == 0.0 {
+                        continue;
+                    }
+                    self.h[i] += a * rs[t];
+                    for (gj, yj) in grow.iter_mut().zip(&y[i..]) {
+                        *gj += a * yj;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Sum of two accumulations of the same degree.
+    pub fn merged(&self, o: &Normal) -> Normal {
+        let mut r = self.clone();
+        r.g.iter_mut().zip(&o.g).for_each(|(a, b)| *a += b);
+        r.h.iter_mut().zip(&o.h).for_each(|(a, b)| *a += b);
+        r.wsum += o.wsum;
+        r.count += o.count;
+        r
+    }
+
+    /// Solve at degree `k ≤ n` with Tikhonov weight `lambda`.
+    pub fn solve(&self, k: usize, lambda: f64) -> Result<ShCoeffs, FitError> {
+        let mk = n_unknowns(k);
+        let m = n_unknowns(self.n);
+        if self.count < mk {
+            return Err(FitError::LeastSquares(format!(
+                "{} points cannot determine the {mk} coefficients of degree {k}; lower --degree",
+                self.count
+            )));
+        }
+        let inv = 1.0 / self.wsum;
+        let mut a = DMatrix::<f64>::zeros(mk, mk);
+        for i in 0..mk {
+            for j in i..mk {
+                let v = self.g[i * m + j] * inv;
+                a[(i, j)] = v;
+                a[(j, i)] = v;
+            }
+            let l = (i as f64).sqrt().floor();
+            a[(i, i)] += lambda * (l * (l + 1.0)).powi(2);
+        }
+        let b = DVector::from_iterator(mk, self.h[..mk].iter().map(|x| x * inv));
+        let trace = (0..mk).map(|i| a[(i, i)]).sum::<f64>() / mk as f64;
+        let mut ridge = 0.0;
+        let x = loop {
+            let mut aa = a.clone();
+            for i in 0..mk {
+                aa[(i, i)] += ridge;
+            }
+            if let Some(ch) = aa.cholesky() {
+                break ch.solve(&b);
+            }
+            ridge = if ridge == 0.0 { 1e-12 * trace } else { ridge * 100.0 };
+            if ridge > 1e-2 * trace {
+                return Err(FitError::LeastSquares(format!(
+                    "the normal equations of degree {k} are singular (the points do not cover the sphere); add --tikhonov or lower --degree"
+                )));
+            }
+        };
+        let mut c = ShCoeffs::zeros(k);
+        {
+            let (ca, cb) = c.slices_mut();
+            for l in 0..=k {
+                for mm in 0..=l {
+                    ca[tri_index(l, mm)] = x[l * l + l + mm];
+                    if mm > 0 {
+                        cb[tri_index(l, mm)] = x[l * l + l - mm];
+                    }
+                }
+            }
+        }
+        debug_assert_eq!(tri_len(k), c.a_slice().len());
+        Ok(c)
+    }
+}
+
+/// Residual statistics of a fit at a set of points.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Residuals {
+    pub rms: f64,
+    pub max: f64,
+    pub count: usize,
+}
+
+/// Radial residuals r_SH − |p| at points `p` (relative to the centre).
+pub fn residuals(c: &ShCoeffs, pts: &[V3]) -> Residuals {
+    let mut sc = super::sh::Scratch::default();
+    let (mut s2, mut mx) = (0.0f64, 0.0f64);
+    for p in pts {
+        let e = super::sh::eval_dir(c, p, &mut sc) - p.norm();
+        s2 += e * e;
+        mx = mx.max(e.abs());
+    }
+    Residuals {
+        rms: (s2 / pts.len().max(1) as f64).sqrt(),
+        max: mx,
+        count: pts.len(),
+    }
+}
+
+/// Options of [`fit_points`].
+#[derive(Debug, Clone)]
+pub struct LsqOptions {
+    /// Degree (or largest candidate degree when `select` is set).
+    pub degree: usize,
+    pub tikhonov: f64,
+    /// Choose the degree among these by the RMS error on held-out points (every 5th point).
+    pub select: Option<Vec<usize>>,
+}
+
+/// Result of [`fit_points`].
+#[derive(Debug, Clone)]
+pub struct LsqFit {
+    pub coeffs: ShCoeffs,
+    pub residuals: Residuals,
+    /// (degree, held-out RMS) for each candidate, when selecting.
+    pub heldout: Vec<(usize, f64)>,
+}
+
+/// Fit points (relative to the centre) with optional weights.
+pub fn fit_points(pts: &[V3], w: Option<&[f64]>, o: &LsqOptions) -> Result<LsqFit, FitError> {
+    if pts.iter().any(|p| p.norm() == 0.0) {
+        return Err(FitError::PointCloud(
+            "a point coincides with the centre; its direction is undefined".into(),
+        ));
+    }
+    let ones;
+    let w = match w {
+        Some(w) => w,
+        None => {
+            ones = vec![1.0; pts.len()];
+            &ones
+        }
+    };
+    let nmax = o
+        .select
+        .as_ref()
+        .map(|s| s.iter().copied().max().unwrap_or(o.degree))
+        .unwrap_or(o.degree);
+    let mut heldout = Vec::new();
+    let degree = if let Some(cands) = &o.select {
+        let (mut tr_p, mut tr_w, mut te_p) = (Vec::new(), Vec::new(), Vec::new());
+        for (i, (p, wi)) in pts.iter().zip(w).enumerate() {
+            if i % 5 == 4 {
+                te_p.push(*p);
+            } else {
+                tr_p.push(*p);
+                tr_w.push(*wi);
+            }
+        }
+        let mut ne = Normal::new(nmax);
+        ne.add(&tr_p, &tr_w);
+        let mut best = (f64::INFINITY, o.degree);
+        for &k in cands {
+            if let Ok(c) = ne.solve(k, o.tikhonov) {
+                let e = residuals(&c, &te_p).rms;
+                heldout.push((k, e));
+                if e < best.0 {
+                    best = (e, k);
+                }
+            }
+        }
+        best.1
+    } else {
+        o.degree
+    };
+    let mut ne = Normal::new(degree);
+    ne.add(pts, w);
+    let coeffs = ne.solve(degree, o.tikhonov)?;
+    let residuals = residuals(&coeffs, pts);
+    Ok(LsqFit {
+        coeffs,
+        residuals,
+        heldout,
+    })
+}

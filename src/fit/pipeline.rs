@@ -1,0 +1,432 @@
+//! The whole fit: read → prepare → (align) → fit → report.
+
+use super::align::{self, Alignment};
+use super::lsq::{self, LsqOptions, Residuals};
+use super::prepare::{self, CentreKind, MeshFacts, Prepared};
+use super::quadrature::{self, grid_band_limit};
+use super::report::{self, DegreeRow, FitReport};
+use super::sh::ShCoeffs;
+use super::FitError;
+use crate::io::mesh::{self as meshio, Loaded};
+use crate::mesh::{Bvh, StarReport, V3};
+use serde::Serialize;
+use std::path::Path;
+use std::time::Instant;
+
+/// Fit method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FitMethod {
+    /// Ray casting to a Gauss–Legendre grid, then quadrature (meshes only).
+    Quadrature,
+    /// Least squares on the vertices or points.
+    Lsq,
+}
+
+/// Options of a fit.
+#[derive(Debug, Clone)]
+pub struct FitOptions {
+    pub degree: usize,
+    /// `None`: quadrature for meshes, least squares for point clouds.
+    pub method: Option<FitMethod>,
+    pub align: bool,
+    pub largest_component: bool,
+    pub strict: bool,
+    /// Multiply input coordinates by this.
+    pub scale: f64,
+    /// Name of the length unit of the output (after scaling); recorded only.
+    pub units: Option<String>,
+    /// Grid band limit / degree for the quadrature fit.
+    pub oversampling: f64,
+    /// Share of ray directions crossing more than once (or missing) above which the input is
+    /// called not star-shaped.
+    pub star_threshold: f64,
+    /// Degrees for the report table (empty: no report).
+    pub report_degrees: Vec<usize>,
+    pub tikhonov: f64,
+    /// Least squares: choose the degree ≤ `degree` by held-out error among these.
+    pub select_degrees: Option<Vec<usize>>,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions {
+            degree: 20,
+            method: None,
+            align: false,
+            largest_component: false,
+            strict: false,
+            scale: 1.0,
+            units: None,
+            oversampling: 2.0,
+            star_threshold: 0.01,
+            report_degrees: Vec::new(),
+            tikhonov: 1e-9,
+            select_degrees: None,
+        }
+    }
+}
+
+/// Everything recorded about a fit besides the coefficients.
+#[derive(Debug, Clone, Serialize)]
+pub struct FitMeta {
+    pub source: String,
+    pub method: FitMethod,
+    pub degree: usize,
+    pub grid_band_limit: Option<usize>,
+    pub units: Option<String>,
+    pub scale: f64,
+    /// Centre in input coordinates (after scaling); the coefficients describe r about it.
+    pub centre: [f64; 3],
+    pub centre_kind: CentreKind,
+    pub alignment: Option<Alignment>,
+    pub star: Option<StarReport>,
+    pub residuals: Residuals,
+    pub volume_sh: f64,
+    pub mesh: Option<MeshFacts>,
+    pub warnings: Vec<String>,
+    pub seconds: f64,
+}
+
+/// Result of a fit.
+#[derive(Debug, Clone)]
+pub struct FitOutput {
+    pub coeffs: ShCoeffs,
+    pub meta: FitMeta,
+    pub report: Option<FitReport>,
+}
+
+/// Read and fit a file.
+pub fn fit_path(path: &Path, o: &FitOptions) -> Result<FitOutput, FitError> {
+    let t0 = Instant::now();
+    let loaded = meshio::read(path)?;
+    let mut out = fit_loaded(loaded, &path.display().to_string(), o)?;
+    out.meta.seconds = t0.elapsed().as_secs_f64();
+    Ok(out)
+}
+
+fn star_problem(s: &StarReport, facts: &MeshFacts, o: &FitOptions) -> Option<(String, String)> {
+    let multi = s.multi_crossing_fraction > o.star_threshold;
+    let holes = s.no_hit_fraction > o.star_threshold;
+    if !multi && !holes {
+        return None;
+    }
+    let mut what = Vec::new();
+    if multi {
+        what.push(format!(
+            "{:.1} % of the directions cross the surface more than once (up to {} times)",
+            100.0 * s.multi_crossing_fraction,
+            s.max_crossings
+        ));
+    }
+    if holes {
+        what.push(format!(
+            "{:.1} % of the directions hit nothing",
+            100.0 * s.no_hit_fraction
+        ));
+    }
+    let mut advice = Vec::new();
+    if facts.components_in > 1 && !facts.largest_component_only {
+        advice.push(format!(
+            "the scan has {} separate bodies: try --largest-component",
+            facts.components_in
+        ));
+    }
+    if facts.topology.holes > 0 {
+        advice.push(format!(
+            "the mesh has {} holes ({} boundary edges): close them in a mesh editor",
+            facts.topology.holes, facts.topology.boundary_edges
+        ));
+    }
+    if advice.is_empty() {
+        advice.push(
+            "the particle itself has overhangs seen from its centre; without --strict the fit uses the outermost crossing (a star-shaped hull of the particle)"
+                .into(),
+        );
+    }
+    Some((what.join("; "), advice.join("; ")))
+}
+
+/// Fit what a file held. `source` names it in messages.
+pub fn fit_loaded(loaded: Loaded, source: &str, o: &FitOptions) -> Result<FitOutput, FitError> {
+    let t0 = Instant::now();
+    if !(o.scale.is_finite() && o.scale > 0.0) {
+        return Err(FitError::Invalid(format!("--scale must be positive, got {}", o.scale)));
+    }
+    if o.degree > 200 {
+        return Err(FitError::Invalid(format!(
+            "degree {} is above the fitting limit 200",
+            o.degree
+        )));
+    }
+    match loaded {
+        Loaded::Mesh(mut m) => {
+            m.normals = None;
+            if o.scale != 1.0 {
+                m.scale(o.scale);
+            }
+            let mut prep = prepare::prepare(m, o.largest_component)?;
+            let alignment = o.align.then(|| {
+                let a = align::mesh_axes(&prep.mesh, prep.facts.topology.watertight);
+                align::rotate(&mut prep.mesh.vertices, &a);
+                prep.bvh = Bvh::build(&prep.mesh);
+                a
+            });
+            fit_mesh(prep, alignment, source, o, t0)
+        }
+        Loaded::Points(pc) => {
+            if o.method == Some(FitMethod::Quadrature) {
+                return Err(FitError::Mesh(crate::mesh::MeshError::NoFaces));
+            }
+            let mut pts = pc.points;
+            if o.scale != 1.0 {
+                pts.iter_mut().for_each(|p| *p *= o.scale);
+            }
+            let c = pts.iter().sum::<V3>() / pts.len() as f64;
+            pts.iter_mut().for_each(|p| *p -= c);
+            let alignment = o.align.then(|| {
+                let a = align::point_axes(&pts);
+                align::rotate(&mut pts, &a);
+                a
+            });
+            fit_points(pts, c, alignment, source, o, t0)
+        }
+    }
+}
+
+fn fit_mesh(
+    prep: Prepared,
+    alignment: Option<Alignment>,
+    source: &str,
+    o: &FitOptions,
+    t0: Instant,
+) -> Result<FitOutput, FitError> {
+    let method = o.method.unwrap_or(FitMethod::Quadrature);
+    let mut warnings = Vec::new();
+    if !prep.facts.topology.watertight {
+        warnings.push(format!(
+            "the mesh is not watertight ({} boundary edges in {} holes, {} non-manifold edges): centre is the area-weighted surface centroid and the mesh volume is approximate",
+            prep.facts.topology.boundary_edges,
+            prep.facts.topology.holes,
+            prep.facts.topology.non_manifold_edges
+        ));
+    }
+    if prep.facts.components_in > 1 && !o.largest_component {
+        warnings.push(format!(
+            "the mesh has {} separate bodies; --largest-component keeps only the largest",
+            prep.facts.components_in
+        ));
+    }
+    // Star-shapedness from the grid rays of the requested fit (or a degree-20 grid for lsq).
+    let (coeffs, star, grid) = match method {
+        FitMethod::Quadrature => {
+            let (c, s) = quadrature::fit(&prep.bvh, o.degree, o.oversampling);
+            (c, s.star, Some(grid_band_limit(o.degree, o.oversampling)))
+        }
+        FitMethod::Lsq => {
+            let s = quadrature::cast(&prep.bvh, super::sh::Grid::for_band_limit(40));
+            let w = vertex_areas(&prep.mesh);
+            let f = lsq::fit_points(&prep.mesh.vertices, Some(&w), &lsq_opts(o))?;
+            (f.coeffs, s.star, None)
+        }
+    };
+    if let Some((what, advice)) = star_problem(&star, &prep.facts, o) {
+        if o.strict {
+            return Err(FitError::NotStarShaped { what, advice });
+        }
+        warnings.push(format!("not star-shaped from the centre: {what}; {advice}"));
+    } else if star.no_hit_fraction > 0.0 {
+        warnings.push(format!(
+            "{:.2} % of the ray directions hit nothing (holes); those radii were filled from neighbouring rays",
+            100.0 * star.no_hit_fraction
+        ));
+    }
+    let residuals = lsq::residuals(&coeffs, &prep.mesh.vertices);
+    let volume_sh = super::sh::volume(&coeffs);
+    let seconds_fit = t0.elapsed().as_secs_f64();
+    let mut meta = FitMeta {
+        source: source.to_string(),
+        method,
+        degree: coeffs.degree(),
+        grid_band_limit: grid,
+        units: o.units.clone(),
+        scale: o.scale,
+        centre: prep.facts.centre,
+        centre_kind: prep.facts.centre_kind,
+        alignment,
+        star: Some(star),
+        residuals,
+        volume_sh,
+        mesh: Some(prep.facts.clone()),
+        warnings,
+        seconds: seconds_fit,
+    };
+    let report = (!o.report_degrees.is_empty()).then(|| mesh_report(&prep, &meta, o));
+    meta.seconds = t0.elapsed().as_secs_f64();
+    Ok(FitOutput {
+        coeffs,
+        meta,
+        report,
+    })
+}
+
+fn lsq_opts(o: &FitOptions) -> LsqOptions {
+    LsqOptions {
+        degree: o.degree,
+        tikhonov: o.tikhonov,
+        select: o.select_degrees.clone(),
+    }
+}
+
+/// A third of the area of the faces around each vertex.
+pub fn vertex_areas(m: &crate::mesh::TriMesh) -> Vec<f64> {
+    let mut w = vec![0.0; m.vertices.len()];
+    for (fi, f) in m.faces.iter().enumerate() {
+        let [a, b, c] = m.tri(fi);
+        let ar = (b - a).cross(&(c - a)).norm() / 6.0;
+        for &v in f {
+            w[v as usize] += ar;
+        }
+    }
+    w
+}
+
+fn mesh_report(prep: &Prepared, meta: &FitMeta, o: &FitOptions) -> FitReport {
+    let t0 = Instant::now();
+    let watertight = prep.facts.topology.watertight;
+    let vmesh = watertight.then_some(prep.facts.volume);
+    let mut rows = Vec::new();
+    let w = vertex_areas(&prep.mesh);
+    for &k in &o.report_degrees {
+        let tk = Instant::now();
+        let (c, star, g) = match meta.method {
+            FitMethod::Quadrature => {
+                let (c, s) = quadrature::fit(&prep.bvh, k, o.oversampling);
+                (c, Some(s.star), grid_band_limit(k, o.oversampling))
+            }
+            FitMethod::Lsq => {
+                let mut ne = lsq::Normal::new(k);
+                ne.add(&prep.mesh.vertices, &w);
+                match ne.solve(k, o.tikhonov) {
+                    Ok(c) => (c, None, 0),
+                    Err(_) => continue,
+                }
+            }
+        };
+        let secs = tk.elapsed().as_secs_f64();
+        let (rms, max, dist, vol) =
+            report::measure(&c, &prep.mesh.vertices, Some((&prep.mesh, &prep.bvh, vmesh)));
+        rows.push(DegreeRow {
+            degree: k,
+            grid_band_limit: g,
+            fit_seconds: secs,
+            rms_radial: rms,
+            max_radial: max,
+            mean_sh_to_mesh: dist.map(|d| d.0),
+            mean_mesh_to_sh: dist.map(|d| d.1),
+            symmetric_mean_distance: dist.map(|d| 0.5 * (d.0 + d.1)),
+            hausdorff: dist.map(|d| d.2),
+            volume_sh: vol,
+            volume_mesh: vmesh,
+            volume_rel_error: vmesh.map(|v| (vol - v) / v),
+            star,
+        });
+    }
+    let vol_eq = vmesh.unwrap_or(meta.volume_sh).abs();
+    FitReport {
+        source: meta.source.clone(),
+        method: format!("{:?}", meta.method).to_lowercase(),
+        units: o.units.clone(),
+        equivalent_radius: (3.0 * vol_eq / (4.0 * std::f64::consts::PI)).cbrt(),
+        rows,
+        warnings: meta.warnings.clone(),
+        mesh: Some(prep.facts.clone()),
+        heldout: Vec::new(),
+        total_seconds: t0.elapsed().as_secs_f64(),
+    }
+}
+
+fn fit_points(
+    pts: Vec<V3>,
+    centre: V3,
+    alignment: Option<Alignment>,
+    source: &str,
+    o: &FitOptions,
+    t0: Instant,
+) -> Result<FitOutput, FitError> {
+    let f = lsq::fit_points(&pts, None, &lsq_opts(o))?;
+    let volume_sh = super::sh::volume(&f.coeffs);
+    let warnings = vec![
+        "point cloud: the centre is the mean of the points (not a volume centroid); star-shapedness cannot be checked without faces".to_string(),
+    ];
+    let mut meta = FitMeta {
+        source: source.to_string(),
+        method: FitMethod::Lsq,
+        degree: f.coeffs.degree(),
+        grid_band_limit: None,
+        units: o.units.clone(),
+        scale: o.scale,
+        centre: [centre.x, centre.y, centre.z],
+        centre_kind: CentreKind::PointMean,
+        alignment,
+        star: None,
+        residuals: f.residuals,
+        volume_sh,
+        mesh: None,
+        warnings,
+        seconds: 0.0,
+    };
+    let report = (!o.report_degrees.is_empty()).then(|| {
+        let tr = Instant::now();
+        let mut rows = Vec::new();
+        for &k in &o.report_degrees {
+            let tk = Instant::now();
+            let mut ne = lsq::Normal::new(k);
+            ne.add(&pts, &vec![1.0; pts.len()]);
+            let Ok(c) = ne.solve(k, o.tikhonov) else { continue };
+            let secs = tk.elapsed().as_secs_f64();
+            let res = lsq::residuals(&c, &pts);
+            // one-sided: points → SH surface
+            let shm = report::sh_mesh(&c, report::distance_rings(k));
+            let shb = Bvh::build(&shm);
+            let (mut s, mut mx) = (0.0, 0.0f64);
+            for p in &pts {
+                let d = shb.closest(*p).map(|x| x.0.sqrt()).unwrap_or(0.0);
+                s += d;
+                mx = mx.max(d);
+            }
+            rows.push(DegreeRow {
+                degree: k,
+                grid_band_limit: 0,
+                fit_seconds: secs,
+                rms_radial: res.rms,
+                max_radial: res.max,
+                mean_sh_to_mesh: None,
+                mean_mesh_to_sh: Some(s / pts.len() as f64),
+                symmetric_mean_distance: None,
+                hausdorff: Some(mx),
+                volume_sh: super::sh::volume(&c),
+                volume_mesh: None,
+                volume_rel_error: None,
+                star: None,
+            });
+        }
+        FitReport {
+            source: source.to_string(),
+            method: "lsq".into(),
+            units: o.units.clone(),
+            equivalent_radius: (3.0 * volume_sh.abs() / (4.0 * std::f64::consts::PI)).cbrt(),
+            rows,
+            warnings: meta.warnings.clone(),
+            mesh: None,
+            heldout: f.heldout.clone(),
+            total_seconds: tr.elapsed().as_secs_f64(),
+        }
+    });
+    meta.seconds = t0.elapsed().as_secs_f64();
+    Ok(FitOutput {
+        coeffs: f.coeffs,
+        meta,
+        report,
+    })
+}

@@ -1,0 +1,97 @@
+//! Mesh preparation: scale, weld duplicate vertices, optional largest component, orientation,
+//! centre (volume centroid for closed meshes, area-weighted surface centroid otherwise),
+//! topology, BVH.
+
+use super::FitError;
+use crate::mesh::{
+    Bvh, Topology, TriMesh, V3, clean::CleanStats, clean::weld, components, props, topology,
+};
+use serde::Serialize;
+
+/// How the centre was found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CentreKind {
+    /// Volume centroid of the closed surface.
+    Volume,
+    /// Area-weighted centroid of the surface (the mesh is open; stated in the report).
+    AreaWeighted,
+    /// Mean of the points (point clouds).
+    PointMean,
+}
+
+/// Facts about the prepared mesh, for the report.
+#[derive(Debug, Clone, Serialize)]
+pub struct MeshFacts {
+    pub vertices: usize,
+    pub faces: usize,
+    pub clean: CleanStats,
+    pub components_in: usize,
+    pub largest_component_only: bool,
+    pub topology: Topology,
+    /// Faces were reversed because the enclosed volume came out negative.
+    pub flipped: bool,
+    pub area: f64,
+    /// Enclosed volume (meaningful only when watertight).
+    pub volume: f64,
+    pub centre: [f64; 3],
+    pub centre_kind: CentreKind,
+}
+
+/// A mesh ready for ray casting, translated so that the centre is at the origin.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    pub mesh: TriMesh,
+    pub bvh: Bvh,
+    pub facts: MeshFacts,
+}
+
+/// Relative welding tolerance (of the bounding-box diagonal).
+pub const WELD_REL: f64 = 1e-9;
+
+/// Prepare `mesh` (already scaled to output units).
+pub fn prepare(mesh: TriMesh, largest: bool) -> Result<Prepared, FitError> {
+    mesh.validate()?;
+    let diam = mesh.diameter();
+    let (mut m, clean) = weld(&mesh, WELD_REL * diam);
+    if m.faces.is_empty() {
+        return Err(crate::mesh::MeshError::Degenerate.into());
+    }
+    let (kept, ncomp) = if largest {
+        components::largest_component(&m)
+    } else {
+        (m.clone(), components::count_components(&m))
+    };
+    m = kept;
+    let topo = topology::topology(&m);
+    let mut flipped = false;
+    if props::signed_volume(&m) < 0.0 {
+        m.flip();
+        flipped = true;
+    }
+    let (centre, kind) = match (topo.watertight, props::volume_centroid(&m)) {
+        (true, Some(c)) => (c, CentreKind::Volume),
+        _ => (props::area_centroid(&m), CentreKind::AreaWeighted),
+    };
+    m.translate(-centre);
+    let volume = props::signed_volume_about(&m, V3::zeros());
+    let facts = MeshFacts {
+        vertices: m.vertices.len(),
+        faces: m.faces.len(),
+        clean,
+        components_in: ncomp,
+        largest_component_only: largest,
+        topology: topo,
+        flipped,
+        area: props::area(&m),
+        volume,
+        centre: [centre.x, centre.y, centre.z],
+        centre_kind: kind,
+    };
+    let bvh = Bvh::build(&m);
+    Ok(Prepared {
+        mesh: m,
+        bvh,
+        facts,
+    })
+}
