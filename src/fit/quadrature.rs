@@ -17,7 +17,7 @@ pub struct RadialSamples {
 /// Cast the grid's rays from the origin; outermost crossing per ray. Rays that hit nothing
 /// (holes) are filled from the nearest valid rays of the same ring (or the mean radius).
 pub fn cast(bvh: &Bvh, grid: Grid) -> RadialSamples {
-    let nlon = grid.nlon;
+    let nlon = grid.nlon();
     let mut r = vec![f64::NAN; grid.len()];
     let mut hits: Vec<RayHit> = Vec::new();
     let tol = merge_tol(bvh);

@@ -10,7 +10,8 @@ use crate::mesh::V3;
 use std::f64::consts::PI;
 
 pub use crate::math::coeffs::{tri_index, tri_len};
-pub use crate::math::{GaussLegendre, ShCoeffs};
+pub use crate::math::{GlGeometry, GlGrid, ShCoeffs, ShtPlan};
+use std::sync::Arc;
 
 /// All P̄_n^m(cos θ), n ≤ lmax, in triangular layout `tri_index(n, m)`, from cos θ and sin θ.
 pub fn pbar_triangle(lmax: usize, c: f64, s: f64, out: &mut Vec<f64>) {
@@ -128,126 +129,57 @@ pub fn eval_grad(c: &ShCoeffs, theta: f64, phi: f64, sc: &mut Scratch) -> (f64, 
     (r, rt, rp)
 }
 
-/// Gauss–Legendre grid directions for band limit `g`: `g + 1` rings, `2g + 2` longitudes.
+/// The math core's Gauss–Legendre grid for band limit `g` (`g + 1` rings, a 5-smooth number of
+/// longitudes ≥ 2g + 2), with the direction helpers the ray caster needs.
 #[derive(Debug, Clone)]
 pub struct Grid {
-    pub gl: GaussLegendre,
-    pub nlon: usize,
+    pub geo: Arc<GlGeometry>,
 }
 
 impl Grid {
     pub fn for_band_limit(g: usize) -> Grid {
         Grid {
-            gl: GaussLegendre::new(g + 1),
-            nlon: 2 * g + 2,
+            geo: Arc::new(GlGeometry::for_band_limit(g)),
         }
     }
     pub fn nlat(&self) -> usize {
-        self.gl.theta.len()
+        self.geo.nlat()
     }
-    pub fn phi(&self, j: usize) -> f64 {
-        2.0 * PI * j as f64 / self.nlon as f64
+    pub fn nlon(&self) -> usize {
+        self.geo.nlon
     }
     pub fn dir(&self, i: usize, j: usize) -> V3 {
-        let (s, c) = (self.gl.sin_theta[i], self.gl.cos_theta[i]);
-        let (sp, cp) = self.phi(j).sin_cos();
-        V3::new(s * cp, s * sp, c)
+        let [x, y, z] = self.geo.direction(i, j);
+        V3::new(x, y, z)
     }
-    /// Solid angle of grid point in ring i.
+    /// Solid angle of a grid point in ring i.
     pub fn cell(&self, i: usize) -> f64 {
-        self.gl.weights[i] * 2.0 * PI / self.nlon as f64
+        self.geo.gl.weights[i] * 2.0 * PI / self.geo.nlon as f64
     }
     pub fn len(&self) -> usize {
-        self.nlat() * self.nlon
+        self.nlat() * self.nlon()
     }
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
 }
 
-/// Quadrature analysis (paper Eq. 3) of values `v[i * nlon + j]` on `grid` up to degree `lmax`:
-/// c = Σ_ij w_i Δφ r_ij Ȳ(θ_i, φ_j). Exact for band-limited data when lmax ≤ the grid's band
-/// limit.
+/// Quadrature analysis (paper Eq. 3) of values `v[i * nlon + j]` on `grid` up to degree `lmax`
+/// by the math core's transform ([`ShtPlan`]); exact for band-limited data when `lmax` ≤ the
+/// grid's band limit, and an L2 projection of the sampled function otherwise.
 pub fn analysis(grid: &Grid, v: &[f64], lmax: usize) -> ShCoeffs {
-    let nlon = grid.nlon;
-    let mut a = vec![0.0; tri_len(lmax)];
-    let mut b = vec![0.0; tri_len(lmax)];
-    let mut p = Vec::new();
-    let mut fc = vec![0.0; lmax + 1];
-    let mut fs = vec![0.0; lmax + 1];
-    // cos/sin table of m φ_j
-    let mut tab = vec![(0.0, 0.0); (lmax + 1) * nlon];
-    for j in 0..nlon {
-        let mut cs = Vec::new();
-        fill_cs(lmax, grid.phi(j), &mut cs);
-        for m in 0..=lmax {
-            tab[m * nlon + j] = cs[m];
-        }
-    }
-    for i in 0..grid.nlat() {
-        let row = &v[i * nlon..(i + 1) * nlon];
-        let w = grid.cell(i);
-        for m in 0..=lmax {
-            let t = &tab[m * nlon..(m + 1) * nlon];
-            let (mut sc, mut ss) = (0.0, 0.0);
-            for (x, (c, s)) in row.iter().zip(t) {
-                sc += x * c;
-                ss += x * s;
-            }
-            fc[m] = sc * w;
-            fs[m] = ss * w;
-        }
-        pbar_triangle(lmax, grid.gl.cos_theta[i], grid.gl.sin_theta[i], &mut p);
-        for n in 0..=lmax {
-            for m in 0..=n {
-                let k = tri_index(n, m);
-                a[k] += p[k] * fc[m];
-                if m > 0 {
-                    b[k] += p[k] * fs[m];
-                }
-            }
-        }
-    }
-    ShCoeffs::from_arrays(lmax, a, b).expect("finite input gives finite coefficients")
+    let plan = ShtPlan::with_geometry(lmax, grid.geo.clone(), 1).expect("grid band limit ≥ degree");
+    let g = GlGrid {
+        geometry: grid.geo.clone(),
+        values: v.to_vec(),
+    };
+    plan.analysis(&g).expect("finite radii give finite coefficients")
 }
 
-/// r on `grid` (synthesis by direct summation per ring; fitting needs it only at moderate
-/// degree).
+/// r on `grid` by the math core's transform.
 pub fn synthesis(c: &ShCoeffs, grid: &Grid) -> Vec<f64> {
-    let l = c.degree();
-    let nlon = grid.nlon;
-    let mut out = vec![0.0; grid.len()];
-    let mut p = Vec::new();
-    let mut cs = Vec::new();
-    let (a, b) = (c.a_slice(), c.b_slice());
-    let mut am = vec![0.0; l + 1];
-    let mut bm = vec![0.0; l + 1];
-    let tabs: Vec<Vec<(f64, f64)>> = (0..nlon)
-        .map(|j| {
-            fill_cs(l, grid.phi(j), &mut cs);
-            cs.clone()
-        })
-        .collect();
-    for i in 0..grid.nlat() {
-        pbar_triangle(l, grid.gl.cos_theta[i], grid.gl.sin_theta[i], &mut p);
-        am.iter_mut().for_each(|x| *x = 0.0);
-        bm.iter_mut().for_each(|x| *x = 0.0);
-        for n in 0..=l {
-            for m in 0..=n {
-                let k = tri_index(n, m);
-                am[m] += p[k] * a[k];
-                bm[m] += p[k] * b[k];
-            }
-        }
-        for (j, t) in tabs.iter().enumerate() {
-            let mut r = 0.0;
-            for m in 0..=l {
-                r += am[m] * t[m].0 + bm[m] * t[m].1;
-            }
-            out[i * nlon + j] = r;
-        }
-    }
-    out
+    let plan = ShtPlan::with_geometry(c.degree(), grid.geo.clone(), 1).expect("grid band limit ≥ degree");
+    plan.synthesis(c).expect("finite coefficients").values
 }
 
 /// Enclosed volume (1/3)∫ r³ dΩ, exact by Gauss–Legendre quadrature on a grid of band limit
@@ -258,7 +190,8 @@ pub fn volume(c: &ShCoeffs) -> f64 {
     let mut v = 0.0;
     for i in 0..g.nlat() {
         let w = g.cell(i);
-        v += w * r[i * g.nlon..(i + 1) * g.nlon].iter().map(|x| x * x * x).sum::<f64>();
+        let nlon = g.nlon();
+        v += w * r[i * nlon..(i + 1) * nlon].iter().map(|x| x * x * x).sum::<f64>();
     }
     v / 3.0
 }

@@ -1,3 +1,4 @@
 //! File formats.
 
+pub mod fitfile;
 pub mod mesh;

@@ -1,0 +1,291 @@
+//! `shtool fit INPUT…`: fit SH coefficients to scans (meshes or point clouds).
+
+use anyhow::{Context, Result, bail};
+use rayon::prelude::*;
+use shtool::fit::{FitMethod, FitOptions, FitOutput, fit_path};
+use shtool::io::fitfile;
+use shtool::io::mesh::create_file;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum MethodArg {
+    /// Ray casting to a Gauss–Legendre grid + quadrature (meshes).
+    Quadrature,
+    /// Least squares on vertices/points (point clouds, partial scans).
+    Lsq,
+}
+
+/// Fit spherical-harmonic coefficients to meshes (PLY, STL, OBJ) or point clouds (PLY without
+/// faces, XYZ, CSV).
+#[derive(Debug, clap::Args)]
+pub struct FitArgs {
+    /// Input files or directories (directories: every .ply/.stl/.obj/.xyz/.csv inside).
+    #[arg(required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// Degree N of the fit.
+    #[arg(long, short = 'N', default_value_t = 20)]
+    pub degree: usize,
+    /// Fit method; default: quadrature for meshes, lsq for point clouds.
+    #[arg(long, value_enum)]
+    pub method: Option<MethodArg>,
+    /// Rotate to the principal axes of inertia first (recorded in the output).
+    #[arg(long)]
+    pub align: bool,
+    /// Keep only the largest connected component (drops stray fragments).
+    #[arg(long)]
+    pub largest_component: bool,
+    /// Fail instead of warning when the input is not star-shaped from its centre.
+    #[arg(long)]
+    pub strict: bool,
+    /// Multiply input coordinates by S (e.g. 0.001 for mm → m).
+    #[arg(long, default_value_t = 1.0)]
+    pub scale: f64,
+    /// Length unit of the output (recorded only; lengths stay in the input's units × scale).
+    #[arg(long)]
+    pub units: Option<String>,
+    /// Output file (.json or .anm) for a single input; default: JSON on stdout.
+    #[arg(short = 'o', long, conflicts_with = "out_dir")]
+    pub output: Option<PathBuf>,
+    /// Output directory for many inputs: DIR/<stem>.json.
+    #[arg(long)]
+    pub out_dir: Option<PathBuf>,
+    /// Write the fit report (JSON) here.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Degrees of the report table.
+    #[arg(long, value_delimiter = ',', default_value = "5,10,20,30,40")]
+    pub report_degrees: Vec<usize>,
+    /// Quadrature grid band limit as a multiple of the degree (anti-aliasing).
+    #[arg(long, default_value_t = 2.0)]
+    pub oversampling: f64,
+    /// Share of ray directions with more than one crossing (or none) tolerated before warning.
+    #[arg(long, default_value_t = 0.01)]
+    pub star_threshold: f64,
+    /// Least squares: Tikhonov weight λ on Σ (n(n+1))² c².
+    #[arg(long, default_value_t = 1e-9)]
+    pub tikhonov: f64,
+    /// Least squares: choose the degree (≤ --degree, among the report degrees) by the error on
+    /// held-out points.
+    #[arg(long)]
+    pub select_degree: bool,
+    /// Replace existing output files.
+    #[arg(long)]
+    pub force: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long, short = 'j')]
+    pub jobs: Option<usize>,
+}
+
+const EXTS: &[&str] = &["ply", "stl", "obj", "xyz", "csv", "pts"];
+
+fn expand(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for p in inputs {
+        if p.is_dir() {
+            let mut v: Vec<PathBuf> = std::fs::read_dir(p)
+                .with_context(|| format!("reading directory {}", p.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|q| {
+                    q.is_file()
+                        && q.extension()
+                            .and_then(|e| e.to_str())
+                            .is_some_and(|e| EXTS.contains(&e.to_ascii_lowercase().as_str()))
+                })
+                .collect();
+            v.sort();
+            out.extend(v);
+        } else {
+            out.push(p.clone());
+        }
+    }
+    if out.is_empty() {
+        bail!("no input files (looked for {})", EXTS.join(", "));
+    }
+    Ok(out)
+}
+
+fn write_new(path: &Path, text: &str, force: bool) -> Result<()> {
+    let mut f = create_file(path, force)?;
+    f.write_all(text.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+fn encode(path: &Path, out: &FitOutput) -> String {
+    match path.extension().and_then(|e| e.to_str()) {
+        Some(e) if e.eq_ignore_ascii_case("anm") || e.eq_ignore_ascii_case("dat") => {
+            fitfile::to_anm(&out.coeffs)
+        }
+        _ => fitfile::to_json(&out.coeffs, &out.meta),
+    }
+}
+
+/// Human-readable summary on stderr.
+fn summary(out: &FitOutput) -> String {
+    use std::fmt::Write as _;
+    let m = &out.meta;
+    let mut s = format!(
+        "{}: degree {} ({:?}), rms radial residual {:.4e}, max {:.4e}, SH volume {:.6e}, {:.3} s\n",
+        m.source, m.degree, m.method, m.residuals.rms, m.residuals.max, m.volume_sh, m.seconds
+    );
+    if let Some(st) = &m.star {
+        let _ = writeln!(
+            s,
+            "  star-shapedness: {:.2} % multi-crossing (max {}), {:.2} % no hit, {} rays",
+            100.0 * st.multi_crossing_fraction,
+            st.max_crossings,
+            100.0 * st.no_hit_fraction,
+            st.rays
+        );
+    }
+    for w in &m.warnings {
+        let _ = writeln!(s, "  warning: {w}");
+    }
+    if let Some(r) = &out.report {
+        let _ = writeln!(
+            s,
+            "  {:>3} {:>9} {:>11} {:>11} {:>11} {:>11} {:>10}",
+            "N", "fit s", "rms radial", "max radial", "sym. dist", "Hausdorff", "dV/V"
+        );
+        for row in &r.rows {
+            let o = |x: Option<f64>| x.map(|v| format!("{v:.3e}")).unwrap_or_else(|| "-".into());
+            let _ = writeln!(
+                s,
+                "  {:>3} {:>9.4} {:>11.3e} {:>11.3e} {:>11} {:>11} {:>10}",
+                row.degree,
+                row.fit_seconds,
+                row.rms_radial,
+                row.max_radial,
+                o(row.symmetric_mean_distance),
+                o(row.hausdorff),
+                o(row.volume_rel_error)
+            );
+        }
+    }
+    s
+}
+
+pub fn run(a: FitArgs) -> Result<()> {
+    let files = expand(&a.inputs)?;
+    if files.len() > 1 && a.output.is_some() {
+        bail!("-o takes one input; for {} inputs use --out-dir DIR", files.len());
+    }
+    if let Some(d) = &a.out_dir {
+        std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
+    }
+    let opts = FitOptions {
+        degree: a.degree,
+        method: a.method.map(|m| match m {
+            MethodArg::Quadrature => FitMethod::Quadrature,
+            MethodArg::Lsq => FitMethod::Lsq,
+        }),
+        align: a.align,
+        largest_component: a.largest_component,
+        strict: a.strict,
+        scale: a.scale,
+        units: a.units.clone(),
+        oversampling: a.oversampling,
+        star_threshold: a.star_threshold,
+        report_degrees: if a.report.is_some() {
+            a.report_degrees.clone()
+        } else {
+            Vec::new()
+        },
+        tikhonov: a.tikhonov,
+        select_degrees: a.select_degree.then(|| {
+            let mut v: Vec<usize> = a
+                .report_degrees
+                .iter()
+                .copied()
+                .filter(|&k| k <= a.degree)
+                .collect();
+            if !v.contains(&a.degree) {
+                v.push(a.degree);
+            }
+            v
+        }),
+    };
+    // Refuse to start if an output exists (never overwrite silently).
+    let out_path = |f: &Path| -> Option<PathBuf> {
+        a.output.clone().or_else(|| {
+            a.out_dir.as_ref().map(|d| {
+                d.join(format!(
+                    "{}.json",
+                    f.file_stem().and_then(|s| s.to_str()).unwrap_or("fit")
+                ))
+            })
+        })
+    };
+    if !a.force {
+        for f in &files {
+            if let Some(p) = out_path(f)
+                && p.exists()
+            {
+                bail!("{}: the file exists (use --force to replace it)", p.display());
+            }
+        }
+        if let Some(r) = &a.report
+            && r.exists()
+        {
+            bail!("{}: the file exists (use --force to replace it)", r.display());
+        }
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.jobs.unwrap_or(0))
+        .build()?;
+    let bar = (files.len() > 1 && std::io::stderr().is_terminal()).then(|| {
+        let b = indicatif::ProgressBar::new(files.len() as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} {elapsed} {msg}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    });
+    let results: Vec<(PathBuf, Result<FitOutput>)> = pool.install(|| {
+        files
+            .par_iter()
+            .map(|f| {
+                let r = fit_path(f, &opts).map_err(anyhow::Error::from);
+                if let Some(b) = &bar {
+                    b.inc(1);
+                }
+                (f.clone(), r)
+            })
+            .collect()
+    });
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let mut failed = 0;
+    let mut reports = Vec::new();
+    for (f, r) in results {
+        match r {
+            Ok(out) => {
+                eprint!("{}", summary(&out));
+                match out_path(&f) {
+                    Some(p) => write_new(&p, &encode(&p, &out), a.force)?,
+                    None => println!("{}", fitfile::to_json(&out.coeffs, &out.meta)),
+                }
+                if let Some(r) = out.report {
+                    reports.push(r);
+                }
+            }
+            Err(e) => {
+                failed += 1;
+                eprintln!("error: {}: {e:#}", f.display());
+            }
+        }
+    }
+    if let Some(rp) = &a.report {
+        let text = if files.len() == 1 && reports.len() == 1 {
+            serde_json::to_string_pretty(&reports[0])?
+        } else {
+            serde_json::to_string_pretty(&reports)?
+        };
+        write_new(rp, &text, a.force)?;
+    }
+    if failed > 0 {
+        bail!("{failed} of {} inputs failed", files.len());
+    }
+    Ok(())
+}

@@ -1,0 +1,59 @@
+//! `shtool mesh COEFFS -o out.ply|stl|obj`: a closed, outward-oriented triangle mesh of the SH
+//! surface, with vertex normals from the analytic gradient.
+
+use anyhow::{Context, Result, bail};
+use shtool::fit::report::sh_mesh;
+use shtool::io::{fitfile, mesh::write_mesh};
+use std::path::PathBuf;
+
+/// Write a triangle mesh of an SH surface (for ParaView, MeshLab, Blender).
+#[derive(Debug, clap::Args)]
+pub struct MeshArgs {
+    /// Coefficient file (.json from `shtool fit`, or NIST .anm/.dat).
+    pub coeffs: PathBuf,
+    /// Truncate to degree K (default: all).
+    #[arg(long, short = 'K')]
+    pub degree: Option<usize>,
+    /// Number of latitude rings (2R longitudes each); default max(4K, 64).
+    #[arg(long, short = 'R')]
+    pub resolution: Option<usize>,
+    /// Output mesh (.ply, .stl or .obj).
+    #[arg(short = 'o', long, required = true)]
+    pub output: PathBuf,
+    /// Replace an existing output file.
+    #[arg(long)]
+    pub force: bool,
+}
+
+pub fn run(a: MeshArgs) -> Result<()> {
+    let mut c = fitfile::read(&a.coeffs)?;
+    if let Some(k) = a.degree {
+        c = c
+            .truncated(k)
+            .with_context(|| format!("truncating {} to degree {k}", a.coeffs.display()))?;
+    }
+    let k = c.degree();
+    let rings = a.resolution.unwrap_or((4 * k).max(64));
+    if !(2..=20_000).contains(&rings) {
+        bail!("--resolution must be in 2..=20000, got {rings}");
+    }
+    let m = sh_mesh(&c, rings);
+    if let Some((i, v)) = m
+        .vertices
+        .iter()
+        .enumerate()
+        .find(|(_, v)| !(v.norm() > 0.0))
+    {
+        bail!(
+            "r(θ, φ) is not positive everywhere (vertex {i} at {v:?}): these coefficients do not describe a star-shaped particle about the origin"
+        );
+    }
+    write_mesh(&a.output, &m, a.force)?;
+    eprintln!(
+        "{}: degree {k}, {rings} rings, {} vertices, {} faces",
+        a.output.display(),
+        m.vertices.len(),
+        m.faces.len()
+    );
+    Ok(())
+}
