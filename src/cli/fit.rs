@@ -69,6 +69,9 @@ pub struct FitArgs {
     /// held-out points.
     #[arg(long)]
     pub select_degree: bool,
+    /// Fit about this point (X,Y,Z in input units × scale) instead of the volume centroid.
+    #[arg(long, value_delimiter = ',', num_args = 3, allow_negative_numbers = true)]
+    pub centre: Option<Vec<f64>>,
     /// Replace existing output files.
     #[arg(long)]
     pub force: bool,
@@ -192,6 +195,7 @@ pub fn run(a: FitArgs) -> Result<()> {
             Vec::new()
         },
         tikhonov: a.tikhonov,
+        centre: a.centre.as_ref().map(|c| [c[0], c[1], c[2]]),
         select_degrees: a.select_degree.then(|| {
             let mut v: Vec<usize> = a
                 .report_degrees

@@ -46,6 +46,8 @@ pub struct FitOptions {
     pub tikhonov: f64,
     /// Least squares: choose the degree ≤ `degree` by held-out error among these.
     pub select_degrees: Option<Vec<usize>>,
+    /// Fit about this point (input coordinates after scaling) instead of the centroid.
+    pub centre: Option<[f64; 3]>,
 }
 
 impl Default for FitOptions {
@@ -63,6 +65,7 @@ impl Default for FitOptions {
             report_degrees: Vec::new(),
             tikhonov: 1e-9,
             select_degrees: None,
+            centre: None,
         }
     }
 }
@@ -165,7 +168,8 @@ pub fn fit_loaded(loaded: Loaded, source: &str, o: &FitOptions) -> Result<FitOut
             if o.scale != 1.0 {
                 m.scale(o.scale);
             }
-            let mut prep = prepare::prepare(m, o.largest_component)?;
+            let mut prep =
+                prepare::prepare_about(m, o.largest_component, o.centre.map(V3::from))?;
             let alignment = o.align.then(|| {
                 let a = align::mesh_axes(&prep.mesh, prep.facts.topology.watertight);
                 align::rotate(&mut prep.mesh.vertices, &a);
@@ -182,7 +186,10 @@ pub fn fit_loaded(loaded: Loaded, source: &str, o: &FitOptions) -> Result<FitOut
             if o.scale != 1.0 {
                 pts.iter_mut().for_each(|p| *p *= o.scale);
             }
-            let c = pts.iter().sum::<V3>() / pts.len() as f64;
+            let c = o
+                .centre
+                .map(V3::from)
+                .unwrap_or_else(|| pts.iter().sum::<V3>() / pts.len() as f64);
             pts.iter_mut().for_each(|p| *p -= c);
             let alignment = o.align.then(|| {
                 let a = align::point_axes(&pts);
@@ -367,7 +374,11 @@ fn fit_points(
         units: o.units.clone(),
         scale: o.scale,
         centre: [centre.x, centre.y, centre.z],
-        centre_kind: CentreKind::PointMean,
+        centre_kind: if o.centre.is_some() {
+            CentreKind::Given
+        } else {
+            CentreKind::PointMean
+        },
         alignment,
         star: None,
         residuals: f.residuals,

@@ -18,6 +18,8 @@ pub enum CentreKind {
     AreaWeighted,
     /// Mean of the points (point clouds).
     PointMean,
+    /// Given by the user (`--centre`).
+    Given,
 }
 
 /// Facts about the prepared mesh, for the report.
@@ -51,6 +53,15 @@ pub const WELD_REL: f64 = 1e-9;
 
 /// Prepare `mesh` (already scaled to output units).
 pub fn prepare(mesh: TriMesh, largest: bool) -> Result<Prepared, FitError> {
+    prepare_about(mesh, largest, None)
+}
+
+/// As [`prepare`], with an optional user-given centre (input coordinates after scaling).
+pub fn prepare_about(
+    mesh: TriMesh,
+    largest: bool,
+    given: Option<V3>,
+) -> Result<Prepared, FitError> {
     mesh.validate()?;
     let diam = mesh.diameter();
     let (mut m, clean) = weld(&mesh, WELD_REL * diam);
@@ -69,8 +80,9 @@ pub fn prepare(mesh: TriMesh, largest: bool) -> Result<Prepared, FitError> {
         m.flip();
         flipped = true;
     }
-    let (centre, kind) = match (topo.watertight, props::volume_centroid(&m)) {
-        (true, Some(c)) => (c, CentreKind::Volume),
+    let (centre, kind) = match (given, topo.watertight, props::volume_centroid(&m)) {
+        (Some(c), _, _) => (c, CentreKind::Given),
+        (None, true, Some(c)) => (c, CentreKind::Volume),
         _ => (props::area_centroid(&m), CentreKind::AreaWeighted),
     };
     m.translate(-centre);

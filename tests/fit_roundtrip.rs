@@ -1,0 +1,66 @@
+//! Round trip: SH particle → `shtool mesh` (PLY) → fit → coefficients and volume.
+
+use shtool::fit::report::sh_mesh;
+use shtool::fit::sh::{self, ShCoeffs};
+use shtool::fit::{FitOptions, fit_path};
+use shtool::io::mesh::write_mesh;
+
+/// A deterministic, star-shaped degree-20 particle (unit sphere plus decaying bumps).
+pub fn particle() -> ShCoeffs {
+    let mut c = ShCoeffs::sphere(1.0, 20);
+    let mut s: u64 = 12345;
+    let mut rnd = || {
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    };
+    for n in 1..=20usize {
+        let amp = 0.25 / (n as f64).powf(1.6);
+        for m in -(n as i64)..=(n as i64) {
+            c.set(n, m, amp * rnd()).unwrap();
+        }
+    }
+    c
+}
+
+fn max_coeff_err(a: &ShCoeffs, b: &ShCoeffs) -> f64 {
+    a.a_slice()
+        .iter()
+        .zip(b.a_slice())
+        .chain(a.b_slice().iter().zip(b.b_slice()))
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn mesh_then_fit_recovers_degree_20_particle() {
+    let c = particle();
+    let v_true = sh::volume(&c);
+    let dir = std::env::temp_dir().join(format!("shtool-rt-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut errs = Vec::new();
+    for rings in [128usize, 256] {
+        let m = sh_mesh(&c, rings);
+        let p = dir.join(format!("p{rings}.ply"));
+        write_mesh(&p, &m, true).unwrap();
+        let o = FitOptions {
+            degree: 20,
+            centre: Some([0.0; 3]),
+            ..Default::default()
+        };
+        let f = fit_path(&p, &o).unwrap();
+        // fitted about the origin (the particle's own centre), not its volume centroid
+        let dv = (f.meta.volume_sh - v_true).abs() / v_true;
+        let centre = nalgebra::Vector3::from(f.meta.centre).norm();
+        let e = max_coeff_err(&f.coeffs, &c);
+        eprintln!(
+            "rings {rings}: faces {}, volume rel err {dv:.3e}, centre offset {centre:.3e}, max coeff err {e:.3e}",
+            m.faces.len()
+        );
+        errs.push((dv, e, centre));
+    }
+    std::fs::remove_dir_all(&dir).ok();
+    // the error is the chord error of the mesh (∝ h², h = π / rings): halving h divides it by ~4
+    assert!(errs[1].0 <= 1e-4, "volume error {}", errs[1].0);
+    assert!(errs[1].1 <= 1e-4, "coefficient error {}", errs[1].1);
+    assert!(errs[0].1 / errs[1].1 > 3.0, "error does not fall as h²: {errs:?}");
+}
