@@ -12,7 +12,9 @@ fn main() {
     let mut tot = Vec::new();
     for _ in 0..reps {
         let t0 = Instant::now();
-        let Loaded::Mesh(m) = mesh::read(path).unwrap() else { panic!("not a mesh") };
+        let Loaded::Mesh(m) = mesh::read(path).unwrap() else {
+            panic!("not a mesh")
+        };
         let t1 = Instant::now();
         let p = prepare::prepare(m, false).unwrap();
         let t2 = Instant::now();

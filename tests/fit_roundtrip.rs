@@ -10,7 +10,9 @@ pub fn particle() -> ShCoeffs {
     let mut c = ShCoeffs::sphere(1.0, 20);
     let mut s: u64 = 12345;
     let mut rnd = || {
-        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
     };
     for n in 1..=20usize {
@@ -62,5 +64,8 @@ fn mesh_then_fit_recovers_degree_20_particle() {
     // the error is the chord error of the mesh (∝ h², h = π / rings): halving h divides it by ~4
     assert!(errs[1].0 <= 1e-4, "volume error {}", errs[1].0);
     assert!(errs[1].1 <= 1e-4, "coefficient error {}", errs[1].1);
-    assert!(errs[0].1 / errs[1].1 > 3.0, "error does not fall as h²: {errs:?}");
+    assert!(
+        errs[0].1 / errs[1].1 > 3.0,
+        "error does not fall as h²: {errs:?}"
+    );
 }

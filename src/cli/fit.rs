@@ -70,7 +70,12 @@ pub struct FitArgs {
     #[arg(long)]
     pub select_degree: bool,
     /// Fit about this point (X,Y,Z in input units × scale) instead of the volume centroid.
-    #[arg(long, value_delimiter = ',', num_args = 3, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        num_args = 3,
+        allow_negative_numbers = true
+    )]
     pub centre: Option<Vec<f64>>,
     /// Replace existing output files.
     #[arg(long)]
@@ -171,7 +176,10 @@ fn summary(out: &FitOutput) -> String {
 pub fn run(a: FitArgs) -> Result<()> {
     let files = expand(&a.inputs)?;
     if files.len() > 1 && a.output.is_some() {
-        bail!("-o takes one input; for {} inputs use --out-dir DIR", files.len());
+        bail!(
+            "-o takes one input; for {} inputs use --out-dir DIR",
+            files.len()
+        );
     }
     if let Some(d) = &a.out_dir {
         std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
@@ -225,13 +233,19 @@ pub fn run(a: FitArgs) -> Result<()> {
             if let Some(p) = out_path(f)
                 && p.exists()
             {
-                bail!("{}: the file exists (use --force to replace it)", p.display());
+                bail!(
+                    "{}: the file exists (use --force to replace it)",
+                    p.display()
+                );
             }
         }
         if let Some(r) = &a.report
             && r.exists()
         {
-            bail!("{}: the file exists (use --force to replace it)", r.display());
+            bail!(
+                "{}: the file exists (use --force to replace it)",
+                r.display()
+            );
         }
     }
     let pool = rayon::ThreadPoolBuilder::new()
@@ -276,7 +290,13 @@ pub fn run(a: FitArgs) -> Result<()> {
             }
             Err(e) => {
                 failed += 1;
-                eprintln!("error: {}: {e:#}", f.display());
+                let msg = format!("{e:#}");
+                let name = f.display().to_string();
+                if msg.starts_with(&name) {
+                    eprintln!("error: {msg}");
+                } else {
+                    eprintln!("error: {name}: {msg}");
+                }
             }
         }
     }

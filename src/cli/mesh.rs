@@ -37,17 +37,16 @@ pub fn run(a: MeshArgs) -> Result<()> {
     if !(2..=20_000).contains(&rings) {
         bail!("--resolution must be in 2..=20000, got {rings}");
     }
-    let m = sh_mesh(&c, rings);
-    if let Some((i, v)) = m
-        .vertices
-        .iter()
-        .enumerate()
-        .find(|(_, v)| !(v.norm() > 0.0))
-    {
+    let g = shtool::fit::sh::Grid::for_band_limit(rings.max(2 * k));
+    let rmin = shtool::fit::sh::synthesis(&c, &g)
+        .into_iter()
+        .fold(f64::INFINITY, f64::min);
+    if rmin.is_nan() || rmin <= 0.0 {
         bail!(
-            "r(θ, φ) is not positive everywhere (vertex {i} at {v:?}): these coefficients do not describe a star-shaped particle about the origin"
+            "r(θ, φ) reaches {rmin:.3e} ≤ 0: these coefficients do not describe a star-shaped particle about the origin"
         );
     }
+    let m = sh_mesh(&c, rings);
     write_mesh(&a.output, &m, a.force)?;
     eprintln!(
         "{}: degree {k}, {rings} rings, {} vertices, {} faces",

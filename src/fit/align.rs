@@ -39,10 +39,19 @@ fn frame(inertia: Matrix3<f64>, samples: &[(V3, f64)], source: &'static str) -> 
     let eig = SymmetricEigen::new(inertia);
     let mut idx = [0usize, 1, 2];
     idx.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
-    let mut axes: Vec<V3> = idx.iter().map(|&i| eig.eigenvectors.column(i).into()).collect();
+    let mut axes: Vec<V3> = idx
+        .iter()
+        .map(|&i| eig.eigenvectors.column(i).into())
+        .collect();
     for e in axes.iter_mut().take(2) {
         let skew: f64 = samples.iter().map(|(p, w)| w * p.dot(e).powi(3)).sum();
-        let flip = if skew.abs() > 1e-12 * samples.iter().map(|(p, w)| w * p.norm().powi(3)).sum::<f64>() {
+        let flip = if skew.abs()
+            > 1e-12
+                * samples
+                    .iter()
+                    .map(|(p, w)| w * p.norm().powi(3))
+                    .sum::<f64>()
+        {
             skew < 0.0
         } else {
             // symmetric along e: make the largest component positive

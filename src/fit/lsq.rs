@@ -101,6 +101,29 @@ impl Normal {
         }
     }
 
+    /// As [`Self::add`], split over the rayon pool (one Gram matrix per task, summed).
+    pub fn add_par(&mut self, pts: &[V3], w: &[f64]) {
+        use rayon::prelude::*;
+        let tasks = rayon::current_num_threads().max(1);
+        if tasks == 1 || pts.len() < 4096 {
+            return self.add(pts, w);
+        }
+        let chunk = pts.len().div_ceil(tasks);
+        let n = self.n;
+        let parts: Vec<Normal> = pts
+            .par_chunks(chunk)
+            .zip(w.par_chunks(chunk))
+            .map(|(p, w)| {
+                let mut ne = Normal::new(n);
+                ne.add(p, w);
+                ne
+            })
+            .collect();
+        for p in &parts {
+            *self = self.merged(p);
+        }
+    }
+
     /// Sum of two accumulations of the same degree.
     pub fn merged(&self, o: &Normal) -> Normal {
         let mut r = self.clone();
@@ -143,7 +166,11 @@ impl Normal {
             if let Some(ch) = aa.cholesky() {
                 break ch.solve(&b);
             }
-            ridge = if ridge == 0.0 { 1e-12 * trace } else { ridge * 100.0 };
+            ridge = if ridge == 0.0 {
+                1e-12 * trace
+            } else {
+                ridge * 100.0
+            };
             if ridge > 1e-2 * trace {
                 return Err(FitError::LeastSquares(format!(
                     "the normal equations of degree {k} are singular (the points do not cover the sphere); add --tikhonov or lower --degree"
@@ -242,7 +269,7 @@ pub fn fit_points(pts: &[V3], w: Option<&[f64]>, o: &LsqOptions) -> Result<LsqFi
             }
         }
         let mut ne = Normal::new(nmax);
-        ne.add(&tr_p, &tr_w);
+        ne.add_par(&tr_p, &tr_w);
         let mut best = (f64::INFINITY, o.degree);
         for &k in cands {
             if let Ok(c) = ne.solve(k, o.tikhonov) {
@@ -258,7 +285,7 @@ pub fn fit_points(pts: &[V3], w: Option<&[f64]>, o: &LsqOptions) -> Result<LsqFi
         o.degree
     };
     let mut ne = Normal::new(degree);
-    ne.add(pts, w);
+    ne.add_par(pts, w);
     let coeffs = ne.solve(degree, o.tikhonov)?;
     let residuals = residuals(&coeffs, pts);
     Ok(LsqFit {

@@ -1,12 +1,12 @@
 //! The whole fit: read → prepare → (align) → fit → report.
 
+use super::FitError;
 use super::align::{self, Alignment};
 use super::lsq::{self, LsqOptions, Residuals};
 use super::prepare::{self, CentreKind, MeshFacts, Prepared};
 use super::quadrature::{self, grid_band_limit};
 use super::report::{self, DegreeRow, FitReport};
 use super::sh::ShCoeffs;
-use super::FitError;
 use crate::io::mesh::{self as meshio, Loaded};
 use crate::mesh::{Bvh, StarReport, V3};
 use serde::Serialize;
@@ -154,7 +154,10 @@ fn star_problem(s: &StarReport, facts: &MeshFacts, o: &FitOptions) -> Option<(St
 pub fn fit_loaded(loaded: Loaded, source: &str, o: &FitOptions) -> Result<FitOutput, FitError> {
     let t0 = Instant::now();
     if !(o.scale.is_finite() && o.scale > 0.0) {
-        return Err(FitError::Invalid(format!("--scale must be positive, got {}", o.scale)));
+        return Err(FitError::Invalid(format!(
+            "--scale must be positive, got {}",
+            o.scale
+        )));
     }
     if o.degree > 200 {
         return Err(FitError::Invalid(format!(
@@ -168,8 +171,7 @@ pub fn fit_loaded(loaded: Loaded, source: &str, o: &FitOptions) -> Result<FitOut
             if o.scale != 1.0 {
                 m.scale(o.scale);
             }
-            let mut prep =
-                prepare::prepare_about(m, o.largest_component, o.centre.map(V3::from))?;
+            let mut prep = prepare::prepare_about(m, o.largest_component, o.centre.map(V3::from))?;
             let alignment = o.align.then(|| {
                 let a = align::mesh_axes(&prep.mesh, prep.facts.topology.watertight);
                 align::rotate(&mut prep.mesh.vertices, &a);
@@ -304,6 +306,10 @@ fn mesh_report(prep: &Prepared, meta: &FitMeta, o: &FitOptions) -> FitReport {
     let vmesh = watertight.then_some(prep.facts.volume);
     let mut rows = Vec::new();
     let w = vertex_areas(&prep.mesh);
+    // least squares: one accumulation at the largest degree serves every row (its time is
+    // added to each row's fit_seconds)
+    let kmax = o.report_degrees.iter().copied().max().unwrap_or(0);
+    let mut shared: Option<(lsq::Normal, f64)> = None;
     for &k in &o.report_degrees {
         let tk = Instant::now();
         let (c, star, g) = match meta.method {
@@ -312,17 +318,24 @@ fn mesh_report(prep: &Prepared, meta: &FitMeta, o: &FitOptions) -> FitReport {
                 (c, Some(s.star), grid_band_limit(k, o.oversampling))
             }
             FitMethod::Lsq => {
-                let mut ne = lsq::Normal::new(k);
-                ne.add(&prep.mesh.vertices, &w);
-                match ne.solve(k, o.tikhonov) {
+                let ne = shared.get_or_insert_with(|| {
+                    let t = Instant::now();
+                    let mut ne = lsq::Normal::new(kmax);
+                    ne.add_par(&prep.mesh.vertices, &w);
+                    (ne, t.elapsed().as_secs_f64())
+                });
+                match ne.0.solve(k, o.tikhonov) {
                     Ok(c) => (c, None, 0),
                     Err(_) => continue,
                 }
             }
         };
-        let secs = tk.elapsed().as_secs_f64();
-        let (rms, max, dist, vol) =
-            report::measure(&c, &prep.mesh.vertices, Some((&prep.mesh, &prep.bvh, vmesh)));
+        let secs = tk.elapsed().as_secs_f64() + shared.as_ref().map(|s| s.1).unwrap_or(0.0);
+        let (rms, max, dist, vol) = report::measure(
+            &c,
+            &prep.mesh.vertices,
+            Some((&prep.mesh, &prep.bvh, vmesh)),
+        );
         rows.push(DegreeRow {
             degree: k,
             grid_band_limit: g,
@@ -390,12 +403,17 @@ fn fit_points(
     let report = (!o.report_degrees.is_empty()).then(|| {
         let tr = Instant::now();
         let mut rows = Vec::new();
+        let kmax = o.report_degrees.iter().copied().max().unwrap_or(0);
+        let ta = Instant::now();
+        let mut ne = lsq::Normal::new(kmax);
+        ne.add_par(&pts, &vec![1.0; pts.len()]);
+        let acc = ta.elapsed().as_secs_f64();
         for &k in &o.report_degrees {
             let tk = Instant::now();
-            let mut ne = lsq::Normal::new(k);
-            ne.add(&pts, &vec![1.0; pts.len()]);
-            let Ok(c) = ne.solve(k, o.tikhonov) else { continue };
-            let secs = tk.elapsed().as_secs_f64();
+            let Ok(c) = ne.solve(k, o.tikhonov) else {
+                continue;
+            };
+            let secs = tk.elapsed().as_secs_f64() + acc;
             let res = lsq::residuals(&c, &pts);
             // one-sided: points → SH surface
             let shm = report::sh_mesh(&c, report::distance_rings(k));

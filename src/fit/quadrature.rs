@@ -25,7 +25,13 @@ pub fn cast(bvh: &Bvh, grid: Grid) -> RadialSamples {
     for i in 0..grid.nlat() {
         let w = grid.cell(i);
         for j in 0..nlon {
-            bvh.ray_all(crate::mesh::V3::zeros(), grid.dir(i, j), 0.0, tol, &mut hits);
+            bvh.ray_all(
+                crate::mesh::V3::zeros(),
+                grid.dir(i, j),
+                0.0,
+                tol,
+                &mut hits,
+            );
             total_w += w;
             maxc = maxc.max(hits.len());
             match hits.last() {

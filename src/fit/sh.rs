@@ -36,7 +36,8 @@ pub fn pbar_triangle(lmax: usize, c: f64, s: f64, out: &mut Vec<f64>) {
         for n in m + 2..=lmax {
             let nf = n as f64;
             let a = ((4.0 * nf * nf - 1.0) / (nf * nf - mf * mf)).sqrt();
-            let b = (((nf - 1.0) * (nf - 1.0) - mf * mf) / (4.0 * (nf - 1.0) * (nf - 1.0) - 1.0)).sqrt();
+            let b = (((nf - 1.0) * (nf - 1.0) - mf * mf) / (4.0 * (nf - 1.0) * (nf - 1.0) - 1.0))
+                .sqrt();
             let q2 = a * (c * q1 - b * q0);
             out[tri_index(n, m)] = f * q2;
             q0 = q1;
@@ -118,7 +119,11 @@ pub fn eval_grad(c: &ShCoeffs, theta: f64, phi: f64, sc: &mut Scratch) -> (f64, 
             let mf = m as f64;
             let (cm, sm) = sc.cs[m];
             let p = sc.p[i];
-            let pm1 = if m < n { sc.p[tri_index(n - 1, m)] } else { 0.0 };
+            let pm1 = if m < n {
+                sc.p[tri_index(n - 1, m)]
+            } else {
+                0.0
+            };
             let k = ((nf * nf - mf * mf) * (2.0 * nf + 1.0) / (2.0 * nf - 1.0).max(1.0)).sqrt();
             let dp = (nf * ct * p - k * pm1) / st;
             r += p * (a[i] * cm + b[i] * sm);
@@ -173,12 +178,14 @@ pub fn analysis(grid: &Grid, v: &[f64], lmax: usize) -> ShCoeffs {
         geometry: grid.geo.clone(),
         values: v.to_vec(),
     };
-    plan.analysis(&g).expect("finite radii give finite coefficients")
+    plan.analysis(&g)
+        .expect("finite radii give finite coefficients")
 }
 
 /// r on `grid` by the math core's transform.
 pub fn synthesis(c: &ShCoeffs, grid: &Grid) -> Vec<f64> {
-    let plan = ShtPlan::with_geometry(c.degree(), grid.geo.clone(), 1).expect("grid band limit ≥ degree");
+    let plan =
+        ShtPlan::with_geometry(c.degree(), grid.geo.clone(), 1).expect("grid band limit ≥ degree");
     plan.synthesis(c).expect("finite coefficients").values
 }
 
@@ -191,7 +198,10 @@ pub fn volume(c: &ShCoeffs) -> f64 {
     for i in 0..g.nlat() {
         let w = g.cell(i);
         let nlon = g.nlon();
-        v += w * r[i * nlon..(i + 1) * nlon].iter().map(|x| x * x * x).sum::<f64>();
+        v += w * r[i * nlon..(i + 1) * nlon]
+            .iter()
+            .map(|x| x * x * x)
+            .sum::<f64>();
     }
     v / 3.0
 }
@@ -236,7 +246,11 @@ mod tests {
         let h = 1e-6;
         let f = |t: f64, p: f64, sc: &mut Scratch| eval_cs(&c, t.cos(), t.sin(), p, sc);
         assert!((r - f(0.7, 1.3, &mut sc)).abs() < 1e-14);
-        assert!((rt - (f(0.7 + h, 1.3, &mut sc) - f(0.7 - h, 1.3, &mut sc)) / (2.0 * h)).abs() < 1e-7);
-        assert!((rp - (f(0.7, 1.3 + h, &mut sc) - f(0.7, 1.3 - h, &mut sc)) / (2.0 * h)).abs() < 1e-7);
+        assert!(
+            (rt - (f(0.7 + h, 1.3, &mut sc) - f(0.7 - h, 1.3, &mut sc)) / (2.0 * h)).abs() < 1e-7
+        );
+        assert!(
+            (rp - (f(0.7, 1.3 + h, &mut sc) - f(0.7, 1.3 - h, &mut sc)) / (2.0 * h)).abs() < 1e-7
+        );
     }
 }

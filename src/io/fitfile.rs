@@ -76,10 +76,11 @@ pub fn read(path: &Path) -> Result<ShCoeffs, CoeffFileError> {
         });
     }
     if text.trim_start().starts_with('{') {
-        let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| CoeffFileError::Bad {
-            path: p.clone(),
-            msg: format!("invalid JSON: {e}"),
-        })?;
+        let v: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| CoeffFileError::Bad {
+                path: p.clone(),
+                msg: format!("invalid JSON: {e}"),
+            })?;
         let c = v.get("coefficients").cloned().unwrap_or(v);
         let c: ShCoeffs = serde_json::from_value(c).map_err(|e| CoeffFileError::Bad {
             path: p.clone(),
@@ -112,10 +113,18 @@ fn read_anm(text: &str, p: &str) -> Result<ShCoeffs, CoeffFileError> {
         if t.len() < 4 {
             return Err(err(format!("expected `n m Re Im`, found {l:?}")));
         }
-        let n: usize = t[0].parse().map_err(|_| err(format!("bad degree {:?}", t[0])))?;
-        let m: i64 = t[1].parse().map_err(|_| err(format!("bad order {:?}", t[1])))?;
-        let re: f64 = t[2].parse().map_err(|_| err(format!("bad number {:?}", t[2])))?;
-        let im: f64 = t[3].parse().map_err(|_| err(format!("bad number {:?}", t[3])))?;
+        let n: usize = t[0]
+            .parse()
+            .map_err(|_| err(format!("bad degree {:?}", t[0])))?;
+        let m: i64 = t[1]
+            .parse()
+            .map_err(|_| err(format!("bad order {:?}", t[1])))?;
+        let re: f64 = t[2]
+            .parse()
+            .map_err(|_| err(format!("bad number {:?}", t[2])))?;
+        let im: f64 = t[3]
+            .parse()
+            .map_err(|_| err(format!("bad number {:?}", t[3])))?;
         if m.unsigned_abs() as usize > n {
             return Err(err(format!("order {m} outside [-{n}, {n}]")));
         }
@@ -133,9 +142,11 @@ fn read_anm(text: &str, p: &str) -> Result<ShCoeffs, CoeffFileError> {
             msg: "no coefficient lines".into(),
         });
     }
-    ShCoeffs::from_complex_cs(nmax, |n, m| terms.get(&(n, m)).copied().unwrap_or((0.0, 0.0)))
-        .map_err(|e| CoeffFileError::Bad {
-            path: p.to_string(),
-            msg: e.to_string(),
-        })
+    ShCoeffs::from_complex_cs(nmax, |n, m| {
+        terms.get(&(n, m)).copied().unwrap_or((0.0, 0.0))
+    })
+    .map_err(|e| CoeffFileError::Bad {
+        path: p.to_string(),
+        msg: e.to_string(),
+    })
 }

@@ -60,10 +60,7 @@ impl Bvh {
                 }
             })
             .collect();
-        let cent: Vec<V3> = tris
-            .iter()
-            .map(|t| t.p0 + (t.e1 + t.e2) / 3.0)
-            .collect();
+        let cent: Vec<V3> = tris.iter().map(|t| t.p0 + (t.e1 + t.e2) / 3.0).collect();
         let mut idx: Vec<u32> = (0..tris.len() as u32).collect();
         let mut nodes = Vec::with_capacity(2 * tris.len() / LEAF + 1);
         if !tris.is_empty() {

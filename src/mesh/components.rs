@@ -69,8 +69,5 @@ pub fn largest_component(mesh: &TriMesh) -> (TriMesh, usize) {
         .filter(|(_, l)| **l == 0)
         .map(|(f, _)| *f)
         .collect();
-    (
-        compact(&TriMesh::new(mesh.vertices.clone(), faces)),
-        n,
-    )
+    (compact(&TriMesh::new(mesh.vertices.clone(), faces)), n)
 }

@@ -23,12 +23,23 @@ pub type V3 = Vector3<f64>;
 pub enum MeshError {
     #[error("the mesh has no vertices")]
     NoVertices,
-    #[error("the mesh has no faces (a point cloud cannot go through the mesh path; use --method lsq)")]
+    #[error(
+        "the mesh has no faces (a point cloud cannot go through the mesh path; use --method lsq)"
+    )]
     NoFaces,
     #[error("vertex {index} is not finite ({x}, {y}, {z})")]
-    NonFiniteVertex { index: usize, x: f64, y: f64, z: f64 },
+    NonFiniteVertex {
+        index: usize,
+        x: f64,
+        y: f64,
+        z: f64,
+    },
     #[error("face {face} refers to vertex {vertex} but the mesh has only {count} vertices")]
-    BadIndex { face: usize, vertex: usize, count: usize },
+    BadIndex {
+        face: usize,
+        vertex: usize,
+        count: usize,
+    },
     #[error("all faces are degenerate (zero area)")]
     Degenerate,
 }

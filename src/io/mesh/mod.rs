@@ -58,7 +58,7 @@ pub enum ReadErrorKind {
     #[error("STL line {line}: {msg}")]
     AsciiStl { line: usize, msg: String },
     #[error(
-        "truncated or corrupt binary STL: the header declares {triangles} triangles ({expected} bytes) but the file has {actual} bytes"
+        "truncated or corrupt binary STL (or not an STL file): the header declares {triangles} triangles ({expected} bytes) but the file has {actual} bytes"
     )]
     TruncatedStl {
         triangles: u64,

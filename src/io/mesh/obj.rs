@@ -17,7 +17,6 @@ pub fn read(b: &[u8]) -> Result<Loaded, ReadErrorKind> {
         single_index: false,
         ignore_points: true,
         ignore_lines: true,
-        ..Default::default()
     };
     let mut r = std::io::Cursor::new(b);
     let (models, _) = tobj::load_obj_buf(&mut r, &opts, |_| {

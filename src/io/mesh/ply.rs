@@ -197,7 +197,9 @@ fn vertex_layout(e: &Element) -> Result<VertexLayout, ReadErrorKind> {
 fn face_prop(e: &Element) -> Result<usize, ReadErrorKind> {
     e.props
         .iter()
-        .position(|p| matches!(p, Prop::List(n, _, _) if n == "vertex_indices" || n == "vertex_index"))
+        .position(
+            |p| matches!(p, Prop::List(n, _, _) if n == "vertex_indices" || n == "vertex_index"),
+        )
         .ok_or_else(|| perr(e.line, "the face element has no vertex_indices list"))
 }
 
@@ -207,7 +209,11 @@ struct Out {
     f: Vec<[u32; 3]>,
 }
 
-fn push_poly(out: &mut Out, idx: &[i64], where_: &dyn Fn() -> ReadErrorKind) -> Result<(), ReadErrorKind> {
+fn push_poly(
+    out: &mut Out,
+    idx: &[i64],
+    where_: &dyn Fn() -> ReadErrorKind,
+) -> Result<(), ReadErrorKind> {
     if idx.len() < 3 {
         return Ok(()); // points/edges in a face list: ignore
     }
@@ -217,7 +223,8 @@ fn push_poly(out: &mut Out, idx: &[i64], where_: &dyn Fn() -> ReadErrorKind) -> 
         }
     }
     for k in 1..idx.len() - 1 {
-        out.f.push([idx[0] as u32, idx[k] as u32, idx[k + 1] as u32]);
+        out.f
+            .push([idx[0] as u32, idx[k] as u32, idx[k + 1] as u32]);
     }
     Ok(())
 }
@@ -242,8 +249,26 @@ pub fn read(b: &[u8]) -> Result<Loaded, ReadErrorKind> {
         f: Vec::with_capacity(cap(fi.map(|i| elems[i].count).unwrap_or(0) * 2)),
     };
     match format {
-        Format::Ascii => read_ascii(&b[body..], lines.len(), &elems, vi, fi, &vl, fprop, &mut out)?,
-        _ => read_binary(&b[body..], format == Format::Le, &elems, vi, fi, &vl, fprop, &mut out)?,
+        Format::Ascii => read_ascii(
+            &b[body..],
+            lines.len(),
+            &elems,
+            vi,
+            fi,
+            &vl,
+            fprop,
+            &mut out,
+        )?,
+        _ => read_binary(
+            &b[body..],
+            format == Format::Le,
+            &elems,
+            vi,
+            fi,
+            &vl,
+            fprop,
+            &mut out,
+        )?,
     }
     let normals = (vl.n.is_some() && out.n.len() == out.v.len()).then_some(out.n);
     if fi.is_none() || out.f.is_empty() {
@@ -316,12 +341,15 @@ fn read_ascii(
                 }
             }
             if ei == vi {
-                out.v.push(V3::new(vals[vl.xyz[0]], vals[vl.xyz[1]], vals[vl.xyz[2]]));
+                out.v
+                    .push(V3::new(vals[vl.xyz[0]], vals[vl.xyz[1]], vals[vl.xyz[2]]));
                 if let Some(n) = vl.n {
                     out.n.push(V3::new(vals[n[0]], vals[n[1]], vals[n[2]]));
                 }
             } else if Some(ei) == fi {
-                push_poly(out, &idx, &|| perr(ln, format!("face {k}: negative or huge vertex index")))?;
+                push_poly(out, &idx, &|| {
+                    perr(ln, format!("face {k}: negative or huge vertex index"))
+                })?;
             }
             if tok.next().is_some() {
                 return Err(perr(
@@ -383,7 +411,11 @@ fn read_binary(
     fprop: Option<usize>,
     out: &mut Out,
 ) -> Result<(), ReadErrorKind> {
-    let mut c = Cur { b: body, pos: 0, le };
+    let mut c = Cur {
+        b: body,
+        pos: 0,
+        le,
+    };
     let mut vals: Vec<f64> = Vec::new();
     let mut idx: Vec<i64> = Vec::new();
     for (ei, e) in elems.iter().enumerate() {
@@ -424,12 +456,15 @@ fn read_binary(
                 }
             }
             if ei == vi {
-                out.v.push(V3::new(vals[vl.xyz[0]], vals[vl.xyz[1]], vals[vl.xyz[2]]));
+                out.v
+                    .push(V3::new(vals[vl.xyz[0]], vals[vl.xyz[1]], vals[vl.xyz[2]]));
                 if let Some(n) = vl.n {
                     out.n.push(V3::new(vals[n[0]], vals[n[1]], vals[n[2]]));
                 }
             } else if Some(ei) == fi {
-                push_poly(out, &idx, &|| berr(format!("face {k}: negative or huge vertex index")))?;
+                push_poly(out, &idx, &|| {
+                    berr(format!("face {k}: negative or huge vertex index"))
+                })?;
             }
         }
     }

@@ -75,7 +75,10 @@ pub fn write_mesh(path: &Path, mesh: &TriMesh, force: bool) -> Result<(), MeshWr
 
 fn face_normal(m: &TriMesh, f: usize) -> V3 {
     let [a, b, c] = m.tri(f);
-    (b - a).cross(&(c - a)).try_normalize(0.0).unwrap_or_else(V3::zeros)
+    (b - a)
+        .cross(&(c - a))
+        .try_normalize(0.0)
+        .unwrap_or_else(V3::zeros)
 }
 
 /// Encode into bytes.
@@ -97,12 +100,12 @@ pub fn encode(m: &TriMesh, fmt: MeshFormat) -> Vec<u8> {
             ));
             out.extend_from_slice(h.as_bytes());
             for (i, v) in m.vertices.iter().enumerate() {
-                for k in 0..3 {
-                    out.extend_from_slice(&v[k].to_le_bytes());
+                for x in v.iter() {
+                    out.extend_from_slice(&x.to_le_bytes());
                 }
                 if let Some(n) = &m.normals {
-                    for k in 0..3 {
-                        out.extend_from_slice(&(n[i][k] as f32).to_le_bytes());
+                    for x in n[i].iter() {
+                        out.extend_from_slice(&(*x as f32).to_le_bytes());
                     }
                 }
             }

@@ -7,9 +7,8 @@ use super::{PointCloud, ReadErrorKind};
 use crate::mesh::V3;
 
 pub fn read(b: &[u8]) -> Result<PointCloud, ReadErrorKind> {
-    let text = std::str::from_utf8(b).map_err(|_| ReadErrorKind::NotAMesh(
-        "binary data in a text point-cloud file".into(),
-    ))?;
+    let text = std::str::from_utf8(b)
+        .map_err(|_| ReadErrorKind::NotAMesh("binary data in a text point-cloud file".into()))?;
     let mut pts = Vec::new();
     let mut normals: Vec<V3> = Vec::new();
     let mut ncols: Option<[usize; 3]> = None;
