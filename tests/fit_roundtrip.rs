@@ -69,3 +69,44 @@ fn mesh_then_fit_recovers_degree_20_particle() {
         "error does not fall as h²: {errs:?}"
     );
 }
+
+#[test]
+fn sh_mesh_is_closed_outward_with_matching_normals_in_every_format() {
+    use shtool::io::mesh::{Loaded, read};
+    use shtool::mesh::{props, topology::topology};
+    let c = particle();
+    let m = sh_mesh(&c, 64);
+    let t = topology(&m);
+    assert!(t.watertight && t.inconsistent_edges == 0, "{t:?}");
+    let v = props::signed_volume(&m);
+    assert!(v > 0.0 && (v - sh::volume(&c)).abs() / v < 5e-3, "{v}");
+    let n = m.normals.as_ref().unwrap();
+    let mut bad = 0;
+    for (fi, f) in m.faces.iter().enumerate() {
+        let [a, b, cc] = m.tri(fi);
+        let fnrm = (b - a).cross(&(cc - a));
+        for &i in f {
+            if fnrm.dot(&n[i as usize]) <= 0.0 {
+                bad += 1;
+            }
+        }
+    }
+    assert_eq!(bad, 0, "vertex normals disagree with face orientation");
+    let dir = std::env::temp_dir().join(format!("shtool-fmt-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for ext in ["ply", "stl", "obj"] {
+        let p = dir.join(format!("m.{ext}"));
+        write_mesh(&p, &m, false).unwrap();
+        // never overwrite silently
+        assert!(write_mesh(&p, &m, false).is_err());
+        let Loaded::Mesh(r) = read(&p).unwrap() else {
+            panic!("{ext}")
+        };
+        assert_eq!(r.faces.len(), m.faces.len(), "{ext}");
+        let (w, _) = shtool::mesh::clean::weld(&r, 1e-9);
+        let vr = props::signed_volume(&w);
+        assert!((vr - v).abs() / v < 1e-6, "{ext}: {vr} vs {v}");
+        assert!(topology(&w).watertight, "{ext}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

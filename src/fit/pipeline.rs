@@ -331,11 +331,8 @@ fn mesh_report(prep: &Prepared, meta: &FitMeta, o: &FitOptions) -> FitReport {
             }
         };
         let secs = tk.elapsed().as_secs_f64() + shared.as_ref().map(|s| s.1).unwrap_or(0.0);
-        let (rms, max, dist, vol) = report::measure(
-            &c,
-            &prep.mesh.vertices,
-            Some((&prep.mesh, &prep.bvh, vmesh)),
-        );
+        let (rms, max, dist, vol) =
+            report::measure(&c, &prep.mesh.vertices, Some((&prep.mesh, &prep.bvh)));
         rows.push(DegreeRow {
             degree: k,
             grid_band_limit: g,

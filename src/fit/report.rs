@@ -50,31 +50,48 @@ pub fn sh_mesh(c: &ShCoeffs, rings: usize) -> TriMesh {
     })
 }
 
-fn one_sided(from: &[V3], to: &Bvh) -> (f64, f64) {
-    let (mut s, mut mx) = (0.0, 0.0f64);
-    for p in from {
-        if let Some((d2, _, _)) = to.closest(*p) {
-            let d = d2.sqrt();
-            s += d;
+/// Area-weighted mean distance from the surface `from` to the surface in `to` (three-point
+/// triangle rule: points at barycentric (2/3, 1/6, 1/6) and permutations, weight area/3 each),
+/// and the maximum distance over those points and the vertices of `from`.
+fn one_sided(from: &TriMesh, to: &Bvh) -> (f64, f64) {
+    let (mut s, mut ws, mut mx) = (0.0, 0.0, 0.0f64);
+    let dist = |p: V3| to.closest(p).map(|x| x.0.sqrt()).unwrap_or(0.0);
+    for f in 0..from.faces.len() {
+        let [a, b, c] = from.tri(f);
+        let w = (b - a).cross(&(c - a)).norm() / 6.0;
+        for p in [
+            a * (2.0 / 3.0) + (b + c) / 6.0,
+            b * (2.0 / 3.0) + (a + c) / 6.0,
+            c * (2.0 / 3.0) + (a + b) / 6.0,
+        ] {
+            let d = dist(p);
+            s += w * d;
+            ws += w;
             mx = mx.max(d);
         }
     }
-    (s / from.len().max(1) as f64, mx)
+    for v in &from.vertices {
+        mx = mx.max(dist(*v));
+    }
+    (s / ws.max(f64::MIN_POSITIVE), mx)
 }
 
-/// Metrics of coefficients `c` against the input (`mesh` centred at the origin, or `points`).
+/// Metrics of coefficients `c` against the input (`mesh` centred at the origin, or `points`):
+/// (rms radial, max radial, (mean SH→mesh, mean mesh→SH, Hausdorff), SH volume). Surface
+/// distances are area-weighted means over each surface (the SH surface is
+/// meshed with [`distance_rings`] rings).
 pub fn measure(
     c: &ShCoeffs,
     points: &[V3],
-    mesh: Option<(&TriMesh, &Bvh, Option<f64>)>,
+    mesh: Option<(&TriMesh, &Bvh)>,
 ) -> (f64, f64, Option<(f64, f64, f64)>, f64) {
     let res = super::lsq::residuals(c, points);
     let vol = sh::volume(c);
-    let dist = mesh.map(|(_, bvh, _)| {
+    let dist = mesh.map(|(m, bvh)| {
         let shm = sh_mesh(c, distance_rings(c.degree()));
         let shb = Bvh::build(&shm);
-        let (a, amax) = one_sided(&shm.vertices, bvh);
-        let (b, bmax) = one_sided(points, &shb);
+        let (a, amax) = one_sided(&shm, bvh);
+        let (b, bmax) = one_sided(m, &shb);
         (a, b, amax.max(bmax))
     });
     (res.rms, res.max, dist, vol)
