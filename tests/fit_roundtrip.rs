@@ -50,6 +50,8 @@ fn mesh_then_fit_recovers_degree_20_particle() {
             ..Default::default()
         };
         let f = fit_path(&p, &o).unwrap();
+        let st = f.meta.star.unwrap();
+        assert_eq!((st.multi_crossing_fraction, st.no_hit_fraction), (0.0, 0.0));
         // fitted about the origin (the particle's own centre), not its volume centroid
         let dv = (f.meta.volume_sh - v_true).abs() / v_true;
         let centre = nalgebra::Vector3::from(f.meta.centre).norm();

@@ -3,8 +3,8 @@
 use anyhow::{Context, Result, bail};
 use rayon::prelude::*;
 use shtool::fit::{FitMethod, FitOptions, FitOutput, fit_path};
-use shtool::io::fitfile;
 use shtool::io::mesh::create_file;
+use shtool::io::{CoeffFile, CoeffFormat, coeff_file::CoeffMeta};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 
@@ -44,7 +44,7 @@ pub struct FitArgs {
     /// Length unit of the output (recorded only; lengths stay in the input's units × scale).
     #[arg(long)]
     pub units: Option<String>,
-    /// Output file (.json or .anm) for a single input; default: JSON on stdout.
+    /// Output file (.json, .anm or .sh) for a single input; default: JSON on stdout.
     #[arg(short = 'o', long, conflicts_with = "out_dir")]
     pub output: Option<PathBuf>,
     /// Output directory for many inputs: DIR/<stem>.json.
@@ -70,12 +70,7 @@ pub struct FitArgs {
     #[arg(long)]
     pub select_degree: bool,
     /// Fit about this point (X,Y,Z in input units × scale) instead of the volume centroid.
-    #[arg(
-        long,
-        value_delimiter = ',',
-        num_args = 3,
-        allow_negative_numbers = true
-    )]
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     pub centre: Option<Vec<f64>>,
     /// Replace existing output files.
     #[arg(long)]
@@ -119,13 +114,57 @@ fn write_new(path: &Path, text: &str, force: bool) -> Result<()> {
         .with_context(|| format!("writing {}", path.display()))
 }
 
-fn encode(path: &Path, out: &FitOutput) -> String {
-    match path.extension().and_then(|e| e.to_str()) {
-        Some(e) if e.eq_ignore_ascii_case("anm") || e.eq_ignore_ascii_case("dat") => {
-            fitfile::to_anm(&out.coeffs)
-        }
-        _ => fitfile::to_json(&out.coeffs, &out.meta),
+/// The coefficient file of a fit: the centre, units and principal-axis rotation go into the
+/// metadata, the fit's facts into the provenance lines (details are in `--report`).
+pub fn coeff_file(out: &FitOutput) -> CoeffFile {
+    let m = &out.meta;
+    let mut prov = vec![format!(
+        "shtool fit {}: method {:?}, degree {}{}, centre {:?} ({:?}), scale {}",
+        m.source,
+        m.method,
+        m.degree,
+        m.grid_band_limit
+            .map(|g| format!(", Gauss-Legendre grid band limit {g}"))
+            .unwrap_or_default(),
+        m.centre,
+        m.centre_kind,
+        m.scale
+    )];
+    prov.push(format!(
+        "radial residual at input vertices: rms {:.6e}, max {:.6e} ({} points); SH volume {:.9e}",
+        m.residuals.rms, m.residuals.max, m.residuals.count, m.volume_sh
+    ));
+    if let Some(st) = &m.star {
+        prov.push(format!(
+            "star-shapedness: {:.4} % of directions cross more than once (max {}), {:.4} % hit nothing ({} rays)",
+            100.0 * st.multi_crossing_fraction,
+            st.max_crossings,
+            100.0 * st.no_hit_fraction,
+            st.rays
+        ));
     }
+    if let Some(a) = &m.alignment {
+        prov.push(format!(
+            "aligned to principal axes ({} inertia, moments {:?}): {}",
+            a.source, a.moments, a.convention
+        ));
+    }
+    prov.extend(m.warnings.iter().map(|w| format!("warning: {w}")));
+    CoeffFile {
+        coeffs: out.coeffs.clone(),
+        meta: CoeffMeta {
+            centre: m.centre,
+            units: m.units.clone(),
+            provenance: prov,
+            rotation: m.alignment.as_ref().map(|a| a.rotation),
+        },
+    }
+}
+
+fn encode(path: &Path, out: &FitOutput) -> Result<String> {
+    let f = coeff_file(out);
+    let fmt = CoeffFormat::from_path(path).unwrap_or(CoeffFormat::Json);
+    Ok(f.to_string(fmt)?)
 }
 
 /// Human-readable summary on stderr.
@@ -174,6 +213,11 @@ fn summary(out: &FitOutput) -> String {
 }
 
 pub fn run(a: FitArgs) -> Result<()> {
+    if let Some(c) = &a.centre
+        && c.len() != 3
+    {
+        bail!("--centre takes three numbers X,Y,Z, got {}", c.len());
+    }
     let files = expand(&a.inputs)?;
     if files.len() > 1 && a.output.is_some() {
         bail!(
@@ -281,8 +325,8 @@ pub fn run(a: FitArgs) -> Result<()> {
             Ok(out) => {
                 eprint!("{}", summary(&out));
                 match out_path(&f) {
-                    Some(p) => write_new(&p, &encode(&p, &out), a.force)?,
-                    None => println!("{}", fitfile::to_json(&out.coeffs, &out.meta)),
+                    Some(p) => write_new(&p, &encode(&p, &out)?, a.force)?,
+                    None => print!("{}", coeff_file(&out).to_json()),
                 }
                 if let Some(r) = out.report {
                     reports.push(r);

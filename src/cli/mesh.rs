@@ -3,13 +3,14 @@
 
 use anyhow::{Context, Result, bail};
 use shtool::fit::report::sh_mesh;
-use shtool::io::{fitfile, mesh::write_mesh};
+use shtool::io::{CoeffFile, ReadOptions, mesh::write_mesh};
 use std::path::PathBuf;
 
 /// Write a triangle mesh of an SH surface (for ParaView, MeshLab, Blender).
 #[derive(Debug, clap::Args)]
 pub struct MeshArgs {
-    /// Coefficient file (.json from `shtool fit`, or NIST .anm/.dat).
+    /// Coefficient file (.json from `shtool fit`, NIST .anm/.dat, SHTOOLS .sh). The mesh is in
+    /// the particle's own frame (centred at the origin, rotated if the fit was aligned).
     pub coeffs: PathBuf,
     /// Truncate to degree K (default: all).
     #[arg(long, short = 'K')]
@@ -26,8 +27,17 @@ pub struct MeshArgs {
 }
 
 pub fn run(a: MeshArgs) -> Result<()> {
-    let mut c = fitfile::read(&a.coeffs)?;
-    if let Some(k) = a.degree {
+    let f = CoeffFile::read(
+        &a.coeffs,
+        ReadOptions {
+            max_degree: a.degree,
+            format: None,
+        },
+    )?;
+    let mut c = f.coeffs;
+    if let Some(k) = a.degree
+        && k < c.degree()
+    {
         c = c
             .truncated(k)
             .with_context(|| format!("truncating {} to degree {k}", a.coeffs.display()))?;

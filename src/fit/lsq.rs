@@ -202,12 +202,16 @@ pub struct Residuals {
     pub count: usize,
 }
 
-/// Radial residuals r_SH − |p| at points `p` (relative to the centre).
+/// Radial residuals r_SH − |p| at points `p` (relative to the centre), evaluated with the math
+/// core's batched [`crate::math::PointEvaluator`].
 pub fn residuals(c: &ShCoeffs, pts: &[V3]) -> Residuals {
-    let mut sc = super::sh::Scratch::default();
+    let ev = crate::math::PointEvaluator::new(c);
+    let dirs: Vec<[f64; 3]> = pts.iter().map(|p| [p.x, p.y, p.z]).collect();
+    let mut r = vec![0.0; pts.len()];
+    ev.eval_dirs(&dirs, &mut r);
     let (mut s2, mut mx) = (0.0f64, 0.0f64);
-    for p in pts {
-        let e = super::sh::eval_dir(c, p, &mut sc) - p.norm();
+    for (p, rs) in pts.iter().zip(&r) {
+        let e = rs - p.norm();
         s2 += e * e;
         mx = mx.max(e.abs());
     }

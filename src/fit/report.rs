@@ -35,18 +35,13 @@ pub fn distance_rings(k: usize) -> usize {
     (3 * k + 2).max(48)
 }
 
-/// Mesh of the SH surface (closed, outward, with normals).
+/// Mesh of the SH surface (closed, outward, with normals from the analytic gradient of the
+/// math core's [`crate::math::PointEvaluator`]).
 pub fn sh_mesh(c: &ShCoeffs, rings: usize) -> TriMesh {
-    let mut sc = sh::Scratch::default();
-    let cell = std::cell::RefCell::new(&mut sc);
+    let ev = crate::math::PointEvaluator::new(c);
     radial_mesh(rings, |t, p| {
-        let mut s = cell.borrow_mut();
-        if t <= 0.0 || t >= std::f64::consts::PI {
-            let ct = t.cos();
-            (sh::eval_cs(c, ct, 0.0, 0.0, &mut s), 0.0, 0.0)
-        } else {
-            sh::eval_grad(c, t, p, &mut s)
-        }
+        let g = ev.eval_grad(t, p);
+        (g.r, g.dr_dtheta, g.dr_dphi)
     })
 }
 

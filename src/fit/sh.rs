@@ -2,9 +2,9 @@
 //! orthonormal, no Condon–Shortley phase; see `math`):
 //! r(θ, φ) = Σ_n Σ_{m≤n} P̄_n^m(cos θ) (a_n^m cos mφ + b_n^m sin mφ).
 //!
-//! Fitting works at moderate degree (N ≤ a few hundred), where the plain f64 recurrence below
-//! is accurate; the rows of the least-squares matrix and the point residuals need the basis at
-//! scattered points, which is what this module provides.
+//! Thin layer over the math core (grid, transform) plus the one thing it does not expose: the
+//! basis values at scattered points for the rows of the least-squares matrix. Fitting works at
+//! moderate degree (N ≤ 200), where the plain f64 recurrence below is accurate.
 
 use crate::mesh::V3;
 use std::f64::consts::PI;
@@ -46,25 +46,6 @@ pub fn pbar_triangle(lmax: usize, c: f64, s: f64, out: &mut Vec<f64>) {
     }
 }
 
-/// Scratch space for point evaluation.
-#[derive(Debug, Default, Clone)]
-pub struct Scratch {
-    p: Vec<f64>,
-    cs: Vec<(f64, f64)>,
-}
-
-fn fill_cs(lmax: usize, phi: f64, cs: &mut Vec<(f64, f64)>) {
-    cs.clear();
-    let (s1, c1) = phi.sin_cos();
-    let (mut c, mut s) = (1.0, 0.0);
-    for _ in 0..=lmax {
-        cs.push((c, s));
-        let nc = c * c1 - s * s1;
-        s = s * c1 + c * s1;
-        c = nc;
-    }
-}
-
 /// Spherical angles (θ, φ) of a non-zero vector, φ in [0, 2π).
 pub fn angles(d: &V3) -> (f64, f64) {
     let rho = (d.x * d.x + d.y * d.y).sqrt();
@@ -74,64 +55,6 @@ pub fn angles(d: &V3) -> (f64, f64) {
         phi += 2.0 * PI;
     }
     (theta, phi)
-}
-
-/// r at the direction of `d` (need not be unit).
-pub fn eval_dir(c: &ShCoeffs, d: &V3, sc: &mut Scratch) -> f64 {
-    let rho = (d.x * d.x + d.y * d.y).sqrt();
-    let len = d.norm();
-    let (ct, st) = (d.z / len, rho / len);
-    let phi = d.y.atan2(d.x);
-    eval_cs(c, ct, st, phi, sc)
-}
-
-/// r at (cos θ, sin θ, φ).
-pub fn eval_cs(c: &ShCoeffs, ct: f64, st: f64, phi: f64, sc: &mut Scratch) -> f64 {
-    let l = c.degree();
-    pbar_triangle(l, ct, st, &mut sc.p);
-    fill_cs(l, phi, &mut sc.cs);
-    let (a, b) = (c.a_slice(), c.b_slice());
-    let mut r = 0.0;
-    for n in 0..=l {
-        let base = tri_index(n, 0);
-        for m in 0..=n {
-            let (cm, sm) = sc.cs[m];
-            r += sc.p[base + m] * (a[base + m] * cm + b[base + m] * sm);
-        }
-    }
-    r
-}
-
-/// r, ∂r/∂θ and ∂r/∂φ at (θ, φ) with θ strictly inside (0, π).
-pub fn eval_grad(c: &ShCoeffs, theta: f64, phi: f64, sc: &mut Scratch) -> (f64, f64, f64) {
-    let l = c.degree();
-    let (st, ct) = theta.sin_cos();
-    // P̄ up to l+1 is not needed: use dP̄_n^m/dθ = (n x P̄_n^m − k_nm P̄_{n−1}^m) / sin θ,
-    // k_nm = sqrt((n² − m²)(2n + 1)/(2n − 1)).
-    pbar_triangle(l, ct, st, &mut sc.p);
-    fill_cs(l, phi, &mut sc.cs);
-    let (a, b) = (c.a_slice(), c.b_slice());
-    let (mut r, mut rt, mut rp) = (0.0, 0.0, 0.0);
-    for n in 0..=l {
-        let nf = n as f64;
-        for m in 0..=n {
-            let i = tri_index(n, m);
-            let mf = m as f64;
-            let (cm, sm) = sc.cs[m];
-            let p = sc.p[i];
-            let pm1 = if m < n {
-                sc.p[tri_index(n - 1, m)]
-            } else {
-                0.0
-            };
-            let k = ((nf * nf - mf * mf) * (2.0 * nf + 1.0) / (2.0 * nf - 1.0).max(1.0)).sqrt();
-            let dp = (nf * ct * p - k * pm1) / st;
-            r += p * (a[i] * cm + b[i] * sm);
-            rt += dp * (a[i] * cm + b[i] * sm);
-            rp += p * mf * (b[i] * cm - a[i] * sm);
-        }
-    }
-    (r, rt, rp)
 }
 
 /// The math core's Gauss–Legendre grid for band limit `g` (`g + 1` rings, a 5-smooth number of
@@ -241,16 +164,5 @@ mod tests {
         }
         let s = ShCoeffs::sphere(2.0, 4);
         assert!((volume(&s) - 4.0 / 3.0 * PI * 8.0).abs() < 1e-12);
-        let mut sc = Scratch::default();
-        let (r, rt, rp) = eval_grad(&c, 0.7, 1.3, &mut sc);
-        let h = 1e-6;
-        let f = |t: f64, p: f64, sc: &mut Scratch| eval_cs(&c, t.cos(), t.sin(), p, sc);
-        assert!((r - f(0.7, 1.3, &mut sc)).abs() < 1e-14);
-        assert!(
-            (rt - (f(0.7 + h, 1.3, &mut sc) - f(0.7 - h, 1.3, &mut sc)) / (2.0 * h)).abs() < 1e-7
-        );
-        assert!(
-            (rp - (f(0.7, 1.3 + h, &mut sc) - f(0.7, 1.3 - h, &mut sc)) / (2.0 * h)).abs() < 1e-7
-        );
     }
 }

@@ -216,16 +216,23 @@ fn build_rec(nodes: &mut Vec<Node>, idx: &mut [u32], start: u32, tris: &[Tri], c
 
 #[inline]
 fn slab(n: &Node, o: &V3, inv: &V3) -> bool {
-    let mut t0 = f64::NEG_INFINITY;
+    let mut t0 = 0.0f64;
     let mut t1 = f64::INFINITY;
     for k in 0..3 {
+        if inv[k].is_infinite() {
+            // ray parallel to this slab (direction component exactly 0): inside or miss;
+            // (lo − o)·inf would give NaN when the origin lies on the slab's face
+            if o[k] < n.lo[k] || o[k] > n.hi[k] {
+                return false;
+            }
+            continue;
+        }
         let a = (n.lo[k] - o[k]) * inv[k];
         let b = (n.hi[k] - o[k]) * inv[k];
-        // NaN (0 * inf) is ignored by min/max, which treats the axis as unbounded
         t0 = t0.max(a.min(b));
         t1 = t1.min(a.max(b));
     }
-    t1 >= t0.max(0.0)
+    t1 >= t0
 }
 
 #[inline]
@@ -361,6 +368,17 @@ mod tests {
             assert_eq!(hits.len(), 1, "{d:?}: {hits:?}");
         }
         assert!((crate::mesh::props::signed_volume(&m) - 8.0).abs() < 1e-12);
+        // direction components exactly 0 with the origin on a box face
+        for d in [
+            V3::new(0.0, 0.0, 1.0),
+            V3::new(0.6, 0.0, -0.8),
+            V3::new(0.0, -1.0, 0.0),
+        ] {
+            b.ray_all(V3::zeros(), d, 0.0, 1e-9, &mut hits);
+            assert_eq!(hits.len(), 1, "{d:?}");
+            b.ray_all(V3::new(-1.0, 0.0, 0.0), d, 1e-12, 1e-9, &mut hits);
+            assert!(!hits.is_empty(), "from a face, {d:?}");
+        }
         let (d2, _, _) = b.closest(V3::new(3.0, 0.0, 0.0)).unwrap();
         assert!((d2 - 4.0).abs() < 1e-12);
         let (d2, _, _) = b.closest(V3::new(0.0, 0.5, 0.0)).unwrap();

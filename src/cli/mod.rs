@@ -1,2 +1,0 @@
-pub mod fit;
-pub mod mesh;
