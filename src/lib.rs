@@ -5,6 +5,7 @@
 //! Layers (lowest first): [`math`] (SH engine), shapes and measures, fitting and statistics,
 //! I/O and the CLI at the edge. See `docs/architecture.md`.
 
+pub mod cli;
 pub mod fit;
 pub mod io;
 pub mod math;
