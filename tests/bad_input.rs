@@ -229,7 +229,9 @@ fn cli_exits_non_zero_without_panicking() {
             .unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         eprintln!("{args:?} → {:?}: {err}", out.status.code());
-        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        // 3: invalid input data; 1: I/O failure (missing file)
+        let want = if args[1].contains("missing") { 1 } else { 3 };
+        assert_eq!(out.status.code(), Some(want), "{args:?}");
         assert!(!err.contains("panicked"), "{err}");
     }
     // never overwrite silently
@@ -248,6 +250,18 @@ fn cli_exits_non_zero_without_panicking() {
         ])
         .output()
         .unwrap();
-    assert_eq!(r.status.code(), Some(1));
+    assert_eq!(r.status.code(), Some(5), "would overwrite");
     assert_eq!(std::fs::read_to_string(&out).unwrap(), "keep");
+    // non-star-shaped with --strict: a failed check (4), with the advice in the message
+    if let Some(s04) = scan("stones-eesd/S04.stl") {
+        let r = std::process::Command::new(exe)
+            .args(["fit", s04.to_str().unwrap(), "--strict", "-o"])
+            .arg(d.join("s04.json"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&r.stderr);
+        eprintln!("{err}");
+        assert_eq!(r.status.code(), Some(4));
+        assert!(err.contains("--largest-component"), "{err}");
+    }
 }

@@ -1,11 +1,13 @@
 //! `shtool fit INPUT…`: fit SH coefficients to scans (meshes or point clouds).
 
+use crate::cli::exit::{BadInput, CheckFailed};
+use crate::fit::{FitError, FitMethod, FitOptions, FitOutput, fit_path};
+use crate::io::FormatError;
+use crate::io::mesh::ReadErrorKind;
+use crate::io::{CoeffFile, CoeffFormat, coeff_file::CoeffMeta};
 use anyhow::{Context, Result, bail};
 use rayon::prelude::*;
-use shtool::fit::{FitMethod, FitOptions, FitOutput, fit_path};
-use shtool::io::mesh::create_file;
-use shtool::io::{CoeffFile, CoeffFormat, coeff_file::CoeffMeta};
-use std::io::{IsTerminal, Write};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -109,9 +111,17 @@ fn expand(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
 }
 
 fn write_new(path: &Path, text: &str, force: bool) -> Result<()> {
-    let mut f = create_file(path, force)?;
-    f.write_all(text.as_bytes())
-        .with_context(|| format!("writing {}", path.display()))
+    Ok(crate::io::write_new(path, text.as_bytes(), force)?)
+}
+
+/// Exit-code class of a failed input: 4 (check failed), 3 (bad input) or 1.
+fn class(e: &FitError) -> i32 {
+    use crate::cli::exit::{BAD_INPUT, CHECK_FAILED, FAILURE};
+    match e {
+        FitError::NotStarShaped { .. } => CHECK_FAILED,
+        FitError::Read(r) if matches!(r.kind, ReadErrorKind::Io(_)) => FAILURE,
+        _ => BAD_INPUT,
+    }
 }
 
 /// The coefficient file of a fit: the centre, units and principal-axis rotation go into the
@@ -277,19 +287,13 @@ pub fn run(a: FitArgs) -> Result<()> {
             if let Some(p) = out_path(f)
                 && p.exists()
             {
-                bail!(
-                    "{}: the file exists (use --force to replace it)",
-                    p.display()
-                );
+                return Err(FormatError::WouldOverwrite { path: p }.into());
             }
         }
         if let Some(r) = &a.report
             && r.exists()
         {
-            bail!(
-                "{}: the file exists (use --force to replace it)",
-                r.display()
-            );
+            return Err(FormatError::WouldOverwrite { path: r.clone() }.into());
         }
     }
     let pool = rayon::ThreadPoolBuilder::new()
@@ -303,11 +307,11 @@ pub fn run(a: FitArgs) -> Result<()> {
         );
         b
     });
-    let results: Vec<(PathBuf, Result<FitOutput>)> = pool.install(|| {
+    let results: Vec<(PathBuf, Result<FitOutput, FitError>)> = pool.install(|| {
         files
             .par_iter()
             .map(|f| {
-                let r = fit_path(f, &opts).map_err(anyhow::Error::from);
+                let r = fit_path(f, &opts);
                 if let Some(b) = &bar {
                     b.inc(1);
                 }
@@ -319,6 +323,7 @@ pub fn run(a: FitArgs) -> Result<()> {
         b.finish_and_clear();
     }
     let mut failed = 0;
+    let mut classes = Vec::new();
     let mut reports = Vec::new();
     for (f, r) in results {
         match r {
@@ -334,6 +339,7 @@ pub fn run(a: FitArgs) -> Result<()> {
             }
             Err(e) => {
                 failed += 1;
+                classes.push(class(&e));
                 let msg = format!("{e:#}");
                 let name = f.display().to_string();
                 if msg.starts_with(&name) {
@@ -353,7 +359,16 @@ pub fn run(a: FitArgs) -> Result<()> {
         write_new(rp, &text, a.force)?;
     }
     if failed > 0 {
-        bail!("{failed} of {} inputs failed", files.len());
+        let msg = format!("{failed} of {} inputs failed", files.len());
+        return Err(
+            if classes.iter().all(|&c| c == crate::cli::exit::CHECK_FAILED) {
+                CheckFailed(msg).into()
+            } else if classes.iter().all(|&c| c == crate::cli::exit::BAD_INPUT) {
+                BadInput(msg).into()
+            } else {
+                anyhow::anyhow!(msg)
+            },
+        );
     }
     Ok(())
 }

@@ -1,9 +1,11 @@
 //! `shtool mesh COEFFS -o out.ply|stl|obj`: a closed, outward-oriented triangle mesh of the SH
 //! surface, with vertex normals from the analytic gradient.
 
+use crate::cli::exit::BadInput;
+use crate::fit::report::sh_mesh;
+use crate::io::mesh::{MeshWriteError, write_mesh};
+use crate::io::{CoeffFile, FormatError, ReadOptions};
 use anyhow::{Context, Result, bail};
-use shtool::fit::report::sh_mesh;
-use shtool::io::{CoeffFile, ReadOptions, mesh::write_mesh};
 use std::path::PathBuf;
 
 /// Write a triangle mesh of an SH surface (for ParaView, MeshLab, Blender).
@@ -47,17 +49,24 @@ pub fn run(a: MeshArgs) -> Result<()> {
     if !(2..=20_000).contains(&rings) {
         bail!("--resolution must be in 2..=20000, got {rings}");
     }
-    let g = shtool::fit::sh::Grid::for_band_limit(rings.max(2 * k));
-    let rmin = shtool::fit::sh::synthesis(&c, &g)
+    let g = crate::fit::sh::Grid::for_band_limit(rings.max(2 * k));
+    let rmin = crate::fit::sh::synthesis(&c, &g)
         .into_iter()
         .fold(f64::INFINITY, f64::min);
     if rmin.is_nan() || rmin <= 0.0 {
-        bail!(
-            "r(θ, φ) reaches {rmin:.3e} ≤ 0: these coefficients do not describe a star-shaped particle about the origin"
-        );
+        return Err(BadInput(format!(
+            "{}: r(θ, φ) reaches {rmin:.3e} ≤ 0: these coefficients do not describe a star-shaped particle about the origin",
+            a.coeffs.display()
+        ))
+        .into());
     }
     let m = sh_mesh(&c, rings);
-    write_mesh(&a.output, &m, a.force)?;
+    write_mesh(&a.output, &m, a.force).map_err(|e| match e {
+        MeshWriteError::Exists(_) => anyhow::Error::from(FormatError::WouldOverwrite {
+            path: a.output.clone(),
+        }),
+        e => e.into(),
+    })?;
     eprintln!(
         "{}: degree {k}, {rings} rings, {} vertices, {} faces",
         a.output.display(),
