@@ -141,6 +141,25 @@ fn point_clouds_fit_by_least_squares() {
         assert!(r.rms.is_finite() && r.rms > 0.0);
         let eq = (3.0 * f.meta.volume_sh / (4.0 * std::f64::consts::PI)).cbrt();
         assert!(r.rms < 0.2 * eq, "{rel}: rms {} vs radius {eq}", r.rms);
+        // Huber IRLS: the typical (median) residual improves
+        let rb = FitOptions {
+            degree: 8,
+            robust_iters: 3,
+            ..Default::default()
+        };
+        let plain = FitOptions {
+            degree: 8,
+            ..Default::default()
+        };
+        let (a, b) = (
+            fit_path(&p, &plain).unwrap().meta.residuals,
+            fit_path(&p, &rb).unwrap().meta.residuals,
+        );
+        eprintln!(
+            "{rel}: median |e| plain {:.3e}, robust {:.3e}",
+            a.median_abs, b.median_abs
+        );
+        assert!(b.median_abs < a.median_abs);
         // a point cloud has no faces: the quadrature (mesh) path refuses it
         let q = FitOptions {
             method: Some(FitMethod::Quadrature),

@@ -67,6 +67,9 @@ pub struct FitArgs {
     /// Least squares: Tikhonov weight λ on Σ (n(n+1))² c².
     #[arg(long, default_value_t = 1e-9)]
     pub tikhonov: f64,
+    /// Least squares: down-weight outlying points (Huber IRLS, 5 re-fits).
+    #[arg(long)]
+    pub robust: bool,
     /// Least squares: choose the degree (≤ --degree, among the report degrees) by the error on
     /// held-out points.
     #[arg(long)]
@@ -182,8 +185,15 @@ fn summary(out: &FitOutput) -> String {
     use std::fmt::Write as _;
     let m = &out.meta;
     let mut s = format!(
-        "{}: degree {} ({:?}), rms radial residual {:.4e}, max {:.4e}, SH volume {:.6e}, {:.3} s\n",
-        m.source, m.degree, m.method, m.residuals.rms, m.residuals.max, m.volume_sh, m.seconds
+        "{}: degree {} ({:?}), radial residual rms {:.4e}, median |e| {:.4e}, max {:.4e}, SH volume {:.6e}, {:.3} s\n",
+        m.source,
+        m.degree,
+        m.method,
+        m.residuals.rms,
+        m.residuals.median_abs,
+        m.residuals.max,
+        m.volume_sh,
+        m.seconds
     );
     if let Some(st) = &m.star {
         let _ = writeln!(
@@ -258,6 +268,7 @@ pub fn run(a: FitArgs) -> Result<()> {
         },
         tikhonov: a.tikhonov,
         centre: a.centre.as_ref().map(|c| [c[0], c[1], c[2]]),
+        robust_iters: if a.robust { 5 } else { 0 },
         select_degrees: a.select_degree.then(|| {
             let mut v: Vec<usize> = a
                 .report_degrees

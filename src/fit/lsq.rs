@@ -199,6 +199,8 @@ impl Normal {
 pub struct Residuals {
     pub rms: f64,
     pub max: f64,
+    /// Median of |r_SH − |p||: the typical error, insensitive to outliers.
+    pub median_abs: f64,
     pub count: usize,
 }
 
@@ -209,17 +211,70 @@ pub fn residuals(c: &ShCoeffs, pts: &[V3]) -> Residuals {
     let dirs: Vec<[f64; 3]> = pts.iter().map(|p| [p.x, p.y, p.z]).collect();
     let mut r = vec![0.0; pts.len()];
     ev.eval_dirs(&dirs, &mut r);
-    let (mut s2, mut mx) = (0.0f64, 0.0f64);
-    for (p, rs) in pts.iter().zip(&r) {
-        let e = rs - p.norm();
-        s2 += e * e;
-        mx = mx.max(e.abs());
-    }
+    let e: Vec<f64> = pts.iter().zip(&r).map(|(p, rs)| rs - p.norm()).collect();
+    let s2: f64 = e.iter().map(|x| x * x).sum();
+    let mx = e.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     Residuals {
         rms: (s2 / pts.len().max(1) as f64).sqrt(),
         max: mx,
+        median_abs: median_abs(&e),
         count: pts.len(),
     }
+}
+
+fn median_abs(e: &[f64]) -> f64 {
+    if e.is_empty() {
+        return 0.0;
+    }
+    let mut a: Vec<f64> = e.iter().map(|x| x.abs()).collect();
+    let k = a.len() / 2;
+    *a.select_nth_unstable_by(k, f64::total_cmp).1
+}
+
+/// Signed radial residuals at points.
+fn signed_residuals(c: &ShCoeffs, pts: &[V3]) -> Vec<f64> {
+    let ev = crate::math::PointEvaluator::new(c);
+    let dirs: Vec<[f64; 3]> = pts.iter().map(|p| [p.x, p.y, p.z]).collect();
+    let mut r = vec![0.0; pts.len()];
+    ev.eval_dirs(&dirs, &mut r);
+    pts.iter().zip(&r).map(|(p, rs)| rs - p.norm()).collect()
+}
+
+/// Iteratively reweighted least squares with Huber weights (c = 1.345 σ, σ = 1.4826 × the median
+/// absolute residual): points far from the surface (interior points, second layers, stray
+/// samples) get weight c/|e| instead of 1. Starts from `c0`, `iters` re-fits.
+pub fn huber_refit(
+    pts: &[V3],
+    w0: &[f64],
+    c0: ShCoeffs,
+    lambda: f64,
+    iters: usize,
+) -> Result<ShCoeffs, FitError> {
+    let n = c0.degree();
+    let mut c = c0;
+    for _ in 0..iters {
+        let e = signed_residuals(&c, pts);
+        let sigma = 1.4826 * median_abs(&e);
+        if sigma <= 0.0 {
+            break;
+        }
+        let k = 1.345 * sigma;
+        let w: Vec<f64> = e
+            .iter()
+            .zip(w0)
+            .map(|(ei, wi)| {
+                if ei.abs() <= k {
+                    *wi
+                } else {
+                    wi * k / ei.abs()
+                }
+            })
+            .collect();
+        let mut ne = Normal::new(n);
+        ne.add_par(pts, &w);
+        c = ne.solve(n, lambda)?;
+    }
+    Ok(c)
 }
 
 /// Options of [`fit_points`].
@@ -230,6 +285,8 @@ pub struct LsqOptions {
     pub tikhonov: f64,
     /// Choose the degree among these by the RMS error on held-out points (every 5th point).
     pub select: Option<Vec<usize>>,
+    /// Huber IRLS re-fits after the plain least-squares fit (0: none).
+    pub robust_iters: usize,
 }
 
 /// Result of [`fit_points`].
@@ -290,7 +347,10 @@ pub fn fit_points(pts: &[V3], w: Option<&[f64]>, o: &LsqOptions) -> Result<LsqFi
     };
     let mut ne = Normal::new(degree);
     ne.add_par(pts, w);
-    let coeffs = ne.solve(degree, o.tikhonov)?;
+    let mut coeffs = ne.solve(degree, o.tikhonov)?;
+    if o.robust_iters > 0 {
+        coeffs = huber_refit(pts, w, coeffs, o.tikhonov, o.robust_iters)?;
+    }
     let residuals = residuals(&coeffs, pts);
     Ok(LsqFit {
         coeffs,

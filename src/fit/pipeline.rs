@@ -48,6 +48,8 @@ pub struct FitOptions {
     pub select_degrees: Option<Vec<usize>>,
     /// Fit about this point (input coordinates after scaling) instead of the centroid.
     pub centre: Option<[f64; 3]>,
+    /// Least squares: Huber-weighted re-fits against outlying points (0: plain least squares).
+    pub robust_iters: usize,
 }
 
 impl Default for FitOptions {
@@ -66,6 +68,7 @@ impl Default for FitOptions {
             tikhonov: 1e-9,
             select_degrees: None,
             centre: None,
+            robust_iters: 0,
         }
     }
 }
@@ -284,6 +287,7 @@ fn lsq_opts(o: &FitOptions) -> LsqOptions {
         degree: o.degree,
         tikhonov: o.tikhonov,
         select: o.select_degrees.clone(),
+        robust_iters: o.robust_iters,
     }
 }
 
