@@ -293,6 +293,19 @@ pub fn run(a: FitArgs) -> Result<()> {
             })
         })
     };
+    let mut seen = std::collections::HashMap::new();
+    for f in &files {
+        if let Some(p) = out_path(f)
+            && let Some(prev) = seen.insert(p.clone(), f.clone())
+        {
+            bail!(
+                "{} and {} would both be written to {}: fit them into different --out-dir directories",
+                prev.display(),
+                f.display(),
+                p.display()
+            );
+        }
+    }
     if !a.force {
         for f in &files {
             if let Some(p) = out_path(f)
