@@ -355,7 +355,13 @@ pub fn run(a: FitArgs) -> Result<()> {
                 eprint!("{}", summary(&out));
                 match out_path(&f) {
                     Some(p) => write_new(&p, &encode(&p, &out)?, a.force)?,
-                    None => print!("{}", coeff_file(&out).to_json()),
+                    None => {
+                        use std::io::Write as _;
+                        let mut so = std::io::stdout().lock();
+                        so.write_all(coeff_file(&out).to_json().as_bytes())
+                            .and_then(|_| so.flush())
+                            .context("writing the coefficients to stdout")?;
+                    }
                 }
                 if let Some(r) = out.report {
                     reports.push(r);

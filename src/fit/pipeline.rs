@@ -86,7 +86,11 @@ pub struct FitMeta {
     pub centre: [f64; 3],
     pub centre_kind: CentreKind,
     pub alignment: Option<Alignment>,
+    /// Star-shapedness from the fit's grid rays (solid-angle weighted).
     pub star: Option<StarReport>,
+    /// The same figures from 2000 near-uniform (Fibonacci) rays, plain counts — comparable to
+    /// the table in the scans' README.
+    pub star_uniform: Option<StarReport>,
     pub residuals: Residuals,
     pub volume_sh: f64,
     pub mesh: Option<MeshFacts>,
@@ -267,6 +271,7 @@ fn fit_mesh(
         centre_kind: prep.facts.centre_kind,
         alignment,
         star: Some(star),
+        star_uniform: Some(crate::mesh::star_report(&prep.bvh, V3::zeros(), 2000)),
         residuals,
         volume_sh,
         mesh: Some(prep.facts.clone()),
@@ -395,6 +400,7 @@ fn fit_points(
         },
         alignment,
         star: None,
+        star_uniform: None,
         residuals: f.residuals,
         volume_sh,
         mesh: None,
