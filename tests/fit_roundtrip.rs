@@ -112,3 +112,31 @@ fn sh_mesh_is_closed_outward_with_matching_normals_in_every_format() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn aligned_fit_of_an_ellipsoid_finds_its_axes() {
+    use shtool::io::{CoeffFile, ReadOptions};
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/ellipsoid-1-2-5.json");
+    if !p.exists() {
+        return;
+    }
+    let c = CoeffFile::read(&p, ReadOptions::default()).unwrap().coeffs;
+    let m = sh_mesh(&c, 48);
+    let dir = std::env::temp_dir().join(format!("shtool-ell-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("e.ply");
+    write_mesh(&f, &m, true).unwrap();
+    let o = FitOptions {
+        align: true,
+        ..Default::default()
+    };
+    let out = fit_path(&f, &o).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    let r = out.meta.alignment.unwrap().rotation;
+    // semi-axes 1 (x), 2 (y), 5 (z): new x = long axis = input z, new z = short axis = input x
+    assert!(r[0][2].abs() > 0.999999, "{r:?}");
+    assert!(r[1][1].abs() > 0.999999, "{r:?}");
+    assert!(r[2][0].abs() > 0.999999, "{r:?}");
+    let det = nalgebra::Matrix3::from_fn(|i, j| r[i][j]).determinant();
+    assert!((det - 1.0).abs() < 1e-12);
+}
