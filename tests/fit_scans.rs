@@ -171,6 +171,36 @@ fn point_clouds_fit_by_least_squares() {
 }
 
 #[test]
+fn partial_point_cloud_warns_and_fails_under_strict() {
+    let Some(p) = scan("stones-ibois/A46_point_cloud.ply") else {
+        return;
+    };
+    let o = FitOptions {
+        degree: 4,
+        ..Default::default()
+    };
+    let f = fit_path(&p, &o).unwrap();
+    let cov = f.meta.coverage.unwrap();
+    eprintln!("A46: {cov:?}");
+    assert!(cov.empty_fraction > 0.4);
+    assert!(f.meta.warnings.iter().any(|w| w.contains("partial scan")));
+    let s = FitOptions { strict: true, ..o };
+    assert!(matches!(
+        fit_path(&p, &s),
+        Err(FitError::PartialScan { .. })
+    ));
+    // the closed stones' clouds are not called partial
+    for rel in [
+        "stones-eesd/stone_6_pointcloud.ply",
+        "stones-eesd/stone_11_pointcloud.ply",
+    ] {
+        let Some(p) = scan(rel) else { continue };
+        let f = fit_path(&p, &s).unwrap();
+        assert!(f.meta.coverage.unwrap().empty_fraction < 0.05, "{rel}");
+    }
+}
+
+#[test]
 fn alignment_is_recorded_and_pose_independent() {
     let Some(p) = scan("stones-eesd/Stone.stl") else {
         return;

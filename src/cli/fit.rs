@@ -121,7 +121,7 @@ fn write_new(path: &Path, text: &str, force: bool) -> Result<()> {
 fn class(e: &FitError) -> i32 {
     use crate::cli::exit::{BAD_INPUT, CHECK_FAILED, FAILURE};
     match e {
-        FitError::NotStarShaped { .. } => CHECK_FAILED,
+        FitError::NotStarShaped { .. } | FitError::PartialScan { .. } => CHECK_FAILED,
         FitError::Read(r) if matches!(r.kind, ReadErrorKind::Io(_)) => FAILURE,
         _ => BAD_INPUT,
     }

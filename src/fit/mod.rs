@@ -25,6 +25,8 @@ pub enum FitError {
         "not star-shaped from the centre: {what}. A radial function r(θ, φ) cannot represent this surface; {advice}"
     )]
     NotStarShaped { what: String, advice: String },
+    #[error("{what}; {advice}")]
+    PartialScan { what: String, advice: String },
     #[error("least squares: {0}")]
     LeastSquares(String),
     #[error("invalid option: {0}")]

@@ -13,6 +13,9 @@ use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
 
+/// Share of unseen directions above which a point cloud is called a partial scan.
+pub const PARTIAL_THRESHOLD: f64 = 0.1;
+
 /// Fit method.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -91,6 +94,8 @@ pub struct FitMeta {
     /// The same figures from 2000 near-uniform (Fibonacci) rays, plain counts — comparable to
     /// the table in the scans' README.
     pub star_uniform: Option<StarReport>,
+    /// Point clouds: direction coverage and single-valuedness of the points.
+    pub coverage: Option<crate::mesh::coverage::Coverage>,
     pub residuals: Residuals,
     pub volume_sh: f64,
     pub mesh: Option<MeshFacts>,
@@ -272,6 +277,7 @@ fn fit_mesh(
         alignment,
         star: Some(star),
         star_uniform: Some(crate::mesh::star_report(&prep.bvh, V3::zeros(), 2000)),
+        coverage: None,
         residuals,
         volume_sh,
         mesh: Some(prep.facts.clone()),
@@ -380,11 +386,32 @@ fn fit_points(
     o: &FitOptions,
     t0: Instant,
 ) -> Result<FitOutput, FitError> {
+    let cov = crate::mesh::coverage::coverage(&pts);
+    let mut warnings = vec![
+        "point cloud: the centre is the mean of the points (not a volume centroid); crossings cannot be counted without faces, see `coverage`".to_string(),
+    ];
+    if cov.empty_fraction > PARTIAL_THRESHOLD {
+        let what = format!(
+            "the points cover only {:.0} % of the directions from their centre ({:.0} % of the sphere is unseen): a partial scan, not a closed particle",
+            100.0 * (1.0 - cov.empty_fraction),
+            100.0 * cov.empty_fraction
+        );
+        let advice =
+            "the fit would extrapolate over the unseen part; scan the particle from all sides"
+                .to_string();
+        if o.strict {
+            return Err(FitError::PartialScan { what, advice });
+        }
+        warnings.push(format!("{what}; {advice}"));
+    }
+    if cov.multi_valued_fraction > 0.1 {
+        warnings.push(format!(
+            "in {:.0} % of the direction bins the points' radii spread by more than 30 %: the cloud is not single-valued from its centre (overhangs, interior points or several layers); the fit is a mean surface (try --robust)",
+            100.0 * cov.multi_valued_fraction
+        ));
+    }
     let f = lsq::fit_points(&pts, None, &lsq_opts(o))?;
     let volume_sh = super::sh::volume(&f.coeffs);
-    let warnings = vec![
-        "point cloud: the centre is the mean of the points (not a volume centroid); star-shapedness cannot be checked without faces".to_string(),
-    ];
     let mut meta = FitMeta {
         source: source.to_string(),
         method: FitMethod::Lsq,
@@ -401,6 +428,7 @@ fn fit_points(
         alignment,
         star: None,
         star_uniform: None,
+        coverage: Some(cov),
         residuals: f.residuals,
         volume_sh,
         mesh: None,

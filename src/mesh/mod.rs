@@ -4,6 +4,7 @@
 pub mod bvh;
 pub mod clean;
 pub mod components;
+pub mod coverage;
 pub mod props;
 pub mod shsurface;
 pub mod star;
