@@ -99,9 +99,10 @@ fn fill_holes(r: &mut [f64], nlon: usize) {
     }
 }
 
-/// Grid band limit for fit degree `n` and oversampling factor `os ≥ 1`.
+/// Grid band limit for fit degree `n` and oversampling factor `os ≥ 1` (at least 8, so that even
+/// low-degree fits sample the surface with a few hundred rays).
 pub fn grid_band_limit(n: usize, os: f64) -> usize {
-    ((n as f64 * os.max(1.0)).ceil() as usize).max(n)
+    ((n as f64 * os.max(1.0)).ceil() as usize).max(n).max(8)
 }
 
 /// Fit to degree `n` with a grid of band limit `grid_band_limit(n, os)`.
