@@ -1,6 +1,7 @@
-//! Files in and out: coefficient formats (shtool JSON, NIST/VCCTL `anm`, SHTOOLS text), small
-//! tables, and meshes/point clouds ([`mesh`]). Readers never panic on bad input: every failure is a [`FormatError`] naming the
-//! file and, where there is one, the line.
+//! Files in and out: coefficient formats (shtool JSON, NIST/VCCTL `anm`, SHTOOLS text) and
+//! small tables. Readers never panic on bad input: every failure is a [`FormatError`] naming the
+//! file and, where there is one, the line. Meshes and point clouds: [`mesh`] (its own
+//! `MeshReadError`).
 
 pub mod coeff_file;
 pub mod directions;
