@@ -1,9 +1,11 @@
 //! Files in and out: coefficient formats (shtool JSON, NIST/VCCTL `anm`, SHTOOLS text) and
 //! small tables. Readers never panic on bad input: every failure is a [`FormatError`] naming the
-//! file and, where there is one, the line.
+//! file and, where there is one, the line. Meshes and point clouds: [`mesh`] (its own
+//! `MeshReadError`).
 
 pub mod coeff_file;
 pub mod directions;
+pub mod mesh;
 
 pub use coeff_file::{CoeffFile, CoeffFormat, ReadOptions};
 

@@ -1,0 +1,109 @@
+//! Fit reports: for each degree, radial residuals at the input vertices, the symmetric surface
+//! distance between the SH surface and the input mesh, volumes, star-shapedness and time.
+
+use super::sh::{self, ShCoeffs};
+use crate::mesh::{Bvh, StarReport, TriMesh, V3, shsurface::radial_mesh};
+use serde::Serialize;
+
+/// One row of the "run time against error" table.
+#[derive(Debug, Clone, Serialize)]
+pub struct DegreeRow {
+    pub degree: usize,
+    pub grid_band_limit: usize,
+    /// Time of the fit itself (ray casting + analysis, or least squares), seconds.
+    pub fit_seconds: f64,
+    /// RMS of r_SH − |v| over the input vertices (input units).
+    pub rms_radial: f64,
+    pub max_radial: f64,
+    /// Mean distance from SH-surface sample points to the input mesh.
+    pub mean_sh_to_mesh: Option<f64>,
+    /// Mean distance from input vertices to the SH surface.
+    pub mean_mesh_to_sh: Option<f64>,
+    /// (mean_sh_to_mesh + mean_mesh_to_sh) / 2.
+    pub symmetric_mean_distance: Option<f64>,
+    /// Largest of the two one-sided maximum distances (Hausdorff distance).
+    pub hausdorff: Option<f64>,
+    pub volume_sh: f64,
+    pub volume_mesh: Option<f64>,
+    /// (V_SH − V_mesh)/V_mesh.
+    pub volume_rel_error: Option<f64>,
+    pub star: Option<StarReport>,
+}
+
+/// Rings of the SH mesh used to measure surface distances at degree `k`.
+pub fn distance_rings(k: usize) -> usize {
+    (3 * k + 2).max(48)
+}
+
+/// Mesh of the SH surface (closed, outward, with normals from the analytic gradient of the
+/// math core's [`crate::math::PointEvaluator`]).
+pub fn sh_mesh(c: &ShCoeffs, rings: usize) -> TriMesh {
+    let ev = crate::math::PointEvaluator::new(c);
+    radial_mesh(rings, |t, p| {
+        let g = ev.eval_grad(t, p);
+        (g.r, g.dr_dtheta, g.dr_dphi)
+    })
+}
+
+/// Area-weighted mean distance from the surface `from` to the surface in `to` (three-point
+/// triangle rule: points at barycentric (2/3, 1/6, 1/6) and permutations, weight area/3 each),
+/// and the maximum distance over those points and the vertices of `from`.
+fn one_sided(from: &TriMesh, to: &Bvh) -> (f64, f64) {
+    let (mut s, mut ws, mut mx) = (0.0, 0.0, 0.0f64);
+    let dist = |p: V3| to.closest(p).map(|x| x.0.sqrt()).unwrap_or(0.0);
+    for f in 0..from.faces.len() {
+        let [a, b, c] = from.tri(f);
+        let w = (b - a).cross(&(c - a)).norm() / 6.0;
+        for p in [
+            a * (2.0 / 3.0) + (b + c) / 6.0,
+            b * (2.0 / 3.0) + (a + c) / 6.0,
+            c * (2.0 / 3.0) + (a + b) / 6.0,
+        ] {
+            let d = dist(p);
+            s += w * d;
+            ws += w;
+            mx = mx.max(d);
+        }
+    }
+    for v in &from.vertices {
+        mx = mx.max(dist(*v));
+    }
+    (s / ws.max(f64::MIN_POSITIVE), mx)
+}
+
+/// Metrics of coefficients `c` against the input (`mesh` centred at the origin, or `points`):
+/// (rms radial, max radial, (mean SH→mesh, mean mesh→SH, Hausdorff), SH volume). Surface
+/// distances are area-weighted means over each surface (the SH surface is
+/// meshed with [`distance_rings`] rings).
+pub fn measure(
+    c: &ShCoeffs,
+    points: &[V3],
+    mesh: Option<(&TriMesh, &Bvh)>,
+) -> (f64, f64, Option<(f64, f64, f64)>, f64) {
+    let res = super::lsq::residuals(c, points);
+    let vol = sh::volume(c);
+    let dist = mesh.map(|(m, bvh)| {
+        let shm = sh_mesh(c, distance_rings(c.degree()));
+        let shb = Bvh::build(&shm);
+        let (a, amax) = one_sided(&shm, bvh);
+        let (b, bmax) = one_sided(m, &shb);
+        (a, b, amax.max(bmax))
+    });
+    (res.rms, res.max, dist, vol)
+}
+
+/// A full report.
+#[derive(Debug, Clone, Serialize)]
+pub struct FitReport {
+    pub source: String,
+    pub method: String,
+    pub units: Option<String>,
+    /// Radius of the sphere of equal volume (or of the SH volume for point clouds).
+    pub equivalent_radius: f64,
+    pub rows: Vec<DegreeRow>,
+    pub warnings: Vec<String>,
+    pub mesh: Option<super::prepare::MeshFacts>,
+    /// (degree, held-out RMS) of the least-squares degree selection.
+    pub heldout: Vec<(usize, f64)>,
+    pub total_seconds: f64,
+}
