@@ -97,7 +97,10 @@ fn stats(mut v: Vec<f64>) -> (f64, f64, f64) {
 
 /// CPU time of the calling thread, seconds.
 fn thread_cpu_seconds() -> f64 {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
     // SAFETY: a valid pointer to a timespec; CLOCK_THREAD_CPUTIME_ID is supported on Linux.
     unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
     ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
@@ -180,7 +183,10 @@ pub fn run(args: BenchArgs) -> Result<()> {
         if l <= 1500 {
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
             // keep the pointwise timing around a second even at high degree
-            let npts = a.points.min((4e8 / ((l + 1) * (l + 1)) as f64) as usize).max(1000);
+            let npts = a
+                .points
+                .min((4e8 / ((l + 1) * (l + 1)) as f64) as usize)
+                .max(1000);
             let dirs: Vec<(f64, f64)> = (0..npts)
                 .map(|_| {
                     (
@@ -192,8 +198,9 @@ pub fn run(args: BenchArgs) -> Result<()> {
             let mut out = vec![0.0; dirs.len()];
             let ev = PointEvaluator::new(&c);
             let prep = (npts as f64 * ((l + 1) * (l + 1)) as f64 / 2e9).max(1.0) as usize;
-            let (p_med, p_min, p_max) =
-                time_repeated(5usize.max(10 / prep), a.cpu_time, || ev.eval_batch(&dirs, &mut out));
+            let (p_med, p_min, p_max) = time_repeated(5usize.max(10 / prep), a.cpu_time, || {
+                ev.eval_batch(&dirs, &mut out)
+            });
             let mut r = base("points", p_med, p_min, p_max);
             r.points_per_second = Some(npts as f64 / p_med);
             r.grid = None;
@@ -201,7 +208,8 @@ pub fn run(args: BenchArgs) -> Result<()> {
             if let Some(tol) = a.tabulated_tolerance {
                 let tab = TabulatedEvaluator::with_tolerance(&c, tol * c.mean())?;
                 let mut out2 = vec![0.0; dirs.len()];
-                let (t_med, t_min, t_max) = time_repeated(11, a.cpu_time, || tab.eval_batch(&dirs, &mut out2));
+                let (t_med, t_min, t_max) =
+                    time_repeated(11, a.cpu_time, || tab.eval_batch(&dirs, &mut out2));
                 let worst = out
                     .iter()
                     .zip(&out2)
