@@ -5,6 +5,8 @@
 #[derive(Clone, Copy, Debug)]
 pub struct Dd(pub f64, pub f64);
 
+// Named methods (not operator traits) keep the rounding steps explicit at call sites.
+#[allow(clippy::should_implement_trait)]
 impl Dd {
     #[inline]
     pub fn two_sum(a: f64, b: f64) -> Dd {

@@ -13,6 +13,9 @@
 //! that cannot change a result (a dropped seed would need n ≳ 668·e ≈ 1800 to grow back above
 //! 1e-16). Above it, seeds are carried in extended range ([`super::xnum`]).
 
+// Lane loops index several fixed-size arrays at once; that is what the vectoriser wants.
+#![allow(clippy::needless_range_loop)]
+
 use super::coeffs::ShCoeffs;
 use super::legendre::{P00, alpha, beta, deriv_e, sectoral_factor};
 use super::simd::MulAdd;

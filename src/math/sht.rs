@@ -12,6 +12,9 @@
 //! antisymmetric parts), vectorised by the compiler for AVX2/AVX-512 with run-time dispatch;
 //! then one real FFT per ring (realfft/rustfft). Work O(N³), memory O(N²).
 
+// Lane loops index several fixed-size arrays at once; that is what the vectoriser wants.
+#![allow(clippy::needless_range_loop)]
+
 use super::MathError;
 use super::coeffs::{ShCoeffs, tri_index};
 use super::grid::{GlGeometry, GlGrid};
