@@ -93,9 +93,14 @@ fn gauss_bonnet_holds_for_every_nist_particle() {
                     certify_radii: false,
                     ..Default::default()
                 },
-            )
-            .unwrap();
-            (name.clone(), m.gauss_bonnet_error)
+            );
+            match m {
+                Ok(m) => (name.clone(), m.gauss_bonnet_error),
+                Err(e) => {
+                    eprintln!("{name}: {e}");
+                    (name.clone(), f64::INFINITY)
+                }
+            }
         })
         .collect();
     let worst = errs.iter().map(|e| e.1).fold(0.0, f64::max);

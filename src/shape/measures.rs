@@ -14,7 +14,7 @@
 //!   from the surface points of the finest grid (caliper accuracy ~ (grid spacing)²).
 
 use super::ShapeError;
-use super::certify::{CertifyOptions, RatioPair, certify_ratios};
+use super::certify::{CertifyOptions, RatioPair, certify_positive, certify_ratios};
 use super::particle::Particle;
 use super::sheval::{DegreeEvaluator, LegendreRec, degree_sup_bounds};
 use crate::math::coeffs::{tri_index, tri_len};
@@ -231,6 +231,8 @@ struct SurfaceSums {
     points: Vec<[f64; 3]>,
     rmin: f64,
     rmax: f64,
+    /// (θ, φ) of the smallest r on the grid.
+    argmin: (f64, f64),
 }
 
 #[allow(clippy::needless_range_loop)]
@@ -245,6 +247,7 @@ fn surface_sums(c: &ShCoeffs, grid: &Grid, keep_points: bool) -> SurfaceSums {
         points: Vec::new(),
         rmin: f64::INFINITY,
         rmax: f64::NEG_INFINITY,
+        argmin: (0.0, 0.0),
     };
     if keep_points {
         s.points.reserve(grid.nlat() * grid.nlon);
@@ -259,6 +262,9 @@ fn surface_sums(c: &ShCoeffs, grid: &Grid, keep_points: bool) -> SurfaceSums {
         let upp = [-st * cp, -st * sp, 0.0];
         let utp = [-ct * sp, ct * cp, 0.0];
         let r = nd.r;
+        if r < s.rmin {
+            s.argmin = (st.atan2(ct), phi);
+        }
         s.rmin = s.rmin.min(r);
         s.rmax = s.rmax.max(r);
         // volume, first and second moments (dΩ weights)
@@ -467,14 +473,27 @@ pub fn measure(
     let band = 5 * k + 2;
     let mut grid = Grid::for_band(band, k);
     let mut cur = surface_sums(&c, &grid, false);
-    let mut conv_a;
-    let mut gauss_conv;
+    if cur.rmin <= 0.0 {
+        return Err(ShapeError::NotPositive {
+            degree: k,
+            theta: cur.argmin.0,
+            phi: cur.argmin.1,
+            value: cur.rmin,
+        });
+    }
+    if opts.certify_radii {
+        let mut ev = DegreeEvaluator::new(&c);
+        let sup = degree_sup_bounds(&c);
+        certify_positive(&mut ev, &sup, &[k], &CertifyOptions::default())?;
+    }
+    let mut conv_a = f64::NAN;
+    let mut gauss_conv = f64::NAN;
     loop {
         let nlat = (grid.nlat() * 3).div_ceil(2);
         if nlat > opts.max_nlat {
             return Err(ShapeError::NotCertified(format!(
-                "area did not converge to {:e} within {} rings",
-                opts.area_rel_tol, opts.max_nlat
+                "area (last change {conv_a:e}, tolerance {:e}) and ∫K dA (last change {gauss_conv:e}, tolerance {:?}) did not both converge within {} rings",
+                opts.area_rel_tol, opts.curvature_abs_tol, opts.max_nlat
             )));
         }
         let next_grid = Grid::with_shape(nlat, good_fft_size(2 * nlat), k);
@@ -499,8 +518,8 @@ pub fn measure(
     if cur.rmin <= 0.0 {
         return Err(ShapeError::NotPositive {
             degree: k,
-            theta: f64::NAN,
-            phi: f64::NAN,
+            theta: cur.argmin.0,
+            phi: cur.argmin.1,
             value: cur.rmin,
         });
     }
