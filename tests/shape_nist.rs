@@ -97,19 +97,36 @@ fn gauss_bonnet_holds_for_every_nist_particle() {
             match m {
                 Ok(m) => (name.clone(), m.gauss_bonnet_error),
                 Err(e) => {
-                    eprintln!("{name}: {e}");
-                    (name.clone(), f64::INFINITY)
+                    // only an expansion that is not positive (not star-shaped) may be refused
+                    let msg = e.to_string();
+                    assert!(
+                        msg.contains("not positive")
+                            || msg.contains("positivity cannot be certified"),
+                        "{name}: {msg}"
+                    );
+                    eprintln!("{name}: refused: {msg}");
+                    (name.clone(), f64::NAN)
                 }
             }
         })
         .collect();
-    let worst = errs.iter().map(|e| e.1).fold(0.0, f64::max);
+    let refused: Vec<&String> = errs.iter().filter(|e| e.1.is_nan()).map(|e| &e.0).collect();
+    let worst = errs
+        .iter()
+        .filter(|e| !e.1.is_nan())
+        .map(|e| e.1)
+        .fold(0.0, f64::max);
     eprintln!(
-        "Gauss-Bonnet: worst |∫K dA/4π − 1| over {} particles = {worst:.3e}",
-        errs.len()
+        "Gauss-Bonnet: worst |∫K dA/4π − 1| over {} star-shaped particles = {worst:.3e}; refused as not positive: {refused:?}",
+        errs.len() - refused.len()
+    );
+    // the five thinnest degree-10 boxes ring below zero (Gibbs); every other expansion is valid
+    assert!(
+        refused.len() <= 5 && refused.iter().all(|n| n.starts_with("box-")),
+        "{refused:?}"
     );
     for (n, e) in &errs {
-        assert!(*e <= 1e-6, "{n}: Gauss-Bonnet error {e:e}");
+        assert!(e.is_nan() || *e <= 1e-6, "{n}: Gauss-Bonnet error {e:e}");
     }
 }
 
