@@ -2,11 +2,13 @@
 //! spherical harmonic-based approach to simulate abradable, irregularly shaped particles in DEM*,
 //! Powder Technology. Equation numbers in the docs are the paper's.
 //!
-//! Layers (lowest first): [`math`] (SH engine), shapes and measures, fitting and statistics,
-//! I/O and the CLI at the edge. See `docs/architecture.md`.
+//! Layers (lowest first): [`math`] (SH engine), [`shape`] (particles and measures), [`stats`]
+//! (fingerprints) and fitting, with [`io`], [`plot`] and the CLI at the edge.
+//! See `docs/architecture.md`.
 
 pub mod cli;
 pub mod io;
 pub mod math;
 pub mod plot;
+pub mod shape;
 pub mod stats;

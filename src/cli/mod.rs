@@ -1,6 +1,7 @@
 //! The `shtool` command line. Each subcommand lives in its own file with its clap `Args` and a
 //! `run` function; this file only lists them.
 
+pub mod abrade;
 pub mod analytic;
 pub mod bench;
 pub mod common;
@@ -10,9 +11,12 @@ pub mod directions;
 pub mod eval;
 pub mod exit;
 pub mod fingerprint;
+pub mod hierarchy;
 pub mod info;
+pub mod measure;
 pub mod population;
 pub mod sample;
+pub mod shape_common;
 
 use clap::{Parser, Subcommand};
 
@@ -63,6 +67,19 @@ pub enum Command {
         after_help = "Example:\n  shtool bench sht --degrees 20,50,100,200 --threads 1 --json"
     )]
     Bench(bench::BenchArgs),
+    /// Volume, area, centroid, inertia, dimensions, sphericity, curvature of each particle.
+    #[command(
+        after_help = "Examples:\n  shtool measure data/ellipsoid-1-2-5.json --json\n  shtool measure ../shared/data/sh/nist/cement141 --degree 20 --json"
+    )]
+    Measure(measure::Args),
+    /// Bounding hierarchy S_K (Eq. 5-6) for a list of levels, certified on the whole sphere.
+    #[command(after_help = "Example:\n  shtool hierarchy particle.anm --levels 0,8,20,30 --json")]
+    Hierarchy(hierarchy::Args),
+    /// Abrasion curve (Eq. 12-16): s_K, V_K, A_K, relative changes, mass loss, distance.
+    #[command(
+        after_help = "Example:\n  shtool abrade-curve particle.anm --k 0.01 -o curve.csv --plot curve.svg"
+    )]
+    AbradeCurve(abrade::Args),
     /// Build a statistical model (fingerprint) of a particle population.
     #[command(
         after_help = "Examples:\n  shtool fingerprint ../shared/data/sh/nist/ma165 -o ma165-fingerprint.json\n  shtool fingerprint p*.json --model pca --variance-fraction 0.95 -o fp.json"
@@ -89,6 +106,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bench(a) => bench::run(a),
         Command::Analytic(a) => analytic::run(a),
         Command::Directions(a) => directions::run(a),
+        Command::Measure(a) => measure::run(a),
+        Command::Hierarchy(a) => hierarchy::run(a),
+        Command::AbradeCurve(a) => abrade::run(a),
         Command::Fingerprint(a) => fingerprint::run(a),
         Command::Sample(a) => sample::run(a),
         Command::ComparePopulations(a) => compare::run(a),
