@@ -71,3 +71,47 @@ fn ellipsoid_like_shape_has_consistent_axes_and_ratios() {
     assert!(psi < 1.0 && (psi * sav - 1.0).abs() < 1e-12);
     assert!((m.volume(&c).unwrap() - ms.volume).abs() < 1e-12 * ms.volume);
 }
+
+#[test]
+fn agrees_with_the_shape_module() {
+    // The statistics' own measurer against src/shape (issue 3) on real particles.
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist/ma165");
+    let Ok(rd) = std::fs::read_dir(&dir) else {
+        eprintln!("skipping: ma165 not found");
+        return;
+    };
+    let mut files: Vec<PathBuf> = rd
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.to_string_lossy().contains("-anm-"))
+        .collect();
+    files.sort();
+    let mine = GridMeasurer::new(30).unwrap();
+    let opts = shtool::shape::measures::MeasureOptions {
+        dimensions: false,
+        certify_radii: false,
+        ..Default::default()
+    };
+    for f in files.iter().take(5) {
+        let cf = CoeffFile::read(f, ReadOptions::default()).unwrap();
+        let m = mine.measure(&cf.coeffs).unwrap();
+        let p = shtool::shape::particle::Particle::new(cf.coeffs.clone(), [0.0; 3]).unwrap();
+        let s = shtool::shape::measures::measure(&p, None, &opts).unwrap();
+        assert!(
+            (m.volume - s.volume).abs() < 1e-10 * s.volume,
+            "{}: V {} vs {}",
+            f.display(),
+            m.volume,
+            s.volume
+        );
+        assert!(
+            (m.area - s.area).abs() < 1e-5 * s.area,
+            "{}: A {} vs {}",
+            f.display(),
+            m.area,
+            s.area
+        );
+        for k in 0..3 {
+            assert!((m.centroid[k] - s.centroid[k]).abs() < 1e-9 * m.equivalent_radius());
+        }
+    }
+}
