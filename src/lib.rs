@@ -7,8 +7,10 @@
 //! See `docs/architecture.md`.
 
 pub mod cli;
+pub mod fit;
 pub mod io;
 pub mod math;
+pub mod mesh;
 pub mod plot;
 pub mod shape;
 pub mod stats;

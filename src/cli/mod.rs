@@ -11,9 +11,11 @@ pub mod directions;
 pub mod eval;
 pub mod exit;
 pub mod fingerprint;
+pub mod fit;
 pub mod hierarchy;
 pub mod info;
 pub mod measure;
+pub mod mesh;
 pub mod population;
 pub mod sample;
 pub mod shape_common;
@@ -67,6 +69,14 @@ pub enum Command {
         after_help = "Example:\n  shtool bench sht --degrees 20,50,100,200 --threads 1 --json"
     )]
     Bench(bench::BenchArgs),
+    /// Fit SH coefficients to scans: triangle meshes (PLY, STL, OBJ) and point clouds.
+    #[command(
+        after_help = "Examples:\n  shtool fit scan.stl --degree 20 -o scan.json --report report.json\n  shtool fit scans/ --largest-component --out-dir fitted/\n  shtool fit cloud.ply --method lsq --degree 15 -o cloud.json"
+    )]
+    Fit(fit::FitArgs),
+    /// Write a closed triangle mesh (PLY, STL, OBJ) of an SH surface.
+    #[command(after_help = "Example:\n  shtool mesh particle.json --resolution 64 -o particle.ply")]
+    Mesh(mesh::MeshArgs),
     /// Volume, area, centroid, inertia, dimensions, sphericity, curvature of each particle.
     #[command(
         after_help = "Examples:\n  shtool measure data/ellipsoid-1-2-5.json --json\n  shtool measure ../shared/data/sh/nist/cement141 --degree 20 --json"
@@ -106,6 +116,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bench(a) => bench::run(a),
         Command::Analytic(a) => analytic::run(a),
         Command::Directions(a) => directions::run(a),
+        Command::Fit(a) => fit::run(a),
+        Command::Mesh(a) => mesh::run(a),
         Command::Measure(a) => measure::run(a),
         Command::Hierarchy(a) => hierarchy::run(a),
         Command::AbradeCurve(a) => abrade::run(a),

@@ -1,0 +1,168 @@
+//! The few spherical-harmonic operations fitting needs, in shtool's internal convention (real
+//! orthonormal, no Condon–Shortley phase; see `math`):
+//! r(θ, φ) = Σ_n Σ_{m≤n} P̄_n^m(cos θ) (a_n^m cos mφ + b_n^m sin mφ).
+//!
+//! Thin layer over the math core (grid, transform) plus the one thing it does not expose: the
+//! basis values at scattered points for the rows of the least-squares matrix. Fitting works at
+//! moderate degree (N ≤ 200), where the plain f64 recurrence below is accurate.
+
+use crate::mesh::V3;
+use std::f64::consts::PI;
+
+pub use crate::math::coeffs::{tri_index, tri_len};
+pub use crate::math::{GlGeometry, GlGrid, ShCoeffs, ShtPlan};
+use std::sync::Arc;
+
+/// All P̄_n^m(cos θ), n ≤ lmax, in triangular layout `tri_index(n, m)`, from cos θ and sin θ.
+pub fn pbar_triangle(lmax: usize, c: f64, s: f64, out: &mut Vec<f64>) {
+    out.clear();
+    out.resize(tri_len(lmax), 0.0);
+    // Q = P̄ without the sqrt(2) of m > 0.
+    let mut qmm = (1.0 / (4.0 * PI)).sqrt();
+    for m in 0..=lmax {
+        if m > 0 {
+            let mf = m as f64;
+            qmm *= ((2.0 * mf + 1.0) / (2.0 * mf)).sqrt() * s;
+        }
+        let f = if m > 0 { std::f64::consts::SQRT_2 } else { 1.0 };
+        out[tri_index(m, m)] = f * qmm;
+        if m == lmax {
+            break;
+        }
+        let mf = m as f64;
+        let mut q1 = (2.0 * mf + 3.0).sqrt() * c * qmm;
+        out[tri_index(m + 1, m)] = f * q1;
+        let mut q0 = qmm;
+        for n in m + 2..=lmax {
+            let nf = n as f64;
+            let a = ((4.0 * nf * nf - 1.0) / (nf * nf - mf * mf)).sqrt();
+            let b = (((nf - 1.0) * (nf - 1.0) - mf * mf) / (4.0 * (nf - 1.0) * (nf - 1.0) - 1.0))
+                .sqrt();
+            let q2 = a * (c * q1 - b * q0);
+            out[tri_index(n, m)] = f * q2;
+            q0 = q1;
+            q1 = q2;
+        }
+    }
+}
+
+/// Spherical angles (θ, φ) of a non-zero vector, φ in [0, 2π).
+pub fn angles(d: &V3) -> (f64, f64) {
+    let rho = (d.x * d.x + d.y * d.y).sqrt();
+    let theta = rho.atan2(d.z);
+    let mut phi = d.y.atan2(d.x);
+    if phi < 0.0 {
+        phi += 2.0 * PI;
+    }
+    (theta, phi)
+}
+
+/// The math core's Gauss–Legendre grid for band limit `g` (`g + 1` rings, a 5-smooth number of
+/// longitudes ≥ 2g + 2), with the direction helpers the ray caster needs.
+#[derive(Debug, Clone)]
+pub struct Grid {
+    pub geo: Arc<GlGeometry>,
+}
+
+impl Grid {
+    pub fn for_band_limit(g: usize) -> Grid {
+        Grid {
+            geo: Arc::new(GlGeometry::for_band_limit(g)),
+        }
+    }
+    pub fn nlat(&self) -> usize {
+        self.geo.nlat()
+    }
+    pub fn nlon(&self) -> usize {
+        self.geo.nlon
+    }
+    pub fn dir(&self, i: usize, j: usize) -> V3 {
+        let [x, y, z] = self.geo.direction(i, j);
+        V3::new(x, y, z)
+    }
+    /// Solid angle of a grid point in ring i.
+    pub fn cell(&self, i: usize) -> f64 {
+        self.geo.gl.weights[i] * 2.0 * PI / self.geo.nlon as f64
+    }
+    pub fn len(&self) -> usize {
+        self.nlat() * self.nlon()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// Quadrature analysis (paper Eq. 3) of values `v[i * nlon + j]` on `grid` up to degree `lmax`
+/// by the math core's transform ([`ShtPlan`]); exact for band-limited data when `lmax` ≤ the
+/// grid's band limit, and an L2 projection of the sampled function otherwise.
+pub fn analysis(grid: &Grid, v: &[f64], lmax: usize) -> ShCoeffs {
+    let plan = ShtPlan::with_geometry(lmax, grid.geo.clone(), 1).expect("grid band limit ≥ degree");
+    let g = GlGrid {
+        geometry: grid.geo.clone(),
+        values: v.to_vec(),
+    };
+    plan.analysis(&g)
+        .expect("finite radii give finite coefficients")
+}
+
+/// r on `grid` by the math core's transform.
+pub fn synthesis(c: &ShCoeffs, grid: &Grid) -> Vec<f64> {
+    let plan =
+        ShtPlan::with_geometry(c.degree(), grid.geo.clone(), 1).expect("grid band limit ≥ degree");
+    plan.synthesis(c).expect("finite coefficients").values
+}
+
+/// Enclosed volume (1/3)∫ r³ dΩ, exact by Gauss–Legendre quadrature on a grid of band limit
+/// ⌈3N/2⌉ + 1.
+pub fn volume(c: &ShCoeffs) -> f64 {
+    let g = Grid::for_band_limit((3 * c.degree()).div_ceil(2) + 1);
+    let r = synthesis(c, &g);
+    let mut v = 0.0;
+    for i in 0..g.nlat() {
+        let w = g.cell(i);
+        let nlon = g.nlon();
+        v += w * r[i * nlon..(i + 1) * nlon]
+            .iter()
+            .map(|x| x * x * x)
+            .sum::<f64>();
+    }
+    v / 3.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn basis_matches_math_core() {
+        let mut p = Vec::new();
+        let mut q = Vec::new();
+        for &t in &[0.1f64, 1.0, 2.5] {
+            pbar_triangle(30, t.cos(), t.sin(), &mut p);
+            crate::math::legendre::pbar_triangle(30, t, &mut q);
+            for (x, y) in p.iter().zip(&q) {
+                assert!((x - y).abs() < 1e-12 * (1.0 + y.abs()), "{x} {y}");
+            }
+        }
+    }
+
+    #[test]
+    fn analysis_synthesis_round_trip_and_volume() {
+        let mut c = ShCoeffs::zeros(8);
+        c.set(0, 0, 3.0).unwrap();
+        c.set(2, 1, 0.1).unwrap();
+        c.set(5, -3, -0.05).unwrap();
+        c.set(8, 8, 0.02).unwrap();
+        let g = Grid::for_band_limit(12);
+        let v = synthesis(&c, &g);
+        let d = analysis(&g, &v, 8);
+        for (x, y) in d.a_slice().iter().zip(c.a_slice()) {
+            assert!((x - y).abs() < 1e-13);
+        }
+        for (x, y) in d.b_slice().iter().zip(c.b_slice()) {
+            assert!((x - y).abs() < 1e-13);
+        }
+        let s = ShCoeffs::sphere(2.0, 4);
+        assert!((volume(&s) - 4.0 / 3.0 * PI * 8.0).abs() < 1e-12);
+    }
+}
