@@ -70,6 +70,33 @@ fn same_seed_gives_byte_identical_files_with_1_and_2_threads() {
             .unwrap();
         assert!(st.success());
     }
+    // Meshes too.
+    for (threads, dir) in [("1", "m1"), ("2", "m2")] {
+        let st = shtool()
+            .args(["sample", "--fingerprint"])
+            .arg(&fp)
+            .args([
+                "-n",
+                "4",
+                "--seed",
+                "42",
+                "--format",
+                "ply",
+                "--mesh-resolution",
+                "24",
+                "--threads",
+                threads,
+                "-o",
+            ])
+            .arg(t.join(dir))
+            .status()
+            .unwrap();
+        assert!(st.success());
+    }
+    let (m1, m2) = (read_dir_bytes(&t.join("m1")), read_dir_bytes(&t.join("m2")));
+    assert_eq!(m1.len(), 5);
+    assert!(m1.iter().any(|(n, _)| n == "sample-00004.ply"));
+    assert!(m1 == m2, "meshes differ between 1 and 2 threads");
     let (a, b) = (read_dir_bytes(&t.join("t1")), read_dir_bytes(&t.join("t2")));
     assert_eq!(a.len(), 41);
     assert!(a == b, "outputs differ between 1 and 2 threads");
@@ -171,7 +198,7 @@ fn bad_input_is_a_clear_error_not_a_panic() {
         ],
         "not a shtool fingerprint",
     );
-    // Mesh output not available yet: says so.
+    // Mesh output: bad resolution.
     check(
         &[
             "sample",
@@ -179,14 +206,18 @@ fn bad_input_is_a_clear_error_not_a_panic() {
             "-0.2,0.8",
             "--degree",
             "4",
+            "--decay",
+            "3",
             "-n",
             "2",
             "--format",
             "stl",
+            "--mesh-resolution",
+            "1",
             "-o",
             o,
         ],
-        "mesh output",
+        "--mesh-resolution",
     );
     // Bad uniform range.
     check(

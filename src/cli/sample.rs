@@ -51,10 +51,13 @@ pub struct SampleArgs {
     /// Output folder (created if missing).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Output format: coefficient files (json, anm); ply and stl meshes need the SH-surface
-    /// mesher (src/mesh/), not in this build yet.
+    /// Output format: coefficient files (json, anm) or closed triangle meshes of the surfaces
+    /// (ply, stl; the coefficients are then not written).
     #[arg(long, value_enum, default_value_t = SampleFormat::Json)]
     pub format: SampleFormat,
+    /// Mesh formats: latitude rings of each mesh (2R longitudes each); default max(4N, 64).
+    #[arg(long, value_name = "R")]
+    pub mesh_resolution: Option<usize>,
     /// Turn every particle by a uniformly random rotation (otherwise principal axes on x, y, z).
     #[arg(long)]
     pub random_orientation: bool,
@@ -92,14 +95,19 @@ pub fn run(args: SampleArgs) -> Result<()> {
             "-n 0: nothing to sample; ask for at least one particle".into()
         ));
     }
-    let fmt = match args.format {
-        SampleFormat::Json => CoeffFormat::Json,
-        SampleFormat::Anm => CoeffFormat::Anm,
-        SampleFormat::Ply | SampleFormat::Stl => bail!(
-            "--format {:?}: mesh output needs the SH-surface mesher (src/mesh/), which is not in this build yet; use --format json or anm",
-            args.format
-        ),
+    let (fmt, ext) = match args.format {
+        SampleFormat::Json => (Some(CoeffFormat::Json), "json"),
+        SampleFormat::Anm => (Some(CoeffFormat::Anm), "anm"),
+        SampleFormat::Ply => (None, "ply"),
+        SampleFormat::Stl => (None, "stl"),
     };
+    if let Some(r) = args.mesh_resolution
+        && !(2..=20_000).contains(&r)
+    {
+        bail!(BadInput(format!(
+            "--mesh-resolution must be in 2..=20000, got {r}"
+        )));
+    }
     let fp;
     let (source, src_text) = if let Some(path) = &args.fingerprint {
         let text = crate::io::read_text(path)?;
@@ -125,11 +133,6 @@ pub fn run(args: SampleArgs) -> Result<()> {
             },
             format!("uniform [{lo}, {hi}], decay {}", args.decay),
         )
-    };
-    let ext = if fmt == CoeffFormat::Json {
-        "json"
-    } else {
-        "anm"
     };
     let width = args.count.to_string().len().max(5);
     let names: Vec<PathBuf> = (1..=args.count)
@@ -158,6 +161,20 @@ pub fn run(args: SampleArgs) -> Result<()> {
             .par_iter()
             .zip(&names)
             .try_for_each(|(d, path)| -> Result<()> {
+                let Some(fmt) = fmt else {
+                    let rings = args
+                        .mesh_resolution
+                        .unwrap_or((4 * d.coeffs.degree()).max(64));
+                    let m = crate::fit::report::sh_mesh(&d.coeffs, rings);
+                    return crate::io::mesh::write_mesh(path, &m, args.force).map_err(|e| match e {
+                        crate::io::mesh::MeshWriteError::Exists(_) => {
+                            anyhow::Error::from(crate::io::FormatError::WouldOverwrite {
+                                path: path.clone(),
+                            })
+                        }
+                        e => e.into(),
+                    });
+                };
                 let mut cf = CoeffFile::new(d.coeffs.clone());
                 cf.meta.units = units.clone();
                 cf.meta.provenance.push(format!(
