@@ -173,6 +173,7 @@ fn for_random_directions(
                 cc = t;
             }
             let mut acc = 0.0;
+            #[allow(clippy::needless_range_loop)]
             for nn in 0..=n {
                 let base = tri_index(nn, 0);
                 for m in 0..=nn {

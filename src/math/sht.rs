@@ -292,7 +292,7 @@ impl ShtPlan {
                             let mut m0 = 0;
                             while m0 <= lmax {
                                 // zig-zag: orders w, 2t−1−w, 2t+w, …
-                                let m = if (m0 / t) % 2 == 0 {
+                                let m = if (m0 / t).is_multiple_of(2) {
                                     m0 + w
                                 } else {
                                     m0 + t - 1 - w

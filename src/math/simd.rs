@@ -79,11 +79,14 @@ impl MulAdd for NoFma {
 #[doc(hidden)]
 macro_rules! dispatch_kernel {
     ($vis:vis fn $name:ident($($arg:ident : $ty:ty),* $(,)?) $(-> $ret:ty)? => $imp:ident) => {
+        #[allow(clippy::too_many_arguments)]
         $vis fn $name($($arg: $ty),*) $(-> $ret)? {
             #[cfg(target_arch = "x86_64")]
             {
+                #[allow(clippy::too_many_arguments)]
                 #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
                 fn k512($($arg: $ty),*) $(-> $ret)? { $imp::<$crate::math::simd::HwFma>($($arg),*) }
+                #[allow(clippy::too_many_arguments)]
                 #[target_feature(enable = "avx2,fma")]
                 fn k256($($arg: $ty),*) $(-> $ret)? { $imp::<$crate::math::simd::HwFma>($($arg),*) }
                 match $crate::math::simd::isa() {
