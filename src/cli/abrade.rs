@@ -110,6 +110,7 @@ pub fn abrasion_figure(name: &str, unit: &str, c: &AbrasionCurve) -> Figure {
                         .dashed(),
                 ],
                 zero_line: false,
+                legend_left: true,
             },
             Panel {
                 title: Some(
@@ -122,6 +123,7 @@ pub fn abrasion_figure(name: &str, unit: &str, c: &AbrasionCurve) -> Figure {
                     Series::new("A_K^r", ar, "#d62728").dashed(),
                 ],
                 zero_line: true,
+                legend_left: false,
             },
         ],
         width: 900.0,

@@ -53,6 +53,8 @@ pub struct Panel {
     pub series: Vec<Series>,
     /// Draw a horizontal line at y = 0 (left axis) when it is in range.
     pub zero_line: bool,
+    /// Legend in the top-left corner instead of the top-right.
+    pub legend_left: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -295,7 +297,11 @@ impl Figure {
                         .max()
                         .unwrap_or(0) as f64
                 + 34.0;
-            let lx = ml + pw - lw - 8.0;
+            let lx = if p.legend_left {
+                ml + 8.0
+            } else {
+                ml + pw - lw - 8.0
+            };
             let ly = top + 8.0;
             let _ = writeln!(
                 s,
@@ -361,6 +367,7 @@ mod tests {
                     Series::new("A_K", vec![(0.0, 3.0), (1.0, 1.0)], "#d62728").right(),
                 ],
                 zero_line: false,
+                legend_left: false,
             }],
             width: 600.0,
             panel_height: 200.0,

@@ -481,7 +481,8 @@ pub fn measure(
             value: cur.rmin,
         });
     }
-    if opts.certify_radii {
+    // star-shapedness precondition, certified (refuses expansions that touch or cross zero)
+    {
         let mut ev = DegreeEvaluator::new(&c);
         let sup = degree_sup_bounds(&c);
         certify_positive(&mut ev, &sup, &[k], &CertifyOptions::default())?;
