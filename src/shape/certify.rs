@@ -298,10 +298,7 @@ fn refine_max(
 }
 
 fn default_per_face(degree: usize) -> usize {
-    std::env::var("SHAPE_PF")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(degree.clamp(4, 64))
+    degree.clamp(4, 64)
 }
 
 /// Certified maxima of r_num / r_den for all `pairs` (denominators must be positive: certify
