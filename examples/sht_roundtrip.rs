@@ -54,13 +54,7 @@ fn main() {
     }
     ts.sort_by(f64::total_cmp);
     ta.sort_by(f64::total_cmp);
-    let err = back
-        .a_slice()
-        .iter()
-        .zip(c.a_slice())
-        .chain(back.b_slice().iter().zip(c.b_slice()))
-        .map(|(u, v)| (u - v).abs())
-        .fold(0.0, f64::max);
+    let err = back.max_abs_diff(&c);
     println!(
         "L={l} threads={threads} plan={tplan:.3}s synthesis={:.4}s analysis={:.4}s max_err/max|c|={:.2e}",
         ts[2],

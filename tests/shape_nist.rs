@@ -91,7 +91,7 @@ fn gauss_bonnet_holds_on_a_sample_of_every_family() {
                 "cement141-anm-00003.dat",
                 "cement141-anm-00004.dat",
                 "cement141-anm-00005.dat",
-                "cement141-anm-00006.dat",
+                "cement141-anm-00009.dat",
             ],
         ),
         (

@@ -155,13 +155,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
             plan.analysis_into(&g, &mut back, &mut ws)
                 .expect("planned sizes")
         });
-        let err = back
-            .a_slice()
-            .iter()
-            .zip(c.a_slice())
-            .chain(back.b_slice().iter().zip(c.b_slice()))
-            .map(|(u, v)| (u - v).abs())
-            .fold(0.0, f64::max);
+        let err = back.max_abs_diff(&c);
         let base = |op, seconds, smin, smax| Record {
             op,
             degree: l,

@@ -193,6 +193,24 @@ impl ShCoeffs {
             .fold(0.0f64, |m, v| m.max(v.abs()))
     }
 
+    /// Largest |difference| of any coefficient (degrees above the smaller expansion count as
+    /// differences from zero).
+    pub fn max_abs_diff(&self, other: &ShCoeffs) -> f64 {
+        let (a, b) = if self.degree >= other.degree {
+            (self, other)
+        } else {
+            (other, self)
+        };
+        let n = b.a.len();
+        let common = a.a[..n]
+            .iter()
+            .zip(&b.a)
+            .chain(a.b[..n].iter().zip(&b.b))
+            .map(|(u, v)| (u - v).abs());
+        let extra = a.a[n..].iter().chain(&a.b[n..]).map(|v| v.abs());
+        common.chain(extra).fold(0.0, f64::max)
+    }
+
     /// Mean value of r over the sphere, a_0^0 · P̄_0^0.
     pub fn mean(&self) -> f64 {
         self.a[0] * super::legendre::P00

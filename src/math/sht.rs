@@ -868,13 +868,7 @@ mod tests {
                 )
                 .unwrap();
                 let back = plan.analysis(&plan.synthesis(&c).unwrap()).unwrap();
-                let err = back
-                    .a_slice()
-                    .iter()
-                    .zip(c.a_slice())
-                    .chain(back.b_slice().iter().zip(c.b_slice()))
-                    .map(|(u, v)| (u - v).abs())
-                    .fold(0.0, f64::max);
+                let err = back.max_abs_diff(&c);
                 assert!(err < 1e-13, "l={l} threads={threads} err={err}");
             }
         }
