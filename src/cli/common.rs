@@ -36,19 +36,20 @@ impl ReadArgs {
     }
 }
 
-/// Expand directories into the coefficient files they contain (sorted), keep files as given.
-pub fn expand_inputs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+/// Expand directories into the files they contain that `keep` accepts (sorted); files given by
+/// name are kept as they are. `what` names the expected files in the error for an empty result.
+pub fn expand_dirs(
+    inputs: &[PathBuf],
+    keep: impl Fn(&Path) -> bool,
+    what: &str,
+) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for p in inputs {
         if p.is_dir() {
             let mut v: Vec<PathBuf> = std::fs::read_dir(p)
                 .with_context(|| format!("cannot list {}", p.display()))?
                 .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|q| {
-                    q.is_file()
-                        && CoeffFormat::from_path(q).is_some()
-                        && !q.to_string_lossy().ends_with("-geom.csv")
-                })
+                .filter(|q| q.is_file() && keep(q))
                 .collect();
             v.sort();
             out.extend(v);
@@ -57,11 +58,20 @@ pub fn expand_inputs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
         }
     }
     if out.is_empty() {
-        anyhow::bail!(super::exit::BadInput(
-            "no input files given (or the directories hold no .json/.anm/.dat/.sh files)".into()
-        ));
+        anyhow::bail!(super::exit::BadInput(format!(
+            "no input files given (or the directories hold no {what} files)"
+        )));
     }
     Ok(out)
+}
+
+/// Expand directories into the coefficient files they contain (sorted), keep files as given.
+pub fn expand_inputs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    expand_dirs(
+        inputs,
+        |q| CoeffFormat::from_path(q).is_some() && !q.to_string_lossy().ends_with("-geom.csv"),
+        ".json/.anm/.dat/.sh",
+    )
 }
 
 /// A progress bar on stderr when it is a terminal, hidden otherwise.

@@ -88,29 +88,12 @@ pub struct FitArgs {
 const EXTS: &[&str] = &["ply", "stl", "obj", "xyz", "csv", "pts"];
 
 fn expand(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
-    let mut out = Vec::new();
-    for p in inputs {
-        if p.is_dir() {
-            let mut v: Vec<PathBuf> = std::fs::read_dir(p)
-                .with_context(|| format!("reading directory {}", p.display()))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|q| {
-                    q.is_file()
-                        && q.extension()
-                            .and_then(|e| e.to_str())
-                            .is_some_and(|e| EXTS.contains(&e.to_ascii_lowercase().as_str()))
-                })
-                .collect();
-            v.sort();
-            out.extend(v);
-        } else {
-            out.push(p.clone());
-        }
-    }
-    if out.is_empty() {
-        bail!("no input files (looked for {})", EXTS.join(", "));
-    }
-    Ok(out)
+    let keep = |q: &Path| {
+        q.extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| EXTS.contains(&e.to_ascii_lowercase().as_str()))
+    };
+    super::common::expand_dirs(inputs, keep, &EXTS.join("/"))
 }
 
 fn write_new(path: &Path, text: &str, force: bool) -> Result<()> {
