@@ -622,38 +622,58 @@ fn next_after(n0: &[u32; B], n: usize) -> usize {
     best
 }
 
-/// One recurrence step for all lanes, with seeds injected at their start degree.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn step<F: MulAdd>(
-    n: usize,
-    a: f64,
-    b: f64,
-    x: &[f64; B],
-    prev: &mut [f64; B],
-    cur: &mut [f64; B],
-    next_inj: &mut usize,
-    n0: &[u32; B],
-    sp: &[f64; B],
-    sc: &[f64; B],
-) -> [f64; B] {
-    let mut nx = [0.0; B];
-    for l in 0..B {
-        // one FMA on the dependency chain through `cur`
-        nx[l] = F::fma(a * x[l], cur[l], -(b * prev[l]));
-    }
-    if n == *next_inj {
-        for l in 0..B {
-            if n0[l] as usize == n {
-                nx[l] = sc[l];
-                cur[l] = sp[l];
-            }
+/// The three-term recurrence of one block of lanes, with seeds injected at their start degree.
+struct Recurrence<'a> {
+    x: &'a [f64; B],
+    n0: &'a [u32; B],
+    seed_prev: &'a [f64; B],
+    seed_cur: &'a [f64; B],
+    prev: [f64; B],
+    cur: [f64; B],
+    next_inj: usize,
+}
+
+impl<'a> Recurrence<'a> {
+    #[inline(always)]
+    fn new(
+        x: &'a [f64; B],
+        n0: &'a [u32; B],
+        seed_prev: &'a [f64; B],
+        seed_cur: &'a [f64; B],
+        start: usize,
+    ) -> Self {
+        Recurrence {
+            x,
+            n0,
+            seed_prev,
+            seed_cur,
+            prev: [0.0; B],
+            cur: [0.0; B],
+            next_inj: start,
         }
-        *next_inj = next_after(n0, n);
     }
-    *prev = *cur;
-    *cur = nx;
-    nx
+
+    /// P̄ at degree `n` for all lanes, from α_nm = `a`, β_nm = `b`.
+    #[inline(always)]
+    fn step<F: MulAdd>(&mut self, n: usize, a: f64, b: f64) -> [f64; B] {
+        let mut nx = [0.0; B];
+        for l in 0..B {
+            // one FMA on the dependency chain through `cur`
+            nx[l] = F::fma(a * self.x[l], self.cur[l], -(b * self.prev[l]));
+        }
+        if n == self.next_inj {
+            for l in 0..B {
+                if self.n0[l] as usize == n {
+                    nx[l] = self.seed_cur[l];
+                    self.cur[l] = self.seed_prev[l];
+                }
+            }
+            self.next_inj = next_after(self.n0, n);
+        }
+        self.prev = self.cur;
+        self.cur = nx;
+        nx
+    }
 }
 
 #[inline(always)]
@@ -674,26 +694,14 @@ fn synth_block_impl<F: MulAdd>(
     let start = n0.iter().copied().min().unwrap_or(NEVER) as usize;
     let kmax = lmax - m;
     let (mut ea, mut eb, mut oa, mut ob) = ([0.0; B], [0.0; B], [0.0; B], [0.0; B]);
-    let (mut prev, mut cur) = ([0.0; B], [0.0; B]);
-    let mut next_inj = start;
+    let mut rec = Recurrence::new(x, n0, sp, sc, start);
     let mut k = start - m;
     let al = &al[..=kmax];
     let be = &be[..=kmax];
     let ca = &ca[..=kmax];
     let cb = &cb[..=kmax];
     if k % 2 == 1 && k <= kmax {
-        let p = step::<F>(
-            m + k,
-            al[k],
-            be[k],
-            x,
-            &mut prev,
-            &mut cur,
-            &mut next_inj,
-            n0,
-            sp,
-            sc,
-        );
+        let p = rec.step::<F>(m + k, al[k], be[k]);
         for l in 0..B {
             oa[l] = F::fma(ca[k], p[l], oa[l]);
             ob[l] = F::fma(cb[k], p[l], ob[l]);
@@ -701,30 +709,8 @@ fn synth_block_impl<F: MulAdd>(
         k += 1;
     }
     while k < kmax {
-        let p = step::<F>(
-            m + k,
-            al[k],
-            be[k],
-            x,
-            &mut prev,
-            &mut cur,
-            &mut next_inj,
-            n0,
-            sp,
-            sc,
-        );
-        let q = step::<F>(
-            m + k + 1,
-            al[k + 1],
-            be[k + 1],
-            x,
-            &mut prev,
-            &mut cur,
-            &mut next_inj,
-            n0,
-            sp,
-            sc,
-        );
+        let p = rec.step::<F>(m + k, al[k], be[k]);
+        let q = rec.step::<F>(m + k + 1, al[k + 1], be[k + 1]);
         let (c0, d0, c1, d1) = (ca[k], cb[k], ca[k + 1], cb[k + 1]);
         for l in 0..B {
             ea[l] = F::fma(c0, p[l], ea[l]);
@@ -735,18 +721,7 @@ fn synth_block_impl<F: MulAdd>(
         k += 2;
     }
     if k == kmax {
-        let p = step::<F>(
-            m + k,
-            al[k],
-            be[k],
-            x,
-            &mut prev,
-            &mut cur,
-            &mut next_inj,
-            n0,
-            sp,
-            sc,
-        );
+        let p = rec.step::<F>(m + k, al[k], be[k]);
         for l in 0..B {
             ea[l] = F::fma(ca[k], p[l], ea[l]);
             eb[l] = F::fma(cb[k], p[l], eb[l]);
@@ -771,24 +746,12 @@ fn analysis_block_impl<F: MulAdd>(
 ) {
     let start = n0.iter().copied().min().unwrap_or(NEVER) as usize;
     let kmax = lmax - m;
-    let (mut prev, mut cur) = ([0.0; B], [0.0; B]);
-    let mut next_inj = start;
+    let mut rec = Recurrence::new(x, n0, sp, sc, start);
     let al = &al[..=kmax];
     let be = &be[..=kmax];
     let acc = &mut acc[..(kmax + 1) * 2 * R];
     for k in (start - m)..=kmax {
-        let p = step::<F>(
-            m + k,
-            al[k],
-            be[k],
-            x,
-            &mut prev,
-            &mut cur,
-            &mut next_inj,
-            n0,
-            sp,
-            sc,
-        );
+        let p = rec.step::<F>(m + k, al[k], be[k]);
         let (gr, gi) = if k % 2 == 0 {
             (&g[0], &g[1])
         } else {
