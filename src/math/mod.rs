@@ -9,6 +9,7 @@
 //! P̄_n^m = sqrt((2 − δ_m0)(2n + 1)/(4π) · (n − m)!/(n + m)!) · P_n^m and
 //! P_n^m(x) = (1 − x²)^{m/2} dᵐ/dxᵐ P_n(x).
 
+pub mod by_degree;
 pub mod coeffs;
 pub mod dd;
 pub mod eval;
@@ -23,6 +24,7 @@ pub mod xnum;
 
 pub use coeffs::ShCoeffs;
 
+pub use by_degree::{ByDegreeEvaluator, DegreeLanes};
 pub use eval::PointEvaluator;
 pub use grid::{GlGeometry, GlGrid};
 pub use quadrature::GaussLegendre;

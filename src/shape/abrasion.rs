@@ -8,7 +8,8 @@ use super::ShapeError;
 use super::certify::{CertifyOptions, RatioPair, certify_ratios};
 use super::measures::volume_area_by_degree;
 use super::particle::Particle;
-use super::sheval::{DegreeEvaluator, degree_sup_bounds};
+use super::sheval::degree_sup_bounds;
+use crate::math::ByDegreeEvaluator;
 use serde::Serialize;
 
 #[derive(Debug, Clone, Copy)]
@@ -46,7 +47,7 @@ pub struct AbrasionScales {
 pub fn abrasion_scales(p: &Particle, opts: &CertifyOptions) -> Result<AbrasionScales, ShapeError> {
     let c = p.coeffs();
     let n = c.degree();
-    let mut ev = DegreeEvaluator::new(c);
+    let ev = ByDegreeEvaluator::new(c);
     let sup = degree_sup_bounds(c);
     // Positivity of every r_i follows from the certified chain: r_0 = mean > 0 and
     // r_{i+1} > r_i / u_i > 0 (a zero of r_{i+1} makes the chain fail with an error).
@@ -59,7 +60,7 @@ pub fn abrasion_scales(p: &Particle, opts: &CertifyOptions) -> Result<AbrasionSc
         });
     }
     let pairs: Vec<RatioPair> = (0..n).map(|i| RatioPair { num: i, den: i + 1 }).collect();
-    let res = certify_ratios(&mut ev, &sup, &pairs, opts)?;
+    let res = certify_ratios(&ev, &sup, &pairs, opts)?;
     let mut s = vec![1.0; n + 1];
     for k in (0..n).rev() {
         s[k] = s[k + 1] / res[k].upper;

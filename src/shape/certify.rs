@@ -20,7 +20,8 @@
 //! (up to `max_rel_tol`), else the bound is reported as not certifiable.
 
 use super::ShapeError;
-use super::sheval::{DegreeEvaluator, DegreeGrad, DegreeHess};
+use super::sheval::angles_of;
+use crate::math::by_degree::{ByDegreeEvaluator, DegreeLanes, LANES};
 
 /// max over the sphere of r_num / r_den.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -95,26 +96,18 @@ fn face_point(face: u8, a: f64, b: f64) -> [f64; 3] {
     [p[0] / n, p[1] / n, p[2] / n]
 }
 
-#[inline]
-fn angle(u: [f64; 3], w: [f64; 3]) -> f64 {
-    let c = [
-        u[1] * w[2] - u[2] * w[1],
-        u[2] * w[0] - u[0] * w[2],
-        u[0] * w[1] - u[1] * w[0],
-    ];
-    let cr = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
-    let d = u[0] * w[0] + u[1] * w[1] + u[2] * w[2];
-    cr.atan2(d)
-}
-
-/// Centre and covering radius of a cell.
+/// Centre and covering radius of a cell: the largest geodesic distance from the centre to a
+/// corner, 2 asin(chord/2) of the longest chord (monotone in the chord), padded for rounding.
 fn cell_geometry(c: &Cell) -> ([f64; 3], f64) {
     let h = 0.5 * c.size;
     let y = face_point(c.face, c.a0 + h, c.b0 + h);
-    let mut d: f64 = 0.0;
+    let mut chord2: f64 = 0.0;
     for (da, db) in [(0.0, 0.0), (c.size, 0.0), (0.0, c.size), (c.size, c.size)] {
-        d = d.max(angle(y, face_point(c.face, c.a0 + da, c.b0 + db)));
+        let q = face_point(c.face, c.a0 + da, c.b0 + db);
+        let d = [q[0] - y[0], q[1] - y[1], q[2] - y[2]];
+        chord2 = chord2.max(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
     }
+    let d = 2.0 * (0.5 * chord2.sqrt()).min(1.0).asin();
     (y, d * (1.0 + 1e-9) + 1e-15)
 }
 
@@ -138,29 +131,77 @@ fn initial_cells(per_face: usize, npairs: usize) -> Vec<Cell> {
     v
 }
 
-fn split(c: &Cell, active: Vec<u32>, out: &mut Vec<Cell>) {
+/// Splits `c` in four, each child carrying the pairs still `active`, onto `out` with its
+/// centre and covering radius.
+fn split_into(c: &Cell, active: &[u32], out: &mut Vec<(Cell, [f64; 3], f64)>) {
     let h = 0.5 * c.size;
     for (da, db) in [(0.0, 0.0), (h, 0.0), (0.0, h), (h, h)] {
-        out.push(Cell {
+        let child = Cell {
             face: c.face,
             a0: c.a0 + da,
             b0: c.b0 + db,
             size: h,
-            active: active.clone(),
-        });
+            active: active.to_vec(),
+        };
+        let (y, d) = cell_geometry(&child);
+        out.push((child, y, d));
     }
 }
 
-/// Prefix sums of the per-degree output: value, θ-gradient, φ-gradient of r_k for every k.
-fn prefix(g: &[DegreeGrad], pv: &mut [f64], pt: &mut [f64], pp: &mut [f64]) {
-    let (mut v, mut t, mut p) = (0.0, 0.0, 0.0);
-    for (k, d) in g.iter().enumerate() {
-        v += d.v;
-        t += d.gt;
-        p += d.gp;
-        pv[k] = v;
-        pt[k] = t;
-        pp[k] = p;
+/// Prefix sums over degrees of one lane of the per-degree output: r_k and its gradient and
+/// covariant Hessian for every k ≤ `kmax`.
+#[derive(Debug, Clone, Default)]
+struct Prefix {
+    v: Vec<f64>,
+    t: Vec<f64>,
+    p: Vec<f64>,
+    htt: Vec<f64>,
+    htp: Vec<f64>,
+    hpp: Vec<f64>,
+}
+
+impl Prefix {
+    fn new(deg: usize) -> Self {
+        let z = vec![0.0; deg + 1];
+        Prefix {
+            v: z.clone(),
+            t: z.clone(),
+            p: z.clone(),
+            htt: z.clone(),
+            htp: z.clone(),
+            hpp: z,
+        }
+    }
+
+    fn load(&mut self, out: &[DegreeLanes], lane: usize, kmax: usize, hessian: bool) {
+        let mut acc = [0.0; 6];
+        for (k, d) in out[..=kmax].iter().enumerate() {
+            acc[0] += d.v[lane];
+            acc[1] += d.gt[lane];
+            acc[2] += d.gp[lane];
+            self.v[k] = acc[0];
+            self.t[k] = acc[1];
+            self.p[k] = acc[2];
+            if hessian {
+                acc[3] += d.htt[lane];
+                acc[4] += d.htp[lane];
+                acc[5] += d.hpp[lane];
+                self.htt[k] = acc[3];
+                self.htp[k] = acc[4];
+                self.hpp[k] = acc[5];
+            }
+        }
+    }
+}
+
+/// Pops up to [`LANES`] entries of `pending` into `batch`.
+fn pop_batch<T>(pending: &mut Vec<T>, batch: &mut Vec<T>) {
+    batch.clear();
+    while batch.len() < LANES {
+        match pending.pop() {
+            Some(x) => batch.push(x),
+            None => break,
+        }
     }
 }
 
@@ -214,97 +255,133 @@ fn cubic_max(g: f64, lam: f64, c3: f64, delta: f64) -> f64 {
 }
 
 /// Local ascent (Newton on the sphere, gradient steps where the Hessian is not negative
-/// definite) of g = r_num/r_den from `y0`. Returns the best (g, y) seen.
+/// definite) of g = r_num/r_den, one task (pair, start) per lane, [`LANES`] tasks in lock
+/// step. Returns the best (g, y) seen per task.
 fn refine_max(
-    ev: &mut DegreeEvaluator,
-    hs: &mut [DegreeHess],
-    pair: RatioPair,
-    y0: [f64; 3],
-) -> (f64, [f64; 3]) {
-    let sums = |hs: &[DegreeHess], k: usize| {
-        let mut a = [0.0; 6];
-        for d in &hs[..=k] {
-            a[0] += d.v;
-            a[1] += d.gt;
-            a[2] += d.gp;
-            a[3] += d.htt;
-            a[4] += d.htp;
-            a[5] += d.hpp;
+    ev: &ByDegreeEvaluator,
+    buf: &mut [DegreeLanes],
+    pre: &mut Prefix,
+    tasks: &[(RatioPair, [f64; 3])],
+) -> Vec<(f64, [f64; 3])> {
+    let mut result = Vec::with_capacity(tasks.len());
+    for chunk in tasks.chunks(LANES) {
+        let nl = chunk.len();
+        let top = chunk.iter().map(|(p, _)| p.num.max(p.den)).max().unwrap_or(0);
+        let mut y = [[0.0, 0.0, 1.0]; LANES];
+        let mut ny = [[0.0, 0.0, 1.0]; LANES];
+        let mut best = [f64::NEG_INFINITY; LANES];
+        let mut g = [0.0; LANES];
+        let mut len = [0.0; LANES];
+        let mut step_cap = [0.05; LANES];
+        let mut live = [false; LANES];
+        for (k, (_, y0)) in chunk.iter().enumerate() {
+            y[k] = *y0;
+            live[k] = true;
         }
-        a
-    };
-    let mut y = y0;
-    let mut best = f64::NEG_INFINITY;
-    let mut step_cap = 0.05;
-    for _ in 0..25 {
-        if !ev.eval_hess_by_degree(y, hs, 0.05) {
-            break;
-        }
-        let a = sums(hs, pair.num);
-        let b = sums(hs, pair.den);
-        let g = a[0] / b[0];
-        if g < best {
-            break;
-        }
-        best = g;
-        let gr = [(a[1] - g * b[1]) / b[0], (a[2] - g * b[2]) / b[0]];
-        let h = [
-            (a[3] - g * b[3]) / b[0],
-            (a[4] - g * b[4]) / b[0],
-            (a[5] - g * b[5]) / b[0],
-        ];
-        let det = h[0] * h[2] - h[1] * h[1];
-        let mut st = if h[0] < 0.0 && det > 0.0 {
-            [
-                -(h[2] * gr[0] - h[1] * gr[1]) / det,
-                -(-h[1] * gr[0] + h[0] * gr[1]) / det,
-            ]
-        } else {
-            [gr[0] * 0.01, gr[1] * 0.01]
-        };
-        let len = st[0].hypot(st[1]);
-        if len < 1e-12 {
-            break;
-        }
-        if len > step_cap {
-            st = [st[0] * step_cap / len, st[1] * step_cap / len];
-        }
-        let (c, s, phi) = super::sheval::angles_of(y);
-        let (sp, cp) = phi.sin_cos();
-        let th = [c * cp, c * sp, -s];
-        let ph = [-sp, cp, 0.0];
-        let mut ny = [
-            y[0] + st[0] * th[0] + st[1] * ph[0],
-            y[1] + st[0] * th[1] + st[1] * ph[1],
-            y[2] + st[0] * th[2] + st[1] * ph[2],
-        ];
-        let n = (ny[0] * ny[0] + ny[1] * ny[1] + ny[2] * ny[2]).sqrt();
-        ny = [ny[0] / n, ny[1] / n, ny[2] / n];
-        // accept only improvements (checked at the next iteration); keep the old point otherwise
-        let mut vals = vec![DegreeGrad::default(); hs.len()];
-        ev.eval_grad_by_degree(ny, &mut vals);
-        let an: f64 = vals[..=pair.num].iter().map(|d| d.v).sum();
-        let bn: f64 = vals[..=pair.den].iter().map(|d| d.v).sum();
-        if an / bn > g {
-            y = ny;
-        } else {
-            step_cap = len * 0.25;
-            if step_cap < 1e-12 {
+        for _ in 0..25 {
+            if !live.iter().any(|&l| l) {
                 break;
             }
+            let valid = ev.eval(&y[..nl], top, true, 0.05, buf);
+            for k in 0..nl {
+                if !live[k] {
+                    continue;
+                }
+                if !valid[k] {
+                    live[k] = false;
+                    continue;
+                }
+                pre.load(buf, k, top, true);
+                let (a, b) = (chunk[k].0.num, chunk[k].0.den);
+                let den = pre.v[b];
+                g[k] = pre.v[a] / den;
+                if g[k] < best[k] {
+                    live[k] = false;
+                    continue;
+                }
+                best[k] = g[k];
+                let gk = g[k];
+                let gr = [(pre.t[a] - gk * pre.t[b]) / den, (pre.p[a] - gk * pre.p[b]) / den];
+                let h = [
+                    (pre.htt[a] - gk * pre.htt[b]) / den,
+                    (pre.htp[a] - gk * pre.htp[b]) / den,
+                    (pre.hpp[a] - gk * pre.hpp[b]) / den,
+                ];
+                let det = h[0] * h[2] - h[1] * h[1];
+                let mut st = if h[0] < 0.0 && det > 0.0 {
+                    [
+                        -(h[2] * gr[0] - h[1] * gr[1]) / det,
+                        -(-h[1] * gr[0] + h[0] * gr[1]) / det,
+                    ]
+                } else {
+                    [gr[0] * 0.01, gr[1] * 0.01]
+                };
+                len[k] = st[0].hypot(st[1]);
+                if len[k] < 1e-12 {
+                    live[k] = false;
+                    continue;
+                }
+                if len[k] > step_cap[k] {
+                    st = [st[0] * step_cap[k] / len[k], st[1] * step_cap[k] / len[k]];
+                }
+                let (c, s, phi) = angles_of(y[k]);
+                let (sp, cp) = phi.sin_cos();
+                let th = [c * cp, c * sp, -s];
+                let ph = [-sp, cp, 0.0];
+                let mut q = [
+                    y[k][0] + st[0] * th[0] + st[1] * ph[0],
+                    y[k][1] + st[0] * th[1] + st[1] * ph[1],
+                    y[k][2] + st[0] * th[2] + st[1] * ph[2],
+                ];
+                let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt();
+                q = [q[0] / n, q[1] / n, q[2] / n];
+                ny[k] = q;
+            }
+            // accept only improvements (checked at the next iteration); keep the old point otherwise
+            ev.eval(&ny[..nl], top, false, 0.0, buf);
+            for k in 0..nl {
+                if !live[k] {
+                    continue;
+                }
+                let (a, b) = (chunk[k].0.num, chunk[k].0.den);
+                let an: f64 = buf[..=a].iter().map(|d| d.v[k]).sum();
+                let bn: f64 = buf[..=b].iter().map(|d| d.v[k]).sum();
+                if an / bn > g[k] {
+                    y[k] = ny[k];
+                } else {
+                    step_cap[k] = len[k] * 0.25;
+                    if step_cap[k] < 1e-12 {
+                        live[k] = false;
+                    }
+                }
+            }
+        }
+        for k in 0..nl {
+            result.push((best[k], y[k]));
         }
     }
-    (best, y)
+    result
 }
 
 fn default_per_face(degree: usize) -> usize {
     degree.clamp(4, 64)
 }
 
+fn not_positive(y: [f64; 3], degree: usize, value: f64) -> ShapeError {
+    let (c, s, phi) = angles_of(y);
+    ShapeError::NotPositive {
+        degree,
+        theta: s.atan2(c),
+        phi,
+        value,
+    }
+}
+
 /// Certified maxima of r_num / r_den for all `pairs` (denominators must be positive: certify
-/// that first with [`certify_positive`]). One evaluation per cell serves all pairs.
+/// that first with [`certify_positive`]). One evaluation per cell serves all pairs; cells are
+/// evaluated [`LANES`] at a time.
 pub fn certify_ratios(
-    ev: &mut DegreeEvaluator,
+    ev: &ByDegreeEvaluator,
     sup: &[f64],
     pairs: &[RatioPair],
     opts: &CertifyOptions,
@@ -321,52 +398,48 @@ pub fn certify_ratios(
         }
     }
     let np = pairs.len();
+    let top_all = pairs.iter().map(|p| p.num.max(p.den)).max().unwrap_or(0);
     let mut lower = vec![f64::NEG_INFINITY; np];
     let mut argmax = vec![[0.0, 0.0, 1.0]; np];
     let mut eps = vec![opts.rel_tol; np];
     let mut v = vec![f64::INFINITY; np];
     let mut cbound = vec![0.0; np];
     let mut c3bound = vec![0.0; np];
-    let mut hs = vec![DegreeHess::default(); deg + 1];
-    let mut ph = [vec![0.0; deg + 1], vec![0.0; deg + 1], vec![0.0; deg + 1]];
-    let mut g = vec![DegreeGrad::default(); deg + 1];
-    let (mut pv, mut pt, mut pp) = (vec![0.0; deg + 1], vec![0.0; deg + 1], vec![0.0; deg + 1]);
+    let mut buf = vec![DegreeLanes::default(); deg + 1];
+    let mut pre = Prefix::new(deg);
     let per_face = if opts.init_per_face > 0 {
         opts.init_per_face
     } else {
         default_per_face(deg)
     };
-    // First pass: centres of the initial cells set the lower bounds before any test.
-    let mut stack = initial_cells(per_face, np);
-    let mut geo: Vec<([f64; 3], f64)> = stack.iter().map(cell_geometry).collect();
-    for (y, _) in &geo {
-        ev.eval_grad_by_degree(*y, &mut g);
-        prefix(&g, &mut pv, &mut pt, &mut pp);
-        for (i, p) in pairs.iter().enumerate() {
-            if pv[p.den] <= 0.0 {
-                let (c, s, phi) = super::sheval::angles_of(*y);
-                return Err(ShapeError::NotPositive {
-                    degree: p.den,
-                    theta: s.atan2(c),
-                    phi,
-                    value: pv[p.den],
-                });
-            }
-            let r = pv[p.num] / pv[p.den];
-            if r > lower[i] {
-                lower[i] = r;
-                argmax[i] = *y;
-            }
+    // First pass: centres of the initial cells set the lower bounds before any test, and
+    // the three best centres per pair seed a local ascent.
+    let cells = initial_cells(per_face, np);
+    let mut pending: Vec<(Cell, [f64; 3], f64)> = cells
+        .into_iter()
+        .map(|c| {
+            let (y, d) = cell_geometry(&c);
+            (c, y, d)
+        })
+        .collect();
+    let mut top: Vec<Vec<(f64, [f64; 3])>> = vec![Vec::new(); np];
+    for chunk in pending.chunks(LANES) {
+        let mut dirs = [[0.0; 3]; LANES];
+        for (d, (_, y, _)) in dirs.iter_mut().zip(chunk) {
+            *d = *y;
         }
-    }
-    // polish the lower bounds by local ascent from the best initial centres
-    {
-        let mut top: Vec<Vec<(f64, [f64; 3])>> = vec![Vec::new(); np];
-        for (y, _) in &geo {
-            ev.eval_grad_by_degree(*y, &mut g);
-            prefix(&g, &mut pv, &mut pt, &mut pp);
+        ev.eval(&dirs[..chunk.len()], top_all, false, 0.0, &mut buf);
+        for (lane, (_, y, _)) in chunk.iter().enumerate() {
+            pre.load(&buf, lane, top_all, false);
             for (i, p) in pairs.iter().enumerate() {
-                let r = pv[p.num] / pv[p.den];
+                if pre.v[p.den] <= 0.0 {
+                    return Err(not_positive(*y, p.den, pre.v[p.den]));
+                }
+                let r = pre.v[p.num] / pre.v[p.den];
+                if r > lower[i] {
+                    lower[i] = r;
+                    argmax[i] = *y;
+                }
                 let t = &mut top[i];
                 if t.len() < 3 || r > t[t.len() - 1].0 {
                     t.push((r, *y));
@@ -375,14 +448,21 @@ pub fn certify_ratios(
                 }
             }
         }
-        for (i, p) in pairs.iter().enumerate() {
-            for &(_, y0) in &top[i] {
-                let (r, y) = refine_max(ev, &mut hs, *p, y0);
-                if r > lower[i] {
-                    lower[i] = r;
-                    argmax[i] = y;
-                }
-            }
+    }
+    let tasks: Vec<(RatioPair, [f64; 3])> = pairs
+        .iter()
+        .zip(&top)
+        .flat_map(|(p, t)| t.iter().map(move |&(_, y0)| (*p, y0)))
+        .collect();
+    let owners: Vec<usize> = top
+        .iter()
+        .enumerate()
+        .flat_map(|(i, t)| std::iter::repeat_n(i, t.len()))
+        .collect();
+    for ((r, y), &i) in refine_max(ev, &mut buf, &mut pre, &tasks).into_iter().zip(&owners) {
+        if r > lower[i] {
+            lower[i] = r;
+            argmax[i] = y;
         }
     }
     for i in 0..np {
@@ -393,132 +473,99 @@ pub fn certify_ratios(
     let mut evaluated = 0usize;
     let dbg = std::env::var("SHAPE_DEBUG").is_ok();
     let mut hist: Vec<usize> = Vec::new();
-    let mut deep = vec![0usize; np];
 
-    let mut pending: Vec<(Cell, [f64; 3], f64)> = stack
-        .drain(..)
-        .zip(geo.drain(..))
-        .map(|(c, (y, d))| (c, y, d))
-        .collect();
-    let mut children = Vec::new();
-    while let Some((cell, y, delta)) = pending.pop() {
-        evaluated += 1;
-        if dbg {
-            let lvl = (per_face as f64 * cell.size / 2.0).log2().round().abs() as usize;
-            if hist.len() <= lvl {
-                hist.resize(lvl + 1, 0);
-            }
-            hist[lvl] += 1;
-            if lvl >= 9 {
-                for &i in &cell.active {
-                    deep[i as usize] += 1;
-                }
-            }
-        }
+    let mut batch = Vec::with_capacity(LANES);
+    let mut failed: Vec<u32> = Vec::new();
+    while !pending.is_empty() {
+        pop_batch(&mut pending, &mut batch);
+        evaluated += batch.len();
         if evaluated > opts.max_cells {
             return Err(ShapeError::NotCertified(format!(
                 "the bound did not converge within {} cells",
                 opts.max_cells
             )));
         }
-        let kmax = cell
-            .active
-            .iter()
-            .map(|&i| pairs[i as usize].num.max(pairs[i as usize].den))
-            .max()
-            .unwrap_or(0);
-        let has_h = ev.eval_hess_upto(y, &mut hs, kmax, 0.05);
-        {
-            let (mut acc, mut hh) = ([0.0; 3], [0.0; 3]);
-            for (k, d) in hs[..=kmax].iter().enumerate() {
-                acc[0] += d.v;
-                acc[1] += d.gt;
-                acc[2] += d.gp;
-                hh[0] += d.htt;
-                hh[1] += d.htp;
-                hh[2] += d.hpp;
-                pv[k] = acc[0];
-                pt[k] = acc[1];
-                pp[k] = acc[2];
-                ph[0][k] = hh[0];
-                ph[1][k] = hh[1];
-                ph[2][k] = hh[2];
+        let mut dirs = [[0.0; 3]; LANES];
+        let mut kmax = 0;
+        for (d, (cell, y, _)) in dirs.iter_mut().zip(&batch) {
+            *d = *y;
+            for &i in &cell.active {
+                let p = pairs[i as usize];
+                kmax = kmax.max(p.num.max(p.den));
             }
         }
-        let mut failed: Vec<u32> = Vec::new();
-        for &i in &cell.active {
-            let iu = i as usize;
-            let p = pairs[iu];
-            let (a, b) = (pv[p.num], pv[p.den]);
-            if b <= 0.0 {
-                let (c, s, phi) = super::sheval::angles_of(y);
-                return Err(ShapeError::NotPositive {
-                    degree: p.den,
-                    theta: s.atan2(c),
-                    phi,
-                    value: b,
-                });
-            }
-            let r = a / b;
-            if r > lower[iu] {
-                lower[iu] = r;
-                argmax[iu] = y;
-                let nv = r * (1.0 + eps[iu]);
-                if nv > v[iu] {
-                    v[iu] = nv;
-                    cbound[iu] = second_bound(sup, p, nv);
-                    c3bound[iu] = third_bound(sup, p, nv);
+        let has_h = ev.eval(&dirs[..batch.len()], kmax, true, 0.05, &mut buf);
+        for (lane, (cell, y, delta)) in batch.drain(..).enumerate() {
+            if dbg {
+                let lvl = (per_face as f64 * cell.size / 2.0).log2().round().abs() as usize;
+                if hist.len() <= lvl {
+                    hist.resize(lvl + 1, 0);
                 }
+                hist[lvl] += 1;
             }
-            let vi = v[iu];
-            let h = a - vi * b;
-            let gt = pt[p.num] - vi * pt[p.den];
-            let gp = pp[p.num] - vi * pp[p.den];
-            let gn = gt.hypot(gp);
-            let mut bound = h + delta * gn + 0.5 * delta * delta * cbound[iu];
-            if has_h {
-                let a = ph[0][p.num] - vi * ph[0][p.den];
-                let b = ph[1][p.num] - vi * ph[1][p.den];
-                let c = ph[2][p.num] - vi * ph[2][p.den];
-                let lam = 0.5 * (a + c) + (0.25 * (a - c) * (a - c) + b * b).sqrt();
-                bound = bound.min(h + cubic_max(gn, lam, c3bound[iu], delta));
-            }
-            let slack = 1e-13 * (a.abs() + vi * b.abs());
-
-            if bound + slack >= 0.0 {
-                if delta < opts.min_delta {
-                    // widen this pair's gap: v grows, earlier passes stay valid
-                    eps[iu] *= 2.0;
-                    if eps[iu] > opts.max_rel_tol {
-                        return Err(ShapeError::NotCertified(format!(
-                            "max of r_{}/r_{} could not be bounded within relative {:e} (does r_{} come close to zero?)",
-                            p.num, p.den, opts.max_rel_tol, p.den
-                        )));
+            pre.load(&buf, lane, kmax, has_h[lane]);
+            failed.clear();
+            for &i in &cell.active {
+                let iu = i as usize;
+                let p = pairs[iu];
+                let (a, b) = (pre.v[p.num], pre.v[p.den]);
+                if b <= 0.0 {
+                    return Err(not_positive(y, p.den, b));
+                }
+                let r = a / b;
+                if r > lower[iu] {
+                    lower[iu] = r;
+                    argmax[iu] = y;
+                    let nv = r * (1.0 + eps[iu]);
+                    if nv > v[iu] {
+                        v[iu] = nv;
+                        cbound[iu] = second_bound(sup, p, nv);
+                        c3bound[iu] = third_bound(sup, p, nv);
                     }
-                    v[iu] = lower[iu] * (1.0 + eps[iu]);
-                    cbound[iu] = second_bound(sup, p, v[iu]);
-                    c3bound[iu] = third_bound(sup, p, v[iu]);
                 }
-                failed.push(i);
+                let vi = v[iu];
+                let h = a - vi * b;
+                let gt = pre.t[p.num] - vi * pre.t[p.den];
+                let gp = pre.p[p.num] - vi * pre.p[p.den];
+                let gn = (gt * gt + gp * gp).sqrt();
+                let mut bound = h + delta * gn + 0.5 * delta * delta * cbound[iu];
+                if has_h[lane] {
+                    let a = pre.htt[p.num] - vi * pre.htt[p.den];
+                    let b = pre.htp[p.num] - vi * pre.htp[p.den];
+                    let c = pre.hpp[p.num] - vi * pre.hpp[p.den];
+                    let lam = 0.5 * (a + c) + (0.25 * (a - c) * (a - c) + b * b).sqrt();
+                    bound = bound.min(h + cubic_max(gn, lam, c3bound[iu], delta));
+                }
+                let slack = 1e-13 * (a.abs() + vi * b.abs());
+
+                if bound + slack >= 0.0 {
+                    if delta < opts.min_delta {
+                        // widen this pair's gap: v grows, earlier passes stay valid
+                        eps[iu] *= 2.0;
+                        if eps[iu] > opts.max_rel_tol {
+                            return Err(ShapeError::NotCertified(format!(
+                                "max of r_{}/r_{} could not be bounded within relative {:e} (does r_{} come close to zero?)",
+                                p.num, p.den, opts.max_rel_tol, p.den
+                            )));
+                        }
+                        v[iu] = lower[iu] * (1.0 + eps[iu]);
+                        cbound[iu] = second_bound(sup, p, v[iu]);
+                        c3bound[iu] = third_bound(sup, p, v[iu]);
+                    }
+                    failed.push(i);
+                }
             }
-        }
-        if !failed.is_empty() {
-            children.clear();
-            split(&cell, failed, &mut children);
-            for c in children.drain(..) {
-                let (yc, dc) = cell_geometry(&c);
-                pending.push((c, yc, dc));
+            if !failed.is_empty() {
+                split_into(&cell, &failed, &mut pending);
             }
         }
     }
-    if std::env::var("SHAPE_DEBUG").is_ok() {
+    if dbg {
         eprintln!(
-            "certify_ratios: {} pairs, {} cells, eps {:?} levels {:?}\n deep {:?}\n eps {:?}\n gap {:?}",
+            "certify_ratios: {} pairs, {} cells, levels {:?}\n eps {:?}\n gap {:?}",
             np,
             evaluated,
-            &eps[..np.min(4)],
             hist,
-            deep,
             eps,
             (0..np).map(|i| v[i] / lower[i] - 1.0).collect::<Vec<_>>()
         );
@@ -535,69 +582,83 @@ pub fn certify_ratios(
 /// Certified positivity of r_k for each k in `degrees`: returns a certified lower bound of
 /// min r_k (> 0), or [`ShapeError::NotPositive`] with a direction where r_k ≤ 0.
 pub fn certify_positive(
-    ev: &mut DegreeEvaluator,
+    ev: &ByDegreeEvaluator,
     sup: &[f64],
     degrees: &[usize],
     opts: &CertifyOptions,
 ) -> Result<Vec<f64>, ShapeError> {
     let deg = ev.degree();
+    if let Some(&k) = degrees.iter().find(|&&k| k > deg) {
+        return Err(ShapeError::Invalid(format!(
+            "positivity of r_{k} needs degree {k} but the expansion has degree {deg}"
+        )));
+    }
     let nd = degrees.len();
     let cb: Vec<f64> = degrees
         .iter()
         .map(|&k| (1..=k).map(|n| (n * n) as f64 * sup[n]).sum())
         .collect();
     let mut lowest = vec![f64::INFINITY; nd];
-    let mut g = vec![DegreeGrad::default(); deg + 1];
-    let (mut pv, mut pt, mut pp) = (vec![0.0; deg + 1], vec![0.0; deg + 1], vec![0.0; deg + 1]);
+    let mut buf = vec![DegreeLanes::default(); deg + 1];
+    let mut pre = Prefix::new(deg);
     let per_face = if opts.init_per_face > 0 {
         opts.init_per_face
     } else {
         default_per_face(deg)
     };
-    let mut pending: Vec<Cell> = initial_cells(per_face, nd);
+    let mut pending: Vec<(Cell, [f64; 3], f64)> = initial_cells(per_face, nd)
+        .into_iter()
+        .map(|c| {
+            let (y, d) = cell_geometry(&c);
+            (c, y, d)
+        })
+        .collect();
     let mut evaluated = 0usize;
-    let mut children = Vec::new();
-    while let Some(cell) = pending.pop() {
-        evaluated += 1;
+    let mut batch = Vec::with_capacity(LANES);
+    let mut failed = Vec::new();
+    while !pending.is_empty() {
+        pop_batch(&mut pending, &mut batch);
+        evaluated += batch.len();
         if evaluated > opts.max_cells {
             return Err(ShapeError::NotCertified(
                 "positivity check did not converge".into(),
             ));
         }
-        let (y, delta) = cell_geometry(&cell);
-        ev.eval_grad_by_degree(y, &mut g);
-        prefix(&g, &mut pv, &mut pt, &mut pp);
-        let mut failed = Vec::new();
-        for &i in &cell.active {
-            let iu = i as usize;
-            let k = degrees[iu];
-            let r = pv[k];
-            if r <= 0.0 {
-                let (c, s, phi) = super::sheval::angles_of(y);
-                return Err(ShapeError::NotPositive {
-                    degree: k,
-                    theta: s.atan2(c),
-                    phi,
-                    value: r,
-                });
-            }
-            let lb = r - delta * pt[k].hypot(pp[k]) - 0.5 * delta * delta * cb[iu];
-            if lb > 0.5 * r {
-                lowest[iu] = lowest[iu].min(lb);
-            } else {
-                if delta < opts.min_delta {
-                    return Err(ShapeError::NotCertified(format!(
-                        "r_{k} comes within {:e} of zero; positivity cannot be certified",
-                        r
-                    )));
-                }
-                failed.push(i);
+        let mut dirs = [[0.0; 3]; LANES];
+        let mut kmax = 0;
+        for (d, (cell, y, _)) in dirs.iter_mut().zip(&batch) {
+            *d = *y;
+            for &i in &cell.active {
+                kmax = kmax.max(degrees[i as usize]);
             }
         }
-        if !failed.is_empty() {
-            children.clear();
-            split(&cell, failed, &mut children);
-            pending.append(&mut children);
+        ev.eval(&dirs[..batch.len()], kmax, false, 0.0, &mut buf);
+        for (lane, (cell, y, delta)) in batch.drain(..).enumerate() {
+            pre.load(&buf, lane, kmax, false);
+            failed.clear();
+            for &i in &cell.active {
+                let iu = i as usize;
+                let k = degrees[iu];
+                let r = pre.v[k];
+                if r <= 0.0 {
+                    return Err(not_positive(y, k, r));
+                }
+                let gn = (pre.t[k] * pre.t[k] + pre.p[k] * pre.p[k]).sqrt();
+                let lb = r - delta * gn - 0.5 * delta * delta * cb[iu];
+                if lb > 0.5 * r {
+                    lowest[iu] = lowest[iu].min(lb);
+                } else {
+                    if delta < opts.min_delta {
+                        return Err(ShapeError::NotCertified(format!(
+                            "r_{k} comes within {r:e} of zero; positivity cannot be certified"
+                        )));
+                    }
+                    failed.push(i);
+                }
+            }
+            if !failed.is_empty() {
+                split_into(&cell, &failed, &mut pending);
+            }
         }
     }
     if std::env::var("SHAPE_DEBUG").is_ok() {

@@ -7,7 +7,8 @@
 use super::ShapeError;
 use super::certify::{CertifyOptions, RatioPair, certify_positive, certify_ratios};
 use super::particle::Particle;
-use super::sheval::{DegreeEvaluator, degree_sup_bounds};
+use super::sheval::degree_sup_bounds;
+use crate::math::ByDegreeEvaluator;
 use serde::Serialize;
 
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -76,11 +77,11 @@ pub fn hierarchy(
 ) -> Result<Hierarchy, ShapeError> {
     let q = validate_levels(levels, p.degree())?;
     let c = p.coeffs().truncated(*q.last().unwrap_or(&0))?;
-    let mut ev = DegreeEvaluator::new(&c);
+    let ev = ByDegreeEvaluator::new(&c);
     let sup = degree_sup_bounds(&c);
     // r_N > 0 certified; then r_{q_j} > r_{q_{j+1}} / v_j > 0 down the chain.
     let top = *q.last().unwrap_or(&0);
-    let min_top = certify_positive(&mut ev, &sup, &[top], opts)?[0];
+    let min_top = certify_positive(&ev, &sup, &[top], opts)?[0];
     let pairs: Vec<RatioPair> = q
         .windows(2)
         .map(|w| RatioPair {
@@ -88,7 +89,7 @@ pub fn hierarchy(
             den: w[0],
         })
         .collect();
-    let res = certify_ratios(&mut ev, &sup, &pairs, opts)?;
+    let res = certify_ratios(&ev, &sup, &pairs, opts)?;
     let l = q.len();
     let mut scale = vec![1.0; l];
     let mut mins = vec![min_top; l];

@@ -16,10 +16,11 @@
 use super::ShapeError;
 use super::certify::{CertifyOptions, RatioPair, certify_positive, certify_ratios};
 use super::particle::Particle;
-use super::sheval::{DegreeEvaluator, LegendreRec, degree_sup_bounds};
-use crate::math::coeffs::{tri_index, tri_len};
+use super::sheval::degree_sup_bounds;
+use super::surface_grid::{Grid, surface_sums, volume_on};
+use crate::math::by_degree::{ByDegreeEvaluator, DegreeLanes, LANES};
 use crate::math::grid::good_fft_size;
-use crate::math::{GaussLegendre, ShCoeffs};
+use crate::math::ShCoeffs;
 use serde::Serialize;
 use std::f64::consts::PI;
 
@@ -91,122 +92,6 @@ pub struct Measures {
     pub grid: [usize; 2],
 }
 
-/// Quadrature grid: Gauss–Legendre in cos θ, uniform in φ.
-pub(crate) struct Grid {
-    pub gl: GaussLegendre,
-    pub nlon: usize,
-    /// cos(mφ_j), sin(mφ_j) at [j * (lmax + 1) + m].
-    pub cosm: Vec<f64>,
-    pub sinm: Vec<f64>,
-    pub lmax: usize,
-}
-
-impl Grid {
-    /// Grid exact for integrands of band limit `band` (≥ 2 rings), with tables up to `lmax`.
-    pub fn for_band(band: usize, lmax: usize) -> Self {
-        let nlat = (band + 2).div_ceil(2).max(2);
-        let nlon = good_fft_size((band + 1).max(2 * nlat).max(4));
-        Self::with_shape(nlat, nlon, lmax)
-    }
-
-    pub fn with_shape(nlat: usize, nlon: usize, lmax: usize) -> Self {
-        let gl = GaussLegendre::new(nlat);
-        let mut cosm = vec![0.0; nlon * (lmax + 1)];
-        let mut sinm = vec![0.0; nlon * (lmax + 1)];
-        for j in 0..nlon {
-            let phi = 2.0 * PI * j as f64 / nlon as f64;
-            for m in 0..=lmax {
-                let (s, c) = (m as f64 * phi).sin_cos();
-                cosm[j * (lmax + 1) + m] = c;
-                sinm[j * (lmax + 1) + m] = s;
-            }
-        }
-        Grid {
-            gl,
-            nlon,
-            cosm,
-            sinm,
-            lmax,
-        }
-    }
-
-    pub fn nlat(&self) -> usize {
-        self.gl.len()
-    }
-}
-
-/// Per-node surface values: r and its first and second derivatives.
-#[derive(Debug, Clone, Copy, Default)]
-struct Node {
-    r: f64,
-    rt: f64,
-    rp: f64,
-    rtt: f64,
-    rtp: f64,
-    rpp: f64,
-}
-
-/// Visit every node of `grid` with r and derivatives of `c` (degree ≤ grid.lmax).
-/// `f(ring, j, sinθ, cosθ, φ-weight·θ-weight, node)`.
-fn for_each_node(
-    c: &ShCoeffs,
-    grid: &Grid,
-    second: bool,
-    mut f: impl FnMut(usize, usize, f64, f64, f64, &Node),
-) {
-    let l = c.degree();
-    let rec = LegendreRec::new(l);
-    let n = tri_len(l);
-    let (mut p, mut dp, mut q, mut d2p) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    // Fourier coefficients per m: [A0, B0, A1, B1, A2, B2]
-    let mut fm = vec![[0.0f64; 6]; l + 1];
-    let stride = grid.lmax + 1;
-    let dphi = 2.0 * PI / grid.nlon as f64;
-    for i in 0..grid.nlat() {
-        let (ct, st) = (grid.gl.cos_theta[i], grid.gl.sin_theta[i]);
-        rec.compute(ct, st, &mut p, &mut dp, &mut q);
-        if second {
-            rec.second_derivative(ct, st, &p, &dp, &mut d2p);
-        }
-        for (m, fmm) in fm.iter_mut().enumerate() {
-            let mut acc = [0.0; 6];
-            for nn in m..=l {
-                let k = tri_index(nn, m);
-                let (a, b) = (c.a_slice()[k], c.b_slice()[k]);
-                acc[0] += a * p[k];
-                acc[1] += b * p[k];
-                acc[2] += a * dp[k];
-                acc[3] += b * dp[k];
-                if second {
-                    acc[4] += a * d2p[k];
-                    acc[5] += b * d2p[k];
-                }
-            }
-            *fmm = acc;
-        }
-        let w = grid.gl.weights[i] * dphi;
-        for j in 0..grid.nlon {
-            let cs = &grid.cosm[j * stride..j * stride + l + 1];
-            let sn = &grid.sinm[j * stride..j * stride + l + 1];
-            let mut nd = Node::default();
-            for m in 0..=l {
-                let (cm, sm) = (cs[m], sn[m]);
-                let f = &fm[m];
-                let mf = m as f64;
-                nd.r += f[0] * cm + f[1] * sm;
-                nd.rt += f[2] * cm + f[3] * sm;
-                nd.rp += mf * (f[1] * cm - f[0] * sm);
-                if second {
-                    nd.rtt += f[4] * cm + f[5] * sm;
-                    nd.rtp += mf * (f[3] * cm - f[2] * sm);
-                    nd.rpp -= mf * mf * (f[0] * cm + f[1] * sm);
-                }
-            }
-            f(i, j, st, ct, w, &nd);
-        }
-    }
-}
-
 #[inline]
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [
@@ -218,104 +103,6 @@ fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 #[inline]
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-/// Surface integrals on one grid.
-struct SurfaceSums {
-    volume: f64,
-    m1: [f64; 3],
-    j: [[f64; 3]; 3],
-    area: f64,
-    gauss: f64,
-    mean: f64,
-    points: Vec<[f64; 3]>,
-    rmin: f64,
-    rmax: f64,
-    /// (θ, φ) of the smallest r on the grid.
-    argmin: (f64, f64),
-}
-
-#[allow(clippy::needless_range_loop)]
-fn surface_sums(c: &ShCoeffs, grid: &Grid, keep_points: bool) -> SurfaceSums {
-    let mut s = SurfaceSums {
-        volume: 0.0,
-        m1: [0.0; 3],
-        j: [[0.0; 3]; 3],
-        area: 0.0,
-        gauss: 0.0,
-        mean: 0.0,
-        points: Vec::new(),
-        rmin: f64::INFINITY,
-        rmax: f64::NEG_INFINITY,
-        argmin: (0.0, 0.0),
-    };
-    if keep_points {
-        s.points.reserve(grid.nlat() * grid.nlon);
-    }
-    let dphi = 2.0 * PI / grid.nlon as f64;
-    for_each_node(c, grid, true, |_, j, st, ct, w, nd| {
-        let phi = j as f64 * dphi;
-        let (sp, cp) = phi.sin_cos();
-        let u = [st * cp, st * sp, ct];
-        let ut = [ct * cp, ct * sp, -st];
-        let up = [-st * sp, st * cp, 0.0];
-        let upp = [-st * cp, -st * sp, 0.0];
-        let utp = [-ct * sp, ct * cp, 0.0];
-        let r = nd.r;
-        if r < s.rmin {
-            s.argmin = (st.atan2(ct), phi);
-        }
-        s.rmin = s.rmin.min(r);
-        s.rmax = s.rmax.max(r);
-        // volume, first and second moments (dΩ weights)
-        let r3 = r * r * r;
-        s.volume += w * r3 / 3.0;
-        let r4 = r3 * r * 0.25 * w;
-        for a in 0..3 {
-            s.m1[a] += r4 * u[a];
-        }
-        let r5 = r3 * r * r * 0.2 * w;
-        for a in 0..3 {
-            for b in 0..3 {
-                let d = if a == b { 1.0 } else { 0.0 };
-                s.j[a][b] += r5 * (d - u[a] * u[b]);
-            }
-        }
-        // surface
-        let xt = [
-            nd.rt * u[0] + r * ut[0],
-            nd.rt * u[1] + r * ut[1],
-            nd.rt * u[2] + r * ut[2],
-        ];
-        let xp = [
-            nd.rp * u[0] + r * up[0],
-            nd.rp * u[1] + r * up[1],
-            nd.rp * u[2] + r * up[2],
-        ];
-        let mut xtt = [0.0; 3];
-        let mut xtp = [0.0; 3];
-        let mut xpp = [0.0; 3];
-        for a in 0..3 {
-            xtt[a] = nd.rtt * u[a] + 2.0 * nd.rt * ut[a] - r * u[a];
-            xtp[a] = nd.rtp * u[a] + nd.rt * up[a] + nd.rp * ut[a] + r * utp[a];
-            xpp[a] = nd.rpp * u[a] + 2.0 * nd.rp * up[a] + r * upp[a];
-        }
-        let nv = cross(xt, xp);
-        let jac = dot(nv, nv).sqrt(); // |X_θ × X_φ|
-        let nn = [nv[0] / jac, nv[1] / jac, nv[2] / jac];
-        let (e, f, g) = (dot(xt, xt), dot(xt, xp), dot(xp, xp));
-        let (l2, m2, n2) = (dot(xtt, nn), dot(xtp, nn), dot(xpp, nn));
-        // weights w are for dΩ = sinθ dθ dφ: divide by sinθ for dθ dφ
-        let wq = w / st;
-        s.area += wq * jac;
-        let egf = e * g - f * f;
-        s.gauss += wq * (l2 * n2 - m2 * m2) / egf * jac;
-        s.mean += -wq * (e * n2 - 2.0 * f * m2 + g * l2) / (2.0 * egf) * jac;
-        if keep_points {
-            s.points.push([r * u[0], r * u[1], r * u[2]]);
-        }
-    });
-    s
 }
 
 fn fib_dirs(n: usize) -> Vec<[f64; 3]> {
@@ -454,12 +241,7 @@ fn sym_eigen(m: [[f64; 3]; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
 
 /// Volume (Eq. 14) of the expansion `c`, exact (grid for degree 3K).
 pub fn volume(c: &ShCoeffs) -> f64 {
-    let grid = Grid::for_band(3 * c.degree(), c.degree());
-    let mut v = 0.0;
-    for_each_node(c, &grid, false, |_, _, _, _, w, nd| {
-        v += w * nd.r.powi(3) / 3.0
-    });
-    v
+    volume_on(c, &Grid::for_band(3 * c.degree(), c.degree()))
 }
 
 /// All measures of `particle` truncated at `degree` (None: its full degree).
@@ -483,9 +265,9 @@ pub fn measure(
     }
     // star-shapedness precondition, certified (refuses expansions that touch or cross zero)
     {
-        let mut ev = DegreeEvaluator::new(&c);
+        let ev = ByDegreeEvaluator::new(&c);
         let sup = degree_sup_bounds(&c);
-        certify_positive(&mut ev, &sup, &[k], &CertifyOptions::default())?;
+        certify_positive(&ev, &sup, &[k], &CertifyOptions::default())?;
     }
     let mut conv_a = f64::NAN;
     let mut gauss_conv = f64::NAN;
@@ -546,11 +328,11 @@ pub fn measure(
         (f64::NAN, f64::NAN, f64::NAN)
     };
     let (r_min, r_max) = if opts.certify_radii && k > 0 {
-        let mut ev = DegreeEvaluator::new(&c);
+        let ev = ByDegreeEvaluator::new(&c);
         let sup = degree_sup_bounds(&c);
         let r0 = c.mean();
         let res = certify_ratios(
-            &mut ev,
+            &ev,
             &sup,
             &[RatioPair { num: k, den: 0 }, RatioPair { num: 0, den: k }],
             &CertifyOptions {
@@ -632,55 +414,31 @@ pub fn volume_area_by_degree(
 
 fn by_degree_sums(c: &ShCoeffs, grid: &Grid) -> (Vec<f64>, Vec<f64>) {
     let l = c.degree();
-    let rec = LegendreRec::new(l);
-    let nt = tri_len(l);
-    let (mut p, mut dp, mut q) = (vec![0.0; nt], vec![0.0; nt], vec![0.0; nt]);
-    // per (n, m) products: aP, bP, adP, bdP, m a Q, m b Q
-    let mut ap = vec![0.0; nt];
-    let mut bp = vec![0.0; nt];
-    let mut adp = vec![0.0; nt];
-    let mut bdp = vec![0.0; nt];
-    let mut aq = vec![0.0; nt];
-    let mut bq = vec![0.0; nt];
+    let ev = ByDegreeEvaluator::new(c);
+    let mut buf = vec![DegreeLanes::default(); l + 1];
     let mut vol = vec![0.0; l + 1];
     let mut area = vec![0.0; l + 1];
-    let stride = grid.lmax + 1;
     let dphi = 2.0 * PI / grid.nlon as f64;
-    let (a, b) = (c.a_slice(), c.b_slice());
+    let mut dirs = [[0.0; 3]; LANES];
     for i in 0..grid.nlat() {
         let (ct, st) = (grid.gl.cos_theta[i], grid.gl.sin_theta[i]);
-        rec.compute(ct, st, &mut p, &mut dp, &mut q);
-        for nn in 0..=l {
-            for m in 0..=nn {
-                let k = tri_index(nn, m);
-                ap[k] = a[k] * p[k];
-                bp[k] = b[k] * p[k];
-                adp[k] = a[k] * dp[k];
-                bdp[k] = b[k] * dp[k];
-                aq[k] = m as f64 * a[k] * q[k];
-                bq[k] = m as f64 * b[k] * q[k];
-            }
-        }
         let w = grid.gl.weights[i] * dphi;
-        for j in 0..grid.nlon {
-            let cs = &grid.cosm[j * stride..j * stride + l + 1];
-            let sn = &grid.sinm[j * stride..j * stride + l + 1];
-            let (mut r, mut rt, mut rp) = (0.0, 0.0, 0.0);
-            for nn in 0..=l {
-                let base = tri_index(nn, 0);
-                let (mut dv, mut dt, mut dpp) = (0.0, 0.0, 0.0);
-                for m in 0..=nn {
-                    let k = base + m;
-                    let (cm, sm) = (cs[m], sn[m]);
-                    dv += ap[k] * cm + bp[k] * sm;
-                    dt += adp[k] * cm + bdp[k] * sm;
-                    dpp += bq[k] * cm - aq[k] * sm;
+        for j0 in (0..grid.nlon).step_by(LANES) {
+            let nb = LANES.min(grid.nlon - j0);
+            for (k, d) in dirs.iter_mut().enumerate().take(nb) {
+                let (sp, cp) = grid.sin_cos_phi(j0 + k);
+                *d = [st * cp, st * sp, ct];
+            }
+            ev.eval(&dirs[..nb], l, false, 0.0, &mut buf);
+            for k in 0..nb {
+                let (mut r, mut rt, mut rp) = (0.0, 0.0, 0.0);
+                for (nn, d) in buf.iter().enumerate() {
+                    r += d.v[k];
+                    rt += d.gt[k];
+                    rp += d.gp[k];
+                    vol[nn] += w * r * r * r / 3.0;
+                    area[nn] += w * r * (r * r + rt * rt + rp * rp).sqrt();
                 }
-                r += dv;
-                rt += dt;
-                rp += dpp;
-                vol[nn] += w * r * r * r / 3.0;
-                area[nn] += w * r * (r * r + rt * rt + rp * rp).sqrt();
             }
         }
     }

@@ -10,6 +10,7 @@ pub mod hierarchy;
 pub mod measures;
 pub mod particle;
 pub mod sheval;
+mod surface_grid;
 
 pub use abrasion::{AbrasionCurve, AbrasionRow, abrasion_curve};
 pub use hierarchy::{Hierarchy, HierarchyLevel, hierarchy};

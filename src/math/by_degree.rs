@@ -1,0 +1,467 @@
+//! Per-degree evaluation: for a batch of directions, r_n(θ, φ) = Σ_m P̄_n^m(cos θ)(a cos mφ +
+//! b sin mφ) for **each degree n separately**, with its surface gradient and, optionally, its
+//! covariant Hessian — what certified bounds on truncations (r_k = Σ_{n ≤ k} r_n) and
+//! areas of every truncation at once need.
+//!
+//! Conventions: real orthonormal basis (docs/conventions.md); gradients in the orthonormal
+//! frame (θ̂, φ̂): `gt` = ∂r_n/∂θ, `gp` = (1/sin θ) ∂r_n/∂φ; the Hessian is the covariant one
+//! in the same frame (`htt`, `htp`, `hpp`), so the second derivative along a great circle of
+//! unit tangent (cos β) θ̂ + (sin β) φ̂ is cos²β htt + 2 cos β sin β htp + sin²β hpp.
+//!
+//! [`ByDegreeEvaluator::new`] packs the recurrence coefficients with the expansion once; a call
+//! runs [`LANES`] directions at a time through the recurrences (run-time ISA dispatch,
+//! vectorised over the lanes) and allocates nothing. For m ≥ 1 the recurrences run on
+//! Q_n^m = P̄_n^m / sin θ, so gradients are finite at the poles; dP̄_n^0/dθ comes from the m = 1
+//! column (−sqrt(n(n+1)/2) P̄_n^1). Values of P̄ below 1e-290 are flushed to zero, which cannot
+//! change a result for degrees ≤ [`super::eval::FAST_PATH_MAX_DEGREE`] (see `math::eval`).
+
+// Lane loops index several fixed-size arrays at once; that is what the vectoriser wants.
+#![allow(clippy::needless_range_loop)]
+
+use super::coeffs::ShCoeffs;
+use super::legendre::{P00, alpha, beta, deriv_e, sectoral_factor};
+use super::simd::MulAdd;
+
+/// Directions per batch.
+pub const LANES: usize = 8;
+const TINY: f64 = 1e-290;
+
+/// One degree's contribution at [`LANES`] directions (lane k = direction k of the batch).
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(64))]
+pub struct DegreeLanes {
+    /// r_n.
+    pub v: [f64; LANES],
+    /// ∂r_n/∂θ.
+    pub gt: [f64; LANES],
+    /// (1/sin θ) ∂r_n/∂φ.
+    pub gp: [f64; LANES],
+    /// Covariant Hessian in (θ̂, φ̂) (zero unless asked for).
+    pub htt: [f64; LANES],
+    pub htp: [f64; LANES],
+    pub hpp: [f64; LANES],
+}
+
+/// Lane geometry of one batch.
+#[derive(Debug, Clone, Copy)]
+struct LaneTrig {
+    c: [f64; LANES],
+    s: [f64; LANES],
+    cp: [f64; LANES],
+    sp: [f64; LANES],
+    /// cot θ, 1/sin θ, 1/sin²θ where the Hessian is defined, else 0.
+    cot: [f64; LANES],
+    inv_s: [f64; LANES],
+    inv_s2: [f64; LANES],
+}
+
+/// One (n, m) term of the packed stream (m-major, n ascending within an order).
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C)]
+struct Term {
+    al: f64,
+    be: f64,
+    e: f64,
+    a: f64,
+    b: f64,
+    /// n, n(n + 1) as f64.
+    n: f64,
+    nn1: f64,
+    /// m = 1 stream only: −a_n^0 sqrt(n(n+1)/2), the zonal derivative factor.
+    zonal: f64,
+}
+
+/// Evaluates every degree of one expansion separately at batches of directions.
+#[derive(Debug, Clone)]
+pub struct ByDegreeEvaluator {
+    degree: usize,
+    terms: Vec<Term>,
+    /// Start of order m's stream; `offsets[m + 1] − offsets[m] = degree − m + 1`.
+    offsets: Vec<usize>,
+}
+
+impl ByDegreeEvaluator {
+    /// Packs the expansion `c` (any degree; flushing makes degrees above
+    /// [`super::eval::FAST_PATH_MAX_DEGREE`] lose accuracy, callers there should refuse).
+    pub fn new(c: &ShCoeffs) -> Self {
+        let l = c.degree();
+        let mut terms = Vec::with_capacity((l + 1) * (l + 2) / 2);
+        let mut offsets = Vec::with_capacity(l + 2);
+        for m in 0..=l {
+            offsets.push(terms.len());
+            for n in m..=l {
+                let nf = n as f64;
+                terms.push(Term {
+                    al: if n == m { 0.0 } else { alpha(n, m) },
+                    be: if n == m { 0.0 } else { beta(n, m) },
+                    e: if m == 0 { 0.0 } else { deriv_e(n, m) },
+                    a: c.a(n, m),
+                    b: c.b(n, m),
+                    n: nf,
+                    nn1: nf * (nf + 1.0),
+                    zonal: if m == 1 {
+                        -c.a(n, 0) * (nf * (nf + 1.0) / 2.0).sqrt()
+                    } else {
+                        0.0
+                    },
+                });
+            }
+        }
+        offsets.push(terms.len());
+        ByDegreeEvaluator {
+            degree: l,
+            terms,
+            offsets,
+        }
+    }
+
+    pub fn degree(&self) -> usize {
+        self.degree
+    }
+
+    /// r_n, gradient and (if `hessian`) covariant Hessian for n = 0..=`kmax` at up to [`LANES`]
+    /// unit vectors `dirs` (lane k ↔ `dirs[k]`; unused lanes are zero). `out` needs
+    /// `kmax + 1` entries. Returns, per lane, whether the Hessian is valid there: it is not
+    /// within `pole_guard` (in sin θ) of a pole, where the (θ̂, φ̂) frame is singular.
+    pub fn eval(
+        &self,
+        dirs: &[[f64; 3]],
+        kmax: usize,
+        hessian: bool,
+        pole_guard: f64,
+        out: &mut [DegreeLanes],
+    ) -> [bool; LANES] {
+        assert!(dirs.len() <= LANES, "at most {LANES} directions per call");
+        let kmax = kmax.min(self.degree);
+        assert!(out.len() > kmax, "out needs kmax + 1 entries");
+        let mut t = LaneTrig {
+            c: [1.0; LANES],
+            s: [0.0; LANES],
+            cp: [1.0; LANES],
+            sp: [0.0; LANES],
+            cot: [0.0; LANES],
+            inv_s: [0.0; LANES],
+            inv_s2: [0.0; LANES],
+        };
+        let mut valid = [false; LANES];
+        for (k, d) in dirs.iter().enumerate() {
+            let nrm = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            let (x, y, z) = (d[0] / nrm, d[1] / nrm, d[2] / nrm);
+            let s = x.hypot(y);
+            t.c[k] = z;
+            t.s[k] = s;
+            if s > 0.0 {
+                t.cp[k] = x / s;
+                t.sp[k] = y / s;
+            } else {
+                t.c[k] = z.signum();
+            }
+            if hessian && s > pole_guard {
+                valid[k] = true;
+                t.cot[k] = t.c[k] / s;
+                t.inv_s[k] = 1.0 / s;
+                t.inv_s2[k] = 1.0 / (s * s);
+            }
+        }
+        for o in out[..=kmax].iter_mut() {
+            *o = DegreeLanes::default();
+        }
+        if hessian {
+            by_degree_hess(&self.terms, &self.offsets, kmax, &t, &mut out[..=kmax]);
+        } else {
+            by_degree_grad(&self.terms, &self.offsets, kmax, &t, &mut out[..=kmax]);
+        }
+        valid
+    }
+}
+
+/// Zonal column (m = 0): values (and the n(n+1) part of the Hessian).
+#[inline(always)]
+fn zonal_column<F: MulAdd, const HESS: bool>(
+    tm: &[Term],
+    kmax: usize,
+    t: &LaneTrig,
+    out: &mut [DegreeLanes],
+) {
+    let (mut prev, mut cur) = ([0.0; LANES], [P00; LANES]);
+    for (n, term) in tm[..=kmax].iter().enumerate() {
+        if n > 0 {
+            for k in 0..LANES {
+                let nx = F::fma(term.al * t.c[k], cur[k], -(term.be * prev[k]));
+                prev[k] = cur[k];
+                cur[k] = nx;
+            }
+        }
+        let o = &mut out[n];
+        for k in 0..LANES {
+            o.v[k] = F::fma(term.a, cur[k], o.v[k]);
+            if HESS {
+                o.htt[k] = F::fma(-term.nn1 * term.a, cur[k], o.htt[k]);
+            }
+        }
+    }
+}
+
+/// Order m ≥ 1, seeded with Q_m^m = P̄_m^m / sin θ at every lane. `ZONAL` (m = 1 only) also
+/// adds the m = 0 derivative terms, which are multiples of P̄_n^1.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn order_column<F: MulAdd, const HESS: bool, const ZONAL: bool>(
+    m: usize,
+    tm: &[Term],
+    kmax: usize,
+    t: &LaneTrig,
+    seed: &[f64; LANES],
+    cm: &[f64; LANES],
+    sm: &[f64; LANES],
+    out: &mut [DegreeLanes],
+) {
+    let mf = m as f64;
+    let m2 = mf * mf;
+    let mut m2is2 = [0.0; LANES];
+    for k in 0..LANES {
+        m2is2[k] = m2 * t.inv_s2[k];
+    }
+    let (mut prev, mut cur) = ([0.0; LANES], *seed);
+    for (term, o) in tm[..=kmax - m].iter().zip(out[m..=kmax].iter_mut()) {
+        if term.al != 0.0 {
+            for k in 0..LANES {
+                let nx = F::fma(term.al * t.c[k], cur[k], -(term.be * prev[k]));
+                prev[k] = cur[k];
+                cur[k] = nx;
+            }
+        }
+        // cur = Q_n^m, prev = Q_{n−1}^m
+        let (mut p, mut dp, mut f, mut g) = ([0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES]);
+        for k in 0..LANES {
+            p[k] = t.s[k] * cur[k];
+            dp[k] = F::fma(term.n * t.c[k], cur[k], -(term.e * prev[k]));
+            f[k] = F::fma(term.a, cm[k], term.b * sm[k]);
+            g[k] = F::fma(term.b, cm[k], -(term.a * sm[k]));
+        }
+        for k in 0..LANES {
+            o.v[k] = F::fma(p[k], f[k], o.v[k]);
+            o.gt[k] = F::fma(dp[k], f[k], o.gt[k]);
+            o.gp[k] = F::fma(mf * cur[k], g[k], o.gp[k]);
+        }
+        if HESS {
+            for k in 0..LANES {
+                let cot = t.cot[k];
+                // d²P̄/dθ² = −cot θ dP̄/dθ − (n(n+1) − m²/sin²θ) P̄
+                let d2p = F::fma(-cot, dp[k], -((term.nn1 - m2is2[k]) * p[k]));
+                o.htt[k] = F::fma(d2p, f[k], o.htt[k]);
+                let tp = mf * F::fma(-t.c[k], cur[k], dp[k]) * t.inv_s[k];
+                o.htp[k] = F::fma(tp, g[k], o.htp[k]);
+                o.hpp[k] = F::fma(F::fma(cot, dp[k], -(m2is2[k] * p[k])), f[k], o.hpp[k]);
+            }
+        }
+        if ZONAL {
+            // a_n^0 dP̄_n^0/dθ = zonal · P̄_n^1
+            for k in 0..LANES {
+                let dz = term.zonal * p[k];
+                o.gt[k] += dz;
+                if HESS {
+                    o.htt[k] = F::fma(-t.cot[k], dz, o.htt[k]);
+                    o.hpp[k] = F::fma(t.cot[k], dz, o.hpp[k]);
+                }
+            }
+        }
+    }
+}
+
+#[inline(always)]
+fn by_degree_impl<F: MulAdd, const HESS: bool>(
+    terms: &[Term],
+    offsets: &[usize],
+    kmax: usize,
+    t: &LaneTrig,
+    out: &mut [DegreeLanes],
+) {
+    zonal_column::<F, HESS>(&terms[offsets[0]..offsets[1]], kmax, t, out);
+    let mut seed = [P00 * sectoral_factor(1); LANES];
+    let (mut cm, mut sm) = (t.cp, t.sp);
+    for m in 1..=kmax {
+        if m > 1 {
+            let f = sectoral_factor(m);
+            let mut all_zero = true;
+            for k in 0..LANES {
+                seed[k] *= f * t.s[k];
+                if seed[k].abs() < TINY {
+                    seed[k] = 0.0;
+                } else {
+                    all_zero = false;
+                }
+            }
+            if all_zero {
+                break;
+            }
+            for k in 0..LANES {
+                let c2 = cm[k] * t.cp[k] - sm[k] * t.sp[k];
+                sm[k] = sm[k] * t.cp[k] + cm[k] * t.sp[k];
+                cm[k] = c2;
+            }
+        }
+        let tm = &terms[offsets[m]..offsets[m + 1]];
+        if m == 1 {
+            order_column::<F, HESS, true>(m, tm, kmax, t, &seed, &cm, &sm, out);
+        } else {
+            order_column::<F, HESS, false>(m, tm, kmax, t, &seed, &cm, &sm, out);
+        }
+    }
+}
+
+#[inline(always)]
+fn by_degree_grad_impl<F: MulAdd>(
+    terms: &[Term],
+    offsets: &[usize],
+    kmax: usize,
+    t: &LaneTrig,
+    out: &mut [DegreeLanes],
+) {
+    by_degree_impl::<F, false>(terms, offsets, kmax, t, out)
+}
+
+#[inline(always)]
+fn by_degree_hess_impl<F: MulAdd>(
+    terms: &[Term],
+    offsets: &[usize],
+    kmax: usize,
+    t: &LaneTrig,
+    out: &mut [DegreeLanes],
+) {
+    by_degree_impl::<F, true>(terms, offsets, kmax, t, out)
+}
+
+crate::dispatch_kernel!(fn by_degree_grad(terms: &[Term], offsets: &[usize], kmax: usize, t: &LaneTrig, out: &mut [DegreeLanes]) => by_degree_grad_impl);
+crate::dispatch_kernel!(fn by_degree_hess(terms: &[Term], offsets: &[usize], kmax: usize, t: &LaneTrig, out: &mut [DegreeLanes]) => by_degree_hess_impl);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::legendre::{dpbar_dtheta, pbar};
+
+    fn test_coeffs(l: usize) -> ShCoeffs {
+        let mut c = ShCoeffs::zeros(l);
+        for n in 0..=l {
+            for m in 0..=n as i64 {
+                c.set(n, m, ((n * 7 + m as usize * 3) % 11) as f64 / 11.0 - 0.4)
+                    .unwrap();
+                if m > 0 {
+                    c.set(n, -m, ((n * 5 + m as usize) % 7) as f64 / 7.0 - 0.5)
+                        .unwrap();
+                }
+            }
+        }
+        c
+    }
+
+    fn dir(t: f64, p: f64) -> [f64; 3] {
+        [t.sin() * p.cos(), t.sin() * p.sin(), t.cos()]
+    }
+
+    /// Values and gradients per degree against the scalar reference functions.
+    #[test]
+    fn per_degree_values_and_gradients_match_direct_sums() {
+        let l = 24;
+        let c = test_coeffs(l);
+        let ev = ByDegreeEvaluator::new(&c);
+        let pts = [
+            (0.7, 1.1),
+            (2.2, 4.0),
+            (1.5, 0.2),
+            (1e-3, 2.0),
+            (3.1, 5.5),
+            (0.3, 3.0),
+            (1.0, 6.0),
+        ];
+        let dirs: Vec<[f64; 3]> = pts.iter().map(|&(t, p)| dir(t, p)).collect();
+        let mut out = vec![DegreeLanes::default(); l + 1];
+        for hess in [false, true] {
+            ev.eval(&dirs, l, hess, 0.01, &mut out);
+            for (k, &(t, p)) in pts.iter().enumerate() {
+                for n in 0..=l {
+                    let (mut v, mut gt, mut gp) = (0.0, 0.0, 0.0);
+                    for m in 0..=n {
+                        let (cm, sm) = ((m as f64 * p).cos(), (m as f64 * p).sin());
+                        let (a, b) = (c.a(n, m), c.b(n, m));
+                        v += pbar(n, m, t) * (a * cm + b * sm);
+                        gt += dpbar_dtheta(n, m, t) * (a * cm + b * sm);
+                        gp += pbar(n, m, t) * m as f64 * (b * cm - a * sm) / t.sin();
+                    }
+                    let o = &out[n];
+                    let tol = 1e-12 * (1.0 + v.abs() + gt.abs() + gp.abs());
+                    assert!((o.v[k] - v).abs() < tol, "v n={n} t={t}");
+                    assert!((o.gt[k] - gt).abs() < tol * 10.0, "gt n={n} t={t}");
+                    assert!((o.gp[k] - gp).abs() < tol * 10.0, "gp n={n} t={t}");
+                }
+            }
+        }
+    }
+
+    /// The covariant Hessian against second differences along great circles.
+    #[test]
+    fn hessian_matches_great_circle_second_difference() {
+        let l = 12;
+        let c = test_coeffs(l);
+        let ev = ByDegreeEvaluator::new(&c);
+        let total = |d: [f64; 3]| {
+            let mut o = vec![DegreeLanes::default(); l + 1];
+            ev.eval(&[d], l, false, 0.0, &mut o);
+            o.iter().map(|x| x.v[0]).sum::<f64>()
+        };
+        let mut out = vec![DegreeLanes::default(); l + 1];
+        for &(t, p) in &[(0.7f64, 1.1f64), (2.2, 4.0), (1.5, 0.2), (0.1, 3.3)] {
+            let y = dir(t, p);
+            let valid = ev.eval(&[y], l, true, 0.01, &mut out);
+            assert!(valid[0]);
+            let sum = out.iter().fold([0.0; 5], |a, h| {
+                [
+                    a[0] + h.gt[0],
+                    a[1] + h.gp[0],
+                    a[2] + h.htt[0],
+                    a[3] + h.htp[0],
+                    a[4] + h.hpp[0],
+                ]
+            });
+            let th = [t.cos() * p.cos(), t.cos() * p.sin(), -t.sin()];
+            let ph = [-p.sin(), p.cos(), 0.0];
+            for beta in [0.0f64, 0.6, 1.3, 2.5] {
+                let w: Vec<f64> = (0..3)
+                    .map(|i| beta.cos() * th[i] + beta.sin() * ph[i])
+                    .collect();
+                let at = |x: f64| {
+                    total([
+                        y[0] * x.cos() + w[0] * x.sin(),
+                        y[1] * x.cos() + w[1] * x.sin(),
+                        y[2] * x.cos() + w[2] * x.sin(),
+                    ])
+                };
+                let h = 1e-4;
+                let fd2 = (at(h) - 2.0 * at(0.0) + at(-h)) / (h * h);
+                let fd1 = (at(h) - at(-h)) / (2.0 * h);
+                let (cb, sb) = (beta.cos(), beta.sin());
+                let want2 = cb * cb * sum[2] + 2.0 * cb * sb * sum[3] + sb * sb * sum[4];
+                let want1 = cb * sum[0] + sb * sum[1];
+                assert!((fd1 - want1).abs() < 1e-6 * (1.0 + want1.abs()), "{fd1} {want1}");
+                assert!((fd2 - want2).abs() < 1e-4 * (1.0 + want2.abs()), "{fd2} {want2}");
+            }
+        }
+    }
+
+    /// Near a pole the Hessian is flagged invalid, values stay finite and right.
+    #[test]
+    fn poles_are_finite_and_flagged() {
+        let l = 10;
+        let c = test_coeffs(l);
+        let ev = ByDegreeEvaluator::new(&c);
+        let mut out = vec![DegreeLanes::default(); l + 1];
+        let valid = ev.eval(&[[0.0, 0.0, 1.0], [0.0, 0.0, -2.0]], l, true, 0.05, &mut out);
+        assert_eq!(&valid[..2], &[false, false]);
+        for (k, t) in [0.0, std::f64::consts::PI].into_iter().enumerate() {
+            let v: f64 = out.iter().map(|o| o.v[k]).sum();
+            let want: f64 = (0..=l).map(|n| pbar(n, 0, t) * c.a(n, 0)).sum();
+            assert!((v - want).abs() < 1e-12, "{v} {want}");
+            assert!(out.iter().all(|o| o.htt[k].is_finite() && o.gp[k].is_finite()));
+        }
+    }
+}

@@ -1,0 +1,408 @@
+//! Surface integrals of a particle on Gauss–Legendre grids (Gauss–Legendre in cos θ, uniform
+//! in φ): volume and moments (exact for band-limited integrands), area, ∫K dA and ∫H dA
+//! (converged by refinement in `measures`), and the surface points for calipers.
+//!
+//! Per ring, the Fourier coefficients in φ of r and its θ-derivatives are formed once (O(K²));
+//! the nodes of the ring are then evaluated [`LANES`] at a time — the sum over orders and the
+//! differential geometry run in lanes, which the compiler vectorises. Gauss–Legendre rules are
+//! planned once per process and shared ([`gauss_legendre`]).
+
+// Lane loops index several fixed-size arrays at once; that is what the vectoriser wants.
+#![allow(clippy::needless_range_loop)]
+
+use super::sheval::LegendreRec;
+use crate::math::coeffs::{tri_index, tri_len};
+use crate::math::simd::{MulAdd, NoFma};
+use crate::math::{GaussLegendre, ShCoeffs};
+use std::collections::HashMap;
+use std::f64::consts::PI;
+use std::sync::{Arc, Mutex, OnceLock};
+
+const LANES: usize = 8;
+
+/// The n-point Gauss–Legendre rule, computed once per process and shared (the rules of the
+/// refinement sequences of `measure` recur for every particle).
+pub(crate) fn gauss_legendre(n: usize) -> Arc<GaussLegendre> {
+    static CACHE: OnceLock<Mutex<HashMap<usize, Arc<GaussLegendre>>>> = OnceLock::new();
+    let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+    if let Some(g) = cache.lock().ok().and_then(|m| m.get(&n).cloned()) {
+        return g;
+    }
+    let g = Arc::new(GaussLegendre::new(n));
+    if let Ok(mut m) = cache.lock() {
+        if m.len() > 256 {
+            m.clear();
+        }
+        m.insert(n, g.clone());
+    }
+    g
+}
+
+/// Quadrature grid with the trigonometric tables of its longitudes up to order `lmax`.
+pub(crate) struct Grid {
+    pub gl: Arc<GaussLegendre>,
+    pub nlon: usize,
+    tabs: Tables,
+    pub lmax: usize,
+}
+
+/// cos(mφ_j), sin(mφ_j) at [m * nlon + j] for m ≤ max(lmax, 1) (m-major: lanes run along j).
+struct Tables {
+    nlon: usize,
+    cos_mj: Vec<f64>,
+    sin_mj: Vec<f64>,
+}
+
+impl Grid {
+    /// Grid exact for integrands of band limit `band` (≥ 2 rings), with tables up to `lmax`.
+    pub fn for_band(band: usize, lmax: usize) -> Self {
+        let nlat = (band + 2).div_ceil(2).max(2);
+        let nlon = crate::math::grid::good_fft_size((band + 1).max(2 * nlat).max(4));
+        Self::with_shape(nlat, nlon, lmax)
+    }
+
+    pub fn with_shape(nlat: usize, nlon: usize, lmax: usize) -> Self {
+        let gl = gauss_legendre(nlat);
+        // cos(2πk/nlon) once; cos(mφ_j) = cos(2π (m j mod nlon)/nlon) exactly by index
+        let base: Vec<(f64, f64)> = (0..nlon)
+            .map(|k| (2.0 * PI * k as f64 / nlon as f64).sin_cos())
+            .collect();
+        let mt = lmax.max(1);
+        let mut cos_mj = vec![0.0; nlon * (mt + 1)];
+        let mut sin_mj = vec![0.0; nlon * (mt + 1)];
+        for m in 0..=mt {
+            for j in 0..nlon {
+                let (s, c) = base[(m * j) % nlon];
+                cos_mj[m * nlon + j] = c;
+                sin_mj[m * nlon + j] = s;
+            }
+        }
+        Grid {
+            gl,
+            nlon,
+            tabs: Tables {
+                nlon,
+                cos_mj,
+                sin_mj,
+            },
+            lmax,
+        }
+    }
+
+    pub fn nlat(&self) -> usize {
+        self.gl.len()
+    }
+
+    /// (sin φ_j, cos φ_j).
+    pub fn sin_cos_phi(&self, j: usize) -> (f64, f64) {
+        (self.tabs.sin_mj[self.nlon + j], self.tabs.cos_mj[self.nlon + j])
+    }
+}
+
+/// r and its derivatives in (θ, φ) at the lanes of one batch of nodes of a ring.
+#[derive(Debug, Clone, Copy, Default)]
+struct NodeLanes {
+    r: [f64; LANES],
+    rt: [f64; LANES],
+    rp: [f64; LANES],
+    rtt: [f64; LANES],
+    rtp: [f64; LANES],
+    rpp: [f64; LANES],
+}
+
+/// Per-ring Fourier coefficients: [A0, B0, A1, B1, A2, B2] per order (value, ∂θ, ∂θθ).
+struct RingFourier {
+    rec: LegendreRec,
+    p: Vec<f64>,
+    dp: Vec<f64>,
+    q: Vec<f64>,
+    d2p: Vec<f64>,
+    fm: Vec<[f64; 6]>,
+}
+
+impl RingFourier {
+    fn new(l: usize) -> Self {
+        let n = tri_len(l);
+        RingFourier {
+            rec: LegendreRec::new(l),
+            p: vec![0.0; n],
+            dp: vec![0.0; n],
+            q: vec![0.0; n],
+            d2p: vec![0.0; n],
+            fm: vec![[0.0; 6]; l + 1],
+        }
+    }
+
+    fn compute(&mut self, c: &ShCoeffs, ct: f64, st: f64, second: bool) {
+        let l = c.degree();
+        self.rec
+            .compute(ct, st, &mut self.p, &mut self.dp, &mut self.q);
+        if second {
+            self.rec
+                .second_derivative(ct, st, &self.p, &self.dp, &mut self.d2p);
+        }
+        let (a, b) = (c.a_slice(), c.b_slice());
+        for (m, fmm) in self.fm.iter_mut().enumerate() {
+            let mut acc = [0.0; 6];
+            for nn in m..=l {
+                let k = tri_index(nn, m);
+                acc[0] += a[k] * self.p[k];
+                acc[1] += b[k] * self.p[k];
+                acc[2] += a[k] * self.dp[k];
+                acc[3] += b[k] * self.dp[k];
+                if second {
+                    acc[4] += a[k] * self.d2p[k];
+                    acc[5] += b[k] * self.d2p[k];
+                }
+            }
+            *fmm = acc;
+        }
+    }
+
+}
+
+/// Nodes j0 .. j0 + LANES of a ring with Fourier coefficients `fm` (lanes past the end of the
+/// ring read zero tables and are ignored by callers).
+#[inline(always)]
+fn ring_nodes<F: MulAdd>(
+    fm: &[[f64; 6]],
+    tabs: &Tables,
+    j0: usize,
+    second: bool,
+    nd: &mut NodeLanes,
+) {
+    *nd = NodeLanes::default();
+    let nlon = tabs.nlon;
+    let nb = LANES.min(nlon - j0);
+    for (m, f) in fm.iter().enumerate() {
+        let (mut c, mut s) = ([0.0; LANES], [0.0; LANES]);
+        if nb == LANES {
+            c.copy_from_slice(&tabs.cos_mj[m * nlon + j0..m * nlon + j0 + LANES]);
+            s.copy_from_slice(&tabs.sin_mj[m * nlon + j0..m * nlon + j0 + LANES]);
+        } else {
+            for k in 0..nb {
+                c[k] = tabs.cos_mj[m * nlon + j0 + k];
+                s[k] = tabs.sin_mj[m * nlon + j0 + k];
+            }
+        }
+        let mf = m as f64;
+        for k in 0..LANES {
+            let v = F::fma(f[0], c[k], f[1] * s[k]);
+            nd.r[k] += v;
+            nd.rt[k] += F::fma(f[2], c[k], f[3] * s[k]);
+            nd.rp[k] += mf * F::fma(f[1], c[k], -(f[0] * s[k]));
+            if second {
+                nd.rtt[k] += F::fma(f[4], c[k], f[5] * s[k]);
+                nd.rtp[k] += mf * F::fma(f[3], c[k], -(f[2] * s[k]));
+                nd.rpp[k] -= mf * mf * v;
+            }
+        }
+    }
+}
+
+/// Surface integrals on one grid.
+pub(crate) struct SurfaceSums {
+    pub volume: f64,
+    pub m1: [f64; 3],
+    pub j: [[f64; 3]; 3],
+    pub area: f64,
+    pub gauss: f64,
+    pub mean: f64,
+    pub points: Vec<[f64; 3]>,
+    pub rmin: f64,
+    pub rmax: f64,
+    /// (θ, φ) of the smallest r on the grid.
+    pub argmin: (f64, f64),
+}
+
+/// Volume ⅓∫r³dΩ only (no second derivatives), on `grid`.
+pub(crate) fn volume_on(c: &ShCoeffs, grid: &Grid) -> f64 {
+    assert!(c.degree() <= grid.lmax, "grid tables too short");
+    let mut rf = RingFourier::new(c.degree());
+    let mut nd = NodeLanes::default();
+    let dphi = 2.0 * PI / grid.nlon as f64;
+    let mut v = 0.0;
+    for i in 0..grid.nlat() {
+        let (ct, st) = (grid.gl.cos_theta[i], grid.gl.sin_theta[i]);
+        rf.compute(c, ct, st, false);
+        let w = grid.gl.weights[i] * dphi;
+        for j0 in (0..grid.nlon).step_by(LANES) {
+            ring_nodes::<NoFma>(&rf.fm, &grid.tabs, j0, false, &mut nd);
+            for k in 0..LANES.min(grid.nlon - j0) {
+                v += w * nd.r[k] * nd.r[k] * nd.r[k] / 3.0;
+            }
+        }
+    }
+    v
+}
+
+/// Sums of one ring: the 13 integrands (r³/3, ¼r⁴û, ⅕r⁵(I − ûûᵀ) as xx yy zz xy xz yz,
+/// |X_θ × X_φ|, K|X_θ × X_φ|, H|X_θ × X_φ|) over its nodes, and its r extremes.
+#[derive(Debug, Clone, Copy)]
+struct RingSums {
+    sums: [f64; 13],
+    rmin: f64,
+    jmin: usize,
+    rmax: f64,
+}
+
+#[inline(always)]
+fn ring_sums_impl<F: MulAdd>(
+    fm: &[[f64; 6]],
+    tabs: &Tables,
+    ct: f64,
+    st: f64,
+    points: Option<&mut Vec<[f64; 3]>>,
+) -> RingSums {
+    let nlon = tabs.nlon;
+    let mut nd = NodeLanes::default();
+    let mut acc = [[0.0; LANES]; 13];
+    let mut out = RingSums {
+        sums: [0.0; 13],
+        rmin: f64::INFINITY,
+        jmin: 0,
+        rmax: f64::NEG_INFINITY,
+    };
+    let mut points = points;
+    for j0 in (0..nlon).step_by(LANES) {
+        let nb = LANES.min(nlon - j0);
+        ring_nodes::<F>(fm, tabs, j0, true, &mut nd);
+        let (mut cp, mut sp) = ([1.0; LANES], [0.0; LANES]);
+        for k in 0..nb {
+            cp[k] = tabs.cos_mj[nlon + j0 + k];
+            sp[k] = tabs.sin_mj[nlon + j0 + k];
+        }
+        let mut contrib = [[0.0; LANES]; 13];
+        for k in 0..LANES {
+            let (cpk, spk) = (cp[k], sp[k]);
+            let u = [st * cpk, st * spk, ct];
+            let ut = [ct * cpk, ct * spk, -st];
+            let up = [-st * spk, st * cpk, 0.0];
+            let upp = [-st * cpk, -st * spk, 0.0];
+            let utp = [-ct * spk, ct * cpk, 0.0];
+            let (r, rt, rp) = (nd.r[k], nd.rt[k], nd.rp[k]);
+            let (rtt, rtp, rpp) = (nd.rtt[k], nd.rtp[k], nd.rpp[k]);
+            let r3 = r * r * r;
+            contrib[0][k] = r3 / 3.0;
+            let r4 = 0.25 * r3 * r;
+            contrib[1][k] = r4 * u[0];
+            contrib[2][k] = r4 * u[1];
+            contrib[3][k] = r4 * u[2];
+            let r5 = 0.2 * r3 * r * r;
+            contrib[4][k] = r5 * (1.0 - u[0] * u[0]);
+            contrib[5][k] = r5 * (1.0 - u[1] * u[1]);
+            contrib[6][k] = r5 * (1.0 - u[2] * u[2]);
+            contrib[7][k] = -r5 * u[0] * u[1];
+            contrib[8][k] = -r5 * u[0] * u[2];
+            contrib[9][k] = -r5 * u[1] * u[2];
+            let mut xt = [0.0; 3];
+            let mut xp = [0.0; 3];
+            let mut xtt = [0.0; 3];
+            let mut xtp = [0.0; 3];
+            let mut xpp = [0.0; 3];
+            for a in 0..3 {
+                xt[a] = rt * u[a] + r * ut[a];
+                xp[a] = rp * u[a] + r * up[a];
+                xtt[a] = rtt * u[a] + 2.0 * rt * ut[a] - r * u[a];
+                xtp[a] = rtp * u[a] + rt * up[a] + rp * ut[a] + r * utp[a];
+                xpp[a] = rpp * u[a] + 2.0 * rp * up[a] + r * upp[a];
+            }
+            let nv = [
+                xt[1] * xp[2] - xt[2] * xp[1],
+                xt[2] * xp[0] - xt[0] * xp[2],
+                xt[0] * xp[1] - xt[1] * xp[0],
+            ];
+            let jac = (nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2]).sqrt(); // |X_θ × X_φ|
+            let ij = 1.0 / jac;
+            let dotn = |x: [f64; 3]| (x[0] * nv[0] + x[1] * nv[1] + x[2] * nv[2]) * ij;
+            let e = xt[0] * xt[0] + xt[1] * xt[1] + xt[2] * xt[2];
+            let f = xt[0] * xp[0] + xt[1] * xp[1] + xt[2] * xp[2];
+            let g = xp[0] * xp[0] + xp[1] * xp[1] + xp[2] * xp[2];
+            let (l2, m2, n2) = (dotn(xtt), dotn(xtp), dotn(xpp));
+            let egf = e * g - f * f;
+            contrib[10][k] = jac;
+            contrib[11][k] = (l2 * n2 - m2 * m2) / egf * jac;
+            contrib[12][k] = -(e * n2 - 2.0 * f * m2 + g * l2) / (2.0 * egf) * jac;
+        }
+        for k in 0..nb {
+            for q in 0..13 {
+                acc[q][k] += contrib[q][k];
+            }
+            let r = nd.r[k];
+            if r < out.rmin {
+                out.rmin = r;
+                out.jmin = j0 + k;
+            }
+            out.rmax = out.rmax.max(r);
+            if let Some(p) = points.as_deref_mut() {
+                p.push([r * st * cp[k], r * st * sp[k], r * ct]);
+            }
+        }
+    }
+    for q in 0..13 {
+        out.sums[q] = acc[q].iter().sum();
+    }
+    out
+}
+
+crate::dispatch_kernel!(fn ring_sums(fm: &[[f64; 6]], tabs: &Tables, ct: f64, st: f64, points: Option<&mut Vec<[f64; 3]>>) -> RingSums => ring_sums_impl);
+
+/// All surface integrals of `c` (degree ≤ grid.lmax) on `grid`.
+pub(crate) fn surface_sums(c: &ShCoeffs, grid: &Grid, keep_points: bool) -> SurfaceSums {
+    let mut s = SurfaceSums {
+        volume: 0.0,
+        m1: [0.0; 3],
+        j: [[0.0; 3]; 3],
+        area: 0.0,
+        gauss: 0.0,
+        mean: 0.0,
+        points: Vec::new(),
+        rmin: f64::INFINITY,
+        rmax: f64::NEG_INFINITY,
+        argmin: (0.0, 0.0),
+    };
+    if keep_points {
+        s.points.reserve(grid.nlat() * grid.nlon);
+    }
+    assert!(c.degree() <= grid.lmax, "grid tables too short");
+    let mut rf = RingFourier::new(c.degree());
+    let dphi = 2.0 * PI / grid.nlon as f64;
+    for i in 0..grid.nlat() {
+        let (ct, st) = (grid.gl.cos_theta[i], grid.gl.sin_theta[i]);
+        rf.compute(c, ct, st, true);
+        let pts = if keep_points {
+            Some(&mut s.points)
+        } else {
+            None
+        };
+        let rs = ring_sums(&rf.fm, &grid.tabs, ct, st, pts);
+        let w = grid.gl.weights[i] * dphi;
+        // weights w are for dΩ = sin θ dθ dφ: divide by sin θ for dθ dφ
+        let wq = w / st;
+        let sum = &rs.sums;
+        s.volume += w * sum[0];
+        for a in 0..3 {
+            s.m1[a] += w * sum[1 + a];
+        }
+        let (jxx, jyy, jzz) = (w * sum[4], w * sum[5], w * sum[6]);
+        let (jxy, jxz, jyz) = (w * sum[7], w * sum[8], w * sum[9]);
+        s.j[0][0] += jxx;
+        s.j[1][1] += jyy;
+        s.j[2][2] += jzz;
+        s.j[0][1] += jxy;
+        s.j[1][0] += jxy;
+        s.j[0][2] += jxz;
+        s.j[2][0] += jxz;
+        s.j[1][2] += jyz;
+        s.j[2][1] += jyz;
+        s.area += wq * sum[10];
+        s.gauss += wq * sum[11];
+        s.mean += wq * sum[12];
+        if rs.rmin < s.rmin {
+            s.rmin = rs.rmin;
+            s.argmin = (st.atan2(ct), 2.0 * PI * rs.jmin as f64 / grid.nlon as f64);
+        }
+        s.rmax = s.rmax.max(rs.rmax);
+    }
+    s
+}
