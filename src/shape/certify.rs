@@ -364,6 +364,10 @@ fn refine_max(
 }
 
 fn default_per_face(degree: usize) -> usize {
+    if let Ok(v) = std::env::var("SHTOOL_PER_FACE_X10") {
+        let f: usize = v.parse().unwrap();
+        return (degree * f / 10).clamp(4, 128);
+    }
     degree.clamp(4, 64)
 }
 

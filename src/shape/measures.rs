@@ -17,8 +17,8 @@ use super::ShapeError;
 use super::certify::{CertifyOptions, RatioPair, certify_positive, certify_ratios};
 use super::particle::Particle;
 use super::sheval::degree_sup_bounds;
-use super::surface_grid::{Grid, surface_sums, volume_on};
-use crate::math::by_degree::{ByDegreeEvaluator, DegreeLanes, LANES};
+use super::surface_grid::{Grid, by_degree_volume_area, surface_sums, volume_on};
+use crate::math::ByDegreeEvaluator;
 use crate::math::grid::good_fft_size;
 use crate::math::ShCoeffs;
 use serde::Serialize;
@@ -117,32 +117,124 @@ fn fib_dirs(n: usize) -> Vec<[f64; 3]> {
         .collect()
 }
 
-fn width_along(points: &[[f64; 3]], d: [f64; 3]) -> (f64, usize, usize) {
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    let (mut ilo, mut ihi) = (0, 0);
-    for (i, p) in points.iter().enumerate() {
-        let v = dot(*p, d);
-        if v < lo {
-            lo = v;
-            ilo = i;
-        }
-        if v > hi {
-            hi = v;
-            ihi = i;
+/// A point set in structure-of-arrays layout, for fast extents along directions.
+struct PointsSoa {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+}
+
+impl PointsSoa {
+    fn new(points: &[[f64; 3]]) -> Self {
+        PointsSoa {
+            x: points.iter().map(|p| p[0]).collect(),
+            y: points.iter().map(|p| p[1]).collect(),
+            z: points.iter().map(|p| p[2]).collect(),
         }
     }
-    (hi - lo, ilo, ihi)
+
+    /// Indices of the lowest and highest points along each direction.
+    fn extreme_points(&self, dirs: &[[f64; 3]]) -> Vec<(usize, usize)> {
+        let mut out = Vec::with_capacity(dirs.len());
+        for chunk in dirs.chunks(8) {
+            let mut d = [[0.0; 8]; 3];
+            for (k, v) in chunk.iter().enumerate() {
+                for a in 0..3 {
+                    d[a][k] = v[a];
+                }
+            }
+            let e = extents8(&self.x, &self.y, &self.z, &d);
+            for k in 0..chunk.len() {
+                out.push((e[2][k] as usize, e[3][k] as usize));
+            }
+        }
+        out
+    }
 }
+
+/// For 8 directions at once (lane k ↔ `d[k]`): min and max of p·d over the points and the
+/// indices where they occur (first occurrence).
+#[inline(always)]
+fn extents8_impl<F: crate::math::simd::MulAdd>(
+    x: &[f64],
+    y: &[f64],
+    z: &[f64],
+    d: &[[f64; 8]; 3],
+) -> [[f64; 8]; 4] {
+    const L: usize = 8;
+    let (mut lo, mut hi) = ([f64::INFINITY; L], [f64::NEG_INFINITY; L]);
+    // indices carried as f64 (exact below 2^53) so the selects stay in one register type
+    let (mut ilo, mut ihi) = ([0.0f64; L], [0.0f64; L]);
+    for (i, ((&xi, &yi), &zi)) in x.iter().zip(y).zip(z).enumerate() {
+        let fi = i as f64;
+        for k in 0..L {
+            let v = F::fma(d[0][k], xi, F::fma(d[1][k], yi, d[2][k] * zi));
+            if v < lo[k] {
+                lo[k] = v;
+                ilo[k] = fi;
+            }
+            if v > hi[k] {
+                hi[k] = v;
+                ihi[k] = fi;
+            }
+        }
+    }
+    [lo, hi, ilo, ihi]
+}
+
+crate::dispatch_kernel!(fn extents8(x: &[f64], y: &[f64], z: &[f64], d: &[[f64; 8]; 3]) -> [[f64; 8]; 4] => extents8_impl);
+
+/// Convex hull (counter-clockwise, Andrew's monotone chain) of 2-D points.
+fn hull_2d(mut pts: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
+    pts.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    pts.dedup();
+    if pts.len() < 3 {
+        return pts;
+    }
+    let turn = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    };
+    let mut h: Vec<[f64; 2]> = Vec::with_capacity(2 * pts.len());
+    for pass in 0..2 {
+        let start = h.len();
+        let iter: Box<dyn Iterator<Item = &[f64; 2]>> = if pass == 0 {
+            Box::new(pts.iter())
+        } else {
+            Box::new(pts.iter().rev())
+        };
+        for &p in iter {
+            while h.len() >= start + 2 && turn(h[h.len() - 2], h[h.len() - 1], p) <= 0.0 {
+                h.pop();
+            }
+            h.push(p);
+        }
+        h.pop();
+    }
+    h
+}
+
+/// Width of a 2-D point set along the unit direction (cos a, sin a).
+fn width_2d(pts: &[[f64; 2]], a: f64) -> f64 {
+    let (s, c) = a.sin_cos();
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for p in pts {
+        let v = c * p[0] + s * p[1];
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    hi - lo
+}
+
 
 /// Length, width, thickness of a point set (Bullard & Garboczi 2013 / ASTM D 4791).
 pub fn dimensions(points: &[[f64; 3]]) -> (f64, f64, f64) {
     if points.len() < 2 {
         return (0.0, 0.0, 0.0);
     }
+    let soa = PointsSoa::new(points);
     // candidates: extreme points over many directions, then the exact diameter among them
     let mut cand: Vec<usize> = Vec::new();
-    for d in fib_dirs(300) {
-        let (_, a, b) = width_along(points, d);
+    for (a, b) in soa.extreme_points(&fib_dirs(300)) {
         cand.push(a);
         cand.push(b);
     }
@@ -180,19 +272,13 @@ pub fn dimensions(points: &[[f64; 3]]) -> (f64, f64, f64) {
     let n1 = dot(e1, e1).sqrt();
     e1 = [e1[0] / n1, e1[1] / n1, e1[2] / n1];
     let e2 = cross(lv, e1);
-    let dir = |a: f64| {
-        let (s, c) = a.sin_cos();
-        [
-            c * e1[0] + s * e2[0],
-            c * e1[1] + s * e2[1],
-            c * e1[2] + s * e2[2],
-        ]
-    };
+    // widths ⊥ L are those of the projection on the plane (e1, e2), attained at its hull
+    let hull = hull_2d(points.iter().map(|p| [dot(*p, e1), dot(*p, e2)]).collect());
     let steps = 180;
     let mut bw = (0.0, 0.0);
     for k in 0..steps {
         let a = PI * k as f64 / steps as f64;
-        let (w, _, _) = width_along(points, dir(a));
+        let w = width_2d(&hull, a);
         if w > bw.0 {
             bw = (w, a);
         }
@@ -203,16 +289,16 @@ pub fn dimensions(points: &[[f64; 3]]) -> (f64, f64, f64) {
     for _ in 0..30 {
         let a1 = hi - gr * (hi - lo);
         let a2 = lo + gr * (hi - lo);
-        if width_along(points, dir(a1)).0 > width_along(points, dir(a2)).0 {
+        if width_2d(&hull, a1) > width_2d(&hull, a2) {
             hi = a2;
         } else {
             lo = a1;
         }
     }
     let am = 0.5 * (lo + hi);
-    let wm = width_along(points, dir(am)).0;
+    let wm = width_2d(&hull, am);
     let (width, aw) = if wm > bw.0 { (wm, am) } else { bw };
-    let thick = width_along(points, dir(aw + 0.5 * PI)).0;
+    let thick = width_2d(&hull, aw + 0.5 * PI);
     (length, width, thick)
 }
 
@@ -388,7 +474,7 @@ pub fn volume_area_by_degree(
     let mut prev: Option<Vec<f64>> = None;
     loop {
         let grid = Grid::with_shape(nlat, good_fft_size((2 * nlat).max(3 * n + 1)), n);
-        let (vol, area) = by_degree_sums(c, &grid);
+        let (vol, area) = by_degree_volume_area(c, &grid);
         if let Some(pa) = prev {
             let conv = area
                 .iter()
@@ -412,35 +498,3 @@ pub fn volume_area_by_degree(
     }
 }
 
-fn by_degree_sums(c: &ShCoeffs, grid: &Grid) -> (Vec<f64>, Vec<f64>) {
-    let l = c.degree();
-    let ev = ByDegreeEvaluator::new(c);
-    let mut buf = vec![DegreeLanes::default(); l + 1];
-    let mut vol = vec![0.0; l + 1];
-    let mut area = vec![0.0; l + 1];
-    let dphi = 2.0 * PI / grid.nlon as f64;
-    let mut dirs = [[0.0; 3]; LANES];
-    for i in 0..grid.nlat() {
-        let (ct, st) = (grid.gl.cos_theta[i], grid.gl.sin_theta[i]);
-        let w = grid.gl.weights[i] * dphi;
-        for j0 in (0..grid.nlon).step_by(LANES) {
-            let nb = LANES.min(grid.nlon - j0);
-            for (k, d) in dirs.iter_mut().enumerate().take(nb) {
-                let (sp, cp) = grid.sin_cos_phi(j0 + k);
-                *d = [st * cp, st * sp, ct];
-            }
-            ev.eval(&dirs[..nb], l, false, 0.0, &mut buf);
-            for k in 0..nb {
-                let (mut r, mut rt, mut rp) = (0.0, 0.0, 0.0);
-                for (nn, d) in buf.iter().enumerate() {
-                    r += d.v[k];
-                    rt += d.gt[k];
-                    rp += d.gp[k];
-                    vol[nn] += w * r * r * r / 3.0;
-                    area[nn] += w * r * (r * r + rt * rt + rp * rp).sqrt();
-                }
-            }
-        }
-    }
-    (vol, area)
-}

@@ -46,11 +46,24 @@ pub(crate) struct Grid {
     pub lmax: usize,
 }
 
-/// cos(mφ_j), sin(mφ_j) at [m * nlon + j] for m ≤ max(lmax, 1) (m-major: lanes run along j).
+/// cos(mφ_j), sin(mφ_j) at [m * stride + j] for m ≤ max(lmax, 1) (m-major: lanes run along
+/// j); `stride` is nlon rounded up to [`LANES`], the padding is zero.
 struct Tables {
     nlon: usize,
+    stride: usize,
     cos_mj: Vec<f64>,
     sin_mj: Vec<f64>,
+}
+
+impl Tables {
+    /// cos(mφ_j), sin(mφ_j) for j = j0 .. j0 + LANES (j0 a multiple of LANES).
+    #[inline(always)]
+    fn lanes(&self, m: usize, j0: usize) -> (&[f64; LANES], &[f64; LANES]) {
+        let o = m * self.stride + j0;
+        let c = self.cos_mj[o..o + LANES].try_into().expect("lane slice");
+        let s = self.sin_mj[o..o + LANES].try_into().expect("lane slice");
+        (c, s)
+    }
 }
 
 impl Grid {
@@ -68,13 +81,14 @@ impl Grid {
             .map(|k| (2.0 * PI * k as f64 / nlon as f64).sin_cos())
             .collect();
         let mt = lmax.max(1);
-        let mut cos_mj = vec![0.0; nlon * (mt + 1)];
-        let mut sin_mj = vec![0.0; nlon * (mt + 1)];
+        let stride = nlon.div_ceil(LANES) * LANES;
+        let mut cos_mj = vec![0.0; stride * (mt + 1)];
+        let mut sin_mj = vec![0.0; stride * (mt + 1)];
         for m in 0..=mt {
             for j in 0..nlon {
                 let (s, c) = base[(m * j) % nlon];
-                cos_mj[m * nlon + j] = c;
-                sin_mj[m * nlon + j] = s;
+                cos_mj[m * stride + j] = c;
+                sin_mj[m * stride + j] = s;
             }
         }
         Grid {
@@ -82,6 +96,7 @@ impl Grid {
             nlon,
             tabs: Tables {
                 nlon,
+                stride,
                 cos_mj,
                 sin_mj,
             },
@@ -93,10 +108,6 @@ impl Grid {
         self.gl.len()
     }
 
-    /// (sin φ_j, cos φ_j).
-    pub fn sin_cos_phi(&self, j: usize) -> (f64, f64) {
-        (self.tabs.sin_mj[self.nlon + j], self.tabs.cos_mj[self.nlon + j])
-    }
 }
 
 /// r and its derivatives in (θ, φ) at the lanes of one batch of nodes of a ring.
@@ -172,19 +183,8 @@ fn ring_nodes<F: MulAdd>(
     nd: &mut NodeLanes,
 ) {
     *nd = NodeLanes::default();
-    let nlon = tabs.nlon;
-    let nb = LANES.min(nlon - j0);
     for (m, f) in fm.iter().enumerate() {
-        let (mut c, mut s) = ([0.0; LANES], [0.0; LANES]);
-        if nb == LANES {
-            c.copy_from_slice(&tabs.cos_mj[m * nlon + j0..m * nlon + j0 + LANES]);
-            s.copy_from_slice(&tabs.sin_mj[m * nlon + j0..m * nlon + j0 + LANES]);
-        } else {
-            for k in 0..nb {
-                c[k] = tabs.cos_mj[m * nlon + j0 + k];
-                s[k] = tabs.sin_mj[m * nlon + j0 + k];
-            }
-        }
+        let (c, s) = tabs.lanes(m, j0);
         let mf = m as f64;
         for k in 0..LANES {
             let v = F::fma(f[0], c[k], f[1] * s[k]);
@@ -267,11 +267,7 @@ fn ring_sums_impl<F: MulAdd>(
     for j0 in (0..nlon).step_by(LANES) {
         let nb = LANES.min(nlon - j0);
         ring_nodes::<F>(fm, tabs, j0, true, &mut nd);
-        let (mut cp, mut sp) = ([1.0; LANES], [0.0; LANES]);
-        for k in 0..nb {
-            cp[k] = tabs.cos_mj[nlon + j0 + k];
-            sp[k] = tabs.sin_mj[nlon + j0 + k];
-        }
+        let (cp, sp) = tabs.lanes(1, j0);
         let mut contrib = [[0.0; LANES]; 13];
         for k in 0..LANES {
             let (cpk, spk) = (cp[k], sp[k]);
@@ -405,4 +401,98 @@ pub(crate) fn surface_sums(c: &ShCoeffs, grid: &Grid, keep_points: bool) -> Surf
         s.rmax = s.rmax.max(rs.rmax);
     }
     s
+}
+
+/// Per-ring products for [`by_degree_volume_area`]: for every (n, m), triangular layout,
+/// [a P̄, b P̄, a ∂θP̄, b ∂θP̄, m a P̄/sin θ, m b P̄/sin θ].
+#[inline(always)]
+fn by_degree_ring_impl<F: MulAdd>(
+    l: usize,
+    prod: &[[f64; 6]],
+    tabs: &Tables,
+    vol: &mut [[f64; LANES]],
+    area: &mut [[f64; LANES]],
+) {
+    let nlon = tabs.nlon;
+    for j0 in (0..nlon).step_by(LANES) {
+        let (mut r, mut rt, mut rp) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+        for n in 0..=l {
+            let base = n * (n + 1) / 2;
+            // cos and sin parts in separate accumulators: six independent FMA chains
+            let mut acc = [[0.0; LANES]; 6];
+            for (m, f) in prod[base..=base + n].iter().enumerate() {
+                let (c, s) = tabs.lanes(m, j0);
+                for k in 0..LANES {
+                    acc[0][k] = F::fma(f[0], c[k], acc[0][k]);
+                    acc[1][k] = F::fma(f[1], s[k], acc[1][k]);
+                    acc[2][k] = F::fma(f[2], c[k], acc[2][k]);
+                    acc[3][k] = F::fma(f[3], s[k], acc[3][k]);
+                    acc[4][k] = F::fma(f[5], c[k], acc[4][k]);
+                    acc[5][k] = F::fma(-f[4], s[k], acc[5][k]);
+                }
+            }
+            let (mut dv, mut dt, mut dp) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+            for k in 0..LANES {
+                dv[k] = acc[0][k] + acc[1][k];
+                dt[k] = acc[2][k] + acc[3][k];
+                dp[k] = acc[4][k] + acc[5][k];
+            }
+            // lanes past the ring's end read zero tables: r = 0 there, so they add nothing
+            for k in 0..LANES {
+                r[k] += dv[k];
+                rt[k] += dt[k];
+                rp[k] += dp[k];
+                vol[n][k] += r[k] * r[k] * r[k] / 3.0;
+                let q = F::fma(r[k], r[k], F::fma(rt[k], rt[k], rp[k] * rp[k]));
+                area[n][k] = F::fma(r[k], q.sqrt(), area[n][k]);
+            }
+        }
+    }
+}
+
+crate::dispatch_kernel!(fn by_degree_ring(l: usize, prod: &[[f64; 6]], tabs: &Tables, vol: &mut [[f64; LANES]], area: &mut [[f64; LANES]]) => by_degree_ring_impl);
+
+/// Volume ⅓∫r_k³dΩ and area of every truncation r_k, k = 0..=degree, on `grid` (one pass:
+/// per-degree contributions, prefix sums over n at every node).
+pub(crate) fn by_degree_volume_area(c: &ShCoeffs, grid: &Grid) -> (Vec<f64>, Vec<f64>) {
+    let l = c.degree();
+    assert!(l <= grid.lmax, "grid tables too short");
+    let rec = LegendreRec::new(l);
+    let nt = tri_len(l);
+    let (mut p, mut dp, mut q) = (vec![0.0; nt], vec![0.0; nt], vec![0.0; nt]);
+    let mut prod = vec![[0.0; 6]; nt];
+    let mut vol = vec![0.0; l + 1];
+    let mut area = vec![0.0; l + 1];
+    let mut vl = vec![[0.0; LANES]; l + 1];
+    let mut al = vec![[0.0; LANES]; l + 1];
+    let dphi = 2.0 * PI / grid.nlon as f64;
+    let (a, b) = (c.a_slice(), c.b_slice());
+    for i in 0..grid.nlat() {
+        let (ct, st) = (grid.gl.cos_theta[i], grid.gl.sin_theta[i]);
+        rec.compute(ct, st, &mut p, &mut dp, &mut q);
+        for n in 0..=l {
+            for m in 0..=n {
+                let k = tri_index(n, m);
+                let mf = m as f64;
+                prod[k] = [
+                    a[k] * p[k],
+                    b[k] * p[k],
+                    a[k] * dp[k],
+                    b[k] * dp[k],
+                    mf * a[k] * q[k],
+                    mf * b[k] * q[k],
+                ];
+            }
+        }
+        for x in vl.iter_mut().chain(al.iter_mut()) {
+            *x = [0.0; LANES];
+        }
+        by_degree_ring(l, &prod, &grid.tabs, &mut vl, &mut al);
+        let w = grid.gl.weights[i] * dphi;
+        for n in 0..=l {
+            vol[n] += w * vl[n].iter().sum::<f64>();
+            area[n] += w * al[n].iter().sum::<f64>();
+        }
+    }
+    (vol, area)
 }
