@@ -598,9 +598,14 @@ pub fn certify_positive(
         )));
     }
     let nd = degrees.len();
+    // Bernstein bounds of the second and third derivatives along great circles
     let cb: Vec<f64> = degrees
         .iter()
         .map(|&k| (1..=k).map(|n| (n * n) as f64 * sup[n]).sum())
+        .collect();
+    let c3: Vec<f64> = degrees
+        .iter()
+        .map(|&k| (1..=k).map(|n| (n * n * n) as f64 * sup[n]).sum())
         .collect();
     let mut lowest = vec![f64::INFINITY; nd];
     let mut buf = vec![DegreeLanes::default(); deg + 1];
@@ -636,9 +641,9 @@ pub fn certify_positive(
                 kmax = kmax.max(degrees[i as usize]);
             }
         }
-        ev.eval(&dirs[..batch.len()], kmax, false, 0.0, &mut buf);
+        let has_h = ev.eval(&dirs[..batch.len()], kmax, true, 0.05, &mut buf);
         for (lane, (cell, y, delta)) in batch.drain(..).enumerate() {
-            pre.load(&buf, lane, kmax, false);
+            pre.load(&buf, lane, kmax, has_h[lane]);
             failed.clear();
             for &i in &cell.active {
                 let iu = i as usize;
@@ -648,7 +653,14 @@ pub fn certify_positive(
                     return Err(not_positive(y, k, r));
                 }
                 let gn = (pre.t[k] * pre.t[k] + pre.p[k] * pre.p[k]).sqrt();
-                let lb = r - delta * gn - 0.5 * delta * delta * cb[iu];
+                // r(x) ≥ r(y) − δ|∇r| − ½δ²·cb, or with the Hessian at y (smallest eigenvalue
+                // λ): r(x) ≥ r(y) − max_t (|∇r| t − ½λ t² + c3 t³/6), t ≤ δ
+                let mut lb = r - delta * gn - 0.5 * delta * delta * cb[iu];
+                if has_h[lane] {
+                    let (a, b, c) = (pre.htt[k], pre.htp[k], pre.hpp[k]);
+                    let lam_min = 0.5 * (a + c) - (0.25 * (a - c) * (a - c) + b * b).sqrt();
+                    lb = lb.max(r - cubic_max(gn, -lam_min, c3[iu], delta));
+                }
                 if lb > 0.5 * r {
                     lowest[iu] = lowest[iu].min(lb);
                 } else {
