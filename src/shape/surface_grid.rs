@@ -403,57 +403,84 @@ pub(crate) fn surface_sums(c: &ShCoeffs, grid: &Grid, keep_points: bool) -> Surf
     s
 }
 
-/// Per-ring products for [`by_degree_volume_area`]: for every (n, m), triangular layout,
-/// [a P̄, b P̄, a ∂θP̄, b ∂θP̄, m a P̄/sin θ, m b P̄/sin θ].
+/// Σ over m ≡ `m0` (mod 2), m ≤ n, of the six products of degree n times cos/sin(mφ) at lanes j0…
 #[inline(always)]
-fn by_degree_ring_impl<F: MulAdd>(
+fn parity_sums<F: MulAdd>(
+    prod: &[[f64; 6]],
+    tabs: &Tables,
+    base: usize,
+    n: usize,
+    m0: usize,
+    j0: usize,
+) -> [[f64; LANES]; 6] {
+    let mut a = [[0.0; LANES]; 6];
+    for m in (m0..=n).step_by(2) {
+        let f = &prod[base + m];
+        let (c, s) = tabs.lanes(m, j0);
+        for k in 0..LANES {
+            a[0][k] = F::fma(f[0], c[k], a[0][k]);
+            a[1][k] = F::fma(f[1], s[k], a[1][k]);
+            a[2][k] = F::fma(f[2], c[k], a[2][k]);
+            a[3][k] = F::fma(f[3], s[k], a[3][k]);
+            a[4][k] = F::fma(f[5], c[k], a[4][k]);
+            a[5][k] = F::fma(-f[4], s[k], a[5][k]);
+        }
+    }
+    a
+}
+
+/// One pair of mirror rings (θ, π − θ) for [`by_degree_volume_area`]. `prod` holds, for every
+/// (n, m) of the northern ring (triangular layout), [a P̄, b P̄, a ∂θP̄, b ∂θP̄, m a P̄/sin θ,
+/// m b P̄/sin θ]. Since P̄_n^m(−x) = (−1)^{n+m} P̄_n^m(x), the southern ring's per-degree sums are
+/// the even (n + m) part minus the odd part (∂θ flips the sign, which the area does not see),
+/// so one pass over the terms serves both rings. `south = false` (equator ring) skips it.
+#[inline(always)]
+fn by_degree_ring_pair_impl<F: MulAdd>(
     l: usize,
     prod: &[[f64; 6]],
     tabs: &Tables,
+    south: bool,
     vol: &mut [[f64; LANES]],
     area: &mut [[f64; LANES]],
 ) {
     let nlon = tabs.nlon;
     for j0 in (0..nlon).step_by(LANES) {
-        let (mut r, mut rt, mut rp) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+        let mut rn = [[0.0; LANES]; 3];
+        let mut rs = [[0.0; LANES]; 3];
         for n in 0..=l {
             let base = n * (n + 1) / 2;
-            // cos and sin parts in separate accumulators: six independent FMA chains
-            let mut acc = [[0.0; LANES]; 6];
-            for (m, f) in prod[base..=base + n].iter().enumerate() {
-                let (c, s) = tabs.lanes(m, j0);
-                for k in 0..LANES {
-                    acc[0][k] = F::fma(f[0], c[k], acc[0][k]);
-                    acc[1][k] = F::fma(f[1], s[k], acc[1][k]);
-                    acc[2][k] = F::fma(f[2], c[k], acc[2][k]);
-                    acc[3][k] = F::fma(f[3], s[k], acc[3][k]);
-                    acc[4][k] = F::fma(f[5], c[k], acc[4][k]);
-                    acc[5][k] = F::fma(-f[4], s[k], acc[5][k]);
-                }
-            }
-            let (mut dv, mut dt, mut dp) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
-            for k in 0..LANES {
-                dv[k] = acc[0][k] + acc[1][k];
-                dt[k] = acc[2][k] + acc[3][k];
-                dp[k] = acc[4][k] + acc[5][k];
-            }
+            // [parity][field: value c, value s, θ c, θ s, φ c, φ s]; parity 0: n + m even
+            let acc = [
+                parity_sums::<F>(prod, tabs, base, n, n % 2, j0),
+                parity_sums::<F>(prod, tabs, base, n, (n + 1) % 2, j0),
+            ];
             // lanes past the ring's end read zero tables: r = 0 there, so they add nothing
             for k in 0..LANES {
-                r[k] += dv[k];
-                rt[k] += dt[k];
-                rp[k] += dp[k];
-                vol[n][k] += r[k] * r[k] * r[k] / 3.0;
-                let q = F::fma(r[k], r[k], F::fma(rt[k], rt[k], rp[k] * rp[k]));
-                area[n][k] = F::fma(r[k], q.sqrt(), area[n][k]);
+                for q in 0..3 {
+                    let e = acc[0][2 * q][k] + acc[0][2 * q + 1][k];
+                    let o = acc[1][2 * q][k] + acc[1][2 * q + 1][k];
+                    rn[q][k] += e + o;
+                    rs[q][k] += e - o;
+                }
+                let (r, t, p) = (rn[0][k], rn[1][k], rn[2][k]);
+                vol[n][k] += r * r * r / 3.0;
+                let qn = F::fma(r, r, F::fma(t, t, p * p));
+                area[n][k] = F::fma(r, qn.sqrt(), area[n][k]);
+                if south {
+                    let (r, t, p) = (rs[0][k], rs[1][k], rs[2][k]);
+                    vol[n][k] += r * r * r / 3.0;
+                    let qs = F::fma(r, r, F::fma(t, t, p * p));
+                    area[n][k] = F::fma(r, qs.sqrt(), area[n][k]);
+                }
             }
         }
     }
 }
 
-crate::dispatch_kernel!(fn by_degree_ring(l: usize, prod: &[[f64; 6]], tabs: &Tables, vol: &mut [[f64; LANES]], area: &mut [[f64; LANES]]) => by_degree_ring_impl);
+crate::dispatch_kernel!(fn by_degree_ring_pair(l: usize, prod: &[[f64; 6]], tabs: &Tables, south: bool, vol: &mut [[f64; LANES]], area: &mut [[f64; LANES]]) => by_degree_ring_pair_impl);
 
 /// Volume ⅓∫r_k³dΩ and area of every truncation r_k, k = 0..=degree, on `grid` (one pass:
-/// per-degree contributions, prefix sums over n at every node).
+/// per-degree contributions, prefix sums over n at every node; mirror rings in pairs).
 pub(crate) fn by_degree_volume_area(c: &ShCoeffs, grid: &Grid) -> (Vec<f64>, Vec<f64>) {
     let l = c.degree();
     assert!(l <= grid.lmax, "grid tables too short");
@@ -467,8 +494,11 @@ pub(crate) fn by_degree_volume_area(c: &ShCoeffs, grid: &Grid) -> (Vec<f64>, Vec
     let mut al = vec![[0.0; LANES]; l + 1];
     let dphi = 2.0 * PI / grid.nlon as f64;
     let (a, b) = (c.a_slice(), c.b_slice());
-    for i in 0..grid.nlat() {
+    let nlat = grid.nlat();
+    // Gauss–Legendre rings are symmetric: ring nlat − 1 − i mirrors ring i, same weight
+    for i in 0..nlat.div_ceil(2) {
         let (ct, st) = (grid.gl.cos_theta[i], grid.gl.sin_theta[i]);
+        let south = nlat - 1 - i != i;
         rec.compute(ct, st, &mut p, &mut dp, &mut q);
         for n in 0..=l {
             for m in 0..=n {
@@ -487,7 +517,7 @@ pub(crate) fn by_degree_volume_area(c: &ShCoeffs, grid: &Grid) -> (Vec<f64>, Vec
         for x in vl.iter_mut().chain(al.iter_mut()) {
             *x = [0.0; LANES];
         }
-        by_degree_ring(l, &prod, &grid.tabs, &mut vl, &mut al);
+        by_degree_ring_pair(l, &prod, &grid.tabs, south, &mut vl, &mut al);
         let w = grid.gl.weights[i] * dphi;
         for n in 0..=l {
             vol[n] += w * vl[n].iter().sum::<f64>();
