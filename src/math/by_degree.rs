@@ -78,6 +78,8 @@ pub struct ByDegreeEvaluator {
     terms: Vec<Term>,
     /// Start of order m's stream; `offsets[m + 1] − offsets[m] = degree − m + 1`.
     offsets: Vec<usize>,
+    /// sectoral_factor(m): Q_m^m = sectoral_factor(m) sin θ Q_{m−1}^{m−1}.
+    sectoral: Vec<f64>,
 }
 
 impl ByDegreeEvaluator {
@@ -112,6 +114,7 @@ impl ByDegreeEvaluator {
             degree: l,
             terms,
             offsets,
+            sectoral: (0..=l.max(1)).map(sectoral_factor).collect(),
         }
     }
 
@@ -167,9 +170,16 @@ impl ByDegreeEvaluator {
             *o = DegreeLanes::default();
         }
         if hessian {
-            by_degree_hess(&self.terms, &self.offsets, kmax, &t, &mut out[..=kmax]);
+            by_degree_hess(&self.terms, &self.offsets, &self.sectoral, kmax, &t, &mut out[..=kmax]);
+            // r_n is a degree-n harmonic: trace of its Hessian = Δ_S r_n = −n(n+1) r_n
+            for (n, o) in out[..=kmax].iter_mut().enumerate() {
+                let nn1 = (n * (n + 1)) as f64;
+                for k in 0..LANES {
+                    o.hpp[k] = -nn1 * o.v[k] - o.htt[k];
+                }
+            }
         } else {
-            by_degree_grad(&self.terms, &self.offsets, kmax, &t, &mut out[..=kmax]);
+            by_degree_grad(&self.terms, &self.offsets, &self.sectoral, kmax, &t, &mut out[..=kmax]);
         }
         valid
     }
@@ -252,7 +262,6 @@ fn order_column<F: MulAdd, const HESS: bool, const ZONAL: bool>(
                 o.htt[k] = F::fma(d2p, f[k], o.htt[k]);
                 let tp = mf * F::fma(-t.c[k], cur[k], dp[k]) * t.inv_s[k];
                 o.htp[k] = F::fma(tp, g[k], o.htp[k]);
-                o.hpp[k] = F::fma(F::fma(cot, dp[k], -(m2is2[k] * p[k])), f[k], o.hpp[k]);
             }
         }
         if ZONAL {
@@ -262,7 +271,6 @@ fn order_column<F: MulAdd, const HESS: bool, const ZONAL: bool>(
                 o.gt[k] += dz;
                 if HESS {
                     o.htt[k] = F::fma(-t.cot[k], dz, o.htt[k]);
-                    o.hpp[k] = F::fma(t.cot[k], dz, o.hpp[k]);
                 }
             }
         }
@@ -273,16 +281,17 @@ fn order_column<F: MulAdd, const HESS: bool, const ZONAL: bool>(
 fn by_degree_impl<F: MulAdd, const HESS: bool>(
     terms: &[Term],
     offsets: &[usize],
+    sectoral: &[f64],
     kmax: usize,
     t: &LaneTrig,
     out: &mut [DegreeLanes],
 ) {
     zonal_column::<F, HESS>(&terms[offsets[0]..offsets[1]], kmax, t, out);
-    let mut seed = [P00 * sectoral_factor(1); LANES];
+    let mut seed = [P00 * sectoral[1]; LANES];
     let (mut cm, mut sm) = (t.cp, t.sp);
     for m in 1..=kmax {
         if m > 1 {
-            let f = sectoral_factor(m);
+            let f = sectoral[m];
             let mut all_zero = true;
             for k in 0..LANES {
                 seed[k] *= f * t.s[k];
@@ -314,26 +323,28 @@ fn by_degree_impl<F: MulAdd, const HESS: bool>(
 fn by_degree_grad_impl<F: MulAdd>(
     terms: &[Term],
     offsets: &[usize],
+    sectoral: &[f64],
     kmax: usize,
     t: &LaneTrig,
     out: &mut [DegreeLanes],
 ) {
-    by_degree_impl::<F, false>(terms, offsets, kmax, t, out)
+    by_degree_impl::<F, false>(terms, offsets, sectoral, kmax, t, out)
 }
 
 #[inline(always)]
 fn by_degree_hess_impl<F: MulAdd>(
     terms: &[Term],
     offsets: &[usize],
+    sectoral: &[f64],
     kmax: usize,
     t: &LaneTrig,
     out: &mut [DegreeLanes],
 ) {
-    by_degree_impl::<F, true>(terms, offsets, kmax, t, out)
+    by_degree_impl::<F, true>(terms, offsets, sectoral, kmax, t, out)
 }
 
-crate::dispatch_kernel!(fn by_degree_grad(terms: &[Term], offsets: &[usize], kmax: usize, t: &LaneTrig, out: &mut [DegreeLanes]) => by_degree_grad_impl);
-crate::dispatch_kernel!(fn by_degree_hess(terms: &[Term], offsets: &[usize], kmax: usize, t: &LaneTrig, out: &mut [DegreeLanes]) => by_degree_hess_impl);
+crate::dispatch_kernel!(fn by_degree_grad(terms: &[Term], offsets: &[usize], sectoral: &[f64], kmax: usize, t: &LaneTrig, out: &mut [DegreeLanes]) => by_degree_grad_impl);
+crate::dispatch_kernel!(fn by_degree_hess(terms: &[Term], offsets: &[usize], sectoral: &[f64], kmax: usize, t: &LaneTrig, out: &mut [DegreeLanes]) => by_degree_hess_impl);
 
 #[cfg(test)]
 mod tests {

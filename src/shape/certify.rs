@@ -148,47 +148,48 @@ fn split_into(c: &Cell, active: &[u32], out: &mut Vec<(Cell, [f64; 3], f64)>) {
     }
 }
 
-/// Prefix sums over degrees of one lane of the per-degree output: r_k and its gradient and
-/// covariant Hessian for every k ≤ `kmax`.
-#[derive(Debug, Clone, Default)]
-struct Prefix {
-    v: Vec<f64>,
-    t: Vec<f64>,
-    p: Vec<f64>,
-    htt: Vec<f64>,
-    htp: Vec<f64>,
-    hpp: Vec<f64>,
+/// One lane of a batch whose per-degree output was summed in place over degrees
+/// ([`cumulate`]): r_k and its gradient and covariant Hessian for every truncation k.
+#[derive(Clone, Copy)]
+struct Lane<'a> {
+    b: &'a [DegreeLanes],
+    k: usize,
 }
 
-impl Prefix {
-    fn new(deg: usize) -> Self {
-        let z = vec![0.0; deg + 1];
-        Prefix {
-            v: z.clone(),
-            t: z.clone(),
-            p: z.clone(),
-            htt: z.clone(),
-            htp: z.clone(),
-            hpp: z,
-        }
+impl Lane<'_> {
+    fn v(&self, i: usize) -> f64 {
+        self.b[i].v[self.k]
     }
+    fn t(&self, i: usize) -> f64 {
+        self.b[i].gt[self.k]
+    }
+    fn p(&self, i: usize) -> f64 {
+        self.b[i].gp[self.k]
+    }
+    fn htt(&self, i: usize) -> f64 {
+        self.b[i].htt[self.k]
+    }
+    fn htp(&self, i: usize) -> f64 {
+        self.b[i].htp[self.k]
+    }
+    fn hpp(&self, i: usize) -> f64 {
+        self.b[i].hpp[self.k]
+    }
+}
 
-    fn load(&mut self, out: &[DegreeLanes], lane: usize, kmax: usize, hessian: bool) {
-        let mut acc = [0.0; 6];
-        for (k, d) in out[..=kmax].iter().enumerate() {
-            acc[0] += d.v[lane];
-            acc[1] += d.gt[lane];
-            acc[2] += d.gp[lane];
-            self.v[k] = acc[0];
-            self.t[k] = acc[1];
-            self.p[k] = acc[2];
+/// Per-degree contributions → truncations: out[k] ← Σ_{n ≤ k} out[n], all lanes at once.
+fn cumulate(out: &mut [DegreeLanes], hessian: bool) {
+    for n in 1..out.len() {
+        let (done, rest) = out.split_at_mut(n);
+        let (p, o) = (&done[n - 1], &mut rest[0]);
+        for k in 0..LANES {
+            o.v[k] += p.v[k];
+            o.gt[k] += p.gt[k];
+            o.gp[k] += p.gp[k];
             if hessian {
-                acc[3] += d.htt[lane];
-                acc[4] += d.htp[lane];
-                acc[5] += d.hpp[lane];
-                self.htt[k] = acc[3];
-                self.htp[k] = acc[4];
-                self.hpp[k] = acc[5];
+                o.htt[k] += p.htt[k];
+                o.htp[k] += p.htp[k];
+                o.hpp[k] += p.hpp[k];
             }
         }
     }
@@ -260,7 +261,6 @@ fn cubic_max(g: f64, lam: f64, c3: f64, delta: f64) -> f64 {
 fn refine_max(
     ev: &ByDegreeEvaluator,
     buf: &mut [DegreeLanes],
-    pre: &mut Prefix,
     tasks: &[(RatioPair, [f64; 3])],
 ) -> Vec<(f64, [f64; 3])> {
     let mut result = Vec::with_capacity(tasks.len());
@@ -283,6 +283,7 @@ fn refine_max(
                 break;
             }
             let valid = ev.eval(&y[..nl], top, true, 0.05, buf);
+            cumulate(&mut buf[..=top], true);
             for k in 0..nl {
                 if !live[k] {
                     continue;
@@ -291,21 +292,21 @@ fn refine_max(
                     live[k] = false;
                     continue;
                 }
-                pre.load(buf, k, top, true);
+                let pre = Lane { b: buf, k };
                 let (a, b) = (chunk[k].0.num, chunk[k].0.den);
-                let den = pre.v[b];
-                g[k] = pre.v[a] / den;
+                let den = pre.v(b);
+                g[k] = pre.v(a) / den;
                 if g[k] < best[k] {
                     live[k] = false;
                     continue;
                 }
                 best[k] = g[k];
                 let gk = g[k];
-                let gr = [(pre.t[a] - gk * pre.t[b]) / den, (pre.p[a] - gk * pre.p[b]) / den];
+                let gr = [(pre.t(a) - gk * pre.t(b)) / den, (pre.p(a) - gk * pre.p(b)) / den];
                 let h = [
-                    (pre.htt[a] - gk * pre.htt[b]) / den,
-                    (pre.htp[a] - gk * pre.htp[b]) / den,
-                    (pre.hpp[a] - gk * pre.hpp[b]) / den,
+                    (pre.htt(a) - gk * pre.htt(b)) / den,
+                    (pre.htp(a) - gk * pre.htp(b)) / den,
+                    (pre.hpp(a) - gk * pre.hpp(b)) / den,
                 ];
                 let det = h[0] * h[2] - h[1] * h[1];
                 let mut st = if h[0] < 0.0 && det > 0.0 {
@@ -339,13 +340,13 @@ fn refine_max(
             }
             // accept only improvements (checked at the next iteration); keep the old point otherwise
             ev.eval(&ny[..nl], top, false, 0.0, buf);
+            cumulate(&mut buf[..=top], false);
             for k in 0..nl {
                 if !live[k] {
                     continue;
                 }
                 let (a, b) = (chunk[k].0.num, chunk[k].0.den);
-                let an: f64 = buf[..=a].iter().map(|d| d.v[k]).sum();
-                let bn: f64 = buf[..=b].iter().map(|d| d.v[k]).sum();
+                let (an, bn) = (buf[a].v[k], buf[b].v[k]);
                 if an / bn > g[k] {
                     y[k] = ny[k];
                 } else {
@@ -410,7 +411,6 @@ pub fn certify_ratios(
     let mut cbound = vec![0.0; np];
     let mut c3bound = vec![0.0; np];
     let mut buf = vec![DegreeLanes::default(); deg + 1];
-    let mut pre = Prefix::new(deg);
     let per_face = if opts.init_per_face > 0 {
         opts.init_per_face
     } else {
@@ -433,13 +433,14 @@ pub fn certify_ratios(
             *d = *y;
         }
         ev.eval(&dirs[..chunk.len()], top_all, false, 0.0, &mut buf);
+        cumulate(&mut buf[..=top_all], false);
         for (lane, (_, y, _)) in chunk.iter().enumerate() {
-            pre.load(&buf, lane, top_all, false);
+            let pre = Lane { b: &buf, k: lane };
             for (i, p) in pairs.iter().enumerate() {
-                if pre.v[p.den] <= 0.0 {
-                    return Err(not_positive(*y, p.den, pre.v[p.den]));
+                if pre.v(p.den) <= 0.0 {
+                    return Err(not_positive(*y, p.den, pre.v(p.den)));
                 }
-                let r = pre.v[p.num] / pre.v[p.den];
+                let r = pre.v(p.num) / pre.v(p.den);
                 if r > lower[i] {
                     lower[i] = r;
                     argmax[i] = *y;
@@ -463,7 +464,7 @@ pub fn certify_ratios(
         .enumerate()
         .flat_map(|(i, t)| std::iter::repeat_n(i, t.len()))
         .collect();
-    for ((r, y), &i) in refine_max(ev, &mut buf, &mut pre, &tasks).into_iter().zip(&owners) {
+    for ((r, y), &i) in refine_max(ev, &mut buf, &tasks).into_iter().zip(&owners) {
         if r > lower[i] {
             lower[i] = r;
             argmax[i] = y;
@@ -499,6 +500,7 @@ pub fn certify_ratios(
             }
         }
         let has_h = ev.eval(&dirs[..batch.len()], kmax, true, 0.05, &mut buf);
+        cumulate(&mut buf[..=kmax], true);
         for (lane, (cell, y, delta)) in batch.drain(..).enumerate() {
             if dbg {
                 let lvl = (per_face as f64 * cell.size / 2.0).log2().round().abs() as usize;
@@ -507,12 +509,12 @@ pub fn certify_ratios(
                 }
                 hist[lvl] += 1;
             }
-            pre.load(&buf, lane, kmax, has_h[lane]);
+            let pre = Lane { b: &buf, k: lane };
             failed.clear();
             for &i in &cell.active {
                 let iu = i as usize;
                 let p = pairs[iu];
-                let (a, b) = (pre.v[p.num], pre.v[p.den]);
+                let (a, b) = (pre.v(p.num), pre.v(p.den));
                 if b <= 0.0 {
                     return Err(not_positive(y, p.den, b));
                 }
@@ -529,14 +531,14 @@ pub fn certify_ratios(
                 }
                 let vi = v[iu];
                 let h = a - vi * b;
-                let gt = pre.t[p.num] - vi * pre.t[p.den];
-                let gp = pre.p[p.num] - vi * pre.p[p.den];
+                let gt = pre.t(p.num) - vi * pre.t(p.den);
+                let gp = pre.p(p.num) - vi * pre.p(p.den);
                 let gn = (gt * gt + gp * gp).sqrt();
                 let mut bound = h + delta * gn + 0.5 * delta * delta * cbound[iu];
                 if has_h[lane] {
-                    let a = pre.htt[p.num] - vi * pre.htt[p.den];
-                    let b = pre.htp[p.num] - vi * pre.htp[p.den];
-                    let c = pre.hpp[p.num] - vi * pre.hpp[p.den];
+                    let a = pre.htt(p.num) - vi * pre.htt(p.den);
+                    let b = pre.htp(p.num) - vi * pre.htp(p.den);
+                    let c = pre.hpp(p.num) - vi * pre.hpp(p.den);
                     let lam = 0.5 * (a + c) + (0.25 * (a - c) * (a - c) + b * b).sqrt();
                     bound = bound.min(h + cubic_max(gn, lam, c3bound[iu], delta));
                 }
@@ -609,7 +611,6 @@ pub fn certify_positive(
         .collect();
     let mut lowest = vec![f64::INFINITY; nd];
     let mut buf = vec![DegreeLanes::default(); deg + 1];
-    let mut pre = Prefix::new(deg);
     let per_face = if opts.init_per_face > 0 {
         opts.init_per_face
     } else {
@@ -642,22 +643,23 @@ pub fn certify_positive(
             }
         }
         let has_h = ev.eval(&dirs[..batch.len()], kmax, true, 0.05, &mut buf);
+        cumulate(&mut buf[..=kmax], true);
         for (lane, (cell, y, delta)) in batch.drain(..).enumerate() {
-            pre.load(&buf, lane, kmax, has_h[lane]);
+            let pre = Lane { b: &buf, k: lane };
             failed.clear();
             for &i in &cell.active {
                 let iu = i as usize;
                 let k = degrees[iu];
-                let r = pre.v[k];
+                let r = pre.v(k);
                 if r <= 0.0 {
                     return Err(not_positive(y, k, r));
                 }
-                let gn = (pre.t[k] * pre.t[k] + pre.p[k] * pre.p[k]).sqrt();
+                let gn = (pre.t(k) * pre.t(k) + pre.p(k) * pre.p(k)).sqrt();
                 // r(x) ≥ r(y) − δ|∇r| − ½δ²·cb, or with the Hessian at y (smallest eigenvalue
                 // λ): r(x) ≥ r(y) − max_t (|∇r| t − ½λ t² + c3 t³/6), t ≤ δ
                 let mut lb = r - delta * gn - 0.5 * delta * delta * cb[iu];
                 if has_h[lane] {
-                    let (a, b, c) = (pre.htt[k], pre.htp[k], pre.hpp[k]);
+                    let (a, b, c) = (pre.htt(k), pre.htp(k), pre.hpp(k));
                     let lam_min = 0.5 * (a + c) - (0.25 * (a - c) * (a - c) + b * b).sqrt();
                     lb = lb.max(r - cubic_max(gn, -lam_min, c3[iu], delta));
                 }
