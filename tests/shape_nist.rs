@@ -69,82 +69,10 @@ fn cement141_volume_and_area_match_geom_csv() {
     }
 }
 
-/// Gauss–Bonnet on five particles of each family (fast; the full sweep is `--ignored`).
+/// Gauss–Bonnet (∫K dA by adaptive quadrature) for all 730 NIST particles; about 80 s on 2
+/// cores.
 #[test]
 #[cfg_attr(debug_assertions, ignore = "heavy: run with --release")]
-fn gauss_bonnet_holds_on_a_sample_of_every_family() {
-    let picks = [
-        (
-            "ma165",
-            [
-                "ma165-anm-00001.dat",
-                "ma165-anm-00002.dat",
-                "ma165-anm-00003.dat",
-                "ma165-anm-00004.dat",
-                "ma165-anm-00005.dat",
-            ],
-        ),
-        (
-            "cement141",
-            [
-                "cement141-anm-00002.dat",
-                "cement141-anm-00003.dat",
-                "cement141-anm-00004.dat",
-                "cement141-anm-00005.dat",
-                "cement141-anm-00009.dat",
-            ],
-        ),
-        (
-            "box",
-            [
-                "box-anm-00001.dat",
-                "box-anm-00002.dat",
-                "box-anm-00003.dat",
-                "box-anm-00004.dat",
-                "box-anm-00005.dat",
-            ],
-        ),
-        (
-            "ellipsoid",
-            [
-                "ellipsoid-anm-00001.dat",
-                "ellipsoid-anm-00002.dat",
-                "ellipsoid-anm-00003.dat",
-                "ellipsoid-anm-00004.dat",
-                "ellipsoid-anm-00005.dat",
-            ],
-        ),
-    ];
-    let jobs: Vec<(&str, &str)> = picks
-        .iter()
-        .flat_map(|(f, ns)| ns.iter().map(move |n| (*f, *n)))
-        .collect();
-    let errs: Vec<(String, f64)> = jobs
-        .par_iter()
-        .map(|(fam, name)| {
-            let m = measure(
-                &load(fam, name),
-                None,
-                &MeasureOptions {
-                    area_rel_tol: 1e-6,
-                    curvature_abs_tol: Some(1e-7),
-                    dimensions: false,
-                    certify_radii: false,
-                    ..Default::default()
-                },
-            )
-            .unwrap();
-            (name.to_string(), m.gauss_bonnet_error)
-        })
-        .collect();
-    for (n, e) in &errs {
-        eprintln!("{n}: |∫K dA/4π − 1| = {e:.2e}");
-        assert!(*e <= 1e-6, "{n}: Gauss-Bonnet error {e:e}");
-    }
-}
-
-#[test]
-#[ignore = "slow (about 10 min on 2 cores): cargo test --release --test shape_nist -- --ignored"]
 fn gauss_bonnet_holds_for_every_nist_particle() {
     let mut files = Vec::new();
     for fam in ["ma165", "cement141", "box", "ellipsoid"] {
@@ -162,7 +90,7 @@ fn gauss_bonnet_holds_for_every_nist_particle() {
                 None,
                 &MeasureOptions {
                     area_rel_tol: 1e-6,
-                    curvature_abs_tol: Some(1e-7),
+                    curvature_abs_tol: Some(1e-6),
                     dimensions: false,
                     certify_radii: false,
                     ..Default::default()

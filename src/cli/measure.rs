@@ -47,7 +47,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let opts = MeasureOptions {
         area_rel_tol: args.area_tol,
-        curvature_abs_tol: args.gauss_bonnet.then_some(1e-7),
+        curvature_abs_tol: args.gauss_bonnet.then_some(1e-6),
         dimensions: !args.no_dimensions,
         ..Default::default()
     };

@@ -534,15 +534,16 @@ pub fn certify_ratios(
                 let gt = pre.t(p.num) - vi * pre.t(p.den);
                 let gp = pre.p(p.num) - vi * pre.p(p.den);
                 let gn = (gt * gt + gp * gp).sqrt();
+                let slack = 1e-13 * (a.abs() + vi * b.abs());
                 let mut bound = h + delta * gn + 0.5 * delta * delta * cbound[iu];
-                if has_h[lane] {
-                    let a = pre.htt(p.num) - vi * pre.htt(p.den);
-                    let b = pre.htp(p.num) - vi * pre.htp(p.den);
-                    let c = pre.hpp(p.num) - vi * pre.hpp(p.den);
-                    let lam = 0.5 * (a + c) + (0.25 * (a - c) * (a - c) + b * b).sqrt();
+                // the Hessian bound only where the cheap one does not already pass
+                if has_h[lane] && bound + slack >= 0.0 {
+                    let ht = pre.htt(p.num) - vi * pre.htt(p.den);
+                    let hm = pre.htp(p.num) - vi * pre.htp(p.den);
+                    let hp = pre.hpp(p.num) - vi * pre.hpp(p.den);
+                    let lam = 0.5 * (ht + hp) + (0.25 * (ht - hp) * (ht - hp) + hm * hm).sqrt();
                     bound = bound.min(h + cubic_max(gn, lam, c3bound[iu], delta));
                 }
-                let slack = 1e-13 * (a.abs() + vi * b.abs());
 
                 if bound + slack >= 0.0 {
                     if delta < opts.min_delta {
@@ -642,8 +643,24 @@ pub fn certify_positive(
                 kmax = kmax.max(degrees[i as usize]);
             }
         }
-        let has_h = ev.eval(&dirs[..batch.len()], kmax, true, 0.05, &mut buf);
-        cumulate(&mut buf[..=kmax], true);
+        // values and gradients first; the Hessians only if the simple bound fails somewhere
+        ev.eval(&dirs[..batch.len()], kmax, false, 0.0, &mut buf);
+        cumulate(&mut buf[..=kmax], false);
+        let simple_passes = batch.iter().enumerate().all(|(lane, (cell, _, delta))| {
+            let pre = Lane { b: &buf, k: lane };
+            cell.active.iter().all(|&i| {
+                let (k, r) = (degrees[i as usize], pre.v(degrees[i as usize]));
+                let gn = (pre.t(k) * pre.t(k) + pre.p(k) * pre.p(k)).sqrt();
+                r - delta * gn - 0.5 * delta * delta * cb[i as usize] > 0.5 * r
+            })
+        });
+        let has_h = if simple_passes {
+            [false; LANES]
+        } else {
+            let h = ev.eval(&dirs[..batch.len()], kmax, true, 0.05, &mut buf);
+            cumulate(&mut buf[..=kmax], true);
+            h
+        };
         for (lane, (cell, y, delta)) in batch.drain(..).enumerate() {
             let pre = Lane { b: &buf, k: lane };
             failed.clear();

@@ -5,15 +5,17 @@
 //!   grid exact for degree 5K + 2; the inertia tensor about the centroid (unit density) is
 //!   J − V(|c|²I − ccᵀ).
 //! * Converged (not band-limited): area A = ∫ r (r² + r_θ² + (r_φ/sin θ)²)^{1/2} dΩ (Eq. 15,
-//!   written with the correct surface element |X_θ × X_φ|), the integrals of Gaussian and mean
-//!   curvature, on grids refined by ×1.5 until two successive values agree to
-//!   `MeasureOptions::area_rel_tol` (area) and `curvature_abs_tol` (∫K dA).
+//!   written with the correct surface element |X_θ × X_φ|) and the integrals of Gaussian and
+//!   mean curvature, on grids refined by ×1.5 until two successive areas agree to
+//!   `MeasureOptions::area_rel_tol`; with `curvature_abs_tol`, ∫K dA instead by adaptive
+//!   quadrature to that accuracy ([`super::curvature`]).
 //! * Dimensions (Bullard & Garboczi 2013, after ASTM D 4791): length L = longest segment between
 //!   two surface points (the largest caliper width); width W = largest caliper width
 //!   perpendicular to L; thickness T = caliper width perpendicular to both L and W. Computed
 //!   from the surface points of the finest grid (caliper accuracy ~ (grid spacing)²).
 
 use super::ShapeError;
+use super::curvature::gauss_curvature_integral;
 use super::certify::{CertifyOptions, RatioPair, certify_positive, certify_ratios};
 use super::particle::Particle;
 use super::sheval::degree_sup_bounds;
@@ -28,8 +30,8 @@ use std::f64::consts::PI;
 pub struct MeasureOptions {
     /// Relative change of the area between the last two grids at which it counts as converged.
     pub area_rel_tol: f64,
-    /// Absolute change of ∫K dA between the last two grids; `None`: ∫K dA is taken on the
-    /// grid where the area converged (cheap, but for rough high-degree shapes its error can be
+    /// Absolute accuracy (estimated) of ∫K dA by adaptive quadrature; `None`: ∫K dA is taken on
+    /// the grid where the area converged (cheap, but for thin or rough shapes its error can be
     /// much larger than the area's; Gauss–Bonnet checks use `Some`).
     pub curvature_abs_tol: Option<f64>,
     /// Largest number of rings tried.
@@ -380,7 +382,7 @@ pub fn measure(
                 cur.gauss
             );
         }
-        if conv_a <= opts.area_rel_tol && opts.curvature_abs_tol.is_none_or(|t| conv_k <= t) {
+        if conv_a <= opts.area_rel_tol {
             break;
         }
     }
@@ -392,6 +394,20 @@ pub fn measure(
             value: cur.rmin,
         });
     }
+    // ∫K dA: on the area grid, or by adaptive quadrature to the requested accuracy
+    let (gauss, gauss_conv) = match opts.curvature_abs_tol {
+        None => (cur.gauss, gauss_conv),
+        Some(t) => {
+            let (ci, ok) = gauss_curvature_integral(&c, t, 20_000, 1 << 16);
+            if !ok {
+                return Err(ShapeError::NotCertified(format!(
+                    "∫K dA did not converge to {t:e} (estimate {:e} after {} rings, up to {} longitudes)",
+                    ci.error_estimate, ci.rings, ci.max_nlon
+                )));
+            }
+            (ci.value, ci.error_estimate)
+        }
+    };
     let v = cur.volume;
     let cen = [cur.m1[0] / v, cur.m1[1] / v, cur.m1[2] / v];
     let c2 = dot(cen, cen);
@@ -452,9 +468,9 @@ pub fn measure(
         thickness,
         sphericity: PI.cbrt() * (6.0 * v).powf(2.0 / 3.0) / area,
         normalized_area: area / (PI * deq * deq),
-        gauss_curvature_integral: cur.gauss,
+        gauss_curvature_integral: gauss,
         gauss_curvature_convergence: gauss_conv,
-        gauss_bonnet_error: ((cur.gauss - 4.0 * PI) / (4.0 * PI)).abs(),
+        gauss_bonnet_error: ((gauss - 4.0 * PI) / (4.0 * PI)).abs(),
         mean_curvature_integral: cur.mean,
         normalized_inertia_trace: itrace / sphere_trace,
         grid: [grid.nlat(), grid.nlon],

@@ -10,6 +10,7 @@ pub mod hierarchy;
 pub mod measures;
 pub mod particle;
 pub mod sheval;
+pub mod curvature;
 mod surface_grid;
 
 pub use abrasion::{AbrasionCurve, AbrasionRow, abrasion_curve};

@@ -48,7 +48,7 @@ pub(crate) struct Grid {
 
 /// cos(mφ_j), sin(mφ_j) at [m * stride + j] for m ≤ max(lmax, 1) (m-major: lanes run along
 /// j); `stride` is nlon rounded up to [`LANES`], the padding is zero.
-struct Tables {
+pub(super) struct Tables {
     nlon: usize,
     stride: usize,
     cos_mj: Vec<f64>,
@@ -56,6 +56,30 @@ struct Tables {
 }
 
 impl Tables {
+    pub(super) fn new(nlon: usize, lmax: usize) -> Self {
+        // cos(2πk/nlon) once; cos(mφ_j) = cos(2π (m j mod nlon)/nlon) exactly by index
+        let base: Vec<(f64, f64)> = (0..nlon)
+            .map(|k| (2.0 * PI * k as f64 / nlon as f64).sin_cos())
+            .collect();
+        let mt = lmax.max(1);
+        let stride = nlon.div_ceil(LANES) * LANES;
+        let mut cos_mj = vec![0.0; stride * (mt + 1)];
+        let mut sin_mj = vec![0.0; stride * (mt + 1)];
+        for m in 0..=mt {
+            for j in 0..nlon {
+                let (s, c) = base[(m * j) % nlon];
+                cos_mj[m * stride + j] = c;
+                sin_mj[m * stride + j] = s;
+            }
+        }
+        Tables {
+            nlon,
+            stride,
+            cos_mj,
+            sin_mj,
+        }
+    }
+
     /// cos(mφ_j), sin(mφ_j) for j = j0 .. j0 + LANES (j0 a multiple of LANES).
     #[inline(always)]
     fn lanes(&self, m: usize, j0: usize) -> (&[f64; LANES], &[f64; LANES]) {
@@ -75,31 +99,10 @@ impl Grid {
     }
 
     pub fn with_shape(nlat: usize, nlon: usize, lmax: usize) -> Self {
-        let gl = gauss_legendre(nlat);
-        // cos(2πk/nlon) once; cos(mφ_j) = cos(2π (m j mod nlon)/nlon) exactly by index
-        let base: Vec<(f64, f64)> = (0..nlon)
-            .map(|k| (2.0 * PI * k as f64 / nlon as f64).sin_cos())
-            .collect();
-        let mt = lmax.max(1);
-        let stride = nlon.div_ceil(LANES) * LANES;
-        let mut cos_mj = vec![0.0; stride * (mt + 1)];
-        let mut sin_mj = vec![0.0; stride * (mt + 1)];
-        for m in 0..=mt {
-            for j in 0..nlon {
-                let (s, c) = base[(m * j) % nlon];
-                cos_mj[m * stride + j] = c;
-                sin_mj[m * stride + j] = s;
-            }
-        }
         Grid {
-            gl,
+            gl: gauss_legendre(nlat),
             nlon,
-            tabs: Tables {
-                nlon,
-                stride,
-                cos_mj,
-                sin_mj,
-            },
+            tabs: Tables::new(nlon, lmax),
             lmax,
         }
     }
@@ -122,17 +125,17 @@ struct NodeLanes {
 }
 
 /// Per-ring Fourier coefficients: [A0, B0, A1, B1, A2, B2] per order (value, ∂θ, ∂θθ).
-struct RingFourier {
+pub(super) struct RingFourier {
     rec: LegendreRec,
     p: Vec<f64>,
     dp: Vec<f64>,
     q: Vec<f64>,
     d2p: Vec<f64>,
-    fm: Vec<[f64; 6]>,
+    pub(super) fm: Vec<[f64; 6]>,
 }
 
 impl RingFourier {
-    fn new(l: usize) -> Self {
+    pub(super) fn new(l: usize) -> Self {
         let n = tri_len(l);
         RingFourier {
             rec: LegendreRec::new(l),
@@ -144,7 +147,7 @@ impl RingFourier {
         }
     }
 
-    fn compute(&mut self, c: &ShCoeffs, ct: f64, st: f64, second: bool) {
+    pub(super) fn compute(&mut self, c: &ShCoeffs, ct: f64, st: f64, second: bool) {
         let l = c.degree();
         self.rec
             .compute(ct, st, &mut self.p, &mut self.dp, &mut self.q);
@@ -239,8 +242,8 @@ pub(crate) fn volume_on(c: &ShCoeffs, grid: &Grid) -> f64 {
 /// Sums of one ring: the 13 integrands (r³/3, ¼r⁴û, ⅕r⁵(I − ûûᵀ) as xx yy zz xy xz yz,
 /// |X_θ × X_φ|, K|X_θ × X_φ|, H|X_θ × X_φ|) over its nodes, and its r extremes.
 #[derive(Debug, Clone, Copy)]
-struct RingSums {
-    sums: [f64; 13],
+pub(super) struct RingSums {
+    pub(super) sums: [f64; 13],
     rmin: f64,
     jmin: usize,
     rmax: f64,
@@ -341,7 +344,7 @@ fn ring_sums_impl<F: MulAdd>(
     out
 }
 
-crate::dispatch_kernel!(fn ring_sums(fm: &[[f64; 6]], tabs: &Tables, ct: f64, st: f64, points: Option<&mut Vec<[f64; 3]>>) -> RingSums => ring_sums_impl);
+crate::dispatch_kernel!(pub(super) fn ring_sums(fm: &[[f64; 6]], tabs: &Tables, ct: f64, st: f64, points: Option<&mut Vec<[f64; 3]>>) -> RingSums => ring_sums_impl);
 
 /// All surface integrals of `c` (degree ≤ grid.lmax) on `grid`.
 pub(crate) fn surface_sums(c: &ShCoeffs, grid: &Grid, keep_points: bool) -> SurfaceSums {
