@@ -447,6 +447,7 @@ fn by_degree_ring_pair_impl<F: MulAdd>(
     area: &mut [[f64; LANES]],
 ) {
     let nlon = tabs.nlon;
+    let sw = if south { 1.0 } else { 0.0 };
     for j0 in (0..nlon).step_by(LANES) {
         let mut rn = [[0.0; LANES]; 3];
         let mut rs = [[0.0; LANES]; 3];
@@ -465,16 +466,13 @@ fn by_degree_ring_pair_impl<F: MulAdd>(
                     rn[q][k] += e + o;
                     rs[q][k] += e - o;
                 }
+                // r³ here, ⅓ applied by the caller; the southern ring weighted 0 or 1
                 let (r, t, p) = (rn[0][k], rn[1][k], rn[2][k]);
-                vol[n][k] += r * r * r / 3.0;
                 let qn = F::fma(r, r, F::fma(t, t, p * p));
-                area[n][k] = F::fma(r, qn.sqrt(), area[n][k]);
-                if south {
-                    let (r, t, p) = (rs[0][k], rs[1][k], rs[2][k]);
-                    vol[n][k] += r * r * r / 3.0;
-                    let qs = F::fma(r, r, F::fma(t, t, p * p));
-                    area[n][k] = F::fma(r, qs.sqrt(), area[n][k]);
-                }
+                let (r2, t2, p2) = (rs[0][k], rs[1][k], rs[2][k]);
+                let qs = F::fma(r2, r2, F::fma(t2, t2, p2 * p2));
+                vol[n][k] += F::fma(sw * r2 * r2, r2, r * r * r);
+                area[n][k] += F::fma(sw * r2, qs.sqrt(), r * qn.sqrt());
             }
         }
     }
@@ -523,7 +521,7 @@ pub(crate) fn by_degree_volume_area(c: &ShCoeffs, grid: &Grid) -> (Vec<f64>, Vec
         by_degree_ring_pair(l, &prod, &grid.tabs, south, &mut vl, &mut al);
         let w = grid.gl.weights[i] * dphi;
         for n in 0..=l {
-            vol[n] += w * vl[n].iter().sum::<f64>();
+            vol[n] += w / 3.0 * vl[n].iter().sum::<f64>();
             area[n] += w * al[n].iter().sum::<f64>();
         }
     }
