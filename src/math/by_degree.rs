@@ -42,6 +42,17 @@ pub struct DegreeLanes {
     pub hpp: [f64; LANES],
 }
 
+/// What [`ByDegreeEvaluator::eval`] computes besides the values r_n.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Derivatives {
+    /// r_n only (gradient and Hessian fields left zero).
+    ValueOnly,
+    /// r_n and its gradient.
+    Gradient,
+    /// r_n, gradient and covariant Hessian.
+    Hessian,
+}
+
 /// Lane geometry of one batch.
 #[derive(Debug, Clone, Copy)]
 struct LaneTrig {
@@ -122,7 +133,7 @@ impl ByDegreeEvaluator {
         self.degree
     }
 
-    /// r_n, gradient and (if `hessian`) covariant Hessian for n = 0..=`kmax` at up to [`LANES`]
+    /// r_n and the `what` derivatives for n = 0..=`kmax` at up to [`LANES`]
     /// unit vectors `dirs` (lane k ↔ `dirs[k]`; unused lanes are zero). `out` needs
     /// `kmax + 1` entries. Returns, per lane, whether the Hessian is valid there: it is not
     /// within `pole_guard` (in sin θ) of a pole, where the (θ̂, φ̂) frame is singular.
@@ -130,7 +141,7 @@ impl ByDegreeEvaluator {
         &self,
         dirs: &[[f64; 3]],
         kmax: usize,
-        hessian: bool,
+        what: Derivatives,
         pole_guard: f64,
         out: &mut [DegreeLanes],
     ) -> [bool; LANES] {
@@ -146,6 +157,7 @@ impl ByDegreeEvaluator {
             inv_s: [0.0; LANES],
             inv_s2: [0.0; LANES],
         };
+        let hessian = what == Derivatives::Hessian;
         let mut valid = [false; LANES];
         for (k, d) in dirs.iter().enumerate() {
             let nrm = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
@@ -170,7 +182,14 @@ impl ByDegreeEvaluator {
             *o = DegreeLanes::default();
         }
         if hessian {
-            by_degree_hess(&self.terms, &self.offsets, &self.sectoral, kmax, &t, &mut out[..=kmax]);
+            by_degree_hess(
+                &self.terms,
+                &self.offsets,
+                &self.sectoral,
+                kmax,
+                &t,
+                &mut out[..=kmax],
+            );
             // r_n is a degree-n harmonic: trace of its Hessian = Δ_S r_n = −n(n+1) r_n
             for (n, o) in out[..=kmax].iter_mut().enumerate() {
                 let nn1 = (n * (n + 1)) as f64;
@@ -178,8 +197,24 @@ impl ByDegreeEvaluator {
                     o.hpp[k] = -nn1 * o.v[k] - o.htt[k];
                 }
             }
+        } else if what == Derivatives::Gradient {
+            by_degree_grad(
+                &self.terms,
+                &self.offsets,
+                &self.sectoral,
+                kmax,
+                &t,
+                &mut out[..=kmax],
+            );
         } else {
-            by_degree_grad(&self.terms, &self.offsets, &self.sectoral, kmax, &t, &mut out[..=kmax]);
+            by_degree_value(
+                &self.terms,
+                &self.offsets,
+                &self.sectoral,
+                kmax,
+                &t,
+                &mut out[..=kmax],
+            );
         }
         valid
     }
@@ -216,7 +251,7 @@ fn zonal_column<F: MulAdd, const HESS: bool>(
 /// adds the m = 0 derivative terms, which are multiples of P̄_n^1.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn order_column<F: MulAdd, const HESS: bool, const ZONAL: bool>(
+fn order_column<F: MulAdd, const GRAD: bool, const HESS: bool, const ZONAL: bool>(
     m: usize,
     tm: &[Term],
     kmax: usize,
@@ -242,15 +277,19 @@ fn order_column<F: MulAdd, const HESS: bool, const ZONAL: bool>(
             }
         }
         // cur = Q_n^m, prev = Q_{n−1}^m
-        let (mut p, mut dp, mut f, mut g) = ([0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES]);
+        let (mut p, mut dp, mut f, mut g) =
+            ([0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES]);
         for k in 0..LANES {
             p[k] = t.s[k] * cur[k];
-            dp[k] = F::fma(term.n * t.c[k], cur[k], -(term.e * prev[k]));
             f[k] = F::fma(term.a, cm[k], term.b * sm[k]);
-            g[k] = F::fma(term.b, cm[k], -(term.a * sm[k]));
+            o.v[k] = F::fma(p[k], f[k], o.v[k]);
+        }
+        if !GRAD {
+            continue;
         }
         for k in 0..LANES {
-            o.v[k] = F::fma(p[k], f[k], o.v[k]);
+            dp[k] = F::fma(term.n * t.c[k], cur[k], -(term.e * prev[k]));
+            g[k] = F::fma(term.b, cm[k], -(term.a * sm[k]));
             o.gt[k] = F::fma(dp[k], f[k], o.gt[k]);
             o.gp[k] = F::fma(mf * cur[k], g[k], o.gp[k]);
         }
@@ -278,7 +317,7 @@ fn order_column<F: MulAdd, const HESS: bool, const ZONAL: bool>(
 }
 
 #[inline(always)]
-fn by_degree_impl<F: MulAdd, const HESS: bool>(
+fn by_degree_impl<F: MulAdd, const GRAD: bool, const HESS: bool>(
     terms: &[Term],
     offsets: &[usize],
     sectoral: &[f64],
@@ -312,9 +351,9 @@ fn by_degree_impl<F: MulAdd, const HESS: bool>(
         }
         let tm = &terms[offsets[m]..offsets[m + 1]];
         if m == 1 {
-            order_column::<F, HESS, true>(m, tm, kmax, t, &seed, &cm, &sm, out);
+            order_column::<F, GRAD, HESS, true>(m, tm, kmax, t, &seed, &cm, &sm, out);
         } else {
-            order_column::<F, HESS, false>(m, tm, kmax, t, &seed, &cm, &sm, out);
+            order_column::<F, GRAD, HESS, false>(m, tm, kmax, t, &seed, &cm, &sm, out);
         }
     }
 }
@@ -328,7 +367,19 @@ fn by_degree_grad_impl<F: MulAdd>(
     t: &LaneTrig,
     out: &mut [DegreeLanes],
 ) {
-    by_degree_impl::<F, false>(terms, offsets, sectoral, kmax, t, out)
+    by_degree_impl::<F, true, false>(terms, offsets, sectoral, kmax, t, out)
+}
+
+#[inline(always)]
+fn by_degree_value_impl<F: MulAdd>(
+    terms: &[Term],
+    offsets: &[usize],
+    sectoral: &[f64],
+    kmax: usize,
+    t: &LaneTrig,
+    out: &mut [DegreeLanes],
+) {
+    by_degree_impl::<F, false, false>(terms, offsets, sectoral, kmax, t, out)
 }
 
 #[inline(always)]
@@ -340,10 +391,11 @@ fn by_degree_hess_impl<F: MulAdd>(
     t: &LaneTrig,
     out: &mut [DegreeLanes],
 ) {
-    by_degree_impl::<F, true>(terms, offsets, sectoral, kmax, t, out)
+    by_degree_impl::<F, true, true>(terms, offsets, sectoral, kmax, t, out)
 }
 
 crate::dispatch_kernel!(fn by_degree_grad(terms: &[Term], offsets: &[usize], sectoral: &[f64], kmax: usize, t: &LaneTrig, out: &mut [DegreeLanes]) => by_degree_grad_impl);
+crate::dispatch_kernel!(fn by_degree_value(terms: &[Term], offsets: &[usize], sectoral: &[f64], kmax: usize, t: &LaneTrig, out: &mut [DegreeLanes]) => by_degree_value_impl);
 crate::dispatch_kernel!(fn by_degree_hess(terms: &[Term], offsets: &[usize], sectoral: &[f64], kmax: usize, t: &LaneTrig, out: &mut [DegreeLanes]) => by_degree_hess_impl);
 
 #[cfg(test)]
@@ -387,8 +439,8 @@ mod tests {
         ];
         let dirs: Vec<[f64; 3]> = pts.iter().map(|&(t, p)| dir(t, p)).collect();
         let mut out = vec![DegreeLanes::default(); l + 1];
-        for hess in [false, true] {
-            ev.eval(&dirs, l, hess, 0.01, &mut out);
+        for what in [Derivatives::Gradient, Derivatives::Hessian] {
+            ev.eval(&dirs, l, what, 0.01, &mut out);
             for (k, &(t, p)) in pts.iter().enumerate() {
                 for n in 0..=l {
                     let (mut v, mut gt, mut gp) = (0.0, 0.0, 0.0);
@@ -417,13 +469,13 @@ mod tests {
         let ev = ByDegreeEvaluator::new(&c);
         let total = |d: [f64; 3]| {
             let mut o = vec![DegreeLanes::default(); l + 1];
-            ev.eval(&[d], l, false, 0.0, &mut o);
+            ev.eval(&[d], l, Derivatives::ValueOnly, 0.0, &mut o);
             o.iter().map(|x| x.v[0]).sum::<f64>()
         };
         let mut out = vec![DegreeLanes::default(); l + 1];
         for &(t, p) in &[(0.7f64, 1.1f64), (2.2, 4.0), (1.5, 0.2), (0.1, 3.3)] {
             let y = dir(t, p);
-            let valid = ev.eval(&[y], l, true, 0.01, &mut out);
+            let valid = ev.eval(&[y], l, Derivatives::Hessian, 0.01, &mut out);
             assert!(valid[0]);
             let sum = out.iter().fold([0.0; 5], |a, h| {
                 [
@@ -453,8 +505,14 @@ mod tests {
                 let (cb, sb) = (beta.cos(), beta.sin());
                 let want2 = cb * cb * sum[2] + 2.0 * cb * sb * sum[3] + sb * sb * sum[4];
                 let want1 = cb * sum[0] + sb * sum[1];
-                assert!((fd1 - want1).abs() < 1e-6 * (1.0 + want1.abs()), "{fd1} {want1}");
-                assert!((fd2 - want2).abs() < 1e-4 * (1.0 + want2.abs()), "{fd2} {want2}");
+                assert!(
+                    (fd1 - want1).abs() < 1e-6 * (1.0 + want1.abs()),
+                    "{fd1} {want1}"
+                );
+                assert!(
+                    (fd2 - want2).abs() < 1e-4 * (1.0 + want2.abs()),
+                    "{fd2} {want2}"
+                );
             }
         }
     }
@@ -466,13 +524,22 @@ mod tests {
         let c = test_coeffs(l);
         let ev = ByDegreeEvaluator::new(&c);
         let mut out = vec![DegreeLanes::default(); l + 1];
-        let valid = ev.eval(&[[0.0, 0.0, 1.0], [0.0, 0.0, -2.0]], l, true, 0.05, &mut out);
+        let valid = ev.eval(
+            &[[0.0, 0.0, 1.0], [0.0, 0.0, -2.0]],
+            l,
+            Derivatives::Hessian,
+            0.05,
+            &mut out,
+        );
         assert_eq!(&valid[..2], &[false, false]);
         for (k, t) in [0.0, std::f64::consts::PI].into_iter().enumerate() {
             let v: f64 = out.iter().map(|o| o.v[k]).sum();
             let want: f64 = (0..=l).map(|n| pbar(n, 0, t) * c.a(n, 0)).sum();
             assert!((v - want).abs() < 1e-12, "{v} {want}");
-            assert!(out.iter().all(|o| o.htt[k].is_finite() && o.gp[k].is_finite()));
+            assert!(
+                out.iter()
+                    .all(|o| o.htt[k].is_finite() && o.gp[k].is_finite())
+            );
         }
     }
 }

@@ -24,7 +24,7 @@ pub mod xnum;
 
 pub use coeffs::ShCoeffs;
 
-pub use by_degree::{ByDegreeEvaluator, DegreeLanes};
+pub use by_degree::{ByDegreeEvaluator, DegreeLanes, Derivatives};
 pub use eval::PointEvaluator;
 pub use grid::{GlGeometry, GlGrid};
 pub use quadrature::GaussLegendre;

@@ -21,7 +21,7 @@
 
 use super::ShapeError;
 use super::sheval::angles_of;
-use crate::math::by_degree::{ByDegreeEvaluator, DegreeLanes, LANES};
+use crate::math::by_degree::{ByDegreeEvaluator, DegreeLanes, Derivatives, LANES};
 
 /// max over the sphere of r_num / r_den.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -266,7 +266,11 @@ fn refine_max(
     let mut result = Vec::with_capacity(tasks.len());
     for chunk in tasks.chunks(LANES) {
         let nl = chunk.len();
-        let top = chunk.iter().map(|(p, _)| p.num.max(p.den)).max().unwrap_or(0);
+        let top = chunk
+            .iter()
+            .map(|(p, _)| p.num.max(p.den))
+            .max()
+            .unwrap_or(0);
         let mut y = [[0.0, 0.0, 1.0]; LANES];
         let mut ny = [[0.0, 0.0, 1.0]; LANES];
         let mut best = [f64::NEG_INFINITY; LANES];
@@ -282,7 +286,7 @@ fn refine_max(
             if !live.iter().any(|&l| l) {
                 break;
             }
-            let valid = ev.eval(&y[..nl], top, true, 0.05, buf);
+            let valid = ev.eval(&y[..nl], top, Derivatives::Hessian, 0.05, buf);
             cumulate(&mut buf[..=top], true);
             for k in 0..nl {
                 if !live[k] {
@@ -302,7 +306,10 @@ fn refine_max(
                 }
                 best[k] = g[k];
                 let gk = g[k];
-                let gr = [(pre.t(a) - gk * pre.t(b)) / den, (pre.p(a) - gk * pre.p(b)) / den];
+                let gr = [
+                    (pre.t(a) - gk * pre.t(b)) / den,
+                    (pre.p(a) - gk * pre.p(b)) / den,
+                ];
                 let h = [
                     (pre.htt(a) - gk * pre.htt(b)) / den,
                     (pre.htp(a) - gk * pre.htp(b)) / den,
@@ -339,7 +346,7 @@ fn refine_max(
                 ny[k] = q;
             }
             // accept only improvements (checked at the next iteration); keep the old point otherwise
-            ev.eval(&ny[..nl], top, false, 0.0, buf);
+            ev.eval(&ny[..nl], top, Derivatives::ValueOnly, 0.0, buf);
             cumulate(&mut buf[..=top], false);
             for k in 0..nl {
                 if !live[k] {
@@ -432,7 +439,13 @@ pub fn certify_ratios(
         for (d, (_, y, _)) in dirs.iter_mut().zip(chunk) {
             *d = *y;
         }
-        ev.eval(&dirs[..chunk.len()], top_all, false, 0.0, &mut buf);
+        ev.eval(
+            &dirs[..chunk.len()],
+            top_all,
+            Derivatives::ValueOnly,
+            0.0,
+            &mut buf,
+        );
         cumulate(&mut buf[..=top_all], false);
         for (lane, (_, y, _)) in chunk.iter().enumerate() {
             let pre = Lane { b: &buf, k: lane };
@@ -499,7 +512,13 @@ pub fn certify_ratios(
                 kmax = kmax.max(p.num.max(p.den));
             }
         }
-        let has_h = ev.eval(&dirs[..batch.len()], kmax, true, 0.05, &mut buf);
+        let has_h = ev.eval(
+            &dirs[..batch.len()],
+            kmax,
+            Derivatives::Hessian,
+            0.05,
+            &mut buf,
+        );
         cumulate(&mut buf[..=kmax], true);
         for (lane, (cell, y, delta)) in batch.drain(..).enumerate() {
             if dbg {
@@ -644,7 +663,13 @@ pub fn certify_positive(
             }
         }
         // values and gradients first; the Hessians only if the simple bound fails somewhere
-        ev.eval(&dirs[..batch.len()], kmax, false, 0.0, &mut buf);
+        ev.eval(
+            &dirs[..batch.len()],
+            kmax,
+            Derivatives::Gradient,
+            0.0,
+            &mut buf,
+        );
         cumulate(&mut buf[..=kmax], false);
         let simple_passes = batch.iter().enumerate().all(|(lane, (cell, _, delta))| {
             let pre = Lane { b: &buf, k: lane };
@@ -657,7 +682,13 @@ pub fn certify_positive(
         let has_h = if simple_passes {
             [false; LANES]
         } else {
-            let h = ev.eval(&dirs[..batch.len()], kmax, true, 0.05, &mut buf);
+            let h = ev.eval(
+                &dirs[..batch.len()],
+                kmax,
+                Derivatives::Hessian,
+                0.05,
+                &mut buf,
+            );
             cumulate(&mut buf[..=kmax], true);
             h
         };

@@ -123,7 +123,11 @@ impl RingIntegrator<'_> {
             }
         }
         let mean = 0.5 * k;
-        let resasc: f64 = vals[..nv].iter().map(|(w, f)| w * (f - mean).abs()).sum::<f64>() * half;
+        let resasc: f64 = vals[..nv]
+            .iter()
+            .map(|(w, f)| w * (f - mean).abs())
+            .sum::<f64>()
+            * half;
         let mut err = ((k - g) * half).abs();
         if resasc > 0.0 && err > 0.0 {
             err = resasc * (200.0 * err / resasc).powf(1.5).min(1.0);
@@ -208,8 +212,8 @@ pub fn gauss_curvature_integral(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::math::sht::{ShtOptions, ShtPlan};
     use crate::math::GlGrid;
+    use crate::math::sht::{ShtOptions, ShtPlan};
 
     fn ellipsoid(n: usize, ax: f64, ay: f64, az: f64) -> ShCoeffs {
         let opts = ShtOptions {
@@ -230,7 +234,8 @@ mod tests {
     #[test]
     fn gauss_bonnet_on_sphere_and_flat_ellipsoid() {
         let mut s = ShCoeffs::zeros(4);
-        s.set(0, 0, 2.0 * (std::f64::consts::PI).sqrt() * 3.0).unwrap();
+        s.set(0, 0, 2.0 * (std::f64::consts::PI).sqrt() * 3.0)
+            .unwrap();
         let (ci, ok) = gauss_curvature_integral(&s, 1e-10, 400, 1 << 14);
         assert!(ok);
         assert!((ci.value / (4.0 * PI) - 1.0).abs() < 1e-12, "{}", ci.value);

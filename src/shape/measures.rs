@@ -15,14 +15,14 @@
 //!   from the surface points of the finest grid (caliper accuracy ~ (grid spacing)²).
 
 use super::ShapeError;
-use super::curvature::gauss_curvature_integral;
 use super::certify::{CertifyOptions, RatioPair, certify_positive, certify_ratios};
+use super::curvature::gauss_curvature_integral;
 use super::particle::Particle;
 use super::sheval::degree_sup_bounds;
 use super::surface_grid::{Grid, by_degree_volume_area, surface_sums, volume_on};
 use crate::math::ByDegreeEvaluator;
-use crate::math::grid::good_fft_size;
 use crate::math::ShCoeffs;
+use crate::math::grid::good_fft_size;
 use serde::Serialize;
 use std::f64::consts::PI;
 
@@ -146,8 +146,8 @@ impl PointsSoa {
                 }
             }
             let e = extents8(&self.x, &self.y, &self.z, &d);
-            for k in 0..chunk.len() {
-                out.push((e[2][k] as usize, e[3][k] as usize));
+            for (&lo, &hi) in e[2].iter().zip(&e[3]).take(chunk.len()) {
+                out.push((lo as usize, hi as usize));
             }
         }
         out
@@ -226,7 +226,6 @@ fn width_2d(pts: &[[f64; 2]], a: f64) -> f64 {
     }
     hi - lo
 }
-
 
 /// Length, width, thickness of a point set (Bullard & Garboczi 2013 / ASTM D 4791).
 pub fn dimensions(points: &[[f64; 3]]) -> (f64, f64, f64) {
@@ -513,4 +512,3 @@ pub fn volume_area_by_degree(
         }
     }
 }
-

@@ -6,11 +6,11 @@
 pub mod abrasion;
 pub mod analytic;
 pub mod certify;
+pub mod curvature;
 pub mod hierarchy;
 pub mod measures;
 pub mod particle;
 pub mod sheval;
-pub mod curvature;
 mod surface_grid;
 
 pub use abrasion::{AbrasionCurve, AbrasionRow, abrasion_curve};

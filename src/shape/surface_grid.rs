@@ -110,7 +110,6 @@ impl Grid {
     pub fn nlat(&self) -> usize {
         self.gl.len()
     }
-
 }
 
 /// r and its derivatives in (θ, φ) at the lanes of one batch of nodes of a ring.
@@ -172,7 +171,6 @@ impl RingFourier {
             *fmm = acc;
         }
     }
-
 }
 
 /// Nodes j0 .. j0 + LANES of a ring with Fourier coefficients `fm` (lanes past the end of the
