@@ -26,8 +26,9 @@ pub struct Args {
     /// Relative convergence of the area between successive quadrature grids.
     #[arg(long, default_value_t = 1e-7)]
     pub area_tol: f64,
-    /// Also refine until ∫K dA changes by less than 1e-7 between grids (slow for rough
-    /// high-degree shapes; the default takes ∫K dA on the area's grid).
+    /// Integrate ∫K dA by adaptive quadrature to 1e-6 (absolute, estimated) — the Gauss–Bonnet
+    /// check; about 1 s for a rough degree-30 particle (the default takes ∫K dA on the area's
+    /// grid, which can be far off for rough shapes).
     #[arg(long)]
     pub gauss_bonnet: bool,
     /// Skip length/width/thickness (faster).
