@@ -30,33 +30,30 @@ fn main() {
     println!("{:?}", &s.u[..5]);
 }
 
-#[allow(dead_code)]
+/// Per-direction cost of the per-degree evaluator (8 directions per call) at each derivative
+/// level.
 fn bench_eval(p: &Particle) {
-    use shtool::shape::sheval::{DegreeGrad, DegreeHess};
-    let mut ev = p.evaluator();
-    let mut hs = vec![DegreeHess::default(); p.degree() + 1];
-    let mut gs = vec![DegreeGrad::default(); p.degree() + 1];
-    let mut vs = vec![0.0; p.degree() + 1];
-    let t = Instant::now();
+    use shtool::math::{ByDegreeEvaluator, DegreeLanes, Derivatives};
+    let ev = ByDegreeEvaluator::new(p.coeffs());
+    let mut out = vec![DegreeLanes::default(); p.degree() + 1];
     let mut acc = 0.0;
-    for i in 0..10000 {
-        let a = i as f64 * 0.001;
-        ev.eval_hess_by_degree([a.cos(), a.sin(), 0.3], &mut hs, 0.05);
-        acc += hs[3].htt;
+    for what in [
+        Derivatives::Hessian,
+        Derivatives::Gradient,
+        Derivatives::ValueOnly,
+    ] {
+        let t = Instant::now();
+        let calls: u32 = 2000;
+        for i in 0..calls {
+            let mut dirs = [[0.0; 3]; 8];
+            for (k, d) in dirs.iter_mut().enumerate() {
+                let a = (8 * i as usize + k) as f64 * 0.001;
+                *d = [a.cos(), a.sin(), 0.3];
+            }
+            ev.eval(&dirs, p.degree(), what, 0.05, &mut out);
+            acc += out[3].v[0];
+        }
+        println!("{what:?}: {:?} per direction", t.elapsed() / (8 * calls));
     }
-    println!("hess {:?}/eval", t.elapsed() / 10000);
-    let t = Instant::now();
-    for i in 0..10000 {
-        let a = i as f64 * 0.001;
-        ev.eval_grad_by_degree([a.cos(), a.sin(), 0.3], &mut gs);
-        acc += gs[3].gt;
-    }
-    println!("grad {:?}/eval", t.elapsed() / 10000);
-    let t = Instant::now();
-    for i in 0..10000 {
-        let a = i as f64 * 0.001;
-        ev.eval_by_degree([a.cos(), a.sin(), 0.3], &mut vs);
-        acc += vs[3];
-    }
-    println!("vals {:?}/eval {acc}", t.elapsed() / 10000);
+    println!("(checksum {acc})");
 }

@@ -175,7 +175,6 @@ pub struct DegreeEvaluator {
     q: Vec<f64>,
     cosm: Vec<f64>,
     sinm: Vec<f64>,
-    hbuf: Vec<DegreeHess>,
 }
 
 /// Per-degree output of [`DegreeEvaluator::eval_grad_by_degree`].
@@ -202,7 +201,6 @@ impl DegreeEvaluator {
             q: vec![0.0; n],
             cosm: vec![0.0; l + 1],
             sinm: vec![0.0; l + 1],
-            hbuf: Vec::new(),
         }
     }
 
@@ -247,54 +245,14 @@ impl DegreeEvaluator {
         }
     }
 
-    /// r_n, ∂r_n/∂θ and (1/sin θ)∂r_n/∂φ for every degree n.
+    /// r_n, ∂r_n/∂θ and (1/sin θ)∂r_n/∂φ for every degree n (scalar; batched code uses
+    /// [`crate::math::ByDegreeEvaluator`]).
     pub fn eval_grad_by_degree(&mut self, d: [f64; 3], out: &mut [DegreeGrad]) {
-        let l = self.rec.lmax;
-        let mut tmp = std::mem::take(&mut self.hbuf);
-        tmp.resize(l + 1, DegreeHess::default());
-        self.eval_hess_upto(d, &mut tmp, l, f64::INFINITY);
-        for (o, h) in out.iter_mut().zip(&tmp) {
-            *o = DegreeGrad {
-                v: h.v,
-                gt: h.gt,
-                gp: h.gp,
-            };
-        }
-        self.hbuf = tmp;
-    }
-
-    /// Like [`Self::eval_grad_by_degree`] plus the covariant Hessian of each r_n in the
-    /// orthonormal frame (θ̂, φ̂). Returns false (Hessian left 0) within `pole_guard` of a
-    /// pole, where the frame is singular.
-    pub fn eval_hess_by_degree(
-        &mut self,
-        d: [f64; 3],
-        out: &mut [DegreeHess],
-        pole_guard: f64,
-    ) -> bool {
-        let l = self.rec.lmax;
-        self.eval_hess_upto(d, out, l, pole_guard)
-    }
-
-    /// [`Self::eval_hess_by_degree`] for degrees n ≤ `kmax` only (cost ∝ kmax²).
-    pub fn eval_hess_upto(
-        &mut self,
-        d: [f64; 3],
-        out: &mut [DegreeHess],
-        kmax: usize,
-        pole_guard: f64,
-    ) -> bool {
-        let kmax = kmax.min(self.rec.lmax);
+        let kmax = self.rec.lmax;
         let (c, s, phi) = angles_of(d);
         self.trig(phi);
-        let hess = s > pole_guard;
-        let (cot, is2) = if hess {
-            (c / s, 1.0 / (s * s))
-        } else {
-            (0.0, 0.0)
-        };
         for o in out[..=kmax].iter_mut() {
-            *o = DegreeHess::default();
+            *o = DegreeGrad::default();
         }
         let rec = &self.rec;
         let (a, b) = (&self.a, &self.b);
@@ -303,7 +261,6 @@ impl DegreeEvaluator {
         for m in (1..=kmax).rev() {
             let (cm, sm) = (self.cosm[m], self.sinm[m]);
             let mf = m as f64;
-            let m2 = mf * mf;
             let mut qm2 = 0.0;
             let mut qm1 = 0.0;
             let seed = rec.sect[m] * s.powi(m as i32 - 1);
@@ -325,12 +282,6 @@ impl DegreeEvaluator {
                 o.v += p * f;
                 o.gt += dp * f;
                 o.gp += mf * q * g;
-                if hess {
-                    let d2p = -cot * dp - ((n * (n + 1)) as f64 - m2 * is2) * p;
-                    o.htt += d2p * f;
-                    o.htp += mf * (dp - c * q) * g / s;
-                    o.hpp += (-m2 * p * is2 + cot * dp) * f;
-                }
                 qm2 = qm1;
                 qm1 = q;
             }
@@ -345,19 +296,11 @@ impl DegreeEvaluator {
                 rec.alpha[k] * c * pm1 - rec.beta[k] * pm2
             };
             let dp = if n == 0 { 0.0 } else { -rec.d0[n] * p1[n] };
-            let f = a[k];
-            let o = &mut out[n];
-            o.v += p * f;
-            o.gt += dp * f;
-            if hess {
-                let d2p = -cot * dp - (n * (n + 1)) as f64 * p;
-                o.htt += d2p * f;
-                o.hpp += cot * dp * f;
-            }
+            out[n].v += p * a[k];
+            out[n].gt += dp * a[k];
             pm2 = pm1;
             pm1 = p;
         }
-        hess
     }
 
     /// r(d) of the full expansion.
@@ -376,18 +319,6 @@ impl DegreeEvaluator {
         }
         acc
     }
-}
-
-/// Per-degree output of [`DegreeEvaluator::eval_hess_by_degree`].
-#[derive(Debug, Clone, Copy, Default)]
-pub struct DegreeHess {
-    pub v: f64,
-    pub gt: f64,
-    pub gp: f64,
-    /// Covariant Hessian in the (θ̂, φ̂) frame.
-    pub htt: f64,
-    pub htp: f64,
-    pub hpp: f64,
 }
 
 /// Upper bound of max |r_n| over the sphere for each degree n (addition theorem:
@@ -421,67 +352,6 @@ mod tests {
                     assert!((pv[k] - pbar(l, m, t)).abs() < 1e-12, "{l} {m} {t}");
                     assert!((dp[k] - dpbar_dtheta(l, m, t)).abs() < 1e-10, "{l} {m} {t}");
                 }
-            }
-        }
-    }
-
-    /// The covariant Hessian against finite differences along great circles.
-    #[test]
-    fn hessian_matches_great_circle_second_difference() {
-        let mut c = ShCoeffs::zeros(12);
-        for n in 0..=12 {
-            for m in 0..=n as i64 {
-                c.set(n, m, ((n * 7 + m as usize * 3) % 11) as f64 / 11.0 - 0.4)
-                    .unwrap();
-                if m > 0 {
-                    c.set(n, -m, ((n * 5 + m as usize) % 7) as f64 / 7.0 - 0.5)
-                        .unwrap();
-                }
-            }
-        }
-        let mut ev = DegreeEvaluator::new(&c);
-        let mut out = vec![DegreeHess::default(); 13];
-        for &(t, p) in &[(0.7f64, 1.1f64), (2.2, 4.0), (1.5, 0.2)] {
-            let y = direction(t, p);
-            assert!(ev.eval_hess_by_degree(y, &mut out, 0.01));
-            let sum = out.iter().fold([0.0; 6], |a, h| {
-                [
-                    a[0] + h.v,
-                    a[1] + h.gt,
-                    a[2] + h.gp,
-                    a[3] + h.htt,
-                    a[4] + h.htp,
-                    a[5] + h.hpp,
-                ]
-            });
-            let th = [t.cos() * p.cos(), t.cos() * p.sin(), -t.sin()];
-            let ph = [-p.sin(), p.cos(), 0.0];
-            for beta in [0.0f64, 0.6, 1.3, 2.5] {
-                let w: Vec<f64> = (0..3)
-                    .map(|i| beta.cos() * th[i] + beta.sin() * ph[i])
-                    .collect();
-                let at = |x: f64| {
-                    let d = [
-                        y[0] * x.cos() + w[0] * x.sin(),
-                        y[1] * x.cos() + w[1] * x.sin(),
-                        y[2] * x.cos() + w[2] * x.sin(),
-                    ];
-                    DegreeEvaluator::new(&c).eval(d)
-                };
-                let h = 1e-4;
-                let fd2 = (at(h) - 2.0 * at(0.0) + at(-h)) / (h * h);
-                let fd1 = (at(h) - at(-h)) / (2.0 * h);
-                let (cb, sb) = (beta.cos(), beta.sin());
-                let want2 = cb * cb * sum[3] + 2.0 * cb * sb * sum[4] + sb * sb * sum[5];
-                let want1 = cb * sum[1] + sb * sum[2];
-                assert!(
-                    (fd1 - want1).abs() < 1e-6 * (1.0 + want1.abs()),
-                    "{fd1} {want1}"
-                );
-                assert!(
-                    (fd2 - want2).abs() < 1e-4 * (1.0 + want2.abs()),
-                    "{fd2} {want2}"
-                );
             }
         }
     }
