@@ -82,18 +82,20 @@ pub struct ShtPlan {
 
 /// Scratch of one worker.
 struct Scratch {
-    ca: Vec<f64>,
-    cb: Vec<f64>,
     acc: Vec<f64>,
     ring_real: Vec<f64>,
-    ring_spec: Vec<Complex<f64>>,
     fft_scratch: Vec<Complex<f64>>,
 }
 
 /// Reusable buffers for [`ShtPlan`] calls; make one with [`ShtPlan::workspace`].
 pub struct ShtWorkspace {
-    /// Fourier coefficients, order-major: `spec[m * nlat + ring]`.
+    /// Fourier coefficients, ring-major: `spec[ring * nfreq + m]`, so each ring's FFT works in
+    /// place on its row.
     spec: Vec<Complex<f64>>,
+    /// The coefficients a, b order-major (m, then n − m; offsets as `ShtPlan::rec_offset`), so
+    /// the kernels of one order read them contiguously.
+    coef_a: Vec<f64>,
+    coef_b: Vec<f64>,
     scratch: Vec<Scratch>,
 }
 
@@ -229,16 +231,16 @@ impl ShtPlan {
         let fft_len = self.r2c.get_scratch_len().max(self.c2r.get_scratch_len());
         let scratch = (0..self.threads)
             .map(|_| Scratch {
-                ca: vec![0.0; self.lmax + 1],
-                cb: vec![0.0; self.lmax + 1],
                 acc: vec![0.0; (self.lmax + 1) * 2 * R],
                 ring_real: vec![0.0; nlon],
-                ring_spec: vec![Complex::new(0.0, 0.0); nfreq],
                 fft_scratch: vec![Complex::new(0.0, 0.0); fft_len],
             })
             .collect();
+        let ncoef = self.rec_offset[self.lmax + 1];
         ShtWorkspace {
-            spec: vec![Complex::new(0.0, 0.0); (self.lmax + 1) * nlat],
+            spec: vec![Complex::new(0.0, 0.0); nfreq * nlat],
+            coef_a: vec![0.0; ncoef],
+            coef_b: vec![0.0; ncoef],
             scratch,
         }
     }
@@ -353,25 +355,18 @@ impl ShtPlan {
         let lmax = self.lmax;
         let nlat = self.geometry.nlat();
         let nlon = self.geometry.nlon;
-        let cdeg = c.degree();
+        let nfreq = nlon / 2 + 1;
+        let off = &self.rec_offset;
+        to_order_major(c.a_slice(), c.degree(), lmax, off, &mut ws.coef_a);
+        to_order_major(c.b_slice(), c.degree(), lmax, off, &mut ws.coef_b);
+        let (coef_a, coef_b) = (&ws.coef_a, &ws.coef_b);
         let spec = SyncPtr(ws.spec.as_mut_ptr());
-        self.for_each_order(&mut ws.scratch, |s, m| {
+        let npad = self.nblocks * B;
+        self.for_each_order(&mut ws.scratch, |_, m| {
             let kmax = lmax - m;
-            for k in 0..=kmax {
-                let n = m + k;
-                let (a, b) = if n <= cdeg {
-                    (c.a(n, m), c.b(n, m))
-                } else {
-                    (0.0, 0.0)
-                };
-                s.ca[k] = a;
-                s.cb[k] = b;
-            }
             let scale = if m == 0 { 1.0 } else { 0.5 };
-            let (r0, r1) = (self.rec_offset[m], self.rec_offset[m + 1]);
-            let al = &self.alpha[r0..r1];
-            let be = &self.beta[r0..r1];
-            let npad = self.nblocks * B;
+            let (r0, r1) = (off[m], off[m + 1]);
+            let (al, be) = (&self.alpha[r0..r1], &self.beta[r0..r1]);
             for blk in 0..self.nblocks {
                 let base = blk * B;
                 let start = self.seeds.block_start[m * self.nblocks + blk];
@@ -383,8 +378,8 @@ impl ShtPlan {
                         lmax,
                         al,
                         be,
-                        &s.ca[..=kmax],
-                        &s.cb[..=kmax],
+                        &coef_a[r0..r1],
+                        &coef_b[r0..r1],
                         lanes(&self.x[base..base + B]),
                         lanes_u(&self.seeds.n0[so..so + B]),
                         lanes(&self.seeds.prev[so..so + B]),
@@ -392,40 +387,37 @@ impl ShtPlan {
                         &mut acc,
                     );
                 }
+                debug_assert!(kmax + 1 == r1 - r0);
                 let [ea, eb, oa, ob] = acc;
-                for l in 0..B {
+                for l in 0..B.min(self.npairs - base) {
                     let j = base + l;
-                    if j >= self.npairs {
-                        break;
-                    }
                     let north = Complex::new(ea[l] + oa[l], -(eb[l] + ob[l])) * scale;
                     let south = Complex::new(ea[l] - oa[l], -(eb[l] - ob[l])) * scale;
-                    // SAFETY: order m owns spec[m * nlat .. (m + 1) * nlat].
+                    // SAFETY: order m owns column m of every ring row.
                     unsafe {
-                        *spec.at(m * nlat + j) = north;
+                        *spec.at(j * nfreq + m) = north;
                         let js = nlat - 1 - j;
                         if js != j {
-                            *spec.at(m * nlat + js) = south;
+                            *spec.at(js * nfreq + m) = south;
                         }
                     }
                 }
             }
         });
-        let spec = SyncPtr(ws.spec.as_mut_ptr());
         let outp = SyncPtr(out.values.as_mut_ptr());
         self.for_each_ring(&mut ws.scratch, |s, i| {
-            for m in 0..=lmax {
-                // SAFETY: read-only here.
-                s.ring_spec[m] = unsafe { *spec.at(m * nlat + i) };
-            }
-            for v in s.ring_spec[lmax + 1..].iter_mut() {
-                *v = Complex::new(0.0, 0.0);
-            }
-            // SAFETY: ring i owns its output row.
-            let row = unsafe { std::slice::from_raw_parts_mut(outp.at(i * nlon), nlon) };
+            // SAFETY: ring i owns its spectrum row and its output row.
+            let (ring_spec, row) = unsafe {
+                (
+                    std::slice::from_raw_parts_mut(spec.at(i * nfreq), nfreq),
+                    std::slice::from_raw_parts_mut(outp.at(i * nlon), nlon),
+                )
+            };
+            // The inverse FFT uses its input as scratch: clear the orders above lmax every call.
+            ring_spec[lmax + 1..].fill(Complex::new(0.0, 0.0));
             // Imaginary parts of DC (b_n^0 = 0) and Nyquist (> lmax) are exactly zero.
             self.c2r
-                .process_with_scratch(&mut s.ring_spec, row, &mut s.fft_scratch)
+                .process_with_scratch(ring_spec, row, &mut s.fft_scratch)
                 .expect("FFT sizes fixed by the plan");
         });
         Ok(())
@@ -444,32 +436,32 @@ impl ShtPlan {
         let lmax = self.lmax;
         let nlat = self.geometry.nlat();
         let nlon = self.geometry.nlon;
+        let nfreq = nlon / 2 + 1;
         let dphi = 2.0 * PI / nlon as f64;
         let spec = SyncPtr(ws.spec.as_mut_ptr());
         let w = &self.geometry.gl.weights;
         self.for_each_ring(&mut ws.scratch, |s, i| {
-            s.ring_real.copy_from_slice(g.row(i));
-            self.r2c
-                .process_with_scratch(&mut s.ring_real, &mut s.ring_spec, &mut s.fft_scratch)
-                .expect("FFT sizes fixed by the plan");
+            // quadrature weight folded into the samples; the FFT overwrites its input
             let f = w[i] * dphi;
-            for m in 0..=lmax {
-                // SAFETY: ring i writes only entries (m, i).
-                unsafe { *spec.at(m * nlat + i) = s.ring_spec[m] * f };
+            for (d, v) in s.ring_real.iter_mut().zip(g.row(i)) {
+                *d = v * f;
             }
+            // SAFETY: ring i owns its spectrum row.
+            let ring_spec = unsafe { std::slice::from_raw_parts_mut(spec.at(i * nfreq), nfreq) };
+            self.r2c
+                .process_with_scratch(&mut s.ring_real, ring_spec, &mut s.fft_scratch)
+                .expect("FFT sizes fixed by the plan");
         });
-        let spec = SyncPtr(ws.spec.as_mut_ptr());
-        let (a_out, b_out) = out.slices_mut();
-        let ap = SyncPtr(a_out.as_mut_ptr());
-        let bp = SyncPtr(b_out.as_mut_ptr());
+        let off = &self.rec_offset;
+        let ap = SyncPtr(ws.coef_a.as_mut_ptr());
+        let bp = SyncPtr(ws.coef_b.as_mut_ptr());
+        let npad = self.nblocks * B;
         self.for_each_order(&mut ws.scratch, |s, m| {
             let kmax = lmax - m;
             let acc = &mut s.acc[..(kmax + 1) * 2 * R];
             acc.fill(0.0);
-            let (r0, r1) = (self.rec_offset[m], self.rec_offset[m + 1]);
-            let al = &self.alpha[r0..r1];
-            let be = &self.beta[r0..r1];
-            let npad = self.nblocks * B;
+            let (r0, r1) = (off[m], off[m + 1]);
+            let (al, be) = (&self.alpha[r0..r1], &self.beta[r0..r1]);
             for blk in 0..self.nblocks {
                 let base = blk * B;
                 let start = self.seeds.block_start[m * self.nblocks + blk];
@@ -477,20 +469,13 @@ impl ShtPlan {
                     continue;
                 }
                 let mut gs = [[0.0; B]; 4];
-                for l in 0..B {
+                for l in 0..B.min(self.npairs - base) {
                     let j = base + l;
-                    if j >= self.npairs {
-                        break;
-                    }
                     let js = nlat - 1 - j;
                     // SAFETY: read-only in this phase.
-                    let gn = unsafe { *spec.at(m * nlat + j) };
-                    let gsouth = if js != j {
-                        unsafe { *spec.at(m * nlat + js) }
-                    } else {
-                        Complex::new(0.0, 0.0)
-                    };
+                    let gn = unsafe { *spec.at(j * nfreq + m) };
                     let (sym, anti) = if js != j {
+                        let gsouth = unsafe { *spec.at(js * nfreq + m) };
                         (gn + gsouth, gn - gsouth)
                     } else {
                         (gn, gn)
@@ -517,15 +502,46 @@ impl ShtPlan {
             for k in 0..=kmax {
                 let re: f64 = acc[k * 2 * R..k * 2 * R + R].iter().sum();
                 let im: f64 = acc[k * 2 * R + R..(k + 1) * 2 * R].iter().sum();
-                let idx = tri_index(m + k, m);
-                // SAFETY: (n, m) entries are owned by order m.
+                // SAFETY: order m owns its range r0..r1 of the order-major buffers.
                 unsafe {
-                    *ap.at(idx) = re;
-                    *bp.at(idx) = if m == 0 { 0.0 } else { -im };
+                    *ap.at(r0 + k) = re;
+                    *bp.at(r0 + k) = if m == 0 { 0.0 } else { -im };
                 }
             }
         });
+        let (a_out, b_out) = out.slices_mut();
+        from_order_major(&ws.coef_a, lmax, off, a_out);
+        from_order_major(&ws.coef_b, lmax, off, b_out);
         Ok(())
+    }
+}
+
+/// Degrees per tile of the layout transposes: the reads of one tile come from TB rows of the
+/// triangular layout at once, so both sides stream through cache lines instead of striding.
+const TB: usize = 16;
+
+/// Triangular (degree-major) coefficients of degree `deg` → order-major `dst` of degree `lmax`
+/// (`dst[off[m] + n − m]`), zero above `deg`.
+fn to_order_major(src: &[f64], deg: usize, lmax: usize, off: &[usize], dst: &mut [f64]) {
+    for nb in (0..=lmax).step_by(TB) {
+        let ne = (nb + TB).min(lmax + 1);
+        for m in 0..ne {
+            for n in m.max(nb)..ne {
+                dst[off[m] + n - m] = if n <= deg { src[tri_index(n, m)] } else { 0.0 };
+            }
+        }
+    }
+}
+
+/// The inverse of [`to_order_major`] for degree `lmax`.
+fn from_order_major(src: &[f64], lmax: usize, off: &[usize], dst: &mut [f64]) {
+    for nb in (0..=lmax).step_by(TB) {
+        let ne = (nb + TB).min(lmax + 1);
+        for m in 0..ne {
+            for n in m.max(nb)..ne {
+                dst[tri_index(n, m)] = src[off[m] + n - m];
+            }
+        }
     }
 }
 
@@ -622,57 +638,180 @@ fn next_after(n0: &[u32; B], n: usize) -> usize {
     best
 }
 
-/// The three-term recurrence of one block of lanes, with seeds injected at their start degree.
+/// The three-term recurrence of one block of lanes: P̄ at the last two degrees of every lane
+/// (zero in lanes whose seed degree has not been reached yet).
 struct Recurrence<'a> {
     x: &'a [f64; B],
-    n0: &'a [u32; B],
-    seed_prev: &'a [f64; B],
-    seed_cur: &'a [f64; B],
     prev: [f64; B],
     cur: [f64; B],
-    next_inj: usize,
 }
 
 impl<'a> Recurrence<'a> {
     #[inline(always)]
-    fn new(
-        x: &'a [f64; B],
-        n0: &'a [u32; B],
-        seed_prev: &'a [f64; B],
-        seed_cur: &'a [f64; B],
-        start: usize,
-    ) -> Self {
+    fn new(x: &'a [f64; B]) -> Self {
         Recurrence {
             x,
-            n0,
-            seed_prev,
-            seed_cur,
             prev: [0.0; B],
             cur: [0.0; B],
-            next_inj: start,
         }
     }
 
-    /// P̄ at degree `n` for all lanes, from α_nm = `a`, β_nm = `b`.
+    /// P̄ at the next degree for all lanes, from α_nm = `a`, β_nm = `b`. Branch-free and without
+    /// per-lane indexing, so the block stays in vector registers.
     #[inline(always)]
-    fn step<F: MulAdd>(&mut self, n: usize, a: f64, b: f64) -> [f64; B] {
+    fn step<F: MulAdd>(&mut self, a: f64, b: f64) -> [f64; B] {
         let mut nx = [0.0; B];
         for l in 0..B {
             // one FMA on the dependency chain through `cur`
             nx[l] = F::fma(a * self.x[l], self.cur[l], -(b * self.prev[l]));
         }
-        if n == self.next_inj {
-            for l in 0..B {
-                if self.n0[l] as usize == n {
-                    nx[l] = self.seed_cur[l];
-                    self.cur[l] = self.seed_prev[l];
-                }
-            }
-            self.next_inj = next_after(self.n0, n);
-        }
         self.prev = self.cur;
         self.cur = nx;
         nx
+    }
+
+    /// [`Self::step`] to degree `n`, then the lanes whose recurrence starts at `n` take their seeds
+    /// (values at n − 1 and n).
+    #[inline(always)]
+    fn step_seeded<F: MulAdd>(&mut self, a: f64, b: f64, n: usize, s: &BlockSeeds) -> [f64; B] {
+        self.step::<F>(a, b);
+        for l in 0..B {
+            let hit = s.n0[l] as usize == n;
+            self.prev[l] = if hit { s.prev[l] } else { self.prev[l] };
+            self.cur[l] = if hit { s.cur[l] } else { self.cur[l] };
+        }
+        self.cur
+    }
+}
+
+/// Seeds of one block of lanes: start degree and P̄ at n0 − 1, n0 of every lane.
+#[derive(Clone, Copy)]
+struct BlockSeeds<'a> {
+    n0: &'a [u32; B],
+    prev: &'a [f64; B],
+    cur: &'a [f64; B],
+}
+
+/// What a Legendre sum does with the values P̄_n^m, n = m + k, of a block: synthesis
+/// accumulates coefficient × P̄ into the lanes, analysis accumulates data × P̄ into rows per
+/// degree. Even k feed the part symmetric about the equator, odd k the antisymmetric part.
+trait Sink {
+    fn even<F: MulAdd>(&mut self, k: usize, p: &[f64; B]);
+    fn odd<F: MulAdd>(&mut self, k: usize, p: &[f64; B]);
+
+    #[inline(always)]
+    fn put<F: MulAdd>(&mut self, k: usize, p: &[f64; B]) {
+        if k % 2 == 0 {
+            self.even::<F>(k, p)
+        } else {
+            self.odd::<F>(k, p)
+        }
+    }
+}
+
+/// Run the recurrence of order `m` over one block up to degree `lmax`, feeding every degree to
+/// `sink`. Seeds are injected at their start degrees; between two start degrees the loop is
+/// plain (no per-degree test), two degrees per iteration so the even/odd sinks alternate
+/// without a branch.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn legendre_block<F: MulAdd, S: Sink>(
+    m: usize,
+    lmax: usize,
+    al: &[f64],
+    be: &[f64],
+    x: &[f64; B],
+    seeds: BlockSeeds,
+    sink: &mut S,
+) {
+    let mut rec = Recurrence::new(x);
+    let mut n = seeds.n0.iter().copied().min().unwrap_or(NEVER) as usize;
+    while n <= lmax {
+        let k = n - m;
+        let p = rec.step_seeded::<F>(al[k], be[k], n, &seeds);
+        sink.put::<F>(k, &p);
+        let end = next_after(seeds.n0, n).min(lmax + 1);
+        let (mut k, kend) = (k + 1, end - m);
+        if k < kend && k % 2 == 1 {
+            let p = rec.step::<F>(al[k], be[k]);
+            sink.odd::<F>(k, &p);
+            k += 1;
+        }
+        while k + 1 < kend {
+            let p = rec.step::<F>(al[k], be[k]);
+            sink.even::<F>(k, &p);
+            let q = rec.step::<F>(al[k + 1], be[k + 1]);
+            sink.odd::<F>(k + 1, &q);
+            k += 2;
+        }
+        if k < kend {
+            let p = rec.step::<F>(al[k], be[k]);
+            sink.even::<F>(k, &p);
+        }
+        n = end;
+    }
+}
+
+/// Synthesis: Σ_k (a_k, b_k) P̄_{m+k} per lane, split into even and odd k.
+struct SynthSink<'a> {
+    ca: &'a [f64],
+    cb: &'a [f64],
+    /// even a, even b, odd a, odd b
+    acc: [[f64; B]; 4],
+}
+
+impl Sink for SynthSink<'_> {
+    #[inline(always)]
+    fn even<F: MulAdd>(&mut self, k: usize, p: &[f64; B]) {
+        let (c, d) = (self.ca[k], self.cb[k]);
+        for l in 0..B {
+            self.acc[0][l] = F::fma(c, p[l], self.acc[0][l]);
+            self.acc[1][l] = F::fma(d, p[l], self.acc[1][l]);
+        }
+    }
+
+    #[inline(always)]
+    fn odd<F: MulAdd>(&mut self, k: usize, p: &[f64; B]) {
+        let (c, d) = (self.ca[k], self.cb[k]);
+        for l in 0..B {
+            self.acc[2][l] = F::fma(c, p[l], self.acc[2][l]);
+            self.acc[3][l] = F::fma(d, p[l], self.acc[3][l]);
+        }
+    }
+}
+
+/// Analysis: row k (2R values: real then imaginary parts) += Σ_lanes g × P̄_{m+k}, the B lanes
+/// folded pairwise into R. `g` holds the symmetric (re, im) and antisymmetric (re, im) data.
+struct AnalysisSink<'a> {
+    g: &'a [[f64; B]; 4],
+    acc: &'a mut [f64],
+}
+
+impl AnalysisSink<'_> {
+    #[inline(always)]
+    fn fold<F: MulAdd>(&mut self, k: usize, p: &[f64; B], gr: &[f64; B], gi: &[f64; B]) {
+        let row: &mut [f64; 2 * R] = (&mut self.acc[k * 2 * R..(k + 1) * 2 * R])
+            .try_into()
+            .expect("row");
+        for l in 0..R {
+            let h = l + R;
+            row[l] = F::fma(p[l], gr[l], F::fma(p[h], gr[h], row[l]));
+            row[R + l] = F::fma(p[l], gi[l], F::fma(p[h], gi[h], row[R + l]));
+        }
+    }
+}
+
+impl Sink for AnalysisSink<'_> {
+    #[inline(always)]
+    fn even<F: MulAdd>(&mut self, k: usize, p: &[f64; B]) {
+        let g = self.g;
+        self.fold::<F>(k, p, &g[0], &g[1]);
+    }
+
+    #[inline(always)]
+    fn odd<F: MulAdd>(&mut self, k: usize, p: &[f64; B]) {
+        let g = self.g;
+        self.fold::<F>(k, p, &g[2], &g[3]);
     }
 }
 
@@ -691,43 +830,19 @@ fn synth_block_impl<F: MulAdd>(
     sc: &[f64; B],
     out: &mut [[f64; B]; 4],
 ) {
-    let start = n0.iter().copied().min().unwrap_or(NEVER) as usize;
     let kmax = lmax - m;
-    let (mut ea, mut eb, mut oa, mut ob) = ([0.0; B], [0.0; B], [0.0; B], [0.0; B]);
-    let mut rec = Recurrence::new(x, n0, sp, sc, start);
-    let mut k = start - m;
-    let al = &al[..=kmax];
-    let be = &be[..=kmax];
-    let ca = &ca[..=kmax];
-    let cb = &cb[..=kmax];
-    if k % 2 == 1 && k <= kmax {
-        let p = rec.step::<F>(m + k, al[k], be[k]);
-        for l in 0..B {
-            oa[l] = F::fma(ca[k], p[l], oa[l]);
-            ob[l] = F::fma(cb[k], p[l], ob[l]);
-        }
-        k += 1;
-    }
-    while k < kmax {
-        let p = rec.step::<F>(m + k, al[k], be[k]);
-        let q = rec.step::<F>(m + k + 1, al[k + 1], be[k + 1]);
-        let (c0, d0, c1, d1) = (ca[k], cb[k], ca[k + 1], cb[k + 1]);
-        for l in 0..B {
-            ea[l] = F::fma(c0, p[l], ea[l]);
-            eb[l] = F::fma(d0, p[l], eb[l]);
-            oa[l] = F::fma(c1, q[l], oa[l]);
-            ob[l] = F::fma(d1, q[l], ob[l]);
-        }
-        k += 2;
-    }
-    if k == kmax {
-        let p = rec.step::<F>(m + k, al[k], be[k]);
-        for l in 0..B {
-            ea[l] = F::fma(ca[k], p[l], ea[l]);
-            eb[l] = F::fma(cb[k], p[l], eb[l]);
-        }
-    }
-    *out = [ea, eb, oa, ob];
+    let mut sink = SynthSink {
+        ca: &ca[..=kmax],
+        cb: &cb[..=kmax],
+        acc: [[0.0; B]; 4],
+    };
+    let seeds = BlockSeeds {
+        n0,
+        prev: sp,
+        cur: sc,
+    };
+    legendre_block::<F, _>(m, lmax, &al[..=kmax], &be[..=kmax], x, seeds, &mut sink);
+    *out = sink.acc;
 }
 
 #[inline(always)]
@@ -744,28 +859,17 @@ fn analysis_block_impl<F: MulAdd>(
     g: &[[f64; B]; 4],
     acc: &mut [f64],
 ) {
-    let start = n0.iter().copied().min().unwrap_or(NEVER) as usize;
     let kmax = lmax - m;
-    let mut rec = Recurrence::new(x, n0, sp, sc, start);
-    let al = &al[..=kmax];
-    let be = &be[..=kmax];
-    let acc = &mut acc[..(kmax + 1) * 2 * R];
-    for k in (start - m)..=kmax {
-        let p = rec.step::<F>(m + k, al[k], be[k]);
-        let (gr, gi) = if k % 2 == 0 {
-            (&g[0], &g[1])
-        } else {
-            (&g[2], &g[3])
-        };
-        let row: &mut [f64; 2 * R] = (&mut acc[k * 2 * R..(k + 1) * 2 * R])
-            .try_into()
-            .expect("row");
-        for l in 0..R {
-            let h = l + R;
-            row[l] = F::fma(p[l], gr[l], F::fma(p[h], gr[h], row[l]));
-            row[R + l] = F::fma(p[l], gi[l], F::fma(p[h], gi[h], row[R + l]));
-        }
-    }
+    let mut sink = AnalysisSink {
+        g,
+        acc: &mut acc[..(kmax + 1) * 2 * R],
+    };
+    let seeds = BlockSeeds {
+        n0,
+        prev: sp,
+        cur: sc,
+    };
+    legendre_block::<F, _>(m, lmax, &al[..=kmax], &be[..=kmax], x, seeds, &mut sink);
 }
 
 crate::dispatch_kernel!(fn synth_kernel(m: usize, lmax: usize, al: &[f64], be: &[f64], ca: &[f64], cb: &[f64], x: &[f64; B], n0: &[u32; B], sp: &[f64; B], sc: &[f64; B], out: &mut [[f64; B]; 4]) => synth_block_impl);
