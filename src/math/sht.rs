@@ -21,17 +21,27 @@ use super::grid::{GlGeometry, GlGrid};
 use super::legendre::{P00, alpha, beta, sectoral_factor};
 use super::simd::MulAdd;
 use super::xnum::{BIG_INV, XNum};
-use realfft::num_complex::Complex;
-use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
+use rustfft::num_complex::Complex;
+use rustfft::{Fft, FftPlanner};
 use std::f64::consts::PI;
 use std::sync::Arc;
 
-/// Lanes per kernel block (ring pairs processed together).
-const B: usize = 16;
-/// Width of the analysis accumulator rows (lanes are folded pairwise into them).
-const R: usize = B / 2;
+/// Lanes (ring pairs processed together) per synthesis block: two AVX-512 vectors; its 4
+/// accumulators and recurrence state fill most of the 32 vector registers.
+const LS: usize = 16;
+/// Lanes per analysis block: four AVX-512 vectors, so each load and store of the per-degree
+/// accumulator rows in memory serves twice as many FMAs as with LS lanes.
+const LA: usize = 16;
+/// Width of the analysis accumulator rows (the LA lanes are folded into them).
+const R: usize = 8;
+/// The per-lane plan arrays are padded to a multiple of this (a multiple of LS and LA).
+const LANE_PAD: usize = 32;
 const NEVER: u32 = u32::MAX;
 const SQRT_BIG: f64 = f64::from_bits(((1023 + 480) as u64) << 52);
+/// Legendre values below this are left out of the sums (2^-400 ≈ 3.9e-121; see [`seed_degree`]).
+const SKIP_BELOW: f64 = f64::from_bits(((1023 - 400) as u64) << 52);
+/// Start degrees are aligned to multiples of this where the skipping allows (see [`seed_degree`]).
+const SEED_ALIGN: usize = 16;
 
 /// Options of a plan.
 #[derive(Debug, Clone, Copy)]
@@ -52,13 +62,12 @@ impl Default for ShtOptions {
     }
 }
 
-/// Where the recurrence of each (m, ring pair) starts: degree `n0` and the values at n0 − 1, n0.
+/// Where the recurrence of each (m, ring pair) starts: degree `n0` and the rescaled values
+/// Q = P̄/s at n0 − 1, n0 (layout `m * npad + pair`).
 struct Seeds {
     n0: Vec<u32>,
     prev: Vec<f64>,
     cur: Vec<f64>,
-    /// Smallest n0 of each (m, block).
-    block_start: Vec<u32>,
 }
 
 /// A planned transform of degree `lmax` on a fixed Gauss–Legendre grid.
@@ -66,16 +75,21 @@ pub struct ShtPlan {
     lmax: usize,
     geometry: Arc<GlGeometry>,
     npairs: usize,
-    nblocks: usize,
-    /// cos θ of the northern ring of each pair, padded to a multiple of B with zeros.
+    /// `npairs` rounded up to a multiple of LANE_PAD: the row length of the seed arrays.
+    npad: usize,
+    /// cos θ of the northern ring of each pair, padded with zeros.
     x: Vec<f64>,
-    /// Start of order m in `alpha`/`beta` (index n − m).
+    /// Start of order m in `alpha`/`scale` (index n − m).
     rec_offset: Vec<usize>,
+    /// Coefficients a_n of the rescaled recurrence (see [`rescaled_recurrence`]).
     alpha: Vec<f64>,
-    beta: Vec<f64>,
+    /// s_n: P̄_n^m = s_n Q_n.
+    scale: Vec<f64>,
     seeds: Seeds,
-    r2c: Arc<dyn RealToComplex<f64>>,
-    c2r: Arc<dyn ComplexToReal<f64>>,
+    /// Complex FFTs of length nlon, forward and inverse: each transforms two real rings at once
+    /// (see [`pack_two_spectra`]).
+    fft_fwd: Arc<dyn Fft<f64>>,
+    fft_inv: Arc<dyn Fft<f64>>,
     pool: Option<rayon::ThreadPool>,
     threads: usize,
 }
@@ -83,14 +97,14 @@ pub struct ShtPlan {
 /// Scratch of one worker.
 struct Scratch {
     acc: Vec<f64>,
-    ring_real: Vec<f64>,
+    /// One ring pair as a complex signal (length nlon).
+    ring_buf: Vec<Complex<f64>>,
     fft_scratch: Vec<Complex<f64>>,
 }
 
 /// Reusable buffers for [`ShtPlan`] calls; make one with [`ShtPlan::workspace`].
 pub struct ShtWorkspace {
-    /// Fourier coefficients, ring-major: `spec[ring * nfreq + m]`, so each ring's FFT works in
-    /// place on its row.
+    /// Fourier coefficients m = 0..=lmax, ring-major: `spec[ring * (lmax + 1) + m]`.
     spec: Vec<Complex<f64>>,
     /// The coefficients a, b order-major (m, then n − m; offsets as `ShtPlan::rec_offset`), so
     /// the kernels of one order read them contiguously.
@@ -149,38 +163,24 @@ impl ShtPlan {
             });
         }
         let npairs = nlat.div_ceil(2);
-        let nblocks = npairs.div_ceil(B);
-        let npad = nblocks * B;
+        let npad = npairs.div_ceil(LANE_PAD) * LANE_PAD;
         let mut x = vec![0.0; npad];
         x[..npairs].copy_from_slice(&geometry.gl.cos_theta[..npairs]);
 
         let mut rec_offset = Vec::with_capacity(lmax + 2);
         let mut alpha_v = Vec::new();
-        let mut beta_v = Vec::new();
+        let mut scale_v = Vec::new();
         for m in 0..=lmax {
             rec_offset.push(alpha_v.len());
-            alpha_v.push(0.0);
-            beta_v.push(0.0);
-            for n in m + 1..=lmax {
-                alpha_v.push(alpha(n, m));
-                beta_v.push(beta(n, m));
-            }
+            rescaled_recurrence(m, lmax, &mut alpha_v, &mut scale_v);
         }
         rec_offset.push(alpha_v.len());
 
-        let seeds = compute_seeds(
-            lmax,
-            &geometry,
-            npairs,
-            nblocks,
-            &rec_offset,
-            &alpha_v,
-            &beta_v,
-        );
+        let seeds = compute_seeds(lmax, &geometry, npairs, npad, &rec_offset, &alpha_v);
 
-        let mut planner = RealFftPlanner::<f64>::new();
-        let r2c = planner.plan_fft_forward(geometry.nlon);
-        let c2r = planner.plan_fft_inverse(geometry.nlon);
+        let mut planner = FftPlanner::<f64>::new();
+        let fft_fwd = planner.plan_fft_forward(geometry.nlon);
+        let fft_inv = planner.plan_fft_inverse(geometry.nlon);
         let threads = threads.max(1);
         let pool = if threads > 1 {
             Some(
@@ -198,14 +198,14 @@ impl ShtPlan {
             lmax,
             geometry,
             npairs,
-            nblocks,
+            npad,
             x,
             rec_offset,
             alpha: alpha_v,
-            beta: beta_v,
+            scale: scale_v,
             seeds,
-            r2c,
-            c2r,
+            fft_fwd,
+            fft_inv,
             pool,
             threads,
         })
@@ -227,18 +227,20 @@ impl ShtPlan {
     pub fn workspace(&self) -> ShtWorkspace {
         let nlat = self.geometry.nlat();
         let nlon = self.geometry.nlon;
-        let nfreq = nlon / 2 + 1;
-        let fft_len = self.r2c.get_scratch_len().max(self.c2r.get_scratch_len());
+        let fft_len = self
+            .fft_fwd
+            .get_inplace_scratch_len()
+            .max(self.fft_inv.get_inplace_scratch_len());
         let scratch = (0..self.threads)
             .map(|_| Scratch {
                 acc: vec![0.0; (self.lmax + 1) * 2 * R],
-                ring_real: vec![0.0; nlon],
+                ring_buf: vec![Complex::new(0.0, 0.0); nlon],
                 fft_scratch: vec![Complex::new(0.0, 0.0); fft_len],
             })
             .collect();
         let ncoef = self.rec_offset[self.lmax + 1];
         ShtWorkspace {
-            spec: vec![Complex::new(0.0, 0.0); nfreq * nlat],
+            spec: vec![Complex::new(0.0, 0.0); (self.lmax + 1) * nlat],
             coef_a: vec![0.0; ncoef],
             coef_b: vec![0.0; ncoef],
             scratch,
@@ -311,25 +313,34 @@ impl ShtPlan {
         }
     }
 
-    /// Run `f(worker, ring)` for every ring, contiguous ranges per worker.
-    fn for_each_ring(&self, ws_scratch: &mut [Scratch], f: impl Fn(&mut Scratch, usize) + Sync) {
+    /// Run `f(worker, i0, i1)` for every pair of consecutive rings (i1 = None for a last odd
+    /// ring), contiguous ranges per worker.
+    fn for_each_ring_pair(
+        &self,
+        ws_scratch: &mut [Scratch],
+        f: impl Fn(&mut Scratch, usize, Option<usize>) + Sync,
+    ) {
         let nlat = self.geometry.nlat();
+        let npair = nlat.div_ceil(2);
+        let pair = |p: usize| (2 * p, Some(2 * p + 1).filter(|&i| i < nlat));
         match &self.pool {
             None => {
                 let s = &mut ws_scratch[0];
-                for i in 0..nlat {
-                    f(s, i);
+                for p in 0..npair {
+                    let (i0, i1) = pair(p);
+                    f(s, i0, i1);
                 }
             }
             Some(pool) => {
                 let t = self.threads;
-                let per = nlat.div_ceil(t);
+                let per = npair.div_ceil(t);
                 pool.scope(|scope| {
                     for (w, s) in ws_scratch.iter_mut().enumerate() {
                         let f = &f;
                         scope.spawn(move |_| {
-                            for i in (w * per)..((w + 1) * per).min(nlat) {
-                                f(s, i);
+                            for p in (w * per)..((w + 1) * per).min(npair) {
+                                let (i0, i1) = pair(p);
+                                f(s, i0, i1);
                             }
                         });
                     }
@@ -355,70 +366,64 @@ impl ShtPlan {
         let lmax = self.lmax;
         let nlat = self.geometry.nlat();
         let nlon = self.geometry.nlon;
-        let nfreq = nlon / 2 + 1;
+        let ns = lmax + 1;
         let off = &self.rec_offset;
-        to_order_major(c.a_slice(), c.degree(), lmax, off, &mut ws.coef_a);
-        to_order_major(c.b_slice(), c.degree(), lmax, off, &mut ws.coef_b);
+        let sc = &self.scale;
+        to_order_major(c.a_slice(), c.degree(), lmax, off, sc, &mut ws.coef_a);
+        to_order_major(c.b_slice(), c.degree(), lmax, off, sc, &mut ws.coef_b);
         let (coef_a, coef_b) = (&ws.coef_a, &ws.coef_b);
         let spec = SyncPtr(ws.spec.as_mut_ptr());
-        let npad = self.nblocks * B;
         self.for_each_order(&mut ws.scratch, |_, m| {
-            let kmax = lmax - m;
             let scale = if m == 0 { 1.0 } else { 0.5 };
             let (r0, r1) = (off[m], off[m + 1]);
-            let (al, be) = (&self.alpha[r0..r1], &self.beta[r0..r1]);
-            for blk in 0..self.nblocks {
-                let base = blk * B;
-                let start = self.seeds.block_start[m * self.nblocks + blk];
-                let mut acc = [[0.0; B]; 4];
-                if (start as usize) <= lmax {
-                    let so = m * npad + base;
+            let al = &self.alpha[r0..r1];
+            for base in (0..self.npairs).step_by(LS) {
+                let seeds = self.block_seeds::<LS>(m, base);
+                let mut acc = [[0.0; LS]; 4];
+                if block_start(&seeds) <= lmax {
                     synth_kernel(
                         m,
-                        lmax,
                         al,
-                        be,
                         &coef_a[r0..r1],
                         &coef_b[r0..r1],
-                        lanes(&self.x[base..base + B]),
-                        lanes_u(&self.seeds.n0[so..so + B]),
-                        lanes(&self.seeds.prev[so..so + B]),
-                        lanes(&self.seeds.cur[so..so + B]),
+                        lanes(&self.x[base..base + LS]),
+                        seeds,
                         &mut acc,
                     );
                 }
-                debug_assert!(kmax + 1 == r1 - r0);
                 let [ea, eb, oa, ob] = acc;
-                for l in 0..B.min(self.npairs - base) {
+                for l in 0..LS.min(self.npairs - base) {
                     let j = base + l;
                     let north = Complex::new(ea[l] + oa[l], -(eb[l] + ob[l])) * scale;
                     let south = Complex::new(ea[l] - oa[l], -(eb[l] - ob[l])) * scale;
                     // SAFETY: order m owns column m of every ring row.
                     unsafe {
-                        *spec.at(j * nfreq + m) = north;
+                        *spec.at(j * ns + m) = north;
                         let js = nlat - 1 - j;
                         if js != j {
-                            *spec.at(js * nfreq + m) = south;
+                            *spec.at(js * ns + m) = south;
                         }
                     }
                 }
             }
         });
         let outp = SyncPtr(out.values.as_mut_ptr());
-        self.for_each_ring(&mut ws.scratch, |s, i| {
-            // SAFETY: ring i owns its spectrum row and its output row.
-            let (ring_spec, row) = unsafe {
-                (
-                    std::slice::from_raw_parts_mut(spec.at(i * nfreq), nfreq),
-                    std::slice::from_raw_parts_mut(outp.at(i * nlon), nlon),
-                )
-            };
-            // The inverse FFT uses its input as scratch: clear the orders above lmax every call.
-            ring_spec[lmax + 1..].fill(Complex::new(0.0, 0.0));
-            // Imaginary parts of DC (b_n^0 = 0) and Nyquist (> lmax) are exactly zero.
-            self.c2r
-                .process_with_scratch(ring_spec, row, &mut s.fft_scratch)
-                .expect("FFT sizes fixed by the plan");
+        let spec = &ws.spec;
+        self.for_each_ring_pair(&mut ws.scratch, |s, i0, i1| {
+            let row_spec = |i: usize| &spec[i * ns..(i + 1) * ns];
+            pack_two_spectra(row_spec(i0), i1.map(row_spec), &mut s.ring_buf);
+            self.fft_inv
+                .process_with_scratch(&mut s.ring_buf, &mut s.fft_scratch);
+            // SAFETY: the pair owns its output rows.
+            let row = |i: usize| unsafe { std::slice::from_raw_parts_mut(outp.at(i * nlon), nlon) };
+            for (d, z) in row(i0).iter_mut().zip(&s.ring_buf) {
+                *d = z.re;
+            }
+            if let Some(i1) = i1 {
+                for (d, z) in row(i1).iter_mut().zip(&s.ring_buf) {
+                    *d = z.im;
+                }
+            }
         });
         Ok(())
     }
@@ -436,46 +441,50 @@ impl ShtPlan {
         let lmax = self.lmax;
         let nlat = self.geometry.nlat();
         let nlon = self.geometry.nlon;
-        let nfreq = nlon / 2 + 1;
+        let ns = lmax + 1;
         let dphi = 2.0 * PI / nlon as f64;
         let spec = SyncPtr(ws.spec.as_mut_ptr());
         let w = &self.geometry.gl.weights;
-        self.for_each_ring(&mut ws.scratch, |s, i| {
-            // quadrature weight folded into the samples; the FFT overwrites its input
-            let f = w[i] * dphi;
-            for (d, v) in s.ring_real.iter_mut().zip(g.row(i)) {
-                *d = v * f;
+        self.for_each_ring_pair(&mut ws.scratch, |s, i0, i1| {
+            // ring i0 as the real part, i1 as the imaginary part, times the quadrature weights
+            let f0 = w[i0] * dphi;
+            for (d, v) in s.ring_buf.iter_mut().zip(g.row(i0)) {
+                *d = Complex::new(v * f0, 0.0);
             }
-            // SAFETY: ring i owns its spectrum row.
-            let ring_spec = unsafe { std::slice::from_raw_parts_mut(spec.at(i * nfreq), nfreq) };
-            self.r2c
-                .process_with_scratch(&mut s.ring_real, ring_spec, &mut s.fft_scratch)
-                .expect("FFT sizes fixed by the plan");
+            if let Some(i1) = i1 {
+                let f1 = w[i1] * dphi;
+                for (d, v) in s.ring_buf.iter_mut().zip(g.row(i1)) {
+                    d.im = v * f1;
+                }
+            }
+            self.fft_fwd
+                .process_with_scratch(&mut s.ring_buf, &mut s.fft_scratch);
+            // SAFETY: the pair owns its spectrum rows.
+            let row = |i: usize| unsafe { std::slice::from_raw_parts_mut(spec.at(i * ns), ns) };
+            unpack_two_spectra(&s.ring_buf, row(i0), i1.map(row));
         });
         let off = &self.rec_offset;
         let ap = SyncPtr(ws.coef_a.as_mut_ptr());
         let bp = SyncPtr(ws.coef_b.as_mut_ptr());
-        let npad = self.nblocks * B;
         self.for_each_order(&mut ws.scratch, |s, m| {
             let kmax = lmax - m;
             let acc = &mut s.acc[..(kmax + 1) * 2 * R];
             acc.fill(0.0);
             let (r0, r1) = (off[m], off[m + 1]);
-            let (al, be) = (&self.alpha[r0..r1], &self.beta[r0..r1]);
-            for blk in 0..self.nblocks {
-                let base = blk * B;
-                let start = self.seeds.block_start[m * self.nblocks + blk];
-                if start as usize > lmax {
+            let al = &self.alpha[r0..r1];
+            for base in (0..self.npairs).step_by(LA) {
+                let seeds = self.block_seeds::<LA>(m, base);
+                if block_start(&seeds) > lmax {
                     continue;
                 }
-                let mut gs = [[0.0; B]; 4];
-                for l in 0..B.min(self.npairs - base) {
+                let mut gs = [[0.0; LA]; 4];
+                for l in 0..LA.min(self.npairs - base) {
                     let j = base + l;
                     let js = nlat - 1 - j;
                     // SAFETY: read-only in this phase.
-                    let gn = unsafe { *spec.at(j * nfreq + m) };
+                    let gn = unsafe { *spec.at(j * ns + m) };
                     let (sym, anti) = if js != j {
-                        let gsouth = unsafe { *spec.at(js * nfreq + m) };
+                        let gsouth = unsafe { *spec.at(js * ns + m) };
                         (gn + gsouth, gn - gsouth)
                     } else {
                         (gn, gn)
@@ -485,23 +494,13 @@ impl ShtPlan {
                     gs[2][l] = anti.re;
                     gs[3][l] = anti.im;
                 }
-                let so = m * npad + base;
-                analysis_kernel(
-                    m,
-                    lmax,
-                    al,
-                    be,
-                    lanes(&self.x[base..base + B]),
-                    lanes_u(&self.seeds.n0[so..so + B]),
-                    lanes(&self.seeds.prev[so..so + B]),
-                    lanes(&self.seeds.cur[so..so + B]),
-                    &gs,
-                    acc,
-                );
+                analysis_kernel(m, al, lanes(&self.x[base..base + LA]), seeds, &gs, acc);
             }
+            let sc = &self.scale[r0..r1];
             for k in 0..=kmax {
-                let re: f64 = acc[k * 2 * R..k * 2 * R + R].iter().sum();
-                let im: f64 = acc[k * 2 * R + R..(k + 1) * 2 * R].iter().sum();
+                // back from Q to P̄: times s_k
+                let re: f64 = acc[k * 2 * R..k * 2 * R + R].iter().sum::<f64>() * sc[k];
+                let im: f64 = acc[k * 2 * R + R..(k + 1) * 2 * R].iter().sum::<f64>() * sc[k];
                 // SAFETY: order m owns its range r0..r1 of the order-major buffers.
                 unsafe {
                     *ap.at(r0 + k) = re;
@@ -516,18 +515,82 @@ impl ShtPlan {
     }
 }
 
+/// Two real rings in one complex FFT: with z = x + i y the spectrum is Z[k] = X[k] + i Y[k] and
+/// Z[n − k] = conj(X[k]) + i conj(Y[k]) (X, Y are Hermitian). Fills `buf` (length n > 2 lmax)
+/// from the half spectra `x`, `y` (orders 0..=lmax, higher ones zero; `None`: y = 0). The DC
+/// terms are real by construction (b_n^0 = 0); their imaginary parts are dropped.
+fn pack_two_spectra(x: &[Complex<f64>], y: Option<&[Complex<f64>]>, buf: &mut [Complex<f64>]) {
+    let (n, ns) = (buf.len(), x.len());
+    let times_i = |c: Complex<f64>| Complex::new(-c.im, c.re);
+    buf[ns..n + 1 - ns].fill(Complex::new(0.0, 0.0));
+    match y {
+        Some(y) => {
+            buf[0] = Complex::new(x[0].re, y[0].re);
+            for k in 1..ns {
+                buf[k] = x[k] + times_i(y[k]);
+                buf[n - k] = x[k].conj() + times_i(y[k].conj());
+            }
+        }
+        None => {
+            buf[0] = Complex::new(x[0].re, 0.0);
+            for k in 1..ns {
+                buf[k] = x[k];
+                buf[n - k] = x[k].conj();
+            }
+        }
+    }
+}
+
+/// The inverse of [`pack_two_spectra`] after a forward FFT: X[k] = (Z[k] + conj Z[n − k]) / 2,
+/// Y[k] = (Z[k] − conj Z[n − k]) / (2i), for k < `x.len()`.
+fn unpack_two_spectra(
+    buf: &[Complex<f64>],
+    x: &mut [Complex<f64>],
+    y: Option<&mut [Complex<f64>]>,
+) {
+    let n = buf.len();
+    let mirror = |k: usize| buf[(n - k) % n].conj();
+    match y {
+        Some(y) => {
+            for k in 0..x.len() {
+                let (a, b) = (buf[k], mirror(k));
+                let d = a - b;
+                x[k] = (a + b) * 0.5;
+                y[k] = Complex::new(d.im, -d.re) * 0.5;
+            }
+        }
+        None => {
+            for k in 0..x.len() {
+                x[k] = (buf[k] + mirror(k)) * 0.5;
+            }
+        }
+    }
+}
+
 /// Degrees per tile of the layout transposes: the reads of one tile come from TB rows of the
 /// triangular layout at once, so both sides stream through cache lines instead of striding.
 const TB: usize = 16;
 
 /// Triangular (degree-major) coefficients of degree `deg` → order-major `dst` of degree `lmax`
-/// (`dst[off[m] + n − m]`), zero above `deg`.
-fn to_order_major(src: &[f64], deg: usize, lmax: usize, off: &[usize], dst: &mut [f64]) {
+/// (`dst[off[m] + n − m]`), times `scale` (same layout as `dst`), zero above `deg`.
+fn to_order_major(
+    src: &[f64],
+    deg: usize,
+    lmax: usize,
+    off: &[usize],
+    scale: &[f64],
+    dst: &mut [f64],
+) {
     for nb in (0..=lmax).step_by(TB) {
         let ne = (nb + TB).min(lmax + 1);
         for m in 0..ne {
             for n in m.max(nb)..ne {
-                dst[off[m] + n - m] = if n <= deg { src[tri_index(n, m)] } else { 0.0 };
+                let i = off[m] + n - m;
+                dst[i] = if n <= deg {
+                    src[tri_index(n, m)] * scale[i]
+                } else {
+                    0.0
+                };
             }
         }
     }
@@ -546,26 +609,70 @@ fn from_order_major(src: &[f64], lmax: usize, off: &[usize], dst: &mut [f64]) {
 }
 
 #[inline(always)]
-fn lanes(s: &[f64]) -> &[f64; B] {
-    s.try_into().expect("block of B lanes")
+fn lanes<const L: usize>(s: &[f64]) -> &[f64; L] {
+    s.try_into().expect("block of L lanes")
 }
 
+/// The first degree at which any lane of a block starts (NEVER if none does).
 #[inline(always)]
-fn lanes_u(s: &[u32]) -> &[u32; B] {
-    s.try_into().expect("block of B lanes")
+fn block_start<const L: usize>(s: &BlockSeeds<L>) -> usize {
+    s.n0.iter().copied().min().unwrap_or(NEVER) as usize
+}
+
+impl ShtPlan {
+    /// Seeds of order `m` for the L lanes from ring pair `base`.
+    #[inline(always)]
+    fn block_seeds<const L: usize>(&self, m: usize, base: usize) -> BlockSeeds<'_, L> {
+        let r = m * self.npad + base..m * self.npad + base + L;
+        BlockSeeds {
+            n0: self.seeds.n0[r.clone()]
+                .try_into()
+                .expect("block of L lanes"),
+            prev: lanes(&self.seeds.prev[r.clone()]),
+            cur: lanes(&self.seeds.cur[r]),
+        }
+    }
+}
+
+/// Append the rescaled recurrence of order `m` to `a`, `s` (index k = n − m, k = 0..=lmax − m).
+///
+/// The normalised recurrence is P̄_n = α_n x P̄_{n−1} − β_n P̄_{n−2}. With P̄_n = s_n Q_n and
+/// s_n = β_n s_{n−2} it becomes Q_n = a_n x Q_{n−1} − Q_{n−2}, a_n = α_n s_{n−1} / s_n, which
+/// saves one multiply per lane and degree in the kernels; the coefficients are multiplied by s_n
+/// once per call instead. s_m = s_{m+1} = 1 (β_{m+1} = 0: that step has no P̄_{m−1} term). Each
+/// β_n ≈ 1 and s_n stays within [0.1, 1.2] up to degree 10 000 (a slowly varying product), so the
+/// rescaling neither overflows nor costs accuracy: the rounding per step is that of a_n x, as
+/// before that of α_n x and β_n P̄_{n−2}.
+fn rescaled_recurrence(m: usize, lmax: usize, a: &mut Vec<f64>, s: &mut Vec<f64>) {
+    let k0 = s.len();
+    for n in m..=lmax {
+        let k = n - m;
+        let sn = if k < 2 {
+            1.0
+        } else {
+            beta(n, m) * s[k0 + k - 2]
+        };
+        s.push(sn);
+        a.push(if k == 0 {
+            0.0
+        } else {
+            alpha(n, m) * s[k0 + k - 1] / sn
+        });
+    }
 }
 
 /// Where each (m, ring pair) recurrence reaches 2^-480; extended-range seeds (Fukushima 2012).
+/// Runs the rescaled recurrence (coefficients `al`, layout `rec_offset`) in X-number form, so
+/// the seeds are Q = P̄ / s directly; the start is where |Q| (within a factor 10 of |P̄|) reaches
+/// 2^-480.
 fn compute_seeds(
     lmax: usize,
     geom: &GlGeometry,
     npairs: usize,
-    nblocks: usize,
+    npad: usize,
     rec_offset: &[usize],
     al: &[f64],
-    be: &[f64],
 ) -> Seeds {
-    let npad = nblocks * B;
     let total = (lmax + 1) * npad;
     let mut n0 = vec![NEVER; total];
     let mut prev = vec![0.0; total];
@@ -582,52 +689,81 @@ fn compute_seeds(
             if sect.f == 0.0 {
                 break;
             }
-            if sect.e == 0 {
-                n0[idx] = m as u32;
-                cur[idx] = sect.f;
-                continue;
-            }
-            let (mut pv, mut cv, mut e) = (0.0f64, sect.f, sect.e);
             let off = rec_offset[m];
-            for n in m + 1..=lmax {
-                let k = n - m;
-                let nv = al[off + k] * x * cv - be[off + k] * pv;
-                pv = cv;
-                cv = nv;
-                if cv.abs() >= SQRT_BIG {
-                    cv *= BIG_INV;
-                    pv *= BIG_INV;
-                    e += 1;
-                    if e == 0 {
-                        n0[idx] = n as u32;
-                        prev[idx] = pv;
-                        cur[idx] = cv;
-                        break;
-                    }
-                }
+            let al = &al[off..off + lmax + 1 - m];
+            // Q_m = P̄_m^m (s_m = 1)
+            let first = if sect.e == 0 {
+                Some((m, 0.0, sect.f))
+            } else {
+                first_representable(m, x, sect, al)
+            };
+            if let Some((n, p, c)) = first.and_then(|f| seed_degree(m, x, f, al)) {
+                n0[idx] = n as u32;
+                prev[idx] = p;
+                cur[idx] = c;
             }
         }
     }
-    let mut block_start = vec![NEVER; (lmax + 1) * nblocks];
-    for m in 0..=lmax {
-        for b in 0..nblocks {
-            block_start[m * nblocks + b] = (0..B)
-                .map(|l| n0[m * npad + b * B + l])
-                .min()
-                .unwrap_or(NEVER);
-        }
-    }
-    Seeds {
-        n0,
-        prev,
-        cur,
-        block_start,
-    }
+    Seeds { n0, prev, cur }
 }
 
-/// The next injection degree after `n` in a block (NEVER if none).
+/// The first degree n at which the X-number recurrence of order m from the sectoral value
+/// `sect` (exponent < 0) reaches |Q_n| ≥ 2^-480, with (n, Q_{n−1}, Q_n) as plain doubles.
+fn first_representable(m: usize, x: f64, sect: XNum, al: &[f64]) -> Option<(usize, f64, f64)> {
+    let (mut pv, mut cv, mut e) = (0.0f64, sect.f, sect.e);
+    for (k, &a) in al.iter().enumerate().skip(1) {
+        let nv = a * x * cv - pv;
+        pv = cv;
+        cv = nv;
+        if cv.abs() >= SQRT_BIG {
+            cv *= BIG_INV;
+            pv *= BIG_INV;
+            e += 1;
+            if e == 0 {
+                return Some((m + k, pv, cv));
+            }
+        }
+    }
+    None
+}
+
+/// Polar skipping: where the kernels start the recurrence of one (m, ring pair), given the first
+/// representable degree `first` = (n, Q_{n−1}, Q_n). Every degree before the returned start has
+/// |P̄_n^m| < SKIP_BELOW (|Q| < SKIP_BELOW / 2 and s_n ≤ 1.2, see [`rescaled_recurrence`]), so
+/// the terms left out change each ring value by less than SKIP_BELOW · Σ|c| ≈ 4e-121 · Σ|c|,
+/// far below the rounding of the sum (≥ 1e-16 · max|c|) for any degree this code accepts. Within
+/// that freedom the start is moved to a multiple of SEED_ALIGN degrees where possible, so the
+/// lanes of a block share few start degrees (each distinct one costs a break in the kernel's
+/// plain loop). `None`: the lane stays below SKIP_BELOW up to `lmax` and is skipped entirely.
+fn seed_degree(
+    m: usize,
+    x: f64,
+    first: (usize, f64, f64),
+    al: &[f64],
+) -> Option<(usize, f64, f64)> {
+    let lmax = m + al.len() - 1;
+    let below = SKIP_BELOW / 2.0;
+    let mut start = first;
+    let (mut n, mut p, mut c) = first;
+    while c.abs() < below {
+        // every degree ≤ n is below the threshold: the recurrence may start at n + 1
+        if n == lmax {
+            return None;
+        }
+        n += 1;
+        let nv = al[n - m] * x * c - p;
+        p = c;
+        c = nv;
+        if n % SEED_ALIGN == 0 {
+            start = (n, p, c);
+        }
+    }
+    Some(start)
+}
+
+/// The next seed degree after `n` in a block (NEVER if none).
 #[inline(always)]
-fn next_after(n0: &[u32; B], n: usize) -> usize {
+fn next_after<const L: usize>(n0: &[u32; L], n: usize) -> usize {
     let mut best = NEVER as usize;
     for &v in n0 {
         let v = v as usize;
@@ -638,32 +774,34 @@ fn next_after(n0: &[u32; B], n: usize) -> usize {
     best
 }
 
-/// The three-term recurrence of one block of lanes: P̄ at the last two degrees of every lane
-/// (zero in lanes whose seed degree has not been reached yet).
-struct Recurrence<'a> {
-    x: &'a [f64; B],
-    prev: [f64; B],
-    cur: [f64; B],
+/// The rescaled three-term recurrence of one block of L lanes: Q at the last two degrees of every
+/// lane (zero in lanes whose seed degree has not been reached yet). With P̄_n^m = s_n Q_n and
+/// s_n = β_n s_{n−2} (see [`rescaled_recurrence`]) the recurrence is Q_n = a_n x Q_{n−1} − Q_{n−2}:
+/// one multiply and one FMA per lane and degree instead of two multiplies and an FMA.
+struct Recurrence<'a, const L: usize> {
+    x: &'a [f64; L],
+    prev: [f64; L],
+    cur: [f64; L],
 }
 
-impl<'a> Recurrence<'a> {
+impl<'a, const L: usize> Recurrence<'a, L> {
     #[inline(always)]
-    fn new(x: &'a [f64; B]) -> Self {
+    fn new(x: &'a [f64; L]) -> Self {
         Recurrence {
             x,
-            prev: [0.0; B],
-            cur: [0.0; B],
+            prev: [0.0; L],
+            cur: [0.0; L],
         }
     }
 
-    /// P̄ at the next degree for all lanes, from α_nm = `a`, β_nm = `b`. Branch-free and without
+    /// Q at the next degree for all lanes, from its coefficient `a`. Branch-free and without
     /// per-lane indexing, so the block stays in vector registers.
     #[inline(always)]
-    fn step<F: MulAdd>(&mut self, a: f64, b: f64) -> [f64; B] {
-        let mut nx = [0.0; B];
-        for l in 0..B {
+    fn step<F: MulAdd>(&mut self, a: f64) -> [f64; L] {
+        let mut nx = [0.0; L];
+        for l in 0..L {
             // one FMA on the dependency chain through `cur`
-            nx[l] = F::fma(a * self.x[l], self.cur[l], -(b * self.prev[l]));
+            nx[l] = F::fma(a * self.x[l], self.cur[l], -self.prev[l]);
         }
         self.prev = self.cur;
         self.cur = nx;
@@ -673,9 +811,9 @@ impl<'a> Recurrence<'a> {
     /// [`Self::step`] to degree `n`, then the lanes whose recurrence starts at `n` take their seeds
     /// (values at n − 1 and n).
     #[inline(always)]
-    fn step_seeded<F: MulAdd>(&mut self, a: f64, b: f64, n: usize, s: &BlockSeeds) -> [f64; B] {
-        self.step::<F>(a, b);
-        for l in 0..B {
+    fn step_seeded<F: MulAdd>(&mut self, a: f64, n: usize, s: &BlockSeeds<L>) -> [f64; L] {
+        self.step::<F>(a);
+        for l in 0..L {
             let hit = s.n0[l] as usize == n;
             self.prev[l] = if hit { s.prev[l] } else { self.prev[l] };
             self.cur[l] = if hit { s.cur[l] } else { self.cur[l] };
@@ -684,23 +822,23 @@ impl<'a> Recurrence<'a> {
     }
 }
 
-/// Seeds of one block of lanes: start degree and P̄ at n0 − 1, n0 of every lane.
+/// Seeds of one block of lanes: start degree and Q at n0 − 1, n0 of every lane.
 #[derive(Clone, Copy)]
-struct BlockSeeds<'a> {
-    n0: &'a [u32; B],
-    prev: &'a [f64; B],
-    cur: &'a [f64; B],
+struct BlockSeeds<'a, const L: usize> {
+    n0: &'a [u32; L],
+    prev: &'a [f64; L],
+    cur: &'a [f64; L],
 }
 
-/// What a Legendre sum does with the values P̄_n^m, n = m + k, of a block: synthesis
-/// accumulates coefficient × P̄ into the lanes, analysis accumulates data × P̄ into rows per
-/// degree. Even k feed the part symmetric about the equator, odd k the antisymmetric part.
-trait Sink {
-    fn even<F: MulAdd>(&mut self, k: usize, p: &[f64; B]);
-    fn odd<F: MulAdd>(&mut self, k: usize, p: &[f64; B]);
+/// What a Legendre sum does with the values Q_n, n = m + k, of a block: synthesis accumulates
+/// coefficient × Q into the lanes, analysis accumulates data × Q into rows per degree. Even k
+/// feed the part symmetric about the equator, odd k the antisymmetric part.
+trait Sink<const L: usize> {
+    fn even<F: MulAdd>(&mut self, k: usize, p: &[f64; L]);
+    fn odd<F: MulAdd>(&mut self, k: usize, p: &[f64; L]);
 
     #[inline(always)]
-    fn put<F: MulAdd>(&mut self, k: usize, p: &[f64; B]) {
+    fn put<F: MulAdd>(&mut self, k: usize, p: &[f64; L]) {
         if k % 2 == 0 {
             self.even::<F>(k, p)
         } else {
@@ -709,171 +847,157 @@ trait Sink {
     }
 }
 
-/// Run the recurrence of order `m` over one block up to degree `lmax`, feeding every degree to
-/// `sink`. Seeds are injected at their start degrees; between two start degrees the loop is
-/// plain (no per-degree test), two degrees per iteration so the even/odd sinks alternate
-/// without a branch.
+/// Run the recurrence of order `m` (coefficients `al`, index n − m) over one block up to degree
+/// m + al.len() − 1, feeding every degree to `sink`. Seeds are injected at their start degrees;
+/// between two start degrees the loop is plain (no per-degree test), two degrees per iteration
+/// so the even/odd sinks alternate without a branch.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn legendre_block<F: MulAdd, S: Sink>(
+fn legendre_block<F: MulAdd, S: Sink<L>, const L: usize>(
     m: usize,
-    lmax: usize,
     al: &[f64],
-    be: &[f64],
-    x: &[f64; B],
-    seeds: BlockSeeds,
+    x: &[f64; L],
+    seeds: BlockSeeds<L>,
     sink: &mut S,
 ) {
+    let lmax = m + al.len() - 1;
     let mut rec = Recurrence::new(x);
     let mut n = seeds.n0.iter().copied().min().unwrap_or(NEVER) as usize;
     while n <= lmax {
         let k = n - m;
-        let p = rec.step_seeded::<F>(al[k], be[k], n, &seeds);
+        let p = rec.step_seeded::<F>(al[k], n, &seeds);
         sink.put::<F>(k, &p);
         let end = next_after(seeds.n0, n).min(lmax + 1);
         let (mut k, kend) = (k + 1, end - m);
         if k < kend && k % 2 == 1 {
-            let p = rec.step::<F>(al[k], be[k]);
+            let p = rec.step::<F>(al[k]);
             sink.odd::<F>(k, &p);
             k += 1;
         }
         while k + 1 < kend {
-            let p = rec.step::<F>(al[k], be[k]);
+            let p = rec.step::<F>(al[k]);
             sink.even::<F>(k, &p);
-            let q = rec.step::<F>(al[k + 1], be[k + 1]);
+            let q = rec.step::<F>(al[k + 1]);
             sink.odd::<F>(k + 1, &q);
             k += 2;
         }
         if k < kend {
-            let p = rec.step::<F>(al[k], be[k]);
+            let p = rec.step::<F>(al[k]);
             sink.even::<F>(k, &p);
         }
         n = end;
     }
 }
 
-/// Synthesis: Σ_k (a_k, b_k) P̄_{m+k} per lane, split into even and odd k.
+/// Synthesis: Σ_k (a_k s_k, b_k s_k) Q_{m+k} per lane, split into even and odd k.
 struct SynthSink<'a> {
     ca: &'a [f64],
     cb: &'a [f64],
     /// even a, even b, odd a, odd b
-    acc: [[f64; B]; 4],
+    acc: [[f64; LS]; 4],
 }
 
-impl Sink for SynthSink<'_> {
+impl Sink<LS> for SynthSink<'_> {
     #[inline(always)]
-    fn even<F: MulAdd>(&mut self, k: usize, p: &[f64; B]) {
+    fn even<F: MulAdd>(&mut self, k: usize, p: &[f64; LS]) {
         let (c, d) = (self.ca[k], self.cb[k]);
-        for l in 0..B {
+        for l in 0..LS {
             self.acc[0][l] = F::fma(c, p[l], self.acc[0][l]);
             self.acc[1][l] = F::fma(d, p[l], self.acc[1][l]);
         }
     }
 
     #[inline(always)]
-    fn odd<F: MulAdd>(&mut self, k: usize, p: &[f64; B]) {
+    fn odd<F: MulAdd>(&mut self, k: usize, p: &[f64; LS]) {
         let (c, d) = (self.ca[k], self.cb[k]);
-        for l in 0..B {
+        for l in 0..LS {
             self.acc[2][l] = F::fma(c, p[l], self.acc[2][l]);
             self.acc[3][l] = F::fma(d, p[l], self.acc[3][l]);
         }
     }
 }
 
-/// Analysis: row k (2R values: real then imaginary parts) += Σ_lanes g × P̄_{m+k}, the B lanes
-/// folded pairwise into R. `g` holds the symmetric (re, im) and antisymmetric (re, im) data.
+/// Analysis: row k (2R values: real then imaginary parts) += Σ_lanes g × Q_{m+k}, the LA lanes
+/// folded into R. `g` holds the symmetric (re, im) and antisymmetric (re, im) data.
 struct AnalysisSink<'a> {
-    g: &'a [[f64; B]; 4],
+    g: &'a [[f64; LA]; 4],
     acc: &'a mut [f64],
 }
 
 impl AnalysisSink<'_> {
     #[inline(always)]
-    fn fold<F: MulAdd>(&mut self, k: usize, p: &[f64; B], gr: &[f64; B], gi: &[f64; B]) {
+    fn fold<F: MulAdd>(&mut self, k: usize, p: &[f64; LA], gr: &[f64; LA], gi: &[f64; LA]) {
         let row: &mut [f64; 2 * R] = (&mut self.acc[k * 2 * R..(k + 1) * 2 * R])
             .try_into()
             .expect("row");
-        for l in 0..R {
-            let h = l + R;
-            row[l] = F::fma(p[l], gr[l], F::fma(p[h], gr[h], row[l]));
-            row[R + l] = F::fma(p[l], gi[l], F::fma(p[h], gi[h], row[R + l]));
+        let (mut re, mut im) = ([0.0; R], [0.0; R]);
+        re.copy_from_slice(&row[..R]);
+        im.copy_from_slice(&row[R..]);
+        for q in 0..LA / R {
+            for l in 0..R {
+                let h = q * R + l;
+                re[l] = F::fma(p[h], gr[h], re[l]);
+                im[l] = F::fma(p[h], gi[h], im[l]);
+            }
         }
+        row[..R].copy_from_slice(&re);
+        row[R..].copy_from_slice(&im);
     }
 }
 
-impl Sink for AnalysisSink<'_> {
+impl Sink<LA> for AnalysisSink<'_> {
     #[inline(always)]
-    fn even<F: MulAdd>(&mut self, k: usize, p: &[f64; B]) {
+    fn even<F: MulAdd>(&mut self, k: usize, p: &[f64; LA]) {
         let g = self.g;
         self.fold::<F>(k, p, &g[0], &g[1]);
     }
 
     #[inline(always)]
-    fn odd<F: MulAdd>(&mut self, k: usize, p: &[f64; B]) {
+    fn odd<F: MulAdd>(&mut self, k: usize, p: &[f64; LA]) {
         let g = self.g;
         self.fold::<F>(k, p, &g[2], &g[3]);
     }
 }
 
+/// One synthesis block: `out` = (even a, even b, odd a, odd b) sums of the LS lanes; `ca`, `cb`
+/// are the coefficients of order m times s_n.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 fn synth_block_impl<F: MulAdd>(
     m: usize,
-    lmax: usize,
     al: &[f64],
-    be: &[f64],
     ca: &[f64],
     cb: &[f64],
-    x: &[f64; B],
-    n0: &[u32; B],
-    sp: &[f64; B],
-    sc: &[f64; B],
-    out: &mut [[f64; B]; 4],
+    x: &[f64; LS],
+    seeds: BlockSeeds<LS>,
+    out: &mut [[f64; LS]; 4],
 ) {
-    let kmax = lmax - m;
     let mut sink = SynthSink {
-        ca: &ca[..=kmax],
-        cb: &cb[..=kmax],
-        acc: [[0.0; B]; 4],
+        ca: &ca[..al.len()],
+        cb: &cb[..al.len()],
+        acc: [[0.0; LS]; 4],
     };
-    let seeds = BlockSeeds {
-        n0,
-        prev: sp,
-        cur: sc,
-    };
-    legendre_block::<F, _>(m, lmax, &al[..=kmax], &be[..=kmax], x, seeds, &mut sink);
+    legendre_block::<F, _, LS>(m, al, x, seeds, &mut sink);
     *out = sink.acc;
 }
 
+/// One analysis block: adds the block's data `g` × Q_n into the rows `acc` (see [`AnalysisSink`]).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 fn analysis_block_impl<F: MulAdd>(
     m: usize,
-    lmax: usize,
     al: &[f64],
-    be: &[f64],
-    x: &[f64; B],
-    n0: &[u32; B],
-    sp: &[f64; B],
-    sc: &[f64; B],
-    g: &[[f64; B]; 4],
+    x: &[f64; LA],
+    seeds: BlockSeeds<LA>,
+    g: &[[f64; LA]; 4],
     acc: &mut [f64],
 ) {
-    let kmax = lmax - m;
     let mut sink = AnalysisSink {
         g,
-        acc: &mut acc[..(kmax + 1) * 2 * R],
+        acc: &mut acc[..al.len() * 2 * R],
     };
-    let seeds = BlockSeeds {
-        n0,
-        prev: sp,
-        cur: sc,
-    };
-    legendre_block::<F, _>(m, lmax, &al[..=kmax], &be[..=kmax], x, seeds, &mut sink);
+    legendre_block::<F, _, LA>(m, al, x, seeds, &mut sink);
 }
 
-crate::dispatch_kernel!(fn synth_kernel(m: usize, lmax: usize, al: &[f64], be: &[f64], ca: &[f64], cb: &[f64], x: &[f64; B], n0: &[u32; B], sp: &[f64; B], sc: &[f64; B], out: &mut [[f64; B]; 4]) => synth_block_impl);
-crate::dispatch_kernel!(fn analysis_kernel(m: usize, lmax: usize, al: &[f64], be: &[f64], x: &[f64; B], n0: &[u32; B], sp: &[f64; B], sc: &[f64; B], g: &[[f64; B]; 4], acc: &mut [f64]) => analysis_block_impl);
+crate::dispatch_kernel!(fn synth_kernel(m: usize, al: &[f64], ca: &[f64], cb: &[f64], x: &[f64; LS], seeds: BlockSeeds<LS>, out: &mut [[f64; LS]; 4]) => synth_block_impl);
+crate::dispatch_kernel!(fn analysis_kernel(m: usize, al: &[f64], x: &[f64; LA], seeds: BlockSeeds<LA>, g: &[[f64; LA]; 4], acc: &mut [f64]) => analysis_block_impl);
 
 #[cfg(test)]
 mod tests {
