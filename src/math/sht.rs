@@ -364,7 +364,6 @@ impl ShtPlan {
         }
         self.check_grid(out)?;
         let lmax = self.lmax;
-        let nlat = self.geometry.nlat();
         let nlon = self.geometry.nlon;
         let ns = lmax + 1;
         let off = &self.rec_offset;
@@ -374,38 +373,7 @@ impl ShtPlan {
         let (coef_a, coef_b) = (&ws.coef_a, &ws.coef_b);
         let spec = SyncPtr(ws.spec.as_mut_ptr());
         self.for_each_order(&mut ws.scratch, |_, m| {
-            let scale = if m == 0 { 1.0 } else { 0.5 };
-            let (r0, r1) = (off[m], off[m + 1]);
-            let al = &self.alpha[r0..r1];
-            for base in (0..self.npairs).step_by(LS) {
-                let seeds = self.block_seeds::<LS>(m, base);
-                let mut acc = [[0.0; LS]; 4];
-                if block_start(&seeds) <= lmax {
-                    synth_kernel(
-                        m,
-                        al,
-                        &coef_a[r0..r1],
-                        &coef_b[r0..r1],
-                        lanes(&self.x[base..base + LS]),
-                        seeds,
-                        &mut acc,
-                    );
-                }
-                let [ea, eb, oa, ob] = acc;
-                for l in 0..LS.min(self.npairs - base) {
-                    let j = base + l;
-                    let north = Complex::new(ea[l] + oa[l], -(eb[l] + ob[l])) * scale;
-                    let south = Complex::new(ea[l] - oa[l], -(eb[l] - ob[l])) * scale;
-                    // SAFETY: order m owns column m of every ring row.
-                    unsafe {
-                        *spec.at(j * ns + m) = north;
-                        let js = nlat - 1 - j;
-                        if js != j {
-                            *spec.at(js * ns + m) = south;
-                        }
-                    }
-                }
-            }
+            synth_order(self, m, coef_a, coef_b, spec);
         });
         let outp = SyncPtr(out.values.as_mut_ptr());
         let spec = &ws.spec;
@@ -439,7 +407,6 @@ impl ShtPlan {
             *out = ShCoeffs::zeros(self.lmax);
         }
         let lmax = self.lmax;
-        let nlat = self.geometry.nlat();
         let nlon = self.geometry.nlon;
         let ns = lmax + 1;
         let dphi = 2.0 * PI / nlon as f64;
@@ -467,46 +434,7 @@ impl ShtPlan {
         let ap = SyncPtr(ws.coef_a.as_mut_ptr());
         let bp = SyncPtr(ws.coef_b.as_mut_ptr());
         self.for_each_order(&mut ws.scratch, |s, m| {
-            let kmax = lmax - m;
-            let acc = &mut s.acc[..(kmax + 1) * 2 * R];
-            acc.fill(0.0);
-            let (r0, r1) = (off[m], off[m + 1]);
-            let al = &self.alpha[r0..r1];
-            for base in (0..self.npairs).step_by(LA) {
-                let seeds = self.block_seeds::<LA>(m, base);
-                if block_start(&seeds) > lmax {
-                    continue;
-                }
-                let mut gs = [[0.0; LA]; 4];
-                for l in 0..LA.min(self.npairs - base) {
-                    let j = base + l;
-                    let js = nlat - 1 - j;
-                    // SAFETY: read-only in this phase.
-                    let gn = unsafe { *spec.at(j * ns + m) };
-                    let (sym, anti) = if js != j {
-                        let gsouth = unsafe { *spec.at(js * ns + m) };
-                        (gn + gsouth, gn - gsouth)
-                    } else {
-                        (gn, gn)
-                    };
-                    gs[0][l] = sym.re;
-                    gs[1][l] = sym.im;
-                    gs[2][l] = anti.re;
-                    gs[3][l] = anti.im;
-                }
-                analysis_kernel(m, al, lanes(&self.x[base..base + LA]), seeds, &gs, acc);
-            }
-            let sc = &self.scale[r0..r1];
-            for k in 0..=kmax {
-                // back from Q to P̄: times s_k
-                let re: f64 = acc[k * 2 * R..k * 2 * R + R].iter().sum::<f64>() * sc[k];
-                let im: f64 = acc[k * 2 * R + R..(k + 1) * 2 * R].iter().sum::<f64>() * sc[k];
-                // SAFETY: order m owns its range r0..r1 of the order-major buffers.
-                unsafe {
-                    *ap.at(r0 + k) = re;
-                    *bp.at(r0 + k) = if m == 0 { 0.0 } else { -im };
-                }
-            }
+            analysis_order(self, m, spec, &mut s.acc, ap, bp);
         });
         let (a_out, b_out) = out.slices_mut();
         from_order_major(&ws.coef_a, lmax, off, a_out);
@@ -515,11 +443,114 @@ impl ShtPlan {
     }
 }
 
+/// Synthesis, Legendre part, of order `m`: the Fourier coefficients of every ring at column m of
+/// `spec` (ring-major, row length lmax + 1), from the order-major coefficients (times s_n).
+#[inline(always)]
+fn synth_order_impl<F: MulAdd>(
+    plan: &ShtPlan,
+    m: usize,
+    coef_a: &[f64],
+    coef_b: &[f64],
+    spec: SyncPtr<Complex<f64>>,
+) {
+    let (lmax, nlat, ns) = (plan.lmax, plan.geometry.nlat(), plan.lmax + 1);
+    let scale = if m == 0 { 1.0 } else { 0.5 };
+    let (r0, r1) = (plan.rec_offset[m], plan.rec_offset[m + 1]);
+    let al = &plan.alpha[r0..r1];
+    for base in (0..plan.npairs).step_by(LS) {
+        let seeds = plan.block_seeds::<LS>(m, base);
+        let mut acc = [[0.0; LS]; 4];
+        if block_start(&seeds) <= lmax {
+            let x = lanes(&plan.x[base..base + LS]);
+            synth_block_impl::<F>(m, al, &coef_a[r0..r1], &coef_b[r0..r1], x, seeds, &mut acc);
+        }
+        let [ea, eb, oa, ob] = acc;
+        for l in 0..LS.min(plan.npairs - base) {
+            let j = base + l;
+            let north = Complex::new(ea[l] + oa[l], -(eb[l] + ob[l])) * scale;
+            let south = Complex::new(ea[l] - oa[l], -(eb[l] - ob[l])) * scale;
+            // SAFETY: order m owns column m of every ring row.
+            unsafe {
+                *spec.at(j * ns + m) = north;
+                let js = nlat - 1 - j;
+                if js != j {
+                    *spec.at(js * ns + m) = south;
+                }
+            }
+        }
+    }
+}
+
+/// Analysis, Legendre part, of order `m`: the coefficients (n, m) into the order-major buffers
+/// `ap`, `bp` from column m of the weighted ring spectra `spec`. `acc`: scratch rows.
+#[inline(always)]
+fn analysis_order_impl<F: MulAdd>(
+    plan: &ShtPlan,
+    m: usize,
+    spec: SyncPtr<Complex<f64>>,
+    acc: &mut [f64],
+    ap: SyncPtr<f64>,
+    bp: SyncPtr<f64>,
+) {
+    let (lmax, nlat, ns) = (plan.lmax, plan.geometry.nlat(), plan.lmax + 1);
+    let kmax = lmax - m;
+    let acc = &mut acc[..(kmax + 1) * 2 * R];
+    acc.fill(0.0);
+    let (r0, r1) = (plan.rec_offset[m], plan.rec_offset[m + 1]);
+    let al = &plan.alpha[r0..r1];
+    for base in (0..plan.npairs).step_by(LA) {
+        let seeds = plan.block_seeds::<LA>(m, base);
+        if block_start(&seeds) > lmax {
+            continue;
+        }
+        let mut gs = [[0.0; LA]; 4];
+        for l in 0..LA.min(plan.npairs - base) {
+            let j = base + l;
+            let js = nlat - 1 - j;
+            // SAFETY: read-only in this phase.
+            let gn = unsafe { *spec.at(j * ns + m) };
+            let (sym, anti) = if js != j {
+                let gsouth = unsafe { *spec.at(js * ns + m) };
+                (gn + gsouth, gn - gsouth)
+            } else {
+                (gn, gn)
+            };
+            gs[0][l] = sym.re;
+            gs[1][l] = sym.im;
+            gs[2][l] = anti.re;
+            gs[3][l] = anti.im;
+        }
+        let x = lanes(&plan.x[base..base + LA]);
+        // a call, not inlined: inlined here LLVM allocates the kernel's registers worse
+        analysis_kernel(m, al, x, seeds, &gs, acc);
+    }
+    let sc = &plan.scale[r0..r1];
+    for k in 0..=kmax {
+        // back from Q to P̄: times s_k
+        let re: f64 = acc[k * 2 * R..k * 2 * R + R].iter().sum::<f64>() * sc[k];
+        let im: f64 = acc[k * 2 * R + R..(k + 1) * 2 * R].iter().sum::<f64>() * sc[k];
+        // SAFETY: order m owns its range r0..r1 of the order-major buffers.
+        unsafe {
+            *ap.at(r0 + k) = re;
+            *bp.at(r0 + k) = if m == 0 { 0.0 } else { -im };
+        }
+    }
+}
+
+crate::dispatch_kernel!(fn analysis_kernel(m: usize, al: &[f64], x: &[f64; LA], seeds: BlockSeeds<LA>, g: &[[f64; LA]; 4], acc: &mut [f64]) => analysis_block_impl);
+crate::dispatch_kernel!(fn synth_order(plan: &ShtPlan, m: usize, coef_a: &[f64], coef_b: &[f64], spec: SyncPtr<Complex<f64>>) => synth_order_impl);
+crate::dispatch_kernel!(fn analysis_order(plan: &ShtPlan, m: usize, spec: SyncPtr<Complex<f64>>, acc: &mut [f64], ap: SyncPtr<f64>, bp: SyncPtr<f64>) => analysis_order_impl);
+
 /// Two real rings in one complex FFT: with z = x + i y the spectrum is Z[k] = X[k] + i Y[k] and
 /// Z[n − k] = conj(X[k]) + i conj(Y[k]) (X, Y are Hermitian). Fills `buf` (length n > 2 lmax)
 /// from the half spectra `x`, `y` (orders 0..=lmax, higher ones zero; `None`: y = 0). The DC
 /// terms are real by construction (b_n^0 = 0); their imaginary parts are dropped.
-fn pack_two_spectra(x: &[Complex<f64>], y: Option<&[Complex<f64>]>, buf: &mut [Complex<f64>]) {
+#[inline(always)]
+fn pack_two_spectra_impl<F: MulAdd>(
+    x: &[Complex<f64>],
+    y: Option<&[Complex<f64>]>,
+    buf: &mut [Complex<f64>],
+) {
     let (n, ns) = (buf.len(), x.len());
     let times_i = |c: Complex<f64>| Complex::new(-c.im, c.re);
     buf[ns..n + 1 - ns].fill(Complex::new(0.0, 0.0));
@@ -543,7 +574,8 @@ fn pack_two_spectra(x: &[Complex<f64>], y: Option<&[Complex<f64>]>, buf: &mut [C
 
 /// The inverse of [`pack_two_spectra`] after a forward FFT: X[k] = (Z[k] + conj Z[n − k]) / 2,
 /// Y[k] = (Z[k] − conj Z[n − k]) / (2i), for k < `x.len()`.
-fn unpack_two_spectra(
+#[inline(always)]
+fn unpack_two_spectra_impl<F: MulAdd>(
     buf: &[Complex<f64>],
     x: &mut [Complex<f64>],
     y: Option<&mut [Complex<f64>]>,
@@ -566,6 +598,10 @@ fn unpack_two_spectra(
         }
     }
 }
+
+// Vectorised for the machine like the kernels (F is unused).
+crate::dispatch_kernel!(fn pack_two_spectra(x: &[Complex<f64>], y: Option<&[Complex<f64>]>, buf: &mut [Complex<f64>]) => pack_two_spectra_impl);
+crate::dispatch_kernel!(fn unpack_two_spectra(buf: &[Complex<f64>], x: &mut [Complex<f64>], y: Option<&mut [Complex<f64>]>) => unpack_two_spectra_impl);
 
 /// Degrees per tile of the layout transposes: the reads of one tile come from TB rows of the
 /// triangular layout at once, so both sides stream through cache lines instead of striding.
@@ -995,9 +1031,6 @@ fn analysis_block_impl<F: MulAdd>(
     };
     legendre_block::<F, _, LA>(m, al, x, seeds, &mut sink);
 }
-
-crate::dispatch_kernel!(fn synth_kernel(m: usize, al: &[f64], ca: &[f64], cb: &[f64], x: &[f64; LS], seeds: BlockSeeds<LS>, out: &mut [[f64; LS]; 4]) => synth_block_impl);
-crate::dispatch_kernel!(fn analysis_kernel(m: usize, al: &[f64], x: &[f64; LA], seeds: BlockSeeds<LA>, g: &[[f64; LA]; 4], acc: &mut [f64]) => analysis_block_impl);
 
 #[cfg(test)]
 mod tests {
