@@ -97,6 +97,8 @@ pub struct ShtPlan {
 /// Scratch of one worker.
 struct Scratch {
     acc: Vec<f64>,
+    /// Analysis: one entry per block of LA lanes.
+    blocks: Vec<AnalysisBlock>,
     /// One ring pair as a complex signal (length nlon).
     ring_buf: Vec<Complex<f64>>,
     fft_scratch: Vec<Complex<f64>>,
@@ -234,6 +236,13 @@ impl ShtPlan {
         let scratch = (0..self.threads)
             .map(|_| Scratch {
                 acc: vec![0.0; (self.lmax + 1) * 2 * R],
+                blocks: vec![
+                    AnalysisBlock {
+                        g: [[0.0; LA]; 4],
+                        state: [[0.0; LA]; 2],
+                    };
+                    self.npairs.div_ceil(LA)
+                ],
                 ring_buf: vec![Complex::new(0.0, 0.0); nlon],
                 fft_scratch: vec![Complex::new(0.0, 0.0); fft_len],
             })
@@ -434,7 +443,7 @@ impl ShtPlan {
         let ap = SyncPtr(ws.coef_a.as_mut_ptr());
         let bp = SyncPtr(ws.coef_b.as_mut_ptr());
         self.for_each_order(&mut ws.scratch, |s, m| {
-            analysis_order(self, m, spec, &mut s.acc, ap, bp);
+            analysis_order(self, m, spec, &mut s.acc, &mut s.blocks, ap, bp);
         });
         let (a_out, b_out) = out.slices_mut();
         from_order_major(&ws.coef_a, lmax, off, a_out);
@@ -489,46 +498,42 @@ fn analysis_order_impl<F: MulAdd>(
     m: usize,
     spec: SyncPtr<Complex<f64>>,
     acc: &mut [f64],
+    blocks: &mut [AnalysisBlock],
     ap: SyncPtr<f64>,
     bp: SyncPtr<f64>,
 ) {
-    let (lmax, nlat, ns) = (plan.lmax, plan.geometry.nlat(), plan.lmax + 1);
+    let lmax = plan.lmax;
     let kmax = lmax - m;
     let acc = &mut acc[..(kmax + 1) * 2 * R];
     acc.fill(0.0);
     let (r0, r1) = (plan.rec_offset[m], plan.rec_offset[m + 1]);
     let al = &plan.alpha[r0..r1];
-    for base in (0..plan.npairs).step_by(LA) {
-        let seeds = plan.block_seeds::<LA>(m, base);
-        if block_start(&seeds) > lmax {
-            continue;
+    // One chunk when the order's rows fit in L1 anyway.
+    let chunk = if kmax < 2 * DCHUNK { kmax + 1 } else { DCHUNK };
+    for n_from in (m..=lmax).step_by(chunk) {
+        let n_to = (n_from + chunk).min(lmax + 1);
+        for (blk, base) in blocks.iter_mut().zip((0..plan.npairs).step_by(LA)) {
+            let seeds = plan.block_seeds::<LA>(m, base);
+            let start = block_start(&seeds);
+            if start >= n_to {
+                continue;
+            }
+            if start >= n_from {
+                // the block's first chunk
+                blk.state = [[0.0; LA]; 2];
+                gather_block(plan, m, base, spec, &mut blk.g);
+            }
+            let x = lanes(&plan.x[base..base + LA]);
+            // a call, not inlined: inlined here LLVM allocates the kernel's registers worse
+            analysis_kernel(m, al, n_from, n_to, x, seeds, blk, acc);
         }
-        let mut gs = [[0.0; LA]; 4];
-        for l in 0..LA.min(plan.npairs - base) {
-            let j = base + l;
-            let js = nlat - 1 - j;
-            // SAFETY: read-only in this phase.
-            let gn = unsafe { *spec.at(j * ns + m) };
-            let (sym, anti) = if js != j {
-                let gsouth = unsafe { *spec.at(js * ns + m) };
-                (gn + gsouth, gn - gsouth)
-            } else {
-                (gn, gn)
-            };
-            gs[0][l] = sym.re;
-            gs[1][l] = sym.im;
-            gs[2][l] = anti.re;
-            gs[3][l] = anti.im;
-        }
-        let x = lanes(&plan.x[base..base + LA]);
-        // a call, not inlined: inlined here LLVM allocates the kernel's registers worse
-        analysis_kernel(m, al, x, seeds, &gs, acc);
     }
     let sc = &plan.scale[r0..r1];
     for k in 0..=kmax {
         // back from Q to P̄: times s_k
-        let re: f64 = acc[k * 2 * R..k * 2 * R + R].iter().sum::<f64>() * sc[k];
-        let im: f64 = acc[k * 2 * R + R..(k + 1) * 2 * R].iter().sum::<f64>() * sc[k];
+        let row = &acc[k * 2 * R..(k + 1) * 2 * R];
+        let re = sum_tree(row[..R].try_into().expect("R")) * sc[k];
+        let im = sum_tree(row[R..].try_into().expect("R")) * sc[k];
         // SAFETY: order m owns its range r0..r1 of the order-major buffers.
         unsafe {
             *ap.at(r0 + k) = re;
@@ -537,9 +542,49 @@ fn analysis_order_impl<F: MulAdd>(
     }
 }
 
-crate::dispatch_kernel!(fn analysis_kernel(m: usize, al: &[f64], x: &[f64; LA], seeds: BlockSeeds<LA>, g: &[[f64; LA]; 4], acc: &mut [f64]) => analysis_block_impl);
+/// Σ v, pairwise (three dependent additions instead of seven; vectorises).
+#[inline(always)]
+fn sum_tree(v: &[f64; R]) -> f64 {
+    let mut h = [0.0; R / 2];
+    for i in 0..R / 2 {
+        h[i] = v[i] + v[i + R / 2];
+    }
+    (h[0] + h[2]) + (h[1] + h[3])
+}
+
+/// The analysis data of order m for the LA ring pairs from `base`: symmetric (re, im) and
+/// antisymmetric (re, im) parts of the north and south ring spectra.
+#[inline(always)]
+fn gather_block(
+    plan: &ShtPlan,
+    m: usize,
+    base: usize,
+    spec: SyncPtr<Complex<f64>>,
+    gs: &mut [[f64; LA]; 4],
+) {
+    let (nlat, ns) = (plan.geometry.nlat(), plan.lmax + 1);
+    *gs = [[0.0; LA]; 4];
+    for l in 0..LA.min(plan.npairs - base) {
+        let j = base + l;
+        let js = nlat - 1 - j;
+        // SAFETY: read-only in this phase.
+        let gn = unsafe { *spec.at(j * ns + m) };
+        let (sym, anti) = if js != j {
+            let gsouth = unsafe { *spec.at(js * ns + m) };
+            (gn + gsouth, gn - gsouth)
+        } else {
+            (gn, gn)
+        };
+        gs[0][l] = sym.re;
+        gs[1][l] = sym.im;
+        gs[2][l] = anti.re;
+        gs[3][l] = anti.im;
+    }
+}
+
+crate::dispatch_kernel!(fn analysis_kernel(m: usize, al: &[f64], n_from: usize, n_to: usize, x: &[f64; LA], seeds: BlockSeeds<LA>, blk: &mut AnalysisBlock, acc: &mut [f64]) => analysis_block_impl);
 crate::dispatch_kernel!(fn synth_order(plan: &ShtPlan, m: usize, coef_a: &[f64], coef_b: &[f64], spec: SyncPtr<Complex<f64>>) => synth_order_impl);
-crate::dispatch_kernel!(fn analysis_order(plan: &ShtPlan, m: usize, spec: SyncPtr<Complex<f64>>, acc: &mut [f64], ap: SyncPtr<f64>, bp: SyncPtr<f64>) => analysis_order_impl);
+crate::dispatch_kernel!(fn analysis_order(plan: &ShtPlan, m: usize, spec: SyncPtr<Complex<f64>>, acc: &mut [f64], blocks: &mut [AnalysisBlock], ap: SyncPtr<f64>, bp: SyncPtr<f64>) => analysis_order_impl);
 
 /// Two real rings in one complex FFT: with z = x + i y the spectrum is Z[k] = X[k] + i Y[k] and
 /// Z[n − k] = conj(X[k]) + i conj(Y[k]) (X, Y are Hermitian). Fills `buf` (length n > 2 lmax)
@@ -823,10 +868,16 @@ struct Recurrence<'a, const L: usize> {
 impl<'a, const L: usize> Recurrence<'a, L> {
     #[inline(always)]
     fn new(x: &'a [f64; L]) -> Self {
+        Self::with_state(x, &[[0.0; L]; 2])
+    }
+
+    /// Resume from `state` = (Q at the previous degree, Q at the current one).
+    #[inline(always)]
+    fn with_state(x: &'a [f64; L], state: &[[f64; L]; 2]) -> Self {
         Recurrence {
             x,
-            prev: [0.0; L],
-            cur: [0.0; L],
+            prev: state[0],
+            cur: state[1],
         }
     }
 
@@ -883,26 +934,28 @@ trait Sink<const L: usize> {
     }
 }
 
-/// Run the recurrence of order `m` (coefficients `al`, index n − m) over one block up to degree
-/// m + al.len() − 1, feeding every degree to `sink`. Seeds are injected at their start degrees;
+/// Run the recurrence of order `m` (coefficients `al`, index n − m) over one block for the
+/// `degrees` (from the state `rec` at degrees.start − 1), feeding every degree to `sink`. Seeds are injected at their start degrees;
 /// between two start degrees the loop is plain (no per-degree test), two degrees per iteration
 /// so the even/odd sinks alternate without a branch.
 #[inline(always)]
 fn legendre_block<F: MulAdd, S: Sink<L>, const L: usize>(
     m: usize,
     al: &[f64],
-    x: &[f64; L],
+    degrees: std::ops::Range<usize>,
+    rec: &mut Recurrence<L>,
     seeds: BlockSeeds<L>,
     sink: &mut S,
 ) {
-    let lmax = m + al.len() - 1;
-    let mut rec = Recurrence::new(x);
-    let mut n = seeds.n0.iter().copied().min().unwrap_or(NEVER) as usize;
-    while n <= lmax {
+    debug_assert!(degrees.end <= m + al.len());
+    // Resuming at degrees.start: lanes seeded before it carry on from `rec`, the others are
+    // still zero and are seeded on the way (a seeded step where no lane starts is a plain one).
+    let mut n = degrees.start.max(block_start(&seeds));
+    while n < degrees.end {
         let k = n - m;
         let p = rec.step_seeded::<F>(al[k], n, &seeds);
         sink.put::<F>(k, &p);
-        let end = next_after(seeds.n0, n).min(lmax + 1);
+        let end = next_after(seeds.n0, n).min(degrees.end);
         let (mut k, kend) = (k + 1, end - m);
         if k < kend && k % 2 == 1 {
             let p = rec.step::<F>(al[k]);
@@ -1011,26 +1064,46 @@ fn synth_block_impl<F: MulAdd>(
         cb: &cb[..al.len()],
         acc: [[0.0; LS]; 4],
     };
-    legendre_block::<F, _, LS>(m, al, x, seeds, &mut sink);
+    let mut rec = Recurrence::new(x);
+    legendre_block::<F, _, LS>(m, al, m..m + al.len(), &mut rec, seeds, &mut sink);
     *out = sink.acc;
 }
 
-/// One analysis block: adds the block's data `g` × Q_n into the rows `acc` (see [`AnalysisSink`]).
+/// One analysis block over the degrees n_from..n_to: adds the block's data `blk.g` × Q_n into
+/// the rows `acc` (see [`AnalysisSink`]), resuming from and updating `blk.state`.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn analysis_block_impl<F: MulAdd>(
     m: usize,
     al: &[f64],
+    n_from: usize,
+    n_to: usize,
     x: &[f64; LA],
     seeds: BlockSeeds<LA>,
-    g: &[[f64; LA]; 4],
+    blk: &mut AnalysisBlock,
     acc: &mut [f64],
 ) {
     let mut sink = AnalysisSink {
-        g,
+        g: &blk.g,
         acc: &mut acc[..al.len() * 2 * R],
     };
-    legendre_block::<F, _, LA>(m, al, x, seeds, &mut sink);
+    let mut rec = Recurrence::with_state(x, &blk.state);
+    legendre_block::<F, _, LA>(m, al, n_from..n_to, &mut rec, seeds, &mut sink);
+    blk.state = [rec.prev, rec.cur];
 }
+
+/// Per-block data of one order in analysis: the ring data (symmetric re, im, antisymmetric re,
+/// im) and the recurrence state between degree chunks.
+#[derive(Clone, Copy)]
+struct AnalysisBlock {
+    g: [[f64; LA]; 4],
+    state: [[f64; LA]; 2],
+}
+
+/// Degrees per chunk in analysis: all blocks of an order run through one chunk before the next,
+/// so the chunk's accumulator rows (DCHUNK × 2R doubles, 16 KB) stay in L1 instead of streaming
+/// the whole order's rows (128 KB at degree 1000) through L2 once per block.
+const DCHUNK: usize = 128;
 
 #[cfg(test)]
 mod tests {
