@@ -493,6 +493,8 @@ fn synth_order_impl<F: MulAdd>(
 /// Analysis, Legendre part, of order `m`: the coefficients (n, m) into the order-major buffers
 /// `ap`, `bp` from column m of the weighted ring spectra `spec`. `acc`: scratch rows.
 #[inline(always)]
+// F selects the ISA wrapper of `dispatch_kernel!`; the body has no FMA of its own.
+#[allow(clippy::extra_unused_type_parameters)]
 fn analysis_order_impl<F: MulAdd>(
     plan: &ShtPlan,
     m: usize,
@@ -591,6 +593,8 @@ crate::dispatch_kernel!(fn analysis_order(plan: &ShtPlan, m: usize, spec: SyncPt
 /// from the half spectra `x`, `y` (orders 0..=lmax, higher ones zero; `None`: y = 0). The DC
 /// terms are real by construction (b_n^0 = 0); their imaginary parts are dropped.
 #[inline(always)]
+// F selects the ISA wrapper of `dispatch_kernel!`; the body has no FMA of its own.
+#[allow(clippy::extra_unused_type_parameters)]
 fn pack_two_spectra_impl<F: MulAdd>(
     x: &[Complex<f64>],
     y: Option<&[Complex<f64>]>,
@@ -620,6 +624,8 @@ fn pack_two_spectra_impl<F: MulAdd>(
 /// The inverse of [`pack_two_spectra`] after a forward FFT: X[k] = (Z[k] + conj Z[n − k]) / 2,
 /// Y[k] = (Z[k] − conj Z[n − k]) / (2i), for k < `x.len()`.
 #[inline(always)]
+// F selects the ISA wrapper of `dispatch_kernel!`; the body has no FMA of its own.
+#[allow(clippy::extra_unused_type_parameters)]
 fn unpack_two_spectra_impl<F: MulAdd>(
     buf: &[Complex<f64>],
     x: &mut [Complex<f64>],
@@ -926,7 +932,7 @@ trait Sink<const L: usize> {
 
     #[inline(always)]
     fn put<F: MulAdd>(&mut self, k: usize, p: &[f64; L]) {
-        if k % 2 == 0 {
+        if k.is_multiple_of(2) {
             self.even::<F>(k, p)
         } else {
             self.odd::<F>(k, p)
