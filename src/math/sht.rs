@@ -1,16 +1,20 @@
 //! Spherical-harmonic transforms on a Gauss–Legendre grid: synthesis (coefficients → grid) and
 //! analysis by quadrature of Eq. 3 (grid → coefficients), exact for band-limited data.
 //!
-//! Plan once, transform many times: [`ShtPlan::new`] computes the Gauss–Legendre nodes,
-//! the Legendre recurrence coefficients α_nm, β_nm, the extended-range seeds of every
-//! (m, ring) (where the recurrence first leaves the range below 2^-480, so nothing underflows
-//! up to very high degree), the FFT plans and an optional thread pool. Calls with a
+//! Plan once, transform many times: [`ShtPlan::new`] computes the Gauss–Legendre nodes, the
+//! coefficients of a rescaled Legendre recurrence (P̄_n^m = s_n Q_n with
+//! Q_n = a_n x Q_{n−1} − Q_{n−2}, see `rescaled_recurrence`), the extended-range seed of every
+//! (m, ring pair) (where the values first exceed 2^-400, see `seed_degree`: smaller terms are
+//! left out, "polar skipping"), the FFT plans and an optional thread pool. Calls with a
 //! [`ShtWorkspace`] then allocate nothing (single thread).
 //!
-//! Algorithm: for each order m, the Legendre sums over n run for blocks of 8 ring pairs
+//! Algorithm: for each order m, the Legendre sums over n run for blocks of 16 ring pairs
 //! (north/south symmetric rings share the recurrence; even and odd n − m give the symmetric and
-//! antisymmetric parts), vectorised by the compiler for AVX2/AVX-512 with run-time dispatch;
-//! then one real FFT per ring (realfft/rustfft). Work O(N³), memory O(N²).
+//! antisymmetric parts), vectorised by the compiler for AVX2/AVX-512 with run-time dispatch
+//! (`SHTOOL_ISA=portable` forces the plain fallback); between the start degrees of a block the
+//! recurrence loop has no tests. Then one complex FFT (rustfft) per pair of rings. Coefficients
+//! are transposed once per call to order-major so the kernels read them contiguously. Work
+//! O(N³), memory O(N²). Speed and how it was measured: `docs/performance.md`.
 
 // Lane loops index several fixed-size arrays at once; that is what the vectoriser wants.
 #![allow(clippy::needless_range_loop)]
@@ -1175,6 +1179,24 @@ mod tests {
                 assert!(err < 1e-13, "l={l} threads={threads} err={err}");
             }
         }
+    }
+
+    /// High enough that polar skipping and the seed alignment are active (the lanes nearest the
+    /// poles start late or not at all for m near the degree).
+    #[test]
+    fn round_trip_with_polar_skipping() {
+        let l = 400;
+        let c = random_coeffs(l, 5);
+        let plan = ShtPlan::new(l).unwrap();
+        let skipped = (0..=l)
+            .flat_map(|m| (0..plan.npairs).map(move |j| m * plan.npad + j))
+            .filter(|&i| plan.seeds.n0[i] == NEVER)
+            .count();
+        assert!(skipped > plan.npairs, "skipping inactive: {skipped}");
+        let back = plan.analysis(&plan.synthesis(&c).unwrap()).unwrap();
+        let err = back.max_abs_diff(&c);
+        // rounding of ~400-term sums of values up to ~20 (|c| ≤ 1): ~2e-13
+        assert!(err < 1e-12, "err={err}");
     }
 
     #[test]
