@@ -30,11 +30,11 @@ use rustfft::{Fft, FftPlanner};
 use std::f64::consts::PI;
 use std::sync::Arc;
 
-/// Lanes (ring pairs processed together) per synthesis block: two AVX-512 vectors; its 4
-/// accumulators and recurrence state fill most of the 32 vector registers.
+/// Lanes (ring pairs processed together) per synthesis block: two AVX-512 vectors, whose
+/// recurrence chains together fill the FMA latency. 32 lanes were tried: LLVM then keeps the
+/// recurrence state in memory (the arrays are no longer split into registers) and it is slower.
 const LS: usize = 16;
-/// Lanes per analysis block: four AVX-512 vectors, so each load and store of the per-degree
-/// accumulator rows in memory serves twice as many FMAs as with LS lanes.
+/// Lanes per analysis block (32 tried, slower for the same reason as for LS).
 const LA: usize = 16;
 /// Width of the analysis accumulator rows (the LA lanes are folded into them).
 const R: usize = 8;
