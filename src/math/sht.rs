@@ -1,16 +1,20 @@
 //! Spherical-harmonic transforms on a Gauss–Legendre grid: synthesis (coefficients → grid) and
 //! analysis by quadrature of Eq. 3 (grid → coefficients), exact for band-limited data.
 //!
-//! Plan once, transform many times: [`ShtPlan::new`] computes the Gauss–Legendre nodes,
-//! the Legendre recurrence coefficients α_nm, β_nm, the extended-range seeds of every
-//! (m, ring) (where the recurrence first leaves the range below 2^-480, so nothing underflows
-//! up to very high degree), the FFT plans and an optional thread pool. Calls with a
+//! Plan once, transform many times: [`ShtPlan::new`] computes the Gauss–Legendre nodes, the
+//! coefficients of a rescaled Legendre recurrence (P̄_n^m = s_n Q_n with
+//! Q_n = a_n x Q_{n−1} − Q_{n−2}, see `rescaled_recurrence`), the extended-range seed of every
+//! (m, ring pair) (where the values first exceed 2^-400, see `seed_degree`: smaller terms are
+//! left out, "polar skipping"), the FFT plans and an optional thread pool. Calls with a
 //! [`ShtWorkspace`] then allocate nothing (single thread).
 //!
-//! Algorithm: for each order m, the Legendre sums over n run for blocks of 8 ring pairs
+//! Algorithm: for each order m, the Legendre sums over n run for blocks of 16 ring pairs
 //! (north/south symmetric rings share the recurrence; even and odd n − m give the symmetric and
-//! antisymmetric parts), vectorised by the compiler for AVX2/AVX-512 with run-time dispatch;
-//! then one real FFT per ring (realfft/rustfft). Work O(N³), memory O(N²).
+//! antisymmetric parts), vectorised by the compiler for AVX2/AVX-512 with run-time dispatch
+//! (`SHTOOL_ISA=portable` forces the plain fallback); between the start degrees of a block the
+//! recurrence loop has no tests. Then one complex FFT (rustfft) per pair of rings. Coefficients
+//! are transposed once per call to order-major so the kernels read them contiguously. Work
+//! O(N³), memory O(N²). Speed and how it was measured: `docs/performance.md`.
 
 // Lane loops index several fixed-size arrays at once; that is what the vectoriser wants.
 #![allow(clippy::needless_range_loop)]
@@ -21,17 +25,27 @@ use super::grid::{GlGeometry, GlGrid};
 use super::legendre::{P00, alpha, beta, sectoral_factor};
 use super::simd::MulAdd;
 use super::xnum::{BIG_INV, XNum};
-use realfft::num_complex::Complex;
-use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
+use rustfft::num_complex::Complex;
+use rustfft::{Fft, FftPlanner};
 use std::f64::consts::PI;
 use std::sync::Arc;
 
-/// Lanes per kernel block (ring pairs processed together).
-const B: usize = 16;
-/// Width of the analysis accumulator rows (lanes are folded pairwise into them).
-const R: usize = B / 2;
+/// Lanes (ring pairs processed together) per synthesis block: two AVX-512 vectors, whose
+/// recurrence chains together fill the FMA latency. 32 lanes were tried: LLVM then keeps the
+/// recurrence state in memory (the arrays are no longer split into registers) and it is slower.
+const LS: usize = 16;
+/// Lanes per analysis block (32 tried, slower for the same reason as for LS).
+const LA: usize = 16;
+/// Width of the analysis accumulator rows (the LA lanes are folded into them).
+const R: usize = 8;
+/// The per-lane plan arrays are padded to a multiple of this (a multiple of LS and LA).
+const LANE_PAD: usize = 32;
 const NEVER: u32 = u32::MAX;
 const SQRT_BIG: f64 = f64::from_bits(((1023 + 480) as u64) << 52);
+/// Legendre values below this are left out of the sums (2^-400 ≈ 3.9e-121; see [`seed_degree`]).
+const SKIP_BELOW: f64 = f64::from_bits(((1023 - 400) as u64) << 52);
+/// Start degrees are aligned to multiples of this where the skipping allows (see [`seed_degree`]).
+const SEED_ALIGN: usize = 16;
 
 /// Options of a plan.
 #[derive(Debug, Clone, Copy)]
@@ -52,13 +66,12 @@ impl Default for ShtOptions {
     }
 }
 
-/// Where the recurrence of each (m, ring pair) starts: degree `n0` and the values at n0 − 1, n0.
+/// Where the recurrence of each (m, ring pair) starts: degree `n0` and the rescaled values
+/// Q = P̄/s at n0 − 1, n0 (layout `m * npad + pair`).
 struct Seeds {
     n0: Vec<u32>,
     prev: Vec<f64>,
     cur: Vec<f64>,
-    /// Smallest n0 of each (m, block).
-    block_start: Vec<u32>,
 }
 
 /// A planned transform of degree `lmax` on a fixed Gauss–Legendre grid.
@@ -66,34 +79,43 @@ pub struct ShtPlan {
     lmax: usize,
     geometry: Arc<GlGeometry>,
     npairs: usize,
-    nblocks: usize,
-    /// cos θ of the northern ring of each pair, padded to a multiple of B with zeros.
+    /// `npairs` rounded up to a multiple of LANE_PAD: the row length of the seed arrays.
+    npad: usize,
+    /// cos θ of the northern ring of each pair, padded with zeros.
     x: Vec<f64>,
-    /// Start of order m in `alpha`/`beta` (index n − m).
+    /// Start of order m in `alpha`/`scale` (index n − m).
     rec_offset: Vec<usize>,
+    /// Coefficients a_n of the rescaled recurrence (see [`rescaled_recurrence`]).
     alpha: Vec<f64>,
-    beta: Vec<f64>,
+    /// s_n: P̄_n^m = s_n Q_n.
+    scale: Vec<f64>,
     seeds: Seeds,
-    r2c: Arc<dyn RealToComplex<f64>>,
-    c2r: Arc<dyn ComplexToReal<f64>>,
+    /// Complex FFTs of length nlon, forward and inverse: each transforms two real rings at once
+    /// (see [`pack_two_spectra`]).
+    fft_fwd: Arc<dyn Fft<f64>>,
+    fft_inv: Arc<dyn Fft<f64>>,
     pool: Option<rayon::ThreadPool>,
     threads: usize,
 }
 
 /// Scratch of one worker.
 struct Scratch {
-    ca: Vec<f64>,
-    cb: Vec<f64>,
     acc: Vec<f64>,
-    ring_real: Vec<f64>,
-    ring_spec: Vec<Complex<f64>>,
+    /// Analysis: one entry per block of LA lanes.
+    blocks: Vec<AnalysisBlock>,
+    /// One ring pair as a complex signal (length nlon).
+    ring_buf: Vec<Complex<f64>>,
     fft_scratch: Vec<Complex<f64>>,
 }
 
 /// Reusable buffers for [`ShtPlan`] calls; make one with [`ShtPlan::workspace`].
 pub struct ShtWorkspace {
-    /// Fourier coefficients, order-major: `spec[m * nlat + ring]`.
+    /// Fourier coefficients m = 0..=lmax, ring-major: `spec[ring * (lmax + 1) + m]`.
     spec: Vec<Complex<f64>>,
+    /// The coefficients a, b order-major (m, then n − m; offsets as `ShtPlan::rec_offset`), so
+    /// the kernels of one order read them contiguously.
+    coef_a: Vec<f64>,
+    coef_b: Vec<f64>,
     scratch: Vec<Scratch>,
 }
 
@@ -147,38 +169,24 @@ impl ShtPlan {
             });
         }
         let npairs = nlat.div_ceil(2);
-        let nblocks = npairs.div_ceil(B);
-        let npad = nblocks * B;
+        let npad = npairs.div_ceil(LANE_PAD) * LANE_PAD;
         let mut x = vec![0.0; npad];
         x[..npairs].copy_from_slice(&geometry.gl.cos_theta[..npairs]);
 
         let mut rec_offset = Vec::with_capacity(lmax + 2);
         let mut alpha_v = Vec::new();
-        let mut beta_v = Vec::new();
+        let mut scale_v = Vec::new();
         for m in 0..=lmax {
             rec_offset.push(alpha_v.len());
-            alpha_v.push(0.0);
-            beta_v.push(0.0);
-            for n in m + 1..=lmax {
-                alpha_v.push(alpha(n, m));
-                beta_v.push(beta(n, m));
-            }
+            rescaled_recurrence(m, lmax, &mut alpha_v, &mut scale_v);
         }
         rec_offset.push(alpha_v.len());
 
-        let seeds = compute_seeds(
-            lmax,
-            &geometry,
-            npairs,
-            nblocks,
-            &rec_offset,
-            &alpha_v,
-            &beta_v,
-        );
+        let seeds = compute_seeds(lmax, &geometry, npairs, npad, &rec_offset, &alpha_v);
 
-        let mut planner = RealFftPlanner::<f64>::new();
-        let r2c = planner.plan_fft_forward(geometry.nlon);
-        let c2r = planner.plan_fft_inverse(geometry.nlon);
+        let mut planner = FftPlanner::<f64>::new();
+        let fft_fwd = planner.plan_fft_forward(geometry.nlon);
+        let fft_inv = planner.plan_fft_inverse(geometry.nlon);
         let threads = threads.max(1);
         let pool = if threads > 1 {
             Some(
@@ -196,14 +204,14 @@ impl ShtPlan {
             lmax,
             geometry,
             npairs,
-            nblocks,
+            npad,
             x,
             rec_offset,
             alpha: alpha_v,
-            beta: beta_v,
+            scale: scale_v,
             seeds,
-            r2c,
-            c2r,
+            fft_fwd,
+            fft_inv,
             pool,
             threads,
         })
@@ -225,20 +233,29 @@ impl ShtPlan {
     pub fn workspace(&self) -> ShtWorkspace {
         let nlat = self.geometry.nlat();
         let nlon = self.geometry.nlon;
-        let nfreq = nlon / 2 + 1;
-        let fft_len = self.r2c.get_scratch_len().max(self.c2r.get_scratch_len());
+        let fft_len = self
+            .fft_fwd
+            .get_inplace_scratch_len()
+            .max(self.fft_inv.get_inplace_scratch_len());
         let scratch = (0..self.threads)
             .map(|_| Scratch {
-                ca: vec![0.0; self.lmax + 1],
-                cb: vec![0.0; self.lmax + 1],
                 acc: vec![0.0; (self.lmax + 1) * 2 * R],
-                ring_real: vec![0.0; nlon],
-                ring_spec: vec![Complex::new(0.0, 0.0); nfreq],
+                blocks: vec![
+                    AnalysisBlock {
+                        g: [[0.0; LA]; 4],
+                        state: [[0.0; LA]; 2],
+                    };
+                    self.npairs.div_ceil(LA)
+                ],
+                ring_buf: vec![Complex::new(0.0, 0.0); nlon],
                 fft_scratch: vec![Complex::new(0.0, 0.0); fft_len],
             })
             .collect();
+        let ncoef = self.rec_offset[self.lmax + 1];
         ShtWorkspace {
             spec: vec![Complex::new(0.0, 0.0); (self.lmax + 1) * nlat],
+            coef_a: vec![0.0; ncoef],
+            coef_b: vec![0.0; ncoef],
             scratch,
         }
     }
@@ -309,25 +326,34 @@ impl ShtPlan {
         }
     }
 
-    /// Run `f(worker, ring)` for every ring, contiguous ranges per worker.
-    fn for_each_ring(&self, ws_scratch: &mut [Scratch], f: impl Fn(&mut Scratch, usize) + Sync) {
+    /// Run `f(worker, i0, i1)` for every pair of consecutive rings (i1 = None for a last odd
+    /// ring), contiguous ranges per worker.
+    fn for_each_ring_pair(
+        &self,
+        ws_scratch: &mut [Scratch],
+        f: impl Fn(&mut Scratch, usize, Option<usize>) + Sync,
+    ) {
         let nlat = self.geometry.nlat();
+        let npair = nlat.div_ceil(2);
+        let pair = |p: usize| (2 * p, Some(2 * p + 1).filter(|&i| i < nlat));
         match &self.pool {
             None => {
                 let s = &mut ws_scratch[0];
-                for i in 0..nlat {
-                    f(s, i);
+                for p in 0..npair {
+                    let (i0, i1) = pair(p);
+                    f(s, i0, i1);
                 }
             }
             Some(pool) => {
                 let t = self.threads;
-                let per = nlat.div_ceil(t);
+                let per = npair.div_ceil(t);
                 pool.scope(|scope| {
                     for (w, s) in ws_scratch.iter_mut().enumerate() {
                         let f = &f;
                         scope.spawn(move |_| {
-                            for i in (w * per)..((w + 1) * per).min(nlat) {
-                                f(s, i);
+                            for p in (w * per)..((w + 1) * per).min(npair) {
+                                let (i0, i1) = pair(p);
+                                f(s, i0, i1);
                             }
                         });
                     }
@@ -351,82 +377,34 @@ impl ShtPlan {
         }
         self.check_grid(out)?;
         let lmax = self.lmax;
-        let nlat = self.geometry.nlat();
         let nlon = self.geometry.nlon;
-        let cdeg = c.degree();
+        let ns = lmax + 1;
+        let off = &self.rec_offset;
+        let sc = &self.scale;
+        to_order_major(c.a_slice(), c.degree(), lmax, off, sc, &mut ws.coef_a);
+        to_order_major(c.b_slice(), c.degree(), lmax, off, sc, &mut ws.coef_b);
+        let (coef_a, coef_b) = (&ws.coef_a, &ws.coef_b);
         let spec = SyncPtr(ws.spec.as_mut_ptr());
-        self.for_each_order(&mut ws.scratch, |s, m| {
-            let kmax = lmax - m;
-            for k in 0..=kmax {
-                let n = m + k;
-                let (a, b) = if n <= cdeg {
-                    (c.a(n, m), c.b(n, m))
-                } else {
-                    (0.0, 0.0)
-                };
-                s.ca[k] = a;
-                s.cb[k] = b;
-            }
-            let scale = if m == 0 { 1.0 } else { 0.5 };
-            let (r0, r1) = (self.rec_offset[m], self.rec_offset[m + 1]);
-            let al = &self.alpha[r0..r1];
-            let be = &self.beta[r0..r1];
-            let npad = self.nblocks * B;
-            for blk in 0..self.nblocks {
-                let base = blk * B;
-                let start = self.seeds.block_start[m * self.nblocks + blk];
-                let mut acc = [[0.0; B]; 4];
-                if (start as usize) <= lmax {
-                    let so = m * npad + base;
-                    synth_kernel(
-                        m,
-                        lmax,
-                        al,
-                        be,
-                        &s.ca[..=kmax],
-                        &s.cb[..=kmax],
-                        lanes(&self.x[base..base + B]),
-                        lanes_u(&self.seeds.n0[so..so + B]),
-                        lanes(&self.seeds.prev[so..so + B]),
-                        lanes(&self.seeds.cur[so..so + B]),
-                        &mut acc,
-                    );
-                }
-                let [ea, eb, oa, ob] = acc;
-                for l in 0..B {
-                    let j = base + l;
-                    if j >= self.npairs {
-                        break;
-                    }
-                    let north = Complex::new(ea[l] + oa[l], -(eb[l] + ob[l])) * scale;
-                    let south = Complex::new(ea[l] - oa[l], -(eb[l] - ob[l])) * scale;
-                    // SAFETY: order m owns spec[m * nlat .. (m + 1) * nlat].
-                    unsafe {
-                        *spec.at(m * nlat + j) = north;
-                        let js = nlat - 1 - j;
-                        if js != j {
-                            *spec.at(m * nlat + js) = south;
-                        }
-                    }
-                }
-            }
+        self.for_each_order(&mut ws.scratch, |_, m| {
+            synth_order(self, m, coef_a, coef_b, spec);
         });
-        let spec = SyncPtr(ws.spec.as_mut_ptr());
         let outp = SyncPtr(out.values.as_mut_ptr());
-        self.for_each_ring(&mut ws.scratch, |s, i| {
-            for m in 0..=lmax {
-                // SAFETY: read-only here.
-                s.ring_spec[m] = unsafe { *spec.at(m * nlat + i) };
+        let spec = &ws.spec;
+        self.for_each_ring_pair(&mut ws.scratch, |s, i0, i1| {
+            let row_spec = |i: usize| &spec[i * ns..(i + 1) * ns];
+            pack_two_spectra(row_spec(i0), i1.map(row_spec), &mut s.ring_buf);
+            self.fft_inv
+                .process_with_scratch(&mut s.ring_buf, &mut s.fft_scratch);
+            // SAFETY: the pair owns its output rows.
+            let row = |i: usize| unsafe { std::slice::from_raw_parts_mut(outp.at(i * nlon), nlon) };
+            for (d, z) in row(i0).iter_mut().zip(&s.ring_buf) {
+                *d = z.re;
             }
-            for v in s.ring_spec[lmax + 1..].iter_mut() {
-                *v = Complex::new(0.0, 0.0);
+            if let Some(i1) = i1 {
+                for (d, z) in row(i1).iter_mut().zip(&s.ring_buf) {
+                    *d = z.im;
+                }
             }
-            // SAFETY: ring i owns its output row.
-            let row = unsafe { std::slice::from_raw_parts_mut(outp.at(i * nlon), nlon) };
-            // Imaginary parts of DC (b_n^0 = 0) and Nyquist (> lmax) are exactly zero.
-            self.c2r
-                .process_with_scratch(&mut s.ring_spec, row, &mut s.fft_scratch)
-                .expect("FFT sizes fixed by the plan");
         });
         Ok(())
     }
@@ -442,114 +420,350 @@ impl ShtPlan {
             *out = ShCoeffs::zeros(self.lmax);
         }
         let lmax = self.lmax;
-        let nlat = self.geometry.nlat();
         let nlon = self.geometry.nlon;
+        let ns = lmax + 1;
         let dphi = 2.0 * PI / nlon as f64;
         let spec = SyncPtr(ws.spec.as_mut_ptr());
         let w = &self.geometry.gl.weights;
-        self.for_each_ring(&mut ws.scratch, |s, i| {
-            s.ring_real.copy_from_slice(g.row(i));
-            self.r2c
-                .process_with_scratch(&mut s.ring_real, &mut s.ring_spec, &mut s.fft_scratch)
-                .expect("FFT sizes fixed by the plan");
-            let f = w[i] * dphi;
-            for m in 0..=lmax {
-                // SAFETY: ring i writes only entries (m, i).
-                unsafe { *spec.at(m * nlat + i) = s.ring_spec[m] * f };
+        self.for_each_ring_pair(&mut ws.scratch, |s, i0, i1| {
+            // ring i0 as the real part, i1 as the imaginary part, times the quadrature weights
+            let f0 = w[i0] * dphi;
+            for (d, v) in s.ring_buf.iter_mut().zip(g.row(i0)) {
+                *d = Complex::new(v * f0, 0.0);
             }
+            if let Some(i1) = i1 {
+                let f1 = w[i1] * dphi;
+                for (d, v) in s.ring_buf.iter_mut().zip(g.row(i1)) {
+                    d.im = v * f1;
+                }
+            }
+            self.fft_fwd
+                .process_with_scratch(&mut s.ring_buf, &mut s.fft_scratch);
+            // SAFETY: the pair owns its spectrum rows.
+            let row = |i: usize| unsafe { std::slice::from_raw_parts_mut(spec.at(i * ns), ns) };
+            unpack_two_spectra(&s.ring_buf, row(i0), i1.map(row));
         });
-        let spec = SyncPtr(ws.spec.as_mut_ptr());
-        let (a_out, b_out) = out.slices_mut();
-        let ap = SyncPtr(a_out.as_mut_ptr());
-        let bp = SyncPtr(b_out.as_mut_ptr());
+        let off = &self.rec_offset;
+        let ap = SyncPtr(ws.coef_a.as_mut_ptr());
+        let bp = SyncPtr(ws.coef_b.as_mut_ptr());
         self.for_each_order(&mut ws.scratch, |s, m| {
-            let kmax = lmax - m;
-            let acc = &mut s.acc[..(kmax + 1) * 2 * R];
-            acc.fill(0.0);
-            let (r0, r1) = (self.rec_offset[m], self.rec_offset[m + 1]);
-            let al = &self.alpha[r0..r1];
-            let be = &self.beta[r0..r1];
-            let npad = self.nblocks * B;
-            for blk in 0..self.nblocks {
-                let base = blk * B;
-                let start = self.seeds.block_start[m * self.nblocks + blk];
-                if start as usize > lmax {
-                    continue;
-                }
-                let mut gs = [[0.0; B]; 4];
-                for l in 0..B {
-                    let j = base + l;
-                    if j >= self.npairs {
-                        break;
-                    }
-                    let js = nlat - 1 - j;
-                    // SAFETY: read-only in this phase.
-                    let gn = unsafe { *spec.at(m * nlat + j) };
-                    let gsouth = if js != j {
-                        unsafe { *spec.at(m * nlat + js) }
-                    } else {
-                        Complex::new(0.0, 0.0)
-                    };
-                    let (sym, anti) = if js != j {
-                        (gn + gsouth, gn - gsouth)
-                    } else {
-                        (gn, gn)
-                    };
-                    gs[0][l] = sym.re;
-                    gs[1][l] = sym.im;
-                    gs[2][l] = anti.re;
-                    gs[3][l] = anti.im;
-                }
-                let so = m * npad + base;
-                analysis_kernel(
-                    m,
-                    lmax,
-                    al,
-                    be,
-                    lanes(&self.x[base..base + B]),
-                    lanes_u(&self.seeds.n0[so..so + B]),
-                    lanes(&self.seeds.prev[so..so + B]),
-                    lanes(&self.seeds.cur[so..so + B]),
-                    &gs,
-                    acc,
-                );
-            }
-            for k in 0..=kmax {
-                let re: f64 = acc[k * 2 * R..k * 2 * R + R].iter().sum();
-                let im: f64 = acc[k * 2 * R + R..(k + 1) * 2 * R].iter().sum();
-                let idx = tri_index(m + k, m);
-                // SAFETY: (n, m) entries are owned by order m.
-                unsafe {
-                    *ap.at(idx) = re;
-                    *bp.at(idx) = if m == 0 { 0.0 } else { -im };
-                }
-            }
+            analysis_order(self, m, spec, &mut s.acc, &mut s.blocks, ap, bp);
         });
+        let (a_out, b_out) = out.slices_mut();
+        from_order_major(&ws.coef_a, lmax, off, a_out);
+        from_order_major(&ws.coef_b, lmax, off, b_out);
         Ok(())
     }
 }
 
+/// Synthesis, Legendre part, of order `m`: the Fourier coefficients of every ring at column m of
+/// `spec` (ring-major, row length lmax + 1), from the order-major coefficients (times s_n).
 #[inline(always)]
-fn lanes(s: &[f64]) -> &[f64; B] {
-    s.try_into().expect("block of B lanes")
+fn synth_order_impl<F: MulAdd>(
+    plan: &ShtPlan,
+    m: usize,
+    coef_a: &[f64],
+    coef_b: &[f64],
+    spec: SyncPtr<Complex<f64>>,
+) {
+    let (lmax, nlat, ns) = (plan.lmax, plan.geometry.nlat(), plan.lmax + 1);
+    let scale = if m == 0 { 1.0 } else { 0.5 };
+    let (r0, r1) = (plan.rec_offset[m], plan.rec_offset[m + 1]);
+    let al = &plan.alpha[r0..r1];
+    for base in (0..plan.npairs).step_by(LS) {
+        let seeds = plan.block_seeds::<LS>(m, base);
+        let mut acc = [[0.0; LS]; 4];
+        if block_start(&seeds) <= lmax {
+            let x = lanes(&plan.x[base..base + LS]);
+            synth_block_impl::<F>(m, al, &coef_a[r0..r1], &coef_b[r0..r1], x, seeds, &mut acc);
+        }
+        let [ea, eb, oa, ob] = acc;
+        for l in 0..LS.min(plan.npairs - base) {
+            let j = base + l;
+            let north = Complex::new(ea[l] + oa[l], -(eb[l] + ob[l])) * scale;
+            let south = Complex::new(ea[l] - oa[l], -(eb[l] - ob[l])) * scale;
+            // SAFETY: order m owns column m of every ring row.
+            unsafe {
+                *spec.at(j * ns + m) = north;
+                let js = nlat - 1 - j;
+                if js != j {
+                    *spec.at(js * ns + m) = south;
+                }
+            }
+        }
+    }
+}
+
+/// Analysis, Legendre part, of order `m`: the coefficients (n, m) into the order-major buffers
+/// `ap`, `bp` from column m of the weighted ring spectra `spec`. `acc`: scratch rows.
+#[inline(always)]
+// F selects the ISA wrapper of `dispatch_kernel!`; the body has no FMA of its own.
+#[allow(clippy::extra_unused_type_parameters)]
+fn analysis_order_impl<F: MulAdd>(
+    plan: &ShtPlan,
+    m: usize,
+    spec: SyncPtr<Complex<f64>>,
+    acc: &mut [f64],
+    blocks: &mut [AnalysisBlock],
+    ap: SyncPtr<f64>,
+    bp: SyncPtr<f64>,
+) {
+    let lmax = plan.lmax;
+    let kmax = lmax - m;
+    let acc = &mut acc[..(kmax + 1) * 2 * R];
+    acc.fill(0.0);
+    let (r0, r1) = (plan.rec_offset[m], plan.rec_offset[m + 1]);
+    let al = &plan.alpha[r0..r1];
+    // One chunk when the order's rows fit in L1 anyway.
+    let chunk = if kmax < 2 * DCHUNK { kmax + 1 } else { DCHUNK };
+    for n_from in (m..=lmax).step_by(chunk) {
+        let n_to = (n_from + chunk).min(lmax + 1);
+        for (blk, base) in blocks.iter_mut().zip((0..plan.npairs).step_by(LA)) {
+            let seeds = plan.block_seeds::<LA>(m, base);
+            let start = block_start(&seeds);
+            if start >= n_to {
+                continue;
+            }
+            if start >= n_from {
+                // the block's first chunk
+                blk.state = [[0.0; LA]; 2];
+                gather_block(plan, m, base, spec, &mut blk.g);
+            }
+            let x = lanes(&plan.x[base..base + LA]);
+            // a call, not inlined: inlined here LLVM allocates the kernel's registers worse
+            analysis_kernel(m, al, n_from, n_to, x, seeds, blk, acc);
+        }
+    }
+    let sc = &plan.scale[r0..r1];
+    for k in 0..=kmax {
+        // back from Q to P̄: times s_k
+        let row = &acc[k * 2 * R..(k + 1) * 2 * R];
+        let re = sum_tree(row[..R].try_into().expect("R")) * sc[k];
+        let im = sum_tree(row[R..].try_into().expect("R")) * sc[k];
+        // SAFETY: order m owns its range r0..r1 of the order-major buffers.
+        unsafe {
+            *ap.at(r0 + k) = re;
+            *bp.at(r0 + k) = if m == 0 { 0.0 } else { -im };
+        }
+    }
+}
+
+/// Σ v, pairwise (three dependent additions instead of seven; vectorises).
+#[inline(always)]
+fn sum_tree(v: &[f64; R]) -> f64 {
+    let mut h = [0.0; R / 2];
+    for i in 0..R / 2 {
+        h[i] = v[i] + v[i + R / 2];
+    }
+    (h[0] + h[2]) + (h[1] + h[3])
+}
+
+/// The analysis data of order m for the LA ring pairs from `base`: symmetric (re, im) and
+/// antisymmetric (re, im) parts of the north and south ring spectra.
+#[inline(always)]
+fn gather_block(
+    plan: &ShtPlan,
+    m: usize,
+    base: usize,
+    spec: SyncPtr<Complex<f64>>,
+    gs: &mut [[f64; LA]; 4],
+) {
+    let (nlat, ns) = (plan.geometry.nlat(), plan.lmax + 1);
+    *gs = [[0.0; LA]; 4];
+    for l in 0..LA.min(plan.npairs - base) {
+        let j = base + l;
+        let js = nlat - 1 - j;
+        // SAFETY: read-only in this phase.
+        let gn = unsafe { *spec.at(j * ns + m) };
+        let (sym, anti) = if js != j {
+            let gsouth = unsafe { *spec.at(js * ns + m) };
+            (gn + gsouth, gn - gsouth)
+        } else {
+            (gn, gn)
+        };
+        gs[0][l] = sym.re;
+        gs[1][l] = sym.im;
+        gs[2][l] = anti.re;
+        gs[3][l] = anti.im;
+    }
+}
+
+crate::dispatch_kernel!(fn analysis_kernel(m: usize, al: &[f64], n_from: usize, n_to: usize, x: &[f64; LA], seeds: BlockSeeds<LA>, blk: &mut AnalysisBlock, acc: &mut [f64]) => analysis_block_impl);
+crate::dispatch_kernel!(fn synth_order(plan: &ShtPlan, m: usize, coef_a: &[f64], coef_b: &[f64], spec: SyncPtr<Complex<f64>>) => synth_order_impl);
+crate::dispatch_kernel!(fn analysis_order(plan: &ShtPlan, m: usize, spec: SyncPtr<Complex<f64>>, acc: &mut [f64], blocks: &mut [AnalysisBlock], ap: SyncPtr<f64>, bp: SyncPtr<f64>) => analysis_order_impl);
+
+/// Two real rings in one complex FFT: with z = x + i y the spectrum is Z[k] = X[k] + i Y[k] and
+/// Z[n − k] = conj(X[k]) + i conj(Y[k]) (X, Y are Hermitian). Fills `buf` (length n > 2 lmax)
+/// from the half spectra `x`, `y` (orders 0..=lmax, higher ones zero; `None`: y = 0). The DC
+/// terms are real by construction (b_n^0 = 0); their imaginary parts are dropped.
+#[inline(always)]
+// F selects the ISA wrapper of `dispatch_kernel!`; the body has no FMA of its own.
+#[allow(clippy::extra_unused_type_parameters)]
+fn pack_two_spectra_impl<F: MulAdd>(
+    x: &[Complex<f64>],
+    y: Option<&[Complex<f64>]>,
+    buf: &mut [Complex<f64>],
+) {
+    let (n, ns) = (buf.len(), x.len());
+    let times_i = |c: Complex<f64>| Complex::new(-c.im, c.re);
+    buf[ns..n + 1 - ns].fill(Complex::new(0.0, 0.0));
+    match y {
+        Some(y) => {
+            buf[0] = Complex::new(x[0].re, y[0].re);
+            for k in 1..ns {
+                buf[k] = x[k] + times_i(y[k]);
+                buf[n - k] = x[k].conj() + times_i(y[k].conj());
+            }
+        }
+        None => {
+            buf[0] = Complex::new(x[0].re, 0.0);
+            for k in 1..ns {
+                buf[k] = x[k];
+                buf[n - k] = x[k].conj();
+            }
+        }
+    }
+}
+
+/// The inverse of [`pack_two_spectra`] after a forward FFT: X[k] = (Z[k] + conj Z[n − k]) / 2,
+/// Y[k] = (Z[k] − conj Z[n − k]) / (2i), for k < `x.len()`.
+#[inline(always)]
+// F selects the ISA wrapper of `dispatch_kernel!`; the body has no FMA of its own.
+#[allow(clippy::extra_unused_type_parameters)]
+fn unpack_two_spectra_impl<F: MulAdd>(
+    buf: &[Complex<f64>],
+    x: &mut [Complex<f64>],
+    y: Option<&mut [Complex<f64>]>,
+) {
+    let n = buf.len();
+    let mirror = |k: usize| buf[(n - k) % n].conj();
+    match y {
+        Some(y) => {
+            for k in 0..x.len() {
+                let (a, b) = (buf[k], mirror(k));
+                let d = a - b;
+                x[k] = (a + b) * 0.5;
+                y[k] = Complex::new(d.im, -d.re) * 0.5;
+            }
+        }
+        None => {
+            for k in 0..x.len() {
+                x[k] = (buf[k] + mirror(k)) * 0.5;
+            }
+        }
+    }
+}
+
+// Vectorised for the machine like the kernels (F is unused).
+crate::dispatch_kernel!(fn pack_two_spectra(x: &[Complex<f64>], y: Option<&[Complex<f64>]>, buf: &mut [Complex<f64>]) => pack_two_spectra_impl);
+crate::dispatch_kernel!(fn unpack_two_spectra(buf: &[Complex<f64>], x: &mut [Complex<f64>], y: Option<&mut [Complex<f64>]>) => unpack_two_spectra_impl);
+
+/// Degrees per tile of the layout transposes: the reads of one tile come from TB rows of the
+/// triangular layout at once, so both sides stream through cache lines instead of striding.
+const TB: usize = 16;
+
+/// Triangular (degree-major) coefficients of degree `deg` → order-major `dst` of degree `lmax`
+/// (`dst[off[m] + n − m]`), times `scale` (same layout as `dst`), zero above `deg`.
+fn to_order_major(
+    src: &[f64],
+    deg: usize,
+    lmax: usize,
+    off: &[usize],
+    scale: &[f64],
+    dst: &mut [f64],
+) {
+    for nb in (0..=lmax).step_by(TB) {
+        let ne = (nb + TB).min(lmax + 1);
+        for m in 0..ne {
+            for n in m.max(nb)..ne {
+                let i = off[m] + n - m;
+                dst[i] = if n <= deg {
+                    src[tri_index(n, m)] * scale[i]
+                } else {
+                    0.0
+                };
+            }
+        }
+    }
+}
+
+/// The inverse of [`to_order_major`] for degree `lmax`.
+fn from_order_major(src: &[f64], lmax: usize, off: &[usize], dst: &mut [f64]) {
+    for nb in (0..=lmax).step_by(TB) {
+        let ne = (nb + TB).min(lmax + 1);
+        for m in 0..ne {
+            for n in m.max(nb)..ne {
+                dst[tri_index(n, m)] = src[off[m] + n - m];
+            }
+        }
+    }
 }
 
 #[inline(always)]
-fn lanes_u(s: &[u32]) -> &[u32; B] {
-    s.try_into().expect("block of B lanes")
+fn lanes<const L: usize>(s: &[f64]) -> &[f64; L] {
+    s.try_into().expect("block of L lanes")
+}
+
+/// The first degree at which any lane of a block starts (NEVER if none does).
+#[inline(always)]
+fn block_start<const L: usize>(s: &BlockSeeds<L>) -> usize {
+    s.n0.iter().copied().min().unwrap_or(NEVER) as usize
+}
+
+impl ShtPlan {
+    /// Seeds of order `m` for the L lanes from ring pair `base`.
+    #[inline(always)]
+    fn block_seeds<const L: usize>(&self, m: usize, base: usize) -> BlockSeeds<'_, L> {
+        let r = m * self.npad + base..m * self.npad + base + L;
+        BlockSeeds {
+            n0: self.seeds.n0[r.clone()]
+                .try_into()
+                .expect("block of L lanes"),
+            prev: lanes(&self.seeds.prev[r.clone()]),
+            cur: lanes(&self.seeds.cur[r]),
+        }
+    }
+}
+
+/// Append the rescaled recurrence of order `m` to `a`, `s` (index k = n − m, k = 0..=lmax − m).
+///
+/// The normalised recurrence is P̄_n = α_n x P̄_{n−1} − β_n P̄_{n−2}. With P̄_n = s_n Q_n and
+/// s_n = β_n s_{n−2} it becomes Q_n = a_n x Q_{n−1} − Q_{n−2}, a_n = α_n s_{n−1} / s_n, which
+/// saves one multiply per lane and degree in the kernels; the coefficients are multiplied by s_n
+/// once per call instead. s_m = s_{m+1} = 1 (β_{m+1} = 0: that step has no P̄_{m−1} term). Each
+/// β_n ≈ 1 and s_n stays within [0.1, 1.2] up to degree 10 000 (a slowly varying product), so the
+/// rescaling neither overflows nor costs accuracy: the rounding per step is that of a_n x, as
+/// before that of α_n x and β_n P̄_{n−2}.
+fn rescaled_recurrence(m: usize, lmax: usize, a: &mut Vec<f64>, s: &mut Vec<f64>) {
+    let k0 = s.len();
+    for n in m..=lmax {
+        let k = n - m;
+        let sn = if k < 2 {
+            1.0
+        } else {
+            beta(n, m) * s[k0 + k - 2]
+        };
+        s.push(sn);
+        a.push(if k == 0 {
+            0.0
+        } else {
+            alpha(n, m) * s[k0 + k - 1] / sn
+        });
+    }
 }
 
 /// Where each (m, ring pair) recurrence reaches 2^-480; extended-range seeds (Fukushima 2012).
+/// Runs the rescaled recurrence (coefficients `al`, layout `rec_offset`) in X-number form, so
+/// the seeds are Q = P̄ / s directly; the start is where |Q| (within a factor 10 of |P̄|) reaches
+/// 2^-480.
 fn compute_seeds(
     lmax: usize,
     geom: &GlGeometry,
     npairs: usize,
-    nblocks: usize,
+    npad: usize,
     rec_offset: &[usize],
     al: &[f64],
-    be: &[f64],
 ) -> Seeds {
-    let npad = nblocks * B;
     let total = (lmax + 1) * npad;
     let mut n0 = vec![NEVER; total];
     let mut prev = vec![0.0; total];
@@ -566,52 +780,81 @@ fn compute_seeds(
             if sect.f == 0.0 {
                 break;
             }
-            if sect.e == 0 {
-                n0[idx] = m as u32;
-                cur[idx] = sect.f;
-                continue;
-            }
-            let (mut pv, mut cv, mut e) = (0.0f64, sect.f, sect.e);
             let off = rec_offset[m];
-            for n in m + 1..=lmax {
-                let k = n - m;
-                let nv = al[off + k] * x * cv - be[off + k] * pv;
-                pv = cv;
-                cv = nv;
-                if cv.abs() >= SQRT_BIG {
-                    cv *= BIG_INV;
-                    pv *= BIG_INV;
-                    e += 1;
-                    if e == 0 {
-                        n0[idx] = n as u32;
-                        prev[idx] = pv;
-                        cur[idx] = cv;
-                        break;
-                    }
-                }
+            let al = &al[off..off + lmax + 1 - m];
+            // Q_m = P̄_m^m (s_m = 1)
+            let first = if sect.e == 0 {
+                Some((m, 0.0, sect.f))
+            } else {
+                first_representable(m, x, sect, al)
+            };
+            if let Some((n, p, c)) = first.and_then(|f| seed_degree(m, x, f, al)) {
+                n0[idx] = n as u32;
+                prev[idx] = p;
+                cur[idx] = c;
             }
         }
     }
-    let mut block_start = vec![NEVER; (lmax + 1) * nblocks];
-    for m in 0..=lmax {
-        for b in 0..nblocks {
-            block_start[m * nblocks + b] = (0..B)
-                .map(|l| n0[m * npad + b * B + l])
-                .min()
-                .unwrap_or(NEVER);
-        }
-    }
-    Seeds {
-        n0,
-        prev,
-        cur,
-        block_start,
-    }
+    Seeds { n0, prev, cur }
 }
 
-/// The next injection degree after `n` in a block (NEVER if none).
+/// The first degree n at which the X-number recurrence of order m from the sectoral value
+/// `sect` (exponent < 0) reaches |Q_n| ≥ 2^-480, with (n, Q_{n−1}, Q_n) as plain doubles.
+fn first_representable(m: usize, x: f64, sect: XNum, al: &[f64]) -> Option<(usize, f64, f64)> {
+    let (mut pv, mut cv, mut e) = (0.0f64, sect.f, sect.e);
+    for (k, &a) in al.iter().enumerate().skip(1) {
+        let nv = a * x * cv - pv;
+        pv = cv;
+        cv = nv;
+        if cv.abs() >= SQRT_BIG {
+            cv *= BIG_INV;
+            pv *= BIG_INV;
+            e += 1;
+            if e == 0 {
+                return Some((m + k, pv, cv));
+            }
+        }
+    }
+    None
+}
+
+/// Polar skipping: where the kernels start the recurrence of one (m, ring pair), given the first
+/// representable degree `first` = (n, Q_{n−1}, Q_n). Every degree before the returned start has
+/// |P̄_n^m| < SKIP_BELOW (|Q| < SKIP_BELOW / 2 and s_n ≤ 1.2, see [`rescaled_recurrence`]), so
+/// the terms left out change each ring value by less than SKIP_BELOW · Σ|c| ≈ 4e-121 · Σ|c|,
+/// far below the rounding of the sum (≥ 1e-16 · max|c|) for any degree this code accepts. Within
+/// that freedom the start is moved to a multiple of SEED_ALIGN degrees where possible, so the
+/// lanes of a block share few start degrees (each distinct one costs a break in the kernel's
+/// plain loop). `None`: the lane stays below SKIP_BELOW up to `lmax` and is skipped entirely.
+fn seed_degree(
+    m: usize,
+    x: f64,
+    first: (usize, f64, f64),
+    al: &[f64],
+) -> Option<(usize, f64, f64)> {
+    let lmax = m + al.len() - 1;
+    let below = SKIP_BELOW / 2.0;
+    let mut start = first;
+    let (mut n, mut p, mut c) = first;
+    while c.abs() < below {
+        // every degree ≤ n is below the threshold: the recurrence may start at n + 1
+        if n == lmax {
+            return None;
+        }
+        n += 1;
+        let nv = al[n - m] * x * c - p;
+        p = c;
+        c = nv;
+        if n % SEED_ALIGN == 0 {
+            start = (n, p, c);
+        }
+    }
+    Some(start)
+}
+
+/// The next seed degree after `n` in a block (NEVER if none).
 #[inline(always)]
-fn next_after(n0: &[u32; B], n: usize) -> usize {
+fn next_after<const L: usize>(n0: &[u32; L], n: usize) -> usize {
     let mut best = NEVER as usize;
     for &v in n0 {
         let v = v as usize;
@@ -622,154 +865,255 @@ fn next_after(n0: &[u32; B], n: usize) -> usize {
     best
 }
 
-/// The three-term recurrence of one block of lanes, with seeds injected at their start degree.
-struct Recurrence<'a> {
-    x: &'a [f64; B],
-    n0: &'a [u32; B],
-    seed_prev: &'a [f64; B],
-    seed_cur: &'a [f64; B],
-    prev: [f64; B],
-    cur: [f64; B],
-    next_inj: usize,
+/// The rescaled three-term recurrence of one block of L lanes: Q at the last two degrees of every
+/// lane (zero in lanes whose seed degree has not been reached yet). With P̄_n^m = s_n Q_n and
+/// s_n = β_n s_{n−2} (see [`rescaled_recurrence`]) the recurrence is Q_n = a_n x Q_{n−1} − Q_{n−2}:
+/// one multiply and one FMA per lane and degree instead of two multiplies and an FMA.
+struct Recurrence<'a, const L: usize> {
+    x: &'a [f64; L],
+    prev: [f64; L],
+    cur: [f64; L],
 }
 
-impl<'a> Recurrence<'a> {
+impl<'a, const L: usize> Recurrence<'a, L> {
     #[inline(always)]
-    fn new(
-        x: &'a [f64; B],
-        n0: &'a [u32; B],
-        seed_prev: &'a [f64; B],
-        seed_cur: &'a [f64; B],
-        start: usize,
-    ) -> Self {
+    fn new(x: &'a [f64; L]) -> Self {
+        Self::with_state(x, &[[0.0; L]; 2])
+    }
+
+    /// Resume from `state` = (Q at the previous degree, Q at the current one).
+    #[inline(always)]
+    fn with_state(x: &'a [f64; L], state: &[[f64; L]; 2]) -> Self {
         Recurrence {
             x,
-            n0,
-            seed_prev,
-            seed_cur,
-            prev: [0.0; B],
-            cur: [0.0; B],
-            next_inj: start,
+            prev: state[0],
+            cur: state[1],
         }
     }
 
-    /// P̄ at degree `n` for all lanes, from α_nm = `a`, β_nm = `b`.
+    /// Q at the next degree for all lanes, from its coefficient `a`. Branch-free and without
+    /// per-lane indexing, so the block stays in vector registers.
     #[inline(always)]
-    fn step<F: MulAdd>(&mut self, n: usize, a: f64, b: f64) -> [f64; B] {
-        let mut nx = [0.0; B];
-        for l in 0..B {
+    fn step<F: MulAdd>(&mut self, a: f64) -> [f64; L] {
+        let mut nx = [0.0; L];
+        for l in 0..L {
             // one FMA on the dependency chain through `cur`
-            nx[l] = F::fma(a * self.x[l], self.cur[l], -(b * self.prev[l]));
-        }
-        if n == self.next_inj {
-            for l in 0..B {
-                if self.n0[l] as usize == n {
-                    nx[l] = self.seed_cur[l];
-                    self.cur[l] = self.seed_prev[l];
-                }
-            }
-            self.next_inj = next_after(self.n0, n);
+            nx[l] = F::fma(a * self.x[l], self.cur[l], -self.prev[l]);
         }
         self.prev = self.cur;
         self.cur = nx;
         nx
     }
+
+    /// [`Self::step`] to degree `n`, then the lanes whose recurrence starts at `n` take their seeds
+    /// (values at n − 1 and n).
+    #[inline(always)]
+    fn step_seeded<F: MulAdd>(&mut self, a: f64, n: usize, s: &BlockSeeds<L>) -> [f64; L] {
+        self.step::<F>(a);
+        for l in 0..L {
+            let hit = s.n0[l] as usize == n;
+            self.prev[l] = if hit { s.prev[l] } else { self.prev[l] };
+            self.cur[l] = if hit { s.cur[l] } else { self.cur[l] };
+        }
+        self.cur
+    }
 }
 
+/// Seeds of one block of lanes: start degree and Q at n0 − 1, n0 of every lane.
+#[derive(Clone, Copy)]
+struct BlockSeeds<'a, const L: usize> {
+    n0: &'a [u32; L],
+    prev: &'a [f64; L],
+    cur: &'a [f64; L],
+}
+
+/// What a Legendre sum does with the values Q_n, n = m + k, of a block: synthesis accumulates
+/// coefficient × Q into the lanes, analysis accumulates data × Q into rows per degree. Even k
+/// feed the part symmetric about the equator, odd k the antisymmetric part.
+trait Sink<const L: usize> {
+    fn even<F: MulAdd>(&mut self, k: usize, p: &[f64; L]);
+    fn odd<F: MulAdd>(&mut self, k: usize, p: &[f64; L]);
+
+    #[inline(always)]
+    fn put<F: MulAdd>(&mut self, k: usize, p: &[f64; L]) {
+        if k.is_multiple_of(2) {
+            self.even::<F>(k, p)
+        } else {
+            self.odd::<F>(k, p)
+        }
+    }
+}
+
+/// Run the recurrence of order `m` (coefficients `al`, index n − m) over one block for the
+/// `degrees` (from the state `rec` at degrees.start − 1), feeding every degree to `sink`. Seeds are injected at their start degrees;
+/// between two start degrees the loop is plain (no per-degree test), two degrees per iteration
+/// so the even/odd sinks alternate without a branch.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
+fn legendre_block<F: MulAdd, S: Sink<L>, const L: usize>(
+    m: usize,
+    al: &[f64],
+    degrees: std::ops::Range<usize>,
+    rec: &mut Recurrence<L>,
+    seeds: BlockSeeds<L>,
+    sink: &mut S,
+) {
+    debug_assert!(degrees.end <= m + al.len());
+    // Resuming at degrees.start: lanes seeded before it carry on from `rec`, the others are
+    // still zero and are seeded on the way (a seeded step where no lane starts is a plain one).
+    let mut n = degrees.start.max(block_start(&seeds));
+    while n < degrees.end {
+        let k = n - m;
+        let p = rec.step_seeded::<F>(al[k], n, &seeds);
+        sink.put::<F>(k, &p);
+        let end = next_after(seeds.n0, n).min(degrees.end);
+        let (mut k, kend) = (k + 1, end - m);
+        if k < kend && k % 2 == 1 {
+            let p = rec.step::<F>(al[k]);
+            sink.odd::<F>(k, &p);
+            k += 1;
+        }
+        while k + 1 < kend {
+            let p = rec.step::<F>(al[k]);
+            sink.even::<F>(k, &p);
+            let q = rec.step::<F>(al[k + 1]);
+            sink.odd::<F>(k + 1, &q);
+            k += 2;
+        }
+        if k < kend {
+            let p = rec.step::<F>(al[k]);
+            sink.even::<F>(k, &p);
+        }
+        n = end;
+    }
+}
+
+/// Synthesis: Σ_k (a_k s_k, b_k s_k) Q_{m+k} per lane, split into even and odd k.
+struct SynthSink<'a> {
+    ca: &'a [f64],
+    cb: &'a [f64],
+    /// even a, even b, odd a, odd b
+    acc: [[f64; LS]; 4],
+}
+
+impl Sink<LS> for SynthSink<'_> {
+    #[inline(always)]
+    fn even<F: MulAdd>(&mut self, k: usize, p: &[f64; LS]) {
+        let (c, d) = (self.ca[k], self.cb[k]);
+        for l in 0..LS {
+            self.acc[0][l] = F::fma(c, p[l], self.acc[0][l]);
+            self.acc[1][l] = F::fma(d, p[l], self.acc[1][l]);
+        }
+    }
+
+    #[inline(always)]
+    fn odd<F: MulAdd>(&mut self, k: usize, p: &[f64; LS]) {
+        let (c, d) = (self.ca[k], self.cb[k]);
+        for l in 0..LS {
+            self.acc[2][l] = F::fma(c, p[l], self.acc[2][l]);
+            self.acc[3][l] = F::fma(d, p[l], self.acc[3][l]);
+        }
+    }
+}
+
+/// Analysis: row k (2R values: real then imaginary parts) += Σ_lanes g × Q_{m+k}, the LA lanes
+/// folded into R. `g` holds the symmetric (re, im) and antisymmetric (re, im) data.
+struct AnalysisSink<'a> {
+    g: &'a [[f64; LA]; 4],
+    acc: &'a mut [f64],
+}
+
+impl AnalysisSink<'_> {
+    #[inline(always)]
+    fn fold<F: MulAdd>(&mut self, k: usize, p: &[f64; LA], gr: &[f64; LA], gi: &[f64; LA]) {
+        let row: &mut [f64; 2 * R] = (&mut self.acc[k * 2 * R..(k + 1) * 2 * R])
+            .try_into()
+            .expect("row");
+        let (mut re, mut im) = ([0.0; R], [0.0; R]);
+        re.copy_from_slice(&row[..R]);
+        im.copy_from_slice(&row[R..]);
+        for q in 0..LA / R {
+            for l in 0..R {
+                let h = q * R + l;
+                re[l] = F::fma(p[h], gr[h], re[l]);
+                im[l] = F::fma(p[h], gi[h], im[l]);
+            }
+        }
+        row[..R].copy_from_slice(&re);
+        row[R..].copy_from_slice(&im);
+    }
+}
+
+impl Sink<LA> for AnalysisSink<'_> {
+    #[inline(always)]
+    fn even<F: MulAdd>(&mut self, k: usize, p: &[f64; LA]) {
+        let g = self.g;
+        self.fold::<F>(k, p, &g[0], &g[1]);
+    }
+
+    #[inline(always)]
+    fn odd<F: MulAdd>(&mut self, k: usize, p: &[f64; LA]) {
+        let g = self.g;
+        self.fold::<F>(k, p, &g[2], &g[3]);
+    }
+}
+
+/// One synthesis block: `out` = (even a, even b, odd a, odd b) sums of the LS lanes; `ca`, `cb`
+/// are the coefficients of order m times s_n.
+#[inline(always)]
 fn synth_block_impl<F: MulAdd>(
     m: usize,
-    lmax: usize,
     al: &[f64],
-    be: &[f64],
     ca: &[f64],
     cb: &[f64],
-    x: &[f64; B],
-    n0: &[u32; B],
-    sp: &[f64; B],
-    sc: &[f64; B],
-    out: &mut [[f64; B]; 4],
+    x: &[f64; LS],
+    seeds: BlockSeeds<LS>,
+    out: &mut [[f64; LS]; 4],
 ) {
-    let start = n0.iter().copied().min().unwrap_or(NEVER) as usize;
-    let kmax = lmax - m;
-    let (mut ea, mut eb, mut oa, mut ob) = ([0.0; B], [0.0; B], [0.0; B], [0.0; B]);
-    let mut rec = Recurrence::new(x, n0, sp, sc, start);
-    let mut k = start - m;
-    let al = &al[..=kmax];
-    let be = &be[..=kmax];
-    let ca = &ca[..=kmax];
-    let cb = &cb[..=kmax];
-    if k % 2 == 1 && k <= kmax {
-        let p = rec.step::<F>(m + k, al[k], be[k]);
-        for l in 0..B {
-            oa[l] = F::fma(ca[k], p[l], oa[l]);
-            ob[l] = F::fma(cb[k], p[l], ob[l]);
-        }
-        k += 1;
-    }
-    while k < kmax {
-        let p = rec.step::<F>(m + k, al[k], be[k]);
-        let q = rec.step::<F>(m + k + 1, al[k + 1], be[k + 1]);
-        let (c0, d0, c1, d1) = (ca[k], cb[k], ca[k + 1], cb[k + 1]);
-        for l in 0..B {
-            ea[l] = F::fma(c0, p[l], ea[l]);
-            eb[l] = F::fma(d0, p[l], eb[l]);
-            oa[l] = F::fma(c1, q[l], oa[l]);
-            ob[l] = F::fma(d1, q[l], ob[l]);
-        }
-        k += 2;
-    }
-    if k == kmax {
-        let p = rec.step::<F>(m + k, al[k], be[k]);
-        for l in 0..B {
-            ea[l] = F::fma(ca[k], p[l], ea[l]);
-            eb[l] = F::fma(cb[k], p[l], eb[l]);
-        }
-    }
-    *out = [ea, eb, oa, ob];
+    let mut sink = SynthSink {
+        ca: &ca[..al.len()],
+        cb: &cb[..al.len()],
+        acc: [[0.0; LS]; 4],
+    };
+    let mut rec = Recurrence::new(x);
+    legendre_block::<F, _, LS>(m, al, m..m + al.len(), &mut rec, seeds, &mut sink);
+    *out = sink.acc;
 }
 
+/// One analysis block over the degrees n_from..n_to: adds the block's data `blk.g` × Q_n into
+/// the rows `acc` (see [`AnalysisSink`]), resuming from and updating `blk.state`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn analysis_block_impl<F: MulAdd>(
     m: usize,
-    lmax: usize,
     al: &[f64],
-    be: &[f64],
-    x: &[f64; B],
-    n0: &[u32; B],
-    sp: &[f64; B],
-    sc: &[f64; B],
-    g: &[[f64; B]; 4],
+    n_from: usize,
+    n_to: usize,
+    x: &[f64; LA],
+    seeds: BlockSeeds<LA>,
+    blk: &mut AnalysisBlock,
     acc: &mut [f64],
 ) {
-    let start = n0.iter().copied().min().unwrap_or(NEVER) as usize;
-    let kmax = lmax - m;
-    let mut rec = Recurrence::new(x, n0, sp, sc, start);
-    let al = &al[..=kmax];
-    let be = &be[..=kmax];
-    let acc = &mut acc[..(kmax + 1) * 2 * R];
-    for k in (start - m)..=kmax {
-        let p = rec.step::<F>(m + k, al[k], be[k]);
-        let (gr, gi) = if k % 2 == 0 {
-            (&g[0], &g[1])
-        } else {
-            (&g[2], &g[3])
-        };
-        let row: &mut [f64; 2 * R] = (&mut acc[k * 2 * R..(k + 1) * 2 * R])
-            .try_into()
-            .expect("row");
-        for l in 0..R {
-            let h = l + R;
-            row[l] = F::fma(p[l], gr[l], F::fma(p[h], gr[h], row[l]));
-            row[R + l] = F::fma(p[l], gi[l], F::fma(p[h], gi[h], row[R + l]));
-        }
-    }
+    let mut sink = AnalysisSink {
+        g: &blk.g,
+        acc: &mut acc[..al.len() * 2 * R],
+    };
+    let mut rec = Recurrence::with_state(x, &blk.state);
+    legendre_block::<F, _, LA>(m, al, n_from..n_to, &mut rec, seeds, &mut sink);
+    blk.state = [rec.prev, rec.cur];
 }
 
-crate::dispatch_kernel!(fn synth_kernel(m: usize, lmax: usize, al: &[f64], be: &[f64], ca: &[f64], cb: &[f64], x: &[f64; B], n0: &[u32; B], sp: &[f64; B], sc: &[f64; B], out: &mut [[f64; B]; 4]) => synth_block_impl);
-crate::dispatch_kernel!(fn analysis_kernel(m: usize, lmax: usize, al: &[f64], be: &[f64], x: &[f64; B], n0: &[u32; B], sp: &[f64; B], sc: &[f64; B], g: &[[f64; B]; 4], acc: &mut [f64]) => analysis_block_impl);
+/// Per-block data of one order in analysis: the ring data (symmetric re, im, antisymmetric re,
+/// im) and the recurrence state between degree chunks.
+#[derive(Clone, Copy)]
+struct AnalysisBlock {
+    g: [[f64; LA]; 4],
+    state: [[f64; LA]; 2],
+}
+
+/// Degrees per chunk in analysis: all blocks of an order run through one chunk before the next,
+/// so the chunk's accumulator rows (DCHUNK × 2R doubles, 16 KB) stay in L1 instead of streaming
+/// the whole order's rows (128 KB at degree 1000) through L2 once per block.
+const DCHUNK: usize = 128;
 
 #[cfg(test)]
 mod tests {
@@ -835,6 +1179,24 @@ mod tests {
                 assert!(err < 1e-13, "l={l} threads={threads} err={err}");
             }
         }
+    }
+
+    /// High enough that polar skipping and the seed alignment are active (the lanes nearest the
+    /// poles start late or not at all for m near the degree).
+    #[test]
+    fn round_trip_with_polar_skipping() {
+        let l = 400;
+        let c = random_coeffs(l, 5);
+        let plan = ShtPlan::new(l).unwrap();
+        let skipped = (0..=l)
+            .flat_map(|m| (0..plan.npairs).map(move |j| m * plan.npad + j))
+            .filter(|&i| plan.seeds.n0[i] == NEVER)
+            .count();
+        assert!(skipped > plan.npairs, "skipping inactive: {skipped}");
+        let back = plan.analysis(&plan.synthesis(&c).unwrap()).unwrap();
+        let err = back.max_abs_diff(&c);
+        // rounding of ~400-term sums of values up to ~20 (|c| ≤ 1): ~2e-13
+        assert!(err < 1e-12, "err={err}");
     }
 
     #[test]
