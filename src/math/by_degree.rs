@@ -358,45 +358,28 @@ fn by_degree_impl<F: MulAdd, const GRAD: bool, const HESS: bool>(
     }
 }
 
-#[inline(always)]
-fn by_degree_grad_impl<F: MulAdd>(
-    terms: &[Term],
-    offsets: &[usize],
-    sectoral: &[f64],
-    kmax: usize,
-    t: &LaneTrig,
-    out: &mut [DegreeLanes],
-) {
-    by_degree_impl::<F, true, false>(terms, offsets, sectoral, kmax, t, out)
+/// One dispatched kernel per derivative level: `$name` runs `by_degree_impl` with the given
+/// GRAD and HESS flags, compiled for each ISA.
+macro_rules! level_kernel {
+    ($name:ident, $imp:ident, $grad:literal, $hess:literal) => {
+        #[inline(always)]
+        fn $imp<F: MulAdd>(
+            terms: &[Term],
+            offsets: &[usize],
+            sectoral: &[f64],
+            kmax: usize,
+            t: &LaneTrig,
+            out: &mut [DegreeLanes],
+        ) {
+            by_degree_impl::<F, $grad, $hess>(terms, offsets, sectoral, kmax, t, out)
+        }
+        crate::dispatch_kernel!(fn $name(terms: &[Term], offsets: &[usize], sectoral: &[f64], kmax: usize, t: &LaneTrig, out: &mut [DegreeLanes]) => $imp);
+    };
 }
 
-#[inline(always)]
-fn by_degree_value_impl<F: MulAdd>(
-    terms: &[Term],
-    offsets: &[usize],
-    sectoral: &[f64],
-    kmax: usize,
-    t: &LaneTrig,
-    out: &mut [DegreeLanes],
-) {
-    by_degree_impl::<F, false, false>(terms, offsets, sectoral, kmax, t, out)
-}
-
-#[inline(always)]
-fn by_degree_hess_impl<F: MulAdd>(
-    terms: &[Term],
-    offsets: &[usize],
-    sectoral: &[f64],
-    kmax: usize,
-    t: &LaneTrig,
-    out: &mut [DegreeLanes],
-) {
-    by_degree_impl::<F, true, true>(terms, offsets, sectoral, kmax, t, out)
-}
-
-crate::dispatch_kernel!(fn by_degree_grad(terms: &[Term], offsets: &[usize], sectoral: &[f64], kmax: usize, t: &LaneTrig, out: &mut [DegreeLanes]) => by_degree_grad_impl);
-crate::dispatch_kernel!(fn by_degree_value(terms: &[Term], offsets: &[usize], sectoral: &[f64], kmax: usize, t: &LaneTrig, out: &mut [DegreeLanes]) => by_degree_value_impl);
-crate::dispatch_kernel!(fn by_degree_hess(terms: &[Term], offsets: &[usize], sectoral: &[f64], kmax: usize, t: &LaneTrig, out: &mut [DegreeLanes]) => by_degree_hess_impl);
+level_kernel!(by_degree_value, by_degree_value_impl, false, false);
+level_kernel!(by_degree_grad, by_degree_grad_impl, true, false);
+level_kernel!(by_degree_hess, by_degree_hess_impl, true, true);
 
 #[cfg(test)]
 mod tests {

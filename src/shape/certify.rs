@@ -195,6 +195,23 @@ fn cumulate(out: &mut [DegreeLanes], hessian: bool) {
     }
 }
 
+/// The centres of a batch of cells as lane directions, and the highest degree any of their
+/// active items (`degree_of`) needs.
+fn batch_directions(
+    batch: &[(Cell, [f64; 3], f64)],
+    degree_of: impl Fn(u32) -> usize,
+) -> ([[f64; 3]; LANES], usize) {
+    let mut dirs = [[0.0; 3]; LANES];
+    let mut kmax = 0;
+    for (d, (cell, y, _)) in dirs.iter_mut().zip(batch) {
+        *d = *y;
+        for &i in &cell.active {
+            kmax = kmax.max(degree_of(i));
+        }
+    }
+    (dirs, kmax)
+}
+
 /// Pops up to [`LANES`] entries of `pending` into `batch`.
 fn pop_batch<T>(pending: &mut Vec<T>, batch: &mut Vec<T>) {
     batch.clear();
@@ -503,15 +520,10 @@ pub fn certify_ratios(
                 opts.max_cells
             )));
         }
-        let mut dirs = [[0.0; 3]; LANES];
-        let mut kmax = 0;
-        for (d, (cell, y, _)) in dirs.iter_mut().zip(&batch) {
-            *d = *y;
-            for &i in &cell.active {
-                let p = pairs[i as usize];
-                kmax = kmax.max(p.num.max(p.den));
-            }
-        }
+        let (dirs, kmax) = batch_directions(&batch, |i| {
+            let p = pairs[i as usize];
+            p.num.max(p.den)
+        });
         let has_h = ev.eval(
             &dirs[..batch.len()],
             kmax,
@@ -654,14 +666,7 @@ pub fn certify_positive(
                 "positivity check did not converge".into(),
             ));
         }
-        let mut dirs = [[0.0; 3]; LANES];
-        let mut kmax = 0;
-        for (d, (cell, y, _)) in dirs.iter_mut().zip(&batch) {
-            *d = *y;
-            for &i in &cell.active {
-                kmax = kmax.max(degrees[i as usize]);
-            }
-        }
+        let (dirs, kmax) = batch_directions(&batch, |i| degrees[i as usize]);
         // values and gradients first; the Hessians only if the simple bound fails somewhere
         ev.eval(
             &dirs[..batch.len()],
