@@ -195,6 +195,21 @@ fn cumulate(out: &mut [DegreeLanes], hessian: bool) {
     }
 }
 
+/// [`ByDegreeEvaluator::eval`] followed by [`cumulate`]: truncations r_k (and their derivatives)
+/// for k ≤ `kmax` at up to [`LANES`] directions; returns the per-lane Hessian validity.
+fn eval_truncations(
+    ev: &ByDegreeEvaluator,
+    dirs: &[[f64; 3]],
+    kmax: usize,
+    what: Derivatives,
+    pole_guard: f64,
+    buf: &mut [DegreeLanes],
+) -> [bool; LANES] {
+    let valid = ev.eval(dirs, kmax, what, pole_guard, buf);
+    cumulate(&mut buf[..=kmax], what == Derivatives::Hessian);
+    valid
+}
+
 /// The centres of a batch of cells as lane directions, and the highest degree any of their
 /// active items (`degree_of`) needs.
 fn batch_directions(
@@ -303,8 +318,7 @@ fn refine_max(
             if !live.iter().any(|&l| l) {
                 break;
             }
-            let valid = ev.eval(&y[..nl], top, Derivatives::Hessian, 0.05, buf);
-            cumulate(&mut buf[..=top], true);
+            let valid = eval_truncations(ev, &y[..nl], top, Derivatives::Hessian, 0.05, buf);
             for k in 0..nl {
                 if !live[k] {
                     continue;
@@ -363,8 +377,7 @@ fn refine_max(
                 ny[k] = q;
             }
             // accept only improvements (checked at the next iteration); keep the old point otherwise
-            ev.eval(&ny[..nl], top, Derivatives::ValueOnly, 0.0, buf);
-            cumulate(&mut buf[..=top], false);
+            eval_truncations(ev, &ny[..nl], top, Derivatives::ValueOnly, 0.0, buf);
             for k in 0..nl {
                 if !live[k] {
                     continue;
@@ -456,14 +469,14 @@ pub fn certify_ratios(
         for (d, (_, y, _)) in dirs.iter_mut().zip(chunk) {
             *d = *y;
         }
-        ev.eval(
+        eval_truncations(
+            ev,
             &dirs[..chunk.len()],
             top_all,
             Derivatives::ValueOnly,
             0.0,
             &mut buf,
         );
-        cumulate(&mut buf[..=top_all], false);
         for (lane, (_, y, _)) in chunk.iter().enumerate() {
             let pre = Lane { b: &buf, k: lane };
             for (i, p) in pairs.iter().enumerate() {
@@ -524,14 +537,14 @@ pub fn certify_ratios(
             let p = pairs[i as usize];
             p.num.max(p.den)
         });
-        let has_h = ev.eval(
+        let has_h = eval_truncations(
+            ev,
             &dirs[..batch.len()],
             kmax,
             Derivatives::Hessian,
             0.05,
             &mut buf,
         );
-        cumulate(&mut buf[..=kmax], true);
         for (lane, (cell, y, delta)) in batch.drain(..).enumerate() {
             if dbg {
                 let lvl = (per_face as f64 * cell.size / 2.0).log2().round().abs() as usize;
@@ -668,14 +681,14 @@ pub fn certify_positive(
         }
         let (dirs, kmax) = batch_directions(&batch, |i| degrees[i as usize]);
         // values and gradients first; the Hessians only if the simple bound fails somewhere
-        ev.eval(
+        eval_truncations(
+            ev,
             &dirs[..batch.len()],
             kmax,
             Derivatives::Gradient,
             0.0,
             &mut buf,
         );
-        cumulate(&mut buf[..=kmax], false);
         let simple_passes = batch.iter().enumerate().all(|(lane, (cell, _, delta))| {
             let pre = Lane { b: &buf, k: lane };
             cell.active.iter().all(|&i| {
@@ -687,15 +700,14 @@ pub fn certify_positive(
         let has_h = if simple_passes {
             [false; LANES]
         } else {
-            let h = ev.eval(
+            eval_truncations(
+                ev,
                 &dirs[..batch.len()],
                 kmax,
                 Derivatives::Hessian,
                 0.05,
                 &mut buf,
-            );
-            cumulate(&mut buf[..=kmax], true);
-            h
+            )
         };
         for (lane, (cell, y, delta)) in batch.drain(..).enumerate() {
             let pre = Lane { b: &buf, k: lane };
