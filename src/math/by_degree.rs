@@ -19,12 +19,11 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::coeffs::ShCoeffs;
-use super::legendre::{P00, alpha, beta, deriv_e, sectoral_factor};
+use super::legendre::{P00, alpha, beta, deriv_e, sectoral_factor, sectoral_step_lanes};
 use super::simd::MulAdd;
 
 /// Directions per batch.
 pub const LANES: usize = 8;
-const TINY: f64 = 1e-290;
 
 /// One degree's contribution at [`LANES`] directions (lane k = direction k of the batch).
 #[derive(Debug, Clone, Copy, Default)]
@@ -330,17 +329,7 @@ fn by_degree_impl<F: MulAdd, const GRAD: bool, const HESS: bool>(
     let (mut cm, mut sm) = (t.cp, t.sp);
     for m in 1..=kmax {
         if m > 1 {
-            let f = sectoral[m];
-            let mut all_zero = true;
-            for k in 0..LANES {
-                seed[k] *= f * t.s[k];
-                if seed[k].abs() < TINY {
-                    seed[k] = 0.0;
-                } else {
-                    all_zero = false;
-                }
-            }
-            if all_zero {
+            if !sectoral_step_lanes(&mut seed, sectoral[m], &t.s) {
                 break;
             }
             for k in 0..LANES {

@@ -17,14 +17,15 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::coeffs::ShCoeffs;
-use super::legendre::{P00, alpha, beta, deriv_e, sectoral_factor};
+use super::legendre::{
+    FLUSH_BELOW, P00, alpha, beta, deriv_e, sectoral_factor, sectoral_step_lanes,
+};
 use super::simd::MulAdd;
 use super::xnum::XNum;
 
 /// Largest degree handled by the vectorised path; higher degrees use extended-range seeds.
 pub const FAST_PATH_MAX_DEGREE: usize = 1500;
 const W: usize = 8;
-const TINY: f64 = 1e-290;
 
 /// r and its first derivatives at one direction.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -382,7 +383,7 @@ impl PointEvaluator {
                 seed = P00 * sectoral_factor(1);
             } else if m > 1 {
                 seed *= sectoral_factor(m) * s;
-                if seed.abs() < TINY {
+                if seed.abs() < FLUSH_BELOW {
                     seed = 0.0;
                 }
             }
@@ -446,7 +447,7 @@ impl PointEvaluator {
                 seed = P00 * sectoral_factor(1);
             } else if m > 1 {
                 seed *= sectoral_factor(m) * s;
-                if seed.abs() < TINY {
+                if seed.abs() < FLUSH_BELOW {
                     seed = 0.0;
                 }
             }
@@ -516,20 +517,8 @@ fn eval_lanes_value_impl<F: MulAdd>(
     for m in 0..=l {
         if m == 1 {
             seed = [P00 * sectoral_factor(1); W];
-        } else if m > 1 {
-            let f = sectoral_factor(m);
-            let mut all_zero = true;
-            for k in 0..W {
-                seed[k] *= f * s[k];
-                if seed[k].abs() < TINY {
-                    seed[k] = 0.0;
-                } else {
-                    all_zero = false;
-                }
-            }
-            if all_zero {
-                break;
-            }
+        } else if m > 1 && !sectoral_step_lanes(&mut seed, sectoral_factor(m), s) {
+            break;
         }
         let tm = &terms[offsets[m]..offsets[m + 1]];
         let (mut prev, mut cur) = ([0.0; W], seed);
@@ -583,20 +572,8 @@ fn eval_lanes_grad_impl<F: MulAdd>(
     for m in 0..=l {
         if m == 1 {
             seed = [P00 * sectoral_factor(1); W];
-        } else if m > 1 {
-            let f = sectoral_factor(m);
-            let mut all_zero = true;
-            for k in 0..W {
-                seed[k] *= f * s[k];
-                if seed[k].abs() < TINY {
-                    seed[k] = 0.0;
-                } else {
-                    all_zero = false;
-                }
-            }
-            if all_zero {
-                break;
-            }
+        } else if m > 1 && !sectoral_step_lanes(&mut seed, sectoral_factor(m), s) {
+            break;
         }
         let tm = &terms[offsets[m]..offsets[m + 1]];
         let (mut prev, mut cur) = ([0.0; W], seed);

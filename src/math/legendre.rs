@@ -51,6 +51,31 @@ pub fn deriv_e(n: usize, m: usize) -> f64 {
     }
 }
 
+/// Values of P̄ below this are flushed to zero by the lane evaluators; harmless up to degree
+/// `eval::FAST_PATH_MAX_DEGREE` (see `math::eval`).
+pub(crate) const FLUSH_BELOW: f64 = 1e-290;
+
+/// One sectoral step in every lane: Q_m^m = f · sin θ · Q_{m−1}^{m−1} with f =
+/// `sectoral_factor(m)`, values below [`FLUSH_BELOW`] set to zero. Returns false when every lane
+/// is zero (so are all higher orders: the caller stops).
+#[inline(always)]
+pub(crate) fn sectoral_step_lanes<const W: usize>(
+    seed: &mut [f64; W],
+    f: f64,
+    s: &[f64; W],
+) -> bool {
+    let mut any = false;
+    for k in 0..W {
+        seed[k] *= f * s[k];
+        if seed[k].abs() < FLUSH_BELOW {
+            seed[k] = 0.0;
+        } else {
+            any = true;
+        }
+    }
+    any
+}
+
 /// Factor from P̄_{m−1}^{m−1} to P̄_m^m, divided by sin θ.
 #[inline]
 pub fn sectoral_factor(m: usize) -> f64 {
