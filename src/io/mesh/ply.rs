@@ -209,6 +209,15 @@ struct Out {
     f: Vec<[u32; 3]>,
 }
 
+/// One vertex (and its normal, if the layout has one) from the element's property values.
+fn push_vertex(out: &mut Out, vl: &VertexLayout, vals: &[f64]) {
+    out.v
+        .push(V3::new(vals[vl.xyz[0]], vals[vl.xyz[1]], vals[vl.xyz[2]]));
+    if let Some(n) = vl.n {
+        out.n.push(V3::new(vals[n[0]], vals[n[1]], vals[n[2]]));
+    }
+}
+
 fn push_poly(
     out: &mut Out,
     idx: &[i64],
@@ -341,11 +350,7 @@ fn read_ascii(
                 }
             }
             if ei == vi {
-                out.v
-                    .push(V3::new(vals[vl.xyz[0]], vals[vl.xyz[1]], vals[vl.xyz[2]]));
-                if let Some(n) = vl.n {
-                    out.n.push(V3::new(vals[n[0]], vals[n[1]], vals[n[2]]));
-                }
+                push_vertex(out, vl, &vals);
             } else if Some(ei) == fi {
                 push_poly(out, &idx, &|| {
                     perr(ln, format!("face {k}: negative or huge vertex index"))
@@ -456,11 +461,7 @@ fn read_binary(
                 }
             }
             if ei == vi {
-                out.v
-                    .push(V3::new(vals[vl.xyz[0]], vals[vl.xyz[1]], vals[vl.xyz[2]]));
-                if let Some(n) = vl.n {
-                    out.n.push(V3::new(vals[n[0]], vals[n[1]], vals[n[2]]));
-                }
+                push_vertex(out, vl, &vals);
             } else if Some(ei) == fi {
                 push_poly(out, &idx, &|| {
                     berr(format!("face {k}: negative or huge vertex index"))
