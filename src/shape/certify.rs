@@ -66,13 +66,19 @@ impl Default for CertifyOptions {
     }
 }
 
-#[derive(Clone)]
+/// A cell of the cube sphere: the square [a0, a0 + size] × [b0, b0 + size] of gnomonic
+/// coordinates on `face`, its centre direction and covering radius, and the range of its
+/// active items (pairs or degrees still to pass) in the queue's arena.
+#[derive(Clone, Copy)]
 struct Cell {
     face: u8,
     a0: f64,
     b0: f64,
     size: f64,
-    active: Vec<u32>,
+    centre: [f64; 3],
+    delta: f64,
+    act_start: u32,
+    act_len: u32,
 }
 
 const FACES: [([f64; 3], [f64; 3], [f64; 3]); 6] = [
@@ -92,59 +98,164 @@ fn face_point(face: u8, a: f64, b: f64) -> [f64; 3] {
         e[1] + a * s[1] + b * t[1],
         e[2] + a * s[2] + b * t[2],
     ];
-    let n = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
-    [p[0] / n, p[1] / n, p[2] / n]
+    let inv = 1.0 / (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
+    [p[0] * inv, p[1] * inv, p[2] * inv]
 }
 
-/// Centre and covering radius of a cell: the largest geodesic distance from the centre to a
-/// corner, 2 asin(chord/2) of the longest chord (monotone in the chord), padded for rounding.
-fn cell_geometry(c: &Cell) -> ([f64; 3], f64) {
-    let h = 0.5 * c.size;
-    let y = face_point(c.face, c.a0 + h, c.b0 + h);
+/// Covering radius of a cell from its centre `y` and its corners: the largest geodesic
+/// distance, 2 asin(chord/2) of the longest chord (monotone in the chord), padded for rounding.
+fn covering_radius(y: [f64; 3], corners: [[f64; 3]; 4]) -> f64 {
     let mut chord2: f64 = 0.0;
-    for (da, db) in [(0.0, 0.0), (c.size, 0.0), (0.0, c.size), (c.size, c.size)] {
-        let q = face_point(c.face, c.a0 + da, c.b0 + db);
+    for q in corners {
         let d = [q[0] - y[0], q[1] - y[1], q[2] - y[2]];
         chord2 = chord2.max(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
     }
     let d = 2.0 * (0.5 * chord2.sqrt()).min(1.0).asin();
-    (y, d * (1.0 + 1e-9) + 1e-15)
+    d * (1.0 + 1e-9) + 1e-15
 }
 
-fn initial_cells(per_face: usize, npairs: usize) -> Vec<Cell> {
-    let size = 2.0 / per_face as f64;
-    let active: Vec<u32> = (0..npairs as u32).collect();
-    let mut v = Vec::with_capacity(6 * per_face * per_face);
-    for face in 0..6u8 {
-        for i in 0..per_face {
-            for j in 0..per_face {
-                v.push(Cell {
-                    face,
-                    a0: -1.0 + i as f64 * size,
-                    b0: -1.0 + j as f64 * size,
-                    size,
-                    active: active.clone(),
-                });
-            }
+/// The cells still to test (a stack: depth first) and the arena of their active items. Cells
+/// are pushed with their items appended to the arena, so the stack order is the arena order
+/// and popping a batch frees the arena's tail: the arena never outgrows the stack.
+struct CellQueue {
+    cells: Vec<Cell>,
+    arena: Vec<u32>,
+}
+
+/// A batch of cells popped from a [`CellQueue`], with a copy of their active items.
+struct CellBatch {
+    cells: Vec<Cell>,
+    items: Vec<u32>,
+    /// Start of each cell's items in `items` (one more entry than cells).
+    starts: Vec<usize>,
+}
+
+impl CellBatch {
+    fn with_capacity(n: usize) -> Self {
+        CellBatch {
+            cells: Vec::with_capacity(n),
+            items: Vec::new(),
+            starts: Vec::with_capacity(n + 1),
         }
     }
-    v
+
+    fn len(&self) -> usize {
+        self.cells.len()
+    }
+
+    /// Active items of the lane-th cell.
+    fn active(&self, lane: usize) -> &[u32] {
+        &self.items[self.starts[lane]..self.starts[lane + 1]]
+    }
+
+    /// Centres as lane directions, and the highest degree any active item (`degree_of`) needs.
+    fn directions(&self, degree_of: impl Fn(u32) -> usize) -> ([[f64; 3]; LANES], usize) {
+        let mut dirs = [[0.0; 3]; LANES];
+        for (d, c) in dirs.iter_mut().zip(&self.cells) {
+            *d = c.centre;
+        }
+        let kmax = self.items.iter().map(|&i| degree_of(i)).max().unwrap_or(0);
+        (dirs, kmax)
+    }
 }
 
-/// Splits `c` in four, each child carrying the pairs still `active`, onto `out` with its
-/// centre and covering radius.
-fn split_into(c: &Cell, active: &[u32], out: &mut Vec<(Cell, [f64; 3], f64)>) {
-    let h = 0.5 * c.size;
-    for (da, db) in [(0.0, 0.0), (h, 0.0), (0.0, h), (h, h)] {
-        let child = Cell {
-            face: c.face,
-            a0: c.a0 + da,
-            b0: c.b0 + db,
-            size: h,
-            active: active.to_vec(),
+impl CellQueue {
+    /// `per_face`² cells on each face of the cube, each with items 0..n_items active.
+    fn initial(per_face: usize, n_items: usize) -> Self {
+        let size = 2.0 / per_face as f64;
+        let n_cells = 6 * per_face * per_face;
+        let mut q = CellQueue {
+            cells: Vec::with_capacity(n_cells),
+            arena: Vec::with_capacity(n_cells * n_items),
         };
-        let (y, d) = cell_geometry(&child);
-        out.push((child, y, d));
+        let items: Vec<u32> = (0..n_items as u32).collect();
+        // lattice of corners, one face at a time, shared by neighbouring cells
+        let np = per_face + 1;
+        let mut lattice = vec![[0.0; 3]; np * np];
+        for face in 0..6u8 {
+            for i in 0..np {
+                for j in 0..np {
+                    lattice[i * np + j] =
+                        face_point(face, -1.0 + i as f64 * size, -1.0 + j as f64 * size);
+                }
+            }
+            for i in 0..per_face {
+                for j in 0..per_face {
+                    let (a0, b0) = (-1.0 + i as f64 * size, -1.0 + j as f64 * size);
+                    let y = face_point(face, a0 + 0.5 * size, b0 + 0.5 * size);
+                    let corners = [
+                        lattice[i * np + j],
+                        lattice[(i + 1) * np + j],
+                        lattice[i * np + j + 1],
+                        lattice[(i + 1) * np + j + 1],
+                    ];
+                    q.push(face, a0, b0, size, y, covering_radius(y, corners), &items);
+                }
+            }
+        }
+        q
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn push(&mut self, face: u8, a0: f64, b0: f64, size: f64, y: [f64; 3], d: f64, act: &[u32]) {
+        self.cells.push(Cell {
+            face,
+            a0,
+            b0,
+            size,
+            centre: y,
+            delta: d,
+            act_start: self.arena.len() as u32,
+            act_len: act.len() as u32,
+        });
+        self.arena.extend_from_slice(act);
+    }
+
+    fn is_empty(&self) -> bool {
+        self.cells.is_empty()
+    }
+
+    /// Pops up to [`LANES`] cells into `batch` (copying their items) and frees their arena.
+    fn pop_batch(&mut self, batch: &mut CellBatch) {
+        batch.cells.clear();
+        batch.items.clear();
+        batch.starts.clear();
+        let keep = self.cells.len().saturating_sub(LANES);
+        let popped = self.cells.len() - keep;
+        let mut arena_end = self.arena.len();
+        for _ in 0..popped {
+            let c = self.cells.pop().expect("counted above");
+            batch.starts.push(batch.items.len());
+            let (s, l) = (c.act_start as usize, c.act_len as usize);
+            batch.items.extend_from_slice(&self.arena[s..s + l]);
+            arena_end = arena_end.min(s);
+            batch.cells.push(c);
+        }
+        batch.starts.push(batch.items.len());
+        self.arena.truncate(arena_end);
+    }
+
+    /// Splits `c` in four, each child carrying the items still `active`. The children's nine
+    /// corners are shared.
+    fn split(&mut self, c: &Cell, active: &[u32]) {
+        let h = 0.5 * c.size;
+        let mut lat = [[[0.0; 3]; 3]; 3];
+        for (i, row) in lat.iter_mut().enumerate() {
+            for (j, p) in row.iter_mut().enumerate() {
+                *p = face_point(c.face, c.a0 + i as f64 * h, c.b0 + j as f64 * h);
+            }
+        }
+        for (i, j) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+            let (a0, b0) = (c.a0 + i as f64 * h, c.b0 + j as f64 * h);
+            let y = face_point(c.face, a0 + 0.5 * h, b0 + 0.5 * h);
+            let corners = [
+                lat[i][j],
+                lat[i + 1][j],
+                lat[i][j + 1],
+                lat[i + 1][j + 1],
+            ];
+            self.push(c.face, a0, b0, h, y, covering_radius(y, corners), active);
+        }
     }
 }
 
@@ -208,34 +319,6 @@ fn eval_truncations(
     let valid = ev.eval(dirs, kmax, what, pole_guard, buf);
     cumulate(&mut buf[..=kmax], what == Derivatives::Hessian);
     valid
-}
-
-/// The centres of a batch of cells as lane directions, and the highest degree any of their
-/// active items (`degree_of`) needs.
-fn batch_directions(
-    batch: &[(Cell, [f64; 3], f64)],
-    degree_of: impl Fn(u32) -> usize,
-) -> ([[f64; 3]; LANES], usize) {
-    let mut dirs = [[0.0; 3]; LANES];
-    let mut kmax = 0;
-    for (d, (cell, y, _)) in dirs.iter_mut().zip(batch) {
-        *d = *y;
-        for &i in &cell.active {
-            kmax = kmax.max(degree_of(i));
-        }
-    }
-    (dirs, kmax)
-}
-
-/// Pops up to [`LANES`] entries of `pending` into `batch`.
-fn pop_batch<T>(pending: &mut Vec<T>, batch: &mut Vec<T>) {
-    batch.clear();
-    while batch.len() < LANES {
-        match pending.pop() {
-            Some(x) => batch.push(x),
-            None => break,
-        }
-    }
 }
 
 /// Σ_n n² |α_n| sup_n for h = r_num − v r_den.
@@ -455,19 +538,12 @@ pub fn certify_ratios(
     };
     // First pass: centres of the initial cells set the lower bounds before any test, and
     // the three best centres per pair seed a local ascent.
-    let cells = initial_cells(per_face, np);
-    let mut pending: Vec<(Cell, [f64; 3], f64)> = cells
-        .into_iter()
-        .map(|c| {
-            let (y, d) = cell_geometry(&c);
-            (c, y, d)
-        })
-        .collect();
+    let mut pending = CellQueue::initial(per_face, np);
     let mut top: Vec<Vec<(f64, [f64; 3])>> = vec![Vec::new(); np];
-    for chunk in pending.chunks(LANES) {
+    for chunk in pending.cells.chunks(LANES) {
         let mut dirs = [[0.0; 3]; LANES];
-        for (d, (_, y, _)) in dirs.iter_mut().zip(chunk) {
-            *d = *y;
+        for (d, c) in dirs.iter_mut().zip(chunk) {
+            *d = c.centre;
         }
         eval_truncations(
             ev,
@@ -477,7 +553,8 @@ pub fn certify_ratios(
             0.0,
             &mut buf,
         );
-        for (lane, (_, y, _)) in chunk.iter().enumerate() {
+        for (lane, cell) in chunk.iter().enumerate() {
+            let y = &cell.centre;
             let pre = Lane { b: &buf, k: lane };
             for (i, p) in pairs.iter().enumerate() {
                 if pre.v(p.den) <= 0.0 {
@@ -522,10 +599,10 @@ pub fn certify_ratios(
     let dbg = std::env::var("SHAPE_DEBUG").is_ok();
     let mut hist: Vec<usize> = Vec::new();
 
-    let mut batch = Vec::with_capacity(LANES);
+    let mut batch = CellBatch::with_capacity(LANES);
     let mut failed: Vec<u32> = Vec::new();
     while !pending.is_empty() {
-        pop_batch(&mut pending, &mut batch);
+        pending.pop_batch(&mut batch);
         evaluated += batch.len();
         if evaluated > opts.max_cells {
             return Err(ShapeError::NotCertified(format!(
@@ -533,7 +610,7 @@ pub fn certify_ratios(
                 opts.max_cells
             )));
         }
-        let (dirs, kmax) = batch_directions(&batch, |i| {
+        let (dirs, kmax) = batch.directions(|i| {
             let p = pairs[i as usize];
             p.num.max(p.den)
         });
@@ -545,7 +622,8 @@ pub fn certify_ratios(
             0.05,
             &mut buf,
         );
-        for (lane, (cell, y, delta)) in batch.drain(..).enumerate() {
+        for (lane, cell) in batch.cells.iter().enumerate() {
+            let (y, delta) = (cell.centre, cell.delta);
             if dbg {
                 let lvl = (per_face as f64 * cell.size / 2.0).log2().round().abs() as usize;
                 if hist.len() <= lvl {
@@ -555,7 +633,7 @@ pub fn certify_ratios(
             }
             let pre = Lane { b: &buf, k: lane };
             failed.clear();
-            for &i in &cell.active {
+            for &i in batch.active(lane) {
                 let iu = i as usize;
                 let p = pairs[iu];
                 let (a, b) = (pre.v(p.num), pre.v(p.den));
@@ -607,7 +685,7 @@ pub fn certify_ratios(
                 }
             }
             if !failed.is_empty() {
-                split_into(&cell, &failed, &mut pending);
+                pending.split(cell, &failed);
             }
         }
     }
@@ -661,25 +739,19 @@ pub fn certify_positive(
     } else {
         default_per_face(deg)
     };
-    let mut pending: Vec<(Cell, [f64; 3], f64)> = initial_cells(per_face, nd)
-        .into_iter()
-        .map(|c| {
-            let (y, d) = cell_geometry(&c);
-            (c, y, d)
-        })
-        .collect();
+    let mut pending = CellQueue::initial(per_face, nd);
     let mut evaluated = 0usize;
-    let mut batch = Vec::with_capacity(LANES);
+    let mut batch = CellBatch::with_capacity(LANES);
     let mut failed = Vec::new();
     while !pending.is_empty() {
-        pop_batch(&mut pending, &mut batch);
+        pending.pop_batch(&mut batch);
         evaluated += batch.len();
         if evaluated > opts.max_cells {
             return Err(ShapeError::NotCertified(
                 "positivity check did not converge".into(),
             ));
         }
-        let (dirs, kmax) = batch_directions(&batch, |i| degrees[i as usize]);
+        let (dirs, kmax) = batch.directions(|i| degrees[i as usize]);
         // values and gradients first; the Hessians only if the simple bound fails somewhere
         eval_truncations(
             ev,
@@ -689,9 +761,10 @@ pub fn certify_positive(
             0.0,
             &mut buf,
         );
-        let simple_passes = batch.iter().enumerate().all(|(lane, (cell, _, delta))| {
+        let simple_passes = batch.cells.iter().enumerate().all(|(lane, cell)| {
             let pre = Lane { b: &buf, k: lane };
-            cell.active.iter().all(|&i| {
+            let delta = cell.delta;
+            batch.active(lane).iter().all(|&i| {
                 let (k, r) = (degrees[i as usize], pre.v(degrees[i as usize]));
                 let gn = (pre.t(k) * pre.t(k) + pre.p(k) * pre.p(k)).sqrt();
                 r - delta * gn - 0.5 * delta * delta * cb[i as usize] > 0.5 * r
@@ -709,10 +782,11 @@ pub fn certify_positive(
                 &mut buf,
             )
         };
-        for (lane, (cell, y, delta)) in batch.drain(..).enumerate() {
+        for (lane, cell) in batch.cells.iter().enumerate() {
+            let (y, delta) = (cell.centre, cell.delta);
             let pre = Lane { b: &buf, k: lane };
             failed.clear();
-            for &i in &cell.active {
+            for &i in batch.active(lane) {
                 let iu = i as usize;
                 let k = degrees[iu];
                 let r = pre.v(k);
@@ -740,7 +814,7 @@ pub fn certify_positive(
                 }
             }
             if !failed.is_empty() {
-                split_into(&cell, &failed, &mut pending);
+                pending.split(cell, &failed);
             }
         }
     }
