@@ -432,9 +432,12 @@ fn parity_sums<F: MulAdd>(
 
 /// One pair of mirror rings (θ, π − θ) for [`by_degree_volume_area`]. `prod` holds, for every
 /// (n, m) of the northern ring (triangular layout), [a P̄, b P̄, a ∂θP̄, b ∂θP̄, m a P̄/sin θ,
-/// m b P̄/sin θ]. Since P̄_n^m(−x) = (−1)^{n+m} P̄_n^m(x), the southern ring's per-degree sums are
-/// the even (n + m) part minus the odd part (∂θ flips the sign, which the area does not see),
-/// so one pass over the terms serves both rings. `south = false` (equator ring) skips it.
+/// m b P̄/sin θ]. Two symmetries let one pass over the terms serve four nodes:
+/// - in θ, P̄_n^m(−x) = (−1)^{n+m} P̄_n^m(x): the southern ring's per-degree sums are the even
+///   (n + m) part minus the odd part (∂θ flips the sign, which the area does not see);
+///   `south = false` (equator ring) weights the southern node 0;
+/// - in φ, cos mφ is even and sin mφ odd: node −φ_j = φ_{nlon−j} takes the cosine part minus
+///   the sine part. Only nodes j ≤ nlon/2 are visited; nodes 0 and nlon/2 are their own mirror.
 #[inline(always)]
 fn by_degree_ring_pair_impl<F: MulAdd>(
     l: usize,
@@ -445,32 +448,53 @@ fn by_degree_ring_pair_impl<F: MulAdd>(
     area: &mut [[f64; LANES]],
 ) {
     let nlon = tabs.nlon;
+    let half = nlon / 2;
     let sw = if south { 1.0 } else { 0.0 };
-    for j0 in (0..nlon).step_by(LANES) {
-        let mut rn = [[0.0; LANES]; 3];
-        let mut rs = [[0.0; LANES]; 3];
+    for j0 in (0..=half).step_by(LANES) {
+        // weights of node j (visited) and of its mirror nlon − j (if distinct)
+        let mut wp = [0.0; LANES];
+        let mut wm = [0.0; LANES];
+        for k in 0..LANES {
+            let j = j0 + k;
+            if j <= half {
+                wp[k] = 1.0;
+                if j > 0 && 2 * j < nlon {
+                    wm[k] = 1.0;
+                }
+            }
+        }
+        // running truncation sums [node][value, θ, φ]; nodes: north ±φ, south ±φ
+        let mut acc_r = [[[0.0; LANES]; 3]; 4];
         for n in 0..=l {
             let base = n * (n + 1) / 2;
             // [parity][field: value c, value s, θ c, θ s, φ c, φ s]; parity 0: n + m even
-            let acc = [
+            let ps = [
                 parity_sums::<F>(prod, tabs, base, n, n % 2, j0),
                 parity_sums::<F>(prod, tabs, base, n, (n + 1) % 2, j0),
             ];
-            // lanes past the ring's end read zero tables: r = 0 there, so they add nothing
             for k in 0..LANES {
                 for q in 0..3 {
-                    let e = acc[0][2 * q][k] + acc[0][2 * q + 1][k];
-                    let o = acc[1][2 * q][k] + acc[1][2 * q + 1][k];
-                    rn[q][k] += e + o;
-                    rs[q][k] += e - o;
+                    let (ce, se) = (ps[0][2 * q][k], ps[0][2 * q + 1][k]);
+                    let (co, so) = (ps[1][2 * q][k], ps[1][2 * q + 1][k]);
+                    let (cn, sn) = (ce + co, se + so);
+                    let (cs, ss) = (ce - co, se - so);
+                    acc_r[0][q][k] += cn + sn;
+                    acc_r[1][q][k] += cn - sn;
+                    acc_r[2][q][k] += cs + ss;
+                    acc_r[3][q][k] += cs - ss;
                 }
-                // r³ here, ⅓ applied by the caller; the southern ring weighted 0 or 1
-                let (r, t, p) = (rn[0][k], rn[1][k], rn[2][k]);
-                let qn = F::fma(r, r, F::fma(t, t, p * p));
-                let (r2, t2, p2) = (rs[0][k], rs[1][k], rs[2][k]);
-                let qs = F::fma(r2, r2, F::fma(t2, t2, p2 * p2));
-                vol[n][k] += F::fma(sw * r2 * r2, r2, r * r * r);
-                area[n][k] += F::fma(sw * r2, qs.sqrt(), r * qn.sqrt());
+                // r³ here, ⅓ applied by the caller
+                let w = [wp[k], wm[k], sw * wp[k], sw * wm[k]];
+                let mut v = 0.0;
+                let mut a = 0.0;
+                for (node, wn) in w.iter().enumerate() {
+                    let (r, t, p) = (acc_r[node][0][k], acc_r[node][1][k], acc_r[node][2][k]);
+                    let qn = F::fma(r, r, F::fma(t, t, p * p));
+                    v = F::fma(wn * r * r, r, v);
+                    a = F::fma(wn * r, qn.sqrt(), a);
+                }
+                vol[n][k] += v;
+                area[n][k] += a;
             }
         }
     }
