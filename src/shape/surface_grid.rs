@@ -451,15 +451,17 @@ fn by_degree_ring_pair_impl<F: MulAdd>(
     let half = nlon / 2;
     let sw = if south { 1.0 } else { 0.0 };
     for j0 in (0..=half).step_by(LANES) {
-        // weights of node j (visited) and of its mirror nlon − j (if distinct)
-        let mut wp = [0.0; LANES];
-        let mut wm = [0.0; LANES];
+        // weights [node][lane] of node j (visited) and of its mirror nlon − j (if distinct),
+        // north then south
+        let mut wts = [[0.0; LANES]; 4];
         for k in 0..LANES {
             let j = j0 + k;
             if j <= half {
-                wp[k] = 1.0;
+                wts[0][k] = 1.0;
+                wts[2][k] = sw;
                 if j > 0 && 2 * j < nlon {
-                    wm[k] = 1.0;
+                    wts[1][k] = 1.0;
+                    wts[3][k] = sw;
                 }
             }
         }
@@ -472,8 +474,9 @@ fn by_degree_ring_pair_impl<F: MulAdd>(
                 parity_sums::<F>(prod, tabs, base, n, n % 2, j0),
                 parity_sums::<F>(prod, tabs, base, n, (n + 1) % 2, j0),
             ];
-            for k in 0..LANES {
-                for q in 0..3 {
+            // (simple lane loops: a branch or a dynamic index inside them defeats the vectoriser)
+            for q in 0..3 {
+                for k in 0..LANES {
                     let (ce, se) = (ps[0][2 * q][k], ps[0][2 * q + 1][k]);
                     let (co, so) = (ps[1][2 * q][k], ps[1][2 * q + 1][k]);
                     let (cn, sn) = (ce + co, se + so);
@@ -483,18 +486,15 @@ fn by_degree_ring_pair_impl<F: MulAdd>(
                     acc_r[2][q][k] += cs + ss;
                     acc_r[3][q][k] += cs - ss;
                 }
-                // r³ here, ⅓ applied by the caller
-                let w = [wp[k], wm[k], sw * wp[k], sw * wm[k]];
-                let mut v = 0.0;
-                let mut a = 0.0;
-                for (node, wn) in w.iter().enumerate() {
-                    let (r, t, p) = (acc_r[node][0][k], acc_r[node][1][k], acc_r[node][2][k]);
+            }
+            // r³ here, ⅓ applied by the caller
+            for (node, w) in acc_r.iter().zip(&wts) {
+                for k in 0..LANES {
+                    let (r, t, p) = (node[0][k], node[1][k], node[2][k]);
                     let qn = F::fma(r, r, F::fma(t, t, p * p));
-                    v = F::fma(wn * r * r, r, v);
-                    a = F::fma(wn * r, qn.sqrt(), a);
+                    vol[n][k] = F::fma(w[k] * r * r, r, vol[n][k]);
+                    area[n][k] = F::fma(w[k] * r, qn.sqrt(), area[n][k]);
                 }
-                vol[n][k] += v;
-                area[n][k] += a;
             }
         }
     }
