@@ -47,7 +47,11 @@ fn sphere_is_exact() {
         let a = 4.0 * PI * r * r;
         assert!(((m.volume - v) / v).abs() < 1e-12, "V {} vs {v}", m.volume);
         assert!(((m.area - a) / a).abs() < 1e-12, "A {} vs {a}", m.area);
-        assert!(((m.gauss_curvature_integral - 4.0 * PI) / (4.0 * PI)).abs() < 1e-12);
+        assert!(
+            ((m.gauss_curvature_integral - 4.0 * PI) / (4.0 * PI)).abs() < 1e-12,
+            "K {} r {r} deg {deg}",
+            m.gauss_curvature_integral
+        );
         assert!(((m.mean_curvature_integral - 4.0 * PI * r) / (4.0 * PI * r)).abs() < 1e-12);
         assert!(((m.equivalent_diameter - 2.0 * r) / r).abs() < 1e-12);
         assert!((m.sphericity - 1.0).abs() < 1e-12);

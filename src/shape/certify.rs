@@ -248,12 +248,7 @@ impl CellQueue {
         for (i, j) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
             let (a0, b0) = (c.a0 + i as f64 * h, c.b0 + j as f64 * h);
             let y = face_point(c.face, a0 + 0.5 * h, b0 + 0.5 * h);
-            let corners = [
-                lat[i][j],
-                lat[i + 1][j],
-                lat[i][j + 1],
-                lat[i + 1][j + 1],
-            ];
+            let corners = [lat[i][j], lat[i + 1][j], lat[i][j + 1], lat[i + 1][j + 1]];
             self.push(c.face, a0, b0, h, y, covering_radius(y, corners), active);
         }
     }

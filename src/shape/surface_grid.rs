@@ -131,6 +131,9 @@ pub(super) struct RingFourier {
     q: Vec<f64>,
     d2p: Vec<f64>,
     pub(super) fm: Vec<[f64; 6]>,
+    fm_odd: Vec<[f64; 6]>,
+    /// The mirror ring's coefficients after [`RingFourier::compute_mirrored`].
+    pub(super) fm_south: Vec<[f64; 6]>,
 }
 
 impl RingFourier {
@@ -143,10 +146,36 @@ impl RingFourier {
             q: vec![0.0; n],
             d2p: vec![0.0; n],
             fm: vec![[0.0; 6]; l + 1],
+            fm_odd: vec![[0.0; 6]; l + 1],
+            fm_south: vec![[0.0; 6]; l + 1],
         }
     }
 
     pub(super) fn compute(&mut self, c: &ShCoeffs, ct: f64, st: f64, second: bool) {
+        self.compute_parts(c, ct, st, second);
+        for (f, o) in self.fm.iter_mut().zip(&self.fm_odd) {
+            for q in 0..6 {
+                f[q] += o[q];
+            }
+        }
+    }
+
+    /// The ring at (`ct`, `st`) into `fm` and its mirror ring at (−`ct`, `st`) into `fm_south`,
+    /// from one Legendre evaluation: P̄_n^m(−x) = (−1)^{n+m} P̄_n^m(x), so with E and O the
+    /// sums over even and odd n + m, the mirror takes E − O for values and ∂θθ and O − E for ∂θ.
+    pub(super) fn compute_mirrored(&mut self, c: &ShCoeffs, ct: f64, st: f64, second: bool) {
+        self.compute_parts(c, ct, st, second);
+        for ((f, o), s) in self.fm.iter_mut().zip(&self.fm_odd).zip(&mut self.fm_south) {
+            for q in 0..6 {
+                let (e, od) = (f[q], o[q]);
+                f[q] = e + od;
+                s[q] = if q == 2 || q == 3 { od - e } else { e - od };
+            }
+        }
+    }
+
+    /// Even (n + m) sums into `fm`, odd ones into `fm_odd`.
+    fn compute_parts(&mut self, c: &ShCoeffs, ct: f64, st: f64, second: bool) {
         let l = c.degree();
         self.rec
             .compute(ct, st, &mut self.p, &mut self.dp, &mut self.q);
@@ -155,50 +184,100 @@ impl RingFourier {
                 .second_derivative(ct, st, &self.p, &self.dp, &mut self.d2p);
         }
         let (a, b) = (c.a_slice(), c.b_slice());
-        for (m, fmm) in self.fm.iter_mut().enumerate() {
-            let mut acc = [0.0; 6];
+        for (m, (fe, fo)) in self.fm.iter_mut().zip(&mut self.fm_odd).enumerate() {
+            let mut acc = [[0.0; 6]; 2];
             for nn in m..=l {
                 let k = tri_index(nn, m);
-                acc[0] += a[k] * self.p[k];
-                acc[1] += b[k] * self.p[k];
-                acc[2] += a[k] * self.dp[k];
-                acc[3] += b[k] * self.dp[k];
+                let x = &mut acc[(nn + m) % 2];
+                x[0] += a[k] * self.p[k];
+                x[1] += b[k] * self.p[k];
+                x[2] += a[k] * self.dp[k];
+                x[3] += b[k] * self.dp[k];
                 if second {
-                    acc[4] += a[k] * self.d2p[k];
-                    acc[5] += b[k] * self.d2p[k];
+                    x[4] += a[k] * self.d2p[k];
+                    x[5] += b[k] * self.d2p[k];
                 }
             }
-            *fmm = acc;
+            *fe = acc[0];
+            *fo = acc[1];
         }
     }
 }
 
-/// Nodes j0 .. j0 + LANES of a ring with Fourier coefficients `fm` (lanes past the end of the
-/// ring read zero tables and are ignored by callers).
+/// Nodes j0 .. j0 + LANES of a ring with Fourier coefficients `fm` into `plus`, and their
+/// mirrors −φ_j (= node nlon − j) into `minus`: the cosine part is even in φ and the sine part
+/// odd, so one pass over the orders serves both. Lanes past the end of the ring read zero
+/// tables; callers weight lanes that are not nodes (or not distinct mirrors) by zero.
 #[inline(always)]
 fn ring_nodes<F: MulAdd>(
     fm: &[[f64; 6]],
     tabs: &Tables,
     j0: usize,
     second: bool,
-    nd: &mut NodeLanes,
+    plus: &mut NodeLanes,
+    minus: &mut NodeLanes,
 ) {
-    *nd = NodeLanes::default();
+    // cosine parts into `plus`, sine parts into `minus`, combined at the end
+    let (cp, sp) = (plus, minus);
+    *cp = NodeLanes::default();
+    *sp = NodeLanes::default();
     for (m, f) in fm.iter().enumerate() {
         let (c, s) = tabs.lanes(m, j0);
         let mf = m as f64;
+        let m2 = mf * mf;
         for k in 0..LANES {
-            let v = F::fma(f[0], c[k], f[1] * s[k]);
-            nd.r[k] += v;
-            nd.rt[k] += F::fma(f[2], c[k], f[3] * s[k]);
-            nd.rp[k] += mf * F::fma(f[1], c[k], -(f[0] * s[k]));
-            if second {
-                nd.rtt[k] += F::fma(f[4], c[k], f[5] * s[k]);
-                nd.rtp[k] += mf * F::fma(f[3], c[k], -(f[2] * s[k]));
-                nd.rpp[k] -= mf * mf * v;
+            cp.r[k] = F::fma(f[0], c[k], cp.r[k]);
+            sp.r[k] = F::fma(f[1], s[k], sp.r[k]);
+            cp.rt[k] = F::fma(f[2], c[k], cp.rt[k]);
+            sp.rt[k] = F::fma(f[3], s[k], sp.rt[k]);
+            cp.rp[k] = F::fma(mf * f[1], c[k], cp.rp[k]);
+            sp.rp[k] = F::fma(-mf * f[0], s[k], sp.rp[k]);
+        }
+        if second {
+            for k in 0..LANES {
+                cp.rtt[k] = F::fma(f[4], c[k], cp.rtt[k]);
+                sp.rtt[k] = F::fma(f[5], s[k], sp.rtt[k]);
+                cp.rtp[k] = F::fma(mf * f[3], c[k], cp.rtp[k]);
+                sp.rtp[k] = F::fma(-mf * f[2], s[k], sp.rtp[k]);
+                cp.rpp[k] = F::fma(-m2 * f[0], c[k], cp.rpp[k]);
+                sp.rpp[k] = F::fma(-m2 * f[1], s[k], sp.rpp[k]);
             }
         }
     }
+    let combine = |c: &mut [f64; LANES], s: &mut [f64; LANES]| {
+        for k in 0..LANES {
+            let (x, y) = (c[k], s[k]);
+            c[k] = x + y;
+            s[k] = x - y;
+        }
+    };
+    combine(&mut cp.r, &mut sp.r);
+    combine(&mut cp.rt, &mut sp.rt);
+    combine(&mut cp.rp, &mut sp.rp);
+    if second {
+        combine(&mut cp.rtt, &mut sp.rtt);
+        combine(&mut cp.rtp, &mut sp.rtp);
+        combine(&mut cp.rpp, &mut sp.rpp);
+    }
+}
+
+/// Weights of the lanes of nodes j0 .. j0 + LANES of a ring of `nlon` nodes visited up to
+/// nlon/2: 1 for a node, and 1 for its mirror nlon − j where that is a different node.
+#[inline(always)]
+fn mirror_weights(nlon: usize, j0: usize) -> ([f64; LANES], [f64; LANES]) {
+    let half = nlon / 2;
+    let mut wp = [0.0; LANES];
+    let mut wm = [0.0; LANES];
+    for k in 0..LANES {
+        let j = j0 + k;
+        if j <= half {
+            wp[k] = 1.0;
+            if j > 0 && 2 * j < nlon {
+                wm[k] = 1.0;
+            }
+        }
+    }
+    (wp, wm)
 }
 
 /// Surface integrals on one grid.
@@ -220,19 +299,23 @@ pub(crate) struct SurfaceSums {
 pub(crate) fn volume_on(c: &ShCoeffs, grid: &Grid) -> f64 {
     assert!(c.degree() <= grid.lmax, "grid tables too short");
     let mut rf = RingFourier::new(c.degree());
-    let mut nd = NodeLanes::default();
+    let (mut plus, mut minus) = (NodeLanes::default(), NodeLanes::default());
     let dphi = 2.0 * PI / grid.nlon as f64;
     let mut v = 0.0;
     for i in 0..grid.nlat() {
         let (ct, st) = (grid.gl.cos_theta[i], grid.gl.sin_theta[i]);
         rf.compute(c, ct, st, false);
         let w = grid.gl.weights[i] * dphi;
-        for j0 in (0..grid.nlon).step_by(LANES) {
-            ring_nodes::<NoFma>(&rf.fm, &grid.tabs, j0, false, &mut nd);
-            for k in 0..LANES.min(grid.nlon - j0) {
-                v += w * nd.r[k] * nd.r[k] * nd.r[k] / 3.0;
+        let mut acc = [0.0; LANES];
+        for j0 in (0..=grid.nlon / 2).step_by(LANES) {
+            ring_nodes::<NoFma>(&rf.fm, &grid.tabs, j0, false, &mut plus, &mut minus);
+            let (wp, wm) = mirror_weights(grid.nlon, j0);
+            for k in 0..LANES {
+                let (a, b) = (plus.r[k], minus.r[k]);
+                acc[k] += wp[k] * a * a * a + wm[k] * b * b * b;
             }
         }
+        v += w * acc.iter().sum::<f64>() / 3.0;
     }
     v
 }
@@ -247,6 +330,72 @@ pub(super) struct RingSums {
     rmax: f64,
 }
 
+/// The 13 integrands of [`RingSums`] at the lanes of `nd`, nodes at azimuths with cosines
+/// `cp` and sines `sp` on the ring (`ct`, `st`).
+#[inline(always)]
+fn node_integrands(
+    nd: &NodeLanes,
+    cp: &[f64; LANES],
+    sp: &[f64; LANES],
+    ct: f64,
+    st: f64,
+) -> [[f64; LANES]; 13] {
+    let mut contrib = [[0.0; LANES]; 13];
+    for k in 0..LANES {
+        let (cpk, spk) = (cp[k], sp[k]);
+        let u = [st * cpk, st * spk, ct];
+        let ut = [ct * cpk, ct * spk, -st];
+        let up = [-st * spk, st * cpk, 0.0];
+        let upp = [-st * cpk, -st * spk, 0.0];
+        let utp = [-ct * spk, ct * cpk, 0.0];
+        let (r, rt, rp) = (nd.r[k], nd.rt[k], nd.rp[k]);
+        let (rtt, rtp, rpp) = (nd.rtt[k], nd.rtp[k], nd.rpp[k]);
+        let r3 = r * r * r;
+        contrib[0][k] = r3 / 3.0;
+        let r4 = 0.25 * r3 * r;
+        contrib[1][k] = r4 * u[0];
+        contrib[2][k] = r4 * u[1];
+        contrib[3][k] = r4 * u[2];
+        let r5 = 0.2 * r3 * r * r;
+        contrib[4][k] = r5 * (1.0 - u[0] * u[0]);
+        contrib[5][k] = r5 * (1.0 - u[1] * u[1]);
+        contrib[6][k] = r5 * (1.0 - u[2] * u[2]);
+        contrib[7][k] = -r5 * u[0] * u[1];
+        contrib[8][k] = -r5 * u[0] * u[2];
+        contrib[9][k] = -r5 * u[1] * u[2];
+        let mut xt = [0.0; 3];
+        let mut xp = [0.0; 3];
+        let mut xtt = [0.0; 3];
+        let mut xtp = [0.0; 3];
+        let mut xpp = [0.0; 3];
+        for a in 0..3 {
+            xt[a] = rt * u[a] + r * ut[a];
+            xp[a] = rp * u[a] + r * up[a];
+            xtt[a] = rtt * u[a] + 2.0 * rt * ut[a] - r * u[a];
+            xtp[a] = rtp * u[a] + rt * up[a] + rp * ut[a] + r * utp[a];
+            xpp[a] = rpp * u[a] + 2.0 * rp * up[a] + r * upp[a];
+        }
+        let nv = [
+            xt[1] * xp[2] - xt[2] * xp[1],
+            xt[2] * xp[0] - xt[0] * xp[2],
+            xt[0] * xp[1] - xt[1] * xp[0],
+        ];
+        let jac = (nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2]).sqrt(); // |X_θ × X_φ|
+        let ij = 1.0 / jac;
+        let dotn = |x: [f64; 3]| (x[0] * nv[0] + x[1] * nv[1] + x[2] * nv[2]) * ij;
+        let e = xt[0] * xt[0] + xt[1] * xt[1] + xt[2] * xt[2];
+        let f = xt[0] * xp[0] + xt[1] * xp[1] + xt[2] * xp[2];
+        let g = xp[0] * xp[0] + xp[1] * xp[1] + xp[2] * xp[2];
+        let (l2, m2, n2) = (dotn(xtt), dotn(xtp), dotn(xpp));
+        let egf = e * g - f * f;
+        contrib[10][k] = jac;
+        contrib[11][k] = (l2 * n2 - m2 * m2) / egf * jac;
+        contrib[12][k] = -(e * n2 - 2.0 * f * m2 + g * l2) / (2.0 * egf) * jac;
+    }
+    contrib
+}
+
+/// Nodes j ≤ nlon/2 of the ring and their mirrors −φ_j together ([`ring_nodes`]).
 #[inline(always)]
 fn ring_sums_impl<F: MulAdd>(
     fm: &[[f64; 6]],
@@ -256,7 +405,7 @@ fn ring_sums_impl<F: MulAdd>(
     points: Option<&mut Vec<[f64; 3]>>,
 ) -> RingSums {
     let nlon = tabs.nlon;
-    let mut nd = NodeLanes::default();
+    let (mut plus, mut minus) = (NodeLanes::default(), NodeLanes::default());
     let mut acc = [[0.0; LANES]; 13];
     let mut out = RingSums {
         sums: [0.0; 13],
@@ -265,74 +414,39 @@ fn ring_sums_impl<F: MulAdd>(
         rmax: f64::NEG_INFINITY,
     };
     let mut points = points;
-    for j0 in (0..nlon).step_by(LANES) {
-        let nb = LANES.min(nlon - j0);
-        ring_nodes::<F>(fm, tabs, j0, true, &mut nd);
+    for j0 in (0..=nlon / 2).step_by(LANES) {
+        ring_nodes::<F>(fm, tabs, j0, true, &mut plus, &mut minus);
         let (cp, sp) = tabs.lanes(1, j0);
-        let mut contrib = [[0.0; LANES]; 13];
+        let mut sm = [0.0; LANES];
         for k in 0..LANES {
-            let (cpk, spk) = (cp[k], sp[k]);
-            let u = [st * cpk, st * spk, ct];
-            let ut = [ct * cpk, ct * spk, -st];
-            let up = [-st * spk, st * cpk, 0.0];
-            let upp = [-st * cpk, -st * spk, 0.0];
-            let utp = [-ct * spk, ct * cpk, 0.0];
-            let (r, rt, rp) = (nd.r[k], nd.rt[k], nd.rp[k]);
-            let (rtt, rtp, rpp) = (nd.rtt[k], nd.rtp[k], nd.rpp[k]);
-            let r3 = r * r * r;
-            contrib[0][k] = r3 / 3.0;
-            let r4 = 0.25 * r3 * r;
-            contrib[1][k] = r4 * u[0];
-            contrib[2][k] = r4 * u[1];
-            contrib[3][k] = r4 * u[2];
-            let r5 = 0.2 * r3 * r * r;
-            contrib[4][k] = r5 * (1.0 - u[0] * u[0]);
-            contrib[5][k] = r5 * (1.0 - u[1] * u[1]);
-            contrib[6][k] = r5 * (1.0 - u[2] * u[2]);
-            contrib[7][k] = -r5 * u[0] * u[1];
-            contrib[8][k] = -r5 * u[0] * u[2];
-            contrib[9][k] = -r5 * u[1] * u[2];
-            let mut xt = [0.0; 3];
-            let mut xp = [0.0; 3];
-            let mut xtt = [0.0; 3];
-            let mut xtp = [0.0; 3];
-            let mut xpp = [0.0; 3];
-            for a in 0..3 {
-                xt[a] = rt * u[a] + r * ut[a];
-                xp[a] = rp * u[a] + r * up[a];
-                xtt[a] = rtt * u[a] + 2.0 * rt * ut[a] - r * u[a];
-                xtp[a] = rtp * u[a] + rt * up[a] + rp * ut[a] + r * utp[a];
-                xpp[a] = rpp * u[a] + 2.0 * rp * up[a] + r * upp[a];
-            }
-            let nv = [
-                xt[1] * xp[2] - xt[2] * xp[1],
-                xt[2] * xp[0] - xt[0] * xp[2],
-                xt[0] * xp[1] - xt[1] * xp[0],
-            ];
-            let jac = (nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2]).sqrt(); // |X_θ × X_φ|
-            let ij = 1.0 / jac;
-            let dotn = |x: [f64; 3]| (x[0] * nv[0] + x[1] * nv[1] + x[2] * nv[2]) * ij;
-            let e = xt[0] * xt[0] + xt[1] * xt[1] + xt[2] * xt[2];
-            let f = xt[0] * xp[0] + xt[1] * xp[1] + xt[2] * xp[2];
-            let g = xp[0] * xp[0] + xp[1] * xp[1] + xp[2] * xp[2];
-            let (l2, m2, n2) = (dotn(xtt), dotn(xtp), dotn(xpp));
-            let egf = e * g - f * f;
-            contrib[10][k] = jac;
-            contrib[11][k] = (l2 * n2 - m2 * m2) / egf * jac;
-            contrib[12][k] = -(e * n2 - 2.0 * f * m2 + g * l2) / (2.0 * egf) * jac;
+            sm[k] = -sp[k];
         }
-        for k in 0..nb {
-            for q in 0..13 {
-                acc[q][k] += contrib[q][k];
+        let (wp, wm) = mirror_weights(nlon, j0);
+        let cplus = node_integrands(&plus, cp, sp, ct, st);
+        let cminus = node_integrands(&minus, cp, &sm, ct, st);
+        // lanes weighted zero may lie past the ring, where the integrands are NaN: select
+        for q in 0..13 {
+            for k in 0..LANES {
+                let a = if wp[k] != 0.0 { cplus[q][k] } else { 0.0 };
+                let b = if wm[k] != 0.0 { cminus[q][k] } else { 0.0 };
+                acc[q][k] += a + b;
             }
-            let r = nd.r[k];
-            if r < out.rmin {
-                out.rmin = r;
-                out.jmin = j0 + k;
-            }
-            out.rmax = out.rmax.max(r);
-            if let Some(p) = points.as_deref_mut() {
-                p.push([r * st * cp[k], r * st * sp[k], r * ct]);
+        }
+        for k in 0..LANES {
+            let j = j0 + k;
+            for (nd, w, jj, s) in [(&plus, wp[k], j, sp[k]), (&minus, wm[k], nlon - j, sm[k])] {
+                if w == 0.0 {
+                    continue;
+                }
+                let r = nd.r[k];
+                if r < out.rmin {
+                    out.rmin = r;
+                    out.jmin = jj;
+                }
+                out.rmax = out.rmax.max(r);
+                if let Some(p) = points.as_deref_mut() {
+                    p.push([r * st * cp[k], r * st * s, r * ct]);
+                }
             }
         }
     }
@@ -364,44 +478,65 @@ pub(crate) fn surface_sums(c: &ShCoeffs, grid: &Grid, keep_points: bool) -> Surf
     assert!(c.degree() <= grid.lmax, "grid tables too short");
     let mut rf = RingFourier::new(c.degree());
     let dphi = 2.0 * PI / grid.nlon as f64;
-    for i in 0..grid.nlat() {
+    let nlat = grid.nlat();
+    // Gauss–Legendre rings are symmetric: ring nlat − 1 − i mirrors ring i, same weight
+    for i in 0..nlat.div_ceil(2) {
         let (ct, st) = (grid.gl.cos_theta[i], grid.gl.sin_theta[i]);
-        rf.compute(c, ct, st, true);
-        let pts = if keep_points {
-            Some(&mut s.points)
+        let mirrored = nlat - 1 - i != i;
+        if mirrored {
+            rf.compute_mirrored(c, ct, st, true);
         } else {
-            None
-        };
-        let rs = ring_sums(&rf.fm, &grid.tabs, ct, st, pts);
+            rf.compute(c, ct, st, true);
+        }
         let w = grid.gl.weights[i] * dphi;
+        let rings: &[(&[[f64; 6]], f64)] = if mirrored {
+            &[(&rf.fm, ct), (&rf.fm_south, -ct)]
+        } else {
+            &[(&rf.fm, ct)]
+        };
+        for &(fm, ct) in rings {
+            let pts = if keep_points {
+                Some(&mut s.points)
+            } else {
+                None
+            };
+            let rs = ring_sums(fm, &grid.tabs, ct, st, pts);
+            s.add_ring(&rs, w, ct, st, grid.nlon);
+        }
+    }
+    s
+}
+
+impl SurfaceSums {
+    /// Adds one ring's sums with quadrature weight `w` (for dΩ).
+    fn add_ring(&mut self, rs: &RingSums, w: f64, ct: f64, st: f64, nlon: usize) {
         // weights w are for dΩ = sin θ dθ dφ: divide by sin θ for dθ dφ
         let wq = w / st;
         let sum = &rs.sums;
-        s.volume += w * sum[0];
+        self.volume += w * sum[0];
         for a in 0..3 {
-            s.m1[a] += w * sum[1 + a];
+            self.m1[a] += w * sum[1 + a];
         }
         let (jxx, jyy, jzz) = (w * sum[4], w * sum[5], w * sum[6]);
         let (jxy, jxz, jyz) = (w * sum[7], w * sum[8], w * sum[9]);
-        s.j[0][0] += jxx;
-        s.j[1][1] += jyy;
-        s.j[2][2] += jzz;
-        s.j[0][1] += jxy;
-        s.j[1][0] += jxy;
-        s.j[0][2] += jxz;
-        s.j[2][0] += jxz;
-        s.j[1][2] += jyz;
-        s.j[2][1] += jyz;
-        s.area += wq * sum[10];
-        s.gauss += wq * sum[11];
-        s.mean += wq * sum[12];
-        if rs.rmin < s.rmin {
-            s.rmin = rs.rmin;
-            s.argmin = (st.atan2(ct), 2.0 * PI * rs.jmin as f64 / grid.nlon as f64);
+        self.j[0][0] += jxx;
+        self.j[1][1] += jyy;
+        self.j[2][2] += jzz;
+        self.j[0][1] += jxy;
+        self.j[1][0] += jxy;
+        self.j[0][2] += jxz;
+        self.j[2][0] += jxz;
+        self.j[1][2] += jyz;
+        self.j[2][1] += jyz;
+        self.area += wq * sum[10];
+        self.gauss += wq * sum[11];
+        self.mean += wq * sum[12];
+        if rs.rmin < self.rmin {
+            self.rmin = rs.rmin;
+            self.argmin = (st.atan2(ct), 2.0 * PI * rs.jmin as f64 / nlon as f64);
         }
-        s.rmax = s.rmax.max(rs.rmax);
+        self.rmax = self.rmax.max(rs.rmax);
     }
-    s
 }
 
 /// Σ over m ≡ `m0` (mod 2), m ≤ n, of the six products of degree n times cos/sin(mφ) at lanes j0…
