@@ -47,7 +47,8 @@ pub(crate) struct Grid {
 }
 
 /// cos(mφ_j), sin(mφ_j) at [m * stride + j] for m ≤ max(lmax, 1) (m-major: lanes run along
-/// j); `stride` is nlon rounded up to [`LANES`], the padding is zero.
+/// j); `stride` is nlon rounded up to [`LANES`]. Padded lanes (j ≥ nlon) repeat the ring, so
+/// whatever a kernel computes there is finite; kernels weight them zero.
 pub(super) struct Tables {
     nlon: usize,
     stride: usize,
@@ -65,8 +66,9 @@ impl Tables {
         let stride = nlon.div_ceil(LANES) * LANES;
         let mut cos_mj = vec![0.0; stride * (mt + 1)];
         let mut sin_mj = vec![0.0; stride * (mt + 1)];
+        // the padding repeats the ring (j mod nlon), so padded lanes hold finite values
         for m in 0..=mt {
-            for j in 0..nlon {
+            for j in 0..stride {
                 let (s, c) = base[(m * j) % nlon];
                 cos_mj[m * stride + j] = c;
                 sin_mj[m * stride + j] = s;
@@ -206,8 +208,8 @@ impl RingFourier {
 
 /// Nodes j0 .. j0 + LANES of a ring with Fourier coefficients `fm` into `plus`, and their
 /// mirrors −φ_j (= node nlon − j) into `minus`: the cosine part is even in φ and the sine part
-/// odd, so one pass over the orders serves both. Lanes past the end of the ring read zero
-/// tables; callers weight lanes that are not nodes (or not distinct mirrors) by zero.
+/// odd, so one pass over the orders serves both. Callers weight lanes that are not nodes (or
+/// not distinct mirrors) by zero.
 #[inline(always)]
 fn ring_nodes<F: MulAdd>(
     fm: &[[f64; 6]],
@@ -424,12 +426,9 @@ fn ring_sums_impl<F: MulAdd>(
         let (wp, wm) = mirror_weights(nlon, j0);
         let cplus = node_integrands(&plus, cp, sp, ct, st);
         let cminus = node_integrands(&minus, cp, &sm, ct, st);
-        // lanes weighted zero may lie past the ring, where the integrands are NaN: select
         for q in 0..13 {
             for k in 0..LANES {
-                let a = if wp[k] != 0.0 { cplus[q][k] } else { 0.0 };
-                let b = if wm[k] != 0.0 { cminus[q][k] } else { 0.0 };
-                acc[q][k] += a + b;
+                acc[q][k] = F::fma(wp[k], cplus[q][k], F::fma(wm[k], cminus[q][k], acc[q][k]));
             }
         }
         for k in 0..LANES {
