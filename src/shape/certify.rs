@@ -498,15 +498,39 @@ fn not_positive(y: [f64; 3], degree: usize, value: f64) -> ShapeError {
 }
 
 /// Certified maxima of r_num / r_den for all `pairs` (denominators must be positive: certify
-/// that first with [`certify_positive`]). One evaluation per cell serves all pairs; cells are
-/// evaluated [`LANES`] at a time.
+/// that first with [`certify_positive`], or together with [`certify_ratios_and_positivity`]).
+/// One evaluation per cell serves all pairs; cells are evaluated [`LANES`] at a time.
 pub fn certify_ratios(
     ev: &ByDegreeEvaluator,
     sup: &[f64],
     pairs: &[RatioPair],
     opts: &CertifyOptions,
 ) -> Result<Vec<CertifiedMax>, ShapeError> {
+    Ok(certify_ratios_and_positivity(ev, sup, pairs, &[], opts)?.0)
+}
+
+/// [`certify_ratios`] and [`certify_positive`] for `positive` in one branch and bound: the
+/// positivity items ride along in the cells the pairs need anyway (the test of each item is
+/// that of its own function). Returns the maxima and, per positive degree, a certified lower
+/// bound of min r_k (> 0).
+pub fn certify_ratios_and_positivity(
+    ev: &ByDegreeEvaluator,
+    sup: &[f64],
+    pairs: &[RatioPair],
+    positive: &[usize],
+    opts: &CertifyOptions,
+) -> Result<(Vec<CertifiedMax>, Vec<f64>), ShapeError> {
     let deg = ev.degree();
+    if let Some(&k) = positive.iter().find(|&&k| k > deg) {
+        return Err(ShapeError::Invalid(format!(
+            "positivity of r_{k} needs degree {k} but the expansion has degree {deg}"
+        )));
+    }
+    let pos_bounds: Vec<PositivityBounds> = positive
+        .iter()
+        .map(|&k| PositivityBounds::new(sup, k))
+        .collect();
+    let mut lowest = vec![f64::INFINITY; positive.len()];
     for p in pairs {
         if p.num > deg || p.den > deg {
             return Err(ShapeError::Invalid(format!(
@@ -533,7 +557,8 @@ pub fn certify_ratios(
     };
     // First pass: centres of the initial cells set the lower bounds before any test, and
     // the three best centres per pair seed a local ascent.
-    let mut pending = CellQueue::initial(per_face, np);
+    // items 0..np are the pairs, np.. the positivity degrees
+    let mut pending = CellQueue::initial(per_face, np + positive.len());
     let mut top: Vec<Vec<(f64, [f64; 3])>> = vec![Vec::new(); np];
     for chunk in pending.cells.chunks(LANES) {
         let mut dirs = [[0.0; 3]; LANES];
@@ -605,9 +630,9 @@ pub fn certify_ratios(
                 opts.max_cells
             )));
         }
-        let (dirs, kmax) = batch.directions(|i| {
-            let p = pairs[i as usize];
-            p.num.max(p.den)
+        let (dirs, kmax) = batch.directions(|i| match pairs.get(i as usize) {
+            Some(p) => p.num.max(p.den),
+            None => positive[i as usize - np],
         });
         let has_h = eval_truncations(
             ev,
@@ -630,6 +655,24 @@ pub fn certify_ratios(
             failed.clear();
             for &i in batch.active(lane) {
                 let iu = i as usize;
+                if iu >= np {
+                    let d = iu - np;
+                    let k = positive[d];
+                    match pos_bounds[d].test(&pre, k, delta, has_h[lane]) {
+                        Some(lb) => lowest[d] = lowest[d].min(lb),
+                        None => {
+                            let r = pre.v(k);
+                            if r <= 0.0 {
+                                return Err(not_positive(y, k, r));
+                            }
+                            if delta < opts.min_delta {
+                                return Err(too_close_to_zero(k, r));
+                            }
+                            failed.push(i);
+                        }
+                    }
+                    continue;
+                }
                 let p = pairs[iu];
                 let (a, b) = (pre.v(p.num), pre.v(p.den));
                 if b <= 0.0 {
@@ -694,13 +737,58 @@ pub fn certify_ratios(
             (0..np).map(|i| v[i] / lower[i] - 1.0).collect::<Vec<_>>()
         );
     }
-    Ok((0..np)
+    let maxima = (0..np)
         .map(|i| CertifiedMax {
             upper: v[i],
             lower: lower[i],
             argmax: argmax[i],
         })
-        .collect())
+        .collect();
+    Ok((maxima, lowest))
+}
+
+/// Bernstein bounds of the second and third derivatives of r_k along great circles, for the
+/// positivity test of a cell.
+struct PositivityBounds {
+    second: f64,
+    third: f64,
+}
+
+impl PositivityBounds {
+    fn new(sup: &[f64], k: usize) -> Self {
+        PositivityBounds {
+            second: (1..=k).map(|n| (n * n) as f64 * sup[n]).sum(),
+            third: (1..=k).map(|n| (n * n * n) as f64 * sup[n]).sum(),
+        }
+    }
+
+    /// r(x) ≥ r(y) − δ|∇r| − ½δ²·second, or with the Hessian at y (smallest eigenvalue λ):
+    /// r(x) ≥ r(y) − max_t (|∇r| t − ½λ t² + third·t³/6), t ≤ δ. The cell passes when that
+    /// lower bound exceeds r(y)/2; returns the bound then.
+    fn test(&self, pre: &Lane, k: usize, delta: f64, hessian: bool) -> Option<f64> {
+        let r = pre.v(k);
+        let gn = (pre.t(k) * pre.t(k) + pre.p(k) * pre.p(k)).sqrt();
+        let mut lb = r - delta * gn - 0.5 * delta * delta * self.second;
+        if hessian {
+            let (a, b, c) = (pre.htt(k), pre.htp(k), pre.hpp(k));
+            let lam_min = 0.5 * (a + c) - (0.25 * (a - c) * (a - c) + b * b).sqrt();
+            lb = lb.max(r - cubic_max(gn, -lam_min, self.third, delta));
+        }
+        (r > 0.0 && lb > 0.5 * r).then_some(lb)
+    }
+
+    /// The cheap test only (value and gradient at the centre).
+    fn passes_without_hessian(&self, pre: &Lane, k: usize, delta: f64) -> bool {
+        let r = pre.v(k);
+        let gn = (pre.t(k) * pre.t(k) + pre.p(k) * pre.p(k)).sqrt();
+        r - delta * gn - 0.5 * delta * delta * self.second > 0.5 * r
+    }
+}
+
+fn too_close_to_zero(k: usize, r: f64) -> ShapeError {
+    ShapeError::NotCertified(format!(
+        "r_{k} comes within {r:e} of zero; positivity cannot be certified"
+    ))
 }
 
 /// Certified positivity of r_k for each k in `degrees`: returns a certified lower bound of
@@ -718,14 +806,9 @@ pub fn certify_positive(
         )));
     }
     let nd = degrees.len();
-    // Bernstein bounds of the second and third derivatives along great circles
-    let cb: Vec<f64> = degrees
+    let bounds: Vec<PositivityBounds> = degrees
         .iter()
-        .map(|&k| (1..=k).map(|n| (n * n) as f64 * sup[n]).sum())
-        .collect();
-    let c3: Vec<f64> = degrees
-        .iter()
-        .map(|&k| (1..=k).map(|n| (n * n * n) as f64 * sup[n]).sum())
+        .map(|&k| PositivityBounds::new(sup, k))
         .collect();
     let mut lowest = vec![f64::INFINITY; nd];
     let mut buf = vec![DegreeLanes::default(); deg + 1];
@@ -760,9 +843,7 @@ pub fn certify_positive(
             let pre = Lane { b: &buf, k: lane };
             let delta = cell.delta;
             batch.active(lane).iter().all(|&i| {
-                let (k, r) = (degrees[i as usize], pre.v(degrees[i as usize]));
-                let gn = (pre.t(k) * pre.t(k) + pre.p(k) * pre.p(k)).sqrt();
-                r - delta * gn - 0.5 * delta * delta * cb[i as usize] > 0.5 * r
+                bounds[i as usize].passes_without_hessian(&pre, degrees[i as usize], delta)
             })
         });
         let has_h = if simple_passes {
@@ -788,24 +869,10 @@ pub fn certify_positive(
                 if r <= 0.0 {
                     return Err(not_positive(y, k, r));
                 }
-                let gn = (pre.t(k) * pre.t(k) + pre.p(k) * pre.p(k)).sqrt();
-                // r(x) ≥ r(y) − δ|∇r| − ½δ²·cb, or with the Hessian at y (smallest eigenvalue
-                // λ): r(x) ≥ r(y) − max_t (|∇r| t − ½λ t² + c3 t³/6), t ≤ δ
-                let mut lb = r - delta * gn - 0.5 * delta * delta * cb[iu];
-                if has_h[lane] {
-                    let (a, b, c) = (pre.htt(k), pre.htp(k), pre.hpp(k));
-                    let lam_min = 0.5 * (a + c) - (0.25 * (a - c) * (a - c) + b * b).sqrt();
-                    lb = lb.max(r - cubic_max(gn, -lam_min, c3[iu], delta));
-                }
-                if lb > 0.5 * r {
-                    lowest[iu] = lowest[iu].min(lb);
-                } else {
-                    if delta < opts.min_delta {
-                        return Err(ShapeError::NotCertified(format!(
-                            "r_{k} comes within {r:e} of zero; positivity cannot be certified"
-                        )));
-                    }
-                    failed.push(i);
+                match bounds[iu].test(&pre, k, delta, has_h[lane]) {
+                    Some(lb) => lowest[iu] = lowest[iu].min(lb),
+                    None if delta < opts.min_delta => return Err(too_close_to_zero(k, r)),
+                    None => failed.push(i),
                 }
             }
             if !failed.is_empty() {

@@ -5,7 +5,7 @@
 //! finer one and the particle itself).
 
 use super::ShapeError;
-use super::certify::{CertifyOptions, RatioPair, certify_positive, certify_ratios};
+use super::certify::{CertifyOptions, RatioPair, certify_ratios_and_positivity};
 use super::particle::Particle;
 use super::sheval::degree_sup_bounds;
 use crate::math::ByDegreeEvaluator;
@@ -81,7 +81,6 @@ pub fn hierarchy(
     let sup = degree_sup_bounds(&c);
     // r_N > 0 certified; then r_{q_j} > r_{q_{j+1}} / v_j > 0 down the chain.
     let top = *q.last().unwrap_or(&0);
-    let min_top = certify_positive(&ev, &sup, &[top], opts)?[0];
     let pairs: Vec<RatioPair> = q
         .windows(2)
         .map(|w| RatioPair {
@@ -89,7 +88,8 @@ pub fn hierarchy(
             den: w[0],
         })
         .collect();
-    let res = certify_ratios(&ev, &sup, &pairs, opts)?;
+    let (res, min_top) = certify_ratios_and_positivity(&ev, &sup, &pairs, &[top], opts)?;
+    let min_top = min_top[0];
     let l = q.len();
     let mut scale = vec![1.0; l];
     let mut mins = vec![min_top; l];

@@ -15,7 +15,7 @@
 //!   from the surface points of the finest grid (caliper accuracy ~ (grid spacing)²).
 
 use super::ShapeError;
-use super::certify::{CertifyOptions, RatioPair, certify_positive, certify_ratios};
+use super::certify::{CertifyOptions, RatioPair, certify_positive, certify_ratios_and_positivity};
 use super::curvature::gauss_curvature_integral;
 use super::particle::Particle;
 use super::sheval::degree_sup_bounds;
@@ -350,12 +350,30 @@ pub fn measure(
             value: cur.rmin,
         });
     }
-    // star-shapedness precondition, certified (refuses expansions that touch or cross zero)
-    {
+    // star-shapedness precondition, certified (refuses expansions that touch or cross zero),
+    // with the certified radii in the same branch and bound when they are asked for
+    let certified_radii = {
         let ev = ByDegreeEvaluator::new(&c);
         let sup = degree_sup_bounds(&c);
-        certify_positive(&ev, &sup, &[k], &CertifyOptions::default())?;
-    }
+        if opts.certify_radii && k > 0 {
+            let r0 = c.mean();
+            let (res, _) = certify_ratios_and_positivity(
+                &ev,
+                &sup,
+                &[RatioPair { num: k, den: 0 }, RatioPair { num: 0, den: k }],
+                &[k],
+                &CertifyOptions {
+                    rel_tol: 1e-7,
+                    ..Default::default()
+                },
+            )?;
+            // r_max ≤ r0·upper; r_min ≥ r0/upper — report the attained values (within 1e-7)
+            Some((r0 / res[1].lower, r0 * res[0].lower))
+        } else {
+            certify_positive(&ev, &sup, &[k], &CertifyOptions::default())?;
+            None
+        }
+    };
     let mut conv_a = f64::NAN;
     let mut gauss_conv = f64::NAN;
     loop {
@@ -428,24 +446,7 @@ pub fn measure(
     } else {
         (f64::NAN, f64::NAN, f64::NAN)
     };
-    let (r_min, r_max) = if opts.certify_radii && k > 0 {
-        let ev = ByDegreeEvaluator::new(&c);
-        let sup = degree_sup_bounds(&c);
-        let r0 = c.mean();
-        let res = certify_ratios(
-            &ev,
-            &sup,
-            &[RatioPair { num: k, den: 0 }, RatioPair { num: 0, den: k }],
-            &CertifyOptions {
-                rel_tol: 1e-7,
-                ..Default::default()
-            },
-        )?;
-        // r_max ≤ r0·upper; r_min ≥ r0/upper — report the attained values (within 1e-7)
-        (r0 / res[1].lower, r0 * res[0].lower)
-    } else {
-        (cur.rmin, cur.rmax)
-    };
+    let (r_min, r_max) = certified_radii.unwrap_or((cur.rmin, cur.rmax));
     let itrace = inertia[0][0] + inertia[1][1] + inertia[2][2];
     let rs = deq / 2.0;
     let sphere_trace = 3.0 * 0.4 * v * rs * rs;
