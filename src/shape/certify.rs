@@ -657,19 +657,10 @@ pub fn certify_ratios_and_positivity(
                 let iu = i as usize;
                 if iu >= np {
                     let d = iu - np;
-                    let k = positive[d];
-                    match pos_bounds[d].test(&pre, k, delta, has_h[lane]) {
+                    let cell_at = (y, delta, has_h[lane]);
+                    match pos_bounds[d].check(&pre, positive[d], cell_at, opts.min_delta)? {
                         Some(lb) => lowest[d] = lowest[d].min(lb),
-                        None => {
-                            let r = pre.v(k);
-                            if r <= 0.0 {
-                                return Err(not_positive(y, k, r));
-                            }
-                            if delta < opts.min_delta {
-                                return Err(too_close_to_zero(k, r));
-                            }
-                            failed.push(i);
-                        }
+                        None => failed.push(i),
                     }
                     continue;
                 }
@@ -777,18 +768,35 @@ impl PositivityBounds {
         (r > 0.0 && lb > 0.5 * r).then_some(lb)
     }
 
+    /// [`Self::test`] for the cell at (centre `y`, radius δ, Hessian valid): `Some(bound)` if
+    /// it passes, `None` to split it, an error where r_k ≤ 0 at the centre or the cell is
+    /// already below `min_delta`.
+    fn check(
+        &self,
+        pre: &Lane,
+        k: usize,
+        (y, delta, hessian): ([f64; 3], f64, bool),
+        min_delta: f64,
+    ) -> Result<Option<f64>, ShapeError> {
+        let r = pre.v(k);
+        if r <= 0.0 {
+            return Err(not_positive(y, k, r));
+        }
+        match self.test(pre, k, delta, hessian) {
+            Some(lb) => Ok(Some(lb)),
+            None if delta < min_delta => Err(ShapeError::NotCertified(format!(
+                "r_{k} comes within {r:e} of zero; positivity cannot be certified"
+            ))),
+            None => Ok(None),
+        }
+    }
+
     /// The cheap test only (value and gradient at the centre).
     fn passes_without_hessian(&self, pre: &Lane, k: usize, delta: f64) -> bool {
         let r = pre.v(k);
         let gn = (pre.t(k) * pre.t(k) + pre.p(k) * pre.p(k)).sqrt();
         r - delta * gn - 0.5 * delta * delta * self.second > 0.5 * r
     }
-}
-
-fn too_close_to_zero(k: usize, r: f64) -> ShapeError {
-    ShapeError::NotCertified(format!(
-        "r_{k} comes within {r:e} of zero; positivity cannot be certified"
-    ))
 }
 
 /// Certified positivity of r_k for each k in `degrees`: returns a certified lower bound of
@@ -864,14 +872,9 @@ pub fn certify_positive(
             failed.clear();
             for &i in batch.active(lane) {
                 let iu = i as usize;
-                let k = degrees[iu];
-                let r = pre.v(k);
-                if r <= 0.0 {
-                    return Err(not_positive(y, k, r));
-                }
-                match bounds[iu].test(&pre, k, delta, has_h[lane]) {
+                let cell_at = (y, delta, has_h[lane]);
+                match bounds[iu].check(&pre, degrees[iu], cell_at, opts.min_delta)? {
                     Some(lb) => lowest[iu] = lowest[iu].min(lb),
-                    None if delta < opts.min_delta => return Err(too_close_to_zero(k, r)),
                     None => failed.push(i),
                 }
             }
