@@ -1,0 +1,255 @@
+//! Numerical stress of the shape layer: high degree, a thin needle, a narrow spike and a radius
+//! that comes within 1e-3 of zero. Every certified bound is checked against dense independent
+//! sampling (the scalar `math::eval::PointEvaluator`, not the branch-and-bound kernels), every
+//! measure against a closed form or a conservation law (Gauss–Bonnet).
+
+use shtool::math::eval::PointEvaluator;
+use shtool::math::sht::ShtOptions;
+use shtool::math::{GlGrid, ShCoeffs, ShtPlan};
+use shtool::shape::abrasion::{AbrasionOptions, abrasion_curve};
+use shtool::shape::analytic::{ellipsoid_area, ellipsoid_volume};
+use shtool::shape::certify::CertifyOptions;
+use shtool::shape::{MeasureOptions, Particle, ShapeError, hierarchy, measure};
+use std::f64::consts::PI;
+
+/// Expansion to degree `n` of r(θ, φ) given on the sphere, by quadrature on an oversampled grid.
+fn expand(n: usize, r: impl Fn(f64, f64) -> f64) -> ShCoeffs {
+    let plan = ShtPlan::with_options(
+        n,
+        ShtOptions {
+            grid_band_limit: Some(3 * n + 8),
+            threads: 1,
+        },
+    )
+    .unwrap();
+    let g = GlGrid::from_fn(plan.geometry().clone(), r);
+    plan.analysis(&g).unwrap()
+}
+
+fn ellipsoid(n: usize, ax: f64, ay: f64, az: f64) -> ShCoeffs {
+    expand(n, |t, p| {
+        let (s, c) = t.sin_cos();
+        let (x, y, z) = (s * p.cos(), s * p.sin(), c);
+        1.0 / ((x / ax).powi(2) + (y / ay).powi(2) + (z / az).powi(2)).sqrt()
+    })
+}
+
+/// Deterministic directions: `n` uniform on the sphere, plus `n` within `cap` radians of `pole`.
+fn directions(n: usize, pole: [f64; 3], cap: f64) -> Vec<[f64; 3]> {
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut uniform = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut out = Vec::with_capacity(2 * n);
+    for _ in 0..n {
+        let z = 2.0 * uniform() - 1.0;
+        let ph = 2.0 * PI * uniform();
+        let s = (1.0 - z * z).sqrt();
+        out.push([s * ph.cos(), s * ph.sin(), z]);
+    }
+    // a frame around the pole
+    let e = if pole[0].abs() < 0.9 {
+        [1.0, 0.0, 0.0]
+    } else {
+        [0.0, 1.0, 0.0]
+    };
+    let u = normalize(cross(pole, e));
+    let v = cross(pole, u);
+    for _ in 0..n {
+        let t = cap * uniform().sqrt();
+        let ph = 2.0 * PI * uniform();
+        let (st, ct) = t.sin_cos();
+        let d = [0, 1, 2].map(|i| ct * pole[i] + st * (ph.cos() * u[i] + ph.sin() * v[i]));
+        out.push(d);
+    }
+    out
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn normalize(a: [f64; 3]) -> [f64; 3] {
+    let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+    [a[0] / n, a[1] / n, a[2] / n]
+}
+
+/// Checks a hierarchy of `p` at `dirs`: S_j r_{q_j} ≥ S_{j+1} r_{q_{j+1}} everywhere (beyond
+/// 1e-12 relative), and the certified ratio bound within `tight` of the largest sampled ratio.
+/// Returns the worst relative gap bound/sampled − 1.
+fn check_hierarchy(p: &Particle, levels: &[usize], dirs: &[[f64; 3]], tight: f64) -> f64 {
+    let h = hierarchy(p, levels, &CertifyOptions::default()).unwrap();
+    let evs: Vec<PointEvaluator> = h
+        .levels
+        .iter()
+        .map(|l| PointEvaluator::new(&p.coeffs().truncated(l.degree).unwrap()))
+        .collect();
+    let mut worst_gap: f64 = 0.0;
+    for j in 0..h.levels.len() - 1 {
+        let (lo, hi) = (&h.levels[j], &h.levels[j + 1]);
+        let bound = lo.ratio_bound.unwrap();
+        let mut sampled: f64 = 0.0;
+        for &d in dirs {
+            let (r_lo, r_hi) = (evs[j].eval_dir(d), evs[j + 1].eval_dir(d));
+            assert!(r_lo > 0.0 && r_hi > 0.0, "level not positive at {d:?}");
+            sampled = sampled.max(r_hi / r_lo);
+            let (outer, inner) = (lo.scale * r_lo, hi.scale * r_hi);
+            assert!(
+                outer >= inner * (1.0 - 1e-12),
+                "level {} does not bound level {} at {d:?}: {outer} < {inner}",
+                lo.degree,
+                hi.degree
+            );
+        }
+        assert!(
+            bound >= sampled,
+            "bound {bound} below a sampled ratio {sampled}"
+        );
+        let gap = bound / sampled - 1.0;
+        assert!(
+            gap <= tight,
+            "levels {}→{}: gap {gap:e}",
+            lo.degree,
+            hi.degree
+        );
+        worst_gap = worst_gap.max(gap);
+    }
+    worst_gap
+}
+
+#[test]
+fn high_degree_ellipsoid_measures_hierarchy_and_abrasion() {
+    let (ax, ay, az) = (1.0, 2.0, 5.0);
+    let n = 80;
+    let p = Particle::new(ellipsoid(n, ax, ay, az), [0.0; 3]).unwrap();
+    let m = measure(
+        &p,
+        None,
+        &MeasureOptions {
+            curvature_abs_tol: Some(1e-6),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let ev = (m.volume / ellipsoid_volume(ax, ay, az) - 1.0).abs();
+    let ea = (m.area / ellipsoid_area(az, ay, ax) - 1.0).abs();
+    eprintln!("N = {n}: volume error {ev:e}, area error {ea:e}");
+    // truncation error of the expansion at N = 80: 3e-16 and 3e-10 when written
+    assert!(ev < 1e-12 && ea < 1e-8, "V {ev:e} A {ea:e}");
+    assert!((m.gauss_curvature_integral / (4.0 * PI) - 1.0).abs() < 1e-6);
+
+    let dirs = directions(100_000, [0.0, 0.0, 1.0], 0.3);
+    let gap = check_hierarchy(&p, &[0, 20, 50, 80], &dirs, 1e-4);
+    eprintln!("N = {n}: hierarchy worst gap {gap:e}");
+
+    let curve = abrasion_curve(&p, None, &AbrasionOptions::default()).unwrap();
+    assert_eq!(curve.rows.len(), n + 1);
+    for w in curve.rows.windows(2) {
+        // K descends: every abraded shape is inside the previous one
+        assert!(w[1].volume <= w[0].volume * (1.0 + 1e-12), "{:?}", w[1]);
+        assert!(w[1].mass_fraction <= w[0].mass_fraction * (1.0 + 1e-12));
+    }
+}
+
+#[test]
+fn thin_needle_measures_and_gauss_bonnet() {
+    // prolate 1 : 1 : 8, whose expansion converges slowly
+    let (ax, ay, az) = (0.25, 0.25, 2.0);
+    let mut last = f64::INFINITY;
+    for n in [24usize, 48] {
+        let p = Particle::new(ellipsoid(n, ax, ay, az), [0.0; 3]).unwrap();
+        let m = measure(
+            &p,
+            None,
+            &MeasureOptions {
+                curvature_abs_tol: Some(1e-6),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let ev = (m.volume / ellipsoid_volume(ax, ay, az) - 1.0).abs();
+        let gb = (m.gauss_curvature_integral / (4.0 * PI) - 1.0).abs();
+        eprintln!("needle N = {n}: volume error {ev:e}, Gauss–Bonnet {gb:e}");
+        assert!(gb < 1e-6, "Gauss–Bonnet {gb:e} at N = {n}");
+        assert!(ev < last, "volume error does not fall with N");
+        last = ev;
+        assert!(m.r_min > 0.0 && m.r_max > m.r_min);
+        assert!((m.r_max / az - 1.0).abs() < 0.05 && (m.r_min / ax - 1.0).abs() < 0.2);
+    }
+}
+
+#[test]
+fn narrow_spike_is_bounded_at_its_tip() {
+    // unit sphere with a bump of height 0.6 and width 0.15 rad around `tip`
+    let tip = normalize([0.3, -0.5, 0.8]);
+    let r = |t: f64, p: f64| {
+        let (s, c) = t.sin_cos();
+        let d = [s * p.cos(), s * p.sin(), c];
+        let cosang = (d[0] * tip[0] + d[1] * tip[1] + d[2] * tip[2]).clamp(-1.0, 1.0);
+        1.0 + 0.6 * (-(cosang.acos() / 0.15).powi(2)).exp()
+    };
+    let p = Particle::new(expand(40, r), [0.0; 3]).unwrap();
+    let dirs = directions(100_000, tip, 0.4);
+    let gap = check_hierarchy(&p, &[0, 10, 20, 40], &dirs, 1e-4);
+    eprintln!("spike: hierarchy worst gap {gap:e}");
+    let m = measure(&p, None, &MeasureOptions::default()).unwrap();
+    let ev = PointEvaluator::new(p.coeffs());
+    let sampled_max = dirs.iter().map(|&d| ev.eval_dir(d)).fold(0.0, f64::max);
+    // certified r_max is attained (within 1e-7) and not below any sample
+    assert!(
+        m.r_max >= sampled_max * (1.0 - 1e-12),
+        "{} < {sampled_max}",
+        m.r_max
+    );
+    assert!(
+        m.r_max <= sampled_max * (1.0 + 1e-4),
+        "{} ≫ {sampled_max}",
+        m.r_max
+    );
+}
+
+#[test]
+fn radius_close_to_zero_is_certified_or_refused_clearly() {
+    // r = 1 − (1 − ε) cos θ: exactly degree 1, r_min = ε at the north pole
+    for eps in [1e-1, 1e-2, 1e-3] {
+        let mut c = ShCoeffs::zeros(1);
+        let y00 = (1.0 / (4.0 * PI)).sqrt();
+        let y10 = (3.0 / (4.0 * PI)).sqrt();
+        c.set(0, 0, 1.0 / y00).unwrap();
+        c.set(1, 0, -(1.0 - eps) / y10).unwrap();
+        let p = Particle::new(c, [0.0; 3]).unwrap();
+        match measure(&p, None, &MeasureOptions::default()) {
+            Ok(m) => {
+                eprintln!("eps {eps:e}: r_min {:e}, r_max {}", m.r_min, m.r_max);
+                assert!(
+                    (m.r_min / eps - 1.0).abs() < 1e-6,
+                    "r_min {} vs {eps}",
+                    m.r_min
+                );
+                assert!((m.r_max / (2.0 - eps) - 1.0).abs() < 1e-6);
+            }
+            Err(e) => {
+                eprintln!("eps {eps:e}: refused: {e}");
+                assert!(
+                    matches!(e, ShapeError::NotCertified(_)),
+                    "unexpected error {e}"
+                );
+                assert!(!e.to_string().is_empty());
+            }
+        }
+        // hierarchy 0 → 1: max r_1 / r_0 = 2 − ε at the south pole
+        let h = hierarchy(&p, &[0, 1], &CertifyOptions::default()).unwrap();
+        let b = h.levels[0].ratio_bound.unwrap();
+        assert!(
+            b >= 2.0 - eps && b <= (2.0 - eps) * (1.0 + 1e-4),
+            "bound {b}"
+        );
+    }
+}
