@@ -213,3 +213,49 @@ fn bad_input_gives_clear_errors() {
     assert_ne!(code, 0);
     assert!(err.contains("nope.dat"), "{err}");
 }
+
+#[test]
+fn eval_curvature_columns_on_a_sphere() {
+    let dir = tmpdir("curv");
+    let sphere = dir.join("sphere.json");
+    CoeffFile::new(ShCoeffs::sphere(2.0, 6))
+        .write(&sphere, None, true)
+        .unwrap();
+    let dirs = dir.join("dirs.csv");
+    // includes both poles, where the (θ, φ) frame is singular
+    std::fs::write(
+        &dirs,
+        "theta,phi\n0.0,0.0\n3.141592653589793,1.0\n1.0,2.0\n",
+    )
+    .unwrap();
+    let (c, out, err) = run(bin().args([
+        "eval",
+        sphere.to_str().unwrap(),
+        "--directions",
+        dirs.to_str().unwrap(),
+        "--curvature",
+    ]));
+    assert_eq!(c, 0, "{err}");
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(
+        lines[0],
+        "theta,phi,r,dr_dtheta,dr_dphi,x,y,z,nx,ny,nz,mean_curvature,gauss_curvature,k1,k2"
+    );
+    assert_eq!(lines.len(), 4);
+    for l in &lines[1..] {
+        let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+        let (r, x, n) = (v[2], [v[5], v[6], v[7]], [v[8], v[9], v[10]]);
+        assert!((r - 2.0).abs() < 1e-13, "{l}");
+        for a in 0..3 {
+            assert!((n[a] - x[a] / 2.0).abs() < 1e-12, "normal not radial: {l}");
+        }
+        assert!(
+            (v[11] - 0.5).abs() < 1e-12 && (v[12] - 0.25).abs() < 1e-12,
+            "{l}"
+        );
+        assert!(
+            (v[13] - 0.5).abs() < 1e-6 && (v[14] - 0.5).abs() < 1e-6,
+            "{l}"
+        );
+    }
+}

@@ -4,6 +4,7 @@ use super::common::ReadArgs;
 use crate::io::directions::read_directions_csv;
 use crate::math::PointEvaluator;
 use crate::math::eval::RGrad;
+use crate::shape::SurfaceGeometry;
 use anyhow::{Context, Result};
 use clap::Args;
 use std::fmt::Write as _;
@@ -19,7 +20,13 @@ pub struct EvalArgs {
     /// Truncate the expansion at degree K first.
     #[arg(long, value_name = "K")]
     pub degree: Option<usize>,
-    /// Output CSV (`theta,phi,r,dr_dtheta,dr_dphi`); stdout if omitted.
+    /// Also write the surface point x,y,z (in the file's frame: centre added), the outward
+    /// normal nx,ny,nz, the mean and Gaussian curvatures and the principal curvatures k1 ≥ k2
+    /// (positive where convex; Eq. 10 needs H and K).
+    #[arg(long)]
+    pub curvature: bool,
+    /// Output CSV (`theta,phi,r,dr_dtheta,dr_dphi`, then the `--curvature` columns); stdout if
+    /// omitted.
     #[arg(short, long, value_name = "OUT.csv")]
     pub output: Option<PathBuf>,
     /// Replace an existing output file.
@@ -40,14 +47,38 @@ pub fn run(args: EvalArgs) -> Result<()> {
     let ev = PointEvaluator::new(&c);
     let mut out = vec![RGrad::default(); dirs.len()];
     ev.eval_grad_batch(&dirs, &mut out);
+    let geometry = if args.curvature {
+        Some(SurfaceGeometry::new(&c)?)
+    } else {
+        None
+    };
+    let centre = f.meta.centre;
     let mut s = String::with_capacity(dirs.len() * 80 + 40);
-    s.push_str("theta,phi,r,dr_dtheta,dr_dphi\n");
+    s.push_str("theta,phi,r,dr_dtheta,dr_dphi");
+    if geometry.is_some() {
+        s.push_str(",x,y,z,nx,ny,nz,mean_curvature,gauss_curvature,k1,k2");
+    }
+    s.push('\n');
     for (d, g) in dirs.iter().zip(&out) {
-        let _ = writeln!(
+        let _ = write!(
             s,
             "{:?},{:?},{:?},{:?},{:?}",
             d.0, d.1, g.r, g.dr_dtheta, g.dr_dphi
         );
+        if let Some(geo) = &geometry {
+            let (st, ct) = d.0.sin_cos();
+            let (sp, cp) = d.1.sin_cos();
+            let p = geo.at([st * cp, st * sp, ct]);
+            let x = [0, 1, 2].map(|a| p.point[a] + centre[a]);
+            let n = p.normal;
+            let [k1, k2] = p.principal_curvatures;
+            let _ = write!(
+                s,
+                ",{:?},{:?},{:?},{:?},{:?},{:?},{:?},{:?},{:?},{:?}",
+                x[0], x[1], x[2], n[0], n[1], n[2], p.mean_curvature, p.gauss_curvature, k1, k2
+            );
+        }
+        s.push('\n');
     }
     match &args.output {
         Some(p) => crate::io::write_new(p, s.as_bytes(), args.force)?,

@@ -53,7 +53,7 @@ pub enum Command {
     Convert(convert::ConvertArgs),
     /// r and its gradient at directions given in a CSV file.
     #[command(
-        after_help = "Example:\n  shtool eval data/ellipsoid-1-2-5.json --directions data/directions.csv -o r.csv\n\nDIRS.csv has a header `theta,phi` (radians); OUT.csv has `theta,phi,r,dr_dtheta,dr_dphi`, one row per input row."
+        after_help = "Examples:\n  shtool eval data/ellipsoid-1-2-5.json --directions data/directions.csv -o r.csv\n  shtool eval data/ellipsoid-1-2-5.json --directions data/directions.csv --curvature -o geometry.csv\n\nDIRS.csv has a header `theta,phi` (radians); OUT.csv has `theta,phi,r,dr_dtheta,dr_dphi` (with --curvature also `x,y,z,nx,ny,nz,mean_curvature,gauss_curvature,k1,k2`), one row per input row."
     )]
     Eval(eval::EvalArgs),
     /// Expand an analytic shape (sphere, ellipsoid, superellipsoid) into coefficients.

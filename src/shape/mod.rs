@@ -8,6 +8,7 @@ pub mod analytic;
 pub mod certify;
 pub mod curvature;
 pub mod hierarchy;
+pub mod local_geometry;
 pub mod measures;
 pub mod particle;
 pub mod sheval;
@@ -15,6 +16,7 @@ mod surface_grid;
 
 pub use abrasion::{AbrasionCurve, AbrasionRow, abrasion_curve};
 pub use hierarchy::{Hierarchy, HierarchyLevel, hierarchy};
+pub use local_geometry::{SurfaceGeometry, SurfacePoint, erosion_rate};
 pub use measures::{MeasureOptions, Measures, measure};
 pub use particle::Particle;
 
