@@ -141,13 +141,27 @@ fn hierarchy_and_abrade_json_shapes() {
         .arg(real("ma165-anm-00002.dat")));
     assert_ne!(code, 0);
     assert!(err.contains("overwrite"), "{err}");
-    // png: clear error
+    // png: the same picture, rendered at twice the SVG's size
+    let png = d.join("c.png");
     let (code, _, err) = run(bin()
         .args(["abrade-curve", "--plot"])
-        .arg(d.join("c.png"))
+        .arg(&png)
+        .arg(real("ma165-anm-00002.dat")));
+    assert_eq!(code, 0, "{err}");
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    let w = u32::from_be_bytes(bytes[16..20].try_into().unwrap());
+    assert!(
+        text.contains(&format!("width=\"{}\"", w / 2)),
+        "PNG width {w}"
+    );
+    // another extension: clear error before any work
+    let (code, _, err) = run(bin()
+        .args(["abrade-curve", "--plot"])
+        .arg(d.join("c.gif"))
         .arg(real("ma165-anm-00002.dat")));
     assert_ne!(code, 0);
-    assert!(err.contains("PNG") && err.contains("svg"), "{err}");
+    assert!(err.contains(".svg or .png"), "{err}");
 }
 
 #[test]

@@ -1,4 +1,4 @@
-//! `shtool abrade-curve COEFFS… [--k VALUE] [--json | -o curve.csv] [--plot curve.svg]`:
+//! `shtool abrade-curve COEFFS… [--k VALUE] [--json | -o curve.csv] [--plot curve.svg|png]`:
 //! the abrasion sequence of Eq. 12 (certified nested scale factors s_K) and, for every degree K
 //! from N down to 0, V_K, A_K, their relative changes (Sec. 5), mass fraction, volume lost and
 //! (with the wear coefficient k of Eq. 13) the travel distance.
@@ -9,7 +9,7 @@ use crate::plot::{Figure, Panel, Series};
 use crate::shape::Particle;
 use crate::shape::abrasion::{AbrasionCurve, AbrasionOptions, abrasion_curve};
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -28,7 +28,8 @@ pub struct Args {
     /// CSV output file (a `file` column is added for several inputs).
     #[arg(short, long)]
     pub output: Option<PathBuf>,
-    /// Plot V_K, A_K and their relative changes against K (SVG; one input file).
+    /// Plot V_K, A_K and their relative changes against K (.svg or .png by the name; one input
+    /// file).
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Relative convergence of every A_K between successive quadrature grids.
@@ -132,24 +133,6 @@ pub fn abrasion_figure(name: &str, unit: &str, c: &AbrasionCurve) -> Figure {
     }
 }
 
-fn write_plot(path: &Path, svg: &str, force: bool) -> anyhow::Result<()> {
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase())
-        .unwrap_or_default();
-    match ext.as_str() {
-        "svg" => super::shape_common::write_output(path, svg, force),
-        "png" => anyhow::bail!(
-            "{}: PNG output is not supported; write the plot as .svg (any SVG viewer or converter can turn it into PNG)",
-            path.display()
-        ),
-        _ => anyhow::bail!(
-            "{}: unknown plot format; use a .svg file name",
-            path.display()
-        ),
-    }
-}
-
 pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(k) = args.k
         && !(k.is_finite() && k > 0.0)
@@ -164,12 +147,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     if let Some(p) = &args.plot {
         // check the format before the work
-        let ext = p
-            .extension()
-            .map(|e| e.to_string_lossy().to_ascii_lowercase());
-        if ext.as_deref() != Some("svg") {
-            write_plot(p, "", args.force)?;
-        }
+        crate::plot::PlotFormat::from_path(p)?;
         if !args.force && p.exists() {
             anyhow::bail!(
                 "{}: refusing to overwrite an existing file (use --force)",
@@ -225,7 +203,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         if let (Some(plot), Some(Ok((c, unit)))) = (&args.plot, results.first()) {
             let fig = abrasion_figure(&short_name(&args.files[0]), unit, c);
-            write_plot(plot, &fig.to_svg(), args.force)?;
+            super::shape_common::write_plot(plot, &fig.to_svg(), args.force)?;
         }
     }
     report_failures(&results, &args.files)

@@ -1,4 +1,4 @@
-//! `shtool compare-populations A… --against B… [--json] [--plot compare.svg]`
+//! `shtool compare-populations A… --against B… [--json] [--plot compare.svg|png]`
 
 use super::population::{read_population, refuse_overwrite, stats_error};
 use crate::plot::hist::{HistPanel, histograms_svg};
@@ -19,7 +19,7 @@ pub struct CompareArgs {
     /// Print the table as JSON.
     #[arg(long)]
     pub json: bool,
-    /// Write side-by-side histograms to this SVG file.
+    /// Write side-by-side histograms to this file (.svg or .png by the name).
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Significance level of the pass/fail column.
@@ -32,6 +32,7 @@ pub struct CompareArgs {
 
 pub fn run(args: CompareArgs) -> Result<()> {
     if let Some(p) = &args.plot {
+        crate::plot::PlotFormat::from_path(p)?;
         refuse_overwrite(p, args.force)?;
     }
     let pa = read_population(&args.a, None).context("population A")?;
@@ -103,7 +104,7 @@ pub fn run(args: CompareArgs) -> Result<()> {
             &panels,
             3,
         );
-        crate::io::write_new(p, svg.as_bytes(), args.force)?;
+        super::shape_common::write_plot(p, &svg, args.force)?;
         eprintln!("plot written to {}", p.display());
     }
     Ok(())

@@ -87,7 +87,7 @@ pub enum Command {
     Hierarchy(hierarchy::Args),
     /// Abrasion curve (Eq. 12-16): s_K, V_K, A_K, relative changes, mass loss, distance.
     #[command(
-        after_help = "Example:\n  shtool abrade-curve particle.anm --k 0.01 -o curve.csv --plot curve.svg"
+        after_help = "Examples:\n  shtool abrade-curve particle.anm --k 0.01 -o curve.csv --plot curve.svg\n  shtool abrade-curve particle.anm --plot curve.png"
     )]
     AbradeCurve(abrade::Args),
     /// Build a statistical model (fingerprint) of a particle population.

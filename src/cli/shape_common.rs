@@ -77,6 +77,13 @@ pub fn write_output(path: &Path, text: &str, force: bool) -> anyhow::Result<()> 
     Ok(())
 }
 
+/// Writes a plot as SVG or PNG, by the extension of `path`.
+pub fn write_plot(path: &Path, svg: &str, force: bool) -> anyhow::Result<()> {
+    let bytes = crate::plot::PlotFormat::from_path(path)?.encode(svg)?;
+    crate::io::write_new(path, &bytes, force)?;
+    Ok(())
+}
+
 /// Print to stdout or write to `-o`.
 pub fn emit(out: Option<&Path>, text: &str, force: bool) -> anyhow::Result<()> {
     match out {
