@@ -9,7 +9,7 @@ use shtool::math::{GlGrid, ShCoeffs, ShtPlan};
 use shtool::shape::abrasion::{AbrasionOptions, abrasion_curve};
 use shtool::shape::analytic::{ellipsoid_area, ellipsoid_volume};
 use shtool::shape::certify::CertifyOptions;
-use shtool::shape::{MeasureOptions, Particle, ShapeError, hierarchy, measure};
+use shtool::shape::{MeasureOptions, Measures, Particle, ShapeError, hierarchy, measure};
 use std::f64::consts::PI;
 
 /// Expansion to degree `n` of r(θ, φ) given on the sphere, by quadrature on an oversampled grid.
@@ -32,6 +32,17 @@ fn ellipsoid(n: usize, ax: f64, ay: f64, az: f64) -> ShCoeffs {
         let (x, y, z) = (s * p.cos(), s * p.sin(), c);
         1.0 / ((x / ax).powi(2) + (y / ay).powi(2) + (z / az).powi(2)).sqrt()
     })
+}
+
+/// The ellipsoid at degree `n` and its measures, ∫K dA by adaptive quadrature (to 1e-6).
+fn measured_ellipsoid(n: usize, ax: f64, ay: f64, az: f64) -> (Particle, Measures) {
+    let p = Particle::new(ellipsoid(n, ax, ay, az), [0.0; 3]).unwrap();
+    let opts = MeasureOptions {
+        curvature_abs_tol: Some(1e-6),
+        ..Default::default()
+    };
+    let m = measure(&p, None, &opts).unwrap();
+    (p, m)
 }
 
 /// Deterministic directions: `n` uniform on the sphere, plus `n` within `cap` radians of `pole`.
@@ -128,16 +139,7 @@ fn check_hierarchy(p: &Particle, levels: &[usize], dirs: &[[f64; 3]], tight: f64
 fn high_degree_ellipsoid_measures_hierarchy_and_abrasion() {
     let (ax, ay, az) = (1.0, 2.0, 5.0);
     let n = 80;
-    let p = Particle::new(ellipsoid(n, ax, ay, az), [0.0; 3]).unwrap();
-    let m = measure(
-        &p,
-        None,
-        &MeasureOptions {
-            curvature_abs_tol: Some(1e-6),
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let (p, m) = measured_ellipsoid(n, ax, ay, az);
     let ev = (m.volume / ellipsoid_volume(ax, ay, az) - 1.0).abs();
     let ea = (m.area / ellipsoid_area(az, ay, ax) - 1.0).abs();
     eprintln!("N = {n}: volume error {ev:e}, area error {ea:e}");
@@ -164,16 +166,7 @@ fn thin_needle_measures_and_gauss_bonnet() {
     let (ax, ay, az) = (0.25, 0.25, 2.0);
     let mut last = f64::INFINITY;
     for n in [24usize, 48] {
-        let p = Particle::new(ellipsoid(n, ax, ay, az), [0.0; 3]).unwrap();
-        let m = measure(
-            &p,
-            None,
-            &MeasureOptions {
-                curvature_abs_tol: Some(1e-6),
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let (_, m) = measured_ellipsoid(n, ax, ay, az);
         let ev = (m.volume / ellipsoid_volume(ax, ay, az) - 1.0).abs();
         let gb = (m.gauss_curvature_integral / (4.0 * PI) - 1.0).abs();
         eprintln!("needle N = {n}: volume error {ev:e}, Gauss–Bonnet {gb:e}");
