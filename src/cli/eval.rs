@@ -68,7 +68,9 @@ pub fn run(args: EvalArgs) -> Result<()> {
         if let Some(geo) = &geometry {
             let (st, ct) = d.0.sin_cos();
             let (sp, cp) = d.1.sin_cos();
-            let p = geo.at([st * cp, st * sp, ct]);
+            let p = geo
+                .at([st * cp, st * sp, ct])
+                .map_err(|e| super::exit::BadInput(e.to_string()))?;
             let x = [0, 1, 2].map(|a| p.point[a] + centre[a]);
             let n = p.normal;
             let [k1, k2] = p.principal_curvatures;

@@ -75,11 +75,17 @@ impl SurfaceGeometry {
         self.direct.degree()
     }
 
-    /// The surface at direction `d` (any non-zero vector).
-    pub fn at(&self, d: [f64; 3]) -> SurfacePoint {
+    /// The surface at direction `d` (any non-zero finite vector). Where r(d) ≤ 0 the expansion
+    /// describes no star-shaped surface: [`ShapeError::NotPositive`] names the direction.
+    pub fn at(&self, d: [f64; 3]) -> Result<SurfacePoint, ShapeError> {
         let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        if !(len.is_finite() && len > 0.0) {
+            return Err(ShapeError::Invalid(format!(
+                "direction {d:?} is zero or not finite"
+            )));
+        }
         let u = [d[0] / len, d[1] / len, d[2] / len];
-        if u[2].abs() <= u[0].abs() {
+        let s = if u[2].abs() <= u[0].abs() {
             local(&self.direct, u)
         } else {
             // in the rotated copy's frame u' = Mᵀu, r'(u') = r(M u') = r(u); map back by M
@@ -89,7 +95,16 @@ impl SurfaceGeometry {
                 normal: rotate(s.normal),
                 ..s
             }
+        };
+        if !(s.radius > 0.0) {
+            return Err(ShapeError::NotPositive {
+                degree: self.degree(),
+                theta: u[0].hypot(u[1]).atan2(u[2]),
+                phi: u[1].atan2(u[0]),
+                value: s.radius,
+            });
         }
+        Ok(s)
     }
 }
 
@@ -196,7 +211,7 @@ mod tests {
         dirs.push([1e-9, 0.0, 1.0]);
         let (mut worst, mut worst_k12): (f64, f64) = (0.0, 0.0);
         for d in dirs {
-            let p = geo.at(d);
+            let p = geo.at(d).unwrap();
             // the point is on the sphere and the normal is radial from its centre
             let q = [p.point[0] - c[0], p.point[1] - c[1], p.point[2] - c[2]];
             let qn = dot(q, q).sqrt();
@@ -239,7 +254,7 @@ mod tests {
             let z = 1.0 - 2.0 * i as f64 / 199.0;
             let s = (1.0 - z * z).max(0.0).sqrt();
             let ph = 2.4 * i as f64 + 0.1;
-            let p = geo.at([s * ph.cos(), s * ph.sin(), z]);
+            let p = geo.at([s * ph.cos(), s * ph.sin(), z]).unwrap();
             let x = p.point;
             let h =
                 ((x[0] / (a * a)).powi(2) + (x[1] / (b * b)).powi(2) + (x[2] / (c * c)).powi(2))
@@ -259,10 +274,22 @@ mod tests {
     #[test]
     fn erosion_rate_of_a_sphere() {
         let geo = SurfaceGeometry::new(&ShCoeffs::sphere(2.0, 4)).unwrap();
-        let p = geo.at([0.3, 0.4, 0.5]);
+        let p = geo.at([0.3, 0.4, 0.5]).unwrap();
         let rate = erosion_rate(1.5, 0.2, 0.1, &p);
         assert!((rate - 1.5 * (1.0 + 0.2 / 2.0 + 0.1 / 4.0)).abs() < 1e-13);
         assert!((p.radius - 2.0).abs() < 1e-14);
         assert!((p.point[0] / p.radius - 0.3 / 0.5f64.sqrt()).abs() < 1e-14);
+        assert!(geo.at([0.0; 3]).is_err() && geo.at([f64::NAN, 0.0, 1.0]).is_err());
+        // r_1 = 1 − 2 cos θ is negative at the north pole
+        let mut c = ShCoeffs::zeros(1);
+        c.set(0, 0, (4.0 * std::f64::consts::PI).sqrt()).unwrap();
+        c.set(1, 0, -2.0 * (4.0 * std::f64::consts::PI / 3.0).sqrt())
+            .unwrap();
+        let geo = SurfaceGeometry::new(&c).unwrap();
+        assert!(matches!(
+            geo.at([0.0, 0.0, 1.0]),
+            Err(ShapeError::NotPositive { .. })
+        ));
+        assert!(geo.at([0.0, 0.0, -1.0]).is_ok());
     }
 }
