@@ -96,7 +96,7 @@ impl SurfaceGeometry {
                 ..s
             }
         };
-        if !(s.radius > 0.0) {
+        if s.radius.is_nan() || s.radius <= 0.0 {
             return Err(ShapeError::NotPositive {
                 degree: self.degree(),
                 theta: u[0].hypot(u[1]).atan2(u[2]),
