@@ -272,4 +272,20 @@ fn eval_curvature_columns_on_a_sphere() {
             "{l}"
         );
     }
+    // r_2 of this file is negative at the poles: no surface there, a clear error (exit 3)
+    let bad = bad_low_level_file(&dir);
+    let (c, _, err) = run(bin().args([
+        "eval",
+        bad.to_str().unwrap(),
+        "--degree",
+        "2",
+        "--directions",
+        dirs.to_str().unwrap(),
+        "--curvature",
+    ]));
+    assert_eq!(c, 3, "{err}");
+    assert!(
+        err.contains("not positive") && err.contains("theta"),
+        "{err}"
+    );
 }
