@@ -1,4 +1,5 @@
-//! `measure`, `hierarchy`, `abrade-curve` on real files and on bad input: clear errors,
+//! `measure`, `hierarchy`, `abrade-curve`, `eval --curvature` and `fit --plot` on real files and
+//! on bad input: clear errors,
 //! non-zero exit, no panic, no silent overwrite.
 
 use shtool::io::CoeffFile;
@@ -288,4 +289,37 @@ fn eval_curvature_columns_on_a_sphere() {
         err.contains("not positive") && err.contains("theta"),
         "{err}"
     );
+}
+
+#[test]
+fn fit_plot_of_the_error_against_degree() {
+    let dir = tmpdir("fitplot");
+    let mesh = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/grain.stl");
+    let svg = dir.join("fit.svg");
+    let (c, _, err) = run(bin()
+        .arg("fit")
+        .arg(&mesh)
+        .args(["--degree", "10", "--report-degrees", "2,5,10", "-o"])
+        .arg(dir.join("g.json"))
+        .arg("--plot")
+        .arg(&svg));
+    assert_eq!(c, 0, "{err}");
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("rms radial error") && text.contains("degree N of the fit"));
+    // three degrees: three markers per series
+    assert!(text.matches("<circle").count() >= 6, "{text}");
+    // the plot is refused before any work when it exists or has an unknown extension
+    let (c, _, err) = run(bin()
+        .arg("fit")
+        .arg(&mesh)
+        .args(["--degree", "10", "--plot"])
+        .arg(&svg));
+    assert_eq!(c, 5, "{err}");
+    let (c, _, err) = run(bin()
+        .arg("fit")
+        .arg(&mesh)
+        .args(["--degree", "10", "--plot"])
+        .arg(dir.join("fit.jpg")));
+    assert_ne!(c, 0);
+    assert!(err.contains(".svg or .png"), "{err}");
 }

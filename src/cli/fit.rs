@@ -55,6 +55,9 @@ pub struct FitArgs {
     /// Write the fit report (JSON) here.
     #[arg(long)]
     pub report: Option<PathBuf>,
+    /// Plot the fit errors of the report against degree (.svg or .png by the name; one input).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
     /// Degrees of the report table.
     #[arg(long, value_delimiter = ',', default_value = "5,10,20,30,40")]
     pub report_degrees: Vec<usize>,
@@ -244,7 +247,7 @@ pub fn run(a: FitArgs) -> Result<()> {
         units: a.units.clone(),
         oversampling: a.oversampling,
         star_threshold: a.star_threshold,
-        report_degrees: if a.report.is_some() {
+        report_degrees: if a.report.is_some() || a.plot.is_some() {
             a.report_degrees.clone()
         } else {
             Vec::new()
@@ -297,10 +300,16 @@ pub fn run(a: FitArgs) -> Result<()> {
                 return Err(FormatError::WouldOverwrite { path: p }.into());
             }
         }
-        if let Some(r) = &a.report
-            && r.exists()
-        {
-            return Err(FormatError::WouldOverwrite { path: r.clone() }.into());
+        for r in a.report.iter().chain(&a.plot) {
+            if r.exists() {
+                return Err(FormatError::WouldOverwrite { path: r.clone() }.into());
+            }
+        }
+    }
+    if let Some(p) = &a.plot {
+        crate::plot::PlotFormat::from_path(p)?;
+        if files.len() != 1 {
+            bail!("--plot takes exactly one input ({} given)", files.len());
         }
     }
     let pool = rayon::ThreadPoolBuilder::new()
@@ -363,6 +372,9 @@ pub fn run(a: FitArgs) -> Result<()> {
             }
         }
     }
+    if let (Some(pp), [r]) = (&a.plot, reports.as_slice()) {
+        super::shape_common::write_plot(pp, &fit_error_figure(r).to_svg(), a.force)?;
+    }
     if let Some(rp) = &a.report {
         let text = if files.len() == 1 && reports.len() == 1 {
             serde_json::to_string_pretty(&reports[0])?
@@ -384,4 +396,56 @@ pub fn run(a: FitArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// The fit errors of a report against degree, on a log scale (log10 of the error, in the
+/// particle's length unit).
+fn fit_error_figure(r: &crate::fit::report::FitReport) -> crate::plot::Figure {
+    use crate::plot::{Figure, Panel, Series};
+    let unit = r.units.clone().unwrap_or_else(|| "length unit".into());
+    let series =
+        |label: &str, color: &str, get: &dyn Fn(&crate::fit::report::DegreeRow) -> Option<f64>| {
+            let pts: Vec<(f64, f64)> = r
+                .rows
+                .iter()
+                .filter_map(|row| {
+                    get(row)
+                        .filter(|v| *v > 0.0 && v.is_finite())
+                        .map(|v| (row.degree as f64, v.log10()))
+                })
+                .collect();
+            Series::new(label, pts, color)
+        };
+    let mut errors = vec![
+        series("rms radial error", "#1f77b4", &|row| Some(row.rms_radial)),
+        series("max radial error", "#d62728", &|row| Some(row.max_radial)),
+        series("mean distance SH → mesh", "#2ca02c", &|row| {
+            row.mean_sh_to_mesh
+        }),
+        series("Hausdorff distance", "#9467bd", &|row| row.hausdorff),
+    ];
+    errors.retain(|s| !s.points.is_empty());
+    for s in errors.iter_mut().skip(1) {
+        s.dashed = true;
+    }
+    Figure {
+        title: format!(
+            "Fit error against degree: {} ({})",
+            super::shape_common::short_name(Path::new(&r.source)),
+            r.method
+        ),
+        x_label: "degree N of the fit".into(),
+        panels: vec![Panel {
+            title: Some(format!(
+                "errors in {unit} (equivalent-sphere radius {:.4})",
+                r.equivalent_radius
+            )),
+            y_label: format!("log10 of the error ({unit})"),
+            series: errors,
+            ..Default::default()
+        }],
+        width: 900.0,
+        panel_height: 360.0,
+        x_reversed: false,
+    }
 }

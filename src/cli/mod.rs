@@ -71,7 +71,7 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// Fit SH coefficients to scans: triangle meshes (PLY, STL, OBJ) and point clouds.
     #[command(
-        after_help = "Examples:\n  shtool fit scan.stl --degree 20 -o scan.json --report report.json\n  shtool fit scans/ --largest-component --out-dir fitted/\n  shtool fit cloud.ply --method lsq --degree 15 -o cloud.json"
+        after_help = "Examples:\n  shtool fit scan.stl --degree 20 -o scan.json --report report.json\n  shtool fit scan.stl --degree 30 -o scan.json --report-degrees 5,10,20,30 --plot fit-error.svg\n  shtool fit scans/ --largest-component --out-dir fitted/\n  shtool fit cloud.ply --method lsq --degree 15 -o cloud.json"
     )]
     Fit(fit::FitArgs),
     /// Write a closed triangle mesh (PLY, STL, OBJ) of an SH surface.
