@@ -35,14 +35,37 @@ pub enum MeshError {
         y: f64,
         z: f64,
     },
-    #[error("face {face} refers to vertex {vertex} but the mesh has only {count} vertices")]
-    BadIndex {
-        face: usize,
-        vertex: usize,
-        count: usize,
-    },
+    #[error(transparent)]
+    BadIndex(#[from] BadIndex),
     #[error("all faces are degenerate (zero area)")]
     Degenerate,
+}
+
+/// A face corner that points past the end of the vertex list.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "face {face} uses vertex {vertex}, but there are only {count} vertices (numbered from 0): the face list does not match the vertex list; re-export the mesh, or repair it (e.g. remove faces that use missing vertices)"
+)]
+pub struct BadIndex {
+    pub face: usize,
+    pub vertex: usize,
+    pub count: usize,
+}
+
+/// Every face corner of `faces` must index one of `count` vertices: the first that does not.
+pub fn check_face_indices(faces: &[[u32; 3]], count: usize) -> Result<(), BadIndex> {
+    for (face, f) in faces.iter().enumerate() {
+        for &v in f {
+            if v as usize >= count {
+                return Err(BadIndex {
+                    face,
+                    vertex: v as usize,
+                    count,
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 /// An indexed triangle mesh in f64.
@@ -72,18 +95,7 @@ impl TriMesh {
         if self.faces.is_empty() {
             return Err(MeshError::NoFaces);
         }
-        let n = self.vertices.len();
-        for (fi, f) in self.faces.iter().enumerate() {
-            for &v in f {
-                if v as usize >= n {
-                    return Err(MeshError::BadIndex {
-                        face: fi,
-                        vertex: v as usize,
-                        count: n,
-                    });
-                }
-            }
-        }
+        check_face_indices(&self.faces, self.vertices.len())?;
         Ok(())
     }
 

@@ -10,7 +10,7 @@ mod xyz;
 
 pub use write::{MeshFormat, MeshWriteError, create_file, encode, write_mesh};
 
-use crate::mesh::{TriMesh, V3};
+use crate::mesh::{BadIndex, TriMesh, V3, check_face_indices};
 use std::path::{Path, PathBuf};
 
 /// A scattered set of surface points (optionally with normals).
@@ -71,12 +71,8 @@ pub enum ReadErrorKind {
     Text { line: usize, msg: String },
     #[error("vertex {index} is not finite ({value}); clean the scan before fitting")]
     NonFinite { index: usize, value: String },
-    #[error("face {face} uses vertex {vertex}, but there are only {count} vertices")]
-    BadIndex {
-        face: usize,
-        vertex: usize,
-        count: usize,
-    },
+    #[error(transparent)]
+    BadIndex(#[from] BadIndex),
     #[error("the file holds no vertices")]
     NoVertices,
 }
@@ -155,18 +151,7 @@ fn check(l: &Loaded) -> Result<(), ReadErrorKind> {
         }
     }
     if let Loaded::Mesh(m) = l {
-        let n = m.vertices.len();
-        for (fi, f) in m.faces.iter().enumerate() {
-            for &v in f {
-                if v as usize >= n {
-                    return Err(ReadErrorKind::BadIndex {
-                        face: fi,
-                        vertex: v as usize,
-                        count: n,
-                    });
-                }
-            }
-        }
+        check_face_indices(&m.faces, m.vertices.len())?;
     }
     Ok(())
 }
