@@ -2,10 +2,8 @@
 //! `cargo run --release --example shape_tables -- ellipsoid|speed PATH`
 
 use shtool::io::{CoeffFile, ReadOptions};
-use shtool::math::sht::ShtOptions;
-use shtool::math::{GlGrid, ShtPlan};
 use shtool::shape::abrasion::{AbrasionOptions, abrasion_curve};
-use shtool::shape::analytic::{ellipsoid_area, ellipsoid_volume};
+use shtool::shape::analytic::{ellipsoid_area, ellipsoid_coeffs, ellipsoid_volume};
 use shtool::shape::{MeasureOptions, Particle, measure};
 use std::path::Path;
 use std::time::Instant;
@@ -25,22 +23,7 @@ fn main() {
             println!("|---|---|---|---|");
             for n in [4usize, 8, 12, 16, 24, 32, 48, 64, 96] {
                 let t = Instant::now();
-                let plan = ShtPlan::with_options(
-                    n,
-                    ShtOptions {
-                        grid_band_limit: Some(3 * n + 8),
-                        threads: 1,
-                    },
-                )
-                .unwrap();
-                let g = GlGrid::from_fn(plan.geometry().clone(), |t, p| {
-                    let (s, c) = t.sin_cos();
-                    1.0 / ((s * p.cos() / ax).powi(2)
-                        + (s * p.sin() / ay).powi(2)
-                        + (c / az).powi(2))
-                    .sqrt()
-                });
-                let c = plan.analysis(&g).unwrap();
+                let c = ellipsoid_coeffs(n, ax, ay, az).unwrap();
                 let p = Particle::new(c, [0.0; 3]).unwrap();
                 let m = measure(
                     &p,

@@ -1,32 +1,11 @@
 //! Sphere (exact) and the 1, 2, 5 ellipsoid (convergence to the analytic V and A as N grows).
 
-use shtool::math::sht::ShtOptions;
-use shtool::math::{GlGrid, ShCoeffs, ShtPlan};
+use shtool::math::ShCoeffs;
 use shtool::shape::abrasion::{AbrasionOptions, abrasion_curve};
+use shtool::shape::analytic::{ellipsoid_area, ellipsoid_coeffs};
 use shtool::shape::certify::CertifyOptions;
 use shtool::shape::{MeasureOptions, Particle, hierarchy, measure};
 use std::f64::consts::PI;
-
-use shtool::shape::analytic::ellipsoid_area;
-
-/// The ellipsoid with semi-axes (ax, ay, az) along x, y, z expanded to degree n by
-/// Gauss–Legendre analysis of its exact r(θ, φ) on an oversampled grid.
-pub fn ellipsoid_coeffs(n: usize, ax: f64, ay: f64, az: f64) -> ShCoeffs {
-    let plan = ShtPlan::with_options(
-        n,
-        ShtOptions {
-            grid_band_limit: Some(3 * n + 8),
-            threads: 1,
-        },
-    )
-    .unwrap();
-    let g = GlGrid::from_fn(plan.geometry().clone(), |t, p| {
-        let (s, c) = t.sin_cos();
-        let (x, y, z) = (s * p.cos(), s * p.sin(), c);
-        1.0 / ((x / ax).powi(2) + (y / ay).powi(2) + (z / az).powi(2)).sqrt()
-    });
-    plan.analysis(&g).unwrap()
-}
 
 #[test]
 fn elliptic_area_formula_is_right() {
@@ -86,7 +65,7 @@ fn ellipsoid_converges_to_analytic_values() {
     let a_exact = ellipsoid_area(az, ay, ax);
     let mut last = (f64::INFINITY, f64::INFINITY);
     for n in [8usize, 16, 32, 64] {
-        let p = Particle::new(ellipsoid_coeffs(n, ax, ay, az), [0.0; 3]).unwrap();
+        let p = Particle::new(ellipsoid_coeffs(n, ax, ay, az).unwrap(), [0.0; 3]).unwrap();
         let m = measure(
             &p,
             None,
@@ -131,7 +110,11 @@ fn ellipsoid_converges_to_analytic_values() {
 
 #[test]
 fn particle_inside_outside_and_normal() {
-    let p = Particle::new(ellipsoid_coeffs(32, 1.0, 2.0, 5.0), [1.0, -2.0, 0.5]).unwrap();
+    let p = Particle::new(
+        ellipsoid_coeffs(32, 1.0, 2.0, 5.0).unwrap(),
+        [1.0, -2.0, 0.5],
+    )
+    .unwrap();
     assert!(p.contains([1.0, -2.0, 0.5 + 4.9]));
     assert!(!p.contains([1.0, -2.0, 0.5 + 5.1]));
     assert!(p.contains([1.0 + 0.9, -2.0, 0.5]));

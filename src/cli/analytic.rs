@@ -4,6 +4,7 @@
 use crate::io::CoeffFile;
 use crate::math::GlGrid;
 use crate::math::sht::{ShtOptions, ShtPlan};
+use crate::shape::analytic::ellipsoid_radius;
 use anyhow::{Result, bail};
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
@@ -45,16 +46,13 @@ pub struct AnalyticArgs {
 
 /// r(θ, φ) of the analytic shape.
 pub fn radius(shape: Analytic, axes: [f64; 3], p: f64, theta: f64, phi: f64) -> f64 {
-    let (st, ct) = theta.sin_cos();
-    let (sp, cp) = phi.sin_cos();
-    let u = [st * cp, st * sp, ct];
     match shape {
         Analytic::Sphere => axes[0],
-        Analytic::Ellipsoid => {
-            1.0 / ((u[0] / axes[0]).powi(2) + (u[1] / axes[1]).powi(2) + (u[2] / axes[2]).powi(2))
-                .sqrt()
-        }
+        Analytic::Ellipsoid => ellipsoid_radius(axes[0], axes[1], axes[2], theta, phi),
         Analytic::Superellipsoid => {
+            let (st, ct) = theta.sin_cos();
+            let (sp, cp) = phi.sin_cos();
+            let u = [st * cp, st * sp, ct];
             1.0 / ((u[0] / axes[0]).abs().powf(p)
                 + (u[1] / axes[1]).abs().powf(p)
                 + (u[2] / axes[2]).abs().powf(p))

@@ -1,7 +1,9 @@
 //! Closed forms used as references: the ellipsoid's area by Legendre's formula with
 //! incomplete elliptic integrals (Carlson's symmetric forms R_F, R_D; Carlson 1995,
-//! Numer. Algorithms 10:13–26).
+//! Numer. Algorithms 10:13–26); the ellipsoid's r(θ, φ) and its expansion.
 
+use crate::math::sht::ShtOptions;
+use crate::math::{GlGrid, MathError, ShCoeffs, ShtPlan};
 use std::f64::consts::PI;
 
 /// Carlson's R_F (Carlson 1995, duplication).
@@ -74,4 +76,29 @@ pub fn ellipsoid_area(a: f64, b: f64, c: f64) -> f64 {
 /// Volume of the ellipsoid with semi-axes a, b, c.
 pub fn ellipsoid_volume(a: f64, b: f64, c: f64) -> f64 {
     4.0 / 3.0 * PI * a * b * c
+}
+
+/// r(θ, φ) of the ellipsoid with semi-axes `ax`, `ay`, `az` along x, y, z, centred on O.
+pub fn ellipsoid_radius(ax: f64, ay: f64, az: f64, theta: f64, phi: f64) -> f64 {
+    let (s, c) = theta.sin_cos();
+    let (sp, cp) = phi.sin_cos();
+    let (x, y, z) = (s * cp, s * sp, c);
+    1.0 / ((x / ax).powi(2) + (y / ay).powi(2) + (z / az).powi(2)).sqrt()
+}
+
+/// The ellipsoid with semi-axes `ax`, `ay`, `az` along x, y, z expanded to degree `n` by
+/// Gauss–Legendre analysis of its exact r(θ, φ) ([`ellipsoid_radius`]) on a grid oversampled to
+/// band limit 3n + 8, single-threaded.
+pub fn ellipsoid_coeffs(n: usize, ax: f64, ay: f64, az: f64) -> Result<ShCoeffs, MathError> {
+    let plan = ShtPlan::with_options(
+        n,
+        ShtOptions {
+            grid_band_limit: Some(3 * n + 8),
+            threads: 1,
+        },
+    )?;
+    let g = GlGrid::from_fn(plan.geometry().clone(), |t, p| {
+        ellipsoid_radius(ax, ay, az, t, p)
+    });
+    plan.analysis(&g)
 }

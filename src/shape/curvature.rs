@@ -212,22 +212,7 @@ pub fn gauss_curvature_integral(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::math::GlGrid;
-    use crate::math::sht::{ShtOptions, ShtPlan};
-
-    fn ellipsoid(n: usize, ax: f64, ay: f64, az: f64) -> ShCoeffs {
-        let opts = ShtOptions {
-            grid_band_limit: Some(3 * n + 8),
-            threads: 1,
-        };
-        let plan = ShtPlan::with_options(n, opts).unwrap();
-        let g = GlGrid::from_fn(plan.geometry().clone(), |t, p| {
-            let (s, c) = t.sin_cos();
-            let (x, y, z) = (s * p.cos(), s * p.sin(), c);
-            1.0 / ((x / ax).powi(2) + (y / ay).powi(2) + (z / az).powi(2)).sqrt()
-        });
-        plan.analysis(&g).unwrap()
-    }
+    use crate::shape::analytic::ellipsoid_coeffs;
 
     /// Sphere: ∫K dA = 4π exactly; an ellipsoid expansion likewise (any closed star-shaped
     /// surface), here a thin one whose curvature sits in a narrow rim band.
@@ -239,7 +224,7 @@ mod tests {
         let (ci, ok) = gauss_curvature_integral(&s, 1e-10, 400, 1 << 14);
         assert!(ok);
         assert!((ci.value / (4.0 * PI) - 1.0).abs() < 1e-12, "{}", ci.value);
-        let e = ellipsoid(16, 10.0, 10.0, 2.0);
+        let e = ellipsoid_coeffs(16, 10.0, 10.0, 2.0).unwrap();
         let (ci, ok) = gauss_curvature_integral(&e, 1e-9, 4000, 1 << 14);
         assert!(ok, "{ci:?}");
         assert!((ci.value / (4.0 * PI) - 1.0).abs() < 1e-8, "{ci:?}");
