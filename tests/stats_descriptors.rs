@@ -1,6 +1,7 @@
 //! The statistics' own descriptors against independent numbers: NIST's table of volume and area
 //! for cement141 (computed from the series cut at degree Nnn, column 13) and closed forms.
 
+mod common;
 use shtool::io::{CoeffFile, ReadOptions};
 use shtool::math::ShCoeffs;
 use shtool::stats::descriptors::{GridMeasurer, ShapeMeasurer, describe};
@@ -75,16 +76,10 @@ fn ellipsoid_like_shape_has_consistent_axes_and_ratios() {
 #[test]
 fn agrees_with_the_shape_module() {
     // The statistics' own measurer against src/shape (issue 3) on real particles.
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist/ma165");
-    let Ok(rd) = std::fs::read_dir(&dir) else {
-        eprintln!("skipping: ma165 not found");
+    let Some(dir) = common::ma165_dir() else {
         return;
     };
-    let mut files: Vec<PathBuf> = rd
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.to_string_lossy().contains("-anm-"))
-        .collect();
-    files.sort();
+    let files = common::ma165_files(&dir);
     let mine = GridMeasurer::new(30).unwrap();
     let opts = shtool::shape::measures::MeasureOptions {
         dimensions: false,

@@ -1,39 +1,15 @@
 //! Fingerprints: building, the file format, bad input (issue 5).
 
-use shtool::io::{CoeffFile, ReadOptions};
-use shtool::math::ShCoeffs;
+mod common;
 use shtool::stats::StatsError;
 use shtool::stats::fingerprint::{BuildOptions, Fingerprint, build};
 use shtool::stats::models::{FitOptions, MarginalKind, ModelKind};
-use std::path::PathBuf;
-
-fn ma165(count: usize, degree: usize) -> Option<Vec<ShCoeffs>> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist/ma165");
-    if !dir.is_dir() {
-        eprintln!("skipping: {} not found", dir.display());
-        return None;
-    }
-    Some(
-        ma165_files(&dir)[..count]
-            .iter()
-            .map(|p| {
-                CoeffFile::read(
-                    p,
-                    ReadOptions {
-                        max_degree: Some(degree),
-                        format: None,
-                    },
-                )
-                .unwrap()
-                .coeffs
-            })
-            .collect(),
-    )
-}
 
 #[test]
 fn every_model_builds_roundtrips_and_validates() {
-    let Some(pop) = ma165(30, 10) else { return };
+    let Some(pop) = common::ma165(Some(30), Some(10)) else {
+        return;
+    };
     let names: Vec<String> = (0..pop.len()).map(|i| format!("p{i}")).collect();
     for (kind, marginal) in [
         (ModelKind::Independent, MarginalKind::Uniform),
@@ -75,7 +51,9 @@ fn every_model_builds_roundtrips_and_validates() {
 
 #[test]
 fn wrong_version_and_foreign_files_are_refused() {
-    let Some(pop) = ma165(10, 6) else { return };
+    let Some(pop) = common::ma165(Some(10), Some(6)) else {
+        return;
+    };
     let fp = build(&pop, &[], &BuildOptions::default()).unwrap();
     let mut v: serde_json::Value = serde_json::from_str(&fp.to_json()).unwrap();
     v["version"] = serde_json::json!(2);
@@ -108,7 +86,9 @@ fn wrong_version_and_foreign_files_are_refused() {
 fn empty_and_mixed_degree_populations() {
     let e = build(&[], &[], &BuildOptions::default()).unwrap_err();
     assert!(matches!(e, StatsError::EmptyPopulation(_)), "{e}");
-    let Some(mut pop) = ma165(12, 8) else { return };
+    let Some(mut pop) = common::ma165(Some(12), Some(8)) else {
+        return;
+    };
     pop[3] = pop[3].truncated(6).unwrap();
     let names: Vec<String> = (0..pop.len()).map(|i| format!("p{i}")).collect();
     let fp = build(&pop, &names, &BuildOptions::default()).unwrap();
@@ -134,14 +114,4 @@ fn empty_and_mixed_degree_populations() {
     // Too few particles for a model.
     let e = build(&pop[..2], &names, &BuildOptions::default()).unwrap_err();
     assert!(matches!(e, StatsError::TooFew { .. }), "{e}");
-}
-
-fn ma165_files(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
-    let mut v: Vec<_> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.to_string_lossy().contains("-anm-"))
-        .collect();
-    v.sort();
-    v
 }

@@ -1,6 +1,7 @@
 //! Sampling: determinism across thread counts, certified positivity, the uniform (Fig. 1) mode
 //! and bad input through the CLI (issue 5).
 
+mod common;
 use shtool::stats::fingerprint::{BuildOptions, build};
 use shtool::stats::sample::{Certifier, SampleOptions, Source, sample};
 use std::path::{Path, PathBuf};
@@ -8,11 +9,6 @@ use std::process::Command;
 
 fn shtool() -> Command {
     Command::new(env!("CARGO_BIN_EXE_shtool"))
-}
-
-fn data() -> Option<PathBuf> {
-    let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist/ma165");
-    d.is_dir().then_some(d)
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -39,10 +35,12 @@ fn read_dir_bytes(d: &Path) -> Vec<(String, Vec<u8>)> {
 
 #[test]
 fn same_seed_gives_byte_identical_files_with_1_and_2_threads() {
-    let Some(src) = data() else { return };
+    let Some(src) = common::ma165_dir() else {
+        return;
+    };
     let t = tmp("det");
     let fp = t.join("fp.json");
-    let files: Vec<PathBuf> = ma165_files(&src)[..40].to_vec();
+    let files: Vec<PathBuf> = common::ma165_files(&src)[..40].to_vec();
     let st = shtool()
         .arg("fingerprint")
         .args(&files)
@@ -244,10 +242,10 @@ fn bad_input_is_a_clear_error_not_a_panic() {
         ],
         "empty population",
     );
-    if let Some(src) = data() {
+    if let Some(src) = common::ma165_dir() {
         // Mixed degrees: handled by truncation, with a note.
         let p1 = t.join("low.json");
-        let files = ma165_files(&src);
+        let files = common::ma165_files(&src);
         let st = shtool()
             .args(["convert"])
             .arg(&files[0])
@@ -347,21 +345,9 @@ fn uniform_mode_is_certified_and_counts_invalid_draws() {
     .to_string();
     assert!(e.contains("--decay") || e.contains("invalid"), "{e}");
     // Library-level determinism over threads.
-    let Some(dir) = data() else { return };
-    let pop: Vec<_> = ma165_files(&dir)[..20]
-        .iter()
-        .map(|p| {
-            shtool::io::CoeffFile::read(
-                p,
-                shtool::io::ReadOptions {
-                    max_degree: Some(10),
-                    format: None,
-                },
-            )
-            .unwrap()
-            .coeffs
-        })
-        .collect();
+    let Some(pop) = common::ma165(Some(20), Some(10)) else {
+        return;
+    };
     let fp = build(&pop, &[], &BuildOptions::default()).unwrap();
     let o1 = SampleOptions {
         count: 30,
@@ -379,14 +365,4 @@ fn uniform_mode_is_certified_and_counts_invalid_draws() {
     for (x, y) in a.iter().zip(&b) {
         assert_eq!(x.coeffs, y.coeffs);
     }
-}
-
-fn ma165_files(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
-    let mut v: Vec<_> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.to_string_lossy().contains("-anm-"))
-        .collect();
-    v.sort();
-    v
 }

@@ -2,30 +2,17 @@
 //! distributions of the real population (two-sample KS at α = 0.01 on every descriptor), also
 //! against particles it was not built from (split half).
 
-use shtool::io::{CoeffFile, ReadOptions};
+mod common;
 use shtool::math::ShCoeffs;
 use shtool::stats::compare::{compare, describe_population};
 use shtool::stats::fingerprint::{BuildOptions, build};
 use shtool::stats::sample::{SampleOptions, Source, sample};
-use std::path::PathBuf;
-
-fn ma165() -> Option<Vec<ShCoeffs>> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist/ma165");
-    if !dir.is_dir() {
-        eprintln!("skipping: {} not found", dir.display());
-        return None;
-    }
-    Some(
-        ma165_files(&dir)
-            .iter()
-            .map(|p| CoeffFile::read(p, ReadOptions::default()).unwrap().coeffs)
-            .collect(),
-    )
-}
 
 #[test]
 fn copula_fingerprint_passes_ks_on_every_descriptor() {
-    let Some(pop) = ma165() else { return };
+    let Some(pop) = common::ma165(None, None) else {
+        return;
+    };
     let fp = build(&pop, &[], &BuildOptions::default()).unwrap();
     let opts = SampleOptions {
         count: 1000,
@@ -108,14 +95,4 @@ fn copula_fingerprint_passes_ks_on_every_descriptor() {
             rb.p_value
         );
     }
-}
-
-fn ma165_files(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
-    let mut v: Vec<_> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.to_string_lossy().contains("-anm-"))
-        .collect();
-    v.sort();
-    v
 }
