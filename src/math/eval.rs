@@ -376,45 +376,23 @@ impl PointEvaluator {
         let t = trig_from_angles(theta, phi);
         let (x, s) = (t.x, t.s);
         out.iter_mut().for_each(|o| *o = RGrad::default());
-        let (mut cm, mut sm) = (1.0, 0.0);
-        let mut seed = P00;
-        for m in 0..=self.degree {
-            if m == 1 {
-                seed = P00 * sectoral_factor(1);
-            } else if m > 1 {
-                seed *= sectoral_factor(m) * s;
-                if seed.abs() < FLUSH_BELOW {
-                    seed = 0.0;
-                }
-            }
+        self.walk_scalar(t, |m, k, tm, cur, prev, cm, sm| {
             let mf = m as f64;
-            let terms = &self.terms[self.offsets[m]..self.offsets[m + 1]];
-            let (mut prev, mut cur) = (0.0, seed);
-            for (k, tm) in terms.iter().enumerate() {
-                if k > 0 {
-                    let nx = tm.al * x * cur - tm.be * prev;
-                    prev = cur;
-                    cur = nx;
-                }
-                let o = &mut out[m + k];
-                if m == 0 {
-                    o.r += tm.a * cur;
-                } else {
-                    let (va, vb) = (cm * tm.a + sm * tm.b, -sm * tm.a + cm * tm.b);
-                    o.r += s * cur * va;
-                    // dP̄/dθ = n x Q_n − e Q_{n−1}
-                    let dq = (m + k) as f64 * x * cur - deriv_e(m + k, m) * prev;
-                    o.dr_dtheta += dq * va;
-                    o.dr_dphi += mf * s * cur * vb;
-                    if m == 1 {
-                        o.dr_dtheta += s * self.zonal_d[k] * cur;
-                    }
+            let o = &mut out[m + k];
+            if m == 0 {
+                o.r += tm.a * cur;
+            } else {
+                let (va, vb) = (cm * tm.a + sm * tm.b, -sm * tm.a + cm * tm.b);
+                o.r += s * cur * va;
+                // dP̄/dθ = n x Q_n − e Q_{n−1}
+                let dq = (m + k) as f64 * x * cur - deriv_e(m + k, m) * prev;
+                o.dr_dtheta += dq * va;
+                o.dr_dphi += mf * s * cur * vb;
+                if m == 1 {
+                    o.dr_dtheta += s * self.zonal_d[k] * cur;
                 }
             }
-            let c2 = cm * t.cp - sm * t.sp;
-            sm = sm * t.cp + cm * t.sp;
-            cm = c2;
-        }
+        });
     }
 
     /// r with first and second derivatives (scalar; for curvature). Second θ-derivatives use
@@ -426,75 +404,92 @@ impl PointEvaluator {
         let (x, s) = (t.x, t.s);
         let l = self.degree;
         let mut d = Derivs2::default();
-        let (mut cm, mut sm) = (1.0, 0.0);
-        let mut seed = P00;
         // m = 1 column of Q is needed for the zonal second derivative: compute it first.
         let mut q1 = vec![0.0; l + 1];
         if l >= 1 {
-            let terms = &self.terms[self.offsets[1]..self.offsets[2]];
-            let (mut prev, mut cur) = (0.0, P00 * sectoral_factor(1));
-            for (k, tm) in terms.iter().enumerate() {
-                if k > 0 {
-                    let nx = tm.al * x * cur - tm.be * prev;
-                    prev = cur;
-                    cur = nx;
-                }
-                q1[1 + k] = cur;
-            }
+            self.column_scalar(1, P00 * sectoral_factor(1), x, |k, _, cur, _| {
+                q1[1 + k] = cur
+            });
         }
-        for m in 0..=l {
+        self.walk_scalar(t, |m, k, tm, cur, prev, cm, sm| {
+            let mf = m as f64;
+            let n = m + k;
+            let nf = n as f64;
+            let nn1 = nf * (nf + 1.0);
+            let (va, vb) = (cm * tm.a + sm * tm.b, -sm * tm.a + cm * tm.b);
+            if m == 0 {
+                let p = cur;
+                let g = (nn1 / 2.0).sqrt();
+                let dp = -g * s * q1[n];
+                let dpp = x * g * q1[n] - nn1 * p;
+                d.r += tm.a * p;
+                d.r_t += tm.a * dp;
+                d.r_tt += tm.a * dpp;
+            } else {
+                let q = cur;
+                let p = s * q;
+                let dq = nf * x * q - deriv_e(n, m) * prev;
+                // P_tt = (−x D + m² Q)/s − n(n+1) s Q
+                let dpp = if s > 0.0 {
+                    (-x * dq + mf * mf * q) / s - nn1 * p
+                } else {
+                    0.0
+                };
+                d.r += p * va;
+                d.r_t += dq * va;
+                d.r_tt += dpp * va;
+                d.r_p += mf * p * vb;
+                d.r_tp += mf * dq * vb;
+                d.r_pp += -mf * mf * p * va;
+            }
+        });
+        d
+    }
+
+    /// The scalar f64 recurrence of the column m, seeded with Q_m^m = `seed`:
+    /// `f(k, term, Q_{m+k}^m, Q_{m+k−1}^m)` for k = 0..=degree − m (Q_{m−1}^m = 0).
+    #[inline(always)]
+    fn column_scalar(
+        &self,
+        m: usize,
+        seed: f64,
+        x: f64,
+        mut f: impl FnMut(usize, &Term, f64, f64),
+    ) {
+        let terms = &self.terms[self.offsets[m]..self.offsets[m + 1]];
+        let (mut prev, mut cur) = (0.0, seed);
+        for (k, tm) in terms.iter().enumerate() {
+            if k > 0 {
+                let nx = tm.al * x * cur - tm.be * prev;
+                prev = cur;
+                cur = nx;
+            }
+            f(k, tm, cur, prev);
+        }
+    }
+
+    /// Every column m = 0..=degree of the scalar f64 recurrence at `t` (sectoral seeds flushed
+    /// to zero below [`FLUSH_BELOW`]): `f(m, k, term, Q_{m+k}^m, Q_{m+k−1}^m, cos mφ, sin mφ)`.
+    #[inline(always)]
+    fn walk_scalar(&self, t: Trig, mut f: impl FnMut(usize, usize, &Term, f64, f64, f64, f64)) {
+        let (mut cm, mut sm) = (1.0, 0.0);
+        let mut seed = P00;
+        for m in 0..=self.degree {
             if m == 1 {
                 seed = P00 * sectoral_factor(1);
             } else if m > 1 {
-                seed *= sectoral_factor(m) * s;
+                seed *= sectoral_factor(m) * t.s;
                 if seed.abs() < FLUSH_BELOW {
                     seed = 0.0;
                 }
             }
-            let mf = m as f64;
-            let terms = &self.terms[self.offsets[m]..self.offsets[m + 1]];
-            let (mut prev, mut cur) = (0.0, seed);
-            for (k, tm) in terms.iter().enumerate() {
-                if k > 0 {
-                    let nx = tm.al * x * cur - tm.be * prev;
-                    prev = cur;
-                    cur = nx;
-                }
-                let n = m + k;
-                let nf = n as f64;
-                let nn1 = nf * (nf + 1.0);
-                let (va, vb) = (cm * tm.a + sm * tm.b, -sm * tm.a + cm * tm.b);
-                if m == 0 {
-                    let p = cur;
-                    let g = (nn1 / 2.0).sqrt();
-                    let dp = -g * s * q1[n];
-                    let dpp = x * g * q1[n] - nn1 * p;
-                    d.r += tm.a * p;
-                    d.r_t += tm.a * dp;
-                    d.r_tt += tm.a * dpp;
-                } else {
-                    let q = cur;
-                    let p = s * q;
-                    let dq = nf * x * q - deriv_e(n, m) * prev;
-                    // P_tt = (−x D + m² Q)/s − n(n+1) s Q
-                    let dpp = if s > 0.0 {
-                        (-x * dq + mf * mf * q) / s - nn1 * p
-                    } else {
-                        0.0
-                    };
-                    d.r += p * va;
-                    d.r_t += dq * va;
-                    d.r_tt += dpp * va;
-                    d.r_p += mf * p * vb;
-                    d.r_tp += mf * dq * vb;
-                    d.r_pp += -mf * mf * p * va;
-                }
-            }
+            self.column_scalar(m, seed, t.x, |k, tm, cur, prev| {
+                f(m, k, tm, cur, prev, cm, sm)
+            });
             let c2 = cm * t.cp - sm * t.sp;
             sm = sm * t.cp + cm * t.sp;
             cm = c2;
         }
-        d
     }
 }
 
