@@ -19,7 +19,7 @@ use super::certify::{CertifyOptions, RatioPair, certify_positive, certify_ratios
 use super::curvature::gauss_curvature_integral;
 use super::particle::Particle;
 use super::sheval::degree_sup_bounds;
-use super::surface_grid::{Grid, by_degree_volume_area, surface_sums, volume_on};
+use super::surface_grid::{Grid, SurfaceSums, by_degree_volume_area, surface_sums, volume_on};
 use crate::math::ByDegreeEvaluator;
 use crate::math::ShCoeffs;
 use crate::math::grid::good_fft_size;
@@ -331,6 +331,19 @@ pub fn volume(c: &ShCoeffs) -> f64 {
     volume_on(c, &Grid::for_band(3 * c.degree(), c.degree()))
 }
 
+/// `NotPositive` at the smallest r on the grid of `sums` unless that r is positive.
+fn positive_on_grid(degree: usize, sums: &SurfaceSums) -> Result<(), ShapeError> {
+    if sums.rmin <= 0.0 {
+        return Err(ShapeError::NotPositive {
+            degree,
+            theta: sums.argmin.0,
+            phi: sums.argmin.1,
+            value: sums.rmin,
+        });
+    }
+    Ok(())
+}
+
 /// All measures of `particle` truncated at `degree` (None: its full degree).
 pub fn measure(
     particle: &Particle,
@@ -342,14 +355,7 @@ pub fn measure(
     let band = 5 * k + 2;
     let mut grid = Grid::for_band(band, k);
     let mut cur = surface_sums(&c, &grid, false);
-    if cur.rmin <= 0.0 {
-        return Err(ShapeError::NotPositive {
-            degree: k,
-            theta: cur.argmin.0,
-            phi: cur.argmin.1,
-            value: cur.rmin,
-        });
-    }
+    positive_on_grid(k, &cur)?;
     // star-shapedness precondition, certified (refuses expansions that touch or cross zero),
     // with the certified radii in the same branch and bound when they are asked for
     let certified_radii = {
@@ -403,14 +409,7 @@ pub fn measure(
             break;
         }
     }
-    if cur.rmin <= 0.0 {
-        return Err(ShapeError::NotPositive {
-            degree: k,
-            theta: cur.argmin.0,
-            phi: cur.argmin.1,
-            value: cur.rmin,
-        });
-    }
+    positive_on_grid(k, &cur)?;
     // ∫K dA: on the area grid, or by adaptive quadrature to the requested accuracy
     let (gauss, gauss_conv) = match opts.curvature_abs_tol {
         None => (cur.gauss, gauss_conv),
