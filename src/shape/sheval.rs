@@ -84,17 +84,7 @@ impl LegendreRec {
         for m in 1..=lmax {
             let seed = self.sect[m] * spow;
             spow *= s;
-            let km = tri_index(m, m);
-            q[km] = seed;
-            let mut qm2 = 0.0;
-            let mut qm1 = seed;
-            for l in m + 1..=lmax {
-                let k = tri_index(l, m);
-                let v = self.alpha[k] * c * qm1 - self.beta[k] * qm2;
-                q[k] = v;
-                qm2 = qm1;
-                qm1 = v;
-            }
+            self.column(m, seed, c, q);
             for l in m..=lmax {
                 let k = tri_index(l, m);
                 p[k] = s * q[k];
@@ -110,22 +100,27 @@ impl LegendreRec {
 
     /// Values only (cheaper): P̄_n^m(cos θ) → `p`.
     pub fn compute_values(&self, c: f64, s: f64, p: &mut [f64]) {
-        let lmax = self.lmax;
         let mut sect = 1.0; // s^m
-        for m in 0..=lmax {
+        for m in 0..=self.lmax {
             let seed = self.sect[m] * sect;
             sect *= s;
-            let km = tri_index(m, m);
-            p[km] = seed;
-            let mut pm2 = 0.0;
-            let mut pm1 = seed;
-            for l in m + 1..=lmax {
-                let k = tri_index(l, m);
-                let v = self.alpha[k] * c * pm1 - self.beta[k] * pm2;
-                p[k] = v;
-                pm2 = pm1;
-                pm1 = v;
-            }
+            self.column(m, seed, c, p);
+        }
+    }
+
+    /// One column m of the three-term recurrence in n from `seed` (its value at n = m), with
+    /// `c` = cos θ: `out[tri_index(n, m)]` for n = m..=lmax. Serves P̄ (m = 0, and every m in
+    /// [`Self::compute_values`]) and Q̄ = P̄ / sin θ (m ≥ 1 in [`Self::compute`]): both obey it.
+    #[inline(always)]
+    fn column(&self, m: usize, seed: f64, c: f64, out: &mut [f64]) {
+        out[tri_index(m, m)] = seed;
+        let (mut v2, mut v1) = (0.0, seed);
+        for l in m + 1..=self.lmax {
+            let k = tri_index(l, m);
+            let v = self.alpha[k] * c * v1 - self.beta[k] * v2;
+            out[k] = v;
+            v2 = v1;
+            v1 = v;
         }
     }
 
