@@ -159,17 +159,24 @@ pub fn bbox(p: &[V3]) -> (V3, V3) {
     (lo, hi)
 }
 
+/// The index of the first point with a non-finite coordinate.
+pub fn first_non_finite(p: &[V3]) -> Option<usize> {
+    p.iter()
+        .position(|v| !(v.x.is_finite() && v.y.is_finite() && v.z.is_finite()))
+}
+
 /// Fail on non-finite coordinates.
 pub fn validate_points(p: &[V3]) -> Result<(), MeshError> {
-    for (i, v) in p.iter().enumerate() {
-        if !(v.x.is_finite() && v.y.is_finite() && v.z.is_finite()) {
-            return Err(MeshError::NonFiniteVertex {
-                index: i,
+    match first_non_finite(p) {
+        Some(index) => {
+            let v = p[index];
+            Err(MeshError::NonFiniteVertex {
+                index,
                 x: v.x,
                 y: v.y,
                 z: v.z,
-            });
+            })
         }
+        None => Ok(()),
     }
-    Ok(())
 }

@@ -10,7 +10,7 @@ mod xyz;
 
 pub use write::{MeshFormat, MeshWriteError, create_file, encode, write_mesh};
 
-use crate::mesh::{BadIndex, TriMesh, V3, check_face_indices};
+use crate::mesh::{BadIndex, TriMesh, V3, check_face_indices, first_non_finite};
 use std::path::{Path, PathBuf};
 
 /// A scattered set of surface points (optionally with normals).
@@ -142,13 +142,12 @@ fn check(l: &Loaded) -> Result<(), ReadErrorKind> {
     if pts.is_empty() {
         return Err(ReadErrorKind::NoVertices);
     }
-    for (i, v) in pts.iter().enumerate() {
-        if !(v.x.is_finite() && v.y.is_finite() && v.z.is_finite()) {
-            return Err(ReadErrorKind::NonFinite {
-                index: i,
-                value: format!("{} {} {}", v.x, v.y, v.z),
-            });
-        }
+    if let Some(index) = first_non_finite(pts) {
+        let v = pts[index];
+        return Err(ReadErrorKind::NonFinite {
+            index,
+            value: format!("{} {} {}", v.x, v.y, v.z),
+        });
     }
     if let Loaded::Mesh(m) = l {
         check_face_indices(&m.faces, m.vertices.len())?;
