@@ -584,17 +584,10 @@ fn eval_lanes_grad_impl<F: MulAdd>(
         if m == 1 {
             for (i, t) in tm.iter().enumerate() {
                 if i > 0 {
-                    for k in 0..W {
-                        let nx = F::fma(t.al * x[k], cur[k], -(t.be * prev[k]));
-                        ea[k] = F::fma(t.ea, cur[k], ea[k]);
-                        eb[k] = F::fma(t.eb, cur[k], eb[k]);
-                        prev[k] = cur[k];
-                        cur[k] = nx;
-                        sa[k] = F::fma(t.a, nx, sa[k]);
-                        sb[k] = F::fma(t.b, nx, sb[k]);
-                        na[k] = F::fma(t.na, nx, na[k]);
-                        nb[k] = F::fma(t.nb, nx, nb[k]);
-                    }
+                    grad_step::<F>(
+                        t, x, &mut prev, &mut cur, &mut sa, &mut sb, &mut na, &mut nb, &mut ea,
+                        &mut eb,
+                    );
                 }
                 for k in 0..W {
                     z[k] += zonal_d[i] * cur[k];
@@ -602,17 +595,9 @@ fn eval_lanes_grad_impl<F: MulAdd>(
             }
         } else {
             for t in &tm[1..] {
-                for k in 0..W {
-                    let nx = F::fma(t.al * x[k], cur[k], -(t.be * prev[k]));
-                    ea[k] = F::fma(t.ea, cur[k], ea[k]);
-                    eb[k] = F::fma(t.eb, cur[k], eb[k]);
-                    prev[k] = cur[k];
-                    cur[k] = nx;
-                    sa[k] = F::fma(t.a, nx, sa[k]);
-                    sb[k] = F::fma(t.b, nx, sb[k]);
-                    na[k] = F::fma(t.na, nx, na[k]);
-                    nb[k] = F::fma(t.nb, nx, nb[k]);
-                }
+                grad_step::<F>(
+                    t, x, &mut prev, &mut cur, &mut sa, &mut sb, &mut na, &mut nb, &mut ea, &mut eb,
+                );
             }
         }
         let mf = m as f64;
@@ -635,6 +620,35 @@ fn eval_lanes_grad_impl<F: MulAdd>(
     *r = ar;
     *dt = at;
     *dp = ap;
+}
+
+/// One step n − 1 → n of the gradient kernel's column recurrence in every lane: `prev`, `cur`
+/// advance; the sums take a·Q_n, b·Q_n, n·a·Q_n, n·b·Q_n and e·a·Q_{n−1}, e·b·Q_{n−1}.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn grad_step<F: MulAdd>(
+    t: &Term,
+    x: &[f64; W],
+    prev: &mut [f64; W],
+    cur: &mut [f64; W],
+    sa: &mut [f64; W],
+    sb: &mut [f64; W],
+    na: &mut [f64; W],
+    nb: &mut [f64; W],
+    ea: &mut [f64; W],
+    eb: &mut [f64; W],
+) {
+    for k in 0..W {
+        let nx = F::fma(t.al * x[k], cur[k], -(t.be * prev[k]));
+        ea[k] = F::fma(t.ea, cur[k], ea[k]);
+        eb[k] = F::fma(t.eb, cur[k], eb[k]);
+        prev[k] = cur[k];
+        cur[k] = nx;
+        sa[k] = F::fma(t.a, nx, sa[k]);
+        sb[k] = F::fma(t.b, nx, sb[k]);
+        na[k] = F::fma(t.na, nx, na[k]);
+        nb[k] = F::fma(t.nb, nx, nb[k]);
+    }
 }
 
 crate::dispatch_kernel!(fn eval_lanes_value(l: usize, terms: &[Term], offsets: &[usize], x: &[f64; W], s: &[f64; W], cp: &[f64; W], sp: &[f64; W], r: &mut [f64; W]) => eval_lanes_value_impl);
