@@ -3,40 +3,17 @@
 //! sampling (the scalar `math::eval::PointEvaluator`, not the branch-and-bound kernels), every
 //! measure against a closed form or a conservation law (Gauss–Bonnet).
 
+use shtool::math::ShCoeffs;
 use shtool::math::eval::PointEvaluator;
-use shtool::math::sht::ShtOptions;
-use shtool::math::{GlGrid, ShCoeffs, ShtPlan};
 use shtool::shape::abrasion::{AbrasionOptions, abrasion_curve};
-use shtool::shape::analytic::{ellipsoid_area, ellipsoid_volume};
+use shtool::shape::analytic::{ellipsoid_area, ellipsoid_coeffs, ellipsoid_volume, expand};
 use shtool::shape::certify::CertifyOptions;
 use shtool::shape::{MeasureOptions, Measures, Particle, ShapeError, hierarchy, measure};
 use std::f64::consts::PI;
 
-/// Expansion to degree `n` of r(θ, φ) given on the sphere, by quadrature on an oversampled grid.
-fn expand(n: usize, r: impl Fn(f64, f64) -> f64) -> ShCoeffs {
-    let plan = ShtPlan::with_options(
-        n,
-        ShtOptions {
-            grid_band_limit: Some(3 * n + 8),
-            threads: 1,
-        },
-    )
-    .unwrap();
-    let g = GlGrid::from_fn(plan.geometry().clone(), r);
-    plan.analysis(&g).unwrap()
-}
-
-fn ellipsoid(n: usize, ax: f64, ay: f64, az: f64) -> ShCoeffs {
-    expand(n, |t, p| {
-        let (s, c) = t.sin_cos();
-        let (x, y, z) = (s * p.cos(), s * p.sin(), c);
-        1.0 / ((x / ax).powi(2) + (y / ay).powi(2) + (z / az).powi(2)).sqrt()
-    })
-}
-
 /// The ellipsoid at degree `n` and its measures, ∫K dA by adaptive quadrature (to 1e-6).
 fn measured_ellipsoid(n: usize, ax: f64, ay: f64, az: f64) -> (Particle, Measures) {
-    let p = Particle::new(ellipsoid(n, ax, ay, az), [0.0; 3]).unwrap();
+    let p = Particle::new(ellipsoid_coeffs(n, ax, ay, az).unwrap(), [0.0; 3]).unwrap();
     let opts = MeasureOptions {
         curvature_abs_tol: Some(1e-6),
         ..Default::default()
@@ -188,7 +165,7 @@ fn narrow_spike_is_bounded_at_its_tip() {
         let cosang = (d[0] * tip[0] + d[1] * tip[1] + d[2] * tip[2]).clamp(-1.0, 1.0);
         1.0 + 0.6 * (-(cosang.acos() / 0.15).powi(2)).exp()
     };
-    let p = Particle::new(expand(40, r), [0.0; 3]).unwrap();
+    let p = Particle::new(expand(40, r).unwrap(), [0.0; 3]).unwrap();
     let dirs = directions(100_000, tip, 0.4);
     let gap = check_hierarchy(&p, &[0, 10, 20, 40], &dirs, 1e-4);
     eprintln!("spike: hierarchy worst gap {gap:e}");

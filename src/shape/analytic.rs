@@ -86,10 +86,10 @@ pub fn ellipsoid_radius(ax: f64, ay: f64, az: f64, theta: f64, phi: f64) -> f64 
     1.0 / ((x / ax).powi(2) + (y / ay).powi(2) + (z / az).powi(2)).sqrt()
 }
 
-/// The ellipsoid with semi-axes `ax`, `ay`, `az` along x, y, z expanded to degree `n` by
-/// Gauss–Legendre analysis of its exact r(θ, φ) ([`ellipsoid_radius`]) on a grid oversampled to
-/// band limit 3n + 8, single-threaded.
-pub fn ellipsoid_coeffs(n: usize, ax: f64, ay: f64, az: f64) -> Result<ShCoeffs, MathError> {
+/// r(θ, φ) expanded to degree `n` by Gauss–Legendre analysis on a grid oversampled to band
+/// limit 3n + 8 (aliasing of a smooth, not band-limited r stays below its own truncation error),
+/// single-threaded.
+pub fn expand(n: usize, r: impl Fn(f64, f64) -> f64) -> Result<ShCoeffs, MathError> {
     let plan = ShtPlan::with_options(
         n,
         ShtOptions {
@@ -97,8 +97,11 @@ pub fn ellipsoid_coeffs(n: usize, ax: f64, ay: f64, az: f64) -> Result<ShCoeffs,
             threads: 1,
         },
     )?;
-    let g = GlGrid::from_fn(plan.geometry().clone(), |t, p| {
-        ellipsoid_radius(ax, ay, az, t, p)
-    });
-    plan.analysis(&g)
+    plan.analysis(&GlGrid::from_fn(plan.geometry().clone(), r))
+}
+
+/// The ellipsoid with semi-axes `ax`, `ay`, `az` along x, y, z expanded to degree `n`
+/// ([`expand`] of its exact r(θ, φ), [`ellipsoid_radius`]).
+pub fn ellipsoid_coeffs(n: usize, ax: f64, ay: f64, az: f64) -> Result<ShCoeffs, MathError> {
+    expand(n, |t, p| ellipsoid_radius(ax, ay, az, t, p))
 }

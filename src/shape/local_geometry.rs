@@ -176,19 +176,19 @@ pub fn erosion_rate(v: f64, a: f64, b: f64, p: &SurfacePoint) -> f64 {
 
 #[cfg(test)]
 mod tests {
+    use super::super::analytic::{ellipsoid_coeffs, expand};
     use super::*;
 
     /// The sphere of radius `big_r` centred at `c` (|c| < R) seen from the origin: r(u) = u·c +
     /// sqrt(R² − |c|² + (u·c)²), whose coefficients fall like (|c|/R)^n — exact at degree 40
     /// for |c| = 0.3R — and whose curvatures are 1/R and 1/R² everywhere.
     fn offset_sphere(big_r: f64, c: [f64; 3], n: usize) -> ShCoeffs {
-        let plan = ShtPlan::new(n).unwrap();
-        let g = GlGrid::from_fn(plan.geometry().clone(), |t, p| {
+        expand(n, |t, p| {
             let u = [t.sin() * p.cos(), t.sin() * p.sin(), t.cos()];
             let uc = dot(u, c);
             uc + (big_r * big_r - dot(c, c) + uc * uc).sqrt()
-        });
-        plan.analysis(&g).unwrap()
+        })
+        .unwrap()
     }
 
     #[test]
@@ -228,7 +228,7 @@ mod tests {
         }
         eprintln!("offset sphere: worst H, K {worst:e}, k1, k2 {worst_k12:e}");
         // coefficient rounding (~1e-16 at every degree) enters the second derivatives ×n²:
-        // 7e-11 when written, at the poles (rotated frame)
+        // 4e-11 when written, at the poles (rotated frame)
         assert!(worst < 3e-10, "worst relative error of H, K {worst:e}");
         // k₁ − k₂ = 2 sqrt(H² − K) keeps half the digits at umbilic points (all of a sphere's)
         assert!(
@@ -242,13 +242,7 @@ mod tests {
         // x²/a² + y²/b² + z²/c² = 1: with h = sqrt(x²/a⁴ + y²/b⁴ + z²/c⁴),
         // K = 1 / (a²b²c² h⁴), H = (a² + b² + c² − |X|²) / (2 a²b²c² h³)
         let (a, b, c) = (1.0, 1.3, 1.6);
-        let n = 64;
-        let plan = ShtPlan::new(n).unwrap();
-        let g = GlGrid::from_fn(plan.geometry().clone(), |t, p| {
-            let u = [t.sin() * p.cos(), t.sin() * p.sin(), t.cos()];
-            1.0 / ((u[0] / a).powi(2) + (u[1] / b).powi(2) + (u[2] / c).powi(2)).sqrt()
-        });
-        let geo = SurfaceGeometry::new(&plan.analysis(&g).unwrap()).unwrap();
+        let geo = SurfaceGeometry::new(&ellipsoid_coeffs(64, a, b, c).unwrap()).unwrap();
         let mut worst: f64 = 0.0;
         for i in 0..200 {
             let z = 1.0 - 2.0 * i as f64 / 199.0;
@@ -267,8 +261,8 @@ mod tests {
                 .max((p.mean_curvature / hm - 1.0).abs());
         }
         eprintln!("ellipsoid: worst {worst:e}");
-        // truncation of the expansion at N = 64 dominates (1.5e-10 when written)
-        assert!(worst < 1e-9, "worst relative error {worst:e}");
+        // truncation of the expansion at N = 64 dominates (2e-11 when written)
+        assert!(worst < 2e-10, "worst relative error {worst:e}");
     }
 
     #[test]
