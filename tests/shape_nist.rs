@@ -4,11 +4,12 @@
 
 use rayon::prelude::*;
 use shtool::io::{CoeffFile, ReadOptions};
+use shtool::math::LegendreTable;
 use shtool::math::ShCoeffs;
 use shtool::math::coeffs::tri_index;
 use shtool::shape::abrasion::abrasion_scales;
 use shtool::shape::certify::CertifyOptions;
-use shtool::shape::sheval::{DegreeEvaluator, LegendreRec};
+use shtool::shape::sheval::DegreeEvaluator;
 use shtool::shape::{MeasureOptions, Particle, hierarchy, measure};
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
@@ -153,7 +154,7 @@ fn for_random_directions(
     mut f: impl FnMut([f64; 3], &[f64]),
 ) {
     let n = c.degree();
-    let rec = LegendreRec::new(n);
+    let rec = LegendreTable::new(n);
     let mut p = vec![0.0; (n + 1) * (n + 2) / 2];
     let mut rng = Rng(seed | 1);
     let (a, b) = (c.a_slice(), c.b_slice());

@@ -12,7 +12,8 @@
 //! the points leave gaps).
 
 use super::FitError;
-use super::sh::{ShCoeffs, pbar_triangle, tri_index, tri_len};
+use super::sh::{ShCoeffs, tri_index, tri_len};
+use crate::math::LegendreTable;
 use crate::mesh::V3;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
@@ -22,11 +23,13 @@ pub const fn n_unknowns(n: usize) -> usize {
     (n + 1) * (n + 1)
 }
 
-/// Basis values at one direction in the degree-ordered layout.
-pub fn basis_row(n: usize, d: &V3, p: &mut Vec<f64>, out: &mut [f64]) {
+/// Basis values at one direction in the degree-ordered layout (`table` of degree n, `p` its
+/// scratch of [`tri_len`]`(n)` values).
+pub fn basis_row(table: &LegendreTable, d: &V3, p: &mut [f64], out: &mut [f64]) {
+    let n = table.lmax();
     let len = d.norm();
     let rho = (d.x * d.x + d.y * d.y).sqrt();
-    pbar_triangle(n, d.z / len, rho / len, p);
+    table.compute_values(d.z / len, rho / len, p);
     let phi = d.y.atan2(d.x);
     let (s1, c1) = phi.sin_cos();
     let (mut c, mut s) = (1.0, 0.0);
@@ -74,11 +77,12 @@ impl Normal {
         let mut rows = vec![0.0; B * m];
         let mut ws = [0.0; B];
         let mut rs = [0.0; B];
-        let mut p = Vec::new();
+        let table = LegendreTable::new(self.n);
+        let mut p = vec![0.0; tri_len(self.n)];
         for (chunk, wc) in pts.chunks(B).zip(w.chunks(B)) {
             let k = chunk.len();
             for (t, (q, wq)) in chunk.iter().zip(wc).enumerate() {
-                basis_row(self.n, q, &mut p, &mut rows[t * m..(t + 1) * m]);
+                basis_row(&table, q, &mut p, &mut rows[t * m..(t + 1) * m]);
                 ws[t] = *wq;
                 rs[t] = q.norm();
                 self.wsum += wq;

@@ -2,9 +2,9 @@
 //! orthonormal, no Condon–Shortley phase; see `math`):
 //! r(θ, φ) = Σ_n Σ_{m≤n} P̄_n^m(cos θ) (a_n^m cos mφ + b_n^m sin mφ).
 //!
-//! Thin layer over the math core (grid, transform) plus the one thing it does not expose: the
-//! basis values at scattered points for the rows of the least-squares matrix. Fitting works at
-//! moderate degree (N ≤ 200), where the plain f64 recurrence below is accurate.
+//! Thin layer over the math core (grid, transform); the basis values at scattered points for the
+//! rows of the least-squares matrix come from [`crate::math::LegendreTable`] (plain f64, accurate
+//! at the moderate degrees fits use, N ≤ 200).
 
 use crate::mesh::V3;
 use std::f64::consts::PI;
@@ -12,39 +12,6 @@ use std::f64::consts::PI;
 pub use crate::math::coeffs::{tri_index, tri_len};
 pub use crate::math::{GlGeometry, GlGrid, ShCoeffs, ShtPlan};
 use std::sync::Arc;
-
-/// All P̄_n^m(cos θ), n ≤ lmax, in triangular layout `tri_index(n, m)`, from cos θ and sin θ.
-pub fn pbar_triangle(lmax: usize, c: f64, s: f64, out: &mut Vec<f64>) {
-    out.clear();
-    out.resize(tri_len(lmax), 0.0);
-    // Q = P̄ without the sqrt(2) of m > 0.
-    let mut qmm = (1.0 / (4.0 * PI)).sqrt();
-    for m in 0..=lmax {
-        if m > 0 {
-            let mf = m as f64;
-            qmm *= ((2.0 * mf + 1.0) / (2.0 * mf)).sqrt() * s;
-        }
-        let f = if m > 0 { std::f64::consts::SQRT_2 } else { 1.0 };
-        out[tri_index(m, m)] = f * qmm;
-        if m == lmax {
-            break;
-        }
-        let mf = m as f64;
-        let mut q1 = (2.0 * mf + 3.0).sqrt() * c * qmm;
-        out[tri_index(m + 1, m)] = f * q1;
-        let mut q0 = qmm;
-        for n in m + 2..=lmax {
-            let nf = n as f64;
-            let a = ((4.0 * nf * nf - 1.0) / (nf * nf - mf * mf)).sqrt();
-            let b = (((nf - 1.0) * (nf - 1.0) - mf * mf) / (4.0 * (nf - 1.0) * (nf - 1.0) - 1.0))
-                .sqrt();
-            let q2 = a * (c * q1 - b * q0);
-            out[tri_index(n, m)] = f * q2;
-            q0 = q1;
-            q1 = q2;
-        }
-    }
-}
 
 /// Spherical angles (θ, φ) of a non-zero vector, φ in [0, 2π).
 pub fn angles(d: &V3) -> (f64, f64) {
@@ -132,19 +99,6 @@ pub fn volume(c: &ShCoeffs) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn basis_matches_math_core() {
-        let mut p = Vec::new();
-        let mut q = Vec::new();
-        for &t in &[0.1f64, 1.0, 2.5] {
-            pbar_triangle(30, t.cos(), t.sin(), &mut p);
-            crate::math::legendre::pbar_triangle(30, t, &mut q);
-            for (x, y) in p.iter().zip(&q) {
-                assert!((x - y).abs() < 1e-12 * (1.0 + y.abs()), "{x} {y}");
-            }
-        }
-    }
 
     #[test]
     fn analysis_synthesis_round_trip_and_volume() {

@@ -10,7 +10,7 @@
 // Lane loops index several fixed-size arrays at once; that is what the vectoriser wants.
 #![allow(clippy::needless_range_loop)]
 
-use super::sheval::LegendreRec;
+use crate::math::LegendreTable;
 use crate::math::coeffs::{tri_index, tri_len};
 use crate::math::simd::{MulAdd, NoFma};
 use crate::math::{GaussLegendre, ShCoeffs};
@@ -127,7 +127,7 @@ struct NodeLanes {
 
 /// Per-ring Fourier coefficients: [A0, B0, A1, B1, A2, B2] per order (value, ∂θ, ∂θθ).
 pub(super) struct RingFourier {
-    rec: LegendreRec,
+    rec: LegendreTable,
     p: Vec<f64>,
     dp: Vec<f64>,
     q: Vec<f64>,
@@ -142,7 +142,7 @@ impl RingFourier {
     pub(super) fn new(l: usize) -> Self {
         let n = tri_len(l);
         RingFourier {
-            rec: LegendreRec::new(l),
+            rec: LegendreTable::new(l),
             p: vec![0.0; n],
             dp: vec![0.0; n],
             q: vec![0.0; n],
@@ -641,7 +641,7 @@ crate::dispatch_kernel!(fn by_degree_ring_pair(l: usize, prod: &[[f64; 6]], tabs
 pub(crate) fn by_degree_volume_area(c: &ShCoeffs, grid: &Grid) -> (Vec<f64>, Vec<f64>) {
     let l = c.degree();
     assert!(l <= grid.lmax, "grid tables too short");
-    let rec = LegendreRec::new(l);
+    let rec = LegendreTable::new(l);
     let nt = tri_len(l);
     let (mut p, mut dp, mut q) = (vec![0.0; nt], vec![0.0; nt], vec![0.0; nt]);
     let mut prod = vec![[0.0; 6]; nt];
