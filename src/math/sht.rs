@@ -41,6 +41,9 @@ const R: usize = 8;
 /// The per-lane plan arrays are padded to a multiple of this (a multiple of LS and LA).
 const LANE_PAD: usize = 32;
 const NEVER: u32 = u32::MAX;
+/// Rings per group in the FFT phase: the group's spectra are transposed to and from the
+/// order-major layout through a small buffer, RG consecutive values (two cache lines) per order.
+const RG: usize = 32;
 const SQRT_BIG: f64 = f64::from_bits(((1023 + 480) as u64) << 52);
 /// Legendre values below this are left out of the sums (2^-400 ≈ 3.9e-121; see [`seed_degree`]).
 const SKIP_BELOW: f64 = f64::from_bits(((1023 - 400) as u64) << 52);
@@ -105,12 +108,15 @@ struct Scratch {
     blocks: Vec<AnalysisBlock>,
     /// One ring pair as a complex signal (length nlon).
     ring_buf: Vec<Complex<f64>>,
+    /// The half spectra of one group of RG rings, ring-major (`ring * (lmax + 1) + m`).
+    group: Vec<Complex<f64>>,
     fft_scratch: Vec<Complex<f64>>,
 }
 
 /// Reusable buffers for [`ShtPlan`] calls; make one with [`ShtPlan::workspace`].
 pub struct ShtWorkspace {
-    /// Fourier coefficients m = 0..=lmax, ring-major: `spec[ring * (lmax + 1) + m]`.
+    /// Fourier coefficients m = 0..=lmax, order-major: `spec[m * nlat + ring]`, so the Legendre
+    /// kernels of one order read and write contiguous columns.
     spec: Vec<Complex<f64>>,
     /// The coefficients a, b order-major (m, then n − m; offsets as `ShtPlan::rec_offset`), so
     /// the kernels of one order read them contiguously.
@@ -248,6 +254,7 @@ impl ShtPlan {
                     self.npairs.div_ceil(LA)
                 ],
                 ring_buf: vec![Complex::new(0.0, 0.0); nlon],
+                group: vec![Complex::new(0.0, 0.0); RG * (self.lmax + 1)],
                 fft_scratch: vec![Complex::new(0.0, 0.0); fft_len],
             })
             .collect();
@@ -326,34 +333,32 @@ impl ShtPlan {
         }
     }
 
-    /// Run `f(worker, i0, i1)` for every pair of consecutive rings (i1 = None for a last odd
-    /// ring), contiguous ranges per worker.
-    fn for_each_ring_pair(
+    /// Run `f(worker, rings)` for every group of RG consecutive rings (fewer in the last one),
+    /// contiguous ranges of groups per worker.
+    fn for_each_ring_group(
         &self,
         ws_scratch: &mut [Scratch],
-        f: impl Fn(&mut Scratch, usize, Option<usize>) + Sync,
+        f: impl Fn(&mut Scratch, std::ops::Range<usize>) + Sync,
     ) {
         let nlat = self.geometry.nlat();
-        let npair = nlat.div_ceil(2);
-        let pair = |p: usize| (2 * p, Some(2 * p + 1).filter(|&i| i < nlat));
+        let ngroup = nlat.div_ceil(RG);
+        let group = |q: usize| q * RG..((q + 1) * RG).min(nlat);
         match &self.pool {
             None => {
                 let s = &mut ws_scratch[0];
-                for p in 0..npair {
-                    let (i0, i1) = pair(p);
-                    f(s, i0, i1);
+                for q in 0..ngroup {
+                    f(s, group(q));
                 }
             }
             Some(pool) => {
                 let t = self.threads;
-                let per = npair.div_ceil(t);
+                let per = ngroup.div_ceil(t);
                 pool.scope(|scope| {
                     for (w, s) in ws_scratch.iter_mut().enumerate() {
                         let f = &f;
                         scope.spawn(move |_| {
-                            for p in (w * per)..((w + 1) * per).min(npair) {
-                                let (i0, i1) = pair(p);
-                                f(s, i0, i1);
+                            for q in (w * per)..((w + 1) * per).min(ngroup) {
+                                f(s, group(q));
                             }
                         });
                     }
@@ -388,21 +393,35 @@ impl ShtPlan {
         self.for_each_order(&mut ws.scratch, |_, m| {
             synth_order(self, m, coef_a, coef_b, spec);
         });
+        let nlat = self.geometry.nlat();
         let outp = SyncPtr(out.values.as_mut_ptr());
         let spec = &ws.spec;
-        self.for_each_ring_pair(&mut ws.scratch, |s, i0, i1| {
-            let row_spec = |i: usize| &spec[i * ns..(i + 1) * ns];
-            pack_two_spectra(row_spec(i0), i1.map(row_spec), &mut s.ring_buf);
-            self.fft_inv
-                .process_with_scratch(&mut s.ring_buf, &mut s.fft_scratch);
-            // SAFETY: the pair owns its output rows.
-            let row = |i: usize| unsafe { std::slice::from_raw_parts_mut(outp.at(i * nlon), nlon) };
-            for (d, z) in row(i0).iter_mut().zip(&s.ring_buf) {
-                *d = z.re;
+        self.for_each_ring_group(&mut ws.scratch, |s, rings| {
+            let nr = rings.len();
+            let group = &mut s.group[..nr * ns];
+            for m in 0..ns {
+                let col = &spec[m * nlat + rings.start..m * nlat + rings.end];
+                for (r, &z) in col.iter().enumerate() {
+                    group[r * ns + m] = z;
+                }
             }
-            if let Some(i1) = i1 {
-                for (d, z) in row(i1).iter_mut().zip(&s.ring_buf) {
-                    *d = z.im;
+            for r in (0..nr).step_by(2) {
+                let row_spec = |r: usize| &group[r * ns..(r + 1) * ns];
+                let second = (r + 1 < nr).then(|| row_spec(r + 1));
+                pack_two_spectra(row_spec(r), second, &mut s.ring_buf);
+                self.fft_inv
+                    .process_with_scratch(&mut s.ring_buf, &mut s.fft_scratch);
+                let i0 = rings.start + r;
+                // SAFETY: the group owns its output rows.
+                let row =
+                    |i: usize| unsafe { std::slice::from_raw_parts_mut(outp.at(i * nlon), nlon) };
+                for (d, z) in row(i0).iter_mut().zip(&s.ring_buf) {
+                    *d = z.re;
+                }
+                if r + 1 < nr {
+                    for (d, z) in row(i0 + 1).iter_mut().zip(&s.ring_buf) {
+                        *d = z.im;
+                    }
                 }
             }
         });
@@ -425,23 +444,36 @@ impl ShtPlan {
         let dphi = 2.0 * PI / nlon as f64;
         let spec = SyncPtr(ws.spec.as_mut_ptr());
         let w = &self.geometry.gl.weights;
-        self.for_each_ring_pair(&mut ws.scratch, |s, i0, i1| {
-            // ring i0 as the real part, i1 as the imaginary part, times the quadrature weights
-            let f0 = w[i0] * dphi;
-            for (d, v) in s.ring_buf.iter_mut().zip(g.row(i0)) {
-                *d = Complex::new(v * f0, 0.0);
+        let nlat = self.geometry.nlat();
+        self.for_each_ring_group(&mut ws.scratch, |s, rings| {
+            let nr = rings.len();
+            let group = &mut s.group[..nr * ns];
+            for r in (0..nr).step_by(2) {
+                // ring i0 as the real part, i0 + 1 as the imaginary part, times the weights
+                let i0 = rings.start + r;
+                let f0 = w[i0] * dphi;
+                for (d, v) in s.ring_buf.iter_mut().zip(g.row(i0)) {
+                    *d = Complex::new(v * f0, 0.0);
+                }
+                if r + 1 < nr {
+                    let f1 = w[i0 + 1] * dphi;
+                    for (d, v) in s.ring_buf.iter_mut().zip(g.row(i0 + 1)) {
+                        d.im = v * f1;
+                    }
+                }
+                self.fft_fwd
+                    .process_with_scratch(&mut s.ring_buf, &mut s.fft_scratch);
+                let (x, rest) = group[r * ns..].split_at_mut(ns);
+                let y = (r + 1 < nr).then(|| &mut rest[..ns]);
+                unpack_two_spectra(&s.ring_buf, x, y);
             }
-            if let Some(i1) = i1 {
-                let f1 = w[i1] * dphi;
-                for (d, v) in s.ring_buf.iter_mut().zip(g.row(i1)) {
-                    d.im = v * f1;
+            for m in 0..ns {
+                // SAFETY: the group owns rows rings of every column m.
+                let col = unsafe { std::slice::from_raw_parts_mut(spec.at(m * nlat + rings.start), nr) };
+                for (r, d) in col.iter_mut().enumerate() {
+                    *d = group[r * ns + m];
                 }
             }
-            self.fft_fwd
-                .process_with_scratch(&mut s.ring_buf, &mut s.fft_scratch);
-            // SAFETY: the pair owns its spectrum rows.
-            let row = |i: usize| unsafe { std::slice::from_raw_parts_mut(spec.at(i * ns), ns) };
-            unpack_two_spectra(&s.ring_buf, row(i0), i1.map(row));
         });
         let off = &self.rec_offset;
         let ap = SyncPtr(ws.coef_a.as_mut_ptr());
@@ -456,8 +488,8 @@ impl ShtPlan {
     }
 }
 
-/// Synthesis, Legendre part, of order `m`: the Fourier coefficients of every ring at column m of
-/// `spec` (ring-major, row length lmax + 1), from the order-major coefficients (times s_n).
+/// Synthesis, Legendre part, of order `m`: the Fourier coefficients of every ring in column m of
+/// `spec` (order-major), from the order-major coefficients (times s_n).
 #[inline(always)]
 fn synth_order_impl<F: MulAdd>(
     plan: &ShtPlan,
@@ -466,7 +498,7 @@ fn synth_order_impl<F: MulAdd>(
     coef_b: &[f64],
     spec: SyncPtr<Complex<f64>>,
 ) {
-    let (lmax, nlat, ns) = (plan.lmax, plan.geometry.nlat(), plan.lmax + 1);
+    let (lmax, nlat) = (plan.lmax, plan.geometry.nlat());
     let scale = if m == 0 { 1.0 } else { 0.5 };
     let (r0, r1) = (plan.rec_offset[m], plan.rec_offset[m + 1]);
     let al = &plan.alpha[r0..r1];
@@ -482,12 +514,12 @@ fn synth_order_impl<F: MulAdd>(
             let j = base + l;
             let north = Complex::new(ea[l] + oa[l], -(eb[l] + ob[l])) * scale;
             let south = Complex::new(ea[l] - oa[l], -(eb[l] - ob[l])) * scale;
-            // SAFETY: order m owns column m of every ring row.
+            // SAFETY: order m owns column m.
             unsafe {
-                *spec.at(j * ns + m) = north;
+                *spec.at(m * nlat + j) = north;
                 let js = nlat - 1 - j;
                 if js != j {
-                    *spec.at(js * ns + m) = south;
+                    *spec.at(m * nlat + js) = south;
                 }
             }
         }
@@ -568,15 +600,16 @@ fn gather_block(
     spec: SyncPtr<Complex<f64>>,
     gs: &mut [[f64; LA]; 4],
 ) {
-    let (nlat, ns) = (plan.geometry.nlat(), plan.lmax + 1);
+    let nlat = plan.geometry.nlat();
+    // SAFETY: read-only in this phase.
+    let col = unsafe { std::slice::from_raw_parts(spec.at(m * nlat), nlat) };
     *gs = [[0.0; LA]; 4];
     for l in 0..LA.min(plan.npairs - base) {
         let j = base + l;
         let js = nlat - 1 - j;
-        // SAFETY: read-only in this phase.
-        let gn = unsafe { *spec.at(j * ns + m) };
+        let gn = col[j];
         let (sym, anti) = if js != j {
-            let gsouth = unsafe { *spec.at(js * ns + m) };
+            let gsouth = col[js];
             (gn + gsouth, gn - gsouth)
         } else {
             (gn, gn)
