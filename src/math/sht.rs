@@ -469,7 +469,8 @@ impl ShtPlan {
             }
             for m in 0..ns {
                 // SAFETY: the group owns rows rings of every column m.
-                let col = unsafe { std::slice::from_raw_parts_mut(spec.at(m * nlat + rings.start), nr) };
+                let col =
+                    unsafe { std::slice::from_raw_parts_mut(spec.at(m * nlat + rings.start), nr) };
                 for (r, d) in col.iter_mut().enumerate() {
                     *d = group[r * ns + m];
                 }
@@ -548,22 +549,54 @@ fn analysis_order_impl<F: MulAdd>(
     let al = &plan.alpha[r0..r1];
     // One chunk when the order's rows fit in L1 anyway.
     let chunk = if kmax < 2 * DCHUNK { kmax + 1 } else { DCHUNK };
+    let nblocks = plan.npairs.div_ceil(LA);
+    let wide = wide_kernel();
     for n_from in (m..=lmax).step_by(chunk) {
         let n_to = (n_from + chunk).min(lmax + 1);
-        for (blk, base) in blocks.iter_mut().zip((0..plan.npairs).step_by(LA)) {
-            let seeds = plan.block_seeds::<LA>(m, base);
-            let start = block_start(&seeds);
-            if start >= n_to {
-                continue;
+        // Whether block b runs in this chunk; its data and state are set up in its first chunk.
+        let active = |blocks: &mut [AnalysisBlock], b: usize| {
+            let start = block_start(&plan.block_seeds::<LA>(m, b * LA));
+            if start < n_to && start >= n_from {
+                blocks[b].state = [[0.0; LA]; 2];
+                gather_block(plan, m, b * LA, spec, &mut blocks[b].g);
             }
-            if start >= n_from {
-                // the block's first chunk
-                blk.state = [[0.0; LA]; 2];
-                gather_block(plan, m, base, spec, &mut blk.g);
+            start < n_to
+        };
+        let mut b = 0;
+        while b < nblocks {
+            let base = b * LA;
+            if wide && b + 1 < nblocks {
+                let (on0, on1) = (active(blocks, b), active(blocks, b + 1));
+                if on0 && on1 {
+                    let (b0, b1) = blocks[b..].split_at_mut(1);
+                    let x = lanes(&plan.x[base..base + 2 * LA]);
+                    let seeds = plan.block_seeds::<{ 2 * LA }>(m, base);
+                    analysis_kernel_pair(
+                        m, al, n_from, n_to, x, seeds, &mut b0[0], &mut b1[0], acc,
+                    );
+                } else {
+                    for (on, b) in [(on0, b), (on1, b + 1)] {
+                        if on {
+                            let (x, seeds) = (
+                                lanes(&plan.x[b * LA..(b + 1) * LA]),
+                                plan.block_seeds::<LA>(m, b * LA),
+                            );
+                            analysis_kernel(m, al, n_from, n_to, x, seeds, &mut blocks[b], acc);
+                        }
+                    }
+                }
+                b += 2;
+            } else {
+                if active(blocks, b) {
+                    let (x, seeds) = (
+                        lanes(&plan.x[base..base + LA]),
+                        plan.block_seeds::<LA>(m, base),
+                    );
+                    // a call, not inlined: inlined here LLVM allocates the kernel's registers worse
+                    analysis_kernel(m, al, n_from, n_to, x, seeds, &mut blocks[b], acc);
+                }
+                b += 1;
             }
-            let x = lanes(&plan.x[base..base + LA]);
-            // a call, not inlined: inlined here LLVM allocates the kernel's registers worse
-            analysis_kernel(m, al, n_from, n_to, x, seeds, blk, acc);
         }
     }
     let sc = &plan.scale[r0..r1];
@@ -619,6 +652,37 @@ fn gather_block(
         gs[2][l] = anti.re;
         gs[3][l] = anti.im;
     }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx512;
+
+/// Whether the 32-lane AVX-512 analysis kernel ([`analysis_kernel_pair`]) can run.
+fn wide_kernel() -> bool {
+    cfg!(target_arch = "x86_64") && super::simd::isa() == super::simd::Isa::Avx512
+}
+
+/// Analysis of two adjacent blocks at once (only where [`wide_kernel`]).
+#[allow(clippy::too_many_arguments)]
+fn analysis_kernel_pair(
+    m: usize,
+    al: &[f64],
+    n_from: usize,
+    n_to: usize,
+    x: &[f64; 2 * LA],
+    seeds: BlockSeeds<{ 2 * LA }>,
+    b0: &mut AnalysisBlock,
+    b1: &mut AnalysisBlock,
+    acc: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        assert!(wide_kernel());
+        // SAFETY: the CPU has AVX-512F (checked at run time by `isa`).
+        unsafe { avx512::analysis_pair(m, al, n_from, n_to, x, seeds, b0, b1, acc) }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    unreachable!("no wide kernel on this architecture")
 }
 
 crate::dispatch_kernel!(fn analysis_kernel(m: usize, al: &[f64], n_from: usize, n_to: usize, x: &[f64; LA], seeds: BlockSeeds<LA>, blk: &mut AnalysisBlock, acc: &mut [f64]) => analysis_block_impl);

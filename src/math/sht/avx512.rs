@@ -1,0 +1,158 @@
+//! AVX-512 analysis kernel for two adjacent blocks (2 LA = 32 lanes) at once, with explicit
+//! intrinsics: four independent recurrence chains hide the FMA latency, and each accumulator row
+//! is loaded and stored once per 32 lanes instead of once per 16. Written out by hand because
+//! the generic lane-array code at 32 lanes makes LLVM keep the recurrence state in memory.
+
+use super::{AnalysisBlock, BlockSeeds, LA, R, block_start, next_after};
+use core::arch::x86_64::*;
+
+/// Vectors of 8 lanes in the two blocks.
+const V: usize = 2 * LA / 8;
+
+#[inline]
+#[target_feature(enable = "avx512f")]
+fn load(s: &[f64]) -> __m512d {
+    assert!(s.len() >= 8);
+    // SAFETY: at least 8 doubles are readable from s (checked above).
+    unsafe { _mm512_loadu_pd(s.as_ptr()) }
+}
+
+#[inline]
+#[target_feature(enable = "avx512f")]
+fn store(d: &mut [f64], v: __m512d) {
+    assert!(d.len() >= 8);
+    // SAFETY: at least 8 doubles are writable at d (checked above).
+    unsafe { _mm512_storeu_pd(d.as_mut_ptr(), v) }
+}
+
+/// The 32 lanes of two blocks from their 16-lane arrays.
+#[inline]
+#[target_feature(enable = "avx512f")]
+fn lanes2(a: &[f64; LA], b: &[f64; LA]) -> [__m512d; V] {
+    [load(&a[..8]), load(&a[8..]), load(&b[..8]), load(&b[8..])]
+}
+
+/// Recurrence state of the 32 lanes: Q at the previous and the current degree.
+struct State {
+    x: [__m512d; V],
+    prev: [__m512d; V],
+    cur: [__m512d; V],
+}
+
+impl State {
+    /// Q at the next degree (coefficient `a`).
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn step(&mut self, a: f64) {
+        let a = _mm512_set1_pd(a);
+        for v in 0..V {
+            let nx = _mm512_fmsub_pd(_mm512_mul_pd(a, self.x[v]), self.cur[v], self.prev[v]);
+            self.prev[v] = self.cur[v];
+            self.cur[v] = nx;
+        }
+    }
+
+    /// Lanes whose recurrence starts at degree `n` take their seeds.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn seed(&mut self, n: usize, s: &BlockSeeds<{ 2 * LA }>) {
+        for v in 0..V {
+            let mut mask: u8 = 0;
+            for l in 0..8 {
+                mask |= ((s.n0[8 * v + l] as usize == n) as u8) << l;
+            }
+            if mask != 0 {
+                let r = 8 * v..8 * v + 8;
+                self.prev[v] = _mm512_mask_mov_pd(self.prev[v], mask, load(&s.prev[r.clone()]));
+                self.cur[v] = _mm512_mask_mov_pd(self.cur[v], mask, load(&s.cur[r]));
+            }
+        }
+    }
+}
+
+/// Row (R real parts, R imaginary parts) += Σ_lanes (gr, gi) × Q, folded to R lanes.
+#[inline]
+#[target_feature(enable = "avx512f")]
+fn fold(row: &mut [f64], q: &[__m512d; V], gr: &[__m512d; V], gi: &[__m512d; V]) {
+    let (mut re, mut im) = (load(&row[..R]), load(&row[R..2 * R]));
+    for v in 0..V {
+        re = _mm512_fmadd_pd(q[v], gr[v], re);
+        im = _mm512_fmadd_pd(q[v], gi[v], im);
+    }
+    store(&mut row[..R], re);
+    store(&mut row[R..2 * R], im);
+}
+
+/// [`super::analysis_block_impl`] for the blocks `b0`, `b1` (lanes `x`, seeds `seeds`) together.
+#[target_feature(enable = "avx512f")]
+#[allow(clippy::too_many_arguments)]
+pub(super) fn analysis_pair(
+    m: usize,
+    al: &[f64],
+    n_from: usize,
+    n_to: usize,
+    x: &[f64; 2 * LA],
+    seeds: BlockSeeds<{ 2 * LA }>,
+    b0: &mut AnalysisBlock,
+    b1: &mut AnalysisBlock,
+    acc: &mut [f64],
+) {
+    let rows = &mut acc[..al.len() * 2 * R];
+    let (ge_r, ge_i) = (lanes2(&b0.g[0], &b1.g[0]), lanes2(&b0.g[1], &b1.g[1]));
+    let (go_r, go_i) = (lanes2(&b0.g[2], &b1.g[2]), lanes2(&b0.g[3], &b1.g[3]));
+    let mut st = State {
+        x: [
+            load(&x[..8]),
+            load(&x[8..16]),
+            load(&x[16..24]),
+            load(&x[24..]),
+        ],
+        prev: lanes2(&b0.state[0], &b1.state[0]),
+        cur: lanes2(&b0.state[1], &b1.state[1]),
+    };
+    let mut n = n_from.max(block_start(&seeds));
+    while n < n_to {
+        let k = n - m;
+        st.step(al[k]);
+        st.seed(n, &seeds);
+        let r = &mut rows[k * 2 * R..(k + 1) * 2 * R];
+        if k % 2 == 0 {
+            fold(r, &st.cur, &ge_r, &ge_i);
+        } else {
+            fold(r, &st.cur, &go_r, &go_i);
+        }
+        let end = next_after(seeds.n0, n).min(n_to);
+        let (mut k, kend) = (k + 1, end - m);
+        if k < kend && k % 2 == 1 {
+            st.step(al[k]);
+            fold(&mut rows[k * 2 * R..(k + 1) * 2 * R], &st.cur, &go_r, &go_i);
+            k += 1;
+        }
+        // two degrees per iteration: even then odd
+        let pairs = (kend - k) / 2;
+        let (al2, rows2) = (
+            &al[k..k + 2 * pairs],
+            &mut rows[k * 2 * R..(k + 2 * pairs) * 2 * R],
+        );
+        for (a, r) in al2.chunks_exact(2).zip(rows2.chunks_exact_mut(4 * R)) {
+            st.step(a[0]);
+            fold(&mut r[..2 * R], &st.cur, &ge_r, &ge_i);
+            st.step(a[1]);
+            fold(&mut r[2 * R..], &st.cur, &go_r, &go_i);
+        }
+        k += 2 * pairs;
+        if k < kend {
+            st.step(al[k]);
+            fold(&mut rows[k * 2 * R..(k + 1) * 2 * R], &st.cur, &ge_r, &ge_i);
+        }
+        n = end;
+    }
+    store(&mut b0.state[0][..8], st.prev[0]);
+    store(&mut b0.state[0][8..], st.prev[1]);
+    store(&mut b1.state[0][..8], st.prev[2]);
+    store(&mut b1.state[0][8..], st.prev[3]);
+    store(&mut b0.state[1][..8], st.cur[0]);
+    store(&mut b0.state[1][8..], st.cur[1]);
+    store(&mut b1.state[1][..8], st.cur[2]);
+    store(&mut b1.state[1][8..], st.cur[3]);
+}
