@@ -250,6 +250,7 @@ impl ShtPlan {
                     AnalysisBlock {
                         g: [[0.0; LA]; 4],
                         state: [[0.0; LA]; 2],
+                        start: 0,
                     };
                     self.npairs.div_ceil(LA)
                 ],
@@ -550,23 +551,25 @@ fn analysis_order_impl<F: MulAdd>(
     // One chunk when the order's rows fit in L1 anyway.
     let chunk = if kmax < 2 * DCHUNK { kmax + 1 } else { DCHUNK };
     let nblocks = plan.npairs.div_ceil(LA);
+    let blocks = &mut blocks[..nblocks];
+    for (b, blk) in blocks.iter_mut().enumerate() {
+        blk.start = block_start(&plan.block_seeds::<LA>(m, b * LA));
+    }
     let wide = wide_kernel();
     for n_from in (m..=lmax).step_by(chunk) {
         let n_to = (n_from + chunk).min(lmax + 1);
-        // Whether block b runs in this chunk; its data and state are set up in its first chunk.
-        let active = |blocks: &mut [AnalysisBlock], b: usize| {
-            let start = block_start(&plan.block_seeds::<LA>(m, b * LA));
-            if start < n_to && start >= n_from {
-                blocks[b].state = [[0.0; LA]; 2];
-                gather_block(plan, m, b * LA, spec, &mut blocks[b].g);
+        // a block's data and state are set up in its first chunk
+        for (b, blk) in blocks.iter_mut().enumerate() {
+            if (n_from..n_to).contains(&blk.start) {
+                blk.state = [[0.0; LA]; 2];
+                gather_block(plan, m, b * LA, spec, &mut blk.g);
             }
-            start < n_to
-        };
+        }
         let mut b = 0;
         while b < nblocks {
             let base = b * LA;
             if wide && b + 1 < nblocks {
-                let (on0, on1) = (active(blocks, b), active(blocks, b + 1));
+                let (on0, on1) = (blocks[b].start < n_to, blocks[b + 1].start < n_to);
                 if on0 && on1 {
                     let (b0, b1) = blocks[b..].split_at_mut(1);
                     let x = lanes(&plan.x[base..base + 2 * LA]);
@@ -587,7 +590,7 @@ fn analysis_order_impl<F: MulAdd>(
                 }
                 b += 2;
             } else {
-                if active(blocks, b) {
+                if blocks[b].start < n_to {
                     let (x, seeds) = (
                         lanes(&plan.x[base..base + LA]),
                         plan.block_seeds::<LA>(m, base),
@@ -1200,11 +1203,12 @@ fn analysis_block_impl<F: MulAdd>(
 }
 
 /// Per-block data of one order in analysis: the ring data (symmetric re, im, antisymmetric re,
-/// im) and the recurrence state between degree chunks.
+/// im), the recurrence state between degree chunks and the block's first degree.
 #[derive(Clone, Copy)]
 struct AnalysisBlock {
     g: [[f64; LA]; 4],
     state: [[f64; LA]; 2],
+    start: usize,
 }
 
 /// Degrees per chunk in analysis: all blocks of an order run through one chunk before the next,
