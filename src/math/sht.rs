@@ -396,16 +396,10 @@ impl ShtPlan {
         });
         let nlat = self.geometry.nlat();
         let outp = SyncPtr(out.values.as_mut_ptr());
-        let spec = &ws.spec;
         self.for_each_ring_group(&mut ws.scratch, |s, rings| {
             let nr = rings.len();
             let group = &mut s.group[..nr * ns];
-            for m in 0..ns {
-                let col = &spec[m * nlat + rings.start..m * nlat + rings.end];
-                for (r, &z) in col.iter().enumerate() {
-                    group[r * ns + m] = z;
-                }
-            }
+            transpose_group(group, ns, spec, nlat, rings.start, false);
             for r in (0..nr).step_by(2) {
                 let row_spec = |r: usize| &group[r * ns..(r + 1) * ns];
                 let second = (r + 1 < nr).then(|| row_spec(r + 1));
@@ -452,30 +446,15 @@ impl ShtPlan {
             for r in (0..nr).step_by(2) {
                 // ring i0 as the real part, i0 + 1 as the imaginary part, times the weights
                 let i0 = rings.start + r;
-                let f0 = w[i0] * dphi;
-                for (d, v) in s.ring_buf.iter_mut().zip(g.row(i0)) {
-                    *d = Complex::new(v * f0, 0.0);
-                }
-                if r + 1 < nr {
-                    let f1 = w[i0 + 1] * dphi;
-                    for (d, v) in s.ring_buf.iter_mut().zip(g.row(i0 + 1)) {
-                        d.im = v * f1;
-                    }
-                }
+                let second = (r + 1 < nr).then(|| (g.row(i0 + 1), w[i0 + 1] * dphi));
+                weigh_rings(g.row(i0), w[i0] * dphi, second, &mut s.ring_buf);
                 self.fft_fwd
                     .process_with_scratch(&mut s.ring_buf, &mut s.fft_scratch);
                 let (x, rest) = group[r * ns..].split_at_mut(ns);
                 let y = (r + 1 < nr).then(|| &mut rest[..ns]);
                 unpack_two_spectra(&s.ring_buf, x, y);
             }
-            for m in 0..ns {
-                // SAFETY: the group owns rows rings of every column m.
-                let col =
-                    unsafe { std::slice::from_raw_parts_mut(spec.at(m * nlat + rings.start), nr) };
-                for (r, d) in col.iter_mut().enumerate() {
-                    *d = group[r * ns + m];
-                }
-            }
+            transpose_group(group, ns, spec, nlat, rings.start, true);
         });
         let off = &self.rec_offset;
         let ap = SyncPtr(ws.coef_a.as_mut_ptr());
@@ -603,16 +582,26 @@ fn analysis_order_impl<F: MulAdd>(
         }
     }
     let sc = &plan.scale[r0..r1];
-    for k in 0..=kmax {
-        // back from Q to P̄: times s_k
+    // SAFETY: order m owns its range r0..r1 of the order-major buffers.
+    let (a_m, b_m) = unsafe {
+        (
+            std::slice::from_raw_parts_mut(ap.at(r0), r1 - r0),
+            std::slice::from_raw_parts_mut(bp.at(r0), r1 - r0),
+        )
+    };
+    // back from Q to P̄: times s_k
+    let done = if wide {
+        reduce_rows_wide(acc, sc, a_m, b_m)
+    } else {
+        0
+    };
+    for k in done..=kmax {
         let row = &acc[k * 2 * R..(k + 1) * 2 * R];
-        let re = sum_tree(row[..R].try_into().expect("R")) * sc[k];
-        let im = sum_tree(row[R..].try_into().expect("R")) * sc[k];
-        // SAFETY: order m owns its range r0..r1 of the order-major buffers.
-        unsafe {
-            *ap.at(r0 + k) = re;
-            *bp.at(r0 + k) = if m == 0 { 0.0 } else { -im };
-        }
+        a_m[k] = sum_tree(row[..R].try_into().expect("R")) * sc[k];
+        b_m[k] = sum_tree(row[R..].try_into().expect("R")) * sc[k];
+    }
+    for b in b_m.iter_mut() {
+        *b = if m == 0 { 0.0 } else { -*b };
     }
 }
 
@@ -688,6 +677,18 @@ fn analysis_kernel_pair(
     unreachable!("no wide kernel on this architecture")
 }
 
+/// [`avx512::reduce_rows`] (only where [`wide_kernel`]).
+fn reduce_rows_wide(acc: &[f64], sc: &[f64], re: &mut [f64], im: &mut [f64]) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    {
+        assert!(wide_kernel());
+        // SAFETY: the CPU has AVX-512F (checked at run time by `isa`).
+        unsafe { avx512::reduce_rows(acc, sc, re, im) }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    unreachable!("no wide kernel on this architecture")
+}
+
 crate::dispatch_kernel!(fn analysis_kernel(m: usize, al: &[f64], n_from: usize, n_to: usize, x: &[f64; LA], seeds: BlockSeeds<LA>, blk: &mut AnalysisBlock, acc: &mut [f64]) => analysis_block_impl);
 crate::dispatch_kernel!(fn synth_order(plan: &ShtPlan, m: usize, coef_a: &[f64], coef_b: &[f64], spec: SyncPtr<Complex<f64>>) => synth_order_impl);
 crate::dispatch_kernel!(fn analysis_order(plan: &ShtPlan, m: usize, spec: SyncPtr<Complex<f64>>, acc: &mut [f64], blocks: &mut [AnalysisBlock], ap: SyncPtr<f64>, bp: SyncPtr<f64>) => analysis_order_impl);
@@ -736,23 +737,86 @@ fn unpack_two_spectra_impl<F: MulAdd>(
     y: Option<&mut [Complex<f64>]>,
 ) {
     let n = buf.len();
-    let mirror = |k: usize| buf[(n - k) % n].conj();
+    let ns = x.len();
+    // Z[n − k] for k ≥ 1, reversed: mirror[k − 1] = Z[n − k]
+    let mirror = &buf[n + 1 - ns..];
     match y {
         Some(y) => {
-            for k in 0..x.len() {
-                let (a, b) = (buf[k], mirror(k));
+            x[0] = Complex::new(buf[0].re, 0.0);
+            y[0] = Complex::new(buf[0].im, 0.0);
+            for k in 1..ns {
+                let (a, b) = (buf[k], mirror[ns - 1 - k].conj());
                 let d = a - b;
                 x[k] = (a + b) * 0.5;
                 y[k] = Complex::new(d.im, -d.re) * 0.5;
             }
         }
         None => {
-            for k in 0..x.len() {
-                x[k] = (buf[k] + mirror(k)) * 0.5;
+            x[0] = Complex::new(buf[0].re, 0.0);
+            for k in 1..ns {
+                x[k] = (buf[k] + mirror[ns - 1 - k].conj()) * 0.5;
             }
         }
     }
 }
+
+/// The weighted rings `r0`, `r1` (optional) as the real and imaginary parts of `buf`.
+#[inline(always)]
+// F selects the ISA wrapper of `dispatch_kernel!`; the body has no FMA of its own.
+#[allow(clippy::extra_unused_type_parameters)]
+fn weigh_rings_impl<F: MulAdd>(
+    r0: &[f64],
+    f0: f64,
+    r1: Option<(&[f64], f64)>,
+    buf: &mut [Complex<f64>],
+) {
+    match r1 {
+        Some((r1, f1)) => {
+            for ((d, u), v) in buf.iter_mut().zip(r0).zip(r1) {
+                *d = Complex::new(u * f0, v * f1);
+            }
+        }
+        None => {
+            for (d, u) in buf.iter_mut().zip(r0) {
+                *d = Complex::new(u * f0, 0.0);
+            }
+        }
+    }
+}
+
+/// Spectra of a group of rings, ring-major (`group[r * ns + m]`), into the order-major `spec`
+/// (rows from `ring0`; `nlat` values per order), or back if `to_spec` is false.
+#[inline(always)]
+// F selects the ISA wrapper of `dispatch_kernel!`; the body has no FMA of its own.
+#[allow(clippy::extra_unused_type_parameters)]
+fn transpose_group_impl<F: MulAdd>(
+    group: &mut [Complex<f64>],
+    ns: usize,
+    spec: SyncPtr<Complex<f64>>,
+    nlat: usize,
+    ring0: usize,
+    to_spec: bool,
+) {
+    let nr = group.len() / ns;
+    // tiles of 8 orders: the group rows are read (or written) 8 values at a time
+    for mb in (0..ns).step_by(8) {
+        let me = (mb + 8).min(ns);
+        for m in mb..me {
+            // SAFETY: the group owns rows ring0..ring0 + nr of every column m.
+            let col = unsafe { std::slice::from_raw_parts_mut(spec.at(m * nlat + ring0), nr) };
+            for (r, d) in col.iter_mut().enumerate() {
+                if to_spec {
+                    *d = group[r * ns + m];
+                } else {
+                    group[r * ns + m] = *d;
+                }
+            }
+        }
+    }
+}
+
+crate::dispatch_kernel!(fn weigh_rings(r0: &[f64], f0: f64, r1: Option<(&[f64], f64)>, buf: &mut [Complex<f64>]) => weigh_rings_impl);
+crate::dispatch_kernel!(fn transpose_group(group: &mut [Complex<f64>], ns: usize, spec: SyncPtr<Complex<f64>>, nlat: usize, ring0: usize, to_spec: bool) => transpose_group_impl);
 
 // Vectorised for the machine like the kernels (F is unused).
 crate::dispatch_kernel!(fn pack_two_spectra(x: &[Complex<f64>], y: Option<&[Complex<f64>]>, buf: &mut [Complex<f64>]) => pack_two_spectra_impl);

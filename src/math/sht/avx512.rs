@@ -156,3 +156,48 @@ pub(super) fn analysis_pair(
     store(&mut b1.state[1][..8], st.cur[2]);
     store(&mut b1.state[1][8..], st.cur[3]);
 }
+
+/// The sums of the 8 lanes of each of `v[0..8]`, as one vector (a transposing reduction).
+#[inline]
+#[target_feature(enable = "avx512f")]
+fn sums8(v: [__m512d; 8]) -> __m512d {
+    // pairs of adjacent lanes: [v0 01, v1 01, v0 23, v1 23, …] and likewise for v2..v7
+    let p =
+        |a: __m512d, b: __m512d| _mm512_add_pd(_mm512_unpacklo_pd(a, b), _mm512_unpackhi_pd(a, b));
+    let (a0, a1, a2, a3) = (p(v[0], v[1]), p(v[2], v[3]), p(v[4], v[5]), p(v[6], v[7]));
+    // then the 128-bit lanes: even ones plus odd ones, twice
+    let q = |a: __m512d, b: __m512d| {
+        _mm512_add_pd(
+            _mm512_shuffle_f64x2::<0x88>(a, b),
+            _mm512_shuffle_f64x2::<0xDD>(a, b),
+        )
+    };
+    q(q(a0, a1), q(a2, a3))
+}
+
+/// The final sums of an order: (re, im) of row k (see [`fold`]) times `sc[k]` into `re[k]`,
+/// `im[k]`, 8 rows at a time; returns how many rows were done (the rest are for the caller).
+#[target_feature(enable = "avx512f")]
+pub(super) fn reduce_rows(acc: &[f64], sc: &[f64], re: &mut [f64], im: &mut [f64]) -> usize {
+    let n = sc
+        .len()
+        .min(re.len())
+        .min(im.len())
+        .min(acc.len() / (2 * R))
+        / 8
+        * 8;
+    for k in (0..n).step_by(8) {
+        let rows = &acc[k * 2 * R..(k + 8) * 2 * R];
+        let part = |off: usize| {
+            let mut v = [_mm512_setzero_pd(); 8];
+            for (i, v) in v.iter_mut().enumerate() {
+                *v = load(&rows[i * 2 * R + off..]);
+            }
+            v
+        };
+        let s = load(&sc[k..]);
+        store(&mut re[k..], _mm512_mul_pd(sums8(part(0)), s));
+        store(&mut im[k..], _mm512_mul_pd(sums8(part(R)), s));
+    }
+    n
+}
