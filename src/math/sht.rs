@@ -546,30 +546,43 @@ fn analysis_order_impl<F: MulAdd>(
         }
         let mut b = 0;
         while b < nblocks {
-            let base = b * LA;
-            if wide && b + 1 < nblocks {
-                let (on0, on1) = (blocks[b].start < n_to, blocks[b + 1].start < n_to);
-                if on0 && on1 {
-                    let (b0, b1) = blocks[b..].split_at_mut(1);
-                    let x = lanes(&plan.x[base..base + 2 * LA]);
-                    let seeds = plan.block_seeds::<{ 2 * LA }>(m, base);
-                    analysis_kernel_pair(
-                        m, al, n_from, n_to, x, seeds, &mut b0[0], &mut b1[0], acc,
-                    );
-                } else {
-                    for (on, b) in [(on0, b), (on1, b + 1)] {
-                        if on {
-                            let (x, seeds) = (
-                                lanes(&plan.x[b * LA..(b + 1) * LA]),
-                                plan.block_seeds::<LA>(m, b * LA),
-                            );
-                            analysis_kernel(m, al, n_from, n_to, x, seeds, &mut blocks[b], acc);
-                        }
+            if wide {
+                // blocks b, b + 1 together, without the vectors of lanes that are all padding
+                let vecs = |b: usize| (plan.npairs - b * LA).min(LA).div_ceil(8);
+                let on0 = blocks[b].start < n_to;
+                let on1 = b + 1 < nblocks && blocks[b + 1].start < n_to;
+                match (on0, on1) {
+                    (true, true) => analysis_kernel_wide(
+                        plan,
+                        m,
+                        al,
+                        n_from,
+                        n_to,
+                        b,
+                        2 + vecs(b + 1),
+                        blocks,
+                        acc,
+                    ),
+                    (true, false) => {
+                        analysis_kernel_wide(plan, m, al, n_from, n_to, b, vecs(b), blocks, acc)
                     }
+                    (false, true) => analysis_kernel_wide(
+                        plan,
+                        m,
+                        al,
+                        n_from,
+                        n_to,
+                        b + 1,
+                        vecs(b + 1),
+                        blocks,
+                        acc,
+                    ),
+                    (false, false) => {}
                 }
                 b += 2;
             } else {
                 if blocks[b].start < n_to {
+                    let base = b * LA;
                     let (x, seeds) = (
                         lanes(&plan.x[base..base + LA]),
                         plan.block_seeds::<LA>(m, base),
@@ -654,24 +667,43 @@ fn wide_kernel() -> bool {
     cfg!(target_arch = "x86_64") && super::simd::isa() == super::simd::Isa::Avx512
 }
 
-/// Analysis of two adjacent blocks at once (only where [`wide_kernel`]).
+/// Analysis of `v` vectors of 8 lanes from block `b` (up to two blocks; only where
+/// [`wide_kernel`]).
 #[allow(clippy::too_many_arguments)]
-fn analysis_kernel_pair(
+fn analysis_kernel_wide(
+    plan: &ShtPlan,
     m: usize,
     al: &[f64],
     n_from: usize,
     n_to: usize,
-    x: &[f64; 2 * LA],
-    seeds: BlockSeeds<{ 2 * LA }>,
-    b0: &mut AnalysisBlock,
-    b1: &mut AnalysisBlock,
+    b: usize,
+    v: usize,
+    blocks: &mut [AnalysisBlock],
     acc: &mut [f64],
 ) {
     #[cfg(target_arch = "x86_64")]
     {
         assert!(wide_kernel());
-        // SAFETY: the CPU has AVX-512F (checked at run time by `isa`).
-        unsafe { avx512::analysis_pair(m, al, n_from, n_to, x, seeds, b0, b1, acc) }
+        let base = b * LA;
+        let blocks = &mut blocks[b..b + v.div_ceil(2)];
+        macro_rules! run {
+            ($v:literal) => {{
+                const L: usize = 8 * $v;
+                let x = lanes::<L>(&plan.x[base..base + L]);
+                let seeds = plan.block_seeds::<L>(m, base);
+                // SAFETY: the CPU has AVX-512F (checked at run time by `isa`).
+                unsafe {
+                    avx512::analysis_lanes::<$v, L>(m, al, n_from, n_to, x, seeds, blocks, acc)
+                }
+            }};
+        }
+        match v {
+            1 => run!(1),
+            2 => run!(2),
+            3 => run!(3),
+            4 => run!(4),
+            _ => unreachable!("1 to 4 vectors"),
+        }
     }
     #[cfg(not(target_arch = "x86_64"))]
     unreachable!("no wide kernel on this architecture")

@@ -1,13 +1,11 @@
-//! AVX-512 analysis kernel for two adjacent blocks (2 LA = 32 lanes) at once, with explicit
-//! intrinsics: four independent recurrence chains hide the FMA latency, and each accumulator row
-//! is loaded and stored once per 32 lanes instead of once per 16. Written out by hand because
-//! the generic lane-array code at 32 lanes makes LLVM keep the recurrence state in memory.
+//! AVX-512 analysis kernel for up to two adjacent blocks (V vectors of 8 lanes, V ≤ 2 LA / 8)
+//! at once, with explicit intrinsics: with V = 4 (32 lanes) four independent recurrence chains
+//! hide the FMA latency, and each accumulator row is loaded and stored once per 32 lanes instead
+//! of once per 16; smaller V serve the last, partly padded block. Written out by hand because the
+//! generic lane-array code at 32 lanes makes LLVM keep the recurrence state in memory.
 
 use super::{AnalysisBlock, BlockSeeds, LA, R, block_start, next_after};
 use core::arch::x86_64::*;
-
-/// Vectors of 8 lanes in the two blocks.
-const V: usize = 2 * LA / 8;
 
 #[inline]
 #[target_feature(enable = "avx512f")]
@@ -25,21 +23,29 @@ fn store(d: &mut [f64], v: __m512d) {
     unsafe { _mm512_storeu_pd(d.as_mut_ptr(), v) }
 }
 
-/// The 32 lanes of two blocks from their 16-lane arrays.
+/// The first V vectors of lanes of the blocks' 16-lane arrays `f(block)`.
 #[inline]
 #[target_feature(enable = "avx512f")]
-fn lanes2(a: &[f64; LA], b: &[f64; LA]) -> [__m512d; V] {
-    [load(&a[..8]), load(&a[8..]), load(&b[..8]), load(&b[8..])]
+fn gather<const V: usize>(
+    blocks: &[AnalysisBlock],
+    f: impl Fn(&AnalysisBlock) -> &[f64; LA],
+) -> [__m512d; V] {
+    let mut v = [_mm512_setzero_pd(); V];
+    for (i, v) in v.iter_mut().enumerate() {
+        let h = (i % 2) * 8;
+        *v = load(&f(&blocks[i / 2])[h..h + 8]);
+    }
+    v
 }
 
-/// Recurrence state of the 32 lanes: Q at the previous and the current degree.
-struct State {
+/// Recurrence state of the lanes: Q at the previous and the current degree.
+struct State<const V: usize> {
     x: [__m512d; V],
     prev: [__m512d; V],
     cur: [__m512d; V],
 }
 
-impl State {
+impl<const V: usize> State<V> {
     /// Q at the next degree (coefficient `a`).
     #[inline]
     #[target_feature(enable = "avx512f")]
@@ -55,7 +61,7 @@ impl State {
     /// Lanes whose recurrence starts at degree `n` take their seeds.
     #[inline]
     #[target_feature(enable = "avx512f")]
-    fn seed(&mut self, n: usize, s: &BlockSeeds<{ 2 * LA }>) {
+    fn seed<const L: usize>(&mut self, n: usize, s: &BlockSeeds<L>) {
         for v in 0..V {
             let mut mask: u8 = 0;
             for l in 0..8 {
@@ -73,7 +79,7 @@ impl State {
 /// Row (R real parts, R imaginary parts) += Σ_lanes (gr, gi) × Q, folded to R lanes.
 #[inline]
 #[target_feature(enable = "avx512f")]
-fn fold(row: &mut [f64], q: &[__m512d; V], gr: &[__m512d; V], gi: &[__m512d; V]) {
+fn fold<const V: usize>(row: &mut [f64], q: &[__m512d; V], gr: &[__m512d; V], gi: &[__m512d; V]) {
     let (mut re, mut im) = (load(&row[..R]), load(&row[R..2 * R]));
     for v in 0..V {
         re = _mm512_fmadd_pd(q[v], gr[v], re);
@@ -83,32 +89,38 @@ fn fold(row: &mut [f64], q: &[__m512d; V], gr: &[__m512d; V], gi: &[__m512d; V])
     store(&mut row[R..2 * R], im);
 }
 
-/// [`super::analysis_block_impl`] for the blocks `b0`, `b1` (lanes `x`, seeds `seeds`) together.
+/// [`super::analysis_block_impl`] for the first `V` vectors of lanes (L = 8 V) of `blocks`
+/// (lanes `x`, seeds `seeds`) together; the blocks' remaining lanes must be padding.
 #[target_feature(enable = "avx512f")]
 #[allow(clippy::too_many_arguments)]
-pub(super) fn analysis_pair(
+pub(super) fn analysis_lanes<const V: usize, const L: usize>(
     m: usize,
     al: &[f64],
     n_from: usize,
     n_to: usize,
-    x: &[f64; 2 * LA],
-    seeds: BlockSeeds<{ 2 * LA }>,
-    b0: &mut AnalysisBlock,
-    b1: &mut AnalysisBlock,
+    x: &[f64; L],
+    seeds: BlockSeeds<L>,
+    blocks: &mut [AnalysisBlock],
     acc: &mut [f64],
 ) {
+    assert!(L == 8 * V && V <= 2 * blocks.len());
     let rows = &mut acc[..al.len() * 2 * R];
-    let (ge_r, ge_i) = (lanes2(&b0.g[0], &b1.g[0]), lanes2(&b0.g[1], &b1.g[1]));
-    let (go_r, go_i) = (lanes2(&b0.g[2], &b1.g[2]), lanes2(&b0.g[3], &b1.g[3]));
+    let (ge_r, ge_i) = (
+        gather::<V>(blocks, |b| &b.g[0]),
+        gather::<V>(blocks, |b| &b.g[1]),
+    );
+    let (go_r, go_i) = (
+        gather::<V>(blocks, |b| &b.g[2]),
+        gather::<V>(blocks, |b| &b.g[3]),
+    );
+    let mut xv = [_mm512_setzero_pd(); V];
+    for (v, xv) in xv.iter_mut().enumerate() {
+        *xv = load(&x[8 * v..]);
+    }
     let mut st = State {
-        x: [
-            load(&x[..8]),
-            load(&x[8..16]),
-            load(&x[16..24]),
-            load(&x[24..]),
-        ],
-        prev: lanes2(&b0.state[0], &b1.state[0]),
-        cur: lanes2(&b0.state[1], &b1.state[1]),
+        x: xv,
+        prev: gather::<V>(blocks, |b| &b.state[0]),
+        cur: gather::<V>(blocks, |b| &b.state[1]),
     };
     let mut n = n_from.max(block_start(&seeds));
     while n < n_to {
@@ -147,14 +159,11 @@ pub(super) fn analysis_pair(
         }
         n = end;
     }
-    store(&mut b0.state[0][..8], st.prev[0]);
-    store(&mut b0.state[0][8..], st.prev[1]);
-    store(&mut b1.state[0][..8], st.prev[2]);
-    store(&mut b1.state[0][8..], st.prev[3]);
-    store(&mut b0.state[1][..8], st.cur[0]);
-    store(&mut b0.state[1][8..], st.cur[1]);
-    store(&mut b1.state[1][..8], st.cur[2]);
-    store(&mut b1.state[1][8..], st.cur[3]);
+    for v in 0..V {
+        let (b, h) = (&mut blocks[v / 2], (v % 2) * 8);
+        store(&mut b.state[0][h..h + 8], st.prev[v]);
+        store(&mut b.state[1][h..h + 8], st.cur[v]);
+    }
 }
 
 /// The sums of the 8 lanes of each of `v[0..8]`, as one vector (a transposing reduction).
