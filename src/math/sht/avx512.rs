@@ -128,7 +128,7 @@ pub(super) fn analysis_lanes<const V: usize, const L: usize>(
         st.step(al[k]);
         st.seed(n, &seeds);
         let r = &mut rows[k * 2 * R..(k + 1) * 2 * R];
-        if k % 2 == 0 {
+        if k.is_multiple_of(2) {
             fold(r, &st.cur, &ge_r, &ge_i);
         } else {
             fold(r, &st.cur, &go_r, &go_i);
