@@ -1396,6 +1396,25 @@ mod tests {
         assert!(err < 1e-12, "err={err}");
     }
 
+    /// Ring-pair counts whose last block is partly padding (51, 101 pairs: the AVX-512 kernel then
+    /// runs 3 and 1 vectors of lanes), with two threads too.
+    #[test]
+    fn round_trip_partial_blocks() {
+        for &l in &[100usize, 201] {
+            let c = random_coeffs(l, l as u64 + 7);
+            for threads in [1, 2] {
+                let opts = ShtOptions {
+                    grid_band_limit: None,
+                    threads,
+                };
+                let plan = ShtPlan::with_options(l, opts).unwrap();
+                let back = plan.analysis(&plan.synthesis(&c).unwrap()).unwrap();
+                let err = back.max_abs_diff(&c);
+                assert!(err < 1e-12, "l={l} threads={threads} err={err}");
+            }
+        }
+    }
+
     #[test]
     fn oversampled_grid_analysis() {
         let c = random_coeffs(10, 9);
