@@ -115,8 +115,8 @@ struct Scratch {
 
 /// Reusable buffers for [`ShtPlan`] calls; make one with [`ShtPlan::workspace`].
 pub struct ShtWorkspace {
-    /// Fourier coefficients m = 0..=lmax, order-major: `spec[m * nlat + ring]`, so the Legendre
-    /// kernels of one order read and write contiguous columns.
+    /// Fourier coefficients m = 0..=lmax: order-major in analysis (`spec[m * nlat + ring]`, so the
+    /// kernels of one order read contiguous columns), ring-major in synthesis.
     spec: Vec<Complex<f64>>,
     /// The coefficients a, b order-major (m, then n − m; offsets as `ShtPlan::rec_offset`), so
     /// the kernels of one order read them contiguously.
@@ -394,12 +394,11 @@ impl ShtPlan {
         self.for_each_order(&mut ws.scratch, |_, m| {
             synth_order(self, m, coef_a, coef_b, spec);
         });
-        let nlat = self.geometry.nlat();
         let outp = SyncPtr(out.values.as_mut_ptr());
+        let spec = &ws.spec;
         self.for_each_ring_group(&mut ws.scratch, |s, rings| {
             let nr = rings.len();
-            let group = &mut s.group[..nr * ns];
-            transpose_group(group, ns, spec, nlat, rings.start, false);
+            let group = &spec[rings.start * ns..rings.end * ns];
             for r in (0..nr).step_by(2) {
                 let row_spec = |r: usize| &group[r * ns..(r + 1) * ns];
                 let second = (r + 1 < nr).then(|| row_spec(r + 1));
@@ -454,7 +453,7 @@ impl ShtPlan {
                 let y = (r + 1 < nr).then(|| &mut rest[..ns]);
                 unpack_two_spectra(&s.ring_buf, x, y);
             }
-            transpose_group(group, ns, spec, nlat, rings.start, true);
+            transpose_group(group, ns, spec, nlat, rings.start);
         });
         let off = &self.rec_offset;
         let ap = SyncPtr(ws.coef_a.as_mut_ptr());
@@ -470,7 +469,8 @@ impl ShtPlan {
 }
 
 /// Synthesis, Legendre part, of order `m`: the Fourier coefficients of every ring in column m of
-/// `spec` (order-major), from the order-major coefficients (times s_n).
+/// `spec` (ring-major here, `spec[ring * (lmax + 1) + m]`: in synthesis the strided writes cost
+/// less than a transpose), from the order-major coefficients (times s_n).
 #[inline(always)]
 fn synth_order_impl<F: MulAdd>(
     plan: &ShtPlan,
@@ -479,7 +479,7 @@ fn synth_order_impl<F: MulAdd>(
     coef_b: &[f64],
     spec: SyncPtr<Complex<f64>>,
 ) {
-    let (lmax, nlat) = (plan.lmax, plan.geometry.nlat());
+    let (lmax, nlat, ns) = (plan.lmax, plan.geometry.nlat(), plan.lmax + 1);
     let scale = if m == 0 { 1.0 } else { 0.5 };
     let (r0, r1) = (plan.rec_offset[m], plan.rec_offset[m + 1]);
     let al = &plan.alpha[r0..r1];
@@ -495,12 +495,12 @@ fn synth_order_impl<F: MulAdd>(
             let j = base + l;
             let north = Complex::new(ea[l] + oa[l], -(eb[l] + ob[l])) * scale;
             let south = Complex::new(ea[l] - oa[l], -(eb[l] - ob[l])) * scale;
-            // SAFETY: order m owns column m.
+            // SAFETY: order m owns column m (ring-major spectra).
             unsafe {
-                *spec.at(m * nlat + j) = north;
+                *spec.at(j * ns + m) = north;
                 let js = nlat - 1 - j;
                 if js != j {
-                    *spec.at(m * nlat + js) = south;
+                    *spec.at(js * ns + m) = south;
                 }
             }
         }
@@ -817,17 +817,16 @@ fn weigh_rings_impl<F: MulAdd>(
 }
 
 /// Spectra of a group of rings, ring-major (`group[r * ns + m]`), into the order-major `spec`
-/// (rows from `ring0`; `nlat` values per order), or back if `to_spec` is false.
+/// (rows from `ring0`; `nlat` values per order).
 #[inline(always)]
 // F selects the ISA wrapper of `dispatch_kernel!`; the body has no FMA of its own.
 #[allow(clippy::extra_unused_type_parameters)]
 fn transpose_group_impl<F: MulAdd>(
-    group: &mut [Complex<f64>],
+    group: &[Complex<f64>],
     ns: usize,
     spec: SyncPtr<Complex<f64>>,
     nlat: usize,
     ring0: usize,
-    to_spec: bool,
 ) {
     let nr = group.len() / ns;
     // tiles of 8 orders: the group rows are read (or written) 8 values at a time
@@ -837,18 +836,14 @@ fn transpose_group_impl<F: MulAdd>(
             // SAFETY: the group owns rows ring0..ring0 + nr of every column m.
             let col = unsafe { std::slice::from_raw_parts_mut(spec.at(m * nlat + ring0), nr) };
             for (r, d) in col.iter_mut().enumerate() {
-                if to_spec {
-                    *d = group[r * ns + m];
-                } else {
-                    group[r * ns + m] = *d;
-                }
+                *d = group[r * ns + m];
             }
         }
     }
 }
 
 crate::dispatch_kernel!(fn weigh_rings(r0: &[f64], f0: f64, r1: Option<(&[f64], f64)>, buf: &mut [Complex<f64>]) => weigh_rings_impl);
-crate::dispatch_kernel!(fn transpose_group(group: &mut [Complex<f64>], ns: usize, spec: SyncPtr<Complex<f64>>, nlat: usize, ring0: usize, to_spec: bool) => transpose_group_impl);
+crate::dispatch_kernel!(fn transpose_group(group: &[Complex<f64>], ns: usize, spec: SyncPtr<Complex<f64>>, nlat: usize, ring0: usize) => transpose_group_impl);
 
 // Vectorised for the machine like the kernels (F is unused).
 crate::dispatch_kernel!(fn pack_two_spectra(x: &[Complex<f64>], y: Option<&[Complex<f64>]>, buf: &mut [Complex<f64>]) => pack_two_spectra_impl);
