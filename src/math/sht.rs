@@ -866,13 +866,13 @@ fn to_order_major(
     for nb in (0..=lmax).step_by(TB) {
         let ne = (nb + TB).min(lmax + 1);
         for m in 0..ne {
-            for n in m.max(nb)..ne {
-                let i = off[m] + n - m;
-                dst[i] = if n <= deg {
-                    src[tri_index(n, m)] * scale[i]
-                } else {
-                    0.0
-                };
+            let n0 = m.max(nb);
+            let r = off[m] + n0 - m..off[m] + ne - m;
+            // tri_index(n + 1, m) = tri_index(n, m) + n + 1
+            let mut i = tri_index(n0, m);
+            for ((d, &s), n) in dst[r.clone()].iter_mut().zip(&scale[r]).zip(n0..) {
+                *d = if n <= deg { src[i] * s } else { 0.0 };
+                i += n + 1;
             }
         }
     }
@@ -883,8 +883,11 @@ fn from_order_major(src: &[f64], lmax: usize, off: &[usize], dst: &mut [f64]) {
     for nb in (0..=lmax).step_by(TB) {
         let ne = (nb + TB).min(lmax + 1);
         for m in 0..ne {
-            for n in m.max(nb)..ne {
-                dst[tri_index(n, m)] = src[off[m] + n - m];
+            let n0 = m.max(nb);
+            let mut i = tri_index(n0, m);
+            for (&v, n) in src[off[m] + n0 - m..off[m] + ne - m].iter().zip(n0..) {
+                dst[i] = v;
+                i += n + 1;
             }
         }
     }
@@ -1408,6 +1411,25 @@ mod tests {
                 assert!(err < 1e-12, "l={l} threads={threads} err={err}");
             }
         }
+    }
+
+    /// Coefficients of a lower degree than the plan's are zero-padded.
+    #[test]
+    fn synthesis_of_lower_degree() {
+        let (l, deg) = (40, 23);
+        let c = random_coeffs(deg, 11);
+        let mut padded = ShCoeffs::zeros(l);
+        for n in 0..=deg {
+            for m in -(n as i64)..=n as i64 {
+                padded.set(n, m, c.get(n, m).unwrap()).unwrap();
+            }
+        }
+        let plan = ShtPlan::new(l).unwrap();
+        let (g, h) = (
+            plan.synthesis(&c).unwrap(),
+            plan.synthesis(&padded).unwrap(),
+        );
+        assert_eq!(g.values, h.values);
     }
 
     #[test]
