@@ -108,7 +108,8 @@ struct Scratch {
     blocks: Vec<AnalysisBlock>,
     /// One ring pair as a complex signal (length nlon).
     ring_buf: Vec<Complex<f64>>,
-    /// The half spectra of one group of RG rings, ring-major (`ring * (lmax + 1) + m`).
+    /// Analysis: the spectra of the RG / 2 ring pairs of one group (RG / 2 complex FFTs of
+    /// length nlon, one after the other).
     group: Vec<Complex<f64>>,
     fft_scratch: Vec<Complex<f64>>,
 }
@@ -255,7 +256,7 @@ impl ShtPlan {
                     self.npairs.div_ceil(LA)
                 ],
                 ring_buf: vec![Complex::new(0.0, 0.0); nlon],
-                group: vec![Complex::new(0.0, 0.0); RG * (self.lmax + 1)],
+                group: vec![Complex::new(0.0, 0.0); RG / 2 * nlon],
                 fft_scratch: vec![Complex::new(0.0, 0.0); fft_len],
             })
             .collect();
@@ -441,19 +442,16 @@ impl ShtPlan {
         let nlat = self.geometry.nlat();
         self.for_each_ring_group(&mut ws.scratch, |s, rings| {
             let nr = rings.len();
-            let group = &mut s.group[..nr * ns];
-            for r in (0..nr).step_by(2) {
+            let group = &mut s.group[..nr.div_ceil(2) * nlon];
+            for (r, buf) in (0..nr).step_by(2).zip(group.chunks_exact_mut(nlon)) {
                 // ring i0 as the real part, i0 + 1 as the imaginary part, times the weights
                 let i0 = rings.start + r;
                 let second = (r + 1 < nr).then(|| (g.row(i0 + 1), w[i0 + 1] * dphi));
-                weigh_rings(g.row(i0), w[i0] * dphi, second, &mut s.ring_buf);
-                self.fft_fwd
-                    .process_with_scratch(&mut s.ring_buf, &mut s.fft_scratch);
-                let (x, rest) = group[r * ns..].split_at_mut(ns);
-                let y = (r + 1 < nr).then(|| &mut rest[..ns]);
-                unpack_two_spectra(&s.ring_buf, x, y);
+                weigh_rings(g.row(i0), w[i0] * dphi, second, buf);
             }
-            transpose_group(group, ns, spec, nlat, rings.start);
+            // the group's FFTs one after the other
+            self.fft_fwd.process_with_scratch(group, &mut s.fft_scratch);
+            unpack_group(group, nlon, ns, spec, nlat, rings);
         });
         let off = &self.rec_offset;
         let ap = SyncPtr(ws.coef_a.as_mut_ptr());
@@ -758,35 +756,32 @@ fn pack_two_spectra_impl<F: MulAdd>(
     }
 }
 
-/// The inverse of [`pack_two_spectra`] after a forward FFT: X[k] = (Z[k] + conj Z[n − k]) / 2,
-/// Y[k] = (Z[k] − conj Z[n − k]) / (2i), for k < `x.len()`.
+/// The inverse of [`pack_two_spectra`] after the forward FFTs of a group of ring pairs (`bufs`,
+/// FFTs of length `n` one after the other), written to the order-major `spec` (`nlat` values per
+/// order) at the group's `rings`: X[k] = (Z[k] + conj Z[n − k]) / 2,
+/// Y[k] = (Z[k] − conj Z[n − k]) / (2i), k < `ns`, for the two rings of each pair.
 #[inline(always)]
 // F selects the ISA wrapper of `dispatch_kernel!`; the body has no FMA of its own.
 #[allow(clippy::extra_unused_type_parameters)]
-fn unpack_two_spectra_impl<F: MulAdd>(
-    buf: &[Complex<f64>],
-    x: &mut [Complex<f64>],
-    y: Option<&mut [Complex<f64>]>,
+fn unpack_group_impl<F: MulAdd>(
+    bufs: &[Complex<f64>],
+    n: usize,
+    ns: usize,
+    spec: SyncPtr<Complex<f64>>,
+    nlat: usize,
+    rings: std::ops::Range<usize>,
 ) {
-    let n = buf.len();
-    let ns = x.len();
-    // Z[n − k] for k ≥ 1, reversed: mirror[k − 1] = Z[n − k]
-    let mirror = &buf[n + 1 - ns..];
-    match y {
-        Some(y) => {
-            x[0] = Complex::new(buf[0].re, 0.0);
-            y[0] = Complex::new(buf[0].im, 0.0);
-            for k in 1..ns {
-                let (a, b) = (buf[k], mirror[ns - 1 - k].conj());
+    let nr = rings.len();
+    for k in 0..ns {
+        // SAFETY: the group owns its rings of every column k.
+        let col = unsafe { std::slice::from_raw_parts_mut(spec.at(k * nlat + rings.start), nr) };
+        let mirror = if k == 0 { 0 } else { n - k };
+        for (two, z) in col.chunks_mut(2).zip(bufs.chunks_exact(n)) {
+            let (a, b) = (z[k], z[mirror].conj());
+            two[0] = (a + b) * 0.5;
+            if let Some(y) = two.get_mut(1) {
                 let d = a - b;
-                x[k] = (a + b) * 0.5;
-                y[k] = Complex::new(d.im, -d.re) * 0.5;
-            }
-        }
-        None => {
-            x[0] = Complex::new(buf[0].re, 0.0);
-            for k in 1..ns {
-                x[k] = (buf[k] + mirror[ns - 1 - k].conj()) * 0.5;
+                *y = Complex::new(d.im, -d.re) * 0.5;
             }
         }
     }
@@ -816,38 +811,11 @@ fn weigh_rings_impl<F: MulAdd>(
     }
 }
 
-/// Spectra of a group of rings, ring-major (`group[r * ns + m]`), into the order-major `spec`
-/// (rows from `ring0`; `nlat` values per order).
-#[inline(always)]
-// F selects the ISA wrapper of `dispatch_kernel!`; the body has no FMA of its own.
-#[allow(clippy::extra_unused_type_parameters)]
-fn transpose_group_impl<F: MulAdd>(
-    group: &[Complex<f64>],
-    ns: usize,
-    spec: SyncPtr<Complex<f64>>,
-    nlat: usize,
-    ring0: usize,
-) {
-    let nr = group.len() / ns;
-    // tiles of 8 orders: the group rows are read (or written) 8 values at a time
-    for mb in (0..ns).step_by(8) {
-        let me = (mb + 8).min(ns);
-        for m in mb..me {
-            // SAFETY: the group owns rows ring0..ring0 + nr of every column m.
-            let col = unsafe { std::slice::from_raw_parts_mut(spec.at(m * nlat + ring0), nr) };
-            for (r, d) in col.iter_mut().enumerate() {
-                *d = group[r * ns + m];
-            }
-        }
-    }
-}
-
 crate::dispatch_kernel!(fn weigh_rings(r0: &[f64], f0: f64, r1: Option<(&[f64], f64)>, buf: &mut [Complex<f64>]) => weigh_rings_impl);
-crate::dispatch_kernel!(fn transpose_group(group: &[Complex<f64>], ns: usize, spec: SyncPtr<Complex<f64>>, nlat: usize, ring0: usize) => transpose_group_impl);
+crate::dispatch_kernel!(fn unpack_group(bufs: &[Complex<f64>], n: usize, ns: usize, spec: SyncPtr<Complex<f64>>, nlat: usize, rings: std::ops::Range<usize>) => unpack_group_impl);
 
 // Vectorised for the machine like the kernels (F is unused).
 crate::dispatch_kernel!(fn pack_two_spectra(x: &[Complex<f64>], y: Option<&[Complex<f64>]>, buf: &mut [Complex<f64>]) => pack_two_spectra_impl);
-crate::dispatch_kernel!(fn unpack_two_spectra(buf: &[Complex<f64>], x: &mut [Complex<f64>], y: Option<&mut [Complex<f64>]>) => unpack_two_spectra_impl);
 
 /// Degrees per tile of the layout transposes: the reads of one tile come from TB rows of the
 /// triangular layout at once, so both sides stream through cache lines instead of striding.
