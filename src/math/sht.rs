@@ -11,10 +11,12 @@
 //! Algorithm: for each order m, the Legendre sums over n run for blocks of 16 ring pairs
 //! (north/south symmetric rings share the recurrence; even and odd n − m give the symmetric and
 //! antisymmetric parts), vectorised by the compiler for AVX2/AVX-512 with run-time dispatch
-//! (`SHTOOL_ISA=portable` forces the plain fallback); between the start degrees of a block the
-//! recurrence loop has no tests. Then one complex FFT (rustfft) per pair of rings. Coefficients
-//! are transposed once per call to order-major so the kernels read them contiguously. Work
-//! O(N³), memory O(N²). Speed and how it was measured: `docs/performance.md`.
+//! (`SHTOOL_ISA=portable|avx2` forces the plain or AVX2 path); between the start degrees of a
+//! block the recurrence loop has no tests. With AVX-512 the analysis runs two blocks at once in
+//! an intrinsics kernel (`sht/avx512.rs`). One complex FFT (rustfft) per pair of rings.
+//! Coefficients are transposed once per call to order-major so the kernels read them
+//! contiguously; in analysis the spectra are order-major too. Work O(N³), memory O(N²). Speed
+//! and how it was measured: `docs/performance.md`.
 
 // Lane loops index several fixed-size arrays at once; that is what the vectoriser wants.
 #![allow(clippy::needless_range_loop)]
@@ -41,8 +43,8 @@ const R: usize = 8;
 /// The per-lane plan arrays are padded to a multiple of this (a multiple of LS and LA).
 const LANE_PAD: usize = 32;
 const NEVER: u32 = u32::MAX;
-/// Rings per group in the FFT phase: the group's spectra are transposed to and from the
-/// order-major layout through a small buffer, RG consecutive values (two cache lines) per order.
+/// Rings per group in the FFT phase. In analysis the group's spectra go to the order-major
+/// layout together: RG consecutive values (eight cache lines) per order instead of two.
 const RG: usize = 32;
 const SQRT_BIG: f64 = f64::from_bits(((1023 + 480) as u64) << 52);
 /// Legendre values below this are left out of the sums (2^-400 ≈ 3.9e-121; see [`seed_degree`]).
@@ -549,33 +551,14 @@ fn analysis_order_impl<F: MulAdd>(
                 let vecs = |b: usize| (plan.npairs - b * LA).min(LA).div_ceil(8);
                 let on0 = blocks[b].start < n_to;
                 let on1 = b + 1 < nblocks && blocks[b + 1].start < n_to;
-                match (on0, on1) {
-                    (true, true) => analysis_kernel_wide(
-                        plan,
-                        m,
-                        al,
-                        n_from,
-                        n_to,
-                        b,
-                        2 + vecs(b + 1),
-                        blocks,
-                        acc,
-                    ),
-                    (true, false) => {
-                        analysis_kernel_wide(plan, m, al, n_from, n_to, b, vecs(b), blocks, acc)
-                    }
-                    (false, true) => analysis_kernel_wide(
-                        plan,
-                        m,
-                        al,
-                        n_from,
-                        n_to,
-                        b + 1,
-                        vecs(b + 1),
-                        blocks,
-                        acc,
-                    ),
-                    (false, false) => {}
+                let (first, v) = match (on0, on1) {
+                    (true, true) => (b, 2 + vecs(b + 1)),
+                    (true, false) => (b, vecs(b)),
+                    (false, true) => (b + 1, vecs(b + 1)),
+                    (false, false) => (b, 0),
+                };
+                if v > 0 {
+                    analysis_kernel_wide(plan, m, al, n_from, n_to, first, v, blocks, acc);
                 }
                 b += 2;
             } else {
@@ -660,7 +643,7 @@ fn gather_block(
 #[cfg(target_arch = "x86_64")]
 mod avx512;
 
-/// Whether the 32-lane AVX-512 analysis kernel ([`analysis_kernel_pair`]) can run.
+/// Whether the AVX-512 analysis kernel ([`analysis_kernel_wide`], up to 32 lanes) can run.
 fn wide_kernel() -> bool {
     cfg!(target_arch = "x86_64") && super::simd::isa() == super::simd::Isa::Avx512
 }
