@@ -11,10 +11,12 @@
 //! Algorithm: for each order m, the Legendre sums over n run for blocks of 16 ring pairs
 //! (north/south symmetric rings share the recurrence; even and odd n − m give the symmetric and
 //! antisymmetric parts), vectorised by the compiler for AVX2/AVX-512 with run-time dispatch
-//! (`SHTOOL_ISA=portable` forces the plain fallback); between the start degrees of a block the
-//! recurrence loop has no tests. Then one complex FFT (rustfft) per pair of rings. Coefficients
-//! are transposed once per call to order-major so the kernels read them contiguously. Work
-//! O(N³), memory O(N²). Speed and how it was measured: `docs/performance.md`.
+//! (`SHTOOL_ISA=portable|avx2` forces the plain or AVX2 path); between the start degrees of a
+//! block the recurrence loop has no tests. With AVX-512 the analysis runs two blocks at once in
+//! an intrinsics kernel (`sht/avx512.rs`). One complex FFT (rustfft) per pair of rings.
+//! Coefficients are transposed once per call to order-major so the kernels read them
+//! contiguously; in analysis the spectra are order-major too. Work O(N³), memory O(N²). Speed
+//! and how it was measured: `docs/performance.md`.
 
 // Lane loops index several fixed-size arrays at once; that is what the vectoriser wants.
 #![allow(clippy::needless_range_loop)]
@@ -41,6 +43,9 @@ const R: usize = 8;
 /// The per-lane plan arrays are padded to a multiple of this (a multiple of LS and LA).
 const LANE_PAD: usize = 32;
 const NEVER: u32 = u32::MAX;
+/// Rings per group in the FFT phase. In analysis the group's spectra go to the order-major
+/// layout together: RG consecutive values (eight cache lines) per order instead of two.
+const RG: usize = 32;
 const SQRT_BIG: f64 = f64::from_bits(((1023 + 480) as u64) << 52);
 /// Legendre values below this are left out of the sums (2^-400 ≈ 3.9e-121; see [`seed_degree`]).
 const SKIP_BELOW: f64 = f64::from_bits(((1023 - 400) as u64) << 52);
@@ -105,12 +110,16 @@ struct Scratch {
     blocks: Vec<AnalysisBlock>,
     /// One ring pair as a complex signal (length nlon).
     ring_buf: Vec<Complex<f64>>,
+    /// Analysis: the spectra of the RG / 2 ring pairs of one group (RG / 2 complex FFTs of
+    /// length nlon, one after the other).
+    group: Vec<Complex<f64>>,
     fft_scratch: Vec<Complex<f64>>,
 }
 
 /// Reusable buffers for [`ShtPlan`] calls; make one with [`ShtPlan::workspace`].
 pub struct ShtWorkspace {
-    /// Fourier coefficients m = 0..=lmax, ring-major: `spec[ring * (lmax + 1) + m]`.
+    /// Fourier coefficients m = 0..=lmax: order-major in analysis (`spec[m * nlat + ring]`, so the
+    /// kernels of one order read contiguous columns), ring-major in synthesis.
     spec: Vec<Complex<f64>>,
     /// The coefficients a, b order-major (m, then n − m; offsets as `ShtPlan::rec_offset`), so
     /// the kernels of one order read them contiguously.
@@ -244,10 +253,12 @@ impl ShtPlan {
                     AnalysisBlock {
                         g: [[0.0; LA]; 4],
                         state: [[0.0; LA]; 2],
+                        start: 0,
                     };
                     self.npairs.div_ceil(LA)
                 ],
                 ring_buf: vec![Complex::new(0.0, 0.0); nlon],
+                group: vec![Complex::new(0.0, 0.0); RG / 2 * nlon],
                 fft_scratch: vec![Complex::new(0.0, 0.0); fft_len],
             })
             .collect();
@@ -326,34 +337,32 @@ impl ShtPlan {
         }
     }
 
-    /// Run `f(worker, i0, i1)` for every pair of consecutive rings (i1 = None for a last odd
-    /// ring), contiguous ranges per worker.
-    fn for_each_ring_pair(
+    /// Run `f(worker, rings)` for every group of RG consecutive rings (fewer in the last one),
+    /// contiguous ranges of groups per worker.
+    fn for_each_ring_group(
         &self,
         ws_scratch: &mut [Scratch],
-        f: impl Fn(&mut Scratch, usize, Option<usize>) + Sync,
+        f: impl Fn(&mut Scratch, std::ops::Range<usize>) + Sync,
     ) {
         let nlat = self.geometry.nlat();
-        let npair = nlat.div_ceil(2);
-        let pair = |p: usize| (2 * p, Some(2 * p + 1).filter(|&i| i < nlat));
+        let ngroup = nlat.div_ceil(RG);
+        let group = |q: usize| q * RG..((q + 1) * RG).min(nlat);
         match &self.pool {
             None => {
                 let s = &mut ws_scratch[0];
-                for p in 0..npair {
-                    let (i0, i1) = pair(p);
-                    f(s, i0, i1);
+                for q in 0..ngroup {
+                    f(s, group(q));
                 }
             }
             Some(pool) => {
                 let t = self.threads;
-                let per = npair.div_ceil(t);
+                let per = ngroup.div_ceil(t);
                 pool.scope(|scope| {
                     for (w, s) in ws_scratch.iter_mut().enumerate() {
                         let f = &f;
                         scope.spawn(move |_| {
-                            for p in (w * per)..((w + 1) * per).min(npair) {
-                                let (i0, i1) = pair(p);
-                                f(s, i0, i1);
+                            for q in (w * per)..((w + 1) * per).min(ngroup) {
+                                f(s, group(q));
                             }
                         });
                     }
@@ -390,19 +399,26 @@ impl ShtPlan {
         });
         let outp = SyncPtr(out.values.as_mut_ptr());
         let spec = &ws.spec;
-        self.for_each_ring_pair(&mut ws.scratch, |s, i0, i1| {
-            let row_spec = |i: usize| &spec[i * ns..(i + 1) * ns];
-            pack_two_spectra(row_spec(i0), i1.map(row_spec), &mut s.ring_buf);
-            self.fft_inv
-                .process_with_scratch(&mut s.ring_buf, &mut s.fft_scratch);
-            // SAFETY: the pair owns its output rows.
-            let row = |i: usize| unsafe { std::slice::from_raw_parts_mut(outp.at(i * nlon), nlon) };
-            for (d, z) in row(i0).iter_mut().zip(&s.ring_buf) {
-                *d = z.re;
-            }
-            if let Some(i1) = i1 {
-                for (d, z) in row(i1).iter_mut().zip(&s.ring_buf) {
-                    *d = z.im;
+        self.for_each_ring_group(&mut ws.scratch, |s, rings| {
+            let nr = rings.len();
+            let group = &spec[rings.start * ns..rings.end * ns];
+            for r in (0..nr).step_by(2) {
+                let row_spec = |r: usize| &group[r * ns..(r + 1) * ns];
+                let second = (r + 1 < nr).then(|| row_spec(r + 1));
+                pack_two_spectra(row_spec(r), second, &mut s.ring_buf);
+                self.fft_inv
+                    .process_with_scratch(&mut s.ring_buf, &mut s.fft_scratch);
+                let i0 = rings.start + r;
+                // SAFETY: the group owns its output rows.
+                let row =
+                    |i: usize| unsafe { std::slice::from_raw_parts_mut(outp.at(i * nlon), nlon) };
+                for (d, z) in row(i0).iter_mut().zip(&s.ring_buf) {
+                    *d = z.re;
+                }
+                if r + 1 < nr {
+                    for (d, z) in row(i0 + 1).iter_mut().zip(&s.ring_buf) {
+                        *d = z.im;
+                    }
                 }
             }
         });
@@ -425,23 +441,19 @@ impl ShtPlan {
         let dphi = 2.0 * PI / nlon as f64;
         let spec = SyncPtr(ws.spec.as_mut_ptr());
         let w = &self.geometry.gl.weights;
-        self.for_each_ring_pair(&mut ws.scratch, |s, i0, i1| {
-            // ring i0 as the real part, i1 as the imaginary part, times the quadrature weights
-            let f0 = w[i0] * dphi;
-            for (d, v) in s.ring_buf.iter_mut().zip(g.row(i0)) {
-                *d = Complex::new(v * f0, 0.0);
+        let nlat = self.geometry.nlat();
+        self.for_each_ring_group(&mut ws.scratch, |s, rings| {
+            let nr = rings.len();
+            let group = &mut s.group[..nr.div_ceil(2) * nlon];
+            for (r, buf) in (0..nr).step_by(2).zip(group.chunks_exact_mut(nlon)) {
+                // ring i0 as the real part, i0 + 1 as the imaginary part, times the weights
+                let i0 = rings.start + r;
+                let second = (r + 1 < nr).then(|| (g.row(i0 + 1), w[i0 + 1] * dphi));
+                weigh_rings(g.row(i0), w[i0] * dphi, second, buf);
             }
-            if let Some(i1) = i1 {
-                let f1 = w[i1] * dphi;
-                for (d, v) in s.ring_buf.iter_mut().zip(g.row(i1)) {
-                    d.im = v * f1;
-                }
-            }
-            self.fft_fwd
-                .process_with_scratch(&mut s.ring_buf, &mut s.fft_scratch);
-            // SAFETY: the pair owns its spectrum rows.
-            let row = |i: usize| unsafe { std::slice::from_raw_parts_mut(spec.at(i * ns), ns) };
-            unpack_two_spectra(&s.ring_buf, row(i0), i1.map(row));
+            // the group's FFTs one after the other
+            self.fft_fwd.process_with_scratch(group, &mut s.fft_scratch);
+            unpack_group(group, nlon, ns, spec, nlat, rings);
         });
         let off = &self.rec_offset;
         let ap = SyncPtr(ws.coef_a.as_mut_ptr());
@@ -456,8 +468,9 @@ impl ShtPlan {
     }
 }
 
-/// Synthesis, Legendre part, of order `m`: the Fourier coefficients of every ring at column m of
-/// `spec` (ring-major, row length lmax + 1), from the order-major coefficients (times s_n).
+/// Synthesis, Legendre part, of order `m`: the Fourier coefficients of every ring in column m of
+/// `spec` (ring-major here, `spec[ring * (lmax + 1) + m]`: in synthesis the strided writes cost
+/// less than a transpose), from the order-major coefficients (times s_n).
 #[inline(always)]
 fn synth_order_impl<F: MulAdd>(
     plan: &ShtPlan,
@@ -482,7 +495,7 @@ fn synth_order_impl<F: MulAdd>(
             let j = base + l;
             let north = Complex::new(ea[l] + oa[l], -(eb[l] + ob[l])) * scale;
             let south = Complex::new(ea[l] - oa[l], -(eb[l] - ob[l])) * scale;
-            // SAFETY: order m owns column m of every ring row.
+            // SAFETY: order m owns column m (ring-major spectra).
             unsafe {
                 *spec.at(j * ns + m) = north;
                 let js = nlat - 1 - j;
@@ -516,35 +529,73 @@ fn analysis_order_impl<F: MulAdd>(
     let al = &plan.alpha[r0..r1];
     // One chunk when the order's rows fit in L1 anyway.
     let chunk = if kmax < 2 * DCHUNK { kmax + 1 } else { DCHUNK };
+    let nblocks = plan.npairs.div_ceil(LA);
+    let blocks = &mut blocks[..nblocks];
+    for (b, blk) in blocks.iter_mut().enumerate() {
+        blk.start = block_start(&plan.block_seeds::<LA>(m, b * LA));
+    }
+    let wide = wide_kernel();
     for n_from in (m..=lmax).step_by(chunk) {
         let n_to = (n_from + chunk).min(lmax + 1);
-        for (blk, base) in blocks.iter_mut().zip((0..plan.npairs).step_by(LA)) {
-            let seeds = plan.block_seeds::<LA>(m, base);
-            let start = block_start(&seeds);
-            if start >= n_to {
-                continue;
-            }
-            if start >= n_from {
-                // the block's first chunk
+        // a block's data and state are set up in its first chunk
+        for (b, blk) in blocks.iter_mut().enumerate() {
+            if (n_from..n_to).contains(&blk.start) {
                 blk.state = [[0.0; LA]; 2];
-                gather_block(plan, m, base, spec, &mut blk.g);
+                gather_block(plan, m, b * LA, spec, &mut blk.g);
             }
-            let x = lanes(&plan.x[base..base + LA]);
-            // a call, not inlined: inlined here LLVM allocates the kernel's registers worse
-            analysis_kernel(m, al, n_from, n_to, x, seeds, blk, acc);
+        }
+        let mut b = 0;
+        while b < nblocks {
+            if wide {
+                // blocks b, b + 1 together, without the vectors of lanes that are all padding
+                let vecs = |b: usize| (plan.npairs - b * LA).min(LA).div_ceil(8);
+                let on0 = blocks[b].start < n_to;
+                let on1 = b + 1 < nblocks && blocks[b + 1].start < n_to;
+                let (first, v) = match (on0, on1) {
+                    (true, true) => (b, 2 + vecs(b + 1)),
+                    (true, false) => (b, vecs(b)),
+                    (false, true) => (b + 1, vecs(b + 1)),
+                    (false, false) => (b, 0),
+                };
+                if v > 0 {
+                    analysis_kernel_wide(plan, m, al, n_from, n_to, first, v, blocks, acc);
+                }
+                b += 2;
+            } else {
+                if blocks[b].start < n_to {
+                    let base = b * LA;
+                    let (x, seeds) = (
+                        lanes(&plan.x[base..base + LA]),
+                        plan.block_seeds::<LA>(m, base),
+                    );
+                    // a call, not inlined: inlined here LLVM allocates the kernel's registers worse
+                    analysis_kernel(m, al, n_from, n_to, x, seeds, &mut blocks[b], acc);
+                }
+                b += 1;
+            }
         }
     }
     let sc = &plan.scale[r0..r1];
-    for k in 0..=kmax {
-        // back from Q to P̄: times s_k
+    // SAFETY: order m owns its range r0..r1 of the order-major buffers.
+    let (a_m, b_m) = unsafe {
+        (
+            std::slice::from_raw_parts_mut(ap.at(r0), r1 - r0),
+            std::slice::from_raw_parts_mut(bp.at(r0), r1 - r0),
+        )
+    };
+    // back from Q to P̄: times s_k
+    let done = if wide {
+        reduce_rows_wide(acc, sc, a_m, b_m)
+    } else {
+        0
+    };
+    for k in done..=kmax {
         let row = &acc[k * 2 * R..(k + 1) * 2 * R];
-        let re = sum_tree(row[..R].try_into().expect("R")) * sc[k];
-        let im = sum_tree(row[R..].try_into().expect("R")) * sc[k];
-        // SAFETY: order m owns its range r0..r1 of the order-major buffers.
-        unsafe {
-            *ap.at(r0 + k) = re;
-            *bp.at(r0 + k) = if m == 0 { 0.0 } else { -im };
-        }
+        a_m[k] = sum_tree(row[..R].try_into().expect("R")) * sc[k];
+        b_m[k] = sum_tree(row[R..].try_into().expect("R")) * sc[k];
+    }
+    for b in b_m.iter_mut() {
+        *b = if m == 0 { 0.0 } else { -*b };
     }
 }
 
@@ -568,15 +619,16 @@ fn gather_block(
     spec: SyncPtr<Complex<f64>>,
     gs: &mut [[f64; LA]; 4],
 ) {
-    let (nlat, ns) = (plan.geometry.nlat(), plan.lmax + 1);
+    let nlat = plan.geometry.nlat();
+    // SAFETY: read-only in this phase.
+    let col = unsafe { std::slice::from_raw_parts(spec.at(m * nlat), nlat) };
     *gs = [[0.0; LA]; 4];
     for l in 0..LA.min(plan.npairs - base) {
         let j = base + l;
         let js = nlat - 1 - j;
-        // SAFETY: read-only in this phase.
-        let gn = unsafe { *spec.at(j * ns + m) };
+        let gn = col[j];
         let (sym, anti) = if js != j {
-            let gsouth = unsafe { *spec.at(js * ns + m) };
+            let gsouth = col[js];
             (gn + gsouth, gn - gsouth)
         } else {
             (gn, gn)
@@ -586,6 +638,68 @@ fn gather_block(
         gs[2][l] = anti.re;
         gs[3][l] = anti.im;
     }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx512;
+
+/// Whether the AVX-512 analysis kernel ([`analysis_kernel_wide`], up to 32 lanes) can run.
+fn wide_kernel() -> bool {
+    cfg!(target_arch = "x86_64") && super::simd::isa() == super::simd::Isa::Avx512
+}
+
+/// Analysis of `v` vectors of 8 lanes from block `b` (up to two blocks; only where
+/// [`wide_kernel`]).
+#[allow(clippy::too_many_arguments)]
+fn analysis_kernel_wide(
+    plan: &ShtPlan,
+    m: usize,
+    al: &[f64],
+    n_from: usize,
+    n_to: usize,
+    b: usize,
+    v: usize,
+    blocks: &mut [AnalysisBlock],
+    acc: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        assert!(wide_kernel());
+        let base = b * LA;
+        let blocks = &mut blocks[b..b + v.div_ceil(2)];
+        macro_rules! run {
+            ($v:literal) => {{
+                const L: usize = 8 * $v;
+                let x = lanes::<L>(&plan.x[base..base + L]);
+                let seeds = plan.block_seeds::<L>(m, base);
+                // SAFETY: the CPU has AVX-512F (checked at run time by `isa`).
+                unsafe {
+                    avx512::analysis_lanes::<$v, L>(m, al, n_from, n_to, x, seeds, blocks, acc)
+                }
+            }};
+        }
+        match v {
+            1 => run!(1),
+            2 => run!(2),
+            3 => run!(3),
+            4 => run!(4),
+            _ => unreachable!("1 to 4 vectors"),
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    unreachable!("no wide kernel on this architecture")
+}
+
+/// [`avx512::reduce_rows`] (only where [`wide_kernel`]).
+fn reduce_rows_wide(acc: &[f64], sc: &[f64], re: &mut [f64], im: &mut [f64]) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    {
+        assert!(wide_kernel());
+        // SAFETY: the CPU has AVX-512F (checked at run time by `isa`).
+        unsafe { avx512::reduce_rows(acc, sc, re, im) }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    unreachable!("no wide kernel on this architecture")
 }
 
 crate::dispatch_kernel!(fn analysis_kernel(m: usize, al: &[f64], n_from: usize, n_to: usize, x: &[f64; LA], seeds: BlockSeeds<LA>, blk: &mut AnalysisBlock, acc: &mut [f64]) => analysis_block_impl);
@@ -625,38 +739,66 @@ fn pack_two_spectra_impl<F: MulAdd>(
     }
 }
 
-/// The inverse of [`pack_two_spectra`] after a forward FFT: X[k] = (Z[k] + conj Z[n − k]) / 2,
-/// Y[k] = (Z[k] − conj Z[n − k]) / (2i), for k < `x.len()`.
+/// The inverse of [`pack_two_spectra`] after the forward FFTs of a group of ring pairs (`bufs`,
+/// FFTs of length `n` one after the other), written to the order-major `spec` (`nlat` values per
+/// order) at the group's `rings`: X[k] = (Z[k] + conj Z[n − k]) / 2,
+/// Y[k] = (Z[k] − conj Z[n − k]) / (2i), k < `ns`, for the two rings of each pair.
 #[inline(always)]
 // F selects the ISA wrapper of `dispatch_kernel!`; the body has no FMA of its own.
 #[allow(clippy::extra_unused_type_parameters)]
-fn unpack_two_spectra_impl<F: MulAdd>(
-    buf: &[Complex<f64>],
-    x: &mut [Complex<f64>],
-    y: Option<&mut [Complex<f64>]>,
+fn unpack_group_impl<F: MulAdd>(
+    bufs: &[Complex<f64>],
+    n: usize,
+    ns: usize,
+    spec: SyncPtr<Complex<f64>>,
+    nlat: usize,
+    rings: std::ops::Range<usize>,
 ) {
-    let n = buf.len();
-    let mirror = |k: usize| buf[(n - k) % n].conj();
-    match y {
-        Some(y) => {
-            for k in 0..x.len() {
-                let (a, b) = (buf[k], mirror(k));
+    let nr = rings.len();
+    for k in 0..ns {
+        // SAFETY: the group owns its rings of every column k.
+        let col = unsafe { std::slice::from_raw_parts_mut(spec.at(k * nlat + rings.start), nr) };
+        let mirror = if k == 0 { 0 } else { n - k };
+        for (two, z) in col.chunks_mut(2).zip(bufs.chunks_exact(n)) {
+            let (a, b) = (z[k], z[mirror].conj());
+            two[0] = (a + b) * 0.5;
+            if let Some(y) = two.get_mut(1) {
                 let d = a - b;
-                x[k] = (a + b) * 0.5;
-                y[k] = Complex::new(d.im, -d.re) * 0.5;
-            }
-        }
-        None => {
-            for k in 0..x.len() {
-                x[k] = (buf[k] + mirror(k)) * 0.5;
+                *y = Complex::new(d.im, -d.re) * 0.5;
             }
         }
     }
 }
 
+/// The weighted rings `r0`, `r1` (optional) as the real and imaginary parts of `buf`.
+#[inline(always)]
+// F selects the ISA wrapper of `dispatch_kernel!`; the body has no FMA of its own.
+#[allow(clippy::extra_unused_type_parameters)]
+fn weigh_rings_impl<F: MulAdd>(
+    r0: &[f64],
+    f0: f64,
+    r1: Option<(&[f64], f64)>,
+    buf: &mut [Complex<f64>],
+) {
+    match r1 {
+        Some((r1, f1)) => {
+            for ((d, u), v) in buf.iter_mut().zip(r0).zip(r1) {
+                *d = Complex::new(u * f0, v * f1);
+            }
+        }
+        None => {
+            for (d, u) in buf.iter_mut().zip(r0) {
+                *d = Complex::new(u * f0, 0.0);
+            }
+        }
+    }
+}
+
+crate::dispatch_kernel!(fn weigh_rings(r0: &[f64], f0: f64, r1: Option<(&[f64], f64)>, buf: &mut [Complex<f64>]) => weigh_rings_impl);
+crate::dispatch_kernel!(fn unpack_group(bufs: &[Complex<f64>], n: usize, ns: usize, spec: SyncPtr<Complex<f64>>, nlat: usize, rings: std::ops::Range<usize>) => unpack_group_impl);
+
 // Vectorised for the machine like the kernels (F is unused).
 crate::dispatch_kernel!(fn pack_two_spectra(x: &[Complex<f64>], y: Option<&[Complex<f64>]>, buf: &mut [Complex<f64>]) => pack_two_spectra_impl);
-crate::dispatch_kernel!(fn unpack_two_spectra(buf: &[Complex<f64>], x: &mut [Complex<f64>], y: Option<&mut [Complex<f64>]>) => unpack_two_spectra_impl);
 
 /// Degrees per tile of the layout transposes: the reads of one tile come from TB rows of the
 /// triangular layout at once, so both sides stream through cache lines instead of striding.
@@ -675,13 +817,13 @@ fn to_order_major(
     for nb in (0..=lmax).step_by(TB) {
         let ne = (nb + TB).min(lmax + 1);
         for m in 0..ne {
-            for n in m.max(nb)..ne {
-                let i = off[m] + n - m;
-                dst[i] = if n <= deg {
-                    src[tri_index(n, m)] * scale[i]
-                } else {
-                    0.0
-                };
+            let n0 = m.max(nb);
+            let r = off[m] + n0 - m..off[m] + ne - m;
+            // tri_index(n + 1, m) = tri_index(n, m) + n + 1
+            let mut i = tri_index(n0, m);
+            for ((d, &s), n) in dst[r.clone()].iter_mut().zip(&scale[r]).zip(n0..) {
+                *d = if n <= deg { src[i] * s } else { 0.0 };
+                i += n + 1;
             }
         }
     }
@@ -692,8 +834,11 @@ fn from_order_major(src: &[f64], lmax: usize, off: &[usize], dst: &mut [f64]) {
     for nb in (0..=lmax).step_by(TB) {
         let ne = (nb + TB).min(lmax + 1);
         for m in 0..ne {
-            for n in m.max(nb)..ne {
-                dst[tri_index(n, m)] = src[off[m] + n - m];
+            let n0 = m.max(nb);
+            let mut i = tri_index(n0, m);
+            for (&v, n) in src[off[m] + n0 - m..off[m] + ne - m].iter().zip(n0..) {
+                dst[i] = v;
+                i += n + 1;
             }
         }
     }
@@ -1103,11 +1248,12 @@ fn analysis_block_impl<F: MulAdd>(
 }
 
 /// Per-block data of one order in analysis: the ring data (symmetric re, im, antisymmetric re,
-/// im) and the recurrence state between degree chunks.
+/// im), the recurrence state between degree chunks and the block's first degree.
 #[derive(Clone, Copy)]
 struct AnalysisBlock {
     g: [[f64; LA]; 4],
     state: [[f64; LA]; 2],
+    start: usize,
 }
 
 /// Degrees per chunk in analysis: all blocks of an order run through one chunk before the next,
@@ -1197,6 +1343,44 @@ mod tests {
         let err = back.max_abs_diff(&c);
         // rounding of ~400-term sums of values up to ~20 (|c| ≤ 1): ~2e-13
         assert!(err < 1e-12, "err={err}");
+    }
+
+    /// Ring-pair counts whose last block is partly padding (51, 101 pairs: the AVX-512 kernel then
+    /// runs 3 and 1 vectors of lanes), with two threads too.
+    #[test]
+    fn round_trip_partial_blocks() {
+        for &l in &[100usize, 201] {
+            let c = random_coeffs(l, l as u64 + 7);
+            for threads in [1, 2] {
+                let opts = ShtOptions {
+                    grid_band_limit: None,
+                    threads,
+                };
+                let plan = ShtPlan::with_options(l, opts).unwrap();
+                let back = plan.analysis(&plan.synthesis(&c).unwrap()).unwrap();
+                let err = back.max_abs_diff(&c);
+                assert!(err < 1e-12, "l={l} threads={threads} err={err}");
+            }
+        }
+    }
+
+    /// Coefficients of a lower degree than the plan's are zero-padded.
+    #[test]
+    fn synthesis_of_lower_degree() {
+        let (l, deg) = (40, 23);
+        let c = random_coeffs(deg, 11);
+        let mut padded = ShCoeffs::zeros(l);
+        for n in 0..=deg {
+            for m in -(n as i64)..=n as i64 {
+                padded.set(n, m, c.get(n, m).unwrap()).unwrap();
+            }
+        }
+        let plan = ShtPlan::new(l).unwrap();
+        let (g, h) = (
+            plan.synthesis(&c).unwrap(),
+            plan.synthesis(&padded).unwrap(),
+        );
+        assert_eq!(g.values, h.values);
     }
 
     #[test]
