@@ -154,7 +154,10 @@ fn direct_complex_sum(lines: &[(usize, i64, f64, f64)], theta: f64, phi: f64) ->
         let (sign, ang) = if m >= 0 {
             (1.0, ma as f64 * phi)
         } else {
-            (if ma % 2 == 0 { 1.0 } else { -1.0 }, -(ma as f64) * phi)
+            (
+                if ma.is_multiple_of(2) { 1.0 } else { -1.0 },
+                -(ma as f64) * phi,
+            )
         };
         let (ys, yc) = ang.sin_cos();
         // Re((re + i im)(yc + i ys)) · sign · p
