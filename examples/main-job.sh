@@ -11,8 +11,8 @@ cargo build --release --quiet
 st=target/release/shtool
 
 echo "== 1. fit: the triangle mesh data/grain.stl (written by 'shtool mesh' from a particle sampled"
-echo "      from the ma165 fingerprint) at degree 20, with the fit report for degrees 5..20"
-$st fit data/grain.stl --degree 20 --report-degrees 5,10,15,20 -o "$out/grain.json" --report "$out/grain-fit-report.json" --force
+echo "      from the ma165 fingerprint) at degree 20, with the fit report for degrees 5..20 and its plot"
+$st fit data/grain.stl --degree 20 --report-degrees 5,10,15,20 -o "$out/grain.json" --report "$out/grain-fit-report.json" --plot "$out/grain-fit-error.svg" --force
 echo "== 2. measure the fitted particle"
 $st measure "$out/grain.json" --json
 echo "== 3. bounding hierarchy S_K for levels 0, 8, 20 (certified on the whole sphere)"
