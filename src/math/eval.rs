@@ -402,15 +402,7 @@ impl PointEvaluator {
     pub fn eval_d2(&self, theta: f64, phi: f64) -> Derivs2 {
         let t = trig_from_angles(theta, phi);
         let (x, s) = (t.x, t.s);
-        let l = self.degree;
         let mut d = Derivs2::default();
-        // m = 1 column of Q is needed for the zonal second derivative: compute it first.
-        let mut q1 = vec![0.0; l + 1];
-        if l >= 1 {
-            self.column_scalar(1, P00 * sectoral_factor(1), x, |k, _, cur, _| {
-                q1[1 + k] = cur
-            });
-        }
         self.walk_scalar(t, |m, k, tm, cur, prev, cm, sm| {
             let mf = m as f64;
             let n = m + k;
@@ -418,14 +410,16 @@ impl PointEvaluator {
             let nn1 = nf * (nf + 1.0);
             let (va, vb) = (cm * tm.a + sm * tm.b, -sm * tm.a + cm * tm.b);
             if m == 0 {
-                let p = cur;
-                let g = (nn1 / 2.0).sqrt();
-                let dp = -g * s * q1[n];
-                let dpp = x * g * q1[n] - nn1 * p;
-                d.r += tm.a * p;
-                d.r_t += tm.a * dp;
-                d.r_tt += tm.a * dpp;
+                // zonal: dP̄_n^0/dθ = −g s Q_n^1 and d²P̄_n^0/dθ² = x g Q_n^1 − n(n+1) P̄_n^0,
+                // g = sqrt(n(n+1)/2); the Q_n^1 terms are added with the m = 1 column below
+                d.r += tm.a * cur;
+                d.r_tt -= nn1 * tm.a * cur;
             } else {
+                if m == 1 {
+                    // zonal_d[k] = −a_n^0 g for n = 1 + k
+                    d.r_t += self.zonal_d[k] * s * cur;
+                    d.r_tt -= self.zonal_d[k] * x * cur;
+                }
                 let q = cur;
                 let p = s * q;
                 let dq = nf * x * q - deriv_e(n, m) * prev;
