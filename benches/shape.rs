@@ -1,8 +1,9 @@
 //! Shape-layer benchmarks, single-threaded, on a degree-30 particle that shtool sampled from the
 //! ma165 fingerprint (data/samples/sample-00001.json) and, when ../shared is beside the repo,
 //! on the real NIST particle ma165-anm-00002: `measure` (area converged to 1e-7, certified radii),
-//! the hierarchy for levels 0, 8, 20, 30 and the abrasion curve (s_K certified, V_K and A_K for
-//! every K). The error side of each is stated in docs/hierarchy-abrasion.md.
+//! the hierarchy for levels 0, 8, 20, 30, the abrasion curve (s_K certified, V_K and A_K for
+//! every K) and the local surface geometry (normal, H, K) at 1000 directions. The error side of
+//! each is stated in docs/hierarchy-abrasion.md.
 //!
 //! `cargo bench --bench shape`
 
@@ -10,7 +11,9 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use shtool::io::{CoeffFile, ReadOptions};
 use shtool::shape::abrasion::AbrasionOptions;
 use shtool::shape::certify::CertifyOptions;
-use shtool::shape::{MeasureOptions, Particle, abrasion_curve, hierarchy, measure};
+use shtool::shape::{
+    MeasureOptions, Particle, SurfaceGeometry, abrasion_curve, hierarchy, measure,
+};
 use std::hint::black_box;
 use std::path::PathBuf;
 
@@ -46,6 +49,27 @@ fn bench(c: &mut Criterion) {
         g.bench_function(format!("abrasion curve {name} N={n}"), |b| {
             b.iter(|| black_box(abrasion_curve(p, None, &AbrasionOptions::default()).unwrap()))
         });
+        let geo = SurfaceGeometry::new(p.coeffs()).unwrap();
+        let dirs: Vec<[f64; 3]> = (0..1000)
+            .map(|i| {
+                let z = 1.0 - 2.0 * (i as f64 + 0.5) / 1000.0;
+                let s = (1.0 - z * z).sqrt();
+                let ph = 2.399963 * i as f64;
+                [s * ph.cos(), s * ph.sin(), z]
+            })
+            .collect();
+        g.bench_function(
+            format!("surface geometry at 1000 directions {name} N={n}"),
+            |b| {
+                b.iter(|| {
+                    let mut h = 0.0;
+                    for &d in &dirs {
+                        h += geo.at(d).unwrap().mean_curvature;
+                    }
+                    black_box(h)
+                })
+            },
+        );
     }
     g.finish();
 }
