@@ -479,11 +479,11 @@ fn refine_max(
     result
 }
 
+/// Cells per cube-face edge at the start: about one per degree, the scale on which a degree-N
+/// ratio varies. Measured on 50 real degree-30 particles (session 3): 0.5–1.4 per degree cost
+/// the same within noise, 2 per degree twice as much; a coarser first pass of cell centres
+/// (every 3rd to 9th) made the tree 25–80 % larger.
 fn default_per_face(degree: usize) -> usize {
-    if let Ok(v) = std::env::var("SHTOOL_PER_FACE_X10") {
-        let f: usize = v.parse().unwrap();
-        return (degree * f / 10).clamp(4, 128);
-    }
     degree.clamp(4, 64)
 }
 
