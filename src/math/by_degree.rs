@@ -180,15 +180,20 @@ impl ByDegreeEvaluator {
         for o in out[..=kmax].iter_mut() {
             *o = DegreeLanes::default();
         }
+        let kernel = match what {
+            Derivatives::Hessian => by_degree_hess,
+            Derivatives::Gradient => by_degree_grad,
+            Derivatives::ValueOnly => by_degree_value,
+        };
+        kernel(
+            &self.terms,
+            &self.offsets,
+            &self.sectoral,
+            kmax,
+            &t,
+            &mut out[..=kmax],
+        );
         if hessian {
-            by_degree_hess(
-                &self.terms,
-                &self.offsets,
-                &self.sectoral,
-                kmax,
-                &t,
-                &mut out[..=kmax],
-            );
             // r_n is a degree-n harmonic: trace of its Hessian = Δ_S r_n = −n(n+1) r_n
             for (n, o) in out[..=kmax].iter_mut().enumerate() {
                 let nn1 = (n * (n + 1)) as f64;
@@ -196,24 +201,6 @@ impl ByDegreeEvaluator {
                     o.hpp[k] = -nn1 * o.v[k] - o.htt[k];
                 }
             }
-        } else if what == Derivatives::Gradient {
-            by_degree_grad(
-                &self.terms,
-                &self.offsets,
-                &self.sectoral,
-                kmax,
-                &t,
-                &mut out[..=kmax],
-            );
-        } else {
-            by_degree_value(
-                &self.terms,
-                &self.offsets,
-                &self.sectoral,
-                kmax,
-                &t,
-                &mut out[..=kmax],
-            );
         }
         valid
     }

@@ -23,6 +23,10 @@ use super::ShapeError;
 use super::sheval::angles_of;
 use crate::math::by_degree::{ByDegreeEvaluator, DegreeLanes, Derivatives, LANES};
 
+/// Within this distance of a pole (in sin θ) the (θ̂, φ̂) frame of the Hessian is singular: cells
+/// there use the second-order (gradient) bound only, and Newton steps stop.
+const HESSIAN_POLE_GUARD: f64 = 0.05;
+
 /// max over the sphere of r_num / r_den.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RatioPair {
@@ -396,7 +400,14 @@ fn refine_max(
             if !live.iter().any(|&l| l) {
                 break;
             }
-            let valid = eval_truncations(ev, &y[..nl], top, Derivatives::Hessian, 0.05, buf);
+            let valid = eval_truncations(
+                ev,
+                &y[..nl],
+                top,
+                Derivatives::Hessian,
+                HESSIAN_POLE_GUARD,
+                buf,
+            );
             for k in 0..nl {
                 if !live[k] {
                     continue;
@@ -639,7 +650,7 @@ pub fn certify_ratios_and_positivity(
             &dirs[..batch.len()],
             kmax,
             Derivatives::Hessian,
-            0.05,
+            HESSIAN_POLE_GUARD,
             &mut buf,
         );
         for (lane, cell) in batch.cells.iter().enumerate() {
@@ -862,7 +873,7 @@ pub fn certify_positive(
                 &dirs[..batch.len()],
                 kmax,
                 Derivatives::Hessian,
-                0.05,
+                HESSIAN_POLE_GUARD,
                 &mut buf,
             )
         };
