@@ -306,16 +306,16 @@ fn cumulate(out: &mut [DegreeLanes], hessian: bool) {
 }
 
 /// [`ByDegreeEvaluator::eval`] followed by [`cumulate`]: truncations r_k (and their derivatives)
-/// for k ≤ `kmax` at up to [`LANES`] directions; returns the per-lane Hessian validity.
+/// for k ≤ `kmax` at up to [`LANES`] directions; returns the per-lane Hessian validity (false
+/// within [`HESSIAN_POLE_GUARD`] of a pole).
 fn eval_truncations(
     ev: &ByDegreeEvaluator,
     dirs: &[[f64; 3]],
     kmax: usize,
     what: Derivatives,
-    pole_guard: f64,
     buf: &mut [DegreeLanes],
 ) -> [bool; LANES] {
-    let valid = ev.eval(dirs, kmax, what, pole_guard, buf);
+    let valid = ev.eval(dirs, kmax, what, HESSIAN_POLE_GUARD, buf);
     cumulate(&mut buf[..=kmax], what == Derivatives::Hessian);
     valid
 }
@@ -400,14 +400,7 @@ fn refine_max(
             if !live.iter().any(|&l| l) {
                 break;
             }
-            let valid = eval_truncations(
-                ev,
-                &y[..nl],
-                top,
-                Derivatives::Hessian,
-                HESSIAN_POLE_GUARD,
-                buf,
-            );
+            let valid = eval_truncations(ev, &y[..nl], top, Derivatives::Hessian, buf);
             for k in 0..nl {
                 if !live[k] {
                     continue;
@@ -466,7 +459,7 @@ fn refine_max(
                 ny[k] = q;
             }
             // accept only improvements (checked at the next iteration); keep the old point otherwise
-            eval_truncations(ev, &ny[..nl], top, Derivatives::ValueOnly, 0.0, buf);
+            eval_truncations(ev, &ny[..nl], top, Derivatives::ValueOnly, buf);
             for k in 0..nl {
                 if !live[k] {
                     continue;
@@ -581,7 +574,6 @@ pub fn certify_ratios_and_positivity(
             &dirs[..chunk.len()],
             top_all,
             Derivatives::ValueOnly,
-            0.0,
             &mut buf,
         );
         for (lane, cell) in chunk.iter().enumerate() {
@@ -650,7 +642,6 @@ pub fn certify_ratios_and_positivity(
             &dirs[..batch.len()],
             kmax,
             Derivatives::Hessian,
-            HESSIAN_POLE_GUARD,
             &mut buf,
         );
         for (lane, cell) in batch.cells.iter().enumerate() {
@@ -855,7 +846,6 @@ pub fn certify_positive(
             &dirs[..batch.len()],
             kmax,
             Derivatives::Gradient,
-            0.0,
             &mut buf,
         );
         let simple_passes = batch.cells.iter().enumerate().all(|(lane, cell)| {
@@ -873,7 +863,6 @@ pub fn certify_positive(
                 &dirs[..batch.len()],
                 kmax,
                 Derivatives::Hessian,
-                HESSIAN_POLE_GUARD,
                 &mut buf,
             )
         };
