@@ -6,11 +6,13 @@
 //! (fingerprints) and fitting, with [`io`], [`plot`] and the CLI at the edge.
 //! See `docs/architecture.md`.
 
+#[cfg(feature = "cli")]
 pub mod cli;
 pub mod fit;
 pub mod io;
 pub mod math;
 pub mod mesh;
+#[cfg(feature = "plot")]
 pub mod plot;
 pub mod shape;
 pub mod stats;
