@@ -27,17 +27,13 @@ pub fn run(a: DirectionsArgs) -> Result<()> {
     }
     let mut s = String::from("theta,phi\n");
     let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(a.seed.unwrap_or(0));
-    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
     for i in 0..a.count {
         let (t, p) = match a.seed {
             Some(_) => (
                 (1.0 - 2.0 * rng.random::<f64>()).acos(),
                 2.0 * std::f64::consts::PI * rng.random::<f64>(),
             ),
-            None => (
-                (1.0 - 2.0 * (i as f64 + 0.5) / a.count as f64).acos(),
-                (golden * i as f64).rem_euclid(2.0 * std::f64::consts::PI),
-            ),
+            None => crate::math::directions::fibonacci_angles_at(i, a.count),
         };
         let _ = writeln!(s, "{t:?},{p:?}");
     }

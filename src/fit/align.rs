@@ -1,17 +1,15 @@
 //! Rotation to the principal axes of inertia, so that populations can be compared
 //! independent of pose.
 //!
-//! Convention (recorded in every output as [`CONVENTION`]):
-//! * inertia tensor of the solid (watertight meshes) or of the surface (open meshes, point
-//!   clouds, unit areal density / unit point mass), about the fit centre;
-//! * new x = axis of the **smallest** principal moment (the long axis), new z = axis of the
-//!   **largest** moment (the short axis), y in between;
-//! * signs: x and y point towards the positive third moment of the surface along them
-//!   (Σ area·(c·e)³ > 0, the "heavier tail"); z = x × y (right-handed, det = +1);
-//! * `rotation` has the new axes as rows: p_aligned = R (p − centre).
+//! The axes follow [`crate::math::principal_axes`] (order, sign, handedness), applied to the
+//! inertia tensor of the solid (watertight meshes) or of the surface (open meshes, point clouds,
+//! unit areal density / unit point mass) about the fit centre, with the signs fixed by the third
+//! moment of the surface (Σ area·(c·e)³ over face centroids c). Recorded in every output as
+//! [`CONVENTION`]; `rotation` has the new axes as rows: p_aligned = R (p − centre).
 
+use crate::math::principal_axes::{TensorKind, ThirdMoment, principal_frame};
 use crate::mesh::{TriMesh, V3, props};
-use nalgebra::{Matrix3, SymmetricEigen};
+use nalgebra::Matrix3;
 use serde::Serialize;
 
 pub const CONVENTION: &str = "rows of `rotation` are the principal axes in input coordinates; p_aligned = rotation · (p − centre); x: smallest principal moment (long axis), z: largest (short axis); x, y signed so that the surface's third moment along them is positive; z = x × y";
@@ -36,44 +34,28 @@ impl Alignment {
 }
 
 fn frame(inertia: Matrix3<f64>, samples: &[(V3, f64)], source: &'static str) -> Alignment {
-    let eig = SymmetricEigen::new(inertia);
-    let mut idx = [0usize, 1, 2];
-    idx.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
-    let mut axes: Vec<V3> = idx
+    let third = |e: [f64; 3]| {
+        let e = V3::from(e);
+        samples
+            .iter()
+            .map(|(p, w)| w * p.dot(&e).powi(3))
+            .sum::<f64>()
+    };
+    let scale = samples
         .iter()
-        .map(|&i| eig.eigenvectors.column(i).into())
-        .collect();
-    for e in axes.iter_mut().take(2) {
-        let skew: f64 = samples.iter().map(|(p, w)| w * p.dot(e).powi(3)).sum();
-        let flip = if skew.abs()
-            > 1e-12
-                * samples
-                    .iter()
-                    .map(|(p, w)| w * p.norm().powi(3))
-                    .sum::<f64>()
-        {
-            skew < 0.0
-        } else {
-            // symmetric along e: make the largest component positive
-            let k = e.iamax();
-            e[k] < 0.0
-        };
-        if flip {
-            *e = -*e;
-        }
-    }
-    axes[2] = axes[0].cross(&axes[1]);
+        .map(|(p, w)| w * p.norm().powi(3))
+        .sum::<f64>();
+    let f = principal_frame(
+        std::array::from_fn(|i| std::array::from_fn(|j| inertia[(i, j)])),
+        TensorKind::Inertia,
+        Some(&ThirdMoment {
+            third: &third,
+            scale,
+        }),
+    );
     Alignment {
-        rotation: [
-            [axes[0].x, axes[0].y, axes[0].z],
-            [axes[1].x, axes[1].y, axes[1].z],
-            [axes[2].x, axes[2].y, axes[2].z],
-        ],
-        moments: [
-            eig.eigenvalues[idx[0]],
-            eig.eigenvalues[idx[1]],
-            eig.eigenvalues[idx[2]],
-        ],
+        rotation: f.axes,
+        moments: f.values,
         source,
         convention: CONVENTION,
     }

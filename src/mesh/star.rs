@@ -23,19 +23,6 @@ impl StarReport {
     }
 }
 
-/// `n` near-uniform unit directions (Fibonacci spiral).
-pub fn fibonacci_directions(n: usize) -> Vec<V3> {
-    let ga = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-    (0..n)
-        .map(|i| {
-            let z = 1.0 - (2.0 * i as f64 + 1.0) / n as f64;
-            let r = (1.0 - z * z).max(0.0).sqrt();
-            let phi = ga * i as f64;
-            V3::new(r * phi.cos(), r * phi.sin(), z)
-        })
-        .collect()
-}
-
 /// Tolerance below which two crossings along a ray count as one (shared edges/vertices).
 pub fn merge_tol(bvh: &Bvh) -> f64 {
     1e-9 * bvh.scale
@@ -43,12 +30,12 @@ pub fn merge_tol(bvh: &Bvh) -> f64 {
 
 /// Cast `n` Fibonacci rays from `centre` and count crossings.
 pub fn star_report(bvh: &Bvh, centre: V3, n: usize) -> StarReport {
-    let dirs = fibonacci_directions(n);
+    let dirs = crate::math::directions::fibonacci_directions(n);
     let mut hits: Vec<RayHit> = Vec::new();
     let (mut multi, mut none, mut maxc) = (0usize, 0usize, 0usize);
     let tol = merge_tol(bvh);
     for d in &dirs {
-        bvh.ray_all(centre, *d, 0.0, tol, &mut hits);
+        bvh.ray_all(centre, V3::from(*d), 0.0, tol, &mut hits);
         match hits.len() {
             0 => none += 1,
             1 => {}

@@ -8,9 +8,9 @@
 //!   computed with one analysis of r² and two syntheses, so no θ-derivatives are needed. The
 //!   integrand is not a polynomial; on this grid the quadrature error is far below the
 //!   population spread (checked against a sphere and an ellipsoid in the tests).
-//! * principal axes: eigenvectors of the second moment about the centroid, ordered by decreasing
-//!   spread (e₁ the long axis), signs fixed so that the third moment along e₁ and e₂ is ≥ 0 and
-//!   e₃ = e₁ × e₂ (a proper rotation, never a mirror image);
+//! * principal axes: eigenvectors of the second moment about the centroid in the convention of
+//!   [`crate::math::principal_axes`] (decreasing spread, e₁ the long axis; the third moment of
+//!   volume along e₁ and e₂ positive; e₃ = e₁ × e₂, a proper rotation, never a mirror image);
 //! * L ≥ W ≥ T: extents of the surface along e₁, e₂, e₃ (surface points of the same grid);
 //!   elongation W/L, flatness T/W, sphericity ψ = π^{1/3}(6V)^{2/3}/A, equivalent radius
 //!   R_eq = (3V/4π)^{1/3}, area-to-volume ratio normalised by size (A/V)·R_eq/3 (= 1 for a
@@ -21,8 +21,9 @@
 //! [`ShapeMeasurer`] so that the lead can point it at `src/shape/` (issue 3) later.
 
 use super::StatsError;
+use crate::math::principal_axes::{TensorKind, ThirdMoment, principal_frame};
 use crate::math::{GlGeometry, GlGrid, ShCoeffs, ShtPlan};
-use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use std::sync::Arc;
@@ -166,26 +167,18 @@ impl ShapeMeasurer for GridMeasurer {
         let cen = m1 / vol;
         let s = m2 - (cen * cen.transpose()) * vol;
         let s = (s + s.transpose()) * 0.5;
-        let eig = SymmetricEigen::new(s);
-        let mut idx = [0usize, 1, 2];
-        idx.sort_by(|&i, &j| eig.eigenvalues[j].total_cmp(&eig.eigenvalues[i]));
-        let mut e: Vec<Vector3<f64>> = idx
-            .iter()
-            .map(|&i| eig.eigenvectors.column(i).into_owned())
-            .collect();
-        // Signs: third moment along e1, e2 non-negative.
-        for ek in e.iter_mut().take(2) {
-            let t = third_moment(&r.values, &self.dirs, w, &cen, ek);
-            if t < 0.0 {
-                *ek = -*ek;
-            }
-        }
-        e[2] = e[0].cross(&e[1]);
-        let spreads = [
-            eig.eigenvalues[idx[0]],
-            eig.eigenvalues[idx[1]],
-            eig.eigenvalues[idx[2]],
-        ];
+        let third = |e: [f64; 3]| third_moment(&r.values, &self.dirs, w, &cen, &Vector3::from(e));
+        let scale = third_moment_scale(&r.values, w, &cen);
+        let frame = principal_frame(
+            std::array::from_fn(|i| std::array::from_fn(|j| s[(i, j)])),
+            TensorKind::SecondMoment,
+            Some(&ThirdMoment {
+                third: &third,
+                scale,
+            }),
+        );
+        let e: Vec<Vector3<f64>> = frame.axes.iter().map(|a| Vector3::from(*a)).collect();
+        let spreads = frame.values;
         let mut lo = [f64::INFINITY; 3];
         let mut hi = [f64::NEG_INFINITY; 3];
         for (&rv, u) in r.values.iter().zip(&self.dirs) {
@@ -253,6 +246,20 @@ fn third_moment(
                 - r3 / 3.0 * b * b * b);
     }
     t
+}
+
+/// A bound on |∫ ((x − c)·e)³ dV| for any unit e: ∫ (|x| + |c|)³ dV = ∫ ∫₀^r (ρ + |c|)³ ρ² dρ dΩ.
+fn third_moment_scale(r: &[f64], w: &[f64], c: &Vector3<f64>) -> f64 {
+    let b = c.norm();
+    r.iter()
+        .zip(w)
+        .map(|(&rv, &wk)| {
+            wk * (rv.powi(6) / 6.0
+                + 3.0 * b * rv.powi(5) / 5.0
+                + 3.0 * b * b * rv.powi(4) / 4.0
+                + b.powi(3) * rv.powi(3) / 3.0)
+        })
+        .sum()
 }
 
 /// Octave bands of degrees for the roughness spectrum: [2], [3,4], [5,8], [9,16], [17,32], …
