@@ -29,7 +29,7 @@ fn bench(c: &mut Criterion) {
                 unreachable!()
             };
             let prep = prepare::prepare(m, false).unwrap();
-            black_box(quadrature::fit(&prep.bvh, 20, 2.0))
+            black_box(quadrature::fit(&prep.bvh, 20, 2.0).expect("rays hit"))
         })
     });
     let Loaded::Mesh(m) = mesh::read(&p).unwrap() else {
@@ -41,7 +41,7 @@ fn bench(c: &mut Criterion) {
     });
     for n in [10usize, 20, 40] {
         g.bench_function(format!("quadrature fit N={n} (grid 2N)"), |b| {
-            b.iter(|| black_box(quadrature::fit(&prep.bvh, n, 2.0)))
+            b.iter(|| black_box(quadrature::fit(&prep.bvh, n, 2.0).expect("rays hit")))
         });
     }
     let pts = &prep.mesh.vertices[..20_000.min(prep.mesh.vertices.len())];

@@ -18,7 +18,7 @@ fn main() {
         let t1 = Instant::now();
         let p = prepare::prepare(m, false).unwrap();
         let t2 = Instant::now();
-        let (c, s) = quadrature::fit(&p.bvh, n, 2.0);
+        let (c, s) = quadrature::fit(&p.bvh, n, 2.0).expect("rays hit");
         let t3 = Instant::now();
         std::hint::black_box((&c, &s));
         println!(

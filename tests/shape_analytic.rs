@@ -21,15 +21,19 @@ fn elliptic_area_formula_is_right() {
 fn sphere_is_exact() {
     for &(r, deg) in &[(1.0, 0usize), (2.5, 6), (7.0, 30)] {
         let p = Particle::new(ShCoeffs::sphere(r, deg), [0.0; 3]).unwrap();
-        let m = measure(&p, None, &MeasureOptions::default()).unwrap();
+        let opts = MeasureOptions {
+            curvature_abs_tol: Some(1e-9),
+            ..Default::default()
+        };
+        let m = measure(&p, None, &opts).unwrap();
         let v = 4.0 / 3.0 * PI * r * r * r;
         let a = 4.0 * PI * r * r;
         assert!(((m.volume - v) / v).abs() < 1e-12, "V {} vs {v}", m.volume);
         assert!(((m.area - a) / a).abs() < 1e-12, "A {} vs {a}", m.area);
+        let k = m.gauss_curvature_integral.unwrap();
         assert!(
-            ((m.gauss_curvature_integral - 4.0 * PI) / (4.0 * PI)).abs() < 1e-12,
-            "K {} r {r} deg {deg}",
-            m.gauss_curvature_integral
+            ((k - 4.0 * PI) / (4.0 * PI)).abs() < 1e-12,
+            "K {k} r {r} deg {deg}"
         );
         assert!(((m.mean_curvature_integral - 4.0 * PI * r) / (4.0 * PI * r)).abs() < 1e-12);
         assert!(((m.equivalent_diameter - 2.0 * r) / r).abs() < 1e-12);
@@ -71,6 +75,7 @@ fn ellipsoid_converges_to_analytic_values() {
             None,
             &MeasureOptions {
                 dimensions: n == 64,
+                curvature_abs_tol: (n == 64).then_some(1e-6),
                 ..Default::default()
             },
         )
@@ -103,7 +108,7 @@ fn ellipsoid_converges_to_analytic_values() {
                     m.principal_moments
                 );
             }
-            assert!((m.gauss_curvature_integral - 4.0 * PI).abs() < 1e-6);
+            assert!((m.gauss_curvature_integral.unwrap() - 4.0 * PI).abs() < 1e-6);
         }
     }
 }

@@ -67,10 +67,14 @@ fn measure_json_has_the_keys() {
         "width",
         "thickness",
         "sphericity",
-        "gauss_curvature_integral",
+        "mean_curvature_integral",
+        "mean_curvature_convergence",
     ] {
         assert!(v.get(k).is_some(), "missing key {k}");
     }
+    // ∫K dA is not converged on the area's grid: left out unless --gauss-bonnet
+    assert!(v.get("gauss_curvature_integral").is_none(), "{out}");
+    assert!(v["mean_curvature_convergence"].as_f64().unwrap() <= 1e-5);
     let vol = v["volume"].as_f64().unwrap();
     assert!((vol - 1881.7341).abs() < 1e-3, "{vol}");
     // several files → an array

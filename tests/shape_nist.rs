@@ -98,7 +98,11 @@ fn gauss_bonnet_holds_for_every_nist_particle() {
                 },
             );
             match m {
-                Ok(m) => (name.clone(), m.gauss_bonnet_error),
+                Ok(m) => (
+                    name.clone(),
+                    m.gauss_bonnet_error
+                        .expect("computed with curvature_abs_tol"),
+                ),
                 Err(e) => {
                     // only an expansion that is not positive (not star-shaped) may be refused
                     let msg = e.to_string();

@@ -8,7 +8,7 @@ use shtool::math::eval::PointEvaluator;
 use shtool::shape::abrasion::{AbrasionOptions, abrasion_curve};
 use shtool::shape::analytic::{ellipsoid_area, ellipsoid_coeffs, ellipsoid_volume, expand};
 use shtool::shape::certify::CertifyOptions;
-use shtool::shape::{MeasureOptions, Measures, Particle, ShapeError, hierarchy, measure};
+use shtool::shape::{MeasureOptions, Measures, Particle, hierarchy, measure};
 use std::f64::consts::PI;
 
 /// The ellipsoid at degree `n` and its measures, ∫K dA by adaptive quadrature (to 1e-6).
@@ -64,14 +64,47 @@ fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     ]
 }
 
+/// Local maximum of `f` on the sphere near `d` by pattern search in the tangent plane (steps
+/// halved down to 1e-10 rad): an independent reference for a certified maximum.
+fn refine_max(f: impl Fn([f64; 3]) -> f64, mut d: [f64; 3]) -> f64 {
+    let mut best = f(d);
+    let mut step = 0.01;
+    while step > 1e-10 {
+        let e = if d[0].abs() < 0.9 {
+            [1.0, 0.0, 0.0]
+        } else {
+            [0.0, 1.0, 0.0]
+        };
+        let u = normalize(cross(d, e));
+        let v = cross(d, u);
+        let mut moved = false;
+        for (a, b) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)] {
+            let q = normalize([0, 1, 2].map(|i| d[i] + step * (a * u[i] + b * v[i])));
+            let fq = f(q);
+            if fq > best {
+                best = fq;
+                d = q;
+                moved = true;
+                break;
+            }
+        }
+        if !moved {
+            step *= 0.5;
+        }
+    }
+    best
+}
+
 fn normalize(a: [f64; 3]) -> [f64; 3] {
     let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
     [a[0] / n, a[1] / n, a[2] / n]
 }
 
 /// Checks a hierarchy of `p` at `dirs`: S_j r_{q_j} ≥ S_{j+1} r_{q_{j+1}} everywhere (beyond
-/// 1e-12 relative), and the certified ratio bound within `tight` of the largest sampled ratio.
-/// Returns the worst relative gap bound/sampled − 1.
+/// 1e-12 relative); the attained ratio reproduced by the scalar evaluator at its direction, the
+/// certified bound within the default tolerance 2e-6 of it and above every sample and of the
+/// local maximum refined from the best sample (both within 2e-6 of the bound); the bound within
+/// `tight` of the largest sampled ratio. Returns the worst relative gap bound/sampled − 1.
 fn check_hierarchy(p: &Particle, levels: &[usize], dirs: &[[f64; 3]], tight: f64) -> f64 {
     let h = hierarchy(p, levels, &CertifyOptions::default()).unwrap();
     let evs: Vec<PointEvaluator> = h
@@ -83,11 +116,14 @@ fn check_hierarchy(p: &Particle, levels: &[usize], dirs: &[[f64; 3]], tight: f64
     for j in 0..h.levels.len() - 1 {
         let (lo, hi) = (&h.levels[j], &h.levels[j + 1]);
         let bound = lo.ratio_bound.unwrap();
-        let mut sampled: f64 = 0.0;
+        let (mut sampled, mut best): (f64, [f64; 3]) = (0.0, dirs[0]);
         for &d in dirs {
             let (r_lo, r_hi) = (evs[j].eval_dir(d), evs[j + 1].eval_dir(d));
             assert!(r_lo > 0.0 && r_hi > 0.0, "level not positive at {d:?}");
-            sampled = sampled.max(r_hi / r_lo);
+            if r_hi / r_lo > sampled {
+                sampled = r_hi / r_lo;
+                best = d;
+            }
             let (outer, inner) = (lo.scale * r_lo, hi.scale * r_hi);
             assert!(
                 outer >= inner * (1.0 - 1e-12),
@@ -99,6 +135,26 @@ fn check_hierarchy(p: &Particle, levels: &[usize], dirs: &[[f64; 3]], tight: f64
         assert!(
             bound >= sampled,
             "bound {bound} below a sampled ratio {sampled}"
+        );
+        let attained = lo.ratio_attained.unwrap();
+        let at = lo.ratio_argmax.unwrap();
+        let again = evs[j + 1].eval_dir(at) / evs[j].eval_dir(at);
+        assert!(
+            (again / attained - 1.0).abs() < 1e-12,
+            "attained ratio {attained} not reproduced at its direction: {again}"
+        );
+        assert!(
+            attained <= bound && bound / attained - 1.0 <= 2e-6 * (1.0 + 1e-9),
+            "certified gap {:e} above the tolerance 2e-6",
+            bound / attained - 1.0
+        );
+        let refined =
+            refine_max(|d| evs[j + 1].eval_dir(d) / evs[j].eval_dir(d), best).max(attained);
+        assert!(
+            refined <= bound * (1.0 + 1e-12) && bound / refined - 1.0 <= 2e-6 * (1.0 + 1e-9),
+            "levels {}→{}: bound {bound}, refined local maximum {refined}",
+            lo.degree,
+            hi.degree
         );
         let gap = bound / sampled - 1.0;
         assert!(
@@ -122,7 +178,7 @@ fn high_degree_ellipsoid_measures_hierarchy_and_abrasion() {
     eprintln!("N = {n}: volume error {ev:e}, area error {ea:e}");
     // truncation error of the expansion at N = 80: 3e-16 and 3e-10 when written
     assert!(ev < 1e-12 && ea < 1e-8, "V {ev:e} A {ea:e}");
-    assert!((m.gauss_curvature_integral / (4.0 * PI) - 1.0).abs() < 1e-6);
+    assert!((m.gauss_curvature_integral.unwrap() / (4.0 * PI) - 1.0).abs() < 1e-6);
 
     let dirs = directions(100_000, [0.0, 0.0, 1.0], 0.3);
     let gap = check_hierarchy(&p, &[0, 20, 50, 80], &dirs, 1e-4);
@@ -145,7 +201,7 @@ fn thin_needle_measures_and_gauss_bonnet() {
     for n in [24usize, 48] {
         let (_, m) = measured_ellipsoid(n, ax, ay, az);
         let ev = (m.volume / ellipsoid_volume(ax, ay, az) - 1.0).abs();
-        let gb = (m.gauss_curvature_integral / (4.0 * PI) - 1.0).abs();
+        let gb = (m.gauss_curvature_integral.unwrap() / (4.0 * PI) - 1.0).abs();
         eprintln!("needle N = {n}: volume error {ev:e}, Gauss–Bonnet {gb:e}");
         assert!(gb < 1e-6, "Gauss–Bonnet {gb:e} at N = {n}");
         assert!(ev < last, "volume error does not fall with N");
@@ -171,16 +227,27 @@ fn narrow_spike_is_bounded_at_its_tip() {
     eprintln!("spike: hierarchy worst gap {gap:e}");
     let m = measure(&p, None, &MeasureOptions::default()).unwrap();
     let ev = PointEvaluator::new(p.coeffs());
-    let sampled_max = dirs.iter().map(|&d| ev.eval_dir(d)).fold(0.0, f64::max);
-    // certified r_max is attained (within 1e-7) and not below any sample
+    let best = dirs
+        .iter()
+        .copied()
+        .max_by(|&a, &b| ev.eval_dir(a).total_cmp(&ev.eval_dir(b)))
+        .unwrap();
+    let sampled_max = ev.eval_dir(best);
+    let refined = refine_max(|d| ev.eval_dir(d), best);
+    eprintln!(
+        "spike: r_max {} vs refined local maximum {refined} (largest sample {sampled_max})",
+        m.r_max
+    );
+    // the reported r_max is the attained value of a bound certified to 1e-7: within 1e-7 of
+    // the true maximum, which the refined local maximum approaches from below
     assert!(
         m.r_max >= sampled_max * (1.0 - 1e-12),
         "{} < {sampled_max}",
         m.r_max
     );
     assert!(
-        m.r_max <= sampled_max * (1.0 + 1e-4),
-        "{} ≫ {sampled_max}",
+        (m.r_max / refined - 1.0).abs() <= 1e-7,
+        "r_max {} vs refined maximum {refined}",
         m.r_max
     );
 }
@@ -195,31 +262,22 @@ fn radius_close_to_zero_is_certified_or_refused_clearly() {
         c.set(0, 0, 1.0 / y00).unwrap();
         c.set(1, 0, -(1.0 - eps) / y10).unwrap();
         let p = Particle::new(c, [0.0; 3]).unwrap();
-        match measure(&p, None, &MeasureOptions::default()) {
-            Ok(m) => {
-                eprintln!("eps {eps:e}: r_min {:e}, r_max {}", m.r_min, m.r_max);
-                assert!(
-                    (m.r_min / eps - 1.0).abs() < 1e-6,
-                    "r_min {} vs {eps}",
-                    m.r_min
-                );
-                assert!((m.r_max / (2.0 - eps) - 1.0).abs() < 1e-6);
-            }
-            Err(e) => {
-                eprintln!("eps {eps:e}: refused: {e}");
-                assert!(
-                    matches!(e, ShapeError::NotCertified(_)),
-                    "unexpected error {e}"
-                );
-                assert!(!e.to_string().is_empty());
-            }
-        }
+        // every ε here is within reach of the certifier: a refusal is a failure
+        let m = measure(&p, None, &MeasureOptions::default())
+            .unwrap_or_else(|e| panic!("eps {eps:e}: refused: {e}"));
+        eprintln!("eps {eps:e}: r_min {:e}, r_max {}", m.r_min, m.r_max);
+        assert!(
+            (m.r_min / eps - 1.0).abs() < 1e-7,
+            "r_min {} vs {eps}",
+            m.r_min
+        );
+        assert!((m.r_max / (2.0 - eps) - 1.0).abs() < 1e-7);
         // hierarchy 0 → 1: max r_1 / r_0 = 2 − ε at the south pole
         let h = hierarchy(&p, &[0, 1], &CertifyOptions::default()).unwrap();
         let b = h.levels[0].ratio_bound.unwrap();
         assert!(
-            b >= 2.0 - eps && b <= (2.0 - eps) * (1.0 + 1e-4),
-            "bound {b}"
+            b >= 2.0 - eps && b <= (2.0 - eps) * (1.0 + 2e-6),
+            "bound {b}: above the certification tolerance 2e-6"
         );
     }
 }

@@ -3,16 +3,20 @@
 //! from N down to 0, V_K, A_K, their relative changes (Sec. 5), mass fraction, volume lost and
 //! (with the wear coefficient k of Eq. 13) the travel distance.
 
+use super::common::expand_inputs;
+use super::exit::{Usage, option_error};
 use super::shape_common::{emit, json_one_or_many, par_files, report_failures, short_name};
 use crate::io::{CoeffFile, ReadOptions};
 use crate::plot::{Figure, Panel, Series};
 use crate::shape::Particle;
 use crate::shape::abrasion::{AbrasionCurve, AbrasionOptions, abrasion_curve};
+use crate::shape::options::check_wear_coefficient;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
+    /// Coefficient files (json, anm/dat, shtools) or folders of them.
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
     /// Wear coefficient k of M = M0 exp(−k x) (Eq. 13), in 1/(length unit of x): adds the
@@ -134,33 +138,36 @@ pub fn abrasion_figure(name: &str, unit: &str, c: &AbrasionCurve) -> Figure {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    if let Some(k) = args.k
-        && !(k.is_finite() && k > 0.0)
-    {
-        anyhow::bail!("--k must be a positive number, got {k}");
-    }
-    if args.plot.is_some() && args.files.len() != 1 {
-        anyhow::bail!(
-            "--plot takes exactly one input file ({} given)",
-            args.files.len()
-        );
-    }
-    if let Some(p) = &args.plot {
-        // check the format before the work
-        crate::plot::PlotFormat::from_path(p)?;
-        if !args.force && p.exists() {
-            anyhow::bail!(
-                "{}: refusing to overwrite an existing file (use --force)",
-                p.display()
-            );
-        }
-    }
     let mut opts = AbrasionOptions {
         area_rel_tol: args.area_tol,
         ..Default::default()
     };
     opts.certify.rel_tol = args.tol;
-    let results = par_files(&args.files, "abrade-curve", |path| {
+    let flags = [
+        ("certify.rel_tol", "--tol"),
+        ("area_rel_tol", "--area-tol"),
+        ("k", "--k"),
+    ];
+    opts.validate().map_err(|e| option_error(e, &flags))?;
+    if let Some(k) = args.k {
+        check_wear_coefficient(k).map_err(|e| option_error(e, &flags))?;
+    }
+    let files = expand_inputs(&args.files)?;
+    if args.plot.is_some() && files.len() != 1 {
+        return Err(Usage(format!(
+            "--plot takes exactly one input file ({} given)",
+            files.len()
+        ))
+        .into());
+    }
+    if let Some(p) = &args.plot {
+        // check the format before the work
+        crate::plot::PlotFormat::from_path(p)?;
+        if !args.force && p.exists() {
+            return Err(crate::io::FormatError::WouldOverwrite { path: p.clone() }.into());
+        }
+    }
+    let results = par_files(&files, "abrade-curve", |path| {
         let f = CoeffFile::read(
             path,
             ReadOptions {
@@ -172,8 +179,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let unit = f.meta.units.clone().unwrap_or_else(|| "length unit".into());
         Ok((abrasion_curve(&p, args.k, &opts)?, unit))
     });
-    let ok: Vec<(&PathBuf, &AbrasionCurve)> = args
-        .files
+    let ok: Vec<(&PathBuf, &AbrasionCurve)> = files
         .iter()
         .zip(&results)
         .filter_map(|(f, r)| r.as_ref().ok().map(|(c, _)| (f, c)))
@@ -184,7 +190,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 ok.iter()
                     .map(|(f, c)| {
                         let mut v = serde_json::to_value(c).unwrap_or_default();
-                        if args.files.len() > 1
+                        if files.len() > 1
                             && let serde_json::Value::Object(o) = &mut v
                         {
                             o.insert("file".into(), f.display().to_string().into());
@@ -202,9 +208,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             )?;
         }
         if let (Some(plot), Some(Ok((c, unit)))) = (&args.plot, results.first()) {
-            let fig = abrasion_figure(&short_name(&args.files[0]), unit, c);
+            let fig = abrasion_figure(&short_name(&files[0]), unit, c);
             super::shape_common::write_plot(plot, &fig.to_svg(), args.force)?;
         }
     }
-    report_failures(&results, &args.files)
+    report_failures(&results, &files)
 }

@@ -65,14 +65,12 @@ pub fn run(a: AnalyticArgs) -> Result<()> {
     let axes = match (a.shape, a.axes.as_slice()) {
         (Analytic::Sphere, [r, ..]) => [*r; 3],
         (_, [x, y, z]) => [*x, *y, *z],
-        _ => bail!(super::exit::BadInput(
-            "--axes needs three values a,b,c".into()
-        )),
+        _ => bail!(super::exit::Usage("--axes needs three values a,b,c".into())),
     };
     if axes.iter().any(|v| !(v.is_finite() && *v > 0.0))
         || !(a.exponent.is_finite() && a.exponent >= 1.0)
     {
-        bail!(super::exit::BadInput(
+        bail!(super::exit::Usage(
             "axes must be positive and finite, the exponent ≥ 1".into()
         ));
     }

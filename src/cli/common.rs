@@ -37,7 +37,8 @@ impl ReadArgs {
 }
 
 /// Expand directories into the files they contain that `keep` accepts (sorted); files given by
-/// name are kept as they are. `what` names the expected files in the error for an empty result.
+/// name are kept as they are. `what` names the expected files in the error for a folder that
+/// holds none (exit code 3).
 pub fn expand_dirs(
     inputs: &[PathBuf],
     keep: impl Fn(&Path) -> bool,
@@ -51,6 +52,12 @@ pub fn expand_dirs(
                 .filter_map(|e| e.ok().map(|e| e.path()))
                 .filter(|q| q.is_file() && keep(q))
                 .collect();
+            if v.is_empty() {
+                anyhow::bail!(super::exit::BadInput(format!(
+                    "folder {} holds no {what} files",
+                    p.display()
+                )));
+            }
             v.sort();
             out.extend(v);
         } else {
@@ -58,19 +65,22 @@ pub fn expand_dirs(
         }
     }
     if out.is_empty() {
-        anyhow::bail!(super::exit::BadInput(format!(
-            "no input files given (or the directories hold no {what} files)"
-        )));
+        anyhow::bail!(super::exit::BadInput("no input files given".into()));
     }
     Ok(out)
 }
 
-/// Expand directories into the coefficient files they contain (sorted), keep files as given.
+/// Expand directories into the coefficient files they contain (sorted; `*-geom.csv` tables and
+/// the `summary.json` written by `shtool sample` are skipped), keep files as given.
 pub fn expand_inputs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
     expand_dirs(
         inputs,
-        |q| CoeffFormat::from_path(q).is_some() && !q.to_string_lossy().ends_with("-geom.csv"),
-        ".json/.anm/.dat/.sh",
+        |q| {
+            CoeffFormat::from_path(q).is_some()
+                && !q.to_string_lossy().ends_with("-geom.csv")
+                && q.file_name().and_then(|n| n.to_str()) != Some("summary.json")
+        },
+        "coefficient (.json/.anm/.dat/.sh)",
     )
 }
 

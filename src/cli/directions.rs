@@ -23,7 +23,7 @@ pub struct DirectionsArgs {
 
 pub fn run(a: DirectionsArgs) -> Result<()> {
     if a.count == 0 {
-        anyhow::bail!(super::exit::BadInput("--count must be at least 1".into()));
+        anyhow::bail!(super::exit::Usage("--count must be at least 1".into()));
     }
     let mut s = String::from("theta,phi\n");
     let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(a.seed.unwrap_or(0));

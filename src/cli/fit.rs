@@ -1,11 +1,10 @@
 //! `shtool fit INPUT…`: fit SH coefficients to scans (meshes or point clouds).
 
-use crate::cli::exit::{BadInput, CheckFailed};
+use crate::cli::exit::{FAILURE, Failures, Usage, code_of, message, option_error};
 use crate::fit::{FitError, FitMethod, FitOptions, FitOutput, fit_path};
 use crate::io::FormatError;
-use crate::io::mesh::ReadErrorKind;
 use crate::io::{CoeffFile, CoeffFormat, coeff_file::CoeffMeta};
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use rayon::prelude::*;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -103,16 +102,6 @@ fn write_new(path: &Path, text: &str, force: bool) -> Result<()> {
     Ok(crate::io::write_new(path, text.as_bytes(), force)?)
 }
 
-/// Exit-code class of a failed input: 4 (check failed), 3 (bad input) or 1.
-fn class(e: &FitError) -> i32 {
-    use crate::cli::exit::{BAD_INPUT, CHECK_FAILED, FAILURE};
-    match e {
-        FitError::NotStarShaped { .. } | FitError::PartialScan { .. } => CHECK_FAILED,
-        FitError::Read(r) if matches!(r.kind, ReadErrorKind::Io(_)) => FAILURE,
-        _ => BAD_INPUT,
-    }
-}
-
 /// The coefficient file of a fit: the centre, units and principal-axis rotation go into the
 /// metadata, the fit's facts into the provenance lines (details are in `--report`).
 pub fn coeff_file(out: &FitOutput) -> CoeffFile {
@@ -160,9 +149,21 @@ pub fn coeff_file(out: &FitOutput) -> CoeffFile {
     }
 }
 
+/// The coefficient format of an output file, by its extension (an unknown one is a usage error,
+/// not silently JSON).
+fn output_format(path: &Path) -> Result<CoeffFormat> {
+    CoeffFormat::from_path(path).ok_or_else(|| {
+        Usage(format!(
+            "{}: unknown coefficient file extension; use .json, .anm (or .dat) or .sh",
+            path.display()
+        ))
+        .into()
+    })
+}
+
 fn encode(path: &Path, out: &FitOutput) -> Result<String> {
     let f = coeff_file(out);
-    let fmt = CoeffFormat::from_path(path).unwrap_or(CoeffFormat::Json);
+    let fmt = output_format(path)?;
     Ok(f.to_string(fmt)?)
 }
 
@@ -222,14 +223,22 @@ pub fn run(a: FitArgs) -> Result<()> {
     if let Some(c) = &a.centre
         && c.len() != 3
     {
-        bail!("--centre takes three numbers X,Y,Z, got {}", c.len());
+        return Err(Usage(format!(
+            "--centre takes three numbers X,Y,Z, got {}",
+            c.len()
+        ))
+        .into());
+    }
+    if let Some(o) = &a.output {
+        output_format(o)?;
     }
     let files = expand(&a.inputs)?;
     if files.len() > 1 && a.output.is_some() {
-        bail!(
+        return Err(Usage(format!(
             "-o takes one input; for {} inputs use --out-dir DIR",
             files.len()
-        );
+        ))
+        .into());
     }
     if let Some(d) = &a.out_dir {
         std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
@@ -268,6 +277,15 @@ pub fn run(a: FitArgs) -> Result<()> {
             v
         }),
     };
+    opts.validate().map_err(|e| {
+        option_error(
+            e,
+            &[
+                ("robust_iters", "--robust"),
+                ("select_degrees", "--report-degrees"),
+            ],
+        )
+    })?;
     // Refuse to start if an output exists (never overwrite silently).
     let out_path = |f: &Path| -> Option<PathBuf> {
         a.output.clone().or_else(|| {
@@ -284,12 +302,13 @@ pub fn run(a: FitArgs) -> Result<()> {
         if let Some(p) = out_path(f)
             && let Some(prev) = seen.insert(p.clone(), f.clone())
         {
-            bail!(
+            return Err(Usage(format!(
                 "{} and {} would both be written to {}: fit them into different --out-dir directories",
                 prev.display(),
                 f.display(),
                 p.display()
-            );
+            ))
+            .into());
         }
     }
     if !a.force {
@@ -309,7 +328,11 @@ pub fn run(a: FitArgs) -> Result<()> {
     if let Some(p) = &a.plot {
         crate::plot::PlotFormat::from_path(p)?;
         if files.len() != 1 {
-            bail!("--plot takes exactly one input ({} given)", files.len());
+            return Err(Usage(format!(
+                "--plot takes exactly one input ({} given)",
+                files.len()
+            ))
+            .into());
         }
     }
     let pool = rayon::ThreadPoolBuilder::new()
@@ -338,7 +361,6 @@ pub fn run(a: FitArgs) -> Result<()> {
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    let mut failed = 0;
     let mut classes = Vec::new();
     let mut reports = Vec::new();
     for (f, r) in results {
@@ -360,15 +382,9 @@ pub fn run(a: FitArgs) -> Result<()> {
                 }
             }
             Err(e) => {
-                failed += 1;
-                classes.push(class(&e));
-                let msg = format!("{e:#}");
-                let name = f.display().to_string();
-                if msg.starts_with(&name) {
-                    eprintln!("error: {msg}");
-                } else {
-                    eprintln!("error: {name}: {msg}");
-                }
+                classes.push(code_of(&e).unwrap_or(FAILURE));
+                let e = anyhow::Error::from(e).context(f.display().to_string());
+                eprintln!("error: {}", message(&e));
             }
         }
     }
@@ -383,17 +399,8 @@ pub fn run(a: FitArgs) -> Result<()> {
         };
         write_new(rp, &text, a.force)?;
     }
-    if failed > 0 {
-        let msg = format!("{failed} of {} inputs failed", files.len());
-        return Err(
-            if classes.iter().all(|&c| c == crate::cli::exit::CHECK_FAILED) {
-                CheckFailed(msg).into()
-            } else if classes.iter().all(|&c| c == crate::cli::exit::BAD_INPUT) {
-                BadInput(msg).into()
-            } else {
-                anyhow::anyhow!(msg)
-            },
-        );
+    if !classes.is_empty() {
+        return Err(Failures::new(&classes, files.len()).into());
     }
     Ok(())
 }

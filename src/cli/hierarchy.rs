@@ -2,6 +2,8 @@
 //! scale factors S_K of Eq. 5–6 (certified). `scale` multiplies the expansion truncated at
 //! `degree`. The file's degree N is appended to the levels when the list stops below it.
 
+use super::common::expand_inputs;
+use super::exit::option_error;
 use super::shape_common::{
     emit, json_one_or_many, load_particle, par_files, report_failures, short_name,
 };
@@ -13,6 +15,7 @@ use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
+    /// Coefficient files (json, anm/dat, shtools) or folders of them.
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
     /// Increasing degrees q_1 < … < q_L ≤ N, comma separated.
@@ -36,14 +39,14 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    if !(args.tol > 0.0 && args.tol <= 1e-4) {
-        anyhow::bail!("--tol must be in (0, 1e-4], got {}", args.tol);
-    }
     let opts = CertifyOptions {
         rel_tol: args.tol,
         ..Default::default()
     };
-    let results = par_files(&args.files, "hierarchy", |path| {
+    opts.validate()
+        .map_err(|e| option_error(e, &[("rel_tol", "--tol")]))?;
+    let files = expand_inputs(&args.files)?;
+    let results = par_files(&files, "hierarchy", |path| {
         let p = load_particle(path, args.max_degree)?;
         let h = hierarchy(&p, &args.levels, &opts)?;
         if let Some(dir) = &args.write_levels {
@@ -70,8 +73,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         Ok(h)
     });
-    let ok: Vec<_> = args
-        .files
+    let ok: Vec<_> = files
         .iter()
         .zip(&results)
         .filter_map(|(f, r)| r.as_ref().ok().map(|h| (f, h)))
@@ -116,5 +118,5 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if !ok.is_empty() {
         emit(args.output.as_deref(), &text, args.force)?;
     }
-    report_failures(&results, &args.files)
+    report_failures(&results, &files)
 }

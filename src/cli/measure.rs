@@ -2,6 +2,8 @@
 //! moments and axes, r min/max, equivalent diameter, length/width/thickness, sphericity and the
 //! Gauss–Bonnet check of each particle, at degree K (default: the file's degree).
 
+use super::common::expand_inputs;
+use super::exit::option_error;
 use super::shape_common::{
     emit, json_one_or_many, load_particle, par_files, report_failures, short_name,
 };
@@ -11,7 +13,7 @@ use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Coefficient files (json, anm/dat, shtools).
+    /// Coefficient files (json, anm/dat, shtools) or folders of them.
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
     /// Measure the expansion truncated at this degree (default: each file's degree).
@@ -26,14 +28,17 @@ pub struct Args {
     /// Relative convergence of the area between successive quadrature grids.
     #[arg(long, default_value_t = 1e-7)]
     pub area_tol: f64,
-    /// Integrate ∫K dA by adaptive quadrature to 1e-6 (absolute, estimated) — the Gauss–Bonnet
-    /// check; about 1 s for a rough degree-30 particle (the default takes ∫K dA on the area's
-    /// grid, which can be far off for rough shapes).
+    /// Also integrate ∫K dA by adaptive quadrature to 1e-6 (absolute, estimated) — the
+    /// Gauss–Bonnet check; about 1 s for a rough degree-30 particle. Without it ∫K dA is left
+    /// out (shown as "-").
     #[arg(long)]
     pub gauss_bonnet: bool,
     /// Skip length/width/thickness (faster).
     #[arg(long)]
     pub no_dimensions: bool,
+    /// Relative convergence of ∫H dA between successive quadrature grids.
+    #[arg(long, default_value_t = 1e-5)]
+    pub mean_curvature_tol: f64,
     /// Write to this file instead of stdout.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
@@ -43,16 +48,24 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    if !(args.area_tol > 0.0 && args.area_tol < 1.0) {
-        anyhow::bail!("--area-tol must be in (0, 1), got {}", args.area_tol);
-    }
     let opts = MeasureOptions {
         area_rel_tol: args.area_tol,
+        mean_curvature_rel_tol: args.mean_curvature_tol,
         curvature_abs_tol: args.gauss_bonnet.then_some(1e-6),
         dimensions: !args.no_dimensions,
         ..Default::default()
     };
-    let results = par_files(&args.files, "measure", |path| {
+    opts.validate().map_err(|e| {
+        option_error(
+            e,
+            &[
+                ("area_rel_tol", "--area-tol"),
+                ("mean_curvature_rel_tol", "--mean-curvature-tol"),
+            ],
+        )
+    })?;
+    let files = expand_inputs(&args.files)?;
+    let results = par_files(&files, "measure", |path| {
         let p = load_particle(path, args.max_degree)?;
         if let Some(k) = args.degree
             && k > p.degree()
@@ -64,8 +77,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         Ok(measure(&p, args.degree, &opts)?)
     });
-    let ok: Vec<(PathBuf, &crate::shape::Measures)> = args
-        .files
+    let ok: Vec<(PathBuf, &crate::shape::Measures)> = files
         .iter()
         .zip(&results)
         .filter_map(|(f, r)| r.as_ref().ok().map(|m| (f.clone(), m)))
@@ -101,7 +113,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         for (f, m) in &ok {
             let _ = writeln!(
                 s,
-                "{:<28} {:>4} {:>14.6} {:>14.6} {:>10.5} {:>10.5} {:>10.5} {:>10.5} {:>8.5} {:>12.2e}",
+                "{:<28} {:>4} {:>14.6} {:>14.6} {:>10.5} {:>10.5} {:>10.5} {:>10.5} {:>8.5} {:>12}",
                 short_name(f),
                 m.degree,
                 m.volume,
@@ -111,7 +123,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 m.width,
                 m.thickness,
                 m.sphericity,
-                m.gauss_curvature_integral / (4.0 * std::f64::consts::PI) - 1.0
+                m.gauss_curvature_integral
+                    .map(|g| format!("{:.2e}", g / (4.0 * std::f64::consts::PI) - 1.0))
+                    .unwrap_or_else(|| "-".into())
             );
         }
         s
@@ -119,5 +133,5 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if !ok.is_empty() {
         emit(args.output.as_deref(), &text, args.force)?;
     }
-    report_failures(&results, &args.files)
+    report_failures(&results, &files)
 }

@@ -1,11 +1,11 @@
 //! `shtool mesh COEFFS -o out.ply|stl|obj`: a closed, outward-oriented triangle mesh of the SH
 //! surface, with vertex normals from the analytic gradient.
 
-use crate::cli::exit::BadInput;
-use crate::fit::report::sh_mesh;
+use crate::cli::exit::{BadInput, option_error};
+use crate::fit::report::{ShMeshOptions, sh_mesh_to_tolerance};
 use crate::io::mesh::{MeshWriteError, write_mesh};
 use crate::io::{CoeffFile, FormatError, ReadOptions};
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use std::path::PathBuf;
 
 /// Write a triangle mesh of an SH surface (for ParaView, MeshLab, Blender).
@@ -17,9 +17,14 @@ pub struct MeshArgs {
     /// Truncate to degree K (default: all).
     #[arg(long, short = 'K')]
     pub degree: Option<usize>,
-    /// Number of latitude rings (2R longitudes each); default max(4K, 64).
+    /// Number of latitude rings (2R longitudes each); default: the fewest (from max(4K, 64)
+    /// up) that meet --tolerance.
     #[arg(long, short = 'R')]
     pub resolution: Option<usize>,
+    /// Largest relative difference between the mesh's volume and the SH volume (Eq. 14) when
+    /// the resolution is chosen.
+    #[arg(long, default_value_t = 1e-4)]
+    pub tolerance: f64,
     /// Output mesh (.ply, .stl or .obj).
     #[arg(short = 'o', long, required = true)]
     pub output: PathBuf,
@@ -45,11 +50,17 @@ pub fn run(a: MeshArgs) -> Result<()> {
             .with_context(|| format!("truncating {} to degree {k}", a.coeffs.display()))?;
     }
     let k = c.degree();
-    let rings = a.resolution.unwrap_or((4 * k).max(64));
-    if !(2..=20_000).contains(&rings) {
-        bail!("--resolution must be in 2..=20000, got {rings}");
-    }
-    let g = crate::fit::sh::Grid::for_band_limit(rings.max(2 * k));
+    let opts = ShMeshOptions {
+        rings: a.resolution,
+        volume_rel_tol: a.tolerance,
+    };
+    opts.validate().map_err(|e| {
+        option_error(
+            e,
+            &[("rings", "--resolution"), ("volume_rel_tol", "--tolerance")],
+        )
+    })?;
+    let g = crate::fit::sh::Grid::for_band_limit((2 * k).max(8));
     let rmin = crate::fit::sh::synthesis(&c, &g)
         .into_iter()
         .fold(f64::INFINITY, f64::min);
@@ -60,18 +71,34 @@ pub fn run(a: MeshArgs) -> Result<()> {
         ))
         .into());
     }
-    let m = sh_mesh(&c, rings);
-    write_mesh(&a.output, &m, a.force).map_err(|e| match e {
+    if !a.force && a.output.exists() {
+        return Err(FormatError::WouldOverwrite {
+            path: a.output.clone(),
+        }
+        .into());
+    }
+    let r = sh_mesh_to_tolerance(&c, &opts)?;
+    let m = &r.mesh;
+    write_mesh(&a.output, m, a.force).map_err(|e| match e {
         MeshWriteError::Exists(_) => anyhow::Error::from(FormatError::WouldOverwrite {
             path: a.output.clone(),
         }),
         e => e.into(),
     })?;
     eprintln!(
-        "{}: degree {k}, {rings} rings, {} vertices, {} faces",
+        "{}: degree {k}, {} rings, {} vertices, {} faces; mesh volume {:.9e} is {:.2e} off the SH volume {:.9e}{}",
         a.output.display(),
+        r.rings,
         m.vertices.len(),
-        m.faces.len()
+        m.faces.len(),
+        r.volume_mesh,
+        r.volume_rel_error,
+        r.volume_sh,
+        if a.resolution.is_some() {
+            " (resolution given)".to_string()
+        } else {
+            format!(" (tolerance {:.1e})", a.tolerance)
+        }
     );
     Ok(())
 }

@@ -75,11 +75,13 @@ pub enum Command {
     )]
     Fit(fit::FitArgs),
     /// Write a closed triangle mesh (PLY, STL, OBJ) of an SH surface.
-    #[command(after_help = "Example:\n  shtool mesh particle.json --resolution 64 -o particle.ply")]
+    #[command(
+        after_help = "Examples:\n  shtool mesh particle.json -o particle.ply\n  shtool mesh particle.json --tolerance 1e-5 -o particle.stl\n  shtool mesh particle.json --resolution 64 -o preview.obj"
+    )]
     Mesh(mesh::MeshArgs),
     /// Volume, area, centroid, inertia, dimensions, sphericity, curvature of each particle.
     #[command(
-        after_help = "Examples:\n  shtool measure data/ellipsoid-1-2-5.json --json\n  shtool measure ../shared/data/sh/nist/cement141 --degree 20 --json"
+        after_help = "Examples:\n  shtool measure data/ellipsoid-1-2-5.json --json\n  shtool measure ../shared/data/sh/nist/cement141 --degree 20 --json\n  shtool measure particle.anm --gauss-bonnet"
     )]
     Measure(measure::Args),
     /// Bounding hierarchy S_K (Eq. 5-6) for a list of levels, certified on the whole sphere.

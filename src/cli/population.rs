@@ -8,43 +8,10 @@ use anyhow::{Context, Result, bail};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
-const EXTS: [&str; 6] = ["json", "anm", "dat", "sh", "shtools", "shc"];
-
 /// Files named on the command line; a folder stands for its coefficient files (sorted by name;
 /// `summary.json`, written by `shtool sample`, is skipped).
 pub fn expand_paths(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
-    let mut out = Vec::new();
-    for p in paths {
-        if p.is_dir() {
-            let mut v: Vec<PathBuf> = std::fs::read_dir(p)
-                .with_context(|| format!("cannot list {}", p.display()))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|f| {
-                    f.is_file()
-                        && f.file_name().and_then(|n| n.to_str()) != Some("summary.json")
-                        && f.extension()
-                            .and_then(|e| e.to_str())
-                            .is_some_and(|e| EXTS.contains(&e.to_ascii_lowercase().as_str()))
-                })
-                .collect();
-            v.sort();
-            if v.is_empty() {
-                bail!(BadInput(format!(
-                    "empty population: folder {} holds no coefficient files (.json, .anm, .dat, .sh)",
-                    p.display()
-                )));
-            }
-            out.extend(v);
-        } else {
-            out.push(p.clone());
-        }
-    }
-    if out.is_empty() {
-        bail!(BadInput(
-            "empty population: no coefficient files given".into()
-        ));
-    }
-    Ok(out)
+    super::common::expand_inputs(paths).context("empty population")
 }
 
 /// A population read from files.
@@ -66,14 +33,13 @@ pub fn read_population(paths: &[PathBuf], max_degree: Option<usize>) -> Result<P
         .map(|f| CoeffFile::read(f, opts).map_err(anyhow::Error::from))
         .collect();
     let mut coeffs = Vec::with_capacity(files.len());
-    let mut units = None;
-    for (i, r) in read.into_iter().enumerate() {
+    let mut units: Vec<(Option<String>, &PathBuf)> = Vec::with_capacity(files.len());
+    for (r, f) in read.into_iter().zip(&files) {
         let cf = r?;
-        if i == 0 {
-            units = cf.meta.units.clone();
-        }
+        units.push((cf.meta.units.clone(), f));
         coeffs.push(cf.coeffs);
     }
+    let units = population_units(&units)?;
     let names = files.iter().map(|f| f.display().to_string()).collect();
     Ok(Population {
         coeffs,
@@ -81,6 +47,34 @@ pub fn read_population(paths: &[PathBuf], max_degree: Option<usize>) -> Result<P
         units,
         label: label_of(paths),
     })
+}
+
+/// The one length unit of a population. Files that name different units are refused (their
+/// sizes cannot be compared); files that name none next to files that do get a warning.
+fn population_units(units: &[(Option<String>, &PathBuf)]) -> Result<Option<String>> {
+    let named: Vec<(&String, &PathBuf)> = units
+        .iter()
+        .filter_map(|(u, f)| u.as_ref().map(|u| (u, *f)))
+        .collect();
+    let Some(&(first, first_file)) = named.first() else {
+        return Ok(None);
+    };
+    if let Some((other, f)) = named.iter().find(|(u, _)| *u != first) {
+        bail!(BadInput(format!(
+            "the population mixes length units: {} is in {first}, {} in {other}; convert the files to one unit first",
+            first_file.display(),
+            f.display()
+        )));
+    }
+    let unnamed = units.len() - named.len();
+    if unnamed > 0 {
+        eprintln!(
+            "warning: {unnamed} of {} files name no length unit; taking {first} from the others (e.g. {})",
+            units.len(),
+            first_file.display()
+        );
+    }
+    Ok(Some(first.clone()))
 }
 
 fn label_of(paths: &[PathBuf]) -> String {
@@ -101,6 +95,7 @@ pub fn stats_error(e: StatsError) -> anyhow::Error {
     match e {
         StatsError::TooManyInvalid { .. } => CheckFailed(e.to_string()).into(),
         StatsError::Math(m) => m.into(),
+        StatsError::Invalid(_) => super::exit::Usage(e.to_string()).into(),
         other => BadInput(other.to_string()).into(),
     }
 }

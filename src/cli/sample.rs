@@ -2,7 +2,6 @@
 //! [--random-orientation]` and the paper's Fig. 1 mode `shtool sample --uniform LO,HI --degree N
 //! [--decay P] …`.
 
-use super::exit::BadInput;
 use super::population::{refuse_overwrite, stats_error};
 use crate::io::{CoeffFile, CoeffFormat};
 use crate::stats::fingerprint::Fingerprint;
@@ -75,23 +74,27 @@ pub struct SampleArgs {
 fn parse_range(s: &str) -> Result<(f64, f64)> {
     let parts: Vec<&str> = s.split(',').map(str::trim).collect();
     if parts.len() != 2 {
-        bail!("--uniform wants LO,HI (for example -0.2,0.8), got {s:?}");
+        bail!(super::exit::Usage(format!(
+            "--uniform wants LO,HI (for example -0.2,0.8), got {s:?}"
+        )));
     }
     let lo: f64 = parts[0]
         .parse()
-        .with_context(|| format!("--uniform: bad number {:?}", parts[0]))?;
+        .map_err(|_| super::exit::Usage(format!("--uniform: bad number {:?}", parts[0])))?;
     let hi: f64 = parts[1]
         .parse()
-        .with_context(|| format!("--uniform: bad number {:?}", parts[1]))?;
+        .map_err(|_| super::exit::Usage(format!("--uniform: bad number {:?}", parts[1])))?;
     if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-        bail!("--uniform {s}: need finite LO < HI");
+        bail!(super::exit::Usage(format!(
+            "--uniform {s}: need finite LO < HI"
+        )));
     }
     Ok((lo, hi))
 }
 
 pub fn run(args: SampleArgs) -> Result<()> {
     if args.count == 0 {
-        bail!(BadInput(
+        bail!(super::exit::Usage(
             "-n 0: nothing to sample; ask for at least one particle".into()
         ));
     }
@@ -104,7 +107,7 @@ pub fn run(args: SampleArgs) -> Result<()> {
     if let Some(r) = args.mesh_resolution
         && !(2..=20_000).contains(&r)
     {
-        bail!(BadInput(format!(
+        bail!(super::exit::Usage(format!(
             "--mesh-resolution must be in 2..=20000, got {r}"
         )));
     }
@@ -120,9 +123,14 @@ pub fn run(args: SampleArgs) -> Result<()> {
         )
     } else {
         let (lo, hi) = parse_range(args.uniform.as_deref().unwrap_or(""))?;
-        let degree = args.degree.context("--uniform needs --degree")?;
+        let degree = args
+            .degree
+            .ok_or_else(|| super::exit::Usage("--uniform needs --degree".into()))?;
         if !args.decay.is_finite() || args.decay < 0.0 {
-            bail!("--decay {} must be a finite number ≥ 0", args.decay);
+            bail!(super::exit::Usage(format!(
+                "--decay {} must be a finite number ≥ 0",
+                args.decay
+            )));
         }
         (
             Source::Uniform {

@@ -1,6 +1,7 @@
 //! Helpers shared by `measure`, `hierarchy` and `abrade-curve`: reading many coefficient files
 //! and running them in parallel (rayon) with a progress bar when stderr is a terminal.
 
+use super::exit::{Failures, code_for, message};
 use crate::io::{CoeffFile, ReadOptions};
 use crate::shape::Particle;
 use anyhow::Context as _;
@@ -56,17 +57,18 @@ pub fn par_files<T: Send>(
     out
 }
 
-/// Print the errors of failed files; Err if any failed (non-zero exit).
+/// Print the error of each failed file (each fact once); Err([`Failures`]) with the failed
+/// files' common exit code if any failed.
 pub fn report_failures<T>(results: &[anyhow::Result<T>], files: &[PathBuf]) -> anyhow::Result<()> {
-    let mut n = 0;
+    let mut codes = Vec::new();
     for r in results {
         if let Err(e) = r {
-            n += 1;
-            eprintln!("error: {e:#}");
+            codes.push(code_for(e));
+            eprintln!("error: {}", message(e));
         }
     }
-    if n > 0 {
-        anyhow::bail!("{n} of {} input files failed", files.len());
+    if !codes.is_empty() {
+        return Err(Failures::new(&codes, files.len()).into());
     }
     Ok(())
 }

@@ -322,6 +322,7 @@ pub fn fit_points(pts: &[V3], w: Option<&[f64]>, o: &LsqOptions) -> Result<LsqFi
         .as_ref()
         .map(|s| s.iter().copied().max().unwrap_or(o.degree))
         .unwrap_or(o.degree);
+    crate::shape::options::check_usize("degree", nmax, 0, super::pipeline::MAX_LSQ_DEGREE)?;
     let mut heldout = Vec::new();
     let degree = if let Some(cands) = &o.select {
         let (mut tr_p, mut tr_w, mut te_p) = (Vec::new(), Vec::new(), Vec::new());

@@ -30,7 +30,11 @@ pub enum FitError {
     #[error("least squares: {0}")]
     LeastSquares(String),
     #[error("invalid option: {0}")]
-    Invalid(String),
+    InvalidOption(#[from] crate::shape::InvalidOption),
+    #[error("not converged: {0}")]
+    NotConverged(String),
+    #[error("no ray from the centre hits the surface: {0}")]
+    NoHits(String),
     #[error("point cloud: {0}")]
     PointCloud(String),
 }

@@ -9,6 +9,8 @@ use super::report::{self, DegreeRow, FitReport};
 use super::sh::ShCoeffs;
 use crate::io::mesh::{self as meshio, Loaded};
 use crate::mesh::{Bvh, StarReport, V3};
+use crate::shape::InvalidOption;
+use crate::shape::options::{check_f64, check_usize};
 use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
@@ -73,6 +75,67 @@ impl Default for FitOptions {
             centre: None,
             robust_iters: 0,
         }
+    }
+}
+
+/// Highest degree of a fit (quadrature grids of band limit ≤ 16 × 200).
+pub const MAX_FIT_DEGREE: usize = 200;
+
+/// Highest degree of a least-squares fit: its normal matrix has (N + 1)⁴ entries (0.83 GB at
+/// N = 100) and its Cholesky factorisation (N + 1)⁶/3 flops.
+pub const MAX_LSQ_DEGREE: usize = 100;
+
+impl FitOptions {
+    /// Every numeric option in range: `degree` ≤ [`MAX_FIT_DEGREE`] (≤ [`MAX_LSQ_DEGREE`] for
+    /// least squares), `scale` finite and positive, `oversampling` in [1, 16], `star_threshold`
+    /// in [0, 1], `report_degrees` and `select_degrees` within the same limits (selected ≤
+    /// `degree`), `tikhonov` finite and ≥ 0, `centre` finite, `robust_iters` ≤ 100.
+    pub fn validate(&self) -> Result<(), InvalidOption> {
+        let lsq = self.method == Some(FitMethod::Lsq);
+        let dmax = if lsq { MAX_LSQ_DEGREE } else { MAX_FIT_DEGREE };
+        check_usize("degree", self.degree, 0, dmax)?;
+        if !(self.scale.is_finite() && self.scale > 0.0) {
+            return Err(InvalidOption::new(
+                "scale",
+                self.scale,
+                "a finite positive number",
+            ));
+        }
+        check_f64("oversampling", self.oversampling, 1.0, 16.0)?;
+        check_f64("star_threshold", self.star_threshold, 0.0, 1.0)?;
+        for &k in &self.report_degrees {
+            check_usize("report_degrees", k, 0, dmax)?;
+        }
+        if let Some(sel) = &self.select_degrees {
+            if sel.is_empty() {
+                return Err(InvalidOption::new(
+                    "select_degrees",
+                    "[]",
+                    "at least one degree",
+                ));
+            }
+            for &k in sel {
+                check_usize("select_degrees", k, 0, self.degree.min(MAX_LSQ_DEGREE))?;
+            }
+        }
+        if !(self.tikhonov.is_finite() && self.tikhonov >= 0.0) {
+            return Err(InvalidOption::new(
+                "tikhonov",
+                self.tikhonov,
+                "a finite number ≥ 0",
+            ));
+        }
+        if let Some(c) = self.centre
+            && c.iter().any(|x| !x.is_finite())
+        {
+            return Err(InvalidOption::new(
+                "centre",
+                format!("{c:?}"),
+                "three finite numbers",
+            ));
+        }
+        check_usize("robust_iters", self.robust_iters, 0, 100)?;
+        Ok(())
     }
 }
 
@@ -165,18 +228,7 @@ fn star_problem(s: &StarReport, facts: &MeshFacts, o: &FitOptions) -> Option<(St
 /// Fit what a file held. `source` names it in messages.
 pub fn fit_loaded(loaded: Loaded, source: &str, o: &FitOptions) -> Result<FitOutput, FitError> {
     let t0 = Instant::now();
-    if !(o.scale.is_finite() && o.scale > 0.0) {
-        return Err(FitError::Invalid(format!(
-            "--scale must be positive, got {}",
-            o.scale
-        )));
-    }
-    if o.degree > 200 {
-        return Err(FitError::Invalid(format!(
-            "degree {} is above the fitting limit 200",
-            o.degree
-        )));
-    }
+    o.validate()?;
     match loaded {
         Loaded::Mesh(mut m) => {
             m.normals = None;
@@ -241,11 +293,11 @@ fn fit_mesh(
     // Star-shapedness from the grid rays of the requested fit (or a degree-20 grid for lsq).
     let (coeffs, star, grid) = match method {
         FitMethod::Quadrature => {
-            let (c, s) = quadrature::fit(&prep.bvh, o.degree, o.oversampling);
+            let (c, s) = quadrature::fit(&prep.bvh, o.degree, o.oversampling)?;
             (c, s.star, Some(grid_band_limit(o.degree, o.oversampling)))
         }
         FitMethod::Lsq => {
-            let s = quadrature::cast(&prep.bvh, super::sh::Grid::for_band_limit(40));
+            let s = quadrature::cast(&prep.bvh, super::sh::Grid::for_band_limit(40))?;
             let w = vertex_areas(&prep.mesh);
             let f = lsq::fit_points(&prep.mesh.vertices, Some(&w), &lsq_opts(o))?;
             (f.coeffs, s.star, None)
@@ -263,7 +315,7 @@ fn fit_mesh(
         ));
     }
     let residuals = lsq::residuals(&coeffs, &prep.mesh.vertices);
-    let volume_sh = super::sh::volume(&coeffs);
+    let volume_sh = crate::shape::measures::volume(&coeffs);
     let seconds_fit = t0.elapsed().as_secs_f64();
     let mut meta = FitMeta {
         source: source.to_string(),
@@ -320,6 +372,7 @@ fn mesh_report(prep: &Prepared, meta: &FitMeta, o: &FitOptions) -> FitReport {
     let watertight = prep.facts.topology.watertight;
     let vmesh = watertight.then_some(prep.facts.volume);
     let mut rows = Vec::new();
+    let mut warnings = meta.warnings.clone();
     let w = vertex_areas(&prep.mesh);
     // least squares: one accumulation at the largest degree serves every row (its time is
     // added to each row's fit_seconds)
@@ -329,7 +382,13 @@ fn mesh_report(prep: &Prepared, meta: &FitMeta, o: &FitOptions) -> FitReport {
         let tk = Instant::now();
         let (c, star, g) = match meta.method {
             FitMethod::Quadrature => {
-                let (c, s) = quadrature::fit(&prep.bvh, k, o.oversampling);
+                let (c, s) = match quadrature::fit(&prep.bvh, k, o.oversampling) {
+                    Ok(x) => x,
+                    Err(e) => {
+                        warnings.push(format!("report degree {k} left out: {e}"));
+                        continue;
+                    }
+                };
                 (c, Some(s.star), grid_band_limit(k, o.oversampling))
             }
             FitMethod::Lsq => {
@@ -341,13 +400,21 @@ fn mesh_report(prep: &Prepared, meta: &FitMeta, o: &FitOptions) -> FitReport {
                 });
                 match ne.0.solve(k, o.tikhonov) {
                     Ok(c) => (c, None, 0),
-                    Err(_) => continue,
+                    Err(e) => {
+                        warnings.push(format!("report degree {k} left out: {e}"));
+                        continue;
+                    }
                 }
             }
         };
         let secs = tk.elapsed().as_secs_f64() + shared.as_ref().map(|s| s.1).unwrap_or(0.0);
         let (rms, max, dist, vol) =
             report::measure(&c, &prep.mesh.vertices, Some((&prep.mesh, &prep.bvh)));
+        if dist.is_none() {
+            warnings.push(format!(
+                "report degree {k}: a closest-point query failed; surface distances left out"
+            ));
+        }
         rows.push(DegreeRow {
             degree: k,
             grid_band_limit: g,
@@ -371,7 +438,7 @@ fn mesh_report(prep: &Prepared, meta: &FitMeta, o: &FitOptions) -> FitReport {
         units: o.units.clone(),
         equivalent_radius: (3.0 * vol_eq / (4.0 * std::f64::consts::PI)).cbrt(),
         rows,
-        warnings: meta.warnings.clone(),
+        warnings,
         mesh: Some(prep.facts.clone()),
         heldout: Vec::new(),
         total_seconds: t0.elapsed().as_secs_f64(),
@@ -386,6 +453,9 @@ fn fit_points(
     o: &FitOptions,
     t0: Instant,
 ) -> Result<FitOutput, FitError> {
+    for &k in &o.report_degrees {
+        check_usize("report_degrees", k, 0, MAX_LSQ_DEGREE)?;
+    }
     let cov = crate::mesh::coverage::coverage(&pts);
     let mut warnings = vec![
         "point cloud: the centre is the mean of the points (not a volume centroid); crossings cannot be counted without faces, see `coverage`".to_string(),
@@ -411,7 +481,7 @@ fn fit_points(
         ));
     }
     let f = lsq::fit_points(&pts, None, &lsq_opts(o))?;
-    let volume_sh = super::sh::volume(&f.coeffs);
+    let volume_sh = crate::shape::measures::volume(&f.coeffs);
     let mut meta = FitMeta {
         source: source.to_string(),
         method: FitMethod::Lsq,
@@ -438,6 +508,7 @@ fn fit_points(
     let report = (!o.report_degrees.is_empty()).then(|| {
         let tr = Instant::now();
         let mut rows = Vec::new();
+        let mut warnings = meta.warnings.clone();
         let kmax = o.report_degrees.iter().copied().max().unwrap_or(0);
         let ta = Instant::now();
         let mut ne = lsq::Normal::new(kmax);
@@ -445,19 +516,34 @@ fn fit_points(
         let acc = ta.elapsed().as_secs_f64();
         for &k in &o.report_degrees {
             let tk = Instant::now();
-            let Ok(c) = ne.solve(k, o.tikhonov) else {
-                continue;
+            let c = match ne.solve(k, o.tikhonov) {
+                Ok(c) => c,
+                Err(e) => {
+                    warnings.push(format!("report degree {k} left out: {e}"));
+                    continue;
+                }
             };
             let secs = tk.elapsed().as_secs_f64() + acc;
             let res = lsq::residuals(&c, &pts);
             // one-sided: points → SH surface
             let shm = report::sh_mesh(&c, report::distance_rings(k));
             let shb = Bvh::build(&shm);
-            let (mut s, mut mx) = (0.0, 0.0f64);
+            let (mut s, mut mx, mut failed) = (0.0, 0.0f64, 0usize);
             for p in &pts {
-                let d = shb.closest(*p).map(|x| x.0.sqrt()).unwrap_or(0.0);
-                s += d;
-                mx = mx.max(d);
+                match shb.closest(*p) {
+                    Some(x) => {
+                        let d = x.0.sqrt();
+                        s += d;
+                        mx = mx.max(d);
+                    }
+                    None => failed += 1,
+                }
+            }
+            let dist_ok = failed == 0;
+            if !dist_ok {
+                warnings.push(format!(
+                    "report degree {k}: {failed} closest-point queries failed; distances left out"
+                ));
             }
             rows.push(DegreeRow {
                 degree: k,
@@ -466,10 +552,10 @@ fn fit_points(
                 rms_radial: res.rms,
                 max_radial: res.max,
                 mean_sh_to_mesh: None,
-                mean_mesh_to_sh: Some(s / pts.len() as f64),
+                mean_mesh_to_sh: dist_ok.then(|| s / pts.len() as f64),
                 symmetric_mean_distance: None,
-                hausdorff: Some(mx),
-                volume_sh: super::sh::volume(&c),
+                hausdorff: dist_ok.then_some(mx),
+                volume_sh: crate::shape::measures::volume(&c),
                 volume_mesh: None,
                 volume_rel_error: None,
                 star: None,
@@ -481,7 +567,7 @@ fn fit_points(
             units: o.units.clone(),
             equivalent_radius: (3.0 * volume_sh.abs() / (4.0 * std::f64::consts::PI)).cbrt(),
             rows,
-            warnings: meta.warnings.clone(),
+            warnings,
             mesh: None,
             heldout: f.heldout.clone(),
             total_seconds: tr.elapsed().as_secs_f64(),

@@ -3,6 +3,7 @@
 //! higher band limit than the fit (oversampling), which limits aliasing of surface texture
 //! above the fitted degree into the kept coefficients.
 
+use super::FitError;
 use super::sh::{Grid, ShCoeffs, analysis};
 use crate::mesh::{Bvh, RayHit, StarReport, star::merge_tol};
 
@@ -15,8 +16,9 @@ pub struct RadialSamples {
 }
 
 /// Cast the grid's rays from the origin; outermost crossing per ray. Rays that hit nothing
-/// (holes) are filled from the nearest valid rays of the same ring (or the mean radius).
-pub fn cast(bvh: &Bvh, grid: Grid) -> RadialSamples {
+/// (holes) are filled from the nearest valid rays of the same ring (or the mean radius of all
+/// hits); [`FitError::NoHits`] when no ray hits at all.
+pub fn cast(bvh: &Bvh, grid: Grid) -> Result<RadialSamples, FitError> {
     let nlon = grid.nlon();
     let mut r = vec![f64::NAN; grid.len()];
     let mut hits: Vec<RayHit> = Vec::new();
@@ -45,8 +47,14 @@ pub fn cast(bvh: &Bvh, grid: Grid) -> RadialSamples {
             }
         }
     }
+    if r.iter().all(|x| x.is_nan()) {
+        return Err(FitError::NoHits(format!(
+            "all {} rays from the centre miss the mesh; the centre lies outside the surface or the mesh is degenerate (give a --centre inside the particle)",
+            grid.len()
+        )));
+    }
     fill_holes(&mut r, nlon);
-    RadialSamples {
+    Ok(RadialSamples {
         star: StarReport {
             rays: grid.len(),
             multi_crossing_fraction: multi_w / total_w,
@@ -55,7 +63,7 @@ pub fn cast(bvh: &Bvh, grid: Grid) -> RadialSamples {
         },
         grid,
         r,
-    }
+    })
 }
 
 fn fill_holes(r: &mut [f64], nlon: usize) {
@@ -63,11 +71,7 @@ fn fill_holes(r: &mut [f64], nlon: usize) {
         return;
     }
     let valid: Vec<f64> = r.iter().copied().filter(|x| !x.is_nan()).collect();
-    let mean = if valid.is_empty() {
-        1.0
-    } else {
-        valid.iter().sum::<f64>() / valid.len() as f64
-    };
+    let mean = valid.iter().sum::<f64>() / valid.len() as f64;
     let src = r.to_vec();
     for (ring, out) in src.chunks(nlon).zip(r.chunks_mut(nlon)) {
         for j in 0..nlon {
@@ -106,8 +110,8 @@ pub fn grid_band_limit(n: usize, os: f64) -> usize {
 }
 
 /// Fit to degree `n` with a grid of band limit `grid_band_limit(n, os)`.
-pub fn fit(bvh: &Bvh, n: usize, os: f64) -> (ShCoeffs, RadialSamples) {
-    let s = cast(bvh, Grid::for_band_limit(grid_band_limit(n, os)));
+pub fn fit(bvh: &Bvh, n: usize, os: f64) -> Result<(ShCoeffs, RadialSamples), FitError> {
+    let s = cast(bvh, Grid::for_band_limit(grid_band_limit(n, os)))?;
     let c = analysis(&s.grid, &s.r, n);
-    (c, s)
+    Ok((c, s))
 }

@@ -79,23 +79,6 @@ pub fn synthesis(c: &ShCoeffs, grid: &Grid) -> Vec<f64> {
     plan.synthesis(c).expect("finite coefficients").values
 }
 
-/// Enclosed volume (1/3)∫ r³ dΩ, exact by Gauss–Legendre quadrature on a grid of band limit
-/// ⌈3N/2⌉ + 1.
-pub fn volume(c: &ShCoeffs) -> f64 {
-    let g = Grid::for_band_limit((3 * c.degree()).div_ceil(2) + 1);
-    let r = synthesis(c, &g);
-    let mut v = 0.0;
-    for i in 0..g.nlat() {
-        let w = g.cell(i);
-        let nlon = g.nlon();
-        v += w * r[i * nlon..(i + 1) * nlon]
-            .iter()
-            .map(|x| x * x * x)
-            .sum::<f64>();
-    }
-    v / 3.0
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -117,6 +100,6 @@ mod tests {
             assert!((x - y).abs() < 1e-13);
         }
         let s = ShCoeffs::sphere(2.0, 4);
-        assert!((volume(&s) - 4.0 / 3.0 * PI * 8.0).abs() < 1e-12);
+        assert!((crate::shape::measures::volume(&s) - 4.0 / 3.0 * PI * 8.0).abs() < 1e-12);
     }
 }

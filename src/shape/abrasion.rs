@@ -45,6 +45,7 @@ pub struct AbrasionScales {
 
 /// u_i and s_K for K = N…0. Every truncation r_SH(i) must be positive everywhere.
 pub fn abrasion_scales(p: &Particle, opts: &CertifyOptions) -> Result<AbrasionScales, ShapeError> {
+    opts.validate()?;
     let c = p.coeffs();
     let n = c.degree();
     let ev = ByDegreeEvaluator::new(c);
@@ -113,12 +114,9 @@ pub fn abrasion_curve(
     k: Option<f64>,
     opts: &AbrasionOptions,
 ) -> Result<AbrasionCurve, ShapeError> {
-    if let Some(kv) = k
-        && !(kv.is_finite() && kv > 0.0)
-    {
-        return Err(ShapeError::Invalid(format!(
-            "wear coefficient k must be positive and finite, got {kv}"
-        )));
+    opts.validate()?;
+    if let Some(kv) = k {
+        super::options::check_wear_coefficient(kv)?;
     }
     let scales = abrasion_scales(p, &opts.certify)?;
     let (v0, a0, conv) = volume_area_by_degree(p.coeffs(), opts.area_rel_tol, opts.max_nlat)?;

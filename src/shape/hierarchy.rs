@@ -75,6 +75,7 @@ pub fn hierarchy(
     levels: &[usize],
     opts: &CertifyOptions,
 ) -> Result<Hierarchy, ShapeError> {
+    opts.validate()?;
     let q = validate_levels(levels, p.degree())?;
     let c = p.coeffs().truncated(*q.last().unwrap_or(&0))?;
     let ev = ByDegreeEvaluator::new(&c);

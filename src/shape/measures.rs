@@ -7,8 +7,8 @@
 //! * Converged (not band-limited): area A = ∫ r (r² + r_θ² + (r_φ/sin θ)²)^{1/2} dΩ (Eq. 15,
 //!   written with the correct surface element |X_θ × X_φ|) and the integrals of Gaussian and
 //!   mean curvature, on grids refined by ×1.5 until two successive areas agree to
-//!   `MeasureOptions::area_rel_tol`; with `curvature_abs_tol`, ∫K dA instead by adaptive
-//!   quadrature to that accuracy ([`super::curvature`]).
+//!   `MeasureOptions::area_rel_tol` and two ∫H dA to `mean_curvature_rel_tol`; with `curvature_abs_tol`, ∫K dA by adaptive quadrature
+//!   to that accuracy ([`super::curvature`]), else it is left out.
 //! * Dimensions (Bullard & Garboczi 2013, after ASTM D 4791): length L = longest segment between
 //!   two surface points (the largest caliper width); width W = largest caliper width
 //!   perpendicular to L; thickness T = caliper width perpendicular to both L and W. Computed
@@ -30,9 +30,11 @@ use std::f64::consts::PI;
 pub struct MeasureOptions {
     /// Relative change of the area between the last two grids at which it counts as converged.
     pub area_rel_tol: f64,
-    /// Absolute accuracy (estimated) of ∫K dA by adaptive quadrature; `None`: ∫K dA is taken on
-    /// the grid where the area converged (cheap, but for thin or rough shapes its error can be
-    /// much larger than the area's; Gauss–Bonnet checks use `Some`).
+    /// Relative change of ∫H dA between the last two grids at which it counts as converged
+    /// (refinement goes on until both tolerances are met).
+    pub mean_curvature_rel_tol: f64,
+    /// Absolute accuracy (estimated) of ∫K dA by adaptive quadrature (about 1 s for a rough
+    /// degree-30 particle at 1e-6); `None`: ∫K dA is not computed.
     pub curvature_abs_tol: Option<f64>,
     /// Largest number of rings tried.
     pub max_nlat: usize,
@@ -46,6 +48,7 @@ impl Default for MeasureOptions {
     fn default() -> Self {
         MeasureOptions {
             area_rel_tol: 1e-7,
+            mean_curvature_rel_tol: 1e-5,
             curvature_abs_tol: None,
             max_nlat: 2048,
             dimensions: true,
@@ -80,14 +83,21 @@ pub struct Measures {
     pub sphericity: f64,
     /// A / (π d_eq²) (geom.csv column 10).
     pub normalized_area: f64,
-    /// ∫K dA (4π for every closed star-shaped surface).
-    pub gauss_curvature_integral: f64,
-    /// Change of ∫K dA between the last two grids (its quadrature error estimate).
-    pub gauss_curvature_convergence: f64,
-    /// |∫K dA − 4π| / 4π: the built-in Gauss–Bonnet check.
-    pub gauss_bonnet_error: f64,
-    /// ∫H dA (H = mean curvature, positive on a sphere).
+    /// ∫K dA (4π for every closed star-shaped surface), by adaptive quadrature to
+    /// [`MeasureOptions::curvature_abs_tol`]; `None` (left out) when that is `None`: on the
+    /// area's grid ∫K dA converges far more slowly than the area.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gauss_curvature_integral: Option<f64>,
+    /// Estimated absolute error of `gauss_curvature_integral`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gauss_curvature_convergence: Option<f64>,
+    /// |∫K dA − 4π| / 4π: the Gauss–Bonnet check (with `gauss_curvature_integral`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gauss_bonnet_error: Option<f64>,
+    /// ∫H dA (H = mean curvature, positive on a sphere), converged with the area.
     pub mean_curvature_integral: f64,
+    /// Relative change of ∫H dA between the last two grids (≤ `mean_curvature_rel_tol`).
+    pub mean_curvature_convergence: f64,
     /// Trace of the inertia tensor over that of the equivalent sphere (geom.csv Itrace).
     pub normalized_inertia_trace: f64,
     /// Rings × longitudes of the finest grid.
@@ -350,6 +360,7 @@ pub fn measure(
     degree: Option<usize>,
     opts: &MeasureOptions,
 ) -> Result<Measures, ShapeError> {
+    opts.validate()?;
     let k = degree.unwrap_or(particle.degree());
     let c = particle.coeffs().truncated(k)?;
     let band = 5 * k + 2;
@@ -381,38 +392,29 @@ pub fn measure(
         }
     };
     let mut conv_a = f64::NAN;
-    let mut gauss_conv = f64::NAN;
+    let mut conv_h = f64::NAN;
     loop {
         let nlat = (grid.nlat() * 3).div_ceil(2);
         if nlat > opts.max_nlat {
             return Err(ShapeError::NotCertified(format!(
-                "area (last change {conv_a:e}, tolerance {:e}) and ∫K dA (last change {gauss_conv:e}, tolerance {:?}) did not both converge within {} rings",
-                opts.area_rel_tol, opts.curvature_abs_tol, opts.max_nlat
+                "area (last change {conv_a:e}, tolerance {:e}) and ∫H dA (last change {conv_h:e}, tolerance {:e}) did not both converge within {} rings",
+                opts.area_rel_tol, opts.mean_curvature_rel_tol, opts.max_nlat
             )));
         }
         let next_grid = Grid::with_shape(nlat, good_fft_size(2 * nlat), k);
         let next = surface_sums(&c, &next_grid, false);
         conv_a = ((next.area - cur.area) / next.area).abs();
-        let conv_k = (next.gauss - cur.gauss).abs();
-        gauss_conv = conv_k;
+        conv_h = ((next.mean - cur.mean) / next.mean).abs();
         grid = next_grid;
         cur = next;
-        if std::env::var("SHAPE_DEBUG").is_ok() {
-            eprintln!(
-                "nlat {} area {} gauss {} conv_a {conv_a:e} conv_k {conv_k:e}",
-                grid.nlat(),
-                cur.area,
-                cur.gauss
-            );
-        }
-        if conv_a <= opts.area_rel_tol {
+        if conv_a <= opts.area_rel_tol && conv_h <= opts.mean_curvature_rel_tol {
             break;
         }
     }
     positive_on_grid(k, &cur)?;
-    // ∫K dA: on the area grid, or by adaptive quadrature to the requested accuracy
-    let (gauss, gauss_conv) = match opts.curvature_abs_tol {
-        None => (cur.gauss, gauss_conv),
+    // ∫K dA by adaptive quadrature to the requested accuracy, or left out
+    let gauss = match opts.curvature_abs_tol {
+        None => None,
         Some(t) => {
             let (ci, ok) = gauss_curvature_integral(&c, t, 20_000, 1 << 16);
             if !ok {
@@ -421,7 +423,7 @@ pub fn measure(
                     ci.error_estimate, ci.rings, ci.max_nlon
                 )));
             }
-            (ci.value, ci.error_estimate)
+            Some((ci.value, ci.error_estimate))
         }
     };
     let v = cur.volume;
@@ -467,10 +469,11 @@ pub fn measure(
         thickness,
         sphericity: PI.cbrt() * (6.0 * v).powf(2.0 / 3.0) / area,
         normalized_area: area / (PI * deq * deq),
-        gauss_curvature_integral: gauss,
-        gauss_curvature_convergence: gauss_conv,
-        gauss_bonnet_error: ((gauss - 4.0 * PI) / (4.0 * PI)).abs(),
+        gauss_curvature_integral: gauss.map(|g| g.0),
+        gauss_curvature_convergence: gauss.map(|g| g.1),
+        gauss_bonnet_error: gauss.map(|g| ((g.0 - 4.0 * PI) / (4.0 * PI)).abs()),
         mean_curvature_integral: cur.mean,
+        mean_curvature_convergence: conv_h,
         normalized_inertia_trace: itrace / sphere_trace,
         grid: [grid.nlat(), grid.nlon],
     })
@@ -483,6 +486,13 @@ pub fn volume_area_by_degree(
     area_rel_tol: f64,
     max_nlat: usize,
 ) -> Result<(Vec<f64>, Vec<f64>, f64), ShapeError> {
+    super::options::check_f64(
+        "area_rel_tol",
+        area_rel_tol,
+        super::options::MIN_REL_TOL,
+        1e-2,
+    )?;
+    super::options::check_usize("max_nlat", max_nlat, 8, super::options::MAX_NLAT)?;
     let n = c.degree();
     // start: exact for r³ of degree 3N, then ×1.5 until the areas of all degrees settle
     let mut nlat = (3 * n + 2).div_ceil(2).max(8);

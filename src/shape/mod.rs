@@ -10,6 +10,7 @@ pub mod curvature;
 pub mod hierarchy;
 pub mod local_geometry;
 pub mod measures;
+pub mod options;
 pub mod particle;
 pub mod sheval;
 mod surface_grid;
@@ -18,6 +19,7 @@ pub use abrasion::{AbrasionCurve, AbrasionRow, abrasion_curve};
 pub use hierarchy::{Hierarchy, HierarchyLevel, hierarchy};
 pub use local_geometry::{SurfaceGeometry, SurfacePoint, erosion_rate};
 pub use measures::{MeasureOptions, Measures, measure};
+pub use options::InvalidOption;
 pub use particle::Particle;
 
 use crate::math::MathError;
@@ -40,6 +42,9 @@ pub enum ShapeError {
     NotCertified(String),
     #[error("{0}")]
     Invalid(String),
+    /// An option value outside its valid range (see [`options`]).
+    #[error("invalid option: {0}")]
+    InvalidOption(#[from] InvalidOption),
     #[error(transparent)]
     Math(#[from] MathError),
 }

@@ -255,7 +255,10 @@ pub fn read(b: &[u8]) -> Result<Loaded, ReadErrorKind> {
     let mut out = Out {
         v: Vec::with_capacity(cap(elems[vi].count)),
         n: Vec::new(),
-        f: Vec::with_capacity(cap(fi.map(|i| elems[i].count).unwrap_or(0) * 2)),
+        f: Vec::with_capacity(cap(fi
+            .map(|i| elems[i].count)
+            .unwrap_or(0)
+            .saturating_mul(2))),
     };
     match format {
         Format::Ascii => read_ascii(
