@@ -56,9 +56,7 @@ fn binary_stl_whose_header_starts_with_solid_reads_as_binary() {
 
 #[test]
 fn truncated_real_binary_stl() {
-    let Some(p) = scan("stones-eesd/S01.stl") else {
-        return;
-    };
+    let p = scan("stones-eesd/S01.stl");
     let b = std::fs::read(&p).unwrap();
     let d = tmpdir("trunc");
     let q = d.join("cut.stl");
@@ -107,7 +105,8 @@ fn ply_header_count_mismatch_ascii_and_binary() {
 
 #[test]
 fn lone_cr_binary_ply_and_big_endian() {
-    if let Some(p) = scan("stones-ibois/073ac15d-8ad2-4758-9c8c-5f8339b97edb_Mesh.ply") {
+    {
+        let p = scan("stones-ibois/073ac15d-8ad2-4758-9c8c-5f8339b97edb_Mesh.ply");
         let Loaded::Mesh(m) = read(&p).unwrap() else {
             panic!()
         };
@@ -200,10 +199,11 @@ fn cli_exits_non_zero_without_panicking() {
         .args(["fit", "--help"])
         .output()
         .unwrap();
-    if !help.status.success() {
-        eprintln!("skipping: `shtool fit` is not wired into the binary yet");
-        return;
-    }
+    assert!(
+        help.status.success() && String::from_utf8_lossy(&help.stdout).contains("--degree"),
+        "`shtool fit --help` failed: {}",
+        String::from_utf8_lossy(&help.stderr)
+    );
     let d = tmpdir("cli");
     let e = d.join("empty.stl");
     std::fs::write(&e, b"").unwrap();
@@ -253,7 +253,8 @@ fn cli_exits_non_zero_without_panicking() {
     assert_eq!(r.status.code(), Some(5), "would overwrite");
     assert_eq!(std::fs::read_to_string(&out).unwrap(), "keep");
     // non-star-shaped with --strict: a failed check (4), with the advice in the message
-    if let Some(s04) = scan("stones-eesd/S04.stl") {
+    {
+        let s04 = scan("stones-eesd/S04.stl");
         let r = std::process::Command::new(exe)
             .args(["fit", s04.to_str().unwrap(), "--strict", "-o"])
             .arg(d.join("s04.json"))

@@ -121,6 +121,7 @@ fn nan_file_is_usable_below_the_bad_degree() {
 fn real_nist_file_with_max_degree() {
     let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../shared/data/sh/nist/ma165/ma165-anm-00001.dat");
+    assert!(p.exists(), "missing test data: {} not found", p.display());
     let (c, out, err) = shtool(&["info", p.to_str().unwrap(), "--max-degree", "28", "--json"]);
     assert_eq!(c, 0, "{err}");
     assert!(out.contains("\"degree\": 28"));

@@ -117,9 +117,6 @@ fn sh_mesh_is_closed_outward_with_matching_normals_in_every_format() {
 fn aligned_fit_of_an_ellipsoid_finds_its_axes() {
     use shtool::io::{CoeffFile, ReadOptions};
     let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/ellipsoid-1-2-5.json");
-    if !p.exists() {
-        return;
-    }
     let c = CoeffFile::read(&p, ReadOptions::default()).unwrap().coeffs;
     let m = sh_mesh(&c, 48);
     let dir = std::env::temp_dir().join(format!("shtool-ell-{}", std::process::id()));

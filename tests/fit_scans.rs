@@ -42,7 +42,7 @@ fn opts(largest: bool, strict: bool) -> FitOptions {
 #[test]
 fn star_shaped_scans_fit_at_degree_20_with_volume_within_one_percent() {
     for rel in STAR {
-        let Some(p) = scan(rel) else { continue };
+        let p = scan(rel);
         let f = fit_path(&p, &opts(true, true)).unwrap_or_else(|e| panic!("{rel}: {e}"));
         let facts = f.meta.mesh.as_ref().unwrap();
         let star = f.meta.star.unwrap();
@@ -64,9 +64,7 @@ fn star_shaped_scans_fit_at_degree_20_with_volume_within_one_percent() {
 
 #[test]
 fn report_table_has_every_degree() {
-    let Some(p) = scan("stones-eesd/Stone.stl") else {
-        return;
-    };
+    let p = scan("stones-eesd/Stone.stl");
     let o = FitOptions {
         report_degrees: vec![5, 10, 20],
         ..opts(false, false)
@@ -91,7 +89,7 @@ fn non_star_shaped_and_broken_scans_warn_or_fail_under_strict() {
         ("device-compare/iphone_truedepth.stl", false),
     ];
     for (rel, many_bodies) in cases {
-        let Some(p) = scan(rel) else { continue };
+        let p = scan(rel);
         let f = fit_path(&p, &opts(false, false)).unwrap();
         assert!(
             f.meta
@@ -110,9 +108,7 @@ fn non_star_shaped_and_broken_scans_warn_or_fail_under_strict() {
         }
     }
     // S04 stays non-star-shaped as its largest body
-    let Some(p) = scan("stones-eesd/S04.stl") else {
-        return;
-    };
+    let p = scan("stones-eesd/S04.stl");
     assert!(matches!(
         fit_path(&p, &opts(true, true)),
         Err(FitError::NotStarShaped { .. })
@@ -125,7 +121,7 @@ fn point_clouds_fit_by_least_squares() {
         "stones-eesd/stone_6_pointcloud.ply",
         "stones-eesd/stone_11_pointcloud.ply",
     ] {
-        let Some(p) = scan(rel) else { continue };
+        let p = scan(rel);
         let o = FitOptions {
             degree: 12,
             select_degrees: Some(vec![4, 8, 12]),
@@ -172,9 +168,7 @@ fn point_clouds_fit_by_least_squares() {
 
 #[test]
 fn partial_point_cloud_warns_and_fails_under_strict() {
-    let Some(p) = scan("stones-ibois/A46_point_cloud.ply") else {
-        return;
-    };
+    let p = scan("stones-ibois/A46_point_cloud.ply");
     let o = FitOptions {
         degree: 4,
         ..Default::default()
@@ -194,7 +188,7 @@ fn partial_point_cloud_warns_and_fails_under_strict() {
         "stones-eesd/stone_6_pointcloud.ply",
         "stones-eesd/stone_11_pointcloud.ply",
     ] {
-        let Some(p) = scan(rel) else { continue };
+        let p = scan(rel);
         let f = fit_path(&p, &s).unwrap();
         assert!(f.meta.coverage.unwrap().empty_fraction < 0.05, "{rel}");
     }
@@ -202,9 +196,7 @@ fn partial_point_cloud_warns_and_fails_under_strict() {
 
 #[test]
 fn alignment_is_recorded_and_pose_independent() {
-    let Some(p) = scan("stones-eesd/Stone.stl") else {
-        return;
-    };
+    let p = scan("stones-eesd/Stone.stl");
     let o = FitOptions {
         align: true,
         ..opts(false, false)

@@ -12,9 +12,15 @@ fn bin() -> Command {
 }
 
 fn real(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../shared/data/sh/nist/ma165")
-        .join(name)
+        .join(name);
+    assert!(
+        p.exists(),
+        "missing test data: {} not found (the tests read the real data from ../shared/data beside the repository)",
+        p.display()
+    );
+    p
 }
 
 fn tmpdir(tag: &str) -> PathBuf {
@@ -132,7 +138,7 @@ fn hierarchy_and_abrade_json_shapes() {
         .args(["abrade-curve", "--plot"])
         .arg(&svg)
         .arg(real("ma165-anm-00002.dat")));
-    assert_ne!(code, 0);
+    assert_eq!(code, 5, "{err}");
     assert!(err.contains("overwrite"), "{err}");
     let csv = d.join("c.csv");
     let (code, _, _) = run(bin()
@@ -144,7 +150,7 @@ fn hierarchy_and_abrade_json_shapes() {
         .args(["abrade-curve", "-o"])
         .arg(&csv)
         .arg(real("ma165-anm-00002.dat")));
-    assert_ne!(code, 0);
+    assert_eq!(code, 5, "{err}");
     assert!(err.contains("overwrite"), "{err}");
     // png: the same picture, rendered at twice the SVG's size
     let png = d.join("c.png");
@@ -165,7 +171,7 @@ fn hierarchy_and_abrade_json_shapes() {
         .args(["abrade-curve", "--plot"])
         .arg(d.join("c.gif"))
         .arg(real("ma165-anm-00002.dat")));
-    assert_ne!(code, 0);
+    assert_eq!(code, 2, "{err}");
     assert!(err.contains(".svg or .png"), "{err}");
 }
 
@@ -174,14 +180,14 @@ fn bad_input_gives_clear_errors() {
     let d = tmpdir("bad");
     let bad = bad_low_level_file(&d);
     let (code, _, err) = run(bin().args(["hierarchy", "--levels", "0,2,4"]).arg(&bad));
-    assert_ne!(code, 0);
+    assert_eq!(code, 3, "{err}");
     assert!(
         err.contains("not positive") && err.contains("degree 2"),
         "{err}"
     );
     assert!(!err.contains("panicked"), "{err}");
     let (code, _, err) = run(bin().args(["abrade-curve"]).arg(&bad));
-    assert_ne!(code, 0);
+    assert_eq!(code, 3, "{err}");
     assert!(err.contains("not positive"), "{err}");
 
     let f = real("ma165-anm-00001.dat");
@@ -191,12 +197,12 @@ fn bad_input_gives_clear_errors() {
         ("8,8", "increasing"),
     ] {
         let (code, _, err) = run(bin().args(["hierarchy", "--levels", levels]).arg(&f));
-        assert_ne!(code, 0, "{levels}");
+        assert_eq!(code, 2, "{levels}: {err}");
         assert!(err.contains(want), "{levels}: {err}");
         assert!(!err.contains("panicked"));
     }
     let (code, _, err) = run(bin().args(["hierarchy", "--levels", "0,x"]).arg(&f));
-    assert_ne!(code, 0);
+    assert_eq!(code, 2, "{err}");
     assert!(!err.contains("panicked"), "{err}");
 
     // NaN in a file: refused, with the line; readable below the bad terms with --max-degree
@@ -215,7 +221,7 @@ fn bad_input_gives_clear_errors() {
         vec!["abrade-curve"],
     ] {
         let (code, _, err) = run(bin().args(&cmd).arg(&nanf));
-        assert_ne!(code, 0, "{cmd:?}");
+        assert_eq!(code, 3, "{cmd:?}: {err}");
         assert!(
             err.to_lowercase().contains("nan") && err.contains("line"),
             "{cmd:?}: {err}"
@@ -229,7 +235,7 @@ fn bad_input_gives_clear_errors() {
     assert!(out.contains("\"degree\": 28"));
     // missing file
     let (code, _, err) = run(bin().args(["measure"]).arg(d.join("nope.dat")));
-    assert_ne!(code, 0);
+    assert_eq!(code, 1, "{err}");
     assert!(err.contains("nope.dat"), "{err}");
 }
 
@@ -324,6 +330,6 @@ fn fit_plot_of_the_error_against_degree() {
         .arg(&mesh)
         .args(["--degree", "10", "--plot"])
         .arg(dir.join("fit.jpg")));
-    assert_ne!(c, 0);
+    assert_eq!(c, 2, "{err}");
     assert!(err.contains(".svg or .png"), "{err}");
 }

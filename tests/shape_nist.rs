@@ -15,7 +15,13 @@ use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
 fn nist() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist")
+    let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist");
+    assert!(
+        d.is_dir(),
+        "missing test data: {} not found (the tests read the real data from ../shared/data beside the repository)",
+        d.display()
+    );
+    d
 }
 
 fn geom(family: &str) -> Vec<Vec<String>> {

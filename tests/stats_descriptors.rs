@@ -5,15 +5,12 @@ mod common;
 use shtool::io::{CoeffFile, ReadOptions};
 use shtool::math::ShCoeffs;
 use shtool::stats::descriptors::{GridMeasurer, ShapeMeasurer, describe};
-use std::path::PathBuf;
 
 #[test]
 fn volume_and_area_match_the_nist_table() {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist/cement141");
-    let Ok(table) = std::fs::read_to_string(dir.join("cement141-geom.csv")) else {
-        eprintln!("skipping: cement141 not found");
-        return;
-    };
+    let dir = common::nist_dir("cement141");
+    let table = std::fs::read_to_string(dir.join("cement141-geom.csv"))
+        .unwrap_or_else(|e| panic!("{}/cement141-geom.csv: {e}", dir.display()));
     let mut checked = 0;
     for line in table.lines().take(20) {
         let f: Vec<&str> = line.split(',').collect();
@@ -76,9 +73,7 @@ fn ellipsoid_like_shape_has_consistent_axes_and_ratios() {
 #[test]
 fn agrees_with_the_shape_module() {
     // The statistics' own measurer against src/shape (issue 3) on real particles.
-    let Some(dir) = common::ma165_dir() else {
-        return;
-    };
+    let dir = common::ma165_dir();
     let files = common::ma165_files(&dir);
     let mine = GridMeasurer::new(30).unwrap();
     let opts = shtool::shape::measures::MeasureOptions {

@@ -7,9 +7,7 @@ use shtool::stats::models::{FitOptions, MarginalKind, ModelKind};
 
 #[test]
 fn every_model_builds_roundtrips_and_validates() {
-    let Some(pop) = common::ma165(Some(30), Some(10)) else {
-        return;
-    };
+    let pop = common::ma165(Some(30), Some(10));
     let names: Vec<String> = (0..pop.len()).map(|i| format!("p{i}")).collect();
     for (kind, marginal) in [
         (ModelKind::Independent, MarginalKind::Uniform),
@@ -51,9 +49,7 @@ fn every_model_builds_roundtrips_and_validates() {
 
 #[test]
 fn wrong_version_and_foreign_files_are_refused() {
-    let Some(pop) = common::ma165(Some(10), Some(6)) else {
-        return;
-    };
+    let pop = common::ma165(Some(10), Some(6));
     let fp = build(&pop, &[], &BuildOptions::default()).unwrap();
     let mut v: serde_json::Value = serde_json::from_str(&fp.to_json()).unwrap();
     v["version"] = serde_json::json!(2);
@@ -86,9 +82,7 @@ fn wrong_version_and_foreign_files_are_refused() {
 fn empty_and_mixed_degree_populations() {
     let e = build(&[], &[], &BuildOptions::default()).unwrap_err();
     assert!(matches!(e, StatsError::EmptyPopulation(_)), "{e}");
-    let Some(mut pop) = common::ma165(Some(12), Some(8)) else {
-        return;
-    };
+    let mut pop = common::ma165(Some(12), Some(8));
     pop[3] = pop[3].truncated(6).unwrap();
     let names: Vec<String> = (0..pop.len()).map(|i| format!("p{i}")).collect();
     let fp = build(&pop, &names, &BuildOptions::default()).unwrap();

@@ -35,9 +35,7 @@ fn read_dir_bytes(d: &Path) -> Vec<(String, Vec<u8>)> {
 
 #[test]
 fn same_seed_gives_byte_identical_files_with_1_and_2_threads() {
-    let Some(src) = common::ma165_dir() else {
-        return;
-    };
+    let src = common::ma165_dir();
     let t = tmp("det");
     let fp = t.join("fp.json");
     let files: Vec<PathBuf> = common::ma165_files(&src)[..40].to_vec();
@@ -131,10 +129,10 @@ fn same_seed_gives_byte_identical_files_with_1_and_2_threads() {
 #[test]
 fn bad_input_is_a_clear_error_not_a_panic() {
     let t = tmp("bad");
-    let check = |args: &[&str], want: &str| {
+    let check = |args: &[&str], code: i32, want: &str| {
         let out = shtool().args(args).output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success(), "{args:?} succeeded");
+        assert_eq!(out.status.code(), Some(code), "{args:?}: {err}");
         assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
         assert!(err.contains(want), "{args:?}: {err}");
     };
@@ -150,6 +148,7 @@ fn bad_input_is_a_clear_error_not_a_panic() {
             "-o",
             &format!("{o}.json"),
         ],
+        3,
         "empty population",
     );
     // -n 0.
@@ -165,6 +164,7 @@ fn bad_input_is_a_clear_error_not_a_panic() {
             "-o",
             o,
         ],
+        2,
         "-n 0",
     );
     // Wrong fingerprint version.
@@ -180,6 +180,7 @@ fn bad_input_is_a_clear_error_not_a_panic() {
             "-o",
             o,
         ],
+        3,
         "version 9 is not supported",
     );
     // Not a fingerprint.
@@ -194,6 +195,7 @@ fn bad_input_is_a_clear_error_not_a_panic() {
             "-o",
             o,
         ],
+        3,
         "not a shtool fingerprint",
     );
     // Mesh output: bad resolution.
@@ -215,6 +217,7 @@ fn bad_input_is_a_clear_error_not_a_panic() {
             "-o",
             o,
         ],
+        2,
         "--mesh-resolution",
     );
     // Bad uniform range.
@@ -230,6 +233,7 @@ fn bad_input_is_a_clear_error_not_a_panic() {
             "-o",
             o,
         ],
+        2,
         "LO < HI",
     );
     // Compare with an empty population.
@@ -240,9 +244,11 @@ fn bad_input_is_a_clear_error_not_a_panic() {
             "--against",
             empty.to_str().unwrap(),
         ],
+        3,
         "empty population",
     );
-    if let Some(src) = common::ma165_dir() {
+    {
+        let src = common::ma165_dir();
         // Mixed degrees: handled by truncation, with a note.
         let p1 = t.join("low.json");
         let files = common::ma165_files(&src);
@@ -280,6 +286,7 @@ fn bad_input_is_a_clear_error_not_a_panic() {
                     "-o",
                     &format!("{o}2.json"),
                 ],
+                3,
                 "choose --degree",
             );
         }
@@ -345,9 +352,7 @@ fn uniform_mode_is_certified_and_counts_invalid_draws() {
     .to_string();
     assert!(e.contains("--decay") || e.contains("invalid"), "{e}");
     // Library-level determinism over threads.
-    let Some(pop) = common::ma165(Some(20), Some(10)) else {
-        return;
-    };
+    let pop = common::ma165(Some(20), Some(10));
     let fp = build(&pop, &[], &BuildOptions::default()).unwrap();
     let o1 = SampleOptions {
         count: 30,

@@ -10,9 +10,7 @@ use shtool::stats::sample::{SampleOptions, Source, sample};
 
 #[test]
 fn copula_fingerprint_passes_ks_on_every_descriptor() {
-    let Some(pop) = common::ma165(None, None) else {
-        return;
-    };
+    let pop = common::ma165(None, None);
     let fp = build(&pop, &[], &BuildOptions::default()).unwrap();
     let opts = SampleOptions {
         count: 1000,

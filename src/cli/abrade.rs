@@ -46,8 +46,8 @@ pub struct Args {
     pub force: bool,
 }
 
-fn csv_text(curves: &[(&PathBuf, &AbrasionCurve)], with_distance: bool) -> String {
-    let many = curves.len() > 1;
+/// The curves as CSV; `many`: a `file` column (several input files).
+fn csv_text(curves: &[(&PathBuf, &AbrasionCurve)], with_distance: bool, many: bool) -> String {
     let mut s = String::new();
     if many {
         s.push_str("file,");
@@ -203,7 +203,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         } else {
             emit(
                 args.output.as_deref(),
-                &csv_text(&ok, args.k.is_some()),
+                &csv_text(&ok, args.k.is_some(), files.len() > 1),
                 args.force,
             )?;
         }

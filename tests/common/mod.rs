@@ -8,15 +8,20 @@ pub fn scans() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/scans")
 }
 
-/// A scan file, or `None` (test skipped with a note) when the shared data is absent.
-pub fn scan(rel: &str) -> Option<PathBuf> {
-    let p = scans().join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("skipping: {} not found", p.display());
-        None
-    }
+/// `path`, which must exist: the tests need the real data in ../shared/data and fail (never
+/// skip) without it.
+pub fn required(path: PathBuf) -> PathBuf {
+    assert!(
+        path.exists(),
+        "missing test data: {} not found (the tests read the real data from ../shared/data beside the repository)",
+        path.display()
+    );
+    path
+}
+
+/// A scan file under `../shared/data/scans`; panics naming the path when it is missing.
+pub fn scan(rel: &str) -> PathBuf {
+    required(scans().join(rel))
 }
 
 /// A fresh temporary directory for one test.
@@ -27,16 +32,18 @@ pub fn tmpdir(name: &str) -> PathBuf {
     d
 }
 
-/// `../shared/data/sh/nist/ma165`, or `None` (test skipped with a note) when the shared data is
-/// absent.
-pub fn ma165_dir() -> Option<PathBuf> {
-    let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist/ma165");
-    if d.is_dir() {
-        Some(d)
-    } else {
-        eprintln!("skipping: {} not found", d.display());
-        None
-    }
+/// `../shared/data/sh/nist/<family>`; panics naming the path when it is missing.
+pub fn nist_dir(family: &str) -> PathBuf {
+    required(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../shared/data/sh/nist")
+            .join(family),
+    )
+}
+
+/// `../shared/data/sh/nist/ma165`; panics naming the path when it is missing.
+pub fn ma165_dir() -> PathBuf {
+    nist_dir("ma165")
 }
 
 /// The particle files (`*-anm-*`) of a NIST folder, sorted by name.
@@ -51,18 +58,17 @@ pub fn ma165_files(dir: &Path) -> Vec<PathBuf> {
 }
 
 /// The first `count` ma165 particles in name order (`None`: all), read up to `max_degree`
-/// (`None`: their full degree); `None` (test skipped with a note) when the data is absent.
-pub fn ma165(count: Option<usize>, max_degree: Option<usize>) -> Option<Vec<ShCoeffs>> {
-    let files = ma165_files(&ma165_dir()?);
+/// (`None`: their full degree); panics naming the path when the data is missing.
+pub fn ma165(count: Option<usize>, max_degree: Option<usize>) -> Vec<ShCoeffs> {
+    let files = ma165_files(&ma165_dir());
     let files = &files[..count.unwrap_or(files.len())];
     let opts = ReadOptions {
         max_degree,
         format: None,
     };
-    Some(
-        files
-            .iter()
-            .map(|p| CoeffFile::read(p, opts).unwrap().coeffs)
-            .collect(),
-    )
+    assert!(!files.is_empty(), "no ma165 particle files found");
+    files
+        .iter()
+        .map(|p| CoeffFile::read(p, opts).unwrap().coeffs)
+        .collect()
 }
