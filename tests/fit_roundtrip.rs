@@ -1,7 +1,7 @@
 //! Round trip: SH particle → `shtool mesh` (PLY) → fit → coefficients and volume.
 
 use shtool::fit::report::sh_mesh;
-use shtool::fit::sh::{self, ShCoeffs};
+use shtool::fit::sh::ShCoeffs;
 use shtool::fit::{FitOptions, fit_path};
 use shtool::io::mesh::write_mesh;
 
@@ -36,7 +36,7 @@ fn max_coeff_err(a: &ShCoeffs, b: &ShCoeffs) -> f64 {
 #[test]
 fn mesh_then_fit_recovers_degree_20_particle() {
     let c = particle();
-    let v_true = sh::volume(&c);
+    let v_true = shtool::shape::measures::volume(&c);
     let dir = std::env::temp_dir().join(format!("shtool-rt-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let mut errs = Vec::new();
@@ -81,7 +81,10 @@ fn sh_mesh_is_closed_outward_with_matching_normals_in_every_format() {
     let t = topology(&m);
     assert!(t.watertight && t.inconsistent_edges == 0, "{t:?}");
     let v = props::signed_volume(&m);
-    assert!(v > 0.0 && (v - sh::volume(&c)).abs() / v < 5e-3, "{v}");
+    assert!(
+        v > 0.0 && (v - shtool::shape::measures::volume(&c)).abs() / v < 5e-3,
+        "{v}"
+    );
     let n = m.normals.as_ref().unwrap();
     let mut bad = 0;
     for (fi, f) in m.faces.iter().enumerate() {
