@@ -90,6 +90,17 @@ pub fn random_coeffs(l: usize, seed: u64) -> ShCoeffs {
     c
 }
 
+/// Points per second with a unit that keeps three significant digits.
+fn rate(p: f64) -> String {
+    if p >= 1e6 {
+        format!("{:.3} M points/s", p / 1e6)
+    } else if p >= 1e3 {
+        format!("{:.3} k points/s", p / 1e3)
+    } else {
+        format!("{p:.3} points/s")
+    }
+}
+
 fn stats(mut v: Vec<f64>) -> (f64, f64, f64) {
     v.sort_by(f64::total_cmp);
     (v[v.len() / 2], v[0], v[v.len() - 1])
@@ -199,6 +210,14 @@ pub fn run(args: BenchArgs) -> Result<()> {
             r.points_per_second = Some(npts as f64 / p_med);
             r.grid = None;
             records.push(r);
+            let mut gout = vec![crate::math::eval::RGrad::default(); dirs.len()];
+            let (g_med, g_min, g_max) = time_repeated(5usize.max(10 / prep), a.cpu_time, || {
+                ev.eval_grad_batch(&dirs, &mut gout)
+            });
+            let mut r = base("points_gradient", g_med, g_min, g_max);
+            r.points_per_second = Some(npts as f64 / g_med);
+            r.grid = None;
+            records.push(r);
             if let Some(tol) = a.tabulated_tolerance {
                 let tab = TabulatedEvaluator::with_tolerance(&c, tol * c.mean())?;
                 let mut out2 = vec![0.0; dirs.len()];
@@ -229,7 +248,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
                     r.seconds_max.unwrap_or(0.0)
                 );
                 if let Some(p) = r.points_per_second {
-                    print!("  {:.2} M points/s", p / 1e6);
+                    print!("  {}", rate(p));
                 }
                 if let Some(e) = r.roundtrip_max_abs_error {
                     print!("  round-trip error {e:.2e}");
@@ -240,6 +259,9 @@ pub fn run(args: BenchArgs) -> Result<()> {
                 println!();
             }
         }
+    }
+    if !a.json {
+        println!("kernels: {}", crate::math::simd::isa().name());
     }
     if a.json {
         super::common::print_json(&records)?;

@@ -1,31 +1,41 @@
 //! Pointwise evaluation of r(θ, φ) = Σ P̄_n^m(cos θ)(a cos mφ + b sin mφ) and its derivatives at
 //! arbitrary directions — what contact detection, normals and areas need.
 //!
-//! [`PointEvaluator::new`] packs, once per shape, the recurrence coefficients and the coefficients
-//! pre-multiplied by the factors of the derivative relation into one stream per order; a batch
-//! call then runs 8 directions at a time through the recurrences (vectorised with run-time
-//! ISA dispatch) and allocates nothing. Directions can be given as unit vectors (no
-//! trigonometry: cos θ = z, sin θ = √(x² + y²)) or as angles.
+//! [`PointEvaluator::new`] packs, once per shape, one stream per order m with the recurrence
+//! coefficients and the expansion folded together; a batch call runs [`LANES`] directions at a
+//! time (vectorised, run-time ISA dispatch in [`super::simd`]) and allocates nothing.
+//! Directions can be given as unit vectors (no trigonometry: cos θ = z, sin θ = √(x² + y²)) or
+//! as angles (lane sine and cosine of [`super::trig`]).
 //!
-//! For m ≥ 1 the recurrences run on Q_n^m = P̄_n^m / sin θ, so ∂r/∂θ is finite and exact at the
-//! poles: dP̄_n^m/dθ = n cos θ Q_n^m − e_nm Q_{n−1}^m, and dP̄_n^0/dθ = −sqrt(n(n+1)/2) P̄_n^1.
-//! Values of P̄ below 1e-290 are flushed to zero; for degrees ≤ [`FAST_PATH_MAX_DEGREE`]
-//! that cannot change a result (a dropped seed would need n ≳ 668·e ≈ 1800 to grow back above
-//! 1e-16). Above it, seeds are carried in extended range ([`super::xnum`]).
+//! The batch kernels sum each order by Clenshaw's recurrence on a rescaled basis: with
+//! P̄_n^m = sin^m θ · F_m · s_n · U_n, s_m = s_{m+1} = 1 and s_n = β_nm s_{n−2}, the U_n satisfy
+//! U_n = ã_n cos θ U_{n−1} − U_{n−2} (ã_n = α_nm s_{n−1}/s_n), and Σ_n c_n U_n is
+//! b_m for b_n = c_n + ã_{n+1} cos θ b_{n+1} − b_{n+2}: one multiply, and per sum one fused
+//! multiply-add and one subtraction per term (the factors s_n, F_m go into the coefficients once).
+//! For m ≥ 1 the θ-derivative uses Q_n^m = P̄_n^m / sin θ, finite at the poles:
+//! dP̄_n^m/dθ = n cos θ Q_n^m − e_nm Q_{n−1}^m, and dP̄_n^0/dθ = −sqrt(n(n+1)/2) P̄_n^1.
+//! sin^m θ below 1e-290 is flushed to zero (that order and all higher ones contribute nothing);
+//! for degrees ≤ [`FAST_PATH_MAX_DEGREE`] that cannot change a result (a dropped seed would need
+//! n ≳ 668·e ≈ 1800 to grow back above 1e-16). Above it, seeds are carried in extended range
+//! ([`super::xnum`]). The coefficients are scaled by a power of two so that the largest is below
+//! one (exact), which keeps every Clenshaw sum finite.
 
 // Lane loops index several fixed-size arrays at once; that is what the vectoriser wants.
 #![allow(clippy::needless_range_loop)]
 
 use super::coeffs::ShCoeffs;
-use super::legendre::{
-    FLUSH_BELOW, P00, alpha, beta, deriv_e, sectoral_factor, sectoral_step_lanes,
-};
+use super::legendre::{FLUSH_BELOW, P00, alpha, beta, deriv_e, sectoral_factor};
 use super::simd::MulAdd;
+use super::trig;
 use super::xnum::XNum;
 
 /// Largest degree handled by the vectorised path; higher degrees use extended-range seeds.
 pub const FAST_PATH_MAX_DEGREE: usize = 1500;
-const W: usize = 8;
+/// Directions per batch call of the kernels.
+pub const LANES: usize = 8;
+const W: usize = LANES;
+/// Lanes of the gradient kernel (two passes per batch: its seven sums fill the registers).
+const WG: usize = 4;
 
 /// r and its first derivatives at one direction.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -46,7 +56,7 @@ pub struct Derivs2 {
     pub r_pp: f64,
 }
 
-/// One (n, m) term of the packed stream.
+/// One (n, m) term of the scalar (ascending n) stream.
 #[derive(Debug, Clone, Copy, Default)]
 #[repr(C)]
 struct Term {
@@ -54,12 +64,26 @@ struct Term {
     be: f64,
     a: f64,
     b: f64,
-    /// n·a, n·b
+}
+
+/// One (n, m) term of a Clenshaw stream (descending n within an order); every coefficient is
+/// multiplied by F_m · s_n and the evaluator's power-of-two scale.
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(64))]
+struct CTerm {
+    /// ã_{n+1} (zero for n = degree).
+    t: f64,
+    a: f64,
+    b: f64,
+    /// n·a, n·b.
     na: f64,
     nb: f64,
-    /// e_nm·a, e_nm·b (multiply Q_{n−1})
+    /// e_{n+1,m}·a_{n+1}, e_{n+1,m}·b_{n+1} (times F_m s_n): the e·Q_{n−1} terms of
+    /// dP̄/dθ regrouped by Q_n.
     ea: f64,
     eb: f64,
+    /// m = 1 only: −a_n^0 sqrt(n(n+1)/2), the zonal derivative through P̄_n^1.
+    z: f64,
 }
 
 /// Evaluates one expansion at many directions.
@@ -70,6 +94,12 @@ pub struct PointEvaluator {
     offsets: Vec<usize>,
     /// −a_n^0 · sqrt(n(n+1)/2), aligned with the m = 1 stream (k = n − 1).
     zonal_d: Vec<f64>,
+    /// Clenshaw streams, order m at `offsets[m]..offsets[m + 1]` (same lengths as `terms`).
+    clen: Vec<CTerm>,
+    /// 1 / the power-of-two scale folded into `clen`.
+    unscale: f64,
+    /// Smallest |sin θ| with sin^degree θ ≥ [`FLUSH_BELOW`] (with a margin).
+    s_min: f64,
     coeffs: ShCoeffs,
 }
 
@@ -80,6 +110,49 @@ struct Trig {
     s: f64,
     cp: f64,
     sp: f64,
+}
+
+/// Lane geometry of one batch.
+#[derive(Debug, Clone, Copy)]
+struct Lanes<const N: usize> {
+    x: [f64; N],
+    s: [f64; N],
+    cp: [f64; N],
+    sp: [f64; N],
+}
+
+impl<const N: usize> Lanes<N> {
+    const POLE: Self = Lanes {
+        x: [1.0; N],
+        s: [0.0; N],
+        cp: [1.0; N],
+        sp: [0.0; N],
+    };
+
+    fn set(&mut self, k: usize, t: Trig) {
+        self.x[k] = t.x;
+        self.s[k] = t.s;
+        self.cp[k] = t.cp;
+        self.sp[k] = t.sp;
+    }
+
+    fn get(&self, k: usize) -> Trig {
+        Trig {
+            x: self.x[k],
+            s: self.s[k],
+            cp: self.cp[k],
+            sp: self.sp[k],
+        }
+    }
+
+    fn half(&self, h: usize) -> Lanes<WG> {
+        let mut l = Lanes::<WG>::POLE;
+        l.x.copy_from_slice(&self.x[h * WG..(h + 1) * WG]);
+        l.s.copy_from_slice(&self.s[h * WG..(h + 1) * WG]);
+        l.cp.copy_from_slice(&self.cp[h * WG..(h + 1) * WG]);
+        l.sp.copy_from_slice(&self.sp[h * WG..(h + 1) * WG]);
+        l
+    }
 }
 
 #[inline(always)]
@@ -111,6 +184,29 @@ fn trig_from_vector(v: [f64; 3]) -> Trig {
     }
 }
 
+/// Lane geometry of [`LANES`] angle pairs (lane sine and cosine when every angle is within
+/// the reduction's range, libm otherwise).
+#[inline(always)]
+fn lanes_from_angles_impl<F: MulAdd>(theta: &[f64; W], phi: &[f64; W], out: &mut Lanes<W>) {
+    if trig::in_range(theta) && trig::in_range(phi) {
+        trig::sin_cos_lanes(theta, &mut out.s, &mut out.x);
+        trig::sin_cos_lanes(phi, &mut out.sp, &mut out.cp);
+    } else {
+        for k in 0..W {
+            let (x, s, cp, sp) = {
+                let t = trig_from_angles(theta[k], phi[k]);
+                (t.x, t.s, t.cp, t.sp)
+            };
+            out.x[k] = x;
+            out.s[k] = s;
+            out.cp[k] = cp;
+            out.sp[k] = sp;
+        }
+    }
+}
+
+crate::dispatch_kernel!(fn lanes_from_angles(theta: &[f64; W], phi: &[f64; W], out: &mut Lanes<W>) => lanes_from_angles_impl);
+
 impl PointEvaluator {
     pub fn new(c: &ShCoeffs) -> Self {
         let l = c.degree();
@@ -119,23 +215,16 @@ impl PointEvaluator {
         for m in 0..=l {
             offsets.push(terms.len());
             for n in m..=l {
-                let (a, b) = (c.a(n, m), c.b(n, m));
-                let e = deriv_e(n, m);
-                let nf = n as f64;
                 terms.push(Term {
                     al: if n == m { 0.0 } else { alpha(n, m) },
                     be: beta(n, m),
-                    a,
-                    b,
-                    na: nf * a,
-                    nb: nf * b,
-                    ea: e * a,
-                    eb: e * b,
+                    a: c.a(n, m),
+                    b: c.b(n, m),
                 });
             }
         }
         offsets.push(terms.len());
-        let zonal_d = (1..=l.max(1))
+        let zonal_d: Vec<f64> = (1..=l.max(1))
             .map(|n| {
                 if n <= l {
                     -c.a(n, 0) * ((n * (n + 1)) as f64 / 2.0).sqrt()
@@ -144,11 +233,73 @@ impl PointEvaluator {
                 }
             })
             .collect();
+        let cmax = terms
+            .iter()
+            .map(|t| t.a.abs().max(t.b.abs()))
+            .chain(zonal_d.iter().map(|z| z.abs()))
+            .fold(0.0, f64::max);
+        // 2^−e with 2^(e−1) ≤ cmax < 2^e: exact scaling, largest coefficient in [0.5, 1)
+        let (scale, unscale) = if cmax > 0.0 && cmax.is_finite() {
+            let e = cmax.log2().floor() as i32 + 1;
+            (2f64.powi(-e), 2f64.powi(e))
+        } else {
+            (1.0, 1.0)
+        };
+        let mut clen = vec![CTerm::default(); terms.len()];
+        let mut sn = vec![0.0; l + 2];
+        // F_m: Q_m^m = F_m sin^(m−1) θ for m ≥ 1, P̄_0^0 = F_0
+        let mut fm = P00;
+        for m in 0..=l {
+            if m == 1 {
+                fm = P00 * sectoral_factor(1);
+            } else if m > 1 {
+                fm *= sectoral_factor(m);
+            }
+            let len = l - m + 1;
+            for k in 0..len {
+                let n = m + k;
+                sn[k] = if k < 2 { 1.0 } else { beta(n, m) * sn[k - 2] };
+            }
+            let at = |k: usize| -> f64 {
+                // ã_{m+k} = α s_{n−1}/s_n
+                let n = m + k;
+                alpha(n, m) * sn[k - 1] / sn[k]
+            };
+            let base = offsets[m];
+            for k in 0..len {
+                let n = m + k;
+                let f = fm * sn[k] * scale;
+                let (a, b) = (c.a(n, m), c.b(n, m));
+                let (a1, b1, e1) = if n < l {
+                    (c.a(n + 1, m), c.b(n + 1, m), deriv_e(n + 1, m))
+                } else {
+                    (0.0, 0.0, 0.0)
+                };
+                let nf = n as f64;
+                clen[base + (len - 1 - k)] = CTerm {
+                    t: if n < l { at(k + 1) } else { 0.0 },
+                    a: a * f,
+                    b: b * f,
+                    na: nf * a * f,
+                    nb: nf * b * f,
+                    ea: e1 * a1 * f,
+                    eb: e1 * b1 * f,
+                    z: if m == 1 { zonal_d[k] * f } else { 0.0 },
+                };
+            }
+        }
         PointEvaluator {
             degree: l,
             terms,
             offsets,
             zonal_d,
+            clen,
+            unscale,
+            s_min: if l == 0 {
+                0.0
+            } else {
+                (FLUSH_BELOW.ln() / l as f64).exp() * 1.01
+            },
             coeffs: c.clone(),
         }
     }
@@ -164,7 +315,7 @@ impl PointEvaluator {
     /// r(θ, φ).
     pub fn eval(&self, theta: f64, phi: f64) -> f64 {
         let mut out = [0.0];
-        self.eval_trig_batch::<false>(&[trig_from_angles(theta, phi)], &mut out, None);
+        self.eval_batch(&[(theta, phi)], &mut out);
         out[0]
     }
 
@@ -178,137 +329,139 @@ impl PointEvaluator {
     /// r along the direction of a (not necessarily unit) vector in the body frame.
     pub fn eval_dir(&self, v: [f64; 3]) -> f64 {
         let mut out = [0.0];
-        self.eval_trig_batch::<false>(&[trig_from_vector(v)], &mut out, None);
+        self.eval_dirs(&[v], &mut out);
         out[0]
     }
 
     /// r at many (θ, φ).
     pub fn eval_batch(&self, dirs: &[(f64, f64)], out: &mut [f64]) {
         assert_eq!(dirs.len(), out.len(), "one output per direction");
-        self.run_chunks(
-            dirs.len(),
-            |i| trig_from_angles(dirs[i].0, dirs[i].1),
-            out,
-            None,
-        );
+        for (cd, co) in dirs.chunks(W).zip(out.chunks_mut(W)) {
+            let lanes = angle_lanes(cd);
+            self.value_lanes(&lanes, co);
+        }
     }
 
     /// r at many direction vectors (body frame; need not be normalised).
     pub fn eval_dirs(&self, dirs: &[[f64; 3]], out: &mut [f64]) {
         assert_eq!(dirs.len(), out.len(), "one output per direction");
-        self.run_chunks(dirs.len(), |i| trig_from_vector(dirs[i]), out, None);
+        for (cd, co) in dirs.chunks(W).zip(out.chunks_mut(W)) {
+            let mut lanes = Lanes::<W>::POLE;
+            for (k, d) in cd.iter().enumerate() {
+                lanes.set(k, trig_from_vector(*d));
+            }
+            self.value_lanes(&lanes, co);
+        }
     }
 
     /// r and gradient at many (θ, φ).
     pub fn eval_grad_batch(&self, dirs: &[(f64, f64)], out: &mut [RGrad]) {
         assert_eq!(dirs.len(), out.len(), "one output per direction");
-        let mut r = [0.0; W];
-        let mut g = [[0.0; W]; 2];
         for (cd, co) in dirs.chunks(W).zip(out.chunks_mut(W)) {
-            let mut t = [Trig {
-                x: 0.0,
-                s: 1.0,
-                cp: 1.0,
-                sp: 0.0,
-            }; W];
+            let lanes = angle_lanes(cd);
+            self.grad_lanes(&lanes, co);
+        }
+    }
+
+    /// r and gradient (∂/∂θ, ∂/∂φ) at many direction vectors (body frame; need not be
+    /// normalised).
+    pub fn eval_grad_dirs(&self, dirs: &[[f64; 3]], out: &mut [RGrad]) {
+        assert_eq!(dirs.len(), out.len(), "one output per direction");
+        for (cd, co) in dirs.chunks(W).zip(out.chunks_mut(W)) {
+            let mut lanes = Lanes::<W>::POLE;
             for (k, d) in cd.iter().enumerate() {
-                t[k] = trig_from_angles(d.0, d.1);
+                lanes.set(k, trig_from_vector(*d));
             }
-            self.eval_trig_batch::<true>(&t[..cd.len()], &mut r[..cd.len()], Some(&mut g));
-            for (k, o) in co.iter_mut().enumerate() {
-                *o = RGrad {
-                    r: r[k],
-                    dr_dtheta: g[0][k],
-                    dr_dphi: g[1][k],
-                };
-            }
+            self.grad_lanes(&lanes, co);
         }
     }
 
-    fn run_chunks(
-        &self,
-        len: usize,
-        trig: impl Fn(usize) -> Trig,
-        out: &mut [f64],
-        _g: Option<()>,
-    ) {
-        let mut t = [Trig {
-            x: 0.0,
-            s: 1.0,
-            cp: 1.0,
-            sp: 0.0,
-        }; W];
-        for (ci, co) in out.chunks_mut(W).enumerate() {
-            let base = ci * W;
-            let n = co.len().min(len - base);
-            for (k, tk) in t.iter_mut().enumerate().take(n) {
-                *tk = trig(base + k);
-            }
-            self.eval_trig_batch::<false>(&t[..n], co, None);
-        }
-    }
-
-    /// Up to W directions at once.
-    fn eval_trig_batch<const GRAD: bool>(
-        &self,
-        t: &[Trig],
-        out: &mut [f64],
-        grad: Option<&mut [[f64; W]; 2]>,
-    ) {
-        let n = t.len();
-        debug_assert!(n <= W);
-        let mut x = [0.0; W];
-        let mut s = [1.0; W];
-        let mut cp = [1.0; W];
-        let mut sp = [0.0; W];
-        for k in 0..n {
-            x[k] = t[k].x;
-            s[k] = t[k].s;
-            cp[k] = t[k].cp;
-            sp[k] = t[k].sp;
-        }
-        let mut r = [0.0; W];
-        let mut dt = [0.0; W];
-        let mut dp = [0.0; W];
+    /// Values at up to [`LANES`] lanes (`out.len()` of them).
+    fn value_lanes(&self, lanes: &Lanes<W>, out: &mut [f64]) {
+        let n = out.len();
         if self.degree <= FAST_PATH_MAX_DEGREE {
-            if GRAD {
-                eval_lanes_grad(
+            let mut r = [0.0; W];
+            if self.no_flush(&lanes.s) {
+                clenshaw_value_plain(self.degree, &self.clen, &self.offsets, lanes, &mut r);
+            } else {
+                clenshaw_value_flush(self.degree, &self.clen, &self.offsets, lanes, &mut r);
+            }
+            for k in 0..n {
+                out[k] = r[k] * self.unscale;
+            }
+        } else {
+            for k in 0..n {
+                out[k] = self.eval_extended(lanes.get(k)).r;
+            }
+        }
+    }
+
+    /// True when sin^degree θ ≥ [`FLUSH_BELOW`] in every lane (nothing to flush).
+    #[inline]
+    fn no_flush<const N: usize>(&self, s: &[f64; N]) -> bool {
+        s.iter().all(|&v| v.abs() >= self.s_min)
+    }
+
+    /// Values and gradients at up to [`LANES`] lanes (`out.len()` of them).
+    fn grad_lanes(&self, lanes: &Lanes<W>, out: &mut [RGrad]) {
+        let n = out.len();
+        if self.degree <= FAST_PATH_MAX_DEGREE {
+            for h in 0..n.div_ceil(WG) {
+                let half = lanes.half(h);
+                let (mut r, mut dt, mut dp) = ([0.0; WG], [0.0; WG], [0.0; WG]);
+                let kernel = if self.no_flush(&half.s) {
+                    clenshaw_grad_plain
+                } else {
+                    clenshaw_grad_flush
+                };
+                kernel(
                     self.degree,
-                    &self.terms,
+                    &self.clen,
                     &self.offsets,
-                    &self.zonal_d,
-                    &x,
-                    &s,
-                    &cp,
-                    &sp,
+                    &half,
                     &mut r,
                     &mut dt,
                     &mut dp,
                 );
-            } else {
-                eval_lanes_value(
-                    self.degree,
-                    &self.terms,
-                    &self.offsets,
-                    &x,
-                    &s,
-                    &cp,
-                    &sp,
-                    &mut r,
-                );
+                for k in 0..WG.min(n - h * WG) {
+                    out[h * WG + k] = RGrad {
+                        r: r[k] * self.unscale,
+                        dr_dtheta: dt[k] * self.unscale,
+                        dr_dphi: dp[k] * self.unscale,
+                    };
+                }
             }
         } else {
             for k in 0..n {
-                let d = self.eval_extended(t[k]);
-                r[k] = d.r;
-                dt[k] = d.dr_dtheta;
-                dp[k] = d.dr_dphi;
+                out[k] = self.eval_extended(lanes.get(k));
             }
         }
-        out[..n].copy_from_slice(&r[..n]);
-        if let Some(g) = grad {
-            g[0] = dt;
-            g[1] = dp;
+    }
+
+    /// The same sums by the forward recurrence of `terms` (the layout the scalar paths use),
+    /// one direction at a time: an independent check of the Clenshaw kernels.
+    pub fn eval_grad_forward(&self, theta: f64, phi: f64) -> RGrad {
+        let t = trig_from_angles(theta, phi);
+        let (x, s) = (t.x, t.s);
+        let (mut r, mut dth, mut dph) = (0.0, 0.0, 0.0);
+        self.walk_scalar(t, |m, k, tm, cur, prev, cm, sm| {
+            let (va, vb) = (cm * tm.a + sm * tm.b, -sm * tm.a + cm * tm.b);
+            if m == 0 {
+                r += tm.a * cur;
+            } else {
+                let n = m + k;
+                r += s * cur * va;
+                dth += (n as f64 * x * cur - deriv_e(n, m) * prev) * va;
+                dph += m as f64 * s * cur * vb;
+                if m == 1 {
+                    dth += s * self.zonal_d[k] * cur;
+                }
+            }
+        });
+        RGrad {
+            r,
+            dr_dtheta: dth,
+            dr_dphi: dph,
         }
     }
 
@@ -335,14 +488,16 @@ impl PointEvaluator {
                     prev = cur;
                     cur = nx;
                 }
+                let n = m + k;
+                let (nf, e) = (n as f64, deriv_e(n, m));
                 let q = cur.to_f64();
                 let qp = prev.to_f64();
                 sa += tm.a * q;
                 sb += tm.b * q;
-                na += tm.na * q;
-                nb += tm.nb * q;
-                ea += tm.ea * qp;
-                eb += tm.eb * qp;
+                na += nf * tm.a * q;
+                nb += nf * tm.b * q;
+                ea += e * tm.a * qp;
+                eb += e * tm.b * qp;
                 if m == 1 {
                     z += self.zonal_d[k] * q;
                 }
@@ -487,128 +642,209 @@ impl PointEvaluator {
     }
 }
 
+/// Angle pairs into lane geometry (padding lanes sit at the pole).
+#[inline]
+fn angle_lanes(dirs: &[(f64, f64)]) -> Lanes<W> {
+    let (mut th, mut ph) = ([0.0; W], [0.0; W]);
+    for (k, d) in dirs.iter().enumerate() {
+        th[k] = d.0;
+        ph[k] = d.1;
+    }
+    let mut lanes = Lanes::<W>::POLE;
+    lanes_from_angles(&th, &ph, &mut lanes);
+    lanes
+}
+
+/// sin^m θ for the next order: `p *= s`, flushed to zero below [`FLUSH_BELOW`]; false when every
+/// lane is zero (then so are all higher orders).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn eval_lanes_value_impl<F: MulAdd>(
+fn next_power<const N: usize>(p: &mut [f64; N], s: &[f64; N]) -> bool {
+    let mut any = false;
+    for k in 0..N {
+        let v = p[k] * s[k];
+        let keep = v.abs() >= FLUSH_BELOW;
+        p[k] = if keep { v } else { 0.0 };
+        any |= keep;
+    }
+    any
+}
+
+/// cos (m+1)φ, sin (m+1)φ from cos mφ, sin mφ.
+#[inline(always)]
+fn rotate<const N: usize>(cm: &mut [f64; N], sm: &mut [f64; N], cp: &[f64; N], sp: &[f64; N]) {
+    for k in 0..N {
+        let c2 = cm[k] * cp[k] - sm[k] * sp[k];
+        sm[k] = sm[k] * cp[k] + cm[k] * sp[k];
+        cm[k] = c2;
+    }
+}
+
+/// `w · v`, or 0 where the weight `w` was flushed to zero (v may then be infinite).
+#[inline(always)]
+fn weighted(w: f64, v: f64) -> f64 {
+    if w == 0.0 { 0.0 } else { w * v }
+}
+
+/// Clenshaw sums Σ_n c_n U_n of one order for `C` coefficient sets at once (`C` = 1: the
+/// a-sums, 2: a and b): `b_n = c_n + ã_{n+1} x b_{n+1} − b_{n+2}`, two terms per trip so that
+/// the running pair changes roles instead of being copied.
+#[inline(always)]
+fn clenshaw_sums<F: MulAdd, const N: usize, const C: usize>(
+    tm: &[CTerm],
+    x: &[f64; N],
+) -> [[f64; N]; C] {
+    let coef = |t: &CTerm, i: usize| if i == 0 { t.a } else { t.b };
+    let mut u = [[0.0; N]; C];
+    let mut v = [[0.0; N]; C];
+    for i in 0..C {
+        u[i] = [coef(&tm[0], i); N];
+    }
+    // u = b_{n+1}, v = b_{n+2}
+    let rest = &tm[1..];
+    let mut pairs = rest.chunks_exact(2);
+    for p in &mut pairs {
+        let (t0, t1) = (&p[0], &p[1]);
+        for k in 0..N {
+            let tx = t0.t * x[k];
+            for i in 0..C {
+                v[i][k] = F::fma(tx, u[i][k], coef(t0, i) - v[i][k]);
+            }
+            let tx = t1.t * x[k];
+            for i in 0..C {
+                u[i][k] = F::fma(tx, v[i][k], coef(t1, i) - u[i][k]);
+            }
+        }
+    }
+    if let [t0] = pairs.remainder() {
+        for k in 0..N {
+            let tx = t0.t * x[k];
+            for i in 0..C {
+                let nb = F::fma(tx, u[i][k], coef(t0, i) - v[i][k]);
+                u[i][k] = nb;
+            }
+        }
+    }
+    u
+}
+
+/// Σ_m sin^m θ (cos mφ A_m + sin mφ B_m) with A_m, B_m by Clenshaw over each order's stream.
+/// `FLUSH`: sin^m θ may fall below [`FLUSH_BELOW`] in some lane (flushed, with an early stop);
+/// without it sin^m θ cos mφ and sin^m θ sin mφ are rotated together.
+#[inline(always)]
+fn clenshaw_value_impl<F: MulAdd, const FLUSH: bool>(
     l: usize,
-    terms: &[Term],
+    terms: &[CTerm],
     offsets: &[usize],
-    x: &[f64; W],
-    s: &[f64; W],
-    cp: &[f64; W],
-    sp: &[f64; W],
+    g: &Lanes<W>,
     r: &mut [f64; W],
 ) {
-    let mut cm = [1.0; W];
-    let mut sm = [0.0; W];
-    let mut seed = [P00; W];
-    let mut acc = [0.0; W];
-    for m in 0..=l {
-        if m == 1 {
-            seed = [P00 * sectoral_factor(1); W];
-        } else if m > 1 && !sectoral_step_lanes(&mut seed, sectoral_factor(m), s) {
-            break;
-        }
-        let tm = &terms[offsets[m]..offsets[m + 1]];
-        let (mut prev, mut cur) = ([0.0; W], seed);
-        let (mut sa, mut sb) = ([0.0; W], [0.0; W]);
-        for k in 0..W {
-            sa[k] = tm[0].a * cur[k];
-            sb[k] = tm[0].b * cur[k];
-        }
-        for t in &tm[1..] {
-            for k in 0..W {
-                let nx = F::fma(t.al * x[k], cur[k], -(t.be * prev[k]));
-                prev[k] = cur[k];
-                cur[k] = nx;
-                sa[k] = F::fma(t.a, nx, sa[k]);
-                sb[k] = F::fma(t.b, nx, sb[k]);
-            }
-        }
-        for k in 0..W {
-            if m == 0 {
-                acc[k] += sa[k];
+    let x = &g.x;
+    let [mut acc] = clenshaw_sums::<F, W, 1>(&terms[offsets[0]..offsets[1]], x);
+    let (mut sc, mut ss) = ([0.0; W], [0.0; W]);
+    for k in 0..W {
+        sc[k] = g.s[k] * g.cp[k];
+        ss[k] = g.s[k] * g.sp[k];
+    }
+    // FLUSH: cos mφ, sin mφ and p = sin^m θ; else sin^m θ cos mφ, sin^m θ sin mφ
+    let (mut cm, mut sm) = if FLUSH { (g.cp, g.sp) } else { (sc, ss) };
+    let mut p = g.s;
+    for m in 1..=l {
+        if m > 1 {
+            if FLUSH {
+                if !next_power(&mut p, &g.s) {
+                    break;
+                }
+                rotate(&mut cm, &mut sm, &g.cp, &g.sp);
             } else {
-                acc[k] += s[k] * (cm[k] * sa[k] + sm[k] * sb[k]);
+                rotate(&mut cm, &mut sm, &sc, &ss);
             }
-            let c2 = cm[k] * cp[k] - sm[k] * sp[k];
-            sm[k] = sm[k] * cp[k] + cm[k] * sp[k];
-            cm[k] = c2;
+        }
+        let [a, b] = clenshaw_sums::<F, W, 2>(&terms[offsets[m]..offsets[m + 1]], x);
+        for k in 0..W {
+            if FLUSH {
+                acc[k] += weighted(p[k], F::fma(cm[k], a[k], sm[k] * b[k]));
+            } else {
+                acc[k] = F::fma(cm[k], a[k], F::fma(sm[k], b[k], acc[k]));
+            }
         }
     }
     *r = acc;
 }
 
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn eval_lanes_grad_impl<F: MulAdd>(
+fn clenshaw_value_plain_impl<F: MulAdd>(
     l: usize,
-    terms: &[Term],
+    terms: &[CTerm],
     offsets: &[usize],
-    zonal_d: &[f64],
-    x: &[f64; W],
-    s: &[f64; W],
-    cp: &[f64; W],
-    sp: &[f64; W],
+    g: &Lanes<W>,
     r: &mut [f64; W],
-    dt: &mut [f64; W],
-    dp: &mut [f64; W],
 ) {
-    let mut cm = [1.0; W];
-    let mut sm = [0.0; W];
-    let mut seed = [P00; W];
-    let (mut ar, mut at, mut ap) = ([0.0; W], [0.0; W], [0.0; W]);
-    for m in 0..=l {
-        if m == 1 {
-            seed = [P00 * sectoral_factor(1); W];
-        } else if m > 1 && !sectoral_step_lanes(&mut seed, sectoral_factor(m), s) {
-            break;
+    clenshaw_value_impl::<F, false>(l, terms, offsets, g, r)
+}
+
+#[inline(always)]
+fn clenshaw_value_flush_impl<F: MulAdd>(
+    l: usize,
+    terms: &[CTerm],
+    offsets: &[usize],
+    g: &Lanes<W>,
+    r: &mut [f64; W],
+) {
+    clenshaw_value_impl::<F, true>(l, terms, offsets, g, r)
+}
+
+/// Values and (∂/∂θ, ∂/∂φ) at [`WG`] lanes, any sin θ (flushing): per order the sums A, B of the values and DA, DB
+/// of dQ/dθ (coefficient x·n·c_n − e_{n+1} c_{n+1} per lane), and for m = 1 the zonal
+/// derivative Z.
+#[inline(always)]
+fn clenshaw_grad_flush_impl<F: MulAdd>(
+    l: usize,
+    terms: &[CTerm],
+    offsets: &[usize],
+    g: &Lanes<WG>,
+    r: &mut [f64; WG],
+    dt: &mut [f64; WG],
+    dp: &mut [f64; WG],
+) {
+    const N: usize = WG;
+    let x = &g.x;
+    let tm = &terms[offsets[0]..offsets[1]];
+    let (mut a1, mut a2) = ([tm[0].a; N], [0.0; N]);
+    for t in &tm[1..] {
+        for k in 0..N {
+            let tx = t.t * x[k];
+            let na = F::fma(tx, a1[k], t.a - a2[k]);
+            a2[k] = a1[k];
+            a1[k] = na;
+        }
+    }
+    let (mut ar, mut at, mut ap) = (a1, [0.0; N], [0.0; N]);
+    let (mut cm, mut sm) = (g.cp, g.sp);
+    // q = sin^(m−1) θ (weight of the Q sums), p = sin^m θ
+    let mut q = [1.0; N];
+    let mut p = g.s;
+    for m in 1..=l {
+        if m > 1 {
+            q = p;
+            if !next_power(&mut p, &g.s) && q.iter().all(|&v| v == 0.0) {
+                break;
+            }
+            rotate(&mut cm, &mut sm, &g.cp, &g.sp);
         }
         let tm = &terms[offsets[m]..offsets[m + 1]];
-        let (mut prev, mut cur) = ([0.0; W], seed);
-        let (mut sa, mut sb, mut na, mut nb, mut ea, mut eb) =
-            ([0.0; W], [0.0; W], [0.0; W], [0.0; W], [0.0; W], [0.0; W]);
-        let mut z = [0.0; W];
-        for k in 0..W {
-            sa[k] = tm[0].a * cur[k];
-            sb[k] = tm[0].b * cur[k];
-            na[k] = tm[0].na * cur[k];
-            nb[k] = tm[0].nb * cur[k];
-        }
-        if m == 1 {
-            for (i, t) in tm.iter().enumerate() {
-                if i > 0 {
-                    grad_step::<F>(
-                        t, x, &mut prev, &mut cur, &mut sa, &mut sb, &mut na, &mut nb, &mut ea,
-                        &mut eb,
-                    );
-                }
-                for k in 0..W {
-                    z[k] += zonal_d[i] * cur[k];
-                }
-            }
+        let [a1, b1, da1, db1, z1] = if m == 1 {
+            grad_column::<F, true>(tm, x)
         } else {
-            for t in &tm[1..] {
-                grad_step::<F>(
-                    t, x, &mut prev, &mut cur, &mut sa, &mut sb, &mut na, &mut nb, &mut ea, &mut eb,
-                );
-            }
-        }
+            grad_column::<F, false>(tm, x)
+        };
         let mf = m as f64;
-        for k in 0..W {
-            if m == 0 {
-                ar[k] += sa[k];
-            } else {
-                ar[k] += s[k] * (cm[k] * sa[k] + sm[k] * sb[k]);
-                at[k] += cm[k] * (x[k] * na[k] - ea[k]) + sm[k] * (x[k] * nb[k] - eb[k]);
-                ap[k] += mf * s[k] * (-sm[k] * sa[k] + cm[k] * sb[k]);
-                if m == 1 {
-                    at[k] += s[k] * z[k];
-                }
+        for k in 0..N {
+            ar[k] += weighted(p[k], F::fma(cm[k], a1[k], sm[k] * b1[k]));
+            at[k] += weighted(q[k], F::fma(cm[k], da1[k], sm[k] * db1[k]));
+            ap[k] += weighted(p[k], mf * F::fma(cm[k], b1[k], -(sm[k] * a1[k])));
+            if m == 1 {
+                at[k] += weighted(p[k], z1[k]);
             }
-            let c2 = cm[k] * cp[k] - sm[k] * sp[k];
-            sm[k] = sm[k] * cp[k] + cm[k] * sp[k];
-            cm[k] = c2;
         }
     }
     *r = ar;
@@ -616,37 +852,147 @@ fn eval_lanes_grad_impl<F: MulAdd>(
     *dp = ap;
 }
 
-/// One step n − 1 → n of the gradient kernel's column recurrence in every lane: `prev`, `cur`
-/// advance; the sums take a·Q_n, b·Q_n, n·a·Q_n, n·b·Q_n and e·a·Q_{n−1}, e·b·Q_{n−1}.
+/// One Clenshaw step of the gradient kernel's five sums: `v ← ã x u + c − v`, with c = a, b
+/// (values), x·n·a − e·a, x·n·b − e·b (dQ/dθ) and z (zonal, when `ZONAL`).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn grad_step<F: MulAdd>(
-    t: &Term,
-    x: &[f64; W],
-    prev: &mut [f64; W],
-    cur: &mut [f64; W],
-    sa: &mut [f64; W],
-    sb: &mut [f64; W],
-    na: &mut [f64; W],
-    nb: &mut [f64; W],
-    ea: &mut [f64; W],
-    eb: &mut [f64; W],
+fn grad_step<F: MulAdd, const ZONAL: bool>(
+    t: &CTerm,
+    x: &[f64; WG],
+    u: &[[f64; WG]; 5],
+    v: &mut [[f64; WG]; 5],
 ) {
-    for k in 0..W {
-        let nx = F::fma(t.al * x[k], cur[k], -(t.be * prev[k]));
-        ea[k] = F::fma(t.ea, cur[k], ea[k]);
-        eb[k] = F::fma(t.eb, cur[k], eb[k]);
-        prev[k] = cur[k];
-        cur[k] = nx;
-        sa[k] = F::fma(t.a, nx, sa[k]);
-        sb[k] = F::fma(t.b, nx, sb[k]);
-        na[k] = F::fma(t.na, nx, na[k]);
-        nb[k] = F::fma(t.nb, nx, nb[k]);
+    for k in 0..WG {
+        let tx = t.t * x[k];
+        let ca = F::fma(x[k], t.na, -t.ea);
+        let cb = F::fma(x[k], t.nb, -t.eb);
+        v[0][k] = F::fma(tx, u[0][k], t.a - v[0][k]);
+        v[1][k] = F::fma(tx, u[1][k], t.b - v[1][k]);
+        v[2][k] = F::fma(tx, u[2][k], ca - v[2][k]);
+        v[3][k] = F::fma(tx, u[3][k], cb - v[3][k]);
+        if ZONAL {
+            v[4][k] = F::fma(tx, u[4][k], t.z - v[4][k]);
+        }
     }
 }
 
-crate::dispatch_kernel!(fn eval_lanes_value(l: usize, terms: &[Term], offsets: &[usize], x: &[f64; W], s: &[f64; W], cp: &[f64; W], sp: &[f64; W], r: &mut [f64; W]) => eval_lanes_value_impl);
-crate::dispatch_kernel!(fn eval_lanes_grad(l: usize, terms: &[Term], offsets: &[usize], zonal_d: &[f64], x: &[f64; W], s: &[f64; W], cp: &[f64; W], sp: &[f64; W], r: &mut [f64; W], dt: &mut [f64; W], dp: &mut [f64; W]) => eval_lanes_grad_impl);
+/// The Clenshaw sums of one order for the gradient kernel: [A, B, DA, DB, Z] (Z only when
+/// `ZONAL`, the m = 1 order).
+#[inline(always)]
+fn grad_column<F: MulAdd, const ZONAL: bool>(tm: &[CTerm], x: &[f64; WG]) -> [[f64; WG]; 5] {
+    let t0 = &tm[0];
+    let mut u = [[t0.a; WG], [t0.b; WG], [0.0; WG], [0.0; WG], [t0.z; WG]];
+    for k in 0..WG {
+        u[2][k] = F::fma(x[k], t0.na, -t0.ea);
+        u[3][k] = F::fma(x[k], t0.nb, -t0.eb);
+    }
+    let mut v = [[0.0; WG]; 5];
+    let mut pairs = tm[1..].chunks_exact(2);
+    for p in &mut pairs {
+        grad_step::<F, ZONAL>(&p[0], x, &u, &mut v);
+        grad_step::<F, ZONAL>(&p[1], x, &v, &mut u);
+    }
+    if let [t] = pairs.remainder() {
+        grad_step::<F, ZONAL>(t, x, &u, &mut v);
+        return v;
+    }
+    u
+}
+
+/// One Clenshaw step for `C` sums and their x-derivatives: `v ← ã x u + c − v` and
+/// `v' ← ã x u' + ã u − v'` (the recurrence differentiated in x).
+#[inline(always)]
+fn clenshaw_step_d<F: MulAdd, const N: usize, const C: usize>(
+    t: &CTerm,
+    x: &[f64; N],
+    u: &[[f64; N]; C],
+    ud: &[[f64; N]; C],
+    v: &mut [[f64; N]; C],
+    vd: &mut [[f64; N]; C],
+) {
+    for k in 0..N {
+        let tx = t.t * x[k];
+        for i in 0..C {
+            let c = if i == 0 { t.a } else { t.b };
+            vd[i][k] = F::fma(tx, ud[i][k], F::fma(t.t, u[i][k], -vd[i][k]));
+            v[i][k] = F::fma(tx, u[i][k], c - v[i][k]);
+        }
+    }
+}
+
+/// Clenshaw sums S = Σ c_n U_n of one order and their derivatives dS/dx, for `C` coefficient
+/// sets (1: a, 2: a and b).
+#[inline(always)]
+fn clenshaw_sums_d<F: MulAdd, const N: usize, const C: usize>(
+    tm: &[CTerm],
+    x: &[f64; N],
+) -> ([[f64; N]; C], [[f64; N]; C]) {
+    let mut u = [[0.0; N]; C];
+    for i in 0..C {
+        u[i] = [if i == 0 { tm[0].a } else { tm[0].b }; N];
+    }
+    let (mut ud, mut v, mut vd) = ([[0.0; N]; C], [[0.0; N]; C], [[0.0; N]; C]);
+    let mut pairs = tm[1..].chunks_exact(2);
+    for p in &mut pairs {
+        clenshaw_step_d::<F, N, C>(&p[0], x, &u, &ud, &mut v, &mut vd);
+        clenshaw_step_d::<F, N, C>(&p[1], x, &v, &vd, &mut u, &mut ud);
+    }
+    if let [t] = pairs.remainder() {
+        clenshaw_step_d::<F, N, C>(t, x, &u, &ud, &mut v, &mut vd);
+        return (v, vd);
+    }
+    (u, ud)
+}
+
+/// Values and gradients at [`WG`] lanes where nothing is flushed. With P̄_n^m = sin^m θ F_m
+/// s_n U_n(cos θ) and S = Σ c_n U_n: Σ c_n dP̄_n^m/dθ = sin^(m−1) θ (m cos θ S − sin²θ dS/dx)
+/// (the factors F_m s_n are in the coefficients); q cos mφ, q sin mφ with q = sin^(m−1) θ are
+/// rotated together.
+#[inline(always)]
+fn clenshaw_grad_plain_impl<F: MulAdd>(
+    l: usize,
+    terms: &[CTerm],
+    offsets: &[usize],
+    g: &Lanes<WG>,
+    r: &mut [f64; WG],
+    dt: &mut [f64; WG],
+    dp: &mut [f64; WG],
+) {
+    const N: usize = WG;
+    let x = &g.x;
+    let ([s0], [d0]) = clenshaw_sums_d::<F, N, 1>(&terms[offsets[0]..offsets[1]], x);
+    let (mut ar, mut at, mut ap) = (s0, [0.0; N], [0.0; N]);
+    let (mut sc, mut ss, mut s2) = ([0.0; N], [0.0; N], [0.0; N]);
+    for k in 0..N {
+        at[k] = -g.s[k] * d0[k];
+        sc[k] = g.s[k] * g.cp[k];
+        ss[k] = g.s[k] * g.sp[k];
+        s2[k] = g.s[k] * g.s[k];
+    }
+    let (mut cq, mut sq) = (g.cp, g.sp);
+    for m in 1..=l {
+        if m > 1 {
+            rotate(&mut cq, &mut sq, &sc, &ss);
+        }
+        let ([a, b], [da, db]) = clenshaw_sums_d::<F, N, 2>(&terms[offsets[m]..offsets[m + 1]], x);
+        let mf = m as f64;
+        for k in 0..N {
+            let s = g.s[k];
+            let v = F::fma(cq[k], a[k], sq[k] * b[k]);
+            let d = F::fma(cq[k], da[k], sq[k] * db[k]);
+            ar[k] = F::fma(s, v, ar[k]);
+            at[k] = F::fma(mf * x[k], v, F::fma(-s2[k], d, at[k]));
+            ap[k] = F::fma(mf * s, F::fma(cq[k], b[k], -(sq[k] * a[k])), ap[k]);
+        }
+    }
+    *r = ar;
+    *dt = at;
+    *dp = ap;
+}
+
+crate::dispatch_kernel!(fn clenshaw_value_plain(l: usize, terms: &[CTerm], offsets: &[usize], g: &Lanes<W>, r: &mut [f64; W]) => clenshaw_value_plain_impl);
+crate::dispatch_kernel!(fn clenshaw_value_flush(l: usize, terms: &[CTerm], offsets: &[usize], g: &Lanes<W>, r: &mut [f64; W]) => clenshaw_value_flush_impl);
+crate::dispatch_kernel!(fn clenshaw_grad_plain(l: usize, terms: &[CTerm], offsets: &[usize], g: &Lanes<WG>, r: &mut [f64; WG], dt: &mut [f64; WG], dp: &mut [f64; WG]) => clenshaw_grad_plain_impl);
+crate::dispatch_kernel!(fn clenshaw_grad_flush(l: usize, terms: &[CTerm], offsets: &[usize], g: &Lanes<WG>, r: &mut [f64; WG], dt: &mut [f64; WG], dp: &mut [f64; WG]) => clenshaw_grad_flush_impl);
 
 #[cfg(test)]
 mod tests {
@@ -729,6 +1075,57 @@ mod tests {
                 (d2.r - want.r).abs() < 1e-12 * scale
                     && (d2.r_t - want.dr_dtheta).abs() < 1e-11 * scale
             );
+        }
+    }
+
+    /// The Clenshaw lane kernels against the forward recurrence (one direction at a time), at
+    /// degrees where the rescaled basis spans a wide range, next to both poles and with
+    /// coefficients far from one (the power-of-two scaling).
+    #[test]
+    fn clenshaw_kernels_match_forward_recurrence() {
+        for (l, mag) in [(20, 1.0), (300, 1e-200), (1000, 1e250)] {
+            let mut c = test_coeffs(l);
+            for n in 0..=l {
+                for m in -(n as i64)..=n as i64 {
+                    let v = c.get(n, m).unwrap();
+                    c.set(n, m, v * mag / (1.0 + n as f64)).unwrap();
+                }
+            }
+            let ev = PointEvaluator::new(&c);
+            let dirs: Vec<(f64, f64)> = (0..37)
+                .map(|i| {
+                    let u = (i as f64 + 0.5) / 37.0;
+                    (u * std::f64::consts::PI, 6.1 * u + 0.3)
+                })
+                .chain([(1e-7, 1.0), (std::f64::consts::PI - 1e-9, 2.0), (0.0, 0.5)])
+                .collect();
+            let mut got = vec![RGrad::default(); dirs.len()];
+            let mut vals = vec![0.0; dirs.len()];
+            ev.eval_grad_batch(&dirs, &mut got);
+            ev.eval_batch(&dirs, &mut vals);
+            let scale: f64 = mag * 10.0;
+            for (i, &(t, p)) in dirs.iter().enumerate() {
+                let want = ev.eval_grad_forward(t, p);
+                let tol = 1e-13 * scale * (l as f64).sqrt();
+                assert!(
+                    (got[i].r - want.r).abs() < tol,
+                    "r l={l} {t},{p}: {} {}",
+                    got[i].r,
+                    want.r
+                );
+                assert!((vals[i] - want.r).abs() < tol, "value l={l} {t},{p}");
+                let tol_d = tol * l as f64;
+                assert!(
+                    (got[i].dr_dtheta - want.dr_dtheta).abs() < tol_d,
+                    "dθ l={l} {t},{p}: {} {}",
+                    got[i].dr_dtheta,
+                    want.dr_dtheta
+                );
+                assert!(
+                    (got[i].dr_dphi - want.dr_dphi).abs() < tol_d,
+                    "dφ l={l} {t},{p}"
+                );
+            }
         }
     }
 

@@ -21,6 +21,7 @@ pub mod quadrature;
 pub mod sht;
 pub mod simd;
 pub mod tabulated;
+pub mod trig;
 pub mod xnum;
 
 pub use coeffs::ShCoeffs;

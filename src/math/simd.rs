@@ -13,19 +13,107 @@ pub enum Isa {
     Portable,
 }
 
-/// The best ISA available; `SHTOOL_ISA=portable|avx2|avx512` overrides it (for testing).
+impl Isa {
+    /// The name `SHTOOL_SIMD` takes and `shtool bench` prints.
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Avx512 => "avx512",
+            Isa::Avx2Fma => "avx2",
+            Isa::Portable => "portable",
+        }
+    }
+}
+
+thread_local! {
+    static FORCED: std::cell::Cell<Option<Isa>> = const { std::cell::Cell::new(None) };
+}
+
+/// The kernels' instruction set: the best one the CPU has, unless the environment variable
+/// `SHTOOL_SIMD` (or its older name `SHTOOL_ISA`) asks for `avx2`, `portable` or `native`
+/// (`avx512` is accepted and means the same as `native` when the CPU has it). A path the CPU
+/// lacks falls back to the best one it has, with a warning on stderr; so does an unknown value.
+/// Read once per process; [`with_isa`] overrides it on one thread (tests).
 pub fn isa() -> Isa {
+    if let Some(i) = FORCED.with(|f| f.get()) {
+        return i;
+    }
     use std::sync::OnceLock;
     static ISA: OnceLock<Isa> = OnceLock::new();
     *ISA.get_or_init(|| {
-        let forced = std::env::var("SHTOOL_ISA").ok();
-        let detected = detect();
-        match forced.as_deref() {
-            Some("portable") => Isa::Portable,
-            Some("avx2") if detected != Isa::Portable => Isa::Avx2Fma,
-            _ => detected,
+        let var = std::env::var("SHTOOL_SIMD")
+            .ok()
+            .or_else(|| std::env::var("SHTOOL_ISA").ok());
+        let (chosen, warning) = choose(var.as_deref(), detect());
+        if let Some(w) = warning {
+            eprintln!("warning: {w}");
         }
+        chosen
     })
+}
+
+/// The path for a `SHTOOL_SIMD` value on a CPU whose best path is `detected`, and a warning
+/// when the request cannot be honoured.
+fn choose(request: Option<&str>, detected: Isa) -> (Isa, Option<String>) {
+    let want = match request.map(str::trim) {
+        None | Some("") | Some("native") => return (detected, None),
+        Some("portable") => Isa::Portable,
+        Some("avx2") => Isa::Avx2Fma,
+        Some("avx512") => Isa::Avx512,
+        Some(other) => {
+            return (
+                detected,
+                Some(format!(
+                    "SHTOOL_SIMD={other} is not one of native, avx512, avx2, portable; using {}",
+                    detected.name()
+                )),
+            );
+        }
+    };
+    if supported(detected).contains(&want) {
+        (want, None)
+    } else {
+        (
+            detected,
+            Some(format!(
+                "SHTOOL_SIMD={}: this CPU has no {} path; using {}",
+                want.name(),
+                want.name(),
+                detected.name()
+            )),
+        )
+    }
+}
+
+/// Every path a CPU whose best path is `best` can run, best first.
+fn supported(best: Isa) -> Vec<Isa> {
+    match best {
+        Isa::Avx512 => vec![Isa::Avx512, Isa::Avx2Fma, Isa::Portable],
+        Isa::Avx2Fma => vec![Isa::Avx2Fma, Isa::Portable],
+        Isa::Portable => vec![Isa::Portable],
+    }
+}
+
+/// Every kernel path this CPU can run, best first (the portable one always).
+pub fn supported_isas() -> Vec<Isa> {
+    supported(detect())
+}
+
+/// Runs `f` with the kernels of `isa` on the calling thread (kernels that run on other
+/// threads, such as a multi-threaded transform's workers, keep the process-wide choice).
+/// Returns `None` when this CPU cannot run `isa`.
+pub fn with_isa<R>(isa: Isa, f: impl FnOnce() -> R) -> Option<R> {
+    if !supported_isas().contains(&isa) {
+        return None;
+    }
+    let before = FORCED.with(|c| c.replace(Some(isa)));
+    struct Restore(Option<Isa>);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            FORCED.with(|c| c.set(self.0));
+        }
+    }
+    let _restore = Restore(before);
+    Some(f())
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -62,6 +150,29 @@ impl MulAdd for HwFma {
     #[inline(always)]
     fn fma(a: f64, b: f64, c: f64) -> f64 {
         a.mul_add(b, c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn simd_requests_resolve_to_a_path_the_cpu_has() {
+        assert_eq!(choose(None, Isa::Avx512), (Isa::Avx512, None));
+        assert_eq!(choose(Some("native"), Isa::Avx2Fma), (Isa::Avx2Fma, None));
+        assert_eq!(choose(Some("avx2"), Isa::Avx512), (Isa::Avx2Fma, None));
+        assert_eq!(
+            choose(Some("portable"), Isa::Avx2Fma),
+            (Isa::Portable, None)
+        );
+        let (i, w) = choose(Some("avx512"), Isa::Avx2Fma);
+        assert_eq!(i, Isa::Avx2Fma);
+        assert!(w.unwrap().contains("no avx512 path"));
+        let (i, w) = choose(Some("sse9"), Isa::Portable);
+        assert_eq!(i, Isa::Portable);
+        assert!(w.unwrap().contains("not one of"));
+        assert_eq!(with_isa(Isa::Portable, isa), Some(Isa::Portable));
     }
 }
 
