@@ -9,7 +9,7 @@ use shtool::math::ShCoeffs;
 use shtool::math::coeffs::tri_index;
 use shtool::shape::abrasion::abrasion_scales;
 use shtool::shape::certify::CertifyOptions;
-use shtool::shape::sheval::DegreeEvaluator;
+use shtool::shape::truncations::DegreeEvaluator;
 use shtool::shape::{MeasureOptions, Particle, hierarchy, measure};
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};

@@ -26,25 +26,7 @@ pub const fn n_unknowns(n: usize) -> usize {
 /// Basis values at one direction in the degree-ordered layout (`table` of degree n, `p` its
 /// scratch of [`tri_len`]`(n)` values).
 pub fn basis_row(table: &LegendreTable, d: &V3, p: &mut [f64], out: &mut [f64]) {
-    let n = table.lmax();
-    let len = d.norm();
-    let rho = (d.x * d.x + d.y * d.y).sqrt();
-    table.compute_values(d.z / len, rho / len, p);
-    let phi = d.y.atan2(d.x);
-    let (s1, c1) = phi.sin_cos();
-    let (mut c, mut s) = (1.0, 0.0);
-    for m in 0..=n {
-        for l in m..=n {
-            let pv = p[tri_index(l, m)];
-            out[l * l + l + m] = pv * c;
-            if m > 0 {
-                out[l * l + l - m] = pv * s;
-            }
-        }
-        let nc = c * c1 - s * s1;
-        s = s * c1 + c * s1;
-        c = nc;
-    }
+    crate::math::eval::basis_values(table, [d.x, d.y, d.z], p, out);
 }
 
 /// Accumulated normal equations.

@@ -17,17 +17,17 @@
 //! sin^m θ below 1e-290 is flushed to zero (that order and all higher ones contribute nothing);
 //! for degrees ≤ [`FAST_PATH_MAX_DEGREE`] that cannot change a result (a dropped seed would need
 //! n ≳ 668·e ≈ 1800 to grow back above 1e-16). Above it, seeds are carried in extended range
-//! ([`super::xnum`]). The coefficients are scaled by a power of two so that the largest is below
+//! ([`super::extended_range`]). The coefficients are scaled by a power of two so that the largest is below
 //! one (exact), which keeps every Clenshaw sum finite.
 
 // Lane loops index several fixed-size arrays at once; that is what the vectoriser wants.
 #![allow(clippy::needless_range_loop)]
 
 use super::coeffs::ShCoeffs;
+use super::extended_range::XNum;
 use super::legendre::{FLUSH_BELOW, P00, alpha, beta, deriv_e, sectoral_factor};
 use super::simd::MulAdd;
 use super::trig;
-use super::xnum::XNum;
 
 /// Largest degree handled by the vectorised path; higher degrees use extended-range seeds.
 pub const FAST_PATH_MAX_DEGREE: usize = 1500;
@@ -639,6 +639,32 @@ impl PointEvaluator {
             sm = sm * t.cp + cm * t.sp;
             cm = c2;
         }
+    }
+}
+
+/// Every basis function Ȳ_n^m at the direction `d` (any length), in the degree-ordered layout
+/// `out[n² + n + m]` (m < 0: the sin function of order |m|), with `table` of the degree wanted
+/// and `p` its scratch of `tri_len(degree)` values: the rows of least-squares fits.
+pub fn basis_values(table: &super::LegendreTable, d: [f64; 3], p: &mut [f64], out: &mut [f64]) {
+    use super::coeffs::tri_index;
+    let n = table.lmax();
+    let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    let rho = (d[0] * d[0] + d[1] * d[1]).sqrt();
+    table.compute_values(d[2] / len, rho / len, p);
+    let phi = d[1].atan2(d[0]);
+    let (s1, c1) = phi.sin_cos();
+    let (mut c, mut s) = (1.0, 0.0);
+    for m in 0..=n {
+        for l in m..=n {
+            let pv = p[tri_index(l, m)];
+            out[l * l + l + m] = pv * c;
+            if m > 0 {
+                out[l * l + l - m] = pv * s;
+            }
+        }
+        let nc = c * c1 - s * s1;
+        s = s * c1 + c * s1;
+        c = nc;
     }
 }
 

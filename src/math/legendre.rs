@@ -11,7 +11,7 @@
 //! * θ-derivative: dP̄_n^m/dθ = (n cos θ P̄_n^m − e_nm P̄_{n−1}^m)/sin θ with
 //!   e_nm = sqrt((2n + 1)(n² − m²)/(2n − 1)).
 
-use super::xnum::XNum;
+use super::extended_range::XNum;
 use std::f64::consts::PI;
 
 /// sqrt(1/(4π)) = P̄_0^0.
@@ -148,7 +148,7 @@ pub fn column_x_theta(m: usize, lmax: usize, theta: f64, out: &mut Vec<XNum>) {
 const DD_MAX_ORDER: usize = 16;
 
 fn column_dd(m: usize, lmax: usize, c: f64, u: f64, s: f64, out: &mut Vec<XNum>) {
-    use super::dd::Dd;
+    use super::double_double::Dd;
     let one = Dd(1.0, 0.0);
     let x = if c > 0.5 {
         one.add(Dd(-u, 0.0))

@@ -11,8 +11,9 @@
 
 pub mod by_degree;
 pub mod coeffs;
-pub mod dd;
+pub mod double_double;
 pub mod eval;
+pub mod extended_range;
 pub mod grid;
 pub mod legendre;
 pub mod legendre_table;
@@ -22,9 +23,15 @@ pub mod sht;
 pub mod simd;
 pub mod tabulated;
 pub mod trig;
-pub mod xnum;
 
 pub use coeffs::ShCoeffs;
+
+/// Former name of [`double_double`].
+#[doc(hidden)]
+pub use double_double as dd;
+/// Former name of [`extended_range`].
+#[doc(hidden)]
+pub use extended_range as xnum;
 
 pub use by_degree::{ByDegreeEvaluator, DegreeLanes, Derivatives};
 pub use eval::PointEvaluator;

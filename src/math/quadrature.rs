@@ -5,7 +5,7 @@
 //! guess θ_k ≈ π(4k − 1)/(4n + 2) (Tricomi 1950; Abramowitz & Stegun 22.16.6); weights
 //! w_k = 2 sin²θ_k / (n P_{n−1}(cos θ_k))². O(n²) work, done once by a planner.
 
-use super::dd::Dd;
+use super::double_double::Dd;
 use std::f64::consts::PI;
 
 /// P_n(x) and P_{n−1}(x) in double-double, x = x.0 + x.1.

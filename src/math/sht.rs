@@ -23,10 +23,10 @@
 
 use super::MathError;
 use super::coeffs::{ShCoeffs, tri_index};
+use super::extended_range::{BIG_INV, XNum};
 use super::grid::{GlGeometry, GlGrid};
 use super::legendre::{P00, alpha, beta, sectoral_factor};
 use super::simd::MulAdd;
-use super::xnum::{BIG_INV, XNum};
 use rustfft::num_complex::Complex;
 use rustfft::{Fft, FftPlanner};
 use std::f64::consts::PI;

@@ -20,7 +20,7 @@
 //! (up to `max_rel_tol`), else the bound is reported as not certifiable.
 
 use super::ShapeError;
-use super::sheval::angles_of;
+use super::truncations::angles_of;
 use crate::math::by_degree::{ByDegreeEvaluator, DegreeLanes, Derivatives, LANES};
 
 /// Within this distance of a pole (in sin θ) the (θ̂, φ̂) frame of the Hessian is singular: cells
@@ -564,7 +564,8 @@ pub fn certify_ratios_and_positivity(
     // items 0..np are the pairs, np.. the positivity degrees
     let mut pending = CellQueue::initial(per_face, np + positive.len());
     let mut top: Vec<Vec<(f64, [f64; 3])>> = vec![Vec::new(); np];
-    for chunk in pending.cells.chunks(LANES) {
+    let first_pass = if np > 0 { &pending.cells[..] } else { &[] };
+    for chunk in first_pass.chunks(LANES) {
         let mut dirs = [[0.0; 3]; LANES];
         for (d, c) in dirs.iter_mut().zip(chunk) {
             *d = c.centre;
@@ -637,13 +638,49 @@ pub fn certify_ratios_and_positivity(
             Some(p) => p.num.max(p.den),
             None => positive[i as usize - np],
         });
-        let has_h = eval_truncations(
+        // values and gradients first; the Hessians only where the cheap bound fails somewhere
+        eval_truncations(
             ev,
             &dirs[..batch.len()],
             kmax,
-            Derivatives::Hessian,
+            Derivatives::Gradient,
             &mut buf,
         );
+        let cheap_passes = batch.cells.iter().enumerate().all(|(lane, cell)| {
+            let pre = Lane { b: &buf, k: lane };
+            let delta = cell.delta;
+            batch.active(lane).iter().all(|&i| {
+                let iu = i as usize;
+                match pairs.get(iu) {
+                    None => {
+                        pos_bounds[iu - np].passes_without_hessian(&pre, positive[iu - np], delta)
+                    }
+                    Some(&p) => {
+                        let (a, b) = (pre.v(p.num), pre.v(p.den));
+                        let vi = v[iu];
+                        let gt = pre.t(p.num) - vi * pre.t(p.den);
+                        let gp = pre.p(p.num) - vi * pre.p(p.den);
+                        let gn = (gt * gt + gp * gp).sqrt();
+                        let slack = 1e-13 * (a.abs() + vi * b.abs());
+                        b > 0.0
+                            && a / b <= lower[iu]
+                            && a - vi * b + delta * gn + 0.5 * delta * delta * cbound[iu] + slack
+                                < 0.0
+                    }
+                }
+            })
+        });
+        let has_h = if cheap_passes {
+            [false; LANES]
+        } else {
+            eval_truncations(
+                ev,
+                &dirs[..batch.len()],
+                kmax,
+                Derivatives::Hessian,
+                &mut buf,
+            )
+        };
         for (lane, cell) in batch.cells.iter().enumerate() {
             let (y, delta) = (cell.centre, cell.delta);
             if dbg {
@@ -802,89 +839,13 @@ impl PositivityBounds {
 }
 
 /// Certified positivity of r_k for each k in `degrees`: returns a certified lower bound of
-/// min r_k (> 0), or [`ShapeError::NotPositive`] with a direction where r_k ≤ 0.
+/// min r_k (> 0), or [`ShapeError::NotPositive`] with a direction where r_k ≤ 0 (the branch and
+/// bound of [`certify_ratios_and_positivity`] without ratio pairs).
 pub fn certify_positive(
     ev: &ByDegreeEvaluator,
     sup: &[f64],
     degrees: &[usize],
     opts: &CertifyOptions,
 ) -> Result<Vec<f64>, ShapeError> {
-    let deg = ev.degree();
-    if let Some(&k) = degrees.iter().find(|&&k| k > deg) {
-        return Err(ShapeError::Invalid(format!(
-            "positivity of r_{k} needs degree {k} but the expansion has degree {deg}"
-        )));
-    }
-    let nd = degrees.len();
-    let bounds: Vec<PositivityBounds> = degrees
-        .iter()
-        .map(|&k| PositivityBounds::new(sup, k))
-        .collect();
-    let mut lowest = vec![f64::INFINITY; nd];
-    let mut buf = vec![DegreeLanes::default(); deg + 1];
-    let per_face = if opts.init_per_face > 0 {
-        opts.init_per_face
-    } else {
-        default_per_face(deg)
-    };
-    let mut pending = CellQueue::initial(per_face, nd);
-    let mut evaluated = 0usize;
-    let mut batch = CellBatch::with_capacity(LANES);
-    let mut failed = Vec::new();
-    while !pending.is_empty() {
-        pending.pop_batch(&mut batch);
-        evaluated += batch.len();
-        if evaluated > opts.max_cells {
-            return Err(ShapeError::NotCertified(
-                "positivity check did not converge".into(),
-            ));
-        }
-        let (dirs, kmax) = batch.directions(|i| degrees[i as usize]);
-        // values and gradients first; the Hessians only if the simple bound fails somewhere
-        eval_truncations(
-            ev,
-            &dirs[..batch.len()],
-            kmax,
-            Derivatives::Gradient,
-            &mut buf,
-        );
-        let simple_passes = batch.cells.iter().enumerate().all(|(lane, cell)| {
-            let pre = Lane { b: &buf, k: lane };
-            let delta = cell.delta;
-            batch.active(lane).iter().all(|&i| {
-                bounds[i as usize].passes_without_hessian(&pre, degrees[i as usize], delta)
-            })
-        });
-        let has_h = if simple_passes {
-            [false; LANES]
-        } else {
-            eval_truncations(
-                ev,
-                &dirs[..batch.len()],
-                kmax,
-                Derivatives::Hessian,
-                &mut buf,
-            )
-        };
-        for (lane, cell) in batch.cells.iter().enumerate() {
-            let (y, delta) = (cell.centre, cell.delta);
-            let pre = Lane { b: &buf, k: lane };
-            failed.clear();
-            for &i in batch.active(lane) {
-                let iu = i as usize;
-                let cell_at = (y, delta, has_h[lane]);
-                match bounds[iu].check(&pre, degrees[iu], cell_at, opts.min_delta)? {
-                    Some(lb) => lowest[iu] = lowest[iu].min(lb),
-                    None => failed.push(i),
-                }
-            }
-            if !failed.is_empty() {
-                pending.split(cell, &failed);
-            }
-        }
-    }
-    if std::env::var("SHAPE_DEBUG").is_ok() {
-        eprintln!("certify_positive: {} degrees, {} cells", nd, evaluated);
-    }
-    Ok(lowest)
+    Ok(certify_ratios_and_positivity(ev, sup, &[], degrees, opts)?.1)
 }

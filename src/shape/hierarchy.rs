@@ -7,7 +7,7 @@
 use super::ShapeError;
 use super::certify::{CertifyOptions, RatioPair, certify_ratios_and_positivity};
 use super::particle::Particle;
-use super::sheval::degree_sup_bounds;
+use super::truncations::degree_sup_bounds;
 use crate::math::ByDegreeEvaluator;
 use serde::Serialize;
 

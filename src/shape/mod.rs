@@ -11,8 +11,12 @@ pub mod hierarchy;
 pub mod local_geometry;
 pub mod measures;
 pub mod particle;
-pub mod sheval;
 mod surface_grid;
+pub mod truncations;
+
+/// Former name of [`truncations`].
+#[doc(hidden)]
+pub use truncations as sheval;
 
 pub use abrasion::{AbrasionCurve, AbrasionRow, abrasion_curve};
 pub use hierarchy::{Hierarchy, HierarchyLevel, hierarchy};

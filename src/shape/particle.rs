@@ -2,7 +2,7 @@
 //! origin O (in the input frame) that r(θ, φ) is measured from.
 
 use super::ShapeError;
-use super::sheval::{DegreeEvaluator, DegreeGrad, angles_of};
+use super::truncations::{DegreeEvaluator, DegreeGrad, angles_of};
 use crate::math::ShCoeffs;
 
 #[derive(Debug, Clone, PartialEq)]
@@ -67,7 +67,8 @@ impl Particle {
 
     /// r(θ, φ).
     pub fn radius(&self, theta: f64, phi: f64) -> f64 {
-        self.evaluator().eval(super::sheval::direction(theta, phi))
+        self.evaluator()
+            .eval(super::truncations::direction(theta, phi))
     }
 
     /// Whether point `x` (input frame) is inside or on the surface: |x − O| ≤ r(direction).
@@ -92,7 +93,7 @@ impl Particle {
     /// Outward unit normal of the surface at direction (θ, φ):
     /// n ∝ r·û − ∇_S r (∇_S r = r_θ θ̂ + (r_φ / sin θ) φ̂), finite at the poles.
     pub fn normal(&self, theta: f64, phi: f64) -> [f64; 3] {
-        let d = super::sheval::direction(theta, phi);
+        let d = super::truncations::direction(theta, phi);
         self.normal_at(d)
     }
 

@@ -14,7 +14,6 @@
 use super::StatsError;
 use super::descriptors::ShapeMeasurer;
 use crate::math::eval::PointEvaluator;
-use crate::math::legendre::{P00, alpha, beta, sectoral_factor};
 use crate::math::{GlGeometry, GlGrid, ShCoeffs, ShtPlan};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -30,44 +29,10 @@ pub enum PoseNormalisation {
     None,
 }
 
-/// r at a unit direction `u`, direct summation with the f64 recurrences (fine to degree ~1000).
-/// A plain reference; [`Rotator`] uses the math core's vectorised [`PointEvaluator`].
-pub fn eval_dir(c: &ShCoeffs, u: [f64; 3], p: &mut Vec<f64>) -> f64 {
-    let n_max = c.degree();
-    let s = (u[0] * u[0] + u[1] * u[1]).sqrt();
-    let z = u[2];
-    let (cp, sp) = if s > 0.0 {
-        (u[0] / s, u[1] / s)
-    } else {
-        (1.0, 0.0)
-    };
-    p.clear();
-    p.resize(n_max + 1, 0.0);
-    let mut sect = P00;
-    let (mut cm, mut sm) = (1.0, 0.0);
-    let mut total = 0.0;
-    for m in 0..=n_max {
-        if m > 0 {
-            sect *= sectoral_factor(m) * s;
-            let nc = cm * cp - sm * sp;
-            sm = sm * cp + cm * sp;
-            cm = nc;
-        }
-        let (mut prev, mut cur) = (0.0, sect);
-        let mut acc_a = 0.0;
-        let mut acc_b = 0.0;
-        for n in m..=n_max {
-            if n > m {
-                let next = alpha(n, m) * z * cur - beta(n, m) * prev;
-                prev = cur;
-                cur = next;
-            }
-            acc_a += c.a(n, m) * cur;
-            acc_b += c.b(n, m) * cur;
-        }
-        total += acc_a * cm + acc_b * sm;
-    }
-    total
+/// r at a direction `u` (the math core's [`PointEvaluator`]; `_scratch` is not needed any
+/// more and kept for callers).
+pub fn eval_dir(c: &ShCoeffs, u: [f64; 3], _scratch: &mut Vec<f64>) -> f64 {
+    PointEvaluator::new(c).eval_dir(u)
 }
 
 /// Rotates band-limited functions exactly by re-expansion on a Gauss–Legendre grid.
