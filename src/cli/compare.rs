@@ -1,8 +1,9 @@
-//! `shtool compare-populations A… --against B… [--json] [--plot compare.svg|png]`
+//! `shtool compare-populations A… --against B… [--json] [--plot compare.svg|png] [--permutations P]`
 
 use super::population::{read_population, refuse_overwrite, stats_error};
 use crate::plot::hist::{HistPanel, histograms_svg};
 use crate::stats::compare::{compare, describe_population};
+use crate::stats::validate::validate;
 use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
@@ -25,6 +26,12 @@ pub struct CompareArgs {
     /// Significance level of the pass/fail column.
     #[arg(long, default_value_t = 0.01)]
     pub alpha: f64,
+    /// Permutations of the energy test and of the perfect-model reference.
+    #[arg(long, default_value_t = 500)]
+    pub permutations: usize,
+    /// Seed of the permutations.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
     /// Replace an existing plot file.
     #[arg(long)]
     pub force: bool,
@@ -44,6 +51,8 @@ pub fn run(args: CompareArgs) -> Result<()> {
         .map_err(stats_error)
         .context("population B (--against)")?;
     let rows = compare(&da, &db).map_err(stats_error)?;
+    let val = validate(&da, &db, args.permutations, args.seed).map_err(stats_error)?;
+    let check = |name: &str| val.descriptors.iter().find(|c| c.descriptor == name);
     if args.json {
         let doc = serde_json::json!({
             "a": {"label": pa.label, "count": pa.coeffs.len()},
@@ -51,6 +60,7 @@ pub fn run(args: CompareArgs) -> Result<()> {
             "test": "two-sample Kolmogorov-Smirnov, two-sided (statrs)",
             "alpha": args.alpha,
             "rows": rows,
+            "calibrated": val,
         });
         println!("{}", serde_json::to_string_pretty(&doc)?);
     } else {
@@ -62,18 +72,32 @@ pub fn run(args: CompareArgs) -> Result<()> {
             pb.coeffs.len()
         );
         println!(
-            "{:<20} {:>12} {:>12} {:>10} {:>10} {:>8} {:>10}  at α={}",
-            "descriptor", "mean A", "mean B", "sd A", "sd B", "KS D", "p", args.alpha
+            "{:<20} {:>12} {:>12} {:>10} {:>10} {:>8} {:>8} {:>8} {:>10}  at α={}",
+            "descriptor",
+            "mean A",
+            "mean B",
+            "sd A",
+            "sd B",
+            "Δmean/se",
+            "KS D",
+            "D ideal",
+            "p",
+            args.alpha
         );
         for r in &rows {
+            let c = check(&r.descriptor);
             println!(
-                "{:<20} {:>12.5} {:>12.5} {:>10.5} {:>10.5} {:>8.4} {:>10.3e}  {}",
+                "{:<20} {:>12.5} {:>12.5} {:>10.5} {:>10.5} {:>8} {:>8.4} {:>8} {:>10.3e}  {}",
                 r.descriptor,
                 r.mean_a,
                 r.mean_b,
                 r.sd_a,
                 r.sd_b,
+                c.map(|c| format!("{:+.2}", c.mean_offset_se))
+                    .unwrap_or_else(|| "-".into()),
                 r.ks_statistic,
+                c.map(|c| format!("{:.4}", c.perfect_model_d))
+                    .unwrap_or_else(|| "-".into()),
                 r.p_value,
                 if r.p_value >= args.alpha {
                     "same"
@@ -82,6 +106,23 @@ pub fn run(args: CompareArgs) -> Result<()> {
                 }
             );
         }
+        let e = &val.energy;
+        println!(
+            "energy test on {} descriptors (standardised): E = {:.4}, perfect model ≈ {:.4}, permutation p = {:.3} ({} permutations)  {}",
+            e.descriptors.len(),
+            e.statistic,
+            e.perfect_model_statistic,
+            e.p_value,
+            e.permutations,
+            if e.p_value >= args.alpha {
+                "same"
+            } else {
+                "DIFFERENT"
+            }
+        );
+        println!(
+            "Δmean/se: (mean A − mean B) in standard errors of B's mean; D ideal: median KS D of random splits of A ∪ B into the same sizes (what a perfect model shows)"
+        );
     }
     if let Some(p) = &args.plot {
         let panels: Vec<HistPanel> = rows

@@ -4,6 +4,7 @@ use super::population::{read_population, refuse_overwrite, stats_error};
 use crate::stats::fingerprint::{BuildOptions, build};
 use crate::stats::models::{FitOptions, MarginalKind, ModelKind};
 use crate::stats::normalise::PoseNormalisation;
+use crate::stats::report::{SelectionReport, select_model};
 use anyhow::{Context, Result};
 
 use clap::Args;
@@ -39,6 +40,15 @@ pub struct FingerprintArgs {
     /// phases are isotropic.
     #[arg(long, default_value_t = 9)]
     pub phase_degree: usize,
+    /// Copula: β of the roughness envelope exp(β z) above --phase-degree (z the standardised
+    /// form radius; 0: isotropic phases). Default: calibrated so that real particles with their
+    /// roughness regenerated keep their mean sphericity.
+    #[arg(long, allow_negative_numbers = true)]
+    pub envelope: Option<f64>,
+    /// Copula: draw the size independently of the shape (default: jointly, ln R_eq is a copula
+    /// variable).
+    #[arg(long)]
+    pub independent_size: bool,
     /// Drop the discarded variance instead of adding it back as diagonal noise (pca, copula).
     #[arg(long)]
     pub no_residual: bool,
@@ -53,6 +63,19 @@ pub struct FingerprintArgs {
     /// default: the unit recorded in the first input file, if any.
     #[arg(long)]
     pub units: Option<String>,
+    /// Also fit every model (independent, pca, copula), sample each and validate it against the
+    /// population; print which fits best and where the others fail.
+    #[arg(long)]
+    pub report: bool,
+    /// Samples per model for --report.
+    #[arg(long, default_value_t = 500)]
+    pub report_samples: usize,
+    /// Seed of the --report samples.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Write the --report as JSON to this file.
+    #[arg(long)]
+    pub report_json: Option<PathBuf>,
     /// Output fingerprint (JSON).
     #[arg(short, long)]
     pub output: PathBuf,
@@ -63,6 +86,9 @@ pub struct FingerprintArgs {
 
 pub fn run(args: FingerprintArgs) -> Result<()> {
     refuse_overwrite(&args.output, args.force)?;
+    if let Some(p) = &args.report_json {
+        refuse_overwrite(p, args.force)?;
+    }
     let pop = read_population(&args.coeffs, args.degree)?;
     let opts = BuildOptions {
         fit: FitOptions {
@@ -72,6 +98,8 @@ pub fn run(args: FingerprintArgs) -> Result<()> {
             residual: !args.no_residual,
             split_degree: args.split_degree,
             phase_degree: args.phase_degree,
+            envelope: args.envelope,
+            joint_size: !args.independent_size,
         },
         degree: args.degree,
         pose: match args.pose {
@@ -89,19 +117,18 @@ pub fn run(args: FingerprintArgs) -> Result<()> {
     }
     crate::io::write_new(&args.output, fp.to_json().as_bytes(), args.force)?;
     let extra = match &fp.model {
-        crate::stats::models::Model::Pca { basis } => format!(
+        crate::stats::models::Model::Pca(m) => format!(
             ", {} components explaining {:.2} % of the variance",
-            basis.components.len(),
-            100.0 * basis.explained_fraction
+            m.basis.components.len(),
+            100.0 * m.basis.explained_fraction
         ),
-        crate::stats::models::Model::Copula {
-            split_degree,
-            phase_degree,
-            marginals,
-            ..
-        } => format!(
-            ", {} variables: coefficients of degree < {phase_degree} and ln S_n from degree {split_degree}",
-            marginals.len()
+        crate::stats::models::Model::Copula(m) => format!(
+            ", {} variables: coefficients of degree < {}, ln S_n from degree {}{}; roughness envelope β = {:.3}",
+            m.marginals.len(),
+            m.phase_degree,
+            m.split_degree,
+            if m.size_variable { " and ln R_eq" } else { "" },
+            m.envelope
         ),
         _ => String::new(),
     };
@@ -112,5 +139,70 @@ pub fn run(args: FingerprintArgs) -> Result<()> {
         fp.degree,
         args.output.display()
     );
+    if args.report {
+        let rep = select_model(
+            &pop.coeffs,
+            &pop.names,
+            &opts,
+            args.report_samples,
+            args.seed,
+            0.01,
+            200,
+        )
+        .map_err(stats_error)
+        .context("model-selection report")?;
+        print_report(&rep);
+        if let Some(p) = &args.report_json {
+            crate::io::write_new(
+                p,
+                serde_json::to_string_pretty(&rep)?.as_bytes(),
+                args.force,
+            )?;
+        }
+    }
     Ok(())
+}
+
+fn print_report(rep: &SelectionReport) {
+    println!(
+        "Model selection: {} particles of degree {}; each model fitted, sampled and compared with the population (KS per descriptor, energy test on all; α = {})",
+        rep.population, rep.degree, rep.alpha
+    );
+    println!(
+        "{:<24} {:>8} {:>10} {:>12} {:>10} {:>9}  verdict",
+        "model", "samples", "invalid %", "worst KS p", "energy p", "failing"
+    );
+    for r in &rep.results {
+        let worst = r
+            .validation
+            .descriptors
+            .iter()
+            .min_by(|a, b| a.p_value.total_cmp(&b.p_value));
+        println!(
+            "{:<24} {:>8} {:>10.2} {:>12} {:>10.3} {:>9}  {}",
+            r.model,
+            r.samples,
+            100.0 * r.invalid_rate,
+            worst
+                .map(|w| format!("{:.1e} {}", w.p_value, short(&w.descriptor)))
+                .unwrap_or_default(),
+            r.validation.energy.p_value,
+            r.failures.len(),
+            r.verdict
+        );
+        for f in &r.failures {
+            println!("    {f}");
+        }
+    }
+    println!("best: {}", rep.best);
+}
+
+fn short(d: &str) -> &str {
+    match d {
+        "equivalent_radius" => "size",
+        "elongation" => "elong",
+        "flatness" => "flat",
+        "sphericity" => "sph",
+        d => d.strip_prefix("power_").unwrap_or(d),
+    }
 }

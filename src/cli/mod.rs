@@ -92,7 +92,7 @@ pub enum Command {
     AbradeCurve(abrade::Args),
     /// Build a statistical model (fingerprint) of a particle population.
     #[command(
-        after_help = "Examples:\n  shtool fingerprint ../shared/data/sh/nist/ma165 -o ma165-fingerprint.json\n  shtool fingerprint p*.json --model pca --variance-fraction 0.95 -o fp.json"
+        after_help = "Examples:\n  shtool fingerprint ../shared/data/sh/nist/ma165 -o ma165-fingerprint.json\n  shtool fingerprint p*.json --model pca --variance-fraction 0.95 -o fp.json\n  shtool fingerprint ../shared/data/sh/nist/cement141 --degree 20 -o fp.json --report"
     )]
     Fingerprint(fingerprint::FingerprintArgs),
     /// Draw new particles from a fingerprint, or from uniform coefficients (paper Fig. 1).
@@ -100,7 +100,7 @@ pub enum Command {
         after_help = "Examples:\n  shtool sample --fingerprint data/ma165-fingerprint.json -n 100 --seed 1 -o samples/\n  shtool sample --uniform -0.2,0.8 --degree 20 --decay 2 -n 10 -o fig1/"
     )]
     Sample(sample::SampleArgs),
-    /// Compare the descriptor distributions of two populations (KS tests, histograms).
+    /// Compare two populations: KS per descriptor, energy test on all, perfect-model reference.
     #[command(
         after_help = "Example:\n  shtool compare-populations samples/ --against ../shared/data/sh/nist/ma165 --plot compare.svg"
     )]

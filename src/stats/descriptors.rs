@@ -68,7 +68,7 @@ pub struct GridMeasurer {
     weights: Vec<f64>,
 }
 
-fn quad_weights(g: &GlGeometry) -> Vec<f64> {
+pub(crate) fn quad_weights(g: &GlGeometry) -> Vec<f64> {
     let dphi = 2.0 * PI / g.nlon as f64;
     let mut w = Vec::with_capacity(g.nlat() * g.nlon);
     for i in 0..g.nlat() {

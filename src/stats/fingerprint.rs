@@ -35,7 +35,8 @@ pub struct NormalisationRecord {
     pub vector_layout: String,
 }
 
-/// Distribution of the equivalent radius (sampled independently of the shape).
+/// Distribution of the equivalent radius (its marginal; a copula fingerprint with a size
+/// variable draws R_eq jointly with the shape instead).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SizeModel {
     /// "empirical-log": quantile function of ln R_eq by linear interpolation of the sorted values.
@@ -204,7 +205,7 @@ pub fn build(
         radii.push(req.ln());
         x.push(v);
     }
-    let model = fit(&x, opts.fit)?;
+    let model = fit(&x, &radii, opts.fit)?;
     radii.sort_by(f64::total_cmp);
     let names_d = descriptor_names(degree);
     let descriptors = names_d

@@ -7,10 +7,12 @@
 //!   `src/shape/`.
 //! * [`normalise`]: size (equivalent radius, modelled as its own distribution) and pose
 //!   (principal-axis alignment, by re-expanding the rotated function).
-//! * [`models`]: independent per-coefficient, PCA Gaussian, Gaussian copula on PC scores.
+//! * [`models`]: independent per-coefficient, PCA Gaussian, Gaussian copula (one file each).
 //! * [`fingerprint`]: the self-describing JSON file.
 //! * [`sample`]: reproducible sampling with certified positivity.
 //! * [`compare`]: descriptor distributions and two-sample Kolmogorov–Smirnov tests.
+//! * [`validate`]: calibrated validation (KS with a perfect-model reference, energy test).
+//! * [`report`]: model selection for a population.
 //! * [`rng`]: the version-stable random streams (one per sample index).
 
 pub mod compare;
@@ -18,8 +20,10 @@ pub mod descriptors;
 pub mod fingerprint;
 pub mod models;
 pub mod normalise;
+pub mod report;
 pub mod rng;
 pub mod sample;
+pub mod validate;
 
 use crate::math::MathError;
 

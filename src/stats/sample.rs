@@ -21,7 +21,7 @@
 use super::StatsError;
 use super::descriptors::{GridMeasurer, ShapeMeasurer};
 use super::fingerprint::Fingerprint;
-use super::models::from_vec;
+use super::models::{Drawer, from_vec};
 use super::normalise::{Rotator, random_rotation};
 use super::rng::Stream;
 use crate::math::coeffs::tri_index;
@@ -265,18 +265,26 @@ pub fn sample(
     let cert = Certifier::new(degree)?;
     let measurer = GridMeasurer::new(degree)?;
     let rotator = Rotator::new(degree)?;
+    let drawer = match source {
+        Source::Fingerprint(fp) => Some(fp.model.drawer()?),
+        Source::Uniform { .. } => None,
+    };
     let one = |i: usize| -> Result<Drawn, StatsError> {
         let mut st = Stream::new(opts.seed, i as u64);
         let mut rejected = [0usize; 3];
         for attempt in 1..=opts.max_attempts {
-            let c = draw_once(source, &mut st)?;
+            let (c, log_radius) = draw_once(source, drawer.as_ref(), &mut st)?;
             match cert.certify(&c) {
                 Ok(lower) => {
                     let mut c = c;
                     let mut certified_min = lower;
                     if let Source::Fingerprint(fp) = source {
                         let req = (3.0 * measurer.volume(&c)? / (4.0 * PI)).cbrt();
-                        let s = fp.size.draw(st.uniform()) / req;
+                        let r = match log_radius {
+                            Some(lr) => lr.exp(),
+                            None => fp.size.draw(st.uniform()),
+                        };
+                        let s = r / req;
                         c = c.scaled(s);
                         certified_min *= s;
                     }
@@ -348,7 +356,10 @@ pub fn sample(
         rejected_uncertified: rej(2),
         random_orientation: opts.random_orientation,
         size: match source {
-            Source::Fingerprint(_) => "each shape rescaled to an equivalent radius drawn from the fingerprint's size distribution".into(),
+            Source::Fingerprint(f) => match &f.model {
+                crate::stats::models::Model::Copula(m) if m.size_variable => "each shape rescaled to an equivalent radius drawn jointly with it (ln R_eq a copula variable)".into(),
+                _ => "each shape rescaled to an equivalent radius drawn from the fingerprint's size distribution, independently of the shape".into(),
+            },
             Source::Uniform { .. } => "as drawn (no size normalisation)".into(),
         },
         certificate: "r > 0 everywhere: Bernstein bound |grad f| <= N max|f - c| on Gauss-Legendre grids refined up to band limit 32N".into(),
@@ -356,11 +367,16 @@ pub fn sample(
     Ok((out, summary))
 }
 
-fn draw_once(source: &Source, st: &mut Stream) -> Result<ShCoeffs, StatsError> {
+fn draw_once(
+    source: &Source,
+    drawer: Option<&Drawer>,
+    st: &mut Stream,
+) -> Result<(ShCoeffs, Option<f64>), StatsError> {
     match source {
         Source::Fingerprint(fp) => {
-            let v = fp.model.draw(st);
-            from_vec(fp.degree, &v)
+            let drawer = drawer.ok_or_else(|| StatsError::Invalid("no drawer".into()))?;
+            let (v, log_radius) = fp.model.draw(drawer, st)?;
+            Ok((from_vec(fp.degree, &v)?, log_radius))
         }
         Source::Uniform {
             lo,
@@ -379,7 +395,7 @@ fn draw_once(source: &Source, st: &mut Stream) -> Result<ShCoeffs, StatsError> {
                     }
                 }
             }
-            Ok(c)
+            Ok((c, None))
         }
     }
 }

@@ -1,0 +1,191 @@
+//! Model selection for a population: every model fitted, sampled and validated against the
+//! population itself ([`super::validate`]), ranked, with the reasons a model fails.
+
+use super::StatsError;
+use super::compare::{PopulationDescriptors, describe_population};
+use super::fingerprint::{BuildOptions, build};
+use super::models::{FitOptions, MarginalKind, ModelKind};
+use super::sample::{SampleOptions, Source, sample};
+use super::validate::{Validation, validate};
+use crate::math::ShCoeffs;
+use serde::{Deserialize, Serialize};
+
+/// One candidate model's result.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ModelResult {
+    pub model: String,
+    pub samples: usize,
+    pub invalid_rate: f64,
+    pub validation: Validation,
+    /// Descriptors whose KS p is below the level, with the direction of the mean offset.
+    pub failures: Vec<String>,
+    pub verdict: String,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SelectionReport {
+    pub population: usize,
+    pub degree: usize,
+    pub alpha: f64,
+    pub results: Vec<ModelResult>,
+    /// Name of the best model.
+    pub best: String,
+}
+
+fn what(descriptor: &str) -> &'static str {
+    match descriptor {
+        "equivalent_radius" => "size",
+        "elongation" | "flatness" => "form (principal-axis ratios)",
+        "sphericity" => "sphericity (area at given volume: how much roughness and where)",
+        d if d.starts_with("power_n") => "roughness spectrum (power per degree)",
+        _ => "other",
+    }
+}
+
+fn explain(v: &Validation, alpha: f64) -> (Vec<String>, String) {
+    let mut fails = Vec::new();
+    let mut kinds: Vec<&str> = Vec::new();
+    for r in &v.descriptors {
+        if r.p_value < alpha {
+            fails.push(format!(
+                "{} (D = {:.3}, perfect model ≈ {:.3}; mean {} by {:.1} se, sd ratio {:.2})",
+                r.descriptor,
+                r.ks_statistic,
+                r.perfect_model_d,
+                if r.mean_offset_se < 0.0 {
+                    "low"
+                } else {
+                    "high"
+                },
+                r.mean_offset_se.abs(),
+                r.sd_ratio
+            ));
+            let k = what(&r.descriptor);
+            if !kinds.contains(&k) {
+                kinds.push(k);
+            }
+        }
+    }
+    let verdict = if kinds.is_empty() && v.energy.p_value >= alpha {
+        "reproduces every descriptor and their joint distribution".to_string()
+    } else if kinds.is_empty() {
+        format!(
+            "every descriptor alone passes, their joint distribution does not (energy p = {:.2e})",
+            v.energy.p_value
+        )
+    } else {
+        format!("fails on {}", kinds.join("; "))
+    };
+    (fails, verdict)
+}
+
+/// Fit the independent (empirical and normal marginals), PCA and copula models with the options
+/// of `base`, draw `count` samples of each and validate them against the population.
+pub fn select_model(
+    particles: &[ShCoeffs],
+    names: &[String],
+    base: &BuildOptions,
+    count: usize,
+    seed: u64,
+    alpha: f64,
+    permutations: usize,
+) -> Result<SelectionReport, StatsError> {
+    let candidates = [
+        (ModelKind::Independent, MarginalKind::Empirical),
+        (ModelKind::Independent, MarginalKind::Normal),
+        (ModelKind::Pca, MarginalKind::Empirical),
+        (ModelKind::Copula, MarginalKind::Empirical),
+    ];
+    let mut source: Option<PopulationDescriptors> = None;
+    let mut results = Vec::new();
+    let mut degree = 0;
+    for (kind, marginal) in candidates {
+        let opts = BuildOptions {
+            fit: FitOptions {
+                kind,
+                marginal,
+                ..base.fit
+            },
+            ..base.clone()
+        };
+        let fp = build(particles, names, &opts)?;
+        degree = fp.degree;
+        if source.is_none() {
+            let trunc: Vec<ShCoeffs> = particles
+                .iter()
+                .map(|c| c.truncated(fp.degree))
+                .collect::<Result<_, _>>()?;
+            source = Some(describe_population(&trunc, names)?);
+        }
+        let src = source.as_ref().expect("described above");
+        let so = SampleOptions {
+            count,
+            seed,
+            random_orientation: false,
+            max_attempts: 1000,
+            threads: 0,
+        };
+        let (drawn, summary) = match sample(&Source::Fingerprint(&fp), &so) {
+            Ok(r) => r,
+            Err(StatsError::TooManyInvalid { .. }) => {
+                results.push(ModelResult {
+                    model: fp.model.name(),
+                    samples: 0,
+                    invalid_rate: 1.0,
+                    validation: validate(src, src, 0, seed)?,
+                    failures: vec![],
+                    verdict: "cannot be sampled: almost every draw has r <= 0 somewhere".into(),
+                });
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
+        let samples: Vec<ShCoeffs> = drawn.into_iter().map(|d| d.coeffs).collect();
+        let ds = describe_population(&samples, &[])?;
+        let v = validate(&ds, src, permutations, seed)?;
+        let (failures, verdict) = explain(&v, alpha);
+        results.push(ModelResult {
+            model: fp.model.name(),
+            samples: samples.len(),
+            invalid_rate: summary.invalid_rate,
+            validation: v,
+            failures,
+            verdict,
+        });
+    }
+    // Best: fewest failing descriptors, then the larger energy p, then the larger worst KS p.
+    let score = |r: &ModelResult| {
+        let worst = r
+            .validation
+            .descriptors
+            .iter()
+            .map(|d| d.p_value)
+            .fold(1.0, f64::min);
+        (
+            if r.samples == 0 {
+                usize::MAX
+            } else {
+                r.failures.len()
+            },
+            -r.validation.energy.p_value,
+            -worst,
+        )
+    };
+    let best = results
+        .iter()
+        .min_by(|a, b| {
+            let (sa, sb) = (score(a), score(b));
+            sa.0.cmp(&sb.0)
+                .then(sa.1.total_cmp(&sb.1))
+                .then(sa.2.total_cmp(&sb.2))
+        })
+        .map(|r| r.model.clone())
+        .unwrap_or_default();
+    Ok(SelectionReport {
+        population: particles.len(),
+        degree,
+        alpha,
+        results,
+        best,
+    })
+}
