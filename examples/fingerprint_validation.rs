@@ -75,10 +75,14 @@ fn d_of(a: &PopulationDescriptors, b: &PopulationDescriptors, name: &str) -> f64
     ks(a.get(name).unwrap(), b.get(name).unwrap()).unwrap().0
 }
 
-fn envelope(fp: &Fingerprint) -> f64 {
+fn envelope(fp: &Fingerprint) -> String {
     match &fp.model {
-        Model::Copula(m) => m.envelope,
-        _ => 0.0,
+        Model::Copula(m) => format!(
+            "β = {:.2?}, calibration shifts {:.2?} se",
+            m.beta(),
+            m.calibration_shift.unwrap_or_default()
+        ),
+        _ => String::new(),
     }
 }
 
@@ -94,7 +98,7 @@ fn family(name: &str, other: &str, degree: usize, n: usize, seeds: u64, models: 
         pop.len()
     );
     println!(
-        "fingerprint built in {:.1} s (roughness envelope β = {:.3})\n",
+        "fingerprint built in {:.1} s (roughness envelope {})\n",
         t.elapsed().as_secs_f64(),
         envelope(&fp)
     );
@@ -189,7 +193,7 @@ fn family(name: &str, other: &str, degree: usize, n: usize, seeds: u64, models: 
         );
     }
     println!(
-        "\nworst split margin {worst:+.3}; envelope β: A {:.3}, B {:.3}",
+        "\nworst split margin {worst:+.3}; envelope: A {}, B {}",
         envelope(&fa),
         envelope(&fb)
     );

@@ -40,11 +40,17 @@ pub struct FingerprintArgs {
     /// phases are isotropic.
     #[arg(long, default_value_t = 9)]
     pub phase_degree: usize,
-    /// Copula: β of the roughness envelope exp(β z) above --phase-degree (z the standardised
-    /// form radius; 0: isotropic phases). Default: calibrated so that real particles with their
-    /// roughness regenerated keep their mean sphericity.
-    #[arg(long, allow_negative_numbers = true)]
-    pub envelope: Option<f64>,
+    /// Copula: B_RANDOM,B_LONG,B_SHORT of the roughness envelope exp(β_r z_r + β_l u_x² + β_s u_z²)
+    /// above --phase-degree (z_r a random degree-4 field; x, z the long and short axes; all
+    /// standardised; 0,0,0: isotropic phases). Default: calibrated so that real particles with
+    /// their roughness regenerated keep their mean sphericity, elongation and flatness.
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        value_delimiter = ',',
+        num_args = 3
+    )]
+    pub envelope: Option<Vec<f64>>,
     /// Copula: draw the size independently of the shape (default: jointly, ln R_eq is a copula
     /// variable).
     #[arg(long)]
@@ -98,7 +104,7 @@ pub fn run(args: FingerprintArgs) -> Result<()> {
             residual: !args.no_residual,
             split_degree: args.split_degree,
             phase_degree: args.phase_degree,
-            envelope: args.envelope,
+            envelope: args.envelope.as_ref().map(|v| [v[0], v[1], v[2]]),
             joint_size: !args.independent_size,
         },
         degree: args.degree,
@@ -123,12 +129,20 @@ pub fn run(args: FingerprintArgs) -> Result<()> {
             100.0 * m.basis.explained_fraction
         ),
         crate::stats::models::Model::Copula(m) => format!(
-            ", {} variables: coefficients of degree < {}, ln S_n from degree {}{}; roughness envelope β = {:.3}",
+            ", {} variables: coefficients of degree < {}, ln S_n from degree {}{}; roughness envelope β_random = {:.3}, β_long = {:.3}, β_short = {:.3}{}",
             m.marginals.len(),
             m.phase_degree,
             m.split_degree,
             if m.size_variable { " and ln R_eq" } else { "" },
-            m.envelope
+            m.envelope,
+            m.envelope_axes[0],
+            m.envelope_axes[1],
+            m.calibration_shift
+                .map(|s| format!(
+                    " (regenerated particles: sphericity {:+.2} se, elongation {:+.2} se, flatness {:+.2} se)",
+                    s[0], s[1], s[2]
+                ))
+                .unwrap_or_default()
         ),
         _ => String::new(),
     };

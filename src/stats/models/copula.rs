@@ -10,20 +10,22 @@
 //! it keeps the direction of each degree block and rescales it to the drawn √S_n. From
 //! `phase_degree` on the phases are not modelled one by one: the roughness is an isotropic
 //! Gaussian field η (each degree block a uniform direction in ℝ^{2n+1}) **modulated by a random
-//! envelope**, h(u) = η(u) · exp(β z(u)), z an isotropic Gaussian field of degrees 1…4
-//! standardised over the sphere (area weights), and each degree block of h is rescaled to the
-//! drawn √S_n, so the spectrum is exactly the drawn one. Why: for the same power, roughness
-//! spread evenly over the sphere has more area than real roughness, which is patchy (the area
-//! integrand √(r² + |∇r|²) is concave in |∇r|²); with isotropic phases the samples are less
-//! spherical than their source. β is fitted so that real particles whose roughness is replaced
-//! this way keep their mean sphericity. β = 0 gives isotropic phases.
+//! envelope**, h(u) = η(u) · exp(β_r z_r(u) + β_l z_l(u) + β_s z_s(u)), z_r an isotropic Gaussian
+//! field of degrees 1…4, z_l = u_x² and z_s = u_z² (x the long, z the short principal axis), all
+//! standardised over the sphere (area weights); each degree block of h is rescaled to the drawn
+//! √S_n, so the spectrum is exactly the drawn one. Why: for the same power, roughness spread evenly over the sphere has more area
+//! than real roughness, which is patchy (the area integrand √(r² + |∇r|²) is concave in
+//! |∇r|²), so with isotropic phases the samples are less spherical than their source; and where
+//! the roughness sits relative to the principal axes moves the extents L, W, T. (β_r, β_l, β_s)
+//! are fitted so that real particles whose roughness is replaced this way keep their mean
+//! sphericity, elongation and flatness. β = 0 gives isotropic phases.
 
 use super::{empirical_quantile, norm_cdf, norm_inv};
 use crate::math::{GlGeometry, ShtPlan};
 use crate::stats::StatsError;
 use crate::stats::descriptors::{GridMeasurer, describe, quad_weights};
 use crate::stats::rng::Stream;
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, Matrix3, Vector3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -42,9 +44,17 @@ pub struct CopulaModel {
     pub marginals: Vec<Vec<f64>>,
     /// Lower Cholesky factor (row k has k + 1 entries) of the normal-score correlation.
     pub copula_cholesky: Vec<Vec<f64>>,
-    /// β of the roughness envelope exp(β z) (0: isotropic phases).
+    /// β_random of the roughness envelope (all β 0: isotropic phases).
     #[serde(default)]
     pub envelope: f64,
+    /// β_long, β_short of the roughness envelope: weights of the standardised u_x² and u_z²
+    /// (x the long, z the short principal axis).
+    #[serde(default)]
+    pub envelope_axes: [f64; 2],
+    /// When β was calibrated: the mean sphericity, elongation and flatness shifts of the
+    /// regenerated real particles that remained, in standard errors of the source means.
+    #[serde(default)]
+    pub calibration_shift: Option<[f64; 3]>,
     /// The last copula variable is ln R_eq (size drawn jointly with the shape).
     #[serde(default)]
     pub size_variable: bool,
@@ -54,6 +64,8 @@ pub struct CopulaModel {
 pub struct EnvelopePlan {
     plan: ShtPlan,
     weights: Vec<f64>,
+    /// (u_x² − 1/3) and (u_z² − 1/3) at the grid nodes, standardised over the sphere.
+    axes: [Vec<f64>; 2],
 }
 
 impl EnvelopePlan {
@@ -62,9 +74,24 @@ impl EnvelopePlan {
         // is taken on a grid that resolves the product's leading terms.
         let geom = Arc::new(GlGeometry::for_band_limit(2 * degree.max(1)));
         let weights = quad_weights(&geom);
+        let mut ux = Vec::with_capacity(weights.len());
+        let mut uz = Vec::with_capacity(weights.len());
+        for i in 0..geom.nlat() {
+            for j in 0..geom.nlon {
+                let u = geom.direction(i, j);
+                ux.push(u[0] * u[0]);
+                uz.push(u[2] * u[2]);
+            }
+        }
+        let std = |v: Vec<f64>| {
+            let (m, s) = weighted_mean_sd(&v, &weights);
+            v.iter().map(|x| (x - m) / s).collect::<Vec<f64>>()
+        };
+        let axes = [std(ux), std(uz)];
         Ok(EnvelopePlan {
             plan: ShtPlan::with_geometry(degree, geom, 1)?,
             weights,
+            axes,
         })
     }
 }
@@ -80,7 +107,7 @@ pub fn roughness(
     degree: usize,
     phase: usize,
     amp: &[f64],
-    beta: f64,
+    beta: [f64; 3],
     plan: Option<&EnvelopePlan>,
     s: &mut Stream,
 ) -> Result<(), StatsError> {
@@ -94,7 +121,7 @@ pub fn roughness(
             *v *= amp[k] / norm;
         }
     }
-    let (Some(ep), true) = (plan, beta != 0.0 && phase <= degree) else {
+    let (Some(ep), true) = (plan, beta != [0.0; 3] && phase <= degree) else {
         return Ok(());
     };
     let np = phase * phase;
@@ -104,27 +131,13 @@ pub fn roughness(
     }
     let mut eta = x.to_vec();
     eta[..np].iter_mut().for_each(|v| *v = 0.0);
-    let z = ep.plan.synthesis(&super::from_vec(degree, &env)?)?;
+    let zr = ep.plan.synthesis(&super::from_vec(degree, &env)?)?;
     let mut h = ep.plan.synthesis(&super::from_vec(degree, &eta)?)?;
-    let wsum: f64 = ep.weights.iter().sum();
-    let mu = z
-        .values
-        .iter()
-        .zip(&ep.weights)
-        .map(|(r, w)| r * w)
-        .sum::<f64>()
-        / wsum;
-    let sd = (z
-        .values
-        .iter()
-        .zip(&ep.weights)
-        .map(|(r, w)| (r - mu).powi(2) * w)
-        .sum::<f64>()
-        / wsum)
-        .sqrt()
-        .max(1e-12);
-    for (hv, r) in h.values.iter_mut().zip(&z.values) {
-        *hv *= (beta * (r - mu) / sd).exp();
+    let (mr, sr) = weighted_mean_sd(&zr.values, &ep.weights);
+    for (k, hv) in h.values.iter_mut().enumerate() {
+        let e =
+            beta[0] * (zr.values[k] - mr) / sr + beta[1] * ep.axes[0][k] + beta[2] * ep.axes[1][k];
+        *hv *= e.exp();
     }
     let hc = super::to_vec(&ep.plan.analysis(&h)?);
     for (k, n) in (phase..=degree).enumerate() {
@@ -140,6 +153,19 @@ pub fn roughness(
     Ok(())
 }
 
+/// Mean and standard deviation (floored at 1e-12) of grid values under quadrature weights.
+fn weighted_mean_sd(v: &[f64], w: &[f64]) -> (f64, f64) {
+    let ws: f64 = w.iter().sum();
+    let mu = v.iter().zip(w).map(|(x, w)| x * w).sum::<f64>() / ws;
+    let var = v
+        .iter()
+        .zip(w)
+        .map(|(x, w)| (x - mu).powi(2) * w)
+        .sum::<f64>()
+        / ws;
+    (mu, var.sqrt().max(1e-12))
+}
+
 /// Block norms √S_n of `v` for n = from…degree.
 fn block_norms(v: &[f64], from: usize, degree: usize) -> Vec<f64> {
     (from..=degree)
@@ -153,19 +179,22 @@ fn block_norms(v: &[f64], from: usize, degree: usize) -> Vec<f64> {
         .collect()
 }
 
-/// Mean change of sphericity when the roughness (n ≥ `phase`) of the particles `x` is replaced
+/// Targets of the envelope calibration.
+const TARGETS: [&str; 3] = ["sphericity", "elongation", "flatness"];
+
+/// Mean change of [`TARGETS`] when the roughness (n ≥ `phase`) of the particles `x` is replaced
 /// by [`roughness`] with the same spectrum and envelope β (common random numbers: stream i for
 /// particle i). Particles that stop being star-shaped are left out.
-fn sphericity_shift(
+fn shifts(
     x: &[Vec<f64>],
-    psi: &[f64],
+    real: &[[f64; 3]],
     degree: usize,
     phase: usize,
-    beta: f64,
+    beta: [f64; 3],
     measurer: &GridMeasurer,
     plan: &EnvelopePlan,
-) -> f64 {
-    let d: Vec<f64> = x
+) -> [f64; 3] {
+    let d: Vec<[f64; 3]> = x
         .par_iter()
         .enumerate()
         .filter_map(|(i, v)| {
@@ -174,51 +203,97 @@ fn sphericity_shift(
             let mut s = Stream::new(0x5eed_e4e1, i as u64);
             roughness(&mut y, degree, phase, &amp, beta, Some(plan), &mut s).ok()?;
             let c = super::from_vec(degree, &y).ok()?;
-            let p = describe(measurer, &c).ok()?.get("sphericity")?;
-            Some(p - psi[i])
+            let d = describe(measurer, &c).ok()?;
+            let mut out = [0.0; 3];
+            for (k, t) in TARGETS.iter().enumerate() {
+                out[k] = d.get(t)? - real[i][k];
+            }
+            Some(out)
         })
         .collect();
-    if d.is_empty() {
-        f64::NAN
-    } else {
-        d.iter().sum::<f64>() / d.len() as f64
+    let n = d.len().max(1) as f64;
+    let mut m = [0.0; 3];
+    for (k, mk) in m.iter_mut().enumerate() {
+        *mk = d.iter().map(|v| v[k]).sum::<f64>() / n;
     }
+    m
 }
 
-/// β ∈ [0, 3] at which replacing the real roughness keeps the mean sphericity (bisection;
-/// the shift grows with β on that interval for the populations measured).
-fn calibrate_envelope(x: &[Vec<f64>], degree: usize, phase: usize) -> Result<f64, StatsError> {
+/// The envelope (β_random, β_long, β_short) at which real particles whose roughness is replaced
+/// keep their mean sphericity, elongation and flatness: a Newton step from a finite-difference
+/// Jacobian, then Broyden updates, on shifts in standard errors of the source means; the best
+/// point evaluated is kept. Returns β and the remaining shifts in standard errors.
+fn calibrate_envelope(
+    x: &[Vec<f64>],
+    degree: usize,
+    phase: usize,
+) -> Result<([f64; 3], [f64; 3]), StatsError> {
     if phase > degree {
-        return Ok(0.0);
+        return Ok(([0.0; 3], [0.0; 3]));
     }
     let measurer = GridMeasurer::new(degree)?;
     let plan = EnvelopePlan::new(degree)?;
-    let psi: Vec<f64> = x
+    let real: Vec<[f64; 3]> = x
         .par_iter()
         .map(|v| {
-            let c = super::from_vec(degree, v)?;
-            describe(&measurer, &c)?
-                .get("sphericity")
-                .ok_or_else(|| StatsError::Invalid("no sphericity".into()))
+            let d = describe(&measurer, &super::from_vec(degree, v)?)?;
+            let mut out = [0.0; 3];
+            for (k, t) in TARGETS.iter().enumerate() {
+                out[k] = d
+                    .get(t)
+                    .ok_or_else(|| StatsError::Invalid(format!("descriptor {t} missing")))?;
+            }
+            Ok(out)
         })
-        .collect::<Result<_, _>>()?;
-    let f = |b: f64| sphericity_shift(x, &psi, degree, phase, b, &measurer, &plan);
-    let (mut lo, mut hi) = (0.0, 3.0);
-    if f(lo) >= 0.0 {
-        return Ok(0.0);
+        .collect::<Result<_, StatsError>>()?;
+    let n = real.len() as f64;
+    let mut se = [0.0; 3];
+    for (k, sk) in se.iter_mut().enumerate() {
+        let m = real.iter().map(|r| r[k]).sum::<f64>() / n;
+        let v = real.iter().map(|r| (r[k] - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+        *sk = (v / n).sqrt().max(1e-12);
     }
-    if f(hi) <= 0.0 {
-        return Ok(hi);
+    let g = |b: [f64; 3]| {
+        let s = shifts(x, &real, degree, phase, b, &measurer, &plan);
+        Vector3::new(s[0] / se[0], s[1] / se[1], s[2] / se[2])
+    };
+    let clamp = |b: Vector3<f64>| {
+        [
+            b[0].clamp(0.0, 3.0),
+            b[1].clamp(-3.0, 3.0),
+            b[2].clamp(-3.0, 3.0),
+        ]
+    };
+    let mut b = Vector3::new(1.0, 0.0, 0.0);
+    let mut gb = g([b[0], b[1], b[2]]);
+    let mut best = ([b[0], b[1], b[2]], gb);
+    let h = 0.3;
+    let mut jac = Matrix3::zeros();
+    for c in 0..3 {
+        let mut bc = b;
+        bc[c] += h;
+        let gc = g([bc[0], bc[1], bc[2]]);
+        jac.set_column(c, &((gc - gb) / h));
     }
-    for _ in 0..9 {
-        let mid = 0.5 * (lo + hi);
-        if f(mid) < 0.0 {
-            lo = mid;
-        } else {
-            hi = mid;
+    for _ in 0..5 {
+        if gb.norm() < 0.2 {
+            break;
         }
+        let Some(inv) = jac.try_inverse() else { break };
+        let nb = Vector3::from(clamp(b - inv * gb));
+        let ng = g([nb[0], nb[1], nb[2]]);
+        if ng.norm() < best.1.norm() {
+            best = ([nb[0], nb[1], nb[2]], ng);
+        }
+        let db = nb - b;
+        let dd = db.norm_squared();
+        if dd > 1e-12 {
+            jac += (ng - gb - jac * db) * db.transpose() / dd;
+        }
+        b = nb;
+        gb = ng;
     }
-    Ok(0.5 * (lo + hi))
+    Ok((best.0, [best.1[0], best.1[1], best.1[2]]))
 }
 
 /// Copula variables of one coefficient vector: low-degree coefficients, then ln S_n.
@@ -236,8 +311,9 @@ fn variables(v: &[f64], degree: usize, split: usize, phase: usize) -> Vec<f64> {
 pub struct CopulaOptions {
     pub split_degree: usize,
     pub phase_degree: usize,
-    /// β of the roughness envelope; `None`: calibrated on the population.
-    pub envelope: Option<f64>,
+    /// (β_random, β_long, β_short) of the roughness envelope; `None`: calibrated on the
+    /// population.
+    pub envelope: Option<[f64; 3]>,
 }
 
 impl CopulaModel {
@@ -290,14 +366,17 @@ impl CopulaModel {
             marginals.push(s);
         }
         let copula_cholesky = normal_score_cholesky(&z)?;
-        let envelope = match o.envelope {
-            Some(b) if b.is_finite() => b,
+        let (envelope, calibration_shift) = match o.envelope {
+            Some(b) if b.iter().all(|v| v.is_finite()) => (b, None),
             Some(b) => {
                 return Err(StatsError::Invalid(format!(
-                    "roughness envelope {b} is not finite"
+                    "roughness envelope {b:?} is not finite"
                 )));
             }
-            None => calibrate_envelope(x, degree, phase)?,
+            None => {
+                let (b, s) = calibrate_envelope(x, degree, phase)?;
+                (b, Some(s))
+            }
         };
         Ok(CopulaModel {
             degree,
@@ -305,7 +384,9 @@ impl CopulaModel {
             phase_degree: phase,
             marginals,
             copula_cholesky,
-            envelope,
+            envelope: envelope[0],
+            envelope_axes: [envelope[1], envelope[2]],
+            calibration_shift,
             size_variable: log_radius.is_some(),
         })
     }
@@ -341,10 +422,16 @@ impl CopulaModel {
             .flatten()
             .any(|v| !v.is_finite())
             || !self.envelope.is_finite()
+            || self.envelope_axes.iter().any(|v| !v.is_finite())
         {
             return Err("non-finite copula correlation or envelope".into());
         }
         Ok(())
+    }
+
+    /// (β_random, β_long, β_short).
+    pub fn beta(&self) -> [f64; 3] {
+        [self.envelope, self.envelope_axes[0], self.envelope_axes[1]]
     }
 
     /// One draw: the normalised coefficient vector and, with `size_variable`, ln R_eq.
@@ -384,7 +471,7 @@ impl CopulaModel {
             degree,
             phase,
             &amp[phase - split..],
-            self.envelope,
+            self.beta(),
             plan,
             s,
         )?;

@@ -202,8 +202,9 @@ pub struct FitOptions {
     /// Copula: first degree whose phases come from the form-modulated roughness field
     /// (≥ split_degree).
     pub phase_degree: usize,
-    /// Copula: β of the roughness envelope exp(β z); `None`: calibrated on the population.
-    pub envelope: Option<f64>,
+    /// Copula: (β_random, β_long, β_short) of the roughness envelope; `None`: calibrated on the
+    /// population.
+    pub envelope: Option<[f64; 3]>,
     /// Copula: draw the size jointly with the shape (ln R_eq a copula variable).
     pub joint_size: bool,
 }
@@ -305,7 +306,7 @@ impl Model {
     pub fn drawer(&self) -> Result<Drawer, StatsError> {
         Ok(Drawer {
             envelope: match self {
-                Model::Copula(m) if m.envelope != 0.0 => Some(EnvelopePlan::new(m.degree)?),
+                Model::Copula(m) if m.beta() != [0.0; 3] => Some(EnvelopePlan::new(m.degree)?),
                 _ => None,
             },
         })
@@ -317,7 +318,7 @@ impl Model {
             Model::Independent(m) => Ok((m.draw(s), None)),
             Model::Pca(m) => Ok((m.draw(s), None)),
             Model::Copula(m) => {
-                if m.envelope != 0.0 && d.envelope.is_none() {
+                if m.beta() != [0.0; 3] && d.envelope.is_none() {
                     return Err(StatsError::Invalid(
                         "copula draw without its envelope plan (use Model::drawer)".into(),
                     ));
@@ -368,7 +369,7 @@ mod tests {
         assert_eq!(pm.basis.components.len(), 2);
         m.validate().unwrap();
         let opts = FitOptions {
-            envelope: Some(0.0),
+            envelope: Some([0.0; 3]),
             ..Default::default()
         };
         let m = fit(&x, &[], opts).unwrap();
