@@ -12,9 +12,15 @@ fn bin() -> Command {
 }
 
 fn real(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../shared/data/sh/nist/ma165")
-        .join(name)
+        .join(name);
+    assert!(
+        p.exists(),
+        "missing test data: {} not found (the tests read the real data from ../shared/data beside the repository)",
+        p.display()
+    );
+    p
 }
 
 fn tmpdir(tag: &str) -> PathBuf {
@@ -67,10 +73,14 @@ fn measure_json_has_the_keys() {
         "width",
         "thickness",
         "sphericity",
-        "gauss_curvature_integral",
+        "mean_curvature_integral",
+        "mean_curvature_convergence",
     ] {
         assert!(v.get(k).is_some(), "missing key {k}");
     }
+    // ∫K dA is not converged on the area's grid: left out unless --gauss-bonnet
+    assert!(v.get("gauss_curvature_integral").is_none(), "{out}");
+    assert!(v["mean_curvature_convergence"].as_f64().unwrap() <= 1e-5);
     let vol = v["volume"].as_f64().unwrap();
     assert!((vol - 1881.7341).abs() < 1e-3, "{vol}");
     // several files → an array
@@ -128,7 +138,7 @@ fn hierarchy_and_abrade_json_shapes() {
         .args(["abrade-curve", "--plot"])
         .arg(&svg)
         .arg(real("ma165-anm-00002.dat")));
-    assert_ne!(code, 0);
+    assert_eq!(code, 5, "{err}");
     assert!(err.contains("overwrite"), "{err}");
     let csv = d.join("c.csv");
     let (code, _, _) = run(bin()
@@ -140,7 +150,7 @@ fn hierarchy_and_abrade_json_shapes() {
         .args(["abrade-curve", "-o"])
         .arg(&csv)
         .arg(real("ma165-anm-00002.dat")));
-    assert_ne!(code, 0);
+    assert_eq!(code, 5, "{err}");
     assert!(err.contains("overwrite"), "{err}");
     // png: the same picture, rendered at twice the SVG's size
     let png = d.join("c.png");
@@ -161,7 +171,7 @@ fn hierarchy_and_abrade_json_shapes() {
         .args(["abrade-curve", "--plot"])
         .arg(d.join("c.gif"))
         .arg(real("ma165-anm-00002.dat")));
-    assert_ne!(code, 0);
+    assert_eq!(code, 2, "{err}");
     assert!(err.contains(".svg or .png"), "{err}");
 }
 
@@ -170,14 +180,14 @@ fn bad_input_gives_clear_errors() {
     let d = tmpdir("bad");
     let bad = bad_low_level_file(&d);
     let (code, _, err) = run(bin().args(["hierarchy", "--levels", "0,2,4"]).arg(&bad));
-    assert_ne!(code, 0);
+    assert_eq!(code, 3, "{err}");
     assert!(
         err.contains("not positive") && err.contains("degree 2"),
         "{err}"
     );
     assert!(!err.contains("panicked"), "{err}");
     let (code, _, err) = run(bin().args(["abrade-curve"]).arg(&bad));
-    assert_ne!(code, 0);
+    assert_eq!(code, 3, "{err}");
     assert!(err.contains("not positive"), "{err}");
 
     let f = real("ma165-anm-00001.dat");
@@ -187,12 +197,12 @@ fn bad_input_gives_clear_errors() {
         ("8,8", "increasing"),
     ] {
         let (code, _, err) = run(bin().args(["hierarchy", "--levels", levels]).arg(&f));
-        assert_ne!(code, 0, "{levels}");
+        assert_eq!(code, 2, "{levels}: {err}");
         assert!(err.contains(want), "{levels}: {err}");
         assert!(!err.contains("panicked"));
     }
     let (code, _, err) = run(bin().args(["hierarchy", "--levels", "0,x"]).arg(&f));
-    assert_ne!(code, 0);
+    assert_eq!(code, 2, "{err}");
     assert!(!err.contains("panicked"), "{err}");
 
     // NaN in a file: refused, with the line; readable below the bad terms with --max-degree
@@ -211,7 +221,7 @@ fn bad_input_gives_clear_errors() {
         vec!["abrade-curve"],
     ] {
         let (code, _, err) = run(bin().args(&cmd).arg(&nanf));
-        assert_ne!(code, 0, "{cmd:?}");
+        assert_eq!(code, 3, "{cmd:?}: {err}");
         assert!(
             err.to_lowercase().contains("nan") && err.contains("line"),
             "{cmd:?}: {err}"
@@ -225,7 +235,7 @@ fn bad_input_gives_clear_errors() {
     assert!(out.contains("\"degree\": 28"));
     // missing file
     let (code, _, err) = run(bin().args(["measure"]).arg(d.join("nope.dat")));
-    assert_ne!(code, 0);
+    assert_eq!(code, 1, "{err}");
     assert!(err.contains("nope.dat"), "{err}");
 }
 
@@ -320,6 +330,6 @@ fn fit_plot_of_the_error_against_degree() {
         .arg(&mesh)
         .args(["--degree", "10", "--plot"])
         .arg(dir.join("fit.jpg")));
-    assert_ne!(c, 0);
+    assert_eq!(c, 2, "{err}");
     assert!(err.contains(".svg or .png"), "{err}");
 }

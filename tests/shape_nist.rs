@@ -15,7 +15,13 @@ use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
 fn nist() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist")
+    let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist");
+    assert!(
+        d.is_dir(),
+        "missing test data: {} not found (the tests read the real data from ../shared/data beside the repository)",
+        d.display()
+    );
+    d
 }
 
 fn geom(family: &str) -> Vec<Vec<String>> {
@@ -98,7 +104,11 @@ fn gauss_bonnet_holds_for_every_nist_particle() {
                 },
             );
             match m {
-                Ok(m) => (name.clone(), m.gauss_bonnet_error),
+                Ok(m) => (
+                    name.clone(),
+                    m.gauss_bonnet_error
+                        .expect("computed with curvature_abs_tol"),
+                ),
                 Err(e) => {
                     // only an expansion that is not positive (not star-shaped) may be refused
                     let msg = e.to_string();

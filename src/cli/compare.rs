@@ -17,6 +17,10 @@ pub struct CompareArgs {
     /// Second population: coefficient files or folders.
     #[arg(long, required = true, num_args = 1..)]
     pub against: Vec<PathBuf>,
+    /// Truncate both populations to this degree first (e.g. the degree of a fingerprint, to
+    /// compare its samples with the source at the same resolution).
+    #[arg(long)]
+    pub degree: Option<usize>,
     /// Print the table as JSON.
     #[arg(long)]
     pub json: bool,
@@ -42,8 +46,17 @@ pub fn run(args: CompareArgs) -> Result<()> {
         crate::plot::PlotFormat::from_path(p)?;
         refuse_overwrite(p, args.force)?;
     }
-    let pa = read_population(&args.a, None).context("population A")?;
-    let pb = read_population(&args.against, None).context("population B (--against)")?;
+    let mut pa = read_population(&args.a, args.degree).context("population A")?;
+    let mut pb = read_population(&args.against, args.degree).context("population B (--against)")?;
+    if let Some(d) = args.degree {
+        for (p, which) in [(&mut pa, "A"), (&mut pb, "B (--against)")] {
+            for (c, name) in p.coeffs.iter_mut().zip(&p.names) {
+                *c = c.truncated(d.min(c.degree())).with_context(|| {
+                    format!("population {which}: truncating {name} to degree {d}")
+                })?;
+            }
+        }
+    }
     let da = describe_population(&pa.coeffs, &pa.names)
         .map_err(stats_error)
         .context("population A")?;

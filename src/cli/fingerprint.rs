@@ -2,7 +2,7 @@
 
 use super::population::{read_population, refuse_overwrite, stats_error};
 use crate::stats::fingerprint::{BuildOptions, build};
-use crate::stats::models::{FitOptions, MarginalKind, ModelKind};
+use crate::stats::models::{MarginalKind, ModelKind, ModelOptions};
 use crate::stats::normalise::PoseNormalisation;
 use crate::stats::report::{SelectionReport, select_model};
 use anyhow::{Context, Result};
@@ -97,7 +97,7 @@ pub fn run(args: FingerprintArgs) -> Result<()> {
     }
     let pop = read_population(&args.coeffs, args.degree)?;
     let opts = BuildOptions {
-        fit: FitOptions {
+        fit: ModelOptions {
             kind: args.model,
             marginal: args.marginal,
             variance_fraction: args.variance_fraction,

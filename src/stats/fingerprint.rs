@@ -13,7 +13,7 @@
 
 use super::StatsError;
 use super::descriptors::{GridMeasurer, describe, descriptor_names};
-use super::models::{FitOptions, Model, empirical_quantile, fit, to_vec};
+use super::models::{Model, ModelOptions, empirical_quantile, fit, to_vec};
 use super::normalise::{PoseNormalisation, Rotator, normalise};
 use crate::math::ShCoeffs;
 use rayon::prelude::*;
@@ -116,7 +116,7 @@ pub struct Fingerprint {
 /// Options of [`build`].
 #[derive(Debug, Clone)]
 pub struct BuildOptions {
-    pub fit: FitOptions,
+    pub fit: ModelOptions,
     /// Truncate every particle to this degree; `None`: the common (smallest) degree.
     pub degree: Option<usize>,
     pub pose: PoseNormalisation,
@@ -127,7 +127,7 @@ pub struct BuildOptions {
 impl Default for BuildOptions {
     fn default() -> Self {
         BuildOptions {
-            fit: FitOptions::default(),
+            fit: ModelOptions::default(),
             degree: None,
             pose: PoseNormalisation::PrincipalAxes,
             units: None,

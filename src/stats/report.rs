@@ -4,7 +4,7 @@
 use super::StatsError;
 use super::compare::{PopulationDescriptors, describe_population};
 use super::fingerprint::{BuildOptions, build};
-use super::models::{FitOptions, MarginalKind, ModelKind};
+use super::models::{MarginalKind, ModelKind, ModelOptions};
 use super::sample::{SampleOptions, Source, sample};
 use super::validate::{Validation, validate};
 use crate::math::ShCoeffs;
@@ -101,7 +101,7 @@ pub fn select_model(
     let mut degree = 0;
     for (kind, marginal) in candidates {
         let opts = BuildOptions {
-            fit: FitOptions {
+            fit: ModelOptions {
                 kind,
                 marginal,
                 ..base.fit

@@ -60,7 +60,8 @@ pub fn from_vec(degree: usize, v: &[f64]) -> Result<ShCoeffs, StatsError> {
 }
 
 /// Which marginal the independent model uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum MarginalKind {
     Normal,
@@ -182,7 +183,8 @@ pub enum Model {
 }
 
 /// Which model to fit.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum ModelKind {
     Independent,
@@ -192,7 +194,7 @@ pub enum ModelKind {
 
 /// Options of [`fit`].
 #[derive(Debug, Clone, Copy)]
-pub struct FitOptions {
+pub struct ModelOptions {
     pub kind: ModelKind,
     pub marginal: MarginalKind,
     pub variance_fraction: f64,
@@ -209,9 +211,9 @@ pub struct FitOptions {
     pub joint_size: bool,
 }
 
-impl Default for FitOptions {
+impl Default for ModelOptions {
     fn default() -> Self {
-        FitOptions {
+        ModelOptions {
             kind: ModelKind::Copula,
             marginal: MarginalKind::Empirical,
             variance_fraction: 0.99,
@@ -226,7 +228,7 @@ impl Default for FitOptions {
 
 /// Fit a model to the rows of `x` (normalised coefficient vectors of equal length);
 /// `log_radius[i]` is ln R_eq of particle i (used by the copula with `joint_size`).
-pub fn fit(x: &[Vec<f64>], log_radius: &[f64], opts: FitOptions) -> Result<Model, StatsError> {
+pub fn fit(x: &[Vec<f64>], log_radius: &[f64], opts: ModelOptions) -> Result<Model, StatsError> {
     if x.is_empty() {
         return Err(StatsError::EmptyPopulation("no particles to fit".into()));
     }
@@ -358,7 +360,7 @@ mod tests {
         let m = fit(
             &x,
             &[],
-            FitOptions {
+            ModelOptions {
                 kind: ModelKind::Pca,
                 variance_fraction: 0.999,
                 ..Default::default()
@@ -368,7 +370,7 @@ mod tests {
         let Model::Pca(pm) = &m else { panic!() };
         assert_eq!(pm.basis.components.len(), 2);
         m.validate().unwrap();
-        let opts = FitOptions {
+        let opts = ModelOptions {
             envelope: Some([0.0; 3]),
             ..Default::default()
         };
@@ -379,7 +381,7 @@ mod tests {
         let m = fit(
             &x,
             &[],
-            FitOptions {
+            ModelOptions {
                 split_degree: 1,
                 phase_degree: 1,
                 ..opts
