@@ -301,7 +301,7 @@ fn mesh_meets_its_volume_tolerance() {
     let c = CoeffFile::read(Path::new(&src), ReadOptions::default())
         .unwrap()
         .coeffs;
-    let v_sh = shtool::shape::measures::volume(&c);
+    let v_sh = shtool::shape::volume(&c);
     for (tol, file) in [("1e-3", "a.ply"), ("1e-4", "b.ply")] {
         let out = d.join(file);
         let (_, err) = expect(

@@ -36,7 +36,7 @@ fn max_coeff_err(a: &ShCoeffs, b: &ShCoeffs) -> f64 {
 #[test]
 fn mesh_then_fit_recovers_degree_20_particle() {
     let c = particle();
-    let v_true = shtool::shape::measures::volume(&c);
+    let v_true = shtool::shape::volume(&c);
     let dir = std::env::temp_dir().join(format!("shtool-rt-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let mut errs = Vec::new();
@@ -82,7 +82,7 @@ fn sh_mesh_is_closed_outward_with_matching_normals_in_every_format() {
     assert!(t.watertight && t.inconsistent_edges == 0, "{t:?}");
     let v = props::signed_volume(&m);
     assert!(
-        v > 0.0 && (v - shtool::shape::measures::volume(&c)).abs() / v < 5e-3,
+        v > 0.0 && (v - shtool::shape::volume(&c)).abs() / v < 5e-3,
         "{v}"
     );
     let n = m.normals.as_ref().unwrap();

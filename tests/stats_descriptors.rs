@@ -76,7 +76,7 @@ fn agrees_with_the_shape_module() {
     let dir = common::ma165_dir();
     let files = common::ma165_files(&dir);
     let mine = GridMeasurer::new(30).unwrap();
-    let opts = shtool::shape::measures::MeasureOptions {
+    let opts = shtool::shape::MeasureOptions {
         dimensions: false,
         certify_radii: false,
         ..Default::default()
@@ -85,7 +85,7 @@ fn agrees_with_the_shape_module() {
         let cf = CoeffFile::read(f, ReadOptions::default()).unwrap();
         let m = mine.measure(&cf.coeffs).unwrap();
         let p = shtool::shape::particle::Particle::new(cf.coeffs.clone(), [0.0; 3]).unwrap();
-        let s = shtool::shape::measures::measure(&p, None, &opts).unwrap();
+        let s = shtool::shape::measure(&p, None, &opts).unwrap();
         assert!(
             (m.volume - s.volume).abs() < 1e-10 * s.volume,
             "{}: V {} vs {}",

@@ -315,7 +315,7 @@ fn fit_mesh(
         ));
     }
     let residuals = lsq::residuals(&coeffs, &prep.mesh.vertices);
-    let volume_sh = crate::shape::measures::volume(&coeffs);
+    let volume_sh = crate::shape::volume(&coeffs);
     let seconds_fit = t0.elapsed().as_secs_f64();
     let mut meta = FitMeta {
         source: source.to_string(),
@@ -481,7 +481,7 @@ fn fit_points(
         ));
     }
     let f = lsq::fit_points(&pts, None, &lsq_opts(o))?;
-    let volume_sh = crate::shape::measures::volume(&f.coeffs);
+    let volume_sh = crate::shape::volume(&f.coeffs);
     let mut meta = FitMeta {
         source: source.to_string(),
         method: FitMethod::Lsq,
@@ -555,7 +555,7 @@ fn fit_points(
                 mean_mesh_to_sh: dist_ok.then(|| s / pts.len() as f64),
                 symmetric_mean_distance: None,
                 hausdorff: dist_ok.then_some(mx),
-                volume_sh: crate::shape::measures::volume(&c),
+                volume_sh: crate::shape::volume(&c),
                 volume_mesh: None,
                 volume_rel_error: None,
                 star: None,

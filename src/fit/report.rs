@@ -97,7 +97,7 @@ pub struct ShMesh {
 /// √(error/tolerance) until it is met), or with exactly `rings` rings when given.
 pub fn sh_mesh_to_tolerance(c: &ShCoeffs, o: &ShMeshOptions) -> Result<ShMesh, FitError> {
     o.validate()?;
-    let volume_sh = crate::shape::measures::volume(c);
+    let volume_sh = crate::shape::volume(c);
     let mut rings = o.rings.unwrap_or((4 * c.degree()).max(64));
     loop {
         let mesh = sh_mesh(c, rings);
@@ -160,7 +160,7 @@ pub fn measure(
     mesh: Option<(&TriMesh, &Bvh)>,
 ) -> (f64, f64, Option<(f64, f64, f64)>, f64) {
     let res = super::lsq::residuals(c, points);
-    let vol = crate::shape::measures::volume(c);
+    let vol = crate::shape::volume(c);
     let dist = mesh.and_then(|(m, bvh)| {
         let shm = sh_mesh(c, distance_rings(c.degree()));
         let shb = Bvh::build(&shm);

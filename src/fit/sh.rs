@@ -100,6 +100,6 @@ mod tests {
             assert!((x - y).abs() < 1e-13);
         }
         let s = ShCoeffs::sphere(2.0, 4);
-        assert!((crate::shape::measures::volume(&s) - 4.0 / 3.0 * PI * 8.0).abs() < 1e-12);
+        assert!((crate::shape::volume(&s) - 4.0 / 3.0 * PI * 8.0).abs() < 1e-12);
     }
 }

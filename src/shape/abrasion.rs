@@ -6,7 +6,7 @@
 
 use super::ShapeError;
 use super::certify::{CertifyOptions, RatioPair, certify_ratios};
-use super::measures::volume_area_by_degree;
+use super::mass_properties::volume_area_by_degree;
 use super::particle::Particle;
 use super::sheval::degree_sup_bounds;
 use crate::math::ByDegreeEvaluator;

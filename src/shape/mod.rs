@@ -7,18 +7,20 @@ pub mod abrasion;
 pub mod analytic;
 pub mod certify;
 pub mod curvature;
+pub mod dimensions;
 pub mod hierarchy;
 pub mod local_geometry;
-pub mod measures;
+pub mod mass_properties;
 pub mod options;
 pub mod particle;
 pub mod sheval;
 mod surface_grid;
 
 pub use abrasion::{AbrasionCurve, AbrasionRow, abrasion_curve};
+pub use dimensions::dimensions;
 pub use hierarchy::{Hierarchy, HierarchyLevel, hierarchy};
 pub use local_geometry::{SurfaceGeometry, SurfacePoint, erosion_rate};
-pub use measures::{MeasureOptions, Measures, measure};
+pub use mass_properties::{MeasureOptions, Measures, measure, volume};
 pub use options::InvalidOption;
 pub use particle::Particle;
 

@@ -6,7 +6,7 @@
 
 use super::abrasion::AbrasionOptions;
 use super::certify::CertifyOptions;
-use super::measures::MeasureOptions;
+use super::mass_properties::MeasureOptions;
 
 /// An option value outside its valid range. `field` is the Rust field path (e.g.
 /// `certify.rel_tol`); front ends map it to their own option names.

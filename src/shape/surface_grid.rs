@@ -1,6 +1,6 @@
 //! Surface integrals of a particle on Gauss–Legendre grids (Gauss–Legendre in cos θ, uniform
 //! in φ): volume and moments (exact for band-limited integrands), area, ∫K dA and ∫H dA
-//! (converged by refinement in `measures`), and the surface points for calipers.
+//! (converged by refinement in `mass_properties`), and the surface points for calipers.
 //!
 //! Per ring, the Fourier coefficients in φ of r and its θ-derivatives are formed once (O(K²));
 //! the nodes of the ring are then evaluated [`LANES`] at a time — the sum over orders and the
