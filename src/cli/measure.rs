@@ -98,7 +98,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "{:<28} {:>4} {:>14} {:>14} {:>10} {:>10} {:>10} {:>10} {:>8} {:>12}",
+            "{:<28} {:>4} {:>14} {:>14} {:>10} {:>10} {:>10} {:>10} {:>9} {:>8} {:>12}",
             "file",
             "K",
             "volume",
@@ -107,13 +107,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "length",
             "width",
             "thickness",
+            "LWT err.",
             "spher.",
             "∫KdA/4π−1"
         );
         for (f, m) in &ok {
             let _ = writeln!(
                 s,
-                "{:<28} {:>4} {:>14.6} {:>14.6} {:>10.5} {:>10.5} {:>10.5} {:>10.5} {:>8.5} {:>12}",
+                "{:<28} {:>4} {:>14.6} {:>14.6} {:>10.5} {:>10.5} {:>10.5} {:>10.5} {:>9} {:>8.5} {:>12}",
                 short_name(f),
                 m.degree,
                 m.volume,
@@ -122,6 +123,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 m.length,
                 m.width,
                 m.thickness,
+                m.dimensions_convergence
+                    .map(|d| format!("{d:.1e}"))
+                    .unwrap_or_else(|| "-".into()),
                 m.sphericity,
                 m.gauss_curvature_integral
                     .map(|g| format!("{:.2e}", g / (4.0 * std::f64::consts::PI) - 1.0))

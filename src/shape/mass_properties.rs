@@ -78,6 +78,10 @@ pub struct Measures {
     pub length: f64,
     pub width: f64,
     pub thickness: f64,
+    /// Largest relative change of L, W, T between the two point grids: their error estimate,
+    /// not driven to a tolerance (`None` without dimensions).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dimensions_convergence: Option<f64>,
     /// Wadell: π^{1/3}(6V)^{2/3}/A.
     pub sphericity: f64,
     /// A / (π d_eq²) (geom.csv column 10).
@@ -234,14 +238,27 @@ pub fn measure(
     let (principal_moments, principal_axes) = sym_eigen(inertia);
     let deq = (6.0 * v / PI).cbrt();
     let area = cur.area;
-    let (length, width, thickness) = if opts.dimensions {
-        // surface points on a grid of ~2K+ rings: spacing small enough for 1e-4-level calipers
-        let pg = Grid::with_shape((2 * k + 8).max(48), good_fft_size((4 * k + 16).max(96)), k);
-        let pts = surface_sums(&c, &pg, true).points;
-        dimensions(&pts)
-    } else {
-        (f64::NAN, f64::NAN, f64::NAN)
-    };
+    // L, W, T from the surface points of a grid of ~2K rings and of one 1.5× finer (reported);
+    // their difference is the reported error estimate (caliper error ~ (point spacing)², not
+    // driven to a tolerance)
+    let (mut dims, mut dims_conv) = ((f64::NAN, f64::NAN, f64::NAN), None);
+    if opts.dimensions {
+        let at = |nlat: usize| {
+            let pg = Grid::with_shape(nlat, good_fft_size((2 * nlat).max(96)), k);
+            dimensions(&surface_sums(&c, &pg, true).points)
+        };
+        let nlat = (2 * k + 8).max(48);
+        let coarse = at(nlat);
+        let fine = at((nlat * 3).div_ceil(2));
+        let rel = |a: f64, b: f64| ((a - b) / b).abs();
+        dims_conv = Some(
+            rel(coarse.0, fine.0)
+                .max(rel(coarse.1, fine.1))
+                .max(rel(coarse.2, fine.2)),
+        );
+        dims = fine;
+    }
+    let (length, width, thickness) = dims;
     let (r_min, r_max) = certified_radii.unwrap_or((cur.rmin, cur.rmax));
     let itrace = inertia[0][0] + inertia[1][1] + inertia[2][2];
     let rs = deq / 2.0;
@@ -262,6 +279,7 @@ pub fn measure(
         length,
         width,
         thickness,
+        dimensions_convergence: dims_conv,
         sphericity: PI.cbrt() * (6.0 * v).powf(2.0 / 3.0) / area,
         normalized_area: area / (PI * deq * deq),
         gauss_curvature_integral: gauss.map(|g| g.0),
