@@ -1,6 +1,7 @@
 //! Star-shapedness of scans from their centre, 2000 Fibonacci rays (as in the scans' README),
 //! whole mesh and largest component: `cargo run --release --example star_table -- FILES…`.
-use shtool::fit::{FitOptions, fit_path};
+use shtool::api::fit_file as fit_path;
+use shtool::fit::FitOptions;
 
 fn main() {
     for p in std::env::args().skip(1) {

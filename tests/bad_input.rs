@@ -2,7 +2,8 @@
 
 mod common;
 use common::{scan, tmpdir};
-use shtool::fit::{FitError, FitMethod, FitOptions, fit_path};
+use shtool::api::fit_file as fit_path;
+use shtool::fit::{FitError, FitMethod, FitOptions};
 use shtool::io::mesh::{Loaded, ReadErrorKind, read, read_bytes};
 use std::path::Path;
 

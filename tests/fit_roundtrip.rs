@@ -1,8 +1,9 @@
 //! Round trip: SH particle → `shtool mesh` (PLY) → fit → coefficients and volume.
 
+use shtool::api::fit_file as fit_path;
+use shtool::fit::FitOptions;
 use shtool::fit::report::sh_mesh;
 use shtool::fit::sh::{self, ShCoeffs};
-use shtool::fit::{FitOptions, fit_path};
 use shtool::io::mesh::write_mesh;
 
 /// A deterministic, star-shaped degree-20 particle (unit sphere plus decaying bumps).
@@ -75,12 +76,12 @@ fn mesh_then_fit_recovers_degree_20_particle() {
 #[test]
 fn sh_mesh_is_closed_outward_with_matching_normals_in_every_format() {
     use shtool::io::mesh::{Loaded, read};
-    use shtool::mesh::{props, topology::topology};
+    use shtool::mesh::{mass_properties, topology::topology};
     let c = particle();
     let m = sh_mesh(&c, 64);
     let t = topology(&m);
     assert!(t.watertight && t.inconsistent_edges == 0, "{t:?}");
-    let v = props::signed_volume(&m);
+    let v = mass_properties::signed_volume(&m);
     assert!(v > 0.0 && (v - sh::volume(&c)).abs() / v < 5e-3, "{v}");
     let n = m.normals.as_ref().unwrap();
     let mut bad = 0;
@@ -106,7 +107,7 @@ fn sh_mesh_is_closed_outward_with_matching_normals_in_every_format() {
         };
         assert_eq!(r.faces.len(), m.faces.len(), "{ext}");
         let (w, _) = shtool::mesh::clean::weld(&r, 1e-9);
-        let vr = props::signed_volume(&w);
+        let vr = mass_properties::signed_volume(&w);
         assert!((vr - v).abs() / v < 1e-6, "{ext}: {vr} vs {v}");
         assert!(topology(&w).watertight, "{ext}");
     }

@@ -2,7 +2,8 @@
 
 mod common;
 use common::scan;
-use shtool::fit::{FitError, FitMethod, FitOptions, fit_path};
+use shtool::api::fit_file as fit_path;
+use shtool::fit::{FitError, FitMethod, FitOptions};
 
 /// Star-shaped scans (README), fitted with --largest-component at N = 20.
 const STAR: &[&str] = &[

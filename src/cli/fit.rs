@@ -1,7 +1,8 @@
 //! `shtool fit INPUT…`: fit SH coefficients to scans (meshes or point clouds).
 
+use crate::api::fit_file;
 use crate::cli::exit::{BadInput, CheckFailed};
-use crate::fit::{FitError, FitMethod, FitOptions, FitOutput, fit_path};
+use crate::fit::{FitError, FitMethod, FitOptions, FitOutput};
 use crate::io::FormatError;
 use crate::io::mesh::ReadErrorKind;
 use crate::io::{CoeffFile, CoeffFormat, coeff_file::CoeffMeta};
@@ -327,7 +328,7 @@ pub fn run(a: FitArgs) -> Result<()> {
         files
             .par_iter()
             .map(|f| {
-                let r = fit_path(f, &opts);
+                let r = fit_file(f, &opts);
                 if let Some(b) = &bar {
                     b.inc(1);
                 }

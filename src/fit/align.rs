@@ -8,7 +8,7 @@
 //! [`CONVENTION`]; `rotation` has the new axes as rows: p_aligned = R (p − centre).
 
 use crate::math::principal_axes::{TensorKind, ThirdMoment, principal_frame};
-use crate::mesh::{TriMesh, V3, props};
+use crate::mesh::{TriMesh, V3, mass_properties};
 use nalgebra::Matrix3;
 use serde::Serialize;
 
@@ -74,7 +74,11 @@ pub fn mesh_axes(m: &TriMesh, watertight: bool) -> Alignment {
         })
         .collect();
     if watertight {
-        frame(props::inertia_tensor(m, V3::zeros()), &samples, "solid")
+        frame(
+            mass_properties::inertia_tensor(m, V3::zeros()),
+            &samples,
+            "solid",
+        )
     } else {
         let mut cov = Matrix3::zeros();
         for (p, w) in &samples {

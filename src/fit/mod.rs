@@ -9,10 +9,10 @@ pub mod quadrature;
 pub mod report;
 pub mod sh;
 
-pub use pipeline::{FitMethod, FitOptions, FitOutput, fit_loaded, fit_path};
+pub use pipeline::{FitMethod, FitOptions, FitOutput, fit_loaded};
 
-use crate::io::mesh::MeshReadError;
 use crate::mesh::MeshError;
+use crate::mesh::scan::MeshReadError;
 
 /// Errors of fitting.
 #[derive(Debug, thiserror::Error)]

@@ -1,4 +1,5 @@
-//! The whole fit: read → prepare → (align) → fit → report.
+//! The whole fit of a mesh or point cloud already read: prepare → (align) → fit → report.
+//! Reading the file is `shtool::api::fit_file` (or `io::mesh::read` then [`fit_loaded`]).
 
 use super::FitError;
 use super::align::{self, Alignment};
@@ -7,10 +8,8 @@ use super::prepare::{self, CentreKind, MeshFacts, Prepared};
 use super::quadrature::{self, grid_band_limit};
 use super::report::{self, DegreeRow, FitReport};
 use super::sh::ShCoeffs;
-use crate::io::mesh::{self as meshio, Loaded};
-use crate::mesh::{Bvh, StarReport, V3};
+use crate::mesh::{Bvh, Loaded, StarReport, V3};
 use serde::Serialize;
-use std::path::Path;
 use std::time::Instant;
 
 /// Share of unseen directions above which a point cloud is called a partial scan.
@@ -109,15 +108,6 @@ pub struct FitOutput {
     pub coeffs: ShCoeffs,
     pub meta: FitMeta,
     pub report: Option<FitReport>,
-}
-
-/// Read and fit a file.
-pub fn fit_path(path: &Path, o: &FitOptions) -> Result<FitOutput, FitError> {
-    let t0 = Instant::now();
-    let loaded = meshio::read(path)?;
-    let mut out = fit_loaded(loaded, &path.display().to_string(), o)?;
-    out.meta.seconds = t0.elapsed().as_secs_f64();
-    Ok(out)
 }
 
 fn star_problem(s: &StarReport, facts: &MeshFacts, o: &FitOptions) -> Option<(String, String)> {

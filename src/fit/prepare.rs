@@ -4,7 +4,8 @@
 
 use super::FitError;
 use crate::mesh::{
-    Bvh, Topology, TriMesh, V3, clean::CleanStats, clean::weld, components, props, topology,
+    Bvh, Topology, TriMesh, V3, clean::CleanStats, clean::weld, components, mass_properties,
+    topology,
 };
 use serde::Serialize;
 
@@ -76,17 +77,17 @@ pub fn prepare_about(
     m = kept;
     let topo = topology::topology(&m);
     let mut flipped = false;
-    if props::signed_volume(&m) < 0.0 {
+    if mass_properties::signed_volume(&m) < 0.0 {
         m.flip();
         flipped = true;
     }
-    let (centre, kind) = match (given, topo.watertight, props::volume_centroid(&m)) {
+    let (centre, kind) = match (given, topo.watertight, mass_properties::volume_centroid(&m)) {
         (Some(c), _, _) => (c, CentreKind::Given),
         (None, true, Some(c)) => (c, CentreKind::Volume),
-        _ => (props::area_centroid(&m), CentreKind::AreaWeighted),
+        _ => (mass_properties::area_centroid(&m), CentreKind::AreaWeighted),
     };
     m.translate(-centre);
-    let volume = props::signed_volume_about(&m, V3::zeros());
+    let volume = mass_properties::signed_volume_about(&m, V3::zeros());
     let facts = MeshFacts {
         vertices: m.vertices.len(),
         faces: m.faces.len(),
@@ -95,7 +96,7 @@ pub fn prepare_about(
         largest_component_only: largest,
         topology: topo,
         flipped,
-        area: props::area(&m),
+        area: mass_properties::area(&m),
         volume,
         centre: [centre.x, centre.y, centre.z],
         centre_kind: kind,

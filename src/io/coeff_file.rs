@@ -95,6 +95,13 @@ pub struct CoeffFile {
     pub meta: CoeffMeta,
 }
 
+impl crate::shape::Particle {
+    /// The particle of a coefficient file: its coefficients about `meta.centre`.
+    pub fn from_file(f: &CoeffFile) -> Result<Self, crate::shape::ShapeError> {
+        Self::new(f.coeffs.clone(), f.meta.centre)
+    }
+}
+
 #[derive(Serialize, Deserialize)]
 struct JsonDoc {
     format: String,
@@ -122,14 +129,24 @@ impl CoeffFile {
 
     /// Read any supported format.
     pub fn read(path: &Path, opts: ReadOptions) -> Result<Self, FormatError> {
-        let text = super::read_text(path)?;
-        let fmt = opts.format.or_else(|| CoeffFormat::from_path(path)).or_else(|| sniff(&text)).ok_or_else(|| {
+        let bytes = std::fs::read(path).map_err(|source| FormatError::Io {
+            path: path.into(),
+            source,
+        })?;
+        Self::from_bytes(&bytes, path, opts)
+    }
+
+    /// Parse the bytes of a coefficient file held in memory. `path` names the file in error
+    /// messages and gives the format by its extension when `opts.format` is `None`.
+    pub fn from_bytes(bytes: &[u8], path: &Path, opts: ReadOptions) -> Result<Self, FormatError> {
+        let text = super::text_of(bytes, path)?;
+        let fmt = opts.format.or_else(|| CoeffFormat::from_path(path)).or_else(|| sniff(text)).ok_or_else(|| {
             FormatError::file(path, "cannot tell the coefficient format from the extension or content; use --format json|anm|shtools")
         })?;
         let mut f = match fmt {
-            CoeffFormat::Json => parse_json(path, &text, opts.max_degree)?,
-            CoeffFormat::Anm => parse_table(path, &text, TableKind::Anm, opts.max_degree)?,
-            CoeffFormat::Shtools => parse_table(path, &text, TableKind::Shtools, opts.max_degree)?,
+            CoeffFormat::Json => parse_json(path, text, opts.max_degree)?,
+            CoeffFormat::Anm => parse_table(path, text, TableKind::Anm, opts.max_degree)?,
+            CoeffFormat::Shtools => parse_table(path, text, TableKind::Shtools, opts.max_degree)?,
         };
         if fmt != CoeffFormat::Json {
             f.meta
@@ -328,6 +345,15 @@ fn parse_json(
     crate::math::check_degree(doc.degree).map_err(|e| FormatError::file(path, e.to_string()))?;
     let degree = max_degree.map_or(doc.degree, |k| k.min(doc.degree));
     let len = crate::math::coeffs::tri_len(degree);
+    if doc.coefficients.len() < len {
+        return Err(FormatError::file(
+            path,
+            format!(
+                "{} coefficient rows cannot hold degree {degree}, which needs {len} rows (n = 0…{degree}, m = 0…n)",
+                doc.coefficients.len()
+            ),
+        ));
+    }
     let mut cos = vec![f64::NAN; len];
     let mut sin = vec![f64::NAN; len];
     for (i, row) in doc.coefficients.iter().enumerate() {

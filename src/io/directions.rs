@@ -5,7 +5,16 @@ use std::path::Path;
 
 /// Read (θ, φ) pairs from a CSV file whose header has `theta` and `phi` columns.
 pub fn read_directions_csv(path: &Path) -> Result<Vec<(f64, f64)>, FormatError> {
-    let text = super::read_text(path)?;
+    let bytes = std::fs::read(path).map_err(|source| FormatError::Io {
+        path: path.into(),
+        source,
+    })?;
+    parse_directions_csv(&bytes, path)
+}
+
+/// [`read_directions_csv`] on bytes held in memory (`path` names them in error messages).
+pub fn parse_directions_csv(bytes: &[u8], path: &Path) -> Result<Vec<(f64, f64)>, FormatError> {
+    let text = super::text_of(bytes, path)?;
     let mut rdr = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .flexible(false)

@@ -55,12 +55,17 @@ pub fn read_text(path: &std::path::Path) -> Result<String, FormatError> {
         path: path.into(),
         source,
     })?;
-    String::from_utf8(bytes).map_err(|e| {
+    text_of(&bytes, path).map(str::to_owned)
+}
+
+/// The bytes of file `path` as UTF-8 text, or an error saying where they are not.
+pub fn text_of<'a>(bytes: &'a [u8], path: &std::path::Path) -> Result<&'a str, FormatError> {
+    std::str::from_utf8(bytes).map_err(|e| {
         FormatError::file(
             path,
             format!(
                 "not a text file (invalid UTF-8 at byte {})",
-                e.utf8_error().valid_up_to()
+                e.valid_up_to()
             ),
         )
     })

@@ -367,7 +367,7 @@ mod tests {
             b.ray_all(V3::zeros(), d, 0.0, 1e-9, &mut hits);
             assert_eq!(hits.len(), 1, "{d:?}: {hits:?}");
         }
-        assert!((crate::mesh::props::signed_volume(&m) - 8.0).abs() < 1e-12);
+        assert!((crate::mesh::mass_properties::signed_volume(&m) - 8.0).abs() < 1e-12);
         // direction components exactly 0 with the origin on a box face
         for d in [
             V3::new(0.0, 0.0, 1.0),

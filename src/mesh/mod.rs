@@ -5,12 +5,14 @@ pub mod bvh;
 pub mod clean;
 pub mod components;
 pub mod coverage;
-pub mod props;
+pub mod mass_properties;
+pub mod scan;
 pub mod shsurface;
 pub mod star;
 pub mod topology;
 
 pub use bvh::{Bvh, RayHit};
+pub use scan::{Loaded, PointCloud};
 pub use star::{StarReport, star_report};
 pub use topology::Topology;
 

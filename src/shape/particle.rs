@@ -5,6 +5,7 @@ use super::ShapeError;
 use super::sheval::{DegreeEvaluator, DegreeGrad, angles_of};
 use crate::math::ShCoeffs;
 
+/// A star-shaped particle r(θ, φ) = Σ c_n^m Y_n^m about an origin (paper Eq. 1–4).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Particle {
     coeffs: ShCoeffs,
@@ -21,19 +22,42 @@ impl Particle {
         Ok(Particle { coeffs, centre })
     }
 
-    /// From a coefficient file (its `meta.centre`).
-    pub fn from_file(f: &crate::io::CoeffFile) -> Result<Self, ShapeError> {
-        Self::new(f.coeffs.clone(), f.meta.centre)
+    /// Volume (Eq. 14) of the full expansion, exact by quadrature.
+    pub fn volume(&self) -> f64 {
+        super::measures::volume(&self.coeffs)
     }
 
+    /// Every measure of the full expansion ([`super::measure`] at the particle's degree).
+    pub fn measure(&self, opts: &super::MeasureOptions) -> Result<super::Measures, ShapeError> {
+        super::measure(self, None, opts)
+    }
+
+    /// The bounding hierarchy S_K (Eq. 5–6) at the degrees `levels` (increasing; the
+    /// particle's degree is added when missing), certified with the default options.
+    pub fn hierarchy(&self, levels: &[usize]) -> Result<super::Hierarchy, ShapeError> {
+        super::hierarchy(self, levels, &super::certify::CertifyOptions::default())
+    }
+
+    /// The abrasion curve s_K, volume and area against K (Eq. 12–13), without a wear
+    /// coefficient (so without sliding distances; see [`super::abrasion_curve`]).
+    pub fn abrasion_curve(
+        &self,
+        opts: &super::abrasion::AbrasionOptions,
+    ) -> Result<super::AbrasionCurve, ShapeError> {
+        super::abrasion_curve(self, None, opts)
+    }
+
+    /// The coefficients r_SH(N) (internal real orthonormal convention, `docs/conventions.md`).
     pub fn coeffs(&self) -> &ShCoeffs {
         &self.coeffs
     }
 
+    /// The origin O of r(θ, φ) in the input frame.
     pub fn centre(&self) -> [f64; 3] {
         self.centre
     }
 
+    /// The degree N of the expansion.
     pub fn degree(&self) -> usize {
         self.coeffs.degree()
     }

@@ -255,7 +255,7 @@ pub fn read(b: &[u8]) -> Result<Loaded, ReadErrorKind> {
     let mut out = Out {
         v: Vec::with_capacity(cap(elems[vi].count)),
         n: Vec::new(),
-        f: Vec::with_capacity(cap(fi.map(|i| elems[i].count).unwrap_or(0) * 2)),
+        f: Vec::with_capacity(cap(fi.map_or(0, |i| elems[i].count).saturating_mul(2))),
     };
     match format {
         Format::Ascii => read_ascii(
@@ -424,6 +424,10 @@ fn read_binary(
     let mut vals: Vec<f64> = Vec::new();
     let mut idx: Vec<i64> = Vec::new();
     for (ei, e) in elems.iter().enumerate() {
+        if e.props.is_empty() {
+            // instances of an element without properties take no bytes
+            continue;
+        }
         for k in 0..e.count {
             let short = |c: &Cur| {
                 berr(format!(
@@ -450,11 +454,10 @@ fn read_binary(
                                 idx.push(c.get(*it).ok_or_else(|| short(&c))? as i64);
                             }
                         } else {
-                            let skip = n * it.size();
-                            if c.pos + skip > body.len() {
-                                return Err(short(&c));
+                            match n.checked_mul(it.size()).and_then(|k| k.checked_add(c.pos)) {
+                                Some(end) if end <= body.len() => c.pos = end,
+                                _ => return Err(short(&c)),
                             }
-                            c.pos += skip;
                         }
                         vals.push(f64::NAN);
                     }

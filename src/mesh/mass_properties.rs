@@ -1,4 +1,5 @@
-//! Integral properties: area, signed volume, centroids.
+//! Mass properties of a triangle mesh: area, signed volume, area and volume centroids, inertia
+//! tensor (unit density).
 
 use super::{TriMesh, V3};
 
