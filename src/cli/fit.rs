@@ -50,7 +50,7 @@ pub struct FitArgs {
     /// Output file (.json, .anm or .sh) for a single input; default: JSON on stdout.
     #[arg(short = 'o', long, conflicts_with = "out_dir")]
     pub output: Option<PathBuf>,
-    /// Output directory for many inputs: DIR/<stem>.json.
+    /// Output directory for many inputs: DIR/STEM.json.
     #[arg(long)]
     pub out_dir: Option<PathBuf>,
     /// Write the fit report (JSON) here.

@@ -1,4 +1,4 @@
-//! Plots, written by hand as SVG (no plotting crate): [`line`] draws stacked line-plot panels
+//! Plots, written by hand as SVG (no plotting crate): [`mod@line`] draws stacked line-plot panels
 //! with labelled axes, ticks, a legend and an optional second y axis; [`hist`] draws histograms
 //! side by side. [`raster`] turns the SVG into PNG; [`PlotFormat`] picks one from the file name.
 

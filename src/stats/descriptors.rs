@@ -262,7 +262,7 @@ fn third_moment_scale(r: &[f64], w: &[f64], c: &Vector3<f64>) -> f64 {
         .sum()
 }
 
-/// Octave bands of degrees for the roughness spectrum: [2], [3,4], [5,8], [9,16], [17,32], …
+/// Octave bands of degrees for the roughness spectrum: \[2\], \[3, 4\], \[5, 8\], \[9, 16\], \[17, 32\], …
 /// Each band is present if the degree reaches its lower end; its value sums up to
 /// min(upper, degree).
 pub fn power_bands(degree: usize) -> Vec<(usize, usize)> {
