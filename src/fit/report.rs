@@ -101,7 +101,7 @@ pub fn sh_mesh_to_tolerance(c: &ShCoeffs, o: &ShMeshOptions) -> Result<ShMesh, F
     let mut rings = o.rings.unwrap_or((4 * c.degree()).max(64));
     loop {
         let mesh = sh_mesh(c, rings);
-        let volume_mesh = crate::mesh::props::signed_volume(&mesh);
+        let volume_mesh = crate::mesh::mass_properties::signed_volume(&mesh);
         let err = ((volume_mesh - volume_sh) / volume_sh).abs();
         if o.rings.is_some() || err <= o.volume_rel_tol {
             return Ok(ShMesh {
