@@ -1,0 +1,489 @@
+//! Surface nodes of Sec. 3.3: the uniform discretisation of Eq. 7 (N_p points on the equator,
+//! rings Δθ = π/K apart, n_p(θ) = NINT(N_p sin θ) points on each), refined where the surface is
+//! steep by the NINT rule with the neighbour of Eq. 8.
+//!
+//! Every node stands for a cell of directions — θ ∈ [θ_k − Δθ/2, θ_k + Δθ/2],
+//! φ ∈ [φ_i − π/n_k, φ_i + π/n_k] — and the cells tile the sphere. Where the NINT rule asks for
+//! p extra points towards a neighbour, the node's cell is split into p + 1 equal parts in that
+//! direction (the extra points are the centres of the parts), so the tiling and the areas stay
+//! exact. The poles are one cap cell each (no extra points there).
+//!
+//! Each node carries its direction, surface point and outward normal (SH frame: the file's axes
+//! about the SH origin), the area of the surface over its cell (midpoint rule:
+//! r·sqrt(r² + |∇r|²)·Ω_cell), the angular covering radius δ of its cell, and a ball that
+//! certainly contains the part of the degree-N surface over the cell (see [`cell_ball`]).
+
+use crate::math::PointEvaluator;
+use crate::math::eval::RGrad;
+use std::f64::consts::PI;
+
+/// A cell of directions: θ range and (unwrapped) φ range, radians.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cell {
+    pub theta: [f64; 2],
+    pub phi: [f64; 2],
+}
+
+impl Cell {
+    /// Centre direction (θ, φ); a cap cell at a pole has its centre at the pole.
+    pub fn centre(&self) -> (f64, f64) {
+        if self.theta[0] <= 0.0 {
+            (0.0, 0.0)
+        } else if self.theta[1] >= PI {
+            (PI, 0.0)
+        } else {
+            (
+                0.5 * (self.theta[0] + self.theta[1]),
+                0.5 * (self.phi[0] + self.phi[1]),
+            )
+        }
+    }
+
+    pub fn is_cap(&self) -> bool {
+        self.theta[0] <= 0.0 || self.theta[1] >= PI
+    }
+
+    /// Geodesic covering radius from [`Self::centre`]: a cap's angular radius, else
+    /// Δθ/2 + max sin θ · Δφ/2 (along a parallel, then a meridian).
+    pub fn covering_radius(&self) -> f64 {
+        if self.theta[0] <= 0.0 {
+            return self.theta[1];
+        }
+        if self.theta[1] >= PI {
+            return PI - self.theta[0];
+        }
+        let smax = if self.theta[0] <= 0.5 * PI && self.theta[1] >= 0.5 * PI {
+            1.0
+        } else {
+            self.theta[0].sin().max(self.theta[1].sin())
+        };
+        0.5 * (self.theta[1] - self.theta[0]) + smax * 0.5 * (self.phi[1] - self.phi[0])
+    }
+
+    /// Solid angle.
+    pub fn solid_angle(&self) -> f64 {
+        (self.theta[0].cos() - self.theta[1].cos()) * (self.phi[1] - self.phi[0])
+    }
+
+    /// The four quarters (a cap: four sectors).
+    pub fn quarters(&self) -> [Cell; 4] {
+        let tm = 0.5 * (self.theta[0] + self.theta[1]);
+        let pm = 0.5 * (self.phi[0] + self.phi[1]);
+        if self.is_cap() {
+            let span = self.phi[1] - self.phi[0];
+            if span >= 2.0 * PI - 1e-12 {
+                let q = 0.25 * span;
+                let p0 = self.phi[0];
+                return [0, 1, 2, 3].map(|i| Cell {
+                    theta: self.theta,
+                    phi: [p0 + i as f64 * q, p0 + (i + 1) as f64 * q],
+                });
+            }
+            // a sector of a cap: inner sector halves and the outer band's halves
+            let (inner, outer) = if self.theta[0] <= 0.0 {
+                ([0.0, tm], [tm, self.theta[1]])
+            } else {
+                ([tm, PI], [self.theta[0], tm])
+            };
+            return [
+                Cell {
+                    theta: inner,
+                    phi: [self.phi[0], pm],
+                },
+                Cell {
+                    theta: inner,
+                    phi: [pm, self.phi[1]],
+                },
+                Cell {
+                    theta: outer,
+                    phi: [self.phi[0], pm],
+                },
+                Cell {
+                    theta: outer,
+                    phi: [pm, self.phi[1]],
+                },
+            ];
+        }
+        [
+            Cell {
+                theta: [self.theta[0], tm],
+                phi: [self.phi[0], pm],
+            },
+            Cell {
+                theta: [self.theta[0], tm],
+                phi: [pm, self.phi[1]],
+            },
+            Cell {
+                theta: [tm, self.theta[1]],
+                phi: [self.phi[0], pm],
+            },
+            Cell {
+                theta: [tm, self.theta[1]],
+                phi: [pm, self.phi[1]],
+            },
+        ]
+    }
+
+    /// Centre for sub-cells of a cap (sectors): the middle of the sector.
+    pub fn sample_direction(&self) -> (f64, f64) {
+        if self.is_cap() && self.phi[1] - self.phi[0] < 2.0 * PI - 1e-12 {
+            let t = if self.theta[0] <= 0.0 {
+                0.5 * self.theta[1]
+            } else {
+                0.5 * (self.theta[0] + PI)
+            };
+            (t, 0.5 * (self.phi[0] + self.phi[1]))
+        } else {
+            self.centre()
+        }
+    }
+
+    /// Covering radius about [`Self::sample_direction`].
+    pub fn sample_covering_radius(&self) -> f64 {
+        if self.is_cap() && self.phi[1] - self.phi[0] < 2.0 * PI - 1e-12 {
+            // sector of a cap of radius a: from its mid-radius point, ≤ a/2 + a·Δφ/2
+            let a = if self.theta[0] <= 0.0 {
+                self.theta[1]
+            } else {
+                PI - self.theta[0]
+            };
+            0.5 * a + a * 0.5 * (self.phi[1] - self.phi[0])
+        } else {
+            self.covering_radius()
+        }
+    }
+}
+
+/// Unit vector of (θ, φ).
+#[inline]
+pub fn direction(theta: f64, phi: f64) -> [f64; 3] {
+    let (st, ct) = theta.sin_cos();
+    let (sp, cp) = phi.sin_cos();
+    [st * cp, st * sp, ct]
+}
+
+/// (θ, φ) of a non-zero vector, φ in (−π, π].
+#[inline]
+pub fn angles(v: [f64; 3]) -> (f64, f64) {
+    (v[0].hypot(v[1]).atan2(v[2]), v[1].atan2(v[0]))
+}
+
+/// Surface point, outward unit normal and |∇_S r| from r and its (θ, φ) derivatives.
+/// `pole_grad`: at a pole (sin θ = 0) the gradient as r_θ at φ = 0 and at φ = π/2.
+#[inline]
+pub fn surface_from_grad(
+    theta: f64,
+    phi: f64,
+    g: RGrad,
+    pole_grad: Option<(f64, f64)>,
+) -> ([f64; 3], [f64; 3], f64) {
+    let (st, ct) = theta.sin_cos();
+    let (sp, cp) = phi.sin_cos();
+    let u = [st * cp, st * sp, ct];
+    let (grad, gn) = match pole_grad {
+        Some((g0, g1)) => {
+            // θ̂ at φ = 0 and at φ = π/2 on this pole
+            let t0 = [ct, 0.0, 0.0];
+            let t1 = [0.0, ct, 0.0];
+            (
+                [g0 * t0[0] + g1 * t1[0], g0 * t0[1] + g1 * t1[1], 0.0],
+                g0.hypot(g1),
+            )
+        }
+        None => {
+            let th = [ct * cp, ct * sp, -st];
+            let ph = [-sp, cp, 0.0];
+            let gp = g.dr_dphi / st;
+            (
+                [
+                    g.dr_dtheta * th[0] + gp * ph[0],
+                    g.dr_dtheta * th[1] + gp * ph[1],
+                    g.dr_dtheta * th[2] + gp * ph[2],
+                ],
+                g.dr_dtheta.hypot(gp),
+            )
+        }
+    };
+    let r = g.r;
+    let n = [r * u[0] - grad[0], r * u[1] - grad[1], r * u[2] - grad[2]];
+    let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+    (
+        [r * u[0], r * u[1], r * u[2]],
+        [n[0] / l, n[1] / l, n[2] / l],
+        gn,
+    )
+}
+
+/// Value, gradient and pole gradient at (θ, φ) through the batch API (one direction).
+pub fn eval_point(ev: &PointEvaluator, theta: f64, phi: f64) -> (RGrad, Option<(f64, f64)>) {
+    let s = theta.sin();
+    if s.abs() < 1e-12 {
+        let t = if theta < 1.0 { 0.0 } else { PI };
+        let mut out = [RGrad::default(); 2];
+        ev.eval_grad_batch(&[(t, 0.0), (t, 0.5 * PI)], &mut out);
+        (out[0], Some((out[0].dr_dtheta, out[1].dr_dtheta)))
+    } else {
+        let mut out = [RGrad::default()];
+        ev.eval_grad_batch(&[(theta, phi)], &mut out);
+        (out[0], None)
+    }
+}
+
+/// Bounds of a level over a cell, for [`cell_ball`].
+#[derive(Debug, Clone, Copy)]
+pub struct LevelBounds {
+    /// Σ_n n² ‖r_n‖∞ of the (scaled) level: bound of the second derivative along great circles.
+    pub second: f64,
+    /// r_N ≥ `lower_factor` · r_level everywhere (certified; 1 for the top level).
+    pub lower_factor: f64,
+}
+
+/// A ball (centre along the cell's sample direction u at distance t_m, radius ρ) that contains
+/// every point t·x, x in the cell (geodesic radius δ about u), with
+/// `lower_factor`·r_lo ≤ t ≤ r_hi, r_lo/hi = r(u) ∓ (δ|∇r(u)| + ½δ²·second) — so it contains
+/// the degree-N surface over the cell (Taylor along great circles, Bernstein's inequality).
+#[inline]
+pub fn cell_ball(r: f64, gn: f64, delta: f64, b: LevelBounds) -> (f64, f64) {
+    let e = delta * gn + 0.5 * delta * delta * b.second;
+    let hi = r + e;
+    let lo = (b.lower_factor * (r - e)).max(0.0);
+    let tm = 0.5 * (hi + lo);
+    (
+        tm,
+        0.5 * (hi - lo) + tm * delta * (1.0 + 1e-12) + 1e-15 * hi,
+    )
+}
+
+/// One node.
+#[derive(Debug, Clone, Copy)]
+pub struct Node {
+    pub cell: Cell,
+    /// Sample direction (unit, SH frame).
+    pub dir: [f64; 3],
+    pub radius: f64,
+    /// Surface point r·dir (SH frame).
+    pub point: [f64; 3],
+    /// Outward unit normal (SH frame).
+    pub normal: [f64; 3],
+    /// |∇_S r| at the node.
+    pub grad_norm: f64,
+    /// Area of the surface over the cell.
+    pub area: f64,
+    /// Centre of the covering ball (SH frame) and its radius ([`cell_ball`]).
+    pub ball_centre: [f64; 3],
+    pub ball_radius: f64,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Ring {
+    count: u32,
+    first_slot: u32,
+}
+
+/// The nodes of one level.
+#[derive(Debug, Clone)]
+pub struct NodeSet {
+    /// N_p of Eq. 7.
+    pub equator_points: usize,
+    /// d_p = 2π r̄ / N_p (r̄: mean radius of the level).
+    pub spacing: f64,
+    dtheta: f64,
+    rings: Vec<Ring>,
+    /// Node range of each base slot (a base node and its NINT extras).
+    slots: Vec<[u32; 2]>,
+    pub nodes: Vec<Node>,
+}
+
+impl NodeSet {
+    /// Nodes of the surface `ev` with `np` points on the equator (≥ 4); `nint`: add the extra
+    /// points of the NINT rule (at most `max_extra` per direction).
+    pub fn build(
+        ev: &PointEvaluator,
+        mean_radius: f64,
+        np: usize,
+        b: LevelBounds,
+        nint: bool,
+    ) -> Self {
+        let np = np.max(4);
+        let k_rings = (np / 2).max(2);
+        let dtheta = PI / k_rings as f64;
+        let dp = 2.0 * PI * mean_radius / np as f64;
+        let counts: Vec<usize> = (0..=k_rings)
+            .map(|k| {
+                if k == 0 || k == k_rings {
+                    1
+                } else {
+                    ((np as f64 * (k as f64 * dtheta).sin()).round() as usize).max(1)
+                }
+            })
+            .collect();
+        // base node radii for the NINT rule
+        let mut base_dirs = Vec::new();
+        for (k, &n) in counts.iter().enumerate() {
+            for i in 0..n {
+                base_dirs.push(direction(k as f64 * dtheta, 2.0 * PI * i as f64 / n as f64));
+            }
+        }
+        let mut base_r = vec![0.0; base_dirs.len()];
+        ev.eval_dirs(&base_dirs, &mut base_r);
+        let mut ring_start = Vec::with_capacity(counts.len());
+        let mut acc = 0;
+        for &n in &counts {
+            ring_start.push(acc);
+            acc += n;
+        }
+        let max_extra = 6usize;
+        let mut cells = Vec::new();
+        let mut slots = Vec::with_capacity(base_dirs.len());
+        let mut rings = Vec::with_capacity(counts.len());
+        for (k, &n) in counts.iter().enumerate() {
+            rings.push(Ring {
+                count: n as u32,
+                first_slot: slots.len() as u32,
+            });
+            let tk = k as f64 * dtheta;
+            for i in 0..n {
+                let start = cells.len() as u32;
+                if n == 1 {
+                    let theta = if k == 0 {
+                        [0.0, 0.5 * dtheta]
+                    } else {
+                        [PI - 0.5 * dtheta, PI]
+                    };
+                    cells.push(Cell {
+                        theta,
+                        phi: [-PI, PI],
+                    });
+                } else {
+                    let r0 = base_r[ring_start[k] + i];
+                    let (mut pt, mut pp) = (0usize, 0usize);
+                    if nint && dp > 0.0 {
+                        let r1 = base_r[ring_start[k] + (i + 1) % n];
+                        pp = (((r1 - r0).abs() / dp).round() as usize).min(max_extra);
+                        if k + 1 < counts.len() {
+                            let n2 = counts[k + 1];
+                            // Eq. 8: the nearest node on the next ring
+                            let j = ((i as f64 * n2 as f64 / n as f64).round() as usize) % n2;
+                            let r2 = base_r[ring_start[k + 1] + j];
+                            pt = (((r2 - r0).abs() / dp).round() as usize).min(max_extra);
+                        }
+                    }
+                    let th = [(tk - 0.5 * dtheta).max(0.0), (tk + 0.5 * dtheta).min(PI)];
+                    let w = 2.0 * PI / n as f64;
+                    let ph = [(i as f64 - 0.5) * w, (i as f64 + 0.5) * w];
+                    for a in 0..=pt {
+                        for c in 0..=pp {
+                            let fa = (th[1] - th[0]) / (pt + 1) as f64;
+                            let fc = (ph[1] - ph[0]) / (pp + 1) as f64;
+                            cells.push(Cell {
+                                theta: [th[0] + a as f64 * fa, th[0] + (a + 1) as f64 * fa],
+                                phi: [ph[0] + c as f64 * fc, ph[0] + (c + 1) as f64 * fc],
+                            });
+                        }
+                    }
+                }
+                slots.push([start, cells.len() as u32]);
+            }
+        }
+        let nodes = cells.iter().map(|c| make_node(ev, *c, b)).collect();
+        NodeSet {
+            equator_points: np,
+            spacing: dp,
+            dtheta,
+            rings,
+            slots,
+            nodes,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    /// Calls `f` with the index of every node whose cell may intersect `c` (a superset: whole
+    /// base slots whose range meets `c`). Indices may repeat across calls, not within one.
+    pub fn for_each_meeting(&self, c: &Cell, mut f: impl FnMut(usize)) {
+        let eps = 1e-12;
+        let nr = self.rings.len() as i64;
+        let k0 = ((c.theta[0] / self.dtheta - 0.5 - eps).floor() as i64 + 1).max(0);
+        let k1 = ((c.theta[1] / self.dtheta + 0.5 + eps).ceil() as i64 - 1).min(nr - 1);
+        let full = c.phi[1] - c.phi[0] >= 2.0 * PI - 1e-12;
+        for k in k0..=k1 {
+            let ring = self.rings[k as usize];
+            let n = ring.count as i64;
+            let (i0, i1) = if full || n == 1 {
+                (0, n - 1)
+            } else {
+                let w = 2.0 * PI / n as f64;
+                let i0 = (c.phi[0] / w - 0.5 - eps).floor() as i64 + 1;
+                let i1 = (c.phi[1] / w + 0.5 + eps).ceil() as i64 - 1;
+                if i1 - i0 + 1 >= n {
+                    (0, n - 1)
+                } else {
+                    (i0, i1)
+                }
+            };
+            for i in i0..=i1 {
+                let s = ring.first_slot as usize + i.rem_euclid(n) as usize;
+                let [a, b] = self.slots[s];
+                for j in a..b {
+                    f(j as usize);
+                }
+            }
+        }
+    }
+}
+
+/// A node of `ev` over cell `c`.
+pub fn make_node(ev: &PointEvaluator, c: Cell, b: LevelBounds) -> Node {
+    let (t, p) = c.sample_direction();
+    let (g, pole) = eval_point(ev, t, p);
+    let (point, normal, gn) = surface_from_grad(t, p, g, pole);
+    let delta = c.sample_covering_radius();
+    let (tm, rho) = cell_ball(g.r, gn, delta, b);
+    let dir = direction(t, p);
+    let jac = g.r * (g.r * g.r + gn * gn).sqrt();
+    Node {
+        cell: c,
+        dir,
+        radius: g.r,
+        point,
+        normal,
+        grad_norm: gn,
+        area: jac * c.solid_angle(),
+        ball_centre: [tm * dir[0], tm * dir[1], tm * dir[2]],
+        ball_radius: rho,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::ShCoeffs;
+
+    #[test]
+    fn sphere_nodes_tile_the_sphere() {
+        let ev = PointEvaluator::new(&ShCoeffs::sphere(2.0, 0));
+        let b = LevelBounds {
+            second: 0.0,
+            lower_factor: 1.0,
+        };
+        for np in [8, 17, 40] {
+            let s = NodeSet::build(&ev, 2.0, np, b, true);
+            let area: f64 = s.nodes.iter().map(|n| n.area).sum();
+            assert!((area / (16.0 * PI) - 1.0).abs() < 1e-12, "np {np}: {area}");
+            let omega: f64 = s.nodes.iter().map(|n| n.cell.solid_angle()).sum();
+            assert!((omega / (4.0 * PI) - 1.0).abs() < 1e-12);
+            // every node is found from its own cell
+            for (i, n) in s.nodes.iter().enumerate() {
+                let mut hit = false;
+                s.for_each_meeting(&n.cell, |j| hit |= j == i);
+                assert!(hit, "node {i}");
+            }
+        }
+    }
+}
