@@ -19,6 +19,8 @@ pub struct BenchArgs {
 pub enum BenchWhat {
     /// Synthesis, analysis and pointwise evaluation on random coefficients.
     Sht(BenchShtArgs),
+    /// Contact between real particles: time per overlapping and per far pair, force error.
+    Contact(super::contact::BenchContactArgs),
 }
 
 #[derive(Debug, Args)]
@@ -126,7 +128,10 @@ fn time_repeated(repeats: usize, cpu: bool, mut f: impl FnMut()) -> (f64, f64, f
 }
 
 pub fn run(args: BenchArgs) -> Result<()> {
-    let BenchWhat::Sht(a) = args.what;
+    let a = match args.what {
+        BenchWhat::Sht(a) => a,
+        BenchWhat::Contact(c) => return super::contact::bench(c),
+    };
     let mut records = Vec::new();
     for &l in &a.degrees {
         crate::math::check_degree(l)?;

@@ -6,6 +6,7 @@ pub mod analytic;
 pub mod bench;
 pub mod common;
 pub mod compare;
+pub mod contact;
 pub mod convert;
 pub mod directions;
 pub mod eval;
@@ -69,6 +70,11 @@ pub enum Command {
         after_help = "Example:\n  shtool bench sht --degrees 20,50,100,200 --threads 1 --json"
     )]
     Bench(bench::BenchArgs),
+    /// Contact between two particles at given poses: detection, patches, overlap, forces.
+    #[command(
+        after_help = "Examples:\n  shtool contact p1.anm p2.anm --pose-a 0,0,0,1,0,0,0 --pose-b 45,0,0,1,0,0,0 --json\n  shtool contact p1.json p2.json --pose-a 0,0,0,1,0,0,0 --pose-b 40,5,0,0.7071,0,0.7071,0 --law hertz --youngs 1e6 --poisson 0.25\n  shtool contact p1.json p2.json --pose-a 0,0,0,1,0,0,0 --pose-b 45,0,0,1,0,0,0 --levels 0,8,20 --density 64 --brute-force\n\nA pose is the world position of the particle's SH origin and the unit quaternion (w first) turning the file's axes into world axes. Torques are about each particle's SH origin. Exit codes: 0 ok, 2 bad arguments (pose not 7 numbers, zero or NaN quaternion, unknown law, non-positive stiffness or density), 3 unusable input (unreadable file, levels not ending at the file's degree, shape not star-shaped)."
+    )]
+    Contact(contact::ContactArgs),
     /// Fit SH coefficients to scans: triangle meshes (PLY, STL, OBJ) and point clouds.
     #[command(
         after_help = "Examples:\n  shtool fit scan.stl --degree 20 -o scan.json --report report.json\n  shtool fit scan.stl --degree 30 -o scan.json --report-degrees 5,10,20,30 --plot fit-error.svg\n  shtool fit scans/ --largest-component --out-dir fitted/\n  shtool fit cloud.ply --method lsq --degree 15 -o cloud.json"
@@ -114,6 +120,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Convert(a) => convert::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Contact(a) => contact::run(a),
         Command::Analytic(a) => analytic::run(a),
         Command::Directions(a) => directions::run(a),
         Command::Fit(a) => fit::run(a),

@@ -16,6 +16,7 @@ pub mod law;
 pub mod nodes;
 pub mod pose;
 pub mod query;
+pub mod reference;
 pub mod rigid_shape;
 
 pub use law::{ContactModel, NormalLaw};

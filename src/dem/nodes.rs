@@ -245,6 +245,10 @@ pub struct LevelBounds {
 #[inline]
 pub fn cell_ball(r: f64, gn: f64, delta: f64, b: LevelBounds) -> (f64, f64) {
     let e = delta * gn + 0.5 * delta * delta * b.second;
+    if b.lower_factor >= 1.0 {
+        // the surface itself: |t x − r y| ≤ |t − r| + r |x − y| ≤ e + r δ
+        return (r, e + r * delta * (1.0 + 1e-12) + 1e-15 * r);
+    }
     let hi = r + e;
     let lo = (b.lower_factor * (r - e)).max(0.0);
     let tm = 0.5 * (hi + lo);

@@ -1,10 +1,31 @@
 //! Pair geometry and forces: [`contact_pair`].
+//!
+//! Detection goes down the hierarchy in stages. Stage 0: the certified bounding spheres about
+//! the SH origins. Then, for each level (both roles: nodes of A against B's analytic level
+//! and nodes of B against A's), every candidate node is tested with a ball that certainly
+//! contains the degree-N surface over its cell ([`super::nodes::cell_ball`]) against a
+//! certified bound of the other's level over the cone the ball subtends: a node whose ball is
+//! proven outside is dropped — for its whole cell, not only its centre. The survivors' cells
+//! select the candidate nodes of the next finer level. At the top level (degree N) a node
+//! whose surface point is inside the other body is an asperity; a node that is neither inside
+//! nor proven outside has its cell split (up to `max_refine` times) until every part is
+//! either proven outside or yields an asperity. Asperities are clustered into patches; each
+//! patch's deepest points (both roles) are refined by a local maximisation, and the law is
+//! applied there. See `docs/contact.md`.
+
+mod volume;
 
 use super::DemError;
-use super::law::{ContactModel, TangentialSpring};
+use super::law::{
+    ContactLaw, ContactModel, PatchInput, TangentialOutput, TangentialSpring, rotate_spring,
+    tangential_step,
+};
+use super::nodes::{Cell, Node, angles, eval_point, make_node, surface_from_grad};
 use super::pose::Pose;
-use super::rigid_shape::RigidShape;
-use nalgebra::Vector3;
+use super::rigid_shape::{Level, RigidShape};
+use crate::math::PointEvaluator;
+use crate::math::eval::RGrad;
+use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// Kinematic state of a body: pose of its body frame, velocity of its centroid and angular
@@ -78,11 +99,555 @@ pub struct PairResult {
     pub warnings: Vec<String>,
 }
 
-/// Scratch buffers reused between calls (one per thread).
-#[derive(Debug, Default)]
-pub struct ContactScratch {}
+/// Detection options.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DetectOptions {
+    /// Test every top-level node of both bodies (no hierarchy): the reference.
+    pub brute_force: bool,
+    /// Splits of an unresolved top-level cell (each splits it in four).
+    pub max_refine: u32,
+    /// Iterations of the deepest-point search.
+    pub deepest_iterations: u32,
+}
 
-/// Contact between two bodies.
+impl Default for DetectOptions {
+    fn default() -> Self {
+        DetectOptions {
+            brute_force: false,
+            max_refine: 4,
+            deepest_iterations: 16,
+        }
+    }
+}
+
+/// A candidate cell under test.
+#[derive(Debug, Clone, Copy)]
+struct Cand {
+    cell: Cell,
+    /// Ball centre (own SH frame) and radius.
+    centre: Vector3<f64>,
+    rho: f64,
+    /// Surface point, normal (own SH frame), area (top level only).
+    point: Vector3<f64>,
+    normal: Vector3<f64>,
+    area: f64,
+}
+
+/// One asperity: a point of one body's degree-N surface inside the other.
+#[derive(Debug, Clone, Copy)]
+pub struct Asperity {
+    /// 0: a point of A inside B; 1: of B inside A.
+    pub role: u8,
+    pub world: Vector3<f64>,
+    /// Own outward normal (world).
+    pub normal: Vector3<f64>,
+    /// The other's outward normal at the radial projection (world).
+    pub other_normal: Vector3<f64>,
+    pub area: f64,
+    /// Depth along the other's normal (≈ distance to its surface).
+    pub depth: f64,
+    /// Own SH-frame direction.
+    pub dir: Vector3<f64>,
+}
+
+/// Scratch buffers reused between calls (one per thread); nothing is allocated once they have
+/// grown to the largest pair seen.
+#[derive(Debug, Default)]
+pub struct ContactScratch {
+    cand: Vec<Cand>,
+    keep: [Vec<Cand>; 2],
+    next: Vec<Cand>,
+    stamps: Vec<u32>,
+    epoch: u32,
+    refine: Vec<Cand>,
+    refine_next: Vec<Cand>,
+    pub asperities: Vec<Asperity>,
+    parent: Vec<u32>,
+    order: Vec<u32>,
+}
+
+/// A body seen from the pair: its SH frame in the world and the map into the other's SH frame.
+struct Side<'s> {
+    shape: &'s RigidShape,
+    origin: Vector3<f64>,
+    /// SH → world.
+    rot: Matrix3<f64>,
+}
+
+/// Role "me against other": my SH frame → the other's SH frame.
+struct Role<'s> {
+    me: &'s Side<'s>,
+    other: &'s Side<'s>,
+    rot: Matrix3<f64>,
+    shift: Vector3<f64>,
+}
+
+impl<'s> Role<'s> {
+    fn new(me: &'s Side<'s>, other: &'s Side<'s>) -> Self {
+        let rt = other.rot.transpose();
+        Role {
+            me,
+            other,
+            rot: rt * me.rot,
+            shift: rt * (me.origin - other.origin),
+        }
+    }
+
+    #[inline]
+    fn to_other(&self, p: &Vector3<f64>) -> Vector3<f64> {
+        self.rot * p + self.shift
+    }
+}
+
+/// r, |∇r| and the outward normal of `ev` at the directions of `qs` (other SH frame).
+fn eval_other(ev: &PointEvaluator, qs: &[Vector3<f64>], out: &mut [(f64, f64, Vector3<f64>)]) {
+    let mut ang = [(0.0, 0.0); 8];
+    let mut g = [RGrad::default(); 8];
+    for (ci, chunk) in qs.chunks(8).enumerate() {
+        let mut pole = [false; 8];
+        for (k, q) in chunk.iter().enumerate() {
+            ang[k] = angles([q.x, q.y, q.z]);
+            pole[k] = ang[k].0.sin().abs() < 1e-12;
+        }
+        ev.eval_grad_batch(&ang[..chunk.len()], &mut g[..chunk.len()]);
+        for k in 0..chunk.len() {
+            let (t, p) = ang[k];
+            let pg = if pole[k] {
+                eval_point(ev, t, p).1
+            } else {
+                None
+            };
+            let (_, n, gn) = surface_from_grad(t, p, g[k], pg);
+            out[ci * 8 + k] = (g[k].r, gn, Vector3::from(n));
+        }
+    }
+}
+
+/// Outcome of testing a candidate against the other's level.
+#[derive(Clone, Copy, PartialEq)]
+enum Verdict {
+    /// The ball is proven outside.
+    Clear,
+    /// The surface point is inside (top level only): depth along the other's normal, normal.
+    Inside(f64, Vector3<f64>),
+    Unresolved,
+}
+
+/// Tests a batch of candidates of role `ro` against the other's level `lvl`; `top`: also the
+/// inside test of the surface point (the ball centre at the top level).
+fn test_batch(
+    ro: &Role,
+    lvl: &Level,
+    cands: &[Cand],
+    top: bool,
+    mut f: impl FnMut(&Cand, Verdict),
+) {
+    let mut qs = [Vector3::zeros(); 8];
+    let mut out = [(0.0, 0.0, Vector3::zeros()); 8];
+    for chunk in cands.chunks(8) {
+        for (k, c) in chunk.iter().enumerate() {
+            qs[k] = ro.to_other(&c.centre);
+        }
+        eval_other(&lvl.evaluator, &qs[..chunk.len()], &mut out[..chunk.len()]);
+        for (k, c) in chunk.iter().enumerate() {
+            let q = qs[k];
+            let d = q.norm();
+            let (r, gn, n) = out[k];
+            if top && d < r {
+                let w = q / d;
+                f(c, Verdict::Inside((r - d) * w.dot(&n).max(0.0), n));
+                continue;
+            }
+            if d <= c.rho {
+                f(c, Verdict::Unresolved);
+                continue;
+            }
+            let alpha = (c.rho / d).min(1.0).asin();
+            let bound = r + alpha * gn + 0.5 * alpha * alpha * lvl.bounds.second;
+            if d - c.rho > bound * (1.0 + 1e-12) {
+                f(c, Verdict::Clear);
+            } else {
+                f(c, Verdict::Unresolved);
+            }
+        }
+    }
+}
+
+fn cand_of(n: &Node) -> Cand {
+    Cand {
+        cell: n.cell,
+        centre: Vector3::from(n.ball_centre),
+        rho: n.ball_radius,
+        point: Vector3::from(n.point),
+        normal: Vector3::from(n.normal),
+        area: n.area,
+    }
+}
+
+/// Candidate for a sub-cell of the top level of `shape` (evaluates the surface there).
+fn sub_cands(shape: &RigidShape, cells: &[Cell], out: &mut Vec<Cand>) {
+    let top = shape.top();
+    for c in cells {
+        let n = make_node(&top.evaluator, *c, top.bounds);
+        out.push(cand_of(&n));
+    }
+}
+
+/// Level indices used at each stage for a shape with `n_stages` stages (degree-0 levels are
+/// replaced by the bounding sphere).
+fn stage_levels(shape: &RigidShape) -> impl Iterator<Item = usize> + '_ {
+    let l = shape.levels();
+    (0..l.len()).filter(move |&j| l[j].degree > 0 || j + 1 == l.len())
+}
+
+fn level_at_stage(shape: &RigidShape, stage: usize, n_stages: usize) -> usize {
+    let v: [usize; 16] = {
+        let mut v = [0usize; 16];
+        for (i, j) in stage_levels(shape).take(16).enumerate() {
+            v[i] = j;
+        }
+        v
+    };
+    let len = stage_levels(shape).count().min(16);
+    let off = n_stages - len;
+    v[stage.saturating_sub(off).min(len - 1)]
+}
+
+impl ContactScratch {
+    fn next_epoch(&mut self, n: usize) -> u32 {
+        if self.stamps.len() < n {
+            self.stamps.resize(n, 0);
+        }
+        self.epoch = self.epoch.wrapping_add(1);
+        if self.epoch == 0 {
+            self.stamps.iter_mut().for_each(|s| *s = 0);
+            self.epoch = 1;
+        }
+        self.epoch
+    }
+}
+
+/// Detection: fills `scratch.asperities`. Returns (nodes tested, asperities tested,
+/// unresolved cells, deepest stage).
+fn detect(
+    sa: &Side,
+    sb: &Side,
+    opts: &DetectOptions,
+    scratch: &mut ContactScratch,
+) -> (u64, u64, u64, u32) {
+    scratch.asperities.clear();
+    let (mut nodes_tested, mut asp_tested, mut unresolved) = (0u64, 0u64, 0u64);
+    let n_stages = if opts.brute_force {
+        1
+    } else {
+        stage_levels(sa.shape)
+            .count()
+            .max(stage_levels(sb.shape).count())
+    };
+    let ra = Role::new(sa, sb);
+    let rb = Role::new(sb, sa);
+    let mut deepest = 1u32;
+    for (ri, ro) in [&ra, &rb].into_iter().enumerate() {
+        let me = ro.me.shape;
+        let other = ro.other.shape;
+        let r_other = other.max_radius_about_origin();
+        let mut prev_level: Option<usize> = None;
+        scratch.keep[ri].clear();
+        for stage in 0..n_stages {
+            let (lm, lo) = if opts.brute_force {
+                (me.levels().len() - 1, other.levels().len() - 1)
+            } else {
+                (
+                    level_at_stage(me, stage, n_stages),
+                    level_at_stage(other, stage, n_stages),
+                )
+            };
+            let my_level = &me.levels()[lm];
+            let top = stage + 1 == n_stages;
+            // candidates
+            scratch.cand.clear();
+            match prev_level {
+                None => {
+                    for n in &my_level.nodes.nodes {
+                        scratch.cand.push(cand_of(n));
+                    }
+                }
+                Some(p) if p == lm => {
+                    std::mem::swap(&mut scratch.cand, &mut scratch.keep[ri]);
+                }
+                Some(_) => {
+                    let ep = scratch.next_epoch(my_level.nodes.len());
+                    let keep = std::mem::take(&mut scratch.keep[ri]);
+                    for k in &keep {
+                        my_level.nodes.for_each_meeting(&k.cell, |j| {
+                            if scratch.stamps[j] != ep {
+                                scratch.stamps[j] = ep;
+                                scratch.cand.push(cand_of(&my_level.nodes.nodes[j]));
+                            }
+                        });
+                    }
+                    scratch.keep[ri] = keep;
+                }
+            }
+            // bounding-sphere prefilter
+            scratch.cand.retain(|c| {
+                let q = ro.to_other(&c.centre);
+                q.norm() - c.rho <= r_other
+            });
+            nodes_tested += scratch.cand.len() as u64;
+            if top {
+                asp_tested += scratch.cand.len() as u64;
+            }
+            scratch.keep[ri].clear();
+            let lvl_other = &other.levels()[lo];
+            let cands = std::mem::take(&mut scratch.cand);
+            scratch.refine.clear();
+            {
+                let keep = &mut scratch.keep[ri];
+                let refine = &mut scratch.refine;
+                let asp = &mut scratch.asperities;
+                test_batch(ro, lvl_other, &cands, top, |c, v| match v {
+                    Verdict::Clear => {}
+                    Verdict::Unresolved => {
+                        if top {
+                            refine.push(*c)
+                        } else {
+                            keep.push(*c)
+                        }
+                    }
+                    Verdict::Inside(depth, n_other) => {
+                        asp.push(asperity(ro, ri as u8, c, depth, &n_other));
+                    }
+                });
+            }
+            scratch.cand = cands;
+            if top {
+                // split unresolved cells
+                for _ in 0..opts.max_refine {
+                    if scratch.refine.is_empty() {
+                        break;
+                    }
+                    scratch.refine_next.clear();
+                    let mut cells: [Cell; 4];
+                    let mut sub = std::mem::take(&mut scratch.next);
+                    sub.clear();
+                    for c in &scratch.refine {
+                        cells = c.cell.quarters();
+                        sub_cands(me, &cells, &mut sub);
+                    }
+                    sub.retain(|c| ro.to_other(&c.centre).norm() - c.rho <= r_other);
+                    asp_tested += sub.len() as u64;
+                    {
+                        let rn = &mut scratch.refine_next;
+                        let asp = &mut scratch.asperities;
+                        test_batch(ro, lvl_other, &sub, true, |c, v| match v {
+                            Verdict::Clear => {}
+                            Verdict::Unresolved => rn.push(*c),
+                            Verdict::Inside(depth, n_other) => {
+                                asp.push(asperity(ro, ri as u8, c, depth, &n_other));
+                            }
+                        });
+                    }
+                    scratch.next = sub;
+                    std::mem::swap(&mut scratch.refine, &mut scratch.refine_next);
+                }
+                unresolved += scratch.refine.len() as u64;
+            }
+            deepest = deepest.max(stage as u32 + 1);
+            if scratch.keep[ri].is_empty() && !top {
+                break;
+            }
+            prev_level = Some(lm);
+        }
+    }
+    (nodes_tested, asp_tested, unresolved, deepest)
+}
+
+fn asperity(ro: &Role, role: u8, c: &Cand, depth: f64, n_other: &Vector3<f64>) -> Asperity {
+    let me = ro.me;
+    Asperity {
+        role,
+        world: me.origin + me.rot * c.point,
+        normal: me.rot * c.normal,
+        other_normal: ro.other.rot * n_other,
+        area: c.area,
+        depth,
+        dir: c.point.normalize(),
+    }
+}
+
+/// Depth (along the other's normal) of my surface point at SH direction `u`, for a batch;
+/// also the point (world) and the other's normal (world).
+fn depth_batch(ro: &Role, us: &[Vector3<f64>], out: &mut [(f64, Vector3<f64>, Vector3<f64>)]) {
+    let me = ro.me.shape.top();
+    let ot = ro.other.shape.top();
+    let mut dirs = [[0.0; 3]; 8];
+    let mut r = [0.0; 8];
+    let mut qs = [Vector3::zeros(); 8];
+    let mut o = [(0.0, 0.0, Vector3::zeros()); 8];
+    for (ci, chunk) in us.chunks(8).enumerate() {
+        for (k, u) in chunk.iter().enumerate() {
+            dirs[k] = [u.x, u.y, u.z];
+        }
+        me.evaluator
+            .eval_dirs(&dirs[..chunk.len()], &mut r[..chunk.len()]);
+        for (k, u) in chunk.iter().enumerate() {
+            qs[k] = ro.to_other(&(u * r[k]));
+        }
+        eval_other(&ot.evaluator, &qs[..chunk.len()], &mut o[..chunk.len()]);
+        for (k, u) in chunk.iter().enumerate() {
+            let q = qs[k];
+            let d = q.norm();
+            let (ro_, _, n) = o[k];
+            let w = q / d;
+            let depth = (ro_ - d) * w.dot(&n).max(0.0);
+            out[ci * 8 + k] = (
+                depth,
+                ro.me.origin + ro.me.rot * (u * r[k]),
+                ro.other.rot * n,
+            );
+        }
+    }
+}
+
+/// Local maximisation of the depth over my directions from `u0` (quadratic fits on a 3 × 3
+/// stencil, Newton steps where the fit is concave). Returns (depth, SH direction, world
+/// point, other's world normal).
+fn deepest_point(
+    ro: &Role,
+    u0: Vector3<f64>,
+    h0: f64,
+    iters: u32,
+) -> (f64, Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+    let mut u = u0.normalize();
+    let mut h = h0.max(1e-6);
+    let mut out = [(0.0, Vector3::zeros(), Vector3::zeros()); 9];
+    let mut best = (f64::NEG_INFINITY, u, Vector3::zeros(), Vector3::zeros());
+    for _ in 0..iters {
+        let e1 = if u.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
+        let e1 = (e1 - u * u.dot(&e1)).normalize();
+        let e2 = u.cross(&e1);
+        let offs = [
+            (0.0, 0.0),
+            (1.0, 0.0),
+            (-1.0, 0.0),
+            (0.0, 1.0),
+            (0.0, -1.0),
+            (1.0, 1.0),
+            (1.0, -1.0),
+            (-1.0, 1.0),
+            (-1.0, -1.0),
+        ];
+        let us: [Vector3<f64>; 9] =
+            offs.map(|(a, b)| (u + e1 * (a * h) + e2 * (b * h)).normalize());
+        depth_batch(ro, &us, &mut out);
+        let f = |i: usize| out[i].0;
+        if f(0) > best.0 {
+            best = (f(0), us[0], out[0].1, out[0].2);
+        }
+        let mut arg = 0;
+        for i in 1..9 {
+            if f(i) > f(arg) {
+                arg = i;
+            }
+        }
+        if f(arg) > best.0 {
+            best = (f(arg), us[arg], out[arg].1, out[arg].2);
+        }
+        let g1 = (f(1) - f(2)) / (2.0 * h);
+        let g2 = (f(3) - f(4)) / (2.0 * h);
+        let h11 = (f(1) - 2.0 * f(0) + f(2)) / (h * h);
+        let h22 = (f(3) - 2.0 * f(0) + f(4)) / (h * h);
+        let h12 = (f(5) - f(6) - f(7) + f(8)) / (4.0 * h * h);
+        let det = h11 * h22 - h12 * h12;
+        let (s1, s2) = if h11 < 0.0 && det > 0.0 {
+            (-(h22 * g1 - h12 * g2) / det, -(-h12 * g1 + h11 * g2) / det)
+        } else {
+            let (a, b) = offs[arg];
+            (a * h, b * h)
+        };
+        let step = s1.hypot(s2).min(2.0 * h);
+        let sc = if s1.hypot(s2) > 0.0 {
+            step / s1.hypot(s2)
+        } else {
+            0.0
+        };
+        let cand = (u + e1 * (s1 * sc) + e2 * (s2 * sc)).normalize();
+        // accept the step only if it does not leave the best region; otherwise shrink
+        u = if arg == 0 && step < 1e-14 { u } else { cand };
+        if arg != 0 && !(h11 < 0.0 && det > 0.0) {
+            u = best.1;
+        }
+        h = (step * 0.5).clamp(3e-6, h);
+        if step < 1e-13 {
+            break;
+        }
+    }
+    let mut last = [(0.0, Vector3::zeros(), Vector3::zeros())];
+    depth_batch(ro, &[u], &mut last);
+    if last[0].0 > best.0 {
+        best = (last[0].0, u, last[0].1, last[0].2);
+    }
+    best
+}
+
+/// (depth, SH direction, world point) of an asperity.
+type Deepest = (f64, Vector3<f64>, Vector3<f64>);
+
+fn find(parent: &mut [u32], mut i: u32) -> u32 {
+    while parent[i as usize] != i {
+        let p = parent[parent[i as usize] as usize];
+        parent[i as usize] = p;
+        i = p;
+    }
+    i
+}
+
+/// Clusters the asperities into patches (linked when closer than `link`); returns the number
+/// of patches and leaves `scratch.order` sorted by patch, `scratch.parent` holding each
+/// asperity's patch index.
+fn cluster(scratch: &mut ContactScratch, link: f64) -> usize {
+    let n = scratch.asperities.len();
+    scratch.parent.clear();
+    scratch.parent.extend(0..n as u32);
+    let l2 = link * link;
+    for i in 0..n {
+        for j in i + 1..n {
+            if (scratch.asperities[i].world - scratch.asperities[j].world).norm_squared() <= l2 {
+                let (a, b) = (
+                    find(&mut scratch.parent, i as u32),
+                    find(&mut scratch.parent, j as u32),
+                );
+                if a != b {
+                    scratch.parent[a.max(b) as usize] = a.min(b);
+                }
+            }
+        }
+    }
+    // relabel roots 0..k
+    let mut k = 0u32;
+    scratch.order.clear();
+    scratch.order.resize(n, u32::MAX);
+    for i in 0..n {
+        let r = find(&mut scratch.parent, i as u32) as usize;
+        if scratch.order[r] == u32::MAX {
+            scratch.order[r] = k;
+            k += 1;
+        }
+    }
+    for i in 0..n {
+        let r = find(&mut scratch.parent, i as u32) as usize;
+        let lbl = scratch.order[r];
+        scratch.parent[i] = lbl;
+    }
+    k as usize
+}
+
+/// Contact between two bodies with the default [`DetectOptions`].
 #[allow(clippy::too_many_arguments)]
 pub fn contact_pair(
     a: &RigidShape,
@@ -94,8 +659,316 @@ pub fn contact_pair(
     cache: &mut PairCache,
     scratch: &mut ContactScratch,
 ) -> Result<PairResult, DemError> {
-    let _ = (a, state_a, b, state_b, model, dt, cache, scratch);
-    Err(DemError::InvalidParameter(
-        "contact_pair: body not committed yet".into(),
-    ))
+    contact_pair_with(
+        a,
+        state_a,
+        b,
+        state_b,
+        model,
+        dt,
+        cache,
+        scratch,
+        &DetectOptions::default(),
+    )
+}
+
+fn check_state(s: &BodyState, w: &str) -> Result<(), DemError> {
+    if !s.pose.is_finite()
+        || !s
+            .velocity
+            .iter()
+            .chain(s.angular_velocity.iter())
+            .all(|v| v.is_finite())
+    {
+        return Err(DemError::NonFinite(format!(
+            "the state of body {w} is not finite"
+        )));
+    }
+    Ok(())
+}
+
+/// [`contact_pair`] with explicit detection options.
+#[allow(clippy::too_many_arguments)]
+pub fn contact_pair_with(
+    a: &RigidShape,
+    state_a: &BodyState,
+    b: &RigidShape,
+    state_b: &BodyState,
+    model: &ContactModel,
+    dt: f64,
+    cache: &mut PairCache,
+    scratch: &mut ContactScratch,
+    opts: &DetectOptions,
+) -> Result<PairResult, DemError> {
+    // stage 0: certified bounding spheres about the SH origins
+    let oa = state_a.pose.position + state_a.pose.rotation * a.sh_origin_body();
+    let ob = state_b.pose.position + state_b.pose.rotation * b.sh_origin_body();
+    let reach = a.max_radius_about_origin() + b.max_radius_about_origin();
+    let d2 = (oa - ob).norm_squared();
+    if d2 > reach * reach {
+        cache.patches.clear();
+        cache.last_stage = 0;
+        return Ok(PairResult::default());
+    }
+    if !(dt.is_finite() && dt >= 0.0) {
+        return Err(DemError::InvalidParameter(format!(
+            "time step must be ≥ 0 and finite, got {dt}"
+        )));
+    }
+    if !d2.is_finite() {
+        return Err(DemError::NonFinite("a pose is not finite".into()));
+    }
+    check_state(state_a, "A")?;
+    check_state(state_b, "B")?;
+    let (o_a, m_a) = a.sh_frame(&state_a.pose);
+    let (o_b, m_b) = b.sh_frame(&state_b.pose);
+    let sa = Side {
+        shape: a,
+        origin: o_a,
+        rot: m_a,
+    };
+    let sb = Side {
+        shape: b,
+        origin: o_b,
+        rot: m_b,
+    };
+    let (nodes_tested, asperities_tested, unresolved_cells, stage) =
+        detect(&sa, &sb, opts, scratch);
+    cache.last_stage = stage;
+    let mut res = PairResult {
+        nodes_tested,
+        asperities_tested,
+        unresolved_cells,
+        ..Default::default()
+    };
+    if scratch.asperities.is_empty() {
+        cache.patches.clear();
+        return Ok(res);
+    }
+    res.in_contact = true;
+    let link = 2.0 * a.top().nodes.spacing.max(b.top().nodes.spacing);
+    let n_patches = cluster(scratch, link);
+    let ra = Role::new(&sa, &sb);
+    let rb = Role::new(&sb, &sa);
+    let mass_a = a.mass(model.density);
+    let mass_b = b.mass(model.density);
+    let meff = mass_a * mass_b / (mass_a + mass_b);
+    let mut new_cache: Vec<CachedPatch> = Vec::with_capacity(n_patches);
+    let xa = state_a.pose.position;
+    let xb = state_b.pose.position;
+    let h0 = 0.5 * std::f64::consts::TAU
+        / a.top()
+            .nodes
+            .equator_points
+            .max(b.top().nodes.equator_points) as f64;
+    for p in 0..n_patches {
+        // deepest asperity of each role, areas, area-weighted normals
+        let mut best: [Option<Deepest>; 2] = [None, None];
+        let mut area = [0.0f64; 2];
+        let mut vol_est = [0.0f64; 2];
+        let mut grad = Vector3::zeros();
+        let mut count = [0u32; 2];
+        for (i, s) in scratch.asperities.iter().enumerate() {
+            if scratch.parent[i] as usize != p {
+                continue;
+            }
+            let r = s.role as usize;
+            count[r] += 1;
+            area[r] += s.area;
+            vol_est[r] += s.area * s.depth;
+            if r == 0 {
+                grad += s.normal * s.area;
+            } else {
+                grad -= s.normal * s.area;
+            }
+            if best[r].is_none_or(|b| s.depth > b.0) {
+                best[r] = Some((s.depth, s.dir, s.world));
+            }
+        }
+        // warm start from the cache when a cached patch is near
+        let centre_guess = best[0].or(best[1]).map(|b| b.2).unwrap_or(oa);
+        let pa_guess = state_a.pose.inverse_transform_point(&centre_guess);
+        let cached = cache
+            .patches
+            .iter()
+            .filter(|c| (c.point_in_a - pa_guess).norm() <= 3.0 * link)
+            .min_by(|x, y| {
+                (x.point_in_a - pa_guess)
+                    .norm()
+                    .total_cmp(&(y.point_in_a - pa_guess).norm())
+            })
+            .copied();
+        let start_a = match (best[0], cached) {
+            (Some(b), _) => b.1,
+            (None, Some(c)) => Vector3::from(c.deepest_a),
+            (None, None) => {
+                let w = best[1].map(|b| b.2).unwrap_or(o_b);
+                (m_a.transpose() * (w - o_a)).normalize()
+            }
+        };
+        let start_b = match (best[1], cached) {
+            (Some(b), _) => b.1,
+            (None, Some(c)) => Vector3::from(c.deepest_b),
+            (None, None) => {
+                let w = best[0].map(|b| b.2).unwrap_or(o_a);
+                (m_b.transpose() * (w - o_b)).normalize()
+            }
+        };
+        let da = deepest_point(&ra, start_a, h0, opts.deepest_iterations);
+        let db = deepest_point(&rb, start_b, h0, opts.deepest_iterations);
+        let (dep_a, dep_b) = (da.0.max(0.0), db.0.max(0.0));
+        let penetration = match (dep_a > 0.0, dep_b > 0.0) {
+            (true, true) => 0.5 * (dep_a + dep_b),
+            (true, false) => dep_a,
+            (false, true) => dep_b,
+            _ => 0.0,
+        };
+        // normal A → B: A's normal at B's deepest point minus B's normal at A's deepest point
+        let mut nrm = db.3 - da.3;
+        if dep_a <= 0.0 {
+            nrm = db.3;
+        } else if dep_b <= 0.0 {
+            nrm = -da.3;
+        }
+        let point = match (dep_a > 0.0, dep_b > 0.0) {
+            (true, true) => 0.5 * (da.2 + db.2),
+            (true, false) => da.2,
+            (false, true) => db.2,
+            _ => centre_guess,
+        };
+        let nl = nrm.norm();
+        let normal = if nl > 1e-12 && nl.is_finite() {
+            nrm / nl
+        } else {
+            let d = ob - oa;
+            res.warnings.push(
+                "no contact normal could be found (coincident or nested particles): the line of SH origins is used".into(),
+            );
+            if d.norm() > 0.0 {
+                d.normalize()
+            } else {
+                Vector3::z()
+            }
+        };
+        let area_mean = if count[0] > 0 && count[1] > 0 {
+            0.5 * (area[0] + area[1])
+        } else {
+            area[0].max(area[1])
+        };
+        let mut volume = if count[0] > 0 && count[1] > 0 {
+            0.5 * (vol_est[0] + vol_est[1])
+        } else {
+            vol_est[0].max(vol_est[1])
+        };
+        let mut vgrad = 0.5 * grad;
+        if model.needs_volume() && (dep_a > 0.0 || dep_b > 0.0) {
+            // from both origins when both deepest points are inside, averaged
+            let qa = (dep_a > 0.0).then(|| volume::patch_volume(&ra, da.1, h0));
+            let qb = (dep_b > 0.0).then(|| volume::patch_volume(&rb, db.1, h0));
+            (volume, vgrad) = match (qa, qb) {
+                (Some(x), Some(y)) => {
+                    (0.5 * (x.volume + y.volume), 0.5 * (x.gradient - y.gradient))
+                }
+                (Some(x), None) => (x.volume, x.gradient),
+                (None, Some(y)) => (y.volume, -y.gradient),
+                _ => unreachable!(),
+            };
+        }
+        // effective radius from the mean curvatures at both deepest points
+        let radius = if matches!(model.normal, super::law::NormalLaw::Hertz { .. }) {
+            let ha = a
+                .geometry()
+                .at([da.1.x, da.1.y, da.1.z])
+                .map(|s| s.mean_curvature)
+                .unwrap_or(0.0);
+            let hb = b
+                .geometry()
+                .at([db.1.x, db.1.y, db.1.z])
+                .map(|s| s.mean_curvature)
+                .unwrap_or(0.0);
+            let cap = 1e3 * a.outer_radius().max(b.outer_radius());
+            let k = ha + hb;
+            if k > 1.0 / cap { 1.0 / k } else { cap }
+        } else {
+            0.0
+        };
+        // kinematics at the contact point
+        let va = state_a.velocity + state_a.angular_velocity.cross(&(point - xa));
+        let vb = state_b.velocity + state_b.angular_velocity.cross(&(point - xb));
+        let vrel = vb - va;
+        let vn = vrel.dot(&normal);
+        let vt = vrel - normal * vn;
+        let input = PatchInput {
+            penetration,
+            radius,
+            volume,
+            volume_gradient: vgrad.norm(),
+            normal_speed: vn,
+            effective_mass: meff,
+        };
+        let no = model.normal(&input);
+        let f_normal = no.elastic + no.damping;
+        // force on B along n (the volume law along its volume gradient)
+        let dir =
+            if matches!(model.normal, super::law::NormalLaw::Volume { .. }) && vgrad.norm() > 0.0 {
+                vgrad.normalize()
+            } else {
+                normal
+            };
+        let mut spring = cached.map(|c| c.spring).unwrap_or(TangentialSpring {
+            xi: Vector3::zeros(),
+            normal,
+        });
+        let spin = 0.5 * (state_a.angular_velocity + state_b.angular_velocity).dot(&normal);
+        rotate_spring(&mut spring, &normal, spin, dt);
+        let kt = model.tangential_ratio * no.stiffness;
+        let to = if model.friction > 0.0 && kt > 0.0 {
+            tangential_step(&mut spring, &vt, dt, kt, model.friction, f_normal)
+        } else {
+            spring.xi = Vector3::zeros();
+            TangentialOutput::default()
+        };
+        let f_b = dir * f_normal + to.force;
+        let f_a = -f_b;
+        res.force_on_b += f_b;
+        res.force_on_a += f_a;
+        res.torque_on_a += (point - xa).cross(&f_a);
+        res.torque_on_b += (point - xb).cross(&f_b);
+        let id = match cached {
+            Some(c) if !new_cache.iter().any(|n| n.id == c.id) => c.id,
+            _ => {
+                cache.next_id += 1;
+                cache.next_id
+            }
+        };
+        new_cache.push(CachedPatch {
+            id,
+            point_in_a: state_a.pose.inverse_transform_point(&point),
+            deepest_a: [da.1.x, da.1.y, da.1.z],
+            deepest_b: [db.1.x, db.1.y, db.1.z],
+            spring,
+        });
+        res.patches.push(PatchResult {
+            id,
+            point,
+            normal,
+            overlap_volume: volume,
+            max_penetration: penetration,
+            normal_force: f_normal,
+            tangential_force: to.force,
+            slip: to.slip,
+            elastic_energy: no.energy + to.energy,
+            damping_dissipated: -no.damping * vn * dt,
+            friction_dissipated: to.dissipated,
+            asperities: count,
+            area: area_mean,
+        });
+    }
+    // the exact reaction: force on A is minus force on B, patch by patch
+    res.force_on_a = -res.force_on_b;
+    cache.patches = new_cache;
+    if res.patches.iter().any(|p| !p.normal_force.is_finite()) {
+        return Err(DemError::NonFinite("a contact force is not finite".into()));
+    }
+    Ok(res)
 }

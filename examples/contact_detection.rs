@@ -1,0 +1,169 @@
+//! No missed contacts, at scale: random close poses of real pairs (ma165 and cement141 at
+//! degree 10), the touching distance along the line of centres by dense sampling of both
+//! surfaces (`dem::reference`), then poses 0.2 % closer (must be in contact) and 0.2 % farther
+//! (must not), hierarchical detection against `brute_force`, and the momentum balance at every
+//! pose. Usage: `cargo run --release --example contact_detection -- [POSES] [DEGREE]`.
+
+use nalgebra::{UnitQuaternion, Vector3};
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use shtool::dem::query::{DetectOptions, contact_pair_with};
+use shtool::dem::reference::{dense_surface, touching_distance};
+use shtool::dem::{
+    BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, Pose, RigidShape,
+    RigidShapeOptions,
+};
+use shtool::io::{CoeffFile, ReadOptions};
+use shtool::shape::Particle;
+use std::path::PathBuf;
+
+fn nist(family: &str, i: usize, degree: usize) -> Particle {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/sh/nist")
+        .join(family)
+        .join(format!("{family}-anm-{i:05}.dat"));
+    let f = CoeffFile::read(
+        &p,
+        ReadOptions {
+            max_degree: Some(degree),
+            ..Default::default()
+        },
+    )
+    .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    Particle::from_file(&f).unwrap()
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let poses: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(10_000);
+    let degree: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(10);
+    let density = shtool::dem::rigid_shape::DEFAULT_DENSITY;
+    let names = [
+        ("ma165", 10),
+        ("ma165", 11),
+        ("ma165", 12),
+        ("cement141", 10),
+        ("cement141", 11),
+        ("cement141", 12),
+    ];
+    let shapes: Vec<_> = names
+        .iter()
+        .map(|&(f, i)| {
+            RigidShape::plan(
+                &nist(f, i, degree),
+                &RigidShapeOptions {
+                    density,
+                    ..Default::default()
+                },
+            )
+            .unwrap()
+        })
+        .collect();
+    let dense: Vec<_> = shapes.iter().map(|s| dense_surface(s, 80)).collect();
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(99);
+    let model = ContactModel {
+        normal: NormalLaw::Hertz {
+            youngs: 1e6,
+            poisson: 0.3,
+        },
+        friction: 0.5,
+        ..Default::default()
+    };
+    let mut scratch = ContactScratch::default();
+    let (mut n, mut missed, mut false_pos, mut disagree, mut unresolved) =
+        (0usize, 0usize, 0usize, 0usize, 0u64);
+    let (mut worst_f, mut worst_t) = (0.0f64, 0.0f64);
+    let t0 = std::time::Instant::now();
+    while n < poses {
+        let i = rng.random_range(0..shapes.len());
+        let j = rng.random_range(0..shapes.len());
+        let rot = |rng: &mut Xoshiro256PlusPlus| {
+            UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                rng.random::<f64>() - 0.5,
+                rng.random::<f64>() - 0.5,
+                rng.random::<f64>() - 0.5,
+                rng.random::<f64>() - 0.5,
+            ))
+        };
+        let pa = Pose::new(Vector3::zeros(), rot(&mut rng));
+        let rb = rot(&mut rng);
+        let e = loop {
+            let v = Vector3::new(
+                rng.random::<f64>() - 0.5,
+                rng.random::<f64>() - 0.5,
+                rng.random::<f64>() - 0.5,
+            );
+            if v.norm() > 0.05 && v.norm() < 0.5 {
+                break v.normalize();
+            }
+        };
+        let Some(s) = touching_distance(
+            &shapes[i], &dense[i], &pa, &shapes[j], &dense[j], rb, e, 1e-6,
+        ) else {
+            continue;
+        };
+        for (f, want) in [(0.998, true), (1.002, false)] {
+            let sa = BodyState {
+                pose: pa,
+                velocity: Vector3::new(0.1, 0.0, 0.0),
+                angular_velocity: Vector3::new(0.0, 0.2, 0.1),
+            };
+            let sb = BodyState {
+                pose: Pose::new(e * (s * f), rb),
+                velocity: Vector3::zeros(),
+                angular_velocity: Vector3::new(0.3, 0.0, 0.0),
+            };
+            let mut got = [false; 2];
+            for (k, brute) in [false, true].into_iter().enumerate() {
+                let r = contact_pair_with(
+                    &shapes[i],
+                    &sa,
+                    &shapes[j],
+                    &sb,
+                    &model,
+                    1e-4,
+                    &mut PairCache::default(),
+                    &mut scratch,
+                    &DetectOptions {
+                        brute_force: brute,
+                        ..Default::default()
+                    },
+                )
+                .unwrap();
+                got[k] = r.in_contact;
+                if !brute {
+                    unresolved += r.unresolved_cells;
+                    worst_f = worst_f.max((r.force_on_a + r.force_on_b).norm());
+                    let ta = sa.pose.position.cross(&r.force_on_a);
+                    let tb = sb.pose.position.cross(&r.force_on_b);
+                    let tot = r.torque_on_a + r.torque_on_b + ta + tb;
+                    let sc = r.torque_on_a.norm() + r.torque_on_b.norm() + ta.norm() + tb.norm();
+                    if sc > 0.0 {
+                        worst_t = worst_t.max(tot.norm() / sc);
+                    }
+                }
+            }
+            if want && !got[0] {
+                missed += 1;
+            }
+            if !want && got[0] {
+                false_pos += 1;
+            }
+            if got[0] != got[1] {
+                disagree += 1;
+            }
+        }
+        n += 1;
+        if n % 1000 == 0 {
+            eprintln!(
+                "{n} poses, {:.0} s: missed {missed}, false {false_pos}, disagree {disagree}",
+                t0.elapsed().as_secs_f64()
+            );
+        }
+    }
+    println!(
+        "degree {degree}, density {density}: {n} poses ({} evaluations each way): missed contacts at 0.998 s: {missed}; contacts at 1.002 s: {false_pos}; hierarchical vs brute force disagreements: {disagree}; unresolved cells: {unresolved}; max |F_a + F_b| = {worst_f:e}; max relative angular-momentum residual = {worst_t:e}; {:.0} s",
+        2 * n,
+        t0.elapsed().as_secs_f64()
+    );
+}

@@ -1,0 +1,589 @@
+//! `shtool contact A B`: the contact between two particles at given poses, and
+//! `shtool bench contact`: the time per pair on real particles.
+
+use super::exit::BadInput;
+use super::shape_common::load_particle;
+use crate::dem::query::{DetectOptions, contact_pair_with};
+use crate::dem::rigid_shape::DEFAULT_DENSITY;
+use crate::dem::{
+    BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, Pose, RigidShape,
+    RigidShapeOptions,
+};
+use anyhow::{Context as _, Result};
+use clap::{Args, ValueEnum};
+use nalgebra::{UnitQuaternion, Vector3};
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq)]
+pub enum Law {
+    Hooke,
+    Hertz,
+    Volume,
+}
+
+fn parse_pose(s: &str) -> Result<[f64; 7], String> {
+    let v: Vec<&str> = s.split(',').map(str::trim).collect();
+    if v.len() != 7 {
+        return Err(format!(
+            "a pose is 7 comma-separated numbers X,Y,Z,QW,QX,QY,QZ; got {} value(s)",
+            v.len()
+        ));
+    }
+    let mut out = [0.0; 7];
+    for (i, t) in v.iter().enumerate() {
+        out[i] = t
+            .parse::<f64>()
+            .map_err(|_| format!("pose value {} ('{t}') is not a number", i + 1))?;
+    }
+    Pose::from_xyz_wxyz(&out).map_err(|e| e.to_string())?;
+    Ok(out)
+}
+
+fn positive(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("'{s}' is not a number"))?;
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("must be positive and finite, got {s}"))
+    }
+}
+
+fn non_negative(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("'{s}' is not a number"))?;
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("must be ≥ 0 and finite, got {s}"))
+    }
+}
+
+fn node_density(s: &str) -> Result<usize, String> {
+    let v: i64 = s.parse().map_err(|_| format!("'{s}' is not an integer"))?;
+    if v >= 4 {
+        Ok(v as usize)
+    } else {
+        Err(format!(
+            "the node density (points on the equator) must be ≥ 4, got {s}"
+        ))
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct ContactArgs {
+    /// Coefficient file of particle A.
+    pub a: PathBuf,
+    /// Coefficient file of particle B.
+    pub b: PathBuf,
+    /// Pose of A: world position of its SH origin and the unit quaternion (w first) turning
+    /// the file's axes into world axes.
+    #[arg(long, value_parser = parse_pose, allow_hyphen_values = true, value_name = "X,Y,Z,QW,QX,QY,QZ")]
+    pub pose_a: [f64; 7],
+    /// Pose of B (as --pose-a).
+    #[arg(long, value_parser = parse_pose, allow_hyphen_values = true, value_name = "X,Y,Z,QW,QX,QY,QZ")]
+    pub pose_b: [f64; 7],
+    /// Normal contact law.
+    #[arg(long, value_enum, default_value = "hooke")]
+    pub law: Law,
+    /// Stiffness k (Hooke: F = k δ; volume: W = k V^m).
+    #[arg(long, value_parser = positive, default_value = "1", allow_hyphen_values = true)]
+    pub stiffness: f64,
+    /// Young's modulus E (Hertz).
+    #[arg(long, value_parser = positive, default_value = "1", allow_hyphen_values = true)]
+    pub youngs: f64,
+    /// Poisson's ratio ν (Hertz), in (−1, 0.5).
+    #[arg(long, default_value_t = 0.3, allow_hyphen_values = true)]
+    pub poisson: f64,
+    /// Exponent m of the volume law W = k V^m.
+    #[arg(long, default_value_t = 1.0)]
+    pub volume_exponent: f64,
+    /// Coulomb friction coefficient μ.
+    #[arg(long, value_parser = non_negative, default_value = "0", allow_hyphen_values = true)]
+    pub friction: f64,
+    /// Coefficient of restitution e in (0, 1] (normal damping; the relative velocity is 0 here).
+    #[arg(long, value_parser = positive, default_value = "1", allow_hyphen_values = true)]
+    pub restitution: f64,
+    /// Hierarchy degrees, ending at the particles' degree N (e.g. 0,8,20).
+    #[arg(long, value_delimiter = ',')]
+    pub levels: Option<Vec<usize>>,
+    /// Node density: points on the equator of the finest level (N_p of Eq. 7).
+    #[arg(long, value_parser = node_density, default_value_t = DEFAULT_DENSITY, allow_hyphen_values = true)]
+    pub density: usize,
+    /// Read only degrees ≤ K of both files.
+    #[arg(long)]
+    pub max_degree: Option<usize>,
+    /// Test every degree-N asperity of both particles (no hierarchy): the reference.
+    #[arg(long)]
+    pub brute_force: bool,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the JSON here instead of stdout.
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+}
+
+#[derive(Serialize)]
+struct Out {
+    in_contact: bool,
+    overlap_volume: f64,
+    max_penetration: f64,
+    normal: Option<[f64; 3]>,
+    contact_point: Option<[f64; 3]>,
+    force_on_a: [f64; 3],
+    force_on_b: [f64; 3],
+    /// About A's SH origin.
+    torque_on_a: [f64; 3],
+    /// About B's SH origin.
+    torque_on_b: [f64; 3],
+    patches: Vec<crate::dem::PatchResult>,
+    nodes_tested: u64,
+    asperities_tested: u64,
+    unresolved_cells: u64,
+    warnings: Vec<String>,
+    seconds: f64,
+}
+
+fn a3(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+fn shape_for(path: &Path, a: &ContactArgs) -> Result<std::sync::Arc<RigidShape>> {
+    let p = load_particle(path, a.max_degree)?;
+    if let Some(l) = &a.levels
+        && l.last() != Some(&p.degree())
+    {
+        {
+            return Err(BadInput(format!(
+                "--levels {l:?} must end at the degree N = {} of {}",
+                p.degree(),
+                path.display()
+            ))
+            .into());
+        }
+    }
+    RigidShape::plan(
+        &p,
+        &RigidShapeOptions {
+            levels: a.levels.clone(),
+            density: a.density,
+            ..Default::default()
+        },
+    )
+    .map_err(|e| BadInput(e.to_string()))
+    .with_context(|| format!("planning {}", path.display()))
+}
+
+pub fn run(a: ContactArgs) -> Result<()> {
+    let normal = match a.law {
+        Law::Hooke => NormalLaw::Hooke {
+            stiffness: a.stiffness,
+        },
+        Law::Hertz => NormalLaw::Hertz {
+            youngs: a.youngs,
+            poisson: a.poisson,
+        },
+        Law::Volume => NormalLaw::Volume {
+            stiffness: a.stiffness,
+            exponent: a.volume_exponent,
+        },
+    };
+    let model = ContactModel {
+        normal,
+        compute_volume: true,
+        friction: a.friction,
+        restitution: a.restitution,
+        ..Default::default()
+    };
+    model.validate().map_err(|e| BadInput(e.to_string()))?;
+    let sa = shape_for(&a.a, &a)?;
+    let sb = shape_for(&a.b, &a)?;
+    let fa = Pose::from_xyz_wxyz(&a.pose_a)?;
+    let fb = Pose::from_xyz_wxyz(&a.pose_b)?;
+    let pa = sa.pose_from_file_pose(&fa);
+    let pb = sb.pose_from_file_pose(&fb);
+    let st = |p: Pose| BodyState {
+        pose: p,
+        ..Default::default()
+    };
+    let opts = DetectOptions {
+        brute_force: a.brute_force,
+        ..Default::default()
+    };
+    let t0 = Instant::now();
+    let r = contact_pair_with(
+        &sa,
+        &st(pa),
+        &sb,
+        &st(pb),
+        &model,
+        0.0,
+        &mut PairCache::default(),
+        &mut ContactScratch::default(),
+        &opts,
+    )?;
+    let seconds = t0.elapsed().as_secs_f64();
+    // torques about the SH origins: τ_O = τ_x + (x − O) × F
+    let ta = r.torque_on_a + (pa.position - fa.position).cross(&r.force_on_a);
+    let tb = r.torque_on_b + (pb.position - fb.position).cross(&r.force_on_b);
+    let main = r
+        .patches
+        .iter()
+        .max_by(|x, y| x.normal_force.total_cmp(&y.normal_force));
+    let out = Out {
+        in_contact: r.in_contact,
+        overlap_volume: r.patches.iter().map(|p| p.overlap_volume).sum(),
+        max_penetration: r
+            .patches
+            .iter()
+            .map(|p| p.max_penetration)
+            .fold(0.0, f64::max),
+        normal: main.map(|p| a3(&p.normal)),
+        contact_point: main.map(|p| a3(&p.point)),
+        force_on_a: a3(&r.force_on_a),
+        force_on_b: a3(&r.force_on_b),
+        torque_on_a: a3(&ta),
+        torque_on_b: a3(&tb),
+        patches: r.patches.clone(),
+        nodes_tested: r.nodes_tested,
+        asperities_tested: r.asperities_tested,
+        unresolved_cells: r.unresolved_cells,
+        warnings: r.warnings.clone(),
+        seconds,
+    };
+    for w in &r.warnings {
+        eprintln!("warning: {w}");
+    }
+    if r.unresolved_cells > 0 {
+        eprintln!(
+            "warning: {} cells could be neither cleared nor shown to overlap at the finest refinement",
+            r.unresolved_cells
+        );
+    }
+    let text = if a.json || a.output.is_some() {
+        serde_json::to_string_pretty(&out)?
+    } else {
+        format!(
+            "in contact: {}\npatches: {}\noverlap volume: {:.6e}\nmax penetration: {:.6e}\nforce on A: {:?}\nforce on B: {:?}\ntorque on A (about its SH origin): {:?}\ntorque on B (about its SH origin): {:?}\nnodes tested: {}, asperities tested: {}\nseconds: {:.3e}",
+            out.in_contact,
+            out.patches.len(),
+            out.overlap_volume,
+            out.max_penetration,
+            out.force_on_a,
+            out.force_on_b,
+            out.torque_on_a,
+            out.torque_on_b,
+            out.nodes_tested,
+            out.asperities_tested,
+            out.seconds
+        )
+    };
+    match &a.output {
+        Some(p) => {
+            std::fs::write(p, text + "\n").with_context(|| format!("writing {}", p.display()))?
+        }
+        None => println!("{text}"),
+    }
+    Ok(())
+}
+
+#[derive(Debug, Args)]
+pub struct BenchContactArgs {
+    /// Degrees to time (the real particles are read up to each).
+    #[arg(long, value_delimiter = ',', default_value = "10,20")]
+    pub degrees: Vec<usize>,
+    /// Random overlapping poses per degree.
+    #[arg(long, default_value_t = 50)]
+    pub pairs: usize,
+    /// Node density (N_p) of the timed runs.
+    #[arg(long, value_parser = node_density, default_value_t = DEFAULT_DENSITY)]
+    pub density: usize,
+    /// Node density of the converged reference for force_error.
+    #[arg(long, value_parser = node_density, default_value_t = 192)]
+    pub reference_density: usize,
+    /// Folder of anm files (real particles).
+    #[arg(long, default_value = "../shared/data/sh/nist/ma165")]
+    pub data: PathBuf,
+    /// Print a JSON array of records.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Serialize)]
+struct BenchRecord {
+    degree: usize,
+    density: usize,
+    pairs: usize,
+    seconds_per_pair: f64,
+    seconds_per_pair_p10: f64,
+    seconds_per_pair_p90: f64,
+    seconds_per_far_pair: f64,
+    force_error: f64,
+    force_error_p90: f64,
+    nodes: usize,
+    asperities: f64,
+    simd: &'static str,
+}
+
+fn quantile(v: &mut [f64], q: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+fn random_rotation(rng: &mut Xoshiro256PlusPlus) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        rng.random::<f64>() - 0.5,
+        rng.random::<f64>() - 0.5,
+        rng.random::<f64>() - 0.5,
+        rng.random::<f64>() - 0.5,
+    ))
+}
+
+/// The ISA path the kernels dispatch to on this machine.
+pub fn simd_path() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            return "avx512";
+        }
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            return "avx2";
+        }
+    }
+    "scalar"
+}
+
+/// Largest s at which B at s·e is in contact with A (our detection), by bisection.
+fn touching(
+    a: &RigidShape,
+    pa: &Pose,
+    b: &RigidShape,
+    rb: UnitQuaternion<f64>,
+    e: Vector3<f64>,
+    model: &ContactModel,
+    scratch: &mut ContactScratch,
+) -> Result<f64> {
+    let (mut lo, mut hi) = (0.0, a.outer_radius() + b.outer_radius());
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        let sb = BodyState {
+            pose: Pose::new(e * mid, rb),
+            ..Default::default()
+        };
+        let st = BodyState {
+            pose: *pa,
+            ..Default::default()
+        };
+        let r = crate::dem::contact_pair(
+            a,
+            &st,
+            b,
+            &sb,
+            model,
+            0.0,
+            &mut PairCache::default(),
+            scratch,
+        )?;
+        if r.in_contact {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Ok(lo)
+}
+
+pub fn bench(a: BenchContactArgs) -> Result<()> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&a.data)
+        .with_context(|| format!("reading the data folder {}", a.data.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.to_string_lossy().ends_with(".dat"))
+        .collect();
+    files.sort();
+    if files.len() < 2 {
+        return Err(BadInput(format!(
+            "{} holds fewer than two .dat files",
+            a.data.display()
+        ))
+        .into());
+    }
+    let files = &files[..files.len().min(8)];
+    let model = ContactModel {
+        normal: NormalLaw::Hertz {
+            youngs: 1e6,
+            poisson: 0.3,
+        },
+        restitution: 0.8,
+        friction: 0.5,
+        ..Default::default()
+    };
+    let mut records = Vec::new();
+    for &deg in &a.degrees {
+        let plan = |p: &Path, d: usize| -> Result<std::sync::Arc<RigidShape>> {
+            let part = load_particle(p, Some(deg))?;
+            Ok(RigidShape::plan(
+                &part,
+                &RigidShapeOptions {
+                    density: d,
+                    ..Default::default()
+                },
+            )?)
+        };
+        let shapes: Vec<_> = files
+            .iter()
+            .map(|p| plan(p, a.density))
+            .collect::<Result<_>>()?;
+        let refs: Vec<_> = files
+            .iter()
+            .map(|p| plan(p, a.reference_density))
+            .collect::<Result<_>>()?;
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(2024 + deg as u64);
+        let mut scratch = ContactScratch::default();
+        let (mut times, mut errs, mut asps) = (Vec::new(), Vec::new(), Vec::new());
+        let mut far_t = Vec::new();
+        let mut tries = 0;
+        while times.len() < a.pairs && tries < 20 * a.pairs {
+            tries += 1;
+            let i = rng.random_range(0..shapes.len());
+            let j = (i + 1 + rng.random_range(0..shapes.len() - 1)) % shapes.len();
+            let (sa, sb) = (&shapes[i], &shapes[j]);
+            let pa = Pose::new(Vector3::zeros(), random_rotation(&mut rng));
+            let rb = random_rotation(&mut rng);
+            let e = loop {
+                let v = Vector3::new(
+                    rng.random::<f64>() - 0.5,
+                    rng.random::<f64>() - 0.5,
+                    rng.random::<f64>() - 0.5,
+                );
+                if v.norm() > 0.05 && v.norm() < 0.5 {
+                    break v.normalize();
+                }
+            };
+            let s = touching(sa, &pa, sb, rb, e, &model, &mut scratch)?;
+            if s <= 0.0 {
+                continue;
+            }
+            // overlap depth ≈ 0.5–2 % of the centre distance
+            let f = 1.0 - 0.005 - 0.015 * rng.random::<f64>();
+            let st_a = BodyState {
+                pose: pa,
+                ..Default::default()
+            };
+            let st_b = BodyState {
+                pose: Pose::new(e * (s * f), rb),
+                velocity: Vector3::new(0.01, 0.0, 0.0),
+                ..Default::default()
+            };
+            let mut cache = PairCache::default();
+            let r0 = crate::dem::contact_pair(
+                sa,
+                &st_a,
+                sb,
+                &st_b,
+                &model,
+                1e-5,
+                &mut cache,
+                &mut scratch,
+            )?;
+            if !r0.in_contact {
+                continue;
+            }
+            let reps = 20;
+            let t0 = Instant::now();
+            for _ in 0..reps {
+                let r = crate::dem::contact_pair(
+                    sa,
+                    &st_a,
+                    sb,
+                    &st_b,
+                    &model,
+                    1e-5,
+                    &mut cache,
+                    &mut scratch,
+                )?;
+                std::hint::black_box(&r);
+            }
+            times.push(t0.elapsed().as_secs_f64() / reps as f64);
+            asps.push(r0.asperities_tested as f64);
+            let rr = crate::dem::contact_pair(
+                &refs[i],
+                &st_a,
+                &refs[j],
+                &st_b,
+                &model,
+                1e-5,
+                &mut PairCache::default(),
+                &mut scratch,
+            )?;
+            let fr = rr.force_on_a.norm();
+            if fr > 0.0 {
+                errs.push((r0.force_on_a - rr.force_on_a).norm() / fr);
+            }
+            // far pair: bounding spheres apart
+            let st_far = BodyState {
+                pose: Pose::new(e * (2.5 * (sa.outer_radius() + sb.outer_radius())), rb),
+                ..Default::default()
+            };
+            let n_far = 20_000;
+            let t0 = Instant::now();
+            for _ in 0..n_far {
+                let r = crate::dem::contact_pair(
+                    std::hint::black_box(sa),
+                    &st_a,
+                    sb,
+                    &st_far,
+                    &model,
+                    1e-5,
+                    &mut cache,
+                    &mut scratch,
+                )?;
+                std::hint::black_box(&r);
+            }
+            far_t.push(t0.elapsed().as_secs_f64() / n_far as f64);
+        }
+        let n = times.len();
+        records.push(BenchRecord {
+            degree: deg,
+            density: a.density,
+            pairs: n,
+            seconds_per_pair: quantile(&mut times, 0.5),
+            seconds_per_pair_p10: quantile(&mut times, 0.1),
+            seconds_per_pair_p90: quantile(&mut times, 0.9),
+            seconds_per_far_pair: quantile(&mut far_t, 0.5),
+            force_error: quantile(&mut errs, 0.5),
+            force_error_p90: quantile(&mut errs, 0.9),
+            nodes: shapes[0].top().nodes.len(),
+            asperities: quantile(&mut asps, 0.5),
+            simd: simd_path(),
+        });
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&records)?);
+    } else {
+        for r in &records {
+            println!(
+                "degree {:>3}  density {:>3}  {:>4} pairs  {:.3e} s/pair (p10 {:.2e}, p90 {:.2e})  far {:.1} ns  force error {:.2e} (p90 {:.2e})  nodes {}  asperities {:.0}  [{}]",
+                r.degree,
+                r.density,
+                r.pairs,
+                r.seconds_per_pair,
+                r.seconds_per_pair_p10,
+                r.seconds_per_pair_p90,
+                r.seconds_per_far_pair * 1e9,
+                r.force_error,
+                r.force_error_p90,
+                r.nodes,
+                r.asperities,
+                r.simd
+            );
+        }
+    }
+    Ok(())
+}

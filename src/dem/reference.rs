@@ -1,0 +1,136 @@
+//! Independent references for the contact tests and examples: overlap by dense sampling of
+//! both surfaces (no hierarchy, no certified bounds, no nodes), the touching distance along a
+//! line by bisection on it, and the overlap volume by quasi-Monte-Carlo.
+
+use super::pose::Pose;
+use super::rigid_shape::RigidShape;
+use nalgebra::{Matrix3, Vector3};
+
+/// Points of the degree-N surface (SH frame) on an equal-angle grid of `nt` × 2`nt`.
+pub fn dense_surface(shape: &RigidShape, nt: usize) -> Vec<Vector3<f64>> {
+    let np = 2 * nt;
+    let mut dirs = Vec::with_capacity(nt * np);
+    for i in 0..nt {
+        let t = std::f64::consts::PI * (i as f64 + 0.5) / nt as f64;
+        for j in 0..np {
+            let p = std::f64::consts::TAU * j as f64 / np as f64;
+            dirs.push([t.sin() * p.cos(), t.sin() * p.sin(), t.cos()]);
+        }
+    }
+    let mut r = vec![0.0; dirs.len()];
+    shape.top().evaluator.eval_dirs(&dirs, &mut r);
+    dirs.iter()
+        .zip(&r)
+        .map(|(d, r)| Vector3::new(d[0], d[1], d[2]) * *r)
+        .collect()
+}
+
+/// Whether any of `pts_a` (A's SH frame) is inside B, A and B at the given SH-frame poses
+/// (origin, SH → world).
+fn any_inside(
+    pts: &[Vector3<f64>],
+    fa: &(Vector3<f64>, Matrix3<f64>),
+    b: &RigidShape,
+    fb: &(Vector3<f64>, Matrix3<f64>),
+    buf: &mut Vec<[f64; 3]>,
+    rbuf: &mut Vec<f64>,
+) -> bool {
+    let m = fb.1.transpose() * fa.1;
+    let s = fb.1.transpose() * (fa.0 - fb.0);
+    buf.clear();
+    buf.extend(pts.iter().map(|p| {
+        let q = m * p + s;
+        [q.x, q.y, q.z]
+    }));
+    rbuf.resize(buf.len(), 0.0);
+    b.top().evaluator.eval_dirs(buf, rbuf);
+    buf.iter()
+        .zip(rbuf.iter())
+        .any(|(q, r)| (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt() < *r)
+}
+
+/// Overlap of A and B at body poses by dense sampling (`pts_*` from [`dense_surface`]).
+pub fn dense_overlap(
+    a: &RigidShape,
+    pts_a: &[Vector3<f64>],
+    pa: &Pose,
+    b: &RigidShape,
+    pts_b: &[Vector3<f64>],
+    pb: &Pose,
+) -> bool {
+    let fa = a.sh_frame(pa);
+    let fb = b.sh_frame(pb);
+    let (mut buf, mut rbuf) = (Vec::new(), Vec::new());
+    any_inside(pts_a, &fa, b, &fb, &mut buf, &mut rbuf)
+        || any_inside(pts_b, &fb, a, &fa, &mut buf, &mut rbuf)
+}
+
+/// Largest s with A at `pa` and B at `pb` shifted by s·`dir` in overlap (by [`dense_overlap`]),
+/// bisected to relative `tol` between 0 and the bounding spheres' reach; B starts at
+/// pb.position + s·dir. None if they do not overlap at s = 0.
+#[allow(clippy::too_many_arguments)]
+pub fn touching_distance(
+    a: &RigidShape,
+    pts_a: &[Vector3<f64>],
+    pa: &Pose,
+    b: &RigidShape,
+    pts_b: &[Vector3<f64>],
+    rot_b: nalgebra::UnitQuaternion<f64>,
+    dir: Vector3<f64>,
+    tol: f64,
+) -> Option<f64> {
+    let at = |s: f64| Pose::new(pa.position + dir * s, rot_b);
+    if !dense_overlap(a, pts_a, pa, b, pts_b, &at(0.0)) {
+        return None;
+    }
+    let (mut lo, mut hi) = (0.0, 2.0 * (a.outer_radius() + b.outer_radius()));
+    while hi - lo > tol * hi {
+        let mid = 0.5 * (lo + hi);
+        if dense_overlap(a, pts_a, pa, b, pts_b, &at(mid)) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(0.5 * (lo + hi))
+}
+
+/// Radical-inverse (Halton) coordinate of index i in base b.
+fn halton(mut i: u64, b: u64) -> f64 {
+    let (mut f, mut r) = (1.0, 0.0);
+    while i > 0 {
+        f /= b as f64;
+        r += f * (i % b) as f64;
+        i /= b;
+    }
+    r
+}
+
+/// Overlap volume by quasi-Monte-Carlo (Halton 2, 3, 5) over the box [lo, hi] (world), with the
+/// inside test of both shapes; returns (volume, points inside both).
+pub fn qmc_overlap_volume(
+    a: &RigidShape,
+    pa: &Pose,
+    b: &RigidShape,
+    pb: &Pose,
+    lo: Vector3<f64>,
+    hi: Vector3<f64>,
+    n: u64,
+) -> (f64, u64) {
+    let ext = hi - lo;
+    let mut inside = 0u64;
+    for i in 1..=n {
+        let x = lo
+            + Vector3::new(
+                ext.x * halton(i, 2),
+                ext.y * halton(i, 3),
+                ext.z * halton(i, 5),
+            );
+        if a.contains_body(&pa.inverse_transform_point(&x))
+            && b.contains_body(&pb.inverse_transform_point(&x))
+        {
+            inside += 1;
+        }
+    }
+    (ext.x * ext.y * ext.z * inside as f64 / n as f64, inside)
+}

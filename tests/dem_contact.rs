@@ -1,0 +1,693 @@
+//! Contact between SH particles: two spheres against the analytic laws and the lens volume,
+//! momentum conservation, detection against brute force and against dense sampling, overlap
+//! volume against quasi-Monte-Carlo, degenerate poses. Real particles are read from
+//! ../shared/data/sh/nist (relative to the repository root).
+
+use nalgebra::{UnitQuaternion, Vector3};
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use shtool::dem::query::{DetectOptions, contact_pair_with};
+use shtool::dem::reference::{dense_surface, qmc_overlap_volume, touching_distance};
+use shtool::dem::{
+    BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, Pose, RigidShape,
+    RigidShapeOptions,
+};
+use shtool::io::{CoeffFile, ReadOptions};
+use shtool::math::ShCoeffs;
+use shtool::shape::Particle;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+fn nist(family: &str, i: usize, degree: usize) -> Particle {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/sh/nist")
+        .join(family)
+        .join(format!("{family}-anm-{i:05}.dat"));
+    assert!(p.exists(), "real data missing: {}", p.display());
+    let f = CoeffFile::read(
+        &p,
+        ReadOptions {
+            max_degree: Some(degree),
+            ..Default::default()
+        },
+    )
+    .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    Particle::from_file(&f).unwrap()
+}
+
+fn sphere(r: f64, density: usize) -> Arc<RigidShape> {
+    let p = Particle::new(ShCoeffs::sphere(r, 0), [0.3, -0.2, 0.1]).unwrap();
+    RigidShape::plan(
+        &p,
+        &RigidShapeOptions {
+            density,
+            ..Default::default()
+        },
+    )
+    .unwrap()
+}
+
+fn random_rotation(rng: &mut Xoshiro256PlusPlus) -> UnitQuaternion<f64> {
+    let q = nalgebra::Quaternion::new(
+        rng.random::<f64>() - 0.5,
+        rng.random::<f64>() - 0.5,
+        rng.random::<f64>() - 0.5,
+        rng.random::<f64>() - 0.5,
+    );
+    UnitQuaternion::from_quaternion(q)
+}
+
+fn random_unit(rng: &mut Xoshiro256PlusPlus) -> Vector3<f64> {
+    loop {
+        let v = Vector3::new(
+            2.0 * rng.random::<f64>() - 1.0,
+            2.0 * rng.random::<f64>() - 1.0,
+            2.0 * rng.random::<f64>() - 1.0,
+        );
+        let n = v.norm();
+        if n > 0.1 && n <= 1.0 {
+            return v / n;
+        }
+    }
+}
+
+fn state(pose: Pose) -> BodyState {
+    BodyState {
+        pose,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn two_spheres_match_hooke_hertz_and_the_lens_at_every_density() {
+    let (r1, r2) = (1.0, 0.7);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+    let mut worst = [0.0f64; 4];
+    for density in [6, 10, 16, 24, 48, 96] {
+        let a = sphere(r1, density);
+        let b = sphere(r2, density);
+        for _ in 0..8 {
+            let delta = 0.005 + 0.2 * rng.random::<f64>();
+            let e = random_unit(&mut rng);
+            let pa = Pose::new(Vector3::new(0.1, 0.2, -0.3), random_rotation(&mut rng));
+            let pb = Pose::new(
+                pa.position + e * (r1 + r2 - delta),
+                random_rotation(&mut rng),
+            );
+            let lens = std::f64::consts::PI
+                * delta
+                * delta
+                * ((r1 + r2 - delta).powi(2) + 2.0 * (r1 + r2 - delta) * (r1 + r2)
+                    - 3.0 * (r1 - r2) * (r1 - r2))
+                / (12.0 * (r1 + r2 - delta));
+            for law in [
+                NormalLaw::Hooke { stiffness: 1e5 },
+                NormalLaw::Hertz {
+                    youngs: 1e7,
+                    poisson: 0.3,
+                },
+            ] {
+                let model = ContactModel {
+                    normal: law,
+                    compute_volume: true,
+                    ..Default::default()
+                };
+                let want = match law {
+                    NormalLaw::Hooke { stiffness } => stiffness * delta,
+                    NormalLaw::Hertz { youngs, poisson } => {
+                        let es = youngs / (2.0 * (1.0 - poisson * poisson));
+                        4.0 / 3.0 * es * (r1 * r2 / (r1 + r2)).sqrt() * delta.powf(1.5)
+                    }
+                    _ => unreachable!(),
+                };
+                let res = contact_pair_with(
+                    &a,
+                    &state(pa),
+                    &b,
+                    &state(pb),
+                    &model,
+                    1e-6,
+                    &mut PairCache::default(),
+                    &mut ContactScratch::default(),
+                    &DetectOptions::default(),
+                )
+                .unwrap();
+                assert!(res.in_contact, "density {density}, delta {delta}");
+                assert_eq!(res.patches.len(), 1, "density {density}");
+                let f = res.force_on_b;
+                let rel = (f.norm() - want).abs() / want;
+                let dir = (f.normalize() - e).norm();
+                let vrel = (res.patches[0].overlap_volume - lens).abs() / lens;
+                let k = if matches!(law, NormalLaw::Hooke { .. }) {
+                    0
+                } else {
+                    1
+                };
+                worst[k] = worst[k].max(rel);
+                worst[2] = worst[2].max(dir);
+                worst[3] = worst[3].max(vrel);
+            }
+        }
+    }
+    eprintln!(
+        "two spheres: worst relative Hooke {:e}, Hertz {:e}, direction {:e}, lens volume {:e}",
+        worst[0], worst[1], worst[2], worst[3]
+    );
+    assert!(worst[0] <= 1e-9 && worst[1] <= 1e-9, "{worst:?}");
+    assert!(worst[2] <= 1e-9, "{worst:?}");
+    assert!(worst[3] <= 1e-9, "{worst:?}");
+}
+
+fn plan(p: &Particle, density: usize) -> Arc<RigidShape> {
+    RigidShape::plan(
+        p,
+        &RigidShapeOptions {
+            density,
+            ..Default::default()
+        },
+    )
+    .unwrap()
+}
+
+/// Random close pose of B (file poses are not needed: body poses directly).
+fn close_pose(
+    a: &RigidShape,
+    b: &RigidShape,
+    rng: &mut Xoshiro256PlusPlus,
+    shrink: f64,
+) -> (Pose, Pose) {
+    let pa = Pose::new(Vector3::zeros(), random_rotation(rng));
+    let e = random_unit(rng);
+    let d = shrink * (a.outer_radius() + b.outer_radius());
+    (pa, Pose::new(e * d, random_rotation(rng)))
+}
+
+#[test]
+fn momentum_is_conserved_on_real_pairs() {
+    let a = plan(&nist("ma165", 1, 10), 32);
+    let b = plan(&nist("ma165", 2, 10), 32);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+    let model = ContactModel {
+        normal: NormalLaw::Hertz {
+            youngs: 1e6,
+            poisson: 0.25,
+        },
+        friction: 0.5,
+        restitution: 0.7,
+        ..Default::default()
+    };
+    let (mut worst_f, mut worst_t, mut contacts) = (0.0f64, 0.0f64, 0);
+    for _ in 0..40 {
+        let shrink = 0.55 + 0.2 * rng.random::<f64>();
+        let (pa, pb) = close_pose(&a, &b, &mut rng, shrink);
+        let sa = BodyState {
+            pose: pa,
+            velocity: Vector3::new(0.1, -0.2, 0.3),
+            angular_velocity: Vector3::new(0.5, 0.1, -0.2),
+        };
+        let sb = BodyState {
+            pose: pb,
+            velocity: Vector3::new(-0.1, 0.0, 0.2),
+            angular_velocity: Vector3::new(-0.3, 0.4, 0.1),
+        };
+        let r = shtool::dem::contact_pair(
+            &a,
+            &sa,
+            &b,
+            &sb,
+            &model,
+            1e-3,
+            &mut PairCache::default(),
+            &mut ContactScratch::default(),
+        )
+        .unwrap();
+        if !r.in_contact {
+            continue;
+        }
+        contacts += 1;
+        let fs = r.force_on_a + r.force_on_b;
+        assert_eq!(
+            fs,
+            Vector3::zeros(),
+            "force_on_a + force_on_b must be exactly 0"
+        );
+        let ta = pa.position.cross(&r.force_on_a);
+        let tb = pb.position.cross(&r.force_on_b);
+        let total = r.torque_on_a + r.torque_on_b + ta + tb;
+        let scale = r.torque_on_a.norm() + r.torque_on_b.norm() + ta.norm() + tb.norm();
+        worst_t = worst_t.max(total.norm() / scale);
+        worst_f = worst_f.max(fs.norm());
+        assert!(r.force_on_a.iter().all(|v| v.is_finite()));
+    }
+    eprintln!("momentum: {contacts} contacts, worst angular {worst_t:e}");
+    assert!(contacts >= 10, "only {contacts} contacts");
+    assert!(worst_t <= 1e-12, "angular momentum {worst_t:e}");
+}
+
+#[test]
+fn detection_agrees_with_brute_force_and_dense_sampling() {
+    // 150 random directions and orientations (300 poses) on two real pairs at degree 10; the full 10⁴
+    // poses run in examples/contact_detection.rs (docs/contact.md)
+    let pairs = [
+        (("ma165", 3), ("ma165", 4)),
+        (("cement141", 2), ("cement141", 3)),
+    ];
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+    let model = ContactModel::default();
+    let mut cache = PairCache::default();
+    let mut scratch = ContactScratch::default();
+    let (mut checked, mut bad) = (0, Vec::new());
+    for ((fa, ia), (fb, ib)) in pairs {
+        let a = plan(&nist(fa, ia, 10), 32);
+        let b = plan(&nist(fb, ib, 10), 32);
+        let da = dense_surface(&a, 60);
+        let db = dense_surface(&b, 60);
+        for _ in 0..75 {
+            let pa = Pose::new(Vector3::zeros(), random_rotation(&mut rng));
+            let rb = random_rotation(&mut rng);
+            let e = random_unit(&mut rng);
+            let Some(s) = touching_distance(&a, &da, &pa, &b, &db, rb, e, 1e-5) else {
+                continue;
+            };
+            for (f, want) in [(0.998, true), (1.002, false)] {
+                let pb = Pose::new(e * (s * f), rb);
+                let mut res = [false; 2];
+                for (k, brute) in [false, true].into_iter().enumerate() {
+                    let o = DetectOptions {
+                        brute_force: brute,
+                        ..Default::default()
+                    };
+                    let r = contact_pair_with(
+                        &a,
+                        &state(pa),
+                        &b,
+                        &state(pb),
+                        &model,
+                        0.0,
+                        &mut cache,
+                        &mut scratch,
+                        &o,
+                    )
+                    .unwrap();
+                    res[k] = r.in_contact;
+                }
+                checked += 1;
+                if res[0] != want || res[1] != res[0] {
+                    bad.push((s, f, res));
+                }
+            }
+        }
+    }
+    eprintln!(
+        "detection: {checked} poses, {} disagreements {:?}",
+        bad.len(),
+        &bad[..bad.len().min(5)]
+    );
+    assert!(checked >= 250, "{checked}");
+    assert!(bad.is_empty(), "{} of {checked} poses disagree", bad.len());
+}
+
+#[test]
+fn overlap_volume_matches_quasi_monte_carlo_on_real_pairs() {
+    let a = plan(
+        &nist("ma165", 5, 20),
+        shtool::dem::rigid_shape::DEFAULT_DENSITY,
+    );
+    let b = plan(
+        &nist("cement141", 3, 20),
+        shtool::dem::rigid_shape::DEFAULT_DENSITY,
+    );
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+    let model = ContactModel {
+        compute_volume: true,
+        ..Default::default()
+    };
+    let mut worst = 0.0f64;
+    let mut n = 0;
+    let da = dense_surface(&a, 40);
+    let db = dense_surface(&b, 40);
+    let fa = dense_surface(&a, 80);
+    let fb = dense_surface(&b, 80);
+    while n < 4 {
+        let pa = Pose::new(Vector3::zeros(), random_rotation(&mut rng));
+        let rb = random_rotation(&mut rng);
+        let e = random_unit(&mut rng);
+        let Some(s) = touching_distance(&a, &da, &pa, &b, &db, rb, e, 1e-6) else {
+            continue;
+        };
+        let pb = Pose::new(e * (0.98 * s), rb);
+        let r = contact_pair_with(
+            &a,
+            &state(pa),
+            &b,
+            &state(pb),
+            &model,
+            0.0,
+            &mut PairCache::default(),
+            &mut ContactScratch::default(),
+            &DetectOptions::default(),
+        )
+        .unwrap();
+        if r.patches.len() != 1 {
+            continue;
+        }
+        // the box: points of both surfaces inside the other (dense sampling), padded by two
+        // sampling spacings
+        let (mut lo, mut hi) = (
+            Vector3::repeat(f64::INFINITY),
+            Vector3::repeat(f64::NEG_INFINITY),
+        );
+        for (sh, pts, p, other, po) in [(&a, &fa, &pa, &b, &pb), (&b, &fb, &pb, &a, &pa)] {
+            let (o, m) = sh.sh_frame(p);
+            for x in pts.iter().map(|x| o + m * x) {
+                if other.contains_body(&po.inverse_transform_point(&x)) {
+                    lo = lo.inf(&x);
+                    hi = hi.sup(&x);
+                }
+            }
+        }
+        let spacing = std::f64::consts::PI / 80.0
+            * a.max_radius_about_origin().max(b.max_radius_about_origin());
+        let pad = Vector3::repeat(2.0 * spacing);
+        let (vq, inside) = qmc_overlap_volume(&a, &pa, &b, &pb, lo - pad, hi + pad, 400_000);
+        let v = r.patches[0].overlap_volume;
+        let rel = (v - vq).abs() / vq;
+        eprintln!("volume: quadrature {v:.6e}, QMC {vq:.6e} ({inside} points), relative {rel:.2e}");
+        worst = worst.max(rel);
+        n += 1;
+    }
+    assert!(worst <= 0.01, "worst relative volume difference {worst:e}");
+}
+
+#[test]
+fn deep_grazing_and_coincident_poses_are_finite() {
+    let a = plan(&nist("ma165", 6, 10), 24);
+    let b = plan(&nist("ma165", 7, 10), 24);
+    let model = ContactModel {
+        normal: NormalLaw::Hertz {
+            youngs: 1e6,
+            poisson: 0.3,
+        },
+        friction: 0.3,
+        compute_volume: true,
+        ..Default::default()
+    };
+    let mut cases = vec![
+        ("coincident", Pose::identity(), Pose::identity()),
+        (
+            "centre inside",
+            Pose::identity(),
+            Pose::new(
+                Vector3::new(0.3 * a.inner_radius(), 0.0, 0.0),
+                Pose::identity().rotation,
+            ),
+        ),
+    ];
+    // grazing: at the dense touching distance
+    let da = dense_surface(&a, 60);
+    let db = dense_surface(&b, 60);
+    let e = Vector3::new(0.3, -0.5, 0.8).normalize();
+    let s = touching_distance(
+        &a,
+        &da,
+        &Pose::identity(),
+        &b,
+        &db,
+        Pose::identity().rotation,
+        e,
+        1e-9,
+    )
+    .unwrap();
+    cases.push((
+        "grazing",
+        Pose::identity(),
+        Pose::new(e * s, Pose::identity().rotation),
+    ));
+    // one almost inside the other: B shrunk inside A
+    let small = RigidShape::plan(
+        &nist("ma165", 7, 10),
+        &RigidShapeOptions {
+            size_scale: 0.3,
+            density: 24,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    for (what, pa, pb) in cases {
+        let r = shtool::dem::contact_pair(
+            &a,
+            &state(pa),
+            &b,
+            &state(pb),
+            &model,
+            1e-4,
+            &mut PairCache::default(),
+            &mut ContactScratch::default(),
+        )
+        .unwrap();
+        eprintln!(
+            "{what}: in contact {}, |F| {:e}, warnings {:?}",
+            r.in_contact,
+            r.force_on_a.norm(),
+            r.warnings
+        );
+        assert!(
+            r.force_on_a
+                .iter()
+                .chain(r.torque_on_a.iter())
+                .all(|v| v.is_finite()),
+            "{what}"
+        );
+        for p in &r.patches {
+            assert!(
+                p.overlap_volume.is_finite() && p.max_penetration.is_finite(),
+                "{what}"
+            );
+        }
+        if what != "grazing" {
+            assert!(r.in_contact, "{what}");
+        }
+    }
+    let r = shtool::dem::contact_pair(
+        &a,
+        &state(Pose::identity()),
+        &small,
+        &state(Pose::identity()),
+        &model,
+        1e-4,
+        &mut PairCache::default(),
+        &mut ContactScratch::default(),
+    )
+    .unwrap();
+    eprintln!(
+        "nested: in contact {}, warnings {:?}",
+        r.in_contact, r.warnings
+    );
+    assert!(r.in_contact && r.force_on_a.iter().all(|v| v.is_finite()));
+}
+
+#[test]
+fn far_pairs_and_friction_history() {
+    let a = plan(&nist("cement141", 4, 10), 24);
+    let b = plan(&nist("cement141", 5, 10), 24);
+    let far = Pose::new(
+        Vector3::new(3.0 * (a.outer_radius() + b.outer_radius()), 0.0, 0.0),
+        Pose::identity().rotation,
+    );
+    let mut cache = PairCache::default();
+    let mut scratch = ContactScratch::default();
+    let r = shtool::dem::contact_pair(
+        &a,
+        &state(Pose::identity()),
+        &b,
+        &state(far),
+        &ContactModel::default(),
+        1e-3,
+        &mut cache,
+        &mut scratch,
+    )
+    .unwrap();
+    assert!(!r.in_contact && r.nodes_tested == 0);
+    // sliding contact: the tangential force grows, then saturates at μ F_n
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+    let da = dense_surface(&a, 40);
+    let db = dense_surface(&b, 40);
+    let e = random_unit(&mut rng);
+    let s = touching_distance(
+        &a,
+        &da,
+        &Pose::identity(),
+        &b,
+        &db,
+        Pose::identity().rotation,
+        e,
+        1e-7,
+    )
+    .unwrap();
+    let model = ContactModel {
+        normal: NormalLaw::Hooke { stiffness: 1e3 },
+        friction: 0.4,
+        ..Default::default()
+    };
+    let t = e.cross(&Vector3::new(0.3, 0.1, 0.9)).normalize();
+    let mut last = 0.0;
+    let mut ids = Vec::new();
+    for step in 0..40 {
+        let sb = BodyState {
+            pose: Pose::new(
+                e * (0.99 * s) + t * (1e-4 * step as f64),
+                Pose::identity().rotation,
+            ),
+            velocity: t * 0.1,
+            angular_velocity: Vector3::zeros(),
+        };
+        let r = shtool::dem::contact_pair(
+            &a,
+            &state(Pose::identity()),
+            &b,
+            &sb,
+            &model,
+            1e-3,
+            &mut cache,
+            &mut scratch,
+        )
+        .unwrap();
+        assert!(r.in_contact);
+        let p = &r.patches[0];
+        ids.push(p.id);
+        let ft = p.tangential_force.norm();
+        assert!(ft <= 0.4 * p.normal_force * (1.0 + 1e-12), "Coulomb limit");
+        assert!(ft >= last * 0.5 || p.slip > 0.0);
+        last = ft;
+    }
+    assert!(
+        ids.windows(2).filter(|w| w[0] == w[1]).count() >= 30,
+        "patch ids must persist: {ids:?}"
+    );
+    let json = serde_json::to_string(&cache).unwrap();
+    let back: PairCache = serde_json::from_str(&json).unwrap();
+    assert_eq!(back, cache);
+}
+
+#[test]
+fn cli_contact_rejects_bad_input_without_panicking() {
+    let exe = env!("CARGO_BIN_EXE_shtool");
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let f = root.join("../shared/data/sh/nist/ma165/ma165-anm-00001.dat");
+    let g = root.join("../shared/data/sh/nist/ma165/ma165-anm-00002.dat");
+    assert!(
+        f.exists() && g.exists(),
+        "real data missing: {}",
+        f.display()
+    );
+    let ok_a = "0,0,0,1,0,0,0";
+    let ok_b = "40,0,0,1,0,0,0";
+    let run = |extra: &[&str], pa: &str, pb: &str| {
+        let out = std::process::Command::new(exe)
+            .arg("contact")
+            .arg(&f)
+            .arg(&g)
+            .arg("--pose-a")
+            .arg(pa)
+            .arg("--pose-b")
+            .arg(pb)
+            .args(["--max-degree", "8", "--density", "16"])
+            .args(extra)
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).to_string(),
+            String::from_utf8_lossy(&out.stdout).to_string(),
+        )
+    };
+    type Case<'a> = (&'a str, Vec<&'a str>, &'a str, &'a str, i32, &'a str);
+    let cases: Vec<Case> = vec![
+        ("6 numbers", vec![], "0,0,0,1,0,0", ok_b, 2, "7"),
+        (
+            "not a number",
+            vec![],
+            "0,0,x,1,0,0,0",
+            ok_b,
+            2,
+            "not a number",
+        ),
+        (
+            "zero quaternion",
+            vec![],
+            ok_a,
+            "40,0,0,0,0,0,0",
+            2,
+            "quaternion",
+        ),
+        (
+            "NaN quaternion",
+            vec![],
+            ok_a,
+            "40,0,0,NaN,0,0,1",
+            2,
+            "finite",
+        ),
+        (
+            "unknown law",
+            vec!["--law", "spring"],
+            ok_a,
+            ok_b,
+            2,
+            "spring",
+        ),
+        (
+            "negative stiffness",
+            vec!["--stiffness", "-3"],
+            ok_a,
+            ok_b,
+            2,
+            "positive",
+        ),
+        (
+            "negative density",
+            vec!["--density", "-5"],
+            ok_a,
+            ok_b,
+            2,
+            "density",
+        ),
+        (
+            "levels not ending at N",
+            vec!["--levels", "0,4"],
+            ok_a,
+            ok_b,
+            3,
+            "must end at the degree",
+        ),
+    ];
+    for (what, extra, pa, pb, code, msg) in cases {
+        let (c, err, _) = run(&extra, pa, pb);
+        assert_eq!(c, Some(code), "{what}: exit {c:?}, stderr {err}");
+        assert!(
+            err.contains(msg),
+            "{what}: message should mention '{msg}': {err}"
+        );
+        assert!(!err.contains("panicked"), "{what}: {err}");
+    }
+    let (c, err, out) = run(&["--json"], ok_a, "30,0,0,1,0,0,0");
+    assert_eq!(c, Some(0), "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    for k in [
+        "in_contact",
+        "overlap_volume",
+        "max_penetration",
+        "normal",
+        "contact_point",
+        "force_on_a",
+        "force_on_b",
+        "torque_on_a",
+        "torque_on_b",
+        "patches",
+        "nodes_tested",
+        "asperities_tested",
+        "seconds",
+    ] {
+        assert!(v.get(k).is_some(), "JSON key {k} missing");
+    }
+}
