@@ -102,6 +102,8 @@ pub mod api;
 #[allow(missing_docs)]
 pub mod cli;
 #[allow(missing_docs)]
+pub mod dem;
+#[allow(missing_docs)]
 pub mod fit;
 #[allow(missing_docs)]
 pub mod io;
