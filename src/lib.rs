@@ -7,6 +7,7 @@
 //! See `docs/architecture.md`.
 
 pub mod cli;
+pub mod dem;
 pub mod fit;
 pub mod io;
 pub mod math;

@@ -1,0 +1,3 @@
+//! Discrete-element simulation of SH particles.
+
+pub mod pipeline;
