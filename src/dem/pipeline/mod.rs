@@ -1,4 +1,28 @@
 //! The simulator: rigid bodies and their integrator, scenes, broad phase, walls, the energy
 //! ledger, output, restart and export.
 
+pub mod broad;
 pub mod integrator;
+pub mod scene;
+
+/// Errors of the simulator.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// The scene text is not valid TOML or does not match the format (unknown key, wrong type).
+    #[error("{file}: {msg}")]
+    SceneSyntax { file: String, msg: String },
+    /// A scene value is out of range; `key` names it.
+    #[error("scene key `{key}`: {msg}")]
+    Scene { key: String, msg: String },
+    /// The initial state is not admissible (overlaps, particles outside the domain).
+    #[error("initial state: {0}")]
+    Setup(String),
+    /// A state became non-finite during the run.
+    #[error("non-finite state at step {step}: {msg}")]
+    NonFinite { step: u64, msg: String },
+    /// A restart file does not match the scene or cannot be read.
+    #[error("restart: {0}")]
+    Restart(String),
+    #[error("{path}: {msg}")]
+    Io { path: String, msg: String },
+}

@@ -1,0 +1,563 @@
+//! Scene files (TOML): what is simulated, for how long, with which materials, particles, walls
+//! and fidelity rules. Unknown keys are errors; every value is checked by [`Scene::validate`],
+//! which names the offending key. The format is documented in `docs/scenes.md`.
+//!
+//! Units: SI-agnostic, but consistent (the examples use metres, kilograms, seconds, pascals).
+//! Quaternions are w first and turn the shape file's axes into world axes; a particle's
+//! `position` is the world position of its SH origin (the point its file's r is measured from).
+
+use super::SimError;
+use serde::{Deserialize, Serialize};
+
+/// A whole scene.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    pub simulation: Simulation,
+    #[serde(default)]
+    pub contact: ContactSection,
+    #[serde(default)]
+    pub material: Vec<Material>,
+    #[serde(default)]
+    pub particles: Vec<ParticleSpec>,
+    #[serde(default)]
+    pub walls: Vec<WallSpec>,
+    #[serde(default)]
+    pub domain: Option<Domain>,
+    #[serde(default)]
+    pub fidelity: Option<Fidelity>,
+    #[serde(default)]
+    pub abrasion: Option<AbrasionSection>,
+}
+
+/// `dt = "auto"` or a step in seconds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Dt {
+    Seconds(f64),
+    Word(AutoWord),
+}
+
+/// The word `auto`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AutoWord {
+    Auto,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Simulation {
+    pub dt: Dt,
+    /// Simulated time (give this or `steps`).
+    pub duration: Option<f64>,
+    /// Number of steps (give this or `duration`).
+    pub steps: Option<u64>,
+    /// Steps between rows of `series.csv` and VTK frames.
+    pub output_every: u64,
+    #[serde(default = "one")]
+    pub seed: u64,
+    /// Worker threads for the force loop (0: all cores).
+    #[serde(default)]
+    pub threads: usize,
+    #[serde(default)]
+    pub gravity: [f64; 3],
+    /// `dt = "auto"` uses `safety` × the critical step; an explicit `dt` above the critical
+    /// step is refused.
+    #[serde(default = "default_safety")]
+    pub safety: f64,
+    /// Steps between VTK frames (default: `output_every`; 0: no frames).
+    pub frame_every: Option<u64>,
+    /// Rings of latitude of the display meshes in the VTK frames.
+    #[serde(default = "default_display_rings")]
+    pub display_rings: usize,
+}
+
+fn one() -> u64 {
+    1
+}
+fn default_safety() -> f64 {
+    0.1
+}
+fn default_display_rings() -> usize {
+    12
+}
+
+/// Contact law settings shared by every pair.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSection {
+    /// `hooke`, `hertz` or `volume` (Feng's energy of the overlap volume).
+    #[serde(default = "default_law")]
+    pub law: String,
+    /// Hierarchy levels used for detection; the last is raised to each particle's degree.
+    pub levels: Option<Vec<usize>>,
+    /// Hooke: normal stiffness (force/length); default from E* and the mean radius.
+    pub stiffness: Option<f64>,
+    /// Surface-node density per level (default: the contact module's default).
+    pub node_density: Option<usize>,
+    /// Damping and friction on (default) or off for conservative tests.
+    #[serde(default = "yes")]
+    pub damping: bool,
+    #[serde(default = "yes")]
+    pub friction: bool,
+}
+
+fn default_law() -> String {
+    "hertz".into()
+}
+fn yes() -> bool {
+    true
+}
+
+impl Default for ContactSection {
+    fn default() -> Self {
+        ContactSection {
+            law: default_law(),
+            levels: None,
+            stiffness: None,
+            node_density: None,
+            damping: true,
+            friction: true,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Material {
+    pub name: String,
+    pub density: f64,
+    pub youngs_modulus: f64,
+    pub poisson: f64,
+    pub restitution: f64,
+    pub friction: f64,
+    /// Archard's W of Eq. 16 (volume per normal force per sliding length, 1/Pa).
+    #[serde(default)]
+    pub wear_coefficient: f64,
+}
+
+/// A region of space.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Region {
+    #[serde(rename = "box")]
+    pub aabb: Option<[[f64; 3]; 2]>,
+    /// Inside a cylinder: `{ point, axis, radius, half_length }`.
+    pub cylinder: Option<CylinderRegion>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CylinderRegion {
+    pub point: [f64; 3],
+    pub axis: [f64; 3],
+    pub radius: f64,
+    pub half_length: f64,
+}
+
+impl Region {
+    /// Whether `x` is inside.
+    pub fn contains(&self, x: [f64; 3]) -> bool {
+        if let Some(b) = &self.aabb {
+            return (0..3).all(|i| x[i] >= b[0][i] && x[i] <= b[1][i]);
+        }
+        if let Some(c) = &self.cylinder {
+            let a = unit(c.axis);
+            let d = [x[0] - c.point[0], x[1] - c.point[1], x[2] - c.point[2]];
+            let t = dot(d, a);
+            let r2 = dot(d, d) - t * t;
+            return t.abs() <= c.half_length && r2 <= c.radius * c.radius;
+        }
+        false
+    }
+
+    fn check(&self, key: &str) -> Result<(), SimError> {
+        match (&self.aabb, &self.cylinder) {
+            (Some(b), None) => {
+                if !(0..3).all(|i| b[0][i].is_finite() && b[1][i].is_finite() && b[0][i] < b[1][i])
+                {
+                    return Err(bad(key, format!("box {b:?} needs finite lo < hi on every axis")));
+                }
+            }
+            (None, Some(c)) => {
+                if !(c.radius > 0.0 && c.half_length > 0.0 && norm(c.axis) > 0.0) {
+                    return Err(bad(
+                        key,
+                        "cylinder needs radius > 0, half_length > 0 and a non-zero axis",
+                    ));
+                }
+            }
+            _ => return Err(bad(key, "give exactly one of `box` or `cylinder`")),
+        }
+        Ok(())
+    }
+}
+
+/// One particle from a shape file, or many drawn from a fingerprint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleSpec {
+    /// Coefficient file (json, anm, shtools), relative to the scene file.
+    pub shape: Option<String>,
+    /// Fingerprint file, relative to the scene file.
+    pub fingerprint: Option<String>,
+    /// With `fingerprint`: how many particles.
+    pub count: Option<usize>,
+    /// Multiplies the sizes (fingerprint or file).
+    #[serde(default = "unit_scale")]
+    pub size_scale: f64,
+    pub material: String,
+    /// Truncate the shape to this degree.
+    pub degree: Option<usize>,
+    pub position: Option<[f64; 3]>,
+    pub orientation: Option<[f64; 4]>,
+    #[serde(default)]
+    pub velocity: [f64; 3],
+    #[serde(default)]
+    pub angular_velocity: [f64; 3],
+    /// With `fingerprint`: where the particles are inserted.
+    pub region: Option<Region>,
+    /// With `fingerprint`: random orientations (default true).
+    #[serde(default = "yes")]
+    pub random_orientation: bool,
+}
+
+fn unit_scale() -> f64 {
+    1.0
+}
+
+/// A wall: a plane (particles on the side the normal points to) or a cylinder (particles
+/// inside), optionally turning about its axis (a rotating drum).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallSpec {
+    pub plane: Option<PlaneSpec>,
+    pub cylinder: Option<CylinderSpec>,
+    pub material: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlaneSpec {
+    pub point: [f64; 3],
+    pub normal: [f64; 3],
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CylinderSpec {
+    /// A point on the axis.
+    pub point: [f64; 3],
+    pub axis: [f64; 3],
+    pub radius: f64,
+    /// Spin about `axis` (rad/s, right-handed); the surface moves, the geometry does not.
+    #[serde(default)]
+    pub angular_velocity: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Domain {
+    #[serde(rename = "box")]
+    pub aabb: [[f64; 3]; 2],
+    #[serde(default)]
+    pub periodic: [bool; 3],
+}
+
+/// Degree of the contact geometry per particle by region and time: the degree is the largest
+/// of the matching rules, or `default` when none matches; never above the particle's own degree.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Fidelity {
+    pub default: usize,
+    #[serde(default)]
+    pub rule: Vec<FidelityRule>,
+    /// Steps between re-evaluations of the rules.
+    #[serde(default = "default_fidelity_every")]
+    pub every: u64,
+}
+
+fn default_fidelity_every() -> u64 {
+    100
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FidelityRule {
+    pub degree: usize,
+    /// Applies from this time on (default: the start).
+    pub from: Option<f64>,
+    /// Applies before this time (default: the end).
+    pub until: Option<f64>,
+    /// Applies to particles whose centre is inside (default: everywhere).
+    pub region: Option<Region>,
+}
+
+/// Abrasion during the run (Sec. 5, Eq. 16): the degrees a particle can drop to.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AbrasionSection {
+    /// Degrees of the abrasion ladder, descending after the particle's own degree
+    /// (default: every degree down to `lowest`).
+    pub degrees: Option<Vec<usize>>,
+    #[serde(default)]
+    pub lowest: usize,
+}
+
+fn bad(key: &str, msg: impl Into<String>) -> SimError {
+    SimError::Scene {
+        key: key.to_string(),
+        msg: msg.into(),
+    }
+}
+
+pub(crate) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+pub(crate) fn norm(a: [f64; 3]) -> f64 {
+    dot(a, a).sqrt()
+}
+pub(crate) fn unit(a: [f64; 3]) -> [f64; 3] {
+    let n = norm(a);
+    [a[0] / n, a[1] / n, a[2] / n]
+}
+
+fn finite3(key: &str, v: &[f64]) -> Result<(), SimError> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(bad(key, format!("{v:?} has a non-finite value")))
+    }
+}
+
+fn positive(key: &str, v: f64) -> Result<(), SimError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(bad(key, format!("must be positive and finite, got {v}")))
+    }
+}
+
+impl Scene {
+    /// Parse TOML text; `file` names the source in error messages.
+    pub fn from_toml(text: &str, file: &str) -> Result<Scene, SimError> {
+        let scene: Scene = toml::from_str(text).map_err(|e| SimError::SceneSyntax {
+            file: file.to_string(),
+            msg: e.to_string(),
+        })?;
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// Check every value; the error names the key.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let s = &self.simulation;
+        if let Dt::Seconds(dt) = s.dt {
+            positive("simulation.dt", dt)?;
+        }
+        match (s.duration, s.steps) {
+            (Some(d), None) => positive("simulation.duration", d)?,
+            (None, Some(n)) if n > 0 => {}
+            (None, Some(_)) => return Err(bad("simulation.steps", "must be at least 1")),
+            (Some(_), Some(_)) => {
+                return Err(bad(
+                    "simulation.duration",
+                    "give `duration` or `steps`, not both",
+                ));
+            }
+            (None, None) => {
+                return Err(bad(
+                    "simulation.duration",
+                    "missing: give `duration` (time) or `steps`",
+                ));
+            }
+        }
+        if s.output_every == 0 {
+            return Err(bad("simulation.output_every", "must be at least 1"));
+        }
+        finite3("simulation.gravity", &s.gravity)?;
+        if !(s.safety > 0.0 && s.safety <= 1.0) {
+            return Err(bad(
+                "simulation.safety",
+                format!("must be in (0, 1], got {}", s.safety),
+            ));
+        }
+        if s.display_rings < 2 {
+            return Err(bad("simulation.display_rings", "must be at least 2"));
+        }
+        let c = &self.contact;
+        if !matches!(c.law.as_str(), "hooke" | "hertz" | "volume") {
+            return Err(bad(
+                "contact.law",
+                format!("unknown law `{}`; use hooke, hertz or volume", c.law),
+            ));
+        }
+        if let Some(k) = c.stiffness {
+            positive("contact.stiffness", k)?;
+        }
+        if let Some(l) = &c.levels
+            && (l.is_empty() || l.windows(2).any(|w| w[0] >= w[1]))
+        {
+            return Err(bad(
+                "contact.levels",
+                format!("{l:?}: need a non-empty, strictly increasing list"),
+            ));
+        }
+        if self.material.is_empty() {
+            return Err(bad("material", "no [[material]] given"));
+        }
+        for (i, m) in self.material.iter().enumerate() {
+            let k = |f: &str| format!("material[{i}] ({}).{f}", m.name);
+            positive(&k("density"), m.density)?;
+            positive(&k("youngs_modulus"), m.youngs_modulus)?;
+            if !(m.poisson > -1.0 && m.poisson < 0.5) {
+                return Err(bad(
+                    &k("poisson"),
+                    format!("must be in (-1, 0.5), got {}", m.poisson),
+                ));
+            }
+            if !(m.restitution > 0.0 && m.restitution <= 1.0) {
+                return Err(bad(
+                    &k("restitution"),
+                    format!("must be in (0, 1], got {}", m.restitution),
+                ));
+            }
+            if !(m.friction >= 0.0 && m.friction.is_finite()) {
+                return Err(bad(
+                    &k("friction"),
+                    format!("must be >= 0, got {}", m.friction),
+                ));
+            }
+            if !(m.wear_coefficient >= 0.0 && m.wear_coefficient.is_finite()) {
+                return Err(bad(
+                    &k("wear_coefficient"),
+                    format!("must be >= 0, got {}", m.wear_coefficient),
+                ));
+            }
+            if self.material[..i].iter().any(|o| o.name == m.name) {
+                return Err(bad(&k("name"), "two materials share this name"));
+            }
+        }
+        if self.particles.is_empty() {
+            return Err(bad("particles", "no [[particles]] given"));
+        }
+        for (i, p) in self.particles.iter().enumerate() {
+            let k = |f: &str| format!("particles[{i}].{f}");
+            self.material_index(&p.material)
+                .ok_or_else(|| bad(&k("material"), format!("no material named `{}`", p.material)))?;
+            positive(&k("size_scale"), p.size_scale)?;
+            finite3(&k("velocity"), &p.velocity)?;
+            finite3(&k("angular_velocity"), &p.angular_velocity)?;
+            match (&p.shape, &p.fingerprint) {
+                (Some(_), None) => {
+                    if p.count.is_some() || p.region.is_some() {
+                        return Err(bad(
+                            &k("count"),
+                            "`count` and `region` belong to fingerprint entries",
+                        ));
+                    }
+                    let pos = p
+                        .position
+                        .ok_or_else(|| bad(&k("position"), "missing for a `shape` entry"))?;
+                    finite3(&k("position"), &pos)?;
+                    if let Some(q) = p.orientation {
+                        finite3(&k("orientation"), &q)?;
+                        let n = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+                        if (n - 1.0).abs() > 1e-6 {
+                            return Err(bad(
+                                &k("orientation"),
+                                format!("{q:?} is not a unit quaternion (norm {n}); w first"),
+                            ));
+                        }
+                    }
+                }
+                (None, Some(_)) => {
+                    match p.count {
+                        Some(n) if n > 0 => {}
+                        _ => return Err(bad(&k("count"), "a fingerprint entry needs count >= 1")),
+                    }
+                    let r = p
+                        .region
+                        .as_ref()
+                        .ok_or_else(|| bad(&k("region"), "a fingerprint entry needs a region"))?;
+                    r.check(&k("region"))?;
+                    if p.position.is_some() || p.orientation.is_some() {
+                        return Err(bad(
+                            &k("position"),
+                            "`position` and `orientation` belong to `shape` entries",
+                        ));
+                    }
+                }
+                _ => {
+                    return Err(bad(
+                        &k("shape"),
+                        "give exactly one of `shape` (a file) or `fingerprint`",
+                    ));
+                }
+            }
+        }
+        for (i, w) in self.walls.iter().enumerate() {
+            let k = |f: &str| format!("walls[{i}].{f}");
+            self.material_index(&w.material)
+                .ok_or_else(|| bad(&k("material"), format!("no material named `{}`", w.material)))?;
+            match (&w.plane, &w.cylinder) {
+                (Some(p), None) => {
+                    finite3(&k("plane.point"), &p.point)?;
+                    finite3(&k("plane.normal"), &p.normal)?;
+                    if norm(p.normal) == 0.0 {
+                        return Err(bad(&k("plane.normal"), "must not be zero"));
+                    }
+                }
+                (None, Some(c)) => {
+                    finite3(&k("cylinder.point"), &c.point)?;
+                    finite3(&k("cylinder.axis"), &c.axis)?;
+                    if norm(c.axis) == 0.0 {
+                        return Err(bad(&k("cylinder.axis"), "must not be zero"));
+                    }
+                    positive(&k("cylinder.radius"), c.radius)?;
+                    if !c.angular_velocity.is_finite() {
+                        return Err(bad(&k("cylinder.angular_velocity"), "must be finite"));
+                    }
+                }
+                _ => return Err(bad(&k("plane"), "give exactly one of `plane` or `cylinder`")),
+            }
+        }
+        if let Some(d) = &self.domain {
+            let b = d.aabb;
+            if !(0..3).all(|i| b[0][i].is_finite() && b[1][i].is_finite() && b[0][i] < b[1][i]) {
+                return Err(bad("domain.box", format!("{b:?} needs finite lo < hi")));
+            }
+            if d.periodic.iter().any(|&p| p) {
+                return Err(bad(
+                    "domain.periodic",
+                    "periodic boundaries are not supported; use walls (set all to false)",
+                ));
+            }
+        }
+        if let Some(f) = &self.fidelity {
+            if f.every == 0 {
+                return Err(bad("fidelity.every", "must be at least 1"));
+            }
+            for (i, r) in f.rule.iter().enumerate() {
+                if let Some(reg) = &r.region {
+                    reg.check(&format!("fidelity.rule[{i}].region"))?;
+                }
+                if let (Some(a), Some(b)) = (r.from, r.until)
+                    && a >= b
+                {
+                    return Err(bad(
+                        &format!("fidelity.rule[{i}].until"),
+                        "must be after `from`",
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Index of the material named `name`.
+    pub fn material_index(&self, name: &str) -> Option<usize> {
+        self.material.iter().position(|m| m.name == name)
+    }
+}
