@@ -19,6 +19,7 @@ pub mod mesh;
 pub mod population;
 pub mod sample;
 pub mod shape_common;
+pub mod simulate;
 
 use clap::{Parser, Subcommand};
 
@@ -105,6 +106,11 @@ pub enum Command {
         after_help = "Example:\n  shtool compare-populations samples/ --against ../shared/data/sh/nist/ma165 --plot compare.svg"
     )]
     ComparePopulations(compare::CompareArgs),
+    /// Run a DEM simulation of SH particles described by a scene file (TOML).
+    #[command(
+        after_help = "Examples:\n  shtool simulate examples/dem/two-particles.toml --out run/\n  shtool simulate examples/dem/settle-1000.toml --out settle/ --restart-every 5000\n  shtool simulate --restart settle/restart-000005000.json --out settle2/\n\nScene format: docs/scenes.md. Outputs: series.csv (energy ledger), frames.pvd + frame-*.vtu (ParaView), final.csv, restart-*.json."
+    )]
+    Simulate(simulate::SimulateArgs),
 }
 
 /// Run a parsed command line.
@@ -124,5 +130,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Fingerprint(a) => fingerprint::run(a),
         Command::Sample(a) => sample::run(a),
         Command::ComparePopulations(a) => compare::run(a),
+        Command::Simulate(a) => simulate::run_cli(a),
     }
 }

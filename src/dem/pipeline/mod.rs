@@ -3,6 +3,10 @@
 
 pub mod broad;
 pub mod integrator;
+pub mod output;
+pub mod run;
+pub mod setup;
+pub mod sim;
 pub mod scene;
 
 /// Errors of the simulator.

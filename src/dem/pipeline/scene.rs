@@ -94,6 +94,9 @@ pub struct ContactSection {
     pub levels: Option<Vec<usize>>,
     /// Hooke: normal stiffness (force/length); default from E* and the mean radius.
     pub stiffness: Option<f64>,
+    /// Volume law: exponent m of W = k V^m.
+    #[serde(default = "default_exponent")]
+    pub exponent: f64,
     /// Surface-node density per level (default: the contact module's default).
     pub node_density: Option<usize>,
     /// Damping and friction on (default) or off for conservative tests.
@@ -103,6 +106,9 @@ pub struct ContactSection {
     pub friction: bool,
 }
 
+fn default_exponent() -> f64 {
+    1.25
+}
 fn default_law() -> String {
     "hertz".into()
 }
@@ -116,6 +122,7 @@ impl Default for ContactSection {
             law: default_law(),
             levels: None,
             stiffness: None,
+            exponent: default_exponent(),
             node_density: None,
             damping: true,
             friction: true,

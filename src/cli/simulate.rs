@@ -1,0 +1,200 @@
+//! `shtool simulate SCENE.toml --out DIR [--restart-every N]` and
+//! `shtool simulate --restart DIR/restart-NNNNNNNNN.json --out DIR2`.
+
+use super::exit::BadInput;
+use super::population::{refuse_overwrite, stats_error};
+use super::shape_common::load_particle;
+use crate::dem::pipeline::SimError;
+use crate::dem::pipeline::run::{RunOptions, read_restart, run};
+use crate::dem::pipeline::scene::Scene;
+use crate::dem::pipeline::setup::{Loaded, build};
+use crate::shape::Particle;
+use crate::stats::fingerprint::Fingerprint;
+use crate::stats::sample::{SampleOptions, Source, sample};
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use std::io::IsTerminal as _;
+use std::path::{Path, PathBuf};
+
+/// Run a DEM simulation described by a scene file.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// Scene file (TOML, see docs/scenes.md); not needed with --restart.
+    #[arg(required_unless_present = "restart")]
+    pub scene: Option<PathBuf>,
+    /// Output folder: series.csv, frames.pvd + frame-*.vtu, final.csv, restart-*.json.
+    #[arg(long, short = 'o', alias = "output")]
+    pub out: PathBuf,
+    /// Write a restart file every N steps.
+    #[arg(long, value_name = "N")]
+    pub restart_every: Option<u64>,
+    /// Continue from a restart file to the scene's end.
+    #[arg(long, value_name = "FILE", conflicts_with = "scene")]
+    pub restart: Option<PathBuf>,
+    /// Stop after this step (the run can be continued from a restart file).
+    #[arg(long, value_name = "STEP")]
+    pub stop_at: Option<u64>,
+    /// Replace existing output files.
+    #[arg(long)]
+    pub force: bool,
+    /// Print a JSON summary on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn sim_error(e: SimError) -> anyhow::Error {
+    match e {
+        SimError::Io { .. } | SimError::NonFinite { .. } => anyhow::anyhow!(e.to_string()),
+        other => BadInput(other.to_string()).into(),
+    }
+}
+
+/// Load every `[[particles]]` entry's shapes (files relative to `dir`).
+fn load(scene: &Scene, dir: &Path) -> Result<Vec<Loaded>> {
+    let mut out = vec![];
+    for (i, e) in scene.particles.iter().enumerate() {
+        if let Some(s) = &e.shape {
+            let path = dir.join(s);
+            if !path.exists() {
+                return Err(BadInput(format!(
+                    "scene key `particles[{i}].shape`: shape file {} does not exist",
+                    path.display()
+                ))
+                .into());
+            }
+            let p = load_particle(&path, None)
+                .with_context(|| format!("scene key `particles[{i}].shape` ({})", path.display()))?;
+            out.push(Loaded::One(p));
+        } else if let Some(f) = &e.fingerprint {
+            let path = dir.join(f);
+            let text = std::fs::read_to_string(&path).map_err(|err| {
+                BadInput(format!(
+                    "scene key `particles[{i}].fingerprint`: cannot read {}: {err}",
+                    path.display()
+                ))
+            })?;
+            let fp = Fingerprint::from_json(&text).map_err(|err| {
+                BadInput(format!(
+                    "scene key `particles[{i}].fingerprint`: {} is not a usable fingerprint: {err}",
+                    path.display()
+                ))
+            })?;
+            let opts = SampleOptions {
+                count: e.count.unwrap_or(1),
+                seed: scene.simulation.seed.wrapping_add(i as u64),
+                random_orientation: e.random_orientation,
+                max_attempts: 1000,
+                threads: scene.simulation.threads,
+            };
+            let (drawn, _) = sample(&Source::Fingerprint(&fp), &opts).map_err(stats_error)?;
+            let ps = drawn
+                .into_iter()
+                .map(|d| Particle::new(d.coeffs, [0.0; 3]))
+                .collect::<Result<Vec<_>, _>>()?;
+            out.push(Loaded::Many(ps));
+        }
+    }
+    Ok(out)
+}
+
+pub fn run_cli(a: SimulateArgs) -> Result<()> {
+    let (scene_text, scene_dir, scene_file, snapshot) = if let Some(r) = &a.restart {
+        let rf = read_restart(r).map_err(sim_error)?;
+        (rf.scene_text, PathBuf::from(rf.scene_dir), rf.scene_file, Some(rf.snapshot))
+    } else {
+        let path = a.scene.clone().expect("clap: scene or restart");
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| BadInput(format!("cannot read scene {}: {e}", path.display())))?;
+        let dir = path
+            .parent()
+            .map(|p| if p.as_os_str().is_empty() { Path::new(".") } else { p })
+            .unwrap_or(Path::new("."))
+            .to_path_buf();
+        let dir = std::fs::canonicalize(&dir).unwrap_or(dir);
+        (text, dir, path.display().to_string(), None)
+    };
+    let scene = Scene::from_toml(&scene_text, &scene_file).map_err(sim_error)?;
+    for f in ["series.csv", "final.csv", "frames.pvd"] {
+        refuse_overwrite(&a.out.join(f), a.force)?;
+    }
+    let loaded = load(&scene, &scene_dir)?;
+    let t0 = std::time::Instant::now();
+    let (mut sim, report) = build(&scene, loaded).map_err(sim_error)?;
+    let setup_seconds = t0.elapsed().as_secs_f64();
+    if let Some(s) = &snapshot {
+        sim.restore(s).map_err(sim_error)?;
+        if s.step > sim.settings.steps {
+            bail!(BadInput(format!(
+                "the restart file is at step {} beyond the scene's {} steps",
+                s.step, sim.settings.steps
+            )));
+        }
+    }
+    eprintln!(
+        "{} particles, dt = {:.3e} s (critical {:.3e} s), {} steps, set-up {:.1} s",
+        report.particles, report.dt, report.critical_dt, report.steps, setup_seconds
+    );
+    let sc = &scene.simulation;
+    let opts = RunOptions {
+        out: a.out.clone(),
+        output_every: sc.output_every,
+        frame_every: sc.frame_every.unwrap_or(sc.output_every),
+        display_rings: sc.display_rings,
+        restart_every: a.restart_every,
+        stop_at: a.stop_at,
+        scene_text: scene_text.clone(),
+        scene_dir: scene_dir.display().to_string(),
+        scene_file,
+    };
+    let start_step = sim.step;
+    let pb = if std::io::stderr().is_terminal() {
+        let pb = indicatif::ProgressBar::new(report.steps);
+        pb.set_style(
+            indicatif::ProgressStyle::with_template(
+                "simulate [{bar:40}] {pos}/{len} steps, {per_sec}, {eta} left",
+            )
+            .expect("template")
+            .progress_chars("=> "),
+        );
+        pb.set_position(start_step);
+        pb
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let t1 = std::time::Instant::now();
+    run(&mut sim, &opts, |s, _| {
+        if s % 16 == 0 {
+            pb.set_position(s);
+        }
+    })
+    .map_err(sim_error)?;
+    pb.finish_and_clear();
+    let secs = t1.elapsed().as_secs_f64();
+    let steps = sim.step - start_step;
+    let row = sim.row();
+    let summary = serde_json::json!({
+        "particles": sim.bodies.len(),
+        "steps": steps,
+        "dt": report.dt,
+        "critical_dt": report.critical_dt,
+        "seconds": secs,
+        "setup_seconds": setup_seconds,
+        "particle_steps_per_second": (sim.bodies.len() as f64 * steps as f64) / secs.max(1e-12),
+        "final_total_energy": row.total,
+        "contacts": row.contacts,
+        "outside": row.outside,
+        "out": a.out.display().to_string(),
+    });
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        eprintln!(
+            "{} steps in {:.2} s ({:.3e} particle-steps/s); output in {}",
+            steps,
+            secs,
+            summary["particle_steps_per_second"].as_f64().unwrap_or(0.0),
+            a.out.display()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,146 @@
+//! Running a simulation to the scene's end with its outputs under one folder: `series.csv`,
+//! `frames.pvd` + `frame-NNNNNNNNN.vtu`, `final.csv`, and restart files
+//! `restart-NNNNNNNNN.json` every `restart_every` steps.
+//!
+//! A restart file holds the scene text and folder (so the shapes load the same way), the
+//! complete dynamic state (f64 values printed so that they read back to the same bits),
+//! the forces at the saved positions, the contact history of every pair and wall contact, and
+//! the ledger. Continuing from it repeats the uninterrupted run bit for bit.
+
+use super::SimError;
+use super::output::{SERIES_HEADER, display_mesh, final_csv, pvd, series_line, vtu};
+use super::sim::{Simulation, Snapshot};
+use serde::{Deserialize, Serialize};
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Format tag of restart files.
+pub const RESTART_FORMAT: &str = "shtool-dem-restart";
+
+/// A restart file.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RestartFile {
+    pub format: String,
+    pub version: u32,
+    /// The scene as written, and the folder its relative paths are resolved in.
+    pub scene_text: String,
+    pub scene_dir: String,
+    pub scene_file: String,
+    pub snapshot: Snapshot,
+}
+
+/// Options of [`run`].
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    pub out: PathBuf,
+    pub output_every: u64,
+    pub frame_every: u64,
+    pub display_rings: usize,
+    pub restart_every: Option<u64>,
+    /// Stop after this step (for tests of restarts); `None`: the scene's end.
+    pub stop_at: Option<u64>,
+    pub scene_text: String,
+    pub scene_dir: String,
+    pub scene_file: String,
+}
+
+fn io_err(path: &Path, e: std::io::Error) -> SimError {
+    SimError::Io {
+        path: path.display().to_string(),
+        msg: e.to_string(),
+    }
+}
+
+fn write(path: &Path, text: &str) -> Result<(), SimError> {
+    std::fs::write(path, text).map_err(|e| io_err(path, e))
+}
+
+/// Read a restart file.
+pub fn read_restart(path: &Path) -> Result<RestartFile, SimError> {
+    let text = std::fs::read_to_string(path).map_err(|e| io_err(path, e))?;
+    let r: RestartFile = serde_json::from_str(&text)
+        .map_err(|e| SimError::Restart(format!("{}: not a restart file: {e}", path.display())))?;
+    if r.format != RESTART_FORMAT {
+        return Err(SimError::Restart(format!(
+            "{}: format `{}` is not `{RESTART_FORMAT}`",
+            path.display(),
+            r.format
+        )));
+    }
+    Ok(r)
+}
+
+/// Run from the simulation's current step to the end; `progress(step, total)` is called after
+/// every step.
+pub fn run(
+    sim: &mut Simulation,
+    opts: &RunOptions,
+    mut progress: impl FnMut(u64, u64),
+) -> Result<(), SimError> {
+    std::fs::create_dir_all(&opts.out).map_err(|e| io_err(&opts.out, e))?;
+    let total = sim.settings.steps;
+    let end = opts.stop_at.unwrap_or(total).min(total);
+    let series_path = opts.out.join("series.csv");
+    let mut series = std::io::BufWriter::new(
+        std::fs::File::create(&series_path).map_err(|e| io_err(&series_path, e))?,
+    );
+    writeln!(series, "{SERIES_HEADER}").map_err(|e| io_err(&series_path, e))?;
+    let meshes_for = |sim: &Simulation| -> Vec<_> {
+        (0..sim.bodies.len())
+            .map(|i| display_mesh(sim, i, opts.display_rings))
+            .collect()
+    };
+    let mut meshes = if opts.frame_every > 0 {
+        meshes_for(sim)
+    } else {
+        vec![]
+    };
+    let mut degrees: Vec<usize> = sim.bodies.iter().map(|b| b.phys_degree).collect();
+    let mut frames: Vec<(f64, String)> = vec![];
+    let emit = |sim: &Simulation,
+                    series: &mut std::io::BufWriter<std::fs::File>,
+                    frames: &mut Vec<(f64, String)>,
+                    meshes: &mut Vec<_>,
+                    degrees: &mut Vec<usize>|
+     -> Result<(), SimError> {
+        if sim.step.is_multiple_of(opts.output_every) {
+            writeln!(series, "{}", series_line(&sim.row())).map_err(|e| io_err(&series_path, e))?;
+        }
+        if opts.frame_every > 0 && sim.step.is_multiple_of(opts.frame_every) {
+            let now: Vec<usize> = sim.bodies.iter().map(|b| b.phys_degree).collect();
+            if now != *degrees {
+                *meshes = meshes_for(sim);
+                *degrees = now;
+            }
+            let name = format!("frame-{:09}.vtu", sim.step);
+            write(&opts.out.join(&name), &vtu(sim, meshes))?;
+            frames.push((sim.step as f64 * sim.settings.dt, name));
+            write(&opts.out.join("frames.pvd"), &pvd(frames))?;
+        }
+        Ok(())
+    };
+    emit(sim, &mut series, &mut frames, &mut meshes, &mut degrees)?;
+    while sim.step < end {
+        sim.advance()?;
+        emit(sim, &mut series, &mut frames, &mut meshes, &mut degrees)?;
+        if let Some(every) = opts.restart_every
+            && sim.step.is_multiple_of(every)
+        {
+            let r = RestartFile {
+                format: RESTART_FORMAT.into(),
+                version: 1,
+                scene_text: opts.scene_text.clone(),
+                scene_dir: opts.scene_dir.clone(),
+                scene_file: opts.scene_file.clone(),
+                snapshot: sim.snapshot(),
+            };
+            let text = serde_json::to_string(&r)
+                .map_err(|e| SimError::Restart(format!("cannot serialise: {e}")))?;
+            write(&opts.out.join(format!("restart-{:09}.json", sim.step)), &text)?;
+        }
+        progress(sim.step, total);
+    }
+    series.flush().map_err(|e| io_err(&series_path, e))?;
+    write(&opts.out.join("final.csv"), &final_csv(sim))?;
+    Ok(())
+}

@@ -1,0 +1,907 @@
+//! The simulation: bodies on planned shapes, the step (kick, drift, forces, kick), the energy
+//! ledger, fidelity and abrasion switches, restart state.
+//!
+//! Representations. A particle ("family") has its full shape r_SH(N) about its SH origin. Its
+//! physical representation at abrasion degree A is r^s(A) = s_A r_SH(A) (Eq. 12; A = N, s_N = 1
+//! before any wear), which fixes the mass and the principal inertia; its contact geometry at
+//! fidelity degree K ≤ A is s_A r_SH(K). Each (A, K) is planned once ([`RigidShape::plan`]) and
+//! cached. The integrated state is that of the physical body frame; the contact shape's pose
+//! follows from the common SH origin and file axes, and its forces are moved to the physical
+//! centroid (torque + (c_K − c_A) × F).
+//!
+//! Determinism. Pairs come from the cell list sorted by (i, j); each pair is evaluated in
+//! parallel into its own slot and the forces are summed serially in pair order, so a run is
+//! bit-identical for the same input whatever the thread count.
+
+use super::SimError;
+use super::broad::CellList;
+use super::integrator::{MassProps, RigidState, rotate, to_unit_quaternion};
+use crate::dem::law::{ContactModel, NormalLaw, hertz_stiffness};
+use crate::dem::pose::Pose;
+use crate::dem::query::wall::{Wall, WallCache, WallNodes, WallResult};
+use crate::dem::query::{BodyState, ContactScratch, PairCache, PairResult, contact_pair};
+use crate::dem::rigid_shape::{RigidShape, RigidShapeOptions};
+use crate::shape::Particle;
+use nalgebra::{Matrix3, Vector3};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+/// One planned representation (A, K) of a family.
+#[derive(Debug)]
+pub struct Representation {
+    pub shape: Arc<RigidShape>,
+    pub wall_nodes: WallNodes,
+}
+
+/// A particle's shape and its cached representations.
+#[derive(Debug)]
+pub struct Family {
+    /// Full shape r_SH(N) (already scaled by size_scale), SH origin at the file's origin.
+    pub particle: Particle,
+    /// s_K of Eq. 12 for K = 0..=N (all 1 when abrasion is off).
+    pub abrasion_scale: Vec<f64>,
+    /// Degrees of the abrasion ladder, descending from N.
+    pub ladder: Vec<usize>,
+    /// V_N − V(A) for each ladder degree (same order).
+    pub ladder_loss: Vec<f64>,
+    reps: BTreeMap<(usize, usize), Arc<Representation>>,
+}
+
+impl Family {
+    pub fn new(particle: Particle) -> Self {
+        let n = particle.degree();
+        Family {
+            particle,
+            abrasion_scale: vec![1.0; n + 1],
+            ladder: vec![n],
+            ladder_loss: vec![0.0],
+            reps: BTreeMap::new(),
+        }
+    }
+
+    pub fn degree(&self) -> usize {
+        self.particle.degree()
+    }
+}
+
+/// The options every representation is planned with.
+#[derive(Debug, Clone)]
+pub struct PlanOptions {
+    pub levels: Option<Vec<usize>>,
+    pub node_density: Option<usize>,
+}
+
+impl Family {
+    /// Representation (A, K), planned on first use.
+    pub fn rep(&mut self, a: usize, k: usize, po: &PlanOptions) -> Result<Arc<Representation>, SimError> {
+        if let Some(r) = self.reps.get(&(a, k)) {
+            return Ok(r.clone());
+        }
+        let p = self
+            .particle
+            .scaled_truncation(k, self.abrasion_scale[a])
+            .map_err(|e| SimError::Setup(format!("truncating to degree {k}: {e}")))?;
+        let mut opts = RigidShapeOptions::default();
+        if let Some(l) = &po.levels {
+            let v: Vec<usize> = l.iter().copied().filter(|&d| d < k).collect();
+            opts.levels = Some(v);
+        }
+        if let Some(d) = po.node_density {
+            opts.density = d;
+        }
+        let shape = RigidShape::plan(&p, &opts)
+            .map_err(|e| SimError::Setup(format!("planning a degree-{k} shape: {e}")))?;
+        let wall_nodes = WallNodes::of(&shape);
+        let r = Arc::new(Representation { shape, wall_nodes });
+        self.reps.insert((a, k), r.clone());
+        Ok(r)
+    }
+}
+
+/// One body.
+#[derive(Debug, Clone)]
+pub struct Body {
+    pub family: usize,
+    pub material: usize,
+    /// Abrasion degree A (physical shape).
+    pub phys_degree: usize,
+    /// Fidelity degree K ≤ A (contact geometry).
+    pub contact_degree: usize,
+    pub state: RigidState,
+    pub mass: MassProps,
+    /// Force and torque (about the physical centroid) at the current positions.
+    pub force: [f64; 3],
+    pub torque: [f64; 3],
+    /// Archard volume Q accumulated (Eq. 16).
+    pub wear: f64,
+    pub phys: Arc<Representation>,
+    pub contact: Arc<Representation>,
+}
+
+/// Running sums of the energy ledger.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Ledger {
+    /// Work dissipated by damping and friction so far.
+    pub dissipated: f64,
+    /// Energy removed with abraded material (kinetic and elastic jumps at degree switches).
+    pub abraded: f64,
+    /// Volume of fines produced so far.
+    pub fines_volume: f64,
+    /// Elastic energy stored at the current positions.
+    pub elastic: f64,
+    /// Contacts (patches) at the current positions.
+    pub contacts: u64,
+}
+
+/// One row of `series.csv`.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SeriesRow {
+    pub step: u64,
+    pub time: f64,
+    pub kinetic_translational: f64,
+    pub kinetic_rotational: f64,
+    pub elastic: f64,
+    pub gravitational: f64,
+    pub dissipated: f64,
+    pub abraded: f64,
+    pub total: f64,
+    pub p: [f64; 3],
+    pub l: [f64; 3],
+    pub contacts: u64,
+    pub particle_volume: f64,
+    pub fines_volume: f64,
+    pub outside: u64,
+}
+
+/// Everything fixed for a run.
+#[derive(Debug, Clone)]
+pub struct Settings {
+    pub dt: f64,
+    pub steps: u64,
+    pub gravity: [f64; 3],
+    /// Contact model per material pair, `models[a * nmat + b]`.
+    pub models: Vec<ContactModel>,
+    pub nmat: usize,
+    pub wear: Vec<f64>,
+    pub densities: Vec<f64>,
+    pub walls: Vec<(Wall, usize)>,
+    pub domain: Option<[[f64; 3]; 2]>,
+    pub threads: usize,
+    pub plan: PlanOptions,
+    pub fidelity: Option<super::scene::Fidelity>,
+    pub abrasion: bool,
+}
+
+/// The state that a restart file carries.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Snapshot {
+    pub step: u64,
+    pub bodies: Vec<BodySnapshot>,
+    pub pairs: Vec<(u32, u32, PairCache)>,
+    pub walls: Vec<(u32, u32, WallCache)>,
+    pub ledger: Ledger,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BodySnapshot {
+    pub phys_degree: usize,
+    pub contact_degree: usize,
+    pub state: RigidState,
+    pub force: [f64; 3],
+    pub torque: [f64; 3],
+    pub wear: f64,
+}
+
+/// Pair slot of one step.
+#[derive(Debug, Default)]
+struct PairSlot {
+    cache: PairCache,
+    result: Option<Result<PairResult, String>>,
+}
+
+/// A running simulation.
+pub struct Simulation {
+    pub families: Vec<Family>,
+    pub bodies: Vec<Body>,
+    pub settings: Settings,
+    pub step: u64,
+    pub ledger: Ledger,
+    cells: CellList,
+    pair_keys: Vec<(u32, u32)>,
+    slots: Vec<PairSlot>,
+    /// Wall caches keyed (body, wall).
+    wall_caches: BTreeMap<(u32, u32), WallCache>,
+    pool: Option<rayon::ThreadPool>,
+    /// Counters of the last force evaluation.
+    pub last_nodes_tested: u64,
+}
+
+/// Everything needed to start a body.
+#[derive(Debug, Clone)]
+pub struct BodyInit {
+    pub family: usize,
+    pub material: usize,
+    /// World position of the SH origin.
+    pub file_position: [f64; 3],
+    /// File axes → world, w first.
+    pub orientation: [f64; 4],
+    pub velocity: [f64; 3],
+    pub angular_velocity: [f64; 3],
+}
+
+fn v3(a: [f64; 3]) -> Vector3<f64> {
+    Vector3::from(a)
+}
+
+/// Mass properties of a representation for a density.
+pub fn mass_props(shape: &RigidShape, density: f64) -> MassProps {
+    let i = shape.principal_inertia(density);
+    MassProps {
+        mass: shape.mass(density),
+        inertia: [i.x, i.y, i.z],
+    }
+}
+
+/// Contact model between materials.
+pub fn model_for(
+    law: &str,
+    stiffness: Option<f64>,
+    exponent: f64,
+    a: &super::scene::Material,
+    b: &super::scene::Material,
+    damping: bool,
+    friction: bool,
+) -> Result<ContactModel, SimError> {
+    let normal = match law {
+        "hooke" => NormalLaw::Hooke {
+            stiffness: stiffness.ok_or_else(|| SimError::Scene {
+                key: "contact.stiffness".into(),
+                msg: "the hooke law needs a stiffness (force per length)".into(),
+            })?,
+        },
+        "volume" => NormalLaw::Volume {
+            stiffness: stiffness.ok_or_else(|| SimError::Scene {
+                key: "contact.stiffness".into(),
+                msg: "the volume law needs a stiffness k of W = k V^m".into(),
+            })?,
+            exponent,
+        },
+        _ => {
+            // One pair of materials as one equivalent material with a's Poisson ratio:
+            // 1/E* = (1 − ν_a²)/E_a + (1 − ν_b²)/E_b, and E = 2 E* (1 − ν_a²).
+            let es = 1.0
+                / ((1.0 - a.poisson * a.poisson) / a.youngs_modulus
+                    + (1.0 - b.poisson * b.poisson) / b.youngs_modulus);
+            NormalLaw::Hertz {
+                youngs: 2.0 * es * (1.0 - a.poisson * a.poisson),
+                poisson: a.poisson,
+            }
+        }
+    };
+    let m = ContactModel {
+        normal,
+        restitution: if damping {
+            0.5 * (a.restitution + b.restitution)
+        } else {
+            1.0
+        },
+        friction: if friction {
+            0.5 * (a.friction + b.friction)
+        } else {
+            0.0
+        },
+        density: 0.5 * (a.density + b.density),
+        ..ContactModel::default()
+    };
+    m.validate().map_err(|e| SimError::Scene {
+        key: "material".into(),
+        msg: e.to_string(),
+    })?;
+    Ok(m)
+}
+
+/// Largest normal stiffness dF/dδ expected in a collision of two bodies of effective mass
+/// `meff` and effective radius `r` at relative speed `v` (Hertz: at the maximum overlap
+/// δ = (15 m* v² / (16 E* √R*))^(2/5)).
+pub fn design_stiffness(model: &ContactModel, meff: f64, r: f64, v: f64) -> f64 {
+    match model.normal {
+        NormalLaw::Hooke { stiffness } => stiffness,
+        NormalLaw::Hertz { youngs, poisson } => {
+            let es = NormalLaw::effective_modulus(youngs, poisson);
+            let d = (15.0 * meff * v * v / (16.0 * es * r.sqrt())).powf(0.4);
+            hertz_stiffness(es, r, d.max(1e-6 * r))
+        }
+        NormalLaw::Volume {
+            stiffness,
+            exponent,
+        } => {
+            // Two spheres of radius 2R*: V ≈ π R* δ², |∂V/∂x| ≈ 2π R* δ; δ where W = ½ m* v².
+            let e = 0.5 * meff * v * v;
+            let vol = (e / stiffness).powf(1.0 / exponent);
+            let d = (vol / (std::f64::consts::PI * r)).sqrt().max(1e-6 * r);
+            let f = |d: f64| {
+                let vv = std::f64::consts::PI * r * d * d;
+                stiffness * exponent * vv.powf(exponent - 1.0) * 2.0 * std::f64::consts::PI * r * d
+            };
+            (f(d * 1.001) - f(d * 0.999)) / (0.002 * d)
+        }
+    }
+}
+
+impl Simulation {
+    /// A simulation at step 0: bodies placed, forces at the start computed. Overlaps between
+    /// particles or with walls at the start are errors.
+    pub fn new(
+        mut families: Vec<Family>,
+        inits: &[BodyInit],
+        settings: Settings,
+    ) -> Result<Self, SimError> {
+        let pool = if settings.threads > 0 {
+            Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(settings.threads)
+                    .build()
+                    .map_err(|e| SimError::Setup(format!("cannot start threads: {e}")))?,
+            )
+        } else {
+            None
+        };
+        let mut bodies = Vec::with_capacity(inits.len());
+        for b in inits {
+            let fam = &mut families[b.family];
+            let n = fam.degree();
+            let phys = fam.rep(n, n, &settings.plan)?;
+            let mass = mass_props(&phys.shape, settings.densities[b.material]);
+            let fp = Pose::new(v3(b.file_position), to_unit_quaternion(&b.orientation));
+            let pose = phys.shape.pose_from_file_pose(&fp);
+            let q = [
+                pose.rotation.w,
+                pose.rotation.i,
+                pose.rotation.j,
+                pose.rotation.k,
+            ];
+            let state = RigidState::new(
+                pose.position.into(),
+                q,
+                b.velocity,
+                b.angular_velocity,
+                &mass,
+            );
+            bodies.push(Body {
+                family: b.family,
+                material: b.material,
+                phys_degree: n,
+                contact_degree: n,
+                state,
+                mass,
+                force: [0.0; 3],
+                torque: [0.0; 3],
+                wear: 0.0,
+                contact: phys.clone(),
+                phys,
+            });
+        }
+        let mut sim = Simulation {
+            families,
+            bodies,
+            settings,
+            step: 0,
+            ledger: Ledger::default(),
+            cells: CellList::new(),
+            pair_keys: vec![],
+            slots: vec![],
+            wall_caches: BTreeMap::new(),
+            pool,
+            last_nodes_tested: 0,
+        };
+        sim.apply_fidelity()?;
+        sim.compute_forces(true)?;
+        Ok(sim)
+    }
+
+    fn in_pool<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
+        match &self.pool {
+            Some(p) => p.install(f),
+            None => f(),
+        }
+    }
+
+    /// World state of a body's contact representation.
+    fn contact_state(b: &Body) -> (BodyState, Vector3<f64>) {
+        let (pos, rot) = b.state.pose_parts();
+        let pose = Pose::new(pos, rot);
+        let w = v3(b.state.angular_velocity(&b.mass));
+        let v = v3(b.state.velocity);
+        if Arc::ptr_eq(&b.phys, &b.contact) {
+            return (
+                BodyState {
+                    pose,
+                    velocity: v,
+                    angular_velocity: w,
+                },
+                Vector3::zeros(),
+            );
+        }
+        let fp = b.phys.shape.file_pose_from_pose(&pose);
+        let cp = b.contact.shape.pose_from_file_pose(&fp);
+        let off = cp.position - pose.position;
+        (
+            BodyState {
+                pose: cp,
+                velocity: v + w.cross(&off),
+                angular_velocity: w,
+            },
+            off,
+        )
+    }
+
+    /// Forces and torques at the current positions (and the elastic energy, contact count,
+    /// dissipation of this step). `check_overlap`: refuse overlaps (the initial state).
+    fn compute_forces(&mut self, check_overlap: bool) -> Result<(), SimError> {
+        let n = self.bodies.len();
+        let dt = self.settings.dt;
+        let cs: Vec<(BodyState, Vector3<f64>)> =
+            self.bodies.iter().map(Self::contact_state).collect();
+        let centres: Vec<[f64; 3]> = cs.iter().map(|c| c.0.pose.position.into()).collect();
+        let radii: Vec<f64> = self
+            .bodies
+            .iter()
+            .map(|b| b.contact.shape.outer_radius())
+            .collect();
+        let keys: Vec<(u32, u32)> = self.cells.pairs(&centres, &radii, 0.0).to_vec();
+        // Carry the caches of pairs that are still near (both lists are sorted).
+        let mut old = std::mem::take(&mut self.slots).into_iter();
+        let old_keys = std::mem::take(&mut self.pair_keys);
+        let mut oi = 0usize;
+        let mut cur = old.next();
+        let mut slots = Vec::with_capacity(keys.len());
+        for k in &keys {
+            while oi < old_keys.len() && old_keys[oi] < *k {
+                oi += 1;
+                cur = old.next();
+            }
+            if oi < old_keys.len() && old_keys[oi] == *k {
+                let c = cur.take().map(|s| s.cache).unwrap_or_default();
+                slots.push(PairSlot {
+                    cache: c,
+                    result: None,
+                });
+            } else {
+                slots.push(PairSlot::default());
+            }
+        }
+        let bodies = &self.bodies;
+        let settings = &self.settings;
+        let cs_ref = &cs;
+        self.in_pool(|| {
+            slots
+                .par_iter_mut()
+                .zip(keys.par_iter())
+                .for_each_init(ContactScratch::default, |scratch, (slot, &(i, j))| {
+                    let (bi, bj) = (&bodies[i as usize], &bodies[j as usize]);
+                    let model = &settings.models[bi.material * settings.nmat + bj.material];
+                    let r = contact_pair(
+                        &bi.contact.shape,
+                        &cs_ref[i as usize].0,
+                        &bj.contact.shape,
+                        &cs_ref[j as usize].0,
+                        model,
+                        dt,
+                        &mut slot.cache,
+                        scratch,
+                    );
+                    slot.result = Some(r.map_err(|e| e.to_string()));
+                });
+        });
+        // Walls: one slot per (body, wall) whose bounding ball reaches the wall.
+        let mut wall_keys = vec![];
+        for (bi, c) in cs.iter().enumerate() {
+            for (wi, (w, _)) in self.settings.walls.iter().enumerate() {
+                if w.ball_gap(&c.0.pose.position, radii[bi]) <= 0.0 {
+                    wall_keys.push((bi as u32, wi as u32));
+                }
+            }
+        }
+        let mut wall_slots: Vec<(WallCache, WallResult)> = wall_keys
+            .iter()
+            .map(|k| (self.wall_caches.get(k).copied().unwrap_or_default(), WallResult::default()))
+            .collect();
+        self.in_pool(|| {
+            wall_slots
+                .par_iter_mut()
+                .zip(wall_keys.par_iter())
+                .for_each(|(slot, &(bi, wi))| {
+                    let b = &bodies[bi as usize];
+                    let (wall, wm) = &settings.walls[wi as usize];
+                    let model = &settings.models[b.material * settings.nmat + *wm];
+                    let st = &cs_ref[bi as usize].0;
+                    let rot: Matrix3<f64> = *st.pose.rotation.to_rotation_matrix().matrix();
+                    slot.1 = wall.contact(
+                        &b.contact.shape,
+                        &b.contact.wall_nodes,
+                        &st.pose.position,
+                        &rot,
+                        &st.velocity,
+                        &st.angular_velocity,
+                        b.mass.mass,
+                        model,
+                        dt,
+                        &mut slot.0,
+                    );
+                });
+        });
+        // Serial, ordered reduction.
+        let g = self.settings.gravity;
+        let mut force: Vec<[f64; 3]> = self
+            .bodies
+            .iter()
+            .map(|b| [b.mass.mass * g[0], b.mass.mass * g[1], b.mass.mass * g[2]])
+            .collect();
+        let mut torque = vec![[0.0f64; 3]; n];
+        let add = |f: &mut [f64; 3], v: &Vector3<f64>| {
+            f[0] += v.x;
+            f[1] += v.y;
+            f[2] += v.z;
+        };
+        let mut elastic = 0.0;
+        let mut dissipated = 0.0;
+        let mut contacts = 0u64;
+        let mut nodes_tested = 0u64;
+        let mut wear = vec![0.0f64; n];
+        for (slot, &(i, j)) in slots.iter().zip(keys.iter()) {
+            let r = match slot.result.as_ref() {
+                Some(Ok(r)) => r,
+                Some(Err(e)) => {
+                    return Err(SimError::NonFinite {
+                        step: self.step,
+                        msg: format!("contact of particles {i} and {j}: {e}"),
+                    });
+                }
+                None => continue,
+            };
+            nodes_tested += r.nodes_tested;
+            if !r.in_contact {
+                continue;
+            }
+            if check_overlap {
+                return Err(SimError::Setup(format!(
+                    "particles {i} and {j} overlap at the start (penetration {:.3e}); move them apart",
+                    r.patches
+                        .iter()
+                        .map(|p| p.max_penetration)
+                        .fold(0.0, f64::max)
+                )));
+            }
+            let (i, j) = (i as usize, j as usize);
+            let ta = r.torque_on_a + cs[i].1.cross(&r.force_on_a);
+            let tb = r.torque_on_b + cs[j].1.cross(&r.force_on_b);
+            add(&mut force[i], &r.force_on_a);
+            add(&mut force[j], &r.force_on_b);
+            add(&mut torque[i], &ta);
+            add(&mut torque[j], &tb);
+            let wij = self.settings.wear[self.bodies[i].material]
+                .max(self.settings.wear[self.bodies[j].material]);
+            for p in &r.patches {
+                contacts += 1;
+                elastic += p.elastic_energy;
+                dissipated += p.damping_dissipated + p.friction_dissipated;
+                if wij > 0.0 {
+                    let q = wij * p.normal_force.max(0.0) * p.slip;
+                    wear[i] += q;
+                    wear[j] += q;
+                }
+            }
+        }
+        self.wall_caches.clear();
+        for (slot, &(bi, wi)) in wall_slots.iter().zip(wall_keys.iter()) {
+            let r = &slot.1;
+            if !r.in_contact {
+                continue;
+            }
+            if check_overlap {
+                return Err(SimError::Setup(format!(
+                    "particle {bi} overlaps wall {wi} at the start (penetration {:.3e}); move it away",
+                    r.max_penetration
+                )));
+            }
+            self.wall_caches.insert((bi, wi), slot.0);
+            let b = bi as usize;
+            let t = r.torque + cs[b].1.cross(&r.force);
+            add(&mut force[b], &r.force);
+            add(&mut torque[b], &t);
+            contacts += 1;
+            elastic += r.elastic_energy;
+            dissipated += r.damping_dissipated + r.friction_dissipated;
+            let wm = self.settings.walls[wi as usize].1;
+            let w = self.settings.wear[self.bodies[b].material].max(self.settings.wear[wm]);
+            if w > 0.0 {
+                wear[b] += w * r.normal_force.max(0.0) * r.slip;
+            }
+        }
+        for (k, b) in self.bodies.iter_mut().enumerate() {
+            if !(force[k].iter().chain(torque[k].iter()).all(|v| v.is_finite())) {
+                return Err(SimError::NonFinite {
+                    step: self.step,
+                    msg: format!("force on particle {k} is {:?}", force[k]),
+                });
+            }
+            b.force = force[k];
+            b.torque = torque[k];
+            b.wear += wear[k];
+        }
+        self.ledger.elastic = elastic;
+        self.ledger.contacts = contacts;
+        if !check_overlap {
+            self.ledger.dissipated += dissipated;
+        }
+        self.last_nodes_tested = nodes_tested;
+        self.pair_keys = keys;
+        self.slots = slots;
+        Ok(())
+    }
+
+    /// One time step.
+    pub fn advance(&mut self) -> Result<(), SimError> {
+        let dt = self.settings.dt;
+        let bodies = &mut self.bodies;
+        let kick_drift = |b: &mut Body| {
+            b.state.kick(&b.mass, b.force, b.torque, dt);
+            b.state.drift(&b.mass, dt);
+        };
+        match &self.pool {
+            Some(p) => p.install(|| bodies.par_iter_mut().for_each(kick_drift)),
+            None => bodies.par_iter_mut().for_each(kick_drift),
+        }
+        self.compute_forces(false)?;
+        for b in self.bodies.iter_mut() {
+            b.state.kick(&b.mass, b.force, b.torque, dt);
+        }
+        self.step += 1;
+        if self.settings.abrasion {
+            self.apply_abrasion()?;
+        }
+        if let Some(f) = &self.settings.fidelity
+            && self.step.is_multiple_of(f.every)
+        {
+            self.apply_fidelity()?;
+        }
+        for (k, b) in self.bodies.iter().enumerate() {
+            let s = &b.state;
+            if !(s.position.iter().chain(s.velocity.iter()).chain(s.p.iter()).all(|v| v.is_finite())) {
+                return Err(SimError::NonFinite {
+                    step: self.step,
+                    msg: format!("particle {k}"),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Degree of the contact geometry from the fidelity rules.
+    fn fidelity_degree(&self, b: &Body) -> usize {
+        let Some(f) = &self.settings.fidelity else {
+            return b.phys_degree;
+        };
+        let t = self.step as f64 * self.settings.dt;
+        let x = b.state.position;
+        let mut k = None::<usize>;
+        for r in &f.rule {
+            if r.from.is_some_and(|a| t < a) || r.until.is_some_and(|u| t >= u) {
+                continue;
+            }
+            if r.region.as_ref().is_some_and(|reg| !reg.contains(x)) {
+                continue;
+            }
+            k = Some(k.map_or(r.degree, |v| v.max(r.degree)));
+        }
+        k.unwrap_or(f.default).min(b.phys_degree)
+    }
+
+    /// Switch contact representations where the fidelity rules ask for it.
+    fn apply_fidelity(&mut self) -> Result<(), SimError> {
+        for i in 0..self.bodies.len() {
+            let k = self.fidelity_degree(&self.bodies[i]);
+            let b = &self.bodies[i];
+            if k != b.contact_degree {
+                let a = b.phys_degree;
+                let rep = self.families[b.family].rep(a, k, &self.settings.plan)?;
+                let b = &mut self.bodies[i];
+                b.contact_degree = k;
+                b.contact = rep;
+            }
+        }
+        Ok(())
+    }
+
+    /// Drop particles whose Archard volume passed the next step of their abrasion ladder.
+    fn apply_abrasion(&mut self) -> Result<(), SimError> {
+        for i in 0..self.bodies.len() {
+            let b = &self.bodies[i];
+            let fam = &self.families[b.family];
+            let mut target = b.phys_degree;
+            for (d, loss) in fam.ladder.iter().zip(fam.ladder_loss.iter()) {
+                if *d < target && *loss <= b.wear {
+                    target = *d;
+                }
+            }
+            if target == b.phys_degree {
+                continue;
+            }
+            let old_vol = b.phys.shape.volume();
+            let old_e = b.state.kinetic_translational(&b.mass) + b.state.kinetic_rotational(&b.mass);
+            let k = self.fidelity_degree(b).min(target);
+            let density = self.settings.densities[b.material];
+            let fam = &mut self.families[b.family];
+            let phys = fam.rep(target, target, &self.settings.plan)?;
+            let contact = fam.rep(target, k, &self.settings.plan)?;
+            let b = &mut self.bodies[i];
+            // The SH origin and file axes stay where they are; the new centroid moves with
+            // the old body's rigid motion.
+            let (pos, rot) = b.state.pose_parts();
+            let w = b.state.angular_velocity(&b.mass);
+            let fp = b.phys.shape.file_pose_from_pose(&Pose::new(pos, rot));
+            let np = phys.shape.pose_from_file_pose(&fp);
+            let off = np.position - pos;
+            let v = v3(b.state.velocity) + v3(w).cross(&off);
+            let mass = mass_props(&phys.shape, density);
+            b.state = RigidState::new(
+                np.position.into(),
+                [np.rotation.w, np.rotation.i, np.rotation.j, np.rotation.k],
+                v.into(),
+                w,
+                &mass,
+            );
+            b.mass = mass;
+            let new_e = b.state.kinetic_translational(&b.mass) + b.state.kinetic_rotational(&b.mass);
+            self.ledger.abraded += old_e - new_e;
+            self.ledger.fines_volume += old_vol - phys.shape.volume();
+            b.phys_degree = target;
+            b.contact_degree = k;
+            b.phys = phys;
+            b.contact = contact;
+        }
+        Ok(())
+    }
+
+    /// The ledger and momenta now.
+    pub fn row(&self) -> SeriesRow {
+        let g = self.settings.gravity;
+        let mut r = SeriesRow {
+            step: self.step,
+            time: self.step as f64 * self.settings.dt,
+            elastic: self.ledger.elastic,
+            dissipated: self.ledger.dissipated,
+            abraded: self.ledger.abraded,
+            contacts: self.ledger.contacts,
+            fines_volume: self.ledger.fines_volume,
+            ..Default::default()
+        };
+        for b in &self.bodies {
+            let s = &b.state;
+            r.kinetic_translational += s.kinetic_translational(&b.mass);
+            r.kinetic_rotational += s.kinetic_rotational(&b.mass);
+            let x = s.position;
+            r.gravitational -= b.mass.mass * (g[0] * x[0] + g[1] * x[1] + g[2] * x[2]);
+            let m = b.mass.mass;
+            let p = [m * s.velocity[0], m * s.velocity[1], m * s.velocity[2]];
+            let l = s.angular_momentum();
+            let xl = v3(x).cross(&v3(p));
+            for k in 0..3 {
+                r.p[k] += p[k];
+                r.l[k] += xl[k] + l[k];
+            }
+            r.particle_volume += b.phys.shape.volume();
+            if let Some(d) = &self.settings.domain
+                && (0..3).any(|k| x[k] < d[0][k] || x[k] > d[1][k])
+            {
+                r.outside += 1;
+            }
+        }
+        r.total = r.kinetic_translational
+            + r.kinetic_rotational
+            + r.elastic
+            + r.gravitational
+            + r.dissipated
+            + r.abraded;
+        r
+    }
+
+    /// World position of the SH origin and the file → world quaternion (w first) of body `i`.
+    pub fn file_pose(&self, i: usize) -> ([f64; 3], [f64; 4]) {
+        let b = &self.bodies[i];
+        let (pos, rot) = b.state.pose_parts();
+        let fp = b.phys.shape.file_pose_from_pose(&Pose::new(pos, rot));
+        (
+            fp.position.into(),
+            [fp.rotation.w, fp.rotation.i, fp.rotation.j, fp.rotation.k],
+        )
+    }
+
+    /// Angular velocity of body `i` (world).
+    pub fn angular_velocity(&self, i: usize) -> [f64; 3] {
+        self.bodies[i].state.angular_velocity(&self.bodies[i].mass)
+    }
+
+    /// Body-frame → world rotation applied to a body-frame vector.
+    pub fn to_world(&self, i: usize, v: [f64; 3]) -> [f64; 3] {
+        let b = &self.bodies[i];
+        let x = rotate(&b.state.q, v);
+        [
+            x[0] + b.state.position[0],
+            x[1] + b.state.position[1],
+            x[2] + b.state.position[2],
+        ]
+    }
+
+    /// Everything a restart needs.
+    pub fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            step: self.step,
+            bodies: self
+                .bodies
+                .iter()
+                .map(|b| BodySnapshot {
+                    phys_degree: b.phys_degree,
+                    contact_degree: b.contact_degree,
+                    state: b.state,
+                    force: b.force,
+                    torque: b.torque,
+                    wear: b.wear,
+                })
+                .collect(),
+            pairs: self
+                .pair_keys
+                .iter()
+                .zip(self.slots.iter())
+                .map(|(k, s)| (k.0, k.1, s.cache.clone()))
+                .collect(),
+            walls: self
+                .wall_caches
+                .iter()
+                .map(|(k, c)| (k.0, k.1, *c))
+                .collect(),
+            ledger: self.ledger,
+        }
+    }
+
+    /// Continue from a snapshot of the same scene.
+    pub fn restore(&mut self, s: &Snapshot) -> Result<(), SimError> {
+        if s.bodies.len() != self.bodies.len() {
+            return Err(SimError::Restart(format!(
+                "the restart file has {} particles, the scene {}",
+                s.bodies.len(),
+                self.bodies.len()
+            )));
+        }
+        for (b, bs) in self.bodies.iter_mut().zip(s.bodies.iter()) {
+            let fam = &mut self.families[b.family];
+            if bs.phys_degree > fam.degree() || bs.contact_degree > bs.phys_degree {
+                return Err(SimError::Restart("a degree does not match the scene".into()));
+            }
+            b.phys = fam.rep(bs.phys_degree, bs.phys_degree, &self.settings.plan)?;
+            b.contact = fam.rep(bs.phys_degree, bs.contact_degree, &self.settings.plan)?;
+            b.mass = mass_props(&b.phys.shape, self.settings.densities[b.material]);
+            b.phys_degree = bs.phys_degree;
+            b.contact_degree = bs.contact_degree;
+            b.state = bs.state;
+            b.force = bs.force;
+            b.torque = bs.torque;
+            b.wear = bs.wear;
+        }
+        self.step = s.step;
+        self.ledger = s.ledger;
+        self.pair_keys = s.pairs.iter().map(|p| (p.0, p.1)).collect();
+        self.slots = s
+            .pairs
+            .iter()
+            .map(|p| PairSlot {
+                cache: p.2.clone(),
+                result: None,
+            })
+            .collect();
+        self.wall_caches = s.walls.iter().map(|w| ((w.0, w.1), w.2)).collect();
+        Ok(())
+    }
+}
