@@ -6,6 +6,9 @@ pub mod integrator;
 pub mod output;
 pub mod run;
 pub mod setup;
+/// Particle–wall contact (its file lives with the pair queries).
+#[path = "../query/wall.rs"]
+pub mod wall;
 pub mod sim;
 pub mod scene;
 

@@ -8,7 +8,7 @@ use super::scene::{Dt, Scene, dot, norm, unit};
 use super::sim::{BodyInit, Family, PlanOptions, Settings, Simulation, design_stiffness, model_for};
 use crate::dem::law::critical_time_step;
 use crate::dem::pose::Pose;
-use crate::dem::query::wall::Wall;
+use super::wall::Wall;
 use crate::shape::Particle;
 use crate::shape::abrasion::abrasion_scales;
 use crate::shape::certify::CertifyOptions;

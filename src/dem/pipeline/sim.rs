@@ -18,7 +18,7 @@ use super::broad::CellList;
 use super::integrator::{MassProps, RigidState, rotate, to_unit_quaternion};
 use crate::dem::law::{ContactModel, NormalLaw, hertz_stiffness};
 use crate::dem::pose::Pose;
-use crate::dem::query::wall::{Wall, WallCache, WallNodes, WallResult};
+use super::wall::{Wall, WallCache, WallNodes, WallResult};
 use crate::dem::query::{BodyState, ContactScratch, PairCache, PairResult, contact_pair};
 use crate::dem::rigid_shape::{RigidShape, RigidShapeOptions};
 use crate::shape::Particle;
