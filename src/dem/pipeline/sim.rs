@@ -114,6 +114,10 @@ pub struct Body {
     /// Force and torque (about the physical centroid) at the current positions.
     pub force: [f64; 3],
     pub torque: [f64; 3],
+    /// Non-conservative part (damping, tangential) of force and torque, whose work is the
+    /// ledger's `dissipated`.
+    pub nc_force: [f64; 3],
+    pub nc_torque: [f64; 3],
     /// Archard volume Q accumulated (Eq. 16).
     pub wear: f64,
     pub phys: Arc<Representation>,
@@ -191,6 +195,8 @@ pub struct BodySnapshot {
     pub state: RigidState,
     pub force: [f64; 3],
     pub torque: [f64; 3],
+    pub nc_force: [f64; 3],
+    pub nc_torque: [f64; 3],
     pub wear: f64,
 }
 
@@ -378,6 +384,8 @@ impl Simulation {
                 mass,
                 force: [0.0; 3],
                 torque: [0.0; 3],
+                nc_force: [0.0; 3],
+                nc_torque: [0.0; 3],
                 wear: 0.0,
                 contact: phys.clone(),
                 phys,
@@ -540,6 +548,8 @@ impl Simulation {
             .map(|b| [b.mass.mass * g[0], b.mass.mass * g[1], b.mass.mass * g[2]])
             .collect();
         let mut torque = vec![[0.0f64; 3]; n];
+        let mut ncf = vec![[0.0f64; 3]; n];
+        let mut nct = vec![[0.0f64; 3]; n];
         let add = |f: &mut [f64; 3], v: &Vector3<f64>| {
             f[0] += v.x;
             f[1] += v.y;
@@ -611,9 +621,11 @@ impl Simulation {
             let t = r.torque + cs[b].1.cross(&r.force);
             add(&mut force[b], &r.force);
             add(&mut torque[b], &t);
+            let tn = r.nc_torque + cs[b].1.cross(&r.nc_force);
+            add(&mut ncf[b], &r.nc_force);
+            add(&mut nct[b], &tn);
             contacts += 1;
             elastic += r.elastic_energy;
-            dissipated += r.damping_dissipated + r.friction_dissipated;
             let wm = self.settings.walls[wi as usize].1;
             let w = self.settings.wear[self.bodies[b].material].max(self.settings.wear[wm]);
             if w > 0.0 {
@@ -629,6 +641,8 @@ impl Simulation {
             }
             b.force = force[k];
             b.torque = torque[k];
+            b.nc_force = ncf[k];
+            b.nc_torque = nct[k];
             b.wear += wear[k];
         }
         self.ledger.elastic = elastic;
@@ -655,9 +669,18 @@ impl Simulation {
             None => bodies.par_iter_mut().for_each(kick_drift),
         }
         self.compute_forces(false)?;
+        let mut work = 0.0;
         for b in self.bodies.iter_mut() {
             b.state.kick(&b.mass, b.force, b.torque, dt);
+            // Work of the non-conservative forces with the full-step velocities: for velocity
+            // Verlet the two half kicks of one force change the kinetic energy by exactly F·v h.
+            let w = b.state.angular_velocity(&b.mass);
+            let v = b.state.velocity;
+            work += (0..3)
+                .map(|k| b.nc_force[k] * v[k] + b.nc_torque[k] * w[k])
+                .sum::<f64>();
         }
+        self.ledger.dissipated -= work * dt;
         self.step += 1;
         if self.settings.abrasion {
             self.apply_abrasion()?;
@@ -848,6 +871,8 @@ impl Simulation {
                     state: b.state,
                     force: b.force,
                     torque: b.torque,
+                    nc_force: b.nc_force,
+                    nc_torque: b.nc_torque,
                     wear: b.wear,
                 })
                 .collect(),
@@ -888,6 +913,8 @@ impl Simulation {
             b.state = bs.state;
             b.force = bs.force;
             b.torque = bs.torque;
+            b.nc_force = bs.nc_force;
+            b.nc_torque = bs.nc_torque;
             b.wear = bs.wear;
         }
         self.step = s.step;

@@ -1,10 +1,9 @@
 //! Particle–wall geometry and forces: planes (particles on the side the normal points to) and
 //! cylinders (particles inside, the surface optionally turning about the axis: a rotating drum).
-//! The particle is represented by the surface nodes of its finest level (`RigidShape::nodes`);
-//! the penetrating nodes form one patch whose penetration is the deepest node's, whose contact
-//! point is that node and whose effective radius comes from the local mean curvature there
-//! (1/R* = H_particle + H_wall, H_wall = 0 for a plane and −1/(2R) for the inside of a
-//! cylinder). The force comes from the same law functions as particle pairs
+//! The particle is represented by the surface nodes of its finest level (`RigidShape::nodes`):
+//! one patch per particle and wall, whose penetration and contact point are the deepest node's
+//! and whose effective radius is 1/R* = 1/r̄ + 2 H_wall (r̄ the particle's
+//! mean radius, H_wall = 0 for a plane and −1/(2R) for the inside of a cylinder). The force comes from the same law functions as particle pairs
 //! ([`ContactLaw`], [`tangential_step`]).
 
 use crate::dem::law::{ContactLaw, ContactModel, PatchInput, TangentialSpring, rotate_spring, tangential_step};
@@ -35,8 +34,8 @@ pub enum Wall {
 pub struct WallNodes {
     /// Node positions relative to the centroid (body frame).
     pub points: Vec<Vector3<f64>>,
-    /// Node directions from the SH origin, SH frame (for the curvature lookup).
-    pub dirs: Vec<[f64; 3]>,
+    /// Node directions from the SH origin, body axes.
+    pub body_dirs: Vec<Vector3<f64>>,
 }
 
 impl WallNodes {
@@ -51,8 +50,8 @@ impl WallNodes {
             .iter()
             .map(|n| o + m * Vector3::from(n.point))
             .collect();
-        let dirs = set.nodes.iter().map(|n| n.dir).collect();
-        WallNodes { points, dirs }
+        let body_dirs = set.nodes.iter().map(|n| m * Vector3::from(n.dir)).collect();
+        WallNodes { points, body_dirs }
     }
 }
 
@@ -71,10 +70,16 @@ pub struct WallResult {
     pub torque: Vector3<f64>,
     pub normal_force: f64,
     pub slip: f64,
+    /// Elastic energy of the normal law.
     pub elastic_energy: f64,
+    /// Energy of the tangential spring (part of the tangential work, not of `elastic_energy`).
+    pub tangential_energy: f64,
     pub damping_dissipated: f64,
     pub friction_dissipated: f64,
     pub max_penetration: f64,
+    /// The non-conservative part of `force` (damping + tangential) and its torque.
+    pub nc_force: Vector3<f64>,
+    pub nc_torque: Vector3<f64>,
 }
 
 impl Wall {
@@ -142,33 +147,33 @@ impl Wall {
             cache.spring = None;
             return WallResult::default();
         }
-        let mut deepest = 0.0;
-        let mut at = usize::MAX;
-        for (i, p) in nodes.points.iter().enumerate() {
-            let xw = x + rot * p;
-            let (g, _) = self.gap(&xw);
-            if -g > deepest {
-                deepest = -g;
-                at = i;
+        // The deepest node: δ(pose) = max over nodes of their penetration, a continuous
+        // function of the pose, so the elastic force derives from U(δ) between switches of the
+        // deepest node.
+        let mut best_gap = f64::INFINITY;
+        let mut arm = Vector3::zeros();
+        for p in nodes.points.iter() {
+            let (g, _) = self.gap(&(x + rot * p));
+            if g < best_gap {
+                best_gap = g;
+                arm = *p;
             }
         }
-        if at == usize::MAX {
+        if best_gap >= 0.0 {
             cache.spring = None;
             return WallResult::default();
         }
-        let xc = x + rot * nodes.points[at];
+        let deepest = -best_gap;
+        let xc = x + rot * arm;
         let (_, n) = self.gap(&xc);
-        // Curvature of the particle at the deepest node (positive where convex).
-        let h_p = shape
-            .geometry()
-            .at(nodes.dirs[at])
-            .map(|s| s.mean_curvature)
-            .unwrap_or(0.0);
-        let hsum = h_p + self.mean_curvature();
+        // Hertz radius: the particle's mean radius r̄ with the wall's curvature, fixed per
+        // shape so that the elastic force derives from one potential U(δ_max(pose)); a local
+        // curvature that jumps with the deepest node would make the law non-conservative.
+        let hsum = 1.0 / shape.mean_radius() + 2.0 * self.mean_curvature();
         let radius = if hsum > 0.0 {
-            0.5 / hsum
+            1.0 / hsum
         } else {
-            shape.outer_radius()
+            shape.mean_radius()
         };
         // Relative velocity of the particle's material point against the wall's surface; the
         // law's convention is "B relative to A" with n from A into B: A = wall, B = particle.
@@ -187,6 +192,7 @@ impl Wall {
         let out = model.normal(&input);
         let fn_mag = out.elastic + out.damping;
         let mut force = n * fn_mag;
+        let mut nc = n * out.damping;
         let damping_dissipated = -out.damping * vn * dt;
         let mut res = WallResult {
             in_contact: true,
@@ -207,8 +213,9 @@ impl Wall {
             let kt = model.tangential_ratio * out.stiffness;
             let t = tangential_step(&mut s, &vt, dt, kt, model.friction, fn_mag);
             force += t.force;
+            nc += t.force;
             res.slip = t.slip;
-            res.elastic_energy += t.energy;
+            res.tangential_energy = t.energy;
             res.friction_dissipated = t.dissipated;
             cache.spring = Some(s);
         } else {
@@ -216,6 +223,8 @@ impl Wall {
         }
         res.force = force;
         res.torque = arm.cross(&force);
+        res.nc_force = nc;
+        res.nc_torque = arm.cross(&nc);
         res
     }
 }
