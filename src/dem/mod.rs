@@ -17,6 +17,7 @@ pub mod nodes;
 pub mod pipeline;
 pub mod pose;
 pub mod query;
+pub mod reference;
 pub mod rigid_shape;
 
 pub use law::{ContactModel, NormalLaw};
