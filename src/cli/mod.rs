@@ -82,11 +82,13 @@ pub enum Command {
     )]
     Fit(fit::FitArgs),
     /// Write a closed triangle mesh (PLY, STL, OBJ) of an SH surface.
-    #[command(after_help = "Example:\n  shtool mesh particle.json --resolution 64 -o particle.ply")]
+    #[command(
+        after_help = "Examples:\n  shtool mesh particle.json -o particle.ply\n  shtool mesh particle.json --tolerance 1e-5 -o particle.stl\n  shtool mesh particle.json --resolution 64 -o preview.obj"
+    )]
     Mesh(mesh::MeshArgs),
     /// Volume, area, centroid, inertia, dimensions, sphericity, curvature of each particle.
     #[command(
-        after_help = "Examples:\n  shtool measure data/ellipsoid-1-2-5.json --json\n  shtool measure ../shared/data/sh/nist/cement141 --degree 20 --json"
+        after_help = "Examples:\n  shtool measure data/ellipsoid-1-2-5.json --json\n  shtool measure ../shared/data/sh/nist/cement141 --degree 20 --json\n  shtool measure particle.anm --gauss-bonnet"
     )]
     Measure(measure::Args),
     /// Bounding hierarchy S_K (Eq. 5-6) for a list of levels, certified on the whole sphere.
@@ -99,7 +101,7 @@ pub enum Command {
     AbradeCurve(abrade::Args),
     /// Build a statistical model (fingerprint) of a particle population.
     #[command(
-        after_help = "Examples:\n  shtool fingerprint ../shared/data/sh/nist/ma165 -o ma165-fingerprint.json\n  shtool fingerprint p*.json --model pca --variance-fraction 0.95 -o fp.json"
+        after_help = "Examples:\n  shtool fingerprint ../shared/data/sh/nist/ma165 -o ma165-fingerprint.json\n  shtool fingerprint p*.json --model pca --variance-fraction 0.95 -o fp.json\n  shtool fingerprint ../shared/data/sh/nist/cement141 --degree 20 -o fp.json --report"
     )]
     Fingerprint(fingerprint::FingerprintArgs),
     /// Draw new particles from a fingerprint, or from uniform coefficients (paper Fig. 1).
@@ -107,7 +109,7 @@ pub enum Command {
         after_help = "Examples:\n  shtool sample --fingerprint data/ma165-fingerprint.json -n 100 --seed 1 -o samples/\n  shtool sample --uniform -0.2,0.8 --degree 20 --decay 2 -n 10 -o fig1/"
     )]
     Sample(sample::SampleArgs),
-    /// Compare the descriptor distributions of two populations (KS tests, histograms).
+    /// Compare two populations: KS per descriptor, energy test on all, perfect-model reference.
     #[command(
         after_help = "Example:\n  shtool compare-populations samples/ --against ../shared/data/sh/nist/ma165 --plot compare.svg"
     )]

@@ -7,7 +7,7 @@
 use super::ShapeError;
 use super::certify::{CertifyOptions, RatioPair, certify_ratios_and_positivity};
 use super::particle::Particle;
-use super::sheval::degree_sup_bounds;
+use super::truncations::degree_sup_bounds;
 use crate::math::ByDegreeEvaluator;
 use serde::Serialize;
 
@@ -75,6 +75,7 @@ pub fn hierarchy(
     levels: &[usize],
     opts: &CertifyOptions,
 ) -> Result<Hierarchy, ShapeError> {
+    opts.validate()?;
     let q = validate_levels(levels, p.degree())?;
     let c = p.coeffs().truncated(*q.last().unwrap_or(&0))?;
     let ev = ByDegreeEvaluator::new(&c);

@@ -13,7 +13,7 @@
 
 use super::StatsError;
 use super::descriptors::{GridMeasurer, describe, descriptor_names};
-use super::models::{FitOptions, Model, empirical_quantile, fit, to_vec};
+use super::models::{Model, ModelOptions, empirical_quantile, fit, to_vec};
 use super::normalise::{PoseNormalisation, Rotator, normalise};
 use crate::math::ShCoeffs;
 use rayon::prelude::*;
@@ -35,7 +35,8 @@ pub struct NormalisationRecord {
     pub vector_layout: String,
 }
 
-/// Distribution of the equivalent radius (sampled independently of the shape).
+/// Distribution of the equivalent radius (its marginal; a copula fingerprint with a size
+/// variable draws R_eq jointly with the shape instead).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SizeModel {
     /// "empirical-log": quantile function of ln R_eq by linear interpolation of the sorted values.
@@ -115,7 +116,7 @@ pub struct Fingerprint {
 /// Options of [`build`].
 #[derive(Debug, Clone)]
 pub struct BuildOptions {
-    pub fit: FitOptions,
+    pub fit: ModelOptions,
     /// Truncate every particle to this degree; `None`: the common (smallest) degree.
     pub degree: Option<usize>,
     pub pose: PoseNormalisation,
@@ -126,7 +127,7 @@ pub struct BuildOptions {
 impl Default for BuildOptions {
     fn default() -> Self {
         BuildOptions {
-            fit: FitOptions::default(),
+            fit: ModelOptions::default(),
             degree: None,
             pose: PoseNormalisation::PrincipalAxes,
             units: None,
@@ -204,7 +205,7 @@ pub fn build(
         radii.push(req.ln());
         x.push(v);
     }
-    let model = fit(&x, opts.fit)?;
+    let model = fit(&x, &radii, opts.fit)?;
     radii.sort_by(f64::total_cmp);
     let names_d = descriptor_names(degree);
     let descriptors = names_d

@@ -1,0 +1,525 @@
+//! Gaussian copula with empirical marginals: the translation model x = F⁻¹(Φ(G)), G Gaussian, of
+//! Grigoriu, Garboczi & Kafali (2006, *Powder Technology* 166:123).
+//!
+//! Variables (all coupled by the correlation of their normal scores):
+//! * the coefficients of degree n < `phase_degree` (the form of the pose-aligned particle);
+//! * ln S_n for every degree n ≥ `split_degree` (that particle's roughness spectrum);
+//! * optionally ln R_eq (the size), so that size and shape are drawn jointly.
+//!
+//! A draw keeps the coefficients of n < `split_degree`; for `split_degree` ≤ n < `phase_degree`
+//! it keeps the direction of each degree block and rescales it to the drawn √S_n. From
+//! `phase_degree` on the phases are not modelled one by one: the roughness is an isotropic
+//! Gaussian field η (each degree block a uniform direction in ℝ^{2n+1}) **modulated by a random
+//! envelope**, h(u) = η(u) · exp(β_r z_r(u) + β_l z_l(u) + β_s z_s(u)), z_r an isotropic Gaussian
+//! field of degrees 1…4, z_l = u_x² and z_s = u_z² (x the long, z the short principal axis), all
+//! standardised over the sphere (area weights); each degree block of h is rescaled to the drawn
+//! √S_n, so the spectrum is exactly the drawn one. Why: for the same power, roughness spread evenly over the sphere has more area
+//! than real roughness, which is patchy (the area integrand √(r² + |∇r|²) is concave in
+//! |∇r|²), so with isotropic phases the samples are less spherical than their source; and where
+//! the roughness sits relative to the principal axes moves the extents L, W, T. (β_r, β_l, β_s)
+//! are fitted so that real particles whose roughness is replaced this way keep their mean
+//! sphericity, elongation and flatness. β = 0 gives isotropic phases.
+
+use super::{empirical_quantile, norm_cdf, norm_inv};
+use crate::math::{GlGeometry, ShtPlan};
+use crate::stats::StatsError;
+use crate::stats::descriptors::{GridMeasurer, describe, quad_weights};
+use crate::stats::rng::Stream;
+use nalgebra::{DMatrix, Matrix3, Vector3};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CopulaModel {
+    pub degree: usize,
+    /// Degrees from this one on have their power set by the modelled ln S_n.
+    pub split_degree: usize,
+    /// Degrees below this are modelled coefficient by coefficient (their phases are kept);
+    /// from it on, the roughness is an isotropic field modulated by a random envelope.
+    pub phase_degree: usize,
+    /// Empirical marginal (sorted values) of every copula variable: the (phase_degree)²
+    /// low-degree coefficients in vector layout, then ln S_n for n = split_degree…degree, then
+    /// (if `size_variable`) ln R_eq.
+    pub marginals: Vec<Vec<f64>>,
+    /// Lower Cholesky factor (row k has k + 1 entries) of the normal-score correlation.
+    pub copula_cholesky: Vec<Vec<f64>>,
+    /// β_random of the roughness envelope (all β 0: isotropic phases).
+    #[serde(default)]
+    pub envelope: f64,
+    /// β_long, β_short of the roughness envelope: weights of the standardised u_x² and u_z²
+    /// (x the long, z the short principal axis).
+    #[serde(default)]
+    pub envelope_axes: [f64; 2],
+    /// When β was calibrated: the mean sphericity, elongation and flatness shifts of the
+    /// regenerated real particles that remained, in standard errors of the source means.
+    #[serde(default)]
+    pub calibration_shift: Option<[f64; 3]>,
+    /// The last copula variable is ln R_eq (size drawn jointly with the shape).
+    #[serde(default)]
+    pub size_variable: bool,
+}
+
+/// Grid work of the roughness envelope, planned once per sampling run.
+pub struct EnvelopePlan {
+    plan: ShtPlan,
+    weights: Vec<f64>,
+    /// (u_x² − 1/3) and (u_z² − 1/3) at the grid nodes, standardised over the sphere.
+    axes: [Vec<f64>; 2],
+}
+
+impl EnvelopePlan {
+    pub fn new(degree: usize) -> Result<Self, StatsError> {
+        // Twice the band limit: h = η·exp(βz) is not band-limited; its projection onto degree N
+        // is taken on a grid that resolves the product's leading terms.
+        let geom = Arc::new(GlGeometry::for_band_limit(2 * degree.max(1)));
+        let weights = quad_weights(&geom);
+        let mut ux = Vec::with_capacity(weights.len());
+        let mut uz = Vec::with_capacity(weights.len());
+        for i in 0..geom.nlat() {
+            for j in 0..geom.nlon {
+                let u = geom.direction(i, j);
+                ux.push(u[0] * u[0]);
+                uz.push(u[2] * u[2]);
+            }
+        }
+        let std = |v: Vec<f64>| {
+            let (m, s) = weighted_mean_sd(&v, &weights);
+            v.iter().map(|x| (x - m) / s).collect::<Vec<f64>>()
+        };
+        let axes = [std(ux), std(uz)];
+        Ok(EnvelopePlan {
+            plan: ShtPlan::with_geometry(degree, geom, 1)?,
+            weights,
+            axes,
+        })
+    }
+}
+
+/// Degree of the random envelope field.
+pub const ENVELOPE_DEGREE: usize = 4;
+
+/// Fill the degrees n ≥ `phase` of `x` (vector layout, degrees < `phase` already hold the form)
+/// with roughness of block norms `amp[n − phase]`, modulated by exp(β z), z a random isotropic
+/// field of degrees 1…[`ENVELOPE_DEGREE`] standardised over the sphere (see the module doc).
+pub fn roughness(
+    x: &mut [f64],
+    degree: usize,
+    phase: usize,
+    amp: &[f64],
+    beta: [f64; 3],
+    plan: Option<&EnvelopePlan>,
+    s: &mut Stream,
+) -> Result<(), StatsError> {
+    for (k, n) in (phase..=degree).enumerate() {
+        let blk = &mut x[n * n..(n + 1) * (n + 1)];
+        for v in blk.iter_mut() {
+            *v = s.normal();
+        }
+        let norm = blk.iter().map(|d| d * d).sum::<f64>().sqrt().max(1e-300);
+        for v in blk.iter_mut() {
+            *v *= amp[k] / norm;
+        }
+    }
+    let (Some(ep), true) = (plan, beta != [0.0; 3] && phase <= degree) else {
+        return Ok(());
+    };
+    let np = phase * phase;
+    let mut env = vec![0.0; x.len()];
+    for v in env[1..(ENVELOPE_DEGREE.min(degree) + 1).pow(2)].iter_mut() {
+        *v = s.normal();
+    }
+    let mut eta = x.to_vec();
+    eta[..np].iter_mut().for_each(|v| *v = 0.0);
+    let zr = ep.plan.synthesis(&super::from_vec(degree, &env)?)?;
+    let mut h = ep.plan.synthesis(&super::from_vec(degree, &eta)?)?;
+    let (mr, sr) = weighted_mean_sd(&zr.values, &ep.weights);
+    for (k, hv) in h.values.iter_mut().enumerate() {
+        let e =
+            beta[0] * (zr.values[k] - mr) / sr + beta[1] * ep.axes[0][k] + beta[2] * ep.axes[1][k];
+        *hv *= e.exp();
+    }
+    let hc = super::to_vec(&ep.plan.analysis(&h)?);
+    for (k, n) in (phase..=degree).enumerate() {
+        let src = &hc[n * n..(n + 1) * (n + 1)];
+        let norm = src.iter().map(|d| d * d).sum::<f64>().sqrt();
+        if !(norm > 1e-300) {
+            continue; // keep the isotropic block
+        }
+        for (d, v) in x[n * n..(n + 1) * (n + 1)].iter_mut().zip(src) {
+            *d = v * amp[k] / norm;
+        }
+    }
+    Ok(())
+}
+
+/// Mean and standard deviation (floored at 1e-12) of grid values under quadrature weights.
+fn weighted_mean_sd(v: &[f64], w: &[f64]) -> (f64, f64) {
+    let ws: f64 = w.iter().sum();
+    let mu = v.iter().zip(w).map(|(x, w)| x * w).sum::<f64>() / ws;
+    let var = v
+        .iter()
+        .zip(w)
+        .map(|(x, w)| (x - mu).powi(2) * w)
+        .sum::<f64>()
+        / ws;
+    (mu, var.sqrt().max(1e-12))
+}
+
+/// Block norms √S_n of `v` for n = from…degree.
+fn block_norms(v: &[f64], from: usize, degree: usize) -> Vec<f64> {
+    (from..=degree)
+        .map(|n| {
+            v[n * n..(n + 1) * (n + 1)]
+                .iter()
+                .map(|c| c * c)
+                .sum::<f64>()
+                .sqrt()
+        })
+        .collect()
+}
+
+/// Targets of the envelope calibration.
+const TARGETS: [&str; 3] = ["sphericity", "elongation", "flatness"];
+
+/// Mean change of [`TARGETS`] when the roughness (n ≥ `phase`) of the particles `x` is replaced
+/// by [`roughness`] with the same spectrum and envelope β (common random numbers: stream i for
+/// particle i). Particles that stop being star-shaped are left out.
+fn shifts(
+    x: &[Vec<f64>],
+    real: &[[f64; 3]],
+    degree: usize,
+    phase: usize,
+    beta: [f64; 3],
+    measurer: &GridMeasurer,
+    plan: &EnvelopePlan,
+) -> [f64; 3] {
+    let d: Vec<[f64; 3]> = x
+        .par_iter()
+        .enumerate()
+        .filter_map(|(i, v)| {
+            let mut y = v.clone();
+            let amp = block_norms(v, phase, degree);
+            let mut s = Stream::new(0x5eed_e4e1, i as u64);
+            roughness(&mut y, degree, phase, &amp, beta, Some(plan), &mut s).ok()?;
+            let c = super::from_vec(degree, &y).ok()?;
+            let d = describe(measurer, &c).ok()?;
+            let mut out = [0.0; 3];
+            for (k, t) in TARGETS.iter().enumerate() {
+                out[k] = d.get(t)? - real[i][k];
+            }
+            Some(out)
+        })
+        .collect();
+    let n = d.len().max(1) as f64;
+    let mut m = [0.0; 3];
+    for (k, mk) in m.iter_mut().enumerate() {
+        *mk = d.iter().map(|v| v[k]).sum::<f64>() / n;
+    }
+    m
+}
+
+/// The envelope (β_random, β_long, β_short) at which real particles whose roughness is replaced
+/// keep their mean sphericity, elongation and flatness: a Newton step from a finite-difference
+/// Jacobian, then Broyden updates, on shifts in standard errors of the source means; the best
+/// point evaluated is kept. Returns β and the remaining shifts in standard errors.
+fn calibrate_envelope(
+    x: &[Vec<f64>],
+    degree: usize,
+    phase: usize,
+) -> Result<([f64; 3], [f64; 3]), StatsError> {
+    if phase > degree {
+        return Ok(([0.0; 3], [0.0; 3]));
+    }
+    let measurer = GridMeasurer::new(degree)?;
+    let plan = EnvelopePlan::new(degree)?;
+    let real: Vec<[f64; 3]> = x
+        .par_iter()
+        .map(|v| {
+            let d = describe(&measurer, &super::from_vec(degree, v)?)?;
+            let mut out = [0.0; 3];
+            for (k, t) in TARGETS.iter().enumerate() {
+                out[k] = d
+                    .get(t)
+                    .ok_or_else(|| StatsError::Invalid(format!("descriptor {t} missing")))?;
+            }
+            Ok(out)
+        })
+        .collect::<Result<_, StatsError>>()?;
+    let n = real.len() as f64;
+    let mut se = [0.0; 3];
+    for (k, sk) in se.iter_mut().enumerate() {
+        let m = real.iter().map(|r| r[k]).sum::<f64>() / n;
+        let v = real.iter().map(|r| (r[k] - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+        *sk = (v / n).sqrt().max(1e-12);
+    }
+    let g = |b: [f64; 3]| {
+        let s = shifts(x, &real, degree, phase, b, &measurer, &plan);
+        Vector3::new(s[0] / se[0], s[1] / se[1], s[2] / se[2])
+    };
+    let clamp = |b: Vector3<f64>| {
+        [
+            b[0].clamp(0.0, 3.0),
+            b[1].clamp(-3.0, 3.0),
+            b[2].clamp(-3.0, 3.0),
+        ]
+    };
+    let mut b = Vector3::new(1.0, 0.0, 0.0);
+    let mut gb = g([b[0], b[1], b[2]]);
+    let mut best = ([b[0], b[1], b[2]], gb);
+    let h = 0.3;
+    let mut jac = Matrix3::zeros();
+    for c in 0..3 {
+        let mut bc = b;
+        bc[c] += h;
+        let gc = g([bc[0], bc[1], bc[2]]);
+        jac.set_column(c, &((gc - gb) / h));
+    }
+    for _ in 0..5 {
+        if gb.norm() < 0.2 {
+            break;
+        }
+        let Some(inv) = jac.try_inverse() else { break };
+        let nb = Vector3::from(clamp(b - inv * gb));
+        let ng = g([nb[0], nb[1], nb[2]]);
+        if ng.norm() < best.1.norm() {
+            best = ([nb[0], nb[1], nb[2]], ng);
+        }
+        let db = nb - b;
+        let dd = db.norm_squared();
+        if dd > 1e-12 {
+            jac += (ng - gb - jac * db) * db.transpose() / dd;
+        }
+        b = nb;
+        gb = ng;
+    }
+    Ok((best.0, [best.1[0], best.1[1], best.1[2]]))
+}
+
+/// Copula variables of one coefficient vector: low-degree coefficients, then ln S_n.
+fn variables(v: &[f64], degree: usize, split: usize, phase: usize) -> Vec<f64> {
+    let mut out = v[..phase * phase].to_vec();
+    for n in split..=degree {
+        let s: f64 = v[n * n..(n + 1) * (n + 1)].iter().map(|c| c * c).sum();
+        out.push(s.max(1e-300).ln());
+    }
+    out
+}
+
+/// Options of [`CopulaModel::fit`].
+#[derive(Debug, Clone, Copy)]
+pub struct CopulaOptions {
+    pub split_degree: usize,
+    pub phase_degree: usize,
+    /// (β_random, β_long, β_short) of the roughness envelope; `None`: calibrated on the
+    /// population.
+    pub envelope: Option<[f64; 3]>,
+}
+
+impl CopulaModel {
+    /// Fit to normalised coefficient vectors `x`; `log_radius` (one per particle) makes the size a
+    /// copula variable.
+    pub fn fit(
+        x: &[Vec<f64>],
+        log_radius: Option<&[f64]>,
+        o: CopulaOptions,
+    ) -> Result<Self, StatsError> {
+        let p = x[0].len();
+        let degree = ((p as f64).sqrt().round() as usize).saturating_sub(1);
+        if o.split_degree > o.phase_degree {
+            return Err(StatsError::Invalid(format!(
+                "split degree {} is above the phase degree {}",
+                o.split_degree, o.phase_degree
+            )));
+        }
+        let split = o.split_degree.min(degree + 1);
+        let phase = o.phase_degree.min(degree + 1);
+        let mut vars: Vec<Vec<f64>> = x
+            .iter()
+            .map(|v| variables(v, degree, split, phase))
+            .collect();
+        if let Some(lr) = log_radius {
+            if lr.len() != x.len() {
+                return Err(StatsError::Invalid(format!(
+                    "{} sizes for {} particles",
+                    lr.len(),
+                    x.len()
+                )));
+            }
+            for (v, r) in vars.iter_mut().zip(lr) {
+                v.push(*r);
+            }
+        }
+        let q = vars[0].len();
+        let n = vars.len();
+        let mut marginals = Vec::with_capacity(q);
+        let mut z = DMatrix::zeros(n, q);
+        for c in 0..q {
+            let col: Vec<f64> = vars.iter().map(|v| v[c]).collect();
+            let mut idx: Vec<usize> = (0..n).collect();
+            idx.sort_by(|&a, &b| col[a].total_cmp(&col[b]));
+            for (rank, &i) in idx.iter().enumerate() {
+                z[(i, c)] = norm_inv((rank as f64 + 0.5) / n as f64);
+            }
+            let mut s = col;
+            s.sort_by(f64::total_cmp);
+            marginals.push(s);
+        }
+        let copula_cholesky = normal_score_cholesky(&z)?;
+        let (envelope, calibration_shift) = match o.envelope {
+            Some(b) if b.iter().all(|v| v.is_finite()) => (b, None),
+            Some(b) => {
+                return Err(StatsError::Invalid(format!(
+                    "roughness envelope {b:?} is not finite"
+                )));
+            }
+            None => {
+                let (b, s) = calibrate_envelope(x, degree, phase)?;
+                (b, Some(s))
+            }
+        };
+        Ok(CopulaModel {
+            degree,
+            split_degree: split,
+            phase_degree: phase,
+            marginals,
+            copula_cholesky,
+            envelope: envelope[0],
+            envelope_axes: [envelope[1], envelope[2]],
+            calibration_shift,
+            size_variable: log_radius.is_some(),
+        })
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        let (degree, split, phase) = (self.degree, self.split_degree, self.phase_degree);
+        if split > phase || phase > degree + 1 {
+            return Err(format!(
+                "need split degree {split} ≤ phase degree {phase} ≤ degree {degree} + 1"
+            ));
+        }
+        let q = phase * phase + (degree + 1 - split) + self.size_variable as usize;
+        if self.marginals.len() != q
+            || self.copula_cholesky.len() != q
+            || self
+                .copula_cholesky
+                .iter()
+                .enumerate()
+                .any(|(r, row)| row.len() != r + 1)
+        {
+            return Err(format!(
+                "copula arrays have inconsistent lengths (want {q} variables)"
+            ));
+        }
+        for (c, s) in self.marginals.iter().enumerate() {
+            super::Marginal::Empirical { sorted: s.clone() }
+                .check()
+                .map_err(|e| format!("copula marginal {c}: {e}"))?;
+        }
+        if self
+            .copula_cholesky
+            .iter()
+            .flatten()
+            .any(|v| !v.is_finite())
+            || !self.envelope.is_finite()
+            || self.envelope_axes.iter().any(|v| !v.is_finite())
+        {
+            return Err("non-finite copula correlation or envelope".into());
+        }
+        Ok(())
+    }
+
+    /// (β_random, β_long, β_short).
+    pub fn beta(&self) -> [f64; 3] {
+        [self.envelope, self.envelope_axes[0], self.envelope_axes[1]]
+    }
+
+    /// One draw: the normalised coefficient vector and, with `size_variable`, ln R_eq.
+    pub fn draw(
+        &self,
+        plan: Option<&EnvelopePlan>,
+        s: &mut Stream,
+    ) -> Result<(Vec<f64>, Option<f64>), StatsError> {
+        let q = self.marginals.len();
+        let w: Vec<f64> = (0..q).map(|_| s.normal()).collect();
+        let v: Vec<f64> = (0..q)
+            .map(|r| {
+                let z: f64 = self.copula_cholesky[r]
+                    .iter()
+                    .zip(&w)
+                    .map(|(l, w)| l * w)
+                    .sum();
+                empirical_quantile(&self.marginals[r], norm_cdf(z))
+            })
+            .collect();
+        let (degree, split, phase) = (self.degree, self.split_degree, self.phase_degree);
+        let np = phase * phase;
+        let mut x = vec![0.0; (degree + 1) * (degree + 1)];
+        x[..np].copy_from_slice(&v[..np]);
+        let amp: Vec<f64> = (split..=degree)
+            .map(|n| v[np + n - split].exp().sqrt())
+            .collect();
+        for n in split..phase.min(degree + 1) {
+            let blk = &mut x[n * n..(n + 1) * (n + 1)];
+            let norm = blk.iter().map(|d| d * d).sum::<f64>().sqrt().max(1e-300);
+            for d in blk.iter_mut() {
+                *d *= amp[n - split] / norm;
+            }
+        }
+        roughness(
+            &mut x,
+            degree,
+            phase,
+            &amp[phase - split..],
+            self.beta(),
+            plan,
+            s,
+        )?;
+        let size = self.size_variable.then(|| v[q - 1]);
+        Ok((x, size))
+    }
+}
+
+/// Cholesky factor of the correlation of the columns of `z` (normal scores), jittered if needed.
+fn normal_score_cholesky(z: &DMatrix<f64>) -> Result<Vec<Vec<f64>>, StatsError> {
+    let k = z.ncols();
+    let mut corr = DMatrix::identity(k, k);
+    for a in 0..k {
+        for b in 0..a {
+            let (ca, cb) = (z.column(a), z.column(b));
+            let den = ca.norm() * cb.norm();
+            let r = if den > 0.0 { ca.dot(&cb) / den } else { 0.0 };
+            corr[(a, b)] = r;
+            corr[(b, a)] = r;
+        }
+    }
+    let mut jitter = 0.0;
+    let chol = loop {
+        let mut m = corr.clone();
+        for d in 0..k {
+            m[(d, d)] += jitter;
+        }
+        if let Some(c) = m.cholesky() {
+            let mut l = c.unpack();
+            if jitter > 0.0 {
+                // Renormalise rows so the diagonal of L Lᵀ stays 1.
+                for r in 0..k {
+                    let s = l.row(r).norm();
+                    for q in 0..k {
+                        l[(r, q)] /= s;
+                    }
+                }
+            }
+            break l;
+        }
+        jitter = if jitter == 0.0 { 1e-10 } else { jitter * 10.0 };
+        if jitter > 1.0 {
+            return Err(StatsError::Invalid(
+                "copula correlation matrix is not positive definite".into(),
+            ));
+        }
+    };
+    Ok((0..k)
+        .map(|r| (0..=r).map(|q| chol[(r, q)]).collect())
+        .collect())
+}
