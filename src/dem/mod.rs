@@ -14,6 +14,7 @@
 
 pub mod law;
 pub mod nodes;
+pub mod pipeline;
 pub mod pose;
 pub mod query;
 pub mod reference;
