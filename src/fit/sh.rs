@@ -27,13 +27,13 @@ pub fn angles(d: &V3) -> (f64, f64) {
 /// The math core's Gauss–Legendre grid for band limit `g` (`g + 1` rings, a 5-smooth number of
 /// longitudes ≥ 2g + 2), with the direction helpers the ray caster needs.
 #[derive(Debug, Clone)]
-pub struct Grid {
+pub struct RayGrid {
     pub geo: Arc<GlGeometry>,
 }
 
-impl Grid {
-    pub fn for_band_limit(g: usize) -> Grid {
-        Grid {
+impl RayGrid {
+    pub fn for_band_limit(g: usize) -> RayGrid {
+        RayGrid {
             geo: Arc::new(GlGeometry::for_band_limit(g)),
         }
     }
@@ -62,7 +62,7 @@ impl Grid {
 /// Quadrature analysis (paper Eq. 3) of values `v[i * nlon + j]` on `grid` up to degree `lmax`
 /// by the math core's transform ([`ShtPlan`]); exact for band-limited data when `lmax` ≤ the
 /// grid's band limit, and an L2 projection of the sampled function otherwise.
-pub fn analysis(grid: &Grid, v: &[f64], lmax: usize) -> ShCoeffs {
+pub fn analysis(grid: &RayGrid, v: &[f64], lmax: usize) -> ShCoeffs {
     let plan = ShtPlan::with_geometry(lmax, grid.geo.clone(), 1).expect("grid band limit ≥ degree");
     let g = GlGrid {
         geometry: grid.geo.clone(),
@@ -73,27 +73,10 @@ pub fn analysis(grid: &Grid, v: &[f64], lmax: usize) -> ShCoeffs {
 }
 
 /// r on `grid` by the math core's transform.
-pub fn synthesis(c: &ShCoeffs, grid: &Grid) -> Vec<f64> {
+pub fn synthesis(c: &ShCoeffs, grid: &RayGrid) -> Vec<f64> {
     let plan =
         ShtPlan::with_geometry(c.degree(), grid.geo.clone(), 1).expect("grid band limit ≥ degree");
     plan.synthesis(c).expect("finite coefficients").values
-}
-
-/// Enclosed volume (1/3)∫ r³ dΩ, exact by Gauss–Legendre quadrature on a grid of band limit
-/// ⌈3N/2⌉ + 1.
-pub fn volume(c: &ShCoeffs) -> f64 {
-    let g = Grid::for_band_limit((3 * c.degree()).div_ceil(2) + 1);
-    let r = synthesis(c, &g);
-    let mut v = 0.0;
-    for i in 0..g.nlat() {
-        let w = g.cell(i);
-        let nlon = g.nlon();
-        v += w * r[i * nlon..(i + 1) * nlon]
-            .iter()
-            .map(|x| x * x * x)
-            .sum::<f64>();
-    }
-    v / 3.0
 }
 
 #[cfg(test)]
@@ -107,7 +90,7 @@ mod tests {
         c.set(2, 1, 0.1).unwrap();
         c.set(5, -3, -0.05).unwrap();
         c.set(8, 8, 0.02).unwrap();
-        let g = Grid::for_band_limit(12);
+        let g = RayGrid::for_band_limit(12);
         let v = synthesis(&c, &g);
         let d = analysis(&g, &v, 8);
         for (x, y) in d.a_slice().iter().zip(c.a_slice()) {
@@ -117,6 +100,6 @@ mod tests {
             assert!((x - y).abs() < 1e-13);
         }
         let s = ShCoeffs::sphere(2.0, 4);
-        assert!((volume(&s) - 4.0 / 3.0 * PI * 8.0).abs() < 1e-12);
+        assert!((crate::shape::measures::volume(&s) - 4.0 / 3.0 * PI * 8.0).abs() < 1e-12);
     }
 }
