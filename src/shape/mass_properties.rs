@@ -70,7 +70,8 @@ pub struct Measures {
     pub inertia: [[f64; 3]; 3],
     /// Ascending.
     pub principal_moments: [f64; 3],
-    /// Unit axes, one per principal moment.
+    /// Unit axes as rows, one per principal moment: e₁ the long axis, e₃ = e₁ × e₂
+    /// ([`crate::math::principal_axes`]; e₁, e₂ with their largest component positive).
     pub principal_axes: [[f64; 3]; 3],
     pub r_min: f64,
     pub r_max: f64,
@@ -110,29 +111,6 @@ pub struct Measures {
 #[inline]
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-fn sym_eigen(m: [[f64; 3]; 3]) -> ([f64; 3], [[f64; 3]; 3]) {
-    let mat = nalgebra::Matrix3::from_fn(|i, j| m[i][j]);
-    let eig = nalgebra::SymmetricEigen::new(mat);
-    let mut idx = [0usize, 1, 2];
-    idx.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
-    let mut vals = [0.0; 3];
-    let mut axes = [[0.0; 3]; 3];
-    for (o, &i) in idx.iter().enumerate() {
-        vals[o] = eig.eigenvalues[i];
-        let col = eig.eigenvectors.column(i);
-        // sign convention: largest component positive
-        let mut v = [col[0], col[1], col[2]];
-        let big = (0..3)
-            .max_by(|&a, &b| v[a].abs().total_cmp(&v[b].abs()))
-            .unwrap_or(0);
-        if v[big] < 0.0 {
-            v = [-v[0], -v[1], -v[2]];
-        }
-        axes[o] = v;
-    }
-    (vals, axes)
 }
 
 /// Volume (Eq. 14) of the expansion `c`, exact (grid for degree 3K).
@@ -235,7 +213,14 @@ pub fn measure(
             inertia[a][b] = cur.j[a][b] - v * (c2 * d - cen[a] * cen[b]);
         }
     }
-    let (principal_moments, principal_axes) = sym_eigen(inertia);
+    // the principal-axis convention of math::principal_axes; no third moment is computed here,
+    // so e₁ and e₂ have their largest component positive
+    let frame = crate::math::principal_axes::principal_frame(
+        inertia,
+        crate::math::principal_axes::TensorKind::Inertia,
+        None,
+    );
+    let (principal_moments, principal_axes) = (frame.values, frame.axes);
     let deq = (6.0 * v / PI).cbrt();
     let area = cur.area;
     // L, W, T from the surface points of a grid of ~2K rings and of one 1.5× finer (reported);

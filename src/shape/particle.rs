@@ -24,7 +24,7 @@ impl Particle {
 
     /// Volume (Eq. 14) of the full expansion, exact by quadrature.
     pub fn volume(&self) -> f64 {
-        super::measures::volume(&self.coeffs)
+        super::volume(&self.coeffs)
     }
 
     /// Every measure of the full expansion ([`super::measure`] at the particle's degree).
