@@ -60,7 +60,7 @@ pub fn run(a: MeshArgs) -> Result<()> {
             &[("rings", "--resolution"), ("volume_rel_tol", "--tolerance")],
         )
     })?;
-    let g = crate::fit::sh::Grid::for_band_limit((2 * k).max(8));
+    let g = crate::fit::sh::RayGrid::for_band_limit((2 * k).max(8));
     let rmin = crate::fit::sh::synthesis(&c, &g)
         .into_iter()
         .fold(f64::INFINITY, f64::min);

@@ -287,7 +287,7 @@ fn fit_mesh(
             (c, s.star, Some(grid_band_limit(o.degree, o.oversampling)))
         }
         FitMethod::Lsq => {
-            let s = quadrature::cast(&prep.bvh, super::sh::Grid::for_band_limit(40))?;
+            let s = quadrature::cast(&prep.bvh, super::sh::RayGrid::for_band_limit(40))?;
             let w = vertex_areas(&prep.mesh);
             let f = lsq::fit_points(&prep.mesh.vertices, Some(&w), &lsq_opts(o))?;
             (f.coeffs, s.star, None)

@@ -4,13 +4,13 @@
 //! above the fitted degree into the kept coefficients.
 
 use super::FitError;
-use super::sh::{Grid, ShCoeffs, analysis};
+use super::sh::{RayGrid, ShCoeffs, analysis};
 use crate::mesh::{Bvh, RayHit, StarReport, star::merge_tol};
 
 /// Radii on a grid and the crossing statistics of its rays (solid-angle weighted).
 #[derive(Debug, Clone)]
 pub struct RadialSamples {
-    pub grid: Grid,
+    pub grid: RayGrid,
     pub r: Vec<f64>,
     pub star: StarReport,
 }
@@ -18,7 +18,7 @@ pub struct RadialSamples {
 /// Cast the grid's rays from the origin; outermost crossing per ray. Rays that hit nothing
 /// (holes) are filled from the nearest valid rays of the same ring (or the mean radius of all
 /// hits); [`FitError::NoHits`] when no ray hits at all.
-pub fn cast(bvh: &Bvh, grid: Grid) -> Result<RadialSamples, FitError> {
+pub fn cast(bvh: &Bvh, grid: RayGrid) -> Result<RadialSamples, FitError> {
     let nlon = grid.nlon();
     let mut r = vec![f64::NAN; grid.len()];
     let mut hits: Vec<RayHit> = Vec::new();
@@ -111,7 +111,7 @@ pub fn grid_band_limit(n: usize, os: f64) -> usize {
 
 /// Fit to degree `n` with a grid of band limit `grid_band_limit(n, os)`.
 pub fn fit(bvh: &Bvh, n: usize, os: f64) -> Result<(ShCoeffs, RadialSamples), FitError> {
-    let s = cast(bvh, Grid::for_band_limit(grid_band_limit(n, os)))?;
+    let s = cast(bvh, RayGrid::for_band_limit(grid_band_limit(n, os)))?;
     let c = analysis(&s.grid, &s.r, n);
     Ok((c, s))
 }
