@@ -265,6 +265,15 @@ fn every_command_that_takes_files_takes_folders() {
     let (c, out, err) = shtool(&["info", &dir]);
     assert_eq!(c, 0, "{err}");
     assert!(out.contains("ma165-anm-00002.json"), "{out}");
+    // commands that take one file say so for a folder (usage)
+    let out = common::tmpdir("one-file-out");
+    let (xj, xp) = (s(&out.join("x.json")), s(&out.join("x.ply")));
+    for a in [
+        vec!["convert", dir.as_str(), xj.as_str()],
+        vec!["mesh", dir.as_str(), "-o", xp.as_str()],
+    ] {
+        expect(&a, 2, &["is a folder, but this command takes one file"]);
+    }
     // a folder without coefficient files: invalid input data, naming the folder
     let empty = common::tmpdir("empty-folder");
     for cmd in ["measure", "abrade-curve", "info"] {

@@ -31,9 +31,22 @@ impl ReadArgs {
     }
 
     pub fn read(&self, path: &Path) -> Result<CoeffFile> {
+        one_file(path)?;
         CoeffFile::read(path, self.options())
             .with_context(|| format!("cannot read coefficients from {}", path.display()))
     }
+}
+
+/// Refuses a folder where a command takes one file (exit code 2), saying which commands take
+/// folders.
+pub fn one_file(path: &Path) -> Result<()> {
+    if path.is_dir() {
+        anyhow::bail!(super::exit::Usage(format!(
+            "{} is a folder, but this command takes one file; measure, hierarchy, abrade-curve, info, fit, fingerprint and compare-populations take folders",
+            path.display()
+        )));
+    }
+    Ok(())
 }
 
 /// Expand directories into the files they contain that `keep` accepts (sorted); files given by

@@ -34,6 +34,7 @@ pub struct MeshArgs {
 }
 
 pub fn run(a: MeshArgs) -> Result<()> {
+    super::common::one_file(&a.coeffs)?;
     let f = CoeffFile::read(
         &a.coeffs,
         ReadOptions {
