@@ -3,7 +3,7 @@
 mod common;
 use shtool::stats::StatsError;
 use shtool::stats::fingerprint::{BuildOptions, Fingerprint, build};
-use shtool::stats::models::{FitOptions, MarginalKind, ModelKind};
+use shtool::stats::models::{MarginalKind, ModelKind, ModelOptions};
 
 #[test]
 fn every_model_builds_roundtrips_and_validates() {
@@ -17,7 +17,7 @@ fn every_model_builds_roundtrips_and_validates() {
         (ModelKind::Copula, MarginalKind::Empirical),
     ] {
         let opts = BuildOptions {
-            fit: FitOptions {
+            fit: ModelOptions {
                 kind,
                 marginal,
                 ..Default::default()

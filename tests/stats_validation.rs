@@ -1,96 +1,126 @@
-//! The acceptance check of issue 5: a copula fingerprint of ma165 reproduces the descriptor
-//! distributions of the real population (two-sample KS at α = 0.01 on every descriptor), also
-//! against particles it was not built from (split half).
+//! Fingerprint fidelity, fast version of `examples/fingerprint_validation.rs` (full numbers in
+//! docs/fingerprints.md §6): the default model of ma165 and cement141 at degree 20, 600 samples,
+//! checked against its source with the calibrated tests of `stats::validate` — KS per descriptor,
+//! mean offset in standard errors of the source mean, the energy test on all descriptors — and
+//! against the other family (samples must stay as far from it as the source is). The
+//! isotropic-phase variant (envelope 0) must show the sphericity bias the envelope removes.
 
 mod common;
+use shtool::io::{CoeffFile, ReadOptions};
 use shtool::math::ShCoeffs;
-use shtool::stats::compare::{compare, describe_population};
-use shtool::stats::fingerprint::{BuildOptions, build};
+use shtool::stats::compare::{PopulationDescriptors, describe_population, ks};
+use shtool::stats::fingerprint::{BuildOptions, Fingerprint, build};
+use shtool::stats::models::ModelOptions;
 use shtool::stats::sample::{SampleOptions, Source, sample};
+use shtool::stats::validate::validate;
 
-#[test]
-fn copula_fingerprint_passes_ks_on_every_descriptor() {
-    let pop = common::ma165(None, None);
-    let fp = build(&pop, &[], &BuildOptions::default()).unwrap();
+fn family(name: &str) -> Vec<ShCoeffs> {
+    let files = common::ma165_files(&common::nist_dir(name));
+    assert!(!files.is_empty(), "no particle files in the {name} folder");
+    let opts = ReadOptions {
+        max_degree: Some(20),
+        format: None,
+    };
+    files
+        .iter()
+        .map(|p| {
+            CoeffFile::read(p, opts)
+                .unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+                .coeffs
+                .truncated(20)
+                .unwrap()
+        })
+        .collect()
+}
+
+fn draw(fp: &Fingerprint, n: usize, seed: u64) -> (PopulationDescriptors, f64) {
     let opts = SampleOptions {
-        count: 1000,
-        seed: 1,
+        count: n,
+        seed,
         random_orientation: false,
         max_attempts: 1000,
         threads: 0,
     };
-    let (drawn, summary) = sample(&Source::Fingerprint(&fp), &opts).unwrap();
-    assert!(
-        summary.invalid_rate < 0.05,
-        "invalid-draw rate {}",
-        summary.invalid_rate
-    );
-    let samples: Vec<ShCoeffs> = drawn.into_iter().map(|d| d.coeffs).collect();
-    let ds = describe_population(&samples, &[]).unwrap();
-    let dr = describe_population(&pop, &[]).unwrap();
-    let rows = compare(&ds, &dr).unwrap();
-    assert!(rows.len() >= 10);
-    for r in &rows {
+    let (d, s) = sample(&Source::Fingerprint(fp), &opts).unwrap();
+    let c: Vec<ShCoeffs> = d.into_iter().map(|d| d.coeffs).collect();
+    (describe_population(&c, &[]).unwrap(), s.invalid_rate)
+}
+
+fn check(name: &str, other: &str) {
+    let pop = family(name);
+    let src = describe_population(&pop, &[]).unwrap();
+    let od = describe_population(&family(other), &[]).unwrap();
+    let fp = build(&pop, &[], &BuildOptions::default()).unwrap();
+    let (ds, invalid) = draw(&fp, 600, 1);
+    assert!(invalid < 0.03, "{name}: invalid-draw rate {invalid}");
+    let v = validate(&ds, &src, 199, 1).unwrap();
+    for r in &v.descriptors {
         eprintln!(
-            "{:<20} D = {:.4} p = {:.3e}",
-            r.descriptor, r.ks_statistic, r.p_value
-        );
-    }
-    for r in &rows {
-        assert!(
-            r.p_value >= 0.01,
-            "{} fails KS: D = {} p = {}",
+            "{name} {:<18} D = {:.3} (perfect model {:.3}) p = {:.3} Δmean = {:+.2} se sd ratio {:.2}",
             r.descriptor,
             r.ks_statistic,
-            r.p_value
+            r.perfect_model_d,
+            r.p_value,
+            r.mean_offset_se,
+            r.sd_ratio
         );
     }
+    eprintln!("{name} energy p = {:.3}", v.energy.p_value);
+    for r in &v.descriptors {
+        // One seed: a calibrated test passes at α = 0.01 in 99 % of runs of a perfect model;
+        // the 5-seed medians (≥ 0.1) are in the docs.
+        assert!(r.p_value >= 0.01, "{name} {}: {r:?}", r.descriptor);
+        assert!(
+            r.mean_offset_se.abs() <= 2.0,
+            "{name} {}: {r:?}",
+            r.descriptor
+        );
+        // Far from the other family as the source is.
+        let (a, b, o) = (
+            ds.get(&r.descriptor).unwrap(),
+            src.get(&r.descriptor).unwrap(),
+            od.get(&r.descriptor).unwrap(),
+        );
+        let (d_s, d_src) = (ks(a, o).unwrap().0, ks(b, o).unwrap().0);
+        assert!(
+            d_s >= d_src - 0.05,
+            "{name} {}: D(samples, {other}) = {d_s} but D(source, {other}) = {d_src}",
+            r.descriptor
+        );
+    }
+    assert!(v.energy.p_value >= 0.01, "{name}: {:?}", v.energy);
 
-    // Split half: build on the odd-numbered particles, compare with the even-numbered ones.
-    let a: Vec<ShCoeffs> = pop.iter().step_by(2).cloned().collect();
-    let b: Vec<ShCoeffs> = pop.iter().skip(1).step_by(2).cloned().collect();
-    let fp = build(&a, &[], &BuildOptions::default()).unwrap();
-    let (drawn, _) = sample(
-        &Source::Fingerprint(&fp),
-        &SampleOptions { seed: 2, ..opts },
-    )
-    .unwrap();
-    let samples: Vec<ShCoeffs> = drawn.into_iter().map(|d| d.coeffs).collect();
-    let (dsm, da, db) = (
-        describe_population(&samples, &[]).unwrap(),
-        describe_population(&a, &[]).unwrap(),
-        describe_population(&b, &[]).unwrap(),
+    // Isotropic phases (the former model): the same power per degree gives too much area.
+    let iso = BuildOptions {
+        fit: ModelOptions {
+            envelope: Some([0.0; 3]),
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let (di, _) = draw(&build(&pop, &[], &iso).unwrap(), 600, 1);
+    let vi = validate(&di, &src, 0, 1).unwrap();
+    let s = vi
+        .descriptors
+        .iter()
+        .find(|r| r.descriptor == "sphericity")
+        .unwrap();
+    eprintln!(
+        "{name} isotropic phases: sphericity Δmean = {:+.2} se",
+        s.mean_offset_se
     );
-    let vs_b = compare(&dsm, &db).unwrap();
-    let vs_a = compare(&dsm, &da).unwrap();
-    let a_b = compare(&da, &db).unwrap();
-    for ((rb, ra), rab) in vs_b.iter().zip(&vs_a).zip(&a_b) {
-        eprintln!(
-            "split {:<18} vs unseen half D = {:.3} p = {:.2e} | vs own half D = {:.3} p = {:.2e} | halves D = {:.3}",
-            rb.descriptor,
-            rb.ks_statistic,
-            rb.p_value,
-            ra.ks_statistic,
-            ra.p_value,
-            rab.ks_statistic
-        );
-        // In sample: indistinguishable from the half it was built on.
-        assert!(
-            ra.p_value >= 0.01,
-            "split half (own half): {} D = {} p = {}",
-            ra.descriptor,
-            ra.ks_statistic,
-            ra.p_value
-        );
-        // Out of sample (100 unseen particles): the halves themselves differ (elongation D ≈ 0.18
-        // between the two real halves, p ≈ 0.08), so the bar is α = 0.001 here; the measured
-        // numbers are in docs/fingerprints.md.
-        assert!(
-            rb.p_value >= 0.001,
-            "split half (unseen half): {} D = {} p = {}",
-            rb.descriptor,
-            rb.ks_statistic,
-            rb.p_value
-        );
-    }
+    assert!(
+        s.mean_offset_se < -1.0,
+        "{name}: isotropic phases should bias sphericity: {s:?}"
+    );
+}
+
+#[test]
+fn ma165_default_model_matches_its_source() {
+    check("ma165", "cement141");
+}
+
+#[test]
+fn cement141_default_model_matches_its_source() {
+    check("cement141", "ma165");
 }

@@ -17,8 +17,8 @@ use super::certify::{CertifyOptions, RatioPair, certify_positive, certify_ratios
 use super::curvature::gauss_curvature_integral;
 use super::dimensions::dimensions;
 use super::particle::Particle;
-use super::sheval::degree_sup_bounds;
 use super::surface_grid::{Grid, SurfaceSums, by_degree_volume_area, surface_sums, volume_on};
+use super::truncations::degree_sup_bounds;
 use crate::math::ByDegreeEvaluator;
 use crate::math::ShCoeffs;
 use crate::math::grid::good_fft_size;

@@ -13,8 +13,12 @@ pub mod local_geometry;
 pub mod mass_properties;
 pub mod options;
 pub mod particle;
-pub mod sheval;
 mod surface_grid;
+pub mod truncations;
+
+/// Former name of [`truncations`].
+#[doc(hidden)]
+pub use truncations as sheval;
 
 pub use abrasion::{AbrasionCurve, AbrasionRow, abrasion_curve};
 pub use dimensions::dimensions;
