@@ -32,8 +32,7 @@ impl ReadArgs {
 
     pub fn read(&self, path: &Path) -> Result<CoeffFile> {
         one_file(path)?;
-        CoeffFile::read(path, self.options())
-            .with_context(|| format!("cannot read coefficients from {}", path.display()))
+        CoeffFile::read(path, self.options()).context("cannot read coefficients")
     }
 }
 
