@@ -63,6 +63,8 @@ pub struct CopulaModel {
 /// Grid work of the roughness envelope, planned once per sampling run.
 pub struct EnvelopePlan {
     plan: ShtPlan,
+    /// The random field's plan (degree [`ENVELOPE_DEGREE`]) on the same grid.
+    plan_env: ShtPlan,
     weights: Vec<f64>,
     /// (u_x² − 1/3) and (u_z² − 1/3) at the grid nodes, standardised over the sphere.
     axes: [Vec<f64>; 2],
@@ -70,9 +72,11 @@ pub struct EnvelopePlan {
 
 impl EnvelopePlan {
     pub fn new(degree: usize) -> Result<Self, StatsError> {
-        // Twice the band limit: h = η·exp(βz) is not band-limited; its projection onto degree N
-        // is taken on a grid that resolves the product's leading terms.
-        let geom = Arc::new(GlGeometry::for_band_limit(2 * degree.max(1)));
+        // h = η·exp(βz) is not band-limited; its projection onto degree N is taken on a grid
+        // 2·ENVELOPE_DEGREE above N, which resolves the product's leading terms.
+        let geom = Arc::new(GlGeometry::for_band_limit(
+            degree.max(1) + 2 * ENVELOPE_DEGREE,
+        ));
         let weights = quad_weights(&geom);
         let mut ux = Vec::with_capacity(weights.len());
         let mut uz = Vec::with_capacity(weights.len());
@@ -89,6 +93,7 @@ impl EnvelopePlan {
         };
         let axes = [std(ux), std(uz)];
         Ok(EnvelopePlan {
+            plan_env: ShtPlan::with_geometry(ENVELOPE_DEGREE.min(degree), geom.clone(), 1)?,
             plan: ShtPlan::with_geometry(degree, geom, 1)?,
             weights,
             axes,
@@ -125,13 +130,14 @@ pub fn roughness(
         return Ok(());
     };
     let np = phase * phase;
-    let mut env = vec![0.0; x.len()];
-    for v in env[1..(ENVELOPE_DEGREE.min(degree) + 1).pow(2)].iter_mut() {
+    let ne = ENVELOPE_DEGREE.min(degree);
+    let mut env = vec![0.0; (ne + 1) * (ne + 1)];
+    for v in env[1..].iter_mut() {
         *v = s.normal();
     }
     let mut eta = x.to_vec();
     eta[..np].iter_mut().for_each(|v| *v = 0.0);
-    let zr = ep.plan.synthesis(&super::from_vec(degree, &env)?)?;
+    let zr = ep.plan_env.synthesis(&super::from_vec(ne, &env)?)?;
     let mut h = ep.plan.synthesis(&super::from_vec(degree, &eta)?)?;
     let (mr, sr) = weighted_mean_sd(&zr.values, &ep.weights);
     for (k, hv) in h.values.iter_mut().enumerate() {
