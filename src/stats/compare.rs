@@ -89,7 +89,8 @@ pub struct KsRow {
     pub p_value: f64,
 }
 
-fn mean_sd(x: &[f64]) -> (f64, f64) {
+/// Mean and sample standard deviation.
+pub(crate) fn mean_sd(x: &[f64]) -> (f64, f64) {
     let n = x.len() as f64;
     let m = x.iter().sum::<f64>() / n;
     (

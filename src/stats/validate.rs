@@ -11,7 +11,7 @@
 //!   median as the perfect-model reference.
 
 use super::StatsError;
-use super::compare::{PopulationDescriptors, ks};
+use super::compare::{PopulationDescriptors, ks, mean_sd};
 use super::rng::Stream;
 use serde::{Deserialize, Serialize};
 
@@ -54,15 +54,6 @@ pub struct Validation {
     pub n_b: usize,
     pub descriptors: Vec<DescriptorCheck>,
     pub energy: EnergyTest,
-}
-
-fn mean_sd(x: &[f64]) -> (f64, f64) {
-    let n = x.len() as f64;
-    let m = x.iter().sum::<f64>() / n;
-    (
-        m,
-        (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt(),
-    )
 }
 
 fn shuffle(idx: &mut [usize], s: &mut Stream) {
