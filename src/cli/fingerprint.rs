@@ -91,6 +91,13 @@ pub struct FingerprintArgs {
 }
 
 pub fn run(args: FingerprintArgs) -> Result<()> {
+    if let Some(e) = &args.envelope
+        && (e.len() != 3 || e.iter().any(|v| !v.is_finite()))
+    {
+        anyhow::bail!(super::exit::Usage(format!(
+            "--envelope wants three finite numbers B_RANDOM,B_LONG,B_SHORT (for example 1,0,-0.2), got {e:?}"
+        )));
+    }
     refuse_overwrite(&args.output, args.force)?;
     if let Some(p) = &args.report_json {
         refuse_overwrite(p, args.force)?;
