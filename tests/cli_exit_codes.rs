@@ -301,7 +301,7 @@ fn mesh_meets_its_volume_tolerance() {
     let c = CoeffFile::read(Path::new(&src), ReadOptions::default())
         .unwrap()
         .coeffs;
-    let v_sh = shtool::shape::measures::volume(&c);
+    let v_sh = shtool::shape::volume(&c);
     for (tol, file) in [("1e-3", "a.ply"), ("1e-4", "b.ply")] {
         let out = d.join(file);
         let (_, err) = expect(
@@ -312,7 +312,7 @@ fn mesh_meets_its_volume_tolerance() {
         let shtool::io::mesh::Loaded::Mesh(m) = shtool::io::mesh::read(&out).unwrap() else {
             panic!("not a mesh");
         };
-        let v = shtool::mesh::props::signed_volume(&m);
+        let v = shtool::mesh::mass_properties::signed_volume(&m);
         let e = ((v - v_sh) / v_sh).abs();
         let t: f64 = tol.parse().unwrap();
         // the written mesh (f32 PLY coordinates) is within the tolerance, measured independently

@@ -1,7 +1,8 @@
 //! `shtool fit INPUT…`: fit SH coefficients to scans (meshes or point clouds).
 
+use crate::api::fit_file;
 use crate::cli::exit::{FAILURE, Failures, Usage, code_of, message, option_error};
-use crate::fit::{FitError, FitMethod, FitOptions, FitOutput, fit_path};
+use crate::fit::{FitError, FitMethod, FitOptions, FitOutput};
 use crate::io::FormatError;
 use crate::io::{CoeffFile, CoeffFormat, coeff_file::CoeffMeta};
 use anyhow::{Context, Result};
@@ -48,7 +49,7 @@ pub struct FitArgs {
     /// Output file (.json, .anm or .sh) for a single input; default: JSON on stdout.
     #[arg(short = 'o', long, conflicts_with = "out_dir")]
     pub output: Option<PathBuf>,
-    /// Output directory for many inputs: DIR/<stem>.json.
+    /// Output directory for many inputs: DIR/STEM.json.
     #[arg(long)]
     pub out_dir: Option<PathBuf>,
     /// Write the fit report (JSON) here.
@@ -350,7 +351,7 @@ pub fn run(a: FitArgs) -> Result<()> {
         files
             .par_iter()
             .map(|f| {
-                let r = fit_path(f, &opts);
+                let r = fit_file(f, &opts);
                 if let Some(b) = &bar {
                     b.inc(1);
                 }

@@ -1,4 +1,5 @@
-//! The whole fit: read → prepare → (align) → fit → report.
+//! The whole fit of a mesh or point cloud already read: prepare → (align) → fit → report.
+//! Reading the file is `shtool::api::fit_file` (or `io::mesh::read` then [`fit_loaded`]).
 
 use super::FitError;
 use super::align::{self, Alignment};
@@ -7,12 +8,10 @@ use super::prepare::{self, CentreKind, MeshFacts, Prepared};
 use super::quadrature::{self, grid_band_limit};
 use super::report::{self, DegreeRow, FitReport};
 use super::sh::ShCoeffs;
-use crate::io::mesh::{self as meshio, Loaded};
-use crate::mesh::{Bvh, StarReport, V3};
+use crate::mesh::{Bvh, Loaded, StarReport, V3};
 use crate::shape::InvalidOption;
 use crate::shape::options::{check_f64, check_usize};
 use serde::Serialize;
-use std::path::Path;
 use std::time::Instant;
 
 /// Share of unseen directions above which a point cloud is called a partial scan.
@@ -174,15 +173,6 @@ pub struct FitOutput {
     pub report: Option<FitReport>,
 }
 
-/// Read and fit a file.
-pub fn fit_path(path: &Path, o: &FitOptions) -> Result<FitOutput, FitError> {
-    let t0 = Instant::now();
-    let loaded = meshio::read(path)?;
-    let mut out = fit_loaded(loaded, &path.display().to_string(), o)?;
-    out.meta.seconds = t0.elapsed().as_secs_f64();
-    Ok(out)
-}
-
 fn star_problem(s: &StarReport, facts: &MeshFacts, o: &FitOptions) -> Option<(String, String)> {
     let multi = s.multi_crossing_fraction > o.star_threshold;
     let holes = s.no_hit_fraction > o.star_threshold;
@@ -315,7 +305,7 @@ fn fit_mesh(
         ));
     }
     let residuals = lsq::residuals(&coeffs, &prep.mesh.vertices);
-    let volume_sh = crate::shape::measures::volume(&coeffs);
+    let volume_sh = crate::shape::volume(&coeffs);
     let seconds_fit = t0.elapsed().as_secs_f64();
     let mut meta = FitMeta {
         source: source.to_string(),
@@ -481,7 +471,7 @@ fn fit_points(
         ));
     }
     let f = lsq::fit_points(&pts, None, &lsq_opts(o))?;
-    let volume_sh = crate::shape::measures::volume(&f.coeffs);
+    let volume_sh = crate::shape::volume(&f.coeffs);
     let mut meta = FitMeta {
         source: source.to_string(),
         method: FitMethod::Lsq,
@@ -555,7 +545,7 @@ fn fit_points(
                 mean_mesh_to_sh: dist_ok.then(|| s / pts.len() as f64),
                 symmetric_mean_distance: None,
                 hausdorff: dist_ok.then_some(mx),
-                volume_sh: crate::shape::measures::volume(&c),
+                volume_sh: crate::shape::volume(&c),
                 volume_mesh: None,
                 volume_rel_error: None,
                 star: None,

@@ -97,11 +97,11 @@ pub struct ShMesh {
 /// √(error/tolerance) until it is met), or with exactly `rings` rings when given.
 pub fn sh_mesh_to_tolerance(c: &ShCoeffs, o: &ShMeshOptions) -> Result<ShMesh, FitError> {
     o.validate()?;
-    let volume_sh = crate::shape::measures::volume(c);
+    let volume_sh = crate::shape::volume(c);
     let mut rings = o.rings.unwrap_or((4 * c.degree()).max(64));
     loop {
         let mesh = sh_mesh(c, rings);
-        let volume_mesh = crate::mesh::props::signed_volume(&mesh);
+        let volume_mesh = crate::mesh::mass_properties::signed_volume(&mesh);
         let err = ((volume_mesh - volume_sh) / volume_sh).abs();
         if o.rings.is_some() || err <= o.volume_rel_tol {
             return Ok(ShMesh {
@@ -160,7 +160,7 @@ pub fn measure(
     mesh: Option<(&TriMesh, &Bvh)>,
 ) -> (f64, f64, Option<(f64, f64, f64)>, f64) {
     let res = super::lsq::residuals(c, points);
-    let vol = crate::shape::measures::volume(c);
+    let vol = crate::shape::volume(c);
     let dist = mesh.and_then(|(m, bvh)| {
         let shm = sh_mesh(c, distance_rings(c.degree()));
         let shb = Bvh::build(&shm);

@@ -11,9 +11,10 @@
 
 pub mod by_degree;
 pub mod coeffs;
-pub mod dd;
 pub mod directions;
+pub mod double_double;
 pub mod eval;
+pub mod extended_range;
 pub mod grid;
 pub mod legendre;
 pub mod legendre_table;
@@ -23,9 +24,16 @@ pub mod quadrature;
 pub mod sht;
 pub mod simd;
 pub mod tabulated;
-pub mod xnum;
+pub mod trig;
 
 pub use coeffs::ShCoeffs;
+
+/// Former name of [`double_double`].
+#[doc(hidden)]
+pub use double_double as dd;
+/// Former name of [`extended_range`].
+#[doc(hidden)]
+pub use extended_range as xnum;
 
 pub use by_degree::{ByDegreeEvaluator, DegreeLanes, Derivatives};
 pub use eval::PointEvaluator;

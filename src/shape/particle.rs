@@ -2,9 +2,10 @@
 //! origin O (in the input frame) that r(θ, φ) is measured from.
 
 use super::ShapeError;
-use super::sheval::{DegreeEvaluator, DegreeGrad, angles_of};
+use super::truncations::{DegreeEvaluator, DegreeGrad, angles_of};
 use crate::math::ShCoeffs;
 
+/// A star-shaped particle r(θ, φ) = Σ c_n^m Y_n^m about an origin (paper Eq. 1–4).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Particle {
     coeffs: ShCoeffs,
@@ -21,19 +22,42 @@ impl Particle {
         Ok(Particle { coeffs, centre })
     }
 
-    /// From a coefficient file (its `meta.centre`).
-    pub fn from_file(f: &crate::io::CoeffFile) -> Result<Self, ShapeError> {
-        Self::new(f.coeffs.clone(), f.meta.centre)
+    /// Volume (Eq. 14) of the full expansion, exact by quadrature.
+    pub fn volume(&self) -> f64 {
+        super::mass_properties::volume(&self.coeffs)
     }
 
+    /// Every measure of the full expansion ([`super::measure`] at the particle's degree).
+    pub fn measure(&self, opts: &super::MeasureOptions) -> Result<super::Measures, ShapeError> {
+        super::measure(self, None, opts)
+    }
+
+    /// The bounding hierarchy S_K (Eq. 5–6) at the degrees `levels` (increasing; the
+    /// particle's degree is added when missing), certified with the default options.
+    pub fn hierarchy(&self, levels: &[usize]) -> Result<super::Hierarchy, ShapeError> {
+        super::hierarchy(self, levels, &super::certify::CertifyOptions::default())
+    }
+
+    /// The abrasion curve s_K, volume and area against K (Eq. 12–13), without a wear
+    /// coefficient (so without sliding distances; see [`super::abrasion_curve`]).
+    pub fn abrasion_curve(
+        &self,
+        opts: &super::abrasion::AbrasionOptions,
+    ) -> Result<super::AbrasionCurve, ShapeError> {
+        super::abrasion_curve(self, None, opts)
+    }
+
+    /// The coefficients r_SH(N) (internal real orthonormal convention, `docs/conventions.md`).
     pub fn coeffs(&self) -> &ShCoeffs {
         &self.coeffs
     }
 
+    /// The origin O of r(θ, φ) in the input frame.
     pub fn centre(&self) -> [f64; 3] {
         self.centre
     }
 
+    /// The degree N of the expansion.
     pub fn degree(&self) -> usize {
         self.coeffs.degree()
     }
@@ -67,7 +91,8 @@ impl Particle {
 
     /// r(θ, φ).
     pub fn radius(&self, theta: f64, phi: f64) -> f64 {
-        self.evaluator().eval(super::sheval::direction(theta, phi))
+        self.evaluator()
+            .eval(super::truncations::direction(theta, phi))
     }
 
     /// Whether point `x` (input frame) is inside or on the surface: |x − O| ≤ r(direction).
@@ -92,7 +117,7 @@ impl Particle {
     /// Outward unit normal of the surface at direction (θ, φ):
     /// n ∝ r·û − ∇_S r (∇_S r = r_θ θ̂ + (r_φ / sin θ) φ̂), finite at the poles.
     pub fn normal(&self, theta: f64, phi: f64) -> [f64; 3] {
-        let d = super::sheval::direction(theta, phi);
+        let d = super::truncations::direction(theta, phi);
         self.normal_at(d)
     }
 
