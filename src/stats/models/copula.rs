@@ -149,7 +149,7 @@ pub fn roughness(
     for (k, n) in (phase..=degree).enumerate() {
         let src = &hc[n * n..(n + 1) * (n + 1)];
         let norm = src.iter().map(|d| d * d).sum::<f64>().sqrt();
-        if !(norm > 1e-300) {
+        if norm.is_nan() || norm <= 1e-300 {
             continue; // keep the isotropic block
         }
         for (d, v) in x[n * n..(n + 1) * (n + 1)].iter_mut().zip(src) {
