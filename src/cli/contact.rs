@@ -400,7 +400,9 @@ fn touching(
     Ok(lo)
 }
 
+/// Times are the calling thread's CPU time (robust on a loaded machine; one core).
 pub fn bench(a: BenchContactArgs) -> Result<()> {
+    let cpu = super::bench::thread_cpu_seconds;
     let mut files: Vec<PathBuf> = std::fs::read_dir(&a.data)
         .with_context(|| format!("reading the data folder {}", a.data.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -496,7 +498,7 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
                 continue;
             }
             let reps = 20;
-            let t0 = Instant::now();
+            let t0 = cpu();
             for _ in 0..reps {
                 let r = crate::dem::contact_pair(
                     sa,
@@ -510,7 +512,7 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
                 )?;
                 std::hint::black_box(&r);
             }
-            times.push(t0.elapsed().as_secs_f64() / reps as f64);
+            times.push((cpu() - t0) / reps as f64);
             asps.push(r0.asperities_tested as f64);
             let rr = crate::dem::contact_pair(
                 &refs[i],
@@ -531,8 +533,8 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
                 pose: Pose::new(e * (2.5 * (sa.outer_radius() + sb.outer_radius())), rb),
                 ..Default::default()
             };
-            let n_far = 20_000;
-            let t0 = Instant::now();
+            let n_far = 200_000;
+            let t0 = cpu();
             for _ in 0..n_far {
                 let r = crate::dem::contact_pair(
                     std::hint::black_box(sa),
@@ -546,7 +548,7 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
                 )?;
                 std::hint::black_box(&r);
             }
-            far_t.push(t0.elapsed().as_secs_f64() / n_far as f64);
+            far_t.push((cpu() - t0) / n_far as f64);
         }
         let n = times.len();
         records.push(BenchRecord {
