@@ -11,23 +11,14 @@ use shtool::dem::{
     BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, Pose, RigidShape,
     RigidShapeOptions, contact_pair,
 };
-use shtool::io::{CoeffFile, ReadOptions};
 use shtool::shape::Particle;
 use std::hint::black_box;
 use std::path::PathBuf;
 
 fn particle(i: usize, degree: usize) -> Particle {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join(format!("../shared/data/sh/nist/ma165/ma165-anm-{i:05}.dat"));
-    let f = CoeffFile::read(
-        &p,
-        ReadOptions {
-            max_degree: Some(degree),
-            ..Default::default()
-        },
-    )
-    .unwrap_or_else(|e| panic!("real data missing: {}: {e}", p.display()));
-    Particle::from_file(&f).unwrap()
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist");
+    shtool::dem::reference::nist_particle(&root, "ma165", i, degree)
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn bench(c: &mut Criterion) {

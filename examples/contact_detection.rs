@@ -13,24 +13,13 @@ use shtool::dem::{
     BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, Pose, RigidShape,
     RigidShapeOptions,
 };
-use shtool::io::{CoeffFile, ReadOptions};
 use shtool::shape::Particle;
 use std::path::PathBuf;
 
 fn nist(family: &str, i: usize, degree: usize) -> Particle {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data/sh/nist")
-        .join(family)
-        .join(format!("{family}-anm-{i:05}.dat"));
-    let f = CoeffFile::read(
-        &p,
-        ReadOptions {
-            max_degree: Some(degree),
-            ..Default::default()
-        },
-    )
-    .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-    Particle::from_file(&f).unwrap()
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist");
+    shtool::dem::reference::nist_particle(&root, family, i, degree)
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn main() {

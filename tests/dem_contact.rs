@@ -12,27 +12,15 @@ use shtool::dem::{
     BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, Pose, RigidShape,
     RigidShapeOptions,
 };
-use shtool::io::{CoeffFile, ReadOptions};
 use shtool::math::ShCoeffs;
 use shtool::shape::Particle;
 use std::path::PathBuf;
 use std::sync::Arc;
 
 fn nist(family: &str, i: usize, degree: usize) -> Particle {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data/sh/nist")
-        .join(family)
-        .join(format!("{family}-anm-{i:05}.dat"));
-    assert!(p.exists(), "real data missing: {}", p.display());
-    let f = CoeffFile::read(
-        &p,
-        ReadOptions {
-            max_degree: Some(degree),
-            ..Default::default()
-        },
-    )
-    .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-    Particle::from_file(&f).unwrap()
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist");
+    shtool::dem::reference::nist_particle(&root, family, i, degree)
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn sphere(r: f64, density: usize) -> Arc<RigidShape> {

@@ -134,3 +134,26 @@ pub fn qmc_overlap_volume(
     }
     (ext.x * ext.y * ext.z * inside as f64 / n as f64, inside)
 }
+
+/// A real particle of the NIST set, `<root>/<family>/<family>-anm-<index:05>.dat`, read up to
+/// `degree` (tests, benches and examples pass `../shared/data/sh/nist` beside the repo).
+/// The error names the path.
+pub fn nist_particle(
+    root: &std::path::Path,
+    family: &str,
+    index: usize,
+    degree: usize,
+) -> Result<crate::shape::Particle, String> {
+    let p = root
+        .join(family)
+        .join(format!("{family}-anm-{index:05}.dat"));
+    let f = crate::io::CoeffFile::read(
+        &p,
+        crate::io::ReadOptions {
+            max_degree: Some(degree),
+            ..Default::default()
+        },
+    )
+    .map_err(|e| format!("real data missing or unreadable: {}: {e}", p.display()))?;
+    crate::shape::Particle::from_file(&f).map_err(|e| format!("{}: {e}", p.display()))
+}
