@@ -333,6 +333,7 @@ fn detect(
     sa: &Side,
     sb: &Side,
     opts: &DetectOptions,
+    link: f64,
     scratch: &mut ContactScratch,
 ) -> (u64, u64, u64, u32) {
     scratch.asperities.clear();
@@ -422,8 +423,17 @@ fn detect(
             }
             scratch.cand = cands;
             if top {
-                // split unresolved cells
+                // split unresolved cells, except those within `link` of an asperity already
+                // found (they belong to its patch; refining them would only move its rim)
                 for _ in 0..opts.max_refine {
+                    if !scratch.asperities.is_empty() {
+                        let asp = &scratch.asperities;
+                        let l2 = link * link;
+                        scratch.refine.retain(|c| {
+                            let x = ro.me.origin + ro.me.rot * c.point;
+                            asp.iter().all(|a| (a.world - x).norm_squared() > l2)
+                        });
+                    }
                     if scratch.refine.is_empty() {
                         break;
                     }
@@ -732,8 +742,9 @@ pub fn contact_pair_with(
         origin: o_b,
         rot: m_b,
     };
+    let link = 2.0 * a.top().nodes.spacing.max(b.top().nodes.spacing);
     let (nodes_tested, asperities_tested, unresolved_cells, stage) =
-        detect(&sa, &sb, opts, scratch);
+        detect(&sa, &sb, opts, link, scratch);
     cache.last_stage = stage;
     let mut res = PairResult {
         nodes_tested,
@@ -746,7 +757,6 @@ pub fn contact_pair_with(
         return Ok(res);
     }
     res.in_contact = true;
-    let link = 2.0 * a.top().nodes.spacing.max(b.top().nodes.spacing);
     let n_patches = cluster(scratch, link);
     let ra = Role::new(&sa, &sb);
     let rb = Role::new(&sb, &sa);
