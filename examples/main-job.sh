@@ -35,4 +35,8 @@ head -3 "$out/ellipsoid-eval.csv"
 echo "== 8. the engine's speed on this machine"
 $st bench sht --degrees 20,100 --threads 1
 
+echo "== 9. a short DEM simulation: a sampled grain thrown spinning onto a plane (energy ledger in series.csv)"
+$st simulate examples/dem/main-job.toml --out "$out/simulate" --force
+head -2 "$out/simulate/series.csv"; tail -1 "$out/simulate/series.csv"
+
 echo "main job done; outputs in $out/"

@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn grain() -> PathBuf {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist/ma165/ma165-anm-00001.dat");
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/sh/nist/ma165/ma165-anm-00001.dat");
     assert!(
         p.exists(),
         "missing test data {} (the shared data folder beside the repository)",
@@ -160,10 +161,20 @@ fn deterministic_restart_and_ledger() {
     assert!(rf.exists(), "no restart file in {}", h.display());
     let c = d.join("c");
     let out = Command::new(env!("CARGO_BIN_EXE_shtool"))
-        .args(["simulate", "--restart", rf.to_str().unwrap(), "--out", c.to_str().unwrap()])
+        .args([
+            "simulate",
+            "--restart",
+            rf.to_str().unwrap(),
+            "--out",
+            c.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert_eq!(read(&a.join("final.csv")), read(&c.join("final.csv")));
     let full = String::from_utf8(read(&a.join("series.csv"))).unwrap();
     let cont = String::from_utf8(read(&c.join("series.csv"))).unwrap();
@@ -188,7 +199,10 @@ fn deterministic_restart_and_ledger() {
         .fold(0.0, f64::max);
     let dissipated = rows.last().unwrap()[6];
     eprintln!("ledger: worst relative change of total {worst:.3e}, dissipated {dissipated:.3e}");
-    assert!(dissipated > 0.05 * total0, "no impact: dissipated {dissipated}");
+    assert!(
+        dissipated > 0.05 * total0,
+        "no impact: dissipated {dissipated}"
+    );
     assert!(worst < 1e-2, "ledger does not close: {worst}");
     assert!(a.join("frames.pvd").exists() && a.join("frame-000001500.vtu").exists());
 }

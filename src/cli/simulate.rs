@@ -62,8 +62,9 @@ fn load(scene: &Scene, dir: &Path) -> Result<Vec<Loaded>> {
                 ))
                 .into());
             }
-            let p = load_particle(&path, None)
-                .with_context(|| format!("scene key `particles[{i}].shape` ({})", path.display()))?;
+            let p = load_particle(&path, None).with_context(|| {
+                format!("scene key `particles[{i}].shape` ({})", path.display())
+            })?;
             out.push(Loaded::One(p));
         } else if let Some(f) = &e.fingerprint {
             let path = dir.join(f);
@@ -100,14 +101,25 @@ fn load(scene: &Scene, dir: &Path) -> Result<Vec<Loaded>> {
 pub fn run_cli(a: SimulateArgs) -> Result<()> {
     let (scene_text, scene_dir, scene_file, snapshot) = if let Some(r) = &a.restart {
         let rf = read_restart(r).map_err(sim_error)?;
-        (rf.scene_text, PathBuf::from(rf.scene_dir), rf.scene_file, Some(rf.snapshot))
+        (
+            rf.scene_text,
+            PathBuf::from(rf.scene_dir),
+            rf.scene_file,
+            Some(rf.snapshot),
+        )
     } else {
         let path = a.scene.clone().expect("clap: scene or restart");
         let text = std::fs::read_to_string(&path)
             .map_err(|e| BadInput(format!("cannot read scene {}: {e}", path.display())))?;
         let dir = path
             .parent()
-            .map(|p| if p.as_os_str().is_empty() { Path::new(".") } else { p })
+            .map(|p| {
+                if p.as_os_str().is_empty() {
+                    Path::new(".")
+                } else {
+                    p
+                }
+            })
             .unwrap_or(Path::new("."))
             .to_path_buf();
         let dir = std::fs::canonicalize(&dir).unwrap_or(dir);

@@ -128,7 +128,10 @@ mod tests {
         let mut brute = vec![];
         for i in 0..n {
             for j in i + 1..n {
-                let d: f64 = (0..3).map(|k| (c[i][k] - c[j][k]).powi(2)).sum::<f64>().sqrt();
+                let d: f64 = (0..3)
+                    .map(|k| (c[i][k] - c[j][k]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
                 if d <= r[i] + r[j] + 0.001 {
                     brute.push((i as u32, j as u32));
                 }

@@ -209,10 +209,7 @@ impl RigidState {
 
     /// Position and orientation as nalgebra types.
     pub fn pose_parts(&self) -> (Vector3<f64>, UnitQuaternion<f64>) {
-        (
-            Vector3::from(self.position),
-            to_unit_quaternion(&self.q),
-        )
+        (Vector3::from(self.position), to_unit_quaternion(&self.q))
     }
 }
 

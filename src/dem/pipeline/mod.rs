@@ -5,12 +5,12 @@ pub mod broad;
 pub mod integrator;
 pub mod output;
 pub mod run;
+pub mod scene;
 pub mod setup;
+pub mod sim;
 /// Particle–wall contact (its file lives with the pair queries).
 #[path = "../query/wall.rs"]
 pub mod wall;
-pub mod sim;
-pub mod scene;
 
 /// Errors of the simulator.
 #[derive(Debug, thiserror::Error)]

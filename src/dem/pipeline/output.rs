@@ -96,7 +96,9 @@ pub fn vtu(sim: &Simulation, meshes: &[(Vec<[f64; 3]>, Vec<[u32; 3]>)]) -> Strin
     let mut s = String::with_capacity(64 * (np + nc) + 1024);
     s.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\">\n<UnstructuredGrid>\n");
     let _ = writeln!(s, "<Piece NumberOfPoints=\"{np}\" NumberOfCells=\"{nc}\">");
-    s.push_str("<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n");
+    s.push_str(
+        "<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n",
+    );
     for (i, m) in meshes.iter().enumerate() {
         for v in &m.0 {
             let x = sim.to_world(i, *v);
@@ -126,7 +128,11 @@ pub fn vtu(sim: &Simulation, meshes: &[(Vec<[f64; 3]>, Vec<[u32; 3]>)]) -> Strin
         s.push_str("5 ");
     }
     s.push_str("\n</DataArray>\n</Cells>\n<CellData Scalars=\"id\">\n");
-    let per_cell = |s: &mut String, name: &str, kind: &str, comps: usize, f: &dyn Fn(usize) -> Vec<f64>| {
+    let per_cell = |s: &mut String,
+                    name: &str,
+                    kind: &str,
+                    comps: usize,
+                    f: &dyn Fn(usize) -> Vec<f64>| {
         let _ = writeln!(
             s,
             "<DataArray type=\"{kind}\" Name=\"{name}\" NumberOfComponents=\"{comps}\" format=\"ascii\">"
@@ -173,7 +179,9 @@ pub fn vtu(sim: &Simulation, meshes: &[(Vec<[f64; 3]>, Vec<[u32; 3]>)]) -> Strin
 
 /// The `.pvd` index of frames `(time, file name)`.
 pub fn pvd(frames: &[(f64, String)]) -> String {
-    let mut s = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>\n");
+    let mut s = String::from(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>\n",
+    );
     for (t, f) in frames {
         let _ = writeln!(s, "<DataSet timestep=\"{t:e}\" part=\"0\" file=\"{f}\"/>");
     }

@@ -98,10 +98,10 @@ pub fn run(
     let mut degrees: Vec<usize> = sim.bodies.iter().map(|b| b.phys_degree).collect();
     let mut frames: Vec<(f64, String)> = vec![];
     let emit = |sim: &Simulation,
-                    series: &mut std::io::BufWriter<std::fs::File>,
-                    frames: &mut Vec<(f64, String)>,
-                    meshes: &mut Vec<_>,
-                    degrees: &mut Vec<usize>|
+                series: &mut std::io::BufWriter<std::fs::File>,
+                frames: &mut Vec<(f64, String)>,
+                meshes: &mut Vec<_>,
+                degrees: &mut Vec<usize>|
      -> Result<(), SimError> {
         if sim.step.is_multiple_of(opts.output_every) {
             writeln!(series, "{}", series_line(&sim.row())).map_err(|e| io_err(&series_path, e))?;
@@ -136,7 +136,10 @@ pub fn run(
             };
             let text = serde_json::to_string(&r)
                 .map_err(|e| SimError::Restart(format!("cannot serialise: {e}")))?;
-            write(&opts.out.join(format!("restart-{:09}.json", sim.step)), &text)?;
+            write(
+                &opts.out.join(format!("restart-{:09}.json", sim.step)),
+                &text,
+            )?;
         }
         progress(sim.step, total);
     }

@@ -184,7 +184,10 @@ impl Region {
             (Some(b), None) => {
                 if !(0..3).all(|i| b[0][i].is_finite() && b[1][i].is_finite() && b[0][i] < b[1][i])
                 {
-                    return Err(bad(key, format!("box {b:?} needs finite lo < hi on every axis")));
+                    return Err(bad(
+                        key,
+                        format!("box {b:?} needs finite lo < hi on every axis"),
+                    ));
                 }
             }
             (None, Some(c)) => {
@@ -451,8 +454,12 @@ impl Scene {
         }
         for (i, p) in self.particles.iter().enumerate() {
             let k = |f: &str| format!("particles[{i}].{f}");
-            self.material_index(&p.material)
-                .ok_or_else(|| bad(&k("material"), format!("no material named `{}`", p.material)))?;
+            self.material_index(&p.material).ok_or_else(|| {
+                bad(
+                    &k("material"),
+                    format!("no material named `{}`", p.material),
+                )
+            })?;
             positive(&k("size_scale"), p.size_scale)?;
             finite3(&k("velocity"), &p.velocity)?;
             finite3(&k("angular_velocity"), &p.angular_velocity)?;
@@ -506,8 +513,12 @@ impl Scene {
         }
         for (i, w) in self.walls.iter().enumerate() {
             let k = |f: &str| format!("walls[{i}].{f}");
-            self.material_index(&w.material)
-                .ok_or_else(|| bad(&k("material"), format!("no material named `{}`", w.material)))?;
+            self.material_index(&w.material).ok_or_else(|| {
+                bad(
+                    &k("material"),
+                    format!("no material named `{}`", w.material),
+                )
+            })?;
             match (&w.plane, &w.cylinder) {
                 (Some(p), None) => {
                     finite3(&k("plane.point"), &p.point)?;
@@ -527,7 +538,12 @@ impl Scene {
                         return Err(bad(&k("cylinder.angular_velocity"), "must be finite"));
                     }
                 }
-                _ => return Err(bad(&k("plane"), "give exactly one of `plane` or `cylinder`")),
+                _ => {
+                    return Err(bad(
+                        &k("plane"),
+                        "give exactly one of `plane` or `cylinder`",
+                    ));
+                }
             }
         }
         if let Some(d) = &self.domain {

@@ -5,10 +5,12 @@
 
 use super::SimError;
 use super::scene::{Dt, Scene, dot, norm, unit};
-use super::sim::{BodyInit, Family, PlanOptions, Settings, Simulation, design_stiffness, model_for};
+use super::sim::{
+    BodyInit, Family, PlanOptions, Settings, Simulation, design_stiffness, model_for,
+};
+use super::wall::Wall;
 use crate::dem::law::critical_time_step;
 use crate::dem::pose::Pose;
-use super::wall::Wall;
 use crate::shape::Particle;
 use crate::shape::abrasion::abrasion_scales;
 use crate::shape::certify::CertifyOptions;
@@ -46,7 +48,9 @@ fn splitmix(state: &mut u64) -> u64 {
 /// Build the simulation.
 pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupReport), SimError> {
     if loaded.len() != scene.particles.len() {
-        return Err(SimError::Setup("one loaded entry per [[particles]] needed".into()));
+        return Err(SimError::Setup(
+            "one loaded entry per [[particles]] needed".into(),
+        ));
     }
     let plan = PlanOptions {
         levels: scene.contact.levels.clone(),
@@ -93,10 +97,11 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
                     .map_err(|e| SimError::Setup(format!("abrasion scales: {e}")))?;
                 f.abrasion_scale = s.s;
                 let lowest = scene.abrasion.as_ref().map_or(0, |a| a.lowest);
-                let mut ladder: Vec<usize> = match scene.abrasion.as_ref().and_then(|a| a.degrees.clone()) {
-                    Some(d) => d.into_iter().filter(|&k| k < n).collect(),
-                    None => (lowest..n).collect(),
-                };
+                let mut ladder: Vec<usize> =
+                    match scene.abrasion.as_ref().and_then(|a| a.degrees.clone()) {
+                        Some(d) => d.into_iter().filter(|&k| k < n).collect(),
+                        None => (lowest..n).collect(),
+                    };
                 ladder.sort_unstable_by(|a, b| b.cmp(a));
                 ladder.dedup();
                 let v0 = f.rep(n, n, &plan)?.shape.volume();
@@ -265,7 +270,13 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
     let height = scene
         .domain
         .as_ref()
-        .map(|d| norm([d.aabb[1][0] - d.aabb[0][0], d.aabb[1][1] - d.aabb[0][1], d.aabb[1][2] - d.aabb[0][2]]))
+        .map(|d| {
+            norm([
+                d.aabb[1][0] - d.aabb[0][0],
+                d.aabb[1][1] - d.aabb[0][1],
+                d.aabb[1][2] - d.aabb[0][2],
+            ])
+        })
         .unwrap_or(0.0);
     let mut vref: f64 = (2.0 * g * height).sqrt();
     let mut mmin = f64::INFINITY;

@@ -16,9 +16,9 @@
 use super::SimError;
 use super::broad::CellList;
 use super::integrator::{MassProps, RigidState, rotate, to_unit_quaternion};
+use super::wall::{Wall, WallCache, WallNodes, WallResult};
 use crate::dem::law::{ContactModel, NormalLaw, hertz_stiffness};
 use crate::dem::pose::Pose;
-use super::wall::{Wall, WallCache, WallNodes, WallResult};
 use crate::dem::query::{BodyState, ContactScratch, PairCache, PairResult, contact_pair};
 use crate::dem::rigid_shape::{RigidShape, RigidShapeOptions};
 use crate::shape::Particle;
@@ -75,7 +75,12 @@ pub struct PlanOptions {
 
 impl Family {
     /// Representation (A, K), planned on first use.
-    pub fn rep(&mut self, a: usize, k: usize, po: &PlanOptions) -> Result<Arc<Representation>, SimError> {
+    pub fn rep(
+        &mut self,
+        a: usize,
+        k: usize,
+        po: &PlanOptions,
+    ) -> Result<Arc<Representation>, SimError> {
         if let Some(r) = self.reps.get(&(a, k)) {
             return Ok(r.clone());
         }
@@ -484,10 +489,9 @@ impl Simulation {
         let settings = &self.settings;
         let cs_ref = &cs;
         self.in_pool(|| {
-            slots
-                .par_iter_mut()
-                .zip(keys.par_iter())
-                .for_each_init(ContactScratch::default, |scratch, (slot, &(i, j))| {
+            slots.par_iter_mut().zip(keys.par_iter()).for_each_init(
+                ContactScratch::default,
+                |scratch, (slot, &(i, j))| {
                     let (bi, bj) = (&bodies[i as usize], &bodies[j as usize]);
                     let model = &settings.models[bi.material * settings.nmat + bj.material];
                     let r = contact_pair(
@@ -501,7 +505,8 @@ impl Simulation {
                         scratch,
                     );
                     slot.result = Some(r.map_err(|e| e.to_string()));
-                });
+                },
+            );
         });
         // Walls: one slot per (body, wall) whose bounding ball reaches the wall.
         let mut wall_keys = vec![];
@@ -514,7 +519,12 @@ impl Simulation {
         }
         let mut wall_slots: Vec<(WallCache, WallResult)> = wall_keys
             .iter()
-            .map(|k| (self.wall_caches.get(k).copied().unwrap_or_default(), WallResult::default()))
+            .map(|k| {
+                (
+                    self.wall_caches.get(k).copied().unwrap_or_default(),
+                    WallResult::default(),
+                )
+            })
             .collect();
         self.in_pool(|| {
             wall_slots
@@ -633,7 +643,11 @@ impl Simulation {
             }
         }
         for (k, b) in self.bodies.iter_mut().enumerate() {
-            if !(force[k].iter().chain(torque[k].iter()).all(|v| v.is_finite())) {
+            if !(force[k]
+                .iter()
+                .chain(torque[k].iter())
+                .all(|v| v.is_finite()))
+            {
                 return Err(SimError::NonFinite {
                     step: self.step,
                     msg: format!("force on particle {k} is {:?}", force[k]),
@@ -692,7 +706,13 @@ impl Simulation {
         }
         for (k, b) in self.bodies.iter().enumerate() {
             let s = &b.state;
-            if !(s.position.iter().chain(s.velocity.iter()).chain(s.p.iter()).all(|v| v.is_finite())) {
+            if !(s
+                .position
+                .iter()
+                .chain(s.velocity.iter())
+                .chain(s.p.iter())
+                .all(|v| v.is_finite()))
+            {
                 return Err(SimError::NonFinite {
                     step: self.step,
                     msg: format!("particle {k}"),
@@ -753,7 +773,8 @@ impl Simulation {
                 continue;
             }
             let old_vol = b.phys.shape.volume();
-            let old_e = b.state.kinetic_translational(&b.mass) + b.state.kinetic_rotational(&b.mass);
+            let old_e =
+                b.state.kinetic_translational(&b.mass) + b.state.kinetic_rotational(&b.mass);
             let k = self.fidelity_degree(b).min(target);
             let density = self.settings.densities[b.material];
             let fam = &mut self.families[b.family];
@@ -777,7 +798,8 @@ impl Simulation {
                 &mass,
             );
             b.mass = mass;
-            let new_e = b.state.kinetic_translational(&b.mass) + b.state.kinetic_rotational(&b.mass);
+            let new_e =
+                b.state.kinetic_translational(&b.mass) + b.state.kinetic_rotational(&b.mass);
             self.ledger.abraded += old_e - new_e;
             self.ledger.fines_volume += old_vol - phys.shape.volume();
             b.phys_degree = target;
@@ -903,7 +925,9 @@ impl Simulation {
         for (b, bs) in self.bodies.iter_mut().zip(s.bodies.iter()) {
             let fam = &mut self.families[b.family];
             if bs.phys_degree > fam.degree() || bs.contact_degree > bs.phys_degree {
-                return Err(SimError::Restart("a degree does not match the scene".into()));
+                return Err(SimError::Restart(
+                    "a degree does not match the scene".into(),
+                ));
             }
             b.phys = fam.rep(bs.phys_degree, bs.phys_degree, &self.settings.plan)?;
             b.contact = fam.rep(bs.phys_degree, bs.contact_degree, &self.settings.plan)?;

@@ -6,7 +6,9 @@
 //! mean radius, H_wall = 0 for a plane and −1/(2R) for the inside of a cylinder). The force comes from the same law functions as particle pairs
 //! ([`ContactLaw`], [`tangential_step`]).
 
-use crate::dem::law::{ContactLaw, ContactModel, PatchInput, TangentialSpring, rotate_spring, tangential_step};
+use crate::dem::law::{
+    ContactLaw, ContactModel, PatchInput, TangentialSpring, rotate_spring, tangential_step,
+};
 use crate::dem::rigid_shape::RigidShape;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -90,7 +92,10 @@ impl Wall {
         match *self {
             Wall::Plane { point, normal } => ((x - point).dot(&normal), normal),
             Wall::Cylinder {
-                point, axis, radius, ..
+                point,
+                axis,
+                radius,
+                ..
             } => {
                 let d = x - point;
                 let perp = d - axis * axis.dot(&d);
