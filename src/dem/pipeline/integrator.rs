@@ -179,13 +179,13 @@ impl RigidState {
     #[inline]
     pub fn kick(&mut self, m: &MassProps, force: [f64; 3], torque: [f64; 3], h: f64) {
         let a = 0.5 * h / m.mass;
-        for i in 0..3 {
-            self.velocity[i] += a * force[i];
+        for (vi, fi) in self.velocity.iter_mut().zip(force.iter()) {
+            *vi += a * fi;
         }
         let tb = rotate_inv(&self.q, torque);
         let f = qmul(&self.q, &[0.0, tb[0], tb[1], tb[2]]);
-        for i in 0..4 {
-            self.p[i] += h * f[i];
+        for (pi, fi) in self.p.iter_mut().zip(f.iter()) {
+            *pi += h * fi;
         }
     }
 

@@ -67,8 +67,11 @@ pub fn final_csv(sim: &Simulation) -> String {
     s
 }
 
-/// Display mesh of a body's physical shape in its body frame: (vertices, triangles).
-pub fn display_mesh(sim: &Simulation, i: usize, rings: usize) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
+/// A display mesh in a body frame: (vertices, triangles).
+pub type DisplayMesh = (Vec<[f64; 3]>, Vec<[u32; 3]>);
+
+/// Display mesh of a body's physical shape in its body frame.
+pub fn display_mesh(sim: &Simulation, i: usize, rings: usize) -> DisplayMesh {
     let b = &sim.bodies[i];
     let shape = &b.phys.shape;
     let m = shape.sh_to_body();
@@ -90,7 +93,7 @@ pub fn display_mesh(sim: &Simulation, i: usize, rings: usize) -> (Vec<[f64; 3]>,
 
 /// One VTK frame: every particle's surface with cell fields id, degree, velocity,
 /// angular_velocity, volume. `meshes[i]` are the body-frame display meshes.
-pub fn vtu(sim: &Simulation, meshes: &[(Vec<[f64; 3]>, Vec<[u32; 3]>)]) -> String {
+pub fn vtu(sim: &Simulation, meshes: &[DisplayMesh]) -> String {
     let np: usize = meshes.iter().map(|m| m.0.len()).sum();
     let nc: usize = meshes.iter().map(|m| m.1.len()).sum();
     let mut s = String::with_capacity(64 * (np + nc) + 1024);
