@@ -203,21 +203,24 @@ pub fn run(args: BenchArgs) -> Result<()> {
             let mut out = vec![0.0; dirs.len()];
             let ev = PointEvaluator::new(&c);
             let prep = (npts as f64 * ((l + 1) * (l + 1)) as f64 / 2e9).max(1.0) as usize;
-            let (p_med, p_min, p_max) = time_repeated(5usize.max(10 / prep), a.cpu_time, || {
-                ev.eval_batch(&dirs, &mut out)
-            });
-            let mut r = base("points", p_med, p_min, p_max);
-            r.points_per_second = Some(npts as f64 / p_med);
-            r.grid = None;
-            records.push(r);
             let mut gout = vec![crate::math::eval::RGrad::default(); dirs.len()];
-            let (g_med, g_min, g_max) = time_repeated(5usize.max(10 / prep), a.cpu_time, || {
-                ev.eval_grad_batch(&dirs, &mut gout)
-            });
-            let mut r = base("points_gradient", g_med, g_min, g_max);
-            r.points_per_second = Some(npts as f64 / g_med);
-            r.grid = None;
-            records.push(r);
+            let runs = 5usize.max(10 / prep);
+            let timings = [
+                (
+                    "points",
+                    time_repeated(runs, a.cpu_time, || ev.eval_batch(&dirs, &mut out)),
+                ),
+                (
+                    "points_gradient",
+                    time_repeated(runs, a.cpu_time, || ev.eval_grad_batch(&dirs, &mut gout)),
+                ),
+            ];
+            for (op, (med, min, max)) in timings {
+                let mut r = base(op, med, min, max);
+                r.points_per_second = Some(npts as f64 / med);
+                r.grid = None;
+                records.push(r);
+            }
             if let Some(tol) = a.tabulated_tolerance {
                 let tab = TabulatedEvaluator::with_tolerance(&c, tol * c.mean())?;
                 let mut out2 = vec![0.0; dirs.len()];

@@ -381,11 +381,8 @@ impl PointEvaluator {
         let n = out.len();
         if self.degree <= FAST_PATH_MAX_DEGREE {
             let mut r = [0.0; W];
-            if self.no_flush(&lanes.s) {
-                clenshaw_value_plain(self.degree, &self.clen, &self.offsets, lanes, &mut r);
-            } else {
-                clenshaw_value_flush(self.degree, &self.clen, &self.offsets, lanes, &mut r);
-            }
+            let flush = !self.no_flush(&lanes.s);
+            clenshaw_value(self.degree, &self.clen, &self.offsets, lanes, flush, &mut r);
             for k in 0..n {
                 out[k] = r[k] * self.unscale;
             }
@@ -797,31 +794,26 @@ fn clenshaw_value_impl<F: MulAdd, const FLUSH: bool>(
     *r = acc;
 }
 
+/// [`clenshaw_value_impl`] with or without flushing (`flush`, decided per batch).
 #[inline(always)]
-fn clenshaw_value_plain_impl<F: MulAdd>(
+fn clenshaw_value_any_impl<F: MulAdd>(
     l: usize,
     terms: &[CTerm],
     offsets: &[usize],
     g: &Lanes<W>,
+    flush: bool,
     r: &mut [f64; W],
 ) {
-    clenshaw_value_impl::<F, false>(l, terms, offsets, g, r)
+    if flush {
+        clenshaw_value_impl::<F, true>(l, terms, offsets, g, r)
+    } else {
+        clenshaw_value_impl::<F, false>(l, terms, offsets, g, r)
+    }
 }
 
-#[inline(always)]
-fn clenshaw_value_flush_impl<F: MulAdd>(
-    l: usize,
-    terms: &[CTerm],
-    offsets: &[usize],
-    g: &Lanes<W>,
-    r: &mut [f64; W],
-) {
-    clenshaw_value_impl::<F, true>(l, terms, offsets, g, r)
-}
-
-/// Values and (∂/∂θ, ∂/∂φ) at [`WG`] lanes, any sin θ (flushing): per order the sums A, B of the values and DA, DB
-/// of dQ/dθ (coefficient x·n·c_n − e_{n+1} c_{n+1} per lane), and for m = 1 the zonal
-/// derivative Z.
+/// Values and (∂/∂θ, ∂/∂φ) at [`WG`] lanes, any sin θ (flushing): per order the sums A, B of
+/// the values and DA, DB of dQ/dθ (coefficient x·n·c_n − e_{n+1} c_{n+1} per lane), and for
+/// m = 1 the zonal derivative Z.
 #[inline(always)]
 fn clenshaw_grad_flush_impl<F: MulAdd>(
     l: usize,
@@ -834,17 +826,8 @@ fn clenshaw_grad_flush_impl<F: MulAdd>(
 ) {
     const N: usize = WG;
     let x = &g.x;
-    let tm = &terms[offsets[0]..offsets[1]];
-    let (mut a1, mut a2) = ([tm[0].a; N], [0.0; N]);
-    for t in &tm[1..] {
-        for k in 0..N {
-            let tx = t.t * x[k];
-            let na = F::fma(tx, a1[k], t.a - a2[k]);
-            a2[k] = a1[k];
-            a1[k] = na;
-        }
-    }
-    let (mut ar, mut at, mut ap) = (a1, [0.0; N], [0.0; N]);
+    let [a0] = clenshaw_sums::<F, N, 1>(&terms[offsets[0]..offsets[1]], x);
+    let (mut ar, mut at, mut ap) = (a0, [0.0; N], [0.0; N]);
     let (mut cm, mut sm) = (g.cp, g.sp);
     // q = sin^(m−1) θ (weight of the Q sums), p = sin^m θ
     let mut q = [1.0; N];
@@ -1015,8 +998,7 @@ fn clenshaw_grad_plain_impl<F: MulAdd>(
     *dp = ap;
 }
 
-crate::dispatch_kernel!(fn clenshaw_value_plain(l: usize, terms: &[CTerm], offsets: &[usize], g: &Lanes<W>, r: &mut [f64; W]) => clenshaw_value_plain_impl);
-crate::dispatch_kernel!(fn clenshaw_value_flush(l: usize, terms: &[CTerm], offsets: &[usize], g: &Lanes<W>, r: &mut [f64; W]) => clenshaw_value_flush_impl);
+crate::dispatch_kernel!(fn clenshaw_value(l: usize, terms: &[CTerm], offsets: &[usize], g: &Lanes<W>, flush: bool, r: &mut [f64; W]) => clenshaw_value_any_impl);
 crate::dispatch_kernel!(fn clenshaw_grad_plain(l: usize, terms: &[CTerm], offsets: &[usize], g: &Lanes<WG>, r: &mut [f64; WG], dt: &mut [f64; WG], dp: &mut [f64; WG]) => clenshaw_grad_plain_impl);
 crate::dispatch_kernel!(fn clenshaw_grad_flush(l: usize, terms: &[CTerm], offsets: &[usize], g: &Lanes<WG>, r: &mut [f64; WG], dt: &mut [f64; WG], dp: &mut [f64; WG]) => clenshaw_grad_flush_impl);
 
