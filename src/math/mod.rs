@@ -11,6 +11,7 @@
 
 pub mod by_degree;
 pub mod coeffs;
+pub mod directions;
 pub mod double_double;
 pub mod eval;
 pub mod extended_range;
@@ -18,6 +19,7 @@ pub mod grid;
 pub mod legendre;
 pub mod legendre_table;
 pub mod normalization;
+pub mod principal_axes;
 pub mod quadrature;
 pub mod sht;
 pub mod simd;
@@ -37,6 +39,7 @@ pub use by_degree::{ByDegreeEvaluator, DegreeLanes, Derivatives};
 pub use eval::PointEvaluator;
 pub use grid::{GlGeometry, GlGrid};
 pub use legendre_table::LegendreTable;
+pub use principal_axes::{PrincipalFrame, TensorKind, ThirdMoment, principal_frame};
 pub use quadrature::GaussLegendre;
 pub use sht::{ShtPlan, ShtWorkspace};
 pub use tabulated::TabulatedEvaluator;
