@@ -187,6 +187,7 @@ fn trig_from_vector(v: [f64; 3]) -> Trig {
 /// Lane geometry of [`LANES`] angle pairs (lane sine and cosine when every angle is within
 /// the reduction's range, libm otherwise).
 #[inline(always)]
+#[allow(clippy::extra_unused_type_parameters)] // the dispatch macro passes one
 fn lanes_from_angles_impl<F: MulAdd>(theta: &[f64; W], phi: &[f64; W], out: &mut Lanes<W>) {
     if trig::in_range(theta) && trig::in_range(phi) {
         trig::sin_cos_lanes(theta, &mut out.s, &mut out.x);

@@ -153,29 +153,6 @@ impl MulAdd for HwFma {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn simd_requests_resolve_to_a_path_the_cpu_has() {
-        assert_eq!(choose(None, Isa::Avx512), (Isa::Avx512, None));
-        assert_eq!(choose(Some("native"), Isa::Avx2Fma), (Isa::Avx2Fma, None));
-        assert_eq!(choose(Some("avx2"), Isa::Avx512), (Isa::Avx2Fma, None));
-        assert_eq!(
-            choose(Some("portable"), Isa::Avx2Fma),
-            (Isa::Portable, None)
-        );
-        let (i, w) = choose(Some("avx512"), Isa::Avx2Fma);
-        assert_eq!(i, Isa::Avx2Fma);
-        assert!(w.unwrap().contains("no avx512 path"));
-        let (i, w) = choose(Some("sse9"), Isa::Portable);
-        assert_eq!(i, Isa::Portable);
-        assert!(w.unwrap().contains("not one of"));
-        assert_eq!(with_isa(Isa::Portable, isa), Some(Isa::Portable));
-    }
-}
-
 impl MulAdd for NoFma {
     #[inline(always)]
     fn fma(a: f64, b: f64, c: f64) -> f64 {
@@ -210,4 +187,27 @@ macro_rules! dispatch_kernel {
             $imp::<$crate::math::simd::NoFma>($($arg),*)
         }
     };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn simd_requests_resolve_to_a_path_the_cpu_has() {
+        assert_eq!(choose(None, Isa::Avx512), (Isa::Avx512, None));
+        assert_eq!(choose(Some("native"), Isa::Avx2Fma), (Isa::Avx2Fma, None));
+        assert_eq!(choose(Some("avx2"), Isa::Avx512), (Isa::Avx2Fma, None));
+        assert_eq!(
+            choose(Some("portable"), Isa::Avx2Fma),
+            (Isa::Portable, None)
+        );
+        let (i, w) = choose(Some("avx512"), Isa::Avx2Fma);
+        assert_eq!(i, Isa::Avx2Fma);
+        assert!(w.unwrap().contains("no avx512 path"));
+        let (i, w) = choose(Some("sse9"), Isa::Portable);
+        assert_eq!(i, Isa::Portable);
+        assert!(w.unwrap().contains("not one of"));
+        assert_eq!(with_isa(Isa::Portable, isa), Some(Isa::Portable));
+    }
 }

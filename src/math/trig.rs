@@ -12,7 +12,6 @@
 /// Largest |angle| the three-part reduction handles exactly (2^19 · π/2).
 pub(crate) const REDUCE_LIMIT: f64 = 823_549.664_582_431_7;
 
-const TWO_OVER_PI: f64 = 0.636_619_772_367_581_4;
 const PIO2_1: f64 = 1.570_796_326_734_125_6; // first 33 bits of π/2
 const PIO2_2: f64 = 6.077_100_506_303_966e-11; // next 33 bits
 const PIO2_3: f64 = 2.022_266_248_711_166_5e-21; // next 33 bits
@@ -21,18 +20,18 @@ const PIO2_3T: f64 = 8.478_427_660_368_9e-32; // π/2 − (PIO2_1 + PIO2_2 + PIO
 /// the low mantissa bits.
 const ROUND_MAGIC: f64 = 6_755_399_441_055_744.0;
 
-const S1: f64 = -1.666_666_666_666_663_2e-1;
-const S2: f64 = 8.333_333_333_322_49e-3;
-const S3: f64 = -1.984_126_982_985_795e-4;
-const S4: f64 = 2.755_731_370_707_006_8e-6;
-const S5: f64 = -2.505_076_025_340_686_3e-8;
-const S6: f64 = 1.589_690_995_211_55e-10;
-const C1: f64 = 4.166_666_666_666_660_2e-2;
-const C2: f64 = -1.388_888_888_887_411e-3;
-const C3: f64 = 2.480_158_728_947_673e-5;
-const C4: f64 = -2.755_731_435_139_066_3e-7;
-const C5: f64 = 2.087_572_321_298_175e-9;
-const C6: f64 = -1.135_964_755_778_819_5e-11;
+const S1: f64 = -0.16666666666666632;
+const S2: f64 = 0.00833333333332249;
+const S3: f64 = -0.0001984126982985795;
+const S4: f64 = 2.7557313707070068e-06;
+const S5: f64 = -2.5050760253406863e-08;
+const S6: f64 = 1.58969099521155e-10;
+const C1: f64 = 0.0416666666666666;
+const C2: f64 = -0.001388888888887411;
+const C3: f64 = 2.480158728947673e-05;
+const C4: f64 = -2.7557314351390663e-07;
+const C5: f64 = 2.087572321298175e-09;
+const C6: f64 = -1.1359647557788195e-11;
 
 /// True when every lane can go through [`sin_cos_lanes`].
 #[inline(always)]
@@ -49,7 +48,7 @@ pub(crate) fn in_range<const N: usize>(x: &[f64; N]) -> bool {
 pub(crate) fn sin_cos_lanes<const N: usize>(x: &[f64; N], sin: &mut [f64; N], cos: &mut [f64; N]) {
     for k in 0..N {
         let v = x[k];
-        let shifted = v * TWO_OVER_PI + ROUND_MAGIC;
+        let shifted = v * std::f64::consts::FRAC_2_PI + ROUND_MAGIC;
         let quadrant = shifted.to_bits() & 3;
         let q = shifted - ROUND_MAGIC;
         let r = ((v - q * PIO2_1) - q * PIO2_2) - q * PIO2_3;
