@@ -312,7 +312,7 @@ fn mesh_meets_its_volume_tolerance() {
         let shtool::io::mesh::Loaded::Mesh(m) = shtool::io::mesh::read(&out).unwrap() else {
             panic!("not a mesh");
         };
-        let v = shtool::mesh::props::signed_volume(&m);
+        let v = shtool::mesh::mass_properties::signed_volume(&m);
         let e = ((v - v_sh) / v_sh).abs();
         let t: f64 = tol.parse().unwrap();
         // the written mesh (f32 PLY coordinates) is within the tolerance, measured independently
