@@ -16,7 +16,7 @@ use crate::math::eval::RGrad;
 use crate::math::{ByDegreeEvaluator, PointEvaluator, ShCoeffs};
 use crate::shape::certify::{CertifyOptions, RatioPair, certify_ratios};
 use crate::shape::hierarchy::{hierarchy, validate_levels};
-use crate::shape::sheval::degree_sup_bounds;
+use crate::shape::truncations::degree_sup_bounds;
 use crate::shape::{MeasureOptions, measure};
 use crate::shape::{Particle, SurfaceGeometry};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};

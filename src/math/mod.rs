@@ -28,13 +28,6 @@ pub mod trig;
 
 pub use coeffs::ShCoeffs;
 
-/// Former name of [`double_double`].
-#[doc(hidden)]
-pub use double_double as dd;
-/// Former name of [`extended_range`].
-#[doc(hidden)]
-pub use extended_range as xnum;
-
 pub use by_degree::{ByDegreeEvaluator, DegreeLanes, Derivatives};
 pub use eval::PointEvaluator;
 pub use grid::{GlGeometry, GlGrid};

@@ -16,10 +16,6 @@ pub mod particle;
 mod surface_grid;
 pub mod truncations;
 
-/// Former name of [`truncations`].
-#[doc(hidden)]
-pub use truncations as sheval;
-
 pub use abrasion::{AbrasionCurve, AbrasionRow, abrasion_curve};
 pub use dimensions::dimensions;
 pub use hierarchy::{Hierarchy, HierarchyLevel, hierarchy};

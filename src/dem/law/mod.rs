@@ -217,6 +217,8 @@ impl ContactLaw for ContactModel {
             }
         };
         let gamma = 2.0 * zeta * (g.effective_mass * stiffness).max(0.0).sqrt();
+        // no tension: damping never makes the normal force attractive, so the rebound is a
+        // little livelier than the dashpot's e (0.632 for e = 0.6 with Hooke)
         let mut damping = -gamma * g.normal_speed;
         if elastic + damping < 0.0 {
             damping = -elastic;
@@ -322,33 +324,51 @@ pub fn hertz_stiffness(effective_modulus: f64, radius: f64, penetration: f64) ->
 mod tests {
     use super::*;
 
-    #[test]
-    fn restitution_of_the_linear_dashpot() {
-        // integrate one head-on collision of a linear spring–dashpot: e_out/e_in = e
-        let m = ContactModel {
-            normal: NormalLaw::Hooke { stiffness: 1e4 },
-            restitution: 0.6,
-            ..Default::default()
-        };
-        let meff = 0.5;
-        let (mut x, mut v) = (0.0f64, -1.0f64); // x = −δ
+    /// One head-on collision of a linear spring–dashpot with effective mass `meff`, under the
+    /// normal force `force(δ, separation speed)`; returns the rebound speed for impact speed 1.
+    fn rebound_speed(meff: f64, force: impl Fn(f64, f64) -> f64) -> f64 {
+        let (mut x, mut v) = (0.0f64, -1.0f64); // x = −δ, v = separation speed
         let dt = 1e-6;
         loop {
-            let g = PatchInput {
-                penetration: -x,
-                normal_speed: v,
-                effective_mass: meff,
-                ..Default::default()
-            };
-            let o = m.normal(&g);
-            let f = if -x > 0.0 { o.elastic + o.damping } else { 0.0 };
+            let f = if -x > 0.0 { force(-x, v) } else { 0.0 };
             v += f / meff * dt;
             x += v * dt;
             if x > 0.0 && v > 0.0 {
-                break;
+                return v;
             }
         }
-        assert!((v - 0.6).abs() < 2e-3, "e = {v}");
+    }
+
+    #[test]
+    fn restitution_of_the_linear_dashpot() {
+        let (k, e, meff) = (1e4, 0.6, 0.5);
+        let m = ContactModel {
+            normal: NormalLaw::Hooke { stiffness: k },
+            restitution: e,
+            ..Default::default()
+        };
+        // the damping ratio of `damping_ratio` gives e for the textbook dashpot F = kδ − γ v
+        let gamma = 2.0 * m.damping_ratio() * (meff * k).sqrt();
+        let textbook = rebound_speed(meff, |d, v| k * d - gamma * v);
+        assert!((textbook - e).abs() < 2e-3, "textbook e = {textbook}");
+        // the law clips the damping so that the force never pulls (no tension at separation)
+        let law = rebound_speed(meff, |d, v| {
+            let o = m.normal(&PatchInput {
+                penetration: d,
+                normal_speed: v,
+                effective_mass: meff,
+                ..Default::default()
+            });
+            assert!(o.elastic + o.damping >= 0.0);
+            o.elastic + o.damping
+        });
+        let clipped = rebound_speed(meff, |d, v| (k * d - gamma * v).max(0.0));
+        assert!(
+            (law - clipped).abs() < 1e-12,
+            "law {law}, clipped dashpot {clipped}"
+        );
+        // the clip dissipates less than the textbook dashpot: e = 0.6 rebounds at about 0.632
+        assert!(law > textbook && law < e + 0.05, "e = {law}");
     }
 
     #[test]

@@ -8,9 +8,7 @@ pub mod run;
 pub mod scene;
 pub mod setup;
 pub mod sim;
-/// Particle–wall contact (its file lives with the pair queries).
-#[path = "../query/wall.rs"]
-pub mod wall;
+pub use crate::dem::query::wall;
 
 /// Errors of the simulator.
 #[derive(Debug, thiserror::Error)]

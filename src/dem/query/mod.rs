@@ -14,6 +14,8 @@
 //! applied there. See `docs/contact.md`.
 
 mod volume;
+/// Particle–wall contact: plane and cylinder walls on the same contact laws as pairs.
+pub mod wall;
 
 use super::DemError;
 use super::law::{
