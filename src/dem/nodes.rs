@@ -229,6 +229,35 @@ pub fn eval_point(ev: &PointEvaluator, theta: f64, phi: f64) -> (RGrad, Option<(
     }
 }
 
+/// The surface of `ev` at `n` directions (`dir(i)`, in the file frame, any length), eight per
+/// kernel call: `sink(i, r, point, outward unit normal, |∇_S r|)`. Allocates nothing.
+pub fn surface_batch(
+    ev: &PointEvaluator,
+    n: usize,
+    dir: impl Fn(usize) -> [f64; 3],
+    mut sink: impl FnMut(usize, f64, [f64; 3], [f64; 3], f64),
+) {
+    let mut ang = [(0.0, 0.0); 8];
+    let mut g = [RGrad::default(); 8];
+    for start in (0..n).step_by(8) {
+        let len = (n - start).min(8);
+        for (k, a) in ang[..len].iter_mut().enumerate() {
+            *a = angles(dir(start + k));
+        }
+        ev.eval_grad_batch(&ang[..len], &mut g[..len]);
+        for k in 0..len {
+            let (t, p) = ang[k];
+            let pole_grad = if t.sin().abs() < 1e-12 {
+                eval_point(ev, t, p).1
+            } else {
+                None
+            };
+            let (x, nrm, gn) = surface_from_grad(t, p, g[k], pole_grad);
+            sink(start + k, g[k].r, x, nrm, gn);
+        }
+    }
+}
+
 /// Bounds of a level over a cell, for [`cell_ball`].
 #[derive(Debug, Clone, Copy)]
 pub struct LevelBounds {

@@ -10,9 +10,8 @@
 //! Queries rotate points into the SH frame; the coefficients are never rotated.
 
 use super::DemError;
-use super::nodes::{Cell, LevelBounds, NodeSet, angles, eval_point, surface_from_grad};
+use super::nodes::{Cell, LevelBounds, NodeSet, surface_batch};
 use super::pose::Pose;
-use crate::math::eval::RGrad;
 use crate::math::{ByDegreeEvaluator, PointEvaluator, ShCoeffs};
 use crate::shape::certify::{CertifyOptions, RatioPair, certify_ratios};
 use crate::shape::hierarchy::{hierarchy, validate_levels};
@@ -395,29 +394,15 @@ impl RigidShape {
         assert!(dirs.len() == points.len() && dirs.len() == normals.len());
         let mt = self.file_to_body_m.transpose();
         let ev = &self.top().evaluator;
-        let mut ang = [(0.0, 0.0); 8];
-        let mut g = [RGrad::default(); 8];
-        for (ci, chunk) in dirs.chunks(8).enumerate() {
-            let mut pole = [false; 8];
-            for (k, d) in chunk.iter().enumerate() {
-                let v = mt * d;
-                ang[k] = angles([v.x, v.y, v.z]);
-                pole[k] = ang[k].0.sin().abs() < 1e-12;
-            }
-            ev.eval_grad_batch(&ang[..chunk.len()], &mut g[..chunk.len()]);
-            for k in 0..chunk.len() {
-                let (t, p) = ang[k];
-                let pg = if pole[k] {
-                    eval_point(ev, t, p).1
-                } else {
-                    None
-                };
-                let (x, nrm, _) = surface_from_grad(t, p, g[k], pg);
-                let i = ci * 8 + k;
+        surface_batch(
+            ev,
+            dirs.len(),
+            |i| (mt * dirs[i]).into(),
+            |i, _, x, nrm, _| {
                 points[i] = self.origin_body + self.file_to_body_m * Vector3::from(x);
                 normals[i] = self.file_to_body_m * Vector3::from(nrm);
-            }
-        }
+            },
+        );
     }
 
     /// Whether a body-frame point is inside (or on) the degree-N surface.

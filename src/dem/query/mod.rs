@@ -22,11 +22,10 @@ use super::law::{
     ContactLaw, ContactModel, PatchInput, TangentialOutput, TangentialSpring, rotate_spring,
     tangential_step,
 };
-use super::nodes::{Cell, Node, angles, eval_point, make_node, surface_from_grad};
+use super::nodes::{Cell, Node, angles, eval_point, make_node, surface_batch, surface_from_grad};
 use super::pose::Pose;
 use super::rigid_shape::{Level, RigidShape};
 use crate::math::PointEvaluator;
-use crate::math::eval::RGrad;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -203,26 +202,14 @@ impl<'s> Role<'s> {
 
 /// r, |∇r| and the outward normal of `ev` at the directions of `qs` (other SH frame).
 fn eval_other(ev: &PointEvaluator, qs: &[Vector3<f64>], out: &mut [(f64, f64, Vector3<f64>)]) {
-    let mut ang = [(0.0, 0.0); 8];
-    let mut g = [RGrad::default(); 8];
-    for (ci, chunk) in qs.chunks(8).enumerate() {
-        let mut pole = [false; 8];
-        for (k, q) in chunk.iter().enumerate() {
-            ang[k] = angles([q.x, q.y, q.z]);
-            pole[k] = ang[k].0.sin().abs() < 1e-12;
-        }
-        ev.eval_grad_batch(&ang[..chunk.len()], &mut g[..chunk.len()]);
-        for k in 0..chunk.len() {
-            let (t, p) = ang[k];
-            let pg = if pole[k] {
-                eval_point(ev, t, p).1
-            } else {
-                None
-            };
-            let (_, n, gn) = surface_from_grad(t, p, g[k], pg);
-            out[ci * 8 + k] = (g[k].r, gn, Vector3::from(n));
-        }
-    }
+    surface_batch(
+        ev,
+        qs.len(),
+        |i| qs[i].into(),
+        |i, r, _, n, gn| {
+            out[i] = (r, gn, Vector3::from(n));
+        },
+    );
 }
 
 /// Outcome of testing a candidate against the other's level.
