@@ -7,7 +7,9 @@
 //! 2. 1000 draws of the default model: offset of mean sphericity, of the sphericity of the
 //!    form alone (degrees ≤ 8), and of the mean-square gradient Σ n(n+1) S_n.
 
-use shtool::io::{CoeffFile, ReadOptions};
+mod fingerprint_common;
+
+use fingerprint_common::{mean_sd, read_population};
 use shtool::math::{GlGeometry, ShCoeffs, ShtPlan};
 use shtool::stats::descriptors::{GridMeasurer, describe};
 use shtool::stats::fingerprint::{BuildOptions, build};
@@ -16,36 +18,6 @@ use shtool::stats::normalise::{PoseNormalisation, Rotator, normalise};
 use shtool::stats::rng::Stream;
 use shtool::stats::sample::{SampleOptions, Source, sample};
 use std::sync::Arc;
-
-fn read(dir: &str, degree: Option<usize>) -> Vec<ShCoeffs> {
-    let mut files: Vec<_> = std::fs::read_dir(dir)
-        .unwrap_or_else(|e| panic!("cannot list {dir}: {e}"))
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.to_string_lossy().contains("-anm-"))
-        .collect();
-    files.sort();
-    files
-        .iter()
-        .map(|p| {
-            CoeffFile::read(
-                p,
-                ReadOptions {
-                    max_degree: degree,
-                    format: None,
-                },
-            )
-            .unwrap()
-            .coeffs
-        })
-        .collect()
-}
-
-fn mean_sd(x: &[f64]) -> (f64, f64) {
-    let n = x.len() as f64;
-    let m = x.iter().sum::<f64>() / n;
-    let v = x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0);
-    (m, v.sqrt())
-}
 
 fn psi(m: &GridMeasurer, c: &ShCoeffs) -> f64 {
     describe(m, c).unwrap().get("sphericity").unwrap()
@@ -148,9 +120,8 @@ fn main() {
         .cloned()
         .unwrap_or("../shared/data/sh/nist/ma165".into());
     let degree: Option<usize> = args.get(2).map(|s| s.parse().unwrap());
-    let pop = read(&dir, degree);
-    let deg = pop.iter().map(|c| c.degree()).min().unwrap();
-    let pop: Vec<ShCoeffs> = pop.iter().map(|c| c.truncated(deg).unwrap()).collect();
+    let pop = read_population(std::path::Path::new(&dir), degree);
+    let deg = pop[0].degree();
     let m = GridMeasurer::new(deg).unwrap();
     let m8 = GridMeasurer::new(8).unwrap();
     let rot = Rotator::new(deg).unwrap();

@@ -8,7 +8,9 @@
 //! the energy test on all descriptors; then split halves both ways (odd/even-numbered files).
 //! With `--models`, also the model-selection report of every model (one seed).
 
-use shtool::io::{CoeffFile, ReadOptions};
+mod fingerprint_common;
+
+use fingerprint_common::{family_dir, median, read_population};
 use shtool::math::ShCoeffs;
 use shtool::stats::compare::{PopulationDescriptors, describe_population, ks};
 use shtool::stats::fingerprint::{BuildOptions, Fingerprint, build};
@@ -16,43 +18,9 @@ use shtool::stats::models::Model;
 use shtool::stats::report::select_model;
 use shtool::stats::sample::{SampleOptions, Source, sample};
 use shtool::stats::validate::{test_descriptors, validate};
-use std::path::PathBuf;
 
 fn read(family: &str, degree: usize) -> Vec<ShCoeffs> {
-    let dir =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../shared/data/sh/nist/{family}"));
-    let mut files: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap_or_else(|e| panic!("cannot list {}: {e}", dir.display()))
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.to_string_lossy().contains("-anm-"))
-        .collect();
-    files.sort();
-    files
-        .iter()
-        .map(|p| {
-            CoeffFile::read(
-                p,
-                ReadOptions {
-                    max_degree: Some(degree),
-                    format: None,
-                },
-            )
-            .unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-            .coeffs
-            .truncated(degree)
-            .unwrap()
-        })
-        .collect()
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
+    read_population(&family_dir(family), Some(degree))
 }
 
 fn draw(fp: &Fingerprint, n: usize, seed: u64) -> (PopulationDescriptors, f64) {

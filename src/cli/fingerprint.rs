@@ -55,6 +55,10 @@ pub struct FingerprintArgs {
     /// variable).
     #[arg(long)]
     pub independent_size: bool,
+    /// Copula: do not model elongation and flatness as copula variables (default: they are,
+    /// and each draw is stretched along its principal axes to the drawn ratios).
+    #[arg(long)]
+    pub no_axis_ratios: bool,
     /// Drop the discarded variance instead of adding it back as diagonal noise (pca, copula).
     #[arg(long)]
     pub no_residual: bool,
@@ -113,6 +117,7 @@ pub fn run(args: FingerprintArgs) -> Result<()> {
             phase_degree: args.phase_degree,
             envelope: args.envelope.as_ref().map(|v| [v[0], v[1], v[2]]),
             joint_size: !args.independent_size,
+            axis_ratios: !args.no_axis_ratios,
         },
         degree: args.degree,
         pose: match args.pose {

@@ -17,8 +17,11 @@
 //!   sphere; note it equals 1/ψ, so its KS statistic is the same as sphericity's);
 //! * power per degree S_n (rotation invariant), summarised in octave bands as log10(Σ S_n / S_0).
 //!
-//! This is a minimal, self-contained version for the statistics. It sits behind
-//! [`ShapeMeasurer`] so that the lead can point it at `src/shape/` (issue 3) later.
+//! One planned grid serves a whole population (the statistics measure hundreds to thousands of
+//! particles of one degree). The volume alone is [`crate::shape::volume`], the crate's one volume
+//! function; [`GridMeasurer::measure`] takes V as the zeroth moment of the same quadrature that
+//! gives the centroid and second moment. Behind [`ShapeMeasurer`] so that another measurer (for
+//! example the converged [`crate::shape::measure`]) can be used instead.
 
 use super::StatsError;
 use crate::math::principal_axes::{TensorKind, ThirdMoment, principal_frame};
@@ -58,13 +61,12 @@ pub trait ShapeMeasurer: Sync {
     fn volume(&self, c: &ShCoeffs) -> Result<f64, StatsError>;
 }
 
-/// Quadrature on one Gauss–Legendre grid exact for degree 6N + 3 integrands.
+/// Quadrature on one Gauss–Legendre grid exact for degree 6N + 3 integrands, planned once for
+/// particles of degree ≤ N.
 pub struct GridMeasurer {
     degree: usize,
     plan: ShtPlan,
     plan2: ShtPlan,
-    /// Cheap grid for the volume alone (exact for degree 3N).
-    plan_vol: ShtPlan,
     dirs: Vec<[f64; 3]>,
     weights: Vec<f64>,
 }
@@ -85,11 +87,6 @@ impl GridMeasurer {
         let geom = Arc::new(GlGeometry::for_band_limit(3 * degree + 2));
         let plan = ShtPlan::with_geometry(degree, geom.clone(), 1)?;
         let plan2 = ShtPlan::with_geometry(2 * degree, geom.clone(), 1)?;
-        let plan_vol = ShtPlan::with_geometry(
-            degree,
-            Arc::new(GlGeometry::for_band_limit((3 * degree).div_ceil(2) + 1)),
-            1,
-        )?;
         let mut dirs = Vec::with_capacity(geom.nlat() * geom.nlon);
         for i in 0..geom.nlat() {
             for j in 0..geom.nlon {
@@ -101,7 +98,6 @@ impl GridMeasurer {
             weights: quad_weights(&geom),
             plan,
             plan2,
-            plan_vol,
             dirs,
         })
     }
@@ -110,41 +106,19 @@ impl GridMeasurer {
         self.degree
     }
 
-    fn check(&self, c: &ShCoeffs) -> Result<(), StatsError> {
-        if c.degree() > self.degree {
-            return Err(StatsError::Invalid(format!(
-                "coefficients of degree {} given to a measurer of degree {}",
-                c.degree(),
-                self.degree
-            )));
-        }
-        Ok(())
-    }
-}
-
-fn laplacian(c: &ShCoeffs) -> ShCoeffs {
-    let mut out = c.clone();
-    let deg = c.degree();
-    let (a, b) = out.slices_mut();
-    for n in 0..=deg {
-        let f = -((n * (n + 1)) as f64);
-        for m in 0..=n {
-            let k = crate::math::coeffs::tri_index(n, m);
-            a[k] *= f;
-            b[k] *= f;
-        }
-    }
-    out
-}
-
-impl ShapeMeasurer for GridMeasurer {
-    fn volume(&self, c: &ShCoeffs) -> Result<f64, StatsError> {
-        self.check(c)?;
-        let g = self.plan_vol.synthesis(c)?;
-        Ok(integrate_map(&g, |r| r * r * r / 3.0))
+    /// Principal axes (rows e₁, e₂, e₃, as in [`Measures::axes`]) and the extents L, W, T of the
+    /// surface along them: [`ShapeMeasurer::measure`] without the area.
+    pub fn axes_and_extents(&self, c: &ShCoeffs) -> Result<([[f64; 3]; 3], [f64; 3]), StatsError> {
+        let s = self.solid(c)?;
+        let row = |v: &Vector3<f64>| [v[0], v[1], v[2]];
+        Ok((
+            [row(&s.axes[0]), row(&s.axes[1]), row(&s.axes[2])],
+            s.extents,
+        ))
     }
 
-    fn measure(&self, c: &ShCoeffs) -> Result<Measures, StatsError> {
+    /// r on the grid, volume, moments, principal frame and extents.
+    fn solid(&self, c: &ShCoeffs) -> Result<Solid, StatsError> {
         self.check(c)?;
         let r = self.plan.synthesis(c)?;
         if let Some(v) = r.values.iter().find(|v| !v.is_finite() || **v <= 0.0) {
@@ -177,8 +151,7 @@ impl ShapeMeasurer for GridMeasurer {
                 scale,
             }),
         );
-        let e: Vec<Vector3<f64>> = frame.axes.iter().map(|a| Vector3::from(*a)).collect();
-        let spreads = frame.values;
+        let e: [Vector3<f64>; 3] = std::array::from_fn(|k| Vector3::from(frame.axes[k]));
         let mut lo = [f64::INFINITY; 3];
         let mut hi = [f64::NEG_INFINITY; 3];
         for (&rv, u) in r.values.iter().zip(&self.dirs) {
@@ -189,6 +162,72 @@ impl ShapeMeasurer for GridMeasurer {
                 hi[k] = hi[k].max(p);
             }
         }
+        Ok(Solid {
+            r,
+            volume: vol,
+            centroid: cen,
+            second_moment: s,
+            axes: e,
+            spreads: frame.values,
+            extents: [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]],
+        })
+    }
+
+    fn check(&self, c: &ShCoeffs) -> Result<(), StatsError> {
+        if c.degree() > self.degree {
+            return Err(StatsError::Invalid(format!(
+                "coefficients of degree {} given to a measurer of degree {}",
+                c.degree(),
+                self.degree
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// What [`GridMeasurer::solid`] computes on its grid.
+struct Solid {
+    r: GlGrid,
+    volume: f64,
+    centroid: Vector3<f64>,
+    second_moment: Matrix3<f64>,
+    axes: [Vector3<f64>; 3],
+    spreads: [f64; 3],
+    extents: [f64; 3],
+}
+
+fn laplacian(c: &ShCoeffs) -> ShCoeffs {
+    let mut out = c.clone();
+    let deg = c.degree();
+    let (a, b) = out.slices_mut();
+    for n in 0..=deg {
+        let f = -((n * (n + 1)) as f64);
+        for m in 0..=n {
+            let k = crate::math::coeffs::tri_index(n, m);
+            a[k] *= f;
+            b[k] *= f;
+        }
+    }
+    out
+}
+
+impl ShapeMeasurer for GridMeasurer {
+    fn volume(&self, c: &ShCoeffs) -> Result<f64, StatsError> {
+        self.check(c)?;
+        Ok(crate::shape::volume(c))
+    }
+
+    fn measure(&self, c: &ShCoeffs) -> Result<Measures, StatsError> {
+        let Solid {
+            r,
+            volume: vol,
+            centroid: cen,
+            second_moment: s,
+            axes: e,
+            spreads,
+            extents,
+        } = self.solid(c)?;
+        let w = &self.weights;
         // Area: |∇r|² = ½Δ(r²) − rΔr.
         let mut r2 = r.clone();
         for v in &mut r2.values {
@@ -214,17 +253,9 @@ impl ShapeMeasurer for GridMeasurer {
             ],
             axes: [row(&e[0]), row(&e[1]), row(&e[2])],
             spreads,
-            extents: [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]],
+            extents,
         })
     }
-}
-
-fn integrate_map(g: &GlGrid, f: impl Fn(f64) -> f64) -> f64 {
-    let geo = &g.geometry;
-    let dphi = 2.0 * PI / geo.nlon as f64;
-    (0..geo.nlat())
-        .map(|i| geo.gl.weights[i] * dphi * g.row(i).iter().map(|&v| f(v)).sum::<f64>())
-        .sum()
 }
 
 /// ∫ ((x − c)·e)³ dV over the star-shaped solid, exact on the grid.

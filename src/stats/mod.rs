@@ -1,4 +1,4 @@
-//! Populations → fingerprints → samples (issue 5; paper Sec. 2: "the statistics of coefficients
+//! Populations → fingerprints → samples (paper Sec. 2: "the statistics of coefficients
 //! represent the fingerprint of that particular sample").
 //!
 //! * [`descriptors`]: the shape measures the statistics need (volume, area, inertia and principal

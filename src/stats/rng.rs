@@ -27,7 +27,7 @@ pub struct Stream {
 impl Stream {
     /// The stream of sample `index` under `seed`.
     pub fn new(seed: u64, index: u64) -> Self {
-        let mut s = seed ^ 0x5348_544F_4F4C_0005; // "SHTOOL" + issue 5
+        let mut s = seed ^ 0x5348_544F_4F4C_0005; // "SHTOOL" + 5, a fixed salt of the stream seeds
         let _ = splitmix64(&mut s);
         s ^= index.wrapping_mul(0xD1B5_4A32_D192_ED03);
         let mut bytes = [0u8; 32];

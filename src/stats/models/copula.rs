@@ -40,7 +40,7 @@ pub struct CopulaModel {
     pub phase_degree: usize,
     /// Empirical marginal (sorted values) of every copula variable: the (phase_degree)²
     /// low-degree coefficients in vector layout, then ln S_n for n = split_degree…degree, then
-    /// (if `size_variable`) ln R_eq.
+    /// (if `axis_ratio_variables`) ln(elongation), ln(flatness), then (if `size_variable`) ln R_eq.
     pub marginals: Vec<Vec<f64>>,
     /// Lower Cholesky factor (row k has k + 1 entries) of the normal-score correlation.
     pub copula_cholesky: Vec<Vec<f64>>,
@@ -58,19 +58,30 @@ pub struct CopulaModel {
     /// The last copula variable is ln R_eq (size drawn jointly with the shape).
     #[serde(default)]
     pub size_variable: bool,
+    /// ln(elongation) and ln(flatness) of the particle are copula variables (after ln S_n,
+    /// before ln R_eq): each draw is stretched along its own principal axes to the drawn ratios.
+    #[serde(default)]
+    pub axis_ratio_variables: bool,
 }
 
-/// Grid work of the roughness envelope, planned once per sampling run.
+/// Grid work of a copula draw (roughness envelope, axis-ratio stretch), planned once per
+/// sampling run.
 pub struct EnvelopePlan {
+    /// Degree N on a grid of band limit N + 2·[`ENVELOPE_DEGREE`].
     plan: ShtPlan,
     /// The random field's plan (degree [`ENVELOPE_DEGREE`]) on the same grid.
     plan_env: ShtPlan,
     weights: Vec<f64>,
+    /// Directions of the grid nodes.
+    dirs: Vec<[f64; 3]>,
     /// (u_x² − 1/3) and (u_z² − 1/3) at the grid nodes, standardised over the sphere.
     axes: [Vec<f64>; 2],
+    /// Principal axes and extents of a draw, as the descriptors measure them.
+    measurer: GridMeasurer,
 }
 
 impl EnvelopePlan {
+    /// Plan the grids for draws of degree `degree`.
     pub fn new(degree: usize) -> Result<Self, StatsError> {
         // h = η·exp(βz) is not band-limited; its projection onto degree N is taken on a grid
         // 2·ENVELOPE_DEGREE above N, which resolves the product's leading terms.
@@ -80,11 +91,13 @@ impl EnvelopePlan {
         let weights = quad_weights(&geom);
         let mut ux = Vec::with_capacity(weights.len());
         let mut uz = Vec::with_capacity(weights.len());
+        let mut dirs = Vec::with_capacity(weights.len());
         for i in 0..geom.nlat() {
             for j in 0..geom.nlon {
                 let u = geom.direction(i, j);
                 ux.push(u[0] * u[0]);
                 uz.push(u[2] * u[2]);
+                dirs.push(u);
             }
         }
         let std = |v: Vec<f64>| {
@@ -96,9 +109,67 @@ impl EnvelopePlan {
             plan_env: ShtPlan::with_geometry(ENVELOPE_DEGREE.min(degree), geom.clone(), 1)?,
             plan: ShtPlan::with_geometry(degree, geom, 1)?,
             weights,
+            dirs,
             axes,
+            measurer: GridMeasurer::new(degree)?,
         })
     }
+}
+
+/// Passes of [`stretch_to_axis_ratios`] per draw (the projection onto degree N moves the
+/// extents a little; a second pass corrects that).
+const STRETCH_PASSES: usize = 2;
+
+/// First degree whose power the axis-ratio stretch leaves as drawn.
+const KEEP_POWER_FROM: usize = 3;
+
+/// Stretch the particle `x` (vector layout, degree `degree`) along its own principal axes
+/// e₁, e₂, e₃ by (1, s₂, s₃) so that its elongation W/L and flatness T/W become `target`.
+/// The stretched surface {S r(u) u} is star-shaped about the same origin, with
+/// r'(u') = r(v/|v|)/|v|, v = S⁻¹u'; it is projected onto degree N on the plan's grid.
+/// A draw that is not star-shaped on the measurer's grid is left as it is (the sampler
+/// rejects it).
+pub fn stretch_to_axis_ratios(
+    x: &mut [f64],
+    degree: usize,
+    target: [f64; 2],
+    ep: &EnvelopePlan,
+) -> Result<(), StatsError> {
+    let c = super::from_vec(degree, x)?;
+    let Ok((e, [l, w, t])) = ep.measurer.axes_and_extents(&c) else {
+        return Ok(());
+    };
+    let s2 = target[0] * l / w;
+    let s3 = s2 * target[1] * w / t;
+    if !(s2.is_finite() && s3.is_finite() && s2 > 0.0 && s3 > 0.0) {
+        return Ok(());
+    }
+    let inv = [1.0, 1.0 / s2, 1.0 / s3];
+    let mut scale = Vec::with_capacity(ep.dirs.len());
+    let pulled: Vec<[f64; 3]> = ep
+        .dirs
+        .iter()
+        .map(|u| {
+            let mut v = [0.0; 3];
+            for k in 0..3 {
+                let p = inv[k] * (e[k][0] * u[0] + e[k][1] * u[1] + e[k][2] * u[2]);
+                for (j, vj) in v.iter_mut().enumerate() {
+                    *vj += p * e[k][j];
+                }
+            }
+            let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            scale.push(1.0 / n);
+            [v[0] / n, v[1] / n, v[2] / n]
+        })
+        .collect();
+    let mut g = crate::math::GlGrid::zeros(ep.plan.geometry().clone());
+    crate::math::eval::PointEvaluator::new(&c).eval_dirs(&pulled, &mut g.values);
+    for (gv, sc) in g.values.iter_mut().zip(&scale) {
+        *gv *= sc;
+    }
+    // The vector layout has no b_n^0, so the projection's b_n^0 (round-off) is dropped.
+    x.copy_from_slice(&super::to_vec(&ep.plan.analysis(&g)?));
+    Ok(())
 }
 
 /// Degree of the random envelope field.
@@ -231,27 +302,15 @@ fn shifts(
 /// point evaluated is kept. Returns β and the remaining shifts in standard errors.
 fn calibrate_envelope(
     x: &[Vec<f64>],
+    real: &[[f64; 3]],
     degree: usize,
     phase: usize,
+    measurer: &GridMeasurer,
 ) -> Result<([f64; 3], [f64; 3]), StatsError> {
     if phase > degree {
         return Ok(([0.0; 3], [0.0; 3]));
     }
-    let measurer = GridMeasurer::new(degree)?;
     let plan = EnvelopePlan::new(degree)?;
-    let real: Vec<[f64; 3]> = x
-        .par_iter()
-        .map(|v| {
-            let d = describe(&measurer, &super::from_vec(degree, v)?)?;
-            let mut out = [0.0; 3];
-            for (k, t) in TARGETS.iter().enumerate() {
-                out[k] = d
-                    .get(t)
-                    .ok_or_else(|| StatsError::Invalid(format!("descriptor {t} missing")))?;
-            }
-            Ok(out)
-        })
-        .collect::<Result<_, StatsError>>()?;
     let n = real.len() as f64;
     let mut se = [0.0; 3];
     for (k, sk) in se.iter_mut().enumerate() {
@@ -260,7 +319,7 @@ fn calibrate_envelope(
         *sk = (v / n).sqrt().max(1e-12);
     }
     let g = |b: [f64; 3]| {
-        let s = shifts(x, &real, degree, phase, b, &measurer, &plan);
+        let s = shifts(x, real, degree, phase, b, measurer, &plan);
         Vector3::new(s[0] / se[0], s[1] / se[1], s[2] / se[2])
     };
     let clamp = |b: Vector3<f64>| {
@@ -320,6 +379,8 @@ pub struct CopulaOptions {
     /// (β_random, β_long, β_short) of the roughness envelope; `None`: calibrated on the
     /// population.
     pub envelope: Option<[f64; 3]>,
+    /// Make ln(elongation) and ln(flatness) copula variables and stretch every draw to them.
+    pub axis_ratios: bool,
 }
 
 impl CopulaModel {
@@ -340,10 +401,31 @@ impl CopulaModel {
         }
         let split = o.split_degree.min(degree + 1);
         let phase = o.phase_degree.min(degree + 1);
+        let measurer = GridMeasurer::new(degree)?;
+        // Sphericity, elongation, flatness of every particle.
+        let real: Vec<[f64; 3]> = x
+            .par_iter()
+            .map(|v| {
+                let d = describe(&measurer, &super::from_vec(degree, v)?)?;
+                let mut out = [0.0; 3];
+                for (k, t) in TARGETS.iter().enumerate() {
+                    out[k] = d
+                        .get(t)
+                        .ok_or_else(|| StatsError::Invalid(format!("descriptor {t} missing")))?;
+                }
+                Ok(out)
+            })
+            .collect::<Result<_, StatsError>>()?;
         let mut vars: Vec<Vec<f64>> = x
             .iter()
             .map(|v| variables(v, degree, split, phase))
             .collect();
+        if o.axis_ratios {
+            for (v, r) in vars.iter_mut().zip(&real) {
+                v.push(r[1].ln());
+                v.push(r[2].ln());
+            }
+        }
         if let Some(lr) = log_radius {
             if lr.len() != x.len() {
                 return Err(StatsError::Invalid(format!(
@@ -380,7 +462,7 @@ impl CopulaModel {
                 )));
             }
             None => {
-                let (b, s) = calibrate_envelope(x, degree, phase)?;
+                let (b, s) = calibrate_envelope(x, &real, degree, phase, &measurer)?;
                 (b, Some(s))
             }
         };
@@ -394,6 +476,7 @@ impl CopulaModel {
             envelope_axes: [envelope[1], envelope[2]],
             calibration_shift,
             size_variable: log_radius.is_some(),
+            axis_ratio_variables: o.axis_ratios,
         })
     }
 
@@ -404,7 +487,10 @@ impl CopulaModel {
                 "need split degree {split} ≤ phase degree {phase} ≤ degree {degree} + 1"
             ));
         }
-        let q = phase * phase + (degree + 1 - split) + self.size_variable as usize;
+        let q = phase * phase
+            + (degree + 1 - split)
+            + 2 * self.axis_ratio_variables as usize
+            + self.size_variable as usize;
         if self.marginals.len() != q
             || self.copula_cholesky.len() != q
             || self
@@ -481,6 +567,28 @@ impl CopulaModel {
             plan,
             s,
         )?;
+        if self.axis_ratio_variables {
+            let k = np + degree + 1 - split;
+            let ep = plan.ok_or_else(|| {
+                StatsError::Invalid("copula draw without its grid plan (use Model::drawer)".into())
+            })?;
+            // The stretch is meant to change the form (degrees ≤ 2 carry the axis ratios); the
+            // power of every degree n ≥ 3 relative to S_0 is put back to the drawn one after
+            // each pass.
+            let keep = block_norms(&x, KEEP_POWER_FROM.min(degree + 1), degree);
+            let a00 = x[0];
+            for _ in 0..STRETCH_PASSES {
+                stretch_to_axis_ratios(&mut x, degree, [v[k].exp(), v[k + 1].exp()], ep)?;
+                let f = (x[0] / a00).abs();
+                for (n, want) in (KEEP_POWER_FROM..=degree).zip(&keep) {
+                    let blk = &mut x[n * n..(n + 1) * (n + 1)];
+                    let norm = blk.iter().map(|d| d * d).sum::<f64>().sqrt();
+                    if norm > 1e-300 {
+                        blk.iter_mut().for_each(|d| *d *= f * want / norm);
+                    }
+                }
+            }
+        }
         let size = self.size_variable.then(|| v[q - 1]);
         Ok((x, size))
     }

@@ -209,6 +209,9 @@ pub struct ModelOptions {
     pub envelope: Option<[f64; 3]>,
     /// Copula: draw the size jointly with the shape (ln R_eq a copula variable).
     pub joint_size: bool,
+    /// Copula: draw elongation and flatness jointly with the rest (copula variables) and
+    /// stretch each draw along its principal axes to them.
+    pub axis_ratios: bool,
 }
 
 impl Default for ModelOptions {
@@ -222,6 +225,7 @@ impl Default for ModelOptions {
             phase_degree: 9,
             envelope: None,
             joint_size: true,
+            axis_ratios: true,
         }
     }
 }
@@ -259,6 +263,7 @@ pub fn fit(x: &[Vec<f64>], log_radius: &[f64], opts: ModelOptions) -> Result<Mod
                 split_degree: opts.split_degree,
                 phase_degree: opts.phase_degree,
                 envelope: opts.envelope,
+                axis_ratios: opts.axis_ratios,
             },
         )?),
     })
@@ -308,7 +313,9 @@ impl Model {
     pub fn drawer(&self) -> Result<Drawer, StatsError> {
         Ok(Drawer {
             envelope: match self {
-                Model::Copula(m) if m.beta() != [0.0; 3] => Some(EnvelopePlan::new(m.degree)?),
+                Model::Copula(m) if m.beta() != [0.0; 3] || m.axis_ratio_variables => {
+                    Some(EnvelopePlan::new(m.degree)?)
+                }
                 _ => None,
             },
         })
@@ -320,7 +327,7 @@ impl Model {
             Model::Independent(m) => Ok((m.draw(s), None)),
             Model::Pca(m) => Ok((m.draw(s), None)),
             Model::Copula(m) => {
-                if m.beta() != [0.0; 3] && d.envelope.is_none() {
+                if (m.beta() != [0.0; 3] || m.axis_ratio_variables) && d.envelope.is_none() {
                     return Err(StatsError::Invalid(
                         "copula draw without its envelope plan (use Model::drawer)".into(),
                     ));
