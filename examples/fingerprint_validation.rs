@@ -168,11 +168,11 @@ fn family(name: &str, other: &str, degree: usize, n: usize, seeds: u64, models: 
     if models {
         let rep = select_model(&pop, &[], &BuildOptions::default(), n, 1, 0.01, 200).unwrap();
         println!("\nmodel selection ({n} samples, seed 1):\n");
-        println!("| model | invalid draws | energy p | failing descriptors (KS p < 0.01) |");
-        println!("|---|---|---|---|");
+        println!("| model | invalid draws | energy p | failing descriptors (KS p < 0.01) | why |");
+        println!("|---|---|---|---|---|");
         for r in &rep.results {
             println!(
-                "| {} | {:.2} % | {:.3} | {} |",
+                "| {} | {:.2} % | {:.3} | {} | {} |",
                 r.model,
                 100.0 * r.invalid_rate,
                 r.validation.energy.p_value,
@@ -180,10 +180,11 @@ fn family(name: &str, other: &str, degree: usize, n: usize, seeds: u64, models: 
                     "none".to_string()
                 } else {
                     r.failures.join("; ")
-                }
+                },
+                r.reason
             );
         }
-        println!("\nbest: {}", rep.best);
+        println!("\nbest: {}; {}", rep.best, rep.advice);
     }
 }
 

@@ -41,6 +41,7 @@ pub struct CompareArgs {
     pub force: bool,
 }
 
+/// Run `shtool compare-populations`.
 pub fn run(args: CompareArgs) -> Result<()> {
     if let Some(p) = &args.plot {
         crate::plot::PlotFormat::from_path(p)?;

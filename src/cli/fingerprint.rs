@@ -10,6 +10,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
 
+/// `--pose`: how particles are turned before the statistics.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum PoseArg {
     /// Principal axes → x, y, z (long, intermediate, short), fixed signs.
@@ -94,6 +95,7 @@ pub struct FingerprintArgs {
     pub force: bool,
 }
 
+/// Run `shtool fingerprint`.
 pub fn run(args: FingerprintArgs) -> Result<()> {
     if let Some(e) = &args.envelope
         && (e.len() != 3 || e.iter().any(|v| !v.is_finite()))
@@ -141,10 +143,15 @@ pub fn run(args: FingerprintArgs) -> Result<()> {
             100.0 * m.basis.explained_fraction
         ),
         crate::stats::models::Model::Copula(m) => format!(
-            ", {} variables: coefficients of degree < {}, ln S_n from degree {}{}; roughness envelope β_random = {:.3}, β_long = {:.3}, β_short = {:.3}{}",
+            ", {} variables: coefficients of degree < {}, ln S_n from degree {}{}{}; roughness envelope β_random = {:.3}, β_long = {:.3}, β_short = {:.3}{}",
             m.marginals.len(),
             m.phase_degree,
             m.split_degree,
+            if m.axis_ratio_variables {
+                ", ln elongation, ln flatness (each draw stretched to them)"
+            } else {
+                ""
+            },
             if m.size_variable { " and ln R_eq" } else { "" },
             m.envelope,
             m.envelope_axes[0],
@@ -219,8 +226,11 @@ fn print_report(rep: &SelectionReport) {
         for f in &r.failures {
             println!("    {f}");
         }
+        if !r.reason.is_empty() {
+            println!("    why: {}", r.reason);
+        }
     }
-    println!("best: {}", rep.best);
+    println!("best: {}; {}", rep.best, rep.advice);
 }
 
 fn short(d: &str) -> &str {

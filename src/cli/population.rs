@@ -16,12 +16,17 @@ pub fn expand_paths(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
 
 /// A population read from files.
 pub struct Population {
+    /// The particles, in file order.
     pub coeffs: Vec<ShCoeffs>,
+    /// File names, for messages.
     pub names: Vec<String>,
+    /// The one length unit the files name, if any.
     pub units: Option<String>,
+    /// Label of the population (from the paths given).
     pub label: String,
 }
 
+/// Read every coefficient file of `paths` (folders expanded), truncated to `max_degree`; files naming different length units are refused.
 pub fn read_population(paths: &[PathBuf], max_degree: Option<usize>) -> Result<Population> {
     let files = expand_paths(paths)?;
     let opts = ReadOptions {

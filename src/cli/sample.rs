@@ -11,11 +11,16 @@ use clap::Args;
 use rayon::prelude::*;
 use std::path::PathBuf;
 
+/// `--format`: what each sampled particle is written as.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum SampleFormat {
+    /// shtool JSON coefficient file.
     Json,
+    /// NIST-style .anm coefficient table.
     Anm,
+    /// PLY triangle mesh of the surface.
     Ply,
+    /// STL triangle mesh of the surface.
     Stl,
 }
 
@@ -92,6 +97,7 @@ fn parse_range(s: &str) -> Result<(f64, f64)> {
     Ok((lo, hi))
 }
 
+/// Run `shtool sample`.
 pub fn run(args: SampleArgs) -> Result<()> {
     if args.count == 0 {
         bail!(super::exit::Usage(

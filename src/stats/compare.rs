@@ -14,20 +14,25 @@ use std::collections::BTreeMap;
 /// Descriptor values of a population: `values[k][i]` is descriptor `names[k]` of particle i.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct PopulationDescriptors {
+    /// Descriptor names, in order.
     pub names: Vec<String>,
+    /// `values[k]`: descriptor `names[k]` of every particle.
     pub values: Vec<Vec<f64>>,
 }
 
 impl PopulationDescriptors {
+    /// Values of the descriptor `name`, if present.
     pub fn get(&self, name: &str) -> Option<&[f64]> {
         self.names
             .iter()
             .position(|n| n == name)
             .map(|k| self.values[k].as_slice())
     }
+    /// Number of particles.
     pub fn len(&self) -> usize {
         self.values.first().map_or(0, |v| v.len())
     }
+    /// No particles.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
@@ -78,14 +83,23 @@ pub fn describe_population(
 /// One line of a comparison.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct KsRow {
+    /// Descriptor name.
     pub descriptor: String,
+    /// Size of population A.
     pub n_a: usize,
+    /// Size of population B.
     pub n_b: usize,
+    /// Mean of A.
     pub mean_a: f64,
+    /// Mean of B.
     pub mean_b: f64,
+    /// Sample standard deviation of A.
     pub sd_a: f64,
+    /// Sample standard deviation of B.
     pub sd_b: f64,
+    /// Two-sample Kolmogorov–Smirnov distance D = sup |F_A − F_B|.
     pub ks_statistic: f64,
+    /// Two-sided KS p-value (exact for small samples).
     pub p_value: f64,
 }
 

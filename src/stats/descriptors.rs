@@ -34,7 +34,9 @@ use std::sync::Arc;
 /// Geometric measures of one particle.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Measures {
+    /// V (length³).
     pub volume: f64,
+    /// Surface area A (length²).
     pub area: f64,
     /// Volume centroid relative to the SH origin.
     pub centroid: [f64; 3],
@@ -49,6 +51,7 @@ pub struct Measures {
 }
 
 impl Measures {
+    /// R_eq = (3V/4π)^{1/3}.
     pub fn equivalent_radius(&self) -> f64 {
         (3.0 * self.volume / (4.0 * PI)).cbrt()
     }
@@ -56,6 +59,7 @@ impl Measures {
 
 /// What the statistics need from a shape library.
 pub trait ShapeMeasurer: Sync {
+    /// Volume, area, moments, principal axes and extents of `c`.
     fn measure(&self, c: &ShCoeffs) -> Result<Measures, StatsError>;
     /// Volume alone (cheap).
     fn volume(&self, c: &ShCoeffs) -> Result<f64, StatsError>;
@@ -83,6 +87,7 @@ pub(crate) fn quad_weights(g: &GlGeometry) -> Vec<f64> {
 }
 
 impl GridMeasurer {
+    /// Plan the grids for particles of degree ≤ `degree`.
     pub fn new(degree: usize) -> Result<Self, StatsError> {
         let geom = Arc::new(GlGeometry::for_band_limit(3 * degree + 2));
         let plan = ShtPlan::with_geometry(degree, geom.clone(), 1)?;
@@ -102,6 +107,7 @@ impl GridMeasurer {
         })
     }
 
+    /// Largest degree this measurer takes.
     pub fn degree(&self) -> usize {
         self.degree
     }
@@ -311,6 +317,7 @@ pub fn power_bands(degree: usize) -> Vec<(usize, usize)> {
     v
 }
 
+/// Descriptor name of a power band: `power_n2`, `power_n3-4`, …
 pub fn band_name(b: (usize, usize)) -> String {
     if b.0 == b.1 {
         format!("power_n{}", b.0)
@@ -338,12 +345,16 @@ pub fn descriptor_names(degree: usize) -> Vec<String> {
 /// The named descriptors of one particle.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Descriptors {
+    /// Descriptor names, in order ([`descriptor_names`]).
     pub names: Vec<String>,
+    /// Values, in the order of `names`.
     pub values: Vec<f64>,
+    /// The measures they were computed from.
     pub measures: Measures,
 }
 
 impl Descriptors {
+    /// Value of the descriptor `name`, if present.
     pub fn get(&self, name: &str) -> Option<f64> {
         self.names
             .iter()

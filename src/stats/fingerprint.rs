@@ -19,7 +19,9 @@ use crate::math::ShCoeffs;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+/// `format` field of every fingerprint file.
 pub const FORMAT_NAME: &str = "shtool-fingerprint";
+/// `version` of the fingerprint files this shtool writes and reads.
 pub const FORMAT_VERSION: u32 = 1;
 
 /// What was done to each particle before the statistics.
@@ -27,7 +29,9 @@ pub const FORMAT_VERSION: u32 = 1;
 pub struct NormalisationRecord {
     /// Always "equivalent-radius": each particle divided by R_eq = (3V/4π)^{1/3}.
     pub size: String,
+    /// Pose normalisation applied.
     pub pose: PoseNormalisation,
+    /// Plain-text account of the normalisation.
     pub description: String,
     /// Coefficient convention of the model's vectors.
     pub convention: String,
@@ -43,10 +47,12 @@ pub struct SizeModel {
     pub kind: String,
     /// Length unit of R_eq (that of the source coefficients), if known.
     pub units: Option<String>,
+    /// ln R_eq of the source particles, sorted.
     pub sorted_log_radius: Vec<f64>,
 }
 
 impl SizeModel {
+    /// R_eq at the quantile `u` ∈ (0, 1) (linear interpolation of the sorted ln R_eq).
     pub fn draw(&self, u: f64) -> f64 {
         empirical_quantile(&self.sorted_log_radius, u).exp()
     }
@@ -55,19 +61,30 @@ impl SizeModel {
 /// Summary of one descriptor over the source population.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DescriptorSummary {
+    /// Descriptor name.
     pub name: String,
+    /// Mean.
     pub mean: f64,
+    /// Sample standard deviation.
     pub sd: f64,
+    /// Smallest value.
     pub min: f64,
+    /// 5 % quantile.
     pub q05: f64,
+    /// 25 % quantile.
     pub q25: f64,
+    /// Median.
     pub median: f64,
+    /// 75 % quantile.
     pub q75: f64,
+    /// 95 % quantile.
     pub q95: f64,
+    /// Largest value.
     pub max: f64,
 }
 
 impl DescriptorSummary {
+    /// Summary of the values `x` of descriptor `name`.
     pub fn of(name: &str, x: &[f64]) -> Self {
         let n = x.len() as f64;
         let mean = x.iter().sum::<f64>() / n;
@@ -90,25 +107,39 @@ impl DescriptorSummary {
     }
 }
 
+/// What the source population looked like: every descriptor summarised.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SourceSummary {
     /// Free text naming the population (e.g. the folder).
     pub label: String,
+    /// Number of particles.
     pub count: usize,
+    /// One summary per descriptor.
     pub descriptors: Vec<DescriptorSummary>,
 }
 
+/// A fingerprint: the statistical model of a population and how it was made (the JSON file).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Fingerprint {
+    /// Always [`FORMAT_NAME`].
     pub format: String,
+    /// File format version ([`FORMAT_VERSION`]).
     pub version: u32,
+    /// Program and version that wrote the file.
     pub created_by: String,
+    /// Degree N of the modelled (and sampled) particles.
     pub degree: usize,
+    /// Number of source particles.
     pub count: usize,
+    /// What was done to each particle before the statistics.
     pub normalisation: NormalisationRecord,
+    /// Distribution of the equivalent radius.
     pub size: SizeModel,
+    /// The statistical model of the normalised coefficient vectors.
     pub model: Model,
+    /// Summary of the source population.
     pub source: SourceSummary,
+    /// Remarks made while building (for example truncation of mixed degrees).
     #[serde(default)]
     pub notes: Vec<String>,
 }
@@ -116,11 +147,15 @@ pub struct Fingerprint {
 /// Options of [`build`].
 #[derive(Debug, Clone)]
 pub struct BuildOptions {
+    /// Model and its options.
     pub fit: ModelOptions,
     /// Truncate every particle to this degree; `None`: the common (smallest) degree.
     pub degree: Option<usize>,
+    /// Pose normalisation.
     pub pose: PoseNormalisation,
+    /// Length unit of the source, recorded with the size.
     pub units: Option<String>,
+    /// Label of the source population.
     pub label: String,
 }
 
@@ -136,6 +171,7 @@ impl Default for BuildOptions {
     }
 }
 
+/// Layout of a coefficient vector, as written in the files.
 pub const VECTOR_LAYOUT: &str =
     "for n = 0..N: a_n^0, then a_n^m, b_n^m for m = 1..n; length (N+1)^2";
 
@@ -245,6 +281,7 @@ pub fn build(
 }
 
 impl Fingerprint {
+    /// The file text (one line of JSON and a newline).
     pub fn to_json(&self) -> String {
         let mut s = serde_json::to_string(self).expect("serialisable");
         s.push('\n');

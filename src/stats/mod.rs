@@ -30,31 +30,51 @@ use crate::math::MathError;
 /// Errors of the statistics layer.
 #[derive(Debug, thiserror::Error)]
 pub enum StatsError {
+    /// No particles were given.
     #[error("empty population: {0}")]
     EmptyPopulation(String),
+    /// Fewer particles than a step needs.
     #[error("population too small: {got} particles, at least {need} are needed for {what}")]
     TooFew {
+        /// Particles given.
         got: usize,
+        /// Particles needed.
         need: usize,
+        /// The step.
         what: String,
     },
+    /// The particles do not share one degree.
     #[error("mixed degrees in the population: {0}")]
     MixedDegrees(String),
+    /// A particle cannot be used (not star-shaped, non-finite, …).
     #[error("invalid particle {what}: {msg}")]
-    InvalidParticle { what: String, msg: String },
+    InvalidParticle {
+        /// Which particle (file name or index).
+        what: String,
+        /// What is wrong with it.
+        msg: String,
+    },
+    /// The fingerprint file is malformed or inconsistent.
     #[error("fingerprint: {0}")]
     Fingerprint(String),
     #[error(
         "too many invalid draws: {invalid} of {attempts} attempts failed for sample {index} ({reason}); the model produces non-physical shapes — try another model, a smaller variance fraction or, in uniform mode, a larger --decay"
     )]
+    /// A sample needed more draws than allowed.
     TooManyInvalid {
+        /// 1-based index of the sample.
         index: usize,
+        /// Draws allowed.
         attempts: usize,
+        /// Draws rejected.
         invalid: usize,
+        /// The most frequent reason.
         reason: String,
     },
+    /// A bad argument or option.
     #[error("invalid argument: {0}")]
     Invalid(String),
+    /// Error of the math core.
     #[error(transparent)]
     Math(#[from] MathError),
 }

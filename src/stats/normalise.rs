@@ -42,6 +42,7 @@ pub struct Rotator {
 }
 
 impl Rotator {
+    /// Plan the grid for particles of degree `degree`.
     pub fn new(degree: usize) -> Result<Self, StatsError> {
         let geom = Arc::new(GlGeometry::for_band_limit(degree));
         let plan = ShtPlan::with_geometry(degree, geom.clone(), 1)?;
@@ -98,6 +99,7 @@ pub struct Normalised {
     pub rotation: [[f64; 3]; 3],
 }
 
+/// The identity rotation.
 pub const IDENTITY: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
 
 /// Normalise one particle: size by R_eq, pose by principal axes.

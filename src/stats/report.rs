@@ -13,21 +13,37 @@ use serde::{Deserialize, Serialize};
 /// One candidate model's result.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ModelResult {
+    /// Model name ([`super::models::Model::name`]).
     pub model: String,
+    /// Samples drawn (0 if the model could not be sampled).
     pub samples: usize,
+    /// Fraction of draws rejected as invalid.
     pub invalid_rate: f64,
+    /// Validation of the samples against the population.
     pub validation: Validation,
     /// Descriptors whose KS p is below the level, with the direction of the mean offset.
     pub failures: Vec<String>,
+    /// One-line verdict.
     pub verdict: String,
+    /// Why a failing model fails, from how it is built (empty when it passes).
+    #[serde(default)]
+    pub reason: String,
 }
 
+/// The model-selection report of [`select_model`].
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SelectionReport {
+    /// Number of particles in the population.
     pub population: usize,
+    /// Degree of the fingerprints.
     pub degree: usize,
+    /// Level of the KS tests.
     pub alpha: f64,
+    /// One result per candidate model.
     pub results: Vec<ModelResult>,
+    /// Which model to use, and why.
+    #[serde(default)]
+    pub advice: String,
     /// Name of the best model.
     pub best: String,
 }
@@ -77,6 +93,50 @@ fn explain(v: &Validation, alpha: f64) -> (Vec<String>, String) {
         format!("fails on {}", kinds.join("; "))
     };
     (fails, verdict)
+}
+
+/// Why a model of this kind fails, from its construction, given the descriptors it fails.
+fn reason(model: &str, failures: &[String]) -> String {
+    if failures.is_empty() {
+        return String::new();
+    }
+    let fails = |d: &str| failures.iter().any(|f| f.starts_with(d));
+    let rough = fails("power_n") || fails("sphericity");
+    let mut why = Vec::new();
+    if model.starts_with("independent") || model == "pca" {
+        if rough {
+            why.push(
+                "it has no per-particle roughness: the power S_n of a degree is a sum of 2n + 1 \
+                 drawn coefficients squared, which concentrates at its mean (relative sd about \
+                 √(2/(2n + 1))), so every sample is about equally rough while real grains differ \
+                 by a factor ≈ 1.8 (band sd ratios far below 1); and its high-degree phases \
+                 spread the roughness evenly over the surface, which has more area than the \
+                 patchy roughness of real grains at the same power, so sphericity comes out low \
+                 (the copula models ln S_n per particle and modulates the roughness by a \
+                 calibrated envelope; neither fits into a per-coefficient or a single Gaussian \
+                 model)",
+            );
+        }
+        if fails("elongation") || fails("flatness") {
+            why.push(if model == "pca" {
+                "the principal-axis ratios are non-linear in the coefficients, so a Gaussian \
+                 with the source's covariance does not carry their spread (the copula draws \
+                 them as variables and stretches each draw to them)"
+            } else {
+                "coefficients drawn independently lose the correlations that make the \
+                 principal-axis ratios (flat grains have aligned even-degree terms)"
+            });
+        }
+        if fails("equivalent_radius") {
+            why.push("its size is drawn independently of the shape");
+        }
+    } else if model == "copula" {
+        why.push(
+            "the default model misses here: see docs/fingerprints.md (Limits) and compare with \
+             split halves (examples/fingerprint_validation.rs)",
+        );
+    }
+    why.join("; ")
 }
 
 /// Fit the independent (empirical and normal marginals), PCA and copula models with the options
@@ -135,6 +195,7 @@ pub fn select_model(
                     validation: validate(src, src, 0, seed)?,
                     failures: vec![],
                     verdict: "cannot be sampled: almost every draw has r <= 0 somewhere".into(),
+                    reason: "its draws are not star-shaped particles".into(),
                 });
                 continue;
             }
@@ -144,7 +205,9 @@ pub fn select_model(
         let ds = describe_population(&samples, &[])?;
         let v = validate(&ds, src, permutations, seed)?;
         let (failures, verdict) = explain(&v, alpha);
+        let reason = reason(&fp.model.name(), &failures);
         results.push(ModelResult {
+            reason,
             model: fp.model.name(),
             samples: samples.len(),
             invalid_rate: summary.invalid_rate,
@@ -181,11 +244,23 @@ pub fn select_model(
         })
         .map(|r| r.model.clone())
         .unwrap_or_default();
+    let advice = match results.iter().find(|r| r.model == best) {
+        Some(r) if r.failures.is_empty() && r.model == "copula" => {
+            "use the default model (copula): it is the one that reproduces every descriptor here"
+                .to_string()
+        }
+        Some(r) if r.failures.is_empty() => format!(
+            "{} passes here; the default (copula) is the model validated on the NIST families",
+            r.model
+        ),
+        _ => format!("no model reproduces every descriptor of this population; {best} fails least"),
+    };
     Ok(SelectionReport {
         population: particles.len(),
         degree,
         alpha,
         results,
         best,
+        advice,
     })
 }

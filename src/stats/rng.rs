@@ -40,6 +40,7 @@ impl Stream {
         }
     }
 
+    /// Next raw 64-bit output (Xoshiro256++).
     pub fn next_u64(&mut self) -> u64 {
         self.rng.next_u64()
     }

@@ -34,18 +34,24 @@ use std::sync::Arc;
 /// Where the coefficients come from.
 #[derive(Debug, Clone)]
 pub enum Source<'a> {
+    /// Draw from a fingerprint.
     Fingerprint(&'a Fingerprint),
     /// Paper Fig. 1: every a_n^m, b_n^m (b_n^0 = 0) uniform in [lo, hi], times (n + 1)^(−decay),
     /// in shtool's real orthonormal basis.
     Uniform {
+        /// Lower end of the uniform range.
         lo: f64,
+        /// Upper end.
         hi: f64,
+        /// Degree N.
         degree: usize,
+        /// Decay exponent P of (n + 1)^(−P).
         decay: f64,
     },
 }
 
 impl Source<'_> {
+    /// Degree N of the particles drawn.
     pub fn degree(&self) -> usize {
         match self {
             Source::Fingerprint(f) => f.degree,
@@ -54,10 +60,14 @@ impl Source<'_> {
     }
 }
 
+/// Options of [`sample`].
 #[derive(Debug, Clone, Copy)]
 pub struct SampleOptions {
+    /// Number of particles.
     pub count: usize,
+    /// Seed; sample i uses stream (seed, i).
     pub seed: u64,
+    /// Turn every particle by a uniform random rotation.
     pub random_orientation: bool,
     /// Draws allowed per sample before giving up.
     pub max_attempts: usize,
@@ -68,6 +78,7 @@ pub struct SampleOptions {
 /// Why a draw was rejected.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Reject {
+    /// A coefficient is not finite.
     NonFinite,
     /// r ≤ 0 at a grid node: certainly not a valid star-shaped particle.
     NotPositive,
@@ -78,10 +89,15 @@ pub enum Reject {
 /// One accepted particle.
 #[derive(Debug, Clone)]
 pub struct Drawn {
+    /// Index of the sample (0-based).
     pub index: usize,
+    /// Its coefficients (sized, in the principal frame unless turned).
     pub coeffs: ShCoeffs,
+    /// Draws it took (1 if the first was valid).
     pub attempts: usize,
+    /// Rejected draws by reason: non-finite, r ≤ 0, uncertified.
     pub rejected: [usize; 3],
+    /// The random rotation applied, if any (body = R · drawn).
     pub rotation: Option<[[f64; 3]; 3]>,
     /// Lower bound on min r proved by the certificate.
     pub certified_min: f64,
@@ -90,19 +106,33 @@ pub struct Drawn {
 /// What happened, for the summary file (no timings: it must be reproducible).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SampleSummary {
+    /// What was sampled (the fingerprint label or the uniform recipe).
     pub source: String,
+    /// Degree N.
     pub degree: usize,
+    /// Seed.
     pub seed: u64,
+    /// Particles asked for.
     pub requested: usize,
+    /// Particles written.
     pub produced: usize,
+    /// Draws made (accepted and rejected).
     pub draws: usize,
+    /// Draws rejected.
     pub invalid_draws: usize,
+    /// invalid_draws / draws.
     pub invalid_rate: f64,
+    /// Draws rejected for non-finite coefficients.
     pub rejected_non_finite: usize,
+    /// Draws rejected for r ≤ 0 at a grid node.
     pub rejected_not_positive: usize,
+    /// Draws whose positivity could not be certified.
     pub rejected_uncertified: usize,
+    /// Whether the particles were turned at random.
     pub random_orientation: bool,
+    /// How sizes were drawn.
     pub size: String,
+    /// How positivity was certified.
     pub certificate: String,
 }
 
@@ -150,6 +180,7 @@ pub fn covering_radius(g: &GlGeometry) -> f64 {
 }
 
 impl Certifier {
+    /// Plan the grid ladder for degree `degree`.
     pub fn new(degree: usize) -> Result<Self, StatsError> {
         let mut levels = Vec::new();
         let mut l = (4 * degree).max(16);

@@ -25,10 +25,14 @@ pub fn test_descriptors(a: &PopulationDescriptors, b: &PopulationDescriptors) ->
         .collect()
 }
 
+/// The check of one descriptor.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct DescriptorCheck {
+    /// Descriptor name.
     pub descriptor: String,
+    /// KS distance D between samples and source.
     pub ks_statistic: f64,
+    /// KS p-value.
     pub p_value: f64,
     /// Median KS D over random splits of the pooled populations into the same sizes.
     pub perfect_model_d: f64,
@@ -38,21 +42,31 @@ pub struct DescriptorCheck {
     pub sd_ratio: f64,
 }
 
+/// Energy-distance two-sample test on the standardised descriptor vectors (Székely & Rizzo), permutation p-value.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct EnergyTest {
+    /// Descriptors in the vector.
     pub descriptors: Vec<String>,
+    /// Energy statistic E.
     pub statistic: f64,
+    /// Permutation p-value.
     pub p_value: f64,
+    /// Permutations used.
     pub permutations: usize,
     /// Median of the permutation distribution (what a perfect model shows).
     pub perfect_model_statistic: f64,
 }
 
+/// Calibrated validation of samples (A) against a source (B).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Validation {
+    /// Size of A.
     pub n_a: usize,
+    /// Size of B.
     pub n_b: usize,
+    /// One check per descriptor.
     pub descriptors: Vec<DescriptorCheck>,
+    /// The multivariate test.
     pub energy: EnergyTest,
 }
 

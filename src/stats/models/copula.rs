@@ -30,8 +30,10 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
+/// The Gaussian-copula model (see the module doc).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CopulaModel {
+    /// Degree N of the modelled particles.
     pub degree: usize,
     /// Degrees from this one on have their power set by the modelled ln S_n.
     pub split_degree: usize,
@@ -72,8 +74,10 @@ pub struct EnvelopePlan {
     /// The random field's plan (degree [`ENVELOPE_DEGREE`]) on the same grid.
     plan_env: ShtPlan,
     weights: Vec<f64>,
-    /// Directions of the grid nodes.
-    dirs: Vec<[f64; 3]>,
+    /// Degree N on the Gauss–Legendre grid of band limit N, for the axis-ratio stretch.
+    stretch_plan: ShtPlan,
+    /// Directions of the nodes of `stretch_plan`'s grid.
+    stretch_dirs: Vec<[f64; 3]>,
     /// (u_x² − 1/3) and (u_z² − 1/3) at the grid nodes, standardised over the sphere.
     axes: [Vec<f64>; 2],
     /// Principal axes and extents of a draw, as the descriptors measure them.
@@ -91,13 +95,18 @@ impl EnvelopePlan {
         let weights = quad_weights(&geom);
         let mut ux = Vec::with_capacity(weights.len());
         let mut uz = Vec::with_capacity(weights.len());
-        let mut dirs = Vec::with_capacity(weights.len());
         for i in 0..geom.nlat() {
             for j in 0..geom.nlon {
                 let u = geom.direction(i, j);
                 ux.push(u[0] * u[0]);
                 uz.push(u[2] * u[2]);
-                dirs.push(u);
+            }
+        }
+        let sgeom = Arc::new(GlGeometry::for_band_limit(degree.max(1)));
+        let mut stretch_dirs = Vec::with_capacity(sgeom.nlat() * sgeom.nlon);
+        for i in 0..sgeom.nlat() {
+            for j in 0..sgeom.nlon {
+                stretch_dirs.push(sgeom.direction(i, j));
             }
         }
         let std = |v: Vec<f64>| {
@@ -109,16 +118,19 @@ impl EnvelopePlan {
             plan_env: ShtPlan::with_geometry(ENVELOPE_DEGREE.min(degree), geom.clone(), 1)?,
             plan: ShtPlan::with_geometry(degree, geom, 1)?,
             weights,
-            dirs,
+            stretch_plan: ShtPlan::with_geometry(degree, sgeom, 1)?,
+            stretch_dirs,
             axes,
             measurer: GridMeasurer::new(degree)?,
         })
     }
 }
 
-/// Passes of [`stretch_to_axis_ratios`] per draw (the projection onto degree N moves the
-/// extents a little; a second pass corrects that).
-const STRETCH_PASSES: usize = 2;
+/// Passes of [`stretch_to_axis_ratios`] per draw. One pass leaves the ratios within ≈ 0.003 of
+/// their targets for 10 % stretches (the projection onto degree N and the grid extents move
+/// them a little), against a population sd ≈ 0.08; a second pass would halve the sampling
+/// speed for no visible gain.
+const STRETCH_PASSES: usize = 1;
 
 /// First degree whose power the axis-ratio stretch leaves as drawn.
 const KEEP_POWER_FROM: usize = 3;
@@ -126,7 +138,8 @@ const KEEP_POWER_FROM: usize = 3;
 /// Stretch the particle `x` (vector layout, degree `degree`) along its own principal axes
 /// e₁, e₂, e₃ by (1, s₂, s₃) so that its elongation W/L and flatness T/W become `target`.
 /// The stretched surface {S r(u) u} is star-shaped about the same origin, with
-/// r'(u') = r(v/|v|)/|v|, v = S⁻¹u'; it is projected onto degree N on the plan's grid.
+/// r'(u') = r(v/|v|)/|v|, v = S⁻¹u'; it is projected onto degree N on the Gauss–Legendre
+/// grid of band limit N.
 /// A draw that is not star-shaped on the measurer's grid is left as it is (the sampler
 /// rejects it).
 pub fn stretch_to_axis_ratios(
@@ -145,9 +158,9 @@ pub fn stretch_to_axis_ratios(
         return Ok(());
     }
     let inv = [1.0, 1.0 / s2, 1.0 / s3];
-    let mut scale = Vec::with_capacity(ep.dirs.len());
+    let mut scale = Vec::with_capacity(ep.stretch_dirs.len());
     let pulled: Vec<[f64; 3]> = ep
-        .dirs
+        .stretch_dirs
         .iter()
         .map(|u| {
             let mut v = [0.0; 3];
@@ -162,13 +175,13 @@ pub fn stretch_to_axis_ratios(
             [v[0] / n, v[1] / n, v[2] / n]
         })
         .collect();
-    let mut g = crate::math::GlGrid::zeros(ep.plan.geometry().clone());
+    let mut g = crate::math::GlGrid::zeros(ep.stretch_plan.geometry().clone());
     crate::math::eval::PointEvaluator::new(&c).eval_dirs(&pulled, &mut g.values);
     for (gv, sc) in g.values.iter_mut().zip(&scale) {
         *gv *= sc;
     }
     // The vector layout has no b_n^0, so the projection's b_n^0 (round-off) is dropped.
-    x.copy_from_slice(&super::to_vec(&ep.plan.analysis(&g)?));
+    x.copy_from_slice(&super::to_vec(&ep.stretch_plan.analysis(&g)?));
     Ok(())
 }
 
@@ -374,7 +387,9 @@ fn variables(v: &[f64], degree: usize, split: usize, phase: usize) -> Vec<f64> {
 /// Options of [`CopulaModel::fit`].
 #[derive(Debug, Clone, Copy)]
 pub struct CopulaOptions {
+    /// First degree whose power is a copula variable ln S_n.
     pub split_degree: usize,
+    /// First degree whose phases come from the envelope-modulated roughness field.
     pub phase_degree: usize,
     /// (β_random, β_long, β_short) of the roughness envelope; `None`: calibrated on the
     /// population.
@@ -480,6 +495,7 @@ impl CopulaModel {
         })
     }
 
+    /// Consistency of a model read from a file.
     pub fn validate(&self) -> Result<(), String> {
         let (degree, split, phase) = (self.degree, self.split_degree, self.phase_degree);
         if split > phase || phase > degree + 1 {
@@ -636,4 +652,27 @@ fn normal_score_cholesky(z: &DMatrix<f64>) -> Result<Vec<Vec<f64>>, StatsError> 
     Ok((0..k)
         .map(|r| (0..=r).map(|q| chol[(r, q)]).collect())
         .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::ShCoeffs;
+
+    #[test]
+    fn stretched_sphere_is_the_ellipsoid() {
+        let deg = 24;
+        let ep = EnvelopePlan::new(deg).unwrap();
+        let mut x = super::super::to_vec(&ShCoeffs::sphere(1.0, deg));
+        stretch_to_axis_ratios(&mut x, deg, [0.8, 0.75], &ep).unwrap();
+        let c = super::super::from_vec(deg, &x).unwrap();
+        // Semi-axes 1, 0.8, 0.6: V = 4π/3 · 0.48 (independent of the grid code).
+        let v = crate::shape::volume(&c);
+        let want = 4.0 / 3.0 * std::f64::consts::PI * 0.8 * 0.6;
+        assert!((v / want - 1.0).abs() < 1e-3, "volume {v} vs {want}");
+        let d = describe(&ep.measurer, &c).unwrap();
+        let (e, f) = (d.get("elongation").unwrap(), d.get("flatness").unwrap());
+        assert!((e - 0.8).abs() < 3e-3, "elongation {e}");
+        assert!((f - 0.75).abs() < 3e-3, "flatness {f}");
+    }
 }

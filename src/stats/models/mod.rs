@@ -64,8 +64,11 @@ pub fn from_vec(degree: usize, v: &[f64]) -> Result<ShCoeffs, StatsError> {
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum MarginalKind {
+    /// Normal with the sample mean and sd.
     Normal,
+    /// Uniform over the observed range.
     Uniform,
+    /// The empirical distribution (sorted sample).
     Empirical,
 }
 
@@ -73,22 +76,30 @@ pub enum MarginalKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "dist", rename_all = "kebab-case")]
 pub enum Marginal {
+    /// Normal distribution.
     Normal {
+        /// Mean.
         mean: f64,
+        /// Standard deviation.
         sd: f64,
     },
+    /// Uniform distribution on [lo, hi].
     Uniform {
+        /// Lower end.
         lo: f64,
+        /// Upper end.
         hi: f64,
     },
     /// Sorted sample; quantile function by linear interpolation between the plotting positions
     /// (i + ½)/n, constant beyond the extremes.
     Empirical {
+        /// The sorted values.
         sorted: Vec<f64>,
     },
 }
 
 impl Marginal {
+    /// Fit a marginal of `kind` to the values `x`.
     pub fn fit(kind: MarginalKind, x: &[f64]) -> Self {
         let n = x.len() as f64;
         match kind {
@@ -121,6 +132,7 @@ impl Marginal {
         }
     }
 
+    /// One draw from `s`.
     pub fn draw(&self, s: &mut Stream) -> f64 {
         match self {
             Marginal::Normal { mean, sd } => mean + sd * s.normal(),
@@ -146,6 +158,7 @@ impl Marginal {
     }
 }
 
+/// Quantile function of the empirical distribution `sorted` at u: linear interpolation between the plotting positions (i + ½)/n, constant beyond the extremes.
 pub fn empirical_quantile(sorted: &[f64], u: f64) -> f64 {
     let n = sorted.len();
     if n == 1 {
@@ -177,8 +190,11 @@ pub fn norm_inv(p: f64) -> f64 {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "kebab-case")]
 pub enum Model {
+    /// Every coefficient on its own.
     Independent(IndependentModel),
+    /// Gaussian in the principal-component basis.
     Pca(PcaModel),
+    /// Gaussian copula with empirical marginals (the default).
     Copula(CopulaModel),
 }
 
@@ -187,17 +203,24 @@ pub enum Model {
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum ModelKind {
+    /// [`IndependentModel`].
     Independent,
+    /// [`PcaModel`].
     Pca,
+    /// [`CopulaModel`].
     Copula,
 }
 
 /// Options of [`fit`].
 #[derive(Debug, Clone, Copy)]
 pub struct ModelOptions {
+    /// Which model.
     pub kind: ModelKind,
+    /// Independent model: kind of marginal.
     pub marginal: MarginalKind,
+    /// PCA: fraction of the variance the kept components explain.
     pub variance_fraction: f64,
+    /// PCA: add the discarded variance back as independent noise per coefficient.
     pub residual: bool,
     /// Copula: first degree whose power is modelled by ln S_n.
     pub split_degree: usize,
@@ -275,6 +298,7 @@ pub struct Drawer {
 }
 
 impl Model {
+    /// Length (N + 1)² of the coefficient vectors.
     pub fn dimension(&self) -> usize {
         match self {
             Model::Independent(m) => m.coefficients.len(),
@@ -283,6 +307,7 @@ impl Model {
         }
     }
 
+    /// Name used in reports (`copula`, `pca`, `independent-empirical`, …).
     pub fn name(&self) -> String {
         match self {
             Model::Independent(m) => {

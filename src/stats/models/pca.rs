@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 /// The principal-component basis.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PcaBasis {
+    /// Mean coefficient vector.
     pub mean: Vec<f64>,
     /// Unit component vectors (k × p), decreasing variance.
     pub components: Vec<Vec<f64>>,
@@ -21,23 +22,28 @@ pub struct PcaBasis {
     pub variances: Vec<f64>,
     /// The fraction of the total variance requested and the fraction the k components explain.
     pub variance_fraction: f64,
+    /// Fraction of the variance the kept components explain.
     pub explained_fraction: f64,
     /// Per-coefficient standard deviation of the discarded part (diagonal residual), or empty.
     pub residual_sd: Vec<f64>,
 }
 
+/// Multivariate Gaussian in the principal-component basis (Zhou & Wang 2015).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PcaModel {
+    /// Its components, variances and residual.
     pub basis: PcaBasis,
 }
 
 impl PcaModel {
+    /// Fit to the rows of `x`, keeping components up to the variance `fraction`.
     pub fn fit(x: &[Vec<f64>], fraction: f64, residual: bool) -> Result<Self, StatsError> {
         Ok(PcaModel {
             basis: PcaBasis::fit(x, fraction, residual)?,
         })
     }
 
+    /// Consistency of a model read from a file.
     pub fn validate(&self) -> Result<(), String> {
         let b = &self.basis;
         let p = b.mean.len();
@@ -61,6 +67,7 @@ impl PcaModel {
         Ok(())
     }
 
+    /// One draw: a coefficient vector.
     pub fn draw(&self, s: &mut Stream) -> Vec<f64> {
         let b = &self.basis;
         let mut x = b.mean.clone();
@@ -78,6 +85,7 @@ impl PcaModel {
 }
 
 impl PcaBasis {
+    /// Principal components of the rows of `x` from the n × n Gram matrix, up to the variance `fraction`; with `residual`, the discarded variance per coefficient.
     pub fn fit(x: &[Vec<f64>], fraction: f64, residual: bool) -> Result<Self, StatsError> {
         let n = x.len();
         let p = x[0].len();
