@@ -1,4 +1,10 @@
-//! Diagnostic: where is the spread of the axis ratios lost?
+//! Where is the spread of the principal-axis ratios lost? (docs/fingerprints.md §6.2)
+//!
+//! `cargo run --release --example fingerprint_spread -- [FAMILY] [DEGREE]` (ma165, 20): the sd of
+//! elongation and flatness of the real particles, of their truncations, of real forms with
+//! regenerated roughness, of 1000 default-model samples and of their truncations, and of a plain
+//! Gaussian with the source covariance of the degrees < 9; and how exactly
+//! `stretch_to_axis_ratios` reaches a target (real particles stretched by ±10 %).
 mod fingerprint_common;
 
 use fingerprint_common::{family_dir, read_population};
