@@ -14,6 +14,7 @@ use crate::shape::options::check_wear_coefficient;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
+/// Options of `shtool abrade-curve`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Coefficient files (json, anm/dat, shtools) or folders of them.
@@ -42,6 +43,7 @@ pub struct Args {
     /// Relative tightness of each certified u_i.
     #[arg(long, default_value_t = 2e-6)]
     pub tol: f64,
+    /// Overwrite an existing output file.
     #[arg(long)]
     pub force: bool,
 }
@@ -137,6 +139,7 @@ pub fn abrasion_figure(name: &str, unit: &str, c: &AbrasionCurve) -> Figure {
     }
 }
 
+/// Runs `shtool abrade-curve`: one curve per input file, printed or written.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let mut opts = AbrasionOptions {
         area_rel_tol: args.area_tol,

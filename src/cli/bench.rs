@@ -9,12 +9,15 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::Serialize;
 use std::time::Instant;
 
+/// Options of `shtool bench`.
 #[derive(Debug, Args)]
 pub struct BenchArgs {
+    /// What to time.
     #[command(subcommand)]
     pub what: BenchWhat,
 }
 
+/// The benchmarks `shtool bench` runs.
 #[derive(Debug, Subcommand)]
 pub enum BenchWhat {
     /// Synthesis, analysis and pointwise evaluation on random coefficients.
@@ -23,6 +26,7 @@ pub enum BenchWhat {
     Contact(super::contact::BenchContactArgs),
 }
 
+/// Options of `shtool bench sht`.
 #[derive(Debug, Args)]
 pub struct BenchShtArgs {
     /// Degrees to time, comma-separated.
@@ -138,6 +142,7 @@ fn time_repeated(repeats: usize, cpu: bool, mut f: impl FnMut()) -> (f64, f64, f
     )
 }
 
+/// Runs `shtool bench`: prints the timings as a table or JSON.
 pub fn run(args: BenchArgs) -> Result<()> {
     let a = match args.what {
         BenchWhat::Sht(a) => a,
