@@ -103,16 +103,12 @@ pub mod api;
 pub mod cli;
 #[allow(missing_docs)]
 pub mod dem;
-#[allow(missing_docs)]
 pub mod fit;
-#[allow(missing_docs)]
 pub mod io;
 #[allow(missing_docs)]
 pub mod math;
-#[allow(missing_docs)]
 pub mod mesh;
 #[cfg(feature = "plot")]
-#[allow(missing_docs)]
 pub mod plot;
 #[allow(missing_docs)]
 pub mod shape;

@@ -265,15 +265,68 @@ fn every_command_that_takes_files_takes_folders() {
     let (c, out, err) = shtool(&["info", &dir]);
     assert_eq!(c, 0, "{err}");
     assert!(out.contains("ma165-anm-00002.json"), "{out}");
-    // commands that take one file say so for a folder (usage)
-    let out = common::tmpdir("one-file-out");
-    let (xj, xp) = (s(&out.join("x.json")), s(&out.join("x.ply")));
-    for a in [
-        vec!["convert", dir.as_str(), xj.as_str()],
-        vec!["mesh", dir.as_str(), "-o", xp.as_str()],
-    ] {
-        expect(&a, 2, &["is a folder, but this command takes one file"]);
+    // one output per input under -o FOLDER, never overwriting
+    let out = common::tmpdir("per-input-out");
+    let names = ["ma165-anm-00001", "ma165-anm-00002"];
+    let conv = out.join("converted");
+    let (c, _, err) = shtool(&["convert", &dir, "-o", &s(&conv), "--to", "anm"]);
+    assert_eq!(c, 0, "{err}");
+    for n in names {
+        let f = CoeffFile::read(&conv.join(format!("{n}.anm")), ReadOptions::default()).unwrap();
+        let g = CoeffFile::read(&d.join(format!("{n}.json")), ReadOptions::default()).unwrap();
+        assert_eq!(f.coeffs.degree(), 10);
+        assert!((f.coeffs.a(0, 0) - g.coeffs.a(0, 0)).abs() < 1e-9 * g.coeffs.a(0, 0));
     }
+    // `cp` form: the last path is the folder
+    let conv2 = out.join("converted2");
+    let one = s(&d.join("ma165-anm-00001.json"));
+    let two = s(&d.join("ma165-anm-00002.json"));
+    let (c, _, err) = shtool(&["convert", &one, &two, &s(&conv2)]);
+    assert_eq!(c, 0, "{err}");
+    assert!(conv2.join("ma165-anm-00002.json").is_file());
+    let before = std::fs::read(conv.join("ma165-anm-00001.anm")).unwrap();
+    expect(
+        &["convert", &dir, "-o", &s(&conv), "--to", "anm"],
+        5,
+        &["ma165-anm-00001.anm", "refusing to overwrite"],
+    );
+    assert_eq!(std::fs::read(conv.join("ma165-anm-00001.anm")).unwrap(), before);
+    // several inputs into an existing file: usage
+    std::fs::write(out.join("plain.json"), "{}").unwrap();
+    expect(
+        &["convert", &one, &two, &s(&out.join("plain.json"))],
+        2,
+        &["outputs need a folder"],
+    );
+    expect(&["convert", &one], 2, &["convert needs an output"]);
+    let evals = out.join("evals");
+    let dirs = repo("data/directions.csv");
+    let rows = std::fs::read_to_string(&dirs).unwrap().lines().count();
+    let (c, _, err) = shtool(&["eval", &dir, "--directions", &dirs, "-o", &s(&evals)]);
+    assert_eq!(c, 0, "{err}");
+    for n in names {
+        let t = std::fs::read_to_string(evals.join(format!("{n}.csv"))).unwrap();
+        assert_eq!(t.lines().count(), rows, "{n}");
+        assert!(t.starts_with("theta,phi,r,"));
+    }
+    expect(
+        &["eval", &dir, "--directions", &dirs, "-o", &s(&evals)],
+        5,
+        &["refusing to overwrite"],
+    );
+    expect(&["eval", &dir, "--directions", &dirs], 2, &["give -o FOLDER"]);
+    let meshes = out.join("meshes");
+    let (c, _, err) = shtool(&["mesh", &dir, "-o", &s(&meshes), "--to", "stl"]);
+    assert_eq!(c, 0, "{err}");
+    for n in names {
+        let m = shtool::io::mesh::read(&meshes.join(format!("{n}.stl"))).unwrap();
+        assert!(matches!(m, shtool::mesh::Loaded::Mesh(ref t) if t.faces.len() > 1000));
+    }
+    expect(
+        &["mesh", &dir, "-o", &s(&meshes), "--to", "stl"],
+        5,
+        &["refusing to overwrite"],
+    );
     // a folder without coefficient files: invalid input data, naming the folder
     let empty = common::tmpdir("empty-folder");
     for cmd in ["measure", "abrade-curve", "info"] {
@@ -387,4 +440,26 @@ fn hidden_fallbacks_are_errors_or_warnings() {
         3,
         &["mixes length units", "a.json is in mm", "b.json in m"],
     );
+}
+
+#[test]
+fn a_failed_check_exits_4() {
+    // an iPhone LiDAR scan with overhangs seen from its centre: a warning by default, a failed
+    // check (exit 4, nothing written) under --strict
+    let scan = s(&common::scan("device-compare/iphone_lidar.stl"));
+    let d = common::tmpdir("check-failed");
+    let strict = d.join("strict.json");
+    let (_, err) = expect(
+        &["fit", &scan, "--degree", "8", "--strict", "-o", &s(&strict)],
+        4,
+        &["of the directions cross the surface more than once"],
+    );
+    assert!(!strict.exists(), "{err}");
+    let lenient = d.join("lenient.json");
+    expect(
+        &["fit", &scan, "--degree", "8", "-o", &s(&lenient)],
+        0,
+        &["not star-shaped from the centre"],
+    );
+    assert!(lenient.is_file());
 }

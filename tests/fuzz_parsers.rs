@@ -178,6 +178,7 @@ struct Seeds {
     obj: Vec<Vec<u8>>,
     xyz: Vec<Vec<u8>>,
     directions: Vec<Vec<u8>>,
+    scene: Vec<Vec<u8>>,
 }
 
 fn seeds() -> &'static Seeds {
@@ -244,6 +245,17 @@ fn seeds() -> &'static Seeds {
         let directions = vec![read(
             &PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/directions.csv"),
         )];
+        // the scene files shipped with the examples
+        let scene = ["two-particles", "drop-one", "settle-1000", "main-job"]
+            .iter()
+            .map(|n| {
+                read(
+                    &PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+                        .join("examples/dem")
+                        .join(format!("{n}.toml")),
+                )
+            })
+            .collect();
         let mesh_any = [&ply_ascii, &ply_binary, &stl_ascii, &stl_binary, &obj, &xyz]
             .iter()
             .flat_map(|v| v.iter().cloned())
@@ -260,6 +272,7 @@ fn seeds() -> &'static Seeds {
             obj,
             xyz,
             directions,
+            scene,
         }
     })
 }
@@ -570,59 +583,39 @@ fn fuzz(name: &str, seeds: &[Vec<u8>], all: &[Vec<u8>], count: usize, parse: fn(
 
 // ---- the parsers -------------------------------------------------------------------------------
 
-fn coeff(bytes: &[u8], fmt: CoeffFormat, name: &str) {
-    let r = CoeffFile::from_bytes(
-        bytes,
-        Path::new(name),
-        ReadOptions {
-            max_degree: None,
-            format: Some(fmt),
-        },
-    );
-    if let Ok(f) = r {
-        f.coeffs
-            .check_finite()
-            .expect("a parsed file holds finite coefficients");
-    }
-}
+// the same checks as the cargo-fuzz targets under fuzz/
+#[path = "../fuzz/src/lib.rs"]
+mod checks;
 
 fn parse_anm(b: &[u8]) {
-    coeff(b, CoeffFormat::Anm, "fuzz.anm")
+    checks::coeff(b, CoeffFormat::Anm)
 }
 fn parse_shtools(b: &[u8]) {
-    coeff(b, CoeffFormat::Shtools, "fuzz.sh")
+    checks::coeff(b, CoeffFormat::Shtools)
 }
 fn parse_json(b: &[u8]) {
-    coeff(b, CoeffFormat::Json, "fuzz.json")
-}
-fn mesh(b: &[u8], ext: &str) {
-    if let Ok(l) = shtool::io::mesh::read_bytes(b, ext) {
-        assert!(l.points().iter().all(|p| p.iter().all(|v| v.is_finite())));
-        if let shtool::io::mesh::Loaded::Mesh(m) = &l {
-            let n = m.vertices.len() as u32;
-            assert!(m.faces.iter().flatten().all(|&i| i < n));
-        }
-    }
+    checks::coeff(b, CoeffFormat::Json)
 }
 fn parse_ply(b: &[u8]) {
-    mesh(b, "ply")
+    checks::mesh(b, "ply")
 }
 fn parse_stl(b: &[u8]) {
-    mesh(b, "stl")
+    checks::mesh(b, "stl")
 }
 fn parse_obj(b: &[u8]) {
-    mesh(b, "obj")
+    checks::mesh(b, "obj")
 }
 fn parse_xyz(b: &[u8]) {
-    mesh(b, "xyz")
+    checks::mesh(b, "xyz")
 }
 fn parse_unknown_mesh(b: &[u8]) {
-    mesh(b, "")
+    checks::mesh(b, "")
 }
 fn parse_directions(b: &[u8]) {
-    if let Ok(d) = shtool::io::directions::parse_directions_csv(b, Path::new("fuzz.csv")) {
-        assert!(d.iter().all(|(t, p)| t.is_finite() && p.is_finite()));
-    }
+    checks::directions(b)
+}
+fn parse_scene(b: &[u8]) {
+    checks::scene(b)
 }
 
 fn all_seeds() -> Vec<Vec<u8>> {
@@ -638,6 +631,7 @@ fn all_seeds() -> Vec<Vec<u8>> {
         &s.obj,
         &s.xyz,
         &s.directions,
+        &s.scene,
     ]
     .iter()
     .flat_map(|v| v.iter().cloned())
@@ -658,6 +652,7 @@ const TARGETS: &[Target] = &[
     ("xyz", |s| &s.xyz, parse_xyz),
     ("mesh-by-content", |s| &s.mesh_any, parse_unknown_mesh),
     ("directions", |s| &s.directions, parse_directions),
+    ("scene", |s| &s.scene, parse_scene),
 ];
 
 fn run(name: &str, count: usize) {
@@ -701,6 +696,7 @@ targets! {
     xyz_quick, xyz_full, "xyz";
     mesh_by_content_quick, mesh_by_content_full, "mesh-by-content";
     directions_quick, directions_full, "directions";
+    scene_quick, scene_full, "scene";
 }
 
 #[test]
@@ -760,6 +756,34 @@ fn the_mutator_changes_inputs_and_is_deterministic() {
                 }
             };
             assert!(ok, "seed {i} of {} does not parse", t.0);
+        }
+    }
+}
+
+/// The seed corpora of the cargo-fuzz targets: each target's seeds as files under
+/// `fuzz/corpus/<target>/` (run before `cargo fuzz run`, see docs/fuzzing.md).
+#[test]
+#[ignore = "writes fuzz/corpus for cargo-fuzz: see docs/fuzzing.md"]
+fn write_cargo_fuzz_corpora() {
+    let s = seeds();
+    let sets: [(&str, Vec<&Vec<Vec<u8>>>); 10] = [
+        ("anm", vec![&s.anm]),
+        ("shtools", vec![&s.shtools]),
+        ("json", vec![&s.json]),
+        ("ply", vec![&s.ply_ascii, &s.ply_binary]),
+        ("stl", vec![&s.stl_ascii, &s.stl_binary]),
+        ("obj", vec![&s.obj]),
+        ("xyz", vec![&s.xyz]),
+        ("mesh_by_content", vec![&s.mesh_any]),
+        ("directions", vec![&s.directions]),
+        ("scene", vec![&s.scene]),
+    ];
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus");
+    for (name, set) in sets {
+        let d = root.join(name);
+        std::fs::create_dir_all(&d).unwrap();
+        for (i, seed) in set.into_iter().flatten().enumerate() {
+            std::fs::write(d.join(format!("seed-{i}")), seed).unwrap();
         }
     }
 }

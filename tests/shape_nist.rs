@@ -14,6 +14,11 @@ use shtool::shape::{MeasureOptions, Particle, hierarchy, measure};
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
+/// The suite's Gauss–Bonnet test takes every GB_STRIDE-th particle of each family.
+const GB_STRIDE: usize = 4;
+/// The suite's nestedness test takes every NEST_STRIDE-th ma165 particle.
+const NEST_STRIDE: usize = 10;
+
 fn nist() -> PathBuf {
     let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist");
     assert!(
@@ -76,18 +81,23 @@ fn cement141_volume_and_area_match_geom_csv() {
     }
 }
 
-/// Gauss–Bonnet (∫K dA by adaptive quadrature) for all 730 NIST particles; about 80 s on 2
-/// cores.
-#[test]
-#[cfg_attr(debug_assertions, ignore = "heavy: run with --release")]
-fn gauss_bonnet_holds_for_every_nist_particle() {
+/// Gauss–Bonnet (∫K dA by adaptive quadrature to 1e-6) for every `stride`-th particle of each
+/// NIST family (all 730 with stride 1). The area and ∫H dA are not checked here, so their grid
+/// refinement stops at its loosest tolerance; ∫K dA does not depend on that grid.
+fn gauss_bonnet_holds(stride: usize) {
     let mut files = Vec::new();
+    let mut total = 0;
     for fam in ["ma165", "cement141", "box", "ellipsoid"] {
-        for r in geom(fam) {
-            files.push((fam, r[0].clone()));
+        let rows = geom(fam);
+        total += rows.len();
+        for (i, r) in rows.into_iter().enumerate() {
+            if i % stride == 0 {
+                files.push((fam, r[0].clone()));
+            }
         }
     }
-    assert_eq!(files.len(), 730);
+    assert_eq!(total, 730);
+    assert!(files.len() >= 730 / stride, "{} particles", files.len());
     let errs: Vec<(String, f64)> = files
         .par_iter()
         .map(|(fam, name)| {
@@ -96,7 +106,8 @@ fn gauss_bonnet_holds_for_every_nist_particle() {
                 &p,
                 None,
                 &MeasureOptions {
-                    area_rel_tol: 1e-6,
+                    area_rel_tol: 1e-2,
+                    mean_curvature_rel_tol: 1e-2,
                     curvature_abs_tol: Some(1e-6),
                     dimensions: false,
                     certify_radii: false,
@@ -141,6 +152,20 @@ fn gauss_bonnet_holds_for_every_nist_particle() {
     for (n, e) in &errs {
         assert!(e.is_nan() || *e <= 1e-6, "{n}: Gauss-Bonnet error {e:e}");
     }
+}
+
+/// Every GB_STRIDE-th particle of each family in the suite.
+#[test]
+#[cfg_attr(debug_assertions, ignore = "heavy: run with --release")]
+fn gauss_bonnet_holds_for_nist_particles() {
+    gauss_bonnet_holds(GB_STRIDE);
+}
+
+/// All 730 particles (results in docs/shape-analysis.md).
+#[test]
+#[ignore = "the full set: run with --release -- --ignored"]
+fn gauss_bonnet_holds_for_every_nist_particle() {
+    gauss_bonnet_holds(1);
 }
 
 /// xorshift64*: reproducible uniform numbers in [0, 1).
@@ -242,15 +267,17 @@ fn polish(ev: &mut DegreeEvaluator, y: [f64; 3], num: usize, den: usize) -> f64 
     best.0
 }
 
-#[test]
-#[cfg_attr(debug_assertions, ignore = "heavy: run with --release")]
-fn ma165_hierarchy_and_abrasion_are_nested_at_a_million_directions() {
+/// The hierarchy (levels 0, 8, 20, 30) and the abrasion chain of every `stride`-th ma165
+/// particle (all 200 with stride 1): nested at 10⁶ random directions, and each certified ratio
+/// bound at most 1e-4 above its densely sampled maximum.
+fn ma165_nested_at_a_million_directions(stride: usize) {
     let rows = geom("ma165");
     assert_eq!(rows.len(), 200);
     let opts = CertifyOptions::default();
     let stats: Vec<(String, usize, f64, f64)> = rows
         .par_iter()
         .enumerate()
+        .filter(|(idx, _)| idx % stride == 0)
         .map(|(idx, r)| {
             let p = load("ma165", &r[0]);
             let n = p.degree();
@@ -336,4 +363,18 @@ fn ma165_hierarchy_and_abrasion_are_nested_at_a_million_directions() {
         assert_eq!(*v, 0, "{nme}: {v} nestedness violations");
         assert!(*g <= 1e-4 && *c <= 1e-4, "{nme}: gap {g:e}, chain {c:e}");
     }
+}
+
+/// Every NEST_STRIDE-th ma165 particle in the suite.
+#[test]
+#[cfg_attr(debug_assertions, ignore = "heavy: run with --release")]
+fn ma165_hierarchy_and_abrasion_are_nested_at_a_million_directions() {
+    ma165_nested_at_a_million_directions(NEST_STRIDE);
+}
+
+/// All 200 ma165 particles (results in docs/shape-analysis.md).
+#[test]
+#[ignore = "the full set: run with --release -- --ignored"]
+fn every_ma165_hierarchy_and_abrasion_is_nested_at_a_million_directions() {
+    ma165_nested_at_a_million_directions(1);
 }

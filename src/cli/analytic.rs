@@ -9,14 +9,18 @@ use anyhow::{Result, bail};
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 
+/// The analytic shapes `shtool analytic` expands.
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum Analytic {
+    /// A sphere of radius a.
     Sphere,
+    /// (x/a)² + (y/b)² + (z/c)² = 1.
     Ellipsoid,
     /// |x/a|^p + |y/b|^p + |z/c|^p = 1 (p = 2: ellipsoid; large p: rounded box).
     Superellipsoid,
 }
 
+/// Arguments of `shtool analytic`.
 #[derive(Debug, Args)]
 pub struct AnalyticArgs {
     /// Shape.
@@ -40,6 +44,7 @@ pub struct AnalyticArgs {
     /// Output coefficient file (.json, .anm, .sh).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Replace an existing output file.
     #[arg(long)]
     pub force: bool,
 }
@@ -61,6 +66,7 @@ pub fn radius(shape: Analytic, axes: [f64; 3], p: f64, theta: f64, phi: f64) -> 
     }
 }
 
+/// Runs `shtool analytic`.
 pub fn run(a: AnalyticArgs) -> Result<()> {
     let axes = match (a.shape, a.axes.as_slice()) {
         (Analytic::Sphere, [r, ..]) => [*r; 3],

@@ -17,12 +17,14 @@ pub struct ReadArgs {
     pub format: Option<CoeffFormat>,
 }
 
+/// Parses a coefficient format name for clap.
 pub fn parse_format(s: &str) -> Result<CoeffFormat, String> {
     CoeffFormat::from_name(s)
         .ok_or_else(|| format!("unknown coefficient format {s:?}: use json, anm or shtools"))
 }
 
 impl ReadArgs {
+    /// The library's reading options.
     pub fn options(&self) -> ReadOptions {
         ReadOptions {
             max_degree: self.max_degree,
@@ -30,22 +32,82 @@ impl ReadArgs {
         }
     }
 
+    /// Reads one coefficient file with these flags.
     pub fn read(&self, path: &Path) -> Result<CoeffFile> {
         one_file(path)?;
         CoeffFile::read(path, self.options()).context("cannot read coefficients")
     }
 }
 
-/// Refuses a folder where a command takes one file (exit code 2), saying which commands take
-/// folders.
+/// Refuses a folder where one file is needed (exit code 2).
 pub fn one_file(path: &Path) -> Result<()> {
     if path.is_dir() {
         anyhow::bail!(super::exit::Usage(format!(
-            "{} is a folder, but this command takes one file; measure, hierarchy, abrade-curve, info, fit, fingerprint and compare-populations take folders",
+            "{} is a folder, but one file is needed here",
             path.display()
         )));
     }
     Ok(())
+}
+
+/// Whether a command writing one output per input writes into a folder: when an input is a
+/// folder, there are several input files, or `output` is an existing folder.
+pub fn writes_folder(inputs: &[PathBuf], files: &[PathBuf], output: &Path) -> bool {
+    files.len() > 1 || inputs.iter().any(|p| p.is_dir()) || output.is_dir()
+}
+
+/// The output path of each input file, for a command that writes one output per input.
+///
+/// `output` is that file for a single input file; it is a folder (created when missing) when
+/// an input is a folder, there are several input files, or `output` is an existing folder, and
+/// each output is then `output/<input stem>.<ext>`. Every output is checked before anything is
+/// written: two inputs with the same stem, or an existing file where a folder is needed, are
+/// usage errors (exit code 2); an existing output without `force` would be overwritten (exit
+/// code 5).
+pub fn outputs_for(
+    inputs: &[PathBuf],
+    files: &[PathBuf],
+    output: &Path,
+    ext: &str,
+    force: bool,
+) -> Result<Vec<PathBuf>> {
+    let folder = writes_folder(inputs, files, output);
+    let outs: Vec<PathBuf> = if folder {
+        if output.exists() && !output.is_dir() {
+            anyhow::bail!(super::exit::Usage(format!(
+                "{} is a file, but {} outputs need a folder: give -o FOLDER",
+                output.display(),
+                files.len()
+            )));
+        }
+        let mut seen = std::collections::HashMap::new();
+        files
+            .iter()
+            .map(|f| {
+                let stem = f.file_stem().unwrap_or(f.as_os_str());
+                let out = output.join(stem).with_extension(ext);
+                if let Some(prev) = seen.insert(out.clone(), f) {
+                    anyhow::bail!(super::exit::Usage(format!(
+                        "{} and {} would both be written to {}: rename one or convert them separately",
+                        prev.display(),
+                        f.display(),
+                        out.display()
+                    )));
+                }
+                Ok(out)
+            })
+            .collect::<Result<_>>()?
+    } else {
+        vec![output.to_path_buf()]
+    };
+    if !force && let Some(o) = outs.iter().find(|o| o.exists()) {
+        return Err(crate::io::FormatError::WouldOverwrite { path: o.clone() }.into());
+    }
+    if folder {
+        std::fs::create_dir_all(output)
+            .with_context(|| format!("cannot create {}", output.display()))?;
+    }
+    Ok(outs)
 }
 
 /// Expand directories into the files they contain that `keep` accepts (sorted); files given by

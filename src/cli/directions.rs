@@ -6,6 +6,7 @@ use rand::{RngExt, SeedableRng};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
+/// Arguments of `shtool directions`.
 #[derive(Debug, Args)]
 pub struct DirectionsArgs {
     /// How many directions.
@@ -17,10 +18,12 @@ pub struct DirectionsArgs {
     /// Output CSV (header `theta,phi`, radians).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Replace an existing output file.
     #[arg(long)]
     pub force: bool,
 }
 
+/// Runs `shtool directions`.
 pub fn run(a: DirectionsArgs) -> Result<()> {
     if a.count == 0 {
         anyhow::bail!(super::exit::Usage("--count must be at least 1".into()));

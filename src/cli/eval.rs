@@ -1,6 +1,7 @@
-//! `shtool eval`: r and its gradient at given directions.
+//! `shtool eval`: r and its gradient at given directions, for one file or many.
 
-use super::common::ReadArgs;
+use super::common::{ReadArgs, expand_inputs, outputs_for};
+use super::exit::{BadInput, Usage};
 use crate::io::directions::read_directions_csv;
 use crate::math::PointEvaluator;
 use crate::math::eval::RGrad;
@@ -8,12 +9,14 @@ use crate::shape::SurfaceGeometry;
 use anyhow::{Context, Result};
 use clap::Args;
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
+/// Arguments of `shtool eval`.
 #[derive(Debug, Args)]
 pub struct EvalArgs {
-    /// Coefficient file.
-    pub input: PathBuf,
+    /// Coefficient files or folders (several need -o FOLDER).
+    #[arg(required = true)]
+    pub inputs: Vec<PathBuf>,
     /// CSV with a header naming `theta` and `phi` (radians; θ from +z, φ from +x).
     #[arg(long, value_name = "DIRS.csv")]
     pub directions: PathBuf,
@@ -26,27 +29,53 @@ pub struct EvalArgs {
     #[arg(long)]
     pub curvature: bool,
     /// Output CSV (`theta,phi,r,dr_dtheta,dr_dphi`, then the `--curvature` columns); stdout if
-    /// omitted.
+    /// omitted. With a folder or several inputs: a folder, holding `<input stem>.csv` each.
     #[arg(short, long, value_name = "OUT.csv")]
     pub output: Option<PathBuf>,
-    /// Replace an existing output file.
+    /// Replace existing output files.
     #[arg(long)]
     pub force: bool,
+    /// Coefficient reading flags.
     #[command(flatten)]
     pub read: ReadArgs,
 }
 
+/// Runs `shtool eval`.
 pub fn run(args: EvalArgs) -> Result<()> {
-    let f = args.read.read(&args.input)?;
+    let files = expand_inputs(&args.inputs)?;
+    let dirs =
+        read_directions_csv(&args.directions).with_context(|| "cannot read the directions")?;
+    let outs = match &args.output {
+        Some(o) => Some(outputs_for(&args.inputs, &files, o, "csv", args.force)?),
+        None if files.len() > 1 || args.inputs.iter().any(|p| p.is_dir()) => {
+            return Err(Usage(format!(
+                "{} input files: give -o FOLDER for their tables",
+                files.len()
+            ))
+            .into());
+        }
+        None => None,
+    };
+    for (i, input) in files.iter().enumerate() {
+        let s = table(&args, input, &dirs)?;
+        match &outs {
+            Some(o) => crate::io::write_new(&o[i], s.as_bytes(), args.force)?,
+            None => print!("{s}"),
+        }
+    }
+    Ok(())
+}
+
+/// The CSV table of one coefficient file at `dirs`.
+fn table(args: &EvalArgs, input: &Path, dirs: &[(f64, f64)]) -> Result<String> {
+    let f = args.read.read(input)?;
     let c = match args.degree {
         Some(k) => f.coeffs.truncated(k)?,
         None => f.coeffs,
     };
-    let dirs =
-        read_directions_csv(&args.directions).with_context(|| "cannot read the directions")?;
     let ev = PointEvaluator::new(&c);
     let mut out = vec![RGrad::default(); dirs.len()];
-    ev.eval_grad_batch(&dirs, &mut out);
+    ev.eval_grad_batch(dirs, &mut out);
     let geometry = if args.curvature {
         Some(SurfaceGeometry::new(&c)?)
     } else {
@@ -70,7 +99,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
             let (sp, cp) = d.1.sin_cos();
             let p = geo
                 .at([st * cp, st * sp, ct])
-                .map_err(|e| super::exit::BadInput(e.to_string()))?;
+                .map_err(|e| BadInput(format!("{}: {e}", input.display())))?;
             let x = [0, 1, 2].map(|a| p.point[a] + centre[a]);
             let n = p.normal;
             let [k1, k2] = p.principal_curvatures;
@@ -82,9 +111,5 @@ pub fn run(args: EvalArgs) -> Result<()> {
         }
         s.push('\n');
     }
-    match &args.output {
-        Some(p) => crate::io::write_new(p, s.as_bytes(), args.force)?,
-        None => print!("{s}"),
-    }
-    Ok(())
+    Ok(s)
 }

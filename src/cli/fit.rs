@@ -10,6 +10,7 @@ use rayon::prelude::*;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
+/// `--method` of `shtool fit`.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
 pub enum MethodArg {
     /// Ray casting to a Gauss–Legendre grid + quadrature (meshes).
@@ -220,6 +221,7 @@ fn summary(out: &FitOutput) -> String {
     s
 }
 
+/// Runs `shtool fit`.
 pub fn run(a: FitArgs) -> Result<()> {
     if let Some(c) = &a.centre
         && c.len() != 3

@@ -13,6 +13,7 @@ use crate::shape::hierarchy;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
+/// Arguments of `shtool hierarchy`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Coefficient files (json, anm/dat, shtools) or folders of them.
@@ -24,6 +25,7 @@ pub struct Args {
     /// Read only degrees ≤ K (for files whose top terms are NaN).
     #[arg(long)]
     pub max_degree: Option<usize>,
+    /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
     /// Write each scaled level S_K r_SH(K) as `<DIR>/<stem>-level-<K>.json`.
@@ -32,12 +34,15 @@ pub struct Args {
     /// Relative tightness of each certified maximum (upper/attained − 1).
     #[arg(long, default_value_t = 2e-6)]
     pub tol: f64,
+    /// Write the table (or JSON) to this file instead of stdout.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
+    /// Replace an existing output file.
     #[arg(long)]
     pub force: bool,
 }
 
+/// Runs `shtool hierarchy`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let opts = CertifyOptions {
         rel_tol: args.tol,

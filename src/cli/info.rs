@@ -7,11 +7,13 @@ use clap::Args;
 use serde::Serialize;
 use std::path::PathBuf;
 
+/// Arguments of `shtool info`.
 #[derive(Debug, Args)]
 pub struct InfoArgs {
-    /// Coefficient files (.json, .anm/.dat, .sh).
+    /// Coefficient files (.json, .anm/.dat, .sh) or folders of them.
     #[arg(required = true)]
     pub inputs: Vec<PathBuf>,
+    /// Coefficient reading flags.
     #[command(flatten)]
     pub read: ReadArgs,
     /// Print JSON instead of text.
@@ -34,6 +36,7 @@ struct Info {
     power_per_degree: Vec<f64>,
 }
 
+/// Runs `shtool info`.
 pub fn run(args: InfoArgs) -> Result<()> {
     let files = super::common::expand_inputs(&args.inputs)?;
     let mut all = Vec::new();

@@ -11,6 +11,7 @@ use crate::shape::{MeasureOptions, measure};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
+/// Arguments of `shtool measure`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Coefficient files (json, anm/dat, shtools) or folders of them.
@@ -47,6 +48,7 @@ pub struct Args {
     pub force: bool,
 }
 
+/// Runs `shtool measure`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let opts = MeasureOptions {
         area_rel_tol: args.area_tol,

@@ -39,10 +39,12 @@ Exit codes: 0 ok, 1 failure, 2 usage, 3 invalid input data, 4 failed check, 5 wo
 #[derive(Debug, Parser)]
 #[command(name = "shtool", version, about, after_help = EXAMPLES)]
 pub struct Cli {
+    /// The subcommand.
     #[command(subcommand)]
     pub command: Command,
 }
 
+/// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Degree, convention, power per degree, r min and max of coefficient files.
@@ -50,12 +52,12 @@ pub enum Command {
     Info(info::InfoArgs),
     /// Convert coefficients between json, anm and shtools formats.
     #[command(
-        after_help = "Examples:\n  shtool convert ma165-anm-00001.dat p1.json\n  shtool convert p1.json p1.sh --to shtools\n  shtool convert bad.dat ok.json --max-degree 28"
+        after_help = "Examples:\n  shtool convert ma165-anm-00001.dat p1.json\n  shtool convert p1.json p1.sh --to shtools\n  shtool convert bad.dat ok.json --max-degree 28\n  shtool convert ../shared/data/sh/nist/ma165 -o ma165-json/\n  shtool convert a.dat b.dat out/ --to shtools"
     )]
     Convert(convert::ConvertArgs),
     /// r and its gradient at directions given in a CSV file.
     #[command(
-        after_help = "Examples:\n  shtool eval data/ellipsoid-1-2-5.json --directions data/directions.csv -o r.csv\n  shtool eval data/ellipsoid-1-2-5.json --directions data/directions.csv --curvature -o geometry.csv\n\nDIRS.csv has a header `theta,phi` (radians); OUT.csv has `theta,phi,r,dr_dtheta,dr_dphi` (with --curvature also `x,y,z,nx,ny,nz,mean_curvature,gauss_curvature,k1,k2`), one row per input row."
+        after_help = "Examples:\n  shtool eval data/ellipsoid-1-2-5.json --directions data/directions.csv -o r.csv\n  shtool eval data/ellipsoid-1-2-5.json --directions data/directions.csv --curvature -o geometry.csv\n  shtool eval samples/ --directions data/directions.csv -o radii/\n\nDIRS.csv has a header `theta,phi` (radians); OUT.csv has `theta,phi,r,dr_dtheta,dr_dphi` (with --curvature also `x,y,z,nx,ny,nz,mean_curvature,gauss_curvature,k1,k2`), one row per input row."
     )]
     Eval(eval::EvalArgs),
     /// Expand an analytic shape (sphere, ellipsoid, superellipsoid) into coefficients.
@@ -83,7 +85,7 @@ pub enum Command {
     Fit(fit::FitArgs),
     /// Write a closed triangle mesh (PLY, STL, OBJ) of an SH surface.
     #[command(
-        after_help = "Examples:\n  shtool mesh particle.json -o particle.ply\n  shtool mesh particle.json --tolerance 1e-5 -o particle.stl\n  shtool mesh particle.json --resolution 64 -o preview.obj"
+        after_help = "Examples:\n  shtool mesh particle.json -o particle.ply\n  shtool mesh particle.json --tolerance 1e-5 -o particle.stl\n  shtool mesh particle.json --resolution 64 -o preview.obj\n  shtool mesh samples/ -o meshes/ --to stl"
     )]
     Mesh(mesh::MeshArgs),
     /// Volume, area, centroid, inertia, dimensions, sphericity, curvature of each particle.

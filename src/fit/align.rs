@@ -12,19 +12,24 @@ use crate::mesh::{TriMesh, V3, mass_properties};
 use nalgebra::Matrix3;
 use serde::Serialize;
 
+/// How [`Alignment::rotation`] is defined (recorded in every aligned fit's metadata).
 pub const CONVENTION: &str = "rows of `rotation` are the principal axes in input coordinates; p_aligned = rotation · (p − centre); x: smallest principal moment (long axis), z: largest (short axis); x, y signed so that the surface's third moment along them is positive; z = x × y";
 
 /// A principal-axis frame.
 #[derive(Debug, Clone, Serialize)]
 pub struct Alignment {
+    /// Rows: the principal axes in input coordinates (x long, z short); p_aligned = rotation · (p − centre).
     pub rotation: [[f64; 3]; 3],
     /// Principal moments in the new x, y, z order (ascending).
     pub moments: [f64; 3],
+    /// What the principal moments were taken from (the mesh's volume or the point cloud).
     pub source: &'static str,
+    /// [`CONVENTION`], recorded with the rotation.
     pub convention: &'static str,
 }
 
 impl Alignment {
+    /// `rotation` as a matrix.
     pub fn matrix(&self) -> Matrix3<f64> {
         let r = &self.rotation;
         Matrix3::new(

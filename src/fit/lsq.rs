@@ -32,15 +32,20 @@ pub fn basis_row(table: &LegendreTable, d: &V3, p: &mut [f64], out: &mut [f64]) 
 /// Accumulated normal equations.
 #[derive(Debug, Clone)]
 pub struct Normal {
+    /// Degree of the fit.
     pub n: usize,
     /// Upper triangle, row-major M×M.
     pub g: Vec<f64>,
+    /// Right-hand side Aᵀ W r, one entry per unknown.
     pub h: Vec<f64>,
+    /// Sum of the point weights.
     pub wsum: f64,
+    /// Number of points accumulated.
     pub count: usize,
 }
 
 impl Normal {
+    /// Empty normal equations for degree `n`.
     pub fn new(n: usize) -> Normal {
         let m = n_unknowns(n);
         Normal {
@@ -183,10 +188,13 @@ impl Normal {
 /// Residual statistics of a fit at a set of points.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct Residuals {
+    /// Root mean square of r_SH − |p| (input units).
     pub rms: f64,
+    /// Largest |r_SH − |p||.
     pub max: f64,
     /// Median of |r_SH − |p||: the typical error, insensitive to outliers.
     pub median_abs: f64,
+    /// Number of points.
     pub count: usize,
 }
 
@@ -268,6 +276,7 @@ pub fn huber_refit(
 pub struct LsqOptions {
     /// Degree (or largest candidate degree when `select` is set).
     pub degree: usize,
+    /// Tikhonov weight λ: λ Σ n²(n+1)² c² is added to the weighted mean squared residual (0: none).
     pub tikhonov: f64,
     /// Choose the degree among these by the RMS error on held-out points (every 5th point).
     pub select: Option<Vec<usize>>,
@@ -278,7 +287,9 @@ pub struct LsqOptions {
 /// Result of [`fit_points`].
 #[derive(Debug, Clone)]
 pub struct LsqFit {
+    /// The fitted coefficients about the origin of the points.
     pub coeffs: ShCoeffs,
+    /// Residuals at the fitted points (weighted points, all of them).
     pub residuals: Residuals,
     /// (degree, held-out RMS) for each candidate, when selecting.
     pub heldout: Vec<(usize, f64)>,

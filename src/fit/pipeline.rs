@@ -30,11 +30,15 @@ pub enum FitMethod {
 /// Options of a fit.
 #[derive(Debug, Clone)]
 pub struct FitOptions {
+    /// Degree N of the fitted expansion.
     pub degree: usize,
     /// `None`: quadrature for meshes, least squares for point clouds.
     pub method: Option<FitMethod>,
+    /// Rotate the scan to its principal axes before fitting ([`super::align`]).
     pub align: bool,
+    /// Keep only the largest connected body of a mesh.
     pub largest_component: bool,
+    /// Fail (instead of warning) when the scan is not star-shaped from its centre or is partial.
     pub strict: bool,
     /// Multiply input coordinates by this.
     pub scale: f64,
@@ -47,6 +51,7 @@ pub struct FitOptions {
     pub star_threshold: f64,
     /// Degrees for the report table (empty: no report).
     pub report_degrees: Vec<usize>,
+    /// Least squares: Tikhonov weight on the surface roughness ([`super::lsq::LsqOptions::tikhonov`]).
     pub tikhonov: f64,
     /// Least squares: choose the degree ≤ `degree` by held-out error among these.
     pub select_degrees: Option<Vec<usize>>,
@@ -141,15 +146,23 @@ impl FitOptions {
 /// Everything recorded about a fit besides the coefficients.
 #[derive(Debug, Clone, Serialize)]
 pub struct FitMeta {
+    /// The input, as given (a path or a name).
     pub source: String,
+    /// The method used.
     pub method: FitMethod,
+    /// Degree N of the coefficients.
     pub degree: usize,
+    /// Band limit of the quadrature grid (quadrature fits only).
     pub grid_band_limit: Option<usize>,
+    /// Length unit of the coordinates, as given by the user (recorded only).
     pub units: Option<String>,
+    /// Factor the input coordinates were multiplied by.
     pub scale: f64,
     /// Centre in input coordinates (after scaling); the coefficients describe r about it.
     pub centre: [f64; 3],
+    /// How the centre was chosen.
     pub centre_kind: CentreKind,
+    /// The principal-axis rotation, when the fit was aligned.
     pub alignment: Option<Alignment>,
     /// Star-shapedness from the fit's grid rays (solid-angle weighted).
     pub star: Option<StarReport>,
@@ -158,18 +171,26 @@ pub struct FitMeta {
     pub star_uniform: Option<StarReport>,
     /// Point clouds: direction coverage and single-valuedness of the points.
     pub coverage: Option<crate::mesh::coverage::Coverage>,
+    /// Radial residuals at the input vertices or points.
     pub residuals: Residuals,
+    /// Volume of the fitted SH surface (Eq. 14).
     pub volume_sh: f64,
+    /// Facts about the prepared mesh (meshes only).
     pub mesh: Option<MeshFacts>,
+    /// Everything the fit noticed but did not refuse.
     pub warnings: Vec<String>,
+    /// Wall-clock time of the fit, seconds.
     pub seconds: f64,
 }
 
 /// Result of a fit.
 #[derive(Debug, Clone)]
 pub struct FitOutput {
+    /// Coefficients of r about `meta.centre`.
     pub coeffs: ShCoeffs,
+    /// What is known about the fit.
     pub meta: FitMeta,
+    /// The error table by degree, when `report_degrees` was given.
     pub report: Option<FitReport>,
 }
 

@@ -26,26 +26,38 @@ pub enum CentreKind {
 /// Facts about the prepared mesh, for the report.
 #[derive(Debug, Clone, Serialize)]
 pub struct MeshFacts {
+    /// Vertex count after cleaning.
     pub vertices: usize,
+    /// Face count after cleaning.
     pub faces: usize,
+    /// What cleaning removed.
     pub clean: CleanStats,
+    /// Connected bodies in the input mesh.
     pub components_in: usize,
+    /// Whether only the largest body was kept.
     pub largest_component_only: bool,
+    /// Boundary edges, holes, non-manifold edges of the cleaned mesh.
     pub topology: Topology,
     /// Faces were reversed because the enclosed volume came out negative.
     pub flipped: bool,
+    /// Surface area (input units²).
     pub area: f64,
     /// Enclosed volume (meaningful only when watertight).
     pub volume: f64,
+    /// Centre in input coordinates (after scaling).
     pub centre: [f64; 3],
+    /// How the centre was chosen.
     pub centre_kind: CentreKind,
 }
 
 /// A mesh ready for ray casting, translated so that the centre is at the origin.
 #[derive(Debug, Clone)]
 pub struct Prepared {
+    /// The cleaned mesh, centre at the origin.
     pub mesh: TriMesh,
+    /// Ray-casting tree of `mesh`.
     pub bvh: Bvh,
+    /// What preparation found.
     pub facts: MeshFacts,
 }
 

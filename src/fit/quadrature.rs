@@ -10,8 +10,11 @@ use crate::mesh::{Bvh, RayHit, StarReport, star::merge_tol};
 /// Radii on a grid and the crossing statistics of its rays (solid-angle weighted).
 #[derive(Debug, Clone)]
 pub struct RadialSamples {
+    /// The ray grid.
     pub grid: RayGrid,
+    /// Outermost crossing radius per grid point, ring-major.
     pub r: Vec<f64>,
+    /// Crossing statistics of the rays.
     pub star: StarReport,
 }
 

@@ -11,12 +11,15 @@ use serde::Serialize;
 /// One row of the "run time against error" table.
 #[derive(Debug, Clone, Serialize)]
 pub struct DegreeRow {
+    /// Degree K of this row.
     pub degree: usize,
+    /// Band limit of the quadrature grid the row was fitted on.
     pub grid_band_limit: usize,
     /// Time of the fit itself (ray casting + analysis, or least squares), seconds.
     pub fit_seconds: f64,
     /// RMS of r_SH − |v| over the input vertices (input units).
     pub rms_radial: f64,
+    /// Largest |r_SH − |v|| over the input vertices.
     pub max_radial: f64,
     /// Mean distance from SH-surface sample points to the input mesh.
     pub mean_sh_to_mesh: Option<f64>,
@@ -26,10 +29,13 @@ pub struct DegreeRow {
     pub symmetric_mean_distance: Option<f64>,
     /// Largest of the two one-sided maximum distances (Hausdorff distance).
     pub hausdorff: Option<f64>,
+    /// Volume of the SH surface at degree K (Eq. 14).
     pub volume_sh: f64,
+    /// Enclosed volume of the input mesh (meshes only).
     pub volume_mesh: Option<f64>,
     /// (V_SH − V_mesh)/V_mesh.
     pub volume_rel_error: Option<f64>,
+    /// Star-shapedness of this row's grid rays.
     pub star: Option<StarReport>,
 }
 
@@ -82,7 +88,9 @@ impl ShMeshOptions {
 /// An SH mesh with the volume error it was accepted at.
 #[derive(Debug, Clone)]
 pub struct ShMesh {
+    /// The closed, outward-oriented triangle mesh.
     pub mesh: TriMesh,
+    /// Latitude rings used (2·rings longitudes each).
     pub rings: usize,
     /// Enclosed volume of the mesh.
     pub volume_mesh: f64,
@@ -174,15 +182,22 @@ pub fn measure(
 /// A full report.
 #[derive(Debug, Clone, Serialize)]
 pub struct FitReport {
+    /// The input, as given.
     pub source: String,
+    /// The fit method's name.
     pub method: String,
+    /// Length unit of the coordinates (recorded only).
     pub units: Option<String>,
     /// Radius of the sphere of equal volume (or of the SH volume for point clouds).
     pub equivalent_radius: f64,
+    /// One row per requested degree.
     pub rows: Vec<DegreeRow>,
+    /// Warnings of the fit.
     pub warnings: Vec<String>,
+    /// Facts about the prepared mesh (meshes only).
     pub mesh: Option<super::prepare::MeshFacts>,
     /// (degree, held-out RMS) of the least-squares degree selection.
     pub heldout: Vec<(usize, f64)>,
+    /// Wall-clock time of the fit and its report, seconds.
     pub total_seconds: f64,
 }

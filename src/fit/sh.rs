@@ -28,21 +28,26 @@ pub fn angles(d: &V3) -> (f64, f64) {
 /// longitudes ≥ 2g + 2), with the direction helpers the ray caster needs.
 #[derive(Debug, Clone)]
 pub struct RayGrid {
+    /// Ring nodes, weights and longitudes of the grid.
     pub geo: Arc<GlGeometry>,
 }
 
 impl RayGrid {
+    /// The grid for band limit `g`.
     pub fn for_band_limit(g: usize) -> RayGrid {
         RayGrid {
             geo: Arc::new(GlGeometry::for_band_limit(g)),
         }
     }
+    /// Number of rings (latitudes).
     pub fn nlat(&self) -> usize {
         self.geo.nlat()
     }
+    /// Number of longitudes per ring.
     pub fn nlon(&self) -> usize {
         self.geo.nlon
     }
+    /// Unit direction of grid point (ring `i`, longitude `j`).
     pub fn dir(&self, i: usize, j: usize) -> V3 {
         let [x, y, z] = self.geo.direction(i, j);
         V3::new(x, y, z)
@@ -51,9 +56,11 @@ impl RayGrid {
     pub fn cell(&self, i: usize) -> f64 {
         self.geo.gl.weights[i] * 2.0 * PI / self.geo.nlon as f64
     }
+    /// Number of grid points.
     pub fn len(&self) -> usize {
         self.nlat() * self.nlon()
     }
+    /// Whether the grid has no points.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }

@@ -16,15 +16,20 @@ use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
+/// The `format` field of shtool's coefficient JSON.
 pub const JSON_FORMAT_NAME: &str = "shtool-coefficients";
+/// The `version` of that JSON layout written by this build.
 pub const JSON_FORMAT_VERSION: u32 = 1;
 
 /// File formats for coefficients.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum CoeffFormat {
+    /// shtool's own JSON: coefficients, centre, units, provenance, conventions.
     Json,
+    /// NIST/VCCTL `anm`: `n m Re Im` per line, complex coefficients with the Condon–Shortley phase.
     Anm,
+    /// SHTOOLS text: `n m cos sin` per line, 4π-normalised real coefficients.
     Shtools,
 }
 
@@ -40,6 +45,7 @@ impl CoeffFormat {
         }
     }
 
+    /// From a format name: `json`, `anm` or `shtools` (any case).
     pub fn from_name(name: &str) -> Option<Self> {
         match name.to_ascii_lowercase().as_str() {
             "json" => Some(CoeffFormat::Json),
@@ -91,7 +97,9 @@ impl Default for CoeffMeta {
 /// Coefficients with their metadata.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CoeffFile {
+    /// The coefficients in the crate's convention (real orthonormal, no Condon–Shortley phase).
     pub coeffs: ShCoeffs,
+    /// Centre, units and provenance.
     pub meta: CoeffMeta,
 }
 
@@ -120,6 +128,7 @@ struct JsonDoc {
 const CONVENTION_TEXT: &str = "r(theta,phi) = sum_n sum_{m=0..n} Pbar_n^m(cos theta) (a cos(m phi) + b sin(m phi)); Pbar real orthonormal (integral of Y^2 over the sphere = 1), no Condon-Shortley phase; theta polar angle from +z in [0,pi], phi azimuth from +x in [0,2pi)";
 
 impl CoeffFile {
+    /// Coefficients with empty metadata (centre at the origin, no units).
     pub fn new(coeffs: ShCoeffs) -> Self {
         CoeffFile {
             coeffs,
@@ -184,6 +193,7 @@ impl CoeffFile {
         super::write_new(path, text.as_bytes(), force)
     }
 
+    /// The shtool JSON text of this file.
     pub fn to_json(&self) -> String {
         let c = &self.coeffs;
         let mut rows = Vec::new();
@@ -231,6 +241,7 @@ impl CoeffFile {
         s
     }
 
+    /// SHTOOLS text (4π-normalised, no Condon–Shortley phase); the metadata go into comment lines.
     pub fn to_shtools(&self) -> Result<String, FormatError> {
         let (cos, sin) = self
             .coeffs

@@ -14,32 +14,51 @@ use std::path::PathBuf;
 /// What went wrong reading or writing a file.
 #[derive(Debug, thiserror::Error)]
 pub enum FormatError {
+    /// Reading or writing failed in the operating system.
     #[error("{path}: {source}")]
     Io {
+        /// The file.
         path: PathBuf,
+        /// The operating system's error.
         source: std::io::Error,
     },
+    /// A line of a text file is malformed.
     #[error("{path}: line {line}: {msg}")]
     Line {
+        /// The file.
         path: PathBuf,
+        /// 1-based line number.
         line: usize,
+        /// What is wrong.
         msg: String,
     },
+    /// The file as a whole is malformed.
     #[error("{path}: {msg}")]
-    File { path: PathBuf, msg: String },
+    File {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        msg: String,
+    },
+    /// The output exists and overwriting was not asked for.
     #[error(
         "{path}: refusing to overwrite an existing file (use --force, or choose another output name)"
     )]
-    WouldOverwrite { path: PathBuf },
+    WouldOverwrite {
+        /// The output file.
+        path: PathBuf,
+    },
 }
 
 impl FormatError {
+    /// A [`FormatError::File`].
     pub fn file(path: impl Into<PathBuf>, msg: impl Into<String>) -> Self {
         FormatError::File {
             path: path.into(),
             msg: msg.into(),
         }
     }
+    /// A [`FormatError::Line`].
     pub fn line(path: impl Into<PathBuf>, line: usize, msg: impl Into<String>) -> Self {
         FormatError::Line {
             path: path.into(),

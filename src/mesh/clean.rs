@@ -6,8 +6,11 @@ use std::collections::HashMap;
 /// What [`weld`] changed.
 #[derive(Debug, Clone, Copy, Default, serde::Serialize)]
 pub struct CleanStats {
+    /// Vertices before welding.
     pub vertices_in: usize,
+    /// Vertices after welding.
     pub vertices_out: usize,
+    /// Faces before cleaning.
     pub faces_in: usize,
     /// Faces removed because two corners welded together.
     pub degenerate_faces_removed: usize,

@@ -24,21 +24,30 @@ pub type V3 = Vector3<f64>;
 /// Errors of the geometry layer.
 #[derive(Debug, thiserror::Error)]
 pub enum MeshError {
+    /// No vertices.
     #[error("the mesh has no vertices")]
     NoVertices,
+    /// Vertices but no faces.
     #[error(
         "the mesh has no faces (a point cloud cannot go through the mesh path; use --method lsq)"
     )]
     NoFaces,
+    /// A vertex coordinate is NaN or infinite.
     #[error("vertex {index} is not finite ({x}, {y}, {z})")]
     NonFiniteVertex {
+        /// 0-based vertex index.
         index: usize,
+        /// Its x coordinate.
         x: f64,
+        /// Its y coordinate.
         y: f64,
+        /// Its z coordinate.
         z: f64,
     },
+    /// A face uses a vertex that does not exist.
     #[error(transparent)]
     BadIndex(#[from] BadIndex),
+    /// Every face has zero area.
     #[error("all faces are degenerate (zero area)")]
     Degenerate,
 }
@@ -49,8 +58,11 @@ pub enum MeshError {
     "face {face} uses vertex {vertex}, but there are only {count} vertices (numbered from 0): the face list does not match the vertex list; re-export the mesh, or repair it (e.g. remove faces that use missing vertices)"
 )]
 pub struct BadIndex {
+    /// 0-based face index.
     pub face: usize,
+    /// The vertex index it uses.
     pub vertex: usize,
+    /// Number of vertices.
     pub count: usize,
 }
 
@@ -73,13 +85,16 @@ pub fn check_face_indices(faces: &[[u32; 3]], count: usize) -> Result<(), BadInd
 /// An indexed triangle mesh in f64.
 #[derive(Debug, Clone, Default)]
 pub struct TriMesh {
+    /// Vertex positions.
     pub vertices: Vec<V3>,
+    /// Triangles as vertex indices, counter-clockwise seen from outside.
     pub faces: Vec<[u32; 3]>,
     /// Optional per-vertex normals (only used by writers).
     pub normals: Option<Vec<V3>>,
 }
 
 impl TriMesh {
+    /// A mesh without normals.
     pub fn new(vertices: Vec<V3>, faces: Vec<[u32; 3]>) -> Self {
         TriMesh {
             vertices,

@@ -5,6 +5,7 @@ use super::TriMesh;
 /// Edge statistics of a mesh.
 #[derive(Debug, Clone, Copy, Default, serde::Serialize)]
 pub struct Topology {
+    /// Distinct edges.
     pub edges: usize,
     /// Edges used by exactly one face.
     pub boundary_edges: usize,

@@ -6,10 +6,13 @@ use std::fmt::Write as _;
 
 /// One panel.
 pub struct HistPanel {
+    /// Panel title (the descriptor's name).
     pub title: String,
     /// Extra line under the title (e.g. the KS result).
     pub note: String,
+    /// Values of population A.
     pub a: Vec<f64>,
+    /// Values of population B.
     pub b: Vec<f64>,
 }
 

@@ -4,23 +4,34 @@
 
 use std::fmt::Write as _;
 
+/// The y axis a series is drawn against.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Axis {
+    /// The panel's main axis, on the left.
     Left,
+    /// The second axis, on the right.
     Right,
 }
 
+/// One line of a panel.
 #[derive(Debug, Clone)]
 pub struct Series {
+    /// Legend text.
     pub label: String,
+    /// (x, y) points, drawn in order; non-finite points are skipped.
     pub points: Vec<(f64, f64)>,
+    /// SVG colour (e.g. `#1f77b4`).
     pub color: String,
+    /// The y axis it uses.
     pub axis: Axis,
+    /// Draw a marker at each point.
     pub markers: bool,
+    /// Draw the line dashed.
     pub dashed: bool,
 }
 
 impl Series {
+    /// A solid series with markers on the left axis.
     pub fn new(
         label: impl Into<String>,
         points: Vec<(f64, f64)>,
@@ -35,21 +46,28 @@ impl Series {
             dashed: false,
         }
     }
+    /// The same series on the right axis.
     pub fn right(mut self) -> Self {
         self.axis = Axis::Right;
         self
     }
+    /// The same series dashed.
     pub fn dashed(mut self) -> Self {
         self.dashed = true;
         self
     }
 }
 
+/// One panel: a plot area with its own y axes, sharing the figure's x axis.
 #[derive(Debug, Clone, Default)]
 pub struct Panel {
+    /// Title above the panel.
     pub title: Option<String>,
+    /// Left axis label, with units.
     pub y_label: String,
+    /// Right axis label (only with series on the right axis).
     pub y2_label: Option<String>,
+    /// The lines.
     pub series: Vec<Series>,
     /// Draw a horizontal line at y = 0 (left axis) when it is in range.
     pub zero_line: bool,
@@ -57,12 +75,18 @@ pub struct Panel {
     pub legend_left: bool,
 }
 
+/// A figure of stacked panels.
 #[derive(Debug, Clone)]
 pub struct Figure {
+    /// Title above the first panel.
     pub title: String,
+    /// x axis label, with units.
     pub x_label: String,
+    /// Panels, top to bottom.
     pub panels: Vec<Panel>,
+    /// Width in SVG user units (pixels).
     pub width: f64,
+    /// Height of each panel in SVG user units.
     pub panel_height: f64,
     /// Reverse the x axis (for example degree decreasing left to right).
     pub x_reversed: bool,
@@ -127,6 +151,7 @@ fn range(series: &[&Series]) -> Option<(f64, f64)> {
 }
 
 impl Figure {
+    /// The figure as a self-contained SVG document.
     pub fn to_svg(&self) -> String {
         let (ml, mr, mt, mb) = (80.0, 80.0, 72.0, 56.0);
         let gap = 48.0;

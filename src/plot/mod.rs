@@ -13,24 +13,33 @@ use std::path::Path;
 /// Errors of plot output.
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {
+    /// PNG output needs a system font and none was found.
     #[error(
         "no system fonts found, so the PNG's text cannot be drawn; install a font package (Debian: apt-get install fonts-dejavu-core) or write the plot as .svg"
     )]
     NoFonts,
+    /// The SVG could not be rasterised.
     #[error("cannot render the plot: {0}")]
     Render(String),
+    /// The file name ends in neither .svg nor .png.
     #[error("{path}: unknown plot format; use a file name ending in .svg or .png")]
-    UnknownFormat { path: String },
+    UnknownFormat {
+        /// The plot's file name.
+        path: String,
+    },
 }
 
 /// Output format of a plot, from its file name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PlotFormat {
+    /// SVG text.
     Svg,
+    /// PNG raster (rendered with resvg).
     Png,
 }
 
 impl PlotFormat {
+    /// From the extension `.svg` or `.png` (any case).
     pub fn from_path(path: &Path) -> Result<Self, PlotError> {
         let ext = path
             .extension()

@@ -54,6 +54,7 @@ fn rotate_back(d: [f64; 3]) -> [f64; 3] {
 }
 
 impl SurfaceGeometry {
+    /// Plans the evaluators of `c` (the direct one and the one about the rotated poles).
     pub fn new(c: &ShCoeffs) -> Result<Self, ShapeError> {
         let n = c.degree();
         let direct = PointEvaluator::new(c);
@@ -71,6 +72,7 @@ impl SurfaceGeometry {
         Ok(SurfaceGeometry { direct, rotated })
     }
 
+    /// Degree N of the expansion.
     pub fn degree(&self) -> usize {
         self.direct.degree()
     }

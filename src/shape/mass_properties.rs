@@ -17,7 +17,7 @@ use super::certify::{CertifyOptions, RatioPair, certify_positive, certify_ratios
 use super::curvature::gauss_curvature_integral;
 use super::dimensions::dimensions;
 use super::particle::Particle;
-use super::surface_grid::{Grid, SurfaceSums, by_degree_volume_area, surface_sums, volume_on};
+use super::surface_grid::{SurfaceQuadrature, SurfaceSums, by_degree_volume_area, surface_sums, volume_on};
 use super::truncations::degree_sup_bounds;
 use crate::math::ByDegreeEvaluator;
 use crate::math::ShCoeffs;
@@ -115,7 +115,7 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
 
 /// Volume (Eq. 14) of the expansion `c`, exact (grid for degree 3K).
 pub fn volume(c: &ShCoeffs) -> f64 {
-    volume_on(c, &Grid::for_band(3 * c.degree(), c.degree()))
+    volume_on(c, &SurfaceQuadrature::for_band(3 * c.degree(), c.degree()))
 }
 
 /// `NotPositive` at the smallest r on the grid of `sums` unless that r is positive.
@@ -141,7 +141,7 @@ pub fn measure(
     let k = degree.unwrap_or(particle.degree());
     let c = particle.coeffs().truncated(k)?;
     let band = 5 * k + 2;
-    let mut grid = Grid::for_band(band, k);
+    let mut grid = SurfaceQuadrature::for_band(band, k);
     let mut cur = surface_sums(&c, &grid, false);
     positive_on_grid(k, &cur)?;
     // star-shapedness precondition, certified (refuses expansions that touch or cross zero),
@@ -178,7 +178,7 @@ pub fn measure(
                 opts.area_rel_tol, opts.mean_curvature_rel_tol, opts.max_nlat
             )));
         }
-        let next_grid = Grid::with_shape(nlat, good_fft_size(2 * nlat), k);
+        let next_grid = SurfaceQuadrature::with_shape(nlat, good_fft_size(2 * nlat), k);
         let next = surface_sums(&c, &next_grid, false);
         conv_a = ((next.area - cur.area) / next.area).abs();
         conv_h = ((next.mean - cur.mean) / next.mean).abs();
@@ -229,7 +229,7 @@ pub fn measure(
     let (mut dims, mut dims_conv) = ((f64::NAN, f64::NAN, f64::NAN), None);
     if opts.dimensions {
         let at = |nlat: usize| {
-            let pg = Grid::with_shape(nlat, good_fft_size((2 * nlat).max(96)), k);
+            let pg = SurfaceQuadrature::with_shape(nlat, good_fft_size((2 * nlat).max(96)), k);
             dimensions(&surface_sums(&c, &pg, true).points)
         };
         let nlat = (2 * k + 8).max(48);
@@ -296,7 +296,7 @@ pub fn volume_area_by_degree(
     let mut nlat = (3 * n + 2).div_ceil(2).max(8);
     let mut prev: Option<Vec<f64>> = None;
     loop {
-        let grid = Grid::with_shape(nlat, good_fft_size((2 * nlat).max(3 * n + 1)), n);
+        let grid = SurfaceQuadrature::with_shape(nlat, good_fft_size((2 * nlat).max(3 * n + 1)), n);
         let (vol, area) = by_degree_volume_area(c, &grid);
         if let Some(pa) = prev {
             let conv = area

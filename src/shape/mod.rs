@@ -29,24 +29,33 @@ use crate::math::MathError;
 /// Errors of the shape layer.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum ShapeError {
+    /// The expansion is zero or negative somewhere: not a star-shaped particle.
     #[error(
         "the expansion truncated at degree {degree} is not positive everywhere: r = {value:.6e} at theta = {theta:.6}, phi = {phi:.6} (radians); it cannot describe a star-shaped particle"
     )]
     NotPositive {
+        /// Degree of the truncation.
         degree: usize,
+        /// Polar angle where r ≤ 0, radians.
         theta: f64,
+        /// Azimuth where r ≤ 0, radians.
         phi: f64,
+        /// r there.
         value: f64,
     },
+    /// Hierarchy levels not strictly increasing, or beyond the particle's degree.
     #[error("invalid level list: {0}")]
     BadLevels(String),
+    /// A bound or integral did not converge within its budget (a failed check).
     #[error("cannot certify: {0}")]
     NotCertified(String),
+    /// The input cannot be used (non-finite values, wrong sizes).
     #[error("{0}")]
     Invalid(String),
     /// An option value outside its valid range (see [`options`]).
     #[error("invalid option: {0}")]
     InvalidOption(#[from] InvalidOption),
+    /// The SH engine refused the input.
     #[error(transparent)]
     Math(#[from] MathError),
 }

@@ -38,11 +38,15 @@ pub(crate) fn gauss_legendre(n: usize) -> Arc<GaussLegendre> {
     g
 }
 
-/// Quadrature grid with the trigonometric tables of its longitudes up to order `lmax`.
-pub(crate) struct Grid {
+/// A product quadrature rule on the sphere (Gauss–Legendre in cos θ, `nlon` uniform
+/// longitudes) with the trigonometric tables of its longitudes up to order `lmax`.
+pub(crate) struct SurfaceQuadrature {
+    /// The rule in cos θ (one ring per node).
     pub gl: Arc<GaussLegendre>,
+    /// Longitudes per ring.
     pub nlon: usize,
     tabs: Tables,
+    /// Largest order m of the trigonometric tables.
     pub lmax: usize,
 }
 
@@ -92,16 +96,17 @@ impl Tables {
     }
 }
 
-impl Grid {
-    /// Grid exact for integrands of band limit `band` (≥ 2 rings), with tables up to `lmax`.
+impl SurfaceQuadrature {
+    /// The rule exact for integrands of band limit `band` (≥ 2 rings), with tables up to `lmax`.
     pub fn for_band(band: usize, lmax: usize) -> Self {
         let nlat = (band + 2).div_ceil(2).max(2);
         let nlon = crate::math::grid::good_fft_size((band + 1).max(2 * nlat).max(4));
         Self::with_shape(nlat, nlon, lmax)
     }
 
+    /// The rule with `nlat` rings and `nlon` longitudes, tables up to order `lmax`.
     pub fn with_shape(nlat: usize, nlon: usize, lmax: usize) -> Self {
-        Grid {
+        SurfaceQuadrature {
             gl: gauss_legendre(nlat),
             nlon,
             tabs: Tables::new(nlon, lmax),
@@ -109,6 +114,7 @@ impl Grid {
         }
     }
 
+    /// Number of rings.
     pub fn nlat(&self) -> usize {
         self.gl.len()
     }
@@ -284,21 +290,30 @@ fn mirror_weights(nlon: usize, j0: usize) -> ([f64; LANES], [f64; LANES]) {
 
 /// Surface integrals on one grid.
 pub(crate) struct SurfaceSums {
+    /// Enclosed volume (Eq. 14).
     pub volume: f64,
+    /// First moments ∫ x dV about the origin.
     pub m1: [f64; 3],
+    /// Inertia tensor about the origin, unit density: ∫ (|x|² δ − x xᵀ) dV.
     pub j: [[f64; 3]; 3],
+    /// Surface area.
     pub area: f64,
+    /// ∫ K dA on this grid (not converged; Gauss–Bonnet gives 4π).
     pub gauss: f64,
+    /// ∫ H dA on this grid.
     pub mean: f64,
+    /// The surface points, when asked for (for the calipers).
     pub points: Vec<[f64; 3]>,
+    /// Smallest r on the grid.
     pub rmin: f64,
+    /// Largest r on the grid.
     pub rmax: f64,
     /// (θ, φ) of the smallest r on the grid.
     pub argmin: (f64, f64),
 }
 
 /// Volume ⅓∫r³dΩ only (no second derivatives), on `grid`.
-pub(crate) fn volume_on(c: &ShCoeffs, grid: &Grid) -> f64 {
+pub(crate) fn volume_on(c: &ShCoeffs, grid: &SurfaceQuadrature) -> f64 {
     assert!(c.degree() <= grid.lmax, "grid tables too short");
     let mut rf = RingFourier::new(c.degree());
     let (mut plus, mut minus) = (NodeLanes::default(), NodeLanes::default());
@@ -458,7 +473,7 @@ fn ring_sums_impl<F: MulAdd>(
 crate::dispatch_kernel!(pub(super) fn ring_sums(fm: &[[f64; 6]], tabs: &Tables, ct: f64, st: f64, points: Option<&mut Vec<[f64; 3]>>) -> RingSums => ring_sums_impl);
 
 /// All surface integrals of `c` (degree ≤ grid.lmax) on `grid`.
-pub(crate) fn surface_sums(c: &ShCoeffs, grid: &Grid, keep_points: bool) -> SurfaceSums {
+pub(crate) fn surface_sums(c: &ShCoeffs, grid: &SurfaceQuadrature, keep_points: bool) -> SurfaceSums {
     let mut s = SurfaceSums {
         volume: 0.0,
         m1: [0.0; 3],
@@ -638,7 +653,7 @@ crate::dispatch_kernel!(fn by_degree_ring_pair(l: usize, prod: &[[f64; 6]], tabs
 
 /// Volume ⅓∫r_k³dΩ and area of every truncation r_k, k = 0..=degree, on `grid` (one pass:
 /// per-degree contributions, prefix sums over n at every node; mirror rings in pairs).
-pub(crate) fn by_degree_volume_area(c: &ShCoeffs, grid: &Grid) -> (Vec<f64>, Vec<f64>) {
+pub(crate) fn by_degree_volume_area(c: &ShCoeffs, grid: &SurfaceQuadrature) -> (Vec<f64>, Vec<f64>) {
     let l = c.degree();
     assert!(l <= grid.lmax, "grid tables too short");
     let rec = LegendreTable::new(l);

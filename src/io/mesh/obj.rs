@@ -4,6 +4,7 @@
 use super::{Loaded, PointCloud, ReadErrorKind};
 use crate::mesh::{TriMesh, V3};
 
+/// Whether the bytes look like OBJ (ascii with `v ` or `f ` lines near the start).
 pub fn looks_obj(b: &[u8]) -> bool {
     b.is_ascii()
         && b.split(|c| *c == b'\n')
@@ -11,6 +12,7 @@ pub fn looks_obj(b: &[u8]) -> bool {
             .any(|l| l.starts_with(b"v ") || l.starts_with(b"f "))
 }
 
+/// An OBJ mesh, or a point cloud when it has vertices but no faces.
 pub fn read(b: &[u8]) -> Result<Loaded, ReadErrorKind> {
     let opts = tobj::LoadOptions {
         triangulate: true,

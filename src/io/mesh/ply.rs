@@ -238,6 +238,7 @@ fn push_poly(
     Ok(())
 }
 
+/// A PLY file (ascii or binary, either byte order): a mesh, or a point cloud without faces.
 pub fn read(b: &[u8]) -> Result<Loaded, ReadErrorKind> {
     let (lines, body) = split_header(b)?;
     let (format, elems) = parse_header(&lines)?;

@@ -6,6 +6,7 @@
 use super::ReadErrorKind;
 use crate::mesh::{TriMesh, V3};
 
+/// Whether the size is exactly that of a binary STL with the triangle count at byte 80.
 pub fn looks_binary(b: &[u8]) -> bool {
     b.len() >= 84 && {
         let n = u32::from_le_bytes([b[80], b[81], b[82], b[83]]) as u64;
@@ -13,11 +14,13 @@ pub fn looks_binary(b: &[u8]) -> bool {
     }
 }
 
+/// Whether the file starts with `solid` and its first 4 kB are ascii.
 pub fn looks_ascii(b: &[u8]) -> bool {
     let s = b.iter().position(|c| !c.is_ascii_whitespace()).unwrap_or(0);
     b[s..].starts_with(b"solid") && b.iter().take(4096).all(|c| c.is_ascii())
 }
 
+/// An STL file (binary or ascii) as a triangle soup.
 pub fn read(b: &[u8]) -> Result<TriMesh, ReadErrorKind> {
     if looks_binary(b) {
         return Ok(read_binary(b));

@@ -9,8 +9,11 @@ use std::path::Path;
 /// Output format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MeshFormat {
+    /// Binary little-endian PLY.
     Ply,
+    /// Binary STL.
     Stl,
+    /// ascii OBJ with vertex normals.
     Obj,
 }
 
@@ -29,13 +32,18 @@ impl MeshFormat {
 /// Errors of the writers.
 #[derive(Debug, thiserror::Error)]
 pub enum MeshWriteError {
+    /// The output exists and `force` was not set.
     #[error("{0}: the file exists (use --force to replace it)")]
     Exists(String),
+    /// The extension is not .ply, .stl or .obj.
     #[error("{0}: unknown mesh extension (use .ply, .stl or .obj)")]
     UnknownFormat(String),
+    /// Writing failed.
     #[error("{path}: {source}")]
     Io {
+        /// The file.
         path: String,
+        /// The operating system's error.
         source: std::io::Error,
     },
 }

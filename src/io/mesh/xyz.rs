@@ -6,6 +6,7 @@
 use super::{PointCloud, ReadErrorKind};
 use crate::mesh::V3;
 
+/// A text point cloud.
 pub fn read(b: &[u8]) -> Result<PointCloud, ReadErrorKind> {
     let text = std::str::from_utf8(b)
         .map_err(|_| ReadErrorKind::NotAMesh("binary data in a text point-cloud file".into()))?;
