@@ -290,7 +290,10 @@ fn every_command_that_takes_files_takes_folders() {
         5,
         &["ma165-anm-00001.anm", "refusing to overwrite"],
     );
-    assert_eq!(std::fs::read(conv.join("ma165-anm-00001.anm")).unwrap(), before);
+    assert_eq!(
+        std::fs::read(conv.join("ma165-anm-00001.anm")).unwrap(),
+        before
+    );
     // several inputs into an existing file: usage
     std::fs::write(out.join("plain.json"), "{}").unwrap();
     expect(
@@ -314,7 +317,11 @@ fn every_command_that_takes_files_takes_folders() {
         5,
         &["refusing to overwrite"],
     );
-    expect(&["eval", &dir, "--directions", &dirs], 2, &["give -o FOLDER"]);
+    expect(
+        &["eval", &dir, "--directions", &dirs],
+        2,
+        &["give -o FOLDER"],
+    );
     let meshes = out.join("meshes");
     let (c, _, err) = shtool(&["mesh", &dir, "-o", &s(&meshes), "--to", "stl"]);
     assert_eq!(c, 0, "{err}");

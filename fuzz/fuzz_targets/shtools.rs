@@ -1,3 +1,6 @@
 #![no_main]
 
-libfuzzer_sys::fuzz_target!(|data: &[u8]| shtool_fuzz::coeff(data, shtool::io::CoeffFormat::Shtools));
+libfuzzer_sys::fuzz_target!(|data: &[u8]| shtool_fuzz::coeff(
+    data,
+    shtool::io::CoeffFormat::Shtools
+));

@@ -17,7 +17,9 @@ use super::certify::{CertifyOptions, RatioPair, certify_positive, certify_ratios
 use super::curvature::gauss_curvature_integral;
 use super::dimensions::dimensions;
 use super::particle::Particle;
-use super::surface_grid::{SurfaceQuadrature, SurfaceSums, by_degree_volume_area, surface_sums, volume_on};
+use super::surface_grid::{
+    SurfaceQuadrature, SurfaceSums, by_degree_volume_area, surface_sums, volume_on,
+};
 use super::truncations::degree_sup_bounds;
 use crate::math::ByDegreeEvaluator;
 use crate::math::ShCoeffs;

@@ -473,7 +473,11 @@ fn ring_sums_impl<F: MulAdd>(
 crate::dispatch_kernel!(pub(super) fn ring_sums(fm: &[[f64; 6]], tabs: &Tables, ct: f64, st: f64, points: Option<&mut Vec<[f64; 3]>>) -> RingSums => ring_sums_impl);
 
 /// All surface integrals of `c` (degree ≤ grid.lmax) on `grid`.
-pub(crate) fn surface_sums(c: &ShCoeffs, grid: &SurfaceQuadrature, keep_points: bool) -> SurfaceSums {
+pub(crate) fn surface_sums(
+    c: &ShCoeffs,
+    grid: &SurfaceQuadrature,
+    keep_points: bool,
+) -> SurfaceSums {
     let mut s = SurfaceSums {
         volume: 0.0,
         m1: [0.0; 3],
@@ -653,7 +657,10 @@ crate::dispatch_kernel!(fn by_degree_ring_pair(l: usize, prod: &[[f64; 6]], tabs
 
 /// Volume ⅓∫r_k³dΩ and area of every truncation r_k, k = 0..=degree, on `grid` (one pass:
 /// per-degree contributions, prefix sums over n at every node; mirror rings in pairs).
-pub(crate) fn by_degree_volume_area(c: &ShCoeffs, grid: &SurfaceQuadrature) -> (Vec<f64>, Vec<f64>) {
+pub(crate) fn by_degree_volume_area(
+    c: &ShCoeffs,
+    grid: &SurfaceQuadrature,
+) -> (Vec<f64>, Vec<f64>) {
     let l = c.degree();
     assert!(l <= grid.lmax, "grid tables too short");
     let rec = LegendreTable::new(l);
