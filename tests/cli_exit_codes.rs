@@ -284,6 +284,11 @@ fn every_command_that_takes_files_takes_folders() {
     let (c, _, err) = shtool(&["convert", &one, &two, &s(&conv2)]);
     assert_eq!(c, 0, "{err}");
     assert!(conv2.join("ma165-anm-00002.json").is_file());
+    // one file into a new folder named with a trailing separator
+    let single = format!("{}{}", s(&out.join("single")), std::path::MAIN_SEPARATOR);
+    let (c, _, err) = shtool(&["convert", &one, &single, "--to", "shtools"]);
+    assert_eq!(c, 0, "{err}");
+    assert!(out.join("single/ma165-anm-00001.sh").is_file());
     let before = std::fs::read(conv.join("ma165-anm-00001.anm")).unwrap();
     expect(
         &["convert", &dir, "-o", &s(&conv), "--to", "anm"],

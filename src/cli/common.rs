@@ -51,16 +51,21 @@ pub fn one_file(path: &Path) -> Result<()> {
 }
 
 /// Whether a command writing one output per input writes into a folder: when an input is a
-/// folder, there are several input files, or `output` is an existing folder.
+/// folder, there are several input files, or `output` is an existing folder or ends in `/`.
 pub fn writes_folder(inputs: &[PathBuf], files: &[PathBuf], output: &Path) -> bool {
-    files.len() > 1 || inputs.iter().any(|p| p.is_dir()) || output.is_dir()
+    files.len() > 1
+        || inputs.iter().any(|p| p.is_dir())
+        || output.is_dir()
+        || output
+            .to_string_lossy()
+            .ends_with(std::path::MAIN_SEPARATOR)
 }
 
 /// The output path of each input file, for a command that writes one output per input.
 ///
 /// `output` is that file for a single input file; it is a folder (created when missing) when
-/// an input is a folder, there are several input files, or `output` is an existing folder, and
-/// each output is then `output/<input stem>.<ext>`. Every output is checked before anything is
+/// an input is a folder, there are several input files, or `output` is an existing folder or
+/// ends in `/` ([`writes_folder`]), and each output is then `output/<input stem>.<ext>`. Every output is checked before anything is
 /// written: two inputs with the same stem, or an existing file where a folder is needed, are
 /// usage errors (exit code 2); an existing output without `force` would be overwritten (exit
 /// code 5).
