@@ -744,6 +744,11 @@ fn the_mutator_changes_inputs_and_is_deterministic() {
                 "directions" => {
                     shtool::io::directions::parse_directions_csv(seed, Path::new("seed")).is_ok()
                 }
+                "scene" => shtool::dem::pipeline::scene::Scene::from_toml(
+                    std::str::from_utf8(seed).expect("the scene seeds are UTF-8"),
+                    "seed.toml",
+                )
+                .is_ok(),
                 name => {
                     let ext = match name {
                         "ply-ascii" | "ply-binary" => "ply",
