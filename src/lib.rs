@@ -112,7 +112,6 @@ pub mod mesh;
 pub mod plot;
 #[allow(missing_docs)]
 pub mod shape;
-#[allow(missing_docs)]
 pub mod stats;
 
 pub use api::Error;

@@ -3,7 +3,8 @@
 //! checked against its source with the calibrated tests of `stats::validate` — KS per descriptor,
 //! mean offset in standard errors of the source mean, the energy test on all descriptors — and
 //! against the other family (samples must stay as far from it as the source is). The
-//! isotropic-phase variant (envelope 0) must show the sphericity bias the envelope removes.
+//! isotropic-phase variant (envelope 0, no axis-ratio variables) must show the sphericity bias the
+//! envelope removes, and the default must keep the spread of elongation and flatness.
 
 mod common;
 use shtool::io::{CoeffFile, ReadOptions};
@@ -89,11 +90,17 @@ fn check(name: &str, other: &str) {
         );
     }
     assert!(v.energy.p_value >= 0.01, "{name}: {:?}", v.energy);
+    // The principal-axis ratios keep their spread (0.83–0.88 without the axis-ratio variables).
+    for d in ["elongation", "flatness"] {
+        let r = v.descriptors.iter().find(|r| r.descriptor == d).unwrap();
+        assert!(r.sd_ratio >= 0.92, "{name} {d}: sd ratio {:.3}", r.sd_ratio);
+    }
 
     // Isotropic phases (the former model): the same power per degree gives too much area.
     let iso = BuildOptions {
         fit: ModelOptions {
             envelope: Some([0.0; 3]),
+            axis_ratios: false,
             ..Default::default()
         },
         ..Default::default()
