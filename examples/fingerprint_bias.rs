@@ -9,12 +9,12 @@
 
 mod fingerprint_common;
 
-use fingerprint_common::{mean_sd, read_population};
+use fingerprint_common::{mean_sd, pose_normalised, read_population};
 use shtool::math::{GlGeometry, ShCoeffs, ShtPlan};
 use shtool::stats::descriptors::{GridMeasurer, describe};
 use shtool::stats::fingerprint::{BuildOptions, build};
 use shtool::stats::models::{from_vec, to_vec};
-use shtool::stats::normalise::{PoseNormalisation, Rotator, normalise};
+use shtool::stats::normalise::Rotator;
 use shtool::stats::rng::Stream;
 use shtool::stats::sample::{SampleOptions, Source, sample};
 use std::sync::Arc;
@@ -132,15 +132,7 @@ fn main() {
         "{dir}: {} particles of degree {deg}; mean sphericity {ms:.4} (sd {sds:.4}, se {se:.4})",
         pop.len()
     );
-    // Pose-normalised particles, so that "form" means the same thing as in the model.
-    let nz: Vec<ShCoeffs> = pop
-        .iter()
-        .map(|c| {
-            normalise(c, &m, &rot, PoseNormalisation::PrincipalAxes)
-                .unwrap()
-                .coeffs
-        })
-        .collect();
+    let nz = pose_normalised(&pop, &m, &rot);
     let form_src: Vec<f64> = nz
         .iter()
         .map(|c| psi(&m8, &c.truncated(8).unwrap()))

@@ -7,13 +7,13 @@
 //! `stretch_to_axis_ratios` reaches a target (real particles stretched by ±10 %).
 mod fingerprint_common;
 
-use fingerprint_common::{family_dir, read_population};
+use fingerprint_common::{family_dir, pose_normalised, read_population};
 use shtool::math::ShCoeffs;
 use shtool::stats::descriptors::{GridMeasurer, describe};
 use shtool::stats::fingerprint::{BuildOptions, build};
 use shtool::stats::models::copula::{EnvelopePlan, roughness, stretch_to_axis_ratios};
 use shtool::stats::models::{Model, from_vec, to_vec};
-use shtool::stats::normalise::{PoseNormalisation, Rotator, normalise};
+use shtool::stats::normalise::Rotator;
 use shtool::stats::rng::Stream;
 use shtool::stats::sample::{SampleOptions, Source, sample};
 
@@ -59,14 +59,7 @@ fn main() {
     let m = GridMeasurer::new(deg).unwrap();
     let m8 = GridMeasurer::new(8).unwrap();
     let rot = Rotator::new(deg).unwrap();
-    let nz: Vec<ShCoeffs> = pop
-        .iter()
-        .map(|c| {
-            normalise(c, &m, &rot, PoseNormalisation::PrincipalAxes)
-                .unwrap()
-                .coeffs
-        })
-        .collect();
+    let nz = pose_normalised(&pop, &m, &rot);
     let real = ef(&m, &nz);
     let tr = |v: &[ShCoeffs], k: usize| -> Vec<ShCoeffs> {
         v.iter().map(|c| c.truncated(k).unwrap()).collect()

@@ -1,7 +1,11 @@
-//! Reading the NIST populations and small statistics, shared by the `fingerprint_*` examples.
+//! Reading the NIST populations and small statistics, shared by the `fingerprint_*` examples
+//! (each uses a part of it).
+#![allow(dead_code)]
 
 use shtool::io::{CoeffFile, ReadOptions};
 use shtool::math::ShCoeffs;
+use shtool::stats::descriptors::GridMeasurer;
+use shtool::stats::normalise::{PoseNormalisation, Rotator, normalise};
 use std::path::{Path, PathBuf};
 
 /// Folder of a NIST family (`ma165`, `cement141`) in ../shared/data.
@@ -42,7 +46,6 @@ pub fn read_population(dir: &Path, degree: Option<usize>) -> Vec<ShCoeffs> {
 }
 
 /// Mean and sample standard deviation.
-#[allow(dead_code)]
 pub fn mean_sd(x: &[f64]) -> (f64, f64) {
     let n = x.len() as f64;
     let m = x.iter().sum::<f64>() / n;
@@ -51,7 +54,6 @@ pub fn mean_sd(x: &[f64]) -> (f64, f64) {
 }
 
 /// Median (mean of the middle two for an even count).
-#[allow(dead_code)]
 pub fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
@@ -60,4 +62,16 @@ pub fn median(mut v: Vec<f64>) -> f64 {
     } else {
         0.5 * (v[n / 2 - 1] + v[n / 2])
     }
+}
+
+/// The particles normalised as the models see them (R_eq = 1, principal axes → x, y, z), so that
+/// "form" means the same thing as in the model.
+pub fn pose_normalised(pop: &[ShCoeffs], m: &GridMeasurer, rot: &Rotator) -> Vec<ShCoeffs> {
+    pop.iter()
+        .map(|c| {
+            normalise(c, m, rot, PoseNormalisation::PrincipalAxes)
+                .unwrap()
+                .coeffs
+        })
+        .collect()
 }
