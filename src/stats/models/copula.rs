@@ -417,9 +417,12 @@ impl CopulaModel {
         let split = o.split_degree.min(degree + 1);
         let phase = o.phase_degree.min(degree + 1);
         let measurer = GridMeasurer::new(degree)?;
-        // Sphericity, elongation, flatness of every particle.
+        // Sphericity, elongation, flatness of every particle (for the envelope calibration and
+        // the axis-ratio variables).
+        let needs_real = o.axis_ratios || o.envelope.is_none();
         let real: Vec<[f64; 3]> = x
             .par_iter()
+            .filter(|_| needs_real)
             .map(|v| {
                 let d = describe(&measurer, &super::from_vec(degree, v)?)?;
                 let mut out = [0.0; 3];

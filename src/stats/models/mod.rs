@@ -402,8 +402,10 @@ mod tests {
         let Model::Pca(pm) = &m else { panic!() };
         assert_eq!(pm.basis.components.len(), 2);
         m.validate().unwrap();
+        // The rows are not shapes: no envelope calibration, no axis ratios (both measure them).
         let opts = ModelOptions {
             envelope: Some([0.0; 3]),
+            axis_ratios: false,
             ..Default::default()
         };
         let m = fit(&x, &[], opts).unwrap();
