@@ -72,7 +72,7 @@ fn ellipsoid_like_shape_has_consistent_axes_and_ratios() {
 
 #[test]
 fn agrees_with_the_shape_module() {
-    // The statistics' own measurer against src/shape (issue 3) on real particles.
+    // The statistics' own measurer against src/shape on real particles.
     let dir = common::ma165_dir();
     let files = common::ma165_files(&dir);
     let mine = GridMeasurer::new(30).unwrap();

@@ -1,4 +1,4 @@
-//! Fingerprints: building, the file format, bad input (issue 5).
+//! Fingerprints: building, the file format, bad input.
 
 mod common;
 use shtool::stats::StatsError;

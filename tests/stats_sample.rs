@@ -1,5 +1,5 @@
 //! Sampling: determinism across thread counts, certified positivity, the uniform (Fig. 1) mode
-//! and bad input through the CLI (issue 5).
+//! and bad input through the CLI.
 
 mod common;
 use shtool::stats::fingerprint::{BuildOptions, build};
