@@ -43,8 +43,6 @@ pub struct EvalArgs {
 /// Runs `shtool eval`.
 pub fn run(args: EvalArgs) -> Result<()> {
     let files = expand_inputs(&args.inputs)?;
-    let dirs =
-        read_directions_csv(&args.directions).with_context(|| "cannot read the directions")?;
     let outs = match &args.output {
         Some(o) => Some(outputs_for(&args.inputs, &files, o, "csv", args.force)?),
         None if files.len() > 1 || args.inputs.iter().any(|p| p.is_dir()) => {
@@ -56,8 +54,10 @@ pub fn run(args: EvalArgs) -> Result<()> {
         }
         None => None,
     };
+    // the directions are read after the first coefficient file, so that its errors come first
+    let mut dirs = None;
     for (i, input) in files.iter().enumerate() {
-        let s = table(&args, input, &dirs)?;
+        let s = table(&args, input, &mut dirs)?;
         match &outs {
             Some(o) => crate::io::write_new(&o[i], s.as_bytes(), args.force)?,
             None => print!("{s}"),
@@ -66,13 +66,20 @@ pub fn run(args: EvalArgs) -> Result<()> {
     Ok(())
 }
 
-/// The CSV table of one coefficient file at `dirs`.
-fn table(args: &EvalArgs, input: &Path, dirs: &[(f64, f64)]) -> Result<String> {
+/// The CSV table of one coefficient file at the directions of `--directions` (read into `dirs`
+/// on first use).
+fn table(args: &EvalArgs, input: &Path, dirs: &mut Option<Vec<(f64, f64)>>) -> Result<String> {
     let f = args.read.read(input)?;
     let c = match args.degree {
         Some(k) => f.coeffs.truncated(k)?,
         None => f.coeffs,
     };
+    if dirs.is_none() {
+        *dirs = Some(
+            read_directions_csv(&args.directions).with_context(|| "cannot read the directions")?,
+        );
+    }
+    let dirs = dirs.as_deref().unwrap_or_default();
     let ev = PointEvaluator::new(&c);
     let mut out = vec![RGrad::default(); dirs.len()];
     ev.eval_grad_batch(dirs, &mut out);
