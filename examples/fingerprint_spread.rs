@@ -11,7 +11,7 @@ use fingerprint_common::{family_dir, pose_normalised, read_population};
 use shtool::math::ShCoeffs;
 use shtool::stats::descriptors::{GridMeasurer, describe};
 use shtool::stats::fingerprint::{BuildOptions, build};
-use shtool::stats::models::copula::{EnvelopePlan, roughness, stretch_to_axis_ratios};
+use shtool::stats::models::copula::{EnvelopePlan, block_norms, roughness, stretch_to_axis_ratios};
 use shtool::stats::models::{Model, from_vec, to_vec};
 use shtool::stats::normalise::Rotator;
 use shtool::stats::rng::Stream;
@@ -90,15 +90,7 @@ fn main() {
         .map(|(i, c)| {
             let v = to_vec(c);
             let mut y = v.clone();
-            let amp: Vec<f64> = (9..=deg)
-                .map(|n| {
-                    v[n * n..(n + 1) * (n + 1)]
-                        .iter()
-                        .map(|x| x * x)
-                        .sum::<f64>()
-                        .sqrt()
-                })
-                .collect();
+            let amp = block_norms(&v, 9, deg);
             let mut s = Stream::new(77, i as u64);
             roughness(&mut y, deg, 9, &amp, beta, Some(&plan), &mut s).unwrap();
             from_vec(deg, &y).unwrap()

@@ -256,8 +256,8 @@ fn weighted_mean_sd(v: &[f64], w: &[f64]) -> (f64, f64) {
     (mu, var.sqrt().max(1e-12))
 }
 
-/// Block norms √S_n of `v` for n = from…degree.
-fn block_norms(v: &[f64], from: usize, degree: usize) -> Vec<f64> {
+/// Block norms √S_n of the coefficient vector `v` (vector layout) for n = from…degree.
+pub fn block_norms(v: &[f64], from: usize, degree: usize) -> Vec<f64> {
     (from..=degree)
         .map(|n| {
             v[n * n..(n + 1) * (n + 1)]
