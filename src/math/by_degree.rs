@@ -59,10 +59,9 @@ struct LaneTrig {
     s: [f64; LANES],
     cp: [f64; LANES],
     sp: [f64; LANES],
-    /// cot θ, 1/sin θ, 1/sin²θ where the Hessian is defined, else 0.
+    /// cot θ, 1/sin θ where the Hessian is defined, else 0.
     cot: [f64; LANES],
     inv_s: [f64; LANES],
-    inv_s2: [f64; LANES],
 }
 
 /// One (n, m) term of the packed stream (m-major, n ascending within an order).
@@ -74,9 +73,9 @@ struct Term {
     e: f64,
     a: f64,
     b: f64,
-    /// n, n(n + 1) as f64.
-    n: f64,
-    nn1: f64,
+    /// m a, m b.
+    ma: f64,
+    mb: f64,
     /// m = 1 stream only: −a_n^0 sqrt(n(n+1)/2), the zonal derivative factor.
     zonal: f64,
 }
@@ -109,8 +108,8 @@ impl ByDegreeEvaluator {
                     e: if m == 0 { 0.0 } else { deriv_e(n, m) },
                     a: c.a(n, m),
                     b: c.b(n, m),
-                    n: nf,
-                    nn1: nf * (nf + 1.0),
+                    ma: m as f64 * c.a(n, m),
+                    mb: m as f64 * c.b(n, m),
                     zonal: if m == 1 {
                         -c.a(n, 0) * (nf * (nf + 1.0) / 2.0).sqrt()
                     } else {
@@ -154,7 +153,6 @@ impl ByDegreeEvaluator {
             sp: [0.0; LANES],
             cot: [0.0; LANES],
             inv_s: [0.0; LANES],
-            inv_s2: [0.0; LANES],
         };
         let hessian = what == Derivatives::Hessian;
         let mut valid = [false; LANES];
@@ -174,7 +172,6 @@ impl ByDegreeEvaluator {
                 valid[k] = true;
                 t.cot[k] = t.c[k] / s;
                 t.inv_s[k] = 1.0 / s;
-                t.inv_s2[k] = 1.0 / (s * s);
             }
         }
         for o in out[..=kmax].iter_mut() {
@@ -194,109 +191,160 @@ impl ByDegreeEvaluator {
             &mut out[..=kmax],
         );
         if hessian {
-            // r_n is a degree-n harmonic: trace of its Hessian = Δ_S r_n = −n(n+1) r_n
-            for (n, o) in out[..=kmax].iter_mut().enumerate() {
-                let nn1 = (n * (n + 1)) as f64;
-                for k in 0..LANES {
-                    o.hpp[k] = -nn1 * o.v[k] - o.htt[k];
-                }
-            }
+            finish_hessian(&t, &mut out[..=kmax]);
         }
         valid
     }
 }
 
-/// Zonal column (m = 0): values (and the n(n+1) part of the Hessian).
-#[inline(always)]
-fn zonal_column<F: MulAdd, const HESS: bool>(
-    tm: &[Term],
-    kmax: usize,
-    t: &LaneTrig,
-    out: &mut [DegreeLanes],
-) {
-    let (mut prev, mut cur) = ([0.0; LANES], [P00; LANES]);
-    for (n, term) in tm[..=kmax].iter().enumerate() {
-        if n > 0 {
-            for k in 0..LANES {
-                let nx = F::fma(term.al * t.c[k], cur[k], -(term.be * prev[k]));
-                prev[k] = cur[k];
-                cur[k] = nx;
-            }
-        }
-        let o = &mut out[n];
+/// The covariant Hessian of every degree from the kernel's partial sums, which hold in `htt`
+/// W'_n = Σ_m m² Q_n^m f_m and in `htp` X_n = Σ_m m ∂θP̄_n^m g_m (Q = P̄ / sin θ,
+/// f_m = a cos mφ + b sin mφ, g_m = b cos mφ − a sin mφ). From d²P̄/dθ² = −cot θ dP̄/dθ −
+/// (n(n+1) − m²/sin²θ) P̄: htt = −cot θ gt − n(n+1) v + W'/sin θ; from ∂θ(P̄/sin θ) =
+/// (∂θP̄ − cot θ P̄)/sin θ: htp = (X − cos θ gp)/sin θ; and, r_n being a degree-n harmonic
+/// (Δ_S r_n = −n(n+1) r_n), hpp = −n(n+1) v − htt. Lanes without a valid Hessian
+/// (cot = 1/sin = 0) get finite values.
+fn finish_hessian(t: &LaneTrig, out: &mut [DegreeLanes]) {
+    for (n, o) in out.iter_mut().enumerate() {
+        let nn1 = (n * (n + 1)) as f64;
         for k in 0..LANES {
-            o.v[k] = F::fma(term.a, cur[k], o.v[k]);
-            if HESS {
-                o.htt[k] = F::fma(-term.nn1 * term.a, cur[k], o.htt[k]);
-            }
+            let htt = -t.cot[k] * o.gt[k] - nn1 * o.v[k] + t.inv_s[k] * o.htt[k];
+            o.htp[k] = t.inv_s[k] * (o.htp[k] - t.c[k] * o.gp[k]);
+            o.htt[k] = htt;
+            o.hpp[k] = -nn1 * o.v[k] - htt;
         }
     }
 }
 
-/// Order m ≥ 1, seeded with Q_m^m = P̄_m^m / sin θ at every lane. `ZONAL` (m = 1 only) also
-/// adds the m = 0 derivative terms, which are multiples of P̄_n^1.
+/// The lanes h0 .. h0 + W of `x`.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn order_column<F: MulAdd, const GRAD: bool, const HESS: bool, const ZONAL: bool>(
-    m: usize,
+fn part<const W: usize>(x: &[f64; LANES], h0: usize) -> [f64; W] {
+    x[h0..h0 + W].try_into().expect("lane part")
+}
+
+/// The lanes h0 .. h0 + W of `x`, in place.
+#[inline(always)]
+fn part_mut<const W: usize>(x: &mut [f64; LANES], h0: usize) -> &mut [f64; W] {
+    (&mut x[h0..h0 + W]).try_into().expect("lane part")
+}
+
+/// Zonal column (m = 0), run after the orders m ≥ 1: v ← sin θ · v + a_n^0 P̄_n^0 (the
+/// orders leave Σ_m Q_n^m f_m in `v`, Q = P̄ / sin θ).
+#[inline(always)]
+fn zonal_column<F: MulAdd, const W: usize>(
     tm: &[Term],
     kmax: usize,
     t: &LaneTrig,
-    seed: &[f64; LANES],
-    cm: &[f64; LANES],
-    sm: &[f64; LANES],
+    h0: usize,
     out: &mut [DegreeLanes],
 ) {
-    let mf = m as f64;
-    let m2 = mf * mf;
-    let mut m2is2 = [0.0; LANES];
-    for k in 0..LANES {
-        m2is2[k] = m2 * t.inv_s2[k];
-    }
-    let (mut prev, mut cur) = ([0.0; LANES], *seed);
-    for (term, o) in tm[..=kmax - m].iter().zip(out[m..=kmax].iter_mut()) {
-        if term.al != 0.0 {
-            for k in 0..LANES {
-                let nx = F::fma(term.al * t.c[k], cur[k], -(term.be * prev[k]));
+    let (c, s) = (part::<W>(&t.c, h0), part::<W>(&t.s, h0));
+    let (mut prev, mut cur) = ([0.0; W], [P00; W]);
+    for (n, term) in tm[..=kmax].iter().enumerate() {
+        if n > 0 {
+            for k in 0..W {
+                let nx = F::fma(term.al * c[k], cur[k], -(term.be * prev[k]));
                 prev[k] = cur[k];
                 cur[k] = nx;
             }
         }
-        // cur = Q_n^m, prev = Q_{n−1}^m
-        let (mut p, mut dp, mut f, mut g) =
-            ([0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES]);
-        for k in 0..LANES {
-            p[k] = t.s[k] * cur[k];
-            f[k] = F::fma(term.a, cm[k], term.b * sm[k]);
-            o.v[k] = F::fma(p[k], f[k], o.v[k]);
+        let v = part_mut::<W>(&mut out[n].v, h0);
+        for k in 0..W {
+            v[k] = F::fma(term.a, cur[k], s[k] * v[k]);
         }
-        if !GRAD {
-            continue;
-        }
-        for k in 0..LANES {
-            dp[k] = F::fma(term.n * t.c[k], cur[k], -(term.e * prev[k]));
-            g[k] = F::fma(term.b, cm[k], -(term.a * sm[k]));
-            o.gt[k] = F::fma(dp[k], f[k], o.gt[k]);
-            o.gp[k] = F::fma(mf * cur[k], g[k], o.gp[k]);
-        }
-        if HESS {
-            for k in 0..LANES {
-                let cot = t.cot[k];
-                // d²P̄/dθ² = −cot θ dP̄/dθ − (n(n+1) − m²/sin²θ) P̄
-                let d2p = F::fma(-cot, dp[k], -((term.nn1 - m2is2[k]) * p[k]));
-                o.htt[k] = F::fma(d2p, f[k], o.htt[k]);
-                let tp = mf * F::fma(-t.c[k], cur[k], dp[k]) * t.inv_s[k];
-                o.htp[k] = F::fma(tp, g[k], o.htp[k]);
+    }
+}
+
+/// Order m ≥ 1 on lanes h0 .. h0 + W, seeded with Q_m^m = P̄_m^m / sin θ. Adds to `v`
+/// Σ Q f, to `gt` Σ ∂θP̄ f, to `gp` Σ m Q g and, with `HESS`, to `htt` W' = Σ m² Q f and to
+/// `htp` X = Σ m ∂θP̄ g (f = a cos mφ + b sin mφ, g = b cos mφ − a sin mφ; see
+/// [`finish_hessian`]). `ZONAL` (m = 1 only) also adds the m = 0 derivative terms, which are
+/// multiples of P̄_n^1.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn order_column<
+    F: MulAdd,
+    const W: usize,
+    const GRAD: bool,
+    const HESS: bool,
+    const ZONAL: bool,
+>(
+    m: usize,
+    tm: &[Term],
+    kmax: usize,
+    t: &LaneTrig,
+    h0: usize,
+    seed: &[f64; W],
+    cm: &[f64; W],
+    sm: &[f64; W],
+    out: &mut [DegreeLanes],
+) {
+    let m2 = (m * m) as f64;
+    let (c, s) = (part::<W>(&t.c, h0), part::<W>(&t.s, h0));
+    let (mut prev, mut cur) = ([0.0; W], *seed);
+    // n cos θ, advanced by one cos θ per degree
+    let mut nc = [0.0; W];
+    for k in 0..W {
+        nc[k] = m as f64 * c[k];
+    }
+    for (i, (term, o)) in tm[..=kmax - m]
+        .iter()
+        .zip(out[m..=kmax].iter_mut())
+        .enumerate()
+    {
+        if i > 0 {
+            for k in 0..W {
+                let nx = F::fma(term.al * c[k], cur[k], -(term.be * prev[k]));
+                prev[k] = cur[k];
+                cur[k] = nx;
+                nc[k] += c[k];
             }
         }
+        // cur = Q_n^m, prev = Q_{n−1}^m
+        if !GRAD {
+            let v = part_mut::<W>(&mut o.v, h0);
+            for k in 0..W {
+                let f = F::fma(term.a, cm[k], term.b * sm[k]);
+                v[k] = F::fma(cur[k], f, v[k]);
+            }
+            continue;
+        }
+        let mut f = [0.0; W];
+        for k in 0..W {
+            f[k] = F::fma(term.a, cm[k], term.b * sm[k]);
+        }
+        let (mut dp, mut g) = ([0.0; W], [0.0; W]);
+        for k in 0..W {
+            // ∂θP̄_n^m = n cos θ Q_n − e Q_{n−1}; g carries the factor m (Term::ma, mb)
+            dp[k] = F::fma(nc[k], cur[k], -(term.e * prev[k]));
+            g[k] = F::fma(term.mb, cm[k], -(term.ma * sm[k]));
+        }
+        if HESS {
+            let (v, tt) = (part_mut::<W>(&mut o.v, h0), part_mut::<W>(&mut o.htt, h0));
+            for k in 0..W {
+                let cf = cur[k] * f[k];
+                v[k] += cf;
+                tt[k] = F::fma(m2, cf, tt[k]);
+            }
+            let tp = part_mut::<W>(&mut o.htp, h0);
+            for k in 0..W {
+                tp[k] = F::fma(dp[k], g[k], tp[k]);
+            }
+        } else {
+            let v = part_mut::<W>(&mut o.v, h0);
+            for k in 0..W {
+                v[k] = F::fma(cur[k], f[k], v[k]);
+            }
+        }
+        let (gt, gp) = (part_mut::<W>(&mut o.gt, h0), part_mut::<W>(&mut o.gp, h0));
+        for k in 0..W {
+            gt[k] = F::fma(dp[k], f[k], gt[k]);
+            gp[k] = F::fma(cur[k], g[k], gp[k]);
+        }
         if ZONAL {
-            // a_n^0 dP̄_n^0/dθ = zonal · P̄_n^1
-            for k in 0..LANES {
-                let dz = term.zonal * p[k];
-                o.gt[k] += dz;
-                if HESS {
-                    o.htt[k] = F::fma(-t.cot[k], dz, o.htt[k]);
-                }
+            // a_n^0 dP̄_n^0/dθ = zonal · P̄_n^1 = zonal · sin θ · Q_n^1
+            for k in 0..W {
+                gt[k] = F::fma(term.zonal * s[k], cur[k], gt[k]);
             }
         }
     }
@@ -311,27 +359,54 @@ fn by_degree_impl<F: MulAdd, const GRAD: bool, const HESS: bool>(
     t: &LaneTrig,
     out: &mut [DegreeLanes],
 ) {
-    zonal_column::<F, HESS>(&terms[offsets[0]..offsets[1]], kmax, t, out);
-    let mut seed = [P00 * sectoral[1]; LANES];
-    let (mut cm, mut sm) = (t.cp, t.sp);
+    // 8 lanes in AVX-512's 32 registers, two passes of 4 lanes with 16 registers
+    if F::WIDE {
+        by_degree_part::<F, LANES, GRAD, HESS>(terms, offsets, sectoral, kmax, t, 0, out);
+    } else {
+        for h0 in [0, LANES / 2] {
+            by_degree_part::<F, { LANES / 2 }, GRAD, HESS>(
+                terms, offsets, sectoral, kmax, t, h0, out,
+            );
+        }
+    }
+}
+
+#[inline(always)]
+fn by_degree_part<F: MulAdd, const W: usize, const GRAD: bool, const HESS: bool>(
+    terms: &[Term],
+    offsets: &[usize],
+    sectoral: &[f64],
+    kmax: usize,
+    t: &LaneTrig,
+    h0: usize,
+    out: &mut [DegreeLanes],
+) {
+    let (s, cp, sp) = (
+        part::<W>(&t.s, h0),
+        part::<W>(&t.cp, h0),
+        part::<W>(&t.sp, h0),
+    );
+    let mut seed = [P00 * sectoral[1]; W];
+    let (mut cm, mut sm) = (cp, sp);
     for m in 1..=kmax {
         if m > 1 {
-            if !sectoral_step_lanes(&mut seed, sectoral[m], &t.s) {
+            if !sectoral_step_lanes(&mut seed, sectoral[m], &s) {
                 break;
             }
-            for k in 0..LANES {
-                let c2 = cm[k] * t.cp[k] - sm[k] * t.sp[k];
-                sm[k] = sm[k] * t.cp[k] + cm[k] * t.sp[k];
+            for k in 0..W {
+                let c2 = cm[k] * cp[k] - sm[k] * sp[k];
+                sm[k] = sm[k] * cp[k] + cm[k] * sp[k];
                 cm[k] = c2;
             }
         }
         let tm = &terms[offsets[m]..offsets[m + 1]];
         if m == 1 {
-            order_column::<F, GRAD, HESS, true>(m, tm, kmax, t, &seed, &cm, &sm, out);
+            order_column::<F, W, GRAD, HESS, true>(m, tm, kmax, t, h0, &seed, &cm, &sm, out);
         } else {
-            order_column::<F, GRAD, HESS, false>(m, tm, kmax, t, &seed, &cm, &sm, out);
+            order_column::<F, W, GRAD, HESS, false>(m, tm, kmax, t, h0, &seed, &cm, &sm, out);
         }
     }
+    zonal_column::<F, W>(&terms[offsets[0]..offsets[1]], kmax, t, h0, out);
 }
 
 /// One dispatched kernel per derivative level: `$name` runs `by_degree_impl` with the given

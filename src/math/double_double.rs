@@ -8,38 +8,38 @@ pub struct Dd(pub f64, pub f64);
 // Named methods (not operator traits) keep the rounding steps explicit at call sites.
 #[allow(clippy::should_implement_trait)]
 impl Dd {
-    #[inline]
+    #[inline(always)]
     pub fn two_sum(a: f64, b: f64) -> Dd {
         let s = a + b;
         let bb = s - a;
         Dd(s, (a - (s - bb)) + (b - bb))
     }
-    #[inline]
+    #[inline(always)]
     pub fn add(self, o: Dd) -> Dd {
         let Dd(s, e) = Dd::two_sum(self.0, o.0);
         let e = e + self.1 + o.1;
         let h = s + e;
         Dd(h, e - (h - s))
     }
-    #[inline]
+    #[inline(always)]
     pub fn neg(self) -> Dd {
         Dd(-self.0, -self.1)
     }
-    #[inline]
+    #[inline(always)]
     pub fn mul_f(self, b: f64) -> Dd {
         let p = self.0 * b;
         let e = self.0.mul_add(b, -p) + self.1 * b;
         let h = p + e;
         Dd(h, e - (h - p))
     }
-    #[inline]
+    #[inline(always)]
     pub fn mul(self, o: Dd) -> Dd {
         let p = self.0 * o.0;
         let e = self.0.mul_add(o.0, -p) + (self.0 * o.1 + self.1 * o.0);
         let h = p + e;
         Dd(h, e - (h - p))
     }
-    #[inline]
+    #[inline(always)]
     pub fn div_f(self, b: f64) -> Dd {
         let q = self.0 / b;
         let r = self.add(Dd(q, 0.0).mul_f(b).neg());
@@ -49,7 +49,7 @@ impl Dd {
     }
 
     /// √self (one Newton correction on the double square root).
-    #[inline]
+    #[inline(always)]
     pub fn sqrt(self) -> Dd {
         let s = self.0.sqrt();
         let r = self.add(Dd(s, 0.0).mul(Dd(s, 0.0)).neg());
@@ -59,7 +59,7 @@ impl Dd {
     }
 
     /// self / o.
-    #[inline]
+    #[inline(always)]
     pub fn div(self, o: Dd) -> Dd {
         let q = self.0 / o.0;
         let r = self.add(o.mul(Dd(q, 0.0)).neg());

@@ -336,45 +336,23 @@ impl PointEvaluator {
 
     /// r at many (θ, φ).
     pub fn eval_batch(&self, dirs: &[(f64, f64)], out: &mut [f64]) {
-        assert_eq!(dirs.len(), out.len(), "one output per direction");
-        for (cd, co) in dirs.chunks(W).zip(out.chunks_mut(W)) {
-            let lanes = angle_lanes(cd);
-            self.value_lanes(&lanes, co);
-        }
+        for_batches(dirs, out, angle_lanes, |l, o| self.value_lanes(l, o));
     }
 
     /// r at many direction vectors (body frame; need not be normalised).
     pub fn eval_dirs(&self, dirs: &[[f64; 3]], out: &mut [f64]) {
-        assert_eq!(dirs.len(), out.len(), "one output per direction");
-        for (cd, co) in dirs.chunks(W).zip(out.chunks_mut(W)) {
-            let mut lanes = Lanes::<W>::POLE;
-            for (k, d) in cd.iter().enumerate() {
-                lanes.set(k, trig_from_vector(*d));
-            }
-            self.value_lanes(&lanes, co);
-        }
+        for_batches(dirs, out, vector_lanes, |l, o| self.value_lanes(l, o));
     }
 
     /// r and gradient at many (θ, φ).
     pub fn eval_grad_batch(&self, dirs: &[(f64, f64)], out: &mut [RGrad]) {
-        assert_eq!(dirs.len(), out.len(), "one output per direction");
-        for (cd, co) in dirs.chunks(W).zip(out.chunks_mut(W)) {
-            let lanes = angle_lanes(cd);
-            self.grad_lanes(&lanes, co);
-        }
+        for_batches(dirs, out, angle_lanes, |l, o| self.grad_lanes(l, o));
     }
 
     /// r and gradient (∂/∂θ, ∂/∂φ) at many direction vectors (body frame; need not be
     /// normalised).
     pub fn eval_grad_dirs(&self, dirs: &[[f64; 3]], out: &mut [RGrad]) {
-        assert_eq!(dirs.len(), out.len(), "one output per direction");
-        for (cd, co) in dirs.chunks(W).zip(out.chunks_mut(W)) {
-            let mut lanes = Lanes::<W>::POLE;
-            for (k, d) in cd.iter().enumerate() {
-                lanes.set(k, trig_from_vector(*d));
-            }
-            self.grad_lanes(&lanes, co);
-        }
+        for_batches(dirs, out, vector_lanes, |l, o| self.grad_lanes(l, o));
     }
 
     /// Values at up to [`LANES`] lanes (`out.len()` of them).
@@ -664,6 +642,30 @@ pub fn basis_values(table: &super::LegendreTable, d: [f64; 3], p: &mut [f64], ou
         s = s * c1 + c * s1;
         c = nc;
     }
+}
+
+/// `kernel` over `dirs` in batches of [`LANES`] (lanes made by `lanes_of`), one output per
+/// direction.
+#[inline(always)]
+fn for_batches<D, T>(
+    dirs: &[D],
+    out: &mut [T],
+    lanes_of: fn(&[D]) -> Lanes<W>,
+    mut kernel: impl FnMut(&Lanes<W>, &mut [T]),
+) {
+    assert_eq!(dirs.len(), out.len(), "one output per direction");
+    for (cd, co) in dirs.chunks(W).zip(out.chunks_mut(W)) {
+        kernel(&lanes_of(cd), co);
+    }
+}
+
+/// Lane geometry of up to [`LANES`] direction vectors (unused lanes at the pole).
+fn vector_lanes(dirs: &[[f64; 3]]) -> Lanes<W> {
+    let mut lanes = Lanes::<W>::POLE;
+    for (k, d) in dirs.iter().enumerate() {
+        lanes.set(k, trig_from_vector(*d));
+    }
+    lanes
 }
 
 /// Angle pairs into lane geometry (padding lanes sit at the pole).

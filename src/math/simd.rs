@@ -138,15 +138,28 @@ fn detect() -> Isa {
 /// Fused multiply-add as the kernels see it: hardware FMA inside the `target_feature` wrappers,
 /// a plain multiply and add in the portable path (where `mul_add` would call a slow libm).
 pub trait MulAdd {
+    /// 32 vector registers of 8 lanes (AVX-512): kernels may keep twice the state in registers.
+    const WIDE: bool = false;
+    /// a · b + c (fused where the path has FMA).
     fn fma(a: f64, b: f64, c: f64) -> f64;
 }
 
 /// Hardware fused multiply-add (only used where the CPU has FMA).
 pub struct HwFma;
+/// Hardware fused multiply-add with AVX-512's 32 eight-lane registers.
+pub struct HwFmaWide;
 /// Separate multiply and add.
 pub struct NoFma;
 
 impl MulAdd for HwFma {
+    #[inline(always)]
+    fn fma(a: f64, b: f64, c: f64) -> f64 {
+        a.mul_add(b, c)
+    }
+}
+
+impl MulAdd for HwFmaWide {
+    const WIDE: bool = true;
     #[inline(always)]
     fn fma(a: f64, b: f64, c: f64) -> f64 {
         a.mul_add(b, c)
@@ -173,7 +186,7 @@ macro_rules! dispatch_kernel {
             {
                 #[allow(clippy::too_many_arguments)]
                 #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-                fn k512($($arg: $ty),*) $(-> $ret)? { $imp::<$crate::math::simd::HwFma>($($arg),*) }
+                fn k512($($arg: $ty),*) $(-> $ret)? { $imp::<$crate::math::simd::HwFmaWide>($($arg),*) }
                 #[allow(clippy::too_many_arguments)]
                 #[target_feature(enable = "avx2,fma")]
                 fn k256($($arg: $ty),*) $(-> $ret)? { $imp::<$crate::math::simd::HwFma>($($arg),*) }

@@ -6,8 +6,8 @@
 //! its relative accuracy next to every multiple of π/2 (θ close to π gives sin θ to full
 //! relative accuracy, as the recurrences near the south pole need). Polynomials: the minimax
 //! approximations of fdlibm's `__kernel_sin` and `__kernel_cos` on [−π/4, π/4] (Sun
-//! Microsystems, 1993; error below one ulp). Angles with |x| ≥ [`REDUCE_LIMIT`], infinities and
-//! NaN are left to the caller ([`in_range`] tells).
+//! Microsystems, 1993; error below one ulp). Angles with |x| ≥ `REDUCE_LIMIT`, infinities and
+//! NaN are left to the caller (`in_range` tells).
 
 /// Largest |angle| the three-part reduction handles exactly (2^19 · π/2).
 pub(crate) const REDUCE_LIMIT: f64 = 823_549.664_582_431_7;

@@ -12,11 +12,14 @@ use super::truncations::degree_sup_bounds;
 use crate::math::ByDegreeEvaluator;
 use serde::Serialize;
 
+/// Options of [`abrasion_curve`].
 #[derive(Debug, Clone, Copy)]
 pub struct AbrasionOptions {
+    /// Certification of the scale factors u_i (Eq. 12).
     pub certify: CertifyOptions,
-    /// Relative convergence of every A_K between the last two grids.
+    /// Relative change of each A_K between two successive grids at which it counts as converged.
     pub area_rel_tol: f64,
+    /// Largest number of Gauss–Legendre rings tried for the areas.
     pub max_nlat: usize,
 }
 
@@ -77,6 +80,7 @@ pub fn abrasion_scales(p: &Particle, opts: &CertifyOptions) -> Result<AbrasionSc
 /// One row of the abrasion curve.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct AbrasionRow {
+    /// Degree K of the row.
     pub degree: usize,
     /// s_K.
     pub scale: f64,
@@ -97,13 +101,15 @@ pub struct AbrasionRow {
     pub distance: Option<f64>,
 }
 
+/// The abrasion curve of one particle (Sec. 5) with its scale factors.
 #[derive(Debug, Clone, Serialize)]
 pub struct AbrasionCurve {
     /// K = N, N−1, …, 0.
     pub rows: Vec<AbrasionRow>,
-    /// Largest relative change of any A_K between the last two quadrature grids.
+    /// Largest relative change of any A_K between its last two quadrature grids.
     #[serde(skip)]
     pub area_convergence: f64,
+    /// u_i and s_K behind the rows.
     #[serde(skip)]
     pub scales: AbrasionScales,
 }

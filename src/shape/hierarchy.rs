@@ -11,8 +11,10 @@ use super::truncations::degree_sup_bounds;
 use crate::math::ByDegreeEvaluator;
 use serde::Serialize;
 
+/// One level of the hierarchy of Eq. 5–6: degree q_j and its certified scale S_{q_j}.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct HierarchyLevel {
+    /// Degree q_j of the level.
     pub degree: usize,
     /// S_K: multiplies the expansion truncated at `degree`.
     pub scale: f64,
@@ -26,8 +28,10 @@ pub struct HierarchyLevel {
     pub min_radius_bound: f64,
 }
 
+/// The certified nested levels of one particle, coarsest first.
 #[derive(Debug, Clone, Serialize)]
 pub struct Hierarchy {
+    /// The levels in the order of the requested degrees.
     pub levels: Vec<HierarchyLevel>,
 }
 

@@ -1,6 +1,6 @@
 //! Mass properties and surface integrals of a particle at any degree K, by Gauss–Legendre
 //! quadrature on the sphere, and [`measure`], which gathers them with the dimensions of
-//! [`super::dimensions`].
+//! [`dimensions`](mod@super::dimensions).
 //!
 //! * Exact (band-limited integrands): volume V = ⅓∫r³ dΩ (Eq. 14, degree 3K), centroid
 //!   c = (1/V)∫¼r⁴ û dΩ (4K + 1) and inertia about O, J = ∫⅕r⁵(I − ûûᵀ) dΩ (5K + 2), on one
@@ -17,7 +17,9 @@ use super::certify::{CertifyOptions, RatioPair, certify_positive, certify_ratios
 use super::curvature::gauss_curvature_integral;
 use super::dimensions::dimensions;
 use super::particle::Particle;
-use super::surface_grid::{Grid, SurfaceSums, by_degree_volume_area, surface_sums, volume_on};
+use super::surface_grid::{
+    Grid, SurfaceSums, Wanted, by_degree_volume_area, surface_sums, volume_on,
+};
 use super::truncations::degree_sup_bounds;
 use crate::math::ByDegreeEvaluator;
 use crate::math::ShCoeffs;
@@ -25,6 +27,7 @@ use crate::math::grid::good_fft_size;
 use serde::Serialize;
 use std::f64::consts::PI;
 
+/// Tolerances and switches of [`measure`].
 #[derive(Debug, Clone, Copy)]
 pub struct MeasureOptions {
     /// Relative change of the area between the last two grids at which it counts as converged.
@@ -59,8 +62,11 @@ impl Default for MeasureOptions {
 /// Everything `shtool measure` reports.
 #[derive(Debug, Clone, Serialize)]
 pub struct Measures {
+    /// Degree N of the expansion measured.
     pub degree: usize,
+    /// Volume (Eq. 14), exact up to rounding (length unit³).
     pub volume: f64,
+    /// Surface area, converged to [`MeasureOptions::area_rel_tol`] (length unit²).
     pub area: f64,
     /// Relative difference of the area between the last two grids.
     pub area_convergence: f64,
@@ -73,11 +79,18 @@ pub struct Measures {
     /// Unit axes as rows, one per principal moment: e₁ the long axis, e₃ = e₁ × e₂
     /// ([`crate::math::principal_axes`]; e₁, e₂ with their largest component positive).
     pub principal_axes: [[f64; 3]; 3],
+    /// Smallest radius r(θ, φ) about the SH origin (certified lower bound with
+    /// [`MeasureOptions::certify_radii`], else the grid minimum).
     pub r_min: f64,
+    /// Largest radius about the SH origin (certified upper bound or grid maximum, as `r_min`).
     pub r_max: f64,
+    /// Diameter of the sphere of equal volume, (6V/π)^{1/3}.
     pub equivalent_diameter: f64,
+    /// Length L: largest caliper (Feret) extent (0 without dimensions).
     pub length: f64,
+    /// Width W: largest extent normal to the length direction (0 without dimensions).
     pub width: f64,
+    /// Thickness T: extent normal to length and width (0 without dimensions).
     pub thickness: f64,
     /// Largest relative change of L, W, T between the two point grids: their error estimate,
     /// not driven to a tolerance (`None` without dimensions).
@@ -278,7 +291,11 @@ pub fn measure(
 }
 
 /// Unscaled volume and area of every truncation r_SH(k), k = 0..=N, from one pass over each
-/// grid (per-degree contributions, prefix sums). Returns (volumes, areas, area convergence).
+/// grid (per-degree contributions, prefix sums). The volumes come from the first grid (exact
+/// for r³ of degree 3N); the grid is then refined by 1.5 in each direction, and each degree's
+/// area is final once it changes by at most `area_rel_tol` (relative) between two successive
+/// grids: later grids compute only the areas still moving (and no degree above the highest of
+/// them). Returns (volumes, areas, the largest of those final relative changes).
 pub fn volume_area_by_degree(
     c: &ShCoeffs,
     area_rel_tol: f64,
@@ -294,24 +311,44 @@ pub fn volume_area_by_degree(
     let n = c.degree();
     // start: exact for r³ of degree 3N, then ×1.5 until the areas of all degrees settle
     let mut nlat = (3 * n + 2).div_ceil(2).max(8);
-    let mut prev: Option<Vec<f64>> = None;
+    let mut volumes: Option<Vec<f64>> = None;
+    let mut areas = vec![0.0; n + 1];
+    let mut want = Wanted {
+        volume: true,
+        area: vec![true; n + 1],
+    };
+    let mut computed_once = vec![false; n + 1];
+    let mut conv = 0.0f64;
     loop {
         let grid = Grid::with_shape(nlat, good_fft_size((2 * nlat).max(3 * n + 1)), n);
-        let (vol, area) = by_degree_volume_area(c, &grid);
-        if let Some(pa) = prev {
-            let conv = area
-                .iter()
-                .zip(&pa)
-                .map(|(a, b)| ((a - b) / a).abs())
-                .fold(0.0, f64::max);
-            if std::env::var("SHAPE_DEBUG").is_ok() {
-                eprintln!("by-degree nlat {nlat} conv {conv:e}");
-            }
-            if conv <= area_rel_tol {
-                return Ok((vol, area, conv));
-            }
+        let (vol, area) = by_degree_volume_area(c, &grid, &want);
+        if volumes.is_none() {
+            volumes = Some(vol);
+            want.volume = false;
         }
-        prev = Some(area);
+        let mut worst = 0.0f64;
+        for k in 0..=n {
+            if !want.area[k] {
+                continue;
+            }
+            if computed_once[k] {
+                let change = ((area[k] - areas[k]) / area[k]).abs();
+                worst = worst.max(change);
+                if change <= area_rel_tol {
+                    want.area[k] = false;
+                    conv = conv.max(change);
+                }
+            }
+            computed_once[k] = true;
+            areas[k] = area[k];
+        }
+        if std::env::var("SHAPE_DEBUG").is_ok() {
+            let open = want.area.iter().filter(|&&w| w).count();
+            eprintln!("by-degree nlat {nlat} worst change {worst:e}, {open} degrees still open");
+        }
+        if want.area.iter().all(|&w| !w) {
+            return Ok((volumes.unwrap_or_default(), areas, conv));
+        }
         nlat = (nlat * 3).div_ceil(2);
         if nlat > max_nlat {
             return Err(ShapeError::NotCertified(format!(

@@ -538,21 +538,24 @@ impl SurfaceSums {
     }
 }
 
-/// Σ over m ≡ `m0` (mod 2), m ≤ n, of the six products of degree n times cos/sin(mφ) at lanes j0…
+/// Σ over m ≡ `m0` (mod 2), m ≤ n, of the six products of degree n times cos/sin(mφ) at the
+/// `W` lanes j0…
 #[inline(always)]
-fn parity_sums<F: MulAdd>(
+fn parity_sums<F: MulAdd, const W: usize>(
     prod: &[[f64; 6]],
     tabs: &Tables,
     base: usize,
     n: usize,
     m0: usize,
     j0: usize,
-) -> [[f64; LANES]; 6] {
-    let mut a = [[0.0; LANES]; 6];
+) -> [[f64; W]; 6] {
+    let mut a = [[0.0; W]; 6];
     for m in (m0..=n).step_by(2) {
         let f = &prod[base + m];
-        let (c, s) = tabs.lanes(m, j0);
-        for k in 0..LANES {
+        let o = m * tabs.stride + j0;
+        let c: &[f64; W] = tabs.cos_mj[o..o + W].try_into().expect("lane slice");
+        let s: &[f64; W] = tabs.sin_mj[o..o + W].try_into().expect("lane slice");
+        for k in 0..W {
             a[0][k] = F::fma(f[0], c[k], a[0][k]);
             a[1][k] = F::fma(f[1], s[k], a[1][k]);
             a[2][k] = F::fma(f[2], c[k], a[2][k]);
@@ -572,23 +575,55 @@ fn parity_sums<F: MulAdd>(
 ///   `south = false` (equator ring) weights the southern node 0;
 /// - in φ, cos mφ is even and sin mφ odd: node −φ_j = φ_{nlon−j} takes the cosine part minus
 ///   the sine part. Only nodes j ≤ nlon/2 are visited; nodes 0 and nlon/2 are their own mirror.
+///
+/// Nodes run `W` at a time: 8 with AVX-512's 32 registers, 4 otherwise, so that the running
+/// sums of the inner loop stay in registers. `vol` and `area` collect per lane (the caller sums
+/// the lanes).
+/// Only the degrees n with `want.area[n]` get an area (the others are left at zero), and the
+/// volumes only with `want.volume`.
 #[inline(always)]
 fn by_degree_ring_pair_impl<F: MulAdd>(
     l: usize,
     prod: &[[f64; 6]],
     tabs: &Tables,
     south: bool,
+    want: &Wanted,
+    vol: &mut [[f64; LANES]],
+    area: &mut [[f64; LANES]],
+) {
+    if F::WIDE {
+        ring_pair_lanes::<F, LANES>(l, prod, tabs, south, want, vol, area)
+    } else {
+        ring_pair_lanes::<F, { LANES / 2 }>(l, prod, tabs, south, want, vol, area)
+    }
+}
+
+/// Which sums [`by_degree_volume_area`] is asked for.
+pub(crate) struct Wanted {
+    /// The volume of every degree (exact on any grid that integrates r³ exactly).
+    pub volume: bool,
+    /// Per degree: its area.
+    pub area: Vec<bool>,
+}
+
+#[inline(always)]
+fn ring_pair_lanes<F: MulAdd, const W: usize>(
+    l: usize,
+    prod: &[[f64; 6]],
+    tabs: &Tables,
+    south: bool,
+    want: &Wanted,
     vol: &mut [[f64; LANES]],
     area: &mut [[f64; LANES]],
 ) {
     let nlon = tabs.nlon;
     let half = nlon / 2;
     let sw = if south { 1.0 } else { 0.0 };
-    for j0 in (0..=half).step_by(LANES) {
+    for j0 in (0..=half).step_by(W) {
         // weights [node][lane] of node j (visited) and of its mirror nlon − j (if distinct),
         // north then south
-        let mut wts = [[0.0; LANES]; 4];
-        for k in 0..LANES {
+        let mut wts = [[0.0; W]; 4];
+        for k in 0..W {
             let j = j0 + k;
             if j <= half {
                 wts[0][k] = 1.0;
@@ -600,17 +635,17 @@ fn by_degree_ring_pair_impl<F: MulAdd>(
             }
         }
         // running truncation sums [node][value, θ, φ]; nodes: north ±φ, south ±φ
-        let mut acc_r = [[[0.0; LANES]; 3]; 4];
+        let mut acc_r = [[[0.0; W]; 3]; 4];
         for n in 0..=l {
             let base = n * (n + 1) / 2;
             // [parity][field: value c, value s, θ c, θ s, φ c, φ s]; parity 0: n + m even
             let ps = [
-                parity_sums::<F>(prod, tabs, base, n, n % 2, j0),
-                parity_sums::<F>(prod, tabs, base, n, (n + 1) % 2, j0),
+                parity_sums::<F, W>(prod, tabs, base, n, n % 2, j0),
+                parity_sums::<F, W>(prod, tabs, base, n, (n + 1) % 2, j0),
             ];
             // (simple lane loops: a branch or a dynamic index inside them defeats the vectoriser)
             for q in 0..3 {
-                for k in 0..LANES {
+                for k in 0..W {
                     let (ce, se) = (ps[0][2 * q][k], ps[0][2 * q + 1][k]);
                     let (co, so) = (ps[1][2 * q][k], ps[1][2 * q + 1][k]);
                     let (cn, sn) = (ce + co, se + so);
@@ -622,31 +657,51 @@ fn by_degree_ring_pair_impl<F: MulAdd>(
                 }
             }
             // r³ here, ⅓ applied by the caller
-            for (node, w) in acc_r.iter().zip(&wts) {
-                for k in 0..LANES {
-                    let (r, t, p) = (node[0][k], node[1][k], node[2][k]);
-                    let qn = F::fma(r, r, F::fma(t, t, p * p));
-                    vol[n][k] = F::fma(w[k] * r * r, r, vol[n][k]);
-                    area[n][k] = F::fma(w[k] * r, qn.sqrt(), area[n][k]);
+            if want.volume {
+                let vn = &mut vol[n];
+                for (node, w) in acc_r.iter().zip(&wts) {
+                    for k in 0..W {
+                        let r = node[0][k];
+                        vn[k] = F::fma(w[k] * r * r, r, vn[k]);
+                    }
+                }
+            }
+            if want.area[n] {
+                let an = &mut area[n];
+                for (node, w) in acc_r.iter().zip(&wts) {
+                    for k in 0..W {
+                        let (r, t, p) = (node[0][k], node[1][k], node[2][k]);
+                        let qn = F::fma(r, r, F::fma(t, t, p * p));
+                        an[k] = F::fma(w[k] * r, qn.sqrt(), an[k]);
+                    }
                 }
             }
         }
     }
 }
 
-crate::dispatch_kernel!(fn by_degree_ring_pair(l: usize, prod: &[[f64; 6]], tabs: &Tables, south: bool, vol: &mut [[f64; LANES]], area: &mut [[f64; LANES]]) => by_degree_ring_pair_impl);
+crate::dispatch_kernel!(fn by_degree_ring_pair(l: usize, prod: &[[f64; 6]], tabs: &Tables, south: bool, want: &Wanted, vol: &mut [[f64; LANES]], area: &mut [[f64; LANES]]) => by_degree_ring_pair_impl);
 
 /// Volume ⅓∫r_k³dΩ and area of every truncation r_k, k = 0..=degree, on `grid` (one pass:
-/// per-degree contributions, prefix sums over n at every node; mirror rings in pairs).
-pub(crate) fn by_degree_volume_area(c: &ShCoeffs, grid: &Grid) -> (Vec<f64>, Vec<f64>) {
-    let l = c.degree();
+/// per-degree contributions, prefix sums over n at every node; mirror rings in pairs). Only
+/// what `want` asks for is computed (zeros elsewhere); degrees above the highest wanted one
+/// are not visited unless the volumes are wanted.
+pub(crate) fn by_degree_volume_area(
+    c: &ShCoeffs,
+    grid: &Grid,
+    want: &Wanted,
+) -> (Vec<f64>, Vec<f64>) {
+    let full = c.degree();
+    assert_eq!(want.area.len(), full + 1, "one area flag per degree");
+    let top_area = want.area.iter().rposition(|&w| w).unwrap_or(0);
+    let l = if want.volume { full } else { top_area };
     assert!(l <= grid.lmax, "grid tables too short");
     let rec = LegendreTable::new(l);
     let nt = tri_len(l);
     let (mut p, mut dp, mut q) = (vec![0.0; nt], vec![0.0; nt], vec![0.0; nt]);
     let mut prod = vec![[0.0; 6]; nt];
-    let mut vol = vec![0.0; l + 1];
-    let mut area = vec![0.0; l + 1];
+    let mut vol = vec![0.0; full + 1];
+    let mut area = vec![0.0; full + 1];
     let mut vl = vec![[0.0; LANES]; l + 1];
     let mut al = vec![[0.0; LANES]; l + 1];
     let dphi = 2.0 * PI / grid.nlon as f64;
@@ -674,7 +729,7 @@ pub(crate) fn by_degree_volume_area(c: &ShCoeffs, grid: &Grid) -> (Vec<f64>, Vec
         for x in vl.iter_mut().chain(al.iter_mut()) {
             *x = [0.0; LANES];
         }
-        by_degree_ring_pair(l, &prod, &grid.tabs, south, &mut vl, &mut al);
+        by_degree_ring_pair(l, &prod, &grid.tabs, south, want, &mut vl, &mut al);
         let w = grid.gl.weights[i] * dphi;
         for n in 0..=l {
             vol[n] += w / 3.0 * vl[n].iter().sum::<f64>();

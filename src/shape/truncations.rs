@@ -37,12 +37,16 @@ pub struct DegreeEvaluator {
 /// (1/sin θ) ∂r_n/∂φ.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct DegreeGrad {
+    /// r_n (length unit).
     pub v: f64,
+    /// ∂r_n/∂θ.
     pub gt: f64,
+    /// (1/sin θ) ∂r_n/∂φ.
     pub gp: f64,
 }
 
 impl DegreeEvaluator {
+    /// Plans the evaluator of every degree of `c` (one direction per call).
     pub fn new(c: &ShCoeffs) -> Self {
         DegreeEvaluator {
             ev: ByDegreeEvaluator::new(c),
@@ -50,6 +54,7 @@ impl DegreeEvaluator {
         }
     }
 
+    /// Degree N of the expansion.
     pub fn degree(&self) -> usize {
         self.ev.degree()
     }

@@ -38,7 +38,9 @@ const HESSIAN_POLE_GUARD: f64 = 0.05;
 /// max over the sphere of r_num / r_den.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RatioPair {
+    /// Degree of the numerator truncation r_num.
     pub num: usize,
+    /// Degree of the denominator truncation r_den (must be positive everywhere).
     pub den: usize,
 }
 
@@ -49,9 +51,11 @@ pub struct CertifiedMax {
     pub upper: f64,
     /// Attained: the ratio at `argmax` (≤ the true maximum).
     pub lower: f64,
+    /// Unit direction where `lower` is attained.
     pub argmax: [f64; 3],
 }
 
+/// Tolerances and limits of the branch and bound on the cube sphere.
 #[derive(Debug, Clone, Copy)]
 pub struct CertifyOptions {
     /// Target relative gap upper/lower − 1.
@@ -79,7 +83,7 @@ impl Default for CertifyOptions {
 }
 
 /// Cells per cube-face edge at the start: about one per degree, the scale on which a degree-N
-/// ratio varies. Measured on 50 real degree-30 particles (session 3): 0.5–1.4 per degree cost
+/// ratio varies. Measured on 50 real degree-30 particles: 0.5–1.4 per degree cost
 /// the same within noise, 2 per degree twice as much; a coarser first pass of cell centres
 /// (every 3rd to 9th) made the tree 25–80 % larger.
 fn default_per_face(degree: usize) -> usize {
