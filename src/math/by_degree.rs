@@ -37,7 +37,9 @@ pub struct DegreeLanes {
     pub gp: [f64; LANES],
     /// Covariant Hessian in (θ̂, φ̂) (zero unless asked for).
     pub htt: [f64; LANES],
+    /// Covariant Hessian, mixed component (θ̂, φ̂).
     pub htp: [f64; LANES],
+    /// Covariant Hessian, (φ̂, φ̂) component.
     pub hpp: [f64; LANES],
 }
 
@@ -127,6 +129,7 @@ impl ByDegreeEvaluator {
         }
     }
 
+    /// Degree N of the packed expansion.
     pub fn degree(&self) -> usize {
         self.degree
     }

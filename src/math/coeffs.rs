@@ -19,6 +19,7 @@ pub const fn tri_len(l: usize) -> usize {
     (l + 1) * (l + 2) / 2
 }
 
+/// Real SH coefficients of degree ≤ N in the internal convention (orthonormal, no Condon–Shortley phase; docs/conventions.md): r = Σ P̄_n^m(cos θ)(a_n^m cos mφ + b_n^m sin mφ).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ShCoeffs {
     degree: usize,
@@ -72,6 +73,7 @@ impl ShCoeffs {
         c
     }
 
+    /// Degree N (highest n).
     pub fn degree(&self) -> usize {
         self.degree
     }
@@ -126,10 +128,12 @@ impl ShCoeffs {
         Ok(())
     }
 
+    /// Cosine coefficients a_n^m in the triangular layout ([`tri_index`]).
     pub fn a_slice(&self) -> &[f64] {
         &self.a
     }
 
+    /// Sine coefficients b_n^m in the triangular layout (b_n^0 = 0).
     pub fn b_slice(&self) -> &[f64] {
         &self.b
     }

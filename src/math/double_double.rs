@@ -8,12 +8,14 @@ pub struct Dd(pub f64, pub f64);
 // Named methods (not operator traits) keep the rounding steps explicit at call sites.
 #[allow(clippy::should_implement_trait)]
 impl Dd {
+    /// a + b exactly as a double-double (Knuth's two-sum).
     #[inline(always)]
     pub fn two_sum(a: f64, b: f64) -> Dd {
         let s = a + b;
         let bb = s - a;
         Dd(s, (a - (s - bb)) + (b - bb))
     }
+    /// self + o.
     #[inline(always)]
     pub fn add(self, o: Dd) -> Dd {
         let Dd(s, e) = Dd::two_sum(self.0, o.0);
@@ -21,10 +23,12 @@ impl Dd {
         let h = s + e;
         Dd(h, e - (h - s))
     }
+    /// −self.
     #[inline(always)]
     pub fn neg(self) -> Dd {
         Dd(-self.0, -self.1)
     }
+    /// self · b (b a double; exact product via fused multiply-add).
     #[inline(always)]
     pub fn mul_f(self, b: f64) -> Dd {
         let p = self.0 * b;
@@ -32,6 +36,7 @@ impl Dd {
         let h = p + e;
         Dd(h, e - (h - p))
     }
+    /// self · o.
     #[inline(always)]
     pub fn mul(self, o: Dd) -> Dd {
         let p = self.0 * o.0;
@@ -39,6 +44,7 @@ impl Dd {
         let h = p + e;
         Dd(h, e - (h - p))
     }
+    /// self / b (b a double).
     #[inline(always)]
     pub fn div_f(self, b: f64) -> Dd {
         let q = self.0 / b;

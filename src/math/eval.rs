@@ -40,19 +40,28 @@ const WG: usize = 4;
 /// r and its first derivatives at one direction.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct RGrad {
+    /// r (length unit).
     pub r: f64,
+    /// ∂r/∂θ.
     pub dr_dtheta: f64,
+    /// ∂r/∂φ (not divided by sin θ).
     pub dr_dphi: f64,
 }
 
 /// r with first and second derivatives in (θ, φ).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Derivs2 {
+    /// r.
     pub r: f64,
+    /// ∂r/∂θ.
     pub r_t: f64,
+    /// ∂r/∂φ.
     pub r_p: f64,
+    /// ∂²r/∂θ².
     pub r_tt: f64,
+    /// ∂²r/∂θ∂φ.
     pub r_tp: f64,
+    /// ∂²r/∂φ².
     pub r_pp: f64,
 }
 
@@ -209,6 +218,7 @@ fn lanes_from_angles_impl<F: MulAdd>(theta: &[f64; W], phi: &[f64; W], out: &mut
 crate::dispatch_kernel!(fn lanes_from_angles(theta: &[f64; W], phi: &[f64; W], out: &mut Lanes<W>) => lanes_from_angles_impl);
 
 impl PointEvaluator {
+    /// Packs the recurrence coefficients with the expansion `c` once (per-order Clenshaw streams).
     pub fn new(c: &ShCoeffs) -> Self {
         let l = c.degree();
         let mut terms = Vec::with_capacity((l + 1) * (l + 2) / 2);
@@ -305,10 +315,12 @@ impl PointEvaluator {
         }
     }
 
+    /// Degree N of the expansion.
     pub fn degree(&self) -> usize {
         self.degree
     }
 
+    /// The expansion evaluated.
     pub fn coeffs(&self) -> &ShCoeffs {
         &self.coeffs
     }

@@ -13,13 +13,17 @@ const BIG_SQRT_INV: f64 = f64::from_bits(((1023 - 480) as u64) << 52);
 /// `f · 2^(960 e)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct XNum {
+    /// Significand part (|f| in [2^-480, 2^480) unless zero).
     pub f: f64,
+    /// Exponent in units of 2^960.
     pub e: i32,
 }
 
 impl XNum {
+    /// Zero.
     pub const ZERO: XNum = XNum { f: 0.0, e: 0 };
 
+    /// `f` as an X-number (normalised).
     pub fn new(f: f64) -> Self {
         XNum { f, e: 0 }.normalized()
     }
@@ -42,6 +46,7 @@ impl XNum {
         self
     }
 
+    /// self · g (normalised).
     #[inline]
     pub fn mul_f64(self, g: f64) -> Self {
         XNum {

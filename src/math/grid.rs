@@ -8,9 +8,13 @@ use std::sync::Arc;
 /// The geometry of a Gauss–Legendre grid. Exact (for analysis) up to degree `band_limit`.
 #[derive(Debug, Clone)]
 pub struct GlGeometry {
+    /// Band limit the grid is exact for (analysis).
     pub band_limit: usize,
+    /// Longitudes per ring.
     pub nlon: usize,
+    /// Gauss–Legendre nodes and weights in cos θ (rings from the north pole).
     pub gl: GaussLegendre,
+    /// Longitudes φ_j = 2πj/nlon (radians).
     pub phi: Vec<f64>,
 }
 
@@ -51,6 +55,7 @@ impl GlGeometry {
         }
     }
 
+    /// Number of rings.
     pub fn nlat(&self) -> usize {
         self.gl.len()
     }
@@ -66,11 +71,14 @@ impl GlGeometry {
 /// Real values on a Gauss–Legendre grid, row-major: `values[i * nlon + j]` at (θ_i, φ_j).
 #[derive(Debug, Clone)]
 pub struct GlGrid {
+    /// The grid's geometry (shared).
     pub geometry: Arc<GlGeometry>,
+    /// Values, row-major: `values[i * nlon + j]` at (θ_i, φ_j).
     pub values: Vec<f64>,
 }
 
 impl GlGrid {
+    /// All zeros on `geometry`.
     pub fn zeros(geometry: Arc<GlGeometry>) -> Self {
         let n = geometry.nlat() * geometry.nlon;
         GlGrid {
@@ -92,14 +100,17 @@ impl GlGrid {
         g
     }
 
+    /// Number of rings.
     pub fn nlat(&self) -> usize {
         self.geometry.nlat()
     }
 
+    /// Longitudes per ring.
     pub fn nlon(&self) -> usize {
         self.geometry.nlon
     }
 
+    /// Values of ring i (θ_i), nlon of them.
     pub fn row(&self, i: usize) -> &[f64] {
         let n = self.geometry.nlon;
         &self.values[i * n..(i + 1) * n]
@@ -114,6 +125,7 @@ impl GlGrid {
             .sum()
     }
 
+    /// Largest value.
     pub fn max(&self) -> f64 {
         self.values
             .iter()
@@ -121,6 +133,7 @@ impl GlGrid {
             .fold(f64::NEG_INFINITY, f64::max)
     }
 
+    /// Smallest value.
     pub fn min(&self) -> f64 {
         self.values.iter().copied().fold(f64::INFINITY, f64::min)
     }

@@ -26,6 +26,7 @@ pub struct LegendreTable {
 }
 
 impl LegendreTable {
+    /// Plans the recurrence coefficients up to degree `lmax`.
     pub fn new(lmax: usize) -> Self {
         let n = tri_len(lmax);
         let mut a = vec![0.0; n];
@@ -58,6 +59,7 @@ impl LegendreTable {
         }
     }
 
+    /// Highest degree of the table.
     pub fn lmax(&self) -> usize {
         self.lmax
     }

@@ -45,35 +45,69 @@ pub const MAX_DEGREE: usize = 10_000;
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum MathError {
     #[error("degree {0} is above the supported maximum {MAX_DEGREE}; choose a lower degree")]
+    /// A degree above [`MAX_DEGREE`].
     DegreeTooHigh(usize),
     #[error("degree {requested} is above the degree {available} of these coefficients")]
-    DegreeNotAvailable { requested: usize, available: usize },
+    /// A degree above that of the coefficients at hand.
+    DegreeNotAvailable {
+        /// Degree asked for.
+        requested: usize,
+        /// Degree of the coefficients.
+        available: usize,
+    },
     #[error("order m = {m} is outside [-{n}, {n}] for degree n = {n}")]
-    OrderOutOfRange { n: usize, m: i64 },
+    /// An order |m| > n.
+    OrderOutOfRange {
+        /// Degree.
+        n: usize,
+        /// Order (negative: sine coefficient).
+        m: i64,
+    },
     #[error(
         "grid for degree {grid} cannot represent degree {needed}: need at least {needed_lat} latitudes and {needed_lon} longitudes"
     )]
+    /// A grid too coarse for the degree.
     GridTooSmall {
+        /// Band limit of the grid.
         grid: usize,
+        /// Degree asked for.
         needed: usize,
+        /// Rings needed.
         needed_lat: usize,
+        /// Longitudes needed.
         needed_lon: usize,
     },
     #[error("grid has shape {got_lat}×{got_lon} but the plan expects {want_lat}×{want_lon}")]
+    /// A grid of another shape than the plan's.
     GridShapeMismatch {
+        /// Rings given.
         got_lat: usize,
+        /// Longitudes given.
         got_lon: usize,
+        /// Rings of the plan.
         want_lat: usize,
+        /// Longitudes of the plan.
         want_lon: usize,
     },
     #[error("non-finite value ({value}) in {what}")]
-    NonFinite { what: String, value: f64 },
-    #[error("length mismatch: {what}: expected {expected}, got {got}")]
-    LengthMismatch {
+    /// A NaN or infinite input value.
+    NonFinite {
+        /// Which input.
         what: String,
+        /// The value.
+        value: f64,
+    },
+    #[error("length mismatch: {what}: expected {expected}, got {got}")]
+    /// A buffer of the wrong length.
+    LengthMismatch {
+        /// Which buffer.
+        what: String,
+        /// Length needed.
         expected: usize,
+        /// Length given.
         got: usize,
     },
+    /// Any other invalid input (the message says what).
     #[error("{0}")]
     Invalid(String),
 }

@@ -24,9 +24,13 @@ use std::f64::consts::{PI, SQRT_2};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Normalization {
+    /// Orthonormal on the unit sphere (∫Y² dΩ = 1): the internal convention.
     Orthonormal,
+    /// 4π-normalised (∫Y² dΩ = 4π).
     FourPi,
+    /// Schmidt semi-normalised.
     Schmidt,
+    /// Unnormalised associated Legendre functions.
     Unnormalized,
 }
 
@@ -34,18 +38,23 @@ pub enum Normalization {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum CsPhase {
+    /// Without (−1)^m.
     Excluded,
+    /// With (−1)^m.
     Included,
 }
 
 /// A real coefficient convention.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct RealConvention {
+    /// Normalisation of the basis.
     pub normalization: Normalization,
+    /// Condon–Shortley phase.
     pub cs_phase: CsPhase,
 }
 
 impl RealConvention {
+    /// The convention shtool computes in: orthonormal, no Condon–Shortley phase.
     pub const INTERNAL: RealConvention = RealConvention {
         normalization: Normalization::Orthonormal,
         cs_phase: CsPhase::Excluded,

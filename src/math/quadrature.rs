@@ -167,10 +167,12 @@ impl GaussLegendre {
         }
     }
 
+    /// Number of nodes.
     pub fn len(&self) -> usize {
         self.theta.len()
     }
 
+    /// True for a rule with no nodes (never built by [`GaussLegendre::new`]).
     pub fn is_empty(&self) -> bool {
         self.theta.is_empty()
     }

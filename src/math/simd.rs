@@ -8,8 +8,11 @@
 /// Which instruction set the kernels use on this machine.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Isa {
+    /// AVX-512F (with AVX2 and FMA): 8 lanes per register.
     Avx512,
+    /// AVX2 with FMA: 4 lanes per register.
     Avx2Fma,
+    /// Plain Rust code (no fused multiply-add).
     Portable,
 }
 

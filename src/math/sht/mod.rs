@@ -154,6 +154,7 @@ impl ShtPlan {
         Self::with_options(lmax, ShtOptions::default())
     }
 
+    /// Plan for degree `lmax` with the grid, thread count and polar threshold of `opts`.
     pub fn with_options(lmax: usize, opts: ShtOptions) -> Result<Self, MathError> {
         super::check_degree(lmax)?;
         let gl = opts.grid_band_limit.unwrap_or(lmax);
@@ -234,14 +235,17 @@ impl ShtPlan {
         })
     }
 
+    /// Degree limit of the plan.
     pub fn lmax(&self) -> usize {
         self.lmax
     }
 
+    /// The Gauss–Legendre grid of the plan.
     pub fn geometry(&self) -> &Arc<GlGeometry> {
         &self.geometry
     }
 
+    /// Threads a transform uses.
     pub fn threads(&self) -> usize {
         self.threads
     }
@@ -379,6 +383,7 @@ impl ShtPlan {
         }
     }
 
+    /// Synthesis into a preallocated grid on the plan's geometry (coefficients → values).
     pub fn synthesis_into(
         &self,
         c: &ShCoeffs,
@@ -433,6 +438,7 @@ impl ShtPlan {
         Ok(())
     }
 
+    /// Analysis into preallocated coefficients (grid values → coefficients, Gauss–Legendre quadrature).
     pub fn analysis_into(
         &self,
         g: &GlGrid,
