@@ -231,10 +231,10 @@ fn part_mut<const W: usize>(x: &mut [f64; LANES], h0: usize) -> &mut [f64; W] {
     (&mut x[h0..h0 + W]).try_into().expect("lane part")
 }
 
-/// Zonal column (m = 0), run after the orders m ≥ 1: v ← sin θ · v + a_n^0 P̄_n^0 (the
-/// orders leave Σ_m Q_n^m f_m in `v`, Q = P̄ / sin θ).
+/// Zonal column (m = 0), run after the orders m ≥ 1: v ← sin θ · v + a_n^0 P̄_n^0 with `SCALE`
+/// (the derivative kernels leave Σ_m Q_n^m f_m in `v`, Q = P̄ / sin θ), else v ← v + a_n^0 P̄_n^0.
 #[inline(always)]
-fn zonal_column<F: MulAdd, const W: usize>(
+fn zonal_column<F: MulAdd, const W: usize, const SCALE: bool>(
     tm: &[Term],
     kmax: usize,
     t: &LaneTrig,
@@ -253,7 +253,8 @@ fn zonal_column<F: MulAdd, const W: usize>(
         }
         let v = part_mut::<W>(&mut out[n].v, h0);
         for k in 0..W {
-            v[k] = F::fma(term.a, cur[k], s[k] * v[k]);
+            let acc = if SCALE { s[k] * v[k] } else { v[k] };
+            v[k] = F::fma(term.a, cur[k], acc);
         }
     }
 }
@@ -305,10 +306,12 @@ fn order_column<
         }
         // cur = Q_n^m, prev = Q_{n−1}^m
         if !GRAD {
+            // values only: P̄ = sin θ · Q here, so the zonal column adds without scaling
             let v = part_mut::<W>(&mut o.v, h0);
             for k in 0..W {
+                let p = s[k] * cur[k];
                 let f = F::fma(term.a, cm[k], term.b * sm[k]);
-                v[k] = F::fma(cur[k], f, v[k]);
+                v[k] = F::fma(p, f, v[k]);
             }
             continue;
         }
@@ -362,8 +365,9 @@ fn by_degree_impl<F: MulAdd, const GRAD: bool, const HESS: bool>(
     t: &LaneTrig,
     out: &mut [DegreeLanes],
 ) {
-    // 8 lanes in AVX-512's 32 registers, two passes of 4 lanes with 16 registers
-    if F::WIDE {
+    // 8 lanes in AVX-512's 32 registers and for values only; the derivative kernels run two
+    // passes of 4 lanes with 16 registers
+    if F::WIDE || !GRAD {
         by_degree_part::<F, LANES, GRAD, HESS>(terms, offsets, sectoral, kmax, t, 0, out);
     } else {
         for h0 in [0, LANES / 2] {
@@ -409,7 +413,7 @@ fn by_degree_part<F: MulAdd, const W: usize, const GRAD: bool, const HESS: bool>
             order_column::<F, W, GRAD, HESS, false>(m, tm, kmax, t, h0, &seed, &cm, &sm, out);
         }
     }
-    zonal_column::<F, W>(&terms[offsets[0]..offsets[1]], kmax, t, h0, out);
+    zonal_column::<F, W, GRAD>(&terms[offsets[0]..offsets[1]], kmax, t, h0, out);
 }
 
 /// One dispatched kernel per derivative level: `$name` runs `by_degree_impl` with the given
