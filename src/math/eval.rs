@@ -40,19 +40,28 @@ const WG: usize = 4;
 /// r and its first derivatives at one direction.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct RGrad {
+    /// r (length unit).
     pub r: f64,
+    /// ∂r/∂θ.
     pub dr_dtheta: f64,
+    /// ∂r/∂φ (not divided by sin θ).
     pub dr_dphi: f64,
 }
 
 /// r with first and second derivatives in (θ, φ).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Derivs2 {
+    /// r.
     pub r: f64,
+    /// ∂r/∂θ.
     pub r_t: f64,
+    /// ∂r/∂φ.
     pub r_p: f64,
+    /// ∂²r/∂θ².
     pub r_tt: f64,
+    /// ∂²r/∂θ∂φ.
     pub r_tp: f64,
+    /// ∂²r/∂φ².
     pub r_pp: f64,
 }
 
@@ -209,6 +218,7 @@ fn lanes_from_angles_impl<F: MulAdd>(theta: &[f64; W], phi: &[f64; W], out: &mut
 crate::dispatch_kernel!(fn lanes_from_angles(theta: &[f64; W], phi: &[f64; W], out: &mut Lanes<W>) => lanes_from_angles_impl);
 
 impl PointEvaluator {
+    /// Packs the recurrence coefficients with the expansion `c` once (per-order Clenshaw streams).
     pub fn new(c: &ShCoeffs) -> Self {
         let l = c.degree();
         let mut terms = Vec::with_capacity((l + 1) * (l + 2) / 2);
@@ -305,10 +315,12 @@ impl PointEvaluator {
         }
     }
 
+    /// Degree N of the expansion.
     pub fn degree(&self) -> usize {
         self.degree
     }
 
+    /// The expansion evaluated.
     pub fn coeffs(&self) -> &ShCoeffs {
         &self.coeffs
     }
@@ -336,45 +348,23 @@ impl PointEvaluator {
 
     /// r at many (θ, φ).
     pub fn eval_batch(&self, dirs: &[(f64, f64)], out: &mut [f64]) {
-        assert_eq!(dirs.len(), out.len(), "one output per direction");
-        for (cd, co) in dirs.chunks(W).zip(out.chunks_mut(W)) {
-            let lanes = angle_lanes(cd);
-            self.value_lanes(&lanes, co);
-        }
+        for_batches(dirs, out, angle_lanes, |l, o| self.value_lanes(l, o));
     }
 
     /// r at many direction vectors (body frame; need not be normalised).
     pub fn eval_dirs(&self, dirs: &[[f64; 3]], out: &mut [f64]) {
-        assert_eq!(dirs.len(), out.len(), "one output per direction");
-        for (cd, co) in dirs.chunks(W).zip(out.chunks_mut(W)) {
-            let mut lanes = Lanes::<W>::POLE;
-            for (k, d) in cd.iter().enumerate() {
-                lanes.set(k, trig_from_vector(*d));
-            }
-            self.value_lanes(&lanes, co);
-        }
+        for_batches(dirs, out, vector_lanes, |l, o| self.value_lanes(l, o));
     }
 
     /// r and gradient at many (θ, φ).
     pub fn eval_grad_batch(&self, dirs: &[(f64, f64)], out: &mut [RGrad]) {
-        assert_eq!(dirs.len(), out.len(), "one output per direction");
-        for (cd, co) in dirs.chunks(W).zip(out.chunks_mut(W)) {
-            let lanes = angle_lanes(cd);
-            self.grad_lanes(&lanes, co);
-        }
+        for_batches(dirs, out, angle_lanes, |l, o| self.grad_lanes(l, o));
     }
 
     /// r and gradient (∂/∂θ, ∂/∂φ) at many direction vectors (body frame; need not be
     /// normalised).
     pub fn eval_grad_dirs(&self, dirs: &[[f64; 3]], out: &mut [RGrad]) {
-        assert_eq!(dirs.len(), out.len(), "one output per direction");
-        for (cd, co) in dirs.chunks(W).zip(out.chunks_mut(W)) {
-            let mut lanes = Lanes::<W>::POLE;
-            for (k, d) in cd.iter().enumerate() {
-                lanes.set(k, trig_from_vector(*d));
-            }
-            self.grad_lanes(&lanes, co);
-        }
+        for_batches(dirs, out, vector_lanes, |l, o| self.grad_lanes(l, o));
     }
 
     /// Values at up to [`LANES`] lanes (`out.len()` of them).
@@ -664,6 +654,30 @@ pub fn basis_values(table: &super::LegendreTable, d: [f64; 3], p: &mut [f64], ou
         s = s * c1 + c * s1;
         c = nc;
     }
+}
+
+/// `kernel` over `dirs` in batches of [`LANES`] (lanes made by `lanes_of`), one output per
+/// direction.
+#[inline(always)]
+fn for_batches<D, T>(
+    dirs: &[D],
+    out: &mut [T],
+    lanes_of: fn(&[D]) -> Lanes<W>,
+    mut kernel: impl FnMut(&Lanes<W>, &mut [T]),
+) {
+    assert_eq!(dirs.len(), out.len(), "one output per direction");
+    for (cd, co) in dirs.chunks(W).zip(out.chunks_mut(W)) {
+        kernel(&lanes_of(cd), co);
+    }
+}
+
+/// Lane geometry of up to [`LANES`] direction vectors (unused lanes at the pole).
+fn vector_lanes(dirs: &[[f64; 3]]) -> Lanes<W> {
+    let mut lanes = Lanes::<W>::POLE;
+    for (k, d) in dirs.iter().enumerate() {
+        lanes.set(k, trig_from_vector(*d));
+    }
+    lanes
 }
 
 /// Angle pairs into lane geometry (padding lanes sit at the pole).
