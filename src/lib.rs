@@ -105,12 +105,10 @@ pub mod cli;
 pub mod dem;
 pub mod fit;
 pub mod io;
-#[allow(missing_docs)]
 pub mod math;
 pub mod mesh;
 #[cfg(feature = "plot")]
 pub mod plot;
-#[allow(missing_docs)]
 pub mod shape;
 pub mod stats;
 
