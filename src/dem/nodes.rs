@@ -418,7 +418,8 @@ impl NodeSet {
                 slots.push([start, cells.len() as u32]);
             }
         }
-        let nodes = cells.iter().map(|c| make_node(ev, *c, b)).collect();
+        let mut nodes = Vec::with_capacity(cells.len());
+        make_nodes(ev, &cells, b, |_, n| nodes.push(n));
         NodeSet {
             equator_points: np,
             spacing: dp,
@@ -475,6 +476,17 @@ impl NodeSet {
 pub fn make_node(ev: &PointEvaluator, c: Cell, b: LevelBounds) -> Node {
     let (t, p) = c.sample_direction();
     let (g, pole) = eval_point(ev, t, p);
+    node_from_eval(c, t, p, g, pole, b)
+}
+
+fn node_from_eval(
+    c: Cell,
+    t: f64,
+    p: f64,
+    g: RGrad,
+    pole: Option<(f64, f64)>,
+    b: LevelBounds,
+) -> Node {
     let (point, normal, gn) = surface_from_grad(t, p, g, pole);
     let delta = c.sample_covering_radius();
     let (tm, rho) = cell_ball(g.r, gn, delta, b);
@@ -490,6 +502,44 @@ pub fn make_node(ev: &PointEvaluator, c: Cell, b: LevelBounds) -> Node {
         area: jac * c.solid_angle(),
         ball_centre: [tm * dir[0], tm * dir[1], tm * dir[2]],
         ball_radius: rho,
+    }
+}
+
+/// [`make_node`] for many cells, eight directions per kernel call (cells whose sample
+/// direction is a pole go one by one): `sink(i, node of cells[i])`. Allocates nothing.
+pub fn make_nodes(
+    ev: &PointEvaluator,
+    cells: &[Cell],
+    b: LevelBounds,
+    mut sink: impl FnMut(usize, Node),
+) {
+    let mut ang = [(0.0, 0.0); 8];
+    let mut idx = [0usize; 8];
+    let mut g = [RGrad::default(); 8];
+    let mut len = 0;
+    let flush = |ang: &[(f64, f64)], idx: &[usize], g: &mut [RGrad], sink: &mut dyn FnMut(usize, Node)| {
+        ev.eval_grad_batch(ang, g);
+        for k in 0..ang.len() {
+            let (t, p) = ang[k];
+            sink(idx[k], node_from_eval(cells[idx[k]], t, p, g[k], None, b));
+        }
+    };
+    for (i, c) in cells.iter().enumerate() {
+        let (t, p) = c.sample_direction();
+        if t.sin().abs() < 1e-12 {
+            sink(i, make_node(ev, *c, b));
+            continue;
+        }
+        ang[len] = (t, p);
+        idx[len] = i;
+        len += 1;
+        if len == 8 {
+            flush(&ang, &idx, &mut g, &mut sink);
+            len = 0;
+        }
+    }
+    if len > 0 {
+        flush(&ang[..len], &idx[..len], &mut g[..len], &mut sink);
     }
 }
 

@@ -22,7 +22,7 @@ use super::law::{
     ContactLaw, ContactModel, PatchInput, TangentialOutput, TangentialSpring, rotate_spring,
     tangential_step,
 };
-use super::nodes::{Cell, Node, angles, eval_point, make_node, surface_batch, surface_from_grad};
+use super::nodes::{Cell, Node, angles, eval_point, make_nodes, surface_batch, surface_from_grad};
 use super::pose::Pose;
 use super::rigid_shape::{Level, RigidShape};
 use crate::math::PointEvaluator;
@@ -94,8 +94,13 @@ pub struct PairResult {
     pub patches: Vec<PatchResult>,
     pub nodes_tested: u64,
     pub asperities_tested: u64,
-    /// Cells left unresolved at the deepest refinement (a contact could hide there).
+    /// Cells left unresolved at the deepest refinement or when the refinement budget ran out
+    /// (a penetration up to `hidden_penetration` could hide there).
     pub unresolved_cells: u64,
+    /// Certified bound of the radial penetration that can hide in the top-level cells where
+    /// the refinement stopped (outside the patches found); 0 when every cell was cleared.
+    /// Below `DetectOptions::gap_tolerance` · outer radius unless `unresolved_cells` > 0.
+    pub hidden_penetration: f64,
     /// Non-fatal warnings (coincident poses, nested particles).
     pub warnings: Vec<String>,
 }
@@ -107,6 +112,18 @@ pub struct DetectOptions {
     pub brute_force: bool,
     /// Splits of an unresolved top-level cell (each splits it in four).
     pub max_refine: u32,
+    /// A top-level cell stops being refined once the radial penetration that could hide in
+    /// it is below `gap_tolerance` × the larger outer radius (a shallower penetration can be
+    /// missed; see `docs/contact.md`).
+    pub gap_tolerance: f64,
+    /// At most this many refined sub-cells per role and call; the rest count as unresolved.
+    pub refine_budget: u32,
+    /// Clear a top-level cell only by a certified bound. `false` (default): a top-level cell
+    /// is also cleared when the first-order estimate of its penetration, F(u) + δ|∇F(u)|, is
+    /// negative (exact value and gradient of the radial penetration F at the node; the
+    /// second-order remainder is not bounded), which misses only penetrations hidden within
+    /// the curvature term between nodes (measured in `docs/contact.md`).
+    pub certified_top: bool,
     /// Iterations of the deepest-point search.
     pub deepest_iterations: u32,
 }
@@ -115,7 +132,10 @@ impl Default for DetectOptions {
     fn default() -> Self {
         DetectOptions {
             brute_force: false,
-            max_refine: 4,
+            max_refine: 12,
+            gap_tolerance: 1e-6,
+            refine_budget: 20_000,
+            certified_top: false,
             deepest_iterations: 16,
         }
     }
@@ -132,6 +152,11 @@ struct Cand {
     point: Vector3<f64>,
     normal: Vector3<f64>,
     area: f64,
+    /// r at the sample direction, tangential gradient ∇_S r (own SH frame) there, and the
+    /// cell's covering radius about it (rad).
+    r: f64,
+    grad: Vector3<f64>,
+    delta: f64,
 }
 
 /// One asperity: a point of one body's degree-N surface inside the other.
@@ -160,8 +185,9 @@ pub struct ContactScratch {
     next: Vec<Cand>,
     stamps: Vec<u32>,
     epoch: u32,
-    refine: Vec<Cand>,
-    refine_next: Vec<Cand>,
+    refine: Vec<(Cand, f64)>,
+    refine_next: Vec<(Cand, f64)>,
+    cells: Vec<Cell>,
     pub asperities: Vec<Asperity>,
     parent: Vec<u32>,
     order: Vec<u32>,
@@ -219,16 +245,82 @@ enum Verdict {
     Clear,
     /// The surface point is inside (top level only): depth along the other's normal, normal.
     Inside(f64, Vector3<f64>),
-    Unresolved,
+    /// Neither: the bound of the radial penetration that can hide in the cell.
+    Unresolved(f64),
+}
+
+/// Global bounds of the two top levels for the second-order cell test.
+#[derive(Clone, Copy)]
+struct TopBounds {
+    /// Σ n‖r_n‖∞ (bound of |∇_S r|) and Σ n²‖r_n‖∞ (of |d²r/dt²| along great circles), mine.
+    l_me: f64,
+    s2_me: f64,
+    /// The same for the other body.
+    l_o: f64,
+    s2_o: f64,
+}
+
+impl TopBounds {
+    fn of(me: &RigidShape, other: &RigidShape) -> Self {
+        TopBounds {
+            l_me: me.top().lipschitz,
+            s2_me: me.top().bounds.second,
+            l_o: other.top().lipschitz,
+            s2_o: other.top().bounds.second,
+        }
+    }
+}
+
+/// Second-order bound of the radial penetration F(v) = r_o(q̂) − |q|, q = my surface point
+/// x(v) = r(v)·v in the other's SH frame, over my cell (directions v within δ of u):
+/// F(v) ≤ F(u) + δ|∇F(u)| + ½δ²M (Taylor along great circles from u). ∇F(u) = J(u)ᵀ∇G,
+/// G(q) = r_o(q̂) − |q|, ∇G = ∇_S r_o/|q| − q̂, J(u)e = r e + (∇_S r·e) u; M bounds |F''|:
+/// |x'| ≤ sqrt(r_max² + L²), |x''| ≤ S2 + 2L + r_max, ‖∇²G‖ ≤ (S2_o + 2L_o)/|q|² + 1/|q|,
+/// |∇G| ≤ 1 + L_o/|q|, with |q| ≥ d − ρ over the cell (ρ: the ball of [`super::nodes::cell_ball`]).
+/// `f0` = F(u), `d` = |q(u)|, `w` = q̂(u), `(r_o, gn_o, n_o)` the other's surface at w.
+/// Returns (the bound, its first-order part F(u) + δ|∇F(u)|).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn second_order_bound(
+    ro: &Role,
+    c: &Cand,
+    tb: &TopBounds,
+    f0: f64,
+    d: f64,
+    w: &Vector3<f64>,
+    r_o: f64,
+    gn_o: f64,
+    n_o: &Vector3<f64>,
+) -> (f64, f64) {
+    let dmin = d - c.rho;
+    // the other's tangential gradient from its normal: n ∝ r q̂ − ∇_S r
+    let g_o = w * r_o - n_o * (r_o * r_o + gn_o * gn_o).sqrt();
+    let grad_g = g_o / d - w;
+    let gam = ro.rot.transpose() * grad_g;
+    let u = c.point / c.r;
+    let ug = u.dot(&gam);
+    let grad_f = (gam - u * ug) * c.r + c.grad * ug;
+    let first = f0 + c.delta * grad_f.norm();
+    if dmin <= 0.0 {
+        return (f64::INFINITY, first);
+    }
+    let rmax = c.r + c.delta * tb.l_me;
+    let x1sq = rmax * rmax + tb.l_me * tb.l_me;
+    let x2 = tb.s2_me + 2.0 * tb.l_me + rmax;
+    let h = (tb.s2_o + 2.0 * tb.l_o) / (dmin * dmin) + 1.0 / dmin;
+    let m = h * x1sq + (1.0 + tb.l_o / dmin) * x2;
+    let dl = c.delta;
+    (first + 0.5 * dl * dl * m, first)
 }
 
 /// Tests a batch of candidates of role `ro` against the other's level `lvl`; `top`: also the
-/// inside test of the surface point (the ball centre at the top level).
+/// inside test of the surface point (the ball centre at the top level) and the second-order
+/// cell bound.
 fn test_batch(
     ro: &Role,
     lvl: &Level,
     cands: &[Cand],
-    top: bool,
+    top: Option<(&TopBounds, bool)>,
     mut f: impl FnMut(&Cand, Verdict),
 ) {
     let mut qs = [Vector3::zeros(); 8];
@@ -242,44 +334,60 @@ fn test_batch(
             let q = qs[k];
             let d = q.norm();
             let (r, gn, n) = out[k];
-            if top && d < r {
+            if top.is_some() && d < r {
                 let w = q / d;
                 f(c, Verdict::Inside((r - d) * w.dot(&n).max(0.0), n));
                 continue;
             }
             if d <= c.rho {
-                f(c, Verdict::Unresolved);
+                f(c, Verdict::Unresolved(f64::INFINITY));
                 continue;
             }
             let alpha = (c.rho / d).min(1.0).asin();
             let bound = r + alpha * gn + 0.5 * alpha * alpha * lvl.bounds.second;
-            if d - c.rho > bound * (1.0 + 1e-12) {
+            let slack = 1e-12 * (bound + d);
+            // the ball test: bound of r_o − |y| over the ball
+            let mut hidden = bound - (d - c.rho) + slack;
+            let mut estimate = f64::INFINITY;
+            if let Some((tb, _)) = top {
+                let w = q / d;
+                let (p2, first) = second_order_bound(ro, c, tb, r - d, d, &w, r, gn, &n);
+                hidden = hidden.min(p2 + slack);
+                estimate = first;
+            }
+            let certified = top.is_none_or(|(_, cert)| cert);
+            if hidden < 0.0 || (!certified && estimate < 0.0) {
                 f(c, Verdict::Clear);
             } else {
-                f(c, Verdict::Unresolved);
+                f(c, Verdict::Unresolved(hidden));
             }
         }
     }
 }
 
 fn cand_of(n: &Node) -> Cand {
+    let u = Vector3::from(n.dir);
+    let normal = Vector3::from(n.normal);
+    // n ∝ r u − ∇_S r, |r u − ∇_S r| = sqrt(r² + |∇_S r|²)
+    let grad = u * n.radius - normal * (n.radius * n.radius + n.grad_norm * n.grad_norm).sqrt();
     Cand {
         cell: n.cell,
         centre: Vector3::from(n.ball_centre),
         rho: n.ball_radius,
         point: Vector3::from(n.point),
-        normal: Vector3::from(n.normal),
+        normal,
         area: n.area,
+        r: n.radius,
+        grad,
+        delta: n.cell.sample_covering_radius(),
     }
 }
 
-/// Candidate for a sub-cell of the top level of `shape` (evaluates the surface there).
+/// Candidates for sub-cells of the top level of `shape` (evaluates the surface there, eight
+/// at a time).
 fn sub_cands(shape: &RigidShape, cells: &[Cell], out: &mut Vec<Cand>) {
     let top = shape.top();
-    for c in cells {
-        let n = make_node(&top.evaluator, *c, top.bounds);
-        out.push(cand_of(&n));
-    }
+    make_nodes(&top.evaluator, cells, top.bounds, |_, n| out.push(cand_of(&n)));
 }
 
 /// Level indices used at each stage for a shape with `n_stages` stages (degree-0 levels are
@@ -316,17 +424,29 @@ impl ContactScratch {
     }
 }
 
-/// Detection: fills `scratch.asperities`. Returns (nodes tested, asperities tested,
-/// unresolved cells, deepest stage).
+/// Counters of one detection.
+#[derive(Debug, Clone, Copy, Default)]
+struct DetectStats {
+    nodes_tested: u64,
+    asperities_tested: u64,
+    unresolved: u64,
+    hidden: f64,
+    deepest_stage: u32,
+}
+
+/// Detection: fills `scratch.asperities`.
 fn detect(
     sa: &Side,
     sb: &Side,
     opts: &DetectOptions,
     link: f64,
     scratch: &mut ContactScratch,
-) -> (u64, u64, u64, u32) {
+) -> DetectStats {
     scratch.asperities.clear();
-    let (mut nodes_tested, mut asp_tested, mut unresolved) = (0u64, 0u64, 0u64);
+    let mut st = DetectStats {
+        deepest_stage: 1,
+        ..Default::default()
+    };
     let n_stages = if opts.brute_force {
         1
     } else {
@@ -334,12 +454,13 @@ fn detect(
             .count()
             .max(stage_levels(sb.shape).count())
     };
+    let eps = opts.gap_tolerance * sa.shape.outer_radius().max(sb.shape.outer_radius());
     let ra = Role::new(sa, sb);
     let rb = Role::new(sb, sa);
-    let mut deepest = 1u32;
     for (ri, ro) in [&ra, &rb].into_iter().enumerate() {
         let me = ro.me.shape;
         let other = ro.other.shape;
+        let tb = TopBounds::of(me, other);
         let r_other = other.max_radius_about_origin();
         let mut prev_level: Option<usize> = None;
         scratch.keep[ri].clear();
@@ -358,8 +479,12 @@ fn detect(
             scratch.cand.clear();
             match prev_level {
                 None => {
+                    // the lens: nodes whose ball reaches the other's bounding sphere
                     for n in &my_level.nodes.nodes {
-                        scratch.cand.push(cand_of(n));
+                        let q = ro.to_other(&Vector3::from(n.ball_centre));
+                        if q.norm() - n.ball_radius <= r_other {
+                            scratch.cand.push(cand_of(n));
+                        }
                     }
                 }
                 Some(p) if p == lm => {
@@ -372,21 +497,20 @@ fn detect(
                         my_level.nodes.for_each_meeting(&k.cell, |j| {
                             if scratch.stamps[j] != ep {
                                 scratch.stamps[j] = ep;
-                                scratch.cand.push(cand_of(&my_level.nodes.nodes[j]));
+                                let n = &my_level.nodes.nodes[j];
+                                let q = ro.to_other(&Vector3::from(n.ball_centre));
+                                if q.norm() - n.ball_radius <= r_other {
+                                    scratch.cand.push(cand_of(n));
+                                }
                             }
                         });
                     }
                     scratch.keep[ri] = keep;
                 }
             }
-            // bounding-sphere prefilter
-            scratch.cand.retain(|c| {
-                let q = ro.to_other(&c.centre);
-                q.norm() - c.rho <= r_other
-            });
-            nodes_tested += scratch.cand.len() as u64;
+            st.nodes_tested += scratch.cand.len() as u64;
             if top {
-                asp_tested += scratch.cand.len() as u64;
+                st.asperities_tested += scratch.cand.len() as u64;
             }
             scratch.keep[ri].clear();
             let lvl_other = &other.levels()[lo];
@@ -396,11 +520,11 @@ fn detect(
                 let keep = &mut scratch.keep[ri];
                 let refine = &mut scratch.refine;
                 let asp = &mut scratch.asperities;
-                test_batch(ro, lvl_other, &cands, top, |c, v| match v {
+                test_batch(ro, lvl_other, &cands, top.then_some((&tb, opts.certified_top)), |c, v| match v {
                     Verdict::Clear => {}
-                    Verdict::Unresolved => {
+                    Verdict::Unresolved(h) => {
                         if top {
-                            refine.push(*c)
+                            refine.push((*c, h))
                         } else {
                             keep.push(*c)
                         }
@@ -412,54 +536,102 @@ fn detect(
             }
             scratch.cand = cands;
             if top {
-                // split unresolved cells, except those within `link` of an asperity already
-                // found (they belong to its patch; refining them would only move its rim)
-                for _ in 0..opts.max_refine {
-                    if !scratch.asperities.is_empty() {
-                        let asp = &scratch.asperities;
-                        let l2 = link * link;
-                        scratch.refine.retain(|c| {
-                            let x = ro.me.origin + ro.me.rot * c.point;
-                            asp.iter().all(|a| (a.world - x).norm_squared() > l2)
-                        });
-                    }
-                    if scratch.refine.is_empty() {
-                        break;
-                    }
-                    scratch.refine_next.clear();
-                    let mut cells: [Cell; 4];
-                    let mut sub = std::mem::take(&mut scratch.next);
-                    sub.clear();
-                    for c in &scratch.refine {
-                        cells = c.cell.quarters();
-                        sub_cands(me, &cells, &mut sub);
-                    }
-                    sub.retain(|c| ro.to_other(&c.centre).norm() - c.rho <= r_other);
-                    asp_tested += sub.len() as u64;
-                    {
-                        let rn = &mut scratch.refine_next;
-                        let asp = &mut scratch.asperities;
-                        test_batch(ro, lvl_other, &sub, true, |c, v| match v {
-                            Verdict::Clear => {}
-                            Verdict::Unresolved => rn.push(*c),
-                            Verdict::Inside(depth, n_other) => {
-                                asp.push(asperity(ro, ri as u8, c, depth, &n_other));
-                            }
-                        });
-                    }
-                    scratch.next = sub;
-                    std::mem::swap(&mut scratch.refine, &mut scratch.refine_next);
-                }
-                unresolved += scratch.refine.len() as u64;
+                refine_top(ro, ri as u8, lvl_other, &tb, opts, link, eps, scratch, &mut st);
             }
-            deepest = deepest.max(stage as u32 + 1);
+            st.deepest_stage = st.deepest_stage.max(stage as u32 + 1);
             if scratch.keep[ri].is_empty() && !top {
                 break;
             }
             prev_level = Some(lm);
         }
     }
-    (nodes_tested, asp_tested, unresolved, deepest)
+    st
+}
+
+/// Splits the unresolved top-level cells in `scratch.refine` until each is cleared, shows an
+/// asperity, or can hide at most `eps` of radial penetration; cells within `link` of an
+/// asperity already found are left to its patch.
+#[allow(clippy::too_many_arguments)]
+fn refine_top(
+    ro: &Role,
+    role: u8,
+    lvl_other: &Level,
+    tb: &TopBounds,
+    opts: &DetectOptions,
+    link: f64,
+    eps: f64,
+    scratch: &mut ContactScratch,
+    st: &mut DetectStats,
+) {
+    let me = ro.me.shape;
+    let r_other = ro.other.shape.max_radius_about_origin();
+    let mut budget = opts.refine_budget as u64;
+    let l2 = link * link;
+    for depth in 0..=opts.max_refine {
+        let asp = &scratch.asperities;
+        let last = depth == opts.max_refine;
+        let mut stop_hidden = 0.0f64;
+        scratch.refine.retain(|(c, h)| {
+            if *h <= eps {
+                stop_hidden = stop_hidden.max(*h);
+                return false;
+            }
+            let x = ro.me.origin + ro.me.rot * c.point;
+            asp.iter().all(|a| (a.world - x).norm_squared() > l2)
+        });
+        st.hidden = st.hidden.max(stop_hidden);
+        if std::env::var_os("SHTOOL_CONTACT_DEBUG").is_some() {
+            let mut hs: Vec<f64> = scratch.refine.iter().map(|x| x.1).collect();
+            hs.sort_by(f64::total_cmp);
+            eprintln!(
+                "role {role} depth {depth}: {} cells, hidden median {:.3e} max {:.3e}, L {:.3} S2 {:.3} rbar {:.3} asp {}",
+                hs.len(),
+                hs.get(hs.len() / 2).copied().unwrap_or(0.0),
+                hs.last().copied().unwrap_or(0.0),
+                tb.l_me,
+                tb.s2_me,
+                me.mean_radius(),
+                scratch.asperities.len()
+            );
+        }
+        if scratch.refine.is_empty() {
+            return;
+        }
+        if last || budget < 4 * scratch.refine.len() as u64 {
+            st.unresolved += scratch.refine.len() as u64;
+            for (_, h) in &scratch.refine {
+                st.hidden = st.hidden.max(*h);
+            }
+            scratch.refine.clear();
+            return;
+        }
+        let mut cells = std::mem::take(&mut scratch.cells);
+        cells.clear();
+        for (c, _) in &scratch.refine {
+            cells.extend_from_slice(&c.cell.quarters());
+        }
+        let mut sub = std::mem::take(&mut scratch.next);
+        sub.clear();
+        sub_cands(me, &cells, &mut sub);
+        sub.retain(|c| ro.to_other(&c.centre).norm() - c.rho <= r_other);
+        budget -= sub.len() as u64;
+        st.asperities_tested += sub.len() as u64;
+        scratch.refine_next.clear();
+        {
+            let rn = &mut scratch.refine_next;
+            let asp = &mut scratch.asperities;
+            test_batch(ro, lvl_other, &sub, Some((tb, opts.certified_top)), |c, v| match v {
+                Verdict::Clear => {}
+                Verdict::Unresolved(h) => rn.push((*c, h)),
+                Verdict::Inside(depth, n_other) => {
+                    asp.push(asperity(ro, role, c, depth, &n_other));
+                }
+            });
+        }
+        scratch.next = sub;
+        scratch.cells = cells;
+        std::mem::swap(&mut scratch.refine, &mut scratch.refine_next);
+    }
 }
 
 fn asperity(ro: &Role, role: u8, c: &Cand, depth: f64, n_other: &Vector3<f64>) -> Asperity {
@@ -732,13 +904,13 @@ pub fn contact_pair_with(
         rot: m_b,
     };
     let link = 2.0 * a.top().nodes.spacing.max(b.top().nodes.spacing);
-    let (nodes_tested, asperities_tested, unresolved_cells, stage) =
-        detect(&sa, &sb, opts, link, scratch);
-    cache.last_stage = stage;
+    let ds = detect(&sa, &sb, opts, link, scratch);
+    cache.last_stage = ds.deepest_stage;
     let mut res = PairResult {
-        nodes_tested,
-        asperities_tested,
-        unresolved_cells,
+        nodes_tested: ds.nodes_tested,
+        asperities_tested: ds.asperities_tested,
+        unresolved_cells: ds.unresolved,
+        hidden_penetration: ds.hidden.max(0.0),
         ..Default::default()
     };
     if scratch.asperities.is_empty() {
