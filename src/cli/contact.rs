@@ -304,6 +304,9 @@ pub struct BenchContactArgs {
     /// Node density of the converged reference for force_error.
     #[arg(long, value_parser = node_density, default_value_t = 192)]
     pub reference_density: usize,
+    /// Hierarchy degrees (as `shtool contact --levels`; default: the shape's default levels).
+    #[arg(long, value_delimiter = ',')]
+    pub levels: Option<Vec<usize>>,
     /// Folder of anm files (real particles).
     #[arg(long, default_value = "../shared/data/sh/nist/ma165")]
     pub data: PathBuf,
@@ -434,6 +437,9 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
                 &part,
                 &RigidShapeOptions {
                     density: d,
+                    levels: a.levels.as_ref().map(|l| {
+                        l.iter().copied().filter(|&k| k < deg).chain([deg]).collect()
+                    }),
                     ..Default::default()
                 },
             )?)

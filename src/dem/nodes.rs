@@ -179,6 +179,19 @@ pub fn surface_from_grad(
 ) -> ([f64; 3], [f64; 3], f64) {
     let (st, ct) = theta.sin_cos();
     let (sp, cp) = phi.sin_cos();
+    surface_from_trig(st, ct, sp, cp, g, pole_grad)
+}
+
+/// [`surface_from_grad`] from sin θ, cos θ, sin φ, cos φ.
+#[inline]
+pub fn surface_from_trig(
+    st: f64,
+    ct: f64,
+    sp: f64,
+    cp: f64,
+    g: RGrad,
+    pole_grad: Option<(f64, f64)>,
+) -> ([f64; 3], [f64; 3], f64) {
     let u = [st * cp, st * sp, ct];
     let (grad, gn) = match pole_grad {
         Some((g0, g1)) => {
@@ -237,23 +250,27 @@ pub fn surface_batch(
     dir: impl Fn(usize) -> [f64; 3],
     mut sink: impl FnMut(usize, f64, [f64; 3], [f64; 3], f64),
 ) {
-    let mut ang = [(0.0, 0.0); 8];
+    let mut ds = [[0.0; 3]; 8];
     let mut g = [RGrad::default(); 8];
     for start in (0..n).step_by(8) {
         let len = (n - start).min(8);
-        for (k, a) in ang[..len].iter_mut().enumerate() {
-            *a = angles(dir(start + k));
+        for (k, d) in ds[..len].iter_mut().enumerate() {
+            *d = dir(start + k);
         }
-        ev.eval_grad_batch(&ang[..len], &mut g[..len]);
+        ev.eval_grad_dirs(&ds[..len], &mut g[..len]);
         for k in 0..len {
-            let (t, p) = ang[k];
-            let pole_grad = if t.sin().abs() < 1e-12 {
-                eval_point(ev, t, p).1
+            let [x, y, z] = ds[k];
+            let rxy = x.hypot(y);
+            let l = rxy.hypot(z);
+            let (xs, nrm, gn) = if rxy <= 1e-12 * l {
+                let (t, p) = angles(ds[k]);
+                let (g1, pole) = eval_point(ev, t, p);
+                g[k] = g1;
+                surface_from_grad(t, p, g1, pole)
             } else {
-                None
+                surface_from_trig(rxy / l, z / l, y / rxy, x / rxy, g[k], None)
             };
-            let (x, nrm, gn) = surface_from_grad(t, p, g[k], pole_grad);
-            sink(start + k, g[k].r, x, nrm, gn);
+            sink(start + k, g[k].r, xs, nrm, gn);
         }
     }
 }
