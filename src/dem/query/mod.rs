@@ -300,7 +300,7 @@ fn second_order_bound(
     let u = c.point / c.r;
     let ug = u.dot(&gam);
     let grad_f = (gam - u * ug) * c.r + c.grad * ug;
-    let first = f0 + c.delta * grad_f.norm();
+    let first = f0 + linear_reach(&c.cell, &u, &grad_f).min(c.delta * grad_f.norm());
     if dmin <= 0.0 {
         return (f64::INFINITY, first);
     }
@@ -311,6 +311,31 @@ fn second_order_bound(
     let m = h * x1sq + (1.0 + tb.l_o / dmin) * x2;
     let dl = c.delta;
     (first + 0.5 * dl * dl * m, first)
+}
+
+/// Max over a (θ, φ) cell of the linear term ∇F·(v − u), to first order in the cell size:
+/// |∂F/∂θ|·Δθ/2 + |∇F·φ̂|·max sin θ·Δφ/2 (a cap: its angular radius × |∇F|).
+#[inline]
+fn linear_reach(cell: &Cell, u: &Vector3<f64>, grad: &Vector3<f64>) -> f64 {
+    if cell.is_cap() {
+        return cell.sample_covering_radius() * grad.norm();
+    }
+    let rxy = u.x.hypot(u.y);
+    if rxy < 1e-12 {
+        return cell.sample_covering_radius() * grad.norm();
+    }
+    let (cp, sp) = (u.x / rxy, u.y / rxy);
+    let th = Vector3::new(u.z * cp, u.z * sp, -rxy);
+    let ph = Vector3::new(-sp, cp, 0.0);
+    let smax = if cell.theta[0] <= 0.5 * std::f64::consts::PI
+        && cell.theta[1] >= 0.5 * std::f64::consts::PI
+    {
+        1.0
+    } else {
+        cell.theta[0].sin().max(cell.theta[1].sin())
+    };
+    grad.dot(&th).abs() * 0.5 * (cell.theta[1] - cell.theta[0])
+        + grad.dot(&ph).abs() * smax * 0.5 * (cell.phi[1] - cell.phi[0])
 }
 
 /// Tests a batch of candidates of role `ro` against the other's level `lvl`; `top`: also the
@@ -339,15 +364,15 @@ fn test_batch(
                 f(c, Verdict::Inside((r - d) * w.dot(&n).max(0.0), n));
                 continue;
             }
-            if d <= c.rho {
-                f(c, Verdict::Unresolved(f64::INFINITY));
-                continue;
-            }
-            let alpha = (c.rho / d).min(1.0).asin();
-            let bound = r + alpha * gn + 0.5 * alpha * alpha * lvl.bounds.second;
-            let slack = 1e-12 * (bound + d);
+            let slack = 1e-12 * (r + d);
             // the ball test: bound of r_o − |y| over the ball
-            let mut hidden = bound - (d - c.rho) + slack;
+            let mut hidden = if d > c.rho {
+                let alpha = (c.rho / d).min(1.0).asin();
+                let bound = r + alpha * gn + 0.5 * alpha * alpha * lvl.bounds.second;
+                bound - (d - c.rho) + slack
+            } else {
+                f64::INFINITY
+            };
             let mut estimate = f64::INFINITY;
             if let Some((tb, _)) = top {
                 let w = q / d;
@@ -356,10 +381,14 @@ fn test_batch(
                 estimate = first;
             }
             let certified = top.is_none_or(|(_, cert)| cert);
-            if hidden < 0.0 || (!certified && estimate < 0.0) {
+            if hidden < 0.0 {
+                f(c, Verdict::Clear);
+            } else if certified {
+                f(c, Verdict::Unresolved(hidden));
+            } else if estimate < 0.0 {
                 f(c, Verdict::Clear);
             } else {
-                f(c, Verdict::Unresolved(hidden));
+                f(c, Verdict::Unresolved(estimate));
             }
         }
     }
