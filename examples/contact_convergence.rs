@@ -19,6 +19,17 @@ fn nist(i: usize, degree: usize) -> Particle {
         .unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// CPU time of the calling thread (the machine is shared; wall time is meaningless).
+fn cpu_seconds() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: a valid pointer to a timespec; CLOCK_THREAD_CPUTIME_ID is supported on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
 fn q(v: &mut [f64], x: f64) -> f64 {
     v.sort_by(f64::total_cmp);
     v[((v.len() - 1) as f64 * x).round() as usize]
@@ -149,12 +160,12 @@ fn main() {
                     .unwrap()
                 };
                 let reps = 10;
-                let t0 = std::time::Instant::now();
+                let t0 = cpu_seconds();
                 let mut r = run(&model, &mut scratch);
                 for _ in 1..reps {
                     r = run(&model, &mut scratch);
                 }
-                tm.push(t0.elapsed().as_secs_f64() / reps as f64 * 1e6);
+                tm.push((cpu_seconds() - t0) / reps as f64 * 1e6);
                 let rv = run(&vmodel, &mut scratch);
                 fe.push((r.force_on_a - rr.force_on_a).norm() / rr.force_on_a.norm());
                 te.push(

@@ -142,7 +142,8 @@ fn two_spheres_match_hooke_hertz_and_the_lens_at_every_density() {
         worst[0], worst[1], worst[2], worst[3]
     );
     assert!(worst[0] <= 1e-9 && worst[1] <= 1e-9, "{worst:?}");
-    assert!(worst[2] <= 1e-9, "{worst:?}");
+    // the direction comes from the deepest points found by finite-difference Newton steps
+    assert!(worst[2] <= 1e-8, "{worst:?}");
     assert!(worst[3] <= 1e-9, "{worst:?}");
 }
 

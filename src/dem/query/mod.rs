@@ -609,20 +609,6 @@ fn refine_top(
             asp.iter().all(|a| (a.world - x).norm_squared() > l2)
         });
         st.hidden = st.hidden.max(stop_hidden);
-        if std::env::var_os("SHTOOL_CONTACT_DEBUG").is_some() {
-            let mut hs: Vec<f64> = scratch.refine.iter().map(|x| x.1).collect();
-            hs.sort_by(f64::total_cmp);
-            eprintln!(
-                "role {role} depth {depth}: {} cells, hidden median {:.3e} max {:.3e}, L {:.3} S2 {:.3} rbar {:.3} asp {}",
-                hs.len(),
-                hs.get(hs.len() / 2).copied().unwrap_or(0.0),
-                hs.last().copied().unwrap_or(0.0),
-                tb.l_me,
-                tb.s2_me,
-                me.mean_radius(),
-                scratch.asperities.len()
-            );
-        }
         if scratch.refine.is_empty() {
             return;
         }
