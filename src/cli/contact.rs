@@ -19,9 +19,13 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 #[derive(Debug, Clone, Copy, ValueEnum, PartialEq)]
+/// Normal contact law of `shtool contact`.
 pub enum Law {
+    /// Linear spring F = k·δ.
     Hooke,
+    /// Hertz F = 4/3·E*·sqrt(R*)·δ^{3/2}.
     Hertz,
+    /// Feng's volume-based law (energy of the overlap volume).
     Volume,
 }
 
@@ -73,6 +77,7 @@ fn node_density(s: &str) -> Result<usize, String> {
 }
 
 #[derive(Debug, Args)]
+/// Arguments of `shtool contact A B`.
 pub struct ContactArgs {
     /// Coefficient file of particle A.
     pub a: PathBuf,
@@ -177,6 +182,8 @@ fn shape_for(path: &Path, a: &ContactArgs) -> Result<std::sync::Arc<RigidShape>>
     .with_context(|| format!("planning {}", path.display()))
 }
 
+/// Runs `shtool contact`: plans both shapes, evaluates the pair at the given file poses, prints
+/// the result (text or JSON).
 pub fn run(a: ContactArgs) -> Result<()> {
     let normal = match a.law {
         Law::Hooke => NormalLaw::Hooke {
@@ -291,6 +298,7 @@ pub fn run(a: ContactArgs) -> Result<()> {
 }
 
 #[derive(Debug, Args)]
+/// Arguments of `shtool bench contact`.
 pub struct BenchContactArgs {
     /// Degrees to time (the real particles are read up to each).
     #[arg(long, value_delimiter = ',', default_value = "10,20")]
@@ -438,7 +446,11 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
                 &RigidShapeOptions {
                     density: d,
                     levels: a.levels.as_ref().map(|l| {
-                        l.iter().copied().filter(|&k| k < deg).chain([deg]).collect()
+                        l.iter()
+                            .copied()
+                            .filter(|&k| k < deg)
+                            .chain([deg])
+                            .collect()
                     }),
                     ..Default::default()
                 },

@@ -20,7 +20,9 @@ use std::f64::consts::PI;
 /// A cell of directions: θ range and (unwrapped) φ range, radians.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Cell {
+    /// θ range [θ₀, θ₁] (rad, 0 ≤ θ₀ < θ₁ ≤ π).
     pub theta: [f64; 2],
+    /// φ range [φ₀, φ₁] (rad, unwrapped: may leave (−π, π]).
     pub phi: [f64; 2],
 }
 
@@ -39,6 +41,7 @@ impl Cell {
         }
     }
 
+    /// Whether the cell is a polar cap or a sector of one (touches θ = 0 or θ = π).
     pub fn is_cap(&self) -> bool {
         self.theta[0] <= 0.0 || self.theta[1] >= PI
     }
@@ -307,9 +310,11 @@ pub fn cell_ball(r: f64, gn: f64, delta: f64, b: LevelBounds) -> (f64, f64) {
 /// One node.
 #[derive(Debug, Clone, Copy)]
 pub struct Node {
+    /// The cell of directions the node stands for.
     pub cell: Cell,
     /// Sample direction (unit, SH frame).
     pub dir: [f64; 3],
+    /// r at the sample direction (length units of the shape).
     pub radius: f64,
     /// Surface point r·dir (SH frame).
     pub point: [f64; 3],
@@ -321,6 +326,7 @@ pub struct Node {
     pub area: f64,
     /// Centre of the covering ball (SH frame) and its radius ([`cell_ball`]).
     pub ball_centre: [f64; 3],
+    /// Radius of the covering ball.
     pub ball_radius: f64,
 }
 
@@ -341,6 +347,7 @@ pub struct NodeSet {
     rings: Vec<Ring>,
     /// Node range of each base slot (a base node and its NINT extras).
     slots: Vec<[u32; 2]>,
+    /// The nodes, ring by ring (a base node followed by its NINT extras).
     pub nodes: Vec<Node>,
 }
 
@@ -447,10 +454,12 @@ impl NodeSet {
         }
     }
 
+    /// Number of nodes.
     pub fn len(&self) -> usize {
         self.nodes.len()
     }
 
+    /// Whether the set has no nodes.
     pub fn is_empty(&self) -> bool {
         self.nodes.is_empty()
     }
@@ -534,13 +543,14 @@ pub fn make_nodes(
     let mut idx = [0usize; 8];
     let mut g = [RGrad::default(); 8];
     let mut len = 0;
-    let flush = |ang: &[(f64, f64)], idx: &[usize], g: &mut [RGrad], sink: &mut dyn FnMut(usize, Node)| {
-        ev.eval_grad_batch(ang, g);
-        for k in 0..ang.len() {
-            let (t, p) = ang[k];
-            sink(idx[k], node_from_eval(cells[idx[k]], t, p, g[k], None, b));
-        }
-    };
+    let flush =
+        |ang: &[(f64, f64)], idx: &[usize], g: &mut [RGrad], sink: &mut dyn FnMut(usize, Node)| {
+            ev.eval_grad_batch(ang, g);
+            for k in 0..ang.len() {
+                let (t, p) = ang[k];
+                sink(idx[k], node_from_eval(cells[idx[k]], t, p, g[k], None, b));
+            }
+        };
     for (i, c) in cells.iter().enumerate() {
         let (t, p) = c.sample_direction();
         if t.sin().abs() < 1e-12 {

@@ -9,7 +9,9 @@ use serde::{Deserialize, Serialize};
 /// Body frame → world.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Pose {
+    /// World position of the body frame's origin (the centroid).
     pub position: Vector3<f64>,
+    /// Rotation body axes → world axes.
     pub rotation: UnitQuaternion<f64>,
 }
 
@@ -20,6 +22,7 @@ impl Default for Pose {
 }
 
 impl Pose {
+    /// The pose at the world origin with no rotation.
     pub fn identity() -> Self {
         Pose {
             position: Vector3::zeros(),
@@ -27,6 +30,7 @@ impl Pose {
         }
     }
 
+    /// A pose from a position and a rotation.
     pub fn new(position: Vector3<f64>, rotation: UnitQuaternion<f64>) -> Self {
         Pose { position, rotation }
     }
@@ -95,6 +99,7 @@ impl Pose {
         }
     }
 
+    /// Whether position and quaternion are finite.
     pub fn is_finite(&self) -> bool {
         self.to_xyz_wxyz().iter().all(|v| v.is_finite())
     }

@@ -39,6 +39,7 @@ pub struct RigidShapeOptions {
     pub nint: bool,
     /// Uniform scale applied to the particle (about its SH origin) before planning.
     pub size_scale: f64,
+    /// Options of the certified bounds (hierarchy and radii).
     pub certify: CertifyOptions,
 }
 
@@ -68,6 +69,7 @@ pub fn default_levels(n: usize) -> Vec<usize> {
 /// One level S_K r_SH(K) of the hierarchy, with its evaluator and bounds.
 #[derive(Debug, Clone)]
 pub struct Level {
+    /// Degree K of the level.
     pub degree: usize,
     /// S_K (1 for the top level).
     pub scale: f64,
@@ -75,9 +77,11 @@ pub struct Level {
     pub evaluator: PointEvaluator,
     /// Σ_n n ‖r_n‖∞ (scaled): a bound of |∇_S r| (Bernstein).
     pub lipschitz: f64,
+    /// Bounds for the cell balls of the level's nodes.
     pub bounds: LevelBounds,
     /// Certified max of S_K r_SH(K) over the sphere.
     pub max_radius: f64,
+    /// Surface nodes of the level.
     pub nodes: NodeSet,
 }
 
@@ -259,6 +263,7 @@ impl RigidShape {
         }))
     }
 
+    /// Degree N of the shape.
     pub fn degree(&self) -> usize {
         self.degree
     }
@@ -268,6 +273,7 @@ impl RigidShape {
         &self.coeffs
     }
 
+    /// Volume of the degree-N shape.
     pub fn volume(&self) -> f64 {
         self.volume
     }
@@ -277,6 +283,7 @@ impl RigidShape {
         self.principal
     }
 
+    /// Mass for a density (mass per volume).
     pub fn mass(&self, density: f64) -> f64 {
         density * self.volume
     }
@@ -327,6 +334,7 @@ impl RigidShape {
         (self.r_min - self.origin_body.norm()).max(0.0)
     }
 
+    /// The levels of the hierarchy, coarsest first; the last is degree N.
     pub fn levels(&self) -> &[Level] {
         &self.levels
     }
@@ -336,6 +344,7 @@ impl RigidShape {
         self.levels.get(j).map(|l| &l.nodes)
     }
 
+    /// The finest level (degree N): its nodes are the asperities.
     pub fn top(&self) -> &Level {
         self.levels.last().expect("a shape has at least one level")
     }

@@ -33,26 +33,33 @@ use serde::{Deserialize, Serialize};
 /// velocity (world).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 pub struct BodyState {
+    /// Pose of the body frame (centroid, principal axes) in the world.
     pub pose: Pose,
+    /// Velocity of the centroid (world).
     pub velocity: Vector3<f64>,
+    /// Angular velocity (world, rad per time unit).
     pub angular_velocity: Vector3<f64>,
 }
 
 /// One patch carried between steps.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CachedPatch {
+    /// Identity of the patch, stable while the contact slides.
     pub id: u64,
     /// Contact point in A's body frame.
     pub point_in_a: Vector3<f64>,
     /// Deepest directions (SH frames of A and of B) for the warm start.
     pub deepest_a: [f64; 3],
+    /// See [`Self::deepest_a`].
     pub deepest_b: [f64; 3],
+    /// Tangential (Cundall–Strack) spring of the patch.
     pub spring: TangentialSpring,
 }
 
 /// What a pair carries from step to step (serde: restart files).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct PairCache {
+    /// Patches of the last step.
     pub patches: Vec<CachedPatch>,
     /// Next patch id.
     pub next_id: u64,
@@ -63,18 +70,27 @@ pub struct PairCache {
 /// One contact patch.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct PatchResult {
+    /// Patch identity (see [`CachedPatch::id`]).
     pub id: u64,
     /// World contact point (midway between the deepest points of both surfaces).
     pub point: Vector3<f64>,
     /// Unit normal from A into B.
     pub normal: Vector3<f64>,
+    /// Overlap volume (quadrature when the law needs it, else the asperity estimate).
     pub overlap_volume: f64,
+    /// Penetration δ: mean of the depths of each surface in the other.
     pub max_penetration: f64,
+    /// Normal force on B along `normal` (elastic + damping, ≥ 0).
     pub normal_force: f64,
+    /// Tangential force on B (world).
     pub tangential_force: Vector3<f64>,
+    /// Slip length this step (Archard, Eq. 16).
     pub slip: f64,
+    /// Elastic energy: normal potential plus ½k_t|ξ|².
     pub elastic_energy: f64,
+    /// Energy dissipated by normal damping this step.
     pub damping_dissipated: f64,
+    /// Energy dissipated by friction this step.
     pub friction_dissipated: f64,
     /// Asperities of A inside B and of B inside A.
     pub asperities: [u32; 2],
@@ -85,14 +101,21 @@ pub struct PatchResult {
 /// Result of [`contact_pair`].
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct PairResult {
+    /// Whether a point of one degree-N surface lies inside the other.
     pub in_contact: bool,
+    /// Total force on A (world); exactly −`force_on_b`.
     pub force_on_a: Vector3<f64>,
+    /// Total force on B (world).
     pub force_on_b: Vector3<f64>,
     /// About A's centroid (its `Pose.position`).
     pub torque_on_a: Vector3<f64>,
+    /// About B's centroid (its `Pose.position`).
     pub torque_on_b: Vector3<f64>,
+    /// One entry per contact patch.
     pub patches: Vec<PatchResult>,
+    /// Nodes tested at every level, both roles.
     pub nodes_tested: u64,
+    /// Top-level (degree-N) cells tested, refinements included.
     pub asperities_tested: u64,
     /// Cells left unresolved at the deepest refinement or when the refinement budget ran out
     /// (a penetration up to `hidden_penetration` could hide there).
@@ -164,11 +187,13 @@ struct Cand {
 pub struct Asperity {
     /// 0: a point of A inside B; 1: of B inside A.
     pub role: u8,
+    /// World position of the surface point.
     pub world: Vector3<f64>,
     /// Own outward normal (world).
     pub normal: Vector3<f64>,
     /// The other's outward normal at the radial projection (world).
     pub other_normal: Vector3<f64>,
+    /// Area of the surface over the asperity's cell.
     pub area: f64,
     /// Depth along the other's normal (≈ distance to its surface).
     pub depth: f64,
@@ -188,6 +213,7 @@ pub struct ContactScratch {
     refine: Vec<(Cand, f64)>,
     refine_next: Vec<(Cand, f64)>,
     cells: Vec<Cell>,
+    /// Asperities of the last call (both roles).
     pub asperities: Vec<Asperity>,
     parent: Vec<u32>,
     order: Vec<u32>,
@@ -416,7 +442,9 @@ fn cand_of(n: &Node) -> Cand {
 /// at a time).
 fn sub_cands(shape: &RigidShape, cells: &[Cell], out: &mut Vec<Cand>) {
     let top = shape.top();
-    make_nodes(&top.evaluator, cells, top.bounds, |_, n| out.push(cand_of(&n)));
+    make_nodes(&top.evaluator, cells, top.bounds, |_, n| {
+        out.push(cand_of(&n))
+    });
 }
 
 /// Level indices used at each stage for a shape with `n_stages` stages (degree-0 levels are
@@ -549,23 +577,31 @@ fn detect(
                 let keep = &mut scratch.keep[ri];
                 let refine = &mut scratch.refine;
                 let asp = &mut scratch.asperities;
-                test_batch(ro, lvl_other, &cands, top.then_some((&tb, opts.certified_top)), |c, v| match v {
-                    Verdict::Clear => {}
-                    Verdict::Unresolved(h) => {
-                        if top {
-                            refine.push((*c, h))
-                        } else {
-                            keep.push(*c)
+                test_batch(
+                    ro,
+                    lvl_other,
+                    &cands,
+                    top.then_some((&tb, opts.certified_top)),
+                    |c, v| match v {
+                        Verdict::Clear => {}
+                        Verdict::Unresolved(h) => {
+                            if top {
+                                refine.push((*c, h))
+                            } else {
+                                keep.push(*c)
+                            }
                         }
-                    }
-                    Verdict::Inside(depth, n_other) => {
-                        asp.push(asperity(ro, ri as u8, c, depth, &n_other));
-                    }
-                });
+                        Verdict::Inside(depth, n_other) => {
+                            asp.push(asperity(ro, ri as u8, c, depth, &n_other));
+                        }
+                    },
+                );
             }
             scratch.cand = cands;
             if top {
-                refine_top(ro, ri as u8, lvl_other, &tb, opts, link, eps, scratch, &mut st);
+                refine_top(
+                    ro, ri as u8, lvl_other, &tb, opts, link, eps, scratch, &mut st,
+                );
             }
             st.deepest_stage = st.deepest_stage.max(stage as u32 + 1);
             if scratch.keep[ri].is_empty() && !top {
@@ -635,13 +671,19 @@ fn refine_top(
         {
             let rn = &mut scratch.refine_next;
             let asp = &mut scratch.asperities;
-            test_batch(ro, lvl_other, &sub, Some((tb, opts.certified_top)), |c, v| match v {
-                Verdict::Clear => {}
-                Verdict::Unresolved(h) => rn.push((*c, h)),
-                Verdict::Inside(depth, n_other) => {
-                    asp.push(asperity(ro, role, c, depth, &n_other));
-                }
-            });
+            test_batch(
+                ro,
+                lvl_other,
+                &sub,
+                Some((tb, opts.certified_top)),
+                |c, v| match v {
+                    Verdict::Clear => {}
+                    Verdict::Unresolved(h) => rn.push((*c, h)),
+                    Verdict::Inside(depth, n_other) => {
+                        asp.push(asperity(ro, role, c, depth, &n_other));
+                    }
+                },
+            );
         }
         scratch.next = sub;
         scratch.cells = cells;
