@@ -246,6 +246,7 @@ fn detection_agrees_with_brute_force_and_dense_sampling() {
     let mut cache = PairCache::default();
     let mut scratch = ContactScratch::default();
     let (mut checked, mut bad) = (0, Vec::new());
+    let (mut proven, mut certified_runs) = (0, 0);
     for ((fa, ia), (fb, ib)) in pairs {
         let a = plan(&nist(fa, ia, 10), 32);
         let b = plan(&nist(fb, ib, 10), 32);
@@ -260,10 +261,17 @@ fn detection_agrees_with_brute_force_and_dense_sampling() {
             };
             for (f, want) in [(0.998, true), (1.002, false)] {
                 let pb = Pose::new(e * (s * f), rb);
-                let mut res = [false; 2];
-                for (k, brute) in [false, true].into_iter().enumerate() {
+                let mut res = [false; 3];
+                // default, brute force, and (every third pose) the certified top-level test
+                let modes: &[(bool, bool)] = if checked % 3 == 0 {
+                    &[(false, false), (true, false), (false, true)]
+                } else {
+                    &[(false, false), (true, false)]
+                };
+                for (k, &(brute, certified)) in modes.iter().enumerate() {
                     let o = DetectOptions {
                         brute_force: brute,
+                        certified_top: certified,
                         ..Default::default()
                     };
                     let r = contact_pair_with(
@@ -279,16 +287,34 @@ fn detection_agrees_with_brute_force_and_dense_sampling() {
                     )
                     .unwrap();
                     res[k] = r.in_contact;
+                    if certified {
+                        certified_runs += 1;
+                        // a complete proof: nothing deeper than the gap tolerance hides
+                        if r.unresolved_cells == 0 {
+                            proven += 1;
+                            let tol = o.gap_tolerance * a.outer_radius().max(b.outer_radius());
+                            assert!(
+                                r.hidden_penetration <= tol * (1.0 + 1e-9),
+                                "hidden {} > {tol}",
+                                r.hidden_penetration
+                            );
+                        }
+                    } else {
+                        assert!(r.hidden_penetration >= 0.0);
+                    }
+                }
+                if modes.len() == 2 {
+                    res[2] = res[0];
                 }
                 checked += 1;
-                if res[0] != want || res[1] != res[0] {
+                if res[0] != want || res[1] != res[0] || res[2] != res[0] {
                     bad.push((s, f, res));
                 }
             }
         }
     }
     eprintln!(
-        "detection: {checked} poses, {} disagreements {:?}",
+        "detection: {checked} poses, {} disagreements {:?}; certified top-level test on {certified_runs}, complete proof on {proven}",
         bad.len(),
         &bad[..bad.len().min(5)]
     );
