@@ -2,10 +2,11 @@
 //! particles (ma165, degree 10, 20, 30), against a converged density, with the time per
 //! evaluation. Usage: `cargo run --release --example contact_convergence -- [POSES]`.
 
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use shtool::dem::query::{DetectOptions, contact_pair_with};
+use shtool::dem::reference::random_rotation;
 use shtool::dem::{
     BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, Pose, RigidShape,
     RigidShapeOptions,
@@ -77,16 +78,8 @@ fn main() {
         while cases.len() < poses {
             let i = rng.random_range(0..4);
             let j = (i + 1 + rng.random_range(0..3)) % 4;
-            let rot = |rng: &mut Xoshiro256PlusPlus| {
-                UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-                    rng.random::<f64>() - 0.5,
-                    rng.random::<f64>() - 0.5,
-                    rng.random::<f64>() - 0.5,
-                    rng.random::<f64>() - 0.5,
-                ))
-            };
-            let pa = Pose::new(Vector3::zeros(), rot(&mut rng));
-            let rb = rot(&mut rng);
+            let pa = Pose::new(Vector3::zeros(), random_rotation(&mut rng));
+            let rb = random_rotation(&mut rng);
             let e = Vector3::new(
                 rng.random::<f64>() - 0.5,
                 rng.random::<f64>() - 0.5,

@@ -4,11 +4,11 @@
 //! (must not), hierarchical detection against `brute_force`, and the momentum balance at every
 //! pose. Usage: `cargo run --release --example contact_detection -- [POSES] [DEGREE]`.
 
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use shtool::dem::query::{DetectOptions, contact_pair_with};
-use shtool::dem::reference::{dense_surface, touching_distance};
+use shtool::dem::reference::{dense_surface, random_rotation, random_unit, touching_distance};
 use shtool::dem::{
     BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, Pose, RigidShape,
     RigidShapeOptions,
@@ -66,26 +66,9 @@ fn main() {
     while n < poses {
         let i = rng.random_range(0..shapes.len());
         let j = rng.random_range(0..shapes.len());
-        let rot = |rng: &mut Xoshiro256PlusPlus| {
-            UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-                rng.random::<f64>() - 0.5,
-                rng.random::<f64>() - 0.5,
-                rng.random::<f64>() - 0.5,
-                rng.random::<f64>() - 0.5,
-            ))
-        };
-        let pa = Pose::new(Vector3::zeros(), rot(&mut rng));
-        let rb = rot(&mut rng);
-        let e = loop {
-            let v = Vector3::new(
-                rng.random::<f64>() - 0.5,
-                rng.random::<f64>() - 0.5,
-                rng.random::<f64>() - 0.5,
-            );
-            if v.norm() > 0.05 && v.norm() < 0.5 {
-                break v.normalize();
-            }
-        };
+        let pa = Pose::new(Vector3::zeros(), random_rotation(&mut rng));
+        let rb = random_rotation(&mut rng);
+        let e = random_unit(&mut rng);
         let Some(s) = touching_distance(
             &shapes[i], &dense[i], &pa, &shapes[j], &dense[j], rb, e, 1e-6,
         ) else {

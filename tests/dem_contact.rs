@@ -3,11 +3,13 @@
 //! volume against quasi-Monte-Carlo, degenerate poses. Real particles are read from
 //! ../shared/data/sh/nist (relative to the repository root).
 
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use shtool::dem::query::{DetectOptions, contact_pair_with};
-use shtool::dem::reference::{dense_surface, qmc_overlap_volume, touching_distance};
+use shtool::dem::reference::{
+    dense_surface, qmc_overlap_volume, random_rotation, random_unit, touching_distance,
+};
 use shtool::dem::{
     BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, Pose, RigidShape,
     RigidShapeOptions,
@@ -33,30 +35,6 @@ fn sphere(r: f64, density: usize) -> Arc<RigidShape> {
         },
     )
     .unwrap()
-}
-
-fn random_rotation(rng: &mut Xoshiro256PlusPlus) -> UnitQuaternion<f64> {
-    let q = nalgebra::Quaternion::new(
-        rng.random::<f64>() - 0.5,
-        rng.random::<f64>() - 0.5,
-        rng.random::<f64>() - 0.5,
-        rng.random::<f64>() - 0.5,
-    );
-    UnitQuaternion::from_quaternion(q)
-}
-
-fn random_unit(rng: &mut Xoshiro256PlusPlus) -> Vector3<f64> {
-    loop {
-        let v = Vector3::new(
-            2.0 * rng.random::<f64>() - 1.0,
-            2.0 * rng.random::<f64>() - 1.0,
-            2.0 * rng.random::<f64>() - 1.0,
-        );
-        let n = v.norm();
-        if n > 0.1 && n <= 1.0 {
-            return v / n;
-        }
-    }
 }
 
 fn state(pose: Pose) -> BodyState {

@@ -4,6 +4,7 @@
 use super::exit::BadInput;
 use super::shape_common::load_particle;
 use crate::dem::query::{DetectOptions, contact_pair_with};
+use crate::dem::reference::{random_rotation, random_unit};
 use crate::dem::rigid_shape::DEFAULT_DENSITY;
 use crate::dem::{
     BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, Pose, RigidShape,
@@ -347,15 +348,6 @@ fn quantile(v: &mut [f64], q: f64) -> f64 {
     v[((v.len() - 1) as f64 * q).round() as usize]
 }
 
-fn random_rotation(rng: &mut Xoshiro256PlusPlus) -> UnitQuaternion<f64> {
-    UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-        rng.random::<f64>() - 0.5,
-        rng.random::<f64>() - 0.5,
-        rng.random::<f64>() - 0.5,
-        rng.random::<f64>() - 0.5,
-    ))
-}
-
 /// The ISA path the kernels dispatch to on this machine.
 pub fn simd_path() -> &'static str {
     #[cfg(target_arch = "x86_64")]
@@ -476,16 +468,7 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
             let (sa, sb) = (&shapes[i], &shapes[j]);
             let pa = Pose::new(Vector3::zeros(), random_rotation(&mut rng));
             let rb = random_rotation(&mut rng);
-            let e = loop {
-                let v = Vector3::new(
-                    rng.random::<f64>() - 0.5,
-                    rng.random::<f64>() - 0.5,
-                    rng.random::<f64>() - 0.5,
-                );
-                if v.norm() > 0.05 && v.norm() < 0.5 {
-                    break v.normalize();
-                }
-            };
+            let e = random_unit(&mut rng);
             let s = touching(sa, &pa, sb, rb, e, &model, &mut scratch)?;
             if s <= 0.0 {
                 continue;

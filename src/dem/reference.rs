@@ -4,7 +4,35 @@
 
 use super::pose::Pose;
 use super::rigid_shape::RigidShape;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use rand::RngExt;
+
+/// A random rotation: the normalised quaternion of four uniform numbers in [−½, ½) (w first).
+/// Four draws per call, so a seeded generator gives the same poses in every tool.
+pub fn random_rotation<R: rand::Rng + ?Sized>(rng: &mut R) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        rng.random::<f64>() - 0.5,
+        rng.random::<f64>() - 0.5,
+        rng.random::<f64>() - 0.5,
+        rng.random::<f64>() - 0.5,
+    ))
+}
+
+/// A random unit vector, uniform on the sphere (rejection from the cube [−½, ½)³, keeping
+/// lengths in (0.05, 0.5)).
+pub fn random_unit<R: rand::Rng + ?Sized>(rng: &mut R) -> Vector3<f64> {
+    loop {
+        let v = Vector3::new(
+            rng.random::<f64>() - 0.5,
+            rng.random::<f64>() - 0.5,
+            rng.random::<f64>() - 0.5,
+        );
+        let n = v.norm();
+        if n > 0.05 && n < 0.5 {
+            return v / n;
+        }
+    }
+}
 
 /// Points of the degree-N surface (SH frame) on an equal-angle grid of `nt` × 2`nt`.
 pub fn dense_surface(shape: &RigidShape, nt: usize) -> Vec<Vector3<f64>> {
