@@ -2,10 +2,11 @@
 //! particles (ma165, degree 10, 20, 30), against a converged density, with the time per
 //! evaluation. Usage: `cargo run --release --example contact_convergence -- [POSES]`.
 
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use shtool::dem::query::{DetectOptions, contact_pair_with};
+use shtool::dem::reference::random_rotation;
 use shtool::dem::{
     BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, Pose, RigidShape,
     RigidShapeOptions,
@@ -17,6 +18,17 @@ fn nist(i: usize, degree: usize) -> Particle {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist");
     shtool::dem::reference::nist_particle(&root, "ma165", i, degree)
         .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// CPU time of the calling thread (the machine is shared; wall time is meaningless).
+fn cpu_seconds() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: a valid pointer to a timespec; CLOCK_THREAD_CPUTIME_ID is supported on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
 }
 
 fn q(v: &mut [f64], x: f64) -> f64 {
@@ -66,16 +78,8 @@ fn main() {
         while cases.len() < poses {
             let i = rng.random_range(0..4);
             let j = (i + 1 + rng.random_range(0..3)) % 4;
-            let rot = |rng: &mut Xoshiro256PlusPlus| {
-                UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-                    rng.random::<f64>() - 0.5,
-                    rng.random::<f64>() - 0.5,
-                    rng.random::<f64>() - 0.5,
-                    rng.random::<f64>() - 0.5,
-                ))
-            };
-            let pa = Pose::new(Vector3::zeros(), rot(&mut rng));
-            let rb = rot(&mut rng);
+            let pa = Pose::new(Vector3::zeros(), random_rotation(&mut rng));
+            let rb = random_rotation(&mut rng);
             let e = Vector3::new(
                 rng.random::<f64>() - 0.5,
                 rng.random::<f64>() - 0.5,
@@ -149,12 +153,12 @@ fn main() {
                     .unwrap()
                 };
                 let reps = 10;
-                let t0 = std::time::Instant::now();
+                let t0 = cpu_seconds();
                 let mut r = run(&model, &mut scratch);
                 for _ in 1..reps {
                     r = run(&model, &mut scratch);
                 }
-                tm.push(t0.elapsed().as_secs_f64() / reps as f64 * 1e6);
+                tm.push((cpu_seconds() - t0) / reps as f64 * 1e6);
                 let rv = run(&vmodel, &mut scratch);
                 fe.push((r.force_on_a - rr.force_on_a).norm() / rr.force_on_a.norm());
                 te.push(

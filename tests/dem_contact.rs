@@ -3,11 +3,13 @@
 //! volume against quasi-Monte-Carlo, degenerate poses. Real particles are read from
 //! ../shared/data/sh/nist (relative to the repository root).
 
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use shtool::dem::query::{DetectOptions, contact_pair_with};
-use shtool::dem::reference::{dense_surface, qmc_overlap_volume, touching_distance};
+use shtool::dem::reference::{
+    dense_surface, qmc_overlap_volume, random_rotation, random_unit, touching_distance,
+};
 use shtool::dem::{
     BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, Pose, RigidShape,
     RigidShapeOptions,
@@ -33,30 +35,6 @@ fn sphere(r: f64, density: usize) -> Arc<RigidShape> {
         },
     )
     .unwrap()
-}
-
-fn random_rotation(rng: &mut Xoshiro256PlusPlus) -> UnitQuaternion<f64> {
-    let q = nalgebra::Quaternion::new(
-        rng.random::<f64>() - 0.5,
-        rng.random::<f64>() - 0.5,
-        rng.random::<f64>() - 0.5,
-        rng.random::<f64>() - 0.5,
-    );
-    UnitQuaternion::from_quaternion(q)
-}
-
-fn random_unit(rng: &mut Xoshiro256PlusPlus) -> Vector3<f64> {
-    loop {
-        let v = Vector3::new(
-            2.0 * rng.random::<f64>() - 1.0,
-            2.0 * rng.random::<f64>() - 1.0,
-            2.0 * rng.random::<f64>() - 1.0,
-        );
-        let n = v.norm();
-        if n > 0.1 && n <= 1.0 {
-            return v / n;
-        }
-    }
 }
 
 fn state(pose: Pose) -> BodyState {
@@ -142,7 +120,8 @@ fn two_spheres_match_hooke_hertz_and_the_lens_at_every_density() {
         worst[0], worst[1], worst[2], worst[3]
     );
     assert!(worst[0] <= 1e-9 && worst[1] <= 1e-9, "{worst:?}");
-    assert!(worst[2] <= 1e-9, "{worst:?}");
+    // the direction comes from the deepest points found by finite-difference Newton steps
+    assert!(worst[2] <= 1e-8, "{worst:?}");
     assert!(worst[3] <= 1e-9, "{worst:?}");
 }
 
@@ -245,6 +224,7 @@ fn detection_agrees_with_brute_force_and_dense_sampling() {
     let mut cache = PairCache::default();
     let mut scratch = ContactScratch::default();
     let (mut checked, mut bad) = (0, Vec::new());
+    let (mut proven, mut certified_runs) = (0, 0);
     for ((fa, ia), (fb, ib)) in pairs {
         let a = plan(&nist(fa, ia, 10), 32);
         let b = plan(&nist(fb, ib, 10), 32);
@@ -259,10 +239,17 @@ fn detection_agrees_with_brute_force_and_dense_sampling() {
             };
             for (f, want) in [(0.998, true), (1.002, false)] {
                 let pb = Pose::new(e * (s * f), rb);
-                let mut res = [false; 2];
-                for (k, brute) in [false, true].into_iter().enumerate() {
+                let mut res = [false; 3];
+                // default, brute force, and (every third pose) the certified top-level test
+                let modes: &[(bool, bool)] = if checked % 3 == 0 {
+                    &[(false, false), (true, false), (false, true)]
+                } else {
+                    &[(false, false), (true, false)]
+                };
+                for (k, &(brute, certified)) in modes.iter().enumerate() {
                     let o = DetectOptions {
                         brute_force: brute,
+                        certified_top: certified,
                         ..Default::default()
                     };
                     let r = contact_pair_with(
@@ -278,16 +265,34 @@ fn detection_agrees_with_brute_force_and_dense_sampling() {
                     )
                     .unwrap();
                     res[k] = r.in_contact;
+                    if certified {
+                        certified_runs += 1;
+                        // a complete proof: nothing deeper than the gap tolerance hides
+                        if r.unresolved_cells == 0 {
+                            proven += 1;
+                            let tol = o.gap_tolerance * a.outer_radius().max(b.outer_radius());
+                            assert!(
+                                r.hidden_penetration <= tol * (1.0 + 1e-9),
+                                "hidden {} > {tol}",
+                                r.hidden_penetration
+                            );
+                        }
+                    } else {
+                        assert!(r.hidden_penetration >= 0.0);
+                    }
+                }
+                if modes.len() == 2 {
+                    res[2] = res[0];
                 }
                 checked += 1;
-                if res[0] != want || res[1] != res[0] {
+                if res[0] != want || res[1] != res[0] || res[2] != res[0] {
                     bad.push((s, f, res));
                 }
             }
         }
     }
     eprintln!(
-        "detection: {checked} poses, {} disagreements {:?}",
+        "detection: {checked} poses, {} disagreements {:?}; certified top-level test on {certified_runs}, complete proof on {proven}",
         bad.len(),
         &bad[..bad.len().min(5)]
     );

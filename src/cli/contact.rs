@@ -4,6 +4,7 @@
 use super::exit::BadInput;
 use super::shape_common::load_particle;
 use crate::dem::query::{DetectOptions, contact_pair_with};
+use crate::dem::reference::{random_rotation, random_unit};
 use crate::dem::rigid_shape::DEFAULT_DENSITY;
 use crate::dem::{
     BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, Pose, RigidShape,
@@ -19,9 +20,13 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 #[derive(Debug, Clone, Copy, ValueEnum, PartialEq)]
+/// Normal contact law of `shtool contact`.
 pub enum Law {
+    /// Linear spring F = k·δ.
     Hooke,
+    /// Hertz F = 4/3·E*·sqrt(R*)·δ^{3/2}.
     Hertz,
+    /// Feng's volume-based law (energy of the overlap volume).
     Volume,
 }
 
@@ -73,6 +78,7 @@ fn node_density(s: &str) -> Result<usize, String> {
 }
 
 #[derive(Debug, Args)]
+/// Arguments of `shtool contact A B`.
 pub struct ContactArgs {
     /// Coefficient file of particle A.
     pub a: PathBuf,
@@ -177,6 +183,8 @@ fn shape_for(path: &Path, a: &ContactArgs) -> Result<std::sync::Arc<RigidShape>>
     .with_context(|| format!("planning {}", path.display()))
 }
 
+/// Runs `shtool contact`: plans both shapes, evaluates the pair at the given file poses, prints
+/// the result (text or JSON).
 pub fn run(a: ContactArgs) -> Result<()> {
     let normal = match a.law {
         Law::Hooke => NormalLaw::Hooke {
@@ -291,6 +299,7 @@ pub fn run(a: ContactArgs) -> Result<()> {
 }
 
 #[derive(Debug, Args)]
+/// Arguments of `shtool bench contact`.
 pub struct BenchContactArgs {
     /// Degrees to time (the real particles are read up to each).
     #[arg(long, value_delimiter = ',', default_value = "10,20")]
@@ -304,6 +313,9 @@ pub struct BenchContactArgs {
     /// Node density of the converged reference for force_error.
     #[arg(long, value_parser = node_density, default_value_t = 192)]
     pub reference_density: usize,
+    /// Hierarchy degrees (as `shtool contact --levels`; default: the shape's default levels).
+    #[arg(long, value_delimiter = ',')]
+    pub levels: Option<Vec<usize>>,
     /// Folder of anm files (real particles).
     #[arg(long, default_value = "../shared/data/sh/nist/ma165")]
     pub data: PathBuf,
@@ -334,15 +346,6 @@ fn quantile(v: &mut [f64], q: f64) -> f64 {
         return f64::NAN;
     }
     v[((v.len() - 1) as f64 * q).round() as usize]
-}
-
-fn random_rotation(rng: &mut Xoshiro256PlusPlus) -> UnitQuaternion<f64> {
-    UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-        rng.random::<f64>() - 0.5,
-        rng.random::<f64>() - 0.5,
-        rng.random::<f64>() - 0.5,
-        rng.random::<f64>() - 0.5,
-    ))
 }
 
 /// The ISA path the kernels dispatch to on this machine.
@@ -434,6 +437,13 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
                 &part,
                 &RigidShapeOptions {
                     density: d,
+                    levels: a.levels.as_ref().map(|l| {
+                        l.iter()
+                            .copied()
+                            .filter(|&k| k < deg)
+                            .chain([deg])
+                            .collect()
+                    }),
                     ..Default::default()
                 },
             )?)
@@ -458,16 +468,7 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
             let (sa, sb) = (&shapes[i], &shapes[j]);
             let pa = Pose::new(Vector3::zeros(), random_rotation(&mut rng));
             let rb = random_rotation(&mut rng);
-            let e = loop {
-                let v = Vector3::new(
-                    rng.random::<f64>() - 0.5,
-                    rng.random::<f64>() - 0.5,
-                    rng.random::<f64>() - 0.5,
-                );
-                if v.norm() > 0.05 && v.norm() < 0.5 {
-                    break v.normalize();
-                }
-            };
+            let e = random_unit(&mut rng);
             let s = touching(sa, &pa, sb, rb, e, &model, &mut scratch)?;
             if s <= 0.0 {
                 continue;

@@ -20,7 +20,9 @@ use std::f64::consts::PI;
 /// A cell of directions: θ range and (unwrapped) φ range, radians.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Cell {
+    /// θ range [θ₀, θ₁] (rad, 0 ≤ θ₀ < θ₁ ≤ π).
     pub theta: [f64; 2],
+    /// φ range [φ₀, φ₁] (rad, unwrapped: may leave (−π, π]).
     pub phi: [f64; 2],
 }
 
@@ -39,6 +41,7 @@ impl Cell {
         }
     }
 
+    /// Whether the cell is a polar cap or a sector of one (touches θ = 0 or θ = π).
     pub fn is_cap(&self) -> bool {
         self.theta[0] <= 0.0 || self.theta[1] >= PI
     }
@@ -179,6 +182,19 @@ pub fn surface_from_grad(
 ) -> ([f64; 3], [f64; 3], f64) {
     let (st, ct) = theta.sin_cos();
     let (sp, cp) = phi.sin_cos();
+    surface_from_trig(st, ct, sp, cp, g, pole_grad)
+}
+
+/// [`surface_from_grad`] from sin θ, cos θ, sin φ, cos φ.
+#[inline]
+pub fn surface_from_trig(
+    st: f64,
+    ct: f64,
+    sp: f64,
+    cp: f64,
+    g: RGrad,
+    pole_grad: Option<(f64, f64)>,
+) -> ([f64; 3], [f64; 3], f64) {
     let u = [st * cp, st * sp, ct];
     let (grad, gn) = match pole_grad {
         Some((g0, g1)) => {
@@ -237,23 +253,27 @@ pub fn surface_batch(
     dir: impl Fn(usize) -> [f64; 3],
     mut sink: impl FnMut(usize, f64, [f64; 3], [f64; 3], f64),
 ) {
-    let mut ang = [(0.0, 0.0); 8];
+    let mut ds = [[0.0; 3]; 8];
     let mut g = [RGrad::default(); 8];
     for start in (0..n).step_by(8) {
         let len = (n - start).min(8);
-        for (k, a) in ang[..len].iter_mut().enumerate() {
-            *a = angles(dir(start + k));
+        for (k, d) in ds[..len].iter_mut().enumerate() {
+            *d = dir(start + k);
         }
-        ev.eval_grad_batch(&ang[..len], &mut g[..len]);
+        ev.eval_grad_dirs(&ds[..len], &mut g[..len]);
         for k in 0..len {
-            let (t, p) = ang[k];
-            let pole_grad = if t.sin().abs() < 1e-12 {
-                eval_point(ev, t, p).1
+            let [x, y, z] = ds[k];
+            let rxy = x.hypot(y);
+            let l = rxy.hypot(z);
+            let (xs, nrm, gn) = if rxy <= 1e-12 * l {
+                let (t, p) = angles(ds[k]);
+                let (g1, pole) = eval_point(ev, t, p);
+                g[k] = g1;
+                surface_from_grad(t, p, g1, pole)
             } else {
-                None
+                surface_from_trig(rxy / l, z / l, y / rxy, x / rxy, g[k], None)
             };
-            let (x, nrm, gn) = surface_from_grad(t, p, g[k], pole_grad);
-            sink(start + k, g[k].r, x, nrm, gn);
+            sink(start + k, g[k].r, xs, nrm, gn);
         }
     }
 }
@@ -290,9 +310,11 @@ pub fn cell_ball(r: f64, gn: f64, delta: f64, b: LevelBounds) -> (f64, f64) {
 /// One node.
 #[derive(Debug, Clone, Copy)]
 pub struct Node {
+    /// The cell of directions the node stands for.
     pub cell: Cell,
     /// Sample direction (unit, SH frame).
     pub dir: [f64; 3],
+    /// r at the sample direction (length units of the shape).
     pub radius: f64,
     /// Surface point r·dir (SH frame).
     pub point: [f64; 3],
@@ -304,6 +326,7 @@ pub struct Node {
     pub area: f64,
     /// Centre of the covering ball (SH frame) and its radius ([`cell_ball`]).
     pub ball_centre: [f64; 3],
+    /// Radius of the covering ball.
     pub ball_radius: f64,
 }
 
@@ -324,6 +347,7 @@ pub struct NodeSet {
     rings: Vec<Ring>,
     /// Node range of each base slot (a base node and its NINT extras).
     slots: Vec<[u32; 2]>,
+    /// The nodes, ring by ring (a base node followed by its NINT extras).
     pub nodes: Vec<Node>,
 }
 
@@ -418,7 +442,8 @@ impl NodeSet {
                 slots.push([start, cells.len() as u32]);
             }
         }
-        let nodes = cells.iter().map(|c| make_node(ev, *c, b)).collect();
+        let mut nodes = Vec::with_capacity(cells.len());
+        make_nodes(ev, &cells, b, |_, n| nodes.push(n));
         NodeSet {
             equator_points: np,
             spacing: dp,
@@ -429,10 +454,12 @@ impl NodeSet {
         }
     }
 
+    /// Number of nodes.
     pub fn len(&self) -> usize {
         self.nodes.len()
     }
 
+    /// Whether the set has no nodes.
     pub fn is_empty(&self) -> bool {
         self.nodes.is_empty()
     }
@@ -475,6 +502,17 @@ impl NodeSet {
 pub fn make_node(ev: &PointEvaluator, c: Cell, b: LevelBounds) -> Node {
     let (t, p) = c.sample_direction();
     let (g, pole) = eval_point(ev, t, p);
+    node_from_eval(c, t, p, g, pole, b)
+}
+
+fn node_from_eval(
+    c: Cell,
+    t: f64,
+    p: f64,
+    g: RGrad,
+    pole: Option<(f64, f64)>,
+    b: LevelBounds,
+) -> Node {
     let (point, normal, gn) = surface_from_grad(t, p, g, pole);
     let delta = c.sample_covering_radius();
     let (tm, rho) = cell_ball(g.r, gn, delta, b);
@@ -490,6 +528,45 @@ pub fn make_node(ev: &PointEvaluator, c: Cell, b: LevelBounds) -> Node {
         area: jac * c.solid_angle(),
         ball_centre: [tm * dir[0], tm * dir[1], tm * dir[2]],
         ball_radius: rho,
+    }
+}
+
+/// [`make_node`] for many cells, eight directions per kernel call (cells whose sample
+/// direction is a pole go one by one): `sink(i, node of cells[i])`. Allocates nothing.
+pub fn make_nodes(
+    ev: &PointEvaluator,
+    cells: &[Cell],
+    b: LevelBounds,
+    mut sink: impl FnMut(usize, Node),
+) {
+    let mut ang = [(0.0, 0.0); 8];
+    let mut idx = [0usize; 8];
+    let mut g = [RGrad::default(); 8];
+    let mut len = 0;
+    let flush =
+        |ang: &[(f64, f64)], idx: &[usize], g: &mut [RGrad], sink: &mut dyn FnMut(usize, Node)| {
+            ev.eval_grad_batch(ang, g);
+            for k in 0..ang.len() {
+                let (t, p) = ang[k];
+                sink(idx[k], node_from_eval(cells[idx[k]], t, p, g[k], None, b));
+            }
+        };
+    for (i, c) in cells.iter().enumerate() {
+        let (t, p) = c.sample_direction();
+        if t.sin().abs() < 1e-12 {
+            sink(i, make_node(ev, *c, b));
+            continue;
+        }
+        ang[len] = (t, p);
+        idx[len] = i;
+        len += 1;
+        if len == 8 {
+            flush(&ang, &idx, &mut g, &mut sink);
+            len = 0;
+        }
+    }
+    if len > 0 {
+        flush(&ang[..len], &idx[..len], &mut g[..len], &mut sink);
     }
 }
 
