@@ -192,11 +192,13 @@ fn momentum_is_conserved_on_real_pairs() {
             pose: pa,
             velocity: Vector3::new(0.1, -0.2, 0.3),
             angular_velocity: Vector3::new(0.5, 0.1, -0.2),
+            mass: 1.0,
         };
         let sb = BodyState {
             pose: pb,
             velocity: Vector3::new(-0.1, 0.0, 0.2),
             angular_velocity: Vector3::new(-0.3, 0.4, 0.1),
+            mass: 1.0,
         };
         let r = shtool::dem::contact_pair(
             &a,
@@ -528,6 +530,7 @@ fn far_pairs_and_friction_history() {
             ),
             velocity: t * 0.1,
             angular_velocity: Vector3::zeros(),
+            mass: 1.0,
         };
         let r = shtool::dem::contact_pair(
             &a,

@@ -136,7 +136,13 @@ fn bad_scenes_are_clear_errors() {
 
 #[test]
 fn deterministic_restart_and_ledger() {
-    let text = scene("", "law = \"hertz\"\nlevels = [0, 6, 12]", 0.0015, "");
+    // safety 0.05: the ledger's error is that of velocity Verlet, O(dt²) (docs/simulation.md)
+    let text = scene(
+        "safety = 0.05",
+        "law = \"hertz\"\nlevels = [0, 6, 12]",
+        0.0015,
+        "",
+    );
     let d = tmp("det");
     let run = |sub: &str, extra: &[&str]| {
         let o = d.join(sub);
@@ -203,6 +209,6 @@ fn deterministic_restart_and_ledger() {
         dissipated > 0.05 * total0,
         "no impact: dissipated {dissipated}"
     );
-    assert!(worst < 1e-2, "ledger does not close: {worst}");
+    assert!(worst < 1e-3, "ledger does not close: {worst}");
     assert!(a.join("frames.pvd").exists() && a.join("frame-000001500.vtu").exists());
 }

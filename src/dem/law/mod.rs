@@ -15,13 +15,39 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum NormalLaw {
     /// F = k δ (δ: penetration depth of the patch).
-    Hooke { stiffness: f64 },
-    /// F = 4/3 E* √R* δ^{3/2}, with 1/E* = (1 − ν²)/E + (1 − ν²)/E (one material) and R* from
-    /// the local mean curvatures of both surfaces at the contact.
-    Hertz { youngs: f64, poisson: f64 },
+    Hooke {
+        /// k (N/m).
+        stiffness: f64,
+    },
+    /// F = 4/3 E* √R* δ^{3/2}, with 1/E* = (1 − ν²)/E + (1 − ν²)/E (one material). R* is
+    /// fixed per pair of shapes ([`hertz_radius`] of the mean radii), so that F derives from
+    /// the potential U(δ) = 8/15 E* √R* δ^{5/2} of the penetration depth.
+    Hertz {
+        /// Young's modulus E (Pa) of the equivalent material.
+        youngs: f64,
+        /// Poisson's ratio ν of the equivalent material.
+        poisson: f64,
+    },
     /// Feng's volume-based energy law W(V) = k V^m of the overlap volume V (Feng 2021); the
     /// force is −W'(V) ∂V/∂x (m = 1 behaves like Hooke, m = 5/4 like Hertz for spheres).
-    Volume { stiffness: f64, exponent: f64 },
+    Volume {
+        /// k of W = k V^m (J/m^{3m}).
+        stiffness: f64,
+        /// m ≥ 1.
+        exponent: f64,
+    },
+    /// The repulsive branch of a Lennard-Jones interaction of the asperities, shifted so that
+    /// touching (δ = 0) sits at the potential's minimum r_m = 2^{1/6} σ: with the separation
+    /// s = r_m − δ, U(δ) = 4ε[(σ/s)^{12} − (σ/s)^6] + ε and F = −dU/ds
+    /// = 24ε/s [2(σ/s)^{12} − (σ/s)^6] (the molecular law of the paper's two-particle
+    /// demonstration, Sec. 4, applied per patch). Below s = 0.8σ the potential continues as
+    /// its second-order Taylor polynomial, so that the force stays finite ([`lennard_jones`]).
+    LennardJones {
+        /// Well depth ε (J).
+        epsilon: f64,
+        /// Length σ (m); the interaction range of the repulsive branch is r_m = 2^{1/6} σ.
+        sigma: f64,
+    },
 }
 
 impl NormalLaw {
@@ -30,6 +56,7 @@ impl NormalLaw {
         youngs / (2.0 * (1.0 - poisson * poisson))
     }
 
+    /// Checks that every parameter is in range (positive stiffness, ν in (−1, 0.5), …).
     pub fn validate(&self) -> Result<(), DemError> {
         let bad = |w: &str, v: f64| {
             Err(DemError::InvalidParameter(format!(
@@ -63,6 +90,14 @@ impl NormalLaw {
                     return Err(DemError::InvalidParameter(format!(
                         "the volume-law exponent must be ≥ 1, got {exponent}"
                     )));
+                }
+            }
+            NormalLaw::LennardJones { epsilon, sigma } => {
+                if !(epsilon.is_finite() && epsilon > 0.0) {
+                    return bad("Lennard-Jones epsilon", epsilon);
+                }
+                if !(sigma.is_finite() && sigma > 0.0) {
+                    return bad("Lennard-Jones sigma", sigma);
                 }
             }
         }
@@ -102,12 +137,15 @@ pub struct NormalOutput {
 
 /// A contact law: normal elastic part plus damping.
 pub trait ContactLaw {
+    /// Normal force, stiffness and stored energy of one patch.
     fn normal(&self, g: &PatchInput) -> NormalOutput;
 }
 
-/// Parameters of the contact between two materials.
+/// Parameters of the contact between two materials. The bodies' masses come with their
+/// states (the damping uses the effective mass of the pair, [`effective_mass`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ContactModel {
+    /// The elastic normal law.
     pub normal: NormalLaw,
     /// Coefficient of restitution e ∈ (0, 1]; 1: no damping.
     pub restitution: f64,
@@ -115,8 +153,6 @@ pub struct ContactModel {
     pub friction: f64,
     /// k_t / k_n (k_n = dF/dδ at the current overlap).
     pub tangential_ratio: f64,
-    /// Density of both bodies (effective mass for the damping).
-    pub density: f64,
     /// Compute the overlap volume by quadrature over each patch (always for the volume law).
     pub compute_volume: bool,
 }
@@ -128,13 +164,13 @@ impl Default for ContactModel {
             restitution: 1.0,
             friction: 0.0,
             tangential_ratio: 2.0 / 7.0,
-            density: 1.0,
             compute_volume: false,
         }
     }
 }
 
 impl ContactModel {
+    /// Checks the normal law and that e ∈ (0, 1], μ ≥ 0, k_t/k_n ≥ 0.
     pub fn validate(&self) -> Result<(), DemError> {
         self.normal.validate()?;
         if !(self.restitution > 0.0 && self.restitution <= 1.0) {
@@ -153,15 +189,10 @@ impl ContactModel {
                 )));
             }
         }
-        if !(self.density.is_finite() && self.density > 0.0) {
-            return Err(DemError::InvalidParameter(format!(
-                "density must be positive and finite, got {}",
-                self.density
-            )));
-        }
         Ok(())
     }
 
+    /// Whether the law needs the overlap volume of each patch.
     pub fn needs_volume(&self) -> bool {
         self.compute_volume || matches!(self.normal, NormalLaw::Volume { .. })
     }
@@ -214,6 +245,10 @@ impl ContactLaw for ContactModel {
                     stiffness * v.powf(exponent),
                     self.damping_ratio(),
                 )
+            }
+            NormalLaw::LennardJones { epsilon, sigma } => {
+                let (f, k, u) = lennard_jones(epsilon, sigma, d);
+                (f, k, u, self.damping_ratio())
             }
         };
         let gamma = 2.0 * zeta * (g.effective_mass * stiffness).max(0.0).sqrt();
@@ -309,6 +344,159 @@ pub fn tangential_step(
     }
 }
 
+/// Shifted repulsive Lennard-Jones branch of [`NormalLaw::LennardJones`] at penetration
+/// `delta`: (force, dF/dδ, energy), all zero at δ = 0. With s = 2^{1/6}σ − δ:
+/// U = 4ε[(σ/s)^{12} − (σ/s)^6] + ε, F = −dU/ds = 24ε/s [2(σ/s)^{12} − (σ/s)^6]; for
+/// s < 0.8σ the Taylor polynomial of degree 2 about 0.8σ (finite force at any depth).
+pub fn lennard_jones(epsilon: f64, sigma: f64, delta: f64) -> (f64, f64, f64) {
+    let rm = 2f64.powf(1.0 / 6.0) * sigma;
+    let d = delta.max(0.0);
+    let u = |s: f64| {
+        let x6 = (sigma / s).powi(6);
+        4.0 * epsilon * (x6 * x6 - x6) + epsilon
+    };
+    let f = |s: f64| {
+        let x6 = (sigma / s).powi(6);
+        24.0 * epsilon / s * (2.0 * x6 * x6 - x6)
+    };
+    // dF/dδ = −dF/ds = d²U/ds²
+    let k = |s: f64| {
+        let x6 = (sigma / s).powi(6);
+        24.0 * epsilon / (s * s) * (26.0 * x6 * x6 - 7.0 * x6)
+    };
+    if d == 0.0 {
+        return (0.0, k(rm), 0.0);
+    }
+    let sc = 0.8 * sigma;
+    let s = rm - d;
+    if s >= sc {
+        (f(s), k(s), u(s))
+    } else {
+        let t = sc - s;
+        (
+            f(sc) + k(sc) * t,
+            k(sc),
+            u(sc) + f(sc) * t + 0.5 * k(sc) * t * t,
+        )
+    }
+}
+
+/// Effective mass m_A m_B / (m_A + m_B) = 1 / (1/m_A + 1/m_B); an infinite mass (a wall, a
+/// fixed body) gives the other's mass.
+pub fn effective_mass(mass_a: f64, mass_b: f64) -> f64 {
+    1.0 / (1.0 / mass_a + 1.0 / mass_b)
+}
+
+/// Hertz effective radius R* of a pair from the bodies' mean radii r̄ (radius a_00 Y_00 of
+/// the degree-0 term) and an extra mean curvature `h_extra` (a wall's: 0 for a plane,
+/// −1/(2R) inside a cylinder of radius R): 1/R* = 1/r̄_A + 1/r̄_B + 2 h_extra, with
+/// `f64::INFINITY` for an absent body. Fixed per pair of shapes, so that the Hertz force is a
+/// potential force (a radius taken from the local curvature at a moving contact point is not).
+/// Non-positive sums (a body larger than the drum) fall back to the smaller mean radius.
+pub fn hertz_radius(mean_a: f64, mean_b: f64, h_extra: f64) -> f64 {
+    let k = 1.0 / mean_a + 1.0 / mean_b + 2.0 * h_extra;
+    if k > 0.0 { 1.0 / k } else { mean_a.min(mean_b) }
+}
+
+/// Geometry and kinematics of one patch, input of [`ContactModel::patch_response`].
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PatchGeometry {
+    /// Penetration depth δ ≥ 0 (m).
+    pub penetration: f64,
+    /// Effective radius R* (m) for Hertz.
+    pub radius: f64,
+    /// Overlap volume V (m³), for the volume law.
+    pub volume: f64,
+    /// ∂V/∂x_B (m²): the volume law's force direction; zero for the other laws.
+    pub volume_gradient: Vector3<f64>,
+    /// Unit normal from A into B.
+    pub normal: Vector3<f64>,
+    /// Velocity of B's material point minus A's at the contact point (m/s).
+    pub relative_velocity: Vector3<f64>,
+    /// Mean spin of the two bodies about the normal (rad/s), for the spring's twist.
+    pub spin_about_normal: f64,
+    /// Effective mass of the pair (kg), [`effective_mass`].
+    pub effective_mass: f64,
+}
+
+/// Forces of one patch from [`ContactModel::patch_response`] (on B; A gets the opposite).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PatchForces {
+    /// Total force on B (N).
+    pub force: Vector3<f64>,
+    /// Its non-conservative part (damping + tangential), whose work with the full-step
+    /// velocities is the energy dissipated (the tangential spring's stored energy included).
+    pub nonconservative: Vector3<f64>,
+    /// Normal force magnitude, elastic + damping (N).
+    pub normal_force: f64,
+    /// Tangential force on B (⟂ n).
+    pub tangential_force: Vector3<f64>,
+    /// Energy of the normal elastic law (J); the tangential spring is not in it.
+    pub elastic_energy: f64,
+    /// ½ k_t |ξ|² of the tangential spring (J).
+    pub tangential_energy: f64,
+    /// Damping power estimate −F_d v_n times dt (J).
+    pub damping_dissipated: f64,
+    /// Energy lost by Coulomb sliding this step (J).
+    pub friction_dissipated: f64,
+    /// Slip length this step (m), for Archard wear.
+    pub slip: f64,
+    /// Normal tangent stiffness dF/dδ (N/m).
+    pub stiffness: f64,
+}
+
+impl ContactModel {
+    /// The whole law of one patch: normal force (elastic + clipped damping, along the volume
+    /// gradient for the volume law) and the Cundall–Strack spring `spring`, carried to the
+    /// patch's normal (twist included) and stepped with the tangential velocity over `dt`.
+    /// Shared by particle pairs and walls.
+    pub fn patch_response(
+        &self,
+        g: &PatchGeometry,
+        spring: &mut TangentialSpring,
+        dt: f64,
+    ) -> PatchForces {
+        let n = g.normal;
+        let vn = g.relative_velocity.dot(&n);
+        let vt = g.relative_velocity - n * vn;
+        let no = self.normal(&PatchInput {
+            penetration: g.penetration,
+            radius: g.radius,
+            volume: g.volume,
+            volume_gradient: g.volume_gradient.norm(),
+            normal_speed: vn,
+            effective_mass: g.effective_mass,
+        });
+        let f_normal = no.elastic + no.damping;
+        let gl = g.volume_gradient.norm();
+        let dir = if matches!(self.normal, NormalLaw::Volume { .. }) && gl > 0.0 {
+            g.volume_gradient / gl
+        } else {
+            n
+        };
+        rotate_spring(spring, &n, g.spin_about_normal, dt);
+        let kt = self.tangential_ratio * no.stiffness;
+        let to = if self.friction > 0.0 && kt > 0.0 {
+            tangential_step(spring, &vt, dt, kt, self.friction, f_normal)
+        } else {
+            spring.xi = Vector3::zeros();
+            TangentialOutput::default()
+        };
+        PatchForces {
+            force: dir * f_normal + to.force,
+            nonconservative: dir * no.damping + to.force,
+            normal_force: f_normal,
+            tangential_force: to.force,
+            elastic_energy: no.energy,
+            tangential_energy: to.energy,
+            damping_dissipated: -no.damping * vn * dt,
+            friction_dissipated: to.dissipated,
+            slip: to.slip,
+            stiffness: no.stiffness,
+        }
+    }
+}
+
 /// Critical time step of a spring k between masses with effective mass m: the explicit
 /// (velocity-Verlet) stability limit 2/ω = 2 sqrt(m/k). Use a fraction (≤ 0.2) of it.
 pub fn critical_time_step(stiffness: f64, effective_mass: f64) -> f64 {
@@ -369,6 +557,123 @@ mod tests {
         );
         // the clip dissipates less than the textbook dashpot: e = 0.6 rebounds at about 0.632
         assert!(law > textbook && law < e + 0.05, "e = {law}");
+    }
+
+    /// The elastic force of every law is −dU/dδ of its energy (central differences), and
+    /// Hertz and Hooke match their closed forms.
+    #[test]
+    fn forces_derive_from_the_energies() {
+        let laws = [
+            NormalLaw::Hooke { stiffness: 3e4 },
+            NormalLaw::Hertz {
+                youngs: 1e8,
+                poisson: 0.25,
+            },
+            NormalLaw::LennardJones {
+                epsilon: 2e-6,
+                sigma: 1e-4,
+            },
+        ];
+        for law in laws {
+            let m = ContactModel {
+                normal: law,
+                ..Default::default()
+            };
+            let at = |d: f64| {
+                m.normal(&PatchInput {
+                    penetration: d,
+                    radius: 1e-3,
+                    effective_mass: 1.0,
+                    ..Default::default()
+                })
+            };
+            assert_eq!(at(0.0).elastic, 0.0);
+            assert!(at(0.0).energy.abs() < 1e-25, "{law:?}");
+            // LJ: on both sides of the switch to the Taylor continuation (δ = 0.3225 σ)
+            for d in [1e-6, 3e-6, 2e-5, 3.1e-5, 3.3e-5, 5e-5] {
+                let h = 1e-9;
+                let fd = (at(d + h).energy - at(d - h).energy) / (2.0 * h);
+                let f = at(d).elastic;
+                assert!(
+                    (fd - f).abs() <= 1e-6 * f.abs(),
+                    "{law:?} δ={d}: {fd} vs {f}"
+                );
+                let kd = (at(d + h).elastic - at(d - h).elastic) / (2.0 * h);
+                assert!(
+                    (kd - at(d).stiffness).abs() <= 1e-5 * kd.abs(),
+                    "{law:?} δ={d}: stiffness {kd} vs {}",
+                    at(d).stiffness
+                );
+                let exact = match law {
+                    NormalLaw::Hooke { stiffness } => stiffness * d,
+                    NormalLaw::Hertz { youngs, poisson } => {
+                        let es = youngs / (2.0 * (1.0 - poisson * poisson));
+                        4.0 / 3.0 * es * (1e-3f64).sqrt() * d.powf(1.5)
+                    }
+                    NormalLaw::LennardJones { epsilon, sigma } => {
+                        let s = 2f64.powf(1.0 / 6.0) * sigma - d;
+                        if s >= 0.8 * sigma {
+                            24.0 * epsilon / s * (2.0 * (sigma / s).powi(12) - (sigma / s).powi(6))
+                        } else {
+                            f
+                        }
+                    }
+                    NormalLaw::Volume { .. } => unreachable!(),
+                };
+                assert!(
+                    (f - exact).abs() <= 1e-12 * exact,
+                    "{law:?}: {f} vs {exact}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn pair_helpers_and_patch_split() {
+        // an infinite mass (a wall) leaves the other's mass
+        assert_eq!(effective_mass(2.0, f64::INFINITY), 2.0);
+        assert!((effective_mass(2.0, 2.0) - 1.0).abs() < 1e-15);
+        // two equal spheres: R* = r/2; a sphere on a plane: R* = r; inside a drum of radius
+        // 4r: 1/R* = 1/r − 1/(4r)
+        assert!((hertz_radius(1.0, 1.0, 0.0) - 0.5).abs() < 1e-15);
+        assert_eq!(hertz_radius(1.0, f64::INFINITY, 0.0), 1.0);
+        assert!((hertz_radius(1.0, f64::INFINITY, -0.5 / 4.0) - 4.0 / 3.0).abs() < 1e-15);
+        // the non-conservative part is the damping along n plus the tangential force
+        let m = ContactModel {
+            normal: NormalLaw::Hooke { stiffness: 1e3 },
+            restitution: 0.5,
+            friction: 0.3,
+            ..Default::default()
+        };
+        let n = Vector3::new(0.0, 0.6, 0.8);
+        let mut spring = TangentialSpring {
+            xi: Vector3::zeros(),
+            normal: n,
+        };
+        let v = Vector3::new(0.2, 0.1, -0.3);
+        let pf = m.patch_response(
+            &PatchGeometry {
+                penetration: 1e-3,
+                normal: n,
+                relative_velocity: v,
+                effective_mass: 0.1,
+                ..Default::default()
+            },
+            &mut spring,
+            1e-4,
+        );
+        let elastic = n * 1.0;
+        assert!((pf.force - pf.nonconservative - elastic).norm() < 1e-14);
+        assert!(pf.tangential_force.dot(&n).abs() < 1e-15);
+        let vn = v.dot(&n);
+        let gamma = 2.0 * m.damping_ratio() * (0.1f64 * 1e3).sqrt();
+        let damping = (pf.nonconservative - pf.tangential_force).dot(&n);
+        assert!(
+            (damping + gamma * vn).abs() < 1e-14,
+            "{damping} vs {}",
+            -gamma * vn
+        );
+        assert!((pf.elastic_energy - 0.5 * 1e3 * 1e-6).abs() < 1e-18);
     }
 
     #[test]

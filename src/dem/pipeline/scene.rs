@@ -87,7 +87,8 @@ fn default_display_rings() -> usize {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ContactSection {
-    /// `hooke`, `hertz` or `volume` (Feng's energy of the overlap volume).
+    /// `hooke`, `hertz`, `volume` (Feng's energy of the overlap volume) or `lennard-jones`
+    /// (the shifted repulsive branch, keys `epsilon` and `sigma`).
     #[serde(default = "default_law")]
     pub law: String,
     /// Hierarchy levels used for detection; the last is raised to each particle's degree.
@@ -97,6 +98,10 @@ pub struct ContactSection {
     /// Volume law: exponent m of W = k V^m.
     #[serde(default = "default_exponent")]
     pub exponent: f64,
+    /// Lennard-Jones well depth ε (J).
+    pub epsilon: Option<f64>,
+    /// Lennard-Jones length σ (m).
+    pub sigma: Option<f64>,
     /// Surface-node density per level (default: the contact module's default).
     pub node_density: Option<usize>,
     /// Damping and friction on (default) or off for conservative tests.
@@ -123,6 +128,8 @@ impl Default for ContactSection {
             levels: None,
             stiffness: None,
             exponent: default_exponent(),
+            epsilon: None,
+            sigma: None,
             node_density: None,
             damping: true,
             friction: true,
@@ -397,11 +404,24 @@ impl Scene {
             return Err(bad("simulation.display_rings", "must be at least 2"));
         }
         let c = &self.contact;
-        if !matches!(c.law.as_str(), "hooke" | "hertz" | "volume") {
+        if !matches!(
+            c.law.as_str(),
+            "hooke" | "hertz" | "volume" | "lennard-jones"
+        ) {
             return Err(bad(
                 "contact.law",
-                format!("unknown law `{}`; use hooke, hertz or volume", c.law),
+                format!(
+                    "unknown law `{}`; use hooke, hertz, volume or lennard-jones",
+                    c.law
+                ),
             ));
+        }
+        for (k, v) in [("contact.epsilon", c.epsilon), ("contact.sigma", c.sigma)] {
+            if let Some(v) = v {
+                positive(k, v)?;
+            } else if c.law == "lennard-jones" {
+                return Err(bad(k, "the lennard-jones law needs epsilon and sigma"));
+            }
         }
         if let Some(k) = c.stiffness {
             positive("contact.stiffness", k)?;

@@ -236,6 +236,7 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
                 &scene.contact.law,
                 scene.contact.stiffness,
                 scene.contact.exponent,
+                scene.contact.epsilon.zip(scene.contact.sigma),
                 a,
                 b,
                 scene.contact.damping,
@@ -289,7 +290,8 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
         let m = rep.shape.mass(scene.material[b.material].density);
         mmin = mmin.min(m);
         let r = rep.shape.outer_radius();
-        rmin = rmin.min(rep.shape.inner_radius().max(0.25 * r));
+        // the Hertz R* of a pair comes from the mean radii (law::hertz_radius)
+        rmin = rmin.min(rep.shape.mean_radius());
         rmax_all = rmax_all.max(r);
         vref = vref.max(norm(b.velocity) * 2.0 + 2.0 * norm(b.angular_velocity) * r);
     }

@@ -142,6 +142,11 @@ pub struct Ledger {
     pub elastic: f64,
     /// Contacts (patches) at the current positions.
     pub contacts: u64,
+    /// Power of the non-conservative forces at the last step (W): the row reports
+    /// `dissipated` corrected by half of it, since the kinetic energy at a step has seen only
+    /// the first half-kick of that step's forces (the trapezoid rule of the work).
+    #[serde(default)]
+    pub last_power: f64,
 }
 
 /// One row of `series.csv`.
@@ -260,6 +265,7 @@ pub fn model_for(
     law: &str,
     stiffness: Option<f64>,
     exponent: f64,
+    lennard_jones: Option<(f64, f64)>,
     a: &super::scene::Material,
     b: &super::scene::Material,
     damping: bool,
@@ -279,6 +285,13 @@ pub fn model_for(
             })?,
             exponent,
         },
+        "lennard-jones" => {
+            let (epsilon, sigma) = lennard_jones.ok_or_else(|| SimError::Scene {
+                key: "contact.epsilon".into(),
+                msg: "the lennard-jones law needs epsilon and sigma".into(),
+            })?;
+            NormalLaw::LennardJones { epsilon, sigma }
+        }
         _ => {
             // One pair of materials as one equivalent material with a's Poisson ratio:
             // 1/E* = (1 − ν_a²)/E_a + (1 − ν_b²)/E_b, and E = 2 E* (1 − ν_a²).
@@ -303,7 +316,6 @@ pub fn model_for(
         } else {
             0.0
         },
-        density: 0.5 * (a.density + b.density),
         ..ContactModel::default()
     };
     m.validate().map_err(|e| SimError::Scene {
@@ -337,6 +349,23 @@ pub fn design_stiffness(model: &ContactModel, meff: f64, r: f64, v: f64) -> f64 
                 stiffness * exponent * vv.powf(exponent - 1.0) * 2.0 * std::f64::consts::PI * r * d
             };
             (f(d * 1.001) - f(d * 0.999)) / (0.002 * d)
+        }
+        NormalLaw::LennardJones { epsilon, sigma } => {
+            // the depth where U(δ) = ½ m* v², by bisection on the monotone U
+            let e = 0.5 * meff * v * v;
+            let (mut lo, mut hi) = (0.0f64, 2f64.powf(1.0 / 6.0) * sigma);
+            while crate::dem::law::lennard_jones(epsilon, sigma, hi).2 < e {
+                hi *= 2.0;
+            }
+            for _ in 0..100 {
+                let mid = 0.5 * (lo + hi);
+                if crate::dem::law::lennard_jones(epsilon, sigma, mid).2 < e {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            crate::dem::law::lennard_jones(epsilon, sigma, hi).1
         }
     }
 }
@@ -433,6 +462,7 @@ impl Simulation {
                     pose,
                     velocity: v,
                     angular_velocity: w,
+                    mass: b.mass.mass,
                 },
                 Vector3::zeros(),
             );
@@ -445,6 +475,7 @@ impl Simulation {
                 pose: cp,
                 velocity: v + w.cross(&off),
                 angular_velocity: w,
+                mass: b.mass.mass,
             },
             off,
         )
@@ -521,7 +552,7 @@ impl Simulation {
             .iter()
             .map(|k| {
                 (
-                    self.wall_caches.get(k).copied().unwrap_or_default(),
+                    self.wall_caches.get(k).cloned().unwrap_or_default(),
                     WallResult::default(),
                 )
             })
@@ -566,7 +597,6 @@ impl Simulation {
             f[2] += v.z;
         };
         let mut elastic = 0.0;
-        let mut dissipated = 0.0;
         let mut contacts = 0u64;
         let mut nodes_tested = 0u64;
         let mut wear = vec![0.0f64; n];
@@ -603,10 +633,15 @@ impl Simulation {
             add(&mut torque[j], &tb);
             let wij = self.settings.wear[self.bodies[i].material]
                 .max(self.settings.wear[self.bodies[j].material]);
+            let (xi, xj) = (cs[i].0.pose.position, cs[j].0.pose.position);
             for p in &r.patches {
                 contacts += 1;
                 elastic += p.elastic_energy;
-                dissipated += p.damping_dissipated + p.friction_dissipated;
+                let f = p.nonconservative_force;
+                add(&mut ncf[i], &(-f));
+                add(&mut ncf[j], &f);
+                add(&mut nct[i], &((p.point - xi + cs[i].1).cross(&(-f))));
+                add(&mut nct[j], &((p.point - xj + cs[j].1).cross(&f)));
                 if wij > 0.0 {
                     let q = wij * p.normal_force.max(0.0) * p.slip;
                     wear[i] += q;
@@ -626,7 +661,7 @@ impl Simulation {
                     r.max_penetration
                 )));
             }
-            self.wall_caches.insert((bi, wi), slot.0);
+            self.wall_caches.insert((bi, wi), slot.0.clone());
             let b = bi as usize;
             let t = r.torque + cs[b].1.cross(&r.force);
             add(&mut force[b], &r.force);
@@ -634,12 +669,12 @@ impl Simulation {
             let tn = r.nc_torque + cs[b].1.cross(&r.nc_force);
             add(&mut ncf[b], &r.nc_force);
             add(&mut nct[b], &tn);
-            contacts += 1;
+            contacts += r.patches as u64;
             elastic += r.elastic_energy;
             let wm = self.settings.walls[wi as usize].1;
             let w = self.settings.wear[self.bodies[b].material].max(self.settings.wear[wm]);
             if w > 0.0 {
-                wear[b] += w * r.normal_force.max(0.0) * r.slip;
+                wear[b] += w * r.normal_slip;
             }
         }
         for (k, b) in self.bodies.iter_mut().enumerate() {
@@ -661,9 +696,6 @@ impl Simulation {
         }
         self.ledger.elastic = elastic;
         self.ledger.contacts = contacts;
-        if !check_overlap {
-            self.ledger.dissipated += dissipated;
-        }
         self.last_nodes_tested = nodes_tested;
         self.pair_keys = keys;
         self.slots = slots;
@@ -695,6 +727,7 @@ impl Simulation {
                 .sum::<f64>();
         }
         self.ledger.dissipated -= work * dt;
+        self.ledger.last_power = work;
         self.step += 1;
         if self.settings.abrasion {
             self.apply_abrasion()?;
@@ -817,7 +850,7 @@ impl Simulation {
             step: self.step,
             time: self.step as f64 * self.settings.dt,
             elastic: self.ledger.elastic,
-            dissipated: self.ledger.dissipated,
+            dissipated: self.ledger.dissipated + 0.5 * self.ledger.last_power * self.settings.dt,
             abraded: self.ledger.abraded,
             contacts: self.ledger.contacts,
             fines_volume: self.ledger.fines_volume,
@@ -907,7 +940,7 @@ impl Simulation {
             walls: self
                 .wall_caches
                 .iter()
-                .map(|(k, c)| (k.0, k.1, *c))
+                .map(|(k, c)| (k.0, k.1, c.clone()))
                 .collect(),
             ledger: self.ledger,
         }
@@ -952,7 +985,7 @@ impl Simulation {
                 result: None,
             })
             .collect();
-        self.wall_caches = s.walls.iter().map(|w| ((w.0, w.1), w.2)).collect();
+        self.wall_caches = s.walls.iter().map(|w| ((w.0, w.1), w.2.clone())).collect();
         Ok(())
     }
 }

@@ -18,10 +18,7 @@ mod volume;
 pub mod wall;
 
 use super::DemError;
-use super::law::{
-    ContactLaw, ContactModel, PatchInput, TangentialOutput, TangentialSpring, rotate_spring,
-    tangential_step,
-};
+use super::law::{ContactModel, PatchGeometry, TangentialSpring};
 use super::nodes::{Cell, Node, angles, eval_point, make_node, surface_batch, surface_from_grad};
 use super::pose::Pose;
 use super::rigid_shape::{Level, RigidShape};
@@ -30,12 +27,30 @@ use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// Kinematic state of a body: pose of its body frame, velocity of its centroid and angular
-/// velocity (world).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+/// velocity (world), and its mass (kg; `f64::INFINITY` for a fixed body), which the damping
+/// uses through the pair's effective mass.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct BodyState {
+    /// Pose of the body frame (centroid, principal axes).
     pub pose: Pose,
+    /// Velocity of the centroid (m/s, world).
     pub velocity: Vector3<f64>,
+    /// Angular velocity (rad/s, world).
     pub angular_velocity: Vector3<f64>,
+    /// Mass (kg); `f64::INFINITY` for a fixed body.
+    pub mass: f64,
+}
+
+impl Default for BodyState {
+    /// At rest at the identity pose, with mass 1.
+    fn default() -> Self {
+        BodyState {
+            pose: Pose::default(),
+            velocity: Vector3::zeros(),
+            angular_velocity: Vector3::zeros(),
+            mass: 1.0,
+        }
+    }
 }
 
 /// One patch carried between steps.
@@ -73,7 +88,13 @@ pub struct PatchResult {
     pub normal_force: f64,
     pub tangential_force: Vector3<f64>,
     pub slip: f64,
+    /// Energy of the normal elastic law (the tangential spring's is `tangential_energy`).
     pub elastic_energy: f64,
+    /// ½ k_t |ξ|² of the patch's tangential spring.
+    pub tangential_energy: f64,
+    /// Damping (along the normal) plus tangential force on B: the non-conservative part of
+    /// the patch force.
+    pub nonconservative_force: Vector3<f64>,
     pub damping_dissipated: f64,
     pub friction_dissipated: f64,
     /// Asperities of A inside B and of B inside A.
@@ -749,9 +770,8 @@ pub fn contact_pair_with(
     let n_patches = cluster(scratch, link);
     let ra = Role::new(&sa, &sb);
     let rb = Role::new(&sb, &sa);
-    let mass_a = a.mass(model.density);
-    let mass_b = b.mass(model.density);
-    let meff = mass_a * mass_b / (mass_a + mass_b);
+    let meff = super::law::effective_mass(state_a.mass, state_b.mass);
+    let hertz_r = super::law::hertz_radius(a.mean_radius(), b.mean_radius(), 0.0);
     let mut new_cache: Vec<CachedPatch> = Vec::with_capacity(n_patches);
     let xa = state_a.pose.position;
     let xb = state_b.pose.position;
@@ -873,61 +893,33 @@ pub fn contact_pair_with(
                 _ => unreachable!(),
             };
         }
-        // effective radius from the mean curvatures at both deepest points
-        let radius = if matches!(model.normal, super::law::NormalLaw::Hertz { .. }) {
-            let ha = a
-                .geometry()
-                .at([da.1.x, da.1.y, da.1.z])
-                .map(|s| s.mean_curvature)
-                .unwrap_or(0.0);
-            let hb = b
-                .geometry()
-                .at([db.1.x, db.1.y, db.1.z])
-                .map(|s| s.mean_curvature)
-                .unwrap_or(0.0);
-            let cap = 1e3 * a.outer_radius().max(b.outer_radius());
-            let k = ha + hb;
-            if k > 1.0 / cap { 1.0 / k } else { cap }
-        } else {
-            0.0
-        };
         // kinematics at the contact point
         let va = state_a.velocity + state_a.angular_velocity.cross(&(point - xa));
         let vb = state_b.velocity + state_b.angular_velocity.cross(&(point - xb));
-        let vrel = vb - va;
-        let vn = vrel.dot(&normal);
-        let vt = vrel - normal * vn;
-        let input = PatchInput {
-            penetration,
-            radius,
-            volume,
-            volume_gradient: vgrad.norm(),
-            normal_speed: vn,
-            effective_mass: meff,
-        };
-        let no = model.normal(&input);
-        let f_normal = no.elastic + no.damping;
-        // force on B along n (the volume law along its volume gradient)
-        let dir =
-            if matches!(model.normal, super::law::NormalLaw::Volume { .. }) && vgrad.norm() > 0.0 {
-                vgrad.normalize()
-            } else {
-                normal
-            };
         let mut spring = cached.map(|c| c.spring).unwrap_or(TangentialSpring {
             xi: Vector3::zeros(),
             normal,
         });
-        let spin = 0.5 * (state_a.angular_velocity + state_b.angular_velocity).dot(&normal);
-        rotate_spring(&mut spring, &normal, spin, dt);
-        let kt = model.tangential_ratio * no.stiffness;
-        let to = if model.friction > 0.0 && kt > 0.0 {
-            tangential_step(&mut spring, &vt, dt, kt, model.friction, f_normal)
-        } else {
-            spring.xi = Vector3::zeros();
-            TangentialOutput::default()
-        };
-        let f_b = dir * f_normal + to.force;
+        let pf = model.patch_response(
+            &PatchGeometry {
+                penetration,
+                radius: hertz_r,
+                volume,
+                volume_gradient: if model.needs_volume() {
+                    vgrad
+                } else {
+                    Vector3::zeros()
+                },
+                normal,
+                relative_velocity: vb - va,
+                spin_about_normal: 0.5
+                    * (state_a.angular_velocity + state_b.angular_velocity).dot(&normal),
+                effective_mass: meff,
+            },
+            &mut spring,
+            dt,
+        );
+        let f_b = pf.force;
         let f_a = -f_b;
         res.force_on_b += f_b;
         res.force_on_a += f_a;
@@ -953,12 +945,14 @@ pub fn contact_pair_with(
             normal,
             overlap_volume: volume,
             max_penetration: penetration,
-            normal_force: f_normal,
-            tangential_force: to.force,
-            slip: to.slip,
-            elastic_energy: no.energy + to.energy,
-            damping_dissipated: -no.damping * vn * dt,
-            friction_dissipated: to.dissipated,
+            normal_force: pf.normal_force,
+            tangential_force: pf.tangential_force,
+            slip: pf.slip,
+            elastic_energy: pf.elastic_energy,
+            tangential_energy: pf.tangential_energy,
+            nonconservative_force: pf.nonconservative,
+            damping_dissipated: pf.damping_dissipated,
+            friction_dissipated: pf.friction_dissipated,
             asperities: count,
             area: area_mean,
         });

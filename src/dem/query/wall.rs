@@ -1,14 +1,13 @@
 //! Particle–wall geometry and forces: planes (particles on the side the normal points to) and
 //! cylinders (particles inside, the surface optionally turning about the axis: a rotating drum).
-//! The particle is represented by the surface nodes of its finest level (`RigidShape::nodes`):
-//! one patch per particle and wall, whose penetration and contact point are the deepest node's
-//! and whose effective radius is 1/R* = 1/r̄ + 2 H_wall (r̄ the particle's
-//! mean radius, H_wall = 0 for a plane and −1/(2R) for the inside of a cylinder). The force comes from the same law functions as particle pairs
-//! ([`ContactLaw`], [`tangential_step`]).
+//! One patch per particle and wall: the deepest point of the degree-N surface, found by a
+//! local ascent from the deepest surface node of the finest level (or from last step's
+//! point), gives the penetration δ and the contact point; the effective radius is
+//! 1/R* = 1/r̄ + 2 H_wall (r̄ the particle's mean radius, H_wall = 0 for a plane and −1/(2R)
+//! inside a cylinder), fixed per shape so that the elastic force derives from U(δ(pose)).
+//! The force comes from the same law as particle pairs ([`ContactModel::patch_response`]).
 
-use crate::dem::law::{
-    ContactLaw, ContactModel, PatchInput, TangentialSpring, rotate_spring, tangential_step,
-};
+use crate::dem::law::{ContactModel, PatchGeometry, TangentialSpring, hertz_radius};
 use crate::dem::rigid_shape::RigidShape;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -57,30 +56,52 @@ impl WallNodes {
     }
 }
 
-/// What a wall contact carries between steps.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+/// One wall-contact patch carried between steps.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct WallPatch {
+    /// Body-frame direction (from the SH origin) of the patch's deepest point: the warm start
+    /// that keeps the patch on the same local maximum of the penetration.
+    pub dir: [f64; 3],
+    /// The tangential spring (zero without friction).
+    pub spring: TangentialSpring,
+}
+
+/// What a particle–wall contact carries between steps: its patches.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct WallCache {
-    pub spring: Option<TangentialSpring>,
+    /// One entry per local maximum of the penetration found last step.
+    pub patches: Vec<WallPatch>,
 }
 
 /// Result of one particle–wall evaluation (force and torque on the particle, torque about its
 /// centroid).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct WallResult {
+    /// Whether the particle touches the wall.
     pub in_contact: bool,
+    /// Force on the particle (N, world).
     pub force: Vector3<f64>,
+    /// Torque on the particle about its centroid (N m, world).
     pub torque: Vector3<f64>,
+    /// Sum of the patches' normal force magnitudes (elastic + damping).
     pub normal_force: f64,
-    pub slip: f64,
+    /// Σ over patches of normal force × slip length this step (N m): Archard's F_n·l_t.
+    pub normal_slip: f64,
+    /// Patches (local maxima of the penetration).
+    pub patches: u32,
     /// Elastic energy of the normal law.
     pub elastic_energy: f64,
     /// Energy of the tangential spring (part of the tangential work, not of `elastic_energy`).
     pub tangential_energy: f64,
+    /// Damping work estimate this step.
     pub damping_dissipated: f64,
+    /// Sliding loss this step.
     pub friction_dissipated: f64,
+    /// Largest penetration depth δ over the patches.
     pub max_penetration: f64,
-    /// The non-conservative part of `force` (damping + tangential) and its torque.
+    /// The non-conservative part of `force` (damping + tangential).
     pub nc_force: Vector3<f64>,
+    /// Its torque about the centroid.
     pub nc_torque: Vector3<f64>,
 }
 
@@ -132,8 +153,104 @@ impl Wall {
         self.gap(c).0 - r
     }
 
+    /// Penetration of the wall by the surface point in body-frame direction `u` (from the SH
+    /// origin) of a particle at centroid `x` with rotation `rot`: (depth, point − centroid
+    /// in the world).
+    #[inline]
+    fn depth_at(
+        &self,
+        shape: &RigidShape,
+        u: &Vector3<f64>,
+        x: &Vector3<f64>,
+        rot: &Matrix3<f64>,
+    ) -> (f64, Vector3<f64>) {
+        let p = shape.sh_origin_body() + u * shape.radius_in_body(u);
+        let arm = rot * p;
+        (-self.gap(&(x + arm)).0, arm)
+    }
+
+    /// Deepest point of the degree-N surface by a local Newton ascent on the sphere of body
+    /// directions from `u0` (nine-point stencil, step `h0` rad, quartered on failure): a smooth
+    /// function of the pose while the same local maximum stays the deepest, unlike the
+    /// deepest node, which jumps from node to node.
+    fn deepest(
+        &self,
+        shape: &RigidShape,
+        u0: Vector3<f64>,
+        h0: f64,
+        x: &Vector3<f64>,
+        rot: &Matrix3<f64>,
+    ) -> (f64, Vector3<f64>, Vector3<f64>) {
+        let mut u = u0.normalize();
+        let mut h = h0;
+        let (mut best, mut arm) = self.depth_at(shape, &u, x, rot);
+        for _ in 0..40 {
+            let e1 = if u.x.abs() < 0.9 {
+                Vector3::x()
+            } else {
+                Vector3::y()
+            };
+            let e1 = (e1 - u * u.dot(&e1)).normalize();
+            let e2 = u.cross(&e1);
+            let at = |a: f64, b: f64| {
+                let v = (u + e1 * (a * h) + e2 * (b * h)).normalize();
+                (self.depth_at(shape, &v, x, rot).0, v)
+            };
+            let f0 = best;
+            let (f1, _) = at(1.0, 0.0);
+            let (f2, _) = at(-1.0, 0.0);
+            let (f3, _) = at(0.0, 1.0);
+            let (f4, _) = at(0.0, -1.0);
+            let (f5, _) = at(1.0, 1.0);
+            let (f6, _) = at(1.0, -1.0);
+            let (f7, _) = at(-1.0, 1.0);
+            let (f8, _) = at(-1.0, -1.0);
+            let g1 = (f1 - f2) / (2.0 * h);
+            let g2 = (f3 - f4) / (2.0 * h);
+            let h11 = (f1 - 2.0 * f0 + f2) / (h * h);
+            let h22 = (f3 - 2.0 * f0 + f4) / (h * h);
+            let h12 = (f5 - f6 - f7 + f8) / (4.0 * h * h);
+            let det = h11 * h22 - h12 * h12;
+            let (mut s1, mut s2) = if h11 < 0.0 && det > 0.0 {
+                (-(h22 * g1 - h12 * g2) / det, -(-h12 * g1 + h11 * g2) / det)
+            } else {
+                (g1.signum() * h, g2.signum() * h)
+            };
+            let len = s1.hypot(s2);
+            if len > 2.0 * h {
+                s1 *= 2.0 * h / len;
+                s2 *= 2.0 * h / len;
+            }
+            let v = (u + e1 * s1 + e2 * s2).normalize();
+            let (fv, av) = self.depth_at(shape, &v, x, rot);
+            if fv > best {
+                best = fv;
+                arm = av;
+                let moved = (v - u).norm();
+                u = v;
+                if moved < 1e-8 {
+                    break;
+                }
+                h = h.min(moved.max(1e-6));
+            } else {
+                h *= 0.25;
+                if h < 1e-8 {
+                    break;
+                }
+            }
+        }
+        (best, u, arm)
+    }
+
     /// Contact of the particle (`shape`, `nodes`, centroid `x`, rotation `rot` body → world,
-    /// velocity `v`, angular velocity `w`, mass `mass`) with this wall.
+    /// velocity `v`, angular velocity `w`, mass `mass`) with this wall. Each local maximum of
+    /// the penetration of the degree-N surface is a patch: its deepest point is found by
+    /// [`Wall::deepest`] from last step's patch directions and from every surface node of
+    /// the finest level closer to the wall than one node spacing, maxima closer than half a
+    /// spacing merged. Each patch's elastic force derives from U(δ_k), a smooth function of
+    /// the pose while the maximum persists (it appears and vanishes at δ = 0). The law is
+    /// [`ContactModel::patch_response`] with the effective mass `mass` (the wall is fixed)
+    /// and R* of [`hertz_radius`] from the particle's mean radius and the wall's curvature.
     #[allow(clippy::too_many_arguments)]
     pub fn contact(
         &self,
@@ -148,88 +265,95 @@ impl Wall {
         dt: f64,
         cache: &mut WallCache,
     ) -> WallResult {
+        let mut res = WallResult::default();
         if self.ball_gap(x, shape.outer_radius()) > 0.0 {
-            cache.spring = None;
-            return WallResult::default();
+            cache.patches.clear();
+            return res;
         }
-        // The deepest node: δ(pose) = max over nodes of their penetration, a continuous
-        // function of the pose, so the elastic force derives from U(δ) between switches of the
-        // deepest node.
-        let mut best_gap = f64::INFINITY;
-        let mut arm = Vector3::zeros();
-        for p in nodes.points.iter() {
-            let (g, _) = self.gap(&(x + rot * p));
-            if g < best_gap {
-                best_gap = g;
-                arm = *p;
+        let spacing = shape.top().nodes.spacing;
+        let h0 = (0.5 * spacing / shape.mean_radius().max(1e-300)).clamp(1e-4, 0.3);
+        let merge = 0.5 * h0;
+        let radius = hertz_radius(shape.mean_radius(), f64::INFINITY, self.mean_curvature());
+        let old = std::mem::take(&mut cache.patches);
+        // maxima found this step: (depth, dir, arm, spring from the cache)
+        type Found = Vec<(f64, Vector3<f64>, Vector3<f64>, Option<TangentialSpring>)>;
+        let push = |found: &mut Found,
+                    c: (f64, Vector3<f64>, Vector3<f64>),
+                    spring: Option<TangentialSpring>| {
+            if c.0 <= 0.0 {
+                return;
             }
+            if let Some(f) = found.iter_mut().find(|f| (f.1 - c.1).norm() < merge) {
+                if c.0 > f.0 {
+                    f.0 = c.0;
+                    f.1 = c.1;
+                    f.2 = c.2;
+                }
+                if f.3.is_none() {
+                    f.3 = spring;
+                }
+            } else {
+                found.push((c.0, c.1, c.2, spring));
+            }
+        };
+        let mut found: Found = vec![];
+        for p in &old {
+            let c = self.deepest(shape, Vector3::from(p.dir), h0, x, rot);
+            push(&mut found, c, Some(p.spring));
         }
-        if best_gap >= 0.0 {
-            cache.spring = None;
-            return WallResult::default();
+        for (k, p) in nodes.points.iter().enumerate() {
+            let (g, _) = self.gap(&(x + rot * p));
+            if g > spacing {
+                continue;
+            }
+            let u = nodes.body_dirs[k];
+            // a node in the basin of a maximum already found adds nothing
+            if found.iter().any(|f| (f.1 - u).norm() < 2.0 * h0) {
+                continue;
+            }
+            let c = self.deepest(shape, u, h0, x, rot);
+            push(&mut found, c, None);
         }
-        let deepest = -best_gap;
-        let xc = x + rot * arm;
-        let (_, n) = self.gap(&xc);
-        // Hertz radius: the particle's mean radius r̄ with the wall's curvature, fixed per
-        // shape so that the elastic force derives from one potential U(δ_max(pose)); a local
-        // curvature that jumps with the deepest node would make the law non-conservative.
-        let hsum = 1.0 / shape.mean_radius() + 2.0 * self.mean_curvature();
-        let radius = if hsum > 0.0 {
-            1.0 / hsum
-        } else {
-            shape.mean_radius()
-        };
-        // Relative velocity of the particle's material point against the wall's surface; the
-        // law's convention is "B relative to A" with n from A into B: A = wall, B = particle.
-        let arm = xc - x;
-        let vp = v + w.cross(&arm);
-        let vrel = vp - self.surface_velocity(&xc);
-        let vn = vrel.dot(&n);
-        let input = PatchInput {
-            penetration: deepest,
-            radius,
-            volume: 0.0,
-            volume_gradient: 0.0,
-            normal_speed: vn,
-            effective_mass: mass,
-        };
-        let out = model.normal(&input);
-        let fn_mag = out.elastic + out.damping;
-        let mut force = n * fn_mag;
-        let mut nc = n * out.damping;
-        let damping_dissipated = -out.damping * vn * dt;
-        let mut res = WallResult {
-            in_contact: true,
-            normal_force: fn_mag,
-            elastic_energy: out.energy,
-            damping_dissipated,
-            max_penetration: deepest,
-            ..Default::default()
-        };
-        if model.friction > 0.0 {
-            let spin = w.dot(&n);
-            let mut s = cache.spring.unwrap_or(TangentialSpring {
+        for (depth, u, arm, spring) in found {
+            let xc = x + arm;
+            let (_, n) = self.gap(&xc);
+            // the law's convention is "B relative to A" with n from A into B: A = wall, B = particle
+            let vrel = v + w.cross(&arm) - self.surface_velocity(&xc);
+            let mut spring = spring.unwrap_or(TangentialSpring {
                 xi: Vector3::zeros(),
                 normal: n,
             });
-            rotate_spring(&mut s, &n, spin, dt);
-            let vt = vrel - n * vn;
-            let kt = model.tangential_ratio * out.stiffness;
-            let t = tangential_step(&mut s, &vt, dt, kt, model.friction, fn_mag);
-            force += t.force;
-            nc += t.force;
-            res.slip = t.slip;
-            res.tangential_energy = t.energy;
-            res.friction_dissipated = t.dissipated;
-            cache.spring = Some(s);
-        } else {
-            cache.spring = None;
+            let pf = model.patch_response(
+                &PatchGeometry {
+                    penetration: depth,
+                    radius,
+                    normal: n,
+                    relative_velocity: vrel,
+                    spin_about_normal: w.dot(&n),
+                    effective_mass: mass,
+                    ..Default::default()
+                },
+                &mut spring,
+                dt,
+            );
+            cache.patches.push(WallPatch {
+                dir: [u.x, u.y, u.z],
+                spring,
+            });
+            res.in_contact = true;
+            res.patches += 1;
+            res.force += pf.force;
+            res.torque += arm.cross(&pf.force);
+            res.normal_force += pf.normal_force;
+            res.normal_slip += pf.normal_force.max(0.0) * pf.slip;
+            res.elastic_energy += pf.elastic_energy;
+            res.tangential_energy += pf.tangential_energy;
+            res.damping_dissipated += pf.damping_dissipated;
+            res.friction_dissipated += pf.friction_dissipated;
+            res.max_penetration = res.max_penetration.max(depth);
+            res.nc_force += pf.nonconservative;
+            res.nc_torque += arm.cross(&pf.nonconservative);
         }
-        res.force = force;
-        res.torque = arm.cross(&force);
-        res.nc_force = nc;
-        res.nc_torque = arm.cross(&nc);
         res
     }
 }
