@@ -96,11 +96,13 @@ fn main() {
                 pose: pa,
                 velocity: Vector3::new(0.1, 0.0, 0.0),
                 angular_velocity: Vector3::new(0.0, 0.2, 0.1),
+                mass: 1.0,
             };
             let sb = BodyState {
                 pose: Pose::new(e * (s * f), rb),
                 velocity: Vector3::zeros(),
                 angular_velocity: Vector3::new(0.3, 0.0, 0.0),
+                mass: 1.0,
             };
             let mut got = [false; 2];
             for (k, brute) in [false, true].into_iter().enumerate() {
