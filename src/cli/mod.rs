@@ -11,6 +11,7 @@ pub mod convert;
 pub mod directions;
 pub mod eval;
 pub mod exit;
+pub mod export;
 pub mod fingerprint;
 pub mod fit;
 pub mod hierarchy;
@@ -119,6 +120,12 @@ pub enum Command {
         after_help = "Examples:\n  shtool simulate examples/dem/two-particles.toml --out run/\n  shtool simulate examples/dem/settle-1000.toml --out settle/ --restart-every 5000\n  shtool simulate --restart settle/restart-000005000.json --out settle2/\n\nScene format: docs/scenes.md. Outputs: series.csv (energy ledger), frames.pvd + frame-*.vtu (ParaView), final.csv, restart-*.json."
     )]
     Simulate(simulate::SimulateArgs),
+    /// Export a scene for another code: `lammps` writes shapes, data file and input script
+    /// for the LAMMPS SH-DEM package.
+    #[command(
+        after_help = "Examples:\n  shtool export lammps examples/dem/two-particles.toml -o lammps-run/\n  shtool export lammps examples/dem/settle-1000.toml -o big/ --nquad 30 --force\n\nFiles: shape-NNN.anm (principal frame), data.shdem (Atoms # shdem, Velocities), in.shdem, README.txt (parameter mapping, what does not carry over). Existing files are not replaced without --force (exit 5)."
+    )]
+    Export(export::ExportArgs),
 }
 
 /// Run a parsed command line.
@@ -140,5 +147,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Sample(a) => sample::run(a),
         Command::ComparePopulations(a) => compare::run(a),
         Command::Simulate(a) => simulate::run_cli(a),
+        Command::Export(a) => export::run(a),
     }
 }

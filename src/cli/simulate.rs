@@ -42,7 +42,8 @@ pub struct SimulateArgs {
     pub json: bool,
 }
 
-fn sim_error(e: SimError) -> anyhow::Error {
+/// CLI error of a simulation error (scene and set-up errors are invalid input, exit 3).
+pub(crate) fn sim_error(e: SimError) -> anyhow::Error {
     match e {
         SimError::Io { .. } | SimError::NonFinite { .. } => anyhow::anyhow!(e.to_string()),
         other => BadInput(other.to_string()).into(),
@@ -50,7 +51,7 @@ fn sim_error(e: SimError) -> anyhow::Error {
 }
 
 /// Load every `[[particles]]` entry's shapes (files relative to `dir`).
-fn load(scene: &Scene, dir: &Path) -> Result<Vec<Loaded>> {
+pub(crate) fn load(scene: &Scene, dir: &Path) -> Result<Vec<Loaded>> {
     let mut out = vec![];
     for (i, e) in scene.particles.iter().enumerate() {
         if let Some(s) = &e.shape {
@@ -98,6 +99,7 @@ fn load(scene: &Scene, dir: &Path) -> Result<Vec<Loaded>> {
     Ok(out)
 }
 
+/// Run `shtool simulate`.
 pub fn run_cli(a: SimulateArgs) -> Result<()> {
     let (scene_text, scene_dir, scene_file, snapshot) = if let Some(r) = &a.restart {
         let rf = read_restart(r).map_err(sim_error)?;

@@ -13,6 +13,7 @@ pub struct CellList {
 }
 
 impl CellList {
+    /// An empty cell list.
     pub fn new() -> Self {
         Self::default()
     }

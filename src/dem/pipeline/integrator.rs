@@ -38,6 +38,7 @@ pub struct RigidState {
 /// Mass properties in the principal body frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct MassProps {
+    /// Mass and principal inertia.
     pub mass: f64,
     /// Principal moments I₁, I₂, I₃ (body axes 1, 2, 3).
     pub inertia: [f64; 3],

@@ -1,12 +1,19 @@
 //! The simulator: rigid bodies and their integrator, scenes, broad phase, walls, the energy
 //! ledger, output, restart and export.
 
+/// Broad phase: a cell list on certified bounding spheres.
 pub mod broad;
+/// Rigid-body integrator: velocity Verlet and NO_SQUISH rotation.
 pub mod integrator;
+/// series.csv, final.csv, VTK frames.
 pub mod output;
+/// The run loop, output cadence and restart files.
 pub mod run;
+/// Scene files (TOML): parsing and validation.
 pub mod scene;
+/// From a scene to a simulation: shapes, insertion, materials, time step.
 pub mod setup;
+/// The simulation state and the step.
 pub mod sim;
 pub use crate::dem::query::wall;
 

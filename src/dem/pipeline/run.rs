@@ -20,27 +20,40 @@ pub const RESTART_FORMAT: &str = "shtool-dem-restart";
 /// A restart file.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct RestartFile {
+    /// Format name of the file.
     pub format: String,
+    /// Format version.
     pub version: u32,
     /// The scene as written, and the folder its relative paths are resolved in.
     pub scene_text: String,
+    /// Folder the scene's relative paths are resolved in.
     pub scene_dir: String,
+    /// The scene file, as given.
     pub scene_file: String,
+    /// The state to continue from.
     pub snapshot: Snapshot,
 }
 
 /// Options of [`run`].
 #[derive(Debug, Clone)]
 pub struct RunOptions {
+    /// Output folder.
     pub out: PathBuf,
+    /// Steps between rows of series.csv.
     pub output_every: u64,
+    /// Steps between VTK frames (0: none).
     pub frame_every: u64,
+    /// Rings of latitude of the display meshes.
     pub display_rings: usize,
+    /// Steps between restart files.
     pub restart_every: Option<u64>,
     /// Stop after this step (for tests of restarts); `None`: the scene's end.
     pub stop_at: Option<u64>,
+    /// The scene text (stored in restart files).
     pub scene_text: String,
+    /// Folder the scene's relative paths are resolved in.
     pub scene_dir: String,
+    /// The scene file, as given.
     pub scene_file: String,
 }
 

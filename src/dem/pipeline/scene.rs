@@ -13,19 +13,27 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scene {
+    /// The `[simulation]` table.
     pub simulation: Simulation,
+    /// The `[contact]` table.
     #[serde(default)]
     pub contact: ContactSection,
+    /// The `[[material]]` entries.
     #[serde(default)]
     pub material: Vec<Material>,
+    /// The `[[particles]]` entries.
     #[serde(default)]
     pub particles: Vec<ParticleSpec>,
+    /// The `[[walls]]` entries.
     #[serde(default)]
     pub walls: Vec<WallSpec>,
+    /// The `[domain]` table.
     #[serde(default)]
     pub domain: Option<Domain>,
+    /// The `[fidelity]` rules.
     #[serde(default)]
     pub fidelity: Option<Fidelity>,
+    /// The `[abrasion]` table.
     #[serde(default)]
     pub abrasion: Option<AbrasionSection>,
 }
@@ -45,9 +53,11 @@ pub enum AutoWord {
     Auto,
 }
 
+/// The `[simulation]` table: time step, duration, output cadence, threads, gravity.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Simulation {
+    /// Time step (s).
     pub dt: Dt,
     /// Simulated time (give this or `steps`).
     pub duration: Option<f64>,
@@ -55,11 +65,13 @@ pub struct Simulation {
     pub steps: Option<u64>,
     /// Steps between rows of `series.csv` and VTK frames.
     pub output_every: u64,
+    /// Seed of every random draw.
     #[serde(default = "one")]
     pub seed: u64,
     /// Worker threads for the force loop (0: all cores).
     #[serde(default)]
     pub threads: usize,
+    /// Gravity (m/s², world).
     #[serde(default)]
     pub gravity: [f64; 3],
     /// `dt = "auto"` uses `safety` × the critical step; an explicit `dt` above the critical
@@ -107,6 +119,7 @@ pub struct ContactSection {
     /// Damping and friction on (default) or off for conservative tests.
     #[serde(default = "yes")]
     pub damping: bool,
+    /// Friction on (default) or off.
     #[serde(default = "yes")]
     pub friction: bool,
 }
@@ -137,14 +150,21 @@ impl Default for ContactSection {
     }
 }
 
+/// One `[[material]]` entry.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Material {
+    /// Name the other tables refer to.
     pub name: String,
+    /// Density (kg/m³).
     pub density: f64,
+    /// Young's modulus E (Pa).
     pub youngs_modulus: f64,
+    /// Poisson's ratio ν.
     pub poisson: f64,
+    /// Coefficient of restitution e ∈ (0, 1].
     pub restitution: f64,
+    /// Friction on (default) or off.
     pub friction: f64,
     /// Archard's W of Eq. 16 (volume per normal force per sliding length, 1/Pa).
     #[serde(default)]
@@ -155,18 +175,24 @@ pub struct Material {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Region {
+    /// Axis-aligned box [lo, hi] (m).
     #[serde(rename = "box")]
     pub aabb: Option<[[f64; 3]; 2]>,
     /// Inside a cylinder: `{ point, axis, radius, half_length }`.
     pub cylinder: Option<CylinderRegion>,
 }
 
+/// A finite cylinder region.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CylinderRegion {
+    /// A point (m, world).
     pub point: [f64; 3],
+    /// Axis direction (normalised on reading).
     pub axis: [f64; 3],
+    /// Radius (m).
     pub radius: f64,
+    /// Half length along the axis (m).
     pub half_length: f64,
 }
 
@@ -224,13 +250,18 @@ pub struct ParticleSpec {
     /// Multiplies the sizes (fingerprint or file).
     #[serde(default = "unit_scale")]
     pub size_scale: f64,
+    /// Index of the material.
     pub material: String,
     /// Truncate the shape to this degree.
     pub degree: Option<usize>,
+    /// World position of the SH origin (m).
     pub position: Option<[f64; 3]>,
+    /// File axes → world, w first.
     pub orientation: Option<[f64; 4]>,
+    /// Velocity (m/s).
     #[serde(default)]
     pub velocity: [f64; 3],
+    /// Angular velocity (rad/s).
     #[serde(default)]
     pub angular_velocity: [f64; 3],
     /// With `fingerprint`: where the particles are inserted.
@@ -249,35 +280,47 @@ fn unit_scale() -> f64 {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WallSpec {
+    /// A plane wall.
     pub plane: Option<PlaneSpec>,
+    /// A cylinder wall (the inside is the domain).
     pub cylinder: Option<CylinderSpec>,
+    /// Index of the material.
     pub material: String,
 }
 
+/// A plane wall: a point and the normal into the domain.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlaneSpec {
+    /// A point (m, world).
     pub point: [f64; 3],
+    /// Normal into the domain (normalised on reading).
     pub normal: [f64; 3],
 }
 
+/// A cylinder wall (a drum when `omega` ≠ 0).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CylinderSpec {
     /// A point on the axis.
     pub point: [f64; 3],
+    /// Axis direction (normalised on reading).
     pub axis: [f64; 3],
+    /// Radius (m).
     pub radius: f64,
     /// Spin about `axis` (rad/s, right-handed); the surface moves, the geometry does not.
     #[serde(default)]
     pub angular_velocity: f64,
 }
 
+/// The `[domain]` table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Domain {
+    /// Axis-aligned box [lo, hi] (m).
     #[serde(rename = "box")]
     pub aabb: [[f64; 3]; 2],
+    /// Periodic axes (not supported: an error if any is true).
     #[serde(default)]
     pub periodic: [bool; 3],
 }
@@ -287,7 +330,9 @@ pub struct Domain {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Fidelity {
+    /// Degree where no rule applies.
     pub default: usize,
+    /// Rules; where several apply the highest degree wins.
     #[serde(default)]
     pub rule: Vec<FidelityRule>,
     /// Steps between re-evaluations of the rules.
@@ -299,9 +344,11 @@ fn default_fidelity_every() -> u64 {
     100
 }
 
+/// One fidelity rule: a degree by time window and region.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FidelityRule {
+    /// Degree used where the rule applies.
     pub degree: usize,
     /// Applies from this time on (default: the start).
     pub from: Option<f64>,
@@ -318,6 +365,7 @@ pub struct AbrasionSection {
     /// Degrees of the abrasion ladder, descending after the particle's own degree
     /// (default: every degree down to `lowest`).
     pub degrees: Option<Vec<usize>>,
+    /// Lowest degree of the abrasion ladder.
     #[serde(default)]
     pub lowest: usize,
 }

@@ -29,10 +29,15 @@ pub enum Loaded {
 /// What [`build`] decided, for the log.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SetupReport {
+    /// Time step (s).
     pub dt: f64,
+    /// Critical time step (s).
     pub critical_dt: f64,
+    /// Steps of the run.
     pub steps: u64,
+    /// The `[[particles]]` entries.
     pub particles: usize,
+    /// Impact speed the critical step was computed for (m/s).
     pub reference_speed: f64,
 }
 

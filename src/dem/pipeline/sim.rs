@@ -31,7 +31,9 @@ use std::sync::Arc;
 /// One planned representation (A, K) of a family.
 #[derive(Debug)]
 pub struct Representation {
+    /// The planned rigid shape.
     pub shape: Arc<RigidShape>,
+    /// Its finest-level surface nodes for wall contacts.
     pub wall_nodes: WallNodes,
 }
 
@@ -50,6 +52,7 @@ pub struct Family {
 }
 
 impl Family {
+    /// A family with no abrasion ladder (every s_K = 1).
     pub fn new(particle: Particle) -> Self {
         let n = particle.degree();
         Family {
@@ -61,6 +64,7 @@ impl Family {
         }
     }
 
+    /// Degree N of the full shape.
     pub fn degree(&self) -> usize {
         self.particle.degree()
     }
@@ -69,7 +73,9 @@ impl Family {
 /// The options every representation is planned with.
 #[derive(Debug, Clone)]
 pub struct PlanOptions {
+    /// Hierarchy levels (the last is raised to each shape's degree).
     pub levels: Option<Vec<usize>>,
+    /// Surface-node density (default: the contact module's).
     pub node_density: Option<usize>,
 }
 
@@ -108,24 +114,32 @@ impl Family {
 /// One body.
 #[derive(Debug, Clone)]
 pub struct Body {
+    /// Index of the shape family.
     pub family: usize,
+    /// Index of the material.
     pub material: usize,
     /// Abrasion degree A (physical shape).
     pub phys_degree: usize,
     /// Fidelity degree K ≤ A (contact geometry).
     pub contact_degree: usize,
+    /// Integrated rigid-body state (centroid, quaternion, momenta).
     pub state: RigidState,
+    /// Mass and principal inertia.
     pub mass: MassProps,
     /// Force and torque (about the physical centroid) at the current positions.
     pub force: [f64; 3],
+    /// Torque about the centroid (N m, world).
     pub torque: [f64; 3],
     /// Non-conservative part (damping, tangential) of force and torque, whose work is the
     /// ledger's `dissipated`.
     pub nc_force: [f64; 3],
+    /// Its torque about the centroid (N m, world).
     pub nc_torque: [f64; 3],
     /// Archard volume Q accumulated (Eq. 16).
     pub wear: f64,
+    /// Physical representation (mass, inertia).
     pub phys: Arc<Representation>,
+    /// Contact representation (fidelity degree).
     pub contact: Arc<Representation>,
 }
 
@@ -152,61 +166,102 @@ pub struct Ledger {
 /// One row of `series.csv`.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct SeriesRow {
+    /// Step number.
     pub step: u64,
+    /// Time (s).
     pub time: f64,
+    /// Σ ½ m v² (J).
     pub kinetic_translational: f64,
+    /// Σ ½ ω·L (J).
     pub kinetic_rotational: f64,
+    /// Elastic energy of the normal laws (J).
     pub elastic: f64,
+    /// −Σ m g·x (J).
     pub gravitational: f64,
+    /// Work of damping and tangential forces (J).
     pub dissipated: f64,
+    /// Energy removed with abraded material (J).
     pub abraded: f64,
+    /// Sum of the energies and the work (J): constant up to the integrator error.
     pub total: f64,
+    /// Total linear momentum (kg m/s).
     pub p: [f64; 3],
+    /// Total angular momentum about the world origin (kg m²/s).
     pub l: [f64; 3],
+    /// Contact patches.
     pub contacts: u64,
+    /// Σ particle volume (m³).
     pub particle_volume: f64,
+    /// Volume of fines produced (m³).
     pub fines_volume: f64,
+    /// Particles whose centroid is outside the domain box.
     pub outside: u64,
 }
 
 /// Everything fixed for a run.
 #[derive(Debug, Clone)]
 pub struct Settings {
+    /// Time step (s).
     pub dt: f64,
+    /// Steps of the run.
     pub steps: u64,
+    /// Gravity (m/s², world).
     pub gravity: [f64; 3],
     /// Contact model per material pair, `models[a * nmat + b]`.
     pub models: Vec<ContactModel>,
+    /// Number of materials.
     pub nmat: usize,
+    /// Archard volume Q accumulated (Eq. 16, m³).
     pub wear: Vec<f64>,
+    /// Density per material (kg/m³).
     pub densities: Vec<f64>,
+    /// Walls with their material index.
     pub walls: Vec<(Wall, usize)>,
+    /// Domain box [lo, hi] (m), for the `outside` count.
     pub domain: Option<[[f64; 3]; 2]>,
+    /// Worker threads (0: all cores).
     pub threads: usize,
+    /// Options every representation is planned with.
     pub plan: PlanOptions,
+    /// Fidelity rules.
     pub fidelity: Option<super::scene::Fidelity>,
+    /// Abrasion during the run on or off.
     pub abrasion: bool,
 }
 
 /// The state that a restart file carries.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Snapshot {
+    /// Step number.
     pub step: u64,
+    /// Per-body state.
     pub bodies: Vec<BodySnapshot>,
+    /// Pair caches keyed (i, j).
     pub pairs: Vec<(u32, u32, PairCache)>,
+    /// Walls with their material index.
     pub walls: Vec<(u32, u32, WallCache)>,
+    /// The energy ledger.
     pub ledger: Ledger,
 }
 
+/// One body in a restart file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BodySnapshot {
+    /// Abrasion degree A (physical shape).
     pub phys_degree: usize,
+    /// Fidelity degree K ≤ A (contact geometry).
     pub contact_degree: usize,
+    /// Integrated rigid-body state (centroid, quaternion, momenta).
     pub state: RigidState,
+    /// Force at the current positions (N, world).
     pub force: [f64; 3],
+    /// Torque about the centroid (N m, world).
     pub torque: [f64; 3],
+    /// Non-conservative part of the force (N, world).
     pub nc_force: [f64; 3],
+    /// Its torque about the centroid (N m, world).
     pub nc_torque: [f64; 3],
+    /// Archard volume Q accumulated (Eq. 16, m³).
     pub wear: f64,
 }
 
@@ -219,10 +274,15 @@ struct PairSlot {
 
 /// A running simulation.
 pub struct Simulation {
+    /// Shape families.
     pub families: Vec<Family>,
+    /// Per-body state.
     pub bodies: Vec<Body>,
+    /// Settings of the run.
     pub settings: Settings,
+    /// Step number.
     pub step: u64,
+    /// The energy ledger.
     pub ledger: Ledger,
     cells: CellList,
     pair_keys: Vec<(u32, u32)>,
@@ -237,13 +297,17 @@ pub struct Simulation {
 /// Everything needed to start a body.
 #[derive(Debug, Clone)]
 pub struct BodyInit {
+    /// Index of the shape family.
     pub family: usize,
+    /// Index of the material.
     pub material: usize,
     /// World position of the SH origin.
     pub file_position: [f64; 3],
     /// File axes → world, w first.
     pub orientation: [f64; 4],
+    /// Velocity (m/s, world).
     pub velocity: [f64; 3],
+    /// Angular velocity (rad/s, world).
     pub angular_velocity: [f64; 3],
 }
 

@@ -17,15 +17,21 @@ use serde::{Deserialize, Serialize};
 pub enum Wall {
     /// Plane through `point` with unit `normal` pointing into the domain.
     Plane {
+        /// A point of the plane (m, world).
         point: Vector3<f64>,
+        /// Unit normal into the domain.
         normal: Vector3<f64>,
     },
     /// Inside of a cylinder of `radius` about the line through `point` along unit `axis`,
     /// its surface turning at `omega` rad/s about `axis`.
     Cylinder {
+        /// A point of the axis (m, world).
         point: Vector3<f64>,
+        /// Unit axis direction.
         axis: Vector3<f64>,
+        /// Radius (m).
         radius: f64,
+        /// Angular velocity of the surface about `axis` (rad/s).
         omega: f64,
     },
 }
