@@ -7,6 +7,7 @@
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use shtool::io::{CoeffFile, ReadOptions};
 use shtool::math::eval::PointEvaluator;
+use std::f64::consts::FRAC_1_SQRT_2;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -50,7 +51,7 @@ fn lammps_export_reads_back() {
         (
             "ma165-anm-00002.dat",
             [0.0018, 0.0, 0.0001],
-            quat(0.7071067811865476, 0.0, 0.7071067811865476, 0.0),
+            quat(FRAC_1_SQRT_2, 0.0, FRAC_1_SQRT_2, 0.0),
         ),
     ];
     let density = 2650.0;

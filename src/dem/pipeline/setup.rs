@@ -237,16 +237,7 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
     let mut models = vec![];
     for a in &scene.material {
         for b in &scene.material {
-            models.push(model_for(
-                &scene.contact.law,
-                scene.contact.stiffness,
-                scene.contact.exponent,
-                scene.contact.epsilon.zip(scene.contact.sigma),
-                a,
-                b,
-                scene.contact.damping,
-                scene.contact.friction,
-            )?);
+            models.push(model_for(&scene.contact, a, b)?);
         }
     }
     let walls: Vec<(Wall, usize)> = scene

@@ -324,18 +324,16 @@ pub fn mass_props(shape: &RigidShape, density: f64) -> MassProps {
     }
 }
 
-/// Contact model between materials.
+/// Contact model between materials `a` and `b` under the `[contact]` table `c`.
 pub fn model_for(
-    law: &str,
-    stiffness: Option<f64>,
-    exponent: f64,
-    lennard_jones: Option<(f64, f64)>,
+    c: &super::scene::ContactSection,
     a: &super::scene::Material,
     b: &super::scene::Material,
-    damping: bool,
-    friction: bool,
 ) -> Result<ContactModel, SimError> {
-    let normal = match law {
+    let stiffness = c.stiffness;
+    let exponent = c.exponent;
+    let (damping, friction) = (c.damping, c.friction);
+    let normal = match c.law.as_str() {
         "hooke" => NormalLaw::Hooke {
             stiffness: stiffness.ok_or_else(|| SimError::Scene {
                 key: "contact.stiffness".into(),
@@ -350,7 +348,7 @@ pub fn model_for(
             exponent,
         },
         "lennard-jones" => {
-            let (epsilon, sigma) = lennard_jones.ok_or_else(|| SimError::Scene {
+            let (epsilon, sigma) = c.epsilon.zip(c.sigma).ok_or_else(|| SimError::Scene {
                 key: "contact.epsilon".into(),
                 msg: "the lennard-jones law needs epsilon and sigma".into(),
             })?;
