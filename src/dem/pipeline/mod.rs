@@ -22,19 +22,40 @@ pub use crate::dem::query::wall;
 pub enum SimError {
     /// The scene text is not valid TOML or does not match the format (unknown key, wrong type).
     #[error("{file}: {msg}")]
-    SceneSyntax { file: String, msg: String },
+    SceneSyntax {
+        /// The scene file.
+        file: String,
+        /// What is wrong.
+        msg: String,
+    },
     /// A scene value is out of range; `key` names it.
     #[error("scene key `{key}`: {msg}")]
-    Scene { key: String, msg: String },
+    Scene {
+        /// The scene key, e.g. `contact.stiffness`.
+        key: String,
+        /// What is wrong and what to do.
+        msg: String,
+    },
     /// The initial state is not admissible (overlaps, particles outside the domain).
     #[error("initial state: {0}")]
     Setup(String),
     /// A state became non-finite during the run.
     #[error("non-finite state at step {step}: {msg}")]
-    NonFinite { step: u64, msg: String },
+    NonFinite {
+        /// The step.
+        step: u64,
+        /// Which value.
+        msg: String,
+    },
     /// A restart file does not match the scene or cannot be read.
     #[error("restart: {0}")]
     Restart(String),
+    /// A file could not be read or written.
     #[error("{path}: {msg}")]
-    Io { path: String, msg: String },
+    Io {
+        /// The file.
+        path: String,
+        /// The system's message.
+        msg: String,
+    },
 }

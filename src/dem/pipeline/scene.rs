@@ -42,7 +42,9 @@ pub struct Scene {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum Dt {
+    /// A step in seconds.
     Seconds(f64),
+    /// `auto`: `safety` × the critical step.
     Word(AutoWord),
 }
 
@@ -50,6 +52,7 @@ pub enum Dt {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum AutoWord {
+    /// `auto`.
     Auto,
 }
 
