@@ -29,10 +29,15 @@ pub enum Loaded {
 /// What [`build`] decided, for the log.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SetupReport {
+    /// Time step (s).
     pub dt: f64,
+    /// Critical time step (s).
     pub critical_dt: f64,
+    /// Steps of the run.
     pub steps: u64,
+    /// The `[[particles]]` entries.
     pub particles: usize,
+    /// Impact speed the critical step was computed for (m/s).
     pub reference_speed: f64,
 }
 
@@ -232,15 +237,7 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
     let mut models = vec![];
     for a in &scene.material {
         for b in &scene.material {
-            models.push(model_for(
-                &scene.contact.law,
-                scene.contact.stiffness,
-                scene.contact.exponent,
-                a,
-                b,
-                scene.contact.damping,
-                scene.contact.friction,
-            )?);
+            models.push(model_for(&scene.contact, a, b)?);
         }
     }
     let walls: Vec<(Wall, usize)> = scene
@@ -289,7 +286,8 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
         let m = rep.shape.mass(scene.material[b.material].density);
         mmin = mmin.min(m);
         let r = rep.shape.outer_radius();
-        rmin = rmin.min(rep.shape.inner_radius().max(0.25 * r));
+        // the Hertz R* of a pair comes from the mean radii (law::hertz_radius)
+        rmin = rmin.min(rep.shape.mean_radius());
         rmax_all = rmax_all.max(r);
         vref = vref.max(norm(b.velocity) * 2.0 + 2.0 * norm(b.angular_velocity) * r);
     }

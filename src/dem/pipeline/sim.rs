@@ -31,7 +31,9 @@ use std::sync::Arc;
 /// One planned representation (A, K) of a family.
 #[derive(Debug)]
 pub struct Representation {
+    /// The planned rigid shape.
     pub shape: Arc<RigidShape>,
+    /// Its finest-level surface nodes for wall contacts.
     pub wall_nodes: WallNodes,
 }
 
@@ -50,6 +52,7 @@ pub struct Family {
 }
 
 impl Family {
+    /// A family with no abrasion ladder (every s_K = 1).
     pub fn new(particle: Particle) -> Self {
         let n = particle.degree();
         Family {
@@ -61,6 +64,7 @@ impl Family {
         }
     }
 
+    /// Degree N of the full shape.
     pub fn degree(&self) -> usize {
         self.particle.degree()
     }
@@ -69,7 +73,9 @@ impl Family {
 /// The options every representation is planned with.
 #[derive(Debug, Clone)]
 pub struct PlanOptions {
+    /// Hierarchy levels (the last is raised to each shape's degree).
     pub levels: Option<Vec<usize>>,
+    /// Surface-node density (default: the contact module's).
     pub node_density: Option<usize>,
 }
 
@@ -108,24 +114,32 @@ impl Family {
 /// One body.
 #[derive(Debug, Clone)]
 pub struct Body {
+    /// Index of the shape family.
     pub family: usize,
+    /// Index of the material.
     pub material: usize,
     /// Abrasion degree A (physical shape).
     pub phys_degree: usize,
     /// Fidelity degree K ≤ A (contact geometry).
     pub contact_degree: usize,
+    /// Integrated rigid-body state (centroid, quaternion, momenta).
     pub state: RigidState,
+    /// Mass and principal inertia.
     pub mass: MassProps,
     /// Force and torque (about the physical centroid) at the current positions.
     pub force: [f64; 3],
+    /// Torque about the centroid (N m, world).
     pub torque: [f64; 3],
     /// Non-conservative part (damping, tangential) of force and torque, whose work is the
     /// ledger's `dissipated`.
     pub nc_force: [f64; 3],
+    /// Its torque about the centroid (N m, world).
     pub nc_torque: [f64; 3],
     /// Archard volume Q accumulated (Eq. 16).
     pub wear: f64,
+    /// Physical representation (mass, inertia).
     pub phys: Arc<Representation>,
+    /// Contact representation (fidelity degree).
     pub contact: Arc<Representation>,
 }
 
@@ -142,66 +156,112 @@ pub struct Ledger {
     pub elastic: f64,
     /// Contacts (patches) at the current positions.
     pub contacts: u64,
+    /// Power of the non-conservative forces at the last step (W): the row reports
+    /// `dissipated` corrected by half of it, since the kinetic energy at a step has seen only
+    /// the first half-kick of that step's forces (the trapezoid rule of the work).
+    #[serde(default)]
+    pub last_power: f64,
 }
 
 /// One row of `series.csv`.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct SeriesRow {
+    /// Step number.
     pub step: u64,
+    /// Time (s).
     pub time: f64,
+    /// Σ ½ m v² (J).
     pub kinetic_translational: f64,
+    /// Σ ½ ω·L (J).
     pub kinetic_rotational: f64,
+    /// Elastic energy of the normal laws (J).
     pub elastic: f64,
+    /// −Σ m g·x (J).
     pub gravitational: f64,
+    /// Work of damping and tangential forces (J).
     pub dissipated: f64,
+    /// Energy removed with abraded material (J).
     pub abraded: f64,
+    /// Sum of the energies and the work (J): constant up to the integrator error.
     pub total: f64,
+    /// Total linear momentum (kg m/s).
     pub p: [f64; 3],
+    /// Total angular momentum about the world origin (kg m²/s).
     pub l: [f64; 3],
+    /// Contact patches.
     pub contacts: u64,
+    /// Σ particle volume (m³).
     pub particle_volume: f64,
+    /// Volume of fines produced (m³).
     pub fines_volume: f64,
+    /// Particles whose centroid is outside the domain box.
     pub outside: u64,
 }
 
 /// Everything fixed for a run.
 #[derive(Debug, Clone)]
 pub struct Settings {
+    /// Time step (s).
     pub dt: f64,
+    /// Steps of the run.
     pub steps: u64,
+    /// Gravity (m/s², world).
     pub gravity: [f64; 3],
     /// Contact model per material pair, `models[a * nmat + b]`.
     pub models: Vec<ContactModel>,
+    /// Number of materials.
     pub nmat: usize,
+    /// Archard volume Q accumulated (Eq. 16, m³).
     pub wear: Vec<f64>,
+    /// Density per material (kg/m³).
     pub densities: Vec<f64>,
+    /// Walls with their material index.
     pub walls: Vec<(Wall, usize)>,
+    /// Domain box [lo, hi] (m), for the `outside` count.
     pub domain: Option<[[f64; 3]; 2]>,
+    /// Worker threads (0: all cores).
     pub threads: usize,
+    /// Options every representation is planned with.
     pub plan: PlanOptions,
+    /// Fidelity rules.
     pub fidelity: Option<super::scene::Fidelity>,
+    /// Abrasion during the run on or off.
     pub abrasion: bool,
 }
 
 /// The state that a restart file carries.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Snapshot {
+    /// Step number.
     pub step: u64,
+    /// Per-body state.
     pub bodies: Vec<BodySnapshot>,
+    /// Pair caches keyed (i, j).
     pub pairs: Vec<(u32, u32, PairCache)>,
+    /// Walls with their material index.
     pub walls: Vec<(u32, u32, WallCache)>,
+    /// The energy ledger.
     pub ledger: Ledger,
 }
 
+/// One body in a restart file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BodySnapshot {
+    /// Abrasion degree A (physical shape).
     pub phys_degree: usize,
+    /// Fidelity degree K ≤ A (contact geometry).
     pub contact_degree: usize,
+    /// Integrated rigid-body state (centroid, quaternion, momenta).
     pub state: RigidState,
+    /// Force at the current positions (N, world).
     pub force: [f64; 3],
+    /// Torque about the centroid (N m, world).
     pub torque: [f64; 3],
+    /// Non-conservative part of the force (N, world).
     pub nc_force: [f64; 3],
+    /// Its torque about the centroid (N m, world).
     pub nc_torque: [f64; 3],
+    /// Archard volume Q accumulated (Eq. 16, m³).
     pub wear: f64,
 }
 
@@ -214,10 +274,15 @@ struct PairSlot {
 
 /// A running simulation.
 pub struct Simulation {
+    /// Shape families.
     pub families: Vec<Family>,
+    /// Per-body state.
     pub bodies: Vec<Body>,
+    /// Settings of the run.
     pub settings: Settings,
+    /// Step number.
     pub step: u64,
+    /// The energy ledger.
     pub ledger: Ledger,
     cells: CellList,
     pair_keys: Vec<(u32, u32)>,
@@ -232,13 +297,17 @@ pub struct Simulation {
 /// Everything needed to start a body.
 #[derive(Debug, Clone)]
 pub struct BodyInit {
+    /// Index of the shape family.
     pub family: usize,
+    /// Index of the material.
     pub material: usize,
     /// World position of the SH origin.
     pub file_position: [f64; 3],
     /// File axes → world, w first.
     pub orientation: [f64; 4],
+    /// Velocity (m/s, world).
     pub velocity: [f64; 3],
+    /// Angular velocity (rad/s, world).
     pub angular_velocity: [f64; 3],
 }
 
@@ -255,17 +324,16 @@ pub fn mass_props(shape: &RigidShape, density: f64) -> MassProps {
     }
 }
 
-/// Contact model between materials.
+/// Contact model between materials `a` and `b` under the `[contact]` table `c`.
 pub fn model_for(
-    law: &str,
-    stiffness: Option<f64>,
-    exponent: f64,
+    c: &super::scene::ContactSection,
     a: &super::scene::Material,
     b: &super::scene::Material,
-    damping: bool,
-    friction: bool,
 ) -> Result<ContactModel, SimError> {
-    let normal = match law {
+    let stiffness = c.stiffness;
+    let exponent = c.exponent;
+    let (damping, friction) = (c.damping, c.friction);
+    let normal = match c.law.as_str() {
         "hooke" => NormalLaw::Hooke {
             stiffness: stiffness.ok_or_else(|| SimError::Scene {
                 key: "contact.stiffness".into(),
@@ -279,6 +347,13 @@ pub fn model_for(
             })?,
             exponent,
         },
+        "lennard-jones" => {
+            let (epsilon, sigma) = c.epsilon.zip(c.sigma).ok_or_else(|| SimError::Scene {
+                key: "contact.epsilon".into(),
+                msg: "the lennard-jones law needs epsilon and sigma".into(),
+            })?;
+            NormalLaw::LennardJones { epsilon, sigma }
+        }
         _ => {
             // One pair of materials as one equivalent material with a's Poisson ratio:
             // 1/E* = (1 − ν_a²)/E_a + (1 − ν_b²)/E_b, and E = 2 E* (1 − ν_a²).
@@ -303,7 +378,6 @@ pub fn model_for(
         } else {
             0.0
         },
-        density: 0.5 * (a.density + b.density),
         ..ContactModel::default()
     };
     m.validate().map_err(|e| SimError::Scene {
@@ -337,6 +411,23 @@ pub fn design_stiffness(model: &ContactModel, meff: f64, r: f64, v: f64) -> f64 
                 stiffness * exponent * vv.powf(exponent - 1.0) * 2.0 * std::f64::consts::PI * r * d
             };
             (f(d * 1.001) - f(d * 0.999)) / (0.002 * d)
+        }
+        NormalLaw::LennardJones { epsilon, sigma } => {
+            // the depth where U(δ) = ½ m* v², by bisection on the monotone U
+            let e = 0.5 * meff * v * v;
+            let (mut lo, mut hi) = (0.0f64, 2f64.powf(1.0 / 6.0) * sigma);
+            while crate::dem::law::lennard_jones(epsilon, sigma, hi).2 < e {
+                hi *= 2.0;
+            }
+            for _ in 0..100 {
+                let mid = 0.5 * (lo + hi);
+                if crate::dem::law::lennard_jones(epsilon, sigma, mid).2 < e {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            crate::dem::law::lennard_jones(epsilon, sigma, hi).1
         }
     }
 }
@@ -433,6 +524,7 @@ impl Simulation {
                     pose,
                     velocity: v,
                     angular_velocity: w,
+                    mass: b.mass.mass,
                 },
                 Vector3::zeros(),
             );
@@ -445,6 +537,7 @@ impl Simulation {
                 pose: cp,
                 velocity: v + w.cross(&off),
                 angular_velocity: w,
+                mass: b.mass.mass,
             },
             off,
         )
@@ -521,7 +614,7 @@ impl Simulation {
             .iter()
             .map(|k| {
                 (
-                    self.wall_caches.get(k).copied().unwrap_or_default(),
+                    self.wall_caches.get(k).cloned().unwrap_or_default(),
                     WallResult::default(),
                 )
             })
@@ -566,7 +659,6 @@ impl Simulation {
             f[2] += v.z;
         };
         let mut elastic = 0.0;
-        let mut dissipated = 0.0;
         let mut contacts = 0u64;
         let mut nodes_tested = 0u64;
         let mut wear = vec![0.0f64; n];
@@ -603,10 +695,15 @@ impl Simulation {
             add(&mut torque[j], &tb);
             let wij = self.settings.wear[self.bodies[i].material]
                 .max(self.settings.wear[self.bodies[j].material]);
+            let (xi, xj) = (cs[i].0.pose.position, cs[j].0.pose.position);
             for p in &r.patches {
                 contacts += 1;
                 elastic += p.elastic_energy;
-                dissipated += p.damping_dissipated + p.friction_dissipated;
+                let f = p.nonconservative_force;
+                add(&mut ncf[i], &(-f));
+                add(&mut ncf[j], &f);
+                add(&mut nct[i], &((p.point - xi + cs[i].1).cross(&(-f))));
+                add(&mut nct[j], &((p.point - xj + cs[j].1).cross(&f)));
                 if wij > 0.0 {
                     let q = wij * p.normal_force.max(0.0) * p.slip;
                     wear[i] += q;
@@ -626,7 +723,7 @@ impl Simulation {
                     r.max_penetration
                 )));
             }
-            self.wall_caches.insert((bi, wi), slot.0);
+            self.wall_caches.insert((bi, wi), slot.0.clone());
             let b = bi as usize;
             let t = r.torque + cs[b].1.cross(&r.force);
             add(&mut force[b], &r.force);
@@ -634,12 +731,12 @@ impl Simulation {
             let tn = r.nc_torque + cs[b].1.cross(&r.nc_force);
             add(&mut ncf[b], &r.nc_force);
             add(&mut nct[b], &tn);
-            contacts += 1;
+            contacts += r.patches as u64;
             elastic += r.elastic_energy;
             let wm = self.settings.walls[wi as usize].1;
             let w = self.settings.wear[self.bodies[b].material].max(self.settings.wear[wm]);
             if w > 0.0 {
-                wear[b] += w * r.normal_force.max(0.0) * r.slip;
+                wear[b] += w * r.normal_slip;
             }
         }
         for (k, b) in self.bodies.iter_mut().enumerate() {
@@ -661,9 +758,6 @@ impl Simulation {
         }
         self.ledger.elastic = elastic;
         self.ledger.contacts = contacts;
-        if !check_overlap {
-            self.ledger.dissipated += dissipated;
-        }
         self.last_nodes_tested = nodes_tested;
         self.pair_keys = keys;
         self.slots = slots;
@@ -695,6 +789,7 @@ impl Simulation {
                 .sum::<f64>();
         }
         self.ledger.dissipated -= work * dt;
+        self.ledger.last_power = work;
         self.step += 1;
         if self.settings.abrasion {
             self.apply_abrasion()?;
@@ -817,7 +912,7 @@ impl Simulation {
             step: self.step,
             time: self.step as f64 * self.settings.dt,
             elastic: self.ledger.elastic,
-            dissipated: self.ledger.dissipated,
+            dissipated: self.ledger.dissipated + 0.5 * self.ledger.last_power * self.settings.dt,
             abraded: self.ledger.abraded,
             contacts: self.ledger.contacts,
             fines_volume: self.ledger.fines_volume,
@@ -907,7 +1002,7 @@ impl Simulation {
             walls: self
                 .wall_caches
                 .iter()
-                .map(|(k, c)| (k.0, k.1, *c))
+                .map(|(k, c)| (k.0, k.1, c.clone()))
                 .collect(),
             ledger: self.ledger,
         }
@@ -952,7 +1047,7 @@ impl Simulation {
                 result: None,
             })
             .collect();
-        self.wall_caches = s.walls.iter().map(|w| ((w.0, w.1), w.2)).collect();
+        self.wall_caches = s.walls.iter().map(|w| ((w.0, w.1), w.2.clone())).collect();
         Ok(())
     }
 }
