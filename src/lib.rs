@@ -99,9 +99,7 @@
 
 pub mod api;
 #[cfg(feature = "cli")]
-#[allow(missing_docs)]
 pub mod cli;
-#[allow(missing_docs)]
 pub mod dem;
 pub mod fit;
 pub mod io;

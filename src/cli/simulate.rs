@@ -100,6 +100,7 @@ pub(crate) fn load(scene: &Scene, dir: &Path) -> Result<Vec<Loaded>> {
 }
 
 /// Run `shtool simulate`.
+/// Runs `shtool simulate`: reads the scene (or a restart file), runs it and writes the outputs.
 pub fn run_cli(a: SimulateArgs) -> Result<()> {
     let (scene_text, scene_dir, scene_file, snapshot) = if let Some(r) = &a.restart {
         let rf = read_restart(r).map_err(sim_error)?;

@@ -1,5 +1,5 @@
 //! Scene files (TOML): what is simulated, for how long, with which materials, particles, walls
-//! and fidelity rules. Unknown keys are errors; every value is checked by [`Scene::validate`],
+//! and fidelity rules. Unknown keys are errors; every value is checked by [`Scene::validate`](crate::dem::pipeline::scene::Scene::validate),
 //! which names the offending key. The format is documented in `docs/scenes.md`.
 //!
 //! Units: SI-agnostic, but consistent (the examples use metres, kilograms, seconds, pascals).

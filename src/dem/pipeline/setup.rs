@@ -1,4 +1,4 @@
-//! From a validated [`Scene`] and its loaded shapes to a [`Simulation`] at step 0: families,
+//! From a validated [`Scene`](crate::dem::pipeline::scene::Scene) and its loaded shapes to a [`Simulation`](crate::dem::pipeline::sim::Simulation) at step 0: families,
 //! insertion of fingerprint draws on a lattice without overlap, contact models per material
 //! pair, the time step (`dt = "auto"` or checked against the critical step), walls, fidelity
 //! and the abrasion ladder.

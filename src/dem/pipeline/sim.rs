@@ -4,7 +4,7 @@
 //! Representations. A particle ("family") has its full shape r_SH(N) about its SH origin. Its
 //! physical representation at abrasion degree A is r^s(A) = s_A r_SH(A) (Eq. 12; A = N, s_N = 1
 //! before any wear), which fixes the mass and the principal inertia; its contact geometry at
-//! fidelity degree K ≤ A is s_A r_SH(K). Each (A, K) is planned once ([`RigidShape::plan`]) and
+//! fidelity degree K ≤ A is s_A r_SH(K). Each (A, K) is planned once ([`RigidShape::plan`](crate::dem::RigidShape::plan)) and
 //! cached. The integrated state is that of the physical body frame; the contact shape's pose
 //! follows from the common SH origin and file axes, and its forces are moved to the physical
 //! centroid (torque + (c_K − c_A) × F).

@@ -251,7 +251,7 @@ impl Wall {
     /// Contact of the particle (`shape`, `nodes`, centroid `x`, rotation `rot` body → world,
     /// velocity `v`, angular velocity `w`, mass `mass`) with this wall. Each local maximum of
     /// the penetration of the degree-N surface is a patch: its deepest point is found by
-    /// [`Wall::deepest`] from last step's patch directions and from every surface node of
+    /// `Wall::deepest` from last step's patch directions and from every surface node of
     /// the finest level closer to the wall than one node spacing, maxima closer than half a
     /// spacing merged. Each patch's elastic force derives from U(δ_k), a smooth function of
     /// the pose while the maximum persists (it appears and vanishes at δ = 0). The law is
