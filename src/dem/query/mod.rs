@@ -26,6 +26,18 @@ use crate::math::PointEvaluator;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
+/// Two unit vectors e1, e2 with (e1, e2, u) a right-handed orthonormal frame, for a unit `u`
+/// (e1 from the x axis, or the y axis when u is within ~26° of x).
+pub(crate) fn tangent_basis(u: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let seed = if u.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let e1 = (seed - u * u.dot(&seed)).normalize();
+    (e1, u.cross(&e1))
+}
+
 /// Kinematic state of a body: pose of its body frame, velocity of its centroid and angular
 /// velocity (world), and its mass (kg; `f64::INFINITY` for a fixed body), which the damping
 /// uses through the pair's effective mass.
@@ -769,13 +781,7 @@ fn deepest_point(
     let mut out = [(0.0, Vector3::zeros(), Vector3::zeros()); 9];
     let mut best = (f64::NEG_INFINITY, u, Vector3::zeros(), Vector3::zeros());
     for _ in 0..iters {
-        let e1 = if u.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        };
-        let e1 = (e1 - u * u.dot(&e1)).normalize();
-        let e2 = u.cross(&e1);
+        let (e1, e2) = tangent_basis(&u);
         let offs = [
             (0.0, 0.0),
             (1.0, 0.0),

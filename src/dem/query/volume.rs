@@ -12,7 +12,7 @@
 //! other body once — true for two spheres and for the convex-looking caps of real contacts;
 //! measured against quasi-Monte-Carlo in `docs/contact.md`.
 
-use super::Role;
+use super::{Role, tangent_basis};
 use crate::math::GaussLegendre;
 use nalgebra::Vector3;
 use std::sync::OnceLock;
@@ -73,13 +73,7 @@ fn my_radius(ro: &Role, us: &[Vector3<f64>], out: &mut [f64]) {
 /// inside the other body); `h0`: a first angular step for the boundary search.
 pub(super) fn patch_volume(ro: &Role, axis: Vector3<f64>, h0: f64) -> PatchVolume {
     let e = axis.normalize();
-    let e1 = if e.x.abs() < 0.9 {
-        Vector3::x()
-    } else {
-        Vector3::y()
-    };
-    let e1 = (e1 - e * e.dot(&e1)).normalize();
-    let e2 = e.cross(&e1);
+    let (e1, e2) = tangent_basis(&e);
     let dir = |a: f64, psi: f64| {
         let (sa, ca) = a.sin_cos();
         let (sp, cp) = psi.sin_cos();

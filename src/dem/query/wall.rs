@@ -8,6 +8,7 @@
 //! The force comes from the same law as particle pairs ([`ContactModel::patch_response`]).
 
 use crate::dem::law::{ContactModel, PatchGeometry, TangentialSpring, hertz_radius};
+use crate::dem::query::tangent_basis;
 use crate::dem::rigid_shape::RigidShape;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -191,13 +192,7 @@ impl Wall {
         let mut h = h0;
         let (mut best, mut arm) = self.depth_at(shape, &u, x, rot);
         for _ in 0..40 {
-            let e1 = if u.x.abs() < 0.9 {
-                Vector3::x()
-            } else {
-                Vector3::y()
-            };
-            let e1 = (e1 - u * u.dot(&e1)).normalize();
-            let e2 = u.cross(&e1);
+            let (e1, e2) = tangent_basis(&u);
             let at = |a: f64, b: f64| {
                 let v = (u + e1 * (a * h) + e2 * (b * h)).normalize();
                 (self.depth_at(shape, &v, x, rot).0, v)
