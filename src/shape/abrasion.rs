@@ -124,8 +124,13 @@ pub fn abrasion_curve(
     if let Some(kv) = k {
         super::options::check_wear_coefficient(kv)?;
     }
-    let scales = abrasion_scales(p, &opts.certify)?;
-    let (v0, a0, conv) = volume_area_by_degree(p.coeffs(), opts.area_rel_tol, opts.max_nlat)?;
+    // The certified scales and the unscaled V_K, A_K are independent: run them side by side.
+    let (scales, sums) = rayon::join(
+        || abrasion_scales(p, &opts.certify),
+        || volume_area_by_degree(p.coeffs(), opts.area_rel_tol, opts.max_nlat),
+    );
+    let scales = scales?;
+    let (v0, a0, conv) = sums?;
     let n = p.degree();
     let vol: Vec<f64> = (0..=n).map(|i| scales.s[i].powi(3) * v0[i]).collect();
     let area: Vec<f64> = (0..=n).map(|i| scales.s[i].powi(2) * a0[i]).collect();
