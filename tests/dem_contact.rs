@@ -25,6 +25,20 @@ fn nist(family: &str, i: usize, degree: usize) -> Particle {
         .unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// Touching distance along `e` with both bodies at the identity rotation (dense surfaces of
+/// `res` rings, bisection to `tol`).
+fn touching_at_identity(
+    a: &RigidShape,
+    b: &RigidShape,
+    e: Vector3<f64>,
+    res: usize,
+    tol: f64,
+) -> f64 {
+    let (da, db) = (dense_surface(a, res), dense_surface(b, res));
+    let id = Pose::identity();
+    touching_distance(a, &da, &id, b, &db, id.rotation, e, tol).expect("the bodies touch along e")
+}
+
 fn sphere(r: f64, density: usize) -> Arc<RigidShape> {
     let p = Particle::new(ShCoeffs::sphere(r, 0), [0.3, -0.2, 0.1]).unwrap();
     RigidShape::plan(
@@ -399,20 +413,8 @@ fn deep_grazing_and_coincident_poses_are_finite() {
         ),
     ];
     // grazing: at the dense touching distance
-    let da = dense_surface(&a, 60);
-    let db = dense_surface(&b, 60);
     let e = Vector3::new(0.3, -0.5, 0.8).normalize();
-    let s = touching_distance(
-        &a,
-        &da,
-        &Pose::identity(),
-        &b,
-        &db,
-        Pose::identity().rotation,
-        e,
-        1e-9,
-    )
-    .unwrap();
+    let s = touching_at_identity(&a, &b, e, 60, 1e-9);
     cases.push((
         "grazing",
         Pose::identity(),
@@ -505,20 +507,8 @@ fn far_pairs_and_friction_history() {
     assert!(!r.in_contact && r.nodes_tested == 0);
     // sliding contact: the tangential force grows, then saturates at μ F_n
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
-    let da = dense_surface(&a, 40);
-    let db = dense_surface(&b, 40);
     let e = random_unit(&mut rng);
-    let s = touching_distance(
-        &a,
-        &da,
-        &Pose::identity(),
-        &b,
-        &db,
-        Pose::identity().rotation,
-        e,
-        1e-7,
-    )
-    .unwrap();
+    let s = touching_at_identity(&a, &b, e, 40, 1e-7);
     let model = ContactModel {
         normal: NormalLaw::Hooke { stiffness: 1e3 },
         friction: 0.4,

@@ -484,44 +484,32 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
                 velocity: Vector3::new(0.01, 0.0, 0.0),
                 ..Default::default()
             };
+            // One contact evaluation with A at `st_a` (dt 1e-5 s); the far-pair loop passes its
+            // shape through `black_box` so the bounding-sphere test is not hoisted.
+            let eval = |sa: &RigidShape,
+                        sb: &RigidShape,
+                        st_b: &BodyState,
+                        cache: &mut PairCache,
+                        scratch: &mut ContactScratch| {
+                crate::dem::contact_pair(sa, &st_a, sb, st_b, &model, 1e-5, cache, scratch)
+            };
             let mut cache = PairCache::default();
-            let r0 = crate::dem::contact_pair(
-                sa,
-                &st_a,
-                sb,
-                &st_b,
-                &model,
-                1e-5,
-                &mut cache,
-                &mut scratch,
-            )?;
+            let r0 = eval(sa, sb, &st_b, &mut cache, &mut scratch)?;
             if !r0.in_contact {
                 continue;
             }
             let reps = 20;
             let t0 = cpu();
             for _ in 0..reps {
-                let r = crate::dem::contact_pair(
-                    sa,
-                    &st_a,
-                    sb,
-                    &st_b,
-                    &model,
-                    1e-5,
-                    &mut cache,
-                    &mut scratch,
-                )?;
+                let r = eval(sa, sb, &st_b, &mut cache, &mut scratch)?;
                 std::hint::black_box(&r);
             }
             times.push((cpu() - t0) / reps as f64);
             asps.push(r0.asperities_tested as f64);
-            let rr = crate::dem::contact_pair(
+            let rr = eval(
                 &refs[i],
-                &st_a,
                 &refs[j],
                 &st_b,
-                &model,
-                1e-5,
                 &mut PairCache::default(),
                 &mut scratch,
             )?;
@@ -537,13 +525,10 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
             let n_far = 200_000;
             let t0 = cpu();
             for _ in 0..n_far {
-                let r = crate::dem::contact_pair(
+                let r = eval(
                     std::hint::black_box(sa),
-                    &st_a,
                     sb,
                     &st_far,
-                    &model,
-                    1e-5,
                     &mut cache,
                     &mut scratch,
                 )?;
