@@ -120,6 +120,7 @@ pub fn run(args: FingerprintArgs) -> Result<()> {
             envelope: args.envelope.as_ref().map(|v| [v[0], v[1], v[2]]),
             joint_size: !args.independent_size,
             axis_ratios: !args.no_axis_ratios,
+            ..ModelOptions::default()
         },
         degree: args.degree,
         pose: match args.pose {

@@ -64,6 +64,26 @@ pub struct CopulaModel {
     /// before ln R_eq): each draw is stretched along its own principal axes to the drawn ratios.
     #[serde(default)]
     pub axis_ratio_variables: bool,
+    /// Shrinkage λ applied to the normal-score correlation, R' = (1 − λ) R + λ I.
+    #[serde(default)]
+    pub correlation_shrinkage: f64,
+    /// The roughness bands ln(Σ_band S_n / S_0) of [`band_ranges`] are copula variables (after
+    /// the axis ratios, before ln R_eq): the drawn ln S_n of each band are rescaled together to
+    /// the drawn band total.
+    #[serde(default)]
+    pub band_variables: bool,
+}
+
+/// Octave bands of [`crate::stats::descriptors::power_bands`] that lie wholly in the modelled
+/// spectrum (lower end ≥ `split`), cut at `degree`. (Rescaling the band of degrees 3–4 too, in
+/// the form coefficients, reproduces that band but moves the samples' sphericity away from the
+/// source's.)
+pub fn band_ranges(degree: usize, split: usize) -> Vec<(usize, usize)> {
+    crate::stats::descriptors::power_bands(degree)
+        .into_iter()
+        .filter(|b| b.0 >= split.max(KEEP_POWER_FROM))
+        .map(|(lo, hi)| (lo, hi.min(degree)))
+        .collect()
 }
 
 /// Grid work of a copula draw (roughness envelope, axis-ratio stretch), planned once per
@@ -396,6 +416,12 @@ pub struct CopulaOptions {
     pub envelope: Option<[f64; 3]>,
     /// Make ln(elongation) and ln(flatness) copula variables and stretch every draw to them.
     pub axis_ratios: bool,
+    /// Shrinkage λ of the normal-score correlation towards the identity, R' = (1 − λ) R + λ I;
+    /// `None`: the Schäfer–Strimmer estimate (2005, *Stat. Appl. Genet. Mol. Biol.* 4:32).
+    pub shrinkage: Option<f64>,
+    /// Make the roughness bands ln(Σ_band S_n / S_0) copula variables and rescale each drawn
+    /// band to them.
+    pub band_variables: bool,
 }
 
 impl CopulaModel {
@@ -444,6 +470,17 @@ impl CopulaModel {
                 v.push(r[2].ln());
             }
         }
+        let bands = if o.band_variables {
+            band_ranges(degree, split)
+        } else {
+            Vec::new()
+        };
+        for (v, xi) in vars.iter_mut().zip(x) {
+            for &(lo, hi) in &bands {
+                let s: f64 = xi[lo * lo..(hi + 1) * (hi + 1)].iter().map(|c| c * c).sum();
+                v.push((s / (xi[0] * xi[0]).max(1e-300)).max(1e-300).ln());
+            }
+        }
         if let Some(lr) = log_radius {
             if lr.len() != x.len() {
                 return Err(StatsError::Invalid(format!(
@@ -471,7 +508,11 @@ impl CopulaModel {
             s.sort_by(f64::total_cmp);
             marginals.push(s);
         }
-        let copula_cholesky = normal_score_cholesky(&z)?;
+        let lambda = o
+            .shrinkage
+            .unwrap_or_else(|| shrinkage_intensity(&z))
+            .clamp(0.0, 1.0);
+        let copula_cholesky = normal_score_cholesky(&z, lambda)?;
         let (envelope, calibration_shift) = match o.envelope {
             Some(b) if b.iter().all(|v| v.is_finite()) => (b, None),
             Some(b) => {
@@ -495,6 +536,8 @@ impl CopulaModel {
             calibration_shift,
             size_variable: log_radius.is_some(),
             axis_ratio_variables: o.axis_ratios,
+            correlation_shrinkage: lambda,
+            band_variables: o.band_variables,
         })
     }
 
@@ -509,6 +552,7 @@ impl CopulaModel {
         let q = phase * phase
             + (degree + 1 - split)
             + 2 * self.axis_ratio_variables as usize
+            + self.bands().len()
             + self.size_variable as usize;
         if self.marginals.len() != q
             || self.copula_cholesky.len() != q
@@ -540,6 +584,15 @@ impl CopulaModel {
         Ok(())
     }
 
+    /// The bands that are copula variables (empty without `band_variables`).
+    pub fn bands(&self) -> Vec<(usize, usize)> {
+        if self.band_variables {
+            band_ranges(self.degree, self.split_degree)
+        } else {
+            Vec::new()
+        }
+    }
+
     /// (β_random, β_long, β_short).
     pub fn beta(&self) -> [f64; 3] {
         [self.envelope, self.envelope_axes[0], self.envelope_axes[1]]
@@ -567,9 +620,20 @@ impl CopulaModel {
         let np = phase * phase;
         let mut x = vec![0.0; (degree + 1) * (degree + 1)];
         x[..np].copy_from_slice(&v[..np]);
-        let amp: Vec<f64> = (split..=degree)
+        let mut amp: Vec<f64> = (split..=degree)
             .map(|n| v[np + n - split].exp().sqrt())
             .collect();
+        let kb = np + degree + 1 - split + 2 * self.axis_ratio_variables as usize;
+        let s0 = (x[0] * x[0]).max(1e-300);
+        for (j, (lo, hi)) in self.bands().into_iter().enumerate() {
+            // The drawn √S_n of the band, scaled by one factor to the drawn band total.
+            let band = &mut amp[lo - split..=hi - split];
+            let have: f64 = band.iter().map(|a| a * a).sum();
+            if have > 0.0 {
+                let f = (v[kb + j].exp() * s0 / have).sqrt();
+                band.iter_mut().for_each(|a| *a *= f);
+            }
+        }
         for n in split..phase.min(degree + 1) {
             let blk = &mut x[n * n..(n + 1) * (n + 1)];
             let norm = blk.iter().map(|d| d * d).sum::<f64>().sqrt().max(1e-300);
@@ -613,8 +677,42 @@ impl CopulaModel {
     }
 }
 
-/// Cholesky factor of the correlation of the columns of `z` (normal scores), jittered if needed.
-fn normal_score_cholesky(z: &DMatrix<f64>) -> Result<Vec<Vec<f64>>, StatsError> {
+/// Schäfer–Strimmer shrinkage intensity of a correlation matrix towards the identity:
+/// λ = Σ_{a≠b} Var(r_ab) / Σ_{a≠b} r_ab², clamped to [0, 1], with the columns of `z`
+/// standardised (normal scores: mean 0) and Var(r_ab) = n/(n − 1)³ Σ_k (w_kab − w̄_ab)²,
+/// w_kab = z_ka z_kb.
+pub fn shrinkage_intensity(z: &DMatrix<f64>) -> f64 {
+    let (n, k) = (z.nrows(), z.ncols());
+    if n < 3 || k < 2 {
+        return 0.0;
+    }
+    let nf = n as f64;
+    let sd: Vec<f64> = (0..k)
+        .map(|c| (z.column(c).norm_squared() / (nf - 1.0)).sqrt().max(1e-300))
+        .collect();
+    let (mut num, mut den) = (0.0, 0.0);
+    let mut w = vec![0.0; n];
+    for a in 0..k {
+        for b in 0..a {
+            for (i, wi) in w.iter_mut().enumerate() {
+                *wi = z[(i, a)] / sd[a] * z[(i, b)] / sd[b];
+            }
+            let m = w.iter().sum::<f64>() / nf;
+            num += nf / (nf - 1.0).powi(3) * w.iter().map(|v| (v - m).powi(2)).sum::<f64>();
+            let r = m * nf / (nf - 1.0);
+            den += r * r;
+        }
+    }
+    if den > 0.0 {
+        (num / den).clamp(0.0, 1.0)
+    } else {
+        1.0
+    }
+}
+
+/// Cholesky factor of the correlation of the columns of `z` (normal scores), shrunk towards the
+/// identity by `lambda` and jittered if still needed.
+fn normal_score_cholesky(z: &DMatrix<f64>, lambda: f64) -> Result<Vec<Vec<f64>>, StatsError> {
     let k = z.ncols();
     let mut corr = DMatrix::identity(k, k);
     for a in 0..k {
@@ -622,8 +720,8 @@ fn normal_score_cholesky(z: &DMatrix<f64>) -> Result<Vec<Vec<f64>>, StatsError> 
             let (ca, cb) = (z.column(a), z.column(b));
             let den = ca.norm() * cb.norm();
             let r = if den > 0.0 { ca.dot(&cb) / den } else { 0.0 };
-            corr[(a, b)] = r;
-            corr[(b, a)] = r;
+            corr[(a, b)] = (1.0 - lambda) * r;
+            corr[(b, a)] = (1.0 - lambda) * r;
         }
     }
     let mut jitter = 0.0;

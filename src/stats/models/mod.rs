@@ -235,6 +235,11 @@ pub struct ModelOptions {
     /// Copula: draw elongation and flatness jointly with the rest (copula variables) and
     /// stretch each draw along its principal axes to them.
     pub axis_ratios: bool,
+    /// Copula: shrinkage λ of the normal-score correlation towards the identity (0: none;
+    /// `None`: the Schäfer–Strimmer estimate).
+    pub shrinkage: Option<f64>,
+    /// Copula: make the roughness bands ln(Σ_band S_n / S_0) copula variables.
+    pub band_variables: bool,
 }
 
 impl Default for ModelOptions {
@@ -249,6 +254,8 @@ impl Default for ModelOptions {
             envelope: None,
             joint_size: true,
             axis_ratios: true,
+            shrinkage: Some(0.0),
+            band_variables: true,
         }
     }
 }
@@ -287,6 +294,8 @@ pub fn fit(x: &[Vec<f64>], log_radius: &[f64], opts: ModelOptions) -> Result<Mod
                 phase_degree: opts.phase_degree,
                 envelope: opts.envelope,
                 axis_ratios: opts.axis_ratios,
+                shrinkage: opts.shrinkage,
+                band_variables: opts.band_variables,
             },
         )?),
     })
