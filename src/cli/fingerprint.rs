@@ -60,6 +60,10 @@ pub struct FingerprintArgs {
     /// and each draw is stretched along its principal axes to the drawn ratios).
     #[arg(long)]
     pub no_axis_ratios: bool,
+    /// Copula: do not model the roughness bands ln(Σ_band S_n / S_0) as copula variables
+    /// (default: they are, and each draw's band is rescaled to the drawn total).
+    #[arg(long)]
+    pub no_band_variables: bool,
     /// Drop the discarded variance instead of adding it back as diagonal noise (pca, copula).
     #[arg(long)]
     pub no_residual: bool,
@@ -120,6 +124,7 @@ pub fn run(args: FingerprintArgs) -> Result<()> {
             envelope: args.envelope.as_ref().map(|v| [v[0], v[1], v[2]]),
             joint_size: !args.independent_size,
             axis_ratios: !args.no_axis_ratios,
+            band_variables: !args.no_band_variables,
             ..ModelOptions::default()
         },
         degree: args.degree,
@@ -144,7 +149,7 @@ pub fn run(args: FingerprintArgs) -> Result<()> {
             100.0 * m.basis.explained_fraction
         ),
         crate::stats::models::Model::Copula(m) => format!(
-            ", {} variables: coefficients of degree < {}, ln S_n from degree {}{}{}; roughness envelope β_random = {:.3}, β_long = {:.3}, β_short = {:.3}{}",
+            ", {} variables: coefficients of degree < {}, ln S_n from degree {}{}{}{}; roughness envelope β_random = {:.3}, β_long = {:.3}, β_short = {:.3}{}",
             m.marginals.len(),
             m.phase_degree,
             m.split_degree,
@@ -152,6 +157,17 @@ pub fn run(args: FingerprintArgs) -> Result<()> {
                 ", ln elongation, ln flatness (each draw stretched to them)"
             } else {
                 ""
+            },
+            if m.band_variables {
+                let lows: Vec<usize> = m.bands().iter().map(|b| b.0).collect();
+                let b: Vec<String> = crate::stats::descriptors::power_bands(m.degree)
+                    .into_iter()
+                    .filter(|b| lows.contains(&b.0))
+                    .map(crate::stats::descriptors::band_name)
+                    .collect();
+                format!(", the bands {} (each drawn band rescaled to them)", b.join(", "))
+            } else {
+                String::new()
             },
             if m.size_variable { " and ln R_eq" } else { "" },
             m.envelope,

@@ -58,13 +58,44 @@ fn what(descriptor: &str) -> &'static str {
     }
 }
 
-fn explain(v: &Validation, alpha: f64) -> (Vec<String>, String) {
+/// KS p of the samples' descriptor `name` against the source's after moving the samples' mean
+/// onto the source's: what is left when the bias of the mean is taken out (the spread and shape
+/// of the distribution).
+fn mean_corrected_p(
+    samples: &PopulationDescriptors,
+    source: &PopulationDescriptors,
+    name: &str,
+) -> Option<f64> {
+    let (a, b) = (samples.get(name)?, source.get(name)?);
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let shift = mean(b) - mean(a);
+    let moved: Vec<f64> = a.iter().map(|v| v + shift).collect();
+    super::compare::ks(&moved, b).ok().map(|r| r.1)
+}
+
+fn explain(
+    v: &Validation,
+    alpha: f64,
+    samples: &PopulationDescriptors,
+    source: &PopulationDescriptors,
+) -> (Vec<String>, String) {
     let mut fails = Vec::new();
     let mut kinds: Vec<&str> = Vec::new();
     for r in &v.descriptors {
         if r.p_value < alpha {
+            let moved =
+                mean_corrected_p(samples, source, &r.descriptor).map_or_else(String::new, |p| {
+                    format!(
+                        "; with its mean moved onto the source's, KS p = {p:.1e}{}",
+                        if p < alpha {
+                            ": the spread fails, not only the mean"
+                        } else {
+                            ": the mean alone fails"
+                        }
+                    )
+                });
             fails.push(format!(
-                "{} (D = {:.3}, perfect model ≈ {:.3}; mean {} by {:.1} se, sd ratio {:.2})",
+                "{} (D = {:.3}, perfect model ≈ {:.3}; mean {} by {:.1} se, sd ratio {:.2}{moved})",
                 r.descriptor,
                 r.ks_statistic,
                 r.perfect_model_d,
@@ -116,6 +147,19 @@ fn reason(model: &str, failures: &[String]) -> String {
                  calibrated envelope; neither fits into a per-coefficient or a single Gaussian \
                  model)",
             );
+            let spread = |d: &str| {
+                failures
+                    .iter()
+                    .any(|f| f.starts_with(d) && f.contains("the spread fails"))
+            };
+            if spread("sphericity") {
+                why.push(
+                    "removing the bias of its mean would not be enough: sphericity still fails \
+                     with the samples' mean moved onto the source's, because the samples are all \
+                     about equally rough (sd ratio well below 1), which an envelope on the \
+                     phases cannot widen",
+                );
+            }
         }
         if fails("elongation") || fails("flatness") {
             why.push(if model == "pca" {
@@ -204,7 +248,7 @@ pub fn select_model(
         let samples: Vec<ShCoeffs> = drawn.into_iter().map(|d| d.coeffs).collect();
         let ds = describe_population(&samples, &[])?;
         let v = validate(&ds, src, permutations, seed)?;
-        let (failures, verdict) = explain(&v, alpha);
+        let (failures, verdict) = explain(&v, alpha, &ds, src);
         let reason = reason(&fp.model.name(), &failures);
         results.push(ModelResult {
             reason,
