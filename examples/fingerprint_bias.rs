@@ -13,6 +13,7 @@ use fingerprint_common::{mean_sd, pose_normalised, read_population};
 use shtool::math::{GlGeometry, ShCoeffs, ShtPlan};
 use shtool::stats::descriptors::{GridMeasurer, describe};
 use shtool::stats::fingerprint::{BuildOptions, build};
+use shtool::stats::models::copula::block_norms;
 use shtool::stats::models::{from_vec, to_vec};
 use shtool::stats::normalise::Rotator;
 use shtool::stats::rng::Stream;
@@ -35,9 +36,9 @@ fn grad2(c: &ShCoeffs) -> f64 {
 fn randomise_above(c: &ShCoeffs, p: usize, st: &mut Stream) -> ShCoeffs {
     let d = c.degree();
     let mut v = to_vec(c);
-    for n in p..=d {
+    let norms = block_norms(&v, p, d);
+    for (n, s) in (p..=d).zip(norms) {
         let blk = &mut v[n * n..(n + 1) * (n + 1)];
-        let s: f64 = blk.iter().map(|x| x * x).sum::<f64>().sqrt();
         let g: Vec<f64> = (0..2 * n + 1).map(|_| st.normal()).collect();
         let gn = g.iter().map(|x| x * x).sum::<f64>().sqrt();
         for (b, g) in blk.iter_mut().zip(&g) {
@@ -62,12 +63,8 @@ fn modulated(
     let mut form = v.clone();
     let mut eta = vec![0.0; v.len()];
     let mut env = vec![0.0; v.len()];
-    for n in p..=d {
-        let s: f64 = v[n * n..(n + 1) * (n + 1)]
-            .iter()
-            .map(|x| x * x)
-            .sum::<f64>()
-            .sqrt();
+    let norms = block_norms(&v, p, d);
+    for (n, &s) in (p..=d).zip(&norms) {
         let g: Vec<f64> = (0..2 * n + 1).map(|_| st.normal()).collect();
         let gn = g.iter().map(|x| x * x).sum::<f64>().sqrt();
         for k in 0..2 * n + 1 {
@@ -98,12 +95,7 @@ fn modulated(
     }
     let hc = to_vec(&plan.analysis(&h).unwrap());
     let mut out = to_vec(&fc);
-    for n in p..=d {
-        let s: f64 = v[n * n..(n + 1) * (n + 1)]
-            .iter()
-            .map(|x| x * x)
-            .sum::<f64>()
-            .sqrt();
+    for (n, &s) in (p..=d).zip(&norms) {
         let blk = &hc[n * n..(n + 1) * (n + 1)];
         let bn = blk.iter().map(|x| x * x).sum::<f64>().sqrt().max(1e-300);
         for k in 0..2 * n + 1 {
