@@ -91,15 +91,16 @@ fn check(name: &str, other: &str) {
     }
     assert!(v.energy.p_value >= 0.01, "{name}: {:?}", v.energy);
     // The roughness bands n ≥ 5 are copula variables: their samples follow the source's own
-    // distribution, closer than a fresh draw from its parent would (without the band variables,
-    // 1000 samples: D = 0.043–0.085 against a perfect-model D of 0.062–0.072).
+    // distribution (D of 600 draws from it: median ≈ 0.036, 99.5 % below ≈ 0.07), closer than a
+    // fresh draw from its parent would (without the band variables, 1000 samples: D =
+    // 0.043–0.085 against a perfect-model D of 0.062–0.072).
     for r in v
         .descriptors
         .iter()
         .filter(|r| ["power_n5-8", "power_n9-16", "power_n17-32"].contains(&r.descriptor.as_str()))
     {
         assert!(
-            r.ks_statistic < 0.8 * r.perfect_model_d,
+            r.ks_statistic < r.perfect_model_d,
             "{name} {}: D = {:.3}, perfect model {:.3}",
             r.descriptor,
             r.ks_statistic,

@@ -4,6 +4,9 @@
 //! Variables (all coupled by the correlation of their normal scores):
 //! * the coefficients of degree n < `phase_degree` (the form of the pose-aligned particle);
 //! * ln S_n for every degree n ≥ `split_degree` (that particle's roughness spectrum);
+//! * optionally ln(elongation), ln(flatness) (each draw is stretched to them);
+//! * optionally the roughness bands ln(Σ_band S_n / S_0) (each drawn band of ln S_n is rescaled
+//!   to its drawn total, so the band descriptors follow the source's marginals);
 //! * optionally ln R_eq (the size), so that size and shape are drawn jointly.
 //!
 //! A draw keeps the coefficients of n < `split_degree`; for `split_degree` ≤ n < `phase_degree`
