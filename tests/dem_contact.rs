@@ -555,6 +555,80 @@ fn far_pairs_and_friction_history() {
     assert_eq!(back, cache);
 }
 
+/// Temporal coherence: along a trajectory through a contact, the calls that reuse the kept
+/// cells give the contacts and forces of full detections (same friction history).
+#[test]
+fn warm_detection_matches_full_detection_along_a_trajectory() {
+    let a = plan(&nist("ma165", 3, 10), 32);
+    let b = plan(&nist("ma165", 4, 10), 32);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+    let model = ContactModel {
+        normal: NormalLaw::Hertz {
+            youngs: 1e6,
+            poisson: 0.3,
+        },
+        friction: 0.5,
+        restitution: 0.8,
+        ..Default::default()
+    };
+    let full = DetectOptions {
+        coherence: false,
+        ..Default::default()
+    };
+    let (mut steps, mut reused, mut worst) = (0, 0, 0.0f64);
+    for _ in 0..2 {
+        let e = random_unit(&mut rng);
+        let s = touching_at_identity(&a, &b, e, 40, 1e-7);
+        let axis = random_unit(&mut rng);
+        let (mut cw, mut cc) = (PairCache::default(), PairCache::default());
+        let mut scratch = ContactScratch::default();
+        for k in 0..60 {
+            let f = 1.003 - 0.015 * k as f64 / 59.0;
+            let sb = BodyState {
+                pose: Pose::new(
+                    e * (s * f),
+                    nalgebra::UnitQuaternion::from_scaled_axis(axis * (2e-4 * k as f64)),
+                ),
+                velocity: -e * 0.01,
+                angular_velocity: axis * 0.2,
+                mass: 1.0,
+            };
+            let sa = state(Pose::identity());
+            let w = contact_pair_with(
+                &a,
+                &sa,
+                &b,
+                &sb,
+                &model,
+                1e-3,
+                &mut cw,
+                &mut scratch,
+                &DetectOptions::default(),
+            )
+            .unwrap();
+            let c = contact_pair_with(
+                &a, &sa, &b, &sb, &model, 1e-3, &mut cc, &mut scratch, &full,
+            )
+            .unwrap();
+            assert_eq!(w.in_contact, c.in_contact, "step {k}");
+            assert_eq!(w.patches.len(), c.patches.len(), "step {k}");
+            if c.in_contact {
+                steps += 1;
+                reused += w.reused_detection as usize;
+                let scale = c.force_on_a.norm() + 1e-300;
+                let tscale = c.torque_on_a.norm() + c.torque_on_b.norm() + 1e-300;
+                worst = worst
+                    .max((w.force_on_a - c.force_on_a).norm() / scale)
+                    .max((w.torque_on_a - c.torque_on_a).norm() / tscale);
+            }
+        }
+    }
+    eprintln!("coherence: {steps} contact steps, {reused} reused, worst relative {worst:e}");
+    assert!(steps >= 40, "only {steps} steps in contact");
+    assert!(reused * 2 >= steps, "only {reused} of {steps} steps reused the kept cells");
+    assert!(worst <= 1e-8, "warm and full detection differ by {worst:e}");
+}
+
 #[test]
 fn cli_contact_rejects_bad_input_without_panicking() {
     let exe = env!("CARGO_BIN_EXE_shtool");

@@ -322,6 +322,12 @@ pub struct BenchContactArgs {
     /// Print a JSON array of records.
     #[arg(long)]
     pub json: bool,
+    /// Clear top-level cells only by certified bounds (`DetectOptions::certified_top`).
+    #[arg(long)]
+    pub certified: bool,
+    /// Trajectories (of the first poses) for `seconds_per_step_in_contact`.
+    #[arg(long, default_value_t = 6)]
+    pub trajectories: usize,
 }
 
 #[derive(Serialize)]
@@ -337,6 +343,18 @@ struct BenchRecord {
     force_error_p90: f64,
     nodes: usize,
     asperities: f64,
+    /// `seconds_per_pair` is timed with a fresh `PairCache` per call.
+    cache: &'static str,
+    certified_top: bool,
+    /// Median CPU time per in-contact step of B moving through a contact in small steps
+    /// (one `PairCache` carried along, as the simulator calls it).
+    seconds_per_step_in_contact: f64,
+    /// The same steps without temporal coherence (full detection each step).
+    seconds_per_step_in_contact_cold: f64,
+    /// Fraction of the in-contact steps that reused the kept cells.
+    reused_fraction: f64,
+    /// Worst relative difference of the force on A, warm against cold, over the steps.
+    warm_cold_force_difference: f64,
     simd: &'static str,
 }
 
@@ -429,6 +447,10 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
         friction: 0.5,
         ..Default::default()
     };
+    let opts = crate::dem::query::DetectOptions {
+        certified_top: a.certified,
+        ..Default::default()
+    };
     let mut records = Vec::new();
     for &deg in &a.degrees {
         let plan = |p: &Path, d: usize| -> Result<std::sync::Arc<RigidShape>> {
@@ -460,6 +482,8 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
         let mut scratch = ContactScratch::default();
         let (mut times, mut errs, mut asps) = (Vec::new(), Vec::new(), Vec::new());
         let mut far_t = Vec::new();
+        let (mut step_warm, mut step_cold) = (Vec::new(), Vec::new());
+        let (mut reused, mut in_contact_steps, mut warm_diff) = (0usize, 0usize, 0.0f64);
         let mut tries = 0;
         while times.len() < a.pairs && tries < 20 * a.pairs {
             tries += 1;
@@ -491,17 +515,28 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
                         st_b: &BodyState,
                         cache: &mut PairCache,
                         scratch: &mut ContactScratch| {
-                crate::dem::contact_pair(sa, &st_a, sb, st_b, &model, 1e-5, cache, scratch)
+                crate::dem::query::contact_pair_with(
+                    sa,
+                    &st_a,
+                    sb,
+                    st_b,
+                    &model,
+                    1e-5,
+                    cache,
+                    scratch,
+                    &opts,
+                )
             };
             let mut cache = PairCache::default();
             let r0 = eval(sa, sb, &st_b, &mut cache, &mut scratch)?;
             if !r0.in_contact {
                 continue;
             }
+            // cold calls: a fresh PairCache each time (nothing carried from a previous step)
             let reps = 20;
             let t0 = cpu();
             for _ in 0..reps {
-                let r = eval(sa, sb, &st_b, &mut cache, &mut scratch)?;
+                let r = eval(sa, sb, &st_b, &mut PairCache::default(), &mut scratch)?;
                 std::hint::black_box(&r);
             }
             times.push((cpu() - t0) / reps as f64);
@@ -535,6 +570,59 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
                 std::hint::black_box(&r);
             }
             far_t.push((cpu() - t0) / n_far as f64);
+            // a trajectory through the contact: B from 1.004 s to 0.985 s along e in 200
+            // steps, turning 1e-4 rad per step about a random axis
+            if step_warm.len() < a.trajectories {
+                let axis = random_unit(&mut rng);
+                let steps = 200;
+                let mut cache = PairCache::default();
+                // the cold calls carry their own cache (same friction history) without
+                // temporal coherence
+                let mut cache_cold = PairCache::default();
+                let opts_cold = crate::dem::query::DetectOptions {
+                    coherence: false,
+                    ..opts
+                };
+                let (mut tw, mut tc) = (Vec::new(), Vec::new());
+                for k in 0..steps {
+                    let f = 1.004 - 0.019 * k as f64 / (steps - 1) as f64;
+                    let rot = UnitQuaternion::from_scaled_axis(axis * (1e-4 * k as f64)) * rb;
+                    let st = BodyState {
+                        pose: Pose::new(e * (s * f), rot),
+                        velocity: -e * 0.01,
+                        ..Default::default()
+                    };
+                    let t0 = cpu();
+                    let rw = eval(sa, sb, &st, &mut cache, &mut scratch)?;
+                    let t1 = cpu();
+                    let rc = crate::dem::query::contact_pair_with(
+                        sa,
+                        &st_a,
+                        sb,
+                        &st,
+                        &model,
+                        1e-5,
+                        &mut cache_cold,
+                        &mut scratch,
+                        &opts_cold,
+                    )?;
+                    let t2 = cpu();
+                    if rc.in_contact {
+                        in_contact_steps += 1;
+                        reused += rw.reused_detection as usize;
+                        tw.push(t1 - t0);
+                        tc.push(t2 - t1);
+                        let fc = rc.force_on_a.norm();
+                        if fc > 0.0 {
+                            warm_diff = warm_diff.max((rw.force_on_a - rc.force_on_a).norm() / fc);
+                        }
+                    }
+                }
+                if !tw.is_empty() {
+                    step_warm.push(quantile(&mut tw, 0.5));
+                    step_cold.push(quantile(&mut tc, 0.5));
+                }
+            }
         }
         let n = times.len();
         records.push(BenchRecord {
@@ -549,6 +637,12 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
             force_error_p90: quantile(&mut errs, 0.9),
             nodes: shapes[0].top().nodes.len(),
             asperities: quantile(&mut asps, 0.5),
+            cache: "cold",
+            certified_top: a.certified,
+            seconds_per_step_in_contact: quantile(&mut step_warm, 0.5),
+            seconds_per_step_in_contact_cold: quantile(&mut step_cold, 0.5),
+            reused_fraction: reused as f64 / in_contact_steps.max(1) as f64,
+            warm_cold_force_difference: warm_diff,
             simd: simd_path(),
         });
     }
@@ -557,7 +651,7 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
     } else {
         for r in &records {
             println!(
-                "degree {:>3}  density {:>3}  {:>4} pairs  {:.3e} s/pair (p10 {:.2e}, p90 {:.2e})  far {:.1} ns  force error {:.2e} (p90 {:.2e})  nodes {}  asperities {:.0}  [{}]",
+                "degree {:>3}  density {:>3}  {:>4} pairs  {:.3e} s/pair cold (p10 {:.2e}, p90 {:.2e})  far {:.1} ns  force error {:.2e} (p90 {:.2e})  nodes {}  asperities {:.0}  step in contact {:.2e} s (cold {:.2e}, reused {:.2}, warm−cold {:.1e})  [{}]",
                 r.degree,
                 r.density,
                 r.pairs,
@@ -569,6 +663,10 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
                 r.force_error_p90,
                 r.nodes,
                 r.asperities,
+                r.seconds_per_step_in_contact,
+                r.seconds_per_step_in_contact_cold,
+                r.reused_fraction,
+                r.warm_cold_force_difference,
                 r.simd
             );
         }

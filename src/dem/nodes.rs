@@ -307,6 +307,185 @@ pub fn cell_ball(r: f64, gn: f64, delta: f64, b: LevelBounds) -> (f64, f64) {
     )
 }
 
+/// [`cell_ball`] from a certified range `[lo, hi]` of the level's r over the cell (r: its value
+/// at the sample direction, δ the cell's covering radius about it): the ball contains every
+/// point t·x, x in the cell, `lower_factor`·lo ≤ t ≤ hi.
+#[inline]
+pub fn cell_ball_range(lo: f64, hi: f64, r: f64, delta: f64, lower_factor: f64) -> (f64, f64) {
+    if lower_factor >= 1.0 {
+        let e = (hi - r).max(r - lo).max(0.0);
+        return (r, e + r * delta * (1.0 + 1e-12) + 1e-15 * hi.abs());
+    }
+    let lo = (lower_factor * lo).max(0.0);
+    let tm = 0.5 * (hi + lo);
+    (
+        tm,
+        0.5 * (hi - lo) + tm * delta * (1.0 + 1e-12) + 1e-15 * hi.abs(),
+    )
+}
+
+/// Radii j·b (b the bin size) of the caps [`RadialMap::max_over_cap`] answers from a table.
+const CAP_STEPS: [usize; 5] = [1, 2, 4, 8, 16];
+
+/// Certified bounds of a level's r over bins of directions (a uniform θ × φ grid, planned
+/// once per shape and level), and of its maximum over caps of directions.
+///
+/// Each bin is sampled at the centres of `sub × sub` sub-cells; over a sub-cell of covering
+/// radius h about its sample s, |r(v) − r(s)| ≤ h|∇r(s)| + ½h²·S2 (Taylor along the great
+/// circle from s, |d²r/dt²| ≤ S2 = Σ n²‖r_n‖∞ by Bernstein's inequality), so the bin's
+/// `[lo, hi]` holds r over the whole bin. The cap table holds, for each bin and each radius
+/// R = j·b, the largest `hi` over the bins that meet the R-neighbourhood of the bin (computed by
+/// repeated dilation by b: the b-neighbourhood of the (j·b)-neighbourhood contains the
+/// ((j + 1)·b)-neighbourhood on the sphere).
+#[derive(Debug, Clone)]
+pub struct RadialMap {
+    nt: usize,
+    nph: usize,
+    bin: f64,
+    dph: f64,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    caps: Vec<Vec<f64>>,
+    global_hi: f64,
+}
+
+impl RadialMap {
+    /// The map of the surface `ev` (S2 = `second`) on `nt` × 2`nt` bins, `sub` × `sub`
+    /// samples per bin.
+    pub fn build(ev: &PointEvaluator, second: f64, nt: usize, sub: usize) -> Self {
+        let nt = nt.max(4);
+        let sub = sub.max(1);
+        let nph = 2 * nt;
+        let bin = PI / nt as f64;
+        let dph = 2.0 * PI / nph as f64;
+        let (st, sp) = (bin / sub as f64, dph / sub as f64);
+        let mut cells = Vec::with_capacity(nt * nph * sub * sub);
+        for it in 0..nt {
+            for ip in 0..nph {
+                for a in 0..sub {
+                    for c in 0..sub {
+                        let t0 = it as f64 * bin + a as f64 * st;
+                        let p0 = -PI + ip as f64 * dph + c as f64 * sp;
+                        cells.push(Cell {
+                            theta: [t0, (t0 + st).min(PI)],
+                            phi: [p0, p0 + sp],
+                        });
+                    }
+                }
+            }
+        }
+        let nb = nt * nph;
+        let mut lo = vec![f64::INFINITY; nb];
+        let mut hi = vec![f64::NEG_INFINITY; nb];
+        let b = LevelBounds {
+            second,
+            lower_factor: 1.0,
+        };
+        let per = sub * sub;
+        make_nodes(ev, &cells, b, None, |i, n| {
+            let d = n.cell.sample_covering_radius();
+            let e = (d * n.grad_norm + 0.5 * d * d * second) * (1.0 + 1e-12) + 1e-15 * n.radius;
+            let k = i / per;
+            lo[k] = lo[k].min(n.radius - e);
+            hi[k] = hi[k].max(n.radius + e);
+        });
+        let global_hi = hi.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let mut m = RadialMap {
+            nt,
+            nph,
+            bin,
+            dph,
+            lo,
+            hi,
+            caps: Vec::with_capacity(CAP_STEPS.len()),
+            global_hi,
+        };
+        let mut cur = m.hi.clone();
+        let mut next = vec![0.0; nb];
+        let mut j = 0;
+        for &step in &CAP_STEPS {
+            while j < step {
+                m.dilate(&cur, &mut next);
+                std::mem::swap(&mut cur, &mut next);
+                j += 1;
+            }
+            m.caps.push(cur.clone());
+        }
+        m
+    }
+
+    /// Bins of row `it` whose φ range meets [p0, p1] (unwrapped): `f(bin index)`.
+    #[inline]
+    fn for_cols(&self, it: usize, p0: f64, p1: f64, full: bool, mut f: impl FnMut(usize)) {
+        let row = it * self.nph;
+        let i0 = ((p0 + PI) / self.dph).floor() as i64;
+        let i1 = ((p1 + PI) / self.dph).floor() as i64;
+        if full || i1 - i0 + 1 >= self.nph as i64 {
+            (0..self.nph).for_each(|i| f(row + i));
+        } else {
+            for i in i0..=i1 {
+                f(row + i.rem_euclid(self.nph as i64) as usize);
+            }
+        }
+    }
+
+    /// out[b] = max of `src` over the bins meeting the b-neighbourhood of bin b.
+    fn dilate(&self, src: &[f64], out: &mut [f64]) {
+        let r = self.bin;
+        for it in 0..self.nt {
+            let t0 = it as f64 * self.bin;
+            let t1 = t0 + self.bin;
+            let r0 = ((t0 - r) / self.bin).floor().max(0.0) as usize;
+            let r1 = (((t1 + r) / self.bin).floor() as usize).min(self.nt - 1);
+            let smin = t0.sin().min(t1.sin());
+            let full = t0 - r <= 0.0 || t1 + r >= PI || r.sin() >= smin;
+            let dphi = if full { PI } else { (r.sin() / smin).asin() };
+            for ip in 0..self.nph {
+                let p0 = -PI + ip as f64 * self.dph;
+                let mut v = f64::NEG_INFINITY;
+                for row in r0..=r1 {
+                    self.for_cols(row, p0 - dphi, p0 + self.dph + dphi, full, |k| {
+                        v = v.max(src[k])
+                    });
+                }
+                out[it * self.nph + ip] = v;
+            }
+        }
+    }
+
+    /// Certified (min, max) of r over the directions of `c`.
+    pub fn range_over_cell(&self, c: &Cell) -> (f64, f64) {
+        let r0 = ((c.theta[0] / self.bin).floor().max(0.0) as usize).min(self.nt - 1);
+        let r1 = ((c.theta[1] / self.bin).floor().max(0.0) as usize).min(self.nt - 1);
+        let full = c.phi[1] - c.phi[0] >= 2.0 * PI - 1e-12;
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for row in r0..=r1 {
+            self.for_cols(row, c.phi[0], c.phi[1], full, |k| {
+                lo = lo.min(self.lo[k]);
+                hi = hi.max(self.hi[k]);
+            });
+        }
+        (lo, hi)
+    }
+
+    /// Certified upper bound of r over the directions within angle `a` of `u` (any length).
+    #[inline]
+    pub fn max_over_cap(&self, u: &[f64; 3], a: f64) -> f64 {
+        let Some(k) = CAP_STEPS.iter().position(|&j| j as f64 * self.bin >= a) else {
+            return self.global_hi;
+        };
+        let (t, p) = angles(*u);
+        let it = ((t / self.bin) as usize).min(self.nt - 1);
+        let ip = (((p + PI) / self.dph) as usize).min(self.nph - 1);
+        self.caps[k][it * self.nph + ip]
+    }
+
+    /// Certified upper bound of r over the sphere.
+    pub fn max(&self) -> f64 {
+        self.global_hi
+    }
+}
+
 /// One node.
 #[derive(Debug, Clone, Copy)]
 pub struct Node {
@@ -360,6 +539,7 @@ impl NodeSet {
         np: usize,
         b: LevelBounds,
         nint: bool,
+        map: Option<&RadialMap>,
     ) -> Self {
         let np = np.max(4);
         let k_rings = (np / 2).max(2);
@@ -443,7 +623,7 @@ impl NodeSet {
             }
         }
         let mut nodes = Vec::with_capacity(cells.len());
-        make_nodes(ev, &cells, b, |_, n| nodes.push(n));
+        make_nodes(ev, &cells, b, map, |_, n| nodes.push(n));
         NodeSet {
             equator_points: np,
             spacing: dp,
@@ -499,10 +679,10 @@ impl NodeSet {
 }
 
 /// A node of `ev` over cell `c`.
-pub fn make_node(ev: &PointEvaluator, c: Cell, b: LevelBounds) -> Node {
+pub fn make_node(ev: &PointEvaluator, c: Cell, b: LevelBounds, map: Option<&RadialMap>) -> Node {
     let (t, p) = c.sample_direction();
     let (g, pole) = eval_point(ev, t, p);
-    node_from_eval(c, t, p, g, pole, b)
+    node_from_eval(c, t, p, g, pole, b, map)
 }
 
 fn node_from_eval(
@@ -512,10 +692,18 @@ fn node_from_eval(
     g: RGrad,
     pole: Option<(f64, f64)>,
     b: LevelBounds,
+    map: Option<&RadialMap>,
 ) -> Node {
     let (point, normal, gn) = surface_from_grad(t, p, g, pole);
     let delta = c.sample_covering_radius();
-    let (tm, rho) = cell_ball(g.r, gn, delta, b);
+    let (tm, rho) = match map {
+        Some(m) => {
+            let e = delta * gn + 0.5 * delta * delta * b.second;
+            let (lo, hi) = m.range_over_cell(&c);
+            cell_ball_range((g.r - e).max(lo), (g.r + e).min(hi), g.r, delta, b.lower_factor)
+        }
+        None => cell_ball(g.r, gn, delta, b),
+    };
     let dir = direction(t, p);
     let jac = g.r * (g.r * g.r + gn * gn).sqrt();
     Node {
@@ -532,11 +720,14 @@ fn node_from_eval(
 }
 
 /// [`make_node`] for many cells, eight directions per kernel call (cells whose sample
-/// direction is a pole go one by one): `sink(i, node of cells[i])`. Allocates nothing.
+/// direction is a pole go one by one): `sink(i, node of cells[i])`. With `map`, each ball is
+/// built from the tighter of the Taylor range and the map's range over the cell. Allocates
+/// nothing.
 pub fn make_nodes(
     ev: &PointEvaluator,
     cells: &[Cell],
     b: LevelBounds,
+    map: Option<&RadialMap>,
     mut sink: impl FnMut(usize, Node),
 ) {
     let mut ang = [(0.0, 0.0); 8];
@@ -548,13 +739,13 @@ pub fn make_nodes(
             ev.eval_grad_batch(ang, g);
             for k in 0..ang.len() {
                 let (t, p) = ang[k];
-                sink(idx[k], node_from_eval(cells[idx[k]], t, p, g[k], None, b));
+                sink(idx[k], node_from_eval(cells[idx[k]], t, p, g[k], None, b, map));
             }
         };
     for (i, c) in cells.iter().enumerate() {
         let (t, p) = c.sample_direction();
         if t.sin().abs() < 1e-12 {
-            sink(i, make_node(ev, *c, b));
+            sink(i, make_node(ev, *c, b, map));
             continue;
         }
         ang[len] = (t, p);
@@ -583,7 +774,7 @@ mod tests {
             lower_factor: 1.0,
         };
         for np in [8, 17, 40] {
-            let s = NodeSet::build(&ev, 2.0, np, b, true);
+            let s = NodeSet::build(&ev, 2.0, np, b, true, None);
             let area: f64 = s.nodes.iter().map(|n| n.area).sum();
             assert!((area / (16.0 * PI) - 1.0).abs() < 1e-12, "np {np}: {area}");
             let omega: f64 = s.nodes.iter().map(|n| n.cell.solid_angle()).sum();
@@ -595,5 +786,49 @@ mod tests {
                 assert!(hit, "node {i}");
             }
         }
+    }
+
+    #[test]
+    fn radial_map_bounds_hold_on_dense_samples() {
+        // a bumpy degree-12 surface with deterministic coefficients
+        let mut c = ShCoeffs::sphere(1.0, 12);
+        let mut x = 0.37f64;
+        for n in 1..=12usize {
+            for m in -(n as i64)..=(n as i64) {
+                x = (x * 997.0 + 0.123).fract();
+                c.set(n, m, (x - 0.5) * 0.6 / (n * n) as f64).unwrap();
+            }
+        }
+        let ev = PointEvaluator::new(&c);
+        let sup = crate::shape::truncations::degree_sup_bounds(&c);
+        let s2: f64 = sup.iter().enumerate().map(|(n, v)| (n * n) as f64 * v).sum();
+        let map = RadialMap::build(&ev, s2, 16, 3);
+        let (nt, np) = (160, 320);
+        let mut worst_gap = f64::INFINITY;
+        for it in 0..nt {
+            let t = (it as f64 + 0.3) * PI / nt as f64;
+            for ip in 0..np {
+                let p = -PI + (ip as f64 + 0.7) * 2.0 * PI / np as f64;
+                let r = ev.eval(t, p);
+                let cell = Cell {
+                    theta: [t - 1e-9, t + 1e-9],
+                    phi: [p - 1e-9, p + 1e-9],
+                };
+                let (lo, hi) = map.range_over_cell(&cell);
+                assert!(lo <= r && r <= hi, "({t}, {p}): {r} not in [{lo}, {hi}]");
+                worst_gap = worst_gap.min(hi - r);
+                // caps: the maximum over the cap about a nearby direction bounds r here
+                for a in [0.05, 0.2, 0.7] {
+                    let (t2, p2) = ((t + 0.5 * a).min(PI), p - 0.3 * a);
+                    let u = direction(t2, p2);
+                    let v = direction(t, p);
+                    let ang = (u[0] * v[0] + u[1] * v[1] + u[2] * v[2]).clamp(-1.0, 1.0).acos();
+                    if ang <= a {
+                        assert!(map.max_over_cap(&u, a) >= r);
+                    }
+                }
+            }
+        }
+        assert!(worst_gap >= 0.0);
     }
 }

@@ -10,7 +10,7 @@
 //! Queries rotate points into the SH frame; the coefficients are never rotated.
 
 use super::DemError;
-use super::nodes::{Cell, LevelBounds, NodeSet, surface_batch};
+use super::nodes::{Cell, LevelBounds, NodeSet, RadialMap, surface_batch};
 use super::pose::Pose;
 use crate::math::{ByDegreeEvaluator, PointEvaluator, ShCoeffs};
 use crate::shape::certify::{CertifyOptions, RatioPair, certify_ratios};
@@ -81,9 +81,15 @@ pub struct Level {
     pub bounds: LevelBounds,
     /// Certified max of S_K r_SH(K) over the sphere.
     pub max_radius: f64,
+    /// Certified range of the level's r over direction bins and its maxima over caps.
+    pub map: RadialMap,
     /// Surface nodes of the level.
     pub nodes: NodeSet,
 }
+
+/// θ bins of each level's [`RadialMap`] (2× as many φ bins) and samples per bin side.
+const MAP_BINS: usize = 64;
+const MAP_SUB: usize = 4;
 
 /// A particle planned for contact; share it with `Arc`.
 #[derive(Debug, Clone)]
@@ -234,7 +240,9 @@ impl RigidShape {
             } else {
                 lc.mean() + degree_sup_bounds(&lc).iter().skip(1).sum::<f64>()
             };
-            let nodes = NodeSet::build(&ev, lc.mean(), np, bounds, opts.nint);
+            let map = RadialMap::build(&ev, second, MAP_BINS, MAP_SUB);
+            let max_radius = max_radius.min(map.max());
+            let nodes = NodeSet::build(&ev, lc.mean(), np, bounds, opts.nint, Some(&map));
             out_levels.push(Level {
                 degree: hl.degree,
                 scale: hl.scale,
@@ -242,6 +250,7 @@ impl RigidShape {
                 lipschitz: lip,
                 bounds,
                 max_radius,
+                map,
                 nodes,
             });
         }

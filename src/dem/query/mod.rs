@@ -19,7 +19,9 @@ pub mod wall;
 
 use super::DemError;
 use super::law::{ContactModel, PatchGeometry, TangentialSpring};
-use super::nodes::{Cell, Node, angles, eval_point, make_nodes, surface_batch, surface_from_grad};
+use super::nodes::{
+    Cell, Node, RadialMap, angles, eval_point, make_nodes, surface_batch, surface_from_grad,
+};
 use super::pose::Pose;
 use super::rigid_shape::{Level, RigidShape};
 use crate::math::PointEvaluator;
@@ -89,6 +91,44 @@ pub struct PairCache {
     pub next_id: u64,
     /// Deepest stage of the hierarchy reached last step (0: bounding spheres apart).
     pub last_stage: u32,
+    /// The top-level cells kept at the last full detection, for the next steps.
+    #[serde(default)]
+    pub detection: Option<DetectionCache>,
+}
+
+/// What a full detection leaves for the following steps (temporal coherence).
+///
+/// At a full detection, every top-level node of each role is tested with its ball inflated
+/// by `margin`; the nodes not proven outside are `kept`. While the relative motion since
+/// then moves no point of either body's bounding sphere by more than `margin` (in the
+/// other's SH frame), every other node's ball stays inside its inflated ball, which is
+/// proven outside: the next calls test only the kept nodes (the same top-level test and
+/// refinement as a full detection), and skip the coarse levels.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct DetectionCache {
+    /// A's SH frame → B's SH frame at the detection: rotation (rows) and shift.
+    pub rotation: [[f64; 3]; 3],
+    /// See [`Self::rotation`].
+    pub shift: [f64; 3],
+    /// Motion allowance (length units of the shapes).
+    pub margin: f64,
+    /// Top-level node counts of A and B (the cache is for this pair of shapes only).
+    pub node_counts: [u32; 2],
+    /// Indices of the kept top-level nodes, nodes of A and nodes of B.
+    pub kept: [Vec<u32>; 2],
+}
+
+impl DetectionCache {
+    /// Largest displacement, since the detection, of a point of A's (B's) bounding sphere
+    /// about its SH origin seen in B's (A's) SH frame, for the current map A → B.
+    fn motion(&self, rot: &Matrix3<f64>, shift: &Vector3<f64>, ra: f64, rb: f64) -> f64 {
+        let r0 = Matrix3::from_fn(|i, j| self.rotation[i][j]);
+        let s0 = Vector3::from(self.shift);
+        let m_a = (rot - r0).norm() * ra + (shift - s0).norm();
+        let m_b = (rot.transpose() - r0.transpose()).norm() * rb
+            + (rot.transpose() * shift - r0.transpose() * s0).norm();
+        m_a.max(m_b)
+    }
 }
 
 /// One contact patch.
@@ -155,6 +195,8 @@ pub struct PairResult {
     pub hidden_penetration: f64,
     /// Non-fatal warnings (coincident poses, nested particles).
     pub warnings: Vec<String>,
+    /// Whether the call reused the cells kept by an earlier detection ([`DetectionCache`]).
+    pub reused_detection: bool,
 }
 
 /// Detection options.
@@ -178,6 +220,13 @@ pub struct DetectOptions {
     pub certified_top: bool,
     /// Iterations of the deepest-point search.
     pub deepest_iterations: u32,
+    /// Carry the detection between calls with the same [`PairCache`] ([`DetectionCache`]):
+    /// while the relative motion stays below the margin, only the kept top-level cells are
+    /// tested and each patch's deepest points are searched from their last positions.
+    pub coherence: bool,
+    /// Motion allowance of [`DetectionCache`], as a fraction of the larger top-level node
+    /// spacing d_p.
+    pub coherence_margin: f64,
 }
 
 impl Default for DetectOptions {
@@ -189,6 +238,8 @@ impl Default for DetectOptions {
             refine_budget: 20_000,
             certified_top: false,
             deepest_iterations: 16,
+            coherence: true,
+            coherence_margin: 0.25,
         }
     }
 }
@@ -471,9 +522,25 @@ fn cand_of(n: &Node) -> Cand {
 /// at a time).
 fn sub_cands(shape: &RigidShape, cells: &[Cell], out: &mut Vec<Cand>) {
     let top = shape.top();
-    make_nodes(&top.evaluator, cells, top.bounds, |_, n| {
+    make_nodes(&top.evaluator, cells, top.bounds, Some(&top.map), |_, n| {
         out.push(cand_of(&n))
     });
+}
+
+/// Whether the ball (centre `q` in the other's SH frame, radius `rho`) is proven outside the
+/// level whose map is `map`: |q| − ρ exceeds the map's maximum of r over the cone of
+/// directions the ball subtends from the other's origin. No evaluation.
+#[inline]
+fn cap_clear(map: &RadialMap, q: &Vector3<f64>, rho: f64) -> bool {
+    let d = q.norm();
+    if d <= rho {
+        return false;
+    }
+    if d - rho > map.max() * (1.0 + 1e-12) {
+        return true;
+    }
+    let alpha = (rho / d).min(1.0).asin() * (1.0 + 1e-12);
+    d - rho > map.max_over_cap(&[q.x, q.y, q.z], alpha) * (1.0 + 1e-12)
 }
 
 /// Level indices used at each stage for a shape with `n_stages` stages (degree-0 levels are
@@ -527,13 +594,14 @@ fn detect(
     opts: &DetectOptions,
     link: f64,
     scratch: &mut ContactScratch,
+    warm: Option<&[Vec<u32>; 2]>,
 ) -> DetectStats {
     scratch.asperities.clear();
     let mut st = DetectStats {
         deepest_stage: 1,
         ..Default::default()
     };
-    let n_stages = if opts.brute_force {
+    let n_stages = if opts.brute_force || warm.is_some() {
         1
     } else {
         stage_levels(sa.shape)
@@ -547,11 +615,10 @@ fn detect(
         let me = ro.me.shape;
         let other = ro.other.shape;
         let tb = TopBounds::of(me, other);
-        let r_other = other.max_radius_about_origin();
         let mut prev_level: Option<usize> = None;
         scratch.keep[ri].clear();
         for stage in 0..n_stages {
-            let (lm, lo) = if opts.brute_force {
+            let (lm, lo) = if opts.brute_force || warm.is_some() {
                 (me.levels().len() - 1, other.levels().len() - 1)
             } else {
                 (
@@ -560,15 +627,27 @@ fn detect(
                 )
             };
             let my_level = &me.levels()[lm];
+            let lvl_other = &other.levels()[lo];
+            let omap = &lvl_other.map;
             let top = stage + 1 == n_stages;
             // candidates
             scratch.cand.clear();
             match prev_level {
+                None if warm.is_some() => {
+                    let nodes = &my_level.nodes.nodes;
+                    for &j in &warm.expect("warm")[ri] {
+                        let n = &nodes[j as usize];
+                        let q = ro.to_other(&Vector3::from(n.ball_centre));
+                        if !cap_clear(omap, &q, n.ball_radius) {
+                            scratch.cand.push(cand_of(n));
+                        }
+                    }
+                }
                 None => {
                     // the lens: nodes whose ball reaches the other's bounding sphere
                     for n in &my_level.nodes.nodes {
                         let q = ro.to_other(&Vector3::from(n.ball_centre));
-                        if q.norm() - n.ball_radius <= r_other {
+                        if !cap_clear(omap, &q, n.ball_radius) {
                             scratch.cand.push(cand_of(n));
                         }
                     }
@@ -585,7 +664,7 @@ fn detect(
                                 scratch.stamps[j] = ep;
                                 let n = &my_level.nodes.nodes[j];
                                 let q = ro.to_other(&Vector3::from(n.ball_centre));
-                                if q.norm() - n.ball_radius <= r_other {
+                                if !cap_clear(omap, &q, n.ball_radius) {
                                     scratch.cand.push(cand_of(n));
                                 }
                             }
@@ -599,7 +678,6 @@ fn detect(
                 st.asperities_tested += scratch.cand.len() as u64;
             }
             scratch.keep[ri].clear();
-            let lvl_other = &other.levels()[lo];
             let cands = std::mem::take(&mut scratch.cand);
             scratch.refine.clear();
             {
@@ -642,6 +720,29 @@ fn detect(
     st
 }
 
+/// The top-level nodes of each role whose ball inflated by `margin` is not proven outside the
+/// other's top level ([`DetectionCache::kept`]).
+fn kept_nodes(sa: &Side, sb: &Side, margin: f64) -> [Vec<u32>; 2] {
+    let ra = Role::new(sa, sb);
+    let rb = Role::new(sb, sa);
+    let mut out = [Vec::new(), Vec::new()];
+    for (ri, ro) in [&ra, &rb].into_iter().enumerate() {
+        let omap = &ro.other.shape.top().map;
+        let reach = omap.max();
+        for (j, n) in ro.me.shape.top().nodes.nodes.iter().enumerate() {
+            let q = ro.to_other(&Vector3::from(n.ball_centre));
+            let rho = n.ball_radius + margin;
+            if q.norm() - rho > reach * (1.0 + 1e-12) {
+                continue;
+            }
+            if !cap_clear(omap, &q, rho) {
+                out[ri].push(j as u32);
+            }
+        }
+    }
+    out
+}
+
 /// Splits the unresolved top-level cells in `scratch.refine` until each is cleared, shows an
 /// asperity, or can hide at most `eps` of radial penetration; cells within `link` of an
 /// asperity already found are left to its patch.
@@ -658,7 +759,6 @@ fn refine_top(
     st: &mut DetectStats,
 ) {
     let me = ro.me.shape;
-    let r_other = ro.other.shape.max_radius_about_origin();
     let mut budget = opts.refine_budget as u64;
     let l2 = link * link;
     for depth in 0..=opts.max_refine {
@@ -693,7 +793,7 @@ fn refine_top(
         let mut sub = std::mem::take(&mut scratch.next);
         sub.clear();
         sub_cands(me, &cells, &mut sub);
-        sub.retain(|c| ro.to_other(&c.centre).norm() - c.rho <= r_other);
+        sub.retain(|c| !cap_clear(&lvl_other.map, &ro.to_other(&c.centre), c.rho));
         budget -= sub.len() as u64;
         st.asperities_tested += sub.len() as u64;
         scratch.refine_next.clear();
@@ -959,6 +1059,7 @@ pub fn contact_pair_with(
     if d2 > reach * reach {
         cache.patches.clear();
         cache.last_stage = 0;
+        cache.detection = None;
         return Ok(PairResult::default());
     }
     if !(dt.is_finite() && dt >= 0.0) {
@@ -984,9 +1085,43 @@ pub fn contact_pair_with(
         rot: m_b,
     };
     let link = 2.0 * a.top().nodes.spacing.max(b.top().nodes.spacing);
-    let ds = detect(&sa, &sb, opts, link, scratch);
+    let rel = Role::new(&sa, &sb);
+    let counts = [a.top().nodes.len() as u32, b.top().nodes.len() as u32];
+    let coherent = opts.coherence && !opts.brute_force;
+    let warm = coherent
+        && cache.detection.as_ref().is_some_and(|d| {
+            d.node_counts == counts
+                && d.motion(
+                    &rel.rot,
+                    &rel.shift,
+                    a.max_radius_about_origin(),
+                    b.max_radius_about_origin(),
+                ) <= d.margin
+        });
+    if !warm {
+        cache.detection = None;
+    }
+    let ds = detect(
+        &sa,
+        &sb,
+        opts,
+        link,
+        scratch,
+        cache.detection.as_ref().map(|d| &d.kept),
+    );
+    if coherent && !warm {
+        let margin = opts.coherence_margin.max(0.0) * 0.5 * link;
+        cache.detection = Some(DetectionCache {
+            rotation: [0, 1, 2].map(|i| [0, 1, 2].map(|j| rel.rot[(i, j)])),
+            shift: [rel.shift.x, rel.shift.y, rel.shift.z],
+            margin,
+            node_counts: counts,
+            kept: kept_nodes(&sa, &sb, margin),
+        });
+    }
     cache.last_stage = ds.deepest_stage;
     let mut res = PairResult {
+        reused_detection: warm,
         nodes_tested: ds.nodes_tested,
         asperities_tested: ds.asperities_tested,
         unresolved_cells: ds.unresolved,
@@ -1064,8 +1199,25 @@ pub fn contact_pair_with(
                 (m_b.transpose() * (w - o_b)).normalize()
             }
         };
-        let da = deepest_point(&ra, start_a, h0, opts.deepest_iterations);
-        let db = deepest_point(&rb, start_b, h0, opts.deepest_iterations);
+        // warm: from the patch's last deepest points when they are near this step's deepest
+        // asperities (within a link), with a small initial step
+        let track = |start: Vector3<f64>, last: Option<[f64; 3]>| -> (Vector3<f64>, f64) {
+            match last {
+                Some(l) if warm => {
+                    let l = Vector3::from(l);
+                    if l.normalize().dot(&start.normalize()) >= (2.0 * h0).cos() {
+                        (l, h0 / 16.0)
+                    } else {
+                        (start, h0)
+                    }
+                }
+                _ => (start, h0),
+            }
+        };
+        let (sa0, ha) = track(start_a, cached.map(|c| c.deepest_a));
+        let (sb0, hb) = track(start_b, cached.map(|c| c.deepest_b));
+        let da = deepest_point(&ra, sa0, ha, opts.deepest_iterations);
+        let db = deepest_point(&rb, sb0, hb, opts.deepest_iterations);
         let (dep_a, dep_b) = (da.0.max(0.0), db.0.max(0.0));
         let penetration = match (dep_a > 0.0, dep_b > 0.0) {
             (true, true) => 0.5 * (dep_a + dep_b),
