@@ -222,7 +222,7 @@ pub struct DetectOptions {
     pub deepest_iterations: u32,
     /// Carry the detection between calls with the same [`PairCache`] ([`DetectionCache`]):
     /// while the relative motion stays below the margin, only the kept top-level cells are
-    /// tested and each patch's deepest points are searched from their last positions.
+    /// tested (the patches and their deepest-point searches are as in a full detection).
     pub coherence: bool,
     /// Motion allowance of [`DetectionCache`], as a fraction of the larger top-level node
     /// spacing d_p.
@@ -1109,7 +1109,9 @@ pub fn contact_pair_with(
         scratch,
         cache.detection.as_ref().map(|d| &d.kept),
     );
-    if coherent && !warm {
+    // the kept cells are planned from the second call of a pair near contact on (a single
+    // call with a fresh cache does not pay for them)
+    if coherent && !warm && cache.last_stage > 0 {
         let margin = opts.coherence_margin.max(0.0) * 0.5 * link;
         cache.detection = Some(DetectionCache {
             rotation: [0, 1, 2].map(|i| [0, 1, 2].map(|j| rel.rot[(i, j)])),
@@ -1199,25 +1201,8 @@ pub fn contact_pair_with(
                 (m_b.transpose() * (w - o_b)).normalize()
             }
         };
-        // warm: from the patch's last deepest points when they are near this step's deepest
-        // asperities (within a link), with a small initial step
-        let track = |start: Vector3<f64>, last: Option<[f64; 3]>| -> (Vector3<f64>, f64) {
-            match last {
-                Some(l) if warm => {
-                    let l = Vector3::from(l);
-                    if l.normalize().dot(&start.normalize()) >= (2.0 * h0).cos() {
-                        (l, h0 / 16.0)
-                    } else {
-                        (start, h0)
-                    }
-                }
-                _ => (start, h0),
-            }
-        };
-        let (sa0, ha) = track(start_a, cached.map(|c| c.deepest_a));
-        let (sb0, hb) = track(start_b, cached.map(|c| c.deepest_b));
-        let da = deepest_point(&ra, sa0, ha, opts.deepest_iterations);
-        let db = deepest_point(&rb, sb0, hb, opts.deepest_iterations);
+        let da = deepest_point(&ra, start_a, h0, opts.deepest_iterations);
+        let db = deepest_point(&rb, start_b, h0, opts.deepest_iterations);
         let (dep_a, dep_b) = (da.0.max(0.0), db.0.max(0.0));
         let penetration = match (dep_a > 0.0, dep_b > 0.0) {
             (true, true) => 0.5 * (dep_a + dep_b),
