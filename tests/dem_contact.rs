@@ -163,20 +163,25 @@ fn close_pose(
     (pa, Pose::new(e * d, random_rotation(rng)))
 }
 
+/// Hertz (E = 1e6) with friction μ = 0.5 and damping from the restitution coefficient.
+fn hertz_with_friction(poisson: f64, restitution: f64) -> ContactModel {
+    ContactModel {
+        normal: NormalLaw::Hertz {
+            youngs: 1e6,
+            poisson,
+        },
+        friction: 0.5,
+        restitution,
+        ..Default::default()
+    }
+}
+
 #[test]
 fn momentum_is_conserved_on_real_pairs() {
     let a = plan(&nist("ma165", 1, 10), 32);
     let b = plan(&nist("ma165", 2, 10), 32);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
-    let model = ContactModel {
-        normal: NormalLaw::Hertz {
-            youngs: 1e6,
-            poisson: 0.25,
-        },
-        friction: 0.5,
-        restitution: 0.7,
-        ..Default::default()
-    };
+    let model = hertz_with_friction(0.25, 0.7);
     let (mut worst_f, mut worst_t, mut contacts) = (0.0f64, 0.0f64, 0);
     for _ in 0..40 {
         let shrink = 0.55 + 0.2 * rng.random::<f64>();
@@ -562,15 +567,7 @@ fn warm_detection_matches_full_detection_along_a_trajectory() {
     let a = plan(&nist("ma165", 3, 10), 32);
     let b = plan(&nist("ma165", 4, 10), 32);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
-    let model = ContactModel {
-        normal: NormalLaw::Hertz {
-            youngs: 1e6,
-            poisson: 0.3,
-        },
-        friction: 0.5,
-        restitution: 0.8,
-        ..Default::default()
-    };
+    let model = hertz_with_friction(0.3, 0.8);
     let full = DetectOptions {
         coherence: false,
         ..Default::default()
