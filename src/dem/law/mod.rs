@@ -407,8 +407,13 @@ pub struct PatchGeometry {
     pub radius: f64,
     /// Overlap volume V (m³), for the volume law.
     pub volume: f64,
-    /// ∂V/∂x_B (m²): the volume law's force direction; zero for the other laws.
+    /// −∂V/∂x_B = ∂V/∂x_A (m²): the vector area ½(∫_{∂A∩B} n_A dS − ∫_{∂B∩A} n_B dS), the
+    /// volume law's force direction; zero for the other laws.
     pub volume_gradient: Vector3<f64>,
+    /// ½(M_A(c) − M_B(c)) (m³) with M_X(c) = ∫_{∂X∩other} (x − c) × n_X dS about the contact
+    /// point c: −∂V/∂θ_B for a rotation of B about c. With it the volume law's torque on B
+    /// about c is W'(V) times this couple (zero for the other laws).
+    pub volume_moment: Vector3<f64>,
     /// Unit normal from A into B.
     pub normal: Vector3<f64>,
     /// Velocity of B's material point minus A's at the contact point (m/s).
@@ -422,8 +427,12 @@ pub struct PatchGeometry {
 /// Forces of one patch from [`ContactModel::patch_response`] (on B; A gets the opposite).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct PatchForces {
-    /// Total force on B (N).
+    /// Total force on B (N), acting at the contact point.
     pub force: Vector3<f64>,
+    /// Couple on B about the contact point (N m; A gets the opposite): W'(V) times
+    /// [`PatchGeometry::volume_moment`] for the volume law, zero otherwise. It is elastic
+    /// (part of the potential force, not of `nonconservative`).
+    pub couple: Vector3<f64>,
     /// Its non-conservative part (damping + tangential), whose work with the full-step
     /// velocities is the energy dissipated (the tangential spring's stored energy included).
     pub nonconservative: Vector3<f64>,
@@ -469,10 +478,17 @@ impl ContactModel {
         });
         let f_normal = no.elastic + no.damping;
         let gl = g.volume_gradient.norm();
-        let dir = if matches!(self.normal, NormalLaw::Volume { .. }) && gl > 0.0 {
+        let volume_law = matches!(self.normal, NormalLaw::Volume { .. }) && gl > 0.0;
+        let dir = if volume_law {
             g.volume_gradient / gl
         } else {
             n
+        };
+        // W'(V) = elastic / |∂V/∂x|
+        let couple = if volume_law {
+            g.volume_moment * (no.elastic / gl)
+        } else {
+            Vector3::zeros()
         };
         rotate_spring(spring, &n, g.spin_about_normal, dt);
         let kt = self.tangential_ratio * no.stiffness;
@@ -484,6 +500,7 @@ impl ContactModel {
         };
         PatchForces {
             force: dir * f_normal + to.force,
+            couple,
             nonconservative: dir * no.damping + to.force,
             normal_force: f_normal,
             tangential_force: to.force,

@@ -1111,18 +1111,33 @@ pub fn contact_pair_with(
             vol_est[0].max(vol_est[1])
         };
         let mut vgrad = 0.5 * grad;
+        let mut vmoment = Vector3::zeros();
         if model.needs_volume() && (dep_a > 0.0 || dep_b > 0.0) {
-            // from both origins when both deepest points are inside, averaged
-            let qa = (dep_a > 0.0).then(|| volume::patch_volume(&ra, da.1, h0));
-            let qb = (dep_b > 0.0).then(|| volume::patch_volume(&rb, db.1, h0));
-            (volume, vgrad) = match (qa, qb) {
-                (Some(x), Some(y)) => {
-                    (0.5 * (x.volume + y.volume), 0.5 * (x.gradient - y.gradient))
+            // angular radius of the patch about each deepest direction: its farthest asperity of
+            // that role plus 1.5 node spacings (4 half-spacings when the role has none)
+            let mut lim = [0.0f64; 2];
+            for (i, s) in scratch.asperities.iter().enumerate() {
+                if scratch.parent[i] as usize == p {
+                    let axis = if s.role == 0 { da.1 } else { db.1 };
+                    let c = axis.normalize().dot(&s.dir).clamp(-1.0, 1.0);
+                    lim[s.role as usize] = lim[s.role as usize].max(c.acos());
                 }
-                (Some(x), None) => (x.volume, x.gradient),
-                (None, Some(y)) => (y.volume, -y.gradient),
-                _ => unreachable!(),
-            };
+            }
+            let pad = |sh: &RigidShape| 1.5 * sh.top().nodes.spacing / sh.mean_radius();
+            let lim = [
+                if count[0] > 0 {
+                    lim[0] + pad(a)
+                } else {
+                    4.0 * h0
+                },
+                if count[1] > 0 {
+                    lim[1] + pad(b)
+                } else {
+                    4.0 * h0
+                },
+            ];
+            (volume, vgrad, vmoment) =
+                volume::combined(&ra, &rb, dep_a > 0.0, dep_b > 0.0, da.1, db.1, lim, point);
         }
         // kinematics at the contact point
         let va = state_a.velocity + state_a.angular_velocity.cross(&(point - xa));
@@ -1141,6 +1156,7 @@ pub fn contact_pair_with(
                 } else {
                     Vector3::zeros()
                 },
+                volume_moment: vmoment,
                 normal,
                 relative_velocity: vb - va,
                 spin_about_normal: 0.5
@@ -1154,8 +1170,8 @@ pub fn contact_pair_with(
         let f_a = -f_b;
         res.force_on_b += f_b;
         res.force_on_a += f_a;
-        res.torque_on_a += (point - xa).cross(&f_a);
-        res.torque_on_b += (point - xb).cross(&f_b);
+        res.torque_on_a += (point - xa).cross(&f_a) - pf.couple;
+        res.torque_on_b += (point - xb).cross(&f_b) + pf.couple;
         let id = match cached {
             Some(c) if !new_cache.iter().any(|n| n.id == c.id) => c.id,
             _ => {

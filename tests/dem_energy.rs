@@ -1,0 +1,194 @@
+//! The volume law as a potential: the force and torque that `contact_pair` applies are minus
+//! the gradient of the overlap volume it reports (finite differences of V(pose) on real
+//! degree-20 pairs), two spheres against the lens (force W'(V)·πa² along the line of centres,
+//! no torque about the centres). Real particles are read from ../shared/data/sh/nist
+//! (relative to the repository root).
+
+use nalgebra::{UnitQuaternion, Vector3};
+use rand::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use shtool::dem::query::{DetectOptions, contact_pair_with};
+use shtool::dem::reference::{dense_surface, random_rotation, random_unit, touching_distance};
+use shtool::dem::{
+    BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, PairResult, Pose, RigidShape,
+    RigidShapeOptions,
+};
+use shtool::math::ShCoeffs;
+use shtool::shape::Particle;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+fn nist(family: &str, i: usize, degree: usize) -> Particle {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist");
+    shtool::dem::reference::nist_particle(&root, family, i, degree)
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn plan(p: &Particle) -> Arc<RigidShape> {
+    RigidShape::plan(p, &RigidShapeOptions::default()).unwrap()
+}
+
+fn state(pose: Pose) -> BodyState {
+    BodyState {
+        pose,
+        ..Default::default()
+    }
+}
+
+/// W = V (k = 1, m = 1): the force on B is −∂V/∂x_B, the torque −∂V/∂θ_B.
+fn unit_volume_law() -> ContactModel {
+    ContactModel {
+        normal: NormalLaw::Volume {
+            stiffness: 1.0,
+            exponent: 1.0,
+        },
+        ..Default::default()
+    }
+}
+
+fn eval(a: &RigidShape, pa: &Pose, b: &RigidShape, pb: &Pose, model: &ContactModel) -> PairResult {
+    contact_pair_with(
+        a,
+        &state(*pa),
+        b,
+        &state(*pb),
+        model,
+        0.0,
+        &mut PairCache::default(),
+        &mut ContactScratch::default(),
+        &DetectOptions::default(),
+    )
+    .unwrap()
+}
+
+fn volume(r: &PairResult) -> f64 {
+    r.patches.iter().map(|p| p.overlap_volume).sum()
+}
+
+#[test]
+fn volume_law_force_and_torque_are_the_gradient_of_the_overlap_volume() {
+    let a = plan(&nist("ma165", 1, 20));
+    let b = plan(&nist("ma165", 2, 20));
+    let model = unit_volume_law();
+    let (da, db) = (dense_surface(&a, 40), dense_surface(&b, 40));
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+    let scale = a.mean_radius().max(b.mean_radius());
+    let (mut worst_f, mut worst_t, mut worst_mom) = (0.0f64, 0.0f64, 0.0f64);
+    let mut poses = 0;
+    let mut tries = 0;
+    while poses < 4 {
+        tries += 1;
+        assert!(tries < 100, "too few overlapping poses found");
+        let pa = Pose::new(Vector3::zeros(), random_rotation(&mut rng));
+        let rb = random_rotation(&mut rng);
+        let e = random_unit(&mut rng);
+        let Some(s) = touching_distance(&a, &da, &pa, &b, &db, rb, e, 1e-7) else {
+            continue;
+        };
+        let pb = Pose::new(e * (0.985 * s), rb);
+        let r = eval(&a, &pa, &b, &pb, &model);
+        if !r.in_contact || volume(&r) <= 0.0 {
+            continue;
+        }
+        poses += 1;
+        let v0 = volume(&r);
+        let h = 1e-6 * scale;
+        let ha = 1e-6;
+        let mut fd_f = Vector3::zeros();
+        let mut fd_t = Vector3::zeros();
+        for k in 0..3 {
+            let mut ek = Vector3::zeros();
+            ek[k] = 1.0;
+            let shifted = |t: f64| Pose::new(pb.position + ek * t, pb.rotation);
+            let vp = volume(&eval(&a, &pa, &b, &shifted(h), &model));
+            let vm = volume(&eval(&a, &pa, &b, &shifted(-h), &model));
+            fd_f[k] = -(vp - vm) / (2.0 * h);
+            let turned = |t: f64| Pose::new(pb.position, UnitQuaternion::new(ek * t) * pb.rotation);
+            let vp = volume(&eval(&a, &pa, &b, &turned(ha), &model));
+            let vm = volume(&eval(&a, &pa, &b, &turned(-ha), &model));
+            fd_t[k] = -(vp - vm) / (2.0 * ha);
+        }
+        let ef = (r.force_on_b - fd_f).norm() / fd_f.norm();
+        let et = (r.torque_on_b - fd_t).norm() / (fd_f.norm() * scale);
+        let mom = (r.torque_on_a
+            + r.torque_on_b
+            + pa.position.cross(&r.force_on_a)
+            + pb.position.cross(&r.force_on_b))
+        .norm()
+            / (r.force_on_b.norm() * scale);
+        eprintln!(
+            "V = {v0:.6e}, patches {}: force {:?} vs FD {:?} (rel {ef:.2e}); torque rel {et:.2e} \
+             (|τ_B| = {:.3e}, FD {:.3e}); momentum {mom:.1e}",
+            r.patches.len(),
+            r.force_on_b.as_slice(),
+            fd_f.as_slice(),
+            r.torque_on_b.norm(),
+            fd_t.norm()
+        );
+        assert_eq!(r.force_on_a, -r.force_on_b);
+        worst_f = worst_f.max(ef);
+        worst_t = worst_t.max(et);
+        worst_mom = worst_mom.max(mom);
+    }
+    eprintln!("worst: force {worst_f:.2e}, torque {worst_t:.2e}, momentum {worst_mom:.1e}");
+    assert!(worst_f <= 1e-6, "force against −∂V/∂x_B: {worst_f:e}");
+    assert!(worst_t <= 1e-6, "torque against −∂V/∂θ_B: {worst_t:e}");
+    assert!(
+        worst_mom <= 1e-12,
+        "angular momentum residual {worst_mom:e}"
+    );
+}
+
+fn sphere(r: f64) -> Arc<RigidShape> {
+    let p = Particle::new(ShCoeffs::sphere(r, 0), [0.3, -0.2, 0.1]).unwrap();
+    plan(&p)
+}
+
+/// Two spheres: V is the lens volume, the force on B is W'(V)·πa² along the line of centres
+/// (a the radius of the circle where the spheres cross), and the torques about the centres
+/// vanish.
+#[test]
+fn volume_law_on_two_spheres_is_the_lens_force() {
+    let (r1, r2) = (1.0, 0.7);
+    let a = sphere(r1);
+    let b = sphere(r2);
+    let (k, m) = (3.0, 1.25);
+    let model = ContactModel {
+        normal: NormalLaw::Volume {
+            stiffness: k,
+            exponent: m,
+        },
+        ..Default::default()
+    };
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+    let mut worst = [0.0f64; 3];
+    for i in 0..8 {
+        let delta = 0.01 + 0.025 * i as f64;
+        let e = random_unit(&mut rng);
+        let pa = Pose::new(Vector3::new(0.1, 0.2, -0.3), random_rotation(&mut rng));
+        let d = r1 + r2 - delta;
+        let pb = Pose::new(pa.position + e * d, random_rotation(&mut rng));
+        let r = eval(&a, &pa, &b, &pb, &model);
+        assert_eq!(r.patches.len(), 1);
+        let lens = std::f64::consts::PI
+            * delta
+            * delta
+            * (d * d + 2.0 * d * (r1 + r2) - 3.0 * (r1 - r2).powi(2))
+            / (12.0 * d);
+        // crossing circle: a² = r1² − x², x = (d² + r1² − r2²)/(2d)
+        let x = (d * d + r1 * r1 - r2 * r2) / (2.0 * d);
+        let area = std::f64::consts::PI * (r1 * r1 - x * x);
+        let f = e * (k * m * lens.powf(m - 1.0) * area);
+        let ev = (volume(&r) - lens).abs() / lens;
+        let ef = (r.force_on_b - f).norm() / f.norm();
+        let et = r.torque_on_a.norm().max(r.torque_on_b.norm()) / (f.norm() * r1);
+        worst = [worst[0].max(ev), worst[1].max(ef), worst[2].max(et)];
+    }
+    eprintln!(
+        "two spheres, volume law: lens volume {:.1e}, force {:.1e}, torque {:.1e}",
+        worst[0], worst[1], worst[2]
+    );
+    assert!(worst[0] <= 1e-9, "lens volume {:e}", worst[0]);
+    assert!(worst[1] <= 1e-9, "force W'(V)·πa² {:e}", worst[1]);
+    assert!(worst[2] <= 1e-9, "torque about the centres {:e}", worst[2]);
+}
