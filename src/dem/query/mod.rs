@@ -846,6 +846,22 @@ fn deepest_point(
     best
 }
 
+/// Geometry of one patch between the deepest-point search and the law.
+struct PatchGeo {
+    p: usize,
+    count: [u32; 2],
+    area_mean: f64,
+    volume: f64,
+    vgrad: Vector3<f64>,
+    vmoment: Vector3<f64>,
+    da: (f64, Vector3<f64>, Vector3<f64>, Vector3<f64>),
+    db: (f64, Vector3<f64>, Vector3<f64>, Vector3<f64>),
+    penetration: f64,
+    normal: Vector3<f64>,
+    point: Vector3<f64>,
+    cached: Option<CachedPatch>,
+}
+
 /// (depth, SH direction, world point) of an asperity.
 type Deepest = (f64, Vector3<f64>, Vector3<f64>);
 
@@ -1011,6 +1027,7 @@ pub fn contact_pair_with(
             .nodes
             .equator_points
             .max(b.top().nodes.equator_points) as f64;
+    let mut geos: Vec<PatchGeo> = Vec::with_capacity(n_patches);
     for p in 0..n_patches {
         // deepest asperity of each role, areas, area-weighted normals
         let mut best: [Option<Deepest>; 2] = [None, None];
@@ -1105,40 +1122,129 @@ pub fn contact_pair_with(
         } else {
             area[0].max(area[1])
         };
-        let mut volume = if count[0] > 0 && count[1] > 0 {
+        let volume = if count[0] > 0 && count[1] > 0 {
             0.5 * (vol_est[0] + vol_est[1])
         } else {
             vol_est[0].max(vol_est[1])
         };
-        let mut vgrad = 0.5 * grad;
-        let mut vmoment = Vector3::zeros();
-        if model.needs_volume() && (dep_a > 0.0 || dep_b > 0.0) {
-            // angular radius of the patch about each deepest direction: its farthest asperity of
-            // that role plus 1.5 node spacings (4 half-spacings when the role has none)
-            let mut lim = [0.0f64; 2];
-            for (i, s) in scratch.asperities.iter().enumerate() {
-                if scratch.parent[i] as usize == p {
-                    let axis = if s.role == 0 { da.1 } else { db.1 };
-                    let c = axis.normalize().dot(&s.dir).clamp(-1.0, 1.0);
-                    lim[s.role as usize] = lim[s.role as usize].max(c.acos());
-                }
-            }
-            let pad = |sh: &RigidShape| 1.5 * sh.top().nodes.spacing / sh.mean_radius();
-            let lim = [
-                if count[0] > 0 {
-                    lim[0] + pad(a)
-                } else {
-                    4.0 * h0
-                },
-                if count[1] > 0 {
-                    lim[1] + pad(b)
-                } else {
-                    4.0 * h0
-                },
-            ];
-            (volume, vgrad, vmoment) =
-                volume::combined(&ra, &rb, dep_a > 0.0, dep_b > 0.0, da.1, db.1, lim, point);
+        let vgrad = 0.5 * grad;
+        geos.push(PatchGeo {
+            p,
+            count,
+            area_mean,
+            volume,
+            vgrad,
+            vmoment: Vector3::zeros(),
+            da,
+            db,
+            penetration,
+            normal,
+            point,
+            cached,
+        });
+    }
+    if model.needs_volume() {
+        // each patch's quadrature stops where another patch's deepest direction (same role)
+        // is nearer, so that no overlap is counted twice
+        let axes: Vec<[Option<Vector3<f64>>; 2]> = geos
+            .iter()
+            .map(|g| {
+                [
+                    (g.da.0 > 0.0).then_some(g.da.1),
+                    (g.db.0 > 0.0).then_some(g.db.1),
+                ]
+            })
+            .collect();
+        // patches whose deepest-point searches ended on the same maximum (per role) are one
+        // region: the first of them integrates it over the asperities of all, the others
+        // leave that role out
+        let same =
+            |x: &Vector3<f64>, y: &Vector3<f64>| 1.0 - x.normalize().dot(&y.normalize()) < 1e-8;
+        let owner: Vec<[usize; 2]> = (0..axes.len())
+            .map(|gi| {
+                std::array::from_fn(|r| match axes[gi][r] {
+                    Some(x) => (0..gi)
+                        .find(|&j| axes[j][r].is_some_and(|y| same(&x, &y)))
+                        .unwrap_or(gi),
+                    None => gi,
+                })
+            })
+            .collect();
+        let mut patch_owner = vec![[0usize; 2]; n_patches];
+        for (gi, g) in geos.iter().enumerate() {
+            patch_owner[g.p] = owner[gi];
         }
+        for (gi, g) in geos.iter_mut().enumerate() {
+            let (dep_a, dep_b) = (g.da.0.max(0.0), g.db.0.max(0.0));
+            let use_r = [
+                dep_a > 0.0 && owner[gi][0] == gi,
+                dep_b > 0.0 && owner[gi][1] == gi,
+            ];
+            if !(use_r[0] || use_r[1]) {
+                g.volume = 0.0;
+                g.vgrad = Vector3::zeros();
+                continue;
+            }
+            let (da, db, point) = (g.da, g.db, g.point);
+            let others = |r: usize| -> Vec<Vector3<f64>> {
+                axes.iter()
+                    .enumerate()
+                    .filter(|&(j, _)| owner[j][r] == j && j != gi)
+                    .filter_map(|(_, ax)| ax[r])
+                    .collect()
+            };
+            let others = [others(0), others(1)];
+            {
+                // angular radius of the region about each deepest direction: its farthest
+                // asperity of that role plus 1.5 node spacings (4 half-spacings when the role
+                // has none)
+                let mut lim = [0.0f64; 2];
+                let mut count = [0u32; 2];
+                for (i, s) in scratch.asperities.iter().enumerate() {
+                    let r = s.role as usize;
+                    if patch_owner[scratch.parent[i] as usize][r] == gi {
+                        let axis = if r == 0 { da.1 } else { db.1 };
+                        let c = axis.normalize().dot(&s.dir).clamp(-1.0, 1.0);
+                        lim[r] = lim[r].max(c.acos());
+                        count[r] += 1;
+                    }
+                }
+                let pad = |sh: &RigidShape| 1.5 * sh.top().nodes.spacing / sh.mean_radius();
+                let lim = [
+                    if count[0] > 0 {
+                        2.0 * lim[0] + 2.0 * pad(a)
+                    } else {
+                        4.0 * h0
+                    },
+                    if count[1] > 0 {
+                        2.0 * lim[1] + 2.0 * pad(b)
+                    } else {
+                        4.0 * h0
+                    },
+                ];
+                (g.volume, g.vgrad, g.vmoment) = volume::combined(
+                    &ra, &rb, use_r[0], use_r[1], da.1, db.1, lim, &others, point,
+                );
+            }
+        }
+    }
+    let v_total: f64 = geos.iter().map(|g| g.volume).sum();
+    let volume_law = matches!(model.normal, super::law::NormalLaw::Volume { .. });
+    for g in geos {
+        let PatchGeo {
+            count,
+            area_mean,
+            volume,
+            vgrad,
+            vmoment,
+            penetration,
+            normal,
+            point,
+            cached,
+            da,
+            db,
+            ..
+        } = g;
         // kinematics at the contact point
         let va = state_a.velocity + state_a.angular_velocity.cross(&(point - xa));
         let vb = state_b.velocity + state_b.angular_velocity.cross(&(point - xb));
@@ -1150,7 +1256,10 @@ pub fn contact_pair_with(
             &PatchGeometry {
                 penetration,
                 radius: hertz_r,
-                volume,
+                // the volume law's energy is W of the pair's whole overlap volume, shared
+                // among the patches in proportion to their volumes (a potential however the
+                // overlap is split into patches)
+                volume: if volume_law { v_total } else { volume },
                 volume_gradient: if model.needs_volume() {
                     vgrad
                 } else {
@@ -1166,6 +1275,11 @@ pub fn contact_pair_with(
             &mut spring,
             dt,
         );
+        let elastic_energy = if volume_law && v_total > 0.0 {
+            pf.elastic_energy * (volume / v_total)
+        } else {
+            pf.elastic_energy
+        };
         let f_b = pf.force;
         let f_a = -f_b;
         res.force_on_b += f_b;
@@ -1195,7 +1309,7 @@ pub fn contact_pair_with(
             normal_force: pf.normal_force,
             tangential_force: pf.tangential_force,
             slip: pf.slip,
-            elastic_energy: pf.elastic_energy,
+            elastic_energy,
             tangential_energy: pf.tangential_energy,
             nonconservative_force: pf.nonconservative,
             damping_dissipated: pf.damping_dissipated,

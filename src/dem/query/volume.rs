@@ -159,7 +159,12 @@ fn my_radius(ro: &Role, us: &[Vector3<f64>], out: &mut [f64]) {
 
 /// V and ∂V/∂x_me of the patch around my SH direction `axis` (my surface point there must be
 /// inside the other body); `h0`: a first angular step for the boundary search.
-pub(super) fn patch_volume(ro: &Role, axis: Vector3<f64>, alpha_lim: f64) -> PatchVolume {
+pub(super) fn patch_volume(
+    ro: &Role,
+    axis: Vector3<f64>,
+    alpha_lim: f64,
+    others: &[Vector3<f64>],
+) -> PatchVolume {
     let e = axis.normalize();
     let (e1, e2) = tangent_basis(&e);
     let dir = |a: f64, psi: f64| {
@@ -172,7 +177,25 @@ pub(super) fn patch_volume(ro: &Role, axis: Vector3<f64>, alpha_lim: f64) -> Pat
         .map(|k| std::f64::consts::TAU * k as f64 / n_psi as f64)
         .collect();
     let pi = std::f64::consts::PI;
-    let a_end = alpha_lim.clamp(1e-6, pi);
+    // each ray ends at the patch's angular radius, or earlier where the direction is nearer
+    // another patch's deepest direction (the bisecting great circle of the two axes):
+    // u(α)·(e − e_q) = A cos α + B sin α vanishes at α = atan2(B, A) + π/2
+    let a_end: Vec<f64> = psis
+        .iter()
+        .map(|&psi| {
+            let (sp, cp) = psi.sin_cos();
+            let t = e1 * cp + e2 * sp;
+            let mut end = alpha_lim.clamp(1e-6, pi);
+            for q in others {
+                let d = e - q.normalize();
+                let a = e.dot(&d);
+                if a > 1e-15 {
+                    end = end.min(t.dot(&d).atan2(a) + 0.5 * pi);
+                }
+            }
+            end
+        })
+        .collect();
     let mut us = vec![Vector3::zeros(); n_psi];
     let mut rr = vec![0.0; n_psi];
     let mut pts = vec![Vector3::zeros(); n_psi];
@@ -190,10 +213,10 @@ pub(super) fn patch_volume(ro: &Role, axis: Vector3<f64>, alpha_lim: f64) -> Pat
     let (mut b_lo, mut b_hi, mut b_flo, mut b_fhi, mut b_k) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for j in 1..=N_MARCH {
-        let a_prev = a_end * (j - 1) as f64 / N_MARCH as f64;
-        let a_now = a_end * j as f64 / N_MARCH as f64;
+        let f_prev = (j - 1) as f64 / N_MARCH as f64;
+        let f_now = j as f64 / N_MARCH as f64;
         for k in 0..n_psi {
-            us[k] = dir(a_now, psis[k]);
+            us[k] = dir(a_end[k] * f_now, psis[k]);
         }
         my_radius(ro, &us, &mut rr);
         for k in 0..n_psi {
@@ -201,6 +224,7 @@ pub(super) fn patch_volume(ro: &Role, axis: Vector3<f64>, alpha_lim: f64) -> Pat
         }
         margin(ro, &pts, &mut m);
         for k in 0..n_psi {
+            let (a_prev, a_now) = (a_end[k] * f_prev, a_end[k] * f_now);
             if (prev[k] > 0.0) != (m[k] > 0.0) {
                 // the inside end first
                 if prev[k] > 0.0 {
@@ -258,7 +282,7 @@ pub(super) fn patch_volume(ro: &Role, axis: Vector3<f64>, alpha_lim: f64) -> Pat
     }
     for (k, s0) in start.iter().enumerate() {
         if let Some(a0) = s0 {
-            intervals.push((k, *a0, a_end));
+            intervals.push((k, *a0, a_end[k]));
         }
     }
     // quadrature nodes: Gauss–Legendre on every interval, trapezoid in ψ
@@ -371,12 +395,13 @@ pub(super) fn combined(
     ua: Vector3<f64>,
     ub: Vector3<f64>,
     alpha_lim: [f64; 2],
+    others: &[Vec<Vector3<f64>>; 2],
     point: Vector3<f64>,
 ) -> (f64, Vector3<f64>, Vector3<f64>) {
     // M(c) = M(O) + (O − c) × S
     let about = |q: &PatchVolume, o: Vector3<f64>| q.moment + (o - point).cross(&q.gradient);
-    let qa = use_a.then(|| patch_volume(ra, ua, alpha_lim[0]));
-    let qb = use_b.then(|| patch_volume(rb, ub, alpha_lim[1]));
+    let qa = use_a.then(|| patch_volume(ra, ua, alpha_lim[0], &others[0]));
+    let qb = use_b.then(|| patch_volume(rb, ub, alpha_lim[1], &others[1]));
     if std::env::var_os("SHTOOL_VOLDEBUG").is_some() {
         if let (Some(x), Some(y)) = (&qa, &qb) {
             eprintln!(
