@@ -192,3 +192,69 @@ fn volume_law_on_two_spheres_is_the_lens_force() {
     assert!(worst[1] <= 1e-9, "force W'(V)·πa² {:e}", worst[1]);
     assert!(worst[2] <= 1e-9, "torque about the centres {:e}", worst[2]);
 }
+
+/// The first contact of `examples/dem/collision.toml` (two ma165 grains at degree 20, volume
+/// law, elastic, steps 0–130: one spinning contact at steps 51–107) through `shtool simulate`:
+/// `total` stays within 1e-4 of its start and the linear momentum within 1e-12.
+#[test]
+fn elastic_volume_law_collision_conserves_the_ledger_through_one_contact() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let data = root.join("../shared/data/sh/nist/ma165");
+    for i in [1, 2] {
+        let f = data.join(format!("ma165-anm-{i:05}.dat"));
+        assert!(f.exists(), "real data missing: {}", f.display());
+    }
+    let text = std::fs::read_to_string(root.join("examples/dem/collision.toml"))
+        .expect("examples/dem/collision.toml")
+        .replace(
+            "../../../shared/data",
+            &root.join("../shared/data").to_string_lossy(),
+        )
+        .replace("steps = 10000", "steps = 130")
+        .replace("output_every = 5", "output_every = 1");
+    let dir = std::env::temp_dir().join(format!("shtool-dem-energy-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("collision.toml");
+    std::fs::write(&scene, text).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_shtool"))
+        .arg("simulate")
+        .arg(&scene)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let series = std::fs::read_to_string(dir.join("out/series.csv")).unwrap();
+    let mut lines = series.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    let (ct, cc, cp) = (col("total"), col("contacts"), col("px"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let (t0, p0) = (rows[0][ct], rows[0][cp]);
+    let in_contact = rows.iter().filter(|r| r[cc] > 0.0).count();
+    let worst = rows
+        .iter()
+        .map(|r| (r[ct] - t0).abs() / t0)
+        .fold(0.0, f64::max);
+    let worst_p = rows
+        .iter()
+        .map(|r| (r[cp] - p0).abs() / p0.abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "collision: {in_contact} rows in contact, worst |Δtotal|/total {worst:.2e}, px {worst_p:.1e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(
+        in_contact >= 30,
+        "the grains should be in contact ({in_contact} rows)"
+    );
+    assert!(worst <= 1e-4, "energy drift {worst:e}");
+    assert!(worst_p <= 1e-12, "momentum drift {worst_p:e}");
+}

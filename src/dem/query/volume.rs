@@ -11,9 +11,10 @@
 //! poses. The integrand of V vanishes at α_max, so an error in α_max enters only to second
 //! order. The moment ∫ (x − O) × n dS = −∫_P r² u × ∇_S r dΩ comes from the same nodes and
 //! weights; the volume law's force and torque are W'(V) times these (see [`combined`]).
-//! Assumptions: P is star-shaped about the deepest direction in (α, ψ) and each ray enters the
-//! other body once — true for two spheres and for the convex-looking caps of real contacts;
-//! measured against quasi-Monte-Carlo in `docs/contact.md`.
+//! Every ray ψ is marched from the deepest direction to the patch's angular radius and
+//! integrated over each interval where it is inside (P need not be star-shaped); it stops at
+//! the bisector of another patch's deepest direction. Assumption left: each ray from my origin
+//! enters the other body once. Measured in `docs/contact.md` and `docs/simulation.md`.
 
 use super::{Role, tangent_basis};
 use crate::math::GaussLegendre;
