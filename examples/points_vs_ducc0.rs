@@ -76,17 +76,21 @@ fn main() {
     let refs = read_f64(&dir.join("ref.f64"));
     let k = refs.len() / 3;
     let rmax = (0..k).map(|i| refs[3 * i].abs()).fold(0.0, f64::max);
-    let ev = PointEvaluator::new(&c);
+    let ev_new = PointEvaluator::new(&c);
+    let ev_old = ev_new.clone().legendre_only();
     let npts = dirs.len();
     println!("degree {l}, {npts} directions, reference at the first {k} (max |r| {rmax:.3})");
-    for isa in supported_isas() {
+    for (isa, ev, form) in supported_isas()
+        .into_iter()
+        .flat_map(|i| [(i, &ev_new, "chebyshev"), (i, &ev_old, "legendre")])
+    {
         with_isa(isa, || {
             let mut out = vec![0.0; npts];
             let mut g = vec![RGrad::default(); npts];
             let report = |name: &str, (med, lo, hi): (f64, f64, f64), err: f64, gerr: f64| {
                 let rate = |t: f64| npts as f64 / t / 1e6;
                 println!(
-                    "{:9} {name:22} {:6.2} M points/s (median of {reps}; {:.2}-{:.2})  \
+                    "{:9} {form:9} {name:19} {:6.2} M points/s (median of {reps}; {:.2}-{:.2})  \
                      max|r err| {err:.2e} (rel {:.2e})  max|grad err| {gerr:.2e}",
                     isa.name(),
                     rate(med),

@@ -28,6 +28,7 @@ use super::extended_range::XNum;
 use super::legendre::{FLUSH_BELOW, P00, alpha, beta, deriv_e, sectoral_factor};
 use super::simd::MulAdd;
 use super::trig;
+use super::vector::Vf;
 
 /// Largest degree handled by the vectorised path; higher degrees use extended-range seeds.
 pub const FAST_PATH_MAX_DEGREE: usize = 1500;
@@ -95,6 +96,122 @@ struct CTerm {
     z: f64,
 }
 
+/// Largest degree evaluated through the Chebyshev streams (above it the Legendre Clenshaw
+/// kernels run). The U-series of Q_n^m loses accuracy as the range of Q_n^m between the poles
+/// and the equator grows with n and m: measured against the Legendre kernels (differences
+/// relative to Σ|c|), 9e-16 at degree 20, 6e-15 at 25, 3e-14 at 31, 1.5e-12 at 40.
+pub const CHEB_MAX_DEGREE: usize = 32;
+
+/// Every order m of the expansion in Chebyshev polynomials of the second kind: with
+/// Q_n^m(x) = P̄_n^m(cos θ)/sin^m θ (a polynomial of degree n − m in x = cos θ),
+/// Σ_n a_nm Q_n^m(x) = Σ_k α_mk U_k(x) and likewise β_mk for the b_nm. Every U-series is
+/// summed by Clenshaw's recurrence b_k = c_k + 2x b_{k+1} − b_{k+2} (value b_0): one fused
+/// multiply-add and one subtraction per term, no per-term recurrence coefficient.
+#[derive(Debug, Clone)]
+struct ChebStreams {
+    /// (α_mk, β_mk), k descending, order m at `off[m]..off[m + 1]`.
+    v: Vec<[f64; 2]>,
+    off: Vec<usize>,
+    /// m ≥ 1: (α_mk, β_mk, δα_mk, δβ_mk), k descending from N − m + 1 (α, β zero there), with
+    /// Σ δα_mk U_k = m x A_m − (1 − x²) A'_m (so Σ_n a_nm dP̄_n^m/dθ = sin^(m−1) θ Σ δα_mk U_k);
+    /// order m at `goff[m]..goff[m + 1]` (`goff[0] = goff[1]`).
+    g: Vec<[f64; 4]>,
+    goff: Vec<usize>,
+    /// m = 0 for the gradient: (α_0k, ζ_k), with Σ ζ_k U_k = −Σ_n a_n0 sqrt(n(n+1)/2) Q_n^1
+    /// (dP̄_n^0/dθ = −sqrt(n(n+1)/2) sin θ Q_n^1), k descending from N.
+    g0: Vec<[f64; 2]>,
+}
+
+impl ChebStreams {
+    /// The streams of `c` (every coefficient times `scale`).
+    fn new(c: &ShCoeffs, scale: f64) -> Self {
+        let l = c.degree();
+        let (mut v, mut off, mut g, mut goff) = (vec![], vec![], vec![], vec![]);
+        let mut zeta = vec![0.0; l + 1];
+        let mut alpha0 = vec![];
+        let mut fm = P00;
+        for m in 0..=l {
+            if m == 1 {
+                fm = P00 * sectoral_factor(1);
+            } else if m > 1 {
+                fm *= sectoral_factor(m);
+            }
+            off.push(v.len());
+            goff.push(g.len());
+            let len = l - m + 1;
+            // U-coefficients of Q_n^m for n = m, m + 1, …: Q_m^m = F_m, Q_n = α x Q_{n−1} − β Q_{n−2},
+            // with x U_0 = U_1/2 and x U_k = (U_{k+1} + U_{k−1})/2
+            let (mut prev, mut cur) = (vec![0.0; len + 1], vec![0.0; len + 1]);
+            cur[0] = fm * scale;
+            let (mut da, mut db) = (vec![0.0; len], vec![0.0; len]);
+            for k in 0..len {
+                let n = m + k;
+                if k > 0 {
+                    let (al, be) = (alpha(n, m), beta(n, m));
+                    let mut next = vec![0.0; len + 1];
+                    for j in 0..k {
+                        next[j + 1] += 0.5 * al * cur[j];
+                        if j > 0 {
+                            next[j - 1] += 0.5 * al * cur[j];
+                        }
+                    }
+                    for j in 0..=k {
+                        next[j] -= be * prev[j];
+                    }
+                    prev = std::mem::replace(&mut cur, next);
+                }
+                let (a, b) = (c.a(n, m), c.b(n, m));
+                let z = if m == 1 {
+                    -c.a(n, 0) * ((n * (n + 1)) as f64 / 2.0).sqrt()
+                } else {
+                    0.0
+                };
+                for j in 0..=k {
+                    da[j] += a * cur[j];
+                    db[j] += b * cur[j];
+                    zeta[j] += z * cur[j];
+                }
+            }
+            for j in (0..len).rev() {
+                v.push([da[j], db[j]]);
+            }
+            if m == 0 {
+                alpha0 = da;
+            } else {
+                let (ta, tb) = (theta_series(&da, m), theta_series(&db, m));
+                for j in (0..=len).rev() {
+                    let (a, b) = if j < len { (da[j], db[j]) } else { (0.0, 0.0) };
+                    g.push([a, b, ta[j], tb[j]]);
+                }
+            }
+        }
+        off.push(v.len());
+        goff.push(g.len());
+        let g0 = (0..=l).rev().map(|j| [alpha0[j], zeta[j]]).collect();
+        ChebStreams {
+            v,
+            off,
+            g,
+            goff,
+            g0,
+        }
+    }
+}
+
+/// U-coefficients (one more than `d`) of m x S − (1 − x²) S' for S = Σ d_k U_k, from
+/// (1 − x²) U_k' = (k + 1) U_{k−1} − k x U_k and x U_k = (U_{k+1} + U_{k−1})/2: term k gives
+/// (m + k)/2 to U_{k+1} and (m − k − 2)/2 to U_{k−1}.
+fn theta_series(d: &[f64], m: usize) -> Vec<f64> {
+    let mut e = vec![0.0; d.len() + 1];
+    for (k, &dk) in d.iter().enumerate() {
+        e[k + 1] += dk * (m + k) as f64 / 2.0;
+        if k > 0 {
+            e[k - 1] += dk * (m as f64 - k as f64 - 2.0) / 2.0;
+        }
+    }
+    e
+}
+
 /// Evaluates one expansion at many directions.
 #[derive(Debug, Clone)]
 pub struct PointEvaluator {
@@ -105,7 +222,9 @@ pub struct PointEvaluator {
     zonal_d: Vec<f64>,
     /// Clenshaw streams, order m at `offsets[m]..offsets[m + 1]` (same lengths as `terms`).
     clen: Vec<CTerm>,
-    /// 1 / the power-of-two scale folded into `clen`.
+    /// Chebyshev streams for degrees ≤ [`CHEB_MAX_DEGREE`] (the batch kernels' fast path).
+    cheb: Option<ChebStreams>,
+    /// 1 / the power-of-two scale folded into `clen` and `cheb`.
     unscale: f64,
     /// Smallest |sin θ| with sin^degree θ ≥ [`FLUSH_BELOW`] (with a margin).
     s_min: f64,
@@ -301,6 +420,7 @@ impl PointEvaluator {
         }
         PointEvaluator {
             degree: l,
+            cheb: (l <= CHEB_MAX_DEGREE).then(|| ChebStreams::new(c, scale)),
             terms,
             offsets,
             zonal_d,
@@ -313,6 +433,14 @@ impl PointEvaluator {
             },
             coeffs: c.clone(),
         }
+    }
+
+    /// The same evaluator without the Chebyshev streams: the batch calls run the Legendre
+    /// Clenshaw kernels at every degree (for benchmarks and cross-checks of the two forms).
+    #[doc(hidden)]
+    pub fn legendre_only(mut self) -> Self {
+        self.cheb = None;
+        self
     }
 
     /// Degree N of the expansion.
@@ -370,7 +498,13 @@ impl PointEvaluator {
     /// Values at up to [`LANES`] lanes (`out.len()` of them).
     fn value_lanes(&self, lanes: &Lanes<W>, out: &mut [f64]) {
         let n = out.len();
-        if self.degree <= FAST_PATH_MAX_DEGREE {
+        if let Some(ch) = &self.cheb {
+            let mut r = [0.0; W];
+            cheb_value(self.degree, ch, lanes, &mut r);
+            for k in 0..n {
+                out[k] = r[k] * self.unscale;
+            }
+        } else if self.degree <= FAST_PATH_MAX_DEGREE {
             let mut r = [0.0; W];
             let flush = !self.no_flush(&lanes.s);
             clenshaw_value(self.degree, &self.clen, &self.offsets, lanes, flush, &mut r);
@@ -393,7 +527,17 @@ impl PointEvaluator {
     /// Values and gradients at up to [`LANES`] lanes (`out.len()` of them).
     fn grad_lanes(&self, lanes: &Lanes<W>, out: &mut [RGrad]) {
         let n = out.len();
-        if self.degree <= FAST_PATH_MAX_DEGREE {
+        if let Some(ch) = &self.cheb {
+            let (mut r, mut dt, mut dp) = ([0.0; W], [0.0; W], [0.0; W]);
+            cheb_grad(self.degree, ch, lanes, &mut r, &mut dt, &mut dp);
+            for k in 0..n {
+                out[k] = RGrad {
+                    r: r[k] * self.unscale,
+                    dr_dtheta: dt[k] * self.unscale,
+                    dr_dphi: dp[k] * self.unscale,
+                };
+            }
+        } else if self.degree <= FAST_PATH_MAX_DEGREE {
             for h in 0..n.div_ceil(WG) {
                 let half = lanes.half(h);
                 let (mut r, mut dt, mut dp) = ([0.0; WG], [0.0; WG], [0.0; WG]);
@@ -1017,6 +1161,170 @@ crate::dispatch_kernel!(fn clenshaw_value(l: usize, terms: &[CTerm], offsets: &[
 crate::dispatch_kernel!(fn clenshaw_grad_plain(l: usize, terms: &[CTerm], offsets: &[usize], g: &Lanes<WG>, r: &mut [f64; WG], dt: &mut [f64; WG], dp: &mut [f64; WG]) => clenshaw_grad_plain_impl);
 crate::dispatch_kernel!(fn clenshaw_grad_flush(l: usize, terms: &[CTerm], offsets: &[usize], g: &Lanes<WG>, r: &mut [f64; WG], dt: &mut [f64; WG], dp: &mut [f64; WG]) => clenshaw_grad_flush_impl);
 
+/// Clenshaw sums of `C` U-series at once (coefficients `tm`, k descending) at the lanes of
+/// `y` = 2 cos θ: b_k = c_k + y b_{k+1} − b_{k+2}, two terms per trip (the running pair swaps
+/// roles).
+#[inline(always)]
+fn cheb_sums<V: Vf, const NV: usize, const C: usize>(tm: &[[f64; C]], y: &[V; NV]) -> [[V; NV]; C] {
+    let mut u = [[V::splat(0.0); NV]; C];
+    let mut v = u;
+    for i in 0..C {
+        u[i] = [V::splat(tm[0][i]); NV];
+    }
+    let mut pairs = tm[1..].chunks_exact(2);
+    for p in &mut pairs {
+        for i in 0..C {
+            let c = V::splat(p[0][i]);
+            for j in 0..NV {
+                v[i][j] = y[j].fma(u[i][j], c.sub(v[i][j]));
+            }
+        }
+        for i in 0..C {
+            let c = V::splat(p[1][i]);
+            for j in 0..NV {
+                u[i][j] = y[j].fma(v[i][j], c.sub(u[i][j]));
+            }
+        }
+    }
+    if let [t] = pairs.remainder() {
+        for i in 0..C {
+            let c = V::splat(t[i]);
+            for j in 0..NV {
+                u[i][j] = y[j].fma(u[i][j], c.sub(v[i][j]));
+            }
+        }
+    }
+    u
+}
+
+/// r at `NV · V::LANES` lanes from the Chebyshev streams: with A_m, B_m the U-sums of order m
+/// and z = sin θ e^{iφ}, r = Re Σ_m (A_m − i B_m) z^m, summed by Horner's rule in z from the
+/// highest order down (sin^m θ cos mφ and sin^m θ sin mφ never formed; tiny sin θ underflows
+/// harmlessly since every A_m, B_m is a bounded polynomial value).
+#[inline(always)]
+fn cheb_value_impl<V: Vf, const NV: usize>(
+    l: usize,
+    ch: &ChebStreams,
+    g: &Lanes<W>,
+    r: &mut [f64; W],
+) {
+    let w = V::LANES;
+    let zero = [V::splat(0.0); NV];
+    let (mut y, mut zr, mut zi) = (zero, zero, zero);
+    for j in 0..NV {
+        let x = V::load(&g.x[j * w..]);
+        let s = V::load(&g.s[j * w..]);
+        y[j] = x.add(x);
+        zr[j] = s.mul(V::load(&g.cp[j * w..]));
+        zi[j] = s.mul(V::load(&g.sp[j * w..]));
+    }
+    let (mut wr, mut wi) = (zero, zero);
+    for m in (1..=l).rev() {
+        let [a, b] = cheb_sums::<V, NV, 2>(&ch.v[ch.off[m]..ch.off[m + 1]], &y);
+        for j in 0..NV {
+            let re = wr[j].fma(zr[j], a[j].sub(wi[j].mul(zi[j])));
+            wi[j] = wr[j].fma(zi[j], wi[j].mul(zr[j]).sub(b[j]));
+            wr[j] = re;
+        }
+    }
+    let [a0, _] = cheb_sums::<V, NV, 2>(&ch.v[ch.off[0]..ch.off[1]], &y);
+    for j in 0..NV {
+        wr[j]
+            .fma(zr[j], a0[j].sub(wi[j].mul(zi[j])))
+            .store(&mut r[j * w..]);
+    }
+}
+
+/// r and (∂r/∂θ, ∂r/∂φ) at the [`LANES`] lanes, `NV · V::LANES` at a time, from the Chebyshev
+/// streams: per order the U-sums of the values (A, B) and of the θ-derivative polynomials
+/// m x S − sin²θ S' (Σ_n c_n dP̄_n^m/dθ = sin^(m−1) θ times that); q cos mφ, q sin mφ with
+/// q = sin^(m−1) θ are rotated together.
+#[inline(always)]
+fn cheb_grad_impl<V: Vf, const NV: usize>(
+    l: usize,
+    ch: &ChebStreams,
+    g: &Lanes<W>,
+    r: &mut [f64; W],
+    dt: &mut [f64; W],
+    dp: &mut [f64; W],
+) {
+    let w = V::LANES;
+    let zero = [V::splat(0.0); NV];
+    // NV vectors per group (the four sums of a group fill the registers), groups one after another
+    for h in 0..W / (NV * w) {
+        let o = h * NV * w;
+        let (mut y, mut s) = (zero, zero);
+        let (mut sc, mut ss, mut cq, mut sq) = (zero, zero, zero, zero);
+        for j in 0..NV {
+            let at = o + j * w;
+            let x = V::load(&g.x[at..]);
+            y[j] = x.add(x);
+            s[j] = V::load(&g.s[at..]);
+            cq[j] = V::load(&g.cp[at..]);
+            sq[j] = V::load(&g.sp[at..]);
+            sc[j] = s[j].mul(cq[j]);
+            ss[j] = s[j].mul(sq[j]);
+        }
+        let [a0, z0] = cheb_sums::<V, NV, 2>(&ch.g0, &y);
+        let (mut ar, mut at, mut ap) = (a0, zero, zero);
+        for j in 0..NV {
+            at[j] = s[j].mul(z0[j]);
+        }
+        for m in 1..=l {
+            if m > 1 {
+                for j in 0..NV {
+                    let c2 = cq[j].mul(sc[j]).sub(sq[j].mul(ss[j]));
+                    sq[j] = sq[j].fma(sc[j], cq[j].mul(ss[j]));
+                    cq[j] = c2;
+                }
+            }
+            let [a, b, da, db] = cheb_sums::<V, NV, 4>(&ch.g[ch.goff[m]..ch.goff[m + 1]], &y);
+            let mf = V::splat(m as f64);
+            for j in 0..NV {
+                let v = cq[j].fma(a[j], sq[j].mul(b[j]));
+                ar[j] = s[j].fma(v, ar[j]);
+                at[j] = cq[j].fma(da[j], sq[j].fma(db[j], at[j]));
+                let u = cq[j].mul(b[j]).sub(sq[j].mul(a[j]));
+                ap[j] = mf.mul(s[j]).fma(u, ap[j]);
+            }
+        }
+        for j in 0..NV {
+            let at_ = o + j * w;
+            ar[j].store(&mut r[at_..]);
+            at[j].store(&mut dt[at_..]);
+            ap[j].store(&mut dp[at_..]);
+        }
+    }
+}
+
+/// Runs a Chebyshev kernel with the vectors of the kernel path ([`super::simd::isa`]): 256-bit
+/// FMA vectors on AVX2 and AVX-512, plain 4-lane arrays on the portable path; `$nv` vectors of
+/// four lanes per group.
+macro_rules! cheb_dispatch {
+    (fn $name:ident($($arg:ident : $ty:ty),*) => $imp:ident, $nv:expr) => {
+        fn $name($($arg: $ty),*) {
+            #[cfg(target_arch = "x86_64")]
+            {
+                use super::vector::A2;
+                #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+                fn k512($($arg: $ty),*) { $imp::<A2, $nv>($($arg),*) }
+                #[target_feature(enable = "avx2,fma")]
+                fn k256($($arg: $ty),*) { $imp::<A2, $nv>($($arg),*) }
+                match super::simd::isa() {
+                    // SAFETY: the CPU was checked for these features at run time.
+                    super::simd::Isa::Avx512 => return unsafe { k512($($arg),*) },
+                    super::simd::Isa::Avx2Fma => return unsafe { k256($($arg),*) },
+                    super::simd::Isa::Portable => {}
+                }
+            }
+            $imp::<super::vector::P4, $nv>($($arg),*)
+        }
+    };
+}
+
+cheb_dispatch!(fn cheb_value(l: usize, ch: &ChebStreams, g: &Lanes<W>, r: &mut [f64; W]) => cheb_value_impl, 2);
+cheb_dispatch!(fn cheb_grad(l: usize, ch: &ChebStreams, g: &Lanes<W>, r: &mut [f64; W], dt: &mut [f64; W], dp: &mut [f64; W]) => cheb_grad_impl, 1);
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1150,6 +1458,55 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The Chebyshev streams against the Legendre Clenshaw kernels (independent forms of the
+    /// same sums) at every degree they serve, including both poles and tiny sin θ.
+    #[test]
+    fn chebyshev_streams_match_legendre_kernels() {
+        let mut worst = (0.0f64, 0.0f64);
+        for l in [0, 1, 2, 3, 7, 20, 31, 32, 33] {
+            let c = test_coeffs(l);
+            let ev = PointEvaluator::new(&c);
+            assert_eq!(ev.cheb.is_some(), l <= CHEB_MAX_DEGREE);
+            let old = ev.clone().legendre_only();
+            let dirs: Vec<(f64, f64)> = (0..61)
+                .map(|i| {
+                    let u = (i as f64 + 0.5) / 61.0;
+                    (u * std::f64::consts::PI, 6.1 * u + 0.3)
+                })
+                .chain([
+                    (0.0, 0.5),
+                    (1e-12, 1.0),
+                    (std::f64::consts::PI, 2.0),
+                    (1e-300, 3.0),
+                ])
+                .collect();
+            let (mut a, mut b) = (vec![0.0; dirs.len()], vec![0.0; dirs.len()]);
+            let (mut ga, mut gb) = (
+                vec![RGrad::default(); dirs.len()],
+                vec![RGrad::default(); dirs.len()],
+            );
+            ev.eval_batch(&dirs, &mut a);
+            old.eval_batch(&dirs, &mut b);
+            ev.eval_grad_batch(&dirs, &mut ga);
+            old.eval_grad_batch(&dirs, &mut gb);
+            let norm = c.l1_norm();
+            for i in 0..dirs.len() {
+                let er = (a[i] - b[i]).abs().max((ga[i].r - b[i]).abs()) / norm;
+                let eg = (ga[i].dr_dtheta - gb[i].dr_dtheta)
+                    .abs()
+                    .max((ga[i].dr_dphi - gb[i].dr_dphi).abs())
+                    / (norm * (l.max(1) as f64));
+                assert!(er.is_finite() && eg.is_finite(), "l={l} {:?}", dirs[i]);
+                worst = (worst.0.max(er), worst.1.max(eg));
+            }
+        }
+        // rounding: ≈ 3e-14 Σ|c| at degree 31 (the Chebyshev form's growth, see CHEB_MAX_DEGREE)
+        assert!(
+            worst.0 < 1e-13 && worst.1 < 1e-13,
+            "worst relative differences {worst:?}"
+        );
     }
 
     #[test]

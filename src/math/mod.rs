@@ -25,6 +25,7 @@ pub mod sht;
 pub mod simd;
 pub mod tabulated;
 pub mod trig;
+mod vector;
 
 pub use coeffs::ShCoeffs;
 
