@@ -52,6 +52,21 @@ fn points(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("exact", l), &l, |b, _| {
             b.iter(|| ev.eval_batch(black_box(&dirs), &mut out))
         });
+        let vecs: Vec<[f64; 3]> = dirs
+            .iter()
+            .map(|&(t, p)| [t.sin() * p.cos(), t.sin() * p.sin(), t.cos()])
+            .collect();
+        let mut gout = vec![shtool::math::eval::RGrad::default(); n];
+        g.bench_with_input(BenchmarkId::new("exact-vectors", l), &l, |b, _| {
+            b.iter(|| ev.eval_dirs(black_box(&vecs), &mut out))
+        });
+        g.bench_with_input(BenchmarkId::new("exact-gradient-vectors", l), &l, |b, _| {
+            b.iter(|| ev.eval_grad_dirs(black_box(&vecs), &mut gout))
+        });
+        let legendre = ev.clone().legendre_only();
+        g.bench_with_input(BenchmarkId::new("exact-legendre-kernels", l), &l, |b, _| {
+            b.iter(|| legendre.eval_batch(black_box(&dirs), &mut out))
+        });
         let tab = TabulatedEvaluator::with_tolerance(&coeffs, 1e-4 * coeffs.mean()).unwrap();
         g.bench_with_input(BenchmarkId::new("tabulated-1e-4", l), &l, |b, _| {
             b.iter(|| tab.eval_batch(black_box(&dirs), &mut out))

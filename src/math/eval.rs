@@ -815,11 +815,38 @@ fn for_batches<D, T>(
     }
 }
 
-/// Lane geometry of up to [`LANES`] direction vectors (unused lanes at the pole).
+/// Lane geometry of up to [`LANES`] direction vectors (unused lanes at the pole). Squared norms
+/// in [1e-290, 1e290] go through plain square roots (no libm call); others, and NaN, through
+/// [`trig_from_vector`]'s `hypot`.
 fn vector_lanes(dirs: &[[f64; 3]]) -> Lanes<W> {
     let mut lanes = Lanes::<W>::POLE;
     for (k, d) in dirs.iter().enumerate() {
-        lanes.set(k, trig_from_vector(*d));
+        let n2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        if (1e-290..=1e290).contains(&n2) {
+            let inv = 1.0 / n2.sqrt();
+            let (x, y, z) = (d[0] * inv, d[1] * inv, d[2] * inv);
+            let s = (x * x + y * y).sqrt();
+            lanes.set(
+                k,
+                if s > 0.0 {
+                    Trig {
+                        x: z,
+                        s,
+                        cp: x / s,
+                        sp: y / s,
+                    }
+                } else {
+                    Trig {
+                        x: z.signum(),
+                        s: 0.0,
+                        cp: 1.0,
+                        sp: 0.0,
+                    }
+                },
+            );
+        } else {
+            lanes.set(k, trig_from_vector(*d));
+        }
     }
     lanes
 }
