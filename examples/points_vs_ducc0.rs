@@ -8,6 +8,7 @@
 //! cargo run --release --example points_vs_ducc0 -- /tmp/prob 11
 //! ```
 
+use shtool::cli::bench::thread_cpu_seconds;
 use shtool::math::eval::RGrad;
 use shtool::math::simd::{supported_isas, with_isa};
 use shtool::math::{PointEvaluator, ShCoeffs};
@@ -21,24 +22,14 @@ fn read_f64(path: &std::path::Path) -> Vec<f64> {
         .collect()
 }
 
-fn cpu_seconds() -> f64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: a valid pointer; CLOCK_THREAD_CPUTIME_ID exists on Linux.
-    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
-}
-
 /// Median, min, max of `reps` timed calls (thread CPU time) after one warm-up call.
 fn time(reps: usize, mut f: impl FnMut()) -> (f64, f64, f64) {
     f();
     let mut t: Vec<f64> = (0..reps)
         .map(|_| {
-            let t0 = cpu_seconds();
+            let t0 = thread_cpu_seconds();
             f();
-            cpu_seconds() - t0
+            thread_cpu_seconds() - t0
         })
         .collect();
     t.sort_by(f64::total_cmp);

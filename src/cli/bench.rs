@@ -113,7 +113,7 @@ fn stats(mut v: Vec<f64>) -> (f64, f64, f64) {
 }
 
 /// CPU time of the calling thread, seconds.
-pub(crate) fn thread_cpu_seconds() -> f64 {
+pub fn thread_cpu_seconds() -> f64 {
     let mut ts = libc::timespec {
         tv_sec: 0,
         tv_nsec: 0,

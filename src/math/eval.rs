@@ -7,7 +7,14 @@
 //! Directions can be given as unit vectors (no trigonometry: cos θ = z, sin θ = √(x² + y²)) or
 //! as angles (lane sine and cosine of [`super::trig`]).
 //!
-//! The batch kernels sum each order by Clenshaw's recurrence on a rescaled basis: with
+//! Up to degree [`CHEB_MAX_DEGREE`] the batch kernels use Chebyshev streams: per order m the
+//! polynomial Σ_n a_nm P̄_n^m / sin^m θ is stored once as a series in Chebyshev polynomials of
+//! the second kind U_k(cos θ), so that Clenshaw's recurrence needs one fused multiply-add and
+//! one subtraction per term and no per-term recurrence coefficient; the orders are combined by
+//! Horner's rule in z = sin θ e^{iφ} (values) or by rotating sin^(m−1) θ e^{imφ} (gradient).
+//!
+//! Above that degree, and in the scalar paths, each order is summed by Clenshaw's recurrence
+//! on a rescaled basis: with
 //! P̄_n^m = sin^m θ · F_m · s_n · U_n, s_m = s_{m+1} = 1 and s_n = β_nm s_{n−2}, the U_n satisfy
 //! U_n = ã_n cos θ U_{n−1} − U_{n−2} (ã_n = α_nm s_{n−1}/s_n), and Σ_n c_n U_n is
 //! b_m for b_n = c_n + ã_{n+1} cos θ b_{n+1} − b_{n+2}: one multiply, and per sum one fused
@@ -294,7 +301,12 @@ fn trig_from_angles(theta: f64, phi: f64) -> Trig {
 fn trig_from_vector(v: [f64; 3]) -> Trig {
     let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
     let (x, y, z) = (v[0] / n, v[1] / n, v[2] / n);
-    let s = x.hypot(y);
+    trig_from_unit(x, y, z, x.hypot(y))
+}
+
+/// The direction of the unit vector (x, y, z) with s = sqrt(x² + y²) (the pole when s = 0).
+#[inline(always)]
+fn trig_from_unit(x: f64, y: f64, z: f64, s: f64) -> Trig {
     if s > 0.0 {
         Trig {
             x: z,
@@ -825,25 +837,7 @@ fn vector_lanes(dirs: &[[f64; 3]]) -> Lanes<W> {
         if (1e-290..=1e290).contains(&n2) {
             let inv = 1.0 / n2.sqrt();
             let (x, y, z) = (d[0] * inv, d[1] * inv, d[2] * inv);
-            let s = (x * x + y * y).sqrt();
-            lanes.set(
-                k,
-                if s > 0.0 {
-                    Trig {
-                        x: z,
-                        s,
-                        cp: x / s,
-                        sp: y / s,
-                    }
-                } else {
-                    Trig {
-                        x: z.signum(),
-                        s: 0.0,
-                        cp: 1.0,
-                        sp: 0.0,
-                    }
-                },
-            );
+            lanes.set(k, trig_from_unit(x, y, z, (x * x + y * y).sqrt()));
         } else {
             lanes.set(k, trig_from_vector(*d));
         }
