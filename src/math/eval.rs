@@ -138,11 +138,7 @@ impl ChebStreams {
         let mut alpha0 = vec![];
         let mut fm = P00;
         for m in 0..=l {
-            if m == 1 {
-                fm = P00 * sectoral_factor(1);
-            } else if m > 1 {
-                fm *= sectoral_factor(m);
-            }
+            fm = next_sectoral(fm, m);
             off.push(v.len());
             goff.push(g.len());
             let len = l - m + 1;
@@ -202,6 +198,15 @@ impl ChebStreams {
             goff,
             g0,
         }
+    }
+}
+
+/// F_m of Q_m^m = P̄_m^m / sin^m θ from F_{m−1} (F_0 = P̄_0^0; `prev` is ignored for m = 0).
+fn next_sectoral(prev: f64, m: usize) -> f64 {
+    match m {
+        0 => P00,
+        1 => P00 * sectoral_factor(1),
+        _ => prev * sectoral_factor(m),
     }
 }
 
@@ -392,11 +397,7 @@ impl PointEvaluator {
         // F_m: Q_m^m = F_m sin^(m−1) θ for m ≥ 1, P̄_0^0 = F_0
         let mut fm = P00;
         for m in 0..=l {
-            if m == 1 {
-                fm = P00 * sectoral_factor(1);
-            } else if m > 1 {
-                fm *= sectoral_factor(m);
-            }
+            fm = next_sectoral(fm, m);
             let len = l - m + 1;
             for k in 0..len {
                 let n = m + k;
