@@ -7,7 +7,7 @@ use super::shape_common::load_particle;
 use crate::dem::pipeline::SimError;
 use crate::dem::pipeline::run::{RunOptions, read_restart, run};
 use crate::dem::pipeline::scene::Scene;
-use crate::dem::pipeline::setup::{Loaded, build};
+use crate::dem::pipeline::setup::{Loaded, build, parse_final_csv};
 use crate::shape::Particle;
 use crate::stats::fingerprint::Fingerprint;
 use crate::stats::sample::{SampleOptions, Source, sample};
@@ -93,7 +93,25 @@ pub(crate) fn load(scene: &Scene, dir: &Path) -> Result<Vec<Loaded>> {
                 .into_iter()
                 .map(|d| Particle::new(d.coeffs, [0.0; 3]))
                 .collect::<Result<Vec<_>, _>>()?;
-            out.push(Loaded::Many(ps));
+            match &e.poses {
+                None => out.push(Loaded::Many(ps)),
+                Some(pf) => {
+                    let path = dir.join(pf);
+                    let text = std::fs::read_to_string(&path).map_err(|err| {
+                        BadInput(format!(
+                            "scene key `particles[{i}].poses`: cannot read {}: {err}",
+                            path.display()
+                        ))
+                    })?;
+                    let rows = parse_final_csv(&text).map_err(|err| {
+                        BadInput(format!(
+                            "scene key `particles[{i}].poses`: {}: {err}",
+                            path.display()
+                        ))
+                    })?;
+                    out.push(Loaded::Posed(ps, rows));
+                }
+            }
         }
     }
     Ok(out)

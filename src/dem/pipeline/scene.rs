@@ -86,6 +86,10 @@ pub struct Simulation {
     /// Rings of latitude of the display meshes in the VTK frames.
     #[serde(default = "default_display_rings")]
     pub display_rings: usize,
+    /// Accept particles that touch each other or a wall at the start (a packing read with
+    /// `poses`); by default an overlap at the start is an error.
+    #[serde(default)]
+    pub allow_initial_overlap: bool,
 }
 
 fn one() -> u64 {
@@ -272,6 +276,16 @@ pub struct ParticleSpec {
     /// With `fingerprint`: random orientations (default true).
     #[serde(default = "yes")]
     pub random_orientation: bool,
+    /// With `fingerprint`: a `final.csv` of an earlier run (relative to the scene file) whose
+    /// rows 0..count give the draws' SH-origin positions, orientations and velocities, instead
+    /// of inserting them in `region` (the same fingerprint, seed, count, size_scale and
+    /// random_orientation give the same draws).
+    pub poses: Option<String>,
+    /// With `fingerprint`: copies of the entry's particles along x, y, z (default [1, 1, 1]);
+    /// copy (a, b, c) is shifted by (a, b, c) × `tile_period` and shares its shapes.
+    pub tile: Option<[usize; 3]>,
+    /// Shift between copies of `tile` (m).
+    pub tile_period: Option<[f64; 3]>,
 }
 
 fn unit_scale() -> f64 {
@@ -536,10 +550,14 @@ impl Scene {
             finite3(&k("angular_velocity"), &p.angular_velocity)?;
             match (&p.shape, &p.fingerprint) {
                 (Some(_), None) => {
-                    if p.count.is_some() || p.region.is_some() {
+                    if p.count.is_some()
+                        || p.region.is_some()
+                        || p.poses.is_some()
+                        || p.tile.is_some()
+                    {
                         return Err(bad(
                             &k("count"),
-                            "`count` and `region` belong to fingerprint entries",
+                            "`count`, `region`, `poses` and `tile` belong to fingerprint entries",
                         ));
                     }
                     let pos = p
@@ -562,11 +580,25 @@ impl Scene {
                         Some(n) if n > 0 => {}
                         _ => return Err(bad(&k("count"), "a fingerprint entry needs count >= 1")),
                     }
-                    let r = p
-                        .region
-                        .as_ref()
-                        .ok_or_else(|| bad(&k("region"), "a fingerprint entry needs a region"))?;
-                    r.check(&k("region"))?;
+                    match (&p.region, &p.poses) {
+                        (Some(r), None) => r.check(&k("region"))?,
+                        (None, Some(_)) => {}
+                        _ => {
+                            return Err(bad(
+                                &k("region"),
+                                "a fingerprint entry needs exactly one of `region` or `poses`",
+                            ));
+                        }
+                    }
+                    if let Some(t) = p.tile {
+                        if t.contains(&0) {
+                            return Err(bad(&k("tile"), "every count must be at least 1"));
+                        }
+                        let per = p
+                            .tile_period
+                            .ok_or_else(|| bad(&k("tile_period"), "`tile` needs `tile_period`"))?;
+                        finite3(&k("tile_period"), &per)?;
+                    }
                     if p.position.is_some() || p.orientation.is_some() {
                         return Err(bad(
                             &k("position"),

@@ -1,5 +1,5 @@
 //! From a validated [`Scene`](crate::dem::pipeline::scene::Scene) and its loaded shapes to a [`Simulation`](crate::dem::pipeline::sim::Simulation) at step 0: families,
-//! insertion of fingerprint draws on a lattice without overlap, contact models per material
+//! insertion of fingerprint draws without overlap (shelf packing of the bounding balls), contact models per material
 //! pair, the time step (`dt = "auto"` or checked against the critical step), walls, fidelity
 //! and the abrasion ladder.
 
@@ -24,6 +24,60 @@ pub enum Loaded {
     One(Particle),
     /// A `fingerprint` entry: the drawn particles (already randomly oriented if asked).
     Many(Vec<Particle>),
+    /// A `fingerprint` entry with `poses`: the drawn particles and one pose per particle.
+    Posed(Vec<Particle>, Vec<PoseRow>),
+}
+
+/// A particle's state as `final.csv` writes it: the SH origin's world position, the file →
+/// world quaternion (w first), velocity and angular velocity (world).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoseRow {
+    /// World position of the SH origin (m).
+    pub position: [f64; 3],
+    /// File axes → world, w first.
+    pub orientation: [f64; 4],
+    /// Velocity of the centroid (m/s).
+    pub velocity: [f64; 3],
+    /// Angular velocity (rad/s).
+    pub angular_velocity: [f64; 3],
+}
+
+/// The rows of a `final.csv` (columns `id,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz,…`), in file
+/// order; an error names the line.
+pub fn parse_final_csv(text: &str) -> Result<Vec<PoseRow>, String> {
+    let mut lines = text.lines();
+    let head = lines.next().unwrap_or("");
+    if !head.starts_with("id,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz") {
+        return Err(
+            "line 1: not a final.csv header (id,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz,...)".into(),
+        );
+    }
+    let mut rows = vec![];
+    for (n, l) in lines.enumerate() {
+        if l.trim().is_empty() {
+            continue;
+        }
+        let v: Vec<f64> = l
+            .split(',')
+            .skip(1)
+            .take(13)
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|e| format!("line {}: {e}", n + 2))?;
+        if v.len() < 13 || v.iter().any(|x| !x.is_finite()) {
+            return Err(format!(
+                "line {}: needs 13 finite numbers after the id",
+                n + 2
+            ));
+        }
+        rows.push(PoseRow {
+            position: [v[0], v[1], v[2]],
+            orientation: [v[3], v[4], v[5], v[6]],
+            velocity: [v[7], v[8], v[9]],
+            angular_velocity: [v[10], v[11], v[12]],
+        });
+    }
+    Ok(rows)
 }
 
 /// What [`build`] decided, for the log.
@@ -41,15 +95,6 @@ pub struct SetupReport {
     pub reference_speed: f64,
 }
 
-/// Small deterministic generator for the lattice shuffle.
-fn splitmix(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
 /// Build the simulation.
 pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupReport), SimError> {
     if loaded.len() != scene.particles.len() {
@@ -63,6 +108,7 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
     };
     // Families and where they go.
     let mut families = vec![];
+    let mut entry_poses: Vec<Option<Vec<PoseRow>>> = vec![];
     for (e, l) in scene.particles.iter().zip(loaded) {
         let prep = |p: Particle| -> Result<Particle, SimError> {
             let p = match e.degree {
@@ -80,11 +126,19 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
         match l {
             Loaded::One(p) => {
                 families.push(Family::new(prep(p)?));
+                entry_poses.push(None);
             }
             Loaded::Many(v) => {
                 for p in v {
                     families.push(Family::new(prep(p)?));
                 }
+                entry_poses.push(None);
+            }
+            Loaded::Posed(v, poses) => {
+                for p in v {
+                    families.push(Family::new(prep(p)?));
+                }
+                entry_poses.push(Some(poses));
             }
         }
     }
@@ -145,91 +199,158 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
             continue;
         }
         let count = e.count.expect("validated");
-        let region = e.region.as_ref().expect("validated");
         let first = fam_i;
         fam_i += count;
-        // Lattice of cubes of side 2 r_max (+1 %) inside the region's box, then a seeded shuffle.
-        let rmax = families[first..fam_i]
+        let tile = e.tile.unwrap_or([1, 1, 1]);
+        let period = e.tile_period.unwrap_or([0.0; 3]);
+        let mut copies = vec![];
+        for c in 0..tile[2] {
+            for b in 0..tile[1] {
+                for a in 0..tile[0] {
+                    copies.push([
+                        a as f64 * period[0],
+                        b as f64 * period[1],
+                        c as f64 * period[2],
+                    ]);
+                }
+            }
+        }
+        if let Some(poses) = &entry_poses[ei] {
+            if poses.len() < count {
+                return Err(SimError::Scene {
+                    key: format!("particles[{ei}].poses"),
+                    msg: format!(
+                        "{} rows for {count} particles; give the final.csv of a run of the same entry",
+                        poses.len()
+                    ),
+                });
+            }
+            for off in &copies {
+                for (k, p) in poses[..count].iter().enumerate() {
+                    inits.push(BodyInit {
+                        family: first + k,
+                        material: mat,
+                        file_position: [
+                            p.position[0] + off[0],
+                            p.position[1] + off[1],
+                            p.position[2] + off[2],
+                        ],
+                        orientation: p.orientation,
+                        velocity: p.velocity,
+                        angular_velocity: p.angular_velocity,
+                    });
+                }
+            }
+            continue;
+        }
+        let region = e.region.as_ref().expect("validated");
+        // Shelf packing of the bounding balls, largest first: rows along x, rows stacked in
+        // y into layers, layers stacked upwards from the bottom of the region's box. Each
+        // ball sits in its own box (its diameter + 1 % along x, the row's first and largest
+        // diameter along y, the layer's along z), so no two balls overlap.
+        let radii = families[first..fam_i]
             .iter_mut()
             .map(|f| {
                 let n = f.degree();
                 f.rep(n, n, &plan).map(|r| r.shape.outer_radius())
             })
-            .collect::<Result<Vec<_>, _>>()?
-            .into_iter()
-            .fold(0.0, f64::max);
-        let side = 2.02 * rmax;
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut order: Vec<usize> = (0..count).collect();
+        order.sort_by(|&a, &b| radii[b].total_cmp(&radii[a]).then(a.cmp(&b)));
         let (lo, hi) = match (&region.aabb, &region.cylinder) {
             (Some(b), _) => (b[0], b[1]),
             (None, Some(c)) => {
-                let r = c.radius + c.half_length;
-                (
-                    [c.point[0] - r, c.point[1] - r, c.point[2] - r],
-                    [c.point[0] + r, c.point[1] + r, c.point[2] + r],
-                )
+                let a = unit(c.axis);
+                // the cylinder's bounding box
+                let mut lo = [0.0; 3];
+                let mut hi = [0.0; 3];
+                for k in 0..3 {
+                    let ext =
+                        c.half_length * a[k].abs() + c.radius * (1.0 - a[k] * a[k]).max(0.0).sqrt();
+                    lo[k] = c.point[k] - ext;
+                    hi[k] = c.point[k] + ext;
+                }
+                (lo, hi)
             }
             _ => unreachable!("validated"),
         };
-        let mut slots = vec![];
-        let nx = ((hi[0] - lo[0]) / side).floor() as i64;
-        let ny = ((hi[1] - lo[1]) / side).floor() as i64;
-        let nz = ((hi[2] - lo[2]) / side).floor() as i64;
-        for k in 0..nz.max(0) {
-            for j in 0..ny.max(0) {
-                for i in 0..nx.max(0) {
-                    let c = [
-                        lo[0] + (i as f64 + 0.5) * side,
-                        lo[1] + (j as f64 + 0.5) * side,
-                        lo[2] + (k as f64 + 0.5) * side,
-                    ];
-                    // The whole bounding ball must be in the region.
-                    let inside = match (&region.aabb, &region.cylinder) {
-                        (Some(_), _) => true,
-                        (None, Some(cy)) => {
-                            let a = unit(cy.axis);
-                            let d = [c[0] - cy.point[0], c[1] - cy.point[1], c[2] - cy.point[2]];
-                            let t = dot(d, a);
-                            let r = (dot(d, d) - t * t).max(0.0).sqrt();
-                            t.abs() + rmax <= cy.half_length && r + rmax <= cy.radius
-                        }
-                        _ => false,
-                    };
-                    if inside {
-                        slots.push(c);
-                    }
+        let inside = |c: [f64; 3], r: f64| match (&region.aabb, &region.cylinder) {
+            (Some(_), _) => true,
+            (None, Some(cy)) => {
+                let a = unit(cy.axis);
+                let d = [c[0] - cy.point[0], c[1] - cy.point[1], c[2] - cy.point[2]];
+                let t = dot(d, a);
+                let rr = (dot(d, d) - t * t).max(0.0).sqrt();
+                t.abs() + r <= cy.half_length && rr + r <= cy.radius
+            }
+            _ => false,
+        };
+        let mut centre = vec![[0.0f64; 3]; count];
+        let (mut x, mut y, mut z) = (lo[0], lo[1], lo[2]);
+        let (mut row, mut layer) = (0.0f64, 0.0f64);
+        let mut placed = 0usize;
+        'place: for &k in &order {
+            let d = 2.02 * radii[k];
+            if row == 0.0 {
+                row = d;
+            }
+            if layer == 0.0 {
+                layer = d;
+            }
+            loop {
+                if x + d > hi[0] {
+                    x = lo[0];
+                    y += row;
+                    row = d;
+                }
+                if y + row > hi[1] {
+                    y = lo[1];
+                    z += layer;
+                    layer = d;
+                    row = d;
+                }
+                if z + layer > hi[2] {
+                    break 'place;
+                }
+                let c = [x + 0.5 * d, y + 0.5 * d, z + 0.5 * d];
+                x += d;
+                if inside(c, radii[k]) {
+                    centre[k] = c;
+                    placed += 1;
+                    break;
                 }
             }
         }
-        if slots.len() < count {
+        if placed < count {
             return Err(SimError::Scene {
                 key: format!("particles[{ei}].region"),
                 msg: format!(
-                    "room for only {} of {count} particles (lattice spacing {side:.3e} = 2.02 x the largest bounding radius); enlarge the region or lower count/size_scale",
-                    slots.len()
+                    "room for only {placed} of {count} particles (bounding balls packed in rows, largest first, radii {:.3e} to {:.3e}); enlarge the region or lower count/size_scale",
+                    radii[order[count - 1]],
+                    radii[order[0]]
                 ),
             });
         }
-        // Lowest layers first (a settling pile), shuffled within the layers used.
-        let mut st = scene.simulation.seed ^ (ei as u64).wrapping_mul(0x1234_5678_9ABC_DEF1);
-        let used = &mut slots[..count];
-        for i in (1..used.len()).rev() {
-            let j = (splitmix(&mut st) % (i as u64 + 1)) as usize;
-            used.swap(i, j);
-        }
-        for (k, c) in used.iter().enumerate() {
-            let f = &mut families[first + k];
-            let n = f.degree();
-            let rep = f.rep(n, n, &plan)?;
-            // Body centroid at c with identity file orientation.
-            let p0 = rep.shape.pose_from_file_pose(&Pose::identity()).position;
-            inits.push(BodyInit {
-                family: first + k,
-                material: mat,
-                file_position: [c[0] - p0.x, c[1] - p0.y, c[2] - p0.z],
-                orientation: [1.0, 0.0, 0.0, 0.0],
-                velocity: e.velocity,
-                angular_velocity: e.angular_velocity,
-            });
+        for off in &copies {
+            for (k, c) in centre.iter().enumerate() {
+                let f = &mut families[first + k];
+                let n = f.degree();
+                let rep = f.rep(n, n, &plan)?;
+                // Body centroid at c with identity file orientation.
+                let p0 = rep.shape.pose_from_file_pose(&Pose::identity()).position;
+                inits.push(BodyInit {
+                    family: first + k,
+                    material: mat,
+                    file_position: [
+                        c[0] - p0.x + off[0],
+                        c[1] - p0.y + off[1],
+                        c[2] - p0.z + off[2],
+                    ],
+                    orientation: [1.0, 0.0, 0.0, 0.0],
+                    velocity: e.velocity,
+                    angular_velocity: e.angular_velocity,
+                });
+            }
         }
     }
     // Contact models per material pair.
@@ -339,6 +460,7 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
         plan,
         fidelity: scene.fidelity.clone(),
         abrasion,
+        check_initial_overlap: !scene.simulation.allow_initial_overlap,
     };
     let n = inits.len();
     let sim = Simulation::new(families, &inits, settings)?;

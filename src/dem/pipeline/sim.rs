@@ -227,6 +227,8 @@ pub struct Settings {
     pub fidelity: Option<super::scene::Fidelity>,
     /// Abrasion during the run on or off.
     pub abrasion: bool,
+    /// Refuse particle–particle overlaps at the start (default); off for a packing read back.
+    pub check_initial_overlap: bool,
 }
 
 /// The state that a restart file carries.
@@ -501,7 +503,8 @@ impl Simulation {
             last_nodes_tested: 0,
         };
         sim.apply_fidelity()?;
-        sim.compute_forces(true)?;
+        let check = sim.settings.check_initial_overlap;
+        sim.compute_forces(check)?;
         Ok(sim)
     }
 

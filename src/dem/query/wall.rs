@@ -246,9 +246,9 @@ impl Wall {
     /// Contact of the particle (`shape`, `nodes`, centroid `x`, rotation `rot` body → world,
     /// velocity `v`, angular velocity `w`, mass `mass`) with this wall. Each local maximum of
     /// the penetration of the degree-N surface is a patch: its deepest point is found by
-    /// `Wall::deepest` from last step's patch directions and from every surface node of
-    /// the finest level closer to the wall than one node spacing, maxima closer than half a
-    /// spacing merged. Each patch's elastic force derives from U(δ_k), a smooth function of
+    /// `Wall::deepest` from last step's patch directions and from the surface nodes of the
+    /// finest level closer to the wall than one node spacing (deepest first, skipping nodes
+    /// near the start or end of an earlier ascent), maxima closer than half a spacing merged. Each patch's elastic force derives from U(δ_k), a smooth function of
     /// the pose while the maximum persists (it appears and vanishes at δ = 0). The law is
     /// [`ContactModel::patch_response`] with the effective mass `mass` (the wall is fixed)
     /// and R* of [`hertz_radius`] from the particle's mean radius and the wall's curvature.
@@ -298,21 +298,32 @@ impl Wall {
             }
         };
         let mut found: Found = vec![];
+        // every ascent's end point, in contact or not: a node in its basin adds nothing
+        let mut explored: Vec<Vector3<f64>> = Vec::with_capacity(old.len() + 4);
         for p in &old {
             let c = self.deepest(shape, Vector3::from(p.dir), h0, x, rot);
+            explored.push(c.1);
             push(&mut found, c, Some(p.spring));
         }
-        for (k, p) in nodes.points.iter().enumerate() {
-            let (g, _) = self.gap(&(x + rot * p));
-            if g > spacing {
-                continue;
-            }
+        // candidate nodes closer to the wall than one spacing, deepest first
+        let mut near: Vec<(f64, usize)> = nodes
+            .points
+            .iter()
+            .enumerate()
+            .filter_map(|(k, p)| {
+                let (g, _) = self.gap(&(x + rot * p));
+                (g <= spacing).then_some((g, k))
+            })
+            .collect();
+        near.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        for &(_, k) in &near {
             let u = nodes.body_dirs[k];
-            // a node in the basin of a maximum already found adds nothing
-            if found.iter().any(|f| (f.1 - u).norm() < 2.0 * h0) {
+            if explored.iter().any(|e| (e - u).norm() < 2.0 * h0) {
                 continue;
             }
             let c = self.deepest(shape, u, h0, x, rot);
+            explored.push(c.1);
+            explored.push(u);
             push(&mut found, c, None);
         }
         for (depth, u, arm, spring) in found {
