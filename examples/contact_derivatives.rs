@@ -37,7 +37,8 @@ fn main() {
                     let h11 = d.r_tt;
                     let h12 = (d.r_tp - cot * d.r_p) / st;
                     let h22 = d.r_pp / (st * st) + cot * d.r_t;
-                    let h = 0.5 * (h11 + h22).abs() + (0.25 * (h11 - h22).powi(2) + h12 * h12).sqrt();
+                    let h =
+                        0.5 * (h11 + h22).abs() + (0.25 * (h11 - h22).powi(2) + h12 * h12).sqrt();
                     gmax = gmax.max(g);
                     hmax = hmax.max(h);
                     hs.push(h);

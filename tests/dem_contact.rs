@@ -606,10 +606,8 @@ fn warm_detection_matches_full_detection_along_a_trajectory() {
                 &DetectOptions::default(),
             )
             .unwrap();
-            let c = contact_pair_with(
-                &a, &sa, &b, &sb, &model, 1e-3, &mut cc, &mut scratch, &full,
-            )
-            .unwrap();
+            let c = contact_pair_with(&a, &sa, &b, &sb, &model, 1e-3, &mut cc, &mut scratch, &full)
+                .unwrap();
             assert_eq!(w.in_contact, c.in_contact, "step {k}");
             assert_eq!(w.patches.len(), c.patches.len(), "step {k}");
             if c.in_contact {
@@ -625,7 +623,10 @@ fn warm_detection_matches_full_detection_along_a_trajectory() {
     }
     eprintln!("coherence: {steps} contact steps, {reused} reused, worst relative {worst:e}");
     assert!(steps >= 40, "only {steps} steps in contact");
-    assert!(reused * 2 >= steps, "only {reused} of {steps} steps reused the kept cells");
+    assert!(
+        reused * 2 >= steps,
+        "only {reused} of {steps} steps reused the kept cells"
+    );
     assert!(worst <= 1e-8, "warm and full detection differ by {worst:e}");
 }
 

@@ -516,15 +516,7 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
                         cache: &mut PairCache,
                         scratch: &mut ContactScratch| {
                 crate::dem::query::contact_pair_with(
-                    sa,
-                    &st_a,
-                    sb,
-                    st_b,
-                    &model,
-                    1e-5,
-                    cache,
-                    scratch,
-                    &opts,
+                    sa, &st_a, sb, st_b, &model, 1e-5, cache, scratch, &opts,
                 )
             };
             let mut cache = PairCache::default();

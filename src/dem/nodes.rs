@@ -700,7 +700,13 @@ fn node_from_eval(
         Some(m) => {
             let e = delta * gn + 0.5 * delta * delta * b.second;
             let (lo, hi) = m.range_over_cell(&c);
-            cell_ball_range((g.r - e).max(lo), (g.r + e).min(hi), g.r, delta, b.lower_factor)
+            cell_ball_range(
+                (g.r - e).max(lo),
+                (g.r + e).min(hi),
+                g.r,
+                delta,
+                b.lower_factor,
+            )
         }
         None => cell_ball(g.r, gn, delta, b),
     };
@@ -739,7 +745,10 @@ pub fn make_nodes(
             ev.eval_grad_batch(ang, g);
             for k in 0..ang.len() {
                 let (t, p) = ang[k];
-                sink(idx[k], node_from_eval(cells[idx[k]], t, p, g[k], None, b, map));
+                sink(
+                    idx[k],
+                    node_from_eval(cells[idx[k]], t, p, g[k], None, b, map),
+                );
             }
         };
     for (i, c) in cells.iter().enumerate() {
@@ -801,7 +810,11 @@ mod tests {
         }
         let ev = PointEvaluator::new(&c);
         let sup = crate::shape::truncations::degree_sup_bounds(&c);
-        let s2: f64 = sup.iter().enumerate().map(|(n, v)| (n * n) as f64 * v).sum();
+        let s2: f64 = sup
+            .iter()
+            .enumerate()
+            .map(|(n, v)| (n * n) as f64 * v)
+            .sum();
         let map = RadialMap::build(&ev, s2, 16, 3);
         let (nt, np) = (160, 320);
         let mut worst_gap = f64::INFINITY;
@@ -822,7 +835,9 @@ mod tests {
                     let (t2, p2) = ((t + 0.5 * a).min(PI), p - 0.3 * a);
                     let u = direction(t2, p2);
                     let v = direction(t, p);
-                    let ang = (u[0] * v[0] + u[1] * v[1] + u[2] * v[2]).clamp(-1.0, 1.0).acos();
+                    let ang = (u[0] * v[0] + u[1] * v[1] + u[2] * v[2])
+                        .clamp(-1.0, 1.0)
+                        .acos();
                     if ang <= a {
                         assert!(map.max_over_cap(&u, a) >= r);
                     }

@@ -118,6 +118,8 @@ pub fn run(
      -> Result<(), SimError> {
         if sim.step.is_multiple_of(opts.output_every) {
             writeln!(series, "{}", series_line(&sim.row())).map_err(|e| io_err(&series_path, e))?;
+            // each row reaches the file at once: a long run stopped early keeps its series
+            series.flush().map_err(|e| io_err(&series_path, e))?;
         }
         if opts.frame_every > 0 && sim.step.is_multiple_of(opts.frame_every) {
             let now: Vec<usize> = sim.bodies.iter().map(|b| b.phys_degree).collect();
