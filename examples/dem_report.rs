@@ -36,6 +36,17 @@ fn col(head: &[String], name: &str) -> usize {
         .unwrap_or_else(|| panic!("no column {name}"))
 }
 
+fn figure(title: &str, panel: Panel) -> Figure {
+    Figure {
+        title: title.into(),
+        x_label: "time (s)".into(),
+        panels: vec![panel],
+        width: 720.0,
+        panel_height: 320.0,
+        x_reversed: false,
+    }
+}
+
 fn settle(dirs: &[String], fig: &str, bx: f64, by: f64) {
     let mut all: Vec<Vec<f64>> = vec![];
     let mut head = vec![];
@@ -102,21 +113,17 @@ fn settle(dirs: &[String], fig: &str, bx: f64, by: f64) {
         pts.len(),
         vol / (bx * by * h)
     );
-    let f = Figure {
-        title: "1000 MA165 grains settling in a box: kinetic energy".into(),
-        x_label: "time (s)".into(),
-        panels: vec![Panel {
+    let f = figure(
+        "1000 MA165 grains settling in a box: kinetic energy",
+        Panel {
             title: Some("translational + rotational kinetic energy".into()),
             y_label: "log10 kinetic energy (J)".into(),
             y2_label: None,
             series: vec![Series::new("kinetic energy", ke, "#1f77b4")],
             zero_line: false,
             legend_left: false,
-        }],
-        width: 720.0,
-        panel_height: 320.0,
-        x_reversed: false,
-    };
+        },
+    );
     std::fs::write(fig, f.to_svg()).unwrap();
 }
 
@@ -166,10 +173,9 @@ fn drum(dir: &str, fig: &str) {
         .iter()
         .map(|r| (r[t], (icpt + slope * r[t]).exp()))
         .collect();
-    let f = Figure {
-        title: "Rotating drum with abrasion: particle mass against time".into(),
-        x_label: "time (s)".into(),
-        panels: vec![Panel {
+    let f = figure(
+        "Rotating drum with abrasion: particle mass against time",
+        Panel {
             title: Some(format!(
                 "M/M_0 (simulation) and Eq. 13 fit M = M_0' e^(-k t), k = {:.3} 1/s",
                 -slope
@@ -182,11 +188,8 @@ fn drum(dir: &str, fig: &str) {
             ],
             zero_line: false,
             legend_left: false,
-        }],
-        width: 720.0,
-        panel_height: 320.0,
-        x_reversed: false,
-    };
+        },
+    );
     std::fs::write(fig, f.to_svg()).unwrap();
 }
 

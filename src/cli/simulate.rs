@@ -50,6 +50,17 @@ pub(crate) fn sim_error(e: SimError) -> anyhow::Error {
     }
 }
 
+/// The text of the file a scene key names; an error names the key and the file.
+fn read_keyed(path: &Path, key: &str) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|err| {
+        BadInput(format!(
+            "scene key `{key}`: cannot read {}: {err}",
+            path.display()
+        ))
+        .into()
+    })
+}
+
 /// Load every `[[particles]]` entry's shapes (files relative to `dir`).
 pub(crate) fn load(scene: &Scene, dir: &Path) -> Result<Vec<Loaded>> {
     let mut out = vec![];
@@ -69,12 +80,7 @@ pub(crate) fn load(scene: &Scene, dir: &Path) -> Result<Vec<Loaded>> {
             out.push(Loaded::One(p));
         } else if let Some(f) = &e.fingerprint {
             let path = dir.join(f);
-            let text = std::fs::read_to_string(&path).map_err(|err| {
-                BadInput(format!(
-                    "scene key `particles[{i}].fingerprint`: cannot read {}: {err}",
-                    path.display()
-                ))
-            })?;
+            let text = read_keyed(&path, &format!("particles[{i}].fingerprint"))?;
             let fp = Fingerprint::from_json(&text).map_err(|err| {
                 BadInput(format!(
                     "scene key `particles[{i}].fingerprint`: {} is not a usable fingerprint: {err}",
@@ -97,12 +103,7 @@ pub(crate) fn load(scene: &Scene, dir: &Path) -> Result<Vec<Loaded>> {
                 None => out.push(Loaded::Many(ps)),
                 Some(pf) => {
                     let path = dir.join(pf);
-                    let text = std::fs::read_to_string(&path).map_err(|err| {
-                        BadInput(format!(
-                            "scene key `particles[{i}].poses`: cannot read {}: {err}",
-                            path.display()
-                        ))
-                    })?;
+                    let text = read_keyed(&path, &format!("particles[{i}].poses"))?;
                     let rows = parse_final_csv(&text).map_err(|err| {
                         BadInput(format!(
                             "scene key `particles[{i}].poses`: {}: {err}",
