@@ -7,6 +7,8 @@ pub mod broad;
 pub mod integrator;
 /// series.csv, final.csv, VTK frames.
 pub mod output;
+/// Periodic boundaries: wrapping, minimum images, a cell list with wrapped cells.
+pub mod periodic;
 /// The run loop, output cadence and restart files.
 pub mod run;
 /// Scene files (TOML): parsing and validation.

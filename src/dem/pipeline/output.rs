@@ -7,12 +7,12 @@ use crate::mesh::shsurface::radial_mesh;
 use std::fmt::Write as _;
 
 /// Header of `series.csv`.
-pub const SERIES_HEADER: &str = "step,time,kinetic_translational,kinetic_rotational,elastic,gravitational,dissipated,total,px,py,pz,lx,ly,lz,contacts,particle_volume,fines_volume,abraded_energy,outside";
+pub const SERIES_HEADER: &str = "step,time,kinetic_translational,kinetic_rotational,elastic,gravitational,dissipated,total,px,py,pz,lx,ly,lz,contacts,particle_volume,fines_volume,abraded_energy,outside,wall_work";
 
 /// One line of `series.csv` (no newline). Floats use Rust's shortest round-trip form.
 pub fn series_line(r: &SeriesRow) -> String {
     format!(
-        "{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e},{:e},{}",
+        "{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e},{:e},{},{:e}",
         r.step,
         r.time,
         r.kinetic_translational,
@@ -31,7 +31,8 @@ pub fn series_line(r: &SeriesRow) -> String {
         r.particle_volume,
         r.fines_volume,
         r.abraded,
-        r.outside
+        r.outside,
+        r.wall_work
     )
 }
 

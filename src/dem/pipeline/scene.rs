@@ -337,7 +337,8 @@ pub struct Domain {
     /// Axis-aligned box [lo, hi] (m).
     #[serde(rename = "box")]
     pub aabb: [[f64; 3]; 2],
-    /// Periodic axes (not supported: an error if any is true).
+    /// Periodic axes: along these the box is one period (see
+    /// [`crate::dem::pipeline::periodic`]).
     #[serde(default)]
     pub periodic: [bool; 3],
 }
@@ -655,10 +656,7 @@ impl Scene {
                 return Err(bad("domain.box", format!("{b:?} needs finite lo < hi")));
             }
             if d.periodic.iter().any(|&p| p) {
-                return Err(bad(
-                    "domain.periodic",
-                    "periodic boundaries are not supported; use walls (set all to false)",
-                ));
+                self.check_periodic(d)?;
             }
         }
         if let Some(f) = &self.fidelity {
@@ -676,6 +674,104 @@ impl Scene {
                         &format!("fidelity.rule[{i}].until"),
                         "must be after `from`",
                     ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Consistency of walls, insertion regions and tiles with the periodic axes of `d`:
+    /// a plane wall must be parallel to every periodic axis, a cylinder wall can be periodic
+    /// only along its own axis, an insertion region must lie inside the box along a periodic
+    /// axis and the tiled copies of an entry must fit in one period (else wrapped copies
+    /// would overlap).
+    fn check_periodic(&self, d: &Domain) -> Result<(), SimError> {
+        let axes = ["x", "y", "z"];
+        let len: Vec<f64> = (0..3).map(|k| d.aabb[1][k] - d.aabb[0][k]).collect();
+        let tol = 1e-12;
+        for (i, w) in self.walls.iter().enumerate() {
+            for k in (0..3).filter(|&k| d.periodic[k]) {
+                if let Some(p) = &w.plane {
+                    let n = unit(p.normal);
+                    if n[k].abs() > tol {
+                        return Err(bad(
+                            &format!("walls[{i}].plane.normal"),
+                            format!(
+                                "{:?} has a component along {}, a periodic axis: a plane wall must be parallel to the periodic axes",
+                                p.normal, axes[k]
+                            ),
+                        ));
+                    }
+                }
+                if let Some(c) = &w.cylinder {
+                    let a = unit(c.axis);
+                    if a[k].abs() < 1.0 - tol {
+                        return Err(bad(
+                            &format!("walls[{i}].cylinder.axis"),
+                            format!(
+                                "the domain is periodic along {} but the cylinder's axis is {:?}: a cylinder wall can be periodic only along its own axis",
+                                axes[k], c.axis
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+        for (i, p) in self.particles.iter().enumerate() {
+            let (lo, hi) = match &p.region {
+                Some(Region {
+                    aabb: Some(b),
+                    cylinder: None,
+                }) => (b[0], b[1]),
+                Some(Region {
+                    aabb: None,
+                    cylinder: Some(c),
+                }) => {
+                    let a = unit(c.axis);
+                    let mut lo = [0.0; 3];
+                    let mut hi = [0.0; 3];
+                    for k in 0..3 {
+                        let e = c.half_length * a[k].abs()
+                            + c.radius * (1.0 - a[k] * a[k]).max(0.0).sqrt();
+                        lo[k] = c.point[k] - e;
+                        hi[k] = c.point[k] + e;
+                    }
+                    (lo, hi)
+                }
+                _ => ([0.0; 3], [0.0; 3]),
+            };
+            let tile = p.tile.unwrap_or([1, 1, 1]);
+            let per = p.tile_period.unwrap_or([0.0; 3]);
+            for k in (0..3).filter(|&k| d.periodic[k]) {
+                let slack = 1e-9 * len[k];
+                if p.region.is_some()
+                    && (lo[k] < d.aabb[0][k] - slack || hi[k] > d.aabb[1][k] + slack)
+                {
+                    return Err(bad(
+                        &format!("particles[{i}].region"),
+                        format!(
+                            "spans [{:e}, {:e}] along the periodic axis {}, outside the box [{:e}, {:e}]: particles inserted there would overlap their neighbours' images",
+                            lo[k], hi[k], axes[k], d.aabb[0][k], d.aabb[1][k]
+                        ),
+                    ));
+                }
+                if tile[k] > 1 {
+                    // the copies, each one region wide (one period for a packing read back)
+                    let width = if p.region.is_some() {
+                        hi[k] - lo[k]
+                    } else {
+                        per[k].abs()
+                    };
+                    let extent = (tile[k] - 1) as f64 * per[k].abs() + width;
+                    if extent > len[k] + slack {
+                        return Err(bad(
+                            &format!("particles[{i}].tile_period"),
+                            format!(
+                                "{} copies {:e} apart span {:e} along the periodic axis {}, more than the box's {:e}: wrapped copies would overlap (a periodic packing of period P tiles a box of t P)",
+                                tile[k], per[k], extent, axes[k], len[k]
+                            ),
+                        ));
+                    }
                 }
             }
         }

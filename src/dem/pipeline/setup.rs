@@ -4,6 +4,7 @@
 //! and the abrasion ladder.
 
 use super::SimError;
+use super::periodic::PeriodicBox;
 use super::scene::{Dt, Scene, dot, norm, unit};
 use super::sim::{
     BodyInit, Family, PlanOptions, Settings, Simulation, design_stiffness, model_for,
@@ -417,6 +418,13 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
             vref = vref.max(2.0 * omega.abs() * radius);
         }
     }
+    let periodic = scene
+        .domain
+        .as_ref()
+        .and_then(|d| PeriodicBox::new(d.aabb, d.periodic));
+    if let Some(pb) = &periodic {
+        check_periodic_size(pb, rmax_all)?;
+    }
     let vref = vref.max(1e-3 * rmax_all.max(1e-300));
     let mut kmax: f64 = 0.0;
     for m in &models {
@@ -461,6 +469,7 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
         fidelity: scene.fidelity.clone(),
         abrasion,
         check_initial_overlap: !scene.simulation.allow_initial_overlap,
+        periodic,
     };
     let n = inits.len();
     let sim = Simulation::new(families, &inits, settings)?;
@@ -474,4 +483,23 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
             reference_speed: vref,
         },
     ))
+}
+
+/// A periodic axis must be at least two bounding diameters long (4 r_max), so that a pair in
+/// reach has one nearest image and no body touches its own images.
+fn check_periodic_size(pb: &PeriodicBox, rmax: f64) -> Result<(), SimError> {
+    for k in 0..3 {
+        if pb.periodic[k] && pb.len[k] < 4.0 * rmax {
+            return Err(SimError::Scene {
+                key: "domain.box".into(),
+                msg: format!(
+                    "periodic along {}: the box is {:.4e} long, less than two bounding diameters of the largest particle (4 r = {:.4e}); enlarge the box or make that axis non-periodic",
+                    ["x", "y", "z"][k],
+                    pb.len[k],
+                    4.0 * rmax
+                ),
+            });
+        }
+    }
+    Ok(())
 }

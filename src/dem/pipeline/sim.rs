@@ -16,6 +16,7 @@
 use super::SimError;
 use super::broad::CellList;
 use super::integrator::{MassProps, RigidState, rotate, to_unit_quaternion};
+use super::periodic::{PeriodicBox, PeriodicCells};
 use super::wall::{Wall, WallCache, WallNodes, WallResult};
 use crate::dem::law::{ContactModel, NormalLaw, hertz_stiffness};
 use crate::dem::pose::Pose;
@@ -161,6 +162,21 @@ pub struct Ledger {
     /// the first half-kick of that step's forces (the trapezoid rule of the work).
     #[serde(default)]
     pub last_power: f64,
+    /// Work done on the particles by moving walls so far: Σ F·v_wall(x_c) dt over the wall
+    /// patches (force on the particle, surface velocity at the contact point), summed at the
+    /// same instants as `dissipated`.
+    #[serde(default)]
+    pub wall_work: f64,
+    /// Moving walls' power at the current positions (W).
+    #[serde(default)]
+    pub wall_power: f64,
+    /// `wall_power` at the last step (the row's trapezoid correction, as `last_power`).
+    #[serde(default)]
+    pub last_wall_power: f64,
+    /// −Σ m g·s over the periodic wraps x → x − s so far: added to the gravitational energy,
+    /// it gives that of the unwrapped positions.
+    #[serde(default)]
+    pub wrap_potential: f64,
 }
 
 /// One row of `series.csv`.
@@ -196,6 +212,8 @@ pub struct SeriesRow {
     pub fines_volume: f64,
     /// Particles whose centroid is outside the domain box.
     pub outside: u64,
+    /// Work done on the particles by moving walls (J): `total − wall_work` is constant.
+    pub wall_work: f64,
 }
 
 /// Everything fixed for a run.
@@ -229,6 +247,8 @@ pub struct Settings {
     pub abrasion: bool,
     /// Refuse particle–particle overlaps at the start (default); off for a packing read back.
     pub check_initial_overlap: bool,
+    /// Periodic axes of the domain (`None`: none).
+    pub periodic: Option<PeriodicBox>,
 }
 
 /// The state that a restart file carries.
@@ -287,6 +307,7 @@ pub struct Simulation {
     /// The energy ledger.
     pub ledger: Ledger,
     cells: CellList,
+    pcells: PeriodicCells,
     pair_keys: Vec<(u32, u32)>,
     slots: Vec<PairSlot>,
     /// Wall caches keyed (body, wall).
@@ -315,6 +336,12 @@ pub struct BodyInit {
 
 fn v3(a: [f64; 3]) -> Vector3<f64> {
     Vector3::from(a)
+}
+
+/// Periodic shift that takes body `b`'s contact centre to its image nearest to `a`'s.
+#[inline]
+fn image_shift(pb: &PeriodicBox, a: &BodyState, b: &BodyState) -> Vector3<f64> {
+    v3(pb.image_shift(&a.pose.position.into(), &b.pose.position.into()))
 }
 
 /// Mass properties of a representation for a density.
@@ -459,7 +486,10 @@ impl Simulation {
             let phys = fam.rep(n, n, &settings.plan)?;
             let mass = mass_props(&phys.shape, settings.densities[b.material]);
             let fp = Pose::new(v3(b.file_position), to_unit_quaternion(&b.orientation));
-            let pose = phys.shape.pose_from_file_pose(&fp);
+            let mut pose = phys.shape.pose_from_file_pose(&fp);
+            if let Some(pb) = &settings.periodic {
+                pose.position = v3(pb.wrapped(pose.position.into()));
+            }
             let q = [
                 pose.rotation.w,
                 pose.rotation.i,
@@ -496,6 +526,7 @@ impl Simulation {
             step: 0,
             ledger: Ledger::default(),
             cells: CellList::new(),
+            pcells: PeriodicCells::new(),
             pair_keys: vec![],
             slots: vec![],
             wall_caches: BTreeMap::new(),
@@ -559,7 +590,24 @@ impl Simulation {
             .iter()
             .map(|b| b.contact.shape.outer_radius())
             .collect();
-        let keys: Vec<(u32, u32)> = self.cells.pairs(&centres, &radii, 0.0).to_vec();
+        let periodic = self.settings.periodic;
+        let keys: Vec<(u32, u32)> = match &periodic {
+            None => self.cells.pairs(&centres, &radii, 0.0).to_vec(),
+            Some(pb) => {
+                let rmax = radii.iter().cloned().fold(0.0, f64::max);
+                if 4.0 * rmax > pb.min_period() {
+                    return Err(SimError::Scene {
+                        key: "domain.box".into(),
+                        msg: format!(
+                            "at step {}: a bounding radius {rmax:.4e} is above a quarter of the shortest period {:.4e} (a particle could meet two images of another); make the periodic box at least two bounding diameters long",
+                            self.step,
+                            pb.min_period()
+                        ),
+                    });
+                }
+                self.pcells.pairs(pb, &centres, &radii, 0.0).to_vec()
+            }
+        };
         // Carry the caches of pairs that are still near (both lists are sorted).
         let mut old = std::mem::take(&mut self.slots).into_iter();
         let old_keys = std::mem::take(&mut self.pair_keys);
@@ -590,11 +638,15 @@ impl Simulation {
                 |scratch, (slot, &(i, j))| {
                     let (bi, bj) = (&bodies[i as usize], &bodies[j as usize]);
                     let model = &settings.models[bi.material * settings.nmat + bj.material];
+                    let mut sj = cs_ref[j as usize].0;
+                    if let Some(pb) = &periodic {
+                        sj.pose.position += image_shift(pb, &cs_ref[i as usize].0, &sj);
+                    }
                     let r = contact_pair(
                         &bi.contact.shape,
                         &cs_ref[i as usize].0,
                         &bj.contact.shape,
-                        &cs_ref[j as usize].0,
+                        &sj,
                         model,
                         dt,
                         &mut slot.cache,
@@ -665,6 +717,7 @@ impl Simulation {
         let mut contacts = 0u64;
         let mut nodes_tested = 0u64;
         let mut wear = vec![0.0f64; n];
+        let mut wall_power = 0.0;
         for (slot, &(i, j)) in slots.iter().zip(keys.iter()) {
             let r = match slot.result.as_ref() {
                 Some(Ok(r)) => r,
@@ -698,7 +751,11 @@ impl Simulation {
             add(&mut torque[j], &tb);
             let wij = self.settings.wear[self.bodies[i].material]
                 .max(self.settings.wear[self.bodies[j].material]);
-            let (xi, xj) = (cs[i].0.pose.position, cs[j].0.pose.position);
+            let xi = cs[i].0.pose.position;
+            let mut xj = cs[j].0.pose.position;
+            if let Some(pb) = &periodic {
+                xj += image_shift(pb, &cs[i].0, &cs[j].0);
+            }
             for p in &r.patches {
                 contacts += 1;
                 elastic += p.elastic_energy;
@@ -736,6 +793,7 @@ impl Simulation {
             add(&mut nct[b], &tn);
             contacts += r.patches as u64;
             elastic += r.elastic_energy;
+            wall_power += r.wall_power;
             let wm = self.settings.walls[wi as usize].1;
             let w = self.settings.wear[self.bodies[b].material].max(self.settings.wear[wm]);
             if w > 0.0 {
@@ -761,6 +819,7 @@ impl Simulation {
         }
         self.ledger.elastic = elastic;
         self.ledger.contacts = contacts;
+        self.ledger.wall_power = wall_power;
         self.last_nodes_tested = nodes_tested;
         self.pair_keys = keys;
         self.slots = slots;
@@ -779,6 +838,7 @@ impl Simulation {
             Some(p) => p.install(|| bodies.par_iter_mut().for_each(kick_drift)),
             None => bodies.par_iter_mut().for_each(kick_drift),
         }
+        self.wrap_periodic();
         self.compute_forces(false)?;
         let mut work = 0.0;
         for b in self.bodies.iter_mut() {
@@ -793,6 +853,8 @@ impl Simulation {
         }
         self.ledger.dissipated -= work * dt;
         self.ledger.last_power = work;
+        self.ledger.wall_work += self.ledger.wall_power * dt;
+        self.ledger.last_wall_power = self.ledger.wall_power;
         self.step += 1;
         if self.settings.abrasion {
             self.apply_abrasion()?;
@@ -818,6 +880,25 @@ impl Simulation {
             }
         }
         Ok(())
+    }
+
+    /// Wrap the centroids into the box along the periodic axes; the gravitational energy of
+    /// the jump goes to the ledger's `wrap_potential`.
+    fn wrap_periodic(&mut self) {
+        let Some(pb) = self.settings.periodic else {
+            return;
+        };
+        let g = self.settings.gravity;
+        for b in self.bodies.iter_mut() {
+            let x = b.state.position;
+            let w = pb.wrapped(x);
+            if w != x {
+                let s = [x[0] - w[0], x[1] - w[1], x[2] - w[2]];
+                self.ledger.wrap_potential -=
+                    b.mass.mass * (g[0] * s[0] + g[1] * s[1] + g[2] * s[2]);
+                b.state.position = w;
+            }
+        }
     }
 
     /// Degree of the contact geometry from the fidelity rules.
@@ -911,11 +992,17 @@ impl Simulation {
     /// The ledger and momenta now.
     pub fn row(&self) -> SeriesRow {
         let g = self.settings.gravity;
+        let dt = self.settings.dt;
+        // The moving walls' work enters `dissipated` (as −F·v_c at the wall contacts) with
+        // the opposite sign: adding it back leaves the loss −F_nc·(v_c − v_wall).
+        let wall_work = self.ledger.wall_work - 0.5 * self.ledger.last_wall_power * dt;
         let mut r = SeriesRow {
             step: self.step,
-            time: self.step as f64 * self.settings.dt,
+            time: self.step as f64 * dt,
             elastic: self.ledger.elastic,
-            dissipated: self.ledger.dissipated + 0.5 * self.ledger.last_power * self.settings.dt,
+            dissipated: self.ledger.dissipated + 0.5 * self.ledger.last_power * dt + wall_work,
+            wall_work,
+            gravitational: self.ledger.wrap_potential,
             abraded: self.ledger.abraded,
             contacts: self.ledger.contacts,
             fines_volume: self.ledger.fines_volume,
@@ -936,8 +1023,9 @@ impl Simulation {
                 r.l[k] += xl[k] + l[k];
             }
             r.particle_volume += b.phys.shape.volume();
+            let per = self.settings.periodic.map_or([false; 3], |p| p.periodic);
             if let Some(d) = &self.settings.domain
-                && (0..3).any(|k| x[k] < d[0][k] || x[k] > d[1][k])
+                && (0..3).any(|k| !per[k] && (x[k] < d[0][k] || x[k] > d[1][k]))
             {
                 r.outside += 1;
             }

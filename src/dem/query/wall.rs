@@ -110,6 +110,9 @@ pub struct WallResult {
     pub nc_force: Vector3<f64>,
     /// Its torque about the centroid.
     pub nc_torque: Vector3<f64>,
+    /// Power of the wall on the particle, Σ over patches of force · surface velocity at the
+    /// contact point (W; 0 for a fixed wall).
+    pub wall_power: f64,
 }
 
 impl Wall {
@@ -365,6 +368,7 @@ impl Wall {
             res.max_penetration = res.max_penetration.max(depth);
             res.nc_force += pf.nonconservative;
             res.nc_torque += arm.cross(&pf.nonconservative);
+            res.wall_power += pf.force.dot(&self.surface_velocity(&xc));
         }
         res
     }
