@@ -149,7 +149,7 @@ pub struct Body {
 pub struct Ledger {
     /// Work dissipated by damping and friction so far.
     pub dissipated: f64,
-    /// Energy removed with abraded material (kinetic and elastic jumps at degree switches).
+    /// Energy removed with abraded material (its kinetic and gravitational energy at degree switches).
     pub abraded: f64,
     /// Volume of fines produced so far.
     pub fines_volume: f64,
@@ -952,8 +952,15 @@ impl Simulation {
                 continue;
             }
             let old_vol = b.phys.shape.volume();
-            let old_e =
-                b.state.kinetic_translational(&b.mass) + b.state.kinetic_rotational(&b.mass);
+            let gv = self.settings.gravity;
+            // −m g·x: the lost mass takes its potential energy too
+            let grav = |b: &Body| {
+                let x = b.state.position;
+                -b.mass.mass * (gv[0] * x[0] + gv[1] * x[1] + gv[2] * x[2])
+            };
+            let old_e = b.state.kinetic_translational(&b.mass)
+                + b.state.kinetic_rotational(&b.mass)
+                + grav(b);
             let k = self.fidelity_degree(b).min(target);
             let density = self.settings.densities[b.material];
             let fam = &mut self.families[b.family];
@@ -977,8 +984,9 @@ impl Simulation {
                 &mass,
             );
             b.mass = mass;
-            let new_e =
-                b.state.kinetic_translational(&b.mass) + b.state.kinetic_rotational(&b.mass);
+            let new_e = b.state.kinetic_translational(&b.mass)
+                + b.state.kinetic_rotational(&b.mass)
+                + grav(b);
             self.ledger.abraded += old_e - new_e;
             self.ledger.fines_volume += old_vol - phys.shape.volume();
             b.phys_degree = target;
