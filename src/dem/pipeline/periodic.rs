@@ -39,18 +39,19 @@ impl PeriodicBox {
     /// `x` wrapped into [lo, lo + L) on the periodic axes.
     #[inline]
     pub fn wrapped(&self, mut x: [f64; 3]) -> [f64; 3] {
-        for k in 0..3 {
+        for (k, xk) in x.iter_mut().enumerate() {
             if self.periodic[k] {
-                let n = ((x[k] - self.lo[k]) / self.len[k]).floor();
+                let (lo, len) = (self.lo[k], self.len[k]);
+                let n = ((*xk - lo) / len).floor();
                 if n != 0.0 {
-                    x[k] -= n * self.len[k];
+                    *xk -= n * len;
                 }
                 // round-off of the subtraction can leave x a hair outside
-                if x[k] >= self.lo[k] + self.len[k] {
-                    x[k] -= self.len[k];
+                if *xk >= lo + len {
+                    *xk -= len;
                 }
-                if x[k] < self.lo[k] {
-                    x[k] = self.lo[k];
+                if *xk < lo {
+                    *xk = lo;
                 }
             }
         }
