@@ -256,7 +256,10 @@ fn lammps_files(
         inp,
         "# LAMMPS SH-DEM input written by shtool export lammps (parameter mapping: README.txt)"
     );
-    let _ = writeln!(inp, "units si\ndimension 3\nboundary f f f");
+    // periodic axes of the scene are periodic in LAMMPS too (its box is the scene's domain)
+    let per = scene.domain.as_ref().map_or([false; 3], |d| d.periodic);
+    let bc: Vec<&str> = per.iter().map(|&p| if p { "p" } else { "f" }).collect();
+    let _ = writeln!(inp, "units si\ndimension 3\nboundary {}", bc.join(" "));
     let _ = writeln!(inp, "atom_style shdem {nmax} {nquad} {}", shapes.join(" "));
     let _ = writeln!(inp, "read_data data.shdem");
     for k in 1..=ntypes {
