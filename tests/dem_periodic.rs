@@ -299,16 +299,16 @@ fn a_collision_across_the_boundary_matches_the_same_collision_inside() {
 
 #[test]
 fn momentum_is_conserved_in_a_periodic_box() {
-    // 27 grains on a 3 × 3 × 3 lattice in a box periodic on all axes, random velocities and
-    // spins: collisions through every face, with damping and friction.
+    // 8 grains on a 2 × 2 × 2 lattice in a box periodic on all axes (every neighbour is also
+    // one across a face), random velocities and spins, with damping and friction.
     let degree = 6;
-    let ids: Vec<usize> = (1..=28).filter(|&i| i != 14).collect();
+    let ids: Vec<usize> = (1..=8).collect();
     let r = ids
         .iter()
         .map(|&i| outer_radius(i, degree))
         .fold(0.0, f64::max);
-    let cell = 2.25 * r;
-    let l = 3.0 * cell;
+    let cell = 2.1 * r;
+    let l = 2.0 * cell;
     let mut s = 0x9e3779b97f4a7c15u64;
     let mut rnd = move || {
         s ^= s << 13;
@@ -318,7 +318,7 @@ fn momentum_is_conserved_in_a_periodic_box() {
     };
     let mut bodies = vec![];
     for (n, &g) in ids.iter().enumerate() {
-        let (a, b, c) = (n % 3, (n / 3) % 3, n / 9);
+        let (a, b, c) = (n % 2, (n / 2) % 2, n / 4);
         bodies.push(Body {
             grain: g,
             position: [
@@ -331,7 +331,8 @@ fn momentum_is_conserved_in_a_periodic_box() {
         });
     }
     let text = header(1, "law = \"hertz\"", "")
-        .replace("steps = 1\n", &format!("duration = {:e}\n", cell / 0.25))
+        .replace("steps = 1\n", &format!("duration = {:e}\n", cell / 0.3))
+        .replace("safety = 0.1", "safety = 0.25")
         + &particles(&bodies, degree, false)
         + &domain([0.0; 3], [l, l, l], [true, true, true]);
     let mut sim = sim_of(&text, &bodies, degree).unwrap();
@@ -342,6 +343,7 @@ fn momentum_is_conserved_in_a_periodic_box() {
         .map(|b| b.mass.mass * b.state.velocity.iter().map(|v| v * v).sum::<f64>().sqrt())
         .sum();
     let e0 = r0.kinetic_translational + r0.kinetic_rotational;
+    let mut across = 0usize;
     let (mut contacts, mut wraps, mut worst, mut ledger) = (0u64, 0usize, 0.0f64, 0.0f64);
     let steps = sim.settings.steps;
     let mut last: Vec<[f64; 3]> = sim.bodies.iter().map(|b| b.state.position).collect();
@@ -349,6 +351,16 @@ fn momentum_is_conserved_in_a_periodic_box() {
         sim.advance().unwrap();
         let row = sim.row();
         contacts = contacts.max(row.contacts);
+        // one pair touching: is it touching through a face (centroids over L/2 apart)?
+        let pushed: Vec<usize> = (0..sim.bodies.len())
+            .filter(|&i| sim.bodies[i].force.iter().any(|&f| f != 0.0))
+            .collect();
+        if let [i, j] = pushed[..] {
+            let (a, b) = (sim.bodies[i].state.position, sim.bodies[j].state.position);
+            if (0..3).any(|k| (a[k] - b[k]).abs() > 0.5 * l) {
+                across += 1;
+            }
+        }
         for k in 0..3 {
             worst = worst.max((row.p[k] - r0.p[k]).abs() / pscale);
         }
@@ -363,13 +375,13 @@ fn momentum_is_conserved_in_a_periodic_box() {
     }
     let r1 = sim.row();
     eprintln!(
-        "27 grains, {steps} steps: max contacts {contacts}, wraps {wraps}, |ΔP|/Σm|v| {worst:.2e}, |Δtotal|/E_kin0 {ledger:.2e}, E_kin {e0:.3e} -> {:.3e}, dissipated {:.3e}",
+        "8 grains, {steps} steps: max contacts {contacts}, wraps {wraps}, steps touching through a face {across}, |ΔP|/Σm|v| {worst:.2e}, |Δtotal|/E_kin0 {ledger:.2e}, E_kin {e0:.3e} -> {:.3e}, dissipated {:.3e}",
         r1.kinetic_translational + r1.kinetic_rotational,
         r1.dissipated
     );
     assert!(
-        contacts >= 3 && wraps >= 5,
-        "contacts {contacts}, wraps {wraps}"
+        contacts >= 1 && wraps >= 3 && across >= 10,
+        "contacts {contacts}, wraps {wraps}, across {across}"
     );
     assert!(r1.dissipated > 0.02 * e0, "too few collisions to test");
     assert!(worst <= 1e-12, "momentum changed by {worst:e}");
