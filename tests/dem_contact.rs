@@ -62,7 +62,7 @@ fn state(pose: Pose) -> BodyState {
 fn two_spheres_match_hooke_hertz_and_the_lens_at_every_density() {
     let (r1, r2) = (1.0, 0.7);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
-    let mut worst = [0.0f64; 4];
+    let mut worst = [0.0f64; 5];
     for density in [6, 10, 16, 24, 48, 96] {
         let a = sphere(r1, density);
         let b = sphere(r2, density);
@@ -86,6 +86,12 @@ fn two_spheres_match_hooke_hertz_and_the_lens_at_every_density() {
                     youngs: 1e7,
                     poisson: 0.3,
                 },
+                // the paper's Lennard-Jones interaction: for two spheres, the LJ force of the
+                // separation s = 2^{1/6}σ − δ (touching at the potential's minimum)
+                NormalLaw::LennardJones {
+                    epsilon: 1e-2,
+                    sigma: 1.0,
+                },
             ] {
                 let model = ContactModel {
                     normal: law,
@@ -97,6 +103,11 @@ fn two_spheres_match_hooke_hertz_and_the_lens_at_every_density() {
                     NormalLaw::Hertz { youngs, poisson } => {
                         let es = youngs / (2.0 * (1.0 - poisson * poisson));
                         4.0 / 3.0 * es * (r1 * r2 / (r1 + r2)).sqrt() * delta.powf(1.5)
+                    }
+                    NormalLaw::LennardJones { epsilon, sigma } => {
+                        let s = 2f64.powf(1.0 / 6.0) * sigma - delta;
+                        assert!(s >= 0.8 * sigma, "outside the LJ branch");
+                        24.0 * epsilon / s * (2.0 * (sigma / s).powi(12) - (sigma / s).powi(6))
                     }
                     _ => unreachable!(),
                 };
@@ -118,10 +129,10 @@ fn two_spheres_match_hooke_hertz_and_the_lens_at_every_density() {
                 let rel = (f.norm() - want).abs() / want;
                 let dir = (f.normalize() - e).norm();
                 let vrel = (res.patches[0].overlap_volume - lens).abs() / lens;
-                let k = if matches!(law, NormalLaw::Hooke { .. }) {
-                    0
-                } else {
-                    1
+                let k = match law {
+                    NormalLaw::Hooke { .. } => 0,
+                    NormalLaw::Hertz { .. } => 1,
+                    _ => 4,
                 };
                 worst[k] = worst[k].max(rel);
                 worst[2] = worst[2].max(dir);
@@ -130,10 +141,14 @@ fn two_spheres_match_hooke_hertz_and_the_lens_at_every_density() {
         }
     }
     eprintln!(
-        "two spheres: worst relative Hooke {:e}, Hertz {:e}, direction {:e}, lens volume {:e}",
-        worst[0], worst[1], worst[2], worst[3]
+        "two spheres: worst relative Hooke {:e}, Hertz {:e}, Lennard-Jones {:e}, direction {:e}, \
+         lens volume {:e}",
+        worst[0], worst[1], worst[4], worst[2], worst[3]
     );
-    assert!(worst[0] <= 1e-9 && worst[1] <= 1e-9, "{worst:?}");
+    assert!(
+        worst[0] <= 1e-9 && worst[1] <= 1e-9 && worst[4] <= 1e-9,
+        "{worst:?}"
+    );
     // the direction comes from the deepest points found by finite-difference Newton steps
     assert!(worst[2] <= 1e-8, "{worst:?}");
     assert!(worst[3] <= 1e-9, "{worst:?}");

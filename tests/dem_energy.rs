@@ -46,7 +46,16 @@ fn unit_volume_law() -> ContactModel {
     }
 }
 
-fn eval(a: &RigidShape, pa: &Pose, b: &RigidShape, pb: &Pose, model: &ContactModel) -> PairResult {
+/// One evaluation with the pair cache `cache` (its quadrature axes, once set, stay fixed: V is
+/// then one function of the pose).
+fn eval(
+    a: &RigidShape,
+    pa: &Pose,
+    b: &RigidShape,
+    pb: &Pose,
+    model: &ContactModel,
+    cache: &mut PairCache,
+) -> PairResult {
     contact_pair_with(
         a,
         &state(*pa),
@@ -54,7 +63,7 @@ fn eval(a: &RigidShape, pa: &Pose, b: &RigidShape, pb: &Pose, model: &ContactMod
         &state(*pb),
         model,
         0.0,
-        &mut PairCache::default(),
+        cache,
         &mut ContactScratch::default(),
         &DetectOptions::default(),
     )
@@ -86,7 +95,8 @@ fn volume_law_force_and_torque_are_the_gradient_of_the_overlap_volume() {
             continue;
         };
         let pb = Pose::new(e * (0.985 * s), rb);
-        let r = eval(&a, &pa, &b, &pb, &model);
+        let mut cache = PairCache::default();
+        let r = eval(&a, &pa, &b, &pb, &model, &mut cache);
         if !r.in_contact || volume(&r) <= 0.0 {
             continue;
         }
@@ -100,12 +110,12 @@ fn volume_law_force_and_torque_are_the_gradient_of_the_overlap_volume() {
             let mut ek = Vector3::zeros();
             ek[k] = 1.0;
             let shifted = |t: f64| Pose::new(pb.position + ek * t, pb.rotation);
-            let vp = volume(&eval(&a, &pa, &b, &shifted(h), &model));
-            let vm = volume(&eval(&a, &pa, &b, &shifted(-h), &model));
+            let vp = volume(&eval(&a, &pa, &b, &shifted(h), &model, &mut cache.clone()));
+            let vm = volume(&eval(&a, &pa, &b, &shifted(-h), &model, &mut cache.clone()));
             fd_f[k] = -(vp - vm) / (2.0 * h);
             let turned = |t: f64| Pose::new(pb.position, UnitQuaternion::new(ek * t) * pb.rotation);
-            let vp = volume(&eval(&a, &pa, &b, &turned(ha), &model));
-            let vm = volume(&eval(&a, &pa, &b, &turned(-ha), &model));
+            let vp = volume(&eval(&a, &pa, &b, &turned(ha), &model, &mut cache.clone()));
+            let vm = volume(&eval(&a, &pa, &b, &turned(-ha), &model, &mut cache.clone()));
             fd_t[k] = -(vp - vm) / (2.0 * ha);
         }
         let ef = (r.force_on_b - fd_f).norm() / fd_f.norm();
@@ -168,7 +178,7 @@ fn volume_law_on_two_spheres_is_the_lens_force() {
         let pa = Pose::new(Vector3::new(0.1, 0.2, -0.3), random_rotation(&mut rng));
         let d = r1 + r2 - delta;
         let pb = Pose::new(pa.position + e * d, random_rotation(&mut rng));
-        let r = eval(&a, &pa, &b, &pb, &model);
+        let r = eval(&a, &pa, &b, &pb, &model, &mut PairCache::default());
         assert_eq!(r.patches.len(), 1);
         let lens = std::f64::consts::PI
             * delta

@@ -28,6 +28,10 @@ pub enum Law {
     Hertz,
     /// Feng's volume-based law (energy of the overlap volume).
     Volume,
+    /// The shifted repulsive Lennard-Jones branch of the paper's two-particle demonstration
+    /// (parameters --epsilon, --sigma).
+    #[value(name = "lj", alias = "lennard-jones")]
+    Lj,
 }
 
 fn parse_pose(s: &str) -> Result<[f64; 7], String> {
@@ -106,6 +110,13 @@ pub struct ContactArgs {
     /// Exponent m of the volume law W = k V^m.
     #[arg(long, default_value_t = 1.0)]
     pub volume_exponent: f64,
+    /// Lennard-Jones well depth ε (J), for --law lj.
+    #[arg(long, value_parser = positive, default_value = "1", allow_hyphen_values = true)]
+    pub epsilon: f64,
+    /// Lennard-Jones length σ (length units of the shapes), for --law lj; touching sits at
+    /// the potential's minimum 2^(1/6) σ.
+    #[arg(long, value_parser = positive, default_value = "1", allow_hyphen_values = true)]
+    pub sigma: f64,
     /// Coulomb friction coefficient μ.
     #[arg(long, value_parser = non_negative, default_value = "0", allow_hyphen_values = true)]
     pub friction: f64,
@@ -197,6 +208,10 @@ pub fn run(a: ContactArgs) -> Result<()> {
         Law::Volume => NormalLaw::Volume {
             stiffness: a.stiffness,
             exponent: a.volume_exponent,
+        },
+        Law::Lj => NormalLaw::LennardJones {
+            epsilon: a.epsilon,
+            sigma: a.sigma,
         },
     };
     let model = ContactModel {

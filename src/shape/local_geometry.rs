@@ -111,7 +111,7 @@ impl SurfaceGeometry {
 }
 
 /// Geometry from the (θ, φ) parametrisation of `ev` at unit `u` (sin θ ≥ 1/√2 by the caller).
-fn local(ev: &PointEvaluator, u: [f64; 3]) -> SurfacePoint {
+pub(crate) fn local(ev: &PointEvaluator, u: [f64; 3]) -> SurfacePoint {
     let st = u[0].hypot(u[1]);
     let ct = u[2];
     let (cp, sp) = if st > 0.0 {

@@ -19,9 +19,11 @@ pub enum NormalLaw {
         /// k (N/m).
         stiffness: f64,
     },
-    /// F = 4/3 E* √R* δ^{3/2}, with 1/E* = (1 − ν²)/E + (1 − ν²)/E (one material). R* is
-    /// fixed per pair of shapes ([`hertz_radius`] of the mean radii), so that F derives from
-    /// the potential U(δ) = 8/15 E* √R* δ^{5/2} of the penetration depth.
+    /// F = 4/3 E* √R* δ^{3/2}, with 1/E* = (1 − ν²)/E + (1 − ν²)/E (one material). For a
+    /// pair, R* is frozen per contact patch at its first step from the local mean curvatures
+    /// at the deepest points (1/R* = H_A + H_B; [`hertz_radius`] of the mean radii where that
+    /// is not defined), so that within a patch's life F derives from the potential
+    /// U(δ) = 8/15 E* √R* δ^{5/2} of the penetration depth; walls use [`hertz_radius`].
     Hertz {
         /// Young's modulus E (Pa) of the equivalent material.
         youngs: f64,

@@ -4,17 +4,23 @@
 //!
 //! Conventions. The body frame is the principal frame of inertia with moments `inertia`
 //! (I₁, I₂, I₃); the unit quaternion `q = (w, x, y, z)` turns body axes into world axes
-//! (x_world = R(q) x_body + position). The rotational state is the quaternion and its conjugate
-//! momentum `p = 2 q ⊗ (0, L_B)` with L_B the angular momentum in the body frame, so that
-//! ω_B = I⁻¹ L_B and ω = R I⁻¹ Rᵀ L (Eq. 9). One step of length h is
+//! (x_world = R(q) x_body + position). The rotational state is the quaternion and the world
+//! angular momentum L about the centroid; NO_SQUISH's conjugate momentum `p = 2 q ⊗ (0, L_B)`,
+//! L_B = Rᵀ L, is formed from them at each drift, so that ω_B = I⁻¹ L_B and
+//! ω = R I⁻¹ Rᵀ L (Eq. 9). One step of length h is
 //!
-//! 1. kick: v += h/2 · F/m, p += h · q ⊗ (0, τ_B) (half a step of dp/dt = 2 q ⊗ τ_B);
-//! 2. drift: x += h v; free rotation by the symmetric sequence R₃(h/2) R₂(h/2) R₁(h) R₂(h/2) R₃(h/2),
-//!    each Rₖ the exact flow of L_k²/(2I_k) (a rotation in (q, p) space, so |q| stays 1);
+//! 1. kick: v += h/2 · F/m, L += h/2 · τ (the same map as p += h · q ⊗ (0, τ_B));
+//! 2. drift: x += h v (compensated summation, see below); free rotation of (q, p) by the
+//!    symmetric sequence R₃(h/2) R₂(h/2) R₁(h) R₂(h/2) R₃(h/2), each Rₖ the exact flow of
+//!    L_k²/(2I_k) (a rotation in (q, p) space, so |q| stays 1); the new q is kept and L is
+//!    left as it was (the free flow conserves the world L exactly);
 //! 3. forces at the new positions, then kick again.
 //!
-//! The scheme is symplectic and time-reversible: the energy error stays bounded (no drift) and
-//! each sub-rotation conserves the world angular momentum exactly.
+//! The scheme is symplectic and time-reversible: the energy error stays bounded (no drift).
+//! Round-off: carrying L in the world frame makes it constant to the last bit in free flight
+//! (carrying p instead let |q| renormalisation and the sub-rotations drift L by ~2e-16 per
+//! step), and the position update x += h v is summed with a Kahan compensation term, so that
+//! the orbital momentum x × m v does not drift with the step count either.
 
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
@@ -31,8 +37,11 @@ pub struct RigidState {
     pub q: Quat4,
     /// Centre-of-mass velocity.
     pub velocity: [f64; 3],
-    /// Conjugate quaternion momentum p = 2 q ⊗ (0, L_B).
-    pub p: Quat4,
+    /// Angular momentum about the centre of mass (world frame).
+    pub angular_momentum: [f64; 3],
+    /// Kahan compensation of `position` (the low-order part lost by the last additions).
+    #[serde(default)]
+    pub position_carry: [f64; 3],
 }
 
 /// Mass properties in the principal body frame.
@@ -96,18 +105,18 @@ fn perm(k: usize, a: &Quat4) -> Quat4 {
 
 /// Exact free rotation about body axis k for time h (one factor of NO_SQUISH).
 #[inline]
-fn free_rotate(k: usize, st: &mut RigidState, inertia: &[f64; 3], h: f64) {
-    let pq = perm(k, &st.q);
-    let pp = perm(k, &st.p);
+fn free_rotate(k: usize, q: &mut Quat4, p: &mut Quat4, inertia: &[f64; 3], h: f64) {
+    let pq = perm(k, q);
+    let pp = perm(k, p);
     let ik = inertia[k - 1];
     if ik <= 0.0 {
         return;
     }
-    let zeta = (st.p[0] * pq[0] + st.p[1] * pq[1] + st.p[2] * pq[2] + st.p[3] * pq[3]) / (4.0 * ik);
+    let zeta = (p[0] * pq[0] + p[1] * pq[1] + p[2] * pq[2] + p[3] * pq[3]) / (4.0 * ik);
     let (s, c) = (h * zeta).sin_cos();
     for i in 0..4 {
-        st.q[i] = c * st.q[i] + s * pq[i];
-        st.p[i] = c * st.p[i] + s * pp[i];
+        q[i] = c * q[i] + s * pq[i];
+        p[i] = c * p[i] + s * pp[i];
     }
 }
 
@@ -128,26 +137,32 @@ impl RigidState {
             m.inertia[1] * wb[1],
             m.inertia[2] * wb[2],
         ];
-        let p = qmul(&q, &[0.0, lb[0], lb[1], lb[2]]).map(|v| 2.0 * v);
         RigidState {
             position,
             q,
             velocity,
-            p,
+            angular_momentum: rotate(&q, lb),
+            position_carry: [0.0; 3],
         }
     }
 
-    /// Angular momentum in the body frame, L_B = ½ (q* ⊗ p)_vec.
+    /// Angular momentum in the body frame, L_B = Rᵀ L.
     #[inline]
     pub fn angular_momentum_body(&self) -> [f64; 3] {
-        let r = qmul(&qconj(&self.q), &self.p);
-        [0.5 * r[1], 0.5 * r[2], 0.5 * r[3]]
+        rotate_inv(&self.q, self.angular_momentum)
     }
 
     /// Angular momentum about the centre of mass, world frame.
     #[inline]
     pub fn angular_momentum(&self) -> [f64; 3] {
-        rotate(&self.q, self.angular_momentum_body())
+        self.angular_momentum
+    }
+
+    /// NO_SQUISH's conjugate momentum p = 2 q ⊗ (0, L_B).
+    #[inline]
+    pub fn conjugate_momentum(&self) -> Quat4 {
+        let lb = self.angular_momentum_body();
+        qmul(&self.q, &[0.0, lb[0], lb[1], lb[2]]).map(|v| 2.0 * v)
     }
 
     /// ω = R I⁻¹ Rᵀ L (Eq. 9), world frame.
@@ -176,36 +191,43 @@ impl RigidState {
             .sum::<f64>()
     }
 
-    /// Half kick: v += h/2 F/m and p += h q ⊗ (0, τ_B), with world force and torque.
+    /// Half kick: v += h/2 F/m and L += h/2 τ (world force and torque; for NO_SQUISH's
+    /// momentum this is p += h q ⊗ (0, τ_B)).
     #[inline]
     pub fn kick(&mut self, m: &MassProps, force: [f64; 3], torque: [f64; 3], h: f64) {
         let a = 0.5 * h / m.mass;
         for (vi, fi) in self.velocity.iter_mut().zip(force.iter()) {
             *vi += a * fi;
         }
-        let tb = rotate_inv(&self.q, torque);
-        let f = qmul(&self.q, &[0.0, tb[0], tb[1], tb[2]]);
-        for (pi, fi) in self.p.iter_mut().zip(f.iter()) {
-            *pi += h * fi;
+        for (li, ti) in self.angular_momentum.iter_mut().zip(torque.iter()) {
+            *li += 0.5 * h * ti;
         }
     }
 
-    /// Drift: x += h v and the free rotation R₃(h/2) R₂(h/2) R₁(h) R₂(h/2) R₃(h/2); the
-    /// quaternion is renormalised afterwards (a round-off correction only).
+    /// Drift: x += h v (Kahan-compensated) and the free rotation
+    /// R₃(h/2) R₂(h/2) R₁(h) R₂(h/2) R₃(h/2) of (q, p) with p formed from the world L; the new
+    /// quaternion is renormalised (a round-off correction only) and L is unchanged.
     #[inline]
     pub fn drift(&mut self, m: &MassProps, h: f64) {
         for i in 0..3 {
-            self.position[i] += h * self.velocity[i];
+            // Kahan: add h v to the pair (position, −carry)
+            let y = h * self.velocity[i] - self.position_carry[i];
+            let t = self.position[i] + y;
+            self.position_carry[i] = (t - self.position[i]) - y;
+            self.position[i] = t;
         }
-        free_rotate(3, self, &m.inertia, 0.5 * h);
-        free_rotate(2, self, &m.inertia, 0.5 * h);
-        free_rotate(1, self, &m.inertia, h);
-        free_rotate(2, self, &m.inertia, 0.5 * h);
-        free_rotate(3, self, &m.inertia, 0.5 * h);
-        let n = (self.q.iter().map(|v| v * v).sum::<f64>()).sqrt();
-        for v in self.q.iter_mut() {
+        let mut p = self.conjugate_momentum();
+        let mut q = self.q;
+        free_rotate(3, &mut q, &mut p, &m.inertia, 0.5 * h);
+        free_rotate(2, &mut q, &mut p, &m.inertia, 0.5 * h);
+        free_rotate(1, &mut q, &mut p, &m.inertia, h);
+        free_rotate(2, &mut q, &mut p, &m.inertia, 0.5 * h);
+        free_rotate(3, &mut q, &mut p, &m.inertia, 0.5 * h);
+        let n = (q.iter().map(|v| v * v).sum::<f64>()).sqrt();
+        for v in q.iter_mut() {
             *v /= n;
         }
+        self.q = q;
     }
 
     /// Position and orientation as nalgebra types.

@@ -808,7 +808,8 @@ impl Simulation {
                 .position
                 .iter()
                 .chain(s.velocity.iter())
-                .chain(s.p.iter())
+                .chain(s.angular_momentum.iter())
+                .chain(s.q.iter())
                 .all(|v| v.is_finite()))
             {
                 return Err(SimError::NonFinite {

@@ -19,9 +19,7 @@ pub mod wall;
 
 use super::DemError;
 use super::law::{ContactModel, PatchGeometry, TangentialSpring};
-use super::nodes::{
-    Cell, Node, RadialMap, angles, eval_point, make_nodes, surface_batch, surface_from_grad,
-};
+use super::nodes::{Cell, Node, RadialMap, make_nodes, surface_batch};
 use super::pose::Pose;
 use super::rigid_shape::{Level, RigidShape};
 use crate::math::PointEvaluator;
@@ -80,6 +78,10 @@ pub struct CachedPatch {
     pub deepest_b: [f64; 3],
     /// Tangential (Cundall–Strack) spring of the patch.
     pub spring: TangentialSpring,
+    /// Hertz R* of the patch, frozen at its first step from the local mean curvatures there
+    /// (0: not set).
+    #[serde(default)]
+    pub radius: f64,
 }
 
 /// What a pair carries from step to step (serde: restart files).
@@ -94,6 +96,11 @@ pub struct PairCache {
     /// The top-level cells kept at the last full detection, for the next steps.
     #[serde(default)]
     pub detection: Option<DetectionCache>,
+    /// Polar axes (SH frames of A and of B) of the overlap-volume quadrature, fixed from the
+    /// first step of a contact until the bodies separate, so that V is a continuous function
+    /// of the pose (the volume law).
+    #[serde(default)]
+    pub volume_axes: Option<[[f64; 3]; 2]>,
 }
 
 /// What a full detection leaves for the following steps (temporal coherence).
@@ -948,7 +955,6 @@ fn deepest_point(
 
 /// Geometry of one patch between the deepest-point search and the law.
 struct PatchGeo {
-    p: usize,
     count: [u32; 2],
     area_mean: f64,
     volume: f64,
@@ -960,6 +966,26 @@ struct PatchGeo {
     normal: Vector3<f64>,
     point: Vector3<f64>,
     cached: Option<CachedPatch>,
+}
+
+/// Hertz R* from the mean curvatures of both degree-N surfaces at the deepest points of a
+/// patch (1/R* = H_A + H_B, `shape::local_geometry`); `None` when a direction is within ~3° of
+/// its SH pole (the (θ, φ) formulas are singular there), a depth is not positive, or the sum
+/// is not positive (a concave contact).
+fn local_hertz_radius(
+    a: &RigidShape,
+    da: &(f64, Vector3<f64>, Vector3<f64>, Vector3<f64>),
+    b: &RigidShape,
+    db: &(f64, Vector3<f64>, Vector3<f64>, Vector3<f64>),
+) -> Option<f64> {
+    let h = |s: &RigidShape, d: &(f64, Vector3<f64>, Vector3<f64>, Vector3<f64>)| {
+        let u = d.1.normalize();
+        (d.0 > 0.0 && u.x.hypot(u.y) > 0.05).then(|| {
+            crate::shape::local_geometry::local(&s.top().evaluator, [u.x, u.y, u.z]).mean_curvature
+        })
+    };
+    let k = h(a, da)? + h(b, db)?;
+    (k > 0.0 && k.is_finite()).then(|| 1.0 / k)
 }
 
 /// (depth, SH direction, world point) of an asperity.
@@ -1076,6 +1102,7 @@ pub fn contact_pair_with(
         cache.patches.clear();
         cache.last_stage = 0;
         cache.detection = None;
+        cache.volume_axes = None;
         return Ok(PairResult::default());
     }
     if !(dt.is_finite() && dt >= 0.0) {
@@ -1148,6 +1175,7 @@ pub fn contact_pair_with(
     };
     if scratch.asperities.is_empty() {
         cache.patches.clear();
+        cache.volume_axes = None;
         return Ok(res);
     }
     res.in_contact = true;
@@ -1266,7 +1294,6 @@ pub fn contact_pair_with(
         };
         let vgrad = 0.5 * grad;
         geos.push(PatchGeo {
-            p,
             count,
             area_mean,
             volume,
@@ -1281,92 +1308,70 @@ pub fn contact_pair_with(
         });
     }
     if model.needs_volume() {
-        // each patch's quadrature stops where another patch's deepest direction (same role)
-        // is nearer, so that no overlap is counted twice
-        let axes: Vec<[Option<Vector3<f64>>; 2]> = geos
-            .iter()
-            .map(|g| {
-                [
-                    (g.da.0 > 0.0).then_some(g.da.1),
-                    (g.db.0 > 0.0).then_some(g.db.1),
-                ]
-            })
-            .collect();
-        // patches whose deepest-point searches ended on the same maximum (per role) are one
-        // region: the first of them integrates it over the asperities of all, the others
-        // leave that role out
-        let same =
-            |x: &Vector3<f64>, y: &Vector3<f64>| 1.0 - x.normalize().dot(&y.normalize()) < 1e-8;
-        let owner: Vec<[usize; 2]> = (0..axes.len())
-            .map(|gi| {
-                std::array::from_fn(|r| match axes[gi][r] {
-                    Some(x) => (0..gi)
-                        .find(|&j| axes[j][r].is_some_and(|y| same(&x, &y)))
-                        .unwrap_or(gi),
-                    None => gi,
-                })
-            })
-            .collect();
-        let mut patch_owner = vec![[0usize; 2]; n_patches];
-        for (gi, g) in geos.iter().enumerate() {
-            patch_owner[g.p] = owner[gi];
-        }
-        for (gi, g) in geos.iter_mut().enumerate() {
-            let (dep_a, dep_b) = (g.da.0.max(0.0), g.db.0.max(0.0));
-            let use_r = [
-                dep_a > 0.0 && owner[gi][0] == gi,
-                dep_b > 0.0 && owner[gi][1] == gi,
-            ];
-            if !(use_r[0] || use_r[1]) {
+        // the pair's overlap volume over a domain that does not depend on the patches
+        // (`volume::role_nodes`), about axes fixed for the whole contact: the deepest
+        // directions of the deepest patch at the first step, or the line of SH origins
+        let axes = *cache.volume_axes.get_or_insert_with(|| {
+            let pick = |r: usize, fallback: Vector3<f64>| {
+                geos.iter()
+                    .map(|g| if r == 0 { g.da } else { g.db })
+                    .filter(|d| d.0 > 0.0)
+                    .max_by(|x, y| x.0.total_cmp(&y.0))
+                    .map(|d| d.1.normalize())
+                    .unwrap_or(fallback)
+            };
+            let ab = (m_a.transpose() * (o_b - o_a)).normalize();
+            let ba = (m_b.transpose() * (o_a - o_b)).normalize();
+            let (x, y) = (pick(0, ab), pick(1, ba));
+            [[x.x, x.y, x.z], [y.x, y.y, y.z]]
+        });
+        let step = 0.5 * h0;
+        let mut nodes: [Vec<volume::VolNode>; 2] = [Vec::new(), Vec::new()];
+        let ok = [
+            volume::role_nodes(&ra, Vector3::from(axes[0]), step, &mut nodes[0]),
+            volume::role_nodes(&rb, Vector3::from(axes[1]), step, &mut nodes[1]),
+        ];
+        // both origins outside the other: V = ½(V_A + V_B); one inside: the other's view
+        let weight = match ok {
+            [true, true] => [0.5, 0.5],
+            [true, false] => [1.0, 0.0],
+            [false, true] => [0.0, 1.0],
+            [false, false] => {
+                res.warnings.push(
+                    "both SH origins are inside the other body: the overlap volume is the asperity estimate".into(),
+                );
+                [0.0, 0.0]
+            }
+        };
+        if ok[0] || ok[1] {
+            for g in geos.iter_mut() {
                 g.volume = 0.0;
                 g.vgrad = Vector3::zeros();
-                continue;
+                g.vmoment = Vector3::zeros();
             }
-            let (da, db, point) = (g.da, g.db, g.point);
-            let others = |r: usize| -> Vec<Vector3<f64>> {
-                axes.iter()
-                    .enumerate()
-                    .filter(|&(j, _)| owner[j][r] == j && j != gi)
-                    .filter_map(|(_, ax)| ax[r])
-                    .collect()
-            };
-            let others = [others(0), others(1)];
-            {
-                // angular radius of the region about each deepest direction: its farthest
-                // asperity of that role plus 1.5 node spacings (4 half-spacings when the role
-                // has none)
-                let mut lim = [0.0f64; 2];
-                let mut count = [0u32; 2];
-                for (i, s) in scratch.asperities.iter().enumerate() {
-                    let r = s.role as usize;
-                    if patch_owner[scratch.parent[i] as usize][r] == gi {
-                        let axis = if r == 0 { da.1 } else { db.1 };
-                        let c = axis.normalize().dot(&s.dir).clamp(-1.0, 1.0);
-                        lim[r] = lim[r].max(c.acos());
-                        count[r] += 1;
-                    }
+            // each node's share goes to the nearest patch (only the split among the patches
+            // depends on them; the pair's V, force and torque do not)
+            for (r, list) in nodes.iter().enumerate() {
+                let sign = if r == 0 { weight[r] } else { -weight[r] };
+                for nd in list {
+                    let gi = (0..geos.len())
+                        .min_by(|&x, &y| {
+                            (geos[x].point - nd.point)
+                                .norm_squared()
+                                .total_cmp(&(geos[y].point - nd.point).norm_squared())
+                        })
+                        .unwrap_or(0);
+                    let g = &mut geos[gi];
+                    g.volume += weight[r] * nd.dv;
+                    g.vgrad += nd.dg * sign;
+                    g.vmoment += (nd.point - g.point).cross(&nd.dg) * sign;
                 }
-                let pad = |sh: &RigidShape| 1.5 * sh.top().nodes.spacing / sh.mean_radius();
-                let lim = [
-                    if count[0] > 0 {
-                        2.0 * lim[0] + 2.0 * pad(a)
-                    } else {
-                        4.0 * h0
-                    },
-                    if count[1] > 0 {
-                        2.0 * lim[1] + 2.0 * pad(b)
-                    } else {
-                        4.0 * h0
-                    },
-                ];
-                (g.volume, g.vgrad, g.vmoment) = volume::combined(
-                    &ra, &rb, use_r[0], use_r[1], da.1, db.1, lim, &others, point,
-                );
             }
         }
     }
     let v_total: f64 = geos.iter().map(|g| g.volume).sum();
     let volume_law = matches!(model.normal, super::law::NormalLaw::Volume { .. });
+    let hertz_law = matches!(model.normal, super::law::NormalLaw::Hertz { .. });
     for g in geos {
         let PatchGeo {
             count,
@@ -1389,10 +1394,16 @@ pub fn contact_pair_with(
             xi: Vector3::zeros(),
             normal,
         });
+        // Hertz: R* frozen per patch at its first step, 1/R* = H_A + H_B at the deepest points
+        let radius = match (hertz_law, cached) {
+            (false, _) => hertz_r,
+            (true, Some(c)) if c.radius > 0.0 => c.radius,
+            (true, _) => local_hertz_radius(a, &da, b, &db).unwrap_or(hertz_r),
+        };
         let pf = model.patch_response(
             &PatchGeometry {
                 penetration,
-                radius: hertz_r,
+                radius,
                 // the volume law's energy is W of the pair's whole overlap volume, shared
                 // among the patches in proportion to their volumes (a potential however the
                 // overlap is split into patches)
@@ -1436,6 +1447,7 @@ pub fn contact_pair_with(
             deepest_a: [da.1.x, da.1.y, da.1.z],
             deepest_b: [db.1.x, db.1.y, db.1.z],
             spring,
+            radius: if hertz_law { radius } else { 0.0 },
         });
         res.patches.push(PatchResult {
             id,

@@ -1,37 +1,38 @@
-//! Overlap volume of a patch by quadrature over the overlap patch, and the volume gradient.
+//! Overlap volume of a pair by quadrature, and its gradient.
 //!
-//! Seen from my SH origin O, the overlap of a patch is the set of points t·u with
-//! t_in(u) ≤ t ≤ r(u), for the directions u of the patch P (my surface point inside the
-//! other body) and t_in the distance at which the ray enters the other body (0 if O is inside
-//! it). So V = ∫_P (r³ − t_in³)/3 dΩ and ∂V/∂x_me = ∫_{my surface ∩ other} n dS =
-//! ∫_P r (r u − ∇_S r) dΩ. P is written in polar coordinates (α, ψ) about the deepest
-//! direction: trapezoid in ψ (periodic: spectral), Gauss–Legendre in α ∈ [0, α_max(ψ)], where
-//! α_max(ψ) (my surface crosses the other's) and t_in are roots found by a bracketing march and
-//! Illinois false position, converged to round-off so that V is a smooth function of the
-//! poses. The integrand of V vanishes at α_max, so an error in α_max enters only to second
-//! order. The moment ∫ (x − O) × n dS = −∫_P r² u × ∇_S r dΩ comes from the same nodes and
-//! weights; the volume law's force and torque are W'(V) times these (see [`combined`]).
-//! Every ray ψ is marched from the deepest direction to the patch's angular radius and
-//! integrated over each interval where it is inside (P need not be star-shaped); it stops at
-//! the bisector of another patch's deepest direction. Assumption left: each ray from my origin
-//! enters the other body once. Measured in `docs/contact.md` and `docs/simulation.md`.
+//! Seen from my SH origin O (outside the other body), the overlap is the set of points t·u
+//! with t_in(u) ≤ t ≤ r(u), for the directions u whose surface point r(u)·u is inside the
+//! other body, t_in the distance at which the ray enters the other. So
+//! V = ∫ (r³ − t_in³)/3 dΩ over those directions. The domain of integration is the cone of
+//! my directions that can meet the other's certified bounding sphere, in polar coordinates
+//! (α, ψ) about an axis fixed in my SH frame for the whole contact (kept in the pair's cache):
+//! it does not depend on the patches found by detection, and V(pose) is continuous however
+//! the overlap splits into lobes or merges ([`role_nodes`]). Trapezoid in ψ, Gauss–Legendre in
+//! α on every interval where the ray is inside, interval ends and t_in by Illinois false
+//! position to round-off.
+//!
+//! Gradient: for a rigid displacement δy of the other body, the entry point moves by
+//! dt_in = (n_o·δy)/(n_o·u) (n_o the other's outward normal there), and the integrand
+//! vanishes at the interval ends, so ∂V/∂x_other = Σ w t_in² n_o/|n_o·u| and
+//! ∂V/∂θ_other(c) = Σ w t_in² (p − c) × n_o/|n_o·u| (p the entry point): the exact derivative
+//! of the same quadrature sum with the ray directions fixed, up to the Gauss–Legendre error
+//! of the α integrals (the ψ resolution affects V's accuracy, not the consistency of force
+//! and energy). Both origins are used and combined antisymmetrically in `contact_pair_with`,
+//! so the forces on A and B are exact opposites and the torques consistent with them.
+//! Assumption left: each ray from my origin enters the other body once before my surface.
 
 use super::{Role, tangent_basis};
 use crate::math::GaussLegendre;
 use nalgebra::Vector3;
 use std::sync::OnceLock;
 
-/// Default azimuths ψ and Gauss–Legendre points in α. The azimuthal rule is the one that
-/// limits the accuracy on real grains (the patch boundary α_max(ψ) wiggles at degree 20):
-/// measured on four ma165 degree-20 pairs (`tests/dem_energy.rs`), the closure
-/// |S_A + S_B|/|S| is 4e-3 at 32 × 12, 3e-6 at 64 × 24, 1.2e-6 at 96 × 24, 7e-8 at 128 × 32.
+/// Default azimuths ψ and Gauss–Legendre points per inside interval in α (the azimuthal rule
+/// limits the accuracy of V on real grains; see `docs/contact.md`).
 const N_PSI: usize = 96;
 const N_ALPHA: usize = 24;
 /// Root-finding iterations (Illinois false position; each bracket shrinks superlinearly, so
 /// the roots are at round-off well before this).
 const ROOT_ITERS: usize = 40;
-/// Steps of the march along each ray from the deepest direction to the patch's angular radius.
-const N_MARCH: usize = 32;
 
 /// Quadrature resolution (ψ azimuths, α Gauss–Legendre points); `SHTOOL_VOLUME_QUADRATURE=P,A`
 /// overrides the default for convergence studies.
@@ -112,17 +113,6 @@ fn illinois(
     }
 }
 
-/// Volume and gradient of one patch.
-#[derive(Debug, Clone, Copy)]
-pub(super) struct PatchVolume {
-    pub volume: f64,
-    /// ∂V/∂x_me = ∫_{my surface ∩ other} n dS (world).
-    pub gradient: Vector3<f64>,
-    /// ∫_{my surface ∩ other} (x − O) × n dS about my SH origin O (world): ∂V/∂θ_me for a
-    /// rotation of my body about O.
-    pub moment: Vector3<f64>,
-}
-
 /// Inside margin r_other(w) − |q| of the points t_k·u_k (my SH frame), 8 at a time.
 fn margin(ro: &Role, pts: &[Vector3<f64>], out: &mut [f64]) {
     let ev = &ro.other.shape.top().evaluator;
@@ -158,14 +148,40 @@ fn my_radius(ro: &Role, us: &[Vector3<f64>], out: &mut [f64]) {
     }
 }
 
-/// V and ∂V/∂x_me of the patch around my SH direction `axis` (my surface point there must be
-/// inside the other body); `h0`: a first angular step for the boundary search.
-pub(super) fn patch_volume(
-    ro: &Role,
-    axis: Vector3<f64>,
-    alpha_lim: f64,
-    others: &[Vector3<f64>],
-) -> PatchVolume {
+/// One quadrature node of the pair's overlap volume seen from one SH origin.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct VolNode {
+    /// World point where the node's ray enters the other body (on the other's surface).
+    pub point: Vector3<f64>,
+    /// Contribution to V: w (r³ − t_in³)/3.
+    pub dv: f64,
+    /// Contribution to ∂V/∂x_me = −∂V/∂x_other (world): −w t_in² n_o/|n_o·u|, the exact
+    /// derivative of `dv` for a rigid displacement of the other body.
+    pub dg: Vector3<f64>,
+}
+
+/// Golden-section iterations of the search for a maximum of the margin between samples.
+const GOLDEN_ITERS: usize = 48;
+
+/// The overlap volume of the pair as quadrature nodes, from my SH origin, over the cone of my
+/// directions about `axis` (fixed in my SH frame) that covers the other's certified bounding
+/// sphere. Returns `false` (and no nodes) when my origin is inside the other body.
+///
+/// The grid: `n_psi` azimuths about `axis`; along each, samples at the fixed angles j·`step`
+/// (fixed in my frame, so they do not move with the pose) up to the cone's edge, where no
+/// point of mine can be inside the other; every sign change of the margin is refined to
+/// round-off (Illinois), and a sampled local maximum of a negative margin is followed by a
+/// golden-section search, so that an inside interval narrower than the samples is found as
+/// soon as it exists (it then has zero width: V stays continuous). Gauss–Legendre on every
+/// inside interval. Nothing depends on the patches found by detection.
+pub(super) fn role_nodes(ro: &Role, axis: Vector3<f64>, step: f64, out: &mut Vec<VolNode>) -> bool {
+    out.clear();
+    let mut m0 = [0.0];
+    margin(ro, &[Vector3::zeros()], &mut m0);
+    if m0[0] > 0.0 {
+        return false;
+    }
+    let pi = std::f64::consts::PI;
     let e = axis.normalize();
     let (e1, e2) = tangent_basis(&e);
     let dir = |a: f64, psi: f64| {
@@ -173,256 +189,387 @@ pub(super) fn patch_volume(
         let (sp, cp) = psi.sin_cos();
         e * ca + (e1 * cp + e2 * sp) * sa
     };
+    // cone about the axis covering the other's bounding sphere (other's origin c in my frame)
+    let c = -(ro.rot.transpose() * ro.shift);
+    let dc = c.norm();
+    let r_o = ro.other.shape.max_radius_about_origin();
+    let alpha_c = if dc <= r_o {
+        pi
+    } else {
+        (e.dot(&(c / dc)).clamp(-1.0, 1.0).acos() + (r_o / dc).asin()).min(pi)
+    };
+    let step = step.clamp(1e-4, 0.1);
+    let n_s = ((alpha_c / step).ceil() as usize).max(2);
+    let alpha_at = |j: usize| {
+        if j >= n_s { alpha_c } else { j as f64 * step }
+    };
     let (n_psi, n_alpha) = resolution();
     let psis: Vec<f64> = (0..n_psi)
         .map(|k| std::f64::consts::TAU * k as f64 / n_psi as f64)
         .collect();
-    let pi = std::f64::consts::PI;
-    // each ray ends at the patch's angular radius, or earlier where the direction is nearer
-    // another patch's deepest direction (the bisecting great circle of the two axes):
-    // u(α)·(e − e_q) = A cos α + B sin α vanishes at α = atan2(B, A) + π/2
-    let a_end: Vec<f64> = psis
-        .iter()
-        .map(|&psi| {
-            let (sp, cp) = psi.sin_cos();
-            let t = e1 * cp + e2 * sp;
-            let mut end = alpha_lim.clamp(1e-6, pi);
-            for q in others {
-                let d = e - q.normalize();
-                let a = e.dot(&d);
-                if a > 1e-15 {
-                    end = end.min(t.dot(&d).atan2(a) + 0.5 * pi);
-                }
-            }
-            end
-        })
-        .collect();
-    let mut us = vec![Vector3::zeros(); n_psi];
-    let mut rr = vec![0.0; n_psi];
-    let mut pts = vec![Vector3::zeros(); n_psi];
-    let mut m = vec![0.0; n_psi];
-    // margin at the axis (inside)
-    let m_axis = {
-        my_radius(ro, &[e], &mut rr[..1]);
-        let mut m0 = [0.0];
-        margin(ro, &[e * rr[0]], &mut m0);
-        m0[0]
+    // margins at the samples, m[k·(n_s + 1) + j], j = 0 the axis
+    let stride = n_s + 1;
+    let mut m = vec![0.0; n_psi * stride];
+    let eval_at = |pts: &[(usize, f64)], out_m: &mut [f64]| {
+        let us: Vec<Vector3<f64>> = pts.iter().map(|&(k, a)| dir(a, psis[k])).collect();
+        let mut rr = vec![0.0; us.len()];
+        my_radius(ro, &us, &mut rr);
+        let ps: Vec<Vector3<f64>> = us.iter().zip(&rr).map(|(u, r)| u * *r).collect();
+        margin(ro, &ps, out_m);
     };
-    // march every ray from the axis to α_lim; each sign change of the margin is a crossing
-    // of the two surfaces (a ray may leave the patch and enter it again)
-    let mut prev = vec![m_axis; n_psi];
+    {
+        let pts: Vec<(usize, f64)> = (0..n_psi)
+            .flat_map(|k| (0..=n_s).map(move |j| (k, j)))
+            .map(|(k, j)| (k, alpha_at(j)))
+            .collect();
+        eval_at(&pts, &mut m);
+        // the axis is one point for all azimuths
+        for k in 1..n_psi {
+            m[k * stride] = m[0];
+        }
+    }
+    // brackets (inside end first)
     let (mut b_lo, mut b_hi, mut b_flo, mut b_fhi, mut b_k) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    for j in 1..=N_MARCH {
-        let f_prev = (j - 1) as f64 / N_MARCH as f64;
-        let f_now = j as f64 / N_MARCH as f64;
-        for k in 0..n_psi {
-            us[k] = dir(a_end[k] * f_now, psis[k]);
-        }
-        my_radius(ro, &us, &mut rr);
-        for k in 0..n_psi {
-            pts[k] = us[k] * rr[k];
-        }
-        margin(ro, &pts, &mut m);
-        for k in 0..n_psi {
-            let (a_prev, a_now) = (a_end[k] * f_prev, a_end[k] * f_now);
-            if (prev[k] > 0.0) != (m[k] > 0.0) {
-                // the inside end first
-                if prev[k] > 0.0 {
-                    b_lo.push(a_prev);
-                    b_flo.push(prev[k]);
-                    b_hi.push(a_now);
-                    b_fhi.push(m[k]);
+    // windows where the samples may hide a crossing pair: a sampled local maximum of a
+    // negative margin (a lobe narrower than the samples, sign +1) or a sampled local minimum
+    // of a positive one (a gap, sign −1): (k, a, b, f_a, f_b, sign)
+    let mut sus: Vec<(usize, f64, f64, f64, f64, f64)> = Vec::new();
+    for k in 0..n_psi {
+        let mk = &m[k * stride..(k + 1) * stride];
+        for j in 0..n_s {
+            let (f0, f1) = (mk[j], mk[j + 1]);
+            if (f0 > 0.0) != (f1 > 0.0) {
+                let (a0, a1) = (alpha_at(j), alpha_at(j + 1));
+                if f0 > 0.0 {
+                    b_lo.push(a0);
+                    b_flo.push(f0);
+                    b_hi.push(a1);
+                    b_fhi.push(f1);
                 } else {
-                    b_lo.push(a_now);
-                    b_flo.push(m[k]);
-                    b_hi.push(a_prev);
-                    b_fhi.push(prev[k]);
+                    b_lo.push(a1);
+                    b_flo.push(f1);
+                    b_hi.push(a0);
+                    b_fhi.push(f0);
                 }
                 b_k.push(k);
             }
-            prev[k] = m[k];
+            for sg in [1.0f64, -1.0] {
+                let (g0, g1) = (sg * f0, sg * f1);
+                // the axis sample is the extreme one: between the axis and the first sample
+                if j == 0 && g0 <= 0.0 && g1 <= 0.0 && g0 >= g1 {
+                    sus.push((k, 0.0, alpha_at(1), f0, f1, sg));
+                }
+                if j >= 1 {
+                    let gm = sg * mk[j - 1];
+                    if g0 <= 0.0 && gm <= 0.0 && g1 <= 0.0 && g0 >= gm && g0 > g1 {
+                        sus.push((k, alpha_at(j - 1), alpha_at(j + 1), mk[j - 1], f1, sg));
+                    }
+                }
+            }
+        }
+    }
+    // golden-section search for the extremum in each window
+    if !sus.is_empty() {
+        let g = 0.5 * (5f64.sqrt() - 1.0);
+        let ns = sus.len();
+        let sgn: Vec<f64> = sus.iter().map(|s| s.5).collect();
+        let mut a: Vec<f64> = sus.iter().map(|s| s.1).collect();
+        let mut b: Vec<f64> = sus.iter().map(|s| s.2).collect();
+        let mut x1: Vec<f64> = (0..ns).map(|i| b[i] - g * (b[i] - a[i])).collect();
+        let mut x2: Vec<f64> = (0..ns).map(|i| a[i] + g * (b[i] - a[i])).collect();
+        let mut f1 = vec![0.0; ns];
+        let mut f2 = vec![0.0; ns];
+        let pts: Vec<(usize, f64)> = (0..ns).map(|i| (sus[i].0, x1[i])).collect();
+        eval_at(&pts, &mut f1);
+        let pts: Vec<(usize, f64)> = (0..ns).map(|i| (sus[i].0, x2[i])).collect();
+        eval_at(&pts, &mut f2);
+        for i in 0..ns {
+            f1[i] *= sgn[i];
+            f2[i] *= sgn[i];
+        }
+        let mut fnew = vec![0.0; ns];
+        let mut pts = vec![(0usize, 0.0f64); ns];
+        let mut left = vec![false; ns];
+        for _ in 0..GOLDEN_ITERS {
+            for i in 0..ns {
+                left[i] = f1[i] > f2[i];
+                if left[i] {
+                    b[i] = x2[i];
+                    x2[i] = x1[i];
+                    f2[i] = f1[i];
+                    x1[i] = b[i] - g * (b[i] - a[i]);
+                    pts[i] = (sus[i].0, x1[i]);
+                } else {
+                    a[i] = x1[i];
+                    x1[i] = x2[i];
+                    f1[i] = f2[i];
+                    x2[i] = a[i] + g * (b[i] - a[i]);
+                    pts[i] = (sus[i].0, x2[i]);
+                }
+            }
+            eval_at(&pts, &mut fnew);
+            for i in 0..ns {
+                if left[i] {
+                    f1[i] = sgn[i] * fnew[i];
+                } else {
+                    f2[i] = sgn[i] * fnew[i];
+                }
+            }
+        }
+        for i in 0..ns {
+            let (xs, gs) = if f1[i] > f2[i] {
+                (x1[i], f1[i])
+            } else {
+                (x2[i], f2[i])
+            };
+            if gs > 0.0 {
+                let (k, wa, wb, fa, fb, sg) = sus[i];
+                let fs = sg * gs;
+                if sg > 0.0 {
+                    // a lobe: inside at xs
+                    b_lo.extend([xs, xs]);
+                    b_flo.extend([fs, fs]);
+                    b_hi.extend([wa, wb]);
+                    b_fhi.extend([fa, fb]);
+                } else {
+                    // a gap: outside at xs
+                    b_lo.extend([wa, wb]);
+                    b_flo.extend([fa, fb]);
+                    b_hi.extend([xs, xs]);
+                    b_fhi.extend([fs, fs]);
+                }
+                b_k.extend([k, k]);
+            }
         }
     }
     let nb = b_k.len();
-    let mut x = vec![0.0; nb];
-    let mut fx = vec![0.0; nb];
-    let mut bu = vec![Vector3::zeros(); nb];
-    let mut br = vec![0.0; nb];
-    let mut bp = vec![Vector3::zeros(); nb];
-    illinois(
-        &mut b_lo,
-        &mut b_hi,
-        &mut b_flo,
-        &mut b_fhi,
-        &mut x,
-        &mut fx,
-        |al, out| {
-            for i in 0..nb {
-                bu[i] = dir(al[i], psis[b_k[i]]);
-            }
-            my_radius(ro, &bu, &mut br);
-            for i in 0..nb {
-                bp[i] = bu[i] * br[i];
-            }
-            margin(ro, &bp, out);
-        },
-    );
-    // inside intervals of each ray (crossings are in marching order per ray)
+    if nb > 0 {
+        let mut x = vec![0.0; nb];
+        let mut fx = vec![0.0; nb];
+        let mut pts = vec![(0usize, 0.0f64); nb];
+        illinois(
+            &mut b_lo,
+            &mut b_hi,
+            &mut b_flo,
+            &mut b_fhi,
+            &mut x,
+            &mut fx,
+            |al, o| {
+                for i in 0..nb {
+                    pts[i] = (b_k[i], al[i]);
+                }
+                eval_at(&pts, o);
+            },
+        );
+    }
+    // inside intervals of each ray: toggle at the sorted crossings
+    let mut roots: Vec<(usize, f64)> = (0..nb).map(|i| (b_k[i], b_lo[i])).collect();
+    roots.sort_by(|x, y| x.0.cmp(&y.0).then(x.1.total_cmp(&y.1)));
     let mut intervals: Vec<(usize, f64, f64)> = Vec::new();
-    let mut start: Vec<Option<f64>> = vec![Some(0.0); n_psi];
-    for i in 0..nb {
-        let k = b_k[i];
-        match start[k] {
-            Some(a0) => {
-                intervals.push((k, a0, b_lo[i]));
-                start[k] = None;
+    let mut ri = 0;
+    for k in 0..n_psi {
+        let mut start = (m[0] > 0.0).then_some(0.0);
+        while ri < roots.len() && roots[ri].0 == k {
+            let a = roots[ri].1;
+            match start {
+                Some(a0) => {
+                    if a > a0 {
+                        intervals.push((k, a0, a));
+                    }
+                    start = None;
+                }
+                None => start = Some(a),
             }
-            None => start[k] = Some(b_lo[i]),
+            ri += 1;
+        }
+        if let Some(a0) = start {
+            intervals.push((k, a0, alpha_c));
         }
     }
-    for (k, s0) in start.iter().enumerate() {
-        if let Some(a0) = s0 {
-            intervals.push((k, *a0, a_end[k]));
-        }
+    if intervals.is_empty() {
+        return true;
     }
-    // quadrature nodes: Gauss–Legendre on every interval, trapezoid in ψ
-    let g = gl();
+    // Gauss–Legendre nodes on every interval, trapezoid in ψ
+    let gq = gl();
     let n = intervals.len() * n_alpha;
     let mut node_u = Vec::with_capacity(n);
     let mut weight = Vec::with_capacity(n);
     for &(k, a0, a1) in &intervals {
         for j in 0..n_alpha {
-            let al = a0 + 0.5 * (a1 - a0) * (g.cos_theta[j] + 1.0);
+            // α = a0 + L(3x² − 2x³), x ∈ [0, 1]: where an end is a tangency of the ray to the
+            // other's surface, t_in(α) has a square-root end, which this map makes smooth
+            let x = 0.5 * (gq.cos_theta[j] + 1.0);
+            let l = a1 - a0;
+            let al = a0 + l * x * x * (3.0 - 2.0 * x);
+            let dadx = 6.0 * l * x * (1.0 - x);
             node_u.push(dir(al, psis[k]));
-            weight.push(
-                0.5 * (a1 - a0) * g.weights[j] * al.sin() * std::f64::consts::TAU / n_psi as f64,
-            );
+            weight
+                .push(0.5 * dadx * gq.weights[j] * al.sin() * std::f64::consts::TAU / n_psi as f64);
         }
     }
-    // r and ∇r of my surface at the nodes
-    let ev = &ro.me.shape.top().evaluator;
+    // probes just inside every interval end that is a crossing: where my surface leaves the
+    // other through the other's far side (the ray entered it earlier), the integrand does
+    // not vanish at the end, and the end's motion enters the gradient (below)
+    let mut ends: Vec<(usize, f64, f64)> = Vec::new(); // (k, α_end, +1 upper / −1 lower)
+    for &(k, a0, a1) in &intervals {
+        // two probes at d and 2d inside: h at the end by linear extrapolation (0 where the
+        // ray enters the other at my surface point, the usual case)
+        let d = 1e-12 * (a1 - a0);
+        if a0 > 0.0 {
+            ends.push((k, a0, -1.0));
+            node_u.extend([dir(a0 + d, psis[k]), dir(a0 + 2.0 * d, psis[k])]);
+            weight.extend([0.0, 0.0]);
+        }
+        if a1 < alpha_c {
+            ends.push((k, a1, 1.0));
+            node_u.extend([dir(a1 - d, psis[k]), dir(a1 - 2.0 * d, psis[k])]);
+            weight.extend([0.0, 0.0]);
+        }
+    }
+    let n_gl = n;
+    let n = node_u.len();
     let mut r_me = vec![0.0; n];
-    let mut nds = vec![Vector3::zeros(); n];
-    let mut ang = [(0.0, 0.0); 8];
-    let mut gr = [crate::math::eval::RGrad::default(); 8];
-    for (ci, chunk) in node_u.chunks(8).enumerate() {
-        for (k, u) in chunk.iter().enumerate() {
-            ang[k] = super::angles([u.x, u.y, u.z]);
-        }
-        ev.eval_grad_batch(&ang[..chunk.len()], &mut gr[..chunk.len()]);
-        for k in 0..chunk.len() {
-            let (t, p) = ang[k];
-            let pole = if t.sin().abs() < 1e-12 {
-                super::eval_point(ev, t, p).1
-            } else {
-                None
-            };
-            let (_, nrm, gn) = super::surface_from_grad(t, p, gr[k], pole);
-            let r = gr[k].r;
-            // r (r u − ∇r) = r sqrt(r² + |∇r|²) n
-            nds[ci * 8 + k] = Vector3::from(nrm) * (r * (r * r + gn * gn).sqrt());
-            r_me[ci * 8 + k] = r;
-        }
-    }
-    // t_in: the root of the margin on [0, r] (outside at 0 unless my origin is inside the
-    // other), in s = r − t so that the bracket is [inside, outside]
-    let mut origin_m = [0.0];
-    margin(ro, &[Vector3::zeros()], &mut origin_m);
-    let mut tin = vec![0.0; n];
-    if origin_m[0] <= 0.0 {
-        let mut slo = vec![0.0; n];
-        let mut shi = r_me.clone();
-        let mut fslo = vec![0.0; n];
-        margin(
-            ro,
-            &(0..n).map(|i| node_u[i] * r_me[i]).collect::<Vec<_>>(),
-            &mut fslo,
-        );
-        // a node at the boundary α_max may sit on the surface: keep the bracket valid
-        fslo.iter_mut().for_each(|f| *f = f.max(0.0));
-        let mut fshi = vec![origin_m[0]; n];
-        let mut p = vec![Vector3::zeros(); n];
-        let mut sx = vec![0.0; n];
-        let mut fsx = vec![0.0; n];
-        illinois(
-            &mut slo,
-            &mut shi,
-            &mut fslo,
-            &mut fshi,
-            &mut sx,
-            &mut fsx,
-            |ss, out| {
-                for i in 0..n {
-                    p[i] = node_u[i] * (r_me[i] - ss[i]);
-                }
-                margin(ro, &p, out);
-            },
-        );
-        for i in 0..n {
-            tin[i] = (r_me[i] - slo[i]).max(0.0);
-        }
-    }
-    let mut v = 0.0;
-    let mut gsum = Vector3::zeros();
-    let mut msum = Vector3::zeros();
-    for i in 0..n {
-        let r = r_me[i];
-        let t = tin[i].min(r);
-        v += weight[i] * (r * r * r - t * t * t) / 3.0;
-        gsum += nds[i] * weight[i];
-        msum += (node_u[i] * r).cross(&nds[i]) * weight[i];
-    }
-    PatchVolume {
-        volume: v,
-        gradient: ro.me.rot * gsum,
-        moment: ro.me.rot * msum,
-    }
-}
-
-/// Volume V, vector area G = −∂V/∂x_B and couple H = −∂V/∂θ_B about `point` of one patch,
-/// from A's origin (`ra`, when A's deepest direction `ua` is inside B), from B's (`rb`, `ub`),
-/// or both, combined antisymmetrically: G = ½(S_A − S_B), H = ½(M_A(c) − M_B(c)) with
-/// S_X = ∫_{∂X∩other} n_X dS and M_X(c) = ∫_{∂X∩other} (x − c) × n_X dS. Since the closed
-/// surface of the overlap has ∮ n dS = 0 and ∮ (x − c) × n dS = 0, S_A = −S_B and
-/// M_A = −M_B in exact arithmetic, and the combination keeps the forces on A and B exact
-/// opposites and the torques consistent with them.
-#[allow(clippy::too_many_arguments)]
-pub(super) fn combined(
-    ra: &Role,
-    rb: &Role,
-    use_a: bool,
-    use_b: bool,
-    ua: Vector3<f64>,
-    ub: Vector3<f64>,
-    alpha_lim: [f64; 2],
-    others: &[Vec<Vector3<f64>>; 2],
-    point: Vector3<f64>,
-) -> (f64, Vector3<f64>, Vector3<f64>) {
-    // M(c) = M(O) + (O − c) × S
-    let about = |q: &PatchVolume, o: Vector3<f64>| q.moment + (o - point).cross(&q.gradient);
-    let qa = use_a.then(|| patch_volume(ra, ua, alpha_lim[0], &others[0]));
-    let qb = use_b.then(|| patch_volume(rb, ub, alpha_lim[1], &others[1]));
+    my_radius(ro, &node_u, &mut r_me);
+    // t_in: the root of the margin on [0, r] (outside at 0: my origin is outside the other),
+    // in s = r − t so that the bracket is [inside, outside]
+    let mut slo = vec![0.0; n];
+    let mut shi = r_me.clone();
+    let mut fslo = vec![0.0; n];
+    margin(
+        ro,
+        &(0..n).map(|i| node_u[i] * r_me[i]).collect::<Vec<_>>(),
+        &mut fslo,
+    );
+    // a node whose surface point is outside (a gap the search did not resolve) contributes
+    // nothing, to V or to its gradient; one at an interval's end may sit on the surface
+    let outside: Vec<bool> = fslo.iter().map(|&f| f < 0.0).collect();
+    fslo.iter_mut().for_each(|f| *f = f.max(0.0));
+    let mut fshi = vec![m0[0]; n];
+    let mut p = vec![Vector3::zeros(); n];
+    let mut sx = vec![0.0; n];
+    let mut fsx = vec![0.0; n];
+    illinois(
+        &mut slo,
+        &mut shi,
+        &mut fslo,
+        &mut fshi,
+        &mut sx,
+        &mut fsx,
+        |ss, o| {
+            for i in 0..n {
+                p[i] = node_u[i] * (r_me[i] - ss[i]);
+            }
+            margin(ro, &p, o);
+        },
+    );
+    let tin: Vec<f64> = (0..n)
+        .map(|i| (r_me[i] - slo[i]).clamp(0.0, r_me[i]))
+        .collect();
+    // the other's outward normal at the entry points (its SH frame → mine)
+    let qs: Vec<Vector3<f64>> = (0..n).map(|i| ro.to_other(&(node_u[i] * tin[i]))).collect();
+    let mut nrm = vec![(0.0, 0.0, Vector3::zeros()); n];
+    super::eval_other(&ro.other.shape.top().evaluator, &qs, &mut nrm);
     if std::env::var_os("SHTOOL_VOLDEBUG").is_some() {
-        if let (Some(x), Some(y)) = (&qa, &qb) {
-            eprintln!(
-                "VOLDEBUG V_A {:.9e} V_B {:.9e} |S_A+S_B|/|S| {:.2e}",
-                x.volume,
-                y.volume,
-                (x.gradient + y.gradient).norm() / x.gradient.norm(),
-            );
-        } else {
-            eprintln!("VOLDEBUG one role only");
+        // rays with more than one entry into the other before my surface (32 samples)
+        let mut multi = 0;
+        for i in 0..n {
+            let ps: Vec<Vector3<f64>> = (0..=32)
+                .map(|j| node_u[i] * (r_me[i] * j as f64 / 32.0))
+                .collect();
+            let mut mm = vec![0.0; ps.len()];
+            margin(ro, &ps, &mut mm);
+            let changes = mm
+                .windows(2)
+                .filter(|w| (w[0] > 0.0) != (w[1] > 0.0))
+                .count();
+            if changes > 1 {
+                multi += 1;
+            }
+        }
+        let v: f64 = (0..n)
+            .map(|i| weight[i] * (r_me[i].powi(3) - tin[i].powi(3)) / 3.0)
+            .sum();
+        let small = (0..n)
+            .filter(|&i| {
+                let n_o = ro.rot.transpose() * nrm[i].2;
+                !outside[i] && n_o.dot(&node_u[i]) > -1e-2
+            })
+            .count();
+        eprintln!(
+            "VOLDEBUG alpha_c {alpha_c:.4} n_s {n_s} crossings {} suspects {} intervals {} nodes {n} multi-entry {multi} grazing {small} V {v:.9e}",
+            nb,
+            sus.len(),
+            intervals.len()
+        );
+    }
+    let rt = ro.rot.transpose();
+    out.reserve(n_gl + ends.len());
+    for i in 0..n_gl {
+        let (r, t, u) = (r_me[i], tin[i], node_u[i]);
+        let n_o = rt * nrm[i].2;
+        // dt_in = (n_o·δy)/(n_o·u) for a displacement δy of the other (n_o·u < 0 at an
+        // entry; the same implicit derivative holds at whichever crossing the search found)
+        let c = n_o.dot(&u);
+        let cosn = -c.signum() * c.abs().max(1e-12);
+        let pt = u * t;
+        if outside[i] {
+            continue;
+        }
+        out.push(VolNode {
+            point: ro.me.origin + ro.me.rot * pt,
+            dv: weight[i] * (r * r * r - t * t * t) / 3.0,
+            dg: ro.me.rot * (n_o * (-weight[i] * t * t / cosn)),
+        });
+    }
+    // the ends' terms: d/dy ∫_{a0}^{a1} h dα ∋ h(a1) ∂a1/∂y − h(a0) ∂a0/∂y, with the end a root
+    // of the margin m at my surface point x: ∂a/∂y = −m_y/m_α, m_y = −∇_x m (a displacement
+    // y of the other moves x by −y relative to it); central differences
+    if !ends.is_empty() {
+        let ne = ends.len();
+        let w_psi = std::f64::consts::TAU / n_psi as f64;
+        let da = 1e-7;
+        let pts: Vec<(usize, f64)> = ends
+            .iter()
+            .flat_map(|&(k, a, _)| [(k, a + da), (k, a - da)])
+            .collect();
+        let mut ma = vec![0.0; 2 * ne];
+        eval_at(&pts, &mut ma);
+        let us: Vec<Vector3<f64>> = ends.iter().map(|&(k, a, _)| dir(a, psis[k])).collect();
+        let mut re = vec![0.0; ne];
+        my_radius(ro, &us, &mut re);
+        let mut xs = Vec::with_capacity(6 * ne);
+        for e in 0..ne {
+            let x = us[e] * re[e];
+            let eps = 1e-7 * re[e];
+            for ax in 0..3 {
+                let mut d = Vector3::zeros();
+                d[ax] = eps;
+                xs.push(x + d);
+                xs.push(x - d);
+            }
+        }
+        let mut mx = vec![0.0; 6 * ne];
+        margin(ro, &xs, &mut mx);
+        for (e, &(_, a, sg)) in ends.iter().enumerate() {
+            let h = |i: usize| (r_me[i].powi(3) - tin[i].powi(3)) / 3.0;
+            let hb = (2.0 * h(n_gl + 2 * e) - h(n_gl + 2 * e + 1)) * a.sin();
+            let m_alpha = (ma[2 * e] - ma[2 * e + 1]) / (2.0 * da);
+            if hb <= 0.0 || m_alpha.abs() < 1e-12 * re[e] {
+                continue;
+            }
+            let eps = 1e-7 * re[e];
+            let grad_x = Vector3::from_fn(|ax, _| {
+                (mx[6 * e + 2 * ax] - mx[6 * e + 2 * ax + 1]) / (2.0 * eps)
+            });
+            // ∂V/∂y = sg·w_ψ·h·(−m_y/m_α) = sg·w_ψ·h·∇_x m/m_α; dg = −∂V/∂y
+            let dvdy = grad_x * (sg * w_psi * hb / m_alpha);
+            out.push(VolNode {
+                point: ro.me.origin + ro.me.rot * (us[e] * re[e]),
+                dv: 0.0,
+                dg: ro.me.rot * (-dvdy),
+            });
         }
     }
-    match (qa, qb) {
-        (Some(x), Some(y)) => (
-            0.5 * (x.volume + y.volume),
-            0.5 * (x.gradient - y.gradient),
-            0.5 * (about(&x, ra.me.origin) - about(&y, rb.me.origin)),
-        ),
-        (Some(x), None) => (x.volume, x.gradient, about(&x, ra.me.origin)),
-        (None, Some(y)) => (y.volume, -y.gradient, -about(&y, rb.me.origin)),
-        (None, None) => (0.0, Vector3::zeros(), Vector3::zeros()),
-    }
+    true
 }
