@@ -10,10 +10,14 @@
 //! criterion at these sizes). Always printed: the same margins for a **perfect model**, with the
 //! population itself standing in for its parent distribution: halves and samples drawn from it
 //! with replacement (the real descriptors' correlations kept), 400 repetitions.
+//! Then, per descriptor, noise or bias: the model's rate of cells > 0.03 and mean margin next to
+//! the perfect model's, and the offset of the samples' mean from their own training half's (in
+//! standard errors of that half's mean; a model that reproduces its source mean gives 0 with
+//! noise ≈ √(h/n) per cell).
 
 mod fingerprint_common;
 
-use fingerprint_common::{family_dir, median, read_population};
+use fingerprint_common::{family_dir, mean_sd, median, read_population};
 use shtool::math::ShCoeffs;
 use shtool::stats::compare::{PopulationDescriptors, describe_population, ks};
 use shtool::stats::fingerprint::{BuildOptions, build};
@@ -134,6 +138,14 @@ fn dks(a: &PopulationDescriptors, b: &PopulationDescriptors, name: &str) -> f64 
     ks(a.get(name).unwrap(), b.get(name).unwrap()).unwrap().0
 }
 
+/// (mean of `a` − mean of `b`) in standard errors of `b`'s mean.
+fn offset_se(a: &PopulationDescriptors, b: &PopulationDescriptors, name: &str) -> f64 {
+    let (ma, _) = mean_sd(a.get(name).unwrap());
+    let x = b.get(name).unwrap();
+    let (mb, sb) = mean_sd(x);
+    (ma - mb) / (sb / (x.len() as f64).sqrt())
+}
+
 fn quantile(mut v: Vec<f64>, q: f64) -> f64 {
     v.sort_by(f64::total_cmp);
     v[((v.len() - 1) as f64 * q).round() as usize]
@@ -166,6 +178,7 @@ fn main() {
     let mut cells: Vec<Vec<[f64; 2]>> = vec![Vec::new(); names.len()];
     let mut bcells: Vec<Vec<[f64; 2]>> = vec![Vec::new(); names.len()];
     let mut own: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
+    let mut own_off: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
     for k in 0..splits {
         let (a, b) = halves(&pop, k);
         let (da, db) = (
@@ -180,6 +193,8 @@ fn main() {
             bcells[j].push([dks(&ba, &db, nm) - dab, dks(&bb, &da, nm) - dab]);
             own[j].push(dks(&sa, &da, nm));
             own[j].push(dks(&sb, &db, nm));
+            own_off[j].push(offset_se(&sa, &da, nm));
+            own_off[j].push(offset_se(&sb, &db, nm));
         }
     }
     for (j, nm) in names.iter().enumerate() {
@@ -248,5 +263,37 @@ fn main() {
     );
     if boot {
         summary(&bcells, "bootstrap of the training half (reference)");
+    }
+    // Noise or bias, per descriptor.
+    let k = names.len();
+    println!(
+        "\nper descriptor ({} model cells each; perfect model: {} cells each): noise or bias\n",
+        2 * splits,
+        2 * pm.len()
+    );
+    println!(
+        "| descriptor | model cells > 0.03 | perfect model cells > 0.03 | model margin mean | perfect-model margin mean | samples − own half, mean ± se (se of the half's mean) | max |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for (j, nm) in names.iter().enumerate() {
+        let m: Vec<f64> = cells[j].iter().flat_map(|c| c.to_vec()).collect();
+        let p: Vec<f64> = pm.iter().flat_map(|r| [r[2 * j], r[2 * j + 1]]).collect();
+        debug_assert_eq!(pm[0].len(), 2 * k);
+        let over =
+            |v: &[f64]| 100.0 * v.iter().filter(|x| **x > 0.03).count() as f64 / v.len() as f64;
+        let (oo, os) = mean_sd(&own_off[j]);
+        let mx = own_off[j]
+            .iter()
+            .copied()
+            .fold(0.0_f64, |a, b| if b.abs() > a.abs() { b } else { a });
+        println!(
+            "| {nm} | {} ({:.1} %) | {:.1} % | {:+.3} | {:+.3} | {oo:+.2} ± {:.2} | {mx:+.2} |",
+            m.iter().filter(|x| **x > 0.03).count(),
+            over(&m),
+            over(&p),
+            mean_sd(&m).0,
+            mean_sd(&p).0,
+            os / (own_off[j].len() as f64).sqrt()
+        );
     }
 }
