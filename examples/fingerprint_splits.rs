@@ -47,7 +47,7 @@ fn halves(pop: &[ShCoeffs], k: u64) -> (Vec<ShCoeffs>, Vec<ShCoeffs>) {
 }
 
 /// Build options: the default model; `FP_SHRINK=λ` (or `auto`) sets the copula's correlation
-/// shrinkage.
+/// shrinkage, `FP_NO_BANDS` drops the band variables, `FP_DRAW_CHECK` turns on the draw check.
 fn options() -> BuildOptions {
     let mut o = BuildOptions::default();
     if let Ok(v) = std::env::var("FP_SHRINK") {
@@ -60,6 +60,7 @@ fn options() -> BuildOptions {
     if std::env::var("FP_NO_BANDS").is_ok() {
         o.fit.band_variables = false;
     }
+    o.fit.draw_check = std::env::var("FP_DRAW_CHECK").is_ok();
     o
 }
 

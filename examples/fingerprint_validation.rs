@@ -6,7 +6,8 @@
 //! samples for seeds 1…SEEDS, per descriptor the KS p against the source, the offset of the mean
 //! in standard errors of the source mean, the sd ratio and the KS distance to the other family;
 //! the energy test on all descriptors; then split halves both ways (odd/even-numbered files).
-//! With `--models`, also the model-selection report of every model (one seed).
+//! With `--models`, also the model-selection report of every model (one seed). With
+//! `--draw-check`, the copula checks its envelope on its own draws (`ModelOptions::draw_check`).
 
 mod fingerprint_common;
 
@@ -18,6 +19,13 @@ use shtool::stats::models::Model;
 use shtool::stats::report::select_model;
 use shtool::stats::sample::{SampleOptions, Source, sample};
 use shtool::stats::validate::{test_descriptors, validate};
+
+/// The default build options, with `--draw-check` if given.
+fn options() -> BuildOptions {
+    let mut o = BuildOptions::default();
+    o.fit.draw_check = std::env::args().any(|a| a == "--draw-check");
+    o
+}
 
 fn read(family: &str, degree: usize) -> Vec<ShCoeffs> {
     read_population(&family_dir(family), Some(degree))
@@ -46,9 +54,10 @@ fn d_of(a: &PopulationDescriptors, b: &PopulationDescriptors, name: &str) -> f64
 fn envelope(fp: &Fingerprint) -> String {
     match &fp.model {
         Model::Copula(m) => format!(
-            "β = {:.2?}, calibration shifts {:.2?} se",
+            "β = {:.2?}, calibration shifts {:.2?} se, draw check {:.2?} se",
             m.beta(),
-            m.calibration_shift.unwrap_or_default()
+            m.calibration_shift.unwrap_or_default(),
+            m.draw_shift.unwrap_or_default()
         ),
         _ => String::new(),
     }
@@ -60,7 +69,7 @@ fn family(name: &str, other: &str, degree: usize, n: usize, seeds: u64, models: 
     let src = describe_population(&pop, &[]).unwrap();
     let od = describe_population(&oth, &[]).unwrap();
     let t = std::time::Instant::now();
-    let fp = build(&pop, &[], &BuildOptions::default()).unwrap();
+    let fp = build(&pop, &[], &options()).unwrap();
     println!(
         "\n### {name} ({} particles, degree {degree}): default model, {n} samples, seeds 1–{seeds}\n",
         pop.len()
@@ -136,8 +145,8 @@ fn family(name: &str, other: &str, degree: usize, n: usize, seeds: u64, models: 
         describe_population(&a, &[]).unwrap(),
         describe_population(&b, &[]).unwrap(),
     );
-    let fa = build(&a, &[], &BuildOptions::default()).unwrap();
-    let fb = build(&b, &[], &BuildOptions::default()).unwrap();
+    let fa = build(&a, &[], &options()).unwrap();
+    let fb = build(&b, &[], &options()).unwrap();
     let (sa, _) = draw(&fa, n, 1);
     let (sb, _) = draw(&fb, n, 1);
     println!(

@@ -148,3 +148,39 @@ fn ma165_default_model_matches_its_source() {
 fn cement141_default_model_matches_its_source() {
     check("cement141", "ma165");
 }
+
+/// `draw_check` (off by default): the envelope is checked on the model's own certified draws and
+/// β_random corrected once. The step must not make the check's mean sphericity worse and must
+/// bring it within 0.5 se of the source's; 600 samples (other streams) must then have their
+/// mean sphericity within 1 se (the default model: −0.5 se over five seeds, docs §6.3).
+#[test]
+fn draw_check_moves_sphericity_onto_the_source() {
+    let pop = family("cement141");
+    let src = describe_population(&pop, &[]).unwrap();
+    let opts = BuildOptions {
+        fit: ModelOptions {
+            draw_check: true,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let fp = build(&pop, &[], &opts).unwrap();
+    let shtool::stats::models::Model::Copula(m) = &fp.model else {
+        panic!("the default model is the copula");
+    };
+    let [s0, s1] = m.draw_shift.expect("draw check recorded");
+    eprintln!(
+        "cement141 draw check: sphericity {s0:+.2} se → {s1:+.2} se, β {:?}",
+        m.beta()
+    );
+    assert!(s1.abs() <= s0.abs() && s1.abs() <= 0.5, "{s0} → {s1}");
+    let (ds, invalid) = draw(&fp, 600, 1);
+    assert!(invalid < 0.04, "invalid-draw rate {invalid}");
+    let v = validate(&ds, &src, 0, 1).unwrap();
+    let r = v
+        .descriptors
+        .iter()
+        .find(|r| r.descriptor == "sphericity")
+        .unwrap();
+    assert!(r.mean_offset_se.abs() <= 1.0 && r.p_value >= 0.01, "{r:?}");
+}

@@ -64,6 +64,12 @@ pub struct FingerprintArgs {
     /// (default: they are, and each draw's band is rescaled to the drawn total).
     #[arg(long)]
     pub no_band_variables: bool,
+    /// Copula: check the calibrated envelope on 2000 certified draws of the model and correct
+    /// β_random once so that their mean sphericity is the source's (off by default: it removes
+    /// most of the remaining sphericity offset but raises the invalid-draw rate and the
+    /// fingerprint's CPU time; docs/fingerprints.md §6.5).
+    #[arg(long)]
+    pub draw_check: bool,
     /// Drop the discarded variance instead of adding it back as diagonal noise (pca, copula).
     #[arg(long)]
     pub no_residual: bool,
@@ -125,6 +131,7 @@ pub fn run(args: FingerprintArgs) -> Result<()> {
             joint_size: !args.independent_size,
             axis_ratios: !args.no_axis_ratios,
             band_variables: !args.no_band_variables,
+            draw_check: args.draw_check,
             ..ModelOptions::default()
         },
         degree: args.degree,
@@ -149,7 +156,7 @@ pub fn run(args: FingerprintArgs) -> Result<()> {
             100.0 * m.basis.explained_fraction
         ),
         crate::stats::models::Model::Copula(m) => format!(
-            ", {} variables: coefficients of degree < {}, ln S_n from degree {}{}{}{}; roughness envelope β_random = {:.3}, β_long = {:.3}, β_short = {:.3}{}",
+            ", {} variables: coefficients of degree < {}, ln S_n from degree {}{}{}{}; roughness envelope β_random = {:.3}, β_long = {:.3}, β_short = {:.3}{}{}",
             m.marginals.len(),
             m.phase_degree,
             m.split_degree,
@@ -177,6 +184,13 @@ pub fn run(args: FingerprintArgs) -> Result<()> {
                 .map(|s| format!(
                     " (regenerated particles: sphericity {:+.2} se, elongation {:+.2} se, flatness {:+.2} se)",
                     s[0], s[1], s[2]
+                ))
+                .unwrap_or_default(),
+            m.draw_shift
+                .map(|s| format!(
+                    "; {} model draws: sphericity {:+.2} se with β_r as calibrated, {:+.2} se after the step on the draws",
+                    crate::stats::models::copula::DRAW_CHECK,
+                    s[0], s[1]
                 ))
                 .unwrap_or_default()
         ),

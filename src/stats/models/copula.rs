@@ -60,6 +60,12 @@ pub struct CopulaModel {
     /// regenerated real particles that remained, in standard errors of the source means.
     #[serde(default)]
     pub calibration_shift: Option<[f64; 3]>,
+    /// When β was calibrated: the mean sphericity offset of [`DRAW_CHECK`] certified draws of the
+    /// model itself from the source mean, in standard errors of the source mean, with β_random as
+    /// calibrated on the real forms and after the one correction step on the draws (the value
+    /// kept is the smaller in magnitude; see [`CopulaModel::fit`]). Absent without the check.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub draw_shift: Option<[f64; 2]>,
     /// The last copula variable is ln R_eq (size drawn jointly with the shape).
     #[serde(default)]
     pub size_variable: bool,
@@ -335,16 +341,17 @@ fn shifts(
 /// The envelope (β_random, β_long, β_short) at which real particles whose roughness is replaced
 /// keep their mean sphericity, elongation and flatness: a Newton step from a finite-difference
 /// Jacobian, then Broyden updates, on shifts in standard errors of the source means; the best
-/// point evaluated is kept. Returns β and the remaining shifts in standard errors.
+/// point evaluated is kept. Returns β, the remaining shifts in standard errors and the last
+/// Jacobian's ∂(sphericity shift)/∂β_random (standard errors per unit of β_random).
 fn calibrate_envelope(
     x: &[Vec<f64>],
     real: &[[f64; 3]],
     degree: usize,
     phase: usize,
     measurer: &GridMeasurer,
-) -> Result<([f64; 3], [f64; 3]), StatsError> {
+) -> Result<([f64; 3], [f64; 3], f64), StatsError> {
     if phase > degree {
-        return Ok(([0.0; 3], [0.0; 3]));
+        return Ok(([0.0; 3], [0.0; 3], 0.0));
     }
     let plan = EnvelopePlan::new(degree)?;
     let n = real.len() as f64;
@@ -394,7 +401,45 @@ fn calibrate_envelope(
         b = nb;
         gb = ng;
     }
-    Ok((best.0, [best.1[0], best.1[1], best.1[2]]))
+    Ok((best.0, [best.1[0], best.1[1], best.1[2]], jac[(0, 0)]))
+}
+
+/// Certified draws of the model used to check the envelope calibration on the model's own
+/// samples (common random numbers: stream i for draw i).
+pub const DRAW_CHECK: usize = 2000;
+
+/// Mean sphericity of [`DRAW_CHECK`] draws of `m` that pass the sampler's positivity
+/// certificate (a rejected draw is redrawn from the same stream, up to 20 times, as the sampler
+/// does), minus `target`, in units of `se`.
+fn draw_shift(
+    m: &CopulaModel,
+    plan: &EnvelopePlan,
+    measurer: &GridMeasurer,
+    cert: &crate::stats::sample::Certifier,
+    target: f64,
+    se: f64,
+) -> Result<f64, StatsError> {
+    let psi: Vec<Option<f64>> = (0..DRAW_CHECK as u64)
+        .into_par_iter()
+        .map(|i| {
+            let mut s = Stream::new(0xd2a3_c4ec, i);
+            for _ in 0..20 {
+                let (x, _) = m.draw(Some(plan), &mut s)?;
+                let c = super::from_vec(m.degree, &x)?;
+                if x.iter().all(|v| v.is_finite()) && cert.certify(&c).is_ok() {
+                    return Ok(describe(measurer, &c)?.get("sphericity"));
+                }
+            }
+            Ok(None)
+        })
+        .collect::<Result<_, StatsError>>()?;
+    let ok: Vec<f64> = psi.into_iter().flatten().collect();
+    if ok.is_empty() {
+        return Err(StatsError::Invalid(
+            "no certified draw in the envelope check".into(),
+        ));
+    }
+    Ok((ok.iter().sum::<f64>() / ok.len() as f64 - target) / se)
 }
 
 /// Copula variables of one coefficient vector: low-degree coefficients, then ln S_n.
@@ -425,6 +470,9 @@ pub struct CopulaOptions {
     /// Make the roughness bands ln(Σ_band S_n / S_0) copula variables and rescale each drawn
     /// band to them.
     pub band_variables: bool,
+    /// Check the calibrated envelope on [`DRAW_CHECK`] certified draws of the model and
+    /// correct β_random once (see [`CopulaModel::fit`]).
+    pub draw_check: bool,
 }
 
 impl CopulaModel {
@@ -524,11 +572,11 @@ impl CopulaModel {
                 )));
             }
             None => {
-                let (b, s) = calibrate_envelope(x, &real, degree, phase, &measurer)?;
-                (b, Some(s))
+                let (b, s, slope) = calibrate_envelope(x, &real, degree, phase, &measurer)?;
+                (b, Some((s, slope)))
             }
         };
-        Ok(CopulaModel {
+        let mut model = CopulaModel {
             degree,
             split_degree: split,
             phase_degree: phase,
@@ -536,12 +584,40 @@ impl CopulaModel {
             copula_cholesky,
             envelope: envelope[0],
             envelope_axes: [envelope[1], envelope[2]],
-            calibration_shift,
+            calibration_shift: calibration_shift.map(|c| c.0),
+            draw_shift: None,
             size_variable: log_radius.is_some(),
             axis_ratio_variables: o.axis_ratios,
             correlation_shrinkage: lambda,
             band_variables: o.band_variables,
-        })
+        };
+        // Optional (`draw_check`): the calibration above regenerates the roughness of the real
+        // forms; the model's own draws (drawn forms and spectra, stretched to drawn axis
+        // ratios) still come out less spherical than the source (−0.3 to −0.7 se). Check on
+        // DRAW_CHECK certified draws and take one Newton step in β_random with the
+        // calibration's slope; keep the better of the two.
+        if let Some((_, slope)) = calibration_shift.filter(|_| o.draw_check) {
+            if phase <= degree {
+                let n = real.len() as f64;
+                let m = real.iter().map(|r| r[0]).sum::<f64>() / n;
+                let v = real.iter().map(|r| (r[0] - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+                let se = (v / n).sqrt().max(1e-12);
+                let plan = EnvelopePlan::new(degree)?;
+                let cert = crate::stats::sample::Certifier::new(degree)?;
+                let s0 = draw_shift(&model, &plan, &measurer, &cert, m, se)?;
+                let b0 = model.envelope;
+                let mut s1 = s0;
+                if slope > 0.1 && s0.abs() > 0.2 {
+                    model.envelope = (b0 - s0 / slope).clamp(0.0, 3.0);
+                    s1 = draw_shift(&model, &plan, &measurer, &cert, m, se)?;
+                    if s1.abs() >= s0.abs() {
+                        model.envelope = b0;
+                    }
+                }
+                model.draw_shift = Some([s0, s1]);
+            }
+        }
+        Ok(model)
     }
 
     /// Consistency of a model read from a file.

@@ -240,6 +240,10 @@ pub struct ModelOptions {
     pub shrinkage: Option<f64>,
     /// Copula: make the roughness bands ln(Σ_band S_n / S_0) copula variables.
     pub band_variables: bool,
+    /// Copula: after calibrating the envelope, check it on the model's own certified draws and
+    /// correct β_random once so that their mean sphericity is the source's (off by default:
+    /// docs/fingerprints.md §6.5).
+    pub draw_check: bool,
 }
 
 impl Default for ModelOptions {
@@ -256,6 +260,7 @@ impl Default for ModelOptions {
             axis_ratios: true,
             shrinkage: Some(0.0),
             band_variables: true,
+            draw_check: false,
         }
     }
 }
@@ -296,6 +301,7 @@ pub fn fit(x: &[Vec<f64>], log_radius: &[f64], opts: ModelOptions) -> Result<Mod
                 axis_ratios: opts.axis_ratios,
                 shrinkage: opts.shrinkage,
                 band_variables: opts.band_variables,
+                draw_check: opts.draw_check,
             },
         )?),
     })
