@@ -596,26 +596,24 @@ impl CopulaModel {
         // ratios) still come out less spherical than the source (−0.3 to −0.7 se). Check on
         // DRAW_CHECK certified draws and take one Newton step in β_random with the
         // calibration's slope; keep the better of the two.
-        if let Some((_, slope)) = calibration_shift.filter(|_| o.draw_check) {
-            if phase <= degree {
-                let n = real.len() as f64;
-                let m = real.iter().map(|r| r[0]).sum::<f64>() / n;
-                let v = real.iter().map(|r| (r[0] - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
-                let se = (v / n).sqrt().max(1e-12);
-                let plan = EnvelopePlan::new(degree)?;
-                let cert = crate::stats::sample::Certifier::new(degree)?;
-                let s0 = draw_shift(&model, &plan, &measurer, &cert, m, se)?;
-                let b0 = model.envelope;
-                let mut s1 = s0;
-                if slope > 0.1 && s0.abs() > 0.2 {
-                    model.envelope = (b0 - s0 / slope).clamp(0.0, 3.0);
-                    s1 = draw_shift(&model, &plan, &measurer, &cert, m, se)?;
-                    if s1.abs() >= s0.abs() {
-                        model.envelope = b0;
-                    }
+        if let Some((_, slope)) = calibration_shift.filter(|_| o.draw_check && phase <= degree) {
+            let n = real.len() as f64;
+            let m = real.iter().map(|r| r[0]).sum::<f64>() / n;
+            let v = real.iter().map(|r| (r[0] - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+            let se = (v / n).sqrt().max(1e-12);
+            let plan = EnvelopePlan::new(degree)?;
+            let cert = crate::stats::sample::Certifier::new(degree)?;
+            let s0 = draw_shift(&model, &plan, &measurer, &cert, m, se)?;
+            let b0 = model.envelope;
+            let mut s1 = s0;
+            if slope > 0.1 && s0.abs() > 0.2 {
+                model.envelope = (b0 - s0 / slope).clamp(0.0, 3.0);
+                s1 = draw_shift(&model, &plan, &measurer, &cert, m, se)?;
+                if s1.abs() >= s0.abs() {
+                    model.envelope = b0;
                 }
-                model.draw_shift = Some([s0, s1]);
             }
+            model.draw_shift = Some([s0, s1]);
         }
         Ok(model)
     }
