@@ -151,6 +151,7 @@ pub fn run_cli(a: SimulateArgs) -> Result<()> {
     for f in ["series.csv", "final.csv", "frames.pvd"] {
         refuse_overwrite(&a.out.join(f), a.force)?;
     }
+    let c0 = process_cpu_seconds();
     let loaded = load(&scene, &scene_dir)?;
     let t0 = std::time::Instant::now();
     let (mut sim, report) = build(&scene, loaded).map_err(sim_error)?;
@@ -164,9 +165,15 @@ pub fn run_cli(a: SimulateArgs) -> Result<()> {
             )));
         }
     }
+    let setup_cpu_seconds = process_cpu_seconds() - c0;
     eprintln!(
-        "{} particles, dt = {:.3e} s (critical {:.3e} s), {} steps, set-up {:.1} s",
-        report.particles, report.dt, report.critical_dt, report.steps, setup_seconds
+        "{} particles, dt = {:.3e} s (critical {:.3e} s), {} steps, set-up {:.1} s ({:.1} s CPU incl. drawing)",
+        report.particles,
+        report.dt,
+        report.critical_dt,
+        report.steps,
+        setup_seconds,
+        setup_cpu_seconds
     );
     let sc = &scene.simulation;
     let opts = RunOptions {
@@ -196,7 +203,16 @@ pub fn run_cli(a: SimulateArgs) -> Result<()> {
         indicatif::ProgressBar::hidden()
     };
     let t1 = std::time::Instant::now();
+    // per-step wall and process CPU times (all threads), for the medians of the summary
+    let todo = opts.stop_at.unwrap_or(report.steps).min(report.steps);
+    let mut step_wall = Vec::with_capacity(todo.saturating_sub(start_step) as usize);
+    let mut step_cpu = Vec::with_capacity(step_wall.capacity());
+    let (mut last_wall, mut last_cpu) = (std::time::Instant::now(), process_cpu_seconds());
     run(&mut sim, &opts, |s, _| {
+        let (w, c) = (std::time::Instant::now(), process_cpu_seconds());
+        step_wall.push((w - last_wall).as_secs_f64());
+        step_cpu.push(c - last_cpu);
+        (last_wall, last_cpu) = (w, c);
         if s % 16 == 0 {
             pb.set_position(s);
         }
@@ -205,6 +221,7 @@ pub fn run_cli(a: SimulateArgs) -> Result<()> {
     pb.finish_and_clear();
     let secs = t1.elapsed().as_secs_f64();
     let steps = sim.step - start_step;
+    let (med_wall, med_cpu) = (median(&mut step_wall), median(&mut step_cpu));
     let row = sim.row();
     let summary = serde_json::json!({
         "particles": sim.bodies.len(),
@@ -213,7 +230,10 @@ pub fn run_cli(a: SimulateArgs) -> Result<()> {
         "critical_dt": report.critical_dt,
         "seconds": secs,
         "setup_seconds": setup_seconds,
+        "setup_cpu_seconds": setup_cpu_seconds,
         "particle_steps_per_second": (sim.bodies.len() as f64 * steps as f64) / secs.max(1e-12),
+        "median_step_seconds": med_wall,
+        "median_step_cpu_seconds": med_cpu,
         "final_total_energy": row.total,
         "contacts": row.contacts,
         "outside": row.outside,
@@ -223,12 +243,39 @@ pub fn run_cli(a: SimulateArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
         eprintln!(
-            "{} steps in {:.2} s ({:.3e} particle-steps/s); output in {}",
+            "{} steps in {:.2} s ({:.3e} particle-steps/s; median step {:.3e} s wall, {:.3e} s CPU of all threads); output in {}",
             steps,
             secs,
             summary["particle_steps_per_second"].as_f64().unwrap_or(0.0),
+            med_wall,
+            med_cpu,
             a.out.display()
         );
     }
     Ok(())
+}
+
+/// CPU time of the whole process (all threads), in seconds.
+fn process_cpu_seconds() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: a valid pointer to a timespec; CLOCK_PROCESS_CPUTIME_ID is supported on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64
+}
+
+/// Median of the values (0 when there are none); sorts them.
+fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
 }

@@ -840,8 +840,47 @@ impl Simulation {
         k.unwrap_or(f.default).min(b.phys_degree)
     }
 
+    /// Plan, in parallel over families, the representations (family, A, K) of `want` that are
+    /// not cached yet. Planning does not depend on the thread count, so neither does the run.
+    fn plan_missing(&mut self, want: &[(usize, usize, usize)]) -> Result<(), SimError> {
+        let mut need: Vec<Vec<(usize, usize)>> = vec![vec![]; self.families.len()];
+        for &(f, a, k) in want {
+            if !self.families[f].reps.contains_key(&(a, k)) && !need[f].contains(&(a, k)) {
+                need[f].push((a, k));
+            }
+        }
+        if need.iter().all(|v| v.is_empty()) {
+            return Ok(());
+        }
+        let plan = &self.settings.plan;
+        let families = &mut self.families;
+        let need = &need;
+        let mut work = move || {
+            families
+                .par_iter_mut()
+                .zip(need.par_iter())
+                .try_for_each(|(f, ks)| {
+                    ks.iter()
+                        .try_for_each(|&(a, k)| f.rep(a, k, plan).map(|_| ()))
+                })
+        };
+        match &self.pool {
+            Some(p) => p.install(work),
+            None => work(),
+        }
+    }
+
     /// Switch contact representations where the fidelity rules ask for it.
     fn apply_fidelity(&mut self) -> Result<(), SimError> {
+        let want: Vec<(usize, usize, usize)> = self
+            .bodies
+            .iter()
+            .filter_map(|b| {
+                let k = self.fidelity_degree(b);
+                (k != b.contact_degree).then_some((b.family, b.phys_degree, k))
+            })
+            .collect();
+        self.plan_missing(&want)?;
         for i in 0..self.bodies.len() {
             let k = self.fidelity_degree(&self.bodies[i]);
             let b = &self.bodies[i];
@@ -1020,6 +1059,16 @@ impl Simulation {
                 self.bodies.len()
             )));
         }
+        let mut want = Vec::with_capacity(2 * s.bodies.len());
+        for (b, bs) in self.bodies.iter().zip(s.bodies.iter()) {
+            if bs.phys_degree <= self.families[b.family].degree()
+                && bs.contact_degree <= bs.phys_degree
+            {
+                want.push((b.family, bs.phys_degree, bs.phys_degree));
+                want.push((b.family, bs.phys_degree, bs.contact_degree));
+            }
+        }
+        self.plan_missing(&want)?;
         for (b, bs) in self.bodies.iter_mut().zip(s.bodies.iter()) {
             let fam = &mut self.families[b.family];
             if bs.phys_degree > fam.degree() || bs.contact_degree > bs.phys_degree {
