@@ -134,7 +134,7 @@ fn a_grain_leaving_through_a_face_reenters_through_the_other() {
         assert_eq!(a.velocity, v);
         assert_eq!(a.velocity, b.velocity);
         assert_eq!(a.q, b.q);
-        assert_eq!(a.p, b.p);
+        assert_eq!(a.angular_momentum, b.angular_momentum);
         for k in 0..3 {
             if (a.position[k] - last[k]).abs() > 0.5 * l {
                 wraps[k] += if a.position[k] < last[k] { 1 } else { -1 };
