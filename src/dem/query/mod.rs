@@ -94,6 +94,9 @@ pub struct PairCache {
     /// The top-level cells kept at the last full detection, for the next steps.
     #[serde(default)]
     pub detection: Option<DetectionCache>,
+    /// The tracking window open at the last call, if any ([`TrackCache`]).
+    #[serde(default)]
+    pub track: Option<TrackCache>,
 }
 
 /// What a full detection leaves for the following steps (temporal coherence).
@@ -197,10 +200,14 @@ pub struct PairResult {
     pub warnings: Vec<String>,
     /// Whether the call reused the cells kept by an earlier detection ([`DetectionCache`]).
     pub reused_detection: bool,
+    /// Whether the call followed the patches of an earlier detection without a detection
+    /// ([`TrackCache`]); `reused_detection` is then set too.
+    pub tracked: bool,
 }
 
 /// Detection options.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct DetectOptions {
     /// Test every top-level node of both bodies (no hierarchy): the reference.
     pub brute_force: bool,
@@ -227,6 +234,14 @@ pub struct DetectOptions {
     /// Motion allowance of [`DetectionCache`], as a fraction of the larger top-level node
     /// spacing d_p.
     pub coherence_margin: f64,
+    /// Calls of a tracking window ([`TrackCache`]; needs `coherence`, not used with the volume
+    /// law): the patches of a detection are followed by `track_iterations` Newton steps from
+    /// their last deepest points for at most this many calls; 0: a detection every call.
+    pub track_steps: u32,
+    /// Motion allowance of a tracking window, as a fraction of the top-level node spacing.
+    pub track_margin: f64,
+    /// Newton iterations per tracked maximum and call.
+    pub track_iterations: u32,
 }
 
 impl Default for DetectOptions {
@@ -240,6 +255,9 @@ impl Default for DetectOptions {
             deepest_iterations: 16,
             coherence: true,
             coherence_margin: 0.25,
+            track_steps: 16,
+            track_margin: 0.05,
+            track_iterations: 3,
         }
     }
 }
@@ -297,6 +315,9 @@ pub struct ContactScratch {
     pub asperities: Vec<Asperity>,
     parent: Vec<u32>,
     order: Vec<u32>,
+    patch_buf: PatchBuf,
+    /// Refined local maxima of the depth of the last patch searched, per role.
+    maxima: [Vec<Deep>; 2],
 }
 
 /// A body seen from the pair: its SH frame in the world and the map into the other's SH frame.
@@ -870,12 +891,7 @@ fn depth_batch(ro: &Role, us: &[Vector3<f64>], out: &mut [(f64, Vector3<f64>, Ve
 /// Local maximisation of the depth over my directions from `u0` (quadratic fits on a 3 × 3
 /// stencil, Newton steps where the fit is concave). Returns (depth, SH direction, world
 /// point, other's world normal).
-fn deepest_point(
-    ro: &Role,
-    u0: Vector3<f64>,
-    h0: f64,
-    iters: u32,
-) -> (f64, Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+fn deepest_point(ro: &Role, u0: Vector3<f64>, h0: f64, iters: u32) -> Deep {
     let mut u = u0.normalize();
     let mut h = h0.max(1e-6);
     let mut out = [(0.0, Vector3::zeros(), Vector3::zeros()); 9];
@@ -934,7 +950,7 @@ fn deepest_point(
             u = best.1;
         }
         h = (step * 0.5).clamp(3e-6, h);
-        if step < 1e-13 {
+        if step < 1e-10 {
             break;
         }
     }
@@ -946,6 +962,634 @@ fn deepest_point(
     best
 }
 
+/// Result of a deepest-point search: (depth, SH direction, world point, other's world normal).
+type Deep = (f64, Vector3<f64>, Vector3<f64>, Vector3<f64>);
+
+/// Most starts refined per patch and role by [`deepest_in_patch`].
+const MAX_STARTS: usize = 4;
+/// Grid half-width (points each side) of the scan of [`deepest_in_patch`].
+const SCAN_HALF: i32 = 10;
+
+/// Scratch of [`deepest_in_patch`].
+#[derive(Debug, Default)]
+struct PatchBuf {
+    /// Directions (my SH frame) of the patch's asperities, with my depth there (−∞ for the
+    /// other role's asperities).
+    dirs: Vec<(Vector3<f64>, f64)>,
+    grid: Vec<f64>,
+    gdir: Vec<Vector3<f64>>,
+    idx: Vec<usize>,
+    us: Vec<Vector3<f64>>,
+    out: Vec<(f64, Vector3<f64>, Vector3<f64>)>,
+    starts: Vec<(f64, Vector3<f64>)>,
+}
+
+/// Global maximum of the depth D(u) of my surface in the other body over patch `p` (role
+/// `role`, asperities grouped by `parent`).
+///
+/// The patch region is the set of my directions within one node spacing (2·`h0`) of a
+/// direction of one of its asperities (either role, projected from my SH origin); separate
+/// patches are more than 2 spacings apart, so their regions are disjoint. The region is
+/// scanned on a grid of spacing π/(2N) (N: my degree; a density-independent resolution of the
+/// surface's bumps; coarser only when the patch is wider than 2·`SCAN_HALF` grid steps); the
+/// grid's local maxima and the asperities deeper than their neighbours are the starts; the
+/// [`MAX_STARTS`] deepest distinct starts are refined by [`deepest_point`] and the deepest
+/// result inside the region is returned. Every distinct refined maximum is appended to
+/// `maxima`.
+#[allow(clippy::too_many_arguments)]
+fn deepest_in_patch(
+    ro: &Role,
+    role: u8,
+    p: usize,
+    start: Vector3<f64>,
+    h0: f64,
+    iters: u32,
+    asps: &[Asperity],
+    parent: &[u32],
+    buf: &mut PatchBuf,
+    maxima: &mut Vec<Deep>,
+) -> Deep {
+    let mt = ro.me.rot.transpose();
+    buf.dirs.clear();
+    for (i, a) in asps.iter().enumerate() {
+        if parent[i] as usize != p {
+            continue;
+        }
+        if a.role == role {
+            buf.dirs.push((a.dir, a.depth));
+        } else {
+            let d = mt * (a.world - ro.me.origin);
+            let n = d.norm();
+            if n > 0.0 {
+                buf.dirs.push((d / n, f64::NEG_INFINITY));
+            }
+        }
+    }
+    let c = start.normalize();
+    if buf.dirs.is_empty() {
+        let r = deepest_point(ro, c, h0, iters);
+        maxima.push(r);
+        return r;
+    }
+    let pad = 2.0 * h0;
+    let cos_pad = pad.min(std::f64::consts::PI).cos();
+    let in_region = |dirs: &[(Vector3<f64>, f64)], u: &Vector3<f64>| {
+        dirs.iter().any(|(d, _)| d.dot(u) >= cos_pad)
+    };
+    let mut alpha = 0.0f64;
+    for (d, _) in &buf.dirs {
+        alpha = alpha.max(c.dot(d).clamp(-1.0, 1.0).acos());
+    }
+    alpha = (alpha + pad).min(0.45 * std::f64::consts::PI);
+    let n_deg = ro.me.shape.degree().max(1) as f64;
+    let mut hg = 0.5 * std::f64::consts::PI / n_deg;
+    let mut k = (alpha.tan() / hg).ceil() as i32;
+    if k > SCAN_HALF {
+        k = SCAN_HALF;
+        hg = alpha.tan() / SCAN_HALF as f64;
+    }
+    let w = (2 * k + 1) as usize;
+    let (e1, e2) = tangent_basis(&c);
+    buf.grid.clear();
+    buf.grid.resize(w * w, f64::NEG_INFINITY);
+    buf.gdir.clear();
+    buf.idx.clear();
+    buf.us.clear();
+    for i in -k..=k {
+        for j in -k..=k {
+            let u = (c + e1 * (i as f64 * hg) + e2 * (j as f64 * hg)).normalize();
+            buf.gdir.push(u);
+            if in_region(&buf.dirs, &u) {
+                buf.idx.push(buf.gdir.len() - 1);
+                buf.us.push(u);
+            }
+        }
+    }
+    buf.out.clear();
+    buf.out
+        .resize(buf.us.len(), (0.0, Vector3::zeros(), Vector3::zeros()));
+    depth_batch(ro, &buf.us, &mut buf.out);
+    for (m, &g) in buf.idx.iter().enumerate() {
+        buf.grid[g] = buf.out[m].0;
+    }
+    buf.starts.clear();
+    for &g in &buf.idx {
+        let (gi, gj) = ((g / w) as i32, (g % w) as i32);
+        let v = buf.grid[g];
+        let mut is_max = true;
+        for di in -1..=1 {
+            for dj in -1..=1 {
+                let (ni, nj) = (gi + di, gj + dj);
+                if (di, dj) == (0, 0) || ni < 0 || nj < 0 || ni >= w as i32 || nj >= w as i32 {
+                    continue;
+                }
+                if buf.grid[ni as usize * w + nj as usize] > v {
+                    is_max = false;
+                }
+            }
+        }
+        if is_max {
+            buf.starts.push((v, buf.gdir[g]));
+        }
+    }
+    // asperities of mine deeper than every asperity of mine within 1.5 node spacings
+    let cos_nb = (3.0 * h0).min(std::f64::consts::PI).cos();
+    for (d, v) in &buf.dirs {
+        if *v == f64::NEG_INFINITY {
+            continue;
+        }
+        if buf.dirs.iter().all(|(e, x)| *x <= *v || e.dot(d) < cos_nb) {
+            buf.starts.push((*v, *d));
+        }
+    }
+    buf.starts.sort_by(|x, y| y.0.total_cmp(&x.0));
+    // distinct starts: more than half a grid step apart
+    let cos_sep = (0.5 * hg.min(pad)).cos();
+    let mut n_kept = 0;
+    for s in 0..buf.starts.len() {
+        let u = buf.starts[s].1;
+        if buf.starts[..n_kept]
+            .iter()
+            .all(|(_, x)| x.dot(&u) < cos_sep)
+        {
+            buf.starts[n_kept] = buf.starts[s];
+            n_kept += 1;
+            if n_kept == MAX_STARTS {
+                break;
+            }
+        }
+    }
+    let h_start = h0.min(0.5 * hg);
+    let mut best: Option<Deep> = None;
+    let mut best_any: Option<Deep> = None;
+    for s in 0..n_kept {
+        let r = deepest_point(ro, buf.starts[s].1, h_start, iters);
+        if maxima.iter().all(|m| m.1.dot(&r.1) < 1.0 - 1e-14) {
+            maxima.push(r);
+        }
+        if best_any.is_none_or(|b| r.0 > b.0) {
+            best_any = Some(r);
+        }
+        if in_region(&buf.dirs, &r.1) && best.is_none_or(|b| r.0 > b.0) {
+            best = Some(r);
+        }
+    }
+    best.or(best_any)
+        .unwrap_or_else(|| deepest_point(ro, c, h0, iters))
+}
+
+/// Largest displacement of a point of A's (B's) bounding sphere (radius `ra`, `rb` about its
+/// SH origin) seen in B's (A's) SH frame between the map A → B (`r0`, `s0`) and (`rot`,
+/// `shift`) (‖·‖_F ≥ the operator norm).
+fn map_motion(
+    r0: &[[f64; 3]; 3],
+    s0: &[f64; 3],
+    rot: &Matrix3<f64>,
+    shift: &Vector3<f64>,
+    ra: f64,
+    rb: f64,
+) -> f64 {
+    let r0 = Matrix3::from_fn(|i, j| r0[i][j]);
+    let s0 = Vector3::from(*s0);
+    let m_a = (rot - r0).norm() * ra + (shift - s0).norm();
+    let m_b = (rot.transpose() - r0.transpose()).norm() * rb
+        + (rot.transpose() * shift - r0.transpose() * s0).norm();
+    m_a.max(m_b)
+}
+
+fn map_arrays(rot: &Matrix3<f64>, shift: &Vector3<f64>) -> ([[f64; 3]; 3], [f64; 3]) {
+    (
+        [0, 1, 2].map(|i| [0, 1, 2].map(|j| rot[(i, j)])),
+        [shift.x, shift.y, shift.z],
+    )
+}
+
+/// One patch followed by [`TrackCache`].
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct TrackedPatch {
+    /// The refined local maxima of the depth (SH directions), role A then role B.
+    pub maxima: [Vec<[f64; 3]>; 2],
+    /// Whether each role's deepest depth was positive when the window opened.
+    pub positive: [bool; 2],
+    /// Asperity counts, mean area and asperity volume estimate at the window's start (kept
+    /// for the patch result; the law does not use them except through the volume law, for
+    /// which no window is opened).
+    pub count: [u32; 2],
+    /// See [`Self::count`].
+    pub area: f64,
+    /// See [`Self::count`].
+    pub volume: f64,
+}
+
+/// A tracking window (`DetectOptions::track_steps`): the patches of a detection followed by
+/// Newton steps from their last deepest points instead of a new detection.
+///
+/// Opened after a detection that left a [`DetectionCache`] when every kept top-level node
+/// farther than the patch link from the patch asperities is cleared with the window's motion
+/// allowance μ: by the certified ball test with the ball inflated by μ, or by the top-level
+/// test (second-order bound, or the first-order estimate unless `certified_top`) plus
+/// 2·Λ·μ, Λ = 1 + (|∇r_o| + β S2_o)/(|q| − μ) (β = asin(μ/(|q| − ρ))) the Lipschitz constant
+/// of the radial penetration under a displacement μ of the point. While the motion since the
+/// window's start stays ≤ μ (and the [`DetectionCache`] stays valid), no asperity can appear
+/// outside the patches' neighbourhoods; each patch's deepest point is the best of its tracked
+/// local maxima, each refined from its last position.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct TrackCache {
+    /// Map A's SH frame → B's at the window's start.
+    pub rotation: [[f64; 3]; 3],
+    /// See [`Self::rotation`].
+    pub shift: [f64; 3],
+    /// The map at the last call (sets the Newton stencil).
+    pub last_rotation: [[f64; 3]; 3],
+    /// See [`Self::last_rotation`].
+    pub last_shift: [f64; 3],
+    /// Motion allowance μ (length units of the shapes).
+    pub margin: f64,
+    /// Calls left in the window.
+    pub steps_left: u32,
+    /// One entry per patch of [`PairCache::patches`], same order.
+    pub patches: Vec<TrackedPatch>,
+}
+
+/// Whether every kept node of role `ro` outside the patches' neighbourhoods (farther than
+/// `link` from every asperity) stays cleared under a motion ≤ `mu` ([`TrackCache`]).
+fn track_safe(
+    ro: &Role,
+    kept: &[u32],
+    asps: &[Asperity],
+    link: f64,
+    mu: f64,
+    certified: bool,
+    cands: &mut Vec<Cand>,
+) -> bool {
+    let me = ro.me.shape;
+    let other = ro.other.shape;
+    let tb = TopBounds::of(me, other);
+    let s2_o = other.top().bounds.second;
+    let l2 = link * link;
+    cands.clear();
+    for &j in kept {
+        let n = &me.top().nodes.nodes[j as usize];
+        let x = ro.me.origin + ro.me.rot * Vector3::from(n.point);
+        if asps.iter().all(|a| (a.world - x).norm_squared() > l2) {
+            cands.push(cand_of(n));
+        }
+    }
+    let mut qs = [Vector3::zeros(); 8];
+    let mut out = [(0.0, 0.0, Vector3::zeros()); 8];
+    for chunk in cands.chunks(8) {
+        for (k, c) in chunk.iter().enumerate() {
+            qs[k] = ro.to_other(&c.centre);
+        }
+        eval_other(
+            &other.top().evaluator,
+            &qs[..chunk.len()],
+            &mut out[..chunk.len()],
+        );
+        for (k, c) in chunk.iter().enumerate() {
+            let q = qs[k];
+            let d = q.norm();
+            let (r, gn, n) = out[k];
+            if d < r || d - c.rho - mu <= 0.0 {
+                return false;
+            }
+            let slack = 1e-12 * (r + d);
+            let alpha = ((c.rho + mu) / d).min(1.0).asin();
+            let ball = r + alpha * gn + 0.5 * alpha * alpha * s2_o - (d - c.rho - mu) + slack;
+            if ball < 0.0 {
+                continue;
+            }
+            let w = q / d;
+            let beta = (mu / (d - c.rho)).min(1.0).asin();
+            let lip = 1.0 + (gn + beta * s2_o) / (d - mu);
+            let (p2, first) = second_order_bound(ro, c, &tb, r - d, d, &w, r, gn, &n);
+            let shift = 2.0 * lip * mu + slack;
+            if p2 + shift < 0.0 || (!certified && first + shift < 0.0) {
+                continue;
+            }
+            return false;
+        }
+    }
+    true
+}
+
+/// (penetration, normal A → B or `None`, contact point) of a patch from its deepest points.
+fn patch_frame(
+    da: &Deep,
+    db: &Deep,
+    fallback: Vector3<f64>,
+) -> (f64, Option<Vector3<f64>>, Vector3<f64>) {
+    let (dep_a, dep_b) = (da.0.max(0.0), db.0.max(0.0));
+    let penetration = match (dep_a > 0.0, dep_b > 0.0) {
+        (true, true) => 0.5 * (dep_a + dep_b),
+        (true, false) => dep_a,
+        (false, true) => dep_b,
+        _ => 0.0,
+    };
+    // normal A → B: A's normal at B's deepest point minus B's normal at A's deepest point
+    let mut nrm = db.3 - da.3;
+    if dep_a <= 0.0 {
+        nrm = db.3;
+    } else if dep_b <= 0.0 {
+        nrm = -da.3;
+    }
+    let point = match (dep_a > 0.0, dep_b > 0.0) {
+        (true, true) => 0.5 * (da.2 + db.2),
+        (true, false) => da.2,
+        (false, true) => db.2,
+        _ => fallback,
+    };
+    let nl = nrm.norm();
+    let normal = (nl > 1e-12 && nl.is_finite()).then(|| nrm / nl);
+    (penetration, normal, point)
+}
+
+/// The geometry of a tracked call ([`TrackCache`]), or `None` when the window is closed (out
+/// of steps, motion above its allowance, a patch whose roles changed sign): the caller then
+/// runs a detection.
+#[allow(clippy::too_many_arguments)]
+fn track_geos(
+    sa: &Side,
+    sb: &Side,
+    cache: &mut PairCache,
+    opts: &DetectOptions,
+    counts: [u32; 2],
+    h0: f64,
+) -> Option<Vec<PatchGeo>> {
+    let (a, b) = (sa.shape, sb.shape);
+    let ra = Role::new(sa, sb);
+    let rb = Role::new(sb, sa);
+    let (rad_a, rad_b) = (a.max_radius_about_origin(), b.max_radius_about_origin());
+    let det = cache.detection.as_ref()?;
+    if det.node_counts != counts || det.motion(&ra.rot, &ra.shift, rad_a, rad_b) > det.margin {
+        return None;
+    }
+    let t = cache.track.as_mut()?;
+    if t.steps_left == 0
+        || t.patches.len() != cache.patches.len()
+        || map_motion(&t.rotation, &t.shift, &ra.rot, &ra.shift, rad_a, rad_b) > t.margin
+    {
+        return None;
+    }
+    // Newton stencil: the angular motion since the last call
+    let step = map_motion(
+        &t.last_rotation,
+        &t.last_shift,
+        &ra.rot,
+        &ra.shift,
+        rad_a,
+        rad_b,
+    );
+    let h = (step / a.mean_radius().min(b.mean_radius())).clamp(1e-5, h0);
+    let mut geos = Vec::with_capacity(t.patches.len());
+    for (pi, tp) in t.patches.iter_mut().enumerate() {
+        let mut best: [Option<Deep>; 2] = [None, None];
+        for (role, ro) in [&ra, &rb].into_iter().enumerate() {
+            for m in tp.maxima[role].iter_mut() {
+                let r = deepest_point(ro, Vector3::from(*m), h, opts.track_iterations);
+                *m = [r.1.x, r.1.y, r.1.z];
+                if best[role].is_none_or(|x| r.0 > x.0) {
+                    best[role] = Some(r);
+                }
+            }
+        }
+        let (da, db) = (best[0]?, best[1]?);
+        if (da.0 > 0.0) != tp.positive[0] || (db.0 > 0.0) != tp.positive[1] {
+            return None;
+        }
+        let (penetration, normal, point) = patch_frame(&da, &db, da.2);
+        geos.push(PatchGeo {
+            p: pi,
+            count: tp.count,
+            area_mean: tp.area,
+            volume: tp.volume,
+            vgrad: Vector3::zeros(),
+            vmoment: Vector3::zeros(),
+            da,
+            db,
+            penetration,
+            normal: normal?,
+            point,
+            cached: Some(cache.patches[pi]),
+            maxima: Default::default(),
+        });
+    }
+    t.steps_left -= 1;
+    (t.last_rotation, t.last_shift) = map_arrays(&ra.rot, &ra.shift);
+    Some(geos)
+}
+
+/// Opens a tracking window after a detection ([`TrackCache`]), or `None` when a kept node
+/// outside the patches is not safe for the window's motion allowance.
+fn open_track(
+    sa: &Side,
+    sb: &Side,
+    det: &DetectionCache,
+    scratch: &mut ContactScratch,
+    link: f64,
+    opts: &DetectOptions,
+    geos: &[PatchGeo],
+) -> Option<TrackCache> {
+    let mu = opts.track_margin.max(0.0) * 0.5 * link;
+    if mu <= 0.0 || geos.is_empty() {
+        return None;
+    }
+    let ra = Role::new(sa, sb);
+    let rb = Role::new(sb, sa);
+    let mut cands = std::mem::take(&mut scratch.next);
+    let safe = [&ra, &rb].into_iter().enumerate().all(|(ri, ro)| {
+        track_safe(
+            ro,
+            &det.kept[ri],
+            &scratch.asperities,
+            link,
+            mu,
+            opts.certified_top,
+            &mut cands,
+        )
+    });
+    scratch.next = cands;
+    if !safe {
+        return None;
+    }
+    let (rot, shift) = map_arrays(&ra.rot, &ra.shift);
+    Some(TrackCache {
+        rotation: rot,
+        shift,
+        last_rotation: rot,
+        last_shift: shift,
+        margin: mu,
+        steps_left: opts.track_steps,
+        patches: geos
+            .iter()
+            .map(|g| TrackedPatch {
+                maxima: [0, 1].map(|r| g.maxima[r].iter().map(|m| [m.1.x, m.1.y, m.1.z]).collect()),
+                positive: [g.da.0 > 0.0, g.db.0 > 0.0],
+                count: g.count,
+                area: g.area_mean,
+                volume: g.volume,
+            })
+            .collect(),
+    })
+}
+
+/// Whether the depth of role `ro` stays positive along the great-circle arc from `u` to `v`
+/// (excluding `u`), sampled every `step` rad (at most 64 samples).
+fn arc_positive(ro: &Role, u: &Vector3<f64>, v: &Vector3<f64>, step: f64) -> bool {
+    let ang = u.dot(v).clamp(-1.0, 1.0).acos();
+    let n = ((ang / step.max(1e-9)).ceil() as usize).clamp(1, 64);
+    let mut us = [Vector3::zeros(); 8];
+    let mut out = [(0.0, Vector3::zeros(), Vector3::zeros()); 8];
+    let mut k = 1;
+    while k <= n {
+        let m = (n + 1 - k).min(8);
+        for (i, s) in us.iter_mut().take(m).enumerate() {
+            let t = (k + i) as f64 / n as f64;
+            *s = (u * (1.0 - t) + v * t).normalize();
+        }
+        depth_batch(ro, &us[..m], &mut out[..m]);
+        if out[..m].iter().any(|o| o.0 <= 0.0) {
+            return false;
+        }
+        k += m;
+    }
+    true
+}
+
+/// Contacts as connected parts of the overlap, independent of the node density: the
+/// positive refined maxima (peaks) of all clusters, both roles, are joined when the depth stays
+/// positive along the arc between them (a peak of B is joined to a peak of A along A's
+/// directions, to the direction of B's deepest point seen from A's SH origin), sampled every
+/// quarter of π/N; each group of peaks is one contact, its deepest peak per role its deepest
+/// point. Clusters whose searches end on the same maximum become one contact; a cluster whose
+/// maxima are not joined splits. The asperity statistics of a cluster go to the group of its
+/// deepest peak. Also returns the contact of each cluster (geos are one per cluster, in
+/// order, on entry).
+fn regroup(
+    geos: Vec<PatchGeo>,
+    ra: &Role,
+    rb: &Role,
+    mut find_cached: impl FnMut(&Vector3<f64>) -> Option<CachedPatch>,
+) -> (Vec<PatchGeo>, Vec<usize>) {
+    // (role, peak, cluster index)
+    let mut peaks: Vec<(usize, Deep, usize)> = Vec::new();
+    for (gi, g) in geos.iter().enumerate() {
+        for r in 0..2 {
+            for m in &g.maxima[r] {
+                if m.0 > 0.0
+                    && !peaks
+                        .iter()
+                        .any(|(pr, x, _)| *pr == r && x.1.dot(&m.1) > 1.0 - 1e-12)
+                {
+                    peaks.push((r, *m, gi));
+                }
+            }
+        }
+    }
+    if peaks.len() <= 1 {
+        let n = geos.len();
+        return (geos, (0..n).collect());
+    }
+    let step = |ro: &Role| 0.125 * std::f64::consts::PI / ro.me.shape.degree().max(1) as f64;
+    let mut parent: Vec<u32> = (0..peaks.len() as u32).collect();
+    for i in 0..peaks.len() {
+        for j in i + 1..peaks.len() {
+            let (ri, pi, _) = peaks[i];
+            let (rj, pj, _) = peaks[j];
+            if find(&mut parent, i as u32) == find(&mut parent, j as u32) {
+                continue;
+            }
+            let joined = if ri == rj {
+                let ro = if ri == 0 { ra } else { rb };
+                arc_positive(ro, &pi.1, &pj.1, step(ro))
+            } else {
+                let (pa, pb) = if ri == 0 { (pi, pj) } else { (pj, pi) };
+                let d = ra.me.rot.transpose() * (pb.2 - ra.me.origin);
+                d.norm() > 0.0 && arc_positive(ra, &pa.1, &d.normalize(), step(ra))
+            };
+            if joined {
+                let (x, y) = (find(&mut parent, i as u32), find(&mut parent, j as u32));
+                parent[x.max(y) as usize] = x.min(y);
+            }
+        }
+    }
+    let roots: Vec<u32> = (0..peaks.len() as u32)
+        .map(|i| find(&mut parent, i))
+        .collect();
+    let mut group_roots: Vec<u32> = Vec::new();
+    for &r in &roots {
+        if !group_roots.contains(&r) {
+            group_roots.push(r);
+        }
+    }
+    // the group of each cluster's deepest peak
+    let main_group: Vec<Option<usize>> = (0..geos.len())
+        .map(|gi| {
+            (0..peaks.len())
+                .filter(|&k| peaks[k].2 == gi)
+                .max_by(|&x, &y| peaks[x].1.0.total_cmp(&peaks[y].1.0))
+                .map(|k| group_roots.iter().position(|&r| r == roots[k]).unwrap_or(0))
+        })
+        .collect();
+    let mut out = Vec::with_capacity(group_roots.len());
+    for (gk, &root) in group_roots.iter().enumerate() {
+        let members: Vec<usize> = (0..peaks.len()).filter(|&k| roots[k] == root).collect();
+        let src = peaks[members[0]].2;
+        let mut best: [Option<Deep>; 2] = [None, None];
+        let mut maxima: [Vec<Deep>; 2] = [Vec::new(), Vec::new()];
+        for &k in &members {
+            let (r, m, _) = peaks[k];
+            maxima[r].push(m);
+            if best[r].is_none_or(|b| m.0 > b.0) {
+                best[r] = Some(m);
+            }
+        }
+        let (mut count, mut area, mut volume, mut vgrad) = ([0u32; 2], 0.0, 0.0, Vector3::zeros());
+        for (gi, g) in geos.iter().enumerate() {
+            if main_group[gi] == Some(gk) {
+                count = [count[0] + g.count[0], count[1] + g.count[1]];
+                area += g.area_mean;
+                volume += g.volume;
+                vgrad += g.vgrad;
+            }
+        }
+        if count == [0, 0] {
+            count = [maxima[0].len() as u32, maxima[1].len() as u32];
+        }
+        // a role without a peak: the source cluster's (non-positive) maxima, for tracking
+        let shadow = |r: usize| -> Deep {
+            let g = &geos[src];
+            let d = if r == 0 { g.da } else { g.db };
+            (d.0.min(0.0), d.1, d.2, d.3)
+        };
+        for r in 0..2 {
+            if maxima[r].is_empty() {
+                maxima[r].extend(geos[src].maxima[r].iter().filter(|m| m.0 <= 0.0).copied());
+            }
+        }
+        let da = best[0].unwrap_or_else(|| shadow(0));
+        let db = best[1].unwrap_or_else(|| shadow(1));
+        let (penetration, normal, point) = patch_frame(&da, &db, geos[src].point);
+        out.push(PatchGeo {
+            p: geos[src].p,
+            count,
+            area_mean: area,
+            volume,
+            vgrad,
+            vmoment: Vector3::zeros(),
+            da,
+            db,
+            penetration,
+            normal: normal.unwrap_or(geos[src].normal),
+            point,
+            cached: find_cached(&point),
+            maxima,
+        });
+    }
+    let cluster_group = main_group.iter().map(|g| g.unwrap_or(0)).collect();
+    (out, cluster_group)
+}
+
 /// Geometry of one patch between the deepest-point search and the law.
 struct PatchGeo {
     p: usize,
@@ -954,12 +1598,14 @@ struct PatchGeo {
     volume: f64,
     vgrad: Vector3<f64>,
     vmoment: Vector3<f64>,
-    da: (f64, Vector3<f64>, Vector3<f64>, Vector3<f64>),
-    db: (f64, Vector3<f64>, Vector3<f64>, Vector3<f64>),
+    da: Deep,
+    db: Deep,
     penetration: f64,
     normal: Vector3<f64>,
     point: Vector3<f64>,
     cached: Option<CachedPatch>,
+    /// Refined local maxima of the depth, per role.
+    maxima: [Vec<Deep>; 2],
 }
 
 /// (depth, SH direction, world point) of an asperity.
@@ -1104,6 +1750,25 @@ pub fn contact_pair_with(
     let rel = Role::new(&sa, &sb);
     let counts = [a.top().nodes.len() as u32, b.top().nodes.len() as u32];
     let coherent = opts.coherence && !opts.brute_force;
+    let h0 = 0.5 * std::f64::consts::TAU
+        / a.top()
+            .nodes
+            .equator_points
+            .max(b.top().nodes.equator_points) as f64;
+    let tracking = coherent && opts.track_steps > 0 && !model.needs_volume();
+    if let Some(geos) = tracking
+        .then(|| track_geos(&sa, &sb, cache, opts, counts, h0))
+        .flatten()
+    {
+        let res = PairResult {
+            in_contact: true,
+            reused_detection: true,
+            tracked: true,
+            ..Default::default()
+        };
+        return apply_laws(res, geos, state_a, state_b, a, b, model, dt, cache);
+    }
+    cache.track = None;
     let warm = coherent
         && cache.detection.as_ref().is_some_and(|d| {
             d.node_counts == counts
@@ -1154,16 +1819,6 @@ pub fn contact_pair_with(
     let n_patches = cluster(scratch, link);
     let ra = Role::new(&sa, &sb);
     let rb = Role::new(&sb, &sa);
-    let meff = super::law::effective_mass(state_a.mass, state_b.mass);
-    let hertz_r = super::law::hertz_radius(a.mean_radius(), b.mean_radius(), 0.0);
-    let mut new_cache: Vec<CachedPatch> = Vec::with_capacity(n_patches);
-    let xa = state_a.pose.position;
-    let xb = state_b.pose.position;
-    let h0 = 0.5 * std::f64::consts::TAU
-        / a.top()
-            .nodes
-            .equator_points
-            .max(b.top().nodes.equator_points) as f64;
     let mut geos: Vec<PatchGeo> = Vec::with_capacity(n_patches);
     for p in 0..n_patches {
         // deepest asperity of each role, areas, area-weighted normals
@@ -1218,32 +1873,34 @@ pub fn contact_pair_with(
                 (m_b.transpose() * (w - o_b)).normalize()
             }
         };
-        let da = deepest_point(&ra, start_a, h0, opts.deepest_iterations);
-        let db = deepest_point(&rb, start_b, h0, opts.deepest_iterations);
-        let (dep_a, dep_b) = (da.0.max(0.0), db.0.max(0.0));
-        let penetration = match (dep_a > 0.0, dep_b > 0.0) {
-            (true, true) => 0.5 * (dep_a + dep_b),
-            (true, false) => dep_a,
-            (false, true) => dep_b,
-            _ => 0.0,
-        };
-        // normal A → B: A's normal at B's deepest point minus B's normal at A's deepest point
-        let mut nrm = db.3 - da.3;
-        if dep_a <= 0.0 {
-            nrm = db.3;
-        } else if dep_b <= 0.0 {
-            nrm = -da.3;
-        }
-        let point = match (dep_a > 0.0, dep_b > 0.0) {
-            (true, true) => 0.5 * (da.2 + db.2),
-            (true, false) => da.2,
-            (false, true) => db.2,
-            _ => centre_guess,
-        };
-        let nl = nrm.norm();
-        let normal = if nl > 1e-12 && nl.is_finite() {
-            nrm / nl
-        } else {
+        scratch.maxima[0].clear();
+        scratch.maxima[1].clear();
+        let da = deepest_in_patch(
+            &ra,
+            0,
+            p,
+            start_a,
+            h0,
+            opts.deepest_iterations,
+            &scratch.asperities,
+            &scratch.parent,
+            &mut scratch.patch_buf,
+            &mut scratch.maxima[0],
+        );
+        let db = deepest_in_patch(
+            &rb,
+            1,
+            p,
+            start_b,
+            h0,
+            opts.deepest_iterations,
+            &scratch.asperities,
+            &scratch.parent,
+            &mut scratch.patch_buf,
+            &mut scratch.maxima[1],
+        );
+        let (penetration, normal, point) = patch_frame(&da, &db, centre_guess);
+        let normal = normal.unwrap_or_else(|| {
             let d = ob - oa;
             res.warnings.push(
                 "no contact normal could be found (coincident or nested particles): the line of SH origins is used".into(),
@@ -1253,7 +1910,7 @@ pub fn contact_pair_with(
             } else {
                 Vector3::z()
             }
-        };
+        });
         let area_mean = if count[0] > 0 && count[1] > 0 {
             0.5 * (area[0] + area[1])
         } else {
@@ -1278,7 +1935,25 @@ pub fn contact_pair_with(
             normal,
             point,
             cached,
+            maxima: [0, 1].map(|r| scratch.maxima[r].clone()),
         });
+    }
+    let cluster_group;
+    {
+        let find_cached = |point: &Vector3<f64>| {
+            let pa_guess = state_a.pose.inverse_transform_point(point);
+            cache
+                .patches
+                .iter()
+                .filter(|c| (c.point_in_a - pa_guess).norm() <= 3.0 * link)
+                .min_by(|x, y| {
+                    (x.point_in_a - pa_guess)
+                        .norm()
+                        .total_cmp(&(y.point_in_a - pa_guess).norm())
+                })
+                .copied()
+        };
+        (geos, cluster_group) = regroup(geos, &ra, &rb, find_cached);
     }
     if model.needs_volume() {
         // each patch's quadrature stops where another patch's deepest direction (same role)
@@ -1307,10 +1982,7 @@ pub fn contact_pair_with(
                 })
             })
             .collect();
-        let mut patch_owner = vec![[0usize; 2]; n_patches];
-        for (gi, g) in geos.iter().enumerate() {
-            patch_owner[g.p] = owner[gi];
-        }
+        let patch_owner: Vec<[usize; 2]> = cluster_group.iter().map(|&g| owner[g]).collect();
         for (gi, g) in geos.iter_mut().enumerate() {
             let (dep_a, dep_b) = (g.da.0.max(0.0), g.db.0.max(0.0));
             let use_r = [
@@ -1365,6 +2037,37 @@ pub fn contact_pair_with(
             }
         }
     }
+    let track = if tracking {
+        cache
+            .detection
+            .as_ref()
+            .and_then(|d| open_track(&sa, &sb, d, scratch, link, opts, &geos))
+    } else {
+        None
+    };
+    let res = apply_laws(res, geos, state_a, state_b, a, b, model, dt, cache)?;
+    cache.track = track;
+    Ok(res)
+}
+
+/// The contact laws on the patches' geometry: forces, torques, springs, the new patch cache.
+#[allow(clippy::too_many_arguments)]
+fn apply_laws(
+    mut res: PairResult,
+    geos: Vec<PatchGeo>,
+    state_a: &BodyState,
+    state_b: &BodyState,
+    a: &RigidShape,
+    b: &RigidShape,
+    model: &ContactModel,
+    dt: f64,
+    cache: &mut PairCache,
+) -> Result<PairResult, DemError> {
+    let meff = super::law::effective_mass(state_a.mass, state_b.mass);
+    let hertz_r = super::law::hertz_radius(a.mean_radius(), b.mean_radius(), 0.0);
+    let mut new_cache: Vec<CachedPatch> = Vec::with_capacity(geos.len());
+    let xa = state_a.pose.position;
+    let xb = state_b.pose.position;
     let v_total: f64 = geos.iter().map(|g| g.volume).sum();
     let volume_law = matches!(model.normal, super::law::NormalLaw::Volume { .. });
     for g in geos {
