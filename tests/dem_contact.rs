@@ -749,3 +749,68 @@ fn cli_contact_rejects_bad_input_without_panicking() {
         assert!(v.get(k).is_some(), "JSON key {k} missing");
     }
 }
+
+/// Degree 30: the Hertz force is a function of the pose, not of the node density (the
+/// deepest points are the global maxima of the depth over each contact, the contacts the
+/// connected parts of the overlap): N_p = 48 and 96 agree to ≤ 1e-6 on random close poses.
+#[test]
+fn degree_30_force_does_not_depend_on_the_density() {
+    let parts = [nist("ma165", 20, 30), nist("ma165", 21, 30)];
+    let coarse: Vec<_> = parts.iter().map(|p| plan(p, 48)).collect();
+    let fine: Vec<_> = parts.iter().map(|p| plan(p, 96)).collect();
+    let model = ContactModel {
+        normal: NormalLaw::Hertz {
+            youngs: 1e6,
+            poisson: 0.3,
+        },
+        ..Default::default()
+    };
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(30);
+    let mut scratch = ContactScratch::default();
+    let call = |sh: &[Arc<RigidShape>], sa: &BodyState, sb: &BodyState, s: &mut ContactScratch| {
+        contact_pair_with(
+            &sh[0],
+            sa,
+            &sh[1],
+            sb,
+            &model,
+            0.0,
+            &mut PairCache::default(),
+            s,
+            &DetectOptions::default(),
+        )
+        .unwrap()
+    };
+    let mut tested = 0;
+    let mut worst = 0.0f64;
+    while tested < 4 {
+        let sa = state(Pose::new(Vector3::zeros(), random_rotation(&mut rng)));
+        let rb = random_rotation(&mut rng);
+        let e = random_unit(&mut rng);
+        let (mut lo, mut hi) = (0.0, fine[0].outer_radius() + fine[1].outer_radius());
+        for _ in 0..30 {
+            let mid = 0.5 * (lo + hi);
+            let sb = state(Pose::new(e * mid, rb));
+            if call(&fine, &sa, &sb, &mut scratch).in_contact {
+                lo = mid
+            } else {
+                hi = mid
+            }
+        }
+        let f = 1.0 - 0.005 - 0.015 * rng.random::<f64>();
+        let sb = state(Pose::new(e * (lo * f), rb));
+        let rf = call(&fine, &sa, &sb, &mut scratch);
+        let rc = call(&coarse, &sa, &sb, &mut scratch);
+        assert!(rf.in_contact && rc.in_contact);
+        let fe = (rc.force_on_a - rf.force_on_a).norm() / rf.force_on_a.norm();
+        let te = (rc.torque_on_a - rf.torque_on_a).norm() / rf.torque_on_a.norm().max(1e-300);
+        eprintln!(
+            "pose {tested}: {} / {} contacts, force {fe:.2e}, torque {te:.2e}",
+            rc.patches.len(),
+            rf.patches.len()
+        );
+        worst = worst.max(fe).max(te);
+        tested += 1;
+    }
+    assert!(worst <= 1e-6, "degree-30 force depends on the density: {worst:e}");
+}
