@@ -561,9 +561,20 @@ fn far_pairs_and_friction_history() {
 }
 
 /// Temporal coherence: along a trajectory through a contact, the calls that reuse the kept
-/// cells give the contacts and forces of full detections (same friction history).
+/// cells give the contacts and forces of full detections (same friction history) to
+/// round-off; with the tracking window (the default) the deepest points are followed by Newton
+/// steps instead, and agree to the location precision of the deepest-point search (≤ 1e-6).
 #[test]
 fn warm_detection_matches_full_detection_along_a_trajectory() {
+    let kept_only = DetectOptions {
+        track_steps: 0,
+        ..Default::default()
+    };
+    warm_against_full(&kept_only, 1e-12, false);
+    warm_against_full(&DetectOptions::default(), 1e-6, true);
+}
+
+fn warm_against_full(warm_opts: &DetectOptions, tol: f64, tracking: bool) {
     let a = plan(&nist("ma165", 3, 10), 32);
     let b = plan(&nist("ma165", 4, 10), 32);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
@@ -572,7 +583,7 @@ fn warm_detection_matches_full_detection_along_a_trajectory() {
         coherence: false,
         ..Default::default()
     };
-    let (mut steps, mut reused, mut worst) = (0, 0, 0.0f64);
+    let (mut steps, mut reused, mut tracked, mut worst) = (0, 0, 0, 0.0f64);
     for _ in 0..2 {
         let e = random_unit(&mut rng);
         let s = touching_at_identity(&a, &b, e, 40, 1e-7);
@@ -600,7 +611,7 @@ fn warm_detection_matches_full_detection_along_a_trajectory() {
                 1e-3,
                 &mut cw,
                 &mut scratch,
-                &DetectOptions::default(),
+                warm_opts,
             )
             .unwrap();
             let c = contact_pair_with(&a, &sa, &b, &sb, &model, 1e-3, &mut cc, &mut scratch, &full)
@@ -610,6 +621,7 @@ fn warm_detection_matches_full_detection_along_a_trajectory() {
             if c.in_contact {
                 steps += 1;
                 reused += w.reused_detection as usize;
+                tracked += w.tracked as usize;
                 let scale = c.force_on_a.norm() + 1e-300;
                 let tscale = c.torque_on_a.norm() + c.torque_on_b.norm() + 1e-300;
                 worst = worst
@@ -618,13 +630,23 @@ fn warm_detection_matches_full_detection_along_a_trajectory() {
             }
         }
     }
-    eprintln!("coherence: {steps} contact steps, {reused} reused, worst relative {worst:e}");
+    eprintln!(
+        "coherence: {steps} contact steps, {reused} reused, {tracked} tracked, worst relative {worst:e}"
+    );
     assert!(steps >= 40, "only {steps} steps in contact");
     assert!(
         reused * 2 >= steps,
         "only {reused} of {steps} steps reused the kept cells"
     );
-    assert!(worst <= 1e-8, "warm and full detection differ by {worst:e}");
+    if tracking {
+        assert!(
+            tracked * 5 >= steps,
+            "only {tracked} of {steps} steps tracked"
+        );
+    } else {
+        assert_eq!(tracked, 0);
+    }
+    assert!(worst <= tol, "warm and full detection differ by {worst:e}");
 }
 
 #[test]
@@ -812,5 +834,8 @@ fn degree_30_force_does_not_depend_on_the_density() {
         worst = worst.max(fe).max(te);
         tested += 1;
     }
-    assert!(worst <= 1e-6, "degree-30 force depends on the density: {worst:e}");
+    assert!(
+        worst <= 1e-6,
+        "degree-30 force depends on the density: {worst:e}"
+    );
 }

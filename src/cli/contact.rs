@@ -353,8 +353,13 @@ struct BenchRecord {
     seconds_per_step_in_contact_cold: f64,
     /// Fraction of the in-contact steps that reused the kept cells.
     reused_fraction: f64,
+    /// Fraction of the in-contact steps that followed the patches without a detection
+    /// (`DetectOptions::track_steps`).
+    tracked_fraction: f64,
     /// Worst relative difference of the force on A, warm against cold, over the steps.
     warm_cold_force_difference: f64,
+    /// Median of the same over the in-contact steps.
+    warm_cold_force_difference_median: f64,
     simd: &'static str,
 }
 
@@ -484,6 +489,8 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
         let mut far_t = Vec::new();
         let (mut step_warm, mut step_cold) = (Vec::new(), Vec::new());
         let (mut reused, mut in_contact_steps, mut warm_diff) = (0usize, 0usize, 0.0f64);
+        let mut tracked = 0usize;
+        let mut warm_diffs = Vec::new();
         let mut tries = 0;
         while times.len() < a.pairs && tries < 20 * a.pairs {
             tries += 1;
@@ -602,11 +609,14 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
                     if rc.in_contact {
                         in_contact_steps += 1;
                         reused += rw.reused_detection as usize;
+                        tracked += rw.tracked as usize;
                         tw.push(t1 - t0);
                         tc.push(t2 - t1);
                         let fc = rc.force_on_a.norm();
                         if fc > 0.0 {
-                            warm_diff = warm_diff.max((rw.force_on_a - rc.force_on_a).norm() / fc);
+                            let dw = (rw.force_on_a - rc.force_on_a).norm() / fc;
+                            warm_diff = warm_diff.max(dw);
+                            warm_diffs.push(dw);
                         }
                     }
                 }
@@ -634,7 +644,9 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
             seconds_per_step_in_contact: quantile(&mut step_warm, 0.5),
             seconds_per_step_in_contact_cold: quantile(&mut step_cold, 0.5),
             reused_fraction: reused as f64 / in_contact_steps.max(1) as f64,
+            tracked_fraction: tracked as f64 / in_contact_steps.max(1) as f64,
             warm_cold_force_difference: warm_diff,
+            warm_cold_force_difference_median: quantile(&mut warm_diffs, 0.5),
             simd: simd_path(),
         });
     }
@@ -643,7 +655,7 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
     } else {
         for r in &records {
             println!(
-                "degree {:>3}  density {:>3}  {:>4} pairs  {:.3e} s/pair cold (p10 {:.2e}, p90 {:.2e})  far {:.1} ns  force error {:.2e} (p90 {:.2e})  nodes {}  asperities {:.0}  step in contact {:.2e} s (cold {:.2e}, reused {:.2}, warm−cold {:.1e})  [{}]",
+                "degree {:>3}  density {:>3}  {:>4} pairs  {:.3e} s/pair cold (p10 {:.2e}, p90 {:.2e})  far {:.1} ns  force error {:.2e} (p90 {:.2e})  nodes {}  asperities {:.0}  step in contact {:.2e} s (cold {:.2e}, reused {:.2}, tracked {:.2}, warm−cold {:.1e}, median {:.1e})  [{}]",
                 r.degree,
                 r.density,
                 r.pairs,
@@ -658,7 +670,9 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
                 r.seconds_per_step_in_contact,
                 r.seconds_per_step_in_contact_cold,
                 r.reused_fraction,
+                r.tracked_fraction,
                 r.warm_cold_force_difference,
+                r.warm_cold_force_difference_median,
                 r.simd
             );
         }

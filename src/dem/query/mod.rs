@@ -255,8 +255,8 @@ impl Default for DetectOptions {
             deepest_iterations: 16,
             coherence: true,
             coherence_margin: 0.25,
-            track_steps: 16,
-            track_margin: 0.05,
+            track_steps: 32,
+            track_margin: 0.1,
             track_iterations: 3,
         }
     }
@@ -888,13 +888,15 @@ fn depth_batch(ro: &Role, us: &[Vector3<f64>], out: &mut [(f64, Vector3<f64>, Ve
     }
 }
 
-/// Local maximisation of the depth over my directions from `u0` (quadratic fits on a 3 × 3
-/// stencil, Newton steps where the fit is concave). Returns (depth, SH direction, world
+/// Local maximisation of the depth over my directions from `u0` (quadratic fits on an
+/// 8-point stencil — the 3 × 3 square without one corner, one SIMD batch; the mixed
+/// derivative from three corners is exact for quadratics — Newton steps where the fit is
+/// concave). Returns (depth, SH direction, world
 /// point, other's world normal).
 fn deepest_point(ro: &Role, u0: Vector3<f64>, h0: f64, iters: u32) -> Deep {
     let mut u = u0.normalize();
     let mut h = h0.max(1e-6);
-    let mut out = [(0.0, Vector3::zeros(), Vector3::zeros()); 9];
+    let mut out = [(0.0, Vector3::zeros(), Vector3::zeros()); 8];
     let mut best = (f64::NEG_INFINITY, u, Vector3::zeros(), Vector3::zeros());
     for _ in 0..iters {
         let (e1, e2) = tangent_basis(&u);
@@ -907,9 +909,8 @@ fn deepest_point(ro: &Role, u0: Vector3<f64>, h0: f64, iters: u32) -> Deep {
             (1.0, 1.0),
             (1.0, -1.0),
             (-1.0, 1.0),
-            (-1.0, -1.0),
         ];
-        let us: [Vector3<f64>; 9] =
+        let us: [Vector3<f64>; 8] =
             offs.map(|(a, b)| (u + e1 * (a * h) + e2 * (b * h)).normalize());
         depth_batch(ro, &us, &mut out);
         let f = |i: usize| out[i].0;
@@ -917,7 +918,7 @@ fn deepest_point(ro: &Role, u0: Vector3<f64>, h0: f64, iters: u32) -> Deep {
             best = (f(0), us[0], out[0].1, out[0].2);
         }
         let mut arg = 0;
-        for i in 1..9 {
+        for i in 1..8 {
             if f(i) > f(arg) {
                 arg = i;
             }
@@ -929,7 +930,7 @@ fn deepest_point(ro: &Role, u0: Vector3<f64>, h0: f64, iters: u32) -> Deep {
         let g2 = (f(3) - f(4)) / (2.0 * h);
         let h11 = (f(1) - 2.0 * f(0) + f(2)) / (h * h);
         let h22 = (f(3) - 2.0 * f(0) + f(4)) / (h * h);
-        let h12 = (f(5) - f(6) - f(7) + f(8)) / (4.0 * h * h);
+        let h12 = (f(5) - f(6) - f(3) + f(4)) / (2.0 * h * h);
         let det = h11 * h22 - h12 * h12;
         let (s1, s2) = if h11 < 0.0 && det > 0.0 {
             (-(h22 * g1 - h12 * g2) / det, -(-h12 * g1 + h11 * g2) / det)
@@ -1184,12 +1185,14 @@ pub struct TrackedPatch {
 /// A tracking window (`DetectOptions::track_steps`): the patches of a detection followed by
 /// Newton steps from their last deepest points instead of a new detection.
 ///
-/// Opened after a detection that left a [`DetectionCache`] when every kept top-level node
-/// farther than the patch link from the patch asperities is cleared with the window's motion
-/// allowance μ: by the certified ball test with the ball inflated by μ, or by the top-level
-/// test (second-order bound, or the first-order estimate unless `certified_top`) plus
-/// 2·Λ·μ, Λ = 1 + (|∇r_o| + β S2_o)/(|q| − μ) (β = asin(μ/(|q| − ρ))) the Lipschitz constant
-/// of the radial penetration under a displacement μ of the point. While the motion since the
+/// Opened after a detection that left a [`DetectionCache`], with the largest motion
+/// allowance μ ≤ `track_margin`·d_p under which every kept top-level node farther than the
+/// patch link from the patch asperities stays cleared: by the certified ball test with the
+/// ball inflated by μ, or by the top-level bound b (second-order bound, or the first-order
+/// estimate unless `certified_top`) with b + 2Λμ < 0, Λ = 1 + (|∇r_o| + β S2_o)/(|q| − μ)
+/// (β = asin(μ/(|q| − ρ))) the Lipschitz constant of the radial penetration F under a
+/// displacement μ of the point (F's change, certified; the second Λμ covers the change of
+/// the linear term, not bounded). While the motion since the
 /// window's start stays ≤ μ (and the [`DetectionCache`] stays valid), no asperity can appear
 /// outside the patches' neighbourhoods; each patch's deepest point is the best of its tracked
 /// local maxima, each refined from its last position.
@@ -1211,8 +1214,9 @@ pub struct TrackCache {
     pub patches: Vec<TrackedPatch>,
 }
 
-/// Whether every kept node of role `ro` outside the patches' neighbourhoods (farther than
-/// `link` from every asperity) stays cleared under a motion ≤ `mu` ([`TrackCache`]).
+/// The largest motion allowance ≤ `mu` under which every kept node of role `ro` outside the
+/// patches' neighbourhoods (farther than `link` from every asperity) stays cleared
+/// ([`TrackCache`]); 0 when one is not cleared now.
 fn track_safe(
     ro: &Role,
     kept: &[u32],
@@ -1221,7 +1225,8 @@ fn track_safe(
     mu: f64,
     certified: bool,
     cands: &mut Vec<Cand>,
-) -> bool {
+) -> f64 {
+    let mut allowed = mu;
     let me = ro.me.shape;
     let other = ro.other.shape;
     let tb = TopBounds::of(me, other);
@@ -1251,7 +1256,7 @@ fn track_safe(
             let d = q.norm();
             let (r, gn, n) = out[k];
             if d < r || d - c.rho - mu <= 0.0 {
-                return false;
+                return 0.0;
             }
             let slack = 1e-12 * (r + d);
             let alpha = ((c.rho + mu) / d).min(1.0).asin();
@@ -1259,18 +1264,19 @@ fn track_safe(
             if ball < 0.0 {
                 continue;
             }
+            // Λ at the largest allowance (it grows with μ): μ ≤ −bound / (2Λ) keeps the node
             let w = q / d;
             let beta = (mu / (d - c.rho)).min(1.0).asin();
             let lip = 1.0 + (gn + beta * s2_o) / (d - mu);
             let (p2, first) = second_order_bound(ro, c, &tb, r - d, d, &w, r, gn, &n);
-            let shift = 2.0 * lip * mu + slack;
-            if p2 + shift < 0.0 || (!certified && first + shift < 0.0) {
-                continue;
+            let bound = if certified { p2 } else { p2.min(first) } + slack;
+            allowed = allowed.min((-bound / (2.0 * lip)).max(0.0));
+            if allowed <= 0.0 {
+                return 0.0;
             }
-            return false;
         }
     }
-    true
+    allowed
 }
 
 /// (penetration, normal A → B or `None`, contact point) of a patch from its deepest points.
@@ -1397,21 +1403,26 @@ fn open_track(
     let ra = Role::new(sa, sb);
     let rb = Role::new(sb, sa);
     let mut cands = std::mem::take(&mut scratch.next);
-    let safe = [&ra, &rb].into_iter().enumerate().all(|(ri, ro)| {
-        track_safe(
-            ro,
-            &det.kept[ri],
-            &scratch.asperities,
-            link,
-            mu,
-            opts.certified_top,
-            &mut cands,
-        )
-    });
+    let mut allowed = mu;
+    for (ri, ro) in [&ra, &rb].into_iter().enumerate() {
+        if allowed > 0.0 {
+            allowed = track_safe(
+                ro,
+                &det.kept[ri],
+                &scratch.asperities,
+                link,
+                allowed,
+                opts.certified_top,
+                &mut cands,
+            );
+        }
+    }
     scratch.next = cands;
-    if !safe {
+    // below 1 % of the largest allowance a window would close at once
+    if allowed < 0.01 * mu {
         return None;
     }
+    let mu = allowed * (1.0 - 1e-9);
     let (rot, shift) = map_arrays(&ra.rot, &ra.shift);
     Some(TrackCache {
         rotation: rot,
