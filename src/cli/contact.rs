@@ -351,6 +351,11 @@ struct BenchRecord {
     seconds_per_step_in_contact: f64,
     /// The same steps without temporal coherence (full detection each step).
     seconds_per_step_in_contact_cold: f64,
+    /// Mean CPU time per in-contact step, warm (all trajectories' steps; the throughput
+    /// figure, since tracked and detecting steps alternate).
+    seconds_per_step_in_contact_mean: f64,
+    /// See [`Self::seconds_per_step_in_contact_mean`], full detection each step.
+    seconds_per_step_in_contact_cold_mean: f64,
     /// Fraction of the in-contact steps that reused the kept cells.
     reused_fraction: f64,
     /// Fraction of the in-contact steps that followed the patches without a detection
@@ -491,6 +496,7 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
         let (mut reused, mut in_contact_steps, mut warm_diff) = (0usize, 0usize, 0.0f64);
         let mut tracked = 0usize;
         let mut warm_diffs = Vec::new();
+        let (mut sum_warm, mut sum_cold) = (0.0f64, 0.0f64);
         let mut tries = 0;
         while times.len() < a.pairs && tries < 20 * a.pairs {
             tries += 1;
@@ -612,6 +618,8 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
                         tracked += rw.tracked as usize;
                         tw.push(t1 - t0);
                         tc.push(t2 - t1);
+                        sum_warm += t1 - t0;
+                        sum_cold += t2 - t1;
                         let fc = rc.force_on_a.norm();
                         if fc > 0.0 {
                             let dw = (rw.force_on_a - rc.force_on_a).norm() / fc;
@@ -643,6 +651,8 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
             certified_top: a.certified,
             seconds_per_step_in_contact: quantile(&mut step_warm, 0.5),
             seconds_per_step_in_contact_cold: quantile(&mut step_cold, 0.5),
+            seconds_per_step_in_contact_mean: sum_warm / in_contact_steps.max(1) as f64,
+            seconds_per_step_in_contact_cold_mean: sum_cold / in_contact_steps.max(1) as f64,
             reused_fraction: reused as f64 / in_contact_steps.max(1) as f64,
             tracked_fraction: tracked as f64 / in_contact_steps.max(1) as f64,
             warm_cold_force_difference: warm_diff,
@@ -655,7 +665,7 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
     } else {
         for r in &records {
             println!(
-                "degree {:>3}  density {:>3}  {:>4} pairs  {:.3e} s/pair cold (p10 {:.2e}, p90 {:.2e})  far {:.1} ns  force error {:.2e} (p90 {:.2e})  nodes {}  asperities {:.0}  step in contact {:.2e} s (cold {:.2e}, reused {:.2}, tracked {:.2}, warm−cold {:.1e}, median {:.1e})  [{}]",
+                "degree {:>3}  density {:>3}  {:>4} pairs  {:.3e} s/pair cold (p10 {:.2e}, p90 {:.2e})  far {:.1} ns  force error {:.2e} (p90 {:.2e})  nodes {}  asperities {:.0}  step in contact {:.2e} s (cold {:.2e}; means {:.2e}, {:.2e}; reused {:.2}, tracked {:.2}, warm−cold {:.1e}, median {:.1e})  [{}]",
                 r.degree,
                 r.density,
                 r.pairs,
@@ -669,6 +679,8 @@ pub fn bench(a: BenchContactArgs) -> Result<()> {
                 r.asperities,
                 r.seconds_per_step_in_contact,
                 r.seconds_per_step_in_contact_cold,
+                r.seconds_per_step_in_contact_mean,
+                r.seconds_per_step_in_contact_cold_mean,
                 r.reused_fraction,
                 r.tracked_fraction,
                 r.warm_cold_force_difference,
