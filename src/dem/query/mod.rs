@@ -1573,9 +1573,9 @@ fn regroup(
             let d = if r == 0 { g.da } else { g.db };
             (d.0.min(0.0), d.1, d.2, d.3)
         };
-        for r in 0..2 {
-            if maxima[r].is_empty() {
-                maxima[r].extend(geos[src].maxima[r].iter().filter(|m| m.0 <= 0.0).copied());
+        for (r, mr) in maxima.iter_mut().enumerate() {
+            if mr.is_empty() {
+                mr.extend(geos[src].maxima[r].iter().filter(|m| m.0 <= 0.0).copied());
             }
         }
         let da = best[0].unwrap_or_else(|| shadow(0));
