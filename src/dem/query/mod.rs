@@ -10,8 +10,10 @@
 //! whose surface point is inside the other body is an asperity; a node that is neither inside
 //! nor proven outside has its cell split (up to `max_refine` times) until every part is
 //! either proven outside or yields an asperity. Asperities are clustered into patches; each
-//! patch's deepest points (both roles) are refined by a local maximisation, and the law is
-//! applied there. See `docs/contact.md`.
+//! patch's deepest points (both roles) are the best of several refined local maxima (a scan
+//! at the degree's resolution plus the asperities), the contacts are the groups of maxima
+//! joined by positive depth, and the law is applied at their deepest points. A tracking
+//! window follows those maxima between detections. See `docs/contact.md`.
 
 mod volume;
 /// Particle–wall contact: plane and cylinder walls on the same contact laws as pairs.
