@@ -576,9 +576,20 @@ fn far_pairs_and_friction_history() {
 }
 
 /// Temporal coherence: along a trajectory through a contact, the calls that reuse the kept
-/// cells give the contacts and forces of full detections (same friction history).
+/// cells give the contacts and forces of full detections (same friction history) to
+/// round-off; with the tracking window (the default) the deepest points are followed by Newton
+/// steps instead, and agree to the location precision of the deepest-point search (≤ 1e-6).
 #[test]
 fn warm_detection_matches_full_detection_along_a_trajectory() {
+    let kept_only = DetectOptions {
+        track_steps: 0,
+        ..Default::default()
+    };
+    warm_against_full(&kept_only, 1e-12, false);
+    warm_against_full(&DetectOptions::default(), 1e-6, true);
+}
+
+fn warm_against_full(warm_opts: &DetectOptions, tol: f64, tracking: bool) {
     let a = plan(&nist("ma165", 3, 10), 32);
     let b = plan(&nist("ma165", 4, 10), 32);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
@@ -587,7 +598,7 @@ fn warm_detection_matches_full_detection_along_a_trajectory() {
         coherence: false,
         ..Default::default()
     };
-    let (mut steps, mut reused, mut worst) = (0, 0, 0.0f64);
+    let (mut steps, mut reused, mut tracked, mut worst) = (0, 0, 0, 0.0f64);
     for _ in 0..2 {
         let e = random_unit(&mut rng);
         let s = touching_at_identity(&a, &b, e, 40, 1e-7);
@@ -615,7 +626,7 @@ fn warm_detection_matches_full_detection_along_a_trajectory() {
                 1e-3,
                 &mut cw,
                 &mut scratch,
-                &DetectOptions::default(),
+                warm_opts,
             )
             .unwrap();
             let c = contact_pair_with(&a, &sa, &b, &sb, &model, 1e-3, &mut cc, &mut scratch, &full)
@@ -625,6 +636,7 @@ fn warm_detection_matches_full_detection_along_a_trajectory() {
             if c.in_contact {
                 steps += 1;
                 reused += w.reused_detection as usize;
+                tracked += w.tracked as usize;
                 let scale = c.force_on_a.norm() + 1e-300;
                 let tscale = c.torque_on_a.norm() + c.torque_on_b.norm() + 1e-300;
                 worst = worst
@@ -633,13 +645,23 @@ fn warm_detection_matches_full_detection_along_a_trajectory() {
             }
         }
     }
-    eprintln!("coherence: {steps} contact steps, {reused} reused, worst relative {worst:e}");
+    eprintln!(
+        "coherence: {steps} contact steps, {reused} reused, {tracked} tracked, worst relative {worst:e}"
+    );
     assert!(steps >= 40, "only {steps} steps in contact");
     assert!(
         reused * 2 >= steps,
         "only {reused} of {steps} steps reused the kept cells"
     );
-    assert!(worst <= 1e-8, "warm and full detection differ by {worst:e}");
+    if tracking {
+        assert!(
+            tracked * 5 >= steps,
+            "only {tracked} of {steps} steps tracked"
+        );
+    } else {
+        assert_eq!(tracked, 0);
+    }
+    assert!(worst <= tol, "warm and full detection differ by {worst:e}");
 }
 
 #[test]
@@ -763,4 +785,72 @@ fn cli_contact_rejects_bad_input_without_panicking() {
     ] {
         assert!(v.get(k).is_some(), "JSON key {k} missing");
     }
+}
+
+/// Degree 30: the Hertz force is a function of the pose, not of the node density (the
+/// deepest points are the global maxima of the depth over each contact, the contacts the
+/// connected parts of the overlap): N_p = 48 and 96 agree to ≤ 1e-6 on random close poses.
+#[test]
+fn degree_30_force_does_not_depend_on_the_density() {
+    let parts = [nist("ma165", 20, 30), nist("ma165", 21, 30)];
+    let coarse: Vec<_> = parts.iter().map(|p| plan(p, 48)).collect();
+    let fine: Vec<_> = parts.iter().map(|p| plan(p, 96)).collect();
+    let model = ContactModel {
+        normal: NormalLaw::Hertz {
+            youngs: 1e6,
+            poisson: 0.3,
+        },
+        ..Default::default()
+    };
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(30);
+    let mut scratch = ContactScratch::default();
+    let call = |sh: &[Arc<RigidShape>], sa: &BodyState, sb: &BodyState, s: &mut ContactScratch| {
+        contact_pair_with(
+            &sh[0],
+            sa,
+            &sh[1],
+            sb,
+            &model,
+            0.0,
+            &mut PairCache::default(),
+            s,
+            &DetectOptions::default(),
+        )
+        .unwrap()
+    };
+    let mut tested = 0;
+    let mut worst = 0.0f64;
+    while tested < 4 {
+        let sa = state(Pose::new(Vector3::zeros(), random_rotation(&mut rng)));
+        let rb = random_rotation(&mut rng);
+        let e = random_unit(&mut rng);
+        let (mut lo, mut hi) = (0.0, fine[0].outer_radius() + fine[1].outer_radius());
+        for _ in 0..30 {
+            let mid = 0.5 * (lo + hi);
+            let sb = state(Pose::new(e * mid, rb));
+            if call(&fine, &sa, &sb, &mut scratch).in_contact {
+                lo = mid
+            } else {
+                hi = mid
+            }
+        }
+        let f = 1.0 - 0.005 - 0.015 * rng.random::<f64>();
+        let sb = state(Pose::new(e * (lo * f), rb));
+        let rf = call(&fine, &sa, &sb, &mut scratch);
+        let rc = call(&coarse, &sa, &sb, &mut scratch);
+        assert!(rf.in_contact && rc.in_contact);
+        let fe = (rc.force_on_a - rf.force_on_a).norm() / rf.force_on_a.norm();
+        let te = (rc.torque_on_a - rf.torque_on_a).norm() / rf.torque_on_a.norm().max(1e-300);
+        eprintln!(
+            "pose {tested}: {} / {} contacts, force {fe:.2e}, torque {te:.2e}",
+            rc.patches.len(),
+            rf.patches.len()
+        );
+        worst = worst.max(fe).max(te);
+        tested += 1;
+    }
+    assert!(
+        worst <= 1e-6,
+        "degree-30 force depends on the density: {worst:e}"
+    );
 }
