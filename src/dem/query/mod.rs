@@ -108,6 +108,19 @@ pub struct PairCache {
     pub track: Option<TrackCache>,
 }
 
+impl PairCache {
+    /// The cached patch nearest to `point_in_a` (A's body frame) within `reach`, if any: the
+    /// patch whose identity and spring a new patch there takes over.
+    fn nearest_patch(&self, point_in_a: &Vector3<f64>, reach: f64) -> Option<CachedPatch> {
+        self.patches
+            .iter()
+            .map(|c| ((c.point_in_a - point_in_a).norm(), c))
+            .filter(|(d, _)| *d <= reach)
+            .min_by(|x, y| x.0.total_cmp(&y.0))
+            .map(|(_, c)| *c)
+    }
+}
+
 /// What a full detection leaves for the following steps (temporal coherence).
 ///
 /// At a full detection, every top-level node of each role is tested with its ball inflated
@@ -1883,16 +1896,7 @@ pub fn contact_pair_with(
         // warm start from the cache when a cached patch is near
         let centre_guess = best[0].or(best[1]).map(|b| b.2).unwrap_or(oa);
         let pa_guess = state_a.pose.inverse_transform_point(&centre_guess);
-        let cached = cache
-            .patches
-            .iter()
-            .filter(|c| (c.point_in_a - pa_guess).norm() <= 3.0 * link)
-            .min_by(|x, y| {
-                (x.point_in_a - pa_guess)
-                    .norm()
-                    .total_cmp(&(y.point_in_a - pa_guess).norm())
-            })
-            .copied();
+        let cached = cache.nearest_patch(&pa_guess, 3.0 * link);
         let start_a = match (best[0], cached) {
             (Some(b), _) => b.1,
             (None, Some(c)) => Vector3::from(c.deepest_a),
@@ -1975,17 +1979,7 @@ pub fn contact_pair_with(
     }
     {
         let find_cached = |point: &Vector3<f64>| {
-            let pa_guess = state_a.pose.inverse_transform_point(point);
-            cache
-                .patches
-                .iter()
-                .filter(|c| (c.point_in_a - pa_guess).norm() <= 3.0 * link)
-                .min_by(|x, y| {
-                    (x.point_in_a - pa_guess)
-                        .norm()
-                        .total_cmp(&(y.point_in_a - pa_guess).norm())
-                })
-                .copied()
+            cache.nearest_patch(&state_a.pose.inverse_transform_point(point), 3.0 * link)
         };
         geos = regroup(geos, &ra, &rb, find_cached);
     }
