@@ -22,6 +22,16 @@ fn nist(family: &str, i: usize, degree: usize) -> Particle {
         .unwrap_or_else(|e| panic!("{e}"))
 }
 
+fn thread_cpu() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: a valid pointer to a timespec; CLOCK_THREAD_CPUTIME_ID is supported on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let poses: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(10_000);
@@ -62,7 +72,12 @@ fn main() {
     let (mut n, mut missed, mut false_pos, mut disagree, mut unresolved) =
         (0usize, 0usize, 0usize, 0usize, 0u64);
     let (mut worst_f, mut worst_t) = (0.0f64, 0.0f64);
+    // hierarchical against brute force: worst relative difference of force_on_b and of the
+    // penetration over the poses in contact both ways
+    let (mut worst_bf, mut worst_bd) = (0.0f64, 0.0f64);
+    let (mut cpu_hier, mut cpu_brute) = (0.0f64, 0.0f64);
     let t0 = std::time::Instant::now();
+    let c0 = thread_cpu();
     while n < poses {
         let i = rng.random_range(0..shapes.len());
         let j = rng.random_range(0..shapes.len());
@@ -88,7 +103,9 @@ fn main() {
                 mass: 1.0,
             };
             let mut got = [false; 2];
+            let mut res = Vec::with_capacity(2);
             for (k, brute) in [false, true].into_iter().enumerate() {
+                let c = thread_cpu();
                 let r = contact_pair_with(
                     &shapes[i],
                     &sa,
@@ -104,6 +121,11 @@ fn main() {
                     },
                 )
                 .unwrap();
+                if brute {
+                    cpu_brute += thread_cpu() - c;
+                } else {
+                    cpu_hier += thread_cpu() - c;
+                }
                 got[k] = r.in_contact;
                 if !brute {
                     unresolved += r.unresolved_cells;
@@ -116,6 +138,17 @@ fn main() {
                         worst_t = worst_t.max(tot.norm() / sc);
                     }
                 }
+                res.push(r);
+            }
+            if res[0].in_contact && res[1].in_contact {
+                let (h, b) = (&res[0], &res[1]);
+                let fs = b.force_on_b.norm().max(1e-300);
+                worst_bf = worst_bf.max((h.force_on_b - b.force_on_b).norm() / fs);
+                let pen = |r: &shtool::dem::PairResult| {
+                    r.patches.iter().map(|p| p.max_penetration).fold(0.0, f64::max)
+                };
+                let ds = pen(b).max(1e-300);
+                worst_bd = worst_bd.max((pen(h) - pen(b)).abs() / ds);
             }
             if want && !got[0] {
                 missed += 1;
@@ -136,8 +169,11 @@ fn main() {
         }
     }
     println!(
-        "degree {degree}, density {density}: {n} poses ({} evaluations each way): missed contacts at 0.998 s: {missed}; contacts at 1.002 s: {false_pos}; hierarchical vs brute force disagreements: {disagree}; unresolved cells: {unresolved}; max |F_a + F_b| = {worst_f:e}; max relative angular-momentum residual = {worst_t:e}; {:.0} s",
+        "degree {degree}, density {density}: {n} poses ({} evaluations each way): missed contacts at 0.998 s: {missed}; contacts at 1.002 s: {false_pos}; hierarchical vs brute force disagreements: {disagree}; worst relative force difference hierarchical vs brute force {worst_bf:e}, penetration {worst_bd:e}; unresolved cells: {unresolved}; max |F_a + F_b| = {worst_f:e}; max relative angular-momentum residual = {worst_t:e}; {:.0} s wall, {:.1} s thread CPU ({:.1} s hierarchical, {:.1} s brute force, the rest the dense reference)",
         2 * n,
-        t0.elapsed().as_secs_f64()
+        t0.elapsed().as_secs_f64(),
+        thread_cpu() - c0,
+        cpu_hier,
+        cpu_brute
     );
 }
