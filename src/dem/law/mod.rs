@@ -7,6 +7,8 @@
 //! opposite); v_rel = velocity of B's material point minus A's at the contact point;
 //! v_n = v_rel·n < 0 while approaching.
 
+pub mod lj_pair;
+
 use super::DemError;
 use nalgebra::{Unit, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};

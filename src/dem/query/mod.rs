@@ -15,6 +15,7 @@
 //! joined by positive depth, and the law is applied at their deepest points. A tracking
 //! window follows those maxima between detections. See `docs/contact.md`.
 
+pub mod asperity_pairs;
 mod volume;
 /// Particle–wall contact: plane and cylinder walls on the same contact laws as pairs.
 pub mod wall;
