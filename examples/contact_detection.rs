@@ -145,7 +145,10 @@ fn main() {
                 let fs = b.force_on_b.norm().max(1e-300);
                 worst_bf = worst_bf.max((h.force_on_b - b.force_on_b).norm() / fs);
                 let pen = |r: &shtool::dem::PairResult| {
-                    r.patches.iter().map(|p| p.max_penetration).fold(0.0, f64::max)
+                    r.patches
+                        .iter()
+                        .map(|p| p.max_penetration)
+                        .fold(0.0, f64::max)
                 };
                 let ds = pen(b).max(1e-300);
                 worst_bd = worst_bd.max((pen(h) - pen(b)).abs() / ds);

@@ -136,7 +136,10 @@ fn real_pairs_hierarchy_matches_all_pairs_and_forces_are_energy_gradients() {
     assert!(worst_h <= 1e-12, "hierarchy vs all pairs {worst_h:e}");
     assert!(worst_m <= 1e-12, "angular momentum {worst_m:e}");
     assert!(worst_fd <= 1e-6, "force vs finite differences {worst_fd:e}");
-    assert!(worst_tfd <= 1e-6, "torque vs finite differences {worst_tfd:e}");
+    assert!(
+        worst_tfd <= 1e-6,
+        "torque vs finite differences {worst_tfd:e}"
+    );
 }
 
 fn sphere(r: f64, density: usize) -> Arc<RigidShape> {
@@ -171,7 +174,10 @@ fn two_spheres_converge_to_the_surface_double_integral() {
                 .max(rel(&r.force_on_b, &(e * r.force_on_b.dot(&e)), f.abs()));
         }
         eprintln!("N_p = {np}: worst relative force error {worst:.2e}");
-        assert!(worst < last, "no convergence at N_p = {np}: {worst:e} ≥ {last:e}");
+        assert!(
+            worst < last,
+            "no convergence at N_p = {np}: {worst:e} ≥ {last:e}"
+        );
         last = worst;
     }
     assert!(last <= 5e-4, "N_p = 384: {last:e}");
@@ -182,7 +188,10 @@ fn two_spheres_converge_to_the_surface_double_integral() {
 fn far_pairs_and_bad_input() {
     let a = sphere(1.0, 16);
     let law = LjPair::new(1.0, 0.1, None).unwrap();
-    let far = Pose::new(Vector3::new(2.0 + law.cutoff() + 1e-9, 0.0, 0.0), Default::default());
+    let far = Pose::new(
+        Vector3::new(2.0 + law.cutoff() + 1e-9, 0.0, 0.0),
+        Default::default(),
+    );
     let r = eval(&a, &Pose::identity(), &a, &far, &law, false);
     assert_eq!((r.pairs, r.energy), (0, 0.0));
     let bad = Pose::new(Vector3::new(f64::NAN, 0.0, 0.0), Default::default());
@@ -202,4 +211,49 @@ fn far_pairs_and_bad_input() {
     let r = eval(&a, &Pose::identity(), &a, &Pose::identity(), &law, false);
     assert!(r.force_on_b.iter().all(|v| v.is_finite()) && r.energy.is_finite());
     assert!(!r.warnings.is_empty());
+}
+
+/// `shtool contact --law lj-pair`: JSON with action = −reaction; a cut-off below 0.8σ or a
+/// non-positive σ is a clear error and a non-zero exit.
+#[test]
+fn cli_lj_pair() {
+    use std::process::Command;
+    let f = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist/ma165");
+    let (a, b) = (f.join("ma165-anm-00001.dat"), f.join("ma165-anm-00002.dat"));
+    let run = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_shtool"))
+            .arg("contact")
+            .arg(&a)
+            .arg(&b)
+            .args(["--pose-a", "0,0,0,1,0,0,0", "--pose-b", "1,0,0,1,0,0,0"])
+            .args(["--law", "lj-pair", "--density", "16"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let o = run(&["--sigma", "1", "--max-degree", "10", "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["pairs"].as_u64().unwrap() > 0);
+    for k in 0..3 {
+        let (fa, fb) = (
+            v["force_on_a"][k].as_f64().unwrap(),
+            v["force_on_b"][k].as_f64().unwrap(),
+        );
+        assert_eq!(fa, -fb);
+    }
+    for bad in [
+        &["--sigma", "0.05", "--cutoff", "0.03"][..],
+        &["--sigma", "-1"][..],
+        &["--sigma", "0.05", "--cutoff", "nan"][..],
+    ] {
+        let o = run(bad);
+        assert!(!o.status.success(), "{bad:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(
+            err.contains("sigma") || err.contains("cut-off") || err.contains("positive"),
+            "{err}"
+        );
+    }
 }

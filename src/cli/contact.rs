@@ -32,6 +32,10 @@ pub enum Law {
     /// (parameters --epsilon, --sigma).
     #[value(name = "lj", alias = "lennard-jones")]
     Lj,
+    /// The paper's pairwise 12-6 sum over the asperities of both surfaces, with attraction,
+    /// within --cutoff (parameters --epsilon per unit area², --sigma).
+    #[value(name = "lj-pair")]
+    LjPair,
 }
 
 fn parse_pose(s: &str) -> Result<[f64; 7], String> {
@@ -117,6 +121,9 @@ pub struct ContactArgs {
     /// the potential's minimum 2^(1/6) σ.
     #[arg(long, value_parser = positive, default_value = "1", allow_hyphen_values = true)]
     pub sigma: f64,
+    /// Cut-off of --law lj-pair (default 2.5 σ).
+    #[arg(long, value_parser = positive, allow_hyphen_values = true)]
+    pub cutoff: Option<f64>,
     /// Coulomb friction coefficient μ.
     #[arg(long, value_parser = non_negative, default_value = "0", allow_hyphen_values = true)]
     pub friction: f64,
@@ -168,7 +175,7 @@ fn a3(v: &Vector3<f64>) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
 
-fn shape_for(path: &Path, a: &ContactArgs) -> Result<std::sync::Arc<RigidShape>> {
+pub(super) fn shape_for(path: &Path, a: &ContactArgs) -> Result<std::sync::Arc<RigidShape>> {
     let p = load_particle(path, a.max_degree)?;
     if let Some(l) = &a.levels
         && l.last() != Some(&p.degree())
@@ -197,6 +204,9 @@ fn shape_for(path: &Path, a: &ContactArgs) -> Result<std::sync::Arc<RigidShape>>
 /// Runs `shtool contact`: plans both shapes, evaluates the pair at the given file poses, prints
 /// the result (text or JSON).
 pub fn run(a: ContactArgs) -> Result<()> {
+    if a.law == Law::LjPair {
+        return super::contact_lj::run(&a);
+    }
     let normal = match a.law {
         Law::Hooke => NormalLaw::Hooke {
             stiffness: a.stiffness,
@@ -209,7 +219,7 @@ pub fn run(a: ContactArgs) -> Result<()> {
             stiffness: a.stiffness,
             exponent: a.volume_exponent,
         },
-        Law::Lj => NormalLaw::LennardJones {
+        Law::Lj | Law::LjPair => NormalLaw::LennardJones {
             epsilon: a.epsilon,
             sigma: a.sigma,
         },

@@ -7,6 +7,7 @@ pub mod bench;
 pub mod common;
 pub mod compare;
 pub mod contact;
+pub mod contact_lj;
 pub mod convert;
 pub mod directions;
 pub mod eval;

@@ -232,7 +232,7 @@ pub fn lj_pair_forces(
         min_r: f64::INFINITY,
         ..Default::default()
     };
-    let mut pair = |x: &Site, y: &Site, acc: &mut Acc| {
+    let pair = |x: &Site, y: &Site, acc: &mut Acc| {
         let dv = y.point - x.point;
         let r2 = dv.norm_squared();
         if r2 >= rc2 {
@@ -277,7 +277,9 @@ pub fn lj_pair_forces(
             sc.plane.push(p);
         }
         const MAX_CELLS: f64 = 512.0;
-        let cell = rc.max((hi[0] - lo[0]) / MAX_CELLS).max((hi[1] - lo[1]) / MAX_CELLS);
+        let cell = rc
+            .max((hi[0] - lo[0]) / MAX_CELLS)
+            .max((hi[1] - lo[1]) / MAX_CELLS);
         let nx = ((hi[0] - lo[0]) / cell) as usize + 1;
         let ny = ((hi[1] - lo[1]) / cell) as usize + 1;
         let idx = |p: &[f64; 2]| -> (i64, i64) {
