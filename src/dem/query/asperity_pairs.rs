@@ -328,6 +328,14 @@ pub fn lj_pair_forces(
     res.torque_on_b = acc.torque_b;
     res.pairs = acc.pairs;
     res.min_distance = acc.min_r;
+    let dp = a.top().nodes.spacing.max(b.top().nodes.spacing);
+    if acc.pairs > 0 && dp > law.sigma() {
+        // docs/contact.md: errors ≈ 2e-3 need d_p ≈ 0.65 σ (N_p = 192 at σ = 0.05 r̄)
+        res.warnings.push(format!(
+            "node spacing {dp:.3e} > sigma {:.3e}: the asperity sum is far from converged (use a higher density)",
+            law.sigma()
+        ));
+    }
     if acc.min_r < super::super::law::lj_pair::INNER * law.sigma() {
         res.warnings.push(format!(
             "asperities {:.3e} apart, closer than 0.8 sigma: the core is the potential's quadratic continuation",
