@@ -106,8 +106,9 @@ fn default_display_rings() -> usize {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ContactSection {
-    /// `hooke`, `hertz`, `volume` (Feng's energy of the overlap volume) or `lennard-jones`
-    /// (the shifted repulsive branch, keys `epsilon` and `sigma`).
+    /// `hooke`, `hertz`, `volume` (Feng's energy of the overlap volume), `lennard-jones`
+    /// (the shifted repulsive branch, keys `epsilon` and `sigma`) or `lj-pair` (the paper's
+    /// pairwise asperity sum with attraction, `epsilon`, `sigma`, `cutoff`; `sim::lj`).
     #[serde(default = "default_law")]
     pub law: String,
     /// Hierarchy levels used for detection; the last is raised to each particle's degree.
@@ -117,10 +118,12 @@ pub struct ContactSection {
     /// Volume law: exponent m of W = k V^m.
     #[serde(default = "default_exponent")]
     pub exponent: f64,
-    /// Lennard-Jones well depth ε (J).
+    /// Lennard-Jones well depth ε (J; per unit area of each surface, J/m⁴, for `lj-pair`).
     pub epsilon: Option<f64>,
     /// Lennard-Jones length σ (m).
     pub sigma: Option<f64>,
+    /// `lj-pair`: cut-off r_c of the asperity potential (m, default 2.5σ, > 0.8σ).
+    pub cutoff: Option<f64>,
     /// Surface-node density per level (default: the contact module's default).
     pub node_density: Option<usize>,
     /// Damping and friction on (default) or off for conservative tests.
@@ -150,6 +153,7 @@ impl Default for ContactSection {
             exponent: default_exponent(),
             epsilon: None,
             sigma: None,
+            cutoff: None,
             node_density: None,
             damping: true,
             friction: true,
@@ -472,16 +476,17 @@ impl Scene {
         let c = &self.contact;
         if !matches!(
             c.law.as_str(),
-            "hooke" | "hertz" | "volume" | "lennard-jones"
+            "hooke" | "hertz" | "volume" | "lennard-jones" | "lj-pair"
         ) {
             return Err(bad(
                 "contact.law",
                 format!(
-                    "unknown law `{}`; use hooke, hertz, volume or lennard-jones",
+                    "unknown law `{}`; use hooke, hertz, volume, lennard-jones or lj-pair",
                     c.law
                 ),
             ));
         }
+        super::sim::lj::validate(self)?;
         for (k, v) in [("contact.epsilon", c.epsilon), ("contact.sigma", c.sigma)] {
             if let Some(v) = v {
                 positive(k, v)?;

@@ -434,7 +434,11 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
     for m in &models {
         kmax = kmax.max(design_stiffness(m, mmin, rmin, vref));
     }
-    let crit = critical_time_step(kmax, 0.5 * mmin);
+    let lj_pair = super::sim::lj::law_of(scene)?;
+    let crit = match &lj_pair {
+        Some(l) => super::sim::lj::critical_step(l, 0.5 * mmin, rmin, vref),
+        None => critical_time_step(kmax, 0.5 * mmin),
+    };
     let dt = match scene.simulation.dt {
         Dt::Seconds(dt) => {
             if dt > crit {
@@ -470,6 +474,7 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
         abrasion,
         check_initial_overlap: !scene.simulation.allow_initial_overlap,
         periodic,
+        lj_pair,
     };
     let n = inits.len();
     let sim = Simulation::new(families, &inits, settings)?;

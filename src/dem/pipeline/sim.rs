@@ -18,6 +18,7 @@ use super::broad::CellList;
 use super::integrator::{MassProps, RigidState, rotate, to_unit_quaternion};
 use super::periodic::{PeriodicBox, PeriodicCells};
 use super::wall::{Wall, WallCache, WallNodes, WallResult};
+use crate::dem::law::lj_pair::LjPair;
 use crate::dem::law::{ContactModel, NormalLaw, hertz_stiffness};
 use crate::dem::pose::Pose;
 use crate::dem::query::{BodyState, ContactScratch, PairCache, PairResult, contact_pair};
@@ -28,6 +29,9 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::sync::Arc;
+
+/// The pairwise Lennard-Jones asperity law in the simulator.
+pub(crate) mod lj;
 
 /// One planned representation (A, K) of a family.
 #[derive(Debug)]
@@ -249,6 +253,9 @@ pub struct Settings {
     pub check_initial_overlap: bool,
     /// Periodic axes of the domain (`None`: none).
     pub periodic: Option<PeriodicBox>,
+    /// The pairwise Lennard-Jones law (`[contact] law = "lj-pair"`, module [`lj`]) in place of
+    /// the per-patch contact models.
+    pub lj_pair: Option<LjPair>,
 }
 
 /// The state that a restart file carries.
@@ -534,6 +541,9 @@ impl Simulation {
             last_nodes_tested: 0,
         };
         sim.apply_fidelity()?;
+        if let Some(l) = &sim.settings.lj_pair {
+            lj::check_spacing(l, &sim.bodies)?;
+        }
         let check = sim.settings.check_initial_overlap;
         sim.compute_forces(check)?;
         Ok(sim)
@@ -580,6 +590,9 @@ impl Simulation {
     /// Forces and torques at the current positions (and the elastic energy, contact count,
     /// dissipation of this step). `check_overlap`: refuse overlaps (the initial state).
     fn compute_forces(&mut self, check_overlap: bool) -> Result<(), SimError> {
+        if let Some(law) = self.settings.lj_pair {
+            return self.compute_lj_forces(&law, check_overlap);
+        }
         let n = self.bodies.len();
         let dt = self.settings.dt;
         let cs: Vec<(BodyState, Vector3<f64>)> =
