@@ -240,6 +240,13 @@ fn lammps_files(
     let _ = write!(data, "\nAtoms # shdem\n\n{atoms}\nVelocities\n\n{vels}");
     files.push(("data.shdem".into(), data));
     // input script
+    if sim.settings.lj_pair.is_some() {
+        return Err(BadInput(
+            "the lj-pair law has no counterpart in the SH-DEM package; use hooke, hertz or volume"
+                .into(),
+        )
+        .into());
+    }
     let model = &sim.settings.models[0];
     let rp = hertz_radius(mean_r, mean_r, 0.0);
     let rw = hertz_radius(mean_r, f64::INFINITY, 0.0);

@@ -1,0 +1,205 @@
+//! The paper's two-particle Lennard-Jones demonstration (Sec. 4) through `shtool simulate`:
+//! examples/dem/two-particles-lj.toml (two MA165 grains from ../shared/data at degree 20, the
+//! pairwise asperity law, no damping, friction or gravity) at dt and dt/2. The law is
+//! conservative and velocity Verlet is second order, so the largest deviation of the ledger's
+//! `total` over the interaction must fall by ≈ 4 when dt halves (asserted 3–5.5), and be small
+//! against the initial kinetic energy K0; F_A = −F_B exactly, so linear and angular momentum
+//! stay at round-off. The approach must be one where attraction matters (U reaches below −K0).
+//! Bad lj-pair scenes give clear errors and a non-zero exit.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("shtool-lj-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The example scene with absolute data paths.
+fn example() -> String {
+    let data = root().join("../shared/data");
+    assert!(
+        data.join("sh/nist/ma165/ma165-anm-00001.dat").exists(),
+        "missing test data under {}",
+        data.display()
+    );
+    std::fs::read_to_string(root().join("examples/dem/two-particles-lj.toml"))
+        .unwrap()
+        .replace("../../../shared/data", data.to_str().unwrap())
+}
+
+fn simulate(dir: &Path, text: &str) -> std::process::Output {
+    let sc = dir.join("scene.toml");
+    std::fs::write(&sc, text).unwrap();
+    Command::new(env!("CARGO_BIN_EXE_shtool"))
+        .arg("simulate")
+        .arg(&sc)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .output()
+        .unwrap()
+}
+
+struct Row {
+    kin: f64,
+    elastic: f64,
+    total: f64,
+    p: [f64; 3],
+    l: [f64; 3],
+    contacts: u64,
+}
+
+fn series(dir: &Path) -> Vec<Row> {
+    let text = std::fs::read_to_string(dir.join("out/series.csv")).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    let (kt, kr, el, to) = (
+        col("kinetic_translational"),
+        col("kinetic_rotational"),
+        col("elastic"),
+        col("total"),
+    );
+    let (px, lx, co) = (col("px"), col("lx"), col("contacts"));
+    lines
+        .map(|l| {
+            let v: Vec<&str> = l.split(',').collect();
+            let f = |k: usize| v[k].parse::<f64>().unwrap();
+            Row {
+                kin: f(kt) + f(kr),
+                elastic: f(el),
+                total: f(to),
+                p: [f(px), f(px + 1), f(px + 2)],
+                l: [f(lx), f(lx + 1), f(lx + 2)],
+                contacts: v[co].parse().unwrap(),
+            }
+        })
+        .collect()
+}
+
+/// (largest |total − total₀| / K0, |Δp| / P, |ΔL| / |L₀|, min U / K0, rows with contacts, last row's contacts).
+fn run(name: &str, dt: &str, output_every: &str) -> (f64, f64, f64, f64, usize, u64) {
+    let d = tmp(name);
+    let text = example()
+        .replace("dt = 3.0e-5", &format!("dt = {dt}"))
+        .replace(
+            "output_every = 10",
+            &format!("output_every = {output_every}"),
+        );
+    let out = simulate(&d, &text);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r = series(&d);
+    let (t0, k0) = (r[0].total, r[0].kin);
+    // both grains start at 0.005 m/s: Σ m|v| = 2 K0 / v
+    let pscale = 2.0 * k0 / 0.005;
+    let l0n = r[0].l.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let mut e = (0.0f64, 0.0f64, 0.0f64, f64::INFINITY);
+    for x in &r {
+        e.0 = e.0.max((x.total - t0).abs() / k0);
+        for k in 0..3 {
+            e.1 = e.1.max((x.p[k] - r[0].p[k]).abs() / pscale);
+            e.2 = e.2.max((x.l[k] - r[0].l[k]).abs() / l0n);
+        }
+        e.3 = e.3.min(x.elastic / k0);
+    }
+    let touching = r.iter().filter(|x| x.contacts > 0).count();
+    let _ = std::fs::remove_dir_all(&d);
+    (e.0, e.1, e.2, e.3, touching, r.last().unwrap().contacts)
+}
+
+#[test]
+fn two_grains_conserve_energy_at_second_order_and_momentum_exactly() {
+    let a = run("dt", "3.0e-5", "10");
+    let b = run("dt2", "1.5e-5", "20");
+    eprintln!("dt: {a:?}\ndt/2: {b:?}, ratio {}", a.0 / b.0);
+    for (e, _, _, umin, touching, last) in [a, b] {
+        // attraction matters: the well is deeper than the approach's kinetic energy
+        assert!(umin < -1.0, "min U/K0 = {umin}");
+        // the grains interact over many rows and have separated at the end
+        assert!(touching > 100 && last == 0, "{touching} {last}");
+        assert!(e < 5e-3, "energy deviation {e}");
+    }
+    let ratio = a.0 / b.0;
+    assert!((3.0..5.5).contains(&ratio), "ratio {ratio}");
+    assert!(a.1 < 1e-12 && b.1 < 1e-12, "momentum {} {}", a.1, b.1);
+    assert!(
+        a.2 < 1e-12 && b.2 < 1e-12,
+        "angular momentum {} {}",
+        a.2,
+        b.2
+    );
+}
+
+#[test]
+fn bad_lj_pair_scenes_are_clear_errors() {
+    let base = example().replace("duration = 0.062", "steps = 2");
+    let cases: [(&str, String, &[&str]); 6] = [
+        (
+            "sigma",
+            base.replace("sigma = 6.0e-5", "sigma = -6.0e-5"),
+            &["contact.sigma", "positive"],
+        ),
+        (
+            "cutoff",
+            base.replace("cutoff = 1.5e-4", "cutoff = 1.0e-5"),
+            &["contact.cutoff", "0.8 sigma"],
+        ),
+        (
+            "spacing",
+            base.replace("node_density = 128", "node_density = 48"),
+            &["contact.node_density", "exceeds sigma"],
+        ),
+        (
+            "walls",
+            format!(
+                "{base}\n[[walls]]\nplane = {{ point = [0.0, 0.0, -0.01], normal = [0.0, 0.0, 1.0] }}\nmaterial = \"sand\"\n"
+            ),
+            &["walls", "lj-pair"],
+        ),
+        (
+            "damping",
+            base.replace("damping = false", "damping = true"),
+            &["contact.damping", "conservative"],
+        ),
+        (
+            "unknown",
+            base.replace("cutoff = 1.5e-4", "cut_off = 1.5e-4"),
+            &["unknown field", "cut_off"],
+        ),
+    ];
+    for (name, text, needles) in cases {
+        let d = tmp(name);
+        let out = simulate(&d, &text);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{name}: accepted");
+        assert!(!err.contains("panicked"), "{name}: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{name}: `{n}` not in {err}");
+        }
+        let _ = std::fs::remove_dir_all(&d);
+    }
+    // cutoff belongs to lj-pair
+    let d = tmp("hertz");
+    let out = simulate(
+        &d,
+        &base
+            .replace("law = \"lj-pair\"", "law = \"hertz\"")
+            .replace("damping = false", "damping = true"),
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("contact.cutoff"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
