@@ -203,3 +203,65 @@ fn bad_lj_pair_scenes_are_clear_errors() {
     );
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// A periodic domain: the pair straddles the box's face x = 0.01, so B is wrapped in at the start
+/// to the far side and meets A only through its minimum image; the run matches the one without
+/// periodic axes (B outside the box, no wrap) to round-off.
+#[test]
+fn periodic_image_gives_the_same_interaction() {
+    let at = |periodic: bool| {
+        example()
+            .replace("duration = 0.062", "steps = 200")
+            .replace(
+                "position = [0.0, 0.0, 0.0]",
+                "position = [0.0099, 0.0, 0.0]",
+            )
+            .replace(
+                "position = [0.0021, 0.0, 0.0001]",
+                "position = [0.01185, 0.0, 0.0001]",
+            )
+            + &format!(
+                "\n[domain]\nbox = [[-0.01, -0.01, -0.01], [0.01, 0.01, 0.01]]\nperiodic = [{periodic}, false, false]\n"
+            )
+    };
+    let mut rows = vec![];
+    let mut last_x = vec![];
+    for (name, periodic) in [("plain", false), ("image", true)] {
+        let d = tmp(name);
+        let out = simulate(&d, &at(periodic));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        rows.push(series(&d));
+        // x of B's SH origin at the end (final.csv row 2)
+        let f = std::fs::read_to_string(d.join("out/final.csv")).unwrap();
+        last_x.push(
+            f.lines()
+                .nth(2)
+                .unwrap()
+                .split(',')
+                .nth(1)
+                .unwrap()
+                .parse::<f64>()
+                .unwrap(),
+        );
+        let _ = std::fs::remove_dir_all(&d);
+    }
+    // B is on the far side in the periodic run
+    assert!(last_x[0] > 0.01 && last_x[1] < 0.0, "{last_x:?}");
+    let (a, b) = (&rows[0], &rows[1]);
+    assert_eq!(a.len(), b.len());
+    let scale = a.iter().map(|r| r.elastic.abs()).fold(0.0, f64::max);
+    assert!(scale > 0.0 && a.iter().all(|r| r.contacts == 1));
+    for (x, y) in a.iter().zip(b.iter()) {
+        assert!(
+            (x.elastic - y.elastic).abs() <= 1e-9 * scale,
+            "{} {}",
+            x.elastic,
+            y.elastic
+        );
+        assert!((x.kin - y.kin).abs() <= 1e-9 * scale, "{} {}", x.kin, y.kin);
+    }
+}
