@@ -206,7 +206,7 @@ fn bad_lj_pair_scenes_are_clear_errors() {
 
 /// A periodic domain: the pair straddles the box's face x = 0.01, so B is wrapped in at the start
 /// to the far side and meets A only through its minimum image; the run matches the one without
-/// periodic axes (B outside the box, no wrap) to round-off.
+/// periodic axes (B outside the box, no wrap) to round-off, and a restart continues it bit for bit.
 #[test]
 fn periodic_image_gives_the_same_interaction() {
     let at = |periodic: bool| {
@@ -226,6 +226,7 @@ fn periodic_image_gives_the_same_interaction() {
     };
     let mut rows = vec![];
     let mut last_x = vec![];
+    let mut finals = vec![];
     for (name, periodic) in [("plain", false), ("image", true)] {
         let d = tmp(name);
         let out = simulate(&d, &at(periodic));
@@ -247,8 +248,38 @@ fn periodic_image_gives_the_same_interaction() {
                 .parse::<f64>()
                 .unwrap(),
         );
+        finals.push(f);
         let _ = std::fs::remove_dir_all(&d);
     }
+    // the periodic run stopped at step 100 and continued from its restart file: same bytes
+    let d = tmp("restart");
+    std::fs::write(d.join("scene.toml"), at(true)).unwrap();
+    let sh = |args: &[&str]| {
+        let o = Command::new(env!("CARGO_BIN_EXE_shtool"))
+            .arg("simulate")
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    let (sc, out) = (d.join("scene.toml"), d.join("out"));
+    let (sc, out) = (sc.to_str().unwrap(), out.to_str().unwrap());
+    sh(&[
+        sc,
+        "--out",
+        out,
+        "--stop-at",
+        "100",
+        "--restart-every",
+        "100",
+    ]);
+    let rf = d.join("out/restart-000000100.json");
+    sh(&["--restart", rf.to_str().unwrap(), "--out", out, "--force"]);
+    assert_eq!(
+        std::fs::read_to_string(d.join("out/final.csv")).unwrap(),
+        finals[1]
+    );
+    let _ = std::fs::remove_dir_all(&d);
     // B is on the far side in the periodic run
     assert!(last_x[0] > 0.01 && last_x[1] < 0.0, "{last_x:?}");
     let (a, b) = (&rows[0], &rows[1]);
