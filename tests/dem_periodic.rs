@@ -573,7 +573,7 @@ fn total_minus_wall_work_is_constant_in_a_rotating_drum() {
     let mut prev = r0;
     let mut steady_abs = 0.0f64;
     let (mut steady, mut steady_total, mut events, mut event_sum) = (0.0f64, 0.0f64, 0, 0.0f64);
-    let mut contact_steps = 0;
+    let (mut contact_steps, mut event_max) = (0, 0.0f64);
     for _ in 0..sim.settings.steps {
         sim.advance().unwrap();
         let row = sim.row();
@@ -588,12 +588,13 @@ fn total_minus_wall_work_is_constant_in_a_rotating_drum() {
         } else {
             events += 1;
             event_sum += d;
+            event_max = event_max.max(d.abs());
         }
         prev = row;
     }
     let r1 = sim.row();
     eprintln!(
-        "drum: {} steps, {contact_steps} in contact, wall_work {:.4e} J, dissipated {:.4e} J; steps with the same patches: ΣΔ(total − wall_work) {steady:.3e} J (Σ|Δ| {steady_abs:.3e} J), Σ|Δtotal| {steady_total:.3e} J; {events} patch events, Σ Δ {event_sum:.3e} J",
+        "drum: {} steps, {contact_steps} in contact, wall_work {:.4e} J, dissipated {:.4e} J; steps with the same patches: ΣΔ(total − wall_work) {steady:.3e} J (Σ|Δ| {steady_abs:.3e} J), Σ|Δtotal| {steady_total:.3e} J; {events} patch events, Σ Δ {event_sum:.3e} J, max |Δ| {event_max:.3e} J",
         sim.settings.steps, r1.wall_work, r1.dissipated
     );
     assert!(contact_steps > 500);
@@ -604,7 +605,12 @@ fn total_minus_wall_work_is_constant_in_a_rotating_drum() {
         r1.wall_work
     );
     assert!(steady_total >= 0.5 * r1.wall_work);
-    // end to end, the one-step jumps cancel: the ledger closes over the run
+    // no patch counted twice: a patch event changes the ledger by no more than a contact's
+    // onset (before the merge of ascents that stop apart on a flat top, 3.1e-8 J = 3.4e-2 of
+    // the drum's work on one step; now 7.0e-10 J, a second maximum vanishing at δ > 0)
+    assert!(event_max <= 2e-3 * r1.wall_work, "{event_max:e}");
+    // end to end (1.9e-3 of the drum's work; the 3.7e-4 before came from the double-counting
+    // spikes cancelling): the onsets and the vanishing maximum, not the time step
     let end = (r1.total - r1.wall_work) - (r0.total - r0.wall_work);
-    assert!(end.abs() <= 1e-3 * r1.wall_work, "{end:e}");
+    assert!(end.abs() <= 3e-3 * r1.wall_work, "{end:e}");
 }

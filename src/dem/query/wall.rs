@@ -246,6 +246,29 @@ impl Wall {
         (best, u, arm)
     }
 
+    /// Whether two ascent end points (depth, body direction) are the same local maximum: closer
+    /// than 8 stencil steps, and the depth along the great circle between them (15 points)
+    /// stays within 1e-3 of the shallower end's depth (two true maxima have a valley between).
+    fn same_maximum(
+        &self,
+        shape: &RigidShape,
+        a: (f64, Vector3<f64>),
+        b: (f64, Vector3<f64>),
+        h0: f64,
+        x: &Vector3<f64>,
+        rot: &Matrix3<f64>,
+    ) -> bool {
+        if (a.1 - b.1).norm() > 8.0 * h0 {
+            return false;
+        }
+        let floor = a.0.min(b.0) * (1.0 - 1e-3);
+        (1..16).all(|k| {
+            let t = k as f64 / 16.0;
+            let v = (a.1 * (1.0 - t) + b.1 * t).normalize();
+            self.depth_at(shape, &v, x, rot).0 >= floor
+        })
+    }
+
     /// Contact of the particle (`shape`, `nodes`, centroid `x`, rotation `rot` body → world,
     /// velocity `v`, angular velocity `w`, mass `mass`) with this wall. Each local maximum of
     /// the penetration of the degree-N surface is a patch: its deepest point is found by
@@ -328,6 +351,29 @@ impl Wall {
             explored.push(c.1);
             explored.push(u);
             push(&mut found, c, None);
+        }
+        // two ascents that stop apart on a flat top of the penetration (a nearly singular
+        // Hessian) are one maximum, not two patches for a step: merge maxima joined by a
+        // path that does not dip below the shallower one
+        let mut i = 0;
+        while i < found.len() {
+            let mut j = i + 1;
+            while j < found.len() {
+                let (a, b) = (&found[i], &found[j]);
+                if self.same_maximum(shape, (a.0, a.1), (b.0, b.1), h0, x, rot) {
+                    let b = found.swap_remove(j);
+                    let a = &mut found[i];
+                    if b.0 > a.0 {
+                        (a.0, a.1, a.2) = (b.0, b.1, b.2);
+                    }
+                    if a.3.is_none() {
+                        a.3 = b.3;
+                    }
+                } else {
+                    j += 1;
+                }
+            }
+            i += 1;
         }
         for (depth, u, arm, spring) in found {
             let xc = x + arm;
