@@ -1,7 +1,7 @@
 //! Abrasion in a small rotating drum: six real MA165 grains (../shared/data, degree 6) thrown
 //! against a turning cylinder with a large Archard coefficient. The particles' volume falls
 //! monotonically, degrees drop, and the volume the particles lost equals the fines tallied,
-//! to 1e-9 relative.
+//! to 1e-9 relative; a degree switch puts no jump into the ledger `total − wall_work`.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -22,7 +22,7 @@ fn drum_scene() -> String {
         r#"[simulation]
 dt = "auto"
 steps = 600
-output_every = 20
+output_every = 1
 frame_every = 0
 seed = 1
 threads = 2
@@ -124,6 +124,32 @@ fn drum_abrasion_conserves_volume() {
         let lost = v0 - r[pv];
         worst = worst.max((lost - r[fv]).abs() / v0);
     }
+    // The ledger across degree switches: on the step of a switch (the particle volume drops)
+    // and the step after it, total − wall_work changes by no more than on other contact steps.
+    // Before the contacts were evaluated again right after a switch, the smaller shapes' first
+    // forces released elastic energy that was not booked: 4.4e-8 J on one step, −1.2e-7 J in
+    // all, against a drum work of 3.2e-8 J.
+    let (ct, cw) = (col("total"), col("wall_work"));
+    let led = |r: &Vec<f64>| r[ct] - r[cw];
+    let (mut switch_max, mut after_sum, mut switches) = (0.0f64, 0.0f64, 0);
+    for k in 1..rows.len() {
+        let d = led(&rows[k]) - led(&rows[k - 1]);
+        if rows[k][pv] != rows[k - 1][pv] {
+            switches += 1;
+            switch_max = switch_max.max(d.abs());
+        } else if k >= 2 && rows[k - 1][pv] != rows[k - 2][pv] {
+            switch_max = switch_max.max(d.abs());
+            after_sum += d;
+        }
+    }
+    let wall_work = rows.last().unwrap()[cw];
+    eprintln!(
+        "drum ledger: {switches} switch steps, max |Δ(total − wall_work)| on them and the steps after {switch_max:.2e} J, Σ over the steps after {after_sum:.2e} J, wall_work {wall_work:.3e} J"
+    );
+    assert!(switches >= 1);
+    assert!(wall_work > 0.0);
+    assert!(switch_max <= 0.05 * wall_work, "{switch_max:e}");
+    assert!(after_sum.abs() <= 0.01 * wall_work, "{after_sum:e}");
     let last = rows.last().unwrap();
     eprintln!(
         "drum: volume {v0:.6e} -> {:.6e}, fines {:.6e}, worst |lost - fines| / V0 = {worst:.2e}",

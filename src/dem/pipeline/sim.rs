@@ -149,7 +149,8 @@ pub struct Body {
 pub struct Ledger {
     /// Work dissipated by damping and friction so far.
     pub dissipated: f64,
-    /// Energy removed with abraded material (its kinetic and gravitational energy at degree switches).
+    /// Energy removed with abraded material (its kinetic and gravitational energy at degree
+    /// switches) and released by the shapes switched (the contacts' elastic energy).
     pub abraded: f64,
     /// Volume of fines produced so far.
     pub fines_volume: f64,
@@ -535,7 +536,7 @@ impl Simulation {
         };
         sim.apply_fidelity()?;
         let check = sim.settings.check_initial_overlap;
-        sim.compute_forces(check)?;
+        sim.compute_forces(check, sim.settings.dt)?;
         Ok(sim)
     }
 
@@ -579,9 +580,10 @@ impl Simulation {
 
     /// Forces and torques at the current positions (and the elastic energy, contact count,
     /// dissipation of this step). `check_overlap`: refuse overlaps (the initial state).
-    fn compute_forces(&mut self, check_overlap: bool) -> Result<(), SimError> {
+    /// `dt` advances the contact history (springs, slip, wear); 0 re-evaluates the forces at
+    /// the same positions without advancing it (after a switch of shapes).
+    fn compute_forces(&mut self, check_overlap: bool, dt: f64) -> Result<(), SimError> {
         let n = self.bodies.len();
-        let dt = self.settings.dt;
         let cs: Vec<(BodyState, Vector3<f64>)> =
             self.bodies.iter().map(Self::contact_state).collect();
         let centres: Vec<[f64; 3]> = cs.iter().map(|c| c.0.pose.position.into()).collect();
@@ -839,7 +841,7 @@ impl Simulation {
             None => bodies.par_iter_mut().for_each(kick_drift),
         }
         self.wrap_periodic();
-        self.compute_forces(false)?;
+        self.compute_forces(false, dt)?;
         let mut work = 0.0;
         for b in self.bodies.iter_mut() {
             b.state.kick(&b.mass, b.force, b.torque, dt);
@@ -856,13 +858,17 @@ impl Simulation {
         self.ledger.wall_work += self.ledger.wall_power * dt;
         self.ledger.last_wall_power = self.ledger.wall_power;
         self.step += 1;
+        let mut switched = false;
         if self.settings.abrasion {
-            self.apply_abrasion()?;
+            switched |= self.apply_abrasion()?;
         }
         if let Some(f) = &self.settings.fidelity
             && self.step.is_multiple_of(f.every)
         {
-            self.apply_fidelity()?;
+            switched |= self.apply_fidelity()?;
+        }
+        if switched {
+            self.reevaluate_after_switch()?;
         }
         for (k, b) in self.bodies.iter().enumerate() {
             let s = &b.state;
@@ -880,6 +886,32 @@ impl Simulation {
                 });
             }
         }
+        Ok(())
+    }
+
+    /// After a switch of shapes (abrasion or fidelity) the contacts are evaluated again at the
+    /// same positions with the new shapes and the history not advanced (dt = 0): the next
+    /// half-kick uses their forces, and the elastic energy the switch released (or stored)
+    /// goes to `abraded`, so `total` does not jump. The trapezoid corrections of `dissipated`
+    /// and `wall_work` take the new forces' power at the new velocities, the rows' values
+    /// kept.
+    fn reevaluate_after_switch(&mut self) -> Result<(), SimError> {
+        let dt = self.settings.dt;
+        let old_elastic = self.ledger.elastic;
+        self.compute_forces(false, 0.0)?;
+        self.ledger.abraded += old_elastic - self.ledger.elastic;
+        let mut power = 0.0;
+        for b in &self.bodies {
+            let w = b.state.angular_velocity(&b.mass);
+            let v = b.state.velocity;
+            power += (0..3)
+                .map(|k| b.nc_force[k] * v[k] + b.nc_torque[k] * w[k])
+                .sum::<f64>();
+        }
+        self.ledger.dissipated += 0.5 * (self.ledger.last_power - power) * dt;
+        self.ledger.last_power = power;
+        self.ledger.wall_work += 0.5 * (self.ledger.wall_power - self.ledger.last_wall_power) * dt;
+        self.ledger.last_wall_power = self.ledger.wall_power;
         Ok(())
     }
 
@@ -953,7 +985,7 @@ impl Simulation {
     }
 
     /// Switch contact representations where the fidelity rules ask for it.
-    fn apply_fidelity(&mut self) -> Result<(), SimError> {
+    fn apply_fidelity(&mut self) -> Result<bool, SimError> {
         let want: Vec<(usize, usize, usize)> = self
             .bodies
             .iter()
@@ -962,6 +994,9 @@ impl Simulation {
                 (k != b.contact_degree).then_some((b.family, b.phys_degree, k))
             })
             .collect();
+        if want.is_empty() {
+            return Ok(false);
+        }
         self.plan_missing(&want)?;
         for i in 0..self.bodies.len() {
             let k = self.fidelity_degree(&self.bodies[i]);
@@ -974,11 +1009,12 @@ impl Simulation {
                 b.contact = rep;
             }
         }
-        Ok(())
+        Ok(true)
     }
 
     /// Drop particles whose Archard volume passed the next step of their abrasion ladder.
-    fn apply_abrasion(&mut self) -> Result<(), SimError> {
+    fn apply_abrasion(&mut self) -> Result<bool, SimError> {
+        let mut switched = false;
         for i in 0..self.bodies.len() {
             let b = &self.bodies[i];
             let fam = &self.families[b.family];
@@ -1033,8 +1069,9 @@ impl Simulation {
             b.contact_degree = k;
             b.phys = phys;
             b.contact = contact;
+            switched = true;
         }
-        Ok(())
+        Ok(switched)
     }
 
     /// The ledger and momenta now.
