@@ -203,9 +203,11 @@ fn volume_law_on_two_spheres_is_the_lens_force() {
     assert!(worst[2] <= 1e-9, "torque about the centres {:e}", worst[2]);
 }
 
-/// The first contact of `examples/dem/collision.toml` (two ma165 grains at degree 20, volume
-/// law, elastic, steps 0–130: one spinning contact at steps 51–107) through `shtool simulate`:
-/// `total` stays within 1e-4 of its start and the linear momentum within 1e-12.
+/// The first contacts of `examples/dem/collision.toml` (two ma165 grains at degree 20, volume
+/// law, elastic, safety 0.025, steps 0–900: the spinning first contact and the deep phase where
+/// two overlap lobes form and merge, steps 580–800) through `shtool simulate`: `total` stays
+/// within 1e-4 of its start (at safety 0.05 it reached 1.37e-4 in the merge) and the linear
+/// momentum within 1e-12.
 #[test]
 fn elastic_volume_law_collision_conserves_the_ledger_through_one_contact() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
@@ -220,7 +222,7 @@ fn elastic_volume_law_collision_conserves_the_ledger_through_one_contact() {
             "../../../shared/data",
             &root.join("../shared/data").to_string_lossy(),
         )
-        .replace("steps = 10000", "steps = 130")
+        .replace("steps = 10000", "steps = 900")
         .replace("output_every = 5", "output_every = 1");
     let dir = std::env::temp_dir().join(format!("shtool-dem-energy-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -262,7 +264,7 @@ fn elastic_volume_law_collision_conserves_the_ledger_through_one_contact() {
     );
     let _ = std::fs::remove_dir_all(&dir);
     assert!(
-        in_contact >= 30,
+        in_contact >= 400,
         "the grains should be in contact ({in_contact} rows)"
     );
     assert!(worst <= 1e-4, "energy drift {worst:e}");
