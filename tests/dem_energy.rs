@@ -270,3 +270,59 @@ fn elastic_volume_law_collision_conserves_the_ledger_through_one_contact() {
     assert!(worst <= 1e-4, "energy drift {worst:e}");
     assert!(worst_p <= 1e-12, "momentum drift {worst_p:e}");
 }
+
+/// The volume law against a plane: W = k V^m of the lens of the sphere of radius R* (the
+/// particle's mean radius for a plane), V = π R* δ², and the force is −dW/dz (central
+/// differences of the reported energy in the height). Before, the wall passed no volume to the
+/// law and a particle fell through the floor.
+#[test]
+fn volume_law_against_a_plane_is_a_potential() {
+    use nalgebra::Matrix3;
+    use shtool::dem::query::wall::{Wall, WallCache, WallNodes};
+    let s = sphere(1.0);
+    let nodes = WallNodes::of(&s);
+    let wall = Wall::Plane {
+        point: Vector3::zeros(),
+        normal: Vector3::z(),
+    };
+    let model = ContactModel {
+        normal: NormalLaw::Volume {
+            stiffness: 3.0,
+            exponent: 1.25,
+        },
+        ..Default::default()
+    };
+    let rot = Matrix3::identity();
+    let at = |z: f64| {
+        wall.contact(
+            &s,
+            &nodes,
+            &Vector3::new(0.0, 0.0, z),
+            &rot,
+            &Vector3::zeros(),
+            &Vector3::zeros(),
+            1.0,
+            &model,
+            1e-3,
+            &mut WallCache::default(),
+        )
+    };
+    let rbar = s.mean_radius();
+    let mut worst = [0.0f64; 2];
+    for delta in [0.005, 0.01, 0.03, 0.06] {
+        let z = 1.0 - delta;
+        let r = at(z);
+        assert!(r.in_contact && r.patches == 1);
+        let w = 3.0 * (std::f64::consts::PI * rbar * delta * delta).powf(1.25);
+        worst[0] = worst[0].max((r.elastic_energy - w).abs() / w);
+        let h = 1e-6 * delta;
+        let fd = -(at(z + h).elastic_energy - at(z - h).elastic_energy) / (2.0 * h);
+        worst[1] = worst[1].max((r.force - Vector3::z() * fd).norm() / fd.abs());
+    }
+    eprintln!(
+        "volume law on a plane: W {:.1e}, force against −dW/dz {:.1e}",
+        worst[0], worst[1]
+    );
+    assert!(worst[0] <= 1e-9, "W {:e}", worst[0]);
+    assert!(worst[1] <= 1e-6, "force {:e}", worst[1]);
+}

@@ -5,9 +5,10 @@
 //! point), gives the penetration δ and the contact point; the effective radius is
 //! 1/R* = 1/r̄ + 2 H_wall (r̄ the particle's mean radius, H_wall = 0 for a plane and −1/(2R)
 //! inside a cylinder), fixed per shape so that the elastic force derives from U(δ(pose)).
-//! The force comes from the same law as particle pairs ([`ContactModel::patch_response`]).
+//! The force comes from the same law as particle pairs ([`ContactModel::patch_response`]); the
+//! volume law takes the overlap of the sphere of radius R*, V = π R* δ².
 
-use crate::dem::law::{ContactModel, PatchGeometry, TangentialSpring, hertz_radius};
+use crate::dem::law::{ContactModel, NormalLaw, PatchGeometry, TangentialSpring, hertz_radius};
 use crate::dem::query::tangent_basis;
 use crate::dem::rigid_shape::RigidShape;
 use nalgebra::{Matrix3, Vector3};
@@ -384,10 +385,21 @@ impl Wall {
                 xi: Vector3::zeros(),
                 normal: n,
             });
+            // The volume law against a wall: the lens of the sphere of radius R*, V = π R* δ²,
+            // ∂V/∂x = 2π R* δ n (W = k V^m with the Hertz mapping of `shtool export lammps`
+            // is then Hertz's energy); without it the law had no volume and gave no force.
+            let (volume, volume_gradient) = if matches!(model.normal, NormalLaw::Volume { .. }) {
+                let a = std::f64::consts::PI * radius;
+                (a * depth * depth, n * (2.0 * a * depth))
+            } else {
+                (0.0, Vector3::zeros())
+            };
             let pf = model.patch_response(
                 &PatchGeometry {
                     penetration: depth,
                     radius,
+                    volume,
+                    volume_gradient,
                     normal: n,
                     relative_velocity: vrel,
                     spin_about_normal: w.dot(&n),
