@@ -327,6 +327,14 @@ pub fn cell_ball_range(lo: f64, hi: f64, r: f64, delta: f64, lower_factor: f64) 
 /// Radii j·b (b the bin size) of the caps [`RadialMap::max_over_cap`] answers from a table.
 const CAP_STEPS: [usize; 5] = [1, 2, 4, 8, 16];
 
+/// Scratch rows of [`RadialMap::dilate`].
+struct DilateScratch {
+    rowmax: Vec<f64>,
+    ext: Vec<f64>,
+    pre: Vec<f64>,
+    suf: Vec<f64>,
+}
+
 /// Certified bounds of a level's r over bins of directions (a uniform θ × φ grid, planned
 /// once per shape and level), and of its maximum over caps of directions.
 ///
@@ -347,6 +355,13 @@ pub struct RadialMap {
     hi: Vec<f64>,
     caps: Vec<Vec<f64>>,
     global_hi: f64,
+    /// sin of each cap radius j·b (shrunk by 4e-12 relative; ∞ past π/2): a cap of angular
+    /// radius asin(s)·(1 + 1e-12) fits in radius j·b when s ≤ this.
+    cap_sin: [f64; CAP_STEPS.len()],
+    /// cos(k·b), k = 1..nt − 1 (descending): the row of a direction from its cos θ.
+    row_cos: Vec<f64>,
+    /// tan(k·Δφ), k = 1..nph/4 − 1: the column inside a quadrant (empty when nph % 4 ≠ 0).
+    col_tan: Vec<f64>,
 }
 
 impl RadialMap {
@@ -359,36 +374,57 @@ impl RadialMap {
         let bin = PI / nt as f64;
         let dph = 2.0 * PI / nph as f64;
         let (st, sp) = (bin / sub as f64, dph / sub as f64);
-        let mut cells = Vec::with_capacity(nt * nph * sub * sub);
-        for it in 0..nt {
-            for ip in 0..nph {
-                for a in 0..sub {
-                    for c in 0..sub {
-                        let t0 = it as f64 * bin + a as f64 * st;
-                        let p0 = -PI + ip as f64 * dph + c as f64 * sp;
-                        cells.push(Cell {
-                            theta: [t0, (t0 + st).min(PI)],
-                            phi: [p0, p0 + sp],
-                        });
-                    }
-                }
-            }
-        }
         let nb = nt * nph;
         let mut lo = vec![f64::INFINITY; nb];
         let mut hi = vec![f64::NEG_INFINITY; nb];
-        let b = LevelBounds {
-            second,
-            lower_factor: 1.0,
-        };
-        let per = sub * sub;
-        make_nodes(ev, &cells, b, None, |i, n| {
-            let d = n.cell.sample_covering_radius();
-            let e = (d * n.grad_norm + 0.5 * d * d * second) * (1.0 + 1e-12) + 1e-15 * n.radius;
-            let k = i / per;
-            lo[k] = lo[k].min(n.radius - e);
-            hi[k] = hi[k].max(n.radius + e);
-        });
+        if ev.degree() == 0 {
+            // a sphere: r is its mean everywhere, ∇r = 0
+            let r = ev.eval(0.5 * PI, 0.0);
+            let e = 1e-15 * r.abs();
+            lo.fill(r - e);
+            hi.fill(r + e);
+        } else {
+            // the samples are a regular grid: the sub-cell centres, row by row
+            let ncol = nph * sub;
+            let cols: Vec<(f64, f64)> = (0..ncol)
+                .map(|c| (-PI + (c as f64 + 0.5) * sp).sin_cos())
+                .collect();
+            let mut dirs = vec![[0.0; 3]; ncol];
+            let mut g = vec![RGrad::default(); ncol];
+            for a in 0..nt * sub {
+                let t0 = a as f64 * st;
+                let t1 = (t0 + st).min(PI);
+                let t = 0.5 * (t0 + t1);
+                let (s, c) = t.sin_cos();
+                // covering radius of the sub-cell about its centre (Cell::sample_covering_radius)
+                let d = if t0 <= 0.0 {
+                    0.5 * t1 + t1 * 0.5 * sp
+                } else if t1 >= PI {
+                    0.5 * (PI - t0) + (PI - t0) * 0.5 * sp
+                } else {
+                    let smax = if t0 <= 0.5 * PI && t1 >= 0.5 * PI {
+                        1.0
+                    } else {
+                        t0.sin().max(t1.sin())
+                    };
+                    0.5 * (t1 - t0) + smax * 0.5 * sp
+                };
+                for (dv, &(spp, cpp)) in dirs.iter_mut().zip(&cols) {
+                    *dv = [s * cpp, s * spp, c];
+                }
+                ev.eval_grad_dirs(&dirs, &mut g);
+                let row = (a / sub) * nph;
+                let inv_s = 1.0 / s;
+                for (cc, gv) in g.iter().enumerate() {
+                    let gp = gv.dr_dphi * inv_s;
+                    let gn = (gv.dr_dtheta * gv.dr_dtheta + gp * gp).sqrt() * (1.0 + 1e-15);
+                    let e = (d * gn + 0.5 * d * d * second) * (1.0 + 1e-12) + 1e-15 * gv.r.abs();
+                    let k = row + cc / sub;
+                    lo[k] = lo[k].min(gv.r - e);
+                    hi[k] = hi[k].max(gv.r + e);
+                }
+            }
+        }
         let global_hi = hi.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let mut m = RadialMap {
             nt,
@@ -399,13 +435,34 @@ impl RadialMap {
             hi,
             caps: Vec::with_capacity(CAP_STEPS.len()),
             global_hi,
+            cap_sin: CAP_STEPS.map(|j| {
+                let a = j as f64 * bin;
+                if a >= 1.58 {
+                    f64::INFINITY
+                } else {
+                    (a * (1.0 - 4e-12)).min(0.5 * PI).sin()
+                }
+            }),
+            row_cos: (1..nt).map(|k| (k as f64 * bin).cos()).collect(),
+            col_tan: if nph % 4 == 0 {
+                (1..nph / 4).map(|k| (k as f64 * dph).tan()).collect()
+            } else {
+                vec![]
+            },
         };
         let mut cur = m.hi.clone();
         let mut next = vec![0.0; nb];
+        let rows = m.dilation_rows();
+        let mut scratch = DilateScratch {
+            rowmax: vec![0.0; nt],
+            ext: vec![0.0; 2 * nph],
+            pre: vec![0.0; 2 * nph],
+            suf: vec![0.0; 2 * nph],
+        };
         let mut j = 0;
         for &step in &CAP_STEPS {
             while j < step {
-                m.dilate(&cur, &mut next);
+                m.dilate(&rows, &cur, &mut next, &mut scratch);
                 std::mem::swap(&mut cur, &mut next);
                 j += 1;
             }
@@ -423,32 +480,116 @@ impl RadialMap {
         if full || i1 - i0 + 1 >= self.nph as i64 {
             (0..self.nph).for_each(|i| f(row + i));
         } else {
-            for i in i0..=i1 {
-                f(row + i.rem_euclid(self.nph as i64) as usize);
+            let mut i = i0.rem_euclid(self.nph as i64) as usize;
+            for _ in i0..=i1 {
+                f(row + i);
+                i += 1;
+                if i == self.nph {
+                    i = 0;
+                }
             }
         }
     }
 
-    /// out[b] = max of `src` over the bins meeting the b-neighbourhood of bin b.
-    fn dilate(&self, src: &[f64], out: &mut [f64]) {
+    /// The neighbourhood of each row for [`Self::dilate`]: (r0, r1, None) when it takes every
+    /// column of rows r0..=r1, else the column window (lo, hi) relative to the bin's own column
+    /// (the union over the row's bins of the windows `for_cols` gives for [p0 − Δφ, p1 + Δφ]).
+    fn dilation_rows(&self) -> Vec<(usize, usize, Option<(i64, i64)>)> {
         let r = self.bin;
-        for it in 0..self.nt {
-            let t0 = it as f64 * self.bin;
-            let t1 = t0 + self.bin;
-            let r0 = ((t0 - r) / self.bin).floor().max(0.0) as usize;
-            let r1 = (((t1 + r) / self.bin).floor() as usize).min(self.nt - 1);
-            let smin = t0.sin().min(t1.sin());
-            let full = t0 - r <= 0.0 || t1 + r >= PI || r.sin() >= smin;
-            let dphi = if full { PI } else { (r.sin() / smin).asin() };
-            for ip in 0..self.nph {
-                let p0 = -PI + ip as f64 * self.dph;
-                let mut v = f64::NEG_INFINITY;
-                for row in r0..=r1 {
-                    self.for_cols(row, p0 - dphi, p0 + self.dph + dphi, full, |k| {
-                        v = v.max(src[k])
-                    });
+        (0..self.nt)
+            .map(|it| {
+                let t0 = it as f64 * self.bin;
+                let t1 = t0 + self.bin;
+                let r0 = ((t0 - r) / self.bin).floor().max(0.0) as usize;
+                let r1 = (((t1 + r) / self.bin).floor() as usize).min(self.nt - 1);
+                let smin = t0.sin().min(t1.sin());
+                if t0 - r <= 0.0 || t1 + r >= PI || r.sin() >= smin {
+                    return (r0, r1, None);
                 }
-                out[it * self.nph + ip] = v;
+                let dphi = (r.sin() / smin).asin();
+                let (mut lo, mut hi) = (i64::MAX, i64::MIN);
+                for ip in 0..self.nph {
+                    let p0 = -PI + ip as f64 * self.dph;
+                    let i0 = ((p0 - dphi + PI) / self.dph).floor() as i64;
+                    let i1 = ((p0 + self.dph + dphi + PI) / self.dph).floor() as i64;
+                    lo = lo.min(i0 - ip as i64);
+                    hi = hi.max(i1 - ip as i64);
+                }
+                if hi - lo + 1 >= self.nph as i64 {
+                    (r0, r1, None)
+                } else {
+                    (r0, r1, Some((lo, hi)))
+                }
+            })
+            .collect()
+    }
+
+    /// out[b] = max of `src` over the bins meeting the b-neighbourhood of bin b (`rows`:
+    /// [`Self::dilation_rows`]; `rowmax`, `win`, `ext`: scratch).
+    fn dilate(
+        &self,
+        rows: &[(usize, usize, Option<(i64, i64)>)],
+        src: &[f64],
+        out: &mut [f64],
+        scratch: &mut DilateScratch,
+    ) {
+        let nph = self.nph;
+        for (row, m) in scratch.rowmax.iter_mut().enumerate() {
+            *m = src[row * nph..(row + 1) * nph]
+                .iter()
+                .fold(f64::NEG_INFINITY, |a, &b| a.max(b));
+        }
+        for (it, &(r0, r1, win)) in rows.iter().enumerate() {
+            let orow = &mut out[it * nph..(it + 1) * nph];
+            let Some((lo, hi)) = win else {
+                // every column of rows r0..=r1
+                let v = scratch.rowmax[r0..=r1]
+                    .iter()
+                    .fold(f64::NEG_INFINITY, |a, &b| a.max(b));
+                orow.fill(v);
+                continue;
+            };
+            orow.fill(f64::NEG_INFINITY);
+            let w = (hi - lo + 1) as usize;
+            for row in r0..=r1 {
+                // circular window max: ext[k] = src[row][(k + lo) mod nph], k < nph + w − 1
+                let s = &src[row * nph..(row + 1) * nph];
+                let n = nph + w - 1;
+                let mut c = lo.rem_euclid(nph as i64) as usize;
+                for e in scratch.ext[..n].iter_mut() {
+                    *e = s[c];
+                    c += 1;
+                    if c == nph {
+                        c = 0;
+                    }
+                }
+                // van Herk / Gil–Werman: block prefix and suffix maxima, blocks of w
+                let ext = &scratch.ext[..n];
+                let (g, h) = (&mut scratch.pre[..n], &mut scratch.suf[..n]);
+                let mut b = 0;
+                for k in 0..n {
+                    g[k] = if b == 0 { ext[k] } else { g[k - 1].max(ext[k]) };
+                    b += 1;
+                    if b == w {
+                        b = 0;
+                    }
+                }
+                // k + 1 is a multiple of w exactly when k is the last of its block
+                let mut b = n % w;
+                for k in (0..n).rev() {
+                    if b == 0 {
+                        b = w;
+                    }
+                    h[k] = if k + 1 == n || b == w {
+                        ext[k]
+                    } else {
+                        h[k + 1].max(ext[k])
+                    };
+                    b -= 1;
+                }
+                for (ip, o) in orow.iter_mut().enumerate() {
+                    *o = o.max(h[ip].max(g[ip + w - 1]));
+                }
             }
         }
     }
@@ -478,6 +619,44 @@ impl RadialMap {
         let it = ((t / self.bin) as usize).min(self.nt - 1);
         let ip = (((p + PI) / self.dph) as usize).min(self.nph - 1);
         self.caps[k][it * self.nph + ip]
+    }
+
+    /// Bin of the direction `u` (any length, not zero) by comparisons with the bin edges'
+    /// cosines and tangents (no inverse trigonometry); a direction on an edge may go to either
+    /// side (both bins' closures hold it).
+    #[inline]
+    fn bin_of(&self, u: &[f64; 3]) -> usize {
+        let [x, y, z] = *u;
+        if self.col_tan.is_empty() {
+            let (t, p) = angles(*u);
+            let it = ((t / self.bin) as usize).min(self.nt - 1);
+            let ip = (((p + PI) / self.dph) as usize).min(self.nph - 1);
+            return it * self.nph + ip;
+        }
+        let l = (x * x + y * y + z * z).sqrt();
+        let c = z / l;
+        let it = self.row_cos.partition_point(|&t| c <= t);
+        // ψ = φ + π is the angle of (−x, −y) in [0, 2π); quadrant, then (a, b) rotated into it
+        let (xx, yy) = (-x, -y);
+        let (q, a, b) = if yy >= 0.0 {
+            if xx > 0.0 { (0, xx, yy) } else { (1, yy, -xx) }
+        } else if xx < 0.0 {
+            (2, -xx, -yy)
+        } else {
+            (3, -yy, xx)
+        };
+        let col = self.col_tan.partition_point(|&t| t * a <= b);
+        it * self.nph + q * (self.nph / 4) + col
+    }
+
+    /// [`Self::max_over_cap`] for the cap of angular radius asin(`s`) (0 ≤ s < 1) about `u`,
+    /// without inverse trigonometry.
+    #[inline]
+    pub fn max_over_cap_sin(&self, u: &[f64; 3], s: f64) -> f64 {
+        let Some(k) = self.cap_sin.iter().position(|&t| s <= t) else {
+            return self.global_hi;
+        };
+        self.caps[k][self.bin_of(u)]
     }
 
     /// Certified upper bound of r over the sphere.
@@ -840,10 +1019,106 @@ mod tests {
                         .acos();
                     if ang <= a {
                         assert!(map.max_over_cap(&u, a) >= r);
+                        assert!(map.max_over_cap_sin(&u, a.sin()) >= r);
                     }
                 }
             }
         }
         assert!(worst_gap >= 0.0);
+        // the windowed dilation against the bin-by-bin one (every bin meeting the
+        // b-neighbourhood, the rule of the cap table): never below it, equal almost everywhere
+        let nb = map.nt * map.nph;
+        let mut cur = map.hi.clone();
+        let mut next = vec![0.0; nb];
+        let mut j = 0;
+        let mut equal = 0;
+        for (k, &step) in CAP_STEPS.iter().enumerate() {
+            while j < step {
+                for it in 0..map.nt {
+                    let t0 = it as f64 * map.bin;
+                    let t1 = t0 + map.bin;
+                    let r = map.bin;
+                    let r0 = ((t0 - r) / map.bin).floor().max(0.0) as usize;
+                    let r1 = (((t1 + r) / map.bin).floor() as usize).min(map.nt - 1);
+                    let smin = t0.sin().min(t1.sin());
+                    let full = t0 - r <= 0.0 || t1 + r >= PI || r.sin() >= smin;
+                    let dphi = if full { PI } else { (r.sin() / smin).asin() };
+                    for ip in 0..map.nph {
+                        let p0 = -PI + ip as f64 * map.dph;
+                        let mut v = f64::NEG_INFINITY;
+                        for row in r0..=r1 {
+                            map.for_cols(row, p0 - dphi, p0 + map.dph + dphi, full, |b| {
+                                v = v.max(cur[b])
+                            });
+                        }
+                        next[it * map.nph + ip] = v;
+                    }
+                }
+                std::mem::swap(&mut cur, &mut next);
+                j += 1;
+            }
+            for (a, b) in map.caps[k].iter().zip(&cur) {
+                assert!(a >= b, "cap {k}: {a} < {b}");
+                equal += (a == b) as usize;
+            }
+        }
+        assert!(
+            equal * 100 >= 99 * nb * CAP_STEPS.len(),
+            "{equal} of {}",
+            nb * 5
+        );
+    }
+
+    #[test]
+    fn bin_lookup_without_atan_matches_the_angles() {
+        let ev = PointEvaluator::new(&ShCoeffs::sphere(1.0, 0));
+        for nt in [16, 64] {
+            let map = RadialMap::build(&ev, 0.0, nt, 1);
+            let mut x = 0.61f64;
+            let mut differ = 0;
+            for _ in 0..200_000 {
+                let mut v = [0.0; 3];
+                for c in v.iter_mut() {
+                    x = (x * 997.0 + 0.123).fract();
+                    *c = 2.0 * x - 1.0;
+                }
+                let (t, p) = angles(v);
+                let it = ((t / map.bin) as usize).min(map.nt - 1);
+                let ip = (((p + PI) / map.dph) as usize).min(map.nph - 1);
+                let k = map.bin_of(&v);
+                if k != it * map.nph + ip {
+                    // only on an edge (to round-off)
+                    let (kt, kp) = (k / map.nph, k % map.nph);
+                    let et = (t - kt as f64 * map.bin).min((kt + 1) as f64 * map.bin - t);
+                    let pp = p + PI;
+                    let ep = (pp - kp as f64 * map.dph).min((kp + 1) as f64 * map.dph - pp);
+                    assert!(et.min(ep) > -1e-13, "{v:?}: bin {k}, angles give {it} {ip}");
+                    differ += 1;
+                }
+            }
+            assert!(differ < 5, "{differ}");
+            // on the axes and the poles
+            for v in [
+                [1.0, 0.0, 0.0],
+                [0.0, -1.0, 0.0],
+                [0.0, 0.0, 1.0],
+                [0.0, 0.0, -2.0],
+            ] {
+                assert!(map.bin_of(&v) < map.nt * map.nph);
+            }
+        }
+    }
+
+    #[test]
+    fn radial_map_of_a_sphere_is_its_radius() {
+        let ev = PointEvaluator::new(&ShCoeffs::sphere(2.5, 0));
+        let map = RadialMap::build(&ev, 0.0, 8, 2);
+        let (lo, hi) = map.range_over_cell(&Cell {
+            theta: [0.3, 0.4],
+            phi: [1.0, 1.1],
+        });
+        let r = ev.eval(0.35, 1.05);
+        assert!(lo <= r && r <= hi && hi - lo < 1e-13 * r, "{lo} {r} {hi}");
+        assert!(map.max_over_cap(&[0.0, 0.0, 1.0], 3.0) >= r);
     }
 }

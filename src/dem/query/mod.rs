@@ -582,8 +582,7 @@ fn cap_clear(map: &RadialMap, q: &Vector3<f64>, rho: f64) -> bool {
     if d - rho > map.max() * (1.0 + 1e-12) {
         return true;
     }
-    let alpha = (rho / d).min(1.0).asin() * (1.0 + 1e-12);
-    d - rho > map.max_over_cap(&[q.x, q.y, q.z], alpha) * (1.0 + 1e-12)
+    d - rho > map.max_over_cap_sin(&[q.x, q.y, q.z], rho / d) * (1.0 + 1e-12)
 }
 
 /// Level indices used at each stage for a shape with `n_stages` stages (degree-0 levels are
