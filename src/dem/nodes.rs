@@ -327,6 +327,10 @@ pub fn cell_ball_range(lo: f64, hi: f64, r: f64, delta: f64, lower_factor: f64) 
 /// Radii j·b (b the bin size) of the caps [`RadialMap::max_over_cap`] answers from a table.
 const CAP_STEPS: [usize; 5] = [1, 2, 4, 8, 16];
 
+/// Neighbourhood of a row of bins in [`RadialMap::dilate`]: source rows r0..=r1 and the column
+/// window (lo, hi) relative to the bin's column, `None` for every column.
+type DilationRow = (usize, usize, Option<(i64, i64)>);
+
 /// Scratch rows of [`RadialMap::dilate`].
 struct DilateScratch {
     rowmax: Vec<f64>,
@@ -444,7 +448,7 @@ impl RadialMap {
                 }
             }),
             row_cos: (1..nt).map(|k| (k as f64 * bin).cos()).collect(),
-            col_tan: if nph % 4 == 0 {
+            col_tan: if nph.is_multiple_of(4) {
                 (1..nph / 4).map(|k| (k as f64 * dph).tan()).collect()
             } else {
                 vec![]
@@ -494,7 +498,7 @@ impl RadialMap {
     /// The neighbourhood of each row for [`Self::dilate`]: (r0, r1, None) when it takes every
     /// column of rows r0..=r1, else the column window (lo, hi) relative to the bin's own column
     /// (the union over the row's bins of the windows `for_cols` gives for [p0 − Δφ, p1 + Δφ]).
-    fn dilation_rows(&self) -> Vec<(usize, usize, Option<(i64, i64)>)> {
+    fn dilation_rows(&self) -> Vec<DilationRow> {
         let r = self.bin;
         (0..self.nt)
             .map(|it| {
@@ -528,7 +532,7 @@ impl RadialMap {
     /// [`Self::dilation_rows`]; `rowmax`, `win`, `ext`: scratch).
     fn dilate(
         &self,
-        rows: &[(usize, usize, Option<(i64, i64)>)],
+        rows: &[DilationRow],
         src: &[f64],
         out: &mut [f64],
         scratch: &mut DilateScratch,
