@@ -720,7 +720,29 @@ impl Simulation {
         let mut nodes_tested = 0u64;
         let mut wear = vec![0.0f64; n];
         let mut wall_power = 0.0;
+        // SHTOOL_PAIRDEBUG: one stderr line per pair near contact and per wall contact per
+        // evaluation (docs/simulation.md, "The ledger on 60 grains")
+        static DEBUG: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+        let dbg = *DEBUG.get_or_init(|| std::env::var_os("SHTOOL_PAIRDEBUG").is_some());
         for (slot, &(i, j)) in slots.iter().zip(keys.iter()) {
+            if let (true, Some(Ok(r))) = (dbg && slot.cache.last_stage > 0, slot.result.as_ref()) {
+                let e: f64 = r.patches.iter().map(|p| p.elastic_energy).sum();
+                let d = r
+                    .patches
+                    .iter()
+                    .map(|p| p.max_penetration)
+                    .fold(0.0, f64::max);
+                eprintln!(
+                    "PAIR step {} dt {dt:e} {i} {j} stage {} in {} np {} e {e:.6e} pen {d:.6e} reused {} tracked {} hidden {:.3e}",
+                    self.step,
+                    slot.cache.last_stage,
+                    r.in_contact,
+                    r.patches.len(),
+                    r.reused_detection,
+                    r.tracked,
+                    r.hidden_penetration
+                );
+            }
             let r = match slot.result.as_ref() {
                 Some(Ok(r)) => r,
                 Some(Err(e)) => {
@@ -776,6 +798,12 @@ impl Simulation {
         self.wall_caches.clear();
         for (slot, &(bi, wi)) in wall_slots.iter().zip(wall_keys.iter()) {
             let r = &slot.1;
+            if dbg && r.in_contact {
+                eprintln!(
+                    "WALL step {} dt {dt:e} {bi} {wi} np {} e {:.6e} pen {:.6e}",
+                    self.step, r.patches, r.elastic_energy, r.max_penetration
+                );
+            }
             if !r.in_contact {
                 continue;
             }

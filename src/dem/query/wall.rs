@@ -276,7 +276,9 @@ impl Wall {
     /// `Wall::deepest` from last step's patch directions and from the surface nodes of the
     /// finest level closer to the wall than one node spacing (deepest first, skipping nodes
     /// near the start or end of an earlier ascent), maxima closer than half a spacing merged. Each patch's elastic force derives from U(δ_k), a smooth function of
-    /// the pose while the maximum persists (it appears and vanishes at δ = 0). The law is
+    /// the pose while the maximum persists; a maximum can appear or vanish at δ > 0 (a
+    /// saddle-node on a flat face), and U(δ_k) then jumps (docs/simulation.md, "The ledger on
+    /// 60 grains"). The law is
     /// [`ContactModel::patch_response`] with the effective mass `mass` (the wall is fixed)
     /// and R* of [`hertz_radius`] from the particle's mean radius and the wall's curvature.
     #[allow(clippy::too_many_arguments)]
@@ -375,6 +377,38 @@ impl Wall {
                 }
             }
             i += 1;
+        }
+        // SHTOOL_WALLDEBUG: the maxima of each wall contact, their depths and the lowest depth on
+        // the great circle between two (docs/simulation.md, "The ledger on 60 grains")
+        static DEBUG: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+        if *DEBUG.get_or_init(|| std::env::var_os("SHTOOL_WALLDEBUG").is_some()) {
+            for (k, f) in found.iter().enumerate() {
+                let mut line = format!(
+                    "WMAX k {k} depth {:.6e} dir {:.5} {:.5} {:.5} old {}",
+                    f.0,
+                    f.1.x,
+                    f.1.y,
+                    f.1.z,
+                    f.3.is_some()
+                );
+                for g in found.iter().skip(k + 1) {
+                    let lo = (1..16)
+                        .map(|q| {
+                            let t = q as f64 / 16.0;
+                            let v = (f.1 * (1.0 - t) + g.1 * t).normalize();
+                            self.depth_at(shape, &v, x, rot).0
+                        })
+                        .fold(f64::INFINITY, f64::min);
+                    line += &format!(
+                        " | to {:.6e}: sep {:.4} h0 {:.4} saddle {:.6e}",
+                        g.0,
+                        (f.1 - g.1).norm(),
+                        h0,
+                        lo
+                    );
+                }
+                eprintln!("{line}");
+            }
         }
         for (depth, u, arm, spring) in found {
             let xc = x + arm;
