@@ -8,6 +8,7 @@
 //! v_n = v_rel·n < 0 while approaching.
 
 pub mod lj_pair;
+pub mod rolling;
 
 use super::DemError;
 use nalgebra::{Unit, UnitQuaternion, Vector3};
@@ -159,6 +160,22 @@ pub struct ContactModel {
     pub tangential_ratio: f64,
     /// Compute the overlap volume by quadrature over each patch (always for the volume law).
     pub compute_volume: bool,
+    /// Rolling friction μ_r ≥ 0 of the rolling spring ([`rolling::rolling_step`], k_r = k_t):
+    /// the rolling couple is at most μ_r R* |F_n|. 0: off (then absent from serde output).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub rolling_friction: f64,
+}
+
+pub(crate) fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+pub(crate) fn is_zero_vec(v: &Vector3<f64>) -> bool {
+    *v == Vector3::zeros()
+}
+
+fn zero_vec() -> Vector3<f64> {
+    Vector3::zeros()
 }
 
 impl Default for ContactModel {
@@ -169,12 +186,13 @@ impl Default for ContactModel {
             friction: 0.0,
             tangential_ratio: 2.0 / 7.0,
             compute_volume: false,
+            rolling_friction: 0.0,
         }
     }
 }
 
 impl ContactModel {
-    /// Checks the normal law and that e ∈ (0, 1], μ ≥ 0, k_t/k_n ≥ 0.
+    /// Checks the normal law and that e ∈ (0, 1], μ ≥ 0, k_t/k_n ≥ 0, μ_r ≥ 0.
     pub fn validate(&self) -> Result<(), DemError> {
         self.normal.validate()?;
         if !(self.restitution > 0.0 && self.restitution <= 1.0) {
@@ -186,6 +204,7 @@ impl ContactModel {
         for (w, v) in [
             ("friction coefficient", self.friction),
             ("tangential stiffness ratio", self.tangential_ratio),
+            ("rolling friction coefficient", self.rolling_friction),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(DemError::InvalidParameter(format!(
@@ -278,6 +297,10 @@ pub struct TangentialSpring {
     pub xi: Vector3<f64>,
     /// The normal ξ was last projected on.
     pub normal: Vector3<f64>,
+    /// Rolling displacement ξ_r (world, ⟂ normal) of [`rolling::rolling_step`]; zero (and
+    /// absent from serde output) without rolling friction.
+    #[serde(default = "zero_vec", skip_serializing_if = "is_zero_vec")]
+    pub rolling: Vector3<f64>,
 }
 
 /// Result of [`tangential_step`].
@@ -293,29 +316,39 @@ pub struct TangentialOutput {
     pub dissipated: f64,
 }
 
-/// Carries ξ to the new contact frame: the minimal rotation from the old normal to `n`, then
-/// the twist about `n` by the mean spin of the bodies about it over `dt`; magnitude kept.
+/// Carries ξ (and the rolling displacement ξ_r) to the new contact frame: the minimal rotation
+/// from the old normal to `n`, then the twist about `n` by the mean spin of the bodies about it
+/// over `dt`; magnitudes kept.
 pub fn rotate_spring(s: &mut TangentialSpring, n: &Vector3<f64>, spin_about_n: f64, dt: f64) {
-    let len = s.xi.norm();
-    if len == 0.0 {
-        s.normal = *n;
-        return;
-    }
-    if let Some(q) = UnitQuaternion::rotation_between(&s.normal, n) {
-        s.xi = q * s.xi;
-    }
     let twist = spin_about_n * dt;
-    if twist != 0.0 {
-        s.xi = UnitQuaternion::from_axis_angle(&Unit::new_unchecked(*n), twist) * s.xi;
+    if s.rolling != Vector3::zeros() {
+        s.rolling = carry(s.rolling, &s.normal, n, twist);
     }
-    let t = s.xi - n * n.dot(&s.xi);
+    s.xi = carry(s.xi, &s.normal, n, twist);
+    s.normal = *n;
+}
+
+/// `v` (⟂ `old`) turned from `old` to `n`, twisted by `twist` about `n`, projected on the
+/// plane ⟂ `n` and rescaled to its length.
+fn carry(v: Vector3<f64>, old: &Vector3<f64>, n: &Vector3<f64>, twist: f64) -> Vector3<f64> {
+    let len = v.norm();
+    if len == 0.0 {
+        return v;
+    }
+    let mut v = v;
+    if let Some(q) = UnitQuaternion::rotation_between(old, n) {
+        v = q * v;
+    }
+    if twist != 0.0 {
+        v = UnitQuaternion::from_axis_angle(&Unit::new_unchecked(*n), twist) * v;
+    }
+    let t = v - n * n.dot(&v);
     let tl = t.norm();
-    s.xi = if tl > 0.0 {
+    if tl > 0.0 {
         t * (len / tl)
     } else {
         Vector3::zeros()
-    };
-    s.normal = *n;
+    }
 }
 
 /// One Cundall–Strack step: ξ ← ξ + v_t dt, F_t = −k_t ξ on B, rescaled to μ F_n on slip.
@@ -424,6 +457,8 @@ pub struct PatchGeometry {
     pub relative_velocity: Vector3<f64>,
     /// Mean spin of the two bodies about the normal (rad/s), for the spring's twist.
     pub spin_about_normal: f64,
+    /// ω_B − ω_A (rad/s), for the rolling spring (unused without rolling friction).
+    pub relative_angular_velocity: Vector3<f64>,
     /// Effective mass of the pair (kg), [`effective_mass`].
     pub effective_mass: f64,
 }
@@ -456,6 +491,13 @@ pub struct PatchForces {
     pub slip: f64,
     /// Normal tangent stiffness dF/dδ (N/m).
     pub stiffness: f64,
+    /// Rolling couple on B (N m, ⟂ n; A gets the opposite): non-conservative, its work with
+    /// the full-step angular velocities is dissipated (the rolling spring's energy included).
+    pub rolling_couple: Vector3<f64>,
+    /// ½ k_r |ξ_r|² of the rolling spring (J).
+    pub rolling_energy: f64,
+    /// Energy lost by the rolling slider this step (J).
+    pub rolling_dissipated: f64,
 }
 
 impl ContactModel {
@@ -502,6 +544,22 @@ impl ContactModel {
             spring.xi = Vector3::zeros();
             TangentialOutput::default()
         };
+        // the rolling spring, k_r = k_t (Luding 2008 takes k_r of the order of k_t)
+        let ro = if self.rolling_friction > 0.0 && kt > 0.0 {
+            rolling::rolling_step(
+                &mut spring.rolling,
+                &n,
+                &g.relative_angular_velocity,
+                g.radius,
+                dt,
+                kt,
+                self.rolling_friction,
+                f_normal,
+            )
+        } else {
+            spring.rolling = Vector3::zeros();
+            rolling::RollingOutput::default()
+        };
         PatchForces {
             force: dir * f_normal + to.force,
             couple,
@@ -514,6 +572,9 @@ impl ContactModel {
             friction_dissipated: to.dissipated,
             slip: to.slip,
             stiffness: no.stiffness,
+            rolling_couple: ro.couple,
+            rolling_energy: ro.energy,
+            rolling_dissipated: ro.dissipated,
         }
     }
 }
@@ -670,6 +731,7 @@ mod tests {
         let mut spring = TangentialSpring {
             xi: Vector3::zeros(),
             normal: n,
+            rolling: Vector3::zeros(),
         };
         let v = Vector3::new(0.2, 0.1, -0.3);
         let pf = m.patch_response(
@@ -702,6 +764,7 @@ mod tests {
         let mut s = TangentialSpring {
             xi: Vector3::zeros(),
             normal: Vector3::z(),
+            rolling: Vector3::zeros(),
         };
         let o = tangential_step(&mut s, &Vector3::new(1.0, 0.0, 0.0), 0.1, 10.0, 0.5, 1.0);
         assert!((o.force.norm() - 0.5).abs() < 1e-15 && o.slip > 0.0);

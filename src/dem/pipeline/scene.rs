@@ -180,6 +180,10 @@ pub struct Material {
     /// Archard's W of Eq. 16 (volume per normal force per sliding length, 1/Pa).
     #[serde(default)]
     pub wear_coefficient: f64,
+    /// Rolling friction μ_r ≥ 0 (default 0: no rolling resistance); the rolling couple of a
+    /// contact is at most μ_r R* |F_n| (docs/contact.md).
+    #[serde(default, skip_serializing_if = "crate::dem::law::is_zero")]
+    pub rolling_friction: f64,
 }
 
 /// A region of space.
@@ -528,6 +532,12 @@ impl Scene {
                 return Err(bad(
                     &k("friction"),
                     format!("must be >= 0, got {}", m.friction),
+                ));
+            }
+            if !(m.rolling_friction >= 0.0 && m.rolling_friction.is_finite()) {
+                return Err(bad(
+                    &k("rolling_friction"),
+                    format!("must be >= 0, got {}", m.rolling_friction),
                 ));
             }
             if !(m.wear_coefficient >= 0.0 && m.wear_coefficient.is_finite()) {

@@ -415,6 +415,11 @@ pub fn model_for(
         } else {
             0.0
         },
+        rolling_friction: if friction {
+            0.5 * (a.rolling_friction + b.rolling_friction)
+        } else {
+            0.0
+        },
         ..ContactModel::default()
     };
     m.validate().map_err(|e| SimError::Scene {
@@ -779,6 +784,11 @@ impl Simulation {
                 add(&mut ncf[j], &f);
                 add(&mut nct[i], &((p.point - xi + cs[i].1).cross(&(-f))));
                 add(&mut nct[j], &((p.point - xj + cs[j].1).cross(&f)));
+                if p.rolling_couple != Vector3::zeros() {
+                    // the rolling couple: a pure couple, non-conservative
+                    add(&mut nct[i], &(-p.rolling_couple));
+                    add(&mut nct[j], &p.rolling_couple);
+                }
                 if wij > 0.0 {
                     let q = wij * p.normal_force.max(0.0) * p.slip;
                     wear[i] += q;

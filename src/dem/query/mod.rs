@@ -183,6 +183,13 @@ pub struct PatchResult {
     /// Damping (along the normal) plus tangential force on B: the non-conservative part of
     /// the patch force.
     pub nonconservative_force: Vector3<f64>,
+    /// Rolling couple on B (A gets the opposite), non-conservative; zero (and absent from
+    /// serde output) without rolling friction.
+    #[serde(skip_serializing_if = "crate::dem::law::is_zero_vec")]
+    pub rolling_couple: Vector3<f64>,
+    /// ½ k_r |ξ_r|² of the patch's rolling spring.
+    #[serde(skip_serializing_if = "crate::dem::law::is_zero")]
+    pub rolling_energy: f64,
     /// Energy dissipated by normal damping this step.
     pub damping_dissipated: f64,
     /// Energy dissipated by friction this step.
@@ -2100,6 +2107,7 @@ fn apply_laws(
         let mut spring = cached.map(|c| c.spring).unwrap_or(TangentialSpring {
             xi: Vector3::zeros(),
             normal,
+            rolling: Vector3::zeros(),
         });
         // Hertz: R* frozen per patch at its first step, 1/R* = H_A + H_B at the deepest points
         let radius = match (hertz_law, cached) {
@@ -2125,6 +2133,7 @@ fn apply_laws(
                 relative_velocity: vb - va,
                 spin_about_normal: 0.5
                     * (state_a.angular_velocity + state_b.angular_velocity).dot(&normal),
+                relative_angular_velocity: state_b.angular_velocity - state_a.angular_velocity,
                 effective_mass: meff,
             },
             &mut spring,
@@ -2141,6 +2150,10 @@ fn apply_laws(
         res.force_on_a += f_a;
         res.torque_on_a += (point - xa).cross(&f_a) - pf.couple;
         res.torque_on_b += (point - xb).cross(&f_b) + pf.couple;
+        if model.rolling_friction > 0.0 {
+            res.torque_on_a -= pf.rolling_couple;
+            res.torque_on_b += pf.rolling_couple;
+        }
         let id = match cached {
             Some(c) if !new_cache.iter().any(|n| n.id == c.id) => c.id,
             _ => {
@@ -2168,6 +2181,8 @@ fn apply_laws(
             elastic_energy,
             tangential_energy: pf.tangential_energy,
             nonconservative_force: pf.nonconservative,
+            rolling_couple: pf.rolling_couple,
+            rolling_energy: pf.rolling_energy,
             damping_dissipated: pf.damping_dissipated,
             friction_dissipated: pf.friction_dissipated,
             asperities: count,

@@ -149,6 +149,15 @@ impl Wall {
         }
     }
 
+    /// Angular velocity of the wall's surface (zero for a plane, ω along the axis for a
+    /// cylinder), for the rolling spring.
+    pub fn angular_velocity(&self) -> Vector3<f64> {
+        match *self {
+            Wall::Plane { .. } => Vector3::zeros(),
+            Wall::Cylinder { axis, omega, .. } => axis * omega,
+        }
+    }
+
     /// Mean curvature of the wall seen from the domain (0 for a plane, −1/(2R) inside a
     /// cylinder).
     fn mean_curvature(&self) -> f64 {
@@ -384,6 +393,7 @@ impl Wall {
             let mut spring = spring.unwrap_or(TangentialSpring {
                 xi: Vector3::zeros(),
                 normal: n,
+                rolling: Vector3::zeros(),
             });
             // The volume law against a wall: the lens of the sphere of radius R*, V = π R* δ²,
             // ∂V/∂x = 2π R* δ n (W = k V^m with the Hertz mapping of `shtool export lammps`
@@ -403,6 +413,7 @@ impl Wall {
                     normal: n,
                     relative_velocity: vrel,
                     spin_about_normal: w.dot(&n),
+                    relative_angular_velocity: w - self.angular_velocity(),
                     effective_mass: mass,
                     ..Default::default()
                 },
@@ -427,6 +438,14 @@ impl Wall {
             res.nc_force += pf.nonconservative;
             res.nc_torque += arm.cross(&pf.nonconservative);
             res.wall_power += pf.force.dot(&self.surface_velocity(&xc));
+            if model.rolling_friction > 0.0 {
+                // a pure couple on the particle; the wall's share of its power, M·ω_wall, is
+                // work of the moving wall like F·v_wall
+                let m = pf.rolling_couple;
+                res.torque += m;
+                res.nc_torque += m;
+                res.wall_power += m.dot(&self.angular_velocity());
+            }
         }
         res
     }
