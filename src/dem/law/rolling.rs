@@ -24,6 +24,7 @@ pub struct RollingOutput {
 
 /// One step of the rolling spring `xi` (kept per patch, ⟂ `n`): ξ ← ξ + R* ω_rel,⊥ dt,
 /// F_r = −k_r ξ rescaled to μ_r |F_n| on slip, couple on B R* F_r.
+#[allow(clippy::too_many_arguments)]
 pub fn rolling_step(
     xi: &mut Vector3<f64>,
     n: &Vector3<f64>,
