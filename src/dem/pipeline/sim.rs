@@ -854,16 +854,7 @@ impl Simulation {
             }
         }
         for (k, b) in self.bodies.iter_mut().enumerate() {
-            if !(force[k]
-                .iter()
-                .chain(torque[k].iter())
-                .all(|v| v.is_finite()))
-            {
-                return Err(SimError::NonFinite {
-                    step: self.step,
-                    msg: format!("force on particle {k} is {:?}", force[k]),
-                });
-            }
+            finite_load(self.step, k, &force[k], &torque[k])?;
             b.force = force[k];
             b.torque = torque[k];
             b.nc_force = ncf[k];
@@ -1287,4 +1278,15 @@ impl Simulation {
         self.wall_caches = s.walls.iter().map(|w| ((w.0, w.1), w.2.clone())).collect();
         Ok(())
     }
+}
+
+/// A particle's summed force and torque must be finite: the error names the step and particle.
+fn finite_load(step: u64, k: usize, force: &[f64], torque: &[f64]) -> Result<(), SimError> {
+    if force.iter().chain(torque).all(|v| v.is_finite()) {
+        return Ok(());
+    }
+    Err(SimError::NonFinite {
+        step,
+        msg: format!("force on particle {k} is {force:?}"),
+    })
 }

@@ -250,16 +250,7 @@ impl Simulation {
             torque[j] += r.torque_on_b + cs[j].1.cross(&r.force_on_b);
         }
         for (k, b) in self.bodies.iter_mut().enumerate() {
-            if !(force[k]
-                .iter()
-                .chain(torque[k].iter())
-                .all(|v| v.is_finite()))
-            {
-                return Err(SimError::NonFinite {
-                    step: self.step,
-                    msg: format!("force on particle {k} is {:?}", force[k]),
-                });
-            }
+            super::finite_load(self.step, k, force[k].as_slice(), torque[k].as_slice())?;
             b.force = force[k].into();
             b.torque = torque[k].into();
             b.nc_force = [0.0; 3];
