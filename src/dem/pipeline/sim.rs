@@ -593,6 +593,42 @@ impl Simulation {
         )
     }
 
+    /// Pairs whose bounding spheres are within `margin` of each other (sorted), through the
+    /// periodic images when the box is periodic; refuses a period too short for one image.
+    fn neighbour_pairs(
+        &mut self,
+        centres: &[[f64; 3]],
+        radii: &[f64],
+        margin: f64,
+    ) -> Result<Vec<(u32, u32)>, SimError> {
+        let Some(pb) = self.settings.periodic else {
+            return Ok(self.cells.pairs(centres, radii, margin).to_vec());
+        };
+        let rmax = radii.iter().cloned().fold(0.0, f64::max);
+        if 2.0 * (2.0 * rmax + margin) > pb.min_period() {
+            let what = if margin > 0.0 {
+                format!(
+                    "two bounding diameters plus the cut-off, {:.4e}, exceed half the shortest period {:.4e}",
+                    2.0 * rmax + margin,
+                    0.5 * pb.min_period()
+                )
+            } else {
+                format!(
+                    "a bounding radius {rmax:.4e} is above a quarter of the shortest period {:.4e}",
+                    pb.min_period()
+                )
+            };
+            return Err(SimError::Scene {
+                key: "domain.box".into(),
+                msg: format!(
+                    "at step {}: {what} (a particle could meet two images of another); make the periodic box at least two bounding diameters long",
+                    self.step
+                ),
+            });
+        }
+        Ok(self.pcells.pairs(&pb, centres, radii, margin).to_vec())
+    }
+
     /// Forces and torques at the current positions (and the elastic energy, contact count,
     /// dissipation of this step). `check_overlap`: refuse overlaps (the initial state).
     /// `dt` advances the contact history (springs, slip, wear); 0 re-evaluates the forces at
@@ -611,23 +647,7 @@ impl Simulation {
             .map(|b| b.contact.shape.outer_radius())
             .collect();
         let periodic = self.settings.periodic;
-        let keys: Vec<(u32, u32)> = match &periodic {
-            None => self.cells.pairs(&centres, &radii, 0.0).to_vec(),
-            Some(pb) => {
-                let rmax = radii.iter().cloned().fold(0.0, f64::max);
-                if 4.0 * rmax > pb.min_period() {
-                    return Err(SimError::Scene {
-                        key: "domain.box".into(),
-                        msg: format!(
-                            "at step {}: a bounding radius {rmax:.4e} is above a quarter of the shortest period {:.4e} (a particle could meet two images of another); make the periodic box at least two bounding diameters long",
-                            self.step,
-                            pb.min_period()
-                        ),
-                    });
-                }
-                self.pcells.pairs(pb, &centres, &radii, 0.0).to_vec()
-            }
-        };
+        let keys = self.neighbour_pairs(&centres, &radii, 0.0)?;
         // Carry the caches of pairs that are still near (both lists are sorted).
         let mut old = std::mem::take(&mut self.slots).into_iter();
         let old_keys = std::mem::take(&mut self.pair_keys);

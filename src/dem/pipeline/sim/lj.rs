@@ -172,24 +172,7 @@ impl Simulation {
             .map(|b| b.contact.shape.outer_radius())
             .collect();
         let periodic = self.settings.periodic;
-        let keys: Vec<(u32, u32)> = match &periodic {
-            None => self.cells.pairs(&centres, &radii, rc).to_vec(),
-            Some(pb) => {
-                let rmax = radii.iter().cloned().fold(0.0, f64::max);
-                if 2.0 * (2.0 * rmax + rc) > pb.min_period() {
-                    return Err(bad(
-                        "domain.box",
-                        format!(
-                            "at step {}: two bounding diameters plus the cut-off, {:.4e}, exceed half the shortest period {:.4e} (a particle could meet two images of another)",
-                            self.step,
-                            2.0 * rmax + rc,
-                            0.5 * pb.min_period()
-                        ),
-                    ));
-                }
-                self.pcells.pairs(pb, &centres, &radii, rc).to_vec()
-            }
-        };
+        let keys = self.neighbour_pairs(&centres, &radii, rc)?;
         let bodies = &self.bodies;
         let cs_ref = &cs;
         let results: Vec<Result<LjPairResult, String>> = self.in_pool(|| {
