@@ -597,10 +597,16 @@ impl Simulation {
     /// periodic images when the box is periodic; refuses a period too short for one image.
     fn neighbour_pairs(
         &mut self,
-        centres: &[[f64; 3]],
-        radii: &[f64],
+        cs: &[(BodyState, Vector3<f64>)],
         margin: f64,
     ) -> Result<Vec<(u32, u32)>, SimError> {
+        let centres: Vec<[f64; 3]> = cs.iter().map(|c| c.0.pose.position.into()).collect();
+        let radii: Vec<f64> = self
+            .bodies
+            .iter()
+            .map(|b| b.contact.shape.outer_radius())
+            .collect();
+        let (centres, radii) = (&centres[..], &radii[..]);
         let Some(pb) = self.settings.periodic else {
             return Ok(self.cells.pairs(centres, radii, margin).to_vec());
         };
@@ -640,14 +646,8 @@ impl Simulation {
         let n = self.bodies.len();
         let cs: Vec<(BodyState, Vector3<f64>)> =
             self.bodies.iter().map(Self::contact_state).collect();
-        let centres: Vec<[f64; 3]> = cs.iter().map(|c| c.0.pose.position.into()).collect();
-        let radii: Vec<f64> = self
-            .bodies
-            .iter()
-            .map(|b| b.contact.shape.outer_radius())
-            .collect();
         let periodic = self.settings.periodic;
-        let keys = self.neighbour_pairs(&centres, &radii, 0.0)?;
+        let keys = self.neighbour_pairs(&cs, 0.0)?;
         // Carry the caches of pairs that are still near (both lists are sorted).
         let mut old = std::mem::take(&mut self.slots).into_iter();
         let old_keys = std::mem::take(&mut self.pair_keys);
@@ -700,7 +700,11 @@ impl Simulation {
         let mut wall_keys = vec![];
         for (bi, c) in cs.iter().enumerate() {
             for (wi, (w, _)) in self.settings.walls.iter().enumerate() {
-                if w.ball_gap(&c.0.pose.position, radii[bi]) <= 0.0 {
+                if w.ball_gap(
+                    &c.0.pose.position,
+                    self.bodies[bi].contact.shape.outer_radius(),
+                ) <= 0.0
+                {
                     wall_keys.push((bi as u32, wi as u32));
                 }
             }

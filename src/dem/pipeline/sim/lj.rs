@@ -165,14 +165,8 @@ impl Simulation {
         let n = self.bodies.len();
         let rc = law.cutoff();
         let cs: Vec<_> = self.bodies.iter().map(Self::contact_state).collect();
-        let centres: Vec<[f64; 3]> = cs.iter().map(|c| c.0.pose.position.into()).collect();
-        let radii: Vec<f64> = self
-            .bodies
-            .iter()
-            .map(|b| b.contact.shape.outer_radius())
-            .collect();
         let periodic = self.settings.periodic;
-        let keys = self.neighbour_pairs(&centres, &radii, rc)?;
+        let keys = self.neighbour_pairs(&cs, rc)?;
         let bodies = &self.bodies;
         let cs_ref = &cs;
         let results: Vec<Result<LjPairResult, String>> = self.in_pool(|| {
