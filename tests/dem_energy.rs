@@ -271,10 +271,11 @@ fn elastic_volume_law_collision_conserves_the_ledger_through_one_contact() {
     assert!(worst_p <= 1e-12, "momentum drift {worst_p:e}");
 }
 
-/// The volume law against a plane: W = k V^m of the lens of the sphere of radius R* (the
-/// particle's mean radius for a plane), V = π R* δ², and the force is −dW/dz (central
-/// differences of the reported energy in the height). Before, the wall passed no volume to the
-/// law and a particle fell through the floor.
+/// The volume law against a plane: W = k V^m of the overlap volume V_h of the particle with
+/// the half-space behind the plane (`dem::query::wall`), close to the cap π δ² (R − δ/3) of a
+/// sphere, and the force is −dW/dz (central differences of the reported energy in the
+/// height). Before session 8 the wall passed no volume to the law and a particle fell through
+/// the floor; in session 8 V was the lens π R* δ² of a per-maximum patch.
 #[test]
 fn volume_law_against_a_plane_is_a_potential() {
     use nalgebra::Matrix3;
@@ -307,22 +308,22 @@ fn volume_law_against_a_plane_is_a_potential() {
             &mut WallCache::default(),
         )
     };
-    let rbar = s.mean_radius();
     let mut worst = [0.0f64; 2];
-    for delta in [0.005, 0.01, 0.03, 0.06] {
+    for delta in [0.03, 0.06, 0.1, 0.2] {
         let z = 1.0 - delta;
         let r = at(z);
         assert!(r.in_contact && r.patches == 1);
-        let w = 3.0 * (std::f64::consts::PI * rbar * delta * delta).powf(1.25);
+        let cap = std::f64::consts::PI * delta * delta * (1.0 - delta / 3.0);
+        let w = 3.0 * cap.powf(1.25);
         worst[0] = worst[0].max((r.elastic_energy - w).abs() / w);
         let h = 1e-6 * delta;
         let fd = -(at(z + h).elastic_energy - at(z - h).elastic_energy) / (2.0 * h);
         worst[1] = worst[1].max((r.force - Vector3::z() * fd).norm() / fd.abs());
     }
     eprintln!(
-        "volume law on a plane: W {:.1e}, force against −dW/dz {:.1e}",
+        "volume law on a plane: W against the cap {:.1e}, force against −dW/dz {:.1e}",
         worst[0], worst[1]
     );
-    assert!(worst[0] <= 1e-9, "W {:e}", worst[0]);
+    assert!(worst[0] <= 5e-2, "W {:e}", worst[0]);
     assert!(worst[1] <= 1e-6, "force {:e}", worst[1]);
 }

@@ -125,6 +125,8 @@ pub struct PatchInput {
     pub normal_speed: f64,
     /// Effective mass m_A m_B / (m_A + m_B).
     pub effective_mass: f64,
+    /// The energy is U(V) of a wall contact's overlap volume ([`ContactModel::wall_elastic`]).
+    pub wall_volume: bool,
 }
 
 /// Output of the normal part.
@@ -227,10 +229,11 @@ impl ContactModel {
     }
 }
 
-impl ContactLaw for ContactModel {
-    fn normal(&self, g: &PatchInput) -> NormalOutput {
+impl ContactModel {
+    /// (elastic force, dF/dδ, energy, damping ratio) of one patch of the pair laws.
+    fn patch_elastic(&self, g: &PatchInput) -> (f64, f64, f64, f64) {
         let d = g.penetration.max(0.0);
-        let (elastic, stiffness, energy, zeta) = match self.normal {
+        match self.normal {
             NormalLaw::Hooke { stiffness } => (
                 stiffness * d,
                 stiffness,
@@ -273,6 +276,61 @@ impl ContactLaw for ContactModel {
                 let (f, k, u) = lennard_jones(epsilon, sigma, d);
                 (f, k, u, self.damping_ratio())
             }
+        }
+    }
+
+    /// (elastic force |U'(V)| |∂V/∂x|, stiffness, energy U(V), damping ratio) of a wall
+    /// contact of overlap volume V = `g.volume` and |∂V/∂x| = `g.volume_gradient`: the volume
+    /// law's U = k V^m, the other laws' U(δ_eq) of the sphere of radius R* = `g.radius`,
+    /// δ_eq = sqrt(V/(π R*)) (`g.penetration`), so U' = F(δ_eq)/(2π R* δ_eq) and a sphere on
+    /// a plane, V ≈ π R δ², keeps the law's F(δ); the stiffness is the law's dF/dδ at δ_eq
+    /// (exact for the sphere: W'' (dV/dδ)² + W' d²V/dδ² with dV/dδ = 2π R* δ).
+    pub fn wall_elastic(&self, g: &PatchInput) -> (f64, f64, f64, f64) {
+        let v = g.volume.max(0.0);
+        let a = g.volume_gradient;
+        let r = g.radius.max(1e-300);
+        let de = (v / (std::f64::consts::PI * r)).sqrt();
+        match self.normal {
+            NormalLaw::Volume {
+                stiffness,
+                exponent,
+            } => {
+                let dw = stiffness * exponent * v.powf(exponent - 1.0);
+                let d2w = if exponent > 1.0 && v > 0.0 {
+                    stiffness * exponent * (exponent - 1.0) * v.powf(exponent - 2.0)
+                } else {
+                    0.0
+                };
+                let dv = 2.0 * std::f64::consts::PI * r * de;
+                (
+                    dw * a,
+                    d2w * dv * dv + dw * 2.0 * std::f64::consts::PI * r,
+                    stiffness * v.powf(exponent),
+                    self.damping_ratio(),
+                )
+            }
+            _ => {
+                let (f, k, u, zeta) = self.patch_elastic(&PatchInput {
+                    penetration: de,
+                    ..*g
+                });
+                let w1 = if de > 0.0 {
+                    f / (2.0 * std::f64::consts::PI * r * de)
+                } else {
+                    0.0
+                };
+                (w1 * a, k, u, zeta)
+            }
+        }
+    }
+}
+
+impl ContactLaw for ContactModel {
+    fn normal(&self, g: &PatchInput) -> NormalOutput {
+        let (elastic, stiffness, energy, zeta) = if g.wall_volume {
+            self.wall_elastic(g)
+        } else {
+            self.patch_elastic(g)
         };
         let gamma = 2.0 * zeta * (g.effective_mass * stiffness).max(0.0).sqrt();
         // no tension: damping never makes the normal force attractive, so the rebound is a
@@ -511,6 +569,28 @@ impl ContactModel {
         spring: &mut TangentialSpring,
         dt: f64,
     ) -> PatchForces {
+        self.response(g, false, spring, dt)
+    }
+
+    /// [`Self::patch_response`] of a wall contact: the energy is U(V) of the overlap volume
+    /// `g.volume` for every law ([`Self::wall_elastic`]), the force U'(V) `g.volume_gradient`
+    /// and the couple U'(V) `g.volume_moment`.
+    pub fn wall_response(
+        &self,
+        g: &PatchGeometry,
+        spring: &mut TangentialSpring,
+        dt: f64,
+    ) -> PatchForces {
+        self.response(g, true, spring, dt)
+    }
+
+    fn response(
+        &self,
+        g: &PatchGeometry,
+        wall_volume: bool,
+        spring: &mut TangentialSpring,
+        dt: f64,
+    ) -> PatchForces {
         let n = g.normal;
         let vn = g.relative_velocity.dot(&n);
         let vt = g.relative_velocity - n * vn;
@@ -521,10 +601,12 @@ impl ContactModel {
             volume_gradient: g.volume_gradient.norm(),
             normal_speed: vn,
             effective_mass: g.effective_mass,
+            wall_volume,
         });
         let f_normal = no.elastic + no.damping;
         let gl = g.volume_gradient.norm();
-        let volume_law = matches!(self.normal, NormalLaw::Volume { .. }) && gl > 0.0;
+        let volume_law =
+            (wall_volume || matches!(self.normal, NormalLaw::Volume { .. })) && gl > 0.0;
         let dir = if volume_law {
             g.volume_gradient / gl
         } else {

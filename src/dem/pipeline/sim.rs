@@ -847,14 +847,16 @@ impl Simulation {
             let r = &slot.1;
             if dbg && r.in_contact {
                 eprintln!(
-                    "WALL step {} dt {dt:e} {bi} {wi} np {} e {:.6e} pen {:.6e}",
-                    self.step, r.patches, r.elastic_energy, r.max_penetration
+                    "WALL step {} dt {dt:e} {bi} {wi} np {} e {:.6e} pen {:.6e} vol {:.6e}",
+                    self.step, r.patches, r.elastic_energy, r.max_penetration, r.volume
                 );
             }
             if !r.in_contact {
                 continue;
             }
-            if check_overlap {
+            // the smoothed cut reaches half an element in front of the wall: an overlap at
+            // the start is a surface sample behind it
+            if check_overlap && r.max_penetration > 0.0 {
                 return Err(SimError::Setup(format!(
                     "particle {bi} overlaps wall {wi} at the start (penetration {:.3e}); move it away",
                     r.max_penetration

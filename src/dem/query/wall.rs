@@ -1,16 +1,22 @@
-//! Particle–wall geometry and forces: planes (particles on the side the normal points to) and
-//! cylinders (particles inside, the surface optionally turning about the axis: a rotating drum).
-//! One patch per particle and wall: the deepest point of the degree-N surface, found by a
-//! local ascent from the deepest surface node of the finest level (or from last step's
-//! point), gives the penetration δ and the contact point; the effective radius is
-//! 1/R* = 1/r̄ + 2 H_wall (r̄ the particle's mean radius, H_wall = 0 for a plane and −1/(2R)
-//! inside a cylinder), fixed per shape so that the elastic force derives from U(δ(pose)).
-//! The force comes from the same law as particle pairs ([`ContactModel::patch_response`]); the
-//! volume law takes the overlap of the sphere of radius R*, V = π R* δ².
+//! Particle–wall contact: planes (particles on the side the normal points to) and cylinders
+//! (particles inside, the surface optionally turning about the axis: a rotating drum).
+//!
+//! One contact per particle and wall, whose elastic energy is U(V) of the overlap volume V of
+//! the particle with the wall's outside (the half-space behind a plane, the exterior of a
+//! cylinder): a continuous function of the pose, with no events at V > 0, so that the force
+//! and torque, −U'(V) ∂V/∂x and −U'(V) ∂V/∂θ of the same discrete V, conserve energy
+//! (docs/contact.md, "Walls"). V is the divergence theorem on the particle's surface,
+//! V = ∫_{∂B ∩ wall} F·n dS, with a field F of divergence 1 that vanishes on the wall
+//! (plane: F = −d n, d the depth behind the plane; cylinder of radius R_c: F = g(ρ) ρ̂,
+//! g = ρ/2 − R_c²/(2ρ)), summed over fixed body-frame vector area elements of the degree-N
+//! surface ([`WallQuadrature`], planned once per shape and degree), each element's cut
+//! smoothed over a band of its own size (C¹ in the pose). Volume law: U = k V^m; the other
+//! laws: U(δ_eq) of the sphere of radius R* (1/R* = 1/r̄ + 2 H_wall, fixed per shape),
+//! V = π R* δ_eq² (so a sphere on a plane keeps Hertz to O(δ/R)).
 
-use crate::dem::law::{ContactModel, NormalLaw, PatchGeometry, TangentialSpring, hertz_radius};
-use crate::dem::query::tangent_basis;
+use crate::dem::law::{ContactModel, PatchGeometry, TangentialSpring, hertz_radius};
 use crate::dem::rigid_shape::RigidShape;
+use crate::math::GaussLegendre;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -38,66 +44,241 @@ pub enum Wall {
     },
 }
 
-/// Body-frame surface nodes of one shape, for wall contact.
+/// Fixed body-frame vector area elements of a shape's degree-N surface, for the wall overlap
+/// volume: directions u on a product grid (Gauss–Legendre in cos θ × uniform φ, SH frame),
+/// surface points p = o + r(u) u and vector areas n dS = r²/(u·n) n dΩ (exact for a star
+/// surface: Σ p·a/3 is the volume to the grid's accuracy).
 #[derive(Debug, Clone)]
-pub struct WallNodes {
-    /// Node positions relative to the centroid (body frame).
+pub struct WallQuadrature {
+    /// Surface points relative to the centroid (body frame, m).
     pub points: Vec<Vector3<f64>>,
-    /// Node directions from the SH origin, body axes.
-    pub body_dirs: Vec<Vector3<f64>>,
+    /// Outward vector area elements (body frame, m²).
+    pub areas: Vec<Vector3<f64>>,
+    /// Per element (ρ², H, C, reach): ρ² = |a|/π (the disc of its area), H the surface's mean
+    /// curvature there, C = (k₁² + k₂²)/16 − k₁k₂/24 (the spread of the curvature term over
+    /// the disc), and the depth below which the element is clear of the wall at any pose.
+    pub cells: Vec<[f64; 4]>,
+    /// The grid: rings in cos θ, longitudes.
+    pub grid: (usize, usize),
 }
 
-impl WallNodes {
-    /// The finest level's nodes of `shape`, in its body frame.
+/// The name the simulator knows the wall quadrature by.
+pub type WallNodes = WallQuadrature;
+
+/// Default grid (rings, longitudes) for a degree-N shape: 2(N + 1) rings, at least 64, and
+/// twice as many longitudes; `SHTOOL_WALL_QUADRATURE=RINGS,LONS` overrides it (studies).
+pub fn wall_grid(degree: usize) -> (usize, usize) {
+    static OVERRIDE: std::sync::OnceLock<Option<(usize, usize)>> = std::sync::OnceLock::new();
+    let o = *OVERRIDE.get_or_init(|| {
+        let s = std::env::var("SHTOOL_WALL_QUADRATURE").ok()?;
+        let (a, b) = s.split_once(',')?;
+        let (a, b) = (a.trim().parse().ok()?, b.trim().parse().ok()?);
+        (a >= 2 && b >= 3).then_some((a, b))
+    });
+    o.unwrap_or_else(|| {
+        let nt = (2 * (degree + 1)).max(64);
+        (nt, 2 * nt)
+    })
+}
+
+impl WallQuadrature {
+    /// The quadrature of `shape` on the default grid [`wall_grid`].
     pub fn of(shape: &RigidShape) -> Self {
-        let j = shape.levels().len() - 1;
-        let set = shape.nodes(j).expect("a shape has a finest level");
+        let (nt, np) = wall_grid(shape.degree());
+        Self::with_grid(shape, nt, np)
+    }
+
+    /// The quadrature of `shape` on `rings` × `lons` directions.
+    pub fn with_grid(shape: &RigidShape, rings: usize, lons: usize) -> Self {
+        let gl = GaussLegendre::new(rings.max(2));
+        let lons = lons.max(3);
         let m = shape.sh_to_body();
+        let mut dirs = Vec::with_capacity(gl.weights.len() * lons);
+        let mut weights = Vec::with_capacity(dirs.capacity());
+        let dphi = 2.0 * std::f64::consts::PI / lons as f64;
+        for k in 0..gl.weights.len() {
+            let (ct, st) = (gl.cos_theta[k], gl.sin_theta[k]);
+            for j in 0..lons {
+                let phi = (j as f64 + 0.5) * dphi;
+                let u = Vector3::new(st * phi.cos(), st * phi.sin(), ct);
+                dirs.push(m * u);
+                weights.push(gl.weights[k] * dphi);
+            }
+        }
+        let mut points = vec![Vector3::zeros(); dirs.len()];
+        let mut normals = vec![Vector3::zeros(); dirs.len()];
+        shape.surface_in_body(&dirs, &mut points, &mut normals);
         let o = shape.sh_origin_body();
-        let points = set
-            .nodes
+        let mut areas = Vec::with_capacity(dirs.len());
+        let mut cells = Vec::with_capacity(dirs.len());
+        for k in 0..dirs.len() {
+            let r = (points[k] - o).norm();
+            let un = dirs[k].dot(&normals[k]).max(1e-3);
+            let a = normals[k] * (r * r / un * weights[k]);
+            let rho2 = a.norm() / std::f64::consts::PI;
+            let v = m.transpose() * dirs[k];
+            let (h, c) = match shape.geometry().at([v.x, v.y, v.z]) {
+                Ok(g) => {
+                    let [k1, k2] = g.principal_curvatures;
+                    (
+                        g.mean_curvature,
+                        (k1 * k1 + k2 * k2) / 16.0 - k1 * k2 / 24.0,
+                    )
+                }
+                Err(_) => (0.0, 0.0),
+            };
+            let reach = 0.25 * h.abs() * rho2 + (0.75 * rho2.max(rho2 * rho2 * c)).sqrt();
+            cells.push([rho2, h, c.max(0.0), reach * (1.0 + 1e-12)]);
+            areas.push(a);
+        }
+        WallQuadrature {
+            points,
+            areas,
+            cells,
+            grid: (gl.weights.len(), lons),
+        }
+    }
+
+    /// Number of elements.
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// Whether there are no elements.
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// Σ p·a / 3: the enclosed volume by the divergence theorem (a check of the elements).
+    pub fn enclosed_volume(&self) -> f64 {
+        self.points
             .iter()
-            .map(|n| o + m * Vector3::from(n.point))
-            .collect();
-        let body_dirs = set.nodes.iter().map(|n| m * Vector3::from(n.dir)).collect();
-        WallNodes { points, body_dirs }
+            .zip(&self.areas)
+            .map(|(p, a)| p.dot(a))
+            .sum::<f64>()
+            / 3.0
     }
 }
 
-/// One wall-contact patch carried between steps.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct WallPatch {
-    /// Body-frame direction (from the SH origin) of the patch's deepest point: the warm start
-    /// that keeps the patch on the same local maximum of the penetration.
-    pub dir: [f64; 3],
-    /// The tangential spring (zero without friction).
-    pub spring: TangentialSpring,
+/// The overlap of a particle with a wall's outside, and its exact derivatives.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct WallOverlap {
+    /// Overlap volume V_h (m³).
+    pub volume: f64,
+    /// ∂V_h/∂x of the particle's centroid (m², world).
+    pub grad_x: Vector3<f64>,
+    /// ∂V_h/∂θ for a rotation of the particle about its centroid (m³, world).
+    pub grad_theta: Vector3<f64>,
+    /// Σ over the elements of their volume share × (point − centroid) (m⁴, world): the
+    /// overlap's first moment about the centroid (exact along a plane).
+    pub moment: Vector3<f64>,
+    /// Deepest element depth behind the wall (m; negative: no element behind it).
+    pub max_depth: f64,
+    /// Elements in or near the wall (the smoothed band included).
+    pub elements: u32,
 }
 
-/// What a particle–wall contact carries between steps: its patches.
+/// An element's smoothed cut: max(d, 0) averaged over depths spread uniformly on
+/// [d − ε, d + ε]: (S, ∂S/∂d, ∂S/∂ε), C¹ in d and ε.
+#[inline]
+fn ramp(d: f64, e: f64) -> (f64, f64, f64) {
+    if d >= e {
+        (d, 1.0, 0.0)
+    } else if d <= -e {
+        (0.0, 0.0, 0.0)
+    } else {
+        let t = d + e;
+        let ie = 1.0 / e;
+        (
+            0.25 * t * t * ie,
+            0.5 * t * ie,
+            0.25 * (e - d) * t * ie * ie,
+        )
+    }
+}
+
+/// The share S(d, μ) of an element (`cell` of [`WallQuadrature::cells`]) whose point is at
+/// depth d behind the wall, its unit normal at cos⁻¹ μ from the wall's normal (μ = n·ν for
+/// a plane): with S, ∂S/∂d, ∂S/∂μ. Across the wall the element is the disc of its area
+/// on the curved surface, d + σ x₁ + ½ μ xᵀ II x (σ = sqrt(1 − μ²)): its depths have mean
+/// d̄ = d + μ H ρ²/4 and variance σ² ρ²/4 + μ² ρ⁴ C/4, taken as uniform on [d̄ − ε, d̄ + ε]
+/// (exact for a sphere's cap inside one element); deeper than ε + ρ the point value d
+/// returns, blended back by a smooth step. C¹ in the pose.
+#[inline]
+fn cut(d: f64, mu: f64, cell: &[f64; 4]) -> (f64, f64, f64) {
+    let [rho2, h, c, _] = *cell;
+    let ddb = 0.25 * h * rho2;
+    let db = d + mu * ddb;
+    let e2 = 0.75 * ((1.0 - mu * mu) * rho2 + mu * mu * rho2 * rho2 * c);
+    let (r, rd, rmu) = if e2 > 1e-30 * rho2 {
+        let e = e2.sqrt();
+        let de = 0.75 * mu * (rho2 * rho2 * c - rho2) / e;
+        let (r, rd, re) = ramp(db, e);
+        let l = rho2.sqrt();
+        let u = (db - e) / l;
+        if u <= 0.0 {
+            (r, rd, rd * ddb + re * de)
+        } else {
+            // blend Δ = d − d̄ back in: S = ramp + Δ β(u), β = 3u² − 2u³
+            let delta = -mu * ddb;
+            let (b, bu) = if u >= 1.0 {
+                (1.0, 0.0)
+            } else {
+                (u * u * (3.0 - 2.0 * u), 6.0 * u * (1.0 - u))
+            };
+            (
+                r + delta * b,
+                rd + delta * bu / l,
+                rd * ddb + re * de - ddb * b + delta * bu * (ddb - de) / l,
+            )
+        }
+    } else if db > 0.0 {
+        (d, 1.0, 0.0)
+    } else {
+        (0.0, 0.0, 0.0)
+    };
+    (r, rd, rmu)
+}
+
+/// The wall-contact state carried between steps: one tangential spring per particle–wall
+/// pair.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct WallCache {
-    /// One entry per local maximum of the penetration found last step.
+    /// The tangential (and rolling) spring, `None` out of contact.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spring: Option<TangentialSpring>,
+    /// Restart files before session 9 carried one spring per local maximum of the
+    /// penetration; read only: the first one's spring continues (never written).
+    #[serde(default, skip_serializing)]
     pub patches: Vec<WallPatch>,
+}
+
+/// One per-maximum wall patch of restart files before session 9 (read only).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct WallPatch {
+    /// Body-frame direction of the patch's deepest point (unused now).
+    pub dir: [f64; 3],
+    /// Its tangential spring.
+    pub spring: TangentialSpring,
 }
 
 /// Result of one particle–wall evaluation (force and torque on the particle, torque about its
 /// centroid).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct WallResult {
-    /// Whether the particle touches the wall.
+    /// Whether the particle touches the wall (V_h > 0).
     pub in_contact: bool,
     /// Force on the particle (N, world).
     pub force: Vector3<f64>,
     /// Torque on the particle about its centroid (N m, world).
     pub torque: Vector3<f64>,
-    /// Sum of the patches' normal force magnitudes (elastic + damping).
+    /// Normal force magnitude (elastic + damping, N).
     pub normal_force: f64,
-    /// Σ over patches of normal force × slip length this step (N m): Archard's F_n·l_t.
+    /// Normal force × slip length this step (N m): Archard's F_n·l_t.
     pub normal_slip: f64,
-    /// Patches (local maxima of the penetration).
+    /// Contacts: 1 in contact, else 0.
     pub patches: u32,
-    /// Elastic energy of the normal law.
+    /// Elastic energy U(V) of the normal law.
     pub elastic_energy: f64,
     /// Energy of the tangential spring (part of the tangential work, not of `elastic_energy`).
     pub tangential_energy: f64,
@@ -105,14 +286,18 @@ pub struct WallResult {
     pub damping_dissipated: f64,
     /// Sliding loss this step.
     pub friction_dissipated: f64,
-    /// Largest penetration depth δ over the patches.
+    /// Deepest surface sample behind the wall (m; ≤ 0: none behind it).
     pub max_penetration: f64,
+    /// Overlap volume V_h (m³).
+    pub volume: f64,
     /// The non-conservative part of `force` (damping + tangential).
     pub nc_force: Vector3<f64>,
     /// Its torque about the centroid.
     pub nc_torque: Vector3<f64>,
-    /// Power of the wall on the particle, Σ over patches of force · surface velocity at the
-    /// contact point (W; 0 for a fixed wall).
+    /// Power of the wall on the particle: the non-conservative force · surface velocity at
+    /// the contact point, plus the rolling couple · the wall's angular velocity (W; 0 for a
+    /// fixed wall). The elastic force does no work on a turning cylinder: V does not change
+    /// when the wall turns about its axis.
     pub wall_power: f64,
 }
 
@@ -173,128 +358,120 @@ impl Wall {
         self.gap(c).0 - r
     }
 
-    /// Penetration of the wall by the surface point in body-frame direction `u` (from the SH
-    /// origin) of a particle at centroid `x` with rotation `rot`: (depth, point − centroid
-    /// in the world).
-    #[inline]
-    fn depth_at(
-        &self,
-        shape: &RigidShape,
-        u: &Vector3<f64>,
-        x: &Vector3<f64>,
-        rot: &Matrix3<f64>,
-    ) -> (f64, Vector3<f64>) {
-        let p = shape.sh_origin_body() + u * shape.radius_in_body(u);
-        let arm = rot * p;
-        (-self.gap(&(x + arm)).0, arm)
-    }
-
-    /// Deepest point of the degree-N surface by a local Newton ascent on the sphere of body
-    /// directions from `u0` (nine-point stencil, step `h0` rad, quartered on failure): a smooth
-    /// function of the pose while the same local maximum stays the deepest, unlike the
-    /// deepest node, which jumps from node to node.
-    fn deepest(
-        &self,
-        shape: &RigidShape,
-        u0: Vector3<f64>,
-        h0: f64,
-        x: &Vector3<f64>,
-        rot: &Matrix3<f64>,
-    ) -> (f64, Vector3<f64>, Vector3<f64>) {
-        let mut u = u0.normalize();
-        let mut h = h0;
-        let (mut best, mut arm) = self.depth_at(shape, &u, x, rot);
-        for _ in 0..40 {
-            let (e1, e2) = tangent_basis(&u);
-            let at = |a: f64, b: f64| {
-                let v = (u + e1 * (a * h) + e2 * (b * h)).normalize();
-                (self.depth_at(shape, &v, x, rot).0, v)
-            };
-            let f0 = best;
-            let (f1, _) = at(1.0, 0.0);
-            let (f2, _) = at(-1.0, 0.0);
-            let (f3, _) = at(0.0, 1.0);
-            let (f4, _) = at(0.0, -1.0);
-            let (f5, _) = at(1.0, 1.0);
-            let (f6, _) = at(1.0, -1.0);
-            let (f7, _) = at(-1.0, 1.0);
-            let (f8, _) = at(-1.0, -1.0);
-            let g1 = (f1 - f2) / (2.0 * h);
-            let g2 = (f3 - f4) / (2.0 * h);
-            let h11 = (f1 - 2.0 * f0 + f2) / (h * h);
-            let h22 = (f3 - 2.0 * f0 + f4) / (h * h);
-            let h12 = (f5 - f6 - f7 + f8) / (4.0 * h * h);
-            let det = h11 * h22 - h12 * h12;
-            let (mut s1, mut s2) = if h11 < 0.0 && det > 0.0 {
-                (-(h22 * g1 - h12 * g2) / det, -(-h12 * g1 + h11 * g2) / det)
-            } else {
-                (g1.signum() * h, g2.signum() * h)
-            };
-            let len = s1.hypot(s2);
-            if len > 2.0 * h {
-                s1 *= 2.0 * h / len;
-                s2 *= 2.0 * h / len;
-            }
-            let v = (u + e1 * s1 + e2 * s2).normalize();
-            let (fv, av) = self.depth_at(shape, &v, x, rot);
-            if fv > best {
-                best = fv;
-                arm = av;
-                let moved = (v - u).norm();
-                u = v;
-                if moved < 1e-8 {
-                    break;
+    /// The overlap of the particle (quadrature `q`, centroid `x`, rotation `rot` body → world)
+    /// with the wall's outside: V_h = Σ_k S_k(d_k) F(y_k)·A_k over the elements (d_k the
+    /// depth of the element's point behind the wall, S_k its smoothed cut, F the field of
+    /// divergence 1 that vanishes on the wall), with its derivatives in the centroid and in a
+    /// rotation about it (the same sum differentiated: exact for V_h). Allocates nothing.
+    pub fn overlap(&self, q: &WallQuadrature, x: &Vector3<f64>, rot: &Matrix3<f64>) -> WallOverlap {
+        let mut o = WallOverlap {
+            max_depth: f64::NEG_INFINITY,
+            ..Default::default()
+        };
+        match *self {
+            Wall::Plane { point, normal } => {
+                // body frame: d = −s − m·p, F·A = −m·a (F = −d n, m = Rᵀn); ∂f/∂y = S' (m·a) n
+                let s = (x - point).dot(&normal);
+                let m = rot.transpose() * normal;
+                let (mut v, mut gs) = (0.0, 0.0);
+                let (mut pv, mut mom) = (Vector3::zeros(), Vector3::zeros());
+                let mut count = 0u32;
+                for k in 0..q.points.len() {
+                    let p = &q.points[k];
+                    let d = -s - m.dot(p);
+                    o.max_depth = o.max_depth.max(d);
+                    let cell = &q.cells[k];
+                    if d <= -cell[3] {
+                        continue;
+                    }
+                    let a = &q.areas[k];
+                    let ma = m.dot(a);
+                    let b = a.norm();
+                    let (sv, sd, smu) = cut(d, ma / b, cell);
+                    if sv == 0.0 && sd == 0.0 {
+                        continue;
+                    }
+                    let f = -sv * ma;
+                    v += f;
+                    gs += sd * ma;
+                    // ∂f/∂θ = [S_d (m·a) p − (S + μ S_μ) a] × m (body), μ = m·a/|a|
+                    pv += p * (sd * ma) - a * (sv + ma / b * smu);
+                    mom += p * f;
+                    count += 1;
                 }
-                h = h.min(moved.max(1e-6));
-            } else {
-                h *= 0.25;
-                if h < 1e-8 {
-                    break;
+                o.volume = v;
+                o.grad_x = normal * gs;
+                o.grad_theta = (rot * pv).cross(&normal);
+                o.moment = rot * mom;
+                o.elements = count;
+            }
+            Wall::Cylinder {
+                point,
+                axis,
+                radius,
+                ..
+            } => {
+                // F = a(ρ) y⊥, a = (ρ + R)/(2ρ²) (= g(ρ) ρ̂), d = ρ − R
+                let rc = radius;
+                let x0 = x - point;
+                for k in 0..q.points.len() {
+                    let r = rot * q.points[k];
+                    let y = x0 + r;
+                    let yp = y - axis * axis.dot(&y);
+                    let rho = yp.norm();
+                    let d = rho - rc;
+                    o.max_depth = o.max_depth.max(d);
+                    let cell = &q.cells[k];
+                    if d <= -cell[3] || rho <= 0.0 {
+                        continue;
+                    }
+                    let big_a = rot * q.areas[k];
+                    let b = big_a.norm();
+                    let nu = big_a / b;
+                    let rh = yp / rho;
+                    let mu = rh.dot(&nu);
+                    // the cut's μ is the wall normal's (−ρ̂) cosine with ν
+                    let (sv, sd, smu) = cut(d, -mu, cell);
+                    if sv == 0.0 && sd == 0.0 {
+                        continue;
+                    }
+                    let smu = -smu;
+                    let af = (rho + rc) / (2.0 * rho * rho);
+                    let da = -(rho + 2.0 * rc) / (2.0 * rho * rho * rho);
+                    let fv = yp * af;
+                    let qa = fv.dot(&big_a);
+                    let f = sv * qa;
+                    let ap = big_a - axis * axis.dot(&big_a);
+                    // ∂μ/∂y = (ν⊥ − ρ̂ μ)/ρ, ∂μ/∂θ (ν fixed in the body) adds ν × ρ̂
+                    let nup = nu - axis * axis.dot(&nu);
+                    let dmu = (nup - rh * mu) / rho;
+                    // ∂f/∂y = S' (F·A) ρ̂ + S (∂F/∂y)ᵀ A + (F·A) ∂S/∂μ ∂μ/∂y,
+                    // ∂F/∂y = a P⊥ + a' ρ ρ̂ ρ̂ᵀ
+                    let gy = rh * (sd * qa)
+                        + (ap * af + rh * (da * rho * rh.dot(&big_a))) * sv
+                        + dmu * (qa * smu);
+                    o.volume += f;
+                    o.grad_x += gy;
+                    o.grad_theta +=
+                        r.cross(&gy) + big_a.cross(&(fv * sv)) + nu.cross(&rh) * (qa * smu);
+                    o.moment += r * f;
+                    o.elements += 1;
                 }
             }
         }
-        (best, u, arm)
+        o
     }
 
-    /// Whether two ascent end points (depth, body direction) are the same local maximum: closer
-    /// than 8 stencil steps, and the depth along the great circle between them (15 points)
-    /// stays within 1e-3 of the shallower end's depth (two true maxima have a valley between).
-    fn same_maximum(
-        &self,
-        shape: &RigidShape,
-        a: (f64, Vector3<f64>),
-        b: (f64, Vector3<f64>),
-        h0: f64,
-        x: &Vector3<f64>,
-        rot: &Matrix3<f64>,
-    ) -> bool {
-        if (a.1 - b.1).norm() > 8.0 * h0 {
-            return false;
-        }
-        let floor = a.0.min(b.0) * (1.0 - 1e-3);
-        (1..16).all(|k| {
-            let t = k as f64 / 16.0;
-            let v = (a.1 * (1.0 - t) + b.1 * t).normalize();
-            self.depth_at(shape, &v, x, rot).0 >= floor
-        })
-    }
-
-    /// Contact of the particle (`shape`, `nodes`, centroid `x`, rotation `rot` body → world,
-    /// velocity `v`, angular velocity `w`, mass `mass`) with this wall. Each local maximum of
-    /// the penetration of the degree-N surface is a patch: its deepest point is found by
-    /// `Wall::deepest` from last step's patch directions and from the surface nodes of the
-    /// finest level closer to the wall than one node spacing (deepest first, skipping nodes
-    /// near the start or end of an earlier ascent), maxima closer than half a spacing merged. Each patch's elastic force derives from U(δ_k), a smooth function of
-    /// the pose while the maximum persists; a maximum can appear or vanish at δ > 0 (a
-    /// saddle-node on a flat face), and U(δ_k) then jumps (docs/simulation.md, "The ledger on
-    /// 60 grains"). The law is
-    /// [`ContactModel::patch_response`] with the effective mass `mass` (the wall is fixed)
-    /// and R* of [`hertz_radius`] from the particle's mean radius and the wall's curvature.
+    /// Contact of the particle (`shape`, its wall quadrature `nodes`, centroid `x`, rotation
+    /// `rot` body → world, velocity `v`, angular velocity `w`, mass `mass`) with this wall: one
+    /// contact of energy U(V_h) of [`Wall::overlap`] (`ContactModel::wall_response`), force −U'(V_h) ∂V_h/∂x and torque −U'(V_h) ∂V_h/∂θ; damping and the one
+    /// tangential spring of the pair act at the contact point, the overlap's centroid moved
+    /// onto the wall along its normal. `dt = 0` re-evaluates without advancing the spring.
     #[allow(clippy::too_many_arguments)]
     pub fn contact(
         &self,
         shape: &RigidShape,
-        nodes: &WallNodes,
+        nodes: &WallQuadrature,
         x: &Vector3<f64>,
         rot: &Matrix3<f64>,
         v: &Vector3<f64>,
@@ -305,182 +482,95 @@ impl Wall {
         cache: &mut WallCache,
     ) -> WallResult {
         let mut res = WallResult::default();
+        let legacy = std::mem::take(&mut cache.patches);
         if self.ball_gap(x, shape.outer_radius()) > 0.0 {
-            cache.patches.clear();
+            cache.spring = None;
             return res;
         }
-        let spacing = shape.top().nodes.spacing;
-        let h0 = (0.5 * spacing / shape.mean_radius().max(1e-300)).clamp(1e-4, 0.3);
-        let merge = 0.5 * h0;
+        let o = self.overlap(nodes, x, rot);
+        res.max_penetration = o.max_depth;
+        let gl = o.grad_x.norm();
+        debug_wall(&o);
+        if !(o.volume > 0.0 && gl > 0.0) {
+            cache.spring = None;
+            return res;
+        }
         let radius = hertz_radius(shape.mean_radius(), f64::INFINITY, self.mean_curvature());
-        let old = std::mem::take(&mut cache.patches);
-        // maxima found this step: (depth, dir, arm, spring from the cache)
-        type Found = Vec<(f64, Vector3<f64>, Vector3<f64>, Option<TangentialSpring>)>;
-        let push = |found: &mut Found,
-                    c: (f64, Vector3<f64>, Vector3<f64>),
-                    spring: Option<TangentialSpring>| {
-            if c.0 <= 0.0 {
-                return;
-            }
-            if let Some(f) = found.iter_mut().find(|f| (f.1 - c.1).norm() < merge) {
-                if c.0 > f.0 {
-                    f.0 = c.0;
-                    f.1 = c.1;
-                    f.2 = c.2;
-                }
-                if f.3.is_none() {
-                    f.3 = spring;
-                }
-            } else {
-                found.push((c.0, c.1, c.2, spring));
-            }
-        };
-        let mut found: Found = vec![];
-        // every ascent's end point, in contact or not: a node in its basin adds nothing
-        let mut explored: Vec<Vector3<f64>> = Vec::with_capacity(old.len() + 4);
-        for p in &old {
-            let c = self.deepest(shape, Vector3::from(p.dir), h0, x, rot);
-            explored.push(c.1);
-            push(&mut found, c, Some(p.spring));
-        }
-        // candidate nodes closer to the wall than one spacing, deepest first
-        let mut near: Vec<(f64, usize)> = nodes
-            .points
-            .iter()
-            .enumerate()
-            .filter_map(|(k, p)| {
-                let (g, _) = self.gap(&(x + rot * p));
-                (g <= spacing).then_some((g, k))
-            })
-            .collect();
-        near.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        for &(_, k) in &near {
-            let u = nodes.body_dirs[k];
-            if explored.iter().any(|e| (e - u).norm() < 2.0 * h0) {
-                continue;
-            }
-            let c = self.deepest(shape, u, h0, x, rot);
-            explored.push(c.1);
-            explored.push(u);
-            push(&mut found, c, None);
-        }
-        // two ascents that stop apart on a flat top of the penetration (a nearly singular
-        // Hessian) are one maximum, not two patches for a step: merge maxima joined by a
-        // path that does not dip below the shallower one
-        let mut i = 0;
-        while i < found.len() {
-            let mut j = i + 1;
-            while j < found.len() {
-                let (a, b) = (&found[i], &found[j]);
-                if self.same_maximum(shape, (a.0, a.1), (b.0, b.1), h0, x, rot) {
-                    let b = found.swap_remove(j);
-                    let a = &mut found[i];
-                    if b.0 > a.0 {
-                        (a.0, a.1, a.2) = (b.0, b.1, b.2);
-                    }
-                    if a.3.is_none() {
-                        a.3 = b.3;
-                    }
-                } else {
-                    j += 1;
-                }
-            }
-            i += 1;
-        }
-        // SHTOOL_WALLDEBUG: the maxima of each wall contact, their depths and the lowest depth on
-        // the great circle between two (docs/simulation.md, "The ledger on 60 grains")
-        static DEBUG: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-        if *DEBUG.get_or_init(|| std::env::var_os("SHTOOL_WALLDEBUG").is_some()) {
-            for (k, f) in found.iter().enumerate() {
-                let mut line = format!(
-                    "WMAX k {k} depth {:.6e} dir {:.5} {:.5} {:.5} old {}",
-                    f.0,
-                    f.1.x,
-                    f.1.y,
-                    f.1.z,
-                    f.3.is_some()
-                );
-                for g in found.iter().skip(k + 1) {
-                    let lo = (1..16)
-                        .map(|q| {
-                            let t = q as f64 / 16.0;
-                            let v = (f.1 * (1.0 - t) + g.1 * t).normalize();
-                            self.depth_at(shape, &v, x, rot).0
-                        })
-                        .fold(f64::INFINITY, f64::min);
-                    line += &format!(
-                        " | to {:.6e}: sep {:.4} h0 {:.4} saddle {:.6e}",
-                        g.0,
-                        (f.1 - g.1).norm(),
-                        h0,
-                        lo
-                    );
-                }
-                eprintln!("{line}");
-            }
-        }
-        for (depth, u, arm, spring) in found {
-            let xc = x + arm;
-            let (_, n) = self.gap(&xc);
-            // the law's convention is "B relative to A" with n from A into B: A = wall, B = particle
-            let vrel = v + w.cross(&arm) - self.surface_velocity(&xc);
-            let mut spring = spring.unwrap_or(TangentialSpring {
+        let n = -o.grad_x / gl;
+        // contact point: the overlap's centroid, moved onto the wall
+        let cv = x + o.moment / o.volume;
+        let (g, nw) = self.gap(&cv);
+        let xc = cv - nw * g;
+        let arm = xc - x;
+        let vw = self.surface_velocity(&xc);
+        let vrel = v + w.cross(&arm) - vw;
+        let mut spring = cache
+            .spring
+            .take()
+            .or_else(|| legacy.first().map(|p| p.spring))
+            .unwrap_or(TangentialSpring {
                 xi: Vector3::zeros(),
                 normal: n,
                 rolling: Vector3::zeros(),
             });
-            // The volume law against a wall: the lens of the sphere of radius R*, V = π R* δ²,
-            // ∂V/∂x = 2π R* δ n (W = k V^m with the Hertz mapping of `shtool export lammps`
-            // is then Hertz's energy); without it the law had no volume and gave no force.
-            let (volume, volume_gradient) = if matches!(model.normal, NormalLaw::Volume { .. }) {
-                let a = std::f64::consts::PI * radius;
-                (a * depth * depth, n * (2.0 * a * depth))
-            } else {
-                (0.0, Vector3::zeros())
-            };
-            let pf = model.patch_response(
-                &PatchGeometry {
-                    penetration: depth,
-                    radius,
-                    volume,
-                    volume_gradient,
-                    normal: n,
-                    relative_velocity: vrel,
-                    spin_about_normal: w.dot(&n),
-                    relative_angular_velocity: w - self.angular_velocity(),
-                    effective_mass: mass,
-                    ..Default::default()
-                },
-                &mut spring,
-                dt,
-            );
-            cache.patches.push(WallPatch {
-                dir: [u.x, u.y, u.z],
-                spring,
-            });
-            res.in_contact = true;
-            res.patches += 1;
-            res.force += pf.force;
-            res.torque += arm.cross(&pf.force);
-            res.normal_force += pf.normal_force;
-            res.normal_slip += pf.normal_force.max(0.0) * pf.slip;
-            res.elastic_energy += pf.elastic_energy;
-            res.tangential_energy += pf.tangential_energy;
-            res.damping_dissipated += pf.damping_dissipated;
-            res.friction_dissipated += pf.friction_dissipated;
-            res.max_penetration = res.max_penetration.max(depth);
-            res.nc_force += pf.nonconservative;
-            res.nc_torque += arm.cross(&pf.nonconservative);
-            res.wall_power += pf.force.dot(&self.surface_velocity(&xc));
-            if model.rolling_friction > 0.0 {
-                // a pure couple on the particle; the wall's share of its power, M·ω_wall, is
-                // work of the moving wall like F·v_wall
-                let m = pf.rolling_couple;
-                res.torque += m;
-                res.nc_torque += m;
-                res.wall_power += m.dot(&self.angular_velocity());
-            }
+        let de = (o.volume / (std::f64::consts::PI * radius)).sqrt();
+        // the law's convention is "B relative to A" with n from A into B: A = wall, B = particle;
+        // −∂V/∂x_B and −∂V/∂θ_B about the contact point
+        let pf = model.wall_response(
+            &PatchGeometry {
+                penetration: de,
+                radius,
+                volume: o.volume,
+                volume_gradient: -o.grad_x,
+                volume_moment: -(o.grad_theta - arm.cross(&o.grad_x)),
+                normal: n,
+                relative_velocity: vrel,
+                spin_about_normal: w.dot(&n),
+                relative_angular_velocity: w - self.angular_velocity(),
+                effective_mass: mass,
+            },
+            &mut spring,
+            dt,
+        );
+        cache.spring = Some(spring);
+        res.in_contact = true;
+        res.patches = 1;
+        res.volume = o.volume;
+        res.force = pf.force;
+        res.torque = arm.cross(&pf.force) + pf.couple;
+        res.normal_force = pf.normal_force;
+        res.normal_slip = pf.normal_force.max(0.0) * pf.slip;
+        res.elastic_energy = pf.elastic_energy;
+        res.tangential_energy = pf.tangential_energy;
+        res.damping_dissipated = pf.damping_dissipated;
+        res.friction_dissipated = pf.friction_dissipated;
+        res.nc_force = pf.nonconservative;
+        res.nc_torque = arm.cross(&pf.nonconservative);
+        res.wall_power = pf.nonconservative.dot(&vw);
+        if model.rolling_friction > 0.0 {
+            // a pure couple on the particle; the wall's share of its power, M·ω_wall, is
+            // work of the moving wall like F·v_wall
+            let m = pf.rolling_couple;
+            res.torque += m;
+            res.nc_torque += m;
+            res.wall_power += m.dot(&self.angular_velocity());
         }
         res
+    }
+}
+
+/// SHTOOL_WALLDEBUG: one stderr line per wall contact evaluation past the bounding sphere:
+/// V_h, the elements in the band, the deepest sample, |∂V/∂x| (docs/simulation.md, "The
+/// ledger on 60 grains"). Read once per process.
+fn debug_wall(o: &WallOverlap) {
+    static DEBUG: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    if *DEBUG.get_or_init(|| std::env::var_os("SHTOOL_WALLDEBUG").is_some()) {
+        eprintln!(
+            "WVOL V {:.6e} elements {} depth {:.6e} grad {:.6e}",
+            o.volume,
+            o.elements,
+            o.max_depth,
+            o.grad_x.norm()
+        );
     }
 }

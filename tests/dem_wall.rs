@@ -1,0 +1,304 @@
+//! The wall contact as a potential (`dem::query::wall`): the overlap volume V_h of a particle
+//! with a wall's outside against the analytic cap of a sphere on a plane and inside a drum,
+//! the divergence check (a particle fully behind the wall → its volume), the force and torque
+//! against finite differences of V_h(pose) on real MA165 grains (../shared/data), and the
+//! energy ledger of grains landing flat on a plane.
+
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use shtool::dem::query::wall::{Wall, WallCache, WallQuadrature};
+use shtool::dem::{ContactModel, NormalLaw, RigidShape, RigidShapeOptions};
+use shtool::math::ShCoeffs;
+use shtool::shape::Particle;
+use std::f64::consts::PI;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+fn grain(i: usize, degree: usize) -> Particle {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist");
+    shtool::dem::reference::nist_particle(&root, "ma165", i, degree)
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn plan(p: &Particle) -> Arc<RigidShape> {
+    RigidShape::plan(p, &RigidShapeOptions::default()).unwrap()
+}
+
+fn sphere(r: f64) -> Arc<RigidShape> {
+    plan(&Particle::new(ShCoeffs::sphere(r, 0), [0.3, -0.2, 0.1]).unwrap())
+}
+
+fn rot(axis: [f64; 3], angle: f64) -> Matrix3<f64> {
+    *UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(Vector3::from(axis)), angle)
+        .to_rotation_matrix()
+        .matrix()
+}
+
+fn floor() -> Wall {
+    Wall::Plane {
+        point: Vector3::zeros(),
+        normal: Vector3::z(),
+    }
+}
+
+/// A sphere of radius 1 on a plane, in three orientations of its grid (the cap at a pole of
+/// the quadrature, on its equator, in between): V_h against the cap π δ² (R − δ/3).
+#[test]
+fn sphere_on_a_plane_is_the_cap() {
+    let s = sphere(1.0);
+    let q = WallQuadrature::of(&s);
+    let v0 = 4.0 / 3.0 * PI;
+    let dv = (q.enclosed_volume() - v0).abs() / v0;
+    eprintln!("grid {:?}: enclosed volume error {dv:.1e}", q.grid);
+    assert!(dv <= 1e-12, "{dv:e}");
+    let rots = [
+        Matrix3::identity(),
+        rot([1.0, 0.0, 0.0], PI / 2.0),
+        rot([0.3, 0.7, 0.2], 1.1),
+    ];
+    for delta in [1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.3] {
+        let exact = PI * delta * delta * (1.0 - delta / 3.0);
+        let mut worst = 0.0f64;
+        for r in &rots {
+            let o = floor().overlap(&q, &Vector3::new(0.0, 0.0, 1.0 - delta), r);
+            worst = worst.max((o.volume - exact).abs() / exact);
+        }
+        // Hertz through δ_eq = sqrt(V/(π R)): the force of a sphere on a plane to O(δ/R)
+        let model = ContactModel {
+            normal: NormalLaw::Hertz {
+                youngs: 1e6,
+                poisson: 0.25,
+            },
+            ..Default::default()
+        };
+        let r = floor().contact(
+            &s,
+            &q,
+            &Vector3::new(0.0, 0.0, 1.0 - delta),
+            &rots[2],
+            &Vector3::zeros(),
+            &Vector3::zeros(),
+            1.0,
+            &model,
+            1e-4,
+            &mut WallCache::default(),
+        );
+        let es = NormalLaw::effective_modulus(1e6, 0.25);
+        let hertz = 4.0 / 3.0 * es * delta.powf(1.5);
+        let fe = (r.force.z - hertz).abs() / hertz;
+        eprintln!(
+            "δ/R = {delta:.0e}: worst |V_h − cap|/cap {worst:.2e}, Hertz force {fe:.2e}, |F_t|/F {:.1e}, |torque| {:.1e} F R",
+            r.force.xy().norm() / hertz,
+            r.torque.norm() / hertz
+        );
+        let bound = if delta < 2e-3 { 0.15 } else { 1.5e-2 };
+        assert!(worst <= bound, "δ/R = {delta}: V {worst:e}");
+        assert!(fe <= 3.0 * bound + 0.6 * delta, "δ/R = {delta}: force {fe:e}");
+    }
+}
+
+/// V_h(pose) of a real grain near a wall by central differences against the reported
+/// ∂V/∂x and ∂V/∂θ (the same discrete sum): a plane and the inside of a drum, degree 10
+/// and 20, poses with the wall across a face, an edge and the cut band.
+#[test]
+fn force_and_torque_are_the_gradient_of_the_wall_volume() {
+    let mut worst = [0.0f64; 2];
+    for (gi, degree) in [(3usize, 10usize), (7, 20)] {
+        let s = plan(&grain(gi, degree).scaled(1e-4));
+        let q = WallQuadrature::of(&s);
+        let rb = s.outer_radius();
+        let drum = Wall::Cylinder {
+            point: Vector3::zeros(),
+            axis: Vector3::new(0.0, 1.0, 0.0),
+            radius: 4.0 * rb,
+            omega: 3.0,
+        };
+        let plane = Wall::Plane {
+            point: Vector3::new(0.0, 0.0, -0.3 * rb),
+            normal: Vector3::new(0.1, -0.2, 1.0).normalize(),
+        };
+        for (wall, x, depth) in [
+            (plane, Vector3::new(0.1, 0.2, 0.3) * rb, 0.02),
+            (plane, Vector3::new(-0.1, 0.0, 0.5) * rb, 0.2),
+            (drum, Vector3::new(0.4, 0.1, -3.4) * rb, 0.05),
+            (drum, Vector3::new(2.9, -0.3, -1.9) * rb, 0.3),
+        ] {
+            for (ax, ang) in [
+                ([1.0, 0.2, 0.0], 0.3),
+                ([0.0, 1.0, 1.0], 2.1),
+                ([0.5, -1.0, 0.3], 4.0),
+            ] {
+                let r0 = rot(ax, ang);
+                // move the grain along the wall's normal until its deepest sample is at `depth` rb
+                let mut x = x;
+                for _ in 0..4 {
+                    let d = wall.overlap(&q, &x, &r0).max_depth;
+                    let (_, n) = wall.gap(&x);
+                    x += n * (d - depth * rb);
+                }
+                let o = wall.overlap(&q, &x, &r0);
+                assert!(o.volume > 0.0, "{o:?}");
+                let h = 1e-6 * rb;
+                let mut fdx = Vector3::zeros();
+                let mut fdt = Vector3::zeros();
+                for k in 0..3 {
+                    let e = Vector3::ith(k, 1.0);
+                    let vp = wall.overlap(&q, &(x + e * h), &r0).volume;
+                    let vm = wall.overlap(&q, &(x - e * h), &r0).volume;
+                    fdx[k] = (vp - vm) / (2.0 * h);
+                    let th = 1e-6;
+                    let rp = rot(e.into(), th) * r0;
+                    let rm = rot(e.into(), -th) * r0;
+                    fdt[k] = (wall.overlap(&q, &x, &rp).volume - wall.overlap(&q, &x, &rm).volume)
+                        / (2.0 * th);
+                }
+                worst[0] = worst[0].max((fdx - o.grad_x).norm() / o.grad_x.norm());
+                worst[1] = worst[1].max((fdt - o.grad_theta).norm() / (o.grad_x.norm() * rb));
+            }
+        }
+    }
+    eprintln!(
+        "wall volume gradient against central differences: ∂V/∂x {:.1e}, ∂V/∂θ {:.1e} (of |∂V/∂x| R)",
+        worst[0], worst[1]
+    );
+    assert!(worst[0] <= 1e-7 && worst[1] <= 1e-7, "{worst:?}");
+}
+
+/// A grain fully behind the wall: V_h is its volume (the divergence theorem on the elements),
+/// behind a plane and outside a drum; clear of the wall: 0.
+#[test]
+fn fully_behind_the_wall_is_the_volume() {
+    let s = plan(&grain(5, 12).scaled(1e-4));
+    let q = WallQuadrature::of(&s);
+    let rb = s.outer_radius();
+    let r0 = rot([0.2, 0.4, -1.0], 0.7);
+    let vol = s.volume();
+    let behind = floor().overlap(&q, &Vector3::new(0.0, 0.0, -1.5 * rb), &r0);
+    let drum = Wall::Cylinder {
+        point: Vector3::zeros(),
+        axis: Vector3::new(0.0, 0.0, 1.0),
+        radius: 3.0 * rb,
+        omega: 0.0,
+    };
+    let outside = drum.overlap(&q, &Vector3::new(4.5 * rb, 0.0, 0.0), &r0);
+    let clear = floor().overlap(&q, &Vector3::new(0.0, 0.0, 1.01 * rb), &r0);
+    let e = [
+        (behind.volume - vol).abs() / vol,
+        (outside.volume - vol).abs() / vol,
+    ];
+    eprintln!(
+        "behind the plane {:.1e}, outside the drum {:.1e} (grid {:?})",
+        e[0], e[1], q.grid
+    );
+    assert!(e[0] <= 1e-9 && e[1] <= 1e-9, "{e:?}");
+    assert_eq!(clear.volume, 0.0);
+    // a grain behind a plane is pushed out along its normal, with no torque about... its
+    // gradient is the wall's area of the section (zero: fully behind)
+    assert!(behind.grad_x.norm() <= 1e-9 * vol / rb);
+}
+
+/// The ledger of three MA165 grains (degree 10, E = 1e5 Pa as in `settle-60.toml`, friction
+/// 0.5, restitution 0.5) thrown flat onto a plane (their shortest principal axis nearly
+/// vertical) at 0.5 m/s, rows every step, safety 0.05 (`WALL_SAFETY` overrides it; the
+/// error is Verlet's and falls as dt², docs/simulation.md): `total` stays within 1e-3 of
+/// total₀ and no step changes it by more than 2e-4 of it. The per-maximum wall law of
+/// session 8 fails this (maxima born and dying at full depth on a face nearly parallel to the
+/// wall).
+#[test]
+fn grains_landing_flat_on_a_plane_close_the_ledger() {
+    use shtool::dem::pipeline::scene::Scene;
+    use shtool::dem::pipeline::setup::{Loaded, build};
+    let grains = [3usize, 5, 7];
+    let tilts = [
+        ([1.0, 0.0, 0.0], 0.03),
+        ([0.0, 1.0, 0.0], -0.05),
+        ([1.0, 1.0, 0.0], 0.02),
+    ];
+    let mut text = String::from(
+        r#"[simulation]
+dt = "auto"
+duration = 0.06
+output_every = 1
+frame_every = 0
+threads = 1
+safety = SAFETY
+gravity = [0.0, 0.0, -9.81]
+
+[contact]
+law = "hertz"
+
+[[material]]
+name = "sand"
+density = 2650.0
+youngs_modulus = 1.0e5
+poisson = 0.25
+restitution = 0.5
+friction = 0.5
+
+[[walls]]
+plane = { point = [0.0, 0.0, 0.0], normal = [0.0, 0.0, 1.0] }
+material = "sand"
+"#,
+    );
+    let mut loaded = vec![];
+    for (k, (&g, &(ax, ang))) in grains.iter().zip(&tilts).enumerate() {
+        let p = grain(g, 10).scaled(1e-4);
+        let s = plan(&p);
+        let q = WallQuadrature::of(&s);
+        let tilt =
+            UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(Vector3::from(ax)), ang);
+        let r = *tilt.to_rotation_matrix().matrix();
+        let rb = s.outer_radius();
+        // centroid so that the lowest surface sample is 0.2 rb above the floor
+        let mut x = Vector3::new(3.0 * rb * k as f64, 0.0, rb);
+        x.z -= floor().overlap(&q, &x, &r).max_depth + 0.2 * rb;
+        let file_rot = tilt * s.file_to_body();
+        let fp = x + r * s.sh_origin_body();
+        text.push_str(&format!(
+            "\n[[particles]]\nshape = \"ma165-{g}\"\ndegree = 10\nsize_scale = 1e-4\nmaterial = \"sand\"\nposition = [{:e}, {:e}, {:e}]\norientation = [{:e}, {:e}, {:e}, {:e}]\nvelocity = [0.0, 0.0, -0.5]\n",
+            fp.x, fp.y, fp.z, file_rot.w, file_rot.i, file_rot.j, file_rot.k
+        ));
+        // the scene scales the loaded shape by its size_scale
+        loaded.push(Loaded::One(grain(g, 10)));
+    }
+    let text = text.replace(
+        "SAFETY",
+        &std::env::var("WALL_SAFETY").unwrap_or("0.05".into()),
+    );
+    let scene = Scene::from_toml(&text, "flat.toml").unwrap();
+    let (mut sim, _) = build(&scene, loaded).unwrap();
+    let r0 = sim.row();
+    let (mut worst, mut jump, mut prev) = (0.0f64, 0.0f64, r0.total);
+    let mut in_contact = 0;
+    for _ in 0..sim.settings.steps {
+        sim.advance().unwrap();
+        let row = sim.row();
+        worst = worst.max((row.total - r0.total).abs());
+        jump = jump.max((row.total - prev).abs());
+        if std::env::var_os("WALL_ROWS").is_some() {
+            eprintln!(
+                "ROW {} c {} el {:.4e} ke {:.4e} diss {:.4e} dtot {:+.3e}",
+                row.step,
+                row.contacts,
+                row.elastic,
+                row.kinetic_translational + row.kinetic_rotational,
+                row.dissipated,
+                (row.total - prev) / r0.total
+            );
+        }
+        prev = row.total;
+        in_contact += (row.contacts > 0) as u32;
+    }
+    let end = sim.row();
+    eprintln!(
+        "flat landing: {} steps, {in_contact} with wall contacts, total₀ {:.4e} J, dissipated {:.3e} J, KE at the end {:.2e} J; worst |Δtotal|/total₀ {:.2e}, largest one-step |Δtotal|/total₀ {:.2e}",
+        sim.settings.steps,
+        r0.total,
+        end.dissipated,
+        end.kinetic_translational + end.kinetic_rotational,
+        worst / r0.total,
+        jump / r0.total
+    );
+    assert!(in_contact > 100 && end.dissipated > 0.3 * r0.total);
+    assert!(worst <= 1e-3 * r0.total, "ledger {:e}", worst / r0.total);
+    assert!(jump <= 2e-4 * r0.total, "one step {:e}", jump / r0.total);
+}
