@@ -264,6 +264,16 @@ material = "sand"
         "SAFETY",
         &std::env::var("WALL_SAFETY").unwrap_or("0.05".into()),
     );
+    if let Some(path) = std::env::var_os("WALL_SCENE") {
+        // the same scene for `shtool simulate` (shape files instead of the loaded grains)
+        let mut t = text.clone();
+        for &g in &grains {
+            let f = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+                .join(format!("../shared/data/sh/nist/ma165/ma165-anm-{g:05}.dat"));
+            t = t.replace(&format!("\"ma165-{g}\""), &format!("\"{}\"", f.display()));
+        }
+        std::fs::write(path, t).unwrap();
+    }
     let scene = Scene::from_toml(&text, "flat.toml").unwrap();
     let (mut sim, _) = build(&scene, loaded).unwrap();
     let r0 = sim.row();
