@@ -550,9 +550,8 @@ fn inconsistent_periodic_scenes_are_clear_errors() {
 fn total_minus_wall_work_is_constant_in_a_rotating_drum() {
     // One grain dropped into a drum turning at 20 rad/s: it lands, slides and is dragged up by
     // friction; the drum's work is what the grain gains. On every step where the set of wall
-    // patches does not change, `total − wall_work` keeps its value (`total` alone does not);
-    // the steps where a patch appears or vanishes carry the wall contact's own jumps of
-    // elastic energy (reported, not part of this ledger).
+    // contacts does not change, `total − wall_work` keeps its value (`total` alone does not);
+    // the steps where the contact switches on or off are reported apart.
     let r = outer_radius(4, 8);
     let body = [Body {
         grain: 4,
@@ -605,12 +604,12 @@ fn total_minus_wall_work_is_constant_in_a_rotating_drum() {
         r1.wall_work
     );
     assert!(steady_total >= 0.5 * r1.wall_work);
-    // no patch counted twice: a patch event changes the ledger by no more than a contact's
-    // onset (before the merge of ascents that stop apart on a flat top, 3.1e-8 J = 3.4e-2 of
-    // the drum's work on one step; now 7.0e-10 J, a second maximum vanishing at δ > 0)
-    assert!(event_max <= 2e-3 * r1.wall_work, "{event_max:e}");
-    // end to end (1.9e-3 of the drum's work; the 3.7e-4 before came from the double-counting
-    // spikes cancelling): the onsets and the vanishing maximum, not the time step
+    // the steps where the contact switches on or off: the wall contact is one energy U(V) of
+    // the overlap volume (session 9), so no patch appears or vanishes at depth (session 8,
+    // per-maximum patches: 7.0e-10 J = 7.5e-4 of the drum's work on one step; now 1.4e-10 J)
+    assert!(event_max <= 5e-4 * r1.wall_work, "{event_max:e}");
+    // end to end: 7.4e-4 of the drum's work (session 8: 1.9e-3, a maximum vanishing at δ > 0)
     let end = (r1.total - r1.wall_work) - (r0.total - r0.wall_work);
-    assert!(end.abs() <= 3e-3 * r1.wall_work, "{end:e}");
+    eprintln!("drum: end to end Δ(total − wall_work) {end:.3e} J");
+    assert!(end.abs() <= 1e-3 * r1.wall_work, "{end:e}");
 }

@@ -845,11 +845,20 @@ impl Simulation {
         self.wall_caches.clear();
         for (slot, &(bi, wi)) in wall_slots.iter().zip(wall_keys.iter()) {
             let r = &slot.1;
-            if dbg && r.in_contact {
+            if dbg && (r.in_contact || r.work_residual != 0.0) {
                 eprintln!(
-                    "WALL step {} dt {dt:e} {bi} {wi} np {} e {:.6e} pen {:.6e} vol {:.6e}",
-                    self.step, r.patches, r.elastic_energy, r.max_penetration, r.volume
+                    "WALL step {} dt {dt:e} {bi} {wi} np {} e {:.6e} pen {:.6e} vol {:.6e} res {:.6e}",
+                    self.step,
+                    r.patches,
+                    r.elastic_energy,
+                    r.max_penetration,
+                    r.volume,
+                    r.work_residual
                 );
+            }
+            if dbg {
+                // keep the audit's last evaluation while the bounding ball reaches the wall
+                self.wall_caches.insert((bi, wi), slot.0.clone());
             }
             if !r.in_contact {
                 continue;

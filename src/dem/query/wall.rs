@@ -251,6 +251,10 @@ pub struct WallCache {
     /// penetration; read only: the first one's spring continues (never written).
     #[serde(default, skip_serializing)]
     pub patches: Vec<WallPatch>,
+    /// Last evaluation's (U, elastic force, elastic torque, centroid, rotation), for the
+    /// work audit of `SHTOOL_PAIRDEBUG` (not in restart files).
+    #[serde(skip)]
+    pub last: Option<(f64, Vector3<f64>, Vector3<f64>, Vector3<f64>, Matrix3<f64>)>,
 }
 
 /// One per-maximum wall patch of restart files before session 9 (read only).
@@ -290,6 +294,10 @@ pub struct WallResult {
     pub max_penetration: f64,
     /// Overlap volume V_h (m³).
     pub volume: f64,
+    /// ΔU + ½(F_el + F_el,last)·Δx + ½(T_el + T_el,last)·Δθ since the last evaluation (J): the
+    /// elastic work's departure from −ΔU by the trapezoid rule, O(h³) per step for a potential
+    /// (0 at the first evaluation or without motion).
+    pub work_residual: f64,
     /// The non-conservative part of `force` (damping + tangential).
     pub nc_force: Vector3<f64>,
     /// Its torque about the centroid.
@@ -483,6 +491,7 @@ impl Wall {
     ) -> WallResult {
         let mut res = WallResult::default();
         let legacy = std::mem::take(&mut cache.patches);
+        let last = cache.last.take();
         if self.ball_gap(x, shape.outer_radius()) > 0.0 {
             cache.spring = None;
             return res;
@@ -493,6 +502,11 @@ impl Wall {
         debug_wall(&o);
         if !(o.volume > 0.0 && gl > 0.0) {
             cache.spring = None;
+            let now = (0.0, Vector3::zeros(), Vector3::zeros(), *x, *rot);
+            if let Some(l) = last {
+                res.work_residual = audit(&l, now);
+            }
+            cache.last = Some(now);
             return res;
         }
         let radius = hertz_radius(shape.mean_radius(), f64::INFINITY, self.mean_curvature());
@@ -533,6 +547,19 @@ impl Wall {
             dt,
         );
         cache.spring = Some(spring);
+        // the elastic part: −U'(V) ∂V/∂x and −U'(V) ∂V/∂θ
+        let w1 = (pf.force - pf.nonconservative).norm() / gl;
+        let now = (
+            pf.elastic_energy,
+            -o.grad_x * w1,
+            -o.grad_theta * w1,
+            *x,
+            *rot,
+        );
+        if let Some(l) = last {
+            res.work_residual = audit(&l, now);
+        }
+        cache.last = Some(now);
         res.in_contact = true;
         res.patches = 1;
         res.volume = o.volume;
@@ -557,6 +584,19 @@ impl Wall {
         }
         res
     }
+}
+
+type Audit = (f64, Vector3<f64>, Vector3<f64>, Vector3<f64>, Matrix3<f64>);
+
+/// ΔU + trapezoid work of the elastic force and torque between two evaluations (0 if the
+/// pose did not change: a re-evaluation after a degree switch).
+fn audit(a: &Audit, b: Audit) -> f64 {
+    let dx = b.3 - a.3;
+    let dr = nalgebra::Rotation3::from_matrix_unchecked(b.4 * a.4.transpose()).scaled_axis();
+    if dx == Vector3::zeros() && dr == Vector3::zeros() {
+        return 0.0;
+    }
+    (b.0 - a.0) + 0.5 * (a.1 + b.1).dot(&dx) + 0.5 * (a.2 + b.2).dot(&dr)
 }
 
 /// SHTOOL_WALLDEBUG: one stderr line per wall contact evaluation past the bounding sphere:
