@@ -254,7 +254,7 @@ pub struct WallCache {
     /// Last evaluation's (U, elastic force, elastic torque, centroid, rotation), for the
     /// work audit of `SHTOOL_PAIRDEBUG` (not in restart files).
     #[serde(skip)]
-    pub last: Option<(f64, Vector3<f64>, Vector3<f64>, Vector3<f64>, Matrix3<f64>)>,
+    pub last: Option<Audit>,
 }
 
 /// One per-maximum wall patch of restart files before session 9 (read only).
@@ -586,7 +586,8 @@ impl Wall {
     }
 }
 
-type Audit = (f64, Vector3<f64>, Vector3<f64>, Vector3<f64>, Matrix3<f64>);
+/// (U, elastic force, elastic torque, centroid, rotation) of one evaluation.
+pub type Audit = (f64, Vector3<f64>, Vector3<f64>, Vector3<f64>, Matrix3<f64>);
 
 /// ΔU + trapezoid work of the elastic force and torque between two evaluations (0 if the
 /// pose did not change: a re-evaluation after a degree switch).
