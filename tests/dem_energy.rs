@@ -326,3 +326,64 @@ fn volume_law_against_a_plane_is_a_potential() {
     assert!(worst[0] <= 1e-9, "W {:e}", worst[0]);
     assert!(worst[1] <= 1e-6, "force {:e}", worst[1]);
 }
+
+/// `examples/dem/collision.toml` at safety 0.0125 restarted at step 1385 (fixture: a restart
+/// file of that run), the deep phase where an overlap lobe of B's view has a tangency end:
+/// 45 steps at 192 and at 96 azimuths. The gradient of the quadrature sum must include the
+/// motion of its nodes with the interval ends (before, Leibniz's rule stood in for it and
+/// 192 azimuths lost 1.05e-5 of the energy per step here, 4.7e-4 over these steps).
+#[test]
+fn volume_law_collision_conserves_energy_at_192_azimuths() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let data = root.join("../shared/data");
+    assert!(
+        data.join("sh/nist/ma165/ma165-anm-00002.dat").exists(),
+        "real data missing"
+    );
+    let dir = std::env::temp_dir().join(format!("shtool-dem-192-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(root.join("tests/fixtures/collision-restart-1385.json"))
+        .unwrap()
+        .replace("@DATA@", &data.to_string_lossy())
+        .replace("@DIR@", &dir.to_string_lossy());
+    let restart = dir.join("restart.json");
+    std::fs::write(&restart, text).unwrap();
+    for q in ["192,24", "96,24"] {
+        let out_dir = dir.join(format!("out-{}", q.replace(',', "-")));
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_shtool"))
+            .env("SHTOOL_VOLUME_QUADRATURE", q)
+            .arg("simulate")
+            .arg("--restart")
+            .arg(&restart)
+            .arg("--out")
+            .arg(&out_dir)
+            .arg("--stop-at")
+            .arg("1430")
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let series = std::fs::read_to_string(out_dir.join("series.csv")).unwrap();
+        let mut lines = series.lines();
+        let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let ct = head.iter().position(|h| *h == "total").unwrap();
+        let cc = head.iter().position(|h| *h == "contacts").unwrap();
+        let rows: Vec<Vec<f64>> = lines
+            .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+            .collect();
+        assert!(rows.len() >= 40 && rows.iter().all(|r| r[cc] > 0.0));
+        // the first row is the restart's (192 azimuths): V of the other rule differs from it
+        let t0 = rows[1][ct];
+        let worst = rows[1..]
+            .iter()
+            .map(|r| (r[ct] - t0).abs() / t0)
+            .fold(0.0, f64::max);
+        eprintln!("collision from step 1385, quadrature {q}: worst |Δtotal|/total {worst:.2e}");
+        assert!(worst <= 2e-5, "quadrature {q}: energy drift {worst:e}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

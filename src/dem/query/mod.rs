@@ -2009,6 +2009,10 @@ pub fn contact_pair_with(
             [[x.x, x.y, x.z], [y.x, y.y, y.z]]
         });
         let step = 0.5 * h0;
+        if volume::fd_debug() {
+            volume::fd_report(&ra, Vector3::from(axes[0]), step, "A");
+            volume::fd_report(&rb, Vector3::from(axes[1]), step, "B");
+        }
         let mut nodes: [Vec<volume::VolNode>; 2] = [Vec::new(), Vec::new()];
         let ok = [
             volume::role_nodes(&ra, Vector3::from(axes[0]), step, &mut nodes[0]),

@@ -12,13 +12,15 @@
 //! position to round-off.
 //!
 //! Gradient: for a rigid displacement δy of the other body, the entry point moves by
-//! dt_in = (n_o·δy)/(n_o·u) (n_o the other's outward normal there), and the integrand
-//! vanishes at the interval ends, so ∂V/∂x_other = Σ w t_in² n_o/|n_o·u| and
-//! ∂V/∂θ_other(c) = Σ w t_in² (p − c) × n_o/|n_o·u| (p the entry point): the exact derivative
-//! of the same quadrature sum with the ray directions fixed, up to the Gauss–Legendre error
-//! of the α integrals (the ψ resolution affects V's accuracy, not the consistency of force
-//! and energy). Both origins are used and combined antisymmetrically in `contact_pair_with`,
-//! so the forces on A and B are exact opposites and the torques consistent with them.
+//! dt_in = (n_o·δy)/(n_o·u) (n_o the other's outward normal there), so at fixed ray directions
+//! ∂V/∂x_other = Σ w t_in² n_o/|n_o·u| and ∂V/∂θ_other(c) = Σ w t_in² (p − c) × n_o/|n_o·u|
+//! (p the entry point); the nodes also move with the interval ends (roots of the margin), and
+//! that motion is differentiated through the Gauss–Legendre sum itself (∂V/∂a of the sum,
+//! ∂a/∂y from the margin), so the force is the exact gradient of the computed V whatever the
+//! resolution (Leibniz's rule at the ends, used before, is exact only where the α rule is, and
+//! lost energy at 192 azimuths where h rises steeply at a tangency end). Both origins are used
+//! and combined antisymmetrically in `contact_pair_with`, so the forces on A and B are exact
+//! opposites and the torques consistent with them.
 //! Assumption left: each ray from my origin enters the other body once before my surface.
 
 use super::{Role, tangent_basis};
@@ -48,6 +50,20 @@ fn resolution() -> (usize, usize) {
             .filter(|&(a, b): &(usize, usize)| a >= 4 && b >= 2)
             .unwrap_or((N_PSI, N_ALPHA))
     })
+}
+
+/// Debug switches, read once per process: `SHTOOL_VOLDEBUG` (the grid of each call),
+/// `SHTOOL_VOLFD` ([`fd_report`]), `SHTOOL_VOLFD_K` (its split by azimuth).
+fn debug_flags() -> [bool; 3] {
+    static F: OnceLock<[bool; 3]> = OnceLock::new();
+    *F.get_or_init(|| {
+        ["SHTOOL_VOLDEBUG", "SHTOOL_VOLFD", "SHTOOL_VOLFD_K"].map(|v| std::env::var_os(v).is_some())
+    })
+}
+
+/// Whether `SHTOOL_VOLFD` is set.
+pub(super) fn fd_debug() -> bool {
+    debug_flags()[1]
 }
 
 fn gl() -> &'static GaussLegendre {
@@ -158,6 +174,8 @@ pub(super) struct VolNode {
     /// Contribution to ∂V/∂x_me = −∂V/∂x_other (world): −w t_in² n_o/|n_o·u|, the exact
     /// derivative of `dv` for a rigid displacement of the other body.
     pub dg: Vector3<f64>,
+    /// Azimuth index of the node's ray (debug).
+    pub k: u32,
 }
 
 /// Golden-section iterations of the search for a maximum of the margin between samples.
@@ -393,44 +411,56 @@ pub(super) fn role_nodes(ro: &Role, axis: Vector3<f64>, step: f64, out: &mut Vec
     // Gauss–Legendre nodes on every interval, trapezoid in ψ
     let gq = gl();
     let n = intervals.len() * n_alpha;
+    let w_psi = std::f64::consts::TAU / n_psi as f64;
     let mut node_u = Vec::with_capacity(n);
+    let mut node_ua = Vec::with_capacity(n);
     let mut weight = Vec::with_capacity(n);
-    for &(k, a0, a1) in &intervals {
+    let mut node_k: Vec<u32> = Vec::with_capacity(n);
+    // per node: (interval, s = (α − a0)/L, c = W/(L sin α))
+    let mut node_iv: Vec<(usize, f64, f64)> = Vec::with_capacity(n);
+    for (iv, &(k, a0, a1)) in intervals.iter().enumerate() {
+        let (sp, cp) = psis[k].sin_cos();
+        let radial = e1 * cp + e2 * sp;
         for j in 0..n_alpha {
             // α = a0 + L(3x² − 2x³), x ∈ [0, 1]: where an end is a tangency of the ray to the
             // other's surface, t_in(α) has a square-root end, which this map makes smooth
             let x = 0.5 * (gq.cos_theta[j] + 1.0);
             let l = a1 - a0;
-            let al = a0 + l * x * x * (3.0 - 2.0 * x);
-            let dadx = 6.0 * l * x * (1.0 - x);
-            node_u.push(dir(al, psis[k]));
-            weight
-                .push(0.5 * dadx * gq.weights[j] * al.sin() * std::f64::consts::TAU / n_psi as f64);
+            let sx = x * x * (3.0 - 2.0 * x);
+            let al = a0 + l * sx;
+            let c = 0.5 * 6.0 * x * (1.0 - x) * gq.weights[j] * w_psi;
+            node_k.push(k as u32);
+            let (sa, ca) = al.sin_cos();
+            node_u.push(e * ca + radial * sa);
+            node_ua.push(-e * sa + radial * ca);
+            weight.push(c * l * sa);
+            node_iv.push((iv, sx, c));
         }
     }
-    // probes just inside every interval end that is a crossing: where my surface leaves the
-    // other through the other's far side (the ray entered it earlier), the integrand does
-    // not vanish at the end, and the end's motion enters the gradient (below)
-    let mut ends: Vec<(usize, f64, f64)> = Vec::new(); // (k, α_end, +1 upper / −1 lower)
-    for &(k, a0, a1) in &intervals {
-        // two probes at d and 2d inside: h at the end by linear extrapolation (0 where the
-        // ray enters the other at my surface point, the usual case)
-        let d = 1e-12 * (a1 - a0);
+    // the interval ends that move with the pose (roots of the margin; not the axis, not the
+    // cone's edge): their motion enters the gradient (below)
+    let mut ends: Vec<(usize, f64, f64, usize)> = Vec::new(); // (k, α_end, +1 upper / −1 lower, interval)
+    for (iv, &(k, a0, a1)) in intervals.iter().enumerate() {
         if a0 > 0.0 {
-            ends.push((k, a0, -1.0));
-            node_u.extend([dir(a0 + d, psis[k]), dir(a0 + 2.0 * d, psis[k])]);
-            weight.extend([0.0, 0.0]);
+            ends.push((k, a0, -1.0, iv));
         }
         if a1 < alpha_c {
-            ends.push((k, a1, 1.0));
-            node_u.extend([dir(a1 - d, psis[k]), dir(a1 - 2.0 * d, psis[k])]);
-            weight.extend([0.0, 0.0]);
+            ends.push((k, a1, 1.0, iv));
         }
     }
     let n_gl = n;
-    let n = node_u.len();
+    // my radius and outward normal at the nodes (my SH frame): dr/dα = −r (n·u_α)/(n·u)
     let mut r_me = vec![0.0; n];
-    my_radius(ro, &node_u, &mut r_me);
+    let mut n_me = vec![Vector3::zeros(); n];
+    super::super::nodes::surface_batch(
+        &ro.me.shape.top().evaluator,
+        n,
+        |i| node_u[i].into(),
+        |i, r, _, nn, _| {
+            r_me[i] = r;
+            n_me[i] = Vector3::from(nn);
+        },
+    );
     // t_in: the root of the margin on [0, r] (outside at 0: my origin is outside the other),
     // in s = r − t so that the bracket is [inside, outside]
     let mut slo = vec![0.0; n];
@@ -470,7 +500,7 @@ pub(super) fn role_nodes(ro: &Role, axis: Vector3<f64>, step: f64, out: &mut Vec
     let qs: Vec<Vector3<f64>> = (0..n).map(|i| ro.to_other(&(node_u[i] * tin[i]))).collect();
     let mut nrm = vec![(0.0, 0.0, Vector3::zeros()); n];
     super::eval_other(&ro.other.shape.top().evaluator, &qs, &mut nrm);
-    if std::env::var_os("SHTOOL_VOLDEBUG").is_some() {
+    if debug_flags()[0] {
         // rays with more than one entry into the other before my surface (32 samples)
         let mut multi = 0;
         for i in 0..n {
@@ -520,22 +550,55 @@ pub(super) fn role_nodes(ro: &Role, axis: Vector3<f64>, step: f64, out: &mut Vec
             point: ro.me.origin + ro.me.rot * pt,
             dv: weight[i] * (r * r * r - t * t * t) / 3.0,
             dg: ro.me.rot * (n_o * (-weight[i] * t * t / cosn)),
+            k: node_k[i],
         });
     }
-    // the ends' terms: d/dy ∫_{a0}^{a1} h dα ∋ h(a1) ∂a1/∂y − h(a0) ∂a0/∂y, with the end a root
-    // of the margin m at my surface point x: ∂a/∂y = −m_y/m_α, m_y = −∇_x m (a displacement
-    // y of the other moves x by −y relative to it); central differences
+    // the ends' terms. The nodes sit at α_j = a0 + L s_j with weights W_j = c_j L sin α_j, so
+    // the sum moves with the ends: ∂V/∂a1 = Σ_j [c_j (sin α_j + L cos α_j s_j) h_j + W_j h_α s_j],
+    // ∂V/∂a0 = Σ_j [c_j (−sin α_j + L cos α_j (1 − s_j)) h_j + W_j h_α (1 − s_j)], with
+    // h_α = r² r_α − t² t_α and t_α = −t (n·u_α)/(n·u) for either surface (the exact
+    // derivative of the quadrature sum, not Leibniz's rule, which needs the α rule to be exact
+    // and is not where h rises steeply at a tangency end). An end is a root of the margin m at
+    // my surface point x: ∂a/∂y = −m_y/m_α, m_y = −∇_x m (a displacement y of the other moves x
+    // by −y relative to it); central differences.
     if !ends.is_empty() {
+        let rt = ro.rot.transpose();
+        let mut dvda = vec![[0.0f64; 2]; intervals.len()];
+        for i in 0..n_gl {
+            if outside[i] {
+                continue;
+            }
+            let (iv, sj, c) = node_iv[i];
+            let (_, a0, a1) = intervals[iv];
+            let l = a1 - a0;
+            let (u, ua, r, t) = (node_u[i], node_ua[i], r_me[i], tin[i]);
+            let n_o = rt * nrm[i].2;
+            let slope = |nn: &Vector3<f64>, d: f64| {
+                let c = nn.dot(&u);
+                let c = if c.abs() < 1e-12 {
+                    1e-12f64.copysign(c)
+                } else {
+                    c
+                };
+                -d * nn.dot(&ua) / c
+            };
+            let h = (r * r * r - t * t * t) / 3.0;
+            let h_a = r * r * slope(&n_me[i], r) - t * t * slope(&n_o, t);
+            let al = a0 + l * sj;
+            let (sa, ca) = al.sin_cos();
+            let w = c * l * sa;
+            dvda[iv][1] += c * (sa + l * ca * sj) * h + w * h_a * sj;
+            dvda[iv][0] += c * (-sa + l * ca * (1.0 - sj)) * h + w * h_a * (1.0 - sj);
+        }
         let ne = ends.len();
-        let w_psi = std::f64::consts::TAU / n_psi as f64;
         let da = 1e-7;
         let pts: Vec<(usize, f64)> = ends
             .iter()
-            .flat_map(|&(k, a, _)| [(k, a + da), (k, a - da)])
+            .flat_map(|&(k, a, _, _)| [(k, a + da), (k, a - da)])
             .collect();
         let mut ma = vec![0.0; 2 * ne];
         eval_at(&pts, &mut ma);
-        let us: Vec<Vector3<f64>> = ends.iter().map(|&(k, a, _)| dir(a, psis[k])).collect();
+        let us: Vec<Vector3<f64>> = ends.iter().map(|&(k, a, _, _)| dir(a, psis[k])).collect();
         let mut re = vec![0.0; ne];
         my_radius(ro, &us, &mut re);
         let mut xs = Vec::with_capacity(6 * ne);
@@ -551,25 +614,126 @@ pub(super) fn role_nodes(ro: &Role, axis: Vector3<f64>, step: f64, out: &mut Vec
         }
         let mut mx = vec![0.0; 6 * ne];
         margin(ro, &xs, &mut mx);
-        for (e, &(_, a, sg)) in ends.iter().enumerate() {
-            let h = |i: usize| (r_me[i].powi(3) - tin[i].powi(3)) / 3.0;
-            let hb = (2.0 * h(n_gl + 2 * e) - h(n_gl + 2 * e + 1)) * a.sin();
+        for (e, &(_, _, sg, iv)) in ends.iter().enumerate() {
+            let dv = dvda[iv][if sg > 0.0 { 1 } else { 0 }];
             let m_alpha = (ma[2 * e] - ma[2 * e + 1]) / (2.0 * da);
-            if hb <= 0.0 || m_alpha.abs() < 1e-12 * re[e] {
+            if dv == 0.0 || m_alpha.abs() < 1e-12 * re[e] {
                 continue;
             }
             let eps = 1e-7 * re[e];
             let grad_x = Vector3::from_fn(|ax, _| {
                 (mx[6 * e + 2 * ax] - mx[6 * e + 2 * ax + 1]) / (2.0 * eps)
             });
-            // ∂V/∂y = sg·w_ψ·h·(−m_y/m_α) = sg·w_ψ·h·∇_x m/m_α; dg = −∂V/∂y
-            let dvdy = grad_x * (sg * w_psi * hb / m_alpha);
+            // ∂V/∂y = ∂V/∂a · ∇_x m/m_α; dg = −∂V/∂y
+            let dvdy = grad_x * (dv / m_alpha);
             out.push(VolNode {
                 point: ro.me.origin + ro.me.rot * (us[e] * re[e]),
                 dv: 0.0,
                 dg: ro.me.rot * (-dvdy),
+                k: ends[e].0 as u32,
             });
         }
     }
     true
+}
+
+/// Debug (`SHTOOL_VOLFD=1`): V of one role and its gradient in a translation of the other
+/// against central differences of V; printed to stderr.
+pub(super) fn fd_report(ro: &Role, axis: Vector3<f64>, step: f64, tag: &str) {
+    let mut nodes = Vec::new();
+    if !role_nodes(ro, axis, step, &mut nodes) {
+        eprintln!("VOLFD {tag} origin inside");
+        return;
+    }
+    let v = |nodes: &[VolNode]| nodes.iter().map(|n| n.dv).sum::<f64>();
+    let v0 = v(&nodes);
+    // dV/dy (my frame) for a displacement y of the other: −R_me^T Σ dg
+    let g: Vector3<f64> =
+        -(ro.me.rot.transpose() * nodes.iter().map(|n| n.dg).sum::<Vector3<f64>>());
+    let h = 1e-7 * ro.me.shape.max_radius_about_origin();
+    let mut fd = Vector3::zeros();
+    for k in 0..3 {
+        let mut e = Vector3::zeros();
+        e[k] = h;
+        let at = |s: f64| {
+            let r2 = super::Role {
+                me: ro.me,
+                other: ro.other,
+                rot: ro.rot,
+                shift: ro.shift - ro.rot * (e * s),
+            };
+            let mut nn = Vec::new();
+            role_nodes(&r2, axis, step, &mut nn);
+            v(&nn)
+        };
+        fd[k] = (at(1.0) - at(-1.0)) / (2.0 * h);
+    }
+    if debug_flags()[2] {
+        let per_k = |nodes: &[VolNode], g: bool| {
+            let mut out = std::collections::BTreeMap::<u32, (f64, Vector3<f64>)>::new();
+            for n in nodes {
+                let e = out.entry(n.k).or_insert((0.0, Vector3::zeros()));
+                e.0 += n.dv;
+                if g {
+                    e.1 -= ro.me.rot.transpose() * n.dg;
+                }
+            }
+            out
+        };
+        let base = per_k(&nodes, true);
+        let mut fdk = std::collections::BTreeMap::<u32, Vector3<f64>>::new();
+        for k in 0..3 {
+            let mut e = Vector3::zeros();
+            e[k] = h;
+            let at = |s: f64| {
+                let r2 = super::Role {
+                    me: ro.me,
+                    other: ro.other,
+                    rot: ro.rot,
+                    shift: ro.shift - ro.rot * (e * s),
+                };
+                let mut nn = Vec::new();
+                role_nodes(&r2, axis, step, &mut nn);
+                per_k(&nn, false)
+            };
+            let (p, m) = (at(1.0), at(-1.0));
+            let keys: std::collections::BTreeSet<u32> = p
+                .keys()
+                .chain(m.keys())
+                .chain(base.keys())
+                .copied()
+                .collect();
+            for kk in keys {
+                let d =
+                    (p.get(&kk).map_or(0.0, |x| x.0) - m.get(&kk).map_or(0.0, |x| x.0)) / (2.0 * h);
+                fdk.entry(kk).or_insert(Vector3::zeros())[k] = d;
+            }
+        }
+        for (kk, d) in &fdk {
+            let (vk, gk) = base.get(kk).copied().unwrap_or((0.0, Vector3::zeros()));
+            let err = (gk - d).norm();
+            if err > 1e-4 * g.norm() {
+                eprintln!(
+                    "VOLFD_K {tag} k {kk} V {vk:.6e} grad {:.4e} {:.4e} {:.4e} fd {:.4e} {:.4e} {:.4e} err {:.2e}",
+                    gk.x,
+                    gk.y,
+                    gk.z,
+                    d.x,
+                    d.y,
+                    d.z,
+                    err / g.norm()
+                );
+            }
+        }
+    }
+    eprintln!(
+        "VOLFD {tag} V {v0:.9e} grad {:.6e} {:.6e} {:.6e} fd {:.6e} {:.6e} {:.6e} rel {:.2e}",
+        g.x,
+        g.y,
+        g.z,
+        fd.x,
+        fd.y,
+        fd.z,
+        (g - fd).norm() / fd.norm()
+    );
 }
