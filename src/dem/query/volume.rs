@@ -28,28 +28,32 @@ use crate::math::GaussLegendre;
 use nalgebra::Vector3;
 use std::sync::OnceLock;
 
-/// Default azimuths ψ and Gauss–Legendre points per inside interval in α (the azimuthal rule
-/// limits the accuracy of V on real grains; see `docs/contact.md`).
-const N_PSI: usize = 96;
-const N_ALPHA: usize = 24;
+/// Azimuths ψ and Gauss–Legendre points per inside interval in α at the top degree N of the
+/// pair: 4N + 16 azimuths (32 to 96) and N + 4 points (16 to 24), so 96 and 24 at degree 20
+/// and 32 and 16 at degree 4, fixed for a pair of shapes (V is one smooth function of the pose
+/// while the degrees stay). The azimuthal rule limits the accuracy of V on real grains (see
+/// `docs/contact.md`), not the consistency of V and its gradient.
+fn default_resolution(degree: usize) -> (usize, usize) {
+    ((4 * degree + 16).clamp(32, 96), (degree + 4).clamp(16, 24))
+}
 /// Root-finding iterations (Illinois false position; each bracket shrinks superlinearly, so
 /// the roots are at round-off well before this).
 const ROOT_ITERS: usize = 40;
 
-/// Quadrature resolution (ψ azimuths, α Gauss–Legendre points); `SHTOOL_VOLUME_QUADRATURE=P,A`
-/// overrides the default for convergence studies.
-fn resolution() -> (usize, usize) {
-    static R: OnceLock<(usize, usize)> = OnceLock::new();
-    *R.get_or_init(|| {
+/// Quadrature resolution (ψ azimuths, α Gauss–Legendre points) at top degree `degree`;
+/// `SHTOOL_VOLUME_QUADRATURE=P,A` overrides it for convergence studies.
+fn resolution(degree: usize) -> (usize, usize) {
+    static R: OnceLock<Option<(usize, usize)>> = OnceLock::new();
+    R.get_or_init(|| {
         std::env::var("SHTOOL_VOLUME_QUADRATURE")
             .ok()
             .and_then(|v| {
                 let (a, b) = v.split_once(',')?;
                 Some((a.trim().parse().ok()?, b.trim().parse().ok()?))
             })
-            .filter(|&(a, b): &(usize, usize)| a >= 4 && b >= 2)
-            .unwrap_or((N_PSI, N_ALPHA))
+            .filter(|&(a, b): &(usize, usize)| a >= 4 && (2..=64).contains(&b))
     })
+    .unwrap_or_else(|| default_resolution(degree))
 }
 
 /// Debug switches, read once per process: `SHTOOL_VOLDEBUG` (the grid of each call),
@@ -66,51 +70,59 @@ pub(super) fn fd_debug() -> bool {
     debug_flags()[1]
 }
 
-fn gl() -> &'static GaussLegendre {
-    static G: OnceLock<GaussLegendre> = OnceLock::new();
-    G.get_or_init(|| GaussLegendre::new(resolution().1))
+/// The n-point Gauss–Legendre rule (2 ≤ n ≤ 64), built once.
+fn gl(n: usize) -> &'static GaussLegendre {
+    static G: [OnceLock<GaussLegendre>; 65] = [const { OnceLock::new() }; 65];
+    G[n.clamp(2, 64)].get_or_init(|| GaussLegendre::new(n.clamp(2, 64)))
 }
 
 /// Illinois false-position root search of `f` on the brackets [lo, hi] (f(lo) > 0 ≥ f(hi)),
-/// all brackets at once; `f(xs, out)` evaluates a batch. Returns the roots in `lo`.
+/// all brackets at once; `f(idx, xs, out)` evaluates bracket `idx[j]` at `xs[j]`, only the
+/// brackets still open (a bracket closes at relative width 1e-15 or at a zero). Returns the
+/// roots in `lo`.
 fn illinois(
     lo: &mut [f64],
     hi: &mut [f64],
     flo: &mut [f64],
     fhi: &mut [f64],
-    x: &mut [f64],
-    fx: &mut [f64],
-    mut f: impl FnMut(&[f64], &mut [f64]),
+    mut f: impl FnMut(&[usize], &[f64], &mut [f64]),
 ) {
     let n = lo.len();
     let mut side = vec![0i8; n];
+    let mut last = vec![f64::NAN; n];
+    let mut act: Vec<usize> = (0..n).collect();
+    let mut x = vec![0.0; n];
+    let mut fx = vec![0.0; n];
     for _ in 0..ROOT_ITERS {
-        let mut open = false;
-        for i in 0..n {
+        let mut m = 0;
+        for j in 0..act.len() {
+            let i = act[j];
             let w = hi[i] - lo[i];
-            x[i] = if w.abs() > 1e-15 * hi[i].abs().max(lo[i].abs()) && flo[i] != fhi[i] {
-                open = true;
+            if w.abs() > 1e-15 * hi[i].abs().max(lo[i].abs()) && flo[i] != fhi[i] {
                 let t = lo[i] + w * flo[i] / (flo[i] - fhi[i]);
-                t.clamp(lo[i].min(hi[i]), lo[i].max(hi[i]))
-            } else {
-                0.5 * (lo[i] + hi[i])
-            };
+                act[m] = i;
+                x[m] = t.clamp(lo[i].min(hi[i]), lo[i].max(hi[i]));
+                m += 1;
+            }
         }
-        if !open {
+        act.truncate(m);
+        if m == 0 {
             break;
         }
-        f(x, fx);
-        for i in 0..n {
-            if fx[i] > 0.0 {
-                lo[i] = x[i];
-                flo[i] = fx[i];
+        f(&act, &x[..m], &mut fx[..m]);
+        for j in 0..m {
+            let i = act[j];
+            last[i] = x[j];
+            if fx[j] > 0.0 {
+                lo[i] = x[j];
+                flo[i] = fx[j];
                 if side[i] == 1 {
                     fhi[i] *= 0.5;
                 }
                 side[i] = 1;
             } else {
-                hi[i] = x[i];
-                fhi[i] = fx[i];
+                hi[i] = x[j];
+                fhi[i] = fx[j];
                 if side[i] == -1 {
                     flo[i] *= 0.5;
                 }
@@ -118,13 +130,19 @@ fn illinois(
             }
         }
     }
+    let mut still_open = vec![false; n];
+    for &i in &act {
+        still_open[i] = true;
+    }
     for i in 0..n {
         lo[i] = if flo[i] == 0.0 {
             lo[i]
         } else if fhi[i] == 0.0 {
             hi[i]
+        } else if still_open[i] && last[i].is_finite() {
+            last[i].clamp(lo[i].min(hi[i]), lo[i].max(hi[i]))
         } else {
-            x[i].clamp(lo[i].min(hi[i]), lo[i].max(hi[i]))
+            0.5 * (lo[i] + hi[i])
         };
     }
 }
@@ -179,7 +197,7 @@ pub(super) struct VolNode {
 }
 
 /// Golden-section iterations of the search for a maximum of the margin between samples.
-const GOLDEN_ITERS: usize = 48;
+const GOLDEN_ITERS: usize = 40;
 
 /// The overlap volume of the pair as quadrature nodes, from my SH origin, over the cone of my
 /// directions about `axis` (fixed in my SH frame) that covers the other's certified bounding
@@ -221,19 +239,35 @@ pub(super) fn role_nodes(ro: &Role, axis: Vector3<f64>, step: f64, out: &mut Vec
     let alpha_at = |j: usize| {
         if j >= n_s { alpha_c } else { j as f64 * step }
     };
-    let (n_psi, n_alpha) = resolution();
+    let (n_psi, n_alpha) = resolution(
+        ro.me
+            .shape
+            .top()
+            .evaluator
+            .degree()
+            .max(ro.other.shape.top().evaluator.degree()),
+    );
     let psis: Vec<f64> = (0..n_psi)
         .map(|k| std::f64::consts::TAU * k as f64 / n_psi as f64)
         .collect();
     // margins at the samples, m[k·(n_s + 1) + j], j = 0 the axis
     let stride = n_s + 1;
     let mut m = vec![0.0; n_psi * stride];
+    // the margin at my surface points in the directions (azimuth k, α), 8 at a time
     let eval_at = |pts: &[(usize, f64)], out_m: &mut [f64]| {
-        let us: Vec<Vector3<f64>> = pts.iter().map(|&(k, a)| dir(a, psis[k])).collect();
-        let mut rr = vec![0.0; us.len()];
-        my_radius(ro, &us, &mut rr);
-        let ps: Vec<Vector3<f64>> = us.iter().zip(&rr).map(|(u, r)| u * *r).collect();
-        margin(ro, &ps, out_m);
+        let mut us = [Vector3::zeros(); 8];
+        let mut rr = [0.0; 8];
+        for (ci, chunk) in pts.chunks(8).enumerate() {
+            let l = chunk.len();
+            for (u, &(k, a)) in us.iter_mut().zip(chunk) {
+                *u = dir(a, psis[k]);
+            }
+            my_radius(ro, &us[..l], &mut rr[..l]);
+            for i in 0..l {
+                us[i] *= rr[i];
+            }
+            margin(ro, &us[..l], &mut out_m[ci * 8..ci * 8 + l]);
+        }
     };
     {
         let pts: Vec<(usize, f64)> = (0..n_psi)
@@ -306,34 +340,41 @@ pub(super) fn role_nodes(ro: &Role, axis: Vector3<f64>, step: f64, out: &mut Vec
             f1[i] *= sgn[i];
             f2[i] *= sgn[i];
         }
+        // a window stays open until a point of the other sign is found (any such point seeds
+        // the same roots) or the search has converged
+        let mut act: Vec<usize> = (0..ns).filter(|&i| f1[i] <= 0.0 && f2[i] <= 0.0).collect();
         let mut fnew = vec![0.0; ns];
         let mut pts = vec![(0usize, 0.0f64); ns];
         let mut left = vec![false; ns];
         for _ in 0..GOLDEN_ITERS {
-            for i in 0..ns {
+            if act.is_empty() {
+                break;
+            }
+            for (j, &i) in act.iter().enumerate() {
                 left[i] = f1[i] > f2[i];
                 if left[i] {
                     b[i] = x2[i];
                     x2[i] = x1[i];
                     f2[i] = f1[i];
                     x1[i] = b[i] - g * (b[i] - a[i]);
-                    pts[i] = (sus[i].0, x1[i]);
+                    pts[j] = (sus[i].0, x1[i]);
                 } else {
                     a[i] = x1[i];
                     x1[i] = x2[i];
                     f1[i] = f2[i];
                     x2[i] = a[i] + g * (b[i] - a[i]);
-                    pts[i] = (sus[i].0, x2[i]);
+                    pts[j] = (sus[i].0, x2[i]);
                 }
             }
-            eval_at(&pts, &mut fnew);
-            for i in 0..ns {
+            eval_at(&pts[..act.len()], &mut fnew[..act.len()]);
+            for (j, &i) in act.iter().enumerate() {
                 if left[i] {
-                    f1[i] = sgn[i] * fnew[i];
+                    f1[i] = sgn[i] * fnew[j];
                 } else {
-                    f2[i] = sgn[i] * fnew[i];
+                    f2[i] = sgn[i] * fnew[j];
                 }
             }
+            act.retain(|&i| f1[i] <= 0.0 && f2[i] <= 0.0);
         }
         for i in 0..ns {
             let (xs, gs) = if f1[i] > f2[i] {
@@ -363,21 +404,17 @@ pub(super) fn role_nodes(ro: &Role, axis: Vector3<f64>, step: f64, out: &mut Vec
     }
     let nb = b_k.len();
     if nb > 0 {
-        let mut x = vec![0.0; nb];
-        let mut fx = vec![0.0; nb];
         let mut pts = vec![(0usize, 0.0f64); nb];
         illinois(
             &mut b_lo,
             &mut b_hi,
             &mut b_flo,
             &mut b_fhi,
-            &mut x,
-            &mut fx,
-            |al, o| {
-                for i in 0..nb {
-                    pts[i] = (b_k[i], al[i]);
+            |idx, al, o| {
+                for (j, &i) in idx.iter().enumerate() {
+                    pts[j] = (b_k[i], al[j]);
                 }
-                eval_at(&pts, o);
+                eval_at(&pts[..idx.len()], o);
             },
         );
     }
@@ -409,7 +446,7 @@ pub(super) fn role_nodes(ro: &Role, axis: Vector3<f64>, step: f64, out: &mut Vec
         return true;
     }
     // Gauss–Legendre nodes on every interval, trapezoid in ψ
-    let gq = gl();
+    let gq = gl(n_alpha);
     let n = intervals.len() * n_alpha;
     let w_psi = std::f64::consts::TAU / n_psi as f64;
     let mut node_u = Vec::with_capacity(n);
@@ -477,22 +514,12 @@ pub(super) fn role_nodes(ro: &Role, axis: Vector3<f64>, step: f64, out: &mut Vec
     fslo.iter_mut().for_each(|f| *f = f.max(0.0));
     let mut fshi = vec![m0[0]; n];
     let mut p = vec![Vector3::zeros(); n];
-    let mut sx = vec![0.0; n];
-    let mut fsx = vec![0.0; n];
-    illinois(
-        &mut slo,
-        &mut shi,
-        &mut fslo,
-        &mut fshi,
-        &mut sx,
-        &mut fsx,
-        |ss, o| {
-            for i in 0..n {
-                p[i] = node_u[i] * (r_me[i] - ss[i]);
-            }
-            margin(ro, &p, o);
-        },
-    );
+    illinois(&mut slo, &mut shi, &mut fslo, &mut fshi, |idx, ss, o| {
+        for (j, &i) in idx.iter().enumerate() {
+            p[j] = node_u[i] * (r_me[i] - ss[j]);
+        }
+        margin(ro, &p[..idx.len()], o);
+    });
     let tin: Vec<f64> = (0..n)
         .map(|i| (r_me[i] - slo[i]).clamp(0.0, r_me[i]))
         .collect();
