@@ -408,6 +408,77 @@ fn overlap_volume_matches_quasi_monte_carlo_on_real_pairs() {
     assert!(worst <= 0.01, "worst relative volume difference {worst:e}");
 }
 
+/// The overlap volume at the contact degree of the fidelity rules (degree 4, the default
+/// quadrature of that degree: 32 azimuths, 16 points per interval) against quasi-Monte-Carlo
+/// on real pairs (ma165 1 and 2) at 0.98 and 0.96 of the touching distance.
+#[test]
+fn overlap_volume_at_degree_4_matches_quasi_monte_carlo() {
+    let density = shtool::dem::rigid_shape::DEFAULT_DENSITY;
+    let a = plan(&nist("ma165", 1, 4), density);
+    let b = plan(&nist("ma165", 2, 4), density);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+    let model = ContactModel {
+        compute_volume: true,
+        ..Default::default()
+    };
+    let (da, db) = (dense_surface(&a, 40), dense_surface(&b, 40));
+    let (fa, fb) = (dense_surface(&a, 80), dense_surface(&b, 80));
+    let mut worst = 0.0f64;
+    for frac in [0.98, 0.96] {
+        let mut n = 0;
+        while n < 3 {
+            let pa = Pose::new(Vector3::zeros(), random_rotation(&mut rng));
+            let rb = random_rotation(&mut rng);
+            let e = random_unit(&mut rng);
+            let Some(s) = touching_distance(&a, &da, &pa, &b, &db, rb, e, 1e-6) else {
+                continue;
+            };
+            let pb = Pose::new(e * (frac * s), rb);
+            let r = contact_pair_with(
+                &a,
+                &state(pa),
+                &b,
+                &state(pb),
+                &model,
+                0.0,
+                &mut PairCache::default(),
+                &mut ContactScratch::default(),
+                &DetectOptions::default(),
+            )
+            .unwrap();
+            if !r.in_contact {
+                continue;
+            }
+            let (mut lo, mut hi) = (
+                Vector3::repeat(f64::INFINITY),
+                Vector3::repeat(f64::NEG_INFINITY),
+            );
+            for (sh, pts, p, other, po) in [(&a, &fa, &pa, &b, &pb), (&b, &fb, &pb, &a, &pa)] {
+                let (o, m) = sh.sh_frame(p);
+                for x in pts.iter().map(|x| o + m * x) {
+                    if other.contains_body(&po.inverse_transform_point(&x)) {
+                        lo = lo.inf(&x);
+                        hi = hi.sup(&x);
+                    }
+                }
+            }
+            let spacing = std::f64::consts::PI / 80.0
+                * a.max_radius_about_origin().max(b.max_radius_about_origin());
+            let pad = Vector3::repeat(2.0 * spacing);
+            let (vq, inside) = qmc_overlap_volume(&a, &pa, &b, &pb, lo - pad, hi + pad, 400_000);
+            let v: f64 = r.patches.iter().map(|p| p.overlap_volume).sum();
+            let rel = (v - vq).abs() / vq;
+            eprintln!(
+                "degree 4, {frac} of touching: quadrature {v:.6e}, QMC {vq:.6e} ({inside} points), relative {rel:.2e}"
+            );
+            worst = worst.max(rel);
+            n += 1;
+        }
+    }
+    eprintln!("degree 4: worst relative volume difference {worst:.2e}");
+    assert!(worst <= 0.01, "worst relative volume difference {worst:e}");
+}
+
 #[test]
 fn deep_grazing_and_coincident_poses_are_finite() {
     let a = plan(&nist("ma165", 6, 10), 24);
