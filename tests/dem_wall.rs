@@ -92,7 +92,10 @@ fn sphere_on_a_plane_is_the_cap() {
         );
         let bound = if delta < 2e-3 { 0.15 } else { 1.5e-2 };
         assert!(worst <= bound, "δ/R = {delta}: V {worst:e}");
-        assert!(fe <= 3.0 * bound + 0.6 * delta, "δ/R = {delta}: force {fe:e}");
+        assert!(
+            fe <= 3.0 * bound + 0.6 * delta,
+            "δ/R = {delta}: force {fe:e}"
+        );
     }
 }
 
