@@ -148,13 +148,18 @@ impl DetectionCache {
     /// Largest displacement, since the detection, of a point of A's (B's) bounding sphere
     /// about its SH origin seen in B's (A's) SH frame, for the current map A → B.
     fn motion(&self, rot: &Matrix3<f64>, shift: &Vector3<f64>, ra: f64, rb: f64) -> f64 {
-        let r0 = Matrix3::from_fn(|i, j| self.rotation[i][j]);
-        let s0 = Vector3::from(self.shift);
-        let m_a = (rot - r0).norm() * ra + (shift - s0).norm();
-        let m_b = (rot.transpose() - r0.transpose()).norm() * rb
-            + (rot.transpose() * shift - r0.transpose() * s0).norm();
-        m_a.max(m_b)
+        map_motion(&self.rotation, &self.shift, rot, shift, ra, rb)
     }
+}
+
+/// An upper bound of the operator norm ‖M‖₂ of any 3 × 3 matrix: √ of the largest
+/// Gershgorin row sum of MᵀM (≥ its largest eigenvalue), with relative slack 1e-12. For a
+/// difference of two rotations θ apart it is 1 … 1.17 × the exact 2 sin(θ/2), where the
+/// Frobenius norm is √2 × it.
+fn op_norm_bound(m: &Matrix3<f64>) -> f64 {
+    let g = m.transpose() * m;
+    let row = |i: usize| g[(i, 0)].abs() + g[(i, 1)].abs() + g[(i, 2)].abs();
+    row(0).max(row(1)).max(row(2)).sqrt() * (1.0 + 1e-12)
 }
 
 /// One contact patch.
@@ -1170,7 +1175,7 @@ fn deepest_in_patch(
 
 /// Largest displacement of a point of A's (B's) bounding sphere (radius `ra`, `rb` about its
 /// SH origin) seen in B's (A's) SH frame between the map A → B (`r0`, `s0`) and (`rot`,
-/// `shift`) (‖·‖_F ≥ the operator norm).
+/// `shift`) ([`op_norm_bound`] of the change of the rotation).
 fn map_motion(
     r0: &[[f64; 3]; 3],
     s0: &[f64; 3],
@@ -1181,9 +1186,10 @@ fn map_motion(
 ) -> f64 {
     let r0 = Matrix3::from_fn(|i, j| r0[i][j]);
     let s0 = Vector3::from(*s0);
-    let m_a = (rot - r0).norm() * ra + (shift - s0).norm();
-    let m_b = (rot.transpose() - r0.transpose()).norm() * rb
-        + (rot.transpose() * shift - r0.transpose() * s0).norm();
+    // ‖Mᵀ‖₂ = ‖M‖₂
+    let dr = op_norm_bound(&(rot - r0));
+    let m_a = dr * ra + (shift - s0).norm();
+    let m_b = dr * rb + (rot.transpose() * shift - r0.transpose() * s0).norm();
     m_a.max(m_b)
 }
 
@@ -2196,4 +2202,37 @@ fn apply_laws(
         return Err(DemError::NonFinite("a contact force is not finite".into()));
     }
     Ok(res)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::UnitQuaternion;
+
+    /// `op_norm_bound` against the largest singular value (SVD), and its ratio to the exact
+    /// ‖R − R0‖₂ = 2 sin(θ/2) of two rotations θ apart.
+    #[test]
+    fn op_norm_bound_is_above_the_largest_singular_value() {
+        let mut worst_rot = 0.0f64;
+        for k in 0..200 {
+            let t = k as f64;
+            let m =
+                Matrix3::from_fn(|i, j| ((t + 1.0) * (i as f64 + 0.3) * (j as f64 + 1.7)).sin());
+            let s = m.svd(false, false).singular_values.max();
+            let b = op_norm_bound(&m);
+            assert!(b >= s && b <= s * 3f64.sqrt() * (1.0 + 1e-9), "{b} vs {s}");
+            let axis = Vector3::new(t.sin(), (2.0 * t).cos(), 0.3 + t.cos()).normalize();
+            let theta = 1e-6 * (1.0 + t);
+            let r0 = UnitQuaternion::from_scaled_axis(Vector3::new(0.2, -0.4, 0.9) * (t * 0.1));
+            let r = UnitQuaternion::from_scaled_axis(axis * theta) * r0;
+            let d = r.to_rotation_matrix().matrix() - r0.to_rotation_matrix().matrix();
+            let exact = 2.0 * (0.5 * theta).sin();
+            let b = op_norm_bound(&d);
+            assert!(b >= exact * (1.0 - 1e-8), "{b} vs {exact}");
+            worst_rot = worst_rot.max(b / exact);
+        }
+        // Gershgorin on (R − R0)ᵀ(R − R0) = 2(1 − cos θ)(I − nnᵀ): the largest row sum is at
+        // most (1 + √3)/2 times its eigenvalue, so the bound is ≤ 1.17 × the exact norm
+        assert!(worst_rot < 1.17, "{worst_rot}");
+    }
 }
