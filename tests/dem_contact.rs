@@ -585,11 +585,25 @@ fn warm_detection_matches_full_detection_along_a_trajectory() {
         track_steps: 0,
         ..Default::default()
     };
-    warm_against_full(&kept_only, 1e-12, false);
-    warm_against_full(&DetectOptions::default(), 1e-6, true);
+    let fast = (1.003, 0.988, 60, 2e-4);
+    warm_against_full(&kept_only, 1e-12, false, fast);
+    warm_against_full(&DetectOptions::default(), 1e-6, true, fast);
+    // a slow approach (the motion per call below the clearance): windows without patches
+    // carry the pair up to the contact, which must start at the same call
+    let slow = (1.006, 0.996, 120, 2e-5);
+    let clear = warm_against_full(&DetectOptions::default(), 1e-6, true, slow);
+    assert!(clear >= 20, "only {clear} calls out of contact in a window");
 }
 
-fn warm_against_full(warm_opts: &DetectOptions, tol: f64, tracking: bool) {
+/// Along two trajectories (scale of the touching distance from `f0` to `f1` in `n` calls, a
+/// rotation of `rot` rad per call), `warm_opts` with a carried cache against full detections;
+/// returns the calls out of contact made in a window without patches.
+fn warm_against_full(
+    warm_opts: &DetectOptions,
+    tol: f64,
+    tracking: bool,
+    (f0, f1, n, rot): (f64, f64, usize, f64),
+) -> usize {
     let a = plan(&nist("ma165", 3, 10), 32);
     let b = plan(&nist("ma165", 4, 10), 32);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
@@ -599,18 +613,20 @@ fn warm_against_full(warm_opts: &DetectOptions, tol: f64, tracking: bool) {
         ..Default::default()
     };
     let (mut steps, mut reused, mut tracked, mut worst) = (0, 0, 0, 0.0f64);
+    // calls of a window without patches (no detection) before and after the contact
+    let mut clear = 0;
     for _ in 0..2 {
         let e = random_unit(&mut rng);
         let s = touching_at_identity(&a, &b, e, 40, 1e-7);
         let axis = random_unit(&mut rng);
         let (mut cw, mut cc) = (PairCache::default(), PairCache::default());
         let mut scratch = ContactScratch::default();
-        for k in 0..60 {
-            let f = 1.003 - 0.015 * k as f64 / 59.0;
+        for k in 0..n {
+            let f = f0 + (f1 - f0) * k as f64 / (n - 1) as f64;
             let sb = BodyState {
                 pose: Pose::new(
                     e * (s * f),
-                    nalgebra::UnitQuaternion::from_scaled_axis(axis * (2e-4 * k as f64)),
+                    nalgebra::UnitQuaternion::from_scaled_axis(axis * (rot * k as f64)),
                 ),
                 velocity: -e * 0.01,
                 angular_velocity: axis * 0.2,
@@ -633,6 +649,7 @@ fn warm_against_full(warm_opts: &DetectOptions, tol: f64, tracking: bool) {
                 .unwrap();
             assert_eq!(w.in_contact, c.in_contact, "step {k}");
             assert_eq!(w.patches.len(), c.patches.len(), "step {k}");
+            clear += (w.tracked && !c.in_contact) as usize;
             if c.in_contact {
                 steps += 1;
                 reused += w.reused_detection as usize;
@@ -646,7 +663,7 @@ fn warm_against_full(warm_opts: &DetectOptions, tol: f64, tracking: bool) {
         }
     }
     eprintln!(
-        "coherence: {steps} contact steps, {reused} reused, {tracked} tracked, worst relative {worst:e}"
+        "coherence: {steps} contact steps, {reused} reused, {tracked} tracked, worst relative {worst:e}; {clear} calls out of contact in a window"
     );
     assert!(steps >= 40, "only {steps} steps in contact");
     assert!(
@@ -659,9 +676,10 @@ fn warm_against_full(warm_opts: &DetectOptions, tol: f64, tracking: bool) {
             "only {tracked} of {steps} steps tracked"
         );
     } else {
-        assert_eq!(tracked, 0);
+        assert_eq!(tracked + clear, 0);
     }
     assert!(worst <= tol, "warm and full detection differ by {worst:e}");
+    clear
 }
 
 #[test]

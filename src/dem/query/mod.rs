@@ -1245,72 +1245,119 @@ pub struct TrackCache {
     pub margin: f64,
     /// Calls left in the window.
     pub steps_left: u32,
-    /// One entry per patch of [`PairCache::patches`], same order.
+    /// One entry per patch of [`PairCache::patches`], same order (none: a window of a pair
+    /// not in contact).
     pub patches: Vec<TrackedPatch>,
+    /// The kept top-level nodes outside the patches' neighbourhoods at the window's detection
+    /// (nodes of A, nodes of B): when the motion passes the allowance they are tested again
+    /// at the current pose for a new allowance from there. `None` (restart files of earlier
+    /// versions): the window closes instead.
+    #[serde(default)]
+    pub watch: Option<[Vec<u32>; 2]>,
 }
 
-/// The largest motion allowance ≤ `mu` under which every kept node of role `ro` outside the
-/// patches' neighbourhoods (farther than `link` from every asperity) stays cleared
-/// ([`TrackCache`]); 0 when one is not cleared now.
+/// The kept nodes of role `ro` outside the patches' neighbourhoods (farther than `link` from
+/// every asperity of that role's side), into `out`.
+fn watch_nodes(ro: &Role, kept: &[u32], asps: &[Asperity], link: f64, out: &mut Vec<u32>) {
+    let nodes = &ro.me.shape.top().nodes.nodes;
+    let l2 = link * link;
+    out.clear();
+    for &j in kept {
+        let x = ro.me.origin + ro.me.rot * Vector3::from(nodes[j as usize].point);
+        if asps.iter().all(|a| (a.world - x).norm_squared() > l2) {
+            out.push(j);
+        }
+    }
+}
+
+/// The largest motion allowance ≤ `mu` under which every top-level node `watch` of role `ro`
+/// stays cleared from the current pose on ([`TrackCache`]); 0 when one is not cleared now. A
+/// node whose ball inflated by `mu` passes the cap test needs no evaluation; a cell whose own
+/// bound would hold the allowance below a tenth of `mu` is split in four (at most 3 times) and
+/// the parts are tested the same way.
 fn track_safe(
     ro: &Role,
-    kept: &[u32],
-    asps: &[Asperity],
-    link: f64,
+    watch: &[u32],
     mu: f64,
     certified: bool,
-    cands: &mut Vec<Cand>,
+    scratch: &mut ContactScratch,
 ) -> f64 {
-    let mut allowed = mu;
+    const SPLITS: usize = 3;
     let me = ro.me.shape;
     let other = ro.other.shape;
+    let omap = &other.top().map;
     let tb = TopBounds::of(me, other);
     let s2_o = other.top().bounds.second;
-    let l2 = link * link;
+    let mut cands = std::mem::take(&mut scratch.next);
+    let mut split = std::mem::take(&mut scratch.cand);
+    let mut cells = std::mem::take(&mut scratch.cells);
     cands.clear();
-    for &j in kept {
+    for &j in watch {
         let n = &me.top().nodes.nodes[j as usize];
-        let x = ro.me.origin + ro.me.rot * Vector3::from(n.point);
-        if asps.iter().all(|a| (a.world - x).norm_squared() > l2) {
+        let q = ro.to_other(&Vector3::from(n.ball_centre));
+        if !cap_clear(omap, &q, n.ball_radius + mu) {
             cands.push(cand_of(n));
         }
     }
     let mut qs = [Vector3::zeros(); 8];
     let mut out = [(0.0, 0.0, Vector3::zeros()); 8];
-    for chunk in cands.chunks(8) {
-        for (k, c) in chunk.iter().enumerate() {
-            qs[k] = ro.to_other(&c.centre);
+    let mut allowed = mu;
+    'levels: for depth in 0..=SPLITS {
+        split.clear();
+        for chunk in cands.chunks(8) {
+            for (k, c) in chunk.iter().enumerate() {
+                qs[k] = ro.to_other(&c.centre);
+            }
+            eval_other(
+                &other.top().evaluator,
+                &qs[..chunk.len()],
+                &mut out[..chunk.len()],
+            );
+            for (k, c) in chunk.iter().enumerate() {
+                let q = qs[k];
+                let d = q.norm();
+                let (r, gn, n) = out[k];
+                if d < r || d - c.rho - mu <= 0.0 {
+                    allowed = 0.0;
+                    break 'levels;
+                }
+                let slack = 1e-12 * (r + d);
+                let alpha = ((c.rho + mu) / d).min(1.0).asin();
+                let ball = r + alpha * gn + 0.5 * alpha * alpha * s2_o - (d - c.rho - mu) + slack;
+                if ball < 0.0 {
+                    continue;
+                }
+                // Λ at the largest allowance (it grows with μ): μ ≤ −bound / (2Λ) keeps the node
+                let w = q / d;
+                let beta = (mu / (d - c.rho)).min(1.0).asin();
+                let lip = 1.0 + (gn + beta * s2_o) / (d - mu);
+                let (p2, first) = second_order_bound(ro, c, &tb, r - d, d, &w, r, gn, &n);
+                let bound = if certified { p2 } else { p2.min(first) } + slack;
+                let a = (-bound / (2.0 * lip)).max(0.0);
+                if a < 0.1 * mu && depth < SPLITS {
+                    split.push(*c);
+                    continue;
+                }
+                allowed = allowed.min(a);
+                if allowed <= 0.0 {
+                    break 'levels;
+                }
+            }
         }
-        eval_other(
-            &other.top().evaluator,
-            &qs[..chunk.len()],
-            &mut out[..chunk.len()],
-        );
-        for (k, c) in chunk.iter().enumerate() {
-            let q = qs[k];
-            let d = q.norm();
-            let (r, gn, n) = out[k];
-            if d < r || d - c.rho - mu <= 0.0 {
-                return 0.0;
-            }
-            let slack = 1e-12 * (r + d);
-            let alpha = ((c.rho + mu) / d).min(1.0).asin();
-            let ball = r + alpha * gn + 0.5 * alpha * alpha * s2_o - (d - c.rho - mu) + slack;
-            if ball < 0.0 {
-                continue;
-            }
-            // Λ at the largest allowance (it grows with μ): μ ≤ −bound / (2Λ) keeps the node
-            let w = q / d;
-            let beta = (mu / (d - c.rho)).min(1.0).asin();
-            let lip = 1.0 + (gn + beta * s2_o) / (d - mu);
-            let (p2, first) = second_order_bound(ro, c, &tb, r - d, d, &w, r, gn, &n);
-            let bound = if certified { p2 } else { p2.min(first) } + slack;
-            allowed = allowed.min((-bound / (2.0 * lip)).max(0.0));
-            if allowed <= 0.0 {
-                return 0.0;
-            }
+        if split.is_empty() {
+            break;
         }
+        cells.clear();
+        for c in &split {
+            cells.extend_from_slice(&c.cell.quarters());
+        }
+        cands.clear();
+        sub_cands(me, &cells, &mut cands);
+        cands.retain(|c| !cap_clear(omap, &ro.to_other(&c.centre), c.rho + mu));
     }
+    scratch.next = cands;
+    scratch.cand = split;
+    scratch.cells = cells;
     allowed
 }
 
@@ -1349,6 +1396,7 @@ fn patch_frame(
 /// of steps, motion above its allowance, a patch whose roles changed sign): the caller then
 /// runs a detection.
 #[allow(clippy::too_many_arguments)]
+#[allow(clippy::too_many_arguments)]
 fn track_geos(
     sa: &Side,
     sb: &Side,
@@ -1356,6 +1404,8 @@ fn track_geos(
     opts: &DetectOptions,
     counts: [u32; 2],
     h0: f64,
+    link: f64,
+    scratch: &mut ContactScratch,
 ) -> Option<Vec<PatchGeo>> {
     let (a, b) = (sa.shape, sb.shape);
     let ra = Role::new(sa, sb);
@@ -1366,11 +1416,25 @@ fn track_geos(
         return None;
     }
     let t = cache.track.as_mut()?;
-    if t.steps_left == 0
-        || t.patches.len() != cache.patches.len()
-        || map_motion(&t.rotation, &t.shift, &ra.rot, &ra.shift, rad_a, rad_b) > t.margin
-    {
+    if t.steps_left == 0 || t.patches.len() != cache.patches.len() {
         return None;
+    }
+    if map_motion(&t.rotation, &t.shift, &ra.rot, &ra.shift, rad_a, rad_b) > t.margin {
+        // the allowance is used up: test the watched nodes again at this pose (the window's
+        // call count runs on, so a detection still comes every `track_steps` calls)
+        let watch = t.watch.as_ref()?;
+        let mu = opts.track_margin.max(0.0) * 0.5 * link;
+        let mut allowed = mu;
+        for (ri, ro) in [&ra, &rb].into_iter().enumerate() {
+            if allowed > 0.0 {
+                allowed = track_safe(ro, &watch[ri], allowed, opts.certified_top, scratch);
+            }
+        }
+        if allowed < 0.01 * mu {
+            return None;
+        }
+        (t.rotation, t.shift) = map_arrays(&ra.rot, &ra.shift);
+        t.margin = allowed * (1.0 - 1e-9);
     }
     // Newton stencil: the angular motion since the last call
     let step = map_motion(
@@ -1431,27 +1495,19 @@ fn open_track(
     geos: &[PatchGeo],
 ) -> Option<TrackCache> {
     let mu = opts.track_margin.max(0.0) * 0.5 * link;
-    if mu <= 0.0 || geos.is_empty() {
+    if mu <= 0.0 {
         return None;
     }
     let ra = Role::new(sa, sb);
     let rb = Role::new(sb, sa);
-    let mut cands = std::mem::take(&mut scratch.next);
     let mut allowed = mu;
+    let mut watch: [Vec<u32>; 2] = Default::default();
     for (ri, ro) in [&ra, &rb].into_iter().enumerate() {
         if allowed > 0.0 {
-            allowed = track_safe(
-                ro,
-                &det.kept[ri],
-                &scratch.asperities,
-                link,
-                allowed,
-                opts.certified_top,
-                &mut cands,
-            );
+            watch_nodes(ro, &det.kept[ri], &scratch.asperities, link, &mut watch[ri]);
+            allowed = track_safe(ro, &watch[ri], allowed, opts.certified_top, scratch);
         }
     }
-    scratch.next = cands;
     // below 1 % of the largest allowance a window would close at once
     if allowed < 0.01 * mu {
         return None;
@@ -1475,6 +1531,7 @@ fn open_track(
                 volume: g.volume,
             })
             .collect(),
+        watch: Some(watch),
     })
 }
 
@@ -1818,15 +1875,19 @@ pub fn contact_pair_with(
             .max(b.top().nodes.equator_points) as f64;
     let tracking = coherent && opts.track_steps > 0 && !model.needs_volume();
     if let Some(geos) = tracking
-        .then(|| track_geos(&sa, &sb, cache, opts, counts, h0))
+        .then(|| track_geos(&sa, &sb, cache, opts, counts, h0, link, scratch))
         .flatten()
     {
         let res = PairResult {
-            in_contact: true,
+            in_contact: !geos.is_empty(),
             reused_detection: true,
             tracked: true,
             ..Default::default()
         };
+        if geos.is_empty() {
+            // a window without patches: no asperity can have appeared
+            return Ok(res);
+        }
         return apply_laws(res, geos, state_a, state_b, a, b, model, dt, cache);
     }
     cache.track = None;
@@ -1875,6 +1936,13 @@ pub fn contact_pair_with(
     if scratch.asperities.is_empty() {
         cache.patches.clear();
         cache.volume_axes = None;
+        if tracking {
+            // a window without patches: no detection while the kept nodes stay cleared
+            cache.track = cache
+                .detection
+                .as_ref()
+                .and_then(|d| open_track(&sa, &sb, d, scratch, link, opts, &[]));
+        }
         return Ok(res);
     }
     res.in_contact = true;
