@@ -1393,9 +1393,8 @@ fn patch_frame(
 }
 
 /// The geometry of a tracked call ([`TrackCache`]), or `None` when the window is closed (out
-/// of steps, motion above its allowance, a patch whose roles changed sign): the caller then
-/// runs a detection.
-#[allow(clippy::too_many_arguments)]
+/// of steps, motion above an allowance that cannot be re-certified, a patch whose roles
+/// changed sign): the caller then runs a detection.
 #[allow(clippy::too_many_arguments)]
 fn track_geos(
     sa: &Side,
