@@ -148,13 +148,18 @@ impl DetectionCache {
     /// Largest displacement, since the detection, of a point of A's (B's) bounding sphere
     /// about its SH origin seen in B's (A's) SH frame, for the current map A → B.
     fn motion(&self, rot: &Matrix3<f64>, shift: &Vector3<f64>, ra: f64, rb: f64) -> f64 {
-        let r0 = Matrix3::from_fn(|i, j| self.rotation[i][j]);
-        let s0 = Vector3::from(self.shift);
-        let m_a = (rot - r0).norm() * ra + (shift - s0).norm();
-        let m_b = (rot.transpose() - r0.transpose()).norm() * rb
-            + (rot.transpose() * shift - r0.transpose() * s0).norm();
-        m_a.max(m_b)
+        map_motion(&self.rotation, &self.shift, rot, shift, ra, rb)
     }
+}
+
+/// An upper bound of the operator norm ‖M‖₂ of any 3 × 3 matrix: √ of the largest
+/// Gershgorin row sum of MᵀM (≥ its largest eigenvalue), with relative slack 1e-12. For a
+/// difference of two rotations θ apart it is 1 … 1.17 × the exact 2 sin(θ/2), where the
+/// Frobenius norm is √2 × it.
+fn op_norm_bound(m: &Matrix3<f64>) -> f64 {
+    let g = m.transpose() * m;
+    let row = |i: usize| g[(i, 0)].abs() + g[(i, 1)].abs() + g[(i, 2)].abs();
+    row(0).max(row(1)).max(row(2)).sqrt() * (1.0 + 1e-12)
 }
 
 /// One contact patch.
@@ -1170,7 +1175,7 @@ fn deepest_in_patch(
 
 /// Largest displacement of a point of A's (B's) bounding sphere (radius `ra`, `rb` about its
 /// SH origin) seen in B's (A's) SH frame between the map A → B (`r0`, `s0`) and (`rot`,
-/// `shift`) (‖·‖_F ≥ the operator norm).
+/// `shift`) ([`op_norm_bound`] of the change of the rotation).
 fn map_motion(
     r0: &[[f64; 3]; 3],
     s0: &[f64; 3],
@@ -1181,9 +1186,10 @@ fn map_motion(
 ) -> f64 {
     let r0 = Matrix3::from_fn(|i, j| r0[i][j]);
     let s0 = Vector3::from(*s0);
-    let m_a = (rot - r0).norm() * ra + (shift - s0).norm();
-    let m_b = (rot.transpose() - r0.transpose()).norm() * rb
-        + (rot.transpose() * shift - r0.transpose() * s0).norm();
+    // ‖Mᵀ‖₂ = ‖M‖₂
+    let dr = op_norm_bound(&(rot - r0));
+    let m_a = dr * ra + (shift - s0).norm();
+    let m_b = dr * rb + (rot.transpose() * shift - r0.transpose() * s0).norm();
     m_a.max(m_b)
 }
 
@@ -1239,72 +1245,119 @@ pub struct TrackCache {
     pub margin: f64,
     /// Calls left in the window.
     pub steps_left: u32,
-    /// One entry per patch of [`PairCache::patches`], same order.
+    /// One entry per patch of [`PairCache::patches`], same order (none: a window of a pair
+    /// not in contact).
     pub patches: Vec<TrackedPatch>,
+    /// The kept top-level nodes outside the patches' neighbourhoods at the window's detection
+    /// (nodes of A, nodes of B): when the motion passes the allowance they are tested again
+    /// at the current pose for a new allowance from there. `None` (restart files of earlier
+    /// versions): the window closes instead.
+    #[serde(default)]
+    pub watch: Option<[Vec<u32>; 2]>,
 }
 
-/// The largest motion allowance ≤ `mu` under which every kept node of role `ro` outside the
-/// patches' neighbourhoods (farther than `link` from every asperity) stays cleared
-/// ([`TrackCache`]); 0 when one is not cleared now.
+/// The kept nodes of role `ro` outside the patches' neighbourhoods (farther than `link` from
+/// every asperity of that role's side), into `out`.
+fn watch_nodes(ro: &Role, kept: &[u32], asps: &[Asperity], link: f64, out: &mut Vec<u32>) {
+    let nodes = &ro.me.shape.top().nodes.nodes;
+    let l2 = link * link;
+    out.clear();
+    for &j in kept {
+        let x = ro.me.origin + ro.me.rot * Vector3::from(nodes[j as usize].point);
+        if asps.iter().all(|a| (a.world - x).norm_squared() > l2) {
+            out.push(j);
+        }
+    }
+}
+
+/// The largest motion allowance ≤ `mu` under which every top-level node `watch` of role `ro`
+/// stays cleared from the current pose on ([`TrackCache`]); 0 when one is not cleared now. A
+/// node whose ball inflated by `mu` passes the cap test needs no evaluation; a cell whose own
+/// bound would hold the allowance below a tenth of `mu` is split in four (at most 3 times) and
+/// the parts are tested the same way.
 fn track_safe(
     ro: &Role,
-    kept: &[u32],
-    asps: &[Asperity],
-    link: f64,
+    watch: &[u32],
     mu: f64,
     certified: bool,
-    cands: &mut Vec<Cand>,
+    scratch: &mut ContactScratch,
 ) -> f64 {
-    let mut allowed = mu;
+    const SPLITS: usize = 3;
     let me = ro.me.shape;
     let other = ro.other.shape;
+    let omap = &other.top().map;
     let tb = TopBounds::of(me, other);
     let s2_o = other.top().bounds.second;
-    let l2 = link * link;
+    let mut cands = std::mem::take(&mut scratch.next);
+    let mut split = std::mem::take(&mut scratch.cand);
+    let mut cells = std::mem::take(&mut scratch.cells);
     cands.clear();
-    for &j in kept {
+    for &j in watch {
         let n = &me.top().nodes.nodes[j as usize];
-        let x = ro.me.origin + ro.me.rot * Vector3::from(n.point);
-        if asps.iter().all(|a| (a.world - x).norm_squared() > l2) {
+        let q = ro.to_other(&Vector3::from(n.ball_centre));
+        if !cap_clear(omap, &q, n.ball_radius + mu) {
             cands.push(cand_of(n));
         }
     }
     let mut qs = [Vector3::zeros(); 8];
     let mut out = [(0.0, 0.0, Vector3::zeros()); 8];
-    for chunk in cands.chunks(8) {
-        for (k, c) in chunk.iter().enumerate() {
-            qs[k] = ro.to_other(&c.centre);
+    let mut allowed = mu;
+    'levels: for depth in 0..=SPLITS {
+        split.clear();
+        for chunk in cands.chunks(8) {
+            for (k, c) in chunk.iter().enumerate() {
+                qs[k] = ro.to_other(&c.centre);
+            }
+            eval_other(
+                &other.top().evaluator,
+                &qs[..chunk.len()],
+                &mut out[..chunk.len()],
+            );
+            for (k, c) in chunk.iter().enumerate() {
+                let q = qs[k];
+                let d = q.norm();
+                let (r, gn, n) = out[k];
+                if d < r || d - c.rho - mu <= 0.0 {
+                    allowed = 0.0;
+                    break 'levels;
+                }
+                let slack = 1e-12 * (r + d);
+                let alpha = ((c.rho + mu) / d).min(1.0).asin();
+                let ball = r + alpha * gn + 0.5 * alpha * alpha * s2_o - (d - c.rho - mu) + slack;
+                if ball < 0.0 {
+                    continue;
+                }
+                // Λ at the largest allowance (it grows with μ): μ ≤ −bound / (2Λ) keeps the node
+                let w = q / d;
+                let beta = (mu / (d - c.rho)).min(1.0).asin();
+                let lip = 1.0 + (gn + beta * s2_o) / (d - mu);
+                let (p2, first) = second_order_bound(ro, c, &tb, r - d, d, &w, r, gn, &n);
+                let bound = if certified { p2 } else { p2.min(first) } + slack;
+                let a = (-bound / (2.0 * lip)).max(0.0);
+                if a < 0.1 * mu && depth < SPLITS {
+                    split.push(*c);
+                    continue;
+                }
+                allowed = allowed.min(a);
+                if allowed <= 0.0 {
+                    break 'levels;
+                }
+            }
         }
-        eval_other(
-            &other.top().evaluator,
-            &qs[..chunk.len()],
-            &mut out[..chunk.len()],
-        );
-        for (k, c) in chunk.iter().enumerate() {
-            let q = qs[k];
-            let d = q.norm();
-            let (r, gn, n) = out[k];
-            if d < r || d - c.rho - mu <= 0.0 {
-                return 0.0;
-            }
-            let slack = 1e-12 * (r + d);
-            let alpha = ((c.rho + mu) / d).min(1.0).asin();
-            let ball = r + alpha * gn + 0.5 * alpha * alpha * s2_o - (d - c.rho - mu) + slack;
-            if ball < 0.0 {
-                continue;
-            }
-            // Λ at the largest allowance (it grows with μ): μ ≤ −bound / (2Λ) keeps the node
-            let w = q / d;
-            let beta = (mu / (d - c.rho)).min(1.0).asin();
-            let lip = 1.0 + (gn + beta * s2_o) / (d - mu);
-            let (p2, first) = second_order_bound(ro, c, &tb, r - d, d, &w, r, gn, &n);
-            let bound = if certified { p2 } else { p2.min(first) } + slack;
-            allowed = allowed.min((-bound / (2.0 * lip)).max(0.0));
-            if allowed <= 0.0 {
-                return 0.0;
-            }
+        if split.is_empty() {
+            break;
         }
+        cells.clear();
+        for c in &split {
+            cells.extend_from_slice(&c.cell.quarters());
+        }
+        cands.clear();
+        sub_cands(me, &cells, &mut cands);
+        cands.retain(|c| !cap_clear(omap, &ro.to_other(&c.centre), c.rho + mu));
     }
+    scratch.next = cands;
+    scratch.cand = split;
+    scratch.cells = cells;
     allowed
 }
 
@@ -1340,8 +1393,8 @@ fn patch_frame(
 }
 
 /// The geometry of a tracked call ([`TrackCache`]), or `None` when the window is closed (out
-/// of steps, motion above its allowance, a patch whose roles changed sign): the caller then
-/// runs a detection.
+/// of steps, motion above an allowance that cannot be re-certified, a patch whose roles
+/// changed sign): the caller then runs a detection.
 #[allow(clippy::too_many_arguments)]
 fn track_geos(
     sa: &Side,
@@ -1350,6 +1403,8 @@ fn track_geos(
     opts: &DetectOptions,
     counts: [u32; 2],
     h0: f64,
+    link: f64,
+    scratch: &mut ContactScratch,
 ) -> Option<Vec<PatchGeo>> {
     let (a, b) = (sa.shape, sb.shape);
     let ra = Role::new(sa, sb);
@@ -1360,11 +1415,25 @@ fn track_geos(
         return None;
     }
     let t = cache.track.as_mut()?;
-    if t.steps_left == 0
-        || t.patches.len() != cache.patches.len()
-        || map_motion(&t.rotation, &t.shift, &ra.rot, &ra.shift, rad_a, rad_b) > t.margin
-    {
+    if t.steps_left == 0 || t.patches.len() != cache.patches.len() {
         return None;
+    }
+    if map_motion(&t.rotation, &t.shift, &ra.rot, &ra.shift, rad_a, rad_b) > t.margin {
+        // the allowance is used up: test the watched nodes again at this pose (the window's
+        // call count runs on, so a detection still comes every `track_steps` calls)
+        let watch = t.watch.as_ref()?;
+        let mu = opts.track_margin.max(0.0) * 0.5 * link;
+        let mut allowed = mu;
+        for (ri, ro) in [&ra, &rb].into_iter().enumerate() {
+            if allowed > 0.0 {
+                allowed = track_safe(ro, &watch[ri], allowed, opts.certified_top, scratch);
+            }
+        }
+        if allowed < 0.01 * mu {
+            return None;
+        }
+        (t.rotation, t.shift) = map_arrays(&ra.rot, &ra.shift);
+        t.margin = allowed * (1.0 - 1e-9);
     }
     // Newton stencil: the angular motion since the last call
     let step = map_motion(
@@ -1425,27 +1494,19 @@ fn open_track(
     geos: &[PatchGeo],
 ) -> Option<TrackCache> {
     let mu = opts.track_margin.max(0.0) * 0.5 * link;
-    if mu <= 0.0 || geos.is_empty() {
+    if mu <= 0.0 {
         return None;
     }
     let ra = Role::new(sa, sb);
     let rb = Role::new(sb, sa);
-    let mut cands = std::mem::take(&mut scratch.next);
     let mut allowed = mu;
+    let mut watch: [Vec<u32>; 2] = Default::default();
     for (ri, ro) in [&ra, &rb].into_iter().enumerate() {
         if allowed > 0.0 {
-            allowed = track_safe(
-                ro,
-                &det.kept[ri],
-                &scratch.asperities,
-                link,
-                allowed,
-                opts.certified_top,
-                &mut cands,
-            );
+            watch_nodes(ro, &det.kept[ri], &scratch.asperities, link, &mut watch[ri]);
+            allowed = track_safe(ro, &watch[ri], allowed, opts.certified_top, scratch);
         }
     }
-    scratch.next = cands;
     // below 1 % of the largest allowance a window would close at once
     if allowed < 0.01 * mu {
         return None;
@@ -1469,6 +1530,7 @@ fn open_track(
                 volume: g.volume,
             })
             .collect(),
+        watch: Some(watch),
     })
 }
 
@@ -1812,15 +1874,19 @@ pub fn contact_pair_with(
             .max(b.top().nodes.equator_points) as f64;
     let tracking = coherent && opts.track_steps > 0 && !model.needs_volume();
     if let Some(geos) = tracking
-        .then(|| track_geos(&sa, &sb, cache, opts, counts, h0))
+        .then(|| track_geos(&sa, &sb, cache, opts, counts, h0, link, scratch))
         .flatten()
     {
         let res = PairResult {
-            in_contact: true,
+            in_contact: !geos.is_empty(),
             reused_detection: true,
             tracked: true,
             ..Default::default()
         };
+        if geos.is_empty() {
+            // a window without patches: no asperity can have appeared
+            return Ok(res);
+        }
         return apply_laws(res, geos, state_a, state_b, a, b, model, dt, cache);
     }
     cache.track = None;
@@ -1869,6 +1935,13 @@ pub fn contact_pair_with(
     if scratch.asperities.is_empty() {
         cache.patches.clear();
         cache.volume_axes = None;
+        if tracking {
+            // a window without patches: no detection while the kept nodes stay cleared
+            cache.track = cache
+                .detection
+                .as_ref()
+                .and_then(|d| open_track(&sa, &sb, d, scratch, link, opts, &[]));
+        }
         return Ok(res);
     }
     res.in_contact = true;
@@ -2200,4 +2273,37 @@ fn apply_laws(
         return Err(DemError::NonFinite("a contact force is not finite".into()));
     }
     Ok(res)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::UnitQuaternion;
+
+    /// `op_norm_bound` against the largest singular value (SVD), and its ratio to the exact
+    /// ‖R − R0‖₂ = 2 sin(θ/2) of two rotations θ apart.
+    #[test]
+    fn op_norm_bound_is_above_the_largest_singular_value() {
+        let mut worst_rot = 0.0f64;
+        for k in 0..200 {
+            let t = k as f64;
+            let m =
+                Matrix3::from_fn(|i, j| ((t + 1.0) * (i as f64 + 0.3) * (j as f64 + 1.7)).sin());
+            let s = m.svd(false, false).singular_values.max();
+            let b = op_norm_bound(&m);
+            assert!(b >= s && b <= s * 3f64.sqrt() * (1.0 + 1e-9), "{b} vs {s}");
+            let axis = Vector3::new(t.sin(), (2.0 * t).cos(), 0.3 + t.cos()).normalize();
+            let theta = 1e-6 * (1.0 + t);
+            let r0 = UnitQuaternion::from_scaled_axis(Vector3::new(0.2, -0.4, 0.9) * (t * 0.1));
+            let r = UnitQuaternion::from_scaled_axis(axis * theta) * r0;
+            let d = r.to_rotation_matrix().matrix() - r0.to_rotation_matrix().matrix();
+            let exact = 2.0 * (0.5 * theta).sin();
+            let b = op_norm_bound(&d);
+            assert!(b >= exact * (1.0 - 1e-8), "{b} vs {exact}");
+            worst_rot = worst_rot.max(b / exact);
+        }
+        // Gershgorin on (R − R0)ᵀ(R − R0) = 2(1 − cos θ)(I − nnᵀ): the largest row sum is at
+        // most (1 + √3)/2 times its eigenvalue, so the bound is ≤ 1.17 × the exact norm
+        assert!(worst_rot < 1.17, "{worst_rot}");
+    }
 }
