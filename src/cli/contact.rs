@@ -2,7 +2,7 @@
 //! `shtool bench contact`: the time per pair on real particles.
 
 use super::exit::BadInput;
-use super::shape_common::load_particle;
+use super::shape_common::{emit, load_particle};
 use crate::dem::query::{DetectOptions, contact_pair_with};
 use crate::dem::reference::{random_rotation, random_unit};
 use crate::dem::rigid_shape::DEFAULT_DENSITY;
@@ -145,9 +145,12 @@ pub struct ContactArgs {
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
-    /// Write the JSON here instead of stdout.
+    /// Write the JSON here instead of stdout (an existing file is refused unless --force).
     #[arg(short, long)]
     pub output: Option<PathBuf>,
+    /// Replace an existing --output file.
+    #[arg(long)]
+    pub force: bool,
 }
 
 #[derive(Serialize)]
@@ -204,6 +207,10 @@ pub(super) fn shape_for(path: &Path, a: &ContactArgs) -> Result<std::sync::Arc<R
 /// Runs `shtool contact`: plans both shapes, evaluates the pair at the given file poses, prints
 /// the result (text or JSON).
 pub fn run(a: ContactArgs) -> Result<()> {
+    // refuse before the work, not after it
+    if let Some(p) = &a.output {
+        super::population::refuse_overwrite(p, a.force)?;
+    }
     if a.law == Law::LjPair {
         return super::contact_lj::run(&a);
     }
@@ -314,13 +321,7 @@ pub fn run(a: ContactArgs) -> Result<()> {
             out.seconds
         )
     };
-    match &a.output {
-        Some(p) => {
-            std::fs::write(p, text + "\n").with_context(|| format!("writing {}", p.display()))?
-        }
-        None => println!("{text}"),
-    }
-    Ok(())
+    emit(a.output.as_deref(), &(text + "\n"), a.force)
 }
 
 #[derive(Debug, Args)]

@@ -7,7 +7,7 @@ use super::exit::BadInput;
 use crate::dem::Pose;
 use crate::dem::law::lj_pair::LjPair;
 use crate::dem::query::asperity_pairs::{AsperityScratch, lj_pair_forces};
-use anyhow::{Context as _, Result};
+use anyhow::Result;
 use serde::Serialize;
 use std::time::Instant;
 
@@ -100,11 +100,5 @@ pub fn run(a: &ContactArgs) -> Result<()> {
             out.seconds
         )
     };
-    match &a.output {
-        Some(p) => {
-            std::fs::write(p, text + "\n").with_context(|| format!("writing {}", p.display()))?
-        }
-        None => println!("{text}"),
-    }
-    Ok(())
+    super::shape_common::emit(a.output.as_deref(), &(text + "\n"), a.force)
 }

@@ -77,7 +77,7 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// Contact between two particles at given poses: detection, patches, overlap, forces.
     #[command(
-        after_help = "Examples:\n  shtool contact p1.anm p2.anm --pose-a 0,0,0,1,0,0,0 --pose-b 45,0,0,1,0,0,0 --json\n  shtool contact p1.json p2.json --pose-a 0,0,0,1,0,0,0 --pose-b 40,5,0,0.7071,0,0.7071,0 --law hertz --youngs 1e6 --poisson 0.25\n  shtool contact p1.json p2.json --pose-a 0,0,0,1,0,0,0 --pose-b 45,0,0,1,0,0,0 --levels 0,8,20 --density 64 --brute-force\n\nA pose is the world position of the particle's SH origin and the unit quaternion (w first) turning the file's axes into world axes. Torques are about each particle's SH origin. Exit codes: 0 ok, 2 bad arguments (pose not 7 numbers, zero or NaN quaternion, unknown law, non-positive stiffness or density), 3 unusable input (unreadable file, levels not ending at the file's degree, shape not star-shaped)."
+        after_help = "Examples:\n  shtool contact p1.anm p2.anm --pose-a 0,0,0,1,0,0,0 --pose-b 45,0,0,1,0,0,0 --json\n  shtool contact p1.json p2.json --pose-a 0,0,0,1,0,0,0 --pose-b 40,5,0,0.7071,0,0.7071,0 --law hertz --youngs 1e6 --poisson 0.25\n  shtool contact p1.json p2.json --pose-a 0,0,0,1,0,0,0 --pose-b 45,0,0,1,0,0,0 --levels 0,8,20 --density 64 --brute-force\n  shtool contact p1.json p2.json --pose-a 0,0,0,1,0,0,0 --pose-b 45,0,0,1,0,0,0 -o contact.json --force\n\nA pose is the world position of the particle's SH origin and the unit quaternion (w first) turning the file's axes into world axes. Torques are about each particle's SH origin. Exit codes: 0 ok, 2 bad arguments (pose not 7 numbers, zero or NaN quaternion, unknown law, non-positive stiffness or density), 3 unusable input (unreadable file, levels not ending at the file's degree, shape not star-shaped), 5 the --output file exists (give --force to replace it)."
     )]
     Contact(contact::ContactArgs),
     /// Fit SH coefficients to scans: triangle meshes (PLY, STL, OBJ) and point clouds.
@@ -120,7 +120,7 @@ pub enum Command {
     ComparePopulations(compare::CompareArgs),
     /// Run a DEM simulation of SH particles described by a scene file (TOML).
     #[command(
-        after_help = "Examples:\n  shtool simulate examples/dem/two-particles.toml --out run/\n  shtool simulate examples/dem/settle-1000.toml --out settle/ --restart-every 5000\n  shtool simulate --restart settle/restart-000005000.json --out settle2/\n\nScene format: docs/scenes.md. Outputs: series.csv (energy ledger), frames.pvd + frame-*.vtu (ParaView), final.csv, restart-*.json."
+        after_help = "Examples:\n  shtool simulate examples/dem/two-particles.toml --out run/\n  shtool simulate examples/dem/settle-1000.toml --out settle/ --restart-every 5000\n  shtool simulate --restart settle/restart-000005000.json --out settle2/\n\nScene format: docs/scenes.md. Outputs: series.csv (energy ledger), frames.pvd + frame-*.vtu (ParaView), final.csv, restart-*.json. A --out folder that already holds any of these files (an earlier run) is refused with exit 5 unless --force; other files in it are left alone."
     )]
     Simulate(simulate::SimulateArgs),
     /// Export a scene for another code: `lammps` writes shapes, data file and input script

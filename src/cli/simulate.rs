@@ -34,12 +34,65 @@ pub struct SimulateArgs {
     /// Stop after this step (the run can be continued from a restart file).
     #[arg(long, value_name = "STEP")]
     pub stop_at: Option<u64>,
-    /// Replace existing output files.
+    /// Replace the output files of an earlier run in --out (without it a folder holding any
+    /// series.csv, final.csv, frames.pvd, frame-*.vtu or restart-*.json is refused).
     #[arg(long)]
     pub force: bool,
     /// Print a JSON summary on stdout.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Whether `name` is one of the files a run writes: `series.csv`, `final.csv`, `frames.pvd`,
+/// `frame-*.vtu`, `restart-*.json`.
+fn is_run_output(name: &str) -> bool {
+    matches!(name, "series.csv" | "final.csv" | "frames.pvd")
+        || (name.starts_with("frame-") && name.ends_with(".vtu"))
+        || (name.starts_with("restart-") && name.ends_with(".json"))
+}
+
+/// The files of an earlier run in `dir` (sorted; empty if `dir` does not exist).
+fn earlier_outputs(dir: &Path) -> Result<Vec<PathBuf>> {
+    let rd = match std::fs::read_dir(dir) {
+        Ok(rd) => rd,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(vec![]),
+        Err(e) => {
+            return Err(e).with_context(|| format!("reading the output folder {}", dir.display()));
+        }
+    };
+    let mut found = vec![];
+    for e in rd {
+        let e = e.with_context(|| format!("reading the output folder {}", dir.display()))?;
+        if is_run_output(&e.file_name().to_string_lossy()) {
+            found.push(e.path());
+        }
+    }
+    found.sort();
+    Ok(found)
+}
+
+/// Refuse an output folder that holds files of an earlier run (exit 5), unless `force`; with
+/// `force`, say how many of them this run may leave behind (it rewrites only its own steps'
+/// frames and restart files).
+fn refuse_earlier_run(dir: &Path, force: bool) -> Result<()> {
+    let found = earlier_outputs(dir)?;
+    let Some(first) = found.first() else {
+        return Ok(());
+    };
+    if !force {
+        eprintln!(
+            "{} holds {} output file(s) of an earlier run (series.csv, final.csv, frames.pvd, frame-*.vtu, restart-*.json)",
+            dir.display(),
+            found.len()
+        );
+        refuse_overwrite(first, false)?;
+    }
+    eprintln!(
+        "warning: --force: replacing the outputs in {}; of its {} earlier file(s), frames and restart files of steps this run does not write are left as they are",
+        dir.display(),
+        found.len()
+    );
+    Ok(())
 }
 
 /// CLI error of a simulation error (scene and set-up errors are invalid input, exit 3).
@@ -148,9 +201,7 @@ pub fn run_cli(a: SimulateArgs) -> Result<()> {
         (text, dir, path.display().to_string(), None)
     };
     let scene = Scene::from_toml(&scene_text, &scene_file).map_err(sim_error)?;
-    for f in ["series.csv", "final.csv", "frames.pvd"] {
-        refuse_overwrite(&a.out.join(f), a.force)?;
-    }
+    refuse_earlier_run(&a.out, a.force)?;
     let c0 = process_cpu_seconds();
     let loaded = load(&scene, &scene_dir)?;
     let t0 = std::time::Instant::now();
