@@ -49,7 +49,12 @@ fn tmp(name: &str) -> PathBuf {
 
 /// Runs the rolling sphere with `rolling_friction = mu_r`; series rows (numbers).
 fn roll(name: &str, mu_r: f64, steps: u64) -> Vec<Vec<f64>> {
-    let out = run_roll(name, mu_r, steps);
+    roll_damped(name, mu_r, 0.0, steps)
+}
+
+/// [`roll`] with the rolling dashpot's damping ratio `eta`.
+fn roll_damped(name: &str, mu_r: f64, eta: f64, steps: u64) -> Vec<Vec<f64>> {
+    let out = run_roll(name, mu_r, eta, steps);
     assert!(
         out.0.status.success(),
         "{}",
@@ -64,7 +69,7 @@ fn roll(name: &str, mu_r: f64, steps: u64) -> Vec<Vec<f64>> {
 }
 
 /// `shtool simulate` on the rolling-sphere scene: its output and folder.
-fn run_roll(name: &str, mu_r: f64, steps: u64) -> (std::process::Output, PathBuf) {
+fn run_roll(name: &str, mu_r: f64, eta: f64, steps: u64) -> (std::process::Output, PathBuf) {
     let (r, m) = sphere_props();
     // Hertz equilibrium overlap under the weight, m g = 4/3 E* √R δ^{3/2}: the sphere starts
     // just above the plane (no start in overlap) and settles onto it within a few bounces
@@ -91,6 +96,7 @@ poisson = {NU}
 restitution = 0.5
 friction = 0.5
 rolling_friction = {mu_r}
+{}
 
 [[particles]]
 shape = "{}"
@@ -105,6 +111,11 @@ angular_velocity = [0.0, {}, 0.0]
 plane = {{ point = [0.0, 0.0, 0.0], normal = [0.0, 0.0, 1.0] }}
 material = "sand"
 "#,
+        if eta > 0.0 {
+            format!("rolling_damping = {eta}")
+        } else {
+            String::new()
+        },
         grain().display(),
         r + 1e-3 * delta,
         V0 / r
@@ -124,7 +135,7 @@ material = "sand"
 
 #[test]
 fn negative_rolling_friction_is_an_error_naming_the_key() {
-    let (out, _) = run_roll("bad", -0.1, 10);
+    let (out, _) = run_roll("bad", -0.1, 0.0, 10);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
     assert!(
@@ -132,6 +143,19 @@ fn negative_rolling_friction_is_an_error_naming_the_key() {
         "{err}"
     );
     assert!(!err.contains("panicked"), "{err}");
+    for (mu_r, eta, needle) in [
+        (0.1, 1.5, "must be in [0, 1]"),
+        (0.0, 0.3, "needs rolling_friction > 0"),
+    ] {
+        let (out, _) = run_roll("bad-eta", mu_r, eta, 10);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "η_r = {eta}, μ_r = {mu_r}");
+        assert!(
+            err.contains("rolling_damping") && err.contains(needle),
+            "{err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+    }
 }
 
 /// Speed of the centre from the translational kinetic energy (column 2) of a row.
@@ -221,6 +245,48 @@ fn a_rolling_sphere_decelerates_at_the_analytic_rate_and_stops() {
     assert!(
         (dissipated / ke_total0 - 1.0).abs() < 0.01,
         "dissipated {dissipated} vs KE0 {ke_total0}"
+    );
+    // the dashpot (η_r = 0.5): the same deceleration while the slider acts, then the rocking
+    // on the loaded spring dies out; its work is in `dissipated`, the ledger closes as tightly
+    let eta = 0.5;
+    let damped = roll_damped("damped", mu_r, eta, steps);
+    let ke0d = damped[0][2];
+    let ptsd: Vec<(f64, f64)> = damped
+        .iter()
+        .map(|r| (r[1], speed(r, ke0d)))
+        .filter(|&(_, v)| v < 0.8 * V0 && v > 0.2 * V0)
+        .collect();
+    let ad = -slope(&ptsd);
+    let vd_after = damped
+        .iter()
+        .filter(|r| r[1] > 1.2 * t_stop)
+        .map(|r| speed(r, ke0d))
+        .fold(0.0, f64::max);
+    let total0d = damped[0][7];
+    let ke_total0d = damped[0][2] + damped[0][3];
+    let worstd = damped
+        .iter()
+        .map(|r| (r[7] - total0d).abs())
+        .fold(0.0, f64::max)
+        / ke_total0d;
+    let dissd = damped.last().unwrap()[6] - damped[0][6];
+    eprintln!(
+        "η_r = {eta}: a = {ad:.5} m/s² ({:+.2} %), max speed after 1.2 t_stop {:.1e} v0 (no dashpot \
+         {:.1e} v0); ledger {worstd:.1e} of KE0, dissipated/KE0 = {:.5}",
+        100.0 * (ad / a_exact - 1.0),
+        vd_after / V0,
+        v_after / V0,
+        dissd / ke_total0d
+    );
+    assert!((ad / a_exact - 1.0).abs() < 0.03, "deceleration {ad}");
+    assert!(
+        vd_after < 0.1 * v_after,
+        "the dashpot left {vd_after} m/s against {v_after}"
+    );
+    assert!(worstd < 1e-3, "ledger with the dashpot: {worstd:e} of KE0");
+    assert!(
+        (dissd / ke_total0d - 1.0).abs() < 0.01,
+        "dissipated {dissd}"
     );
     // without rolling friction it keeps rolling over the same time
     let free = roll("free", 0.0, steps);

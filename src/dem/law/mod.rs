@@ -164,6 +164,11 @@ pub struct ContactModel {
     /// the rolling couple is at most μ_r R* |F_n|. 0: off (then absent from serde output).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub rolling_friction: f64,
+    /// Damping ratio η_r ∈ [0, 1] of the rolling dashpot ([`rolling::rolling_dashpot`], Ai et
+    /// al. 2011), acting while the rolling spring holds; needs `rolling_friction` > 0. 0: off
+    /// (then absent from serde output).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub rolling_damping: f64,
 }
 
 pub(crate) fn is_zero(v: &f64) -> bool {
@@ -187,12 +192,13 @@ impl Default for ContactModel {
             tangential_ratio: 2.0 / 7.0,
             compute_volume: false,
             rolling_friction: 0.0,
+            rolling_damping: 0.0,
         }
     }
 }
 
 impl ContactModel {
-    /// Checks the normal law and that e ∈ (0, 1], μ ≥ 0, k_t/k_n ≥ 0, μ_r ≥ 0.
+    /// Checks the normal law and that e ∈ (0, 1], μ ≥ 0, k_t/k_n ≥ 0, μ_r ≥ 0, η_r ∈ [0, 1].
     pub fn validate(&self) -> Result<(), DemError> {
         self.normal.validate()?;
         if !(self.restitution > 0.0 && self.restitution <= 1.0) {
@@ -211,6 +217,12 @@ impl ContactModel {
                     "{w} must be ≥ 0 and finite, got {v}"
                 )));
             }
+        }
+        if !(self.rolling_damping >= 0.0 && self.rolling_damping <= 1.0) {
+            return Err(DemError::InvalidParameter(format!(
+                "the rolling damping ratio must be in [0, 1], got {}",
+                self.rolling_damping
+            )));
         }
         Ok(())
     }
@@ -496,7 +508,7 @@ pub struct PatchForces {
     pub rolling_couple: Vector3<f64>,
     /// ½ k_r |ξ_r|² of the rolling spring (J).
     pub rolling_energy: f64,
-    /// Energy lost by the rolling slider this step (J).
+    /// Energy lost by the rolling slider and dashpot this step (J).
     pub rolling_dissipated: f64,
 }
 
@@ -555,6 +567,7 @@ impl ContactModel {
                 kt,
                 self.rolling_friction,
                 f_normal,
+                rolling::rolling_dashpot(self.rolling_damping, kt, g.radius, g.effective_mass),
             )
         } else {
             spring.rolling = Vector3::zeros();
@@ -574,7 +587,7 @@ impl ContactModel {
             stiffness: no.stiffness,
             rolling_couple: ro.couple,
             rolling_energy: ro.energy,
-            rolling_dissipated: ro.dissipated,
+            rolling_dissipated: ro.dissipated + ro.damping_dissipated,
         }
     }
 }

@@ -184,6 +184,10 @@ pub struct Material {
     /// contact is at most μ_r R* |F_n| (docs/contact.md).
     #[serde(default, skip_serializing_if = "crate::dem::law::is_zero")]
     pub rolling_friction: f64,
+    /// Damping ratio η_r ∈ [0, 1] of the rolling dashpot (default 0: none; needs
+    /// `rolling_friction` > 0), docs/scenes.md.
+    #[serde(default, skip_serializing_if = "crate::dem::law::is_zero")]
+    pub rolling_damping: f64,
 }
 
 /// A region of space.
@@ -538,6 +542,18 @@ impl Scene {
                 return Err(bad(
                     &k("rolling_friction"),
                     format!("must be >= 0, got {}", m.rolling_friction),
+                ));
+            }
+            if !(m.rolling_damping >= 0.0 && m.rolling_damping <= 1.0) {
+                return Err(bad(
+                    &k("rolling_damping"),
+                    format!("must be in [0, 1], got {}", m.rolling_damping),
+                ));
+            }
+            if m.rolling_damping > 0.0 && m.rolling_friction == 0.0 {
+                return Err(bad(
+                    &k("rolling_damping"),
+                    "needs rolling_friction > 0 (the dashpot belongs to the rolling spring)",
                 ));
             }
             if !(m.wear_coefficient >= 0.0 && m.wear_coefficient.is_finite()) {

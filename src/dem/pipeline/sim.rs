@@ -420,6 +420,11 @@ pub fn model_for(
         } else {
             0.0
         },
+        rolling_damping: if friction {
+            0.5 * (a.rolling_damping + b.rolling_damping)
+        } else {
+            0.0
+        },
         ..ContactModel::default()
     };
     m.validate().map_err(|e| SimError::Scene {
