@@ -127,7 +127,8 @@ fn settle(dirs: &[String], fig: &str, bx: f64, by: f64) {
     std::fs::write(fig, f.to_svg()).unwrap();
 }
 
-fn drum(dir: &str, fig: &str) {
+/// `from`: fit Eq. 13 from this time on instead of from the first loss.
+fn drum(dir: &str, fig: &str, from: Option<f64>) {
     let (head, all) = rows(dir);
     let (t, pv, fv) = (
         col(&head, "time"),
@@ -141,7 +142,11 @@ fn drum(dir: &str, fig: &str) {
         .map(|r| ((v0 - r[pv]) - r[fv]).abs() / v0)
         .fold(0.0, f64::max);
     // Eq. 13 on ln M from the first loss on (mass ∝ volume, one density)
-    let start = all.iter().position(|r| r[pv] < v0).unwrap_or(0);
+    let first_loss = all.iter().position(|r| r[pv] < v0).unwrap_or(0);
+    let start = match from {
+        Some(t0) => all.iter().position(|r| r[t] >= t0).unwrap_or(first_loss) + 1,
+        None => first_loss,
+    };
     let pts: Vec<(f64, f64)> = all[start.saturating_sub(1)..]
         .iter()
         .map(|r| (r[t], (r[pv] / v0).ln()))
@@ -202,10 +207,15 @@ fn main() {
             let by: f64 = a[k - 1].parse().unwrap();
             settle(&a[1..k - 3], &a[k - 3], bx, by);
         }
-        Some("drum") if a.len() == 3 => drum(&a[1], &a[2]),
+        Some("drum") if a.len() == 3 => drum(&a[1], &a[2], None),
+        Some("drum") if a.len() == 5 && a[3] == "--from" => drum(
+            &a[1],
+            &a[2],
+            Some(a[4].parse().expect("--from T: a time in s")),
+        ),
         _ => {
             eprintln!(
-                "usage: dem_report settle OUT_DIR... FIG.svg BOX_X BOX_Y | dem_report drum OUT_DIR FIG.svg"
+                "usage: dem_report settle OUT_DIR... FIG.svg BOX_X BOX_Y | dem_report drum OUT_DIR FIG.svg [--from T]"
             );
             std::process::exit(2);
         }
