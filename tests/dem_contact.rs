@@ -154,6 +154,36 @@ fn two_spheres_match_hooke_hertz_and_the_lens_at_every_density() {
     assert!(worst[3] <= 1e-9, "{worst:?}");
 }
 
+/// Quasi-Monte-Carlo overlap volume of A and B (400 000 points) in the box of the points of
+/// both dense surfaces (`fa`, `fb`, spacing π/80 of the larger radius) inside the other,
+/// padded by two sampling spacings: (volume, points inside).
+fn qmc_of_pair(
+    a: &RigidShape,
+    fa: &[Vector3<f64>],
+    pa: &Pose,
+    b: &RigidShape,
+    fb: &[Vector3<f64>],
+    pb: &Pose,
+) -> (f64, u64) {
+    let (mut lo, mut hi) = (
+        Vector3::repeat(f64::INFINITY),
+        Vector3::repeat(f64::NEG_INFINITY),
+    );
+    for (sh, pts, p, other, po) in [(a, fa, pa, b, pb), (b, fb, pb, a, pa)] {
+        let (o, m) = sh.sh_frame(p);
+        for x in pts.iter().map(|x| o + m * x) {
+            if other.contains_body(&po.inverse_transform_point(&x)) {
+                lo = lo.inf(&x);
+                hi = hi.sup(&x);
+            }
+        }
+    }
+    let spacing =
+        std::f64::consts::PI / 80.0 * a.max_radius_about_origin().max(b.max_radius_about_origin());
+    let pad = Vector3::repeat(2.0 * spacing);
+    qmc_overlap_volume(a, pa, b, pb, lo - pad, hi + pad, 400_000)
+}
+
 fn plan(p: &Particle, density: usize) -> Arc<RigidShape> {
     RigidShape::plan(
         p,
@@ -380,25 +410,7 @@ fn overlap_volume_matches_quasi_monte_carlo_on_real_pairs() {
         if r.patches.len() != 1 {
             continue;
         }
-        // the box: points of both surfaces inside the other (dense sampling), padded by two
-        // sampling spacings
-        let (mut lo, mut hi) = (
-            Vector3::repeat(f64::INFINITY),
-            Vector3::repeat(f64::NEG_INFINITY),
-        );
-        for (sh, pts, p, other, po) in [(&a, &fa, &pa, &b, &pb), (&b, &fb, &pb, &a, &pa)] {
-            let (o, m) = sh.sh_frame(p);
-            for x in pts.iter().map(|x| o + m * x) {
-                if other.contains_body(&po.inverse_transform_point(&x)) {
-                    lo = lo.inf(&x);
-                    hi = hi.sup(&x);
-                }
-            }
-        }
-        let spacing = std::f64::consts::PI / 80.0
-            * a.max_radius_about_origin().max(b.max_radius_about_origin());
-        let pad = Vector3::repeat(2.0 * spacing);
-        let (vq, inside) = qmc_overlap_volume(&a, &pa, &b, &pb, lo - pad, hi + pad, 400_000);
+        let (vq, inside) = qmc_of_pair(&a, &fa, &pa, &b, &fb, &pb);
         let v = r.patches[0].overlap_volume;
         let rel = (v - vq).abs() / vq;
         eprintln!("volume: quadrature {v:.6e}, QMC {vq:.6e} ({inside} points), relative {rel:.2e}");
@@ -449,23 +461,7 @@ fn overlap_volume_at_degree_4_matches_quasi_monte_carlo() {
             if !r.in_contact {
                 continue;
             }
-            let (mut lo, mut hi) = (
-                Vector3::repeat(f64::INFINITY),
-                Vector3::repeat(f64::NEG_INFINITY),
-            );
-            for (sh, pts, p, other, po) in [(&a, &fa, &pa, &b, &pb), (&b, &fb, &pb, &a, &pa)] {
-                let (o, m) = sh.sh_frame(p);
-                for x in pts.iter().map(|x| o + m * x) {
-                    if other.contains_body(&po.inverse_transform_point(&x)) {
-                        lo = lo.inf(&x);
-                        hi = hi.sup(&x);
-                    }
-                }
-            }
-            let spacing = std::f64::consts::PI / 80.0
-                * a.max_radius_about_origin().max(b.max_radius_about_origin());
-            let pad = Vector3::repeat(2.0 * spacing);
-            let (vq, inside) = qmc_overlap_volume(&a, &pa, &b, &pb, lo - pad, hi + pad, 400_000);
+            let (vq, inside) = qmc_of_pair(&a, &fa, &pa, &b, &fb, &pb);
             let v: f64 = r.patches.iter().map(|p| p.overlap_volume).sum();
             let rel = (v - vq).abs() / vq;
             eprintln!(

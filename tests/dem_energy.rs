@@ -337,9 +337,11 @@ fn volume_law_against_a_plane_is_a_potential() {
 fn volume_law_collision_conserves_energy_at_192_azimuths() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let data = root.join("../shared/data");
+    let shape = data.join("sh/nist/ma165/ma165-anm-00002.dat");
     assert!(
-        data.join("sh/nist/ma165/ma165-anm-00002.dat").exists(),
-        "real data missing"
+        shape.exists(),
+        "real data missing: {} (../shared/data beside the repository)",
+        shape.display()
     );
     let dir = std::env::temp_dir().join(format!("shtool-dem-192-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);

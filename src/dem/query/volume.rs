@@ -664,6 +664,20 @@ pub(super) fn role_nodes(ro: &Role, axis: Vector3<f64>, step: f64, out: &mut Vec
     true
 }
 
+/// The quadrature nodes of role `ro` with the other body displaced by `y` (my frame), for the
+/// finite differences of [`fd_report`].
+fn shifted_role_nodes(ro: &Role, y: Vector3<f64>, axis: Vector3<f64>, step: f64) -> Vec<VolNode> {
+    let moved = Role {
+        me: ro.me,
+        other: ro.other,
+        rot: ro.rot,
+        shift: ro.shift - ro.rot * y,
+    };
+    let mut nodes = Vec::new();
+    role_nodes(&moved, axis, step, &mut nodes);
+    nodes
+}
+
 /// Debug (`SHTOOL_VOLFD=1`): V of one role and its gradient in a translation of the other
 /// against central differences of V; printed to stderr.
 pub(super) fn fd_report(ro: &Role, axis: Vector3<f64>, step: f64, tag: &str) {
@@ -682,17 +696,7 @@ pub(super) fn fd_report(ro: &Role, axis: Vector3<f64>, step: f64, tag: &str) {
     for k in 0..3 {
         let mut e = Vector3::zeros();
         e[k] = h;
-        let at = |s: f64| {
-            let r2 = super::Role {
-                me: ro.me,
-                other: ro.other,
-                rot: ro.rot,
-                shift: ro.shift - ro.rot * (e * s),
-            };
-            let mut nn = Vec::new();
-            role_nodes(&r2, axis, step, &mut nn);
-            v(&nn)
-        };
+        let at = |s: f64| v(&shifted_role_nodes(ro, e * s, axis, step));
         fd[k] = (at(1.0) - at(-1.0)) / (2.0 * h);
     }
     if debug_flags()[2] {
@@ -712,17 +716,7 @@ pub(super) fn fd_report(ro: &Role, axis: Vector3<f64>, step: f64, tag: &str) {
         for k in 0..3 {
             let mut e = Vector3::zeros();
             e[k] = h;
-            let at = |s: f64| {
-                let r2 = super::Role {
-                    me: ro.me,
-                    other: ro.other,
-                    rot: ro.rot,
-                    shift: ro.shift - ro.rot * (e * s),
-                };
-                let mut nn = Vec::new();
-                role_nodes(&r2, axis, step, &mut nn);
-                per_k(&nn, false)
-            };
+            let at = |s: f64| per_k(&shifted_role_nodes(ro, e * s, axis, step), false);
             let (p, m) = (at(1.0), at(-1.0));
             let keys: std::collections::BTreeSet<u32> = p
                 .keys()
