@@ -11,7 +11,7 @@ use shtool::dem::reference::{
     dense_surface, qmc_overlap_volume, random_rotation, random_unit, touching_distance,
 };
 use shtool::dem::{
-    BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, Pose, RigidShape,
+    BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, PairResult, Pose, RigidShape,
     RigidShapeOptions,
 };
 use shtool::math::ShCoeffs;
@@ -111,18 +111,7 @@ fn two_spheres_match_hooke_hertz_and_the_lens_at_every_density() {
                     }
                     _ => unreachable!(),
                 };
-                let res = contact_pair_with(
-                    &a,
-                    &state(pa),
-                    &b,
-                    &state(pb),
-                    &model,
-                    1e-6,
-                    &mut PairCache::default(),
-                    &mut ContactScratch::default(),
-                    &DetectOptions::default(),
-                )
-                .unwrap();
+                let res = cold_contact(&a, pa, &b, pb, &model, 1e-6);
                 assert!(res.in_contact, "density {density}, delta {delta}");
                 assert_eq!(res.patches.len(), 1, "density {density}");
                 let f = res.force_on_b;
@@ -182,6 +171,30 @@ fn qmc_of_pair(
         std::f64::consts::PI / 80.0 * a.max_radius_about_origin().max(b.max_radius_about_origin());
     let pad = Vector3::repeat(2.0 * spacing);
     qmc_overlap_volume(a, pa, b, pb, lo - pad, hi + pad, 400_000)
+}
+
+/// One contact evaluation of A and B at rest at `pa`, `pb` from a fresh cache (no history),
+/// the default detection options.
+fn cold_contact(
+    a: &RigidShape,
+    pa: Pose,
+    b: &RigidShape,
+    pb: Pose,
+    model: &ContactModel,
+    dt: f64,
+) -> PairResult {
+    contact_pair_with(
+        a,
+        &state(pa),
+        b,
+        &state(pb),
+        model,
+        dt,
+        &mut PairCache::default(),
+        &mut ContactScratch::default(),
+        &DetectOptions::default(),
+    )
+    .unwrap()
 }
 
 fn plan(p: &Particle, density: usize) -> Arc<RigidShape> {
@@ -395,18 +408,7 @@ fn overlap_volume_matches_quasi_monte_carlo_on_real_pairs() {
             continue;
         };
         let pb = Pose::new(e * (0.98 * s), rb);
-        let r = contact_pair_with(
-            &a,
-            &state(pa),
-            &b,
-            &state(pb),
-            &model,
-            0.0,
-            &mut PairCache::default(),
-            &mut ContactScratch::default(),
-            &DetectOptions::default(),
-        )
-        .unwrap();
+        let r = cold_contact(&a, pa, &b, pb, &model, 0.0);
         if r.patches.len() != 1 {
             continue;
         }
@@ -446,18 +448,7 @@ fn overlap_volume_at_degree_4_matches_quasi_monte_carlo() {
                 continue;
             };
             let pb = Pose::new(e * (frac * s), rb);
-            let r = contact_pair_with(
-                &a,
-                &state(pa),
-                &b,
-                &state(pb),
-                &model,
-                0.0,
-                &mut PairCache::default(),
-                &mut ContactScratch::default(),
-                &DetectOptions::default(),
-            )
-            .unwrap();
+            let r = cold_contact(&a, pa, &b, pb, &model, 0.0);
             if !r.in_contact {
                 continue;
             }
