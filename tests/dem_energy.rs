@@ -279,9 +279,9 @@ fn elastic_volume_law_collision_conserves_the_ledger_through_one_contact() {
 #[test]
 fn volume_law_against_a_plane_is_a_potential() {
     use nalgebra::Matrix3;
-    use shtool::dem::query::wall::{Wall, WallCache, WallNodes};
+    use shtool::dem::query::wall::{Wall, WallCache, WallQuadrature};
     let s = sphere(1.0);
-    let nodes = WallNodes::of(&s);
+    let nodes = WallQuadrature::of(&s);
     let wall = Wall::Plane {
         point: Vector3::zeros(),
         normal: Vector3::z(),

@@ -17,7 +17,7 @@ use super::SimError;
 use super::broad::CellList;
 use super::integrator::{MassProps, RigidState, rotate, to_unit_quaternion};
 use super::periodic::{PeriodicBox, PeriodicCells};
-use super::wall::{Wall, WallCache, WallNodes, WallResult};
+use super::wall::{Wall, WallCache, WallQuadrature, WallResult};
 use crate::dem::law::lj_pair::LjPair;
 use crate::dem::law::{ContactModel, NormalLaw, hertz_stiffness};
 use crate::dem::pose::Pose;
@@ -38,8 +38,8 @@ pub(crate) mod lj;
 pub struct Representation {
     /// The planned rigid shape.
     pub shape: Arc<RigidShape>,
-    /// Its finest-level surface nodes for wall contacts.
-    pub wall_nodes: WallNodes,
+    /// Its wall quadrature (body-frame surface elements of the overlap volume V).
+    pub wall_quadrature: WallQuadrature,
 }
 
 /// A particle's shape and its cached representations.
@@ -109,8 +109,11 @@ impl Family {
         }
         let shape = RigidShape::plan(&p, &opts)
             .map_err(|e| SimError::Setup(format!("planning a degree-{k} shape: {e}")))?;
-        let wall_nodes = WallNodes::of(&shape);
-        let r = Arc::new(Representation { shape, wall_nodes });
+        let wall_quadrature = WallQuadrature::of(&shape);
+        let r = Arc::new(Representation {
+            shape,
+            wall_quadrature,
+        });
         self.reps.insert((a, k), r.clone());
         Ok(r)
     }
@@ -735,7 +738,7 @@ impl Simulation {
                     let rot: Matrix3<f64> = *st.pose.rotation.to_rotation_matrix().matrix();
                     slot.1 = wall.contact(
                         &b.contact.shape,
-                        &b.contact.wall_nodes,
+                        &b.contact.wall_quadrature,
                         &st.pose.position,
                         &rot,
                         &st.velocity,

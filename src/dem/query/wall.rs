@@ -62,9 +62,6 @@ pub struct WallQuadrature {
     pub grid: (usize, usize),
 }
 
-/// The name the simulator knows the wall quadrature by.
-pub type WallNodes = WallQuadrature;
-
 /// Default grid (rings, longitudes) for a degree-N shape: 2(N + 1) rings, at least 64, and
 /// twice as many longitudes; `SHTOOL_WALL_QUADRATURE=RINGS,LONS` overrides it (studies).
 pub fn wall_grid(degree: usize) -> (usize, usize) {
