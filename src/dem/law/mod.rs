@@ -371,6 +371,22 @@ pub struct TangentialSpring {
     /// absent from serde output) without rolling friction.
     #[serde(default = "zero_vec", skip_serializing_if = "is_zero_vec")]
     pub rolling: Vector3<f64>,
+    /// ½ k_r |ξ_r|² at the last step, with that step's k_r (J): the start of the next step's
+    /// booking ([`rolling::rolling_step`]); zero (and absent from serde output) without it.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub rolling_energy: f64,
+}
+
+impl TangentialSpring {
+    /// An unloaded spring (both displacements zero) on the normal `n`.
+    pub fn new(n: Vector3<f64>) -> Self {
+        TangentialSpring {
+            xi: Vector3::zeros(),
+            normal: n,
+            rolling: Vector3::zeros(),
+            rolling_energy: 0.0,
+        }
+    }
 }
 
 /// Result of [`tangential_step`].
@@ -566,7 +582,9 @@ pub struct PatchForces {
     pub rolling_couple: Vector3<f64>,
     /// ½ k_r |ξ_r|² of the rolling spring (J).
     pub rolling_energy: f64,
-    /// Energy lost by the rolling slider and dashpot this step (J).
+    /// Work taken by the rolling couple this step minus the change of the rolling spring's
+    /// energy (J): slider, dashpot and the spring's change of stiffness, so that over a
+    /// trajectory −Σ M·ω_⊥ dt = Δ(½ k_r |ξ_r|²) + Σ of this ([`rolling::rolling_step`]).
     pub rolling_dissipated: f64,
 }
 
@@ -642,6 +660,7 @@ impl ContactModel {
         let ro = if self.rolling_friction > 0.0 && kt > 0.0 {
             rolling::rolling_step(
                 &mut spring.rolling,
+                &mut spring.rolling_energy,
                 &n,
                 &g.relative_angular_velocity,
                 g.radius,
@@ -653,6 +672,7 @@ impl ContactModel {
             )
         } else {
             spring.rolling = Vector3::zeros();
+            spring.rolling_energy = 0.0;
             rolling::RollingOutput::default()
         };
         PatchForces {
@@ -669,7 +689,7 @@ impl ContactModel {
             stiffness: no.stiffness,
             rolling_couple: ro.couple,
             rolling_energy: ro.energy,
-            rolling_dissipated: ro.dissipated + ro.damping_dissipated,
+            rolling_dissipated: ro.dissipated,
         }
     }
 }
@@ -823,11 +843,7 @@ mod tests {
             ..Default::default()
         };
         let n = Vector3::new(0.0, 0.6, 0.8);
-        let mut spring = TangentialSpring {
-            xi: Vector3::zeros(),
-            normal: n,
-            rolling: Vector3::zeros(),
-        };
+        let mut spring = TangentialSpring::new(n);
         let v = Vector3::new(0.2, 0.1, -0.3);
         let pf = m.patch_response(
             &PatchGeometry {
@@ -856,16 +872,147 @@ mod tests {
 
     #[test]
     fn coulomb_limit_and_energy() {
-        let mut s = TangentialSpring {
-            xi: Vector3::zeros(),
-            normal: Vector3::z(),
-            rolling: Vector3::zeros(),
-        };
+        let mut s = TangentialSpring::new(Vector3::z());
         let o = tangential_step(&mut s, &Vector3::new(1.0, 0.0, 0.0), 0.1, 10.0, 0.5, 1.0);
         assert!((o.force.norm() - 0.5).abs() < 1e-15 && o.slip > 0.0);
         assert!((o.energy + o.dissipated - 0.5 * 10.0 * 0.01).abs() < 1e-15);
         // twist of 90° about z turns ξ from x to y
         rotate_spring(&mut s, &Vector3::z(), std::f64::consts::FRAC_PI_2, 1.0);
         assert!(s.xi.x.abs() < 1e-15 && s.xi.y > 0.0);
+    }
+
+    /// Runs `steps` steps of one patch through `respond` (geometry of step k from `at`) and
+    /// checks the rolling spring's booking: the work taken by the rolling couple with the
+    /// step's ω_rel, −Σ M·ω_rel dt, equals the spring's final energy (it starts unloaded) plus
+    /// Σ `rolling_dissipated`, to round-off. Returns (steps held, steps at the slider).
+    fn rolling_booking(
+        m: &ContactModel,
+        steps: usize,
+        dt: f64,
+        at: impl Fn(f64) -> PatchGeometry,
+        respond: impl Fn(&ContactModel, &PatchGeometry, &mut TangentialSpring) -> PatchForces,
+    ) -> (usize, usize) {
+        let mut spring = TangentialSpring::new(at(0.0).normal);
+        let (mut work, mut lost, mut scale) = (0.0, 0.0, 0.0);
+        let (mut held, mut slid, mut e_max) = (0, 0, 0.0f64);
+        for k in 0..steps {
+            let g = at(k as f64 * dt);
+            let pf = respond(m, &g, &mut spring);
+            let w = -pf.rolling_couple.dot(&g.relative_angular_velocity) * dt;
+            work += w;
+            lost += pf.rolling_dissipated;
+            scale += w.abs() + pf.rolling_dissipated.abs();
+            assert_eq!(pf.rolling_energy, spring.rolling_energy);
+            e_max = e_max.max(pf.rolling_energy);
+            let cap = m.rolling_friction * g.radius * pf.normal_force;
+            if (pf.rolling_couple.norm() / cap - 1.0).abs() < 1e-9 {
+                slid += 1;
+            } else {
+                held += 1;
+            }
+        }
+        let e = spring.rolling_energy;
+        assert!(
+            (work - e - lost).abs() <= 1e-12 * scale,
+            "work {work:e} vs stored {e:e} + dissipated {lost:e}: {:e} of {scale:e}",
+            work - e - lost
+        );
+        // the spring was loaded and the slider acted
+        assert!(
+            e_max > 0.0 && lost > 0.0,
+            "largest stored {e_max:e}, dissipated {lost:e}, held {held}, slid {slid}"
+        );
+        (held, slid)
+    }
+
+    /// A sphere (R = 1 mm, m = 1.1e-5 kg) rolling to and fro on a plane, the wall law with Hertz
+    /// (k_r follows the breathing overlap), with and without the rolling dashpot.
+    #[test]
+    fn rolling_work_is_stored_plus_dissipated_for_a_sphere_on_a_plane() {
+        let (r, mass, d0) = (1e-3, 1.1e-5, 1e-6);
+        let tau = std::f64::consts::TAU;
+        for eta in [0.0, 0.3] {
+            let m = ContactModel {
+                normal: NormalLaw::Hertz {
+                    youngs: 1e7,
+                    poisson: 0.25,
+                },
+                restitution: 0.5,
+                friction: 0.5,
+                rolling_friction: 0.05,
+                rolling_damping: eta,
+                ..Default::default()
+            };
+            let at = |t: f64| {
+                let d = d0 * (1.0 + 0.3 * (tau * t / 1.3e-3).sin());
+                let dd = d0 * 0.3 * tau / 1.3e-3 * (tau * t / 1.3e-3).cos();
+                let n = Vector3::z();
+                PatchGeometry {
+                    penetration: d,
+                    radius: r,
+                    volume: std::f64::consts::PI * r * d * d,
+                    volume_gradient: n * (tau * r * d),
+                    normal: n,
+                    relative_velocity: -n * dd,
+                    relative_angular_velocity: Vector3::new(0.0, (tau * t / 1e-3).sin(), 0.0),
+                    effective_mass: mass,
+                    ..Default::default()
+                }
+            };
+            let (held, slid) =
+                rolling_booking(&m, 4000, 1e-6, at, |m, g, s| m.wall_response(g, s, 1e-6));
+            assert!(held > 200 && slid > 200, "held {held}, slid {slid}");
+        }
+    }
+
+    /// Two grains (R* = 0.5 mm) pressed and rolled on each other: the volume law's k_r with the
+    /// overlap, the normal turning (the spring carried), both spins changing, the dashpot on.
+    #[test]
+    fn rolling_work_is_stored_plus_dissipated_for_two_grains() {
+        let (r, mass, d0) = (5e-4, 6e-6, 1e-6);
+        let tau = std::f64::consts::TAU;
+        let m = ContactModel {
+            normal: NormalLaw::Volume {
+                stiffness: 2.1e6,
+                exponent: 1.25,
+            },
+            restitution: 0.5,
+            friction: 0.5,
+            rolling_friction: 0.05,
+            rolling_damping: 0.3,
+            ..Default::default()
+        };
+        let at = |t: f64| {
+            let d = d0 * (1.0 + 0.5 * (tau * t / 0.9e-3).sin());
+            let dd = d0 * 0.5 * tau / 0.9e-3 * (tau * t / 0.9e-3).cos();
+            let th = 0.3 * (tau * t / 2.1e-3).sin();
+            let n = Vector3::new(0.0, th.sin(), th.cos());
+            let wa = Vector3::new(
+                (tau * t / 1.1e-3).cos(),
+                0.4 * (tau * t / 0.7e-3).sin(),
+                3.0,
+            );
+            let wb = Vector3::new(
+                -0.5 * (tau * t / 1.7e-3).sin(),
+                0.8 * (tau * t / 1e-3).cos(),
+                -1.0,
+            );
+            let v = std::f64::consts::PI * r * d * d;
+            PatchGeometry {
+                penetration: d,
+                radius: r,
+                volume: v,
+                volume_gradient: n * (tau * r * d),
+                normal: n,
+                relative_velocity: -n * dd,
+                spin_about_normal: 0.5 * (wa + wb).dot(&n),
+                relative_angular_velocity: wb - wa,
+                effective_mass: mass,
+                ..Default::default()
+            }
+        };
+        let (held, slid) =
+            rolling_booking(&m, 4000, 1e-6, at, |m, g, s| m.patch_response(g, s, 1e-6));
+        assert!(held > 200 && slid > 200, "held {held}, slid {slid}");
     }
 }

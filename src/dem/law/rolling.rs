@@ -24,10 +24,12 @@ pub struct RollingOutput {
     pub couple: Vector3<f64>,
     /// ½ k_r |ξ_r|² after the step (J).
     pub energy: f64,
-    /// Energy lost by the slider this step: ½ k_r (|ξ_trial|² − |ξ_r|²) (J).
+    /// Work taken from the bodies this step, −M·ω_⊥ dt with the step's ω_rel, minus the change
+    /// of the stored energy (J): the slider's loss, the dashpot's, the end-of-step spring's
+    /// ½ k_r |Δξ|² and the energy change of a changed k_r. Over a trajectory −Σ M·ω_⊥ dt =
+    /// Δ(½ k_r |ξ_r|²) + Σ `dissipated` to round-off.
     pub dissipated: f64,
-    /// Energy taken by the dashpot this step, c_r |ω_⊥|² dt (J; an estimate, the ledger books
-    /// the couple's work with the full-step angular velocities).
+    /// The dashpot's share of `dissipated`, c_r |ω_⊥|² dt (J).
     pub damping_dissipated: f64,
 }
 
@@ -41,10 +43,12 @@ pub fn rolling_dashpot(eta: f64, kr: f64, radius: f64, effective_mass: f64) -> f
 
 /// One step of the rolling spring `xi` (kept per patch, ⟂ `n`): ξ ← ξ + R* ω_⊥ dt,
 /// F_r = −k_r ξ rescaled to μ_r |F_n| on slip, couple on B R* F_r, plus the dashpot −c_r ω_⊥
-/// (`damping` = c_r of [`rolling_dashpot`]) unless the slider acts.
+/// (`damping` = c_r of [`rolling_dashpot`]) unless the slider acts. `stored` is the spring's
+/// energy at the last step (with that step's k_r) and becomes ½ k_r |ξ|².
 #[allow(clippy::too_many_arguments)]
 pub fn rolling_step(
     xi: &mut Vector3<f64>,
+    stored: &mut f64,
     n: &Vector3<f64>,
     omega_rel: &Vector3<f64>,
     radius: f64,
@@ -55,20 +59,25 @@ pub fn rolling_step(
     damping: f64,
 ) -> RollingOutput {
     let w_perp = omega_rel - n * n.dot(omega_rel);
-    let trial = *xi + w_perp * (radius * dt);
+    let step = w_perp * (radius * dt);
+    let trial = *xi + step;
     let limit = mu_r * normal_force.max(0.0);
     let fl = kr * trial.norm();
     let slips = fl > limit && fl > 0.0;
     let new = if slips { trial * (limit / fl) } else { trial };
     let energy = 0.5 * kr * new.norm_squared();
-    let dissipated = 0.5 * kr * trial.norm_squared() - energy;
-    *xi = new;
     let c = if slips { 0.0 } else { damping };
+    let damping_dissipated = c * w_perp.norm_squared() * dt;
+    // −M·ω_⊥ dt of the spring couple −k_r R* ξ_new: k_r ξ_new·Δξ
+    let work = kr * new.dot(&step) + damping_dissipated;
+    let dissipated = work - (energy - *stored);
+    *xi = new;
+    *stored = energy;
     RollingOutput {
         couple: -new * (kr * radius) - w_perp * c,
         energy,
         dissipated,
-        damping_dissipated: c * w_perp.norm_squared() * dt,
+        damping_dissipated,
     }
 }
 
@@ -79,20 +88,23 @@ mod tests {
     #[test]
     fn spring_then_slider() {
         let n = Vector3::z();
-        let mut xi = Vector3::zeros();
+        let (mut xi, mut e) = (Vector3::zeros(), 0.0);
         // ω_rel along x with a twist along n: only the rolling part loads the spring
         let w = Vector3::new(2.0, 0.0, 5.0);
-        let o = rolling_step(&mut xi, &n, &w, 0.5, 1e-3, 100.0, 0.1, 10.0, 0.0);
+        let o = rolling_step(&mut xi, &mut e, &n, &w, 0.5, 1e-3, 100.0, 0.1, 10.0, 0.0);
         assert!((xi - Vector3::new(1e-3, 0.0, 0.0)).norm() < 1e-18);
         assert!((o.couple - Vector3::new(-0.05, 0.0, 0.0)).norm() < 1e-15);
-        assert_eq!(o.dissipated, 0.0);
+        // the couple's work k_r ξ·Δξ = 1e-4 J: half stored, half the end-of-step spring's loss
+        assert!((o.energy - 5e-5).abs() < 1e-19 && (o.dissipated - 5e-5).abs() < 1e-19);
+        assert_eq!(e, o.energy);
         // the couple opposes the relative rotation: negative power
         assert!(o.couple.dot(&w) < 0.0);
-        // far past the limit: |M| = μ_r R* F_n, the excess energy is lost
-        let o = rolling_step(&mut xi, &n, &w, 0.5, 1.0, 100.0, 0.1, 10.0, 0.0);
+        // far past the limit: |M| = μ_r R* F_n; the couple's work k_r ξ_new·Δξ = 1 J is the
+        // stored energy's change plus the loss
+        let o = rolling_step(&mut xi, &mut e, &n, &w, 0.5, 1.0, 100.0, 0.1, 10.0, 0.0);
         assert!((o.couple.norm() - 0.1 * 0.5 * 10.0).abs() < 1e-14);
-        let trial = 1e-3 + 1.0;
-        assert!((o.energy + o.dissipated - 0.5 * 100.0 * trial * trial).abs() < 1e-9);
+        assert!((o.energy - 0.5 * 100.0 * 0.01 * 0.01).abs() < 1e-15);
+        assert!((o.energy - 5e-5 + o.dissipated - 1.0).abs() < 1e-14);
     }
 
     /// A sphere rocking on the spring–dashpot about its contact point (I_r θ'' = M, θ = ξ/R)
@@ -105,13 +117,14 @@ mod tests {
         let w0 = (kr * r * r / inertia).sqrt();
         let dt = 2.0 * std::f64::consts::PI / w0 / 4000.0;
         let n = Vector3::z();
-        let (mut xi, mut w) = (Vector3::zeros(), 1.0);
+        let (mut xi, mut stored, mut w) = (Vector3::zeros(), 0.0, 1.0);
         let (mut peaks, mut prev, mut rising) = (vec![], 0.0, true);
         let mut lost = 0.0;
         let e0 = 0.5 * inertia * w * w;
         for _ in 0..40_000 {
             let o = rolling_step(
                 &mut xi,
+                &mut stored,
                 &n,
                 &Vector3::new(w, 0.0, 0.0),
                 r,
@@ -142,8 +155,9 @@ mod tests {
         let e = 0.5 * inertia * w * w + 0.5 * kr * xi.norm_squared();
         assert!(((lost + e) / e0 - 1.0).abs() < 5e-3, "{lost} + {e} vs {e0}");
         // at full mobilisation the dashpot is off: |M| = μ_r R* F_n exactly
-        let mut xi = Vector3::zeros();
-        let o = rolling_step(&mut xi, &n, &(Vector3::x() * 10.0), r, 1.0, kr, 0.1, 1.0, c);
+        let (mut xi, mut e) = (Vector3::zeros(), 0.0);
+        let w = Vector3::x() * 10.0;
+        let o = rolling_step(&mut xi, &mut e, &n, &w, r, 1.0, kr, 0.1, 1.0, c);
         assert!((o.couple.norm() - 0.1 * r).abs() < 1e-18 && o.damping_dissipated == 0.0);
     }
 }

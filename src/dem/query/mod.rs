@@ -2181,11 +2181,9 @@ fn apply_laws(
         // kinematics at the contact point
         let va = state_a.velocity + state_a.angular_velocity.cross(&(point - xa));
         let vb = state_b.velocity + state_b.angular_velocity.cross(&(point - xb));
-        let mut spring = cached.map(|c| c.spring).unwrap_or(TangentialSpring {
-            xi: Vector3::zeros(),
-            normal,
-            rolling: Vector3::zeros(),
-        });
+        let mut spring = cached
+            .map(|c| c.spring)
+            .unwrap_or(TangentialSpring::new(normal));
         // Hertz: R* frozen per patch at its first step, 1/R* = H_A + H_B at the deepest points
         let radius = match (hertz_law, cached) {
             (false, _) => hertz_r,

@@ -519,11 +519,7 @@ impl Wall {
             .spring
             .take()
             .or_else(|| legacy.first().map(|p| p.spring))
-            .unwrap_or(TangentialSpring {
-                xi: Vector3::zeros(),
-                normal: n,
-                rolling: Vector3::zeros(),
-            });
+            .unwrap_or(TangentialSpring::new(n));
         let de = (o.volume / (std::f64::consts::PI * radius)).sqrt();
         // the law's convention is "B relative to A" with n from A into B: A = wall, B = particle;
         // −∂V/∂x_B and −∂V/∂θ_B about the contact point
