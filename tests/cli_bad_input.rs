@@ -1,19 +1,9 @@
 //! Bad input to the CLI: a clear message on stderr, a meaningful non-zero exit code, no panic.
 
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
 
-fn shtool(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_shtool"))
-        .args(args)
-        .output()
-        .expect("run shtool");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into(),
-        String::from_utf8_lossy(&out.stderr).into(),
-    )
-}
+use common::shtool;
+use std::path::PathBuf;
 
 fn tmp(name: &str, content: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("shtool-bad-{}", std::process::id()));

@@ -5,25 +5,14 @@
 
 mod common;
 
+use common::shtool;
+
 use shtool::io::{CoeffFile, ReadOptions};
 use shtool::math::ShCoeffs;
 use shtool::shape::abrasion::{AbrasionOptions, abrasion_curve};
 use shtool::shape::certify::CertifyOptions;
 use shtool::shape::{MeasureOptions, Particle, ShapeError, hierarchy, measure};
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn shtool(args: &[&str]) -> (i32, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_shtool"))
-        .args(args)
-        .output()
-        .expect("run shtool");
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
 
 /// Runs `args`, asserts the exact exit code, no panic and every fragment in stderr; returns
 /// (stdout, stderr).

@@ -4,20 +4,9 @@
 
 mod common;
 
-use std::path::Path;
-use std::process::Command;
+use common::shtool;
 
-fn shtool(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_shtool"))
-        .args(args)
-        .output()
-        .expect("run shtool");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into(),
-        String::from_utf8_lossy(&out.stderr).into(),
-    )
-}
+use std::path::Path;
 
 fn ma165(name: &str) -> String {
     common::ma165_dir().join(name).display().to_string()

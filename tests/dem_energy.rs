@@ -18,6 +18,9 @@ use shtool::shape::Particle;
 use std::path::PathBuf;
 use std::sync::Arc;
 
+mod common;
+use common::sim::{Table, assert_ok, run_scene_ok};
+
 fn nist(family: &str, i: usize, degree: usize) -> Particle {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist");
     shtool::dem::reference::nist_particle(&root, family, i, degree)
@@ -224,41 +227,15 @@ fn elastic_volume_law_collision_conserves_the_ledger_through_one_contact() {
         )
         .replace("steps = 10000", "steps = 900")
         .replace("output_every = 5", "output_every = 1");
-    let dir = std::env::temp_dir().join(format!("shtool-dem-energy-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let scene = dir.join("collision.toml");
-    std::fs::write(&scene, text).unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_shtool"))
-        .arg("simulate")
-        .arg(&scene)
-        .arg("--out")
-        .arg(dir.join("out"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let series = std::fs::read_to_string(dir.join("out/series.csv")).unwrap();
-    let mut lines = series.lines();
-    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
-    let (ct, cc, cp) = (col("total"), col("contacts"), col("px"));
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-        .collect();
-    let (t0, p0) = (rows[0][ct], rows[0][cp]);
-    let in_contact = rows.iter().filter(|r| r[cc] > 0.0).count();
-    let worst = rows
+    let dir = common::tmpdir("dem-energy");
+    let series = Table::series(&run_scene_ok(&dir, &text, &[]));
+    let in_contact = series
+        .column("contacts")
         .iter()
-        .map(|r| (r[ct] - t0).abs() / t0)
-        .fold(0.0, f64::max);
-    let worst_p = rows
-        .iter()
-        .map(|r| (r[cp] - p0).abs() / p0.abs())
-        .fold(0.0, f64::max);
+        .filter(|&&c| c > 0.0)
+        .count();
+    let worst = series.ledger_drift();
+    let worst_p = series.drift("px", 0, series.at(0, "px").abs());
     eprintln!(
         "collision: {in_contact} rows in contact, worst |Δtotal|/total {worst:.2e}, px {worst_p:.1e}"
     );
@@ -343,9 +320,7 @@ fn volume_law_collision_conserves_energy_at_192_azimuths() {
         "real data missing: {} (../shared/data beside the repository)",
         shape.display()
     );
-    let dir = std::env::temp_dir().join(format!("shtool-dem-192-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::tmpdir("dem-192");
     let text = std::fs::read_to_string(root.join("tests/fixtures/collision-restart-1385.json"))
         .unwrap()
         .replace("@DATA@", &data.to_string_lossy())
@@ -354,9 +329,8 @@ fn volume_law_collision_conserves_energy_at_192_azimuths() {
     std::fs::write(&restart, text).unwrap();
     for q in ["192,24", "96,24"] {
         let out_dir = dir.join(format!("out-{}", q.replace(',', "-")));
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_shtool"))
+        let out = common::sim::command()
             .env("SHTOOL_VOLUME_QUADRATURE", q)
-            .arg("simulate")
             .arg("--restart")
             .arg(&restart)
             .arg("--out")
@@ -365,26 +339,12 @@ fn volume_law_collision_conserves_energy_at_192_azimuths() {
             .arg("1430")
             .output()
             .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let series = std::fs::read_to_string(out_dir.join("series.csv")).unwrap();
-        let mut lines = series.lines();
-        let head: Vec<&str> = lines.next().unwrap().split(',').collect();
-        let ct = head.iter().position(|h| *h == "total").unwrap();
-        let cc = head.iter().position(|h| *h == "contacts").unwrap();
-        let rows: Vec<Vec<f64>> = lines
-            .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-            .collect();
-        assert!(rows.len() >= 40 && rows.iter().all(|r| r[cc] > 0.0));
+        assert_ok(&out);
+        let series = Table::series(&out_dir);
+        assert!(series.rows.len() >= 40 && series.column("contacts").iter().all(|&c| c > 0.0));
         // the first row is the restart's (192 azimuths): V of the other rule differs from it
-        let t0 = rows[1][ct];
-        let worst = rows[1..]
-            .iter()
-            .map(|r| (r[ct] - t0).abs() / t0)
-            .fold(0.0, f64::max);
+        let t0 = series.at(1, "total");
+        let worst = series.drift("total", 1, t0);
         eprintln!("collision from step 1385, quadrature {q}: worst |Δtotal|/total {worst:.2e}");
         assert!(worst <= 2e-5, "quadrature {q}: energy drift {worst:e}");
     }

@@ -11,7 +11,9 @@ use shtool::dem::pipeline::setup::{Loaded, build};
 use shtool::dem::pipeline::sim::Simulation;
 use shtool::shape::Particle;
 use std::path::{Path, PathBuf};
-use std::process::Command;
+
+mod common;
+use common::sim::{Table, rows_from, simulate_ok};
 
 const SCALE: f64 = 1.0e-4;
 
@@ -390,23 +392,7 @@ fn momentum_is_conserved_in_a_periodic_box() {
 }
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("shtool-periodic-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn simulate(args: &[&str]) {
-    let out = Command::new(env!("CARGO_BIN_EXE_shtool"))
-        .arg("simulate")
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::tmpdir(&format!("periodic-{name}"))
 }
 
 #[test]
@@ -424,8 +410,8 @@ fn restart_across_a_wrap_is_bit_identical() {
     let (full, half, cont) = (d.join("full"), d.join("half"), d.join("cont"));
     let s = |p: &Path| p.to_str().unwrap().to_string();
     let at = restart_at.to_string();
-    simulate(&[&s(&sc), "--out", &s(&full)]);
-    simulate(&[
+    simulate_ok(&[&s(&sc), "--out", &s(&full)]);
+    simulate_ok(&[
         &s(&sc),
         "--out",
         &s(&half),
@@ -434,7 +420,7 @@ fn restart_across_a_wrap_is_bit_identical() {
         "--stop-at",
         &at,
     ]);
-    simulate(&[
+    simulate_ok(&[
         "--restart",
         &s(&half.join(format!("restart-{restart_at:09}.json"))),
         "--out",
@@ -442,30 +428,17 @@ fn restart_across_a_wrap_is_bit_identical() {
     ]);
     let read = |p: PathBuf| std::fs::read_to_string(p).unwrap();
     assert_eq!(read(full.join("final.csv")), read(cont.join("final.csv")));
-    let tail = |t: String| -> Vec<String> {
-        t.lines()
-            .skip(1)
-            .filter(|l| l.split(',').next().unwrap().parse::<u64>().unwrap() >= restart_at)
-            .map(String::from)
-            .collect()
-    };
     let (a, b) = (
-        tail(read(full.join("series.csv"))),
-        tail(read(cont.join("series.csv"))),
+        rows_from(&read(full.join("series.csv")), restart_at),
+        rows_from(&read(cont.join("series.csv")), restart_at),
     );
     assert!(a.len() > 10);
     assert_eq!(a, b);
     // grain 2 was near x = L at the restart and ends near x = 0: final.csv holds the SH
     // origins of centroids in the box
-    let xs = |t: &str| -> Vec<f64> {
-        t.lines()
-            .skip(1)
-            .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
-            .collect()
-    };
     let (x_mid, x_end) = (
-        xs(&read(half.join("final.csv"))),
-        xs(&read(full.join("final.csv"))),
+        Table::final_state(&half).column("x"),
+        Table::final_state(&full).column("x"),
     );
     assert!(
         x_mid[1] > 0.5 * l && x_end[1] < 0.5 * l,

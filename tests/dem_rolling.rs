@@ -13,7 +13,9 @@ use shtool::dem::{
 use shtool::math::ShCoeffs;
 use shtool::shape::Particle;
 use std::path::{Path, PathBuf};
-use std::process::Command;
+
+mod common;
+use common::sim::{Table, run_scene};
 
 fn data_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist")
@@ -40,31 +42,42 @@ fn sphere_props() -> (f64, f64) {
     (s.mean_radius(), s.mass(RHO))
 }
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("shtool-rolling-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// The series columns these tests read.
+struct Row {
+    time: f64,
+    kt: f64,
+    kr: f64,
+    dissipated: f64,
+    total: f64,
 }
 
-/// Runs the rolling sphere with `rolling_friction = mu_r`; series rows (numbers).
-fn roll(name: &str, mu_r: f64, steps: u64) -> Vec<Vec<f64>> {
+/// Runs the rolling sphere with `rolling_friction = mu_r`; series rows.
+fn roll(name: &str, mu_r: f64, steps: u64) -> Vec<Row> {
     roll_damped(name, mu_r, 0.0, steps)
 }
 
 /// [`roll`] with the rolling dashpot's damping ratio `eta`.
-fn roll_damped(name: &str, mu_r: f64, eta: f64, steps: u64) -> Vec<Vec<f64>> {
+fn roll_damped(name: &str, mu_r: f64, eta: f64, steps: u64) -> Vec<Row> {
     let out = run_roll(name, mu_r, eta, steps);
-    assert!(
-        out.0.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.0.stderr)
+    common::sim::assert_ok(&out.0);
+    let t = Table::series(&out.1.join("out"));
+    let c = |n: &str| t.col(n);
+    let (ti, kt, kr, di, to) = (
+        c("time"),
+        c("kinetic_translational"),
+        c("kinetic_rotational"),
+        c("dissipated"),
+        c("total"),
     );
-    let series = std::fs::read_to_string(out.1.join("out/series.csv")).unwrap();
-    series
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap()).collect())
+    t.rows
+        .iter()
+        .map(|r| Row {
+            time: r[ti],
+            kt: r[kt],
+            kr: r[kr],
+            dissipated: r[di],
+            total: r[to],
+        })
         .collect()
 }
 
@@ -120,17 +133,8 @@ material = "sand"
         r + 1e-3 * delta,
         V0 / r
     );
-    let d = tmp(name);
-    let sc = d.join("scene.toml");
-    std::fs::write(&sc, text).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_shtool"))
-        .arg("simulate")
-        .arg(&sc)
-        .arg("--out")
-        .arg(d.join("out"))
-        .output()
-        .unwrap();
-    (out, d)
+    let d = common::tmpdir(&format!("rolling-{name}"));
+    (run_scene(&d, &text, &[]), d)
 }
 
 #[test]
@@ -158,9 +162,9 @@ fn negative_rolling_friction_is_an_error_naming_the_key() {
     }
 }
 
-/// Speed of the centre from the translational kinetic energy (column 2) of a row.
-fn speed(r: &[f64], ke0: f64) -> f64 {
-    V0 * (r[2] / ke0).max(0.0).sqrt()
+/// Speed of the centre from the translational kinetic energy of a row.
+fn speed(r: &Row, ke0: f64) -> f64 {
+    V0 * (r.kt / ke0).max(0.0).sqrt()
 }
 
 /// Least-squares slope of (t, v).
@@ -183,36 +187,35 @@ fn a_rolling_sphere_decelerates_at_the_analytic_rate_and_stops() {
     let t_stop = V0 / a_exact;
     // steps for 1.5 t_stop at the auto step (read back from the series)
     let probe = roll("probe", mu_r, 100);
-    let dt = probe[1][1] / 50.0;
+    let dt = probe[1].time / 50.0;
     let steps = (1.5 * t_stop / dt) as u64;
     let rows = roll("rr", mu_r, steps);
-    let ke0 = rows[0][2];
+    let ke0 = rows[0].kt;
     let pts: Vec<(f64, f64)> = rows
         .iter()
-        .map(|r| (r[1], speed(r, ke0)))
+        .map(|r| (r.time, speed(r, ke0)))
         .filter(|&(_, v)| v < 0.8 * V0 && v > 0.2 * V0)
         .collect();
     assert!(pts.len() > 20, "{} points in the slider window", pts.len());
     let a = -slope(&pts);
     let last = rows.last().unwrap();
     let v_end = speed(last, ke0);
-    // the ledger: total (column 7) against the initial kinetic energy, which all goes into
-    // `dissipated` (column 6)
-    let ke_total0 = rows[0][2] + rows[0][3];
-    let total0 = rows[0][7];
+    // the ledger: total against the initial kinetic energy, which all goes into `dissipated`
+    let ke_total0 = rows[0].kt + rows[0].kr;
+    let total0 = rows[0].total;
     let worst = rows
         .iter()
-        .map(|r| (r[7] - total0).abs())
+        .map(|r| (r.total - total0).abs())
         .fold(0.0, f64::max)
         / ke_total0;
-    let dissipated = last[6] - rows[0][6];
+    let dissipated = last.dissipated - rows[0].dissipated;
     eprintln!(
         "rolling μ_r = {mu_r}: a = {a:.5} m/s² vs μ_r g/1.4 = {a_exact:.5} ({:+.2} %), v_end/v0 = {:.1e} \
          at {:.3} s (t_stop {t_stop:.3} s, dt {dt:.2e}, {steps} steps); ledger {worst:.1e} of KE0, \
          dissipated/KE0 = {:.5}",
         100.0 * (a / a_exact - 1.0),
         v_end / V0,
-        last[1],
+        last.time,
         dissipated / ke_total0
     );
     assert!(
@@ -229,7 +232,7 @@ fn a_rolling_sphere_decelerates_at_the_analytic_rate_and_stops() {
     let v_rock = mu_r * m * G / kt * (kt / (1.4 * m)).sqrt();
     let v_after = rows
         .iter()
-        .filter(|r| r[1] > 1.2 * t_stop)
+        .filter(|r| r.time > 1.2 * t_stop)
         .map(|r| speed(r, ke0))
         .fold(0.0, f64::max);
     eprintln!(
@@ -250,26 +253,26 @@ fn a_rolling_sphere_decelerates_at_the_analytic_rate_and_stops() {
     // on the loaded spring dies out; its work is in `dissipated`, the ledger closes as tightly
     let eta = 0.5;
     let damped = roll_damped("damped", mu_r, eta, steps);
-    let ke0d = damped[0][2];
+    let ke0d = damped[0].kt;
     let ptsd: Vec<(f64, f64)> = damped
         .iter()
-        .map(|r| (r[1], speed(r, ke0d)))
+        .map(|r| (r.time, speed(r, ke0d)))
         .filter(|&(_, v)| v < 0.8 * V0 && v > 0.2 * V0)
         .collect();
     let ad = -slope(&ptsd);
     let vd_after = damped
         .iter()
-        .filter(|r| r[1] > 1.2 * t_stop)
+        .filter(|r| r.time > 1.2 * t_stop)
         .map(|r| speed(r, ke0d))
         .fold(0.0, f64::max);
-    let total0d = damped[0][7];
-    let ke_total0d = damped[0][2] + damped[0][3];
+    let total0d = damped[0].total;
+    let ke_total0d = damped[0].kt + damped[0].kr;
     let worstd = damped
         .iter()
-        .map(|r| (r[7] - total0d).abs())
+        .map(|r| (r.total - total0d).abs())
         .fold(0.0, f64::max)
         / ke_total0d;
-    let dissd = damped.last().unwrap()[6] - damped[0][6];
+    let dissd = damped.last().unwrap().dissipated - damped[0].dissipated;
     eprintln!(
         "η_r = {eta}: a = {ad:.5} m/s² ({:+.2} %), max speed after 1.2 t_stop {:.1e} v0 (no dashpot \
          {:.1e} v0); ledger {worstd:.1e} of KE0, dissipated/KE0 = {:.5}",
@@ -290,7 +293,7 @@ fn a_rolling_sphere_decelerates_at_the_analytic_rate_and_stops() {
     );
     // without rolling friction it keeps rolling over the same time
     let free = roll("free", 0.0, steps);
-    let v_free = speed(free.last().unwrap(), free[0][2]);
+    let v_free = speed(free.last().unwrap(), free[0].kt);
     eprintln!("μ_r = 0: v_end/v0 = {:.5}", v_free / V0);
     assert!(v_free > 0.99 * V0, "μ_r = 0 slowed to {v_free}");
 }

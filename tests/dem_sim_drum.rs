@@ -3,8 +3,10 @@
 //! monotonically, degrees drop, and the volume the particles lost equals the fines tallied,
 //! to 1e-9 relative; a degree switch puts no jump into the ledger `total − wall_work`.
 
+mod common;
+
+use common::sim::{Table, run_scene_ok};
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 fn grain(i: usize) -> PathBuf {
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -84,32 +86,12 @@ velocity = [{:.6e}, 0.0, {:.6e}]
 
 #[test]
 fn drum_abrasion_conserves_volume() {
-    let d = std::env::temp_dir().join(format!("shtool-dem-drum-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    let sc = d.join("drum.toml");
-    std::fs::write(&sc, drum_scene()).unwrap();
-    let out_dir = d.join("out");
-    let out = Command::new(env!("CARGO_BIN_EXE_shtool"))
-        .arg("simulate")
-        .arg(&sc)
-        .arg("--out")
-        .arg(&out_dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let series = std::fs::read_to_string(out_dir.join("series.csv")).unwrap();
-    let mut lines = series.lines();
-    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+    let d = common::tmpdir("dem-drum");
+    let out_dir = run_scene_ok(&d, &drum_scene(), &[]);
+    let series = Table::series(&out_dir);
+    let col = |name: &str| series.col(name);
     let (pv, fv) = (col("particle_volume"), col("fines_volume"));
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap()).collect())
-        .collect();
+    let rows = &series.rows;
     let v0 = rows[0][pv];
     assert_eq!(rows[0][fv], 0.0);
     let mut worst = 0.0f64;
@@ -120,7 +102,7 @@ fn drum_abrasion_conserves_volume() {
             w[1][0]
         );
     }
-    for r in &rows {
+    for r in rows {
         let lost = v0 - r[pv];
         worst = worst.max((lost - r[fv]).abs() / v0);
     }
@@ -157,11 +139,10 @@ fn drum_abrasion_conserves_volume() {
     );
     assert!(last[fv] > 0.0, "no abrasion happened");
     assert!(worst <= 1e-9, "lost volume and fines differ by {worst:e}");
-    let fin = std::fs::read_to_string(out_dir.join("final.csv")).unwrap();
-    let dropped = fin
-        .lines()
-        .skip(1)
-        .filter(|l| l.split(',').nth(14).unwrap().parse::<usize>().unwrap() < 6)
+    let dropped = Table::final_state(&out_dir)
+        .column("degree")
+        .iter()
+        .filter(|&&g| g < 6.0)
         .count();
     assert!(dropped >= 1, "no particle dropped a degree");
 }

@@ -7,18 +7,17 @@
 //! stay at round-off. The approach must be one where attraction matters (U reaches below −K0).
 //! Bad lj-pair scenes give clear errors and a non-zero exit.
 
+mod common;
+
+use common::sim::{Table, run_scene, simulate_ok};
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("shtool-lj-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::tmpdir(&format!("lj-{name}"))
 }
 
 /// The example scene with absolute data paths.
@@ -35,15 +34,7 @@ fn example() -> String {
 }
 
 fn simulate(dir: &Path, text: &str) -> std::process::Output {
-    let sc = dir.join("scene.toml");
-    std::fs::write(&sc, text).unwrap();
-    Command::new(env!("CARGO_BIN_EXE_shtool"))
-        .arg("simulate")
-        .arg(&sc)
-        .arg("--out")
-        .arg(dir.join("out"))
-        .output()
-        .unwrap()
+    run_scene(dir, text, &[])
 }
 
 struct Row {
@@ -56,29 +47,24 @@ struct Row {
 }
 
 fn series(dir: &Path) -> Vec<Row> {
-    let text = std::fs::read_to_string(dir.join("out/series.csv")).unwrap();
-    let mut lines = text.lines();
-    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    let t = Table::series(&dir.join("out"));
+    let c = |n: &str| t.col(n);
     let (kt, kr, el, to) = (
-        col("kinetic_translational"),
-        col("kinetic_rotational"),
-        col("elastic"),
-        col("total"),
+        c("kinetic_translational"),
+        c("kinetic_rotational"),
+        c("elastic"),
+        c("total"),
     );
-    let (px, lx, co) = (col("px"), col("lx"), col("contacts"));
-    lines
-        .map(|l| {
-            let v: Vec<&str> = l.split(',').collect();
-            let f = |k: usize| v[k].parse::<f64>().unwrap();
-            Row {
-                kin: f(kt) + f(kr),
-                elastic: f(el),
-                total: f(to),
-                p: [f(px), f(px + 1), f(px + 2)],
-                l: [f(lx), f(lx + 1), f(lx + 2)],
-                contacts: v[co].parse().unwrap(),
-            }
+    let (px, lx, co) = (c("px"), c("lx"), c("contacts"));
+    t.rows
+        .iter()
+        .map(|f| Row {
+            kin: f[kt] + f[kr],
+            elastic: f[el],
+            total: f[to],
+            p: [f[px], f[px + 1], f[px + 2]],
+            l: [f[lx], f[lx + 1], f[lx + 2]],
+            contacts: f[co] as u64,
         })
         .collect()
 }
@@ -237,34 +223,16 @@ fn periodic_image_gives_the_same_interaction() {
         );
         rows.push(series(&d));
         // x of B's SH origin at the end (final.csv row 2)
-        let f = std::fs::read_to_string(d.join("out/final.csv")).unwrap();
-        last_x.push(
-            f.lines()
-                .nth(2)
-                .unwrap()
-                .split(',')
-                .nth(1)
-                .unwrap()
-                .parse::<f64>()
-                .unwrap(),
-        );
-        finals.push(f);
+        last_x.push(Table::final_state(&d.join("out")).at(1, "x"));
+        finals.push(std::fs::read_to_string(d.join("out/final.csv")).unwrap());
         let _ = std::fs::remove_dir_all(&d);
     }
     // the periodic run stopped at step 100 and continued from its restart file: same bytes
     let d = tmp("restart");
     std::fs::write(d.join("scene.toml"), at(true)).unwrap();
-    let sh = |args: &[&str]| {
-        let o = Command::new(env!("CARGO_BIN_EXE_shtool"))
-            .arg("simulate")
-            .args(args)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    };
     let (sc, out) = (d.join("scene.toml"), d.join("out"));
     let (sc, out) = (sc.to_str().unwrap(), out.to_str().unwrap());
-    sh(&[
+    simulate_ok(&[
         sc,
         "--out",
         out,
@@ -274,7 +242,7 @@ fn periodic_image_gives_the_same_interaction() {
         "100",
     ]);
     let rf = d.join("out/restart-000000100.json");
-    sh(&["--restart", rf.to_str().unwrap(), "--out", out, "--force"]);
+    simulate_ok(&["--restart", rf.to_str().unwrap(), "--out", out, "--force"]);
     assert_eq!(
         std::fs::read_to_string(d.join("out/final.csv")).unwrap(),
         finals[1]

@@ -3,8 +3,10 @@
 //! byte-identical output twice; a run stopped at its midpoint and continued from its restart
 //! file gives byte-identical output to the uninterrupted run; the energy ledger closes.
 
+mod common;
+
+use common::sim::{Table, rows_from, run_scene_with, simulate_ok};
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 fn grain() -> PathBuf {
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -18,10 +20,7 @@ fn grain() -> PathBuf {
 }
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("shtool-dem-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::tmpdir(&format!("dem-{name}"))
 }
 
 fn scene(extra_sim: &str, contact: &str, z: f64, more: &str) -> String {
@@ -68,11 +67,7 @@ material = "sand"
 }
 
 fn simulate(dir: &Path, text: &str, args: &[&str]) -> std::process::Output {
-    let sc = dir.join("scene.toml");
-    std::fs::write(&sc, text).unwrap();
-    let mut c = Command::new(env!("CARGO_BIN_EXE_shtool"));
-    c.arg("simulate").arg(&sc).args(args);
-    c.output().unwrap()
+    run_scene_with(dir, text, args)
 }
 
 fn fails_with(name: &str, text: &str, needles: &[&str]) {
@@ -166,44 +161,23 @@ fn deterministic_restart_and_ledger() {
     let rf = h.join("restart-000001500.json");
     assert!(rf.exists(), "no restart file in {}", h.display());
     let c = d.join("c");
-    let out = Command::new(env!("CARGO_BIN_EXE_shtool"))
-        .args([
-            "simulate",
-            "--restart",
-            rf.to_str().unwrap(),
-            "--out",
-            c.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    simulate_ok(&[
+        "--restart",
+        rf.to_str().unwrap(),
+        "--out",
+        c.to_str().unwrap(),
+    ]);
     assert_eq!(read(&a.join("final.csv")), read(&c.join("final.csv")));
     let full = String::from_utf8(read(&a.join("series.csv"))).unwrap();
     let cont = String::from_utf8(read(&c.join("series.csv"))).unwrap();
-    let tail: Vec<&str> = full
-        .lines()
-        .skip(1)
-        .filter(|l| l.split(',').next().unwrap().parse::<u64>().unwrap() >= 1500)
-        .collect();
     let cl: Vec<&str> = cont.lines().skip(1).collect();
-    assert_eq!(tail, cl);
+    assert_eq!(rows_from(&full, 1500), cl);
     // The grain hit the plane, and the ledger (kinetic + elastic + gravitational + work of
     // damping and friction) stays constant.
-    let rows: Vec<Vec<f64>> = full
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap()).collect())
-        .collect();
-    let total0 = rows[0][7];
-    let worst = rows
-        .iter()
-        .map(|r| ((r[7] - total0) / total0).abs())
-        .fold(0.0, f64::max);
-    let dissipated = rows.last().unwrap()[6];
+    let series = Table::series(&a);
+    let total0 = series.at(0, "total");
+    let worst = series.ledger_drift();
+    let dissipated = series.at(series.rows.len() - 1, "dissipated");
     eprintln!("ledger: worst relative change of total {worst:.3e}, dissipated {dissipated:.3e}");
     assert!(
         dissipated > 0.05 * total0,

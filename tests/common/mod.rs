@@ -3,6 +3,8 @@ use shtool::io::{CoeffFile, ReadOptions};
 use shtool::math::ShCoeffs;
 use std::path::{Path, PathBuf};
 
+pub mod sim;
+
 /// `../shared/data/scans` relative to the repository root.
 pub fn scans() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/scans")
@@ -22,6 +24,20 @@ pub fn required(path: PathBuf) -> PathBuf {
 /// A scan file under `../shared/data/scans`; panics naming the path when it is missing.
 pub fn scan(rel: &str) -> PathBuf {
     required(scans().join(rel))
+}
+
+/// `shtool ARGS…` with the test build of the binary: (exit code, -1 for a signal; stdout;
+/// stderr).
+pub fn shtool(args: &[&str]) -> (i32, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_shtool"))
+        .args(args)
+        .output()
+        .expect("run shtool");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 /// A fresh temporary directory for one test.
