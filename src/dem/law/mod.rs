@@ -510,6 +510,13 @@ pub fn hertz_radius(mean_a: f64, mean_b: f64, h_extra: f64) -> f64 {
 pub struct PatchGeometry {
     /// Penetration depth δ ≥ 0 (m).
     pub penetration: f64,
+    /// −∂δ/∂x_B = ∂δ/∂x_A (dimensionless, ≈ the normal): the pair laws of δ (Hooke, Hertz,
+    /// Lennard-Jones) apply their elastic force F(δ) = U'(δ) along it, so that it is minus
+    /// the gradient of U(δ(pose)). Zero: along `normal` (walls, the volume law).
+    pub penetration_gradient: Vector3<f64>,
+    /// −∂δ/∂θ_B (m) for a rotation of B about the contact point: the elastic couple on B about
+    /// it is F(δ) times this (A gets the opposite).
+    pub penetration_moment: Vector3<f64>,
     /// Effective radius R* (m) for Hertz.
     pub radius: f64,
     /// Overlap volume V (m³), for the volume law.
@@ -539,7 +546,8 @@ pub struct PatchForces {
     /// Total force on B (N), acting at the contact point.
     pub force: Vector3<f64>,
     /// Couple on B about the contact point (N m; A gets the opposite): W'(V) times
-    /// [`PatchGeometry::volume_moment`] for the volume law, zero otherwise. It is elastic
+    /// [`PatchGeometry::volume_moment`] for the volume law, F(δ) times
+    /// [`PatchGeometry::penetration_moment`] for the laws of δ. It is elastic
     /// (part of the potential force, not of `nonconservative`).
     pub couple: Vector3<f64>,
     /// Its non-conservative part (damping + tangential), whose work with the full-step
@@ -628,7 +636,15 @@ impl ContactModel {
         let couple = if volume_law {
             g.volume_moment * (no.elastic / gl)
         } else {
-            Vector3::zeros()
+            g.penetration_moment * no.elastic
+        };
+        // the elastic force: −U' times the gradient of the law's variable (V or δ)
+        let elastic_force = if volume_law {
+            dir * no.elastic
+        } else if g.penetration_gradient != Vector3::zeros() {
+            g.penetration_gradient * no.elastic
+        } else {
+            n * no.elastic
         };
         rotate_spring(spring, &n, g.spin_about_normal, dt);
         let kt = self.tangential_ratio * no.stiffness;
@@ -656,7 +672,7 @@ impl ContactModel {
             rolling::RollingOutput::default()
         };
         PatchForces {
-            force: dir * f_normal + to.force,
+            force: elastic_force + dir * no.damping + to.force,
             couple,
             nonconservative: dir * no.damping + to.force,
             normal_force: f_normal,

@@ -539,6 +539,7 @@ impl Wall {
                 spin_about_normal: w.dot(&n),
                 relative_angular_velocity: w - self.angular_velocity(),
                 effective_mass: mass,
+                ..Default::default()
             },
             &mut spring,
             dt,
