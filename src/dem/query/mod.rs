@@ -1713,30 +1713,6 @@ fn regroup(
             }
         }
     }
-    // every part of an overlap is bounded by both surfaces: a group with the peaks of one role
-    // only (on a deep overlap the arc to the direction of B's deepest point can leave A's
-    // overlap) joins the group of the nearest peak of the other role, else the overlap would be
-    // two contacts with one role's whole depth each (a one-step spike of U)
-    for k in 0..peaks.len() {
-        let rk = find(&mut parent, k as u32);
-        let other = 1 - peaks[k].0;
-        let lacks =
-            (0..peaks.len()).all(|j| peaks[j].0 != other || find(&mut parent, j as u32) != rk);
-        if !lacks {
-            continue;
-        }
-        let nearest = (0..peaks.len())
-            .filter(|&j| peaks[j].0 == other)
-            .min_by(|&x, &y| {
-                (peaks[x].1.2 - peaks[k].1.2)
-                    .norm_squared()
-                    .total_cmp(&(peaks[y].1.2 - peaks[k].1.2).norm_squared())
-            });
-        if let Some(j) = nearest {
-            let rj = find(&mut parent, j as u32);
-            parent[rk.max(rj) as usize] = rk.min(rj);
-        }
-    }
     let roots: Vec<u32> = (0..peaks.len() as u32)
         .map(|i| find(&mut parent, i))
         .collect();
