@@ -165,3 +165,106 @@ fn drum_abrasion_conserves_volume() {
         .count();
     assert!(dropped >= 1, "no particle dropped a degree");
 }
+
+/// The step is fixed for the whole run, and abrasion lowers a particle's mass down its
+/// ladder: the critical step is that of the lightest representation any particle can reach.
+/// One MA165 grain (degree 8, ladder to 2): the auto step against the same scene without
+/// wear scales as Hertz's 2 √(m/k) with k ∝ m^{1/5} R^{2/5} at a fixed impact speed, i.e. as
+/// m^{2/5} R^{−1/5} of the lightest ladder shape (planned here from its certified s_K, Eq. 12);
+/// a step in seconds between the two critical steps is refused, naming `simulation.dt` and
+/// the ladder. Before, the start's shapes alone set it: a degree-2 grain of the 0.25 s drum
+/// (mass 1.5e-9 kg) went unstable at its first wall impact (docs/simulation.md).
+#[test]
+fn critical_step_covers_the_abrasion_ladder() {
+    use shtool::dem::RigidShape;
+    use shtool::dem::pipeline::scene::Scene;
+    use shtool::dem::pipeline::setup::{Loaded, build};
+    use shtool::shape::Particle;
+    use shtool::shape::abrasion::abrasion_scales;
+    use shtool::shape::certify::CertifyOptions;
+    let load = || -> Particle {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist");
+        assert!(grain(4).exists());
+        shtool::dem::reference::nist_particle(&root, "ma165", 4, 8).unwrap()
+    };
+    let scene = |dt: &str, wear: f64, ladder: &str| {
+        format!(
+            r#"[simulation]
+dt = {dt}
+steps = 1
+output_every = 1
+gravity = [0.0, 0.0, -9.81]
+safety = 0.25
+
+[contact]
+law = "hertz"
+levels = [0, 4, 8]
+
+[[material]]
+name = "sand"
+density = 2650.0
+youngs_modulus = 1.0e5
+poisson = 0.25
+restitution = 0.5
+friction = 0.5
+wear_coefficient = {wear:e}
+
+[[particles]]
+shape = "grain.anm"
+degree = 8
+size_scale = 0.5e-4
+material = "sand"
+position = [0.0, 0.0, 0.0]
+velocity = [0.0, 0.0, -0.3]
+
+[[walls]]
+plane = {{ point = [0.0, 0.0, -0.01], normal = [0.0, 0.0, 1.0] }}
+material = "sand"
+{ladder}"#
+        )
+    };
+    let setup = |text: &str| {
+        let s = Scene::from_toml(text, "ladder.toml").unwrap();
+        build(&s, vec![Loaded::One(load())]).map(|(_, r)| r)
+    };
+    let start = setup(&scene("\"auto\"", 0.0, "")).unwrap();
+    let worn = setup(&scene("\"auto\"", 2e-3, "[abrasion]\nlowest = 2\n")).unwrap();
+    // the ladder's shapes, planned independently of the set-up
+    let p = load().scaled(0.5e-4);
+    let s = abrasion_scales(&p, &CertifyOptions::default()).unwrap().s;
+    let (mut m, mut r) = (f64::INFINITY, f64::INFINITY);
+    let mut mass_n = 0.0;
+    let mut radius_n = 0.0;
+    for k in (2..=8).rev() {
+        let q = p.scaled_truncation(k, s[k]).unwrap();
+        let sh = RigidShape::plan(&q, &Default::default()).unwrap();
+        if k == 8 {
+            mass_n = sh.mass(2650.0);
+            radius_n = sh.mean_radius();
+        }
+        m = m.min(sh.mass(2650.0));
+        r = r.min(sh.mean_radius());
+    }
+    let want = (m / mass_n).powf(0.4) * (r / radius_n).powf(-0.2);
+    let got = worn.critical_dt / start.critical_dt;
+    eprintln!(
+        "critical step {:.4e} s at the start's shapes, {:.4e} s over the ladder: ratio {got:.5} (m^(2/5) R^(-1/5) of the lightest: {want:.5}; mass {:.3e} -> {m:.3e} kg)",
+        start.critical_dt, worn.critical_dt, mass_n
+    );
+    assert!(
+        got < 0.9,
+        "the ladder did not lower the critical step: {got}"
+    );
+    assert!((got / want - 1.0).abs() < 1e-6, "{got} vs {want}");
+    assert!((worn.dt - 0.25 * worn.critical_dt).abs() <= 1e-15 * worn.dt);
+    // a step in seconds that the start's shapes allow but the ladder's do not
+    let dt = 0.5 * (start.critical_dt + worn.critical_dt);
+    let err = setup(&scene(&format!("{dt:e}"), 2e-3, "[abrasion]\nlowest = 2\n"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("simulation.dt") && err.contains("abrasion ladder"),
+        "{err}"
+    );
+    assert!(setup(&scene(&format!("{dt:e}"), 0.0, "")).is_ok());
+}

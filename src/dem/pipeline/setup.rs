@@ -401,17 +401,28 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
     let mut mmin = f64::INFINITY;
     let mut rmin = f64::INFINITY;
     let mut rmax_all: f64 = 0.0;
-    for b in &inits {
+    // the lightest body at the lowest degree of its abrasion ladder (body, degree)
+    let mut lightest = (0usize, 0usize);
+    for (bi, b) in inits.iter().enumerate() {
         let f = &mut families[b.family];
         let n = f.degree();
         let rep = f.rep(n, n, &plan)?;
-        let m = rep.shape.mass(scene.material[b.material].density);
-        mmin = mmin.min(m);
         let r = rep.shape.outer_radius();
-        // the Hertz R* of a pair comes from the mean radii (law::hertz_radius)
-        rmin = rmin.min(rep.shape.mean_radius());
         rmax_all = rmax_all.max(r);
         vref = vref.max(norm(b.velocity) * 2.0 + 2.0 * norm(b.angular_velocity) * r);
+        // Every representation the body can reach (its ladder, planned above): abrasion
+        // lowers the mass, and the step is fixed for the whole run.
+        let ladder = f.ladder.clone();
+        for a in ladder {
+            let rep = f.rep(a, a, &plan)?;
+            let m = rep.shape.mass(scene.material[b.material].density);
+            if m < mmin {
+                mmin = m;
+                lightest = (bi, a);
+            }
+            // the Hertz R* of a pair comes from the mean radii (law::hertz_radius)
+            rmin = rmin.min(rep.shape.mean_radius());
+        }
     }
     for (w, _) in &walls {
         if let Wall::Cylinder { radius, omega, .. } = w {
@@ -445,7 +456,14 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
                 return Err(SimError::Scene {
                     key: "simulation.dt".into(),
                     msg: format!(
-                        "{dt:e} s is above the critical time step {crit:e} s (stiffness {kmax:.3e} at impact speed {vref:.3e}, lightest mass {mmin:.3e}); use a smaller dt or dt = \"auto\""
+                        "{dt:e} s is above the critical time step {crit:e} s (stiffness {kmax:.3e} at impact speed {vref:.3e}, lightest mass {mmin:.3e}: particle {} at degree {}{}); use a smaller dt or dt = \"auto\"",
+                        lightest.0,
+                        lightest.1,
+                        if lightest.1 < families[inits[lightest.0].family].degree() {
+                            ", the bottom of its abrasion ladder"
+                        } else {
+                            ""
+                        }
                     ),
                 });
             }
