@@ -267,4 +267,17 @@ material = "sand"
         "{err}"
     );
     assert!(setup(&scene(&format!("{dt:e}"), 0.0, "")).is_ok());
+    // a restart file written with another step (the old set-up's) is refused
+    let s = Scene::from_toml(
+        &scene("\"auto\"", 2e-3, "[abrasion]\nlowest = 2\n"),
+        "l.toml",
+    )
+    .unwrap();
+    let (mut sim, _) = build(&s, vec![Loaded::One(load())]).unwrap();
+    let mut snap = sim.snapshot();
+    assert_eq!(snap.dt, Some(worn.dt));
+    sim.restore(&snap).unwrap();
+    snap.dt = Some(start.dt);
+    let err = sim.restore(&snap).unwrap_err().to_string();
+    assert!(err.contains("written with dt"), "{err}");
 }

@@ -275,6 +275,10 @@ pub struct Snapshot {
     pub walls: Vec<(u32, u32, WallCache)>,
     /// The energy ledger.
     pub ledger: Ledger,
+    /// The time step the state was written with (absent in files before session 10): a
+    /// restart whose scene now sets up another step is refused.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt: Option<f64>,
 }
 
 /// One body in a restart file.
@@ -1266,11 +1270,20 @@ impl Simulation {
                 .map(|(k, c)| (k.0, k.1, c.clone()))
                 .collect(),
             ledger: self.ledger,
+            dt: Some(self.settings.dt),
         }
     }
 
     /// Continue from a snapshot of the same scene.
     pub fn restore(&mut self, s: &Snapshot) -> Result<(), SimError> {
+        if let Some(dt) = s.dt
+            && dt.to_bits() != self.settings.dt.to_bits()
+        {
+            return Err(SimError::Restart(format!(
+                "the restart file was written with dt = {dt:e} s, the scene now sets up dt = {:e} s (the critical step covers the abrasion ladder since session 10); rerun from the start",
+                self.settings.dt
+            )));
+        }
         if s.bodies.len() != self.bodies.len() {
             return Err(SimError::Restart(format!(
                 "the restart file has {} particles, the scene {}",
