@@ -171,6 +171,18 @@ pub fn angles(v: [f64; 3]) -> (f64, f64) {
     (v[0].hypot(v[1]).atan2(v[2]), v[1].atan2(v[0]))
 }
 
+/// √(a² + b²) by a plain square root when a² + b² lies in [1e-290, 1e290] (no libm call;
+/// about 1 ulp from `hypot`), else by `hypot` (no overflow or underflow).
+#[inline(always)]
+pub fn hypot_fast(a: f64, b: f64) -> f64 {
+    let s = a * a + b * b;
+    if (1e-290..=1e290).contains(&s) {
+        s.sqrt()
+    } else {
+        a.hypot(b)
+    }
+}
+
 /// Surface point, outward unit normal and |∇_S r| from r and its (θ, φ) derivatives.
 /// `pole_grad`: at a pole (sin θ = 0) the gradient as r_θ at φ = 0 and at φ = π/2.
 #[inline]
@@ -203,7 +215,7 @@ pub fn surface_from_trig(
             let t1 = [0.0, ct, 0.0];
             (
                 [g0 * t0[0] + g1 * t1[0], g0 * t0[1] + g1 * t1[1], 0.0],
-                g0.hypot(g1),
+                hypot_fast(g0, g1),
             )
         }
         None => {
@@ -216,7 +228,7 @@ pub fn surface_from_trig(
                     g.dr_dtheta * th[1] + gp * ph[1],
                     g.dr_dtheta * th[2] + gp * ph[2],
                 ],
-                g.dr_dtheta.hypot(gp),
+                hypot_fast(g.dr_dtheta, gp),
             )
         }
     };
@@ -263,8 +275,8 @@ pub fn surface_batch(
         ev.eval_grad_dirs(&ds[..len], &mut g[..len]);
         for k in 0..len {
             let [x, y, z] = ds[k];
-            let rxy = x.hypot(y);
-            let l = rxy.hypot(z);
+            let rxy = hypot_fast(x, y);
+            let l = hypot_fast(rxy, z);
             let (xs, nrm, gn) = if rxy <= 1e-12 * l {
                 let (t, p) = angles(ds[k]);
                 let (g1, pole) = eval_point(ev, t, p);

@@ -346,6 +346,8 @@ pub struct ContactScratch {
     refine: Vec<(Cand, f64)>,
     refine_next: Vec<(Cand, f64)>,
     cells: Vec<Cell>,
+    /// Index of the watched node each candidate of [`track_safe`] belongs to (`next`, `cand`).
+    owner: [Vec<u32>; 2],
     /// Asperities of the last call (both roles).
     pub asperities: Vec<Asperity>,
     parent: Vec<u32>,
@@ -482,7 +484,7 @@ fn linear_reach(cell: &Cell, u: &Vector3<f64>, grad: &Vector3<f64>) -> f64 {
     if cell.is_cap() {
         return cell.sample_covering_radius() * grad.norm();
     }
-    let rxy = u.x.hypot(u.y);
+    let rxy = crate::dem::nodes::hypot_fast(u.x, u.y);
     if rxy < 1e-12 {
         return cell.sample_covering_radius() * grad.norm();
     }
@@ -972,12 +974,9 @@ fn deepest_point(ro: &Role, u0: Vector3<f64>, h0: f64, iters: u32) -> Deep {
             let (a, b) = offs[arg];
             (a * h, b * h)
         };
-        let step = s1.hypot(s2).min(2.0 * h);
-        let sc = if s1.hypot(s2) > 0.0 {
-            step / s1.hypot(s2)
-        } else {
-            0.0
-        };
+        let len = crate::dem::nodes::hypot_fast(s1, s2);
+        let step = len.min(2.0 * h);
+        let sc = if len > 0.0 { step / len } else { 0.0 };
         let cand = (u + e1 * (s1 * sc) + e2 * (s2 * sc)).normalize();
         // accept the step only if it does not leave the best region; otherwise shrink
         u = if arg == 0 && step < 1e-14 { u } else { cand };
@@ -1254,6 +1253,11 @@ pub struct TrackCache {
     /// versions): the window closes instead.
     #[serde(default)]
     pub watch: Option<[Vec<u32>; 2]>,
+    /// Per watched node, the motion allowance certified for it from the window's start pose
+    /// ([`Self::rotation`]); a re-certification tests again only the nodes whose allowance
+    /// left is below half the cap. `None` (earlier restart files): all are tested.
+    #[serde(default)]
+    pub allow: Option<[Vec<f64>; 2]>,
 }
 
 /// The kept nodes of role `ro` outside the patches' neighbourhoods (farther than `link` from
@@ -1275,9 +1279,17 @@ fn watch_nodes(ro: &Role, kept: &[u32], asps: &[Asperity], link: f64, out: &mut 
 /// node whose ball inflated by `mu` passes the cap test needs no evaluation; a cell whose own
 /// bound would hold the allowance below a tenth of `mu` is split in four (at most 3 times) and
 /// the parts are tested the same way.
+///
+/// `allow`: per watched node, its allowance from the pose of its last test (empty: none yet),
+/// reduced here by `moved`, the motion bound since that pose. A node whose allowance left is
+/// ≥ `mu`/2 is not tested again: the motion bound bounds the displacement of every point, so
+/// by the triangle inequality every pose within the allowance left of this one is within the
+/// tested allowance of the earlier pose. Tested nodes get their new allowance.
 fn track_safe(
     ro: &Role,
     watch: &[u32],
+    allow: &mut Vec<f64>,
+    moved: f64,
     mu: f64,
     certified: bool,
     scratch: &mut ContactScratch,
@@ -1291,12 +1303,26 @@ fn track_safe(
     let mut cands = std::mem::take(&mut scratch.next);
     let mut split = std::mem::take(&mut scratch.cand);
     let mut cells = std::mem::take(&mut scratch.cells);
+    let [mut owner, mut split_owner] = std::mem::take(&mut scratch.owner);
+    if allow.len() == watch.len() {
+        allow.iter_mut().for_each(|a| *a -= moved);
+    } else {
+        allow.clear();
+        allow.resize(watch.len(), f64::NEG_INFINITY);
+    }
+    let retest = 0.5 * mu;
     cands.clear();
-    for &j in watch {
+    owner.clear();
+    for (i, &j) in watch.iter().enumerate() {
+        if allow[i] >= retest {
+            continue;
+        }
+        allow[i] = mu;
         let n = &me.top().nodes.nodes[j as usize];
         let q = ro.to_other(&Vector3::from(n.ball_centre));
         if !cap_clear(omap, &q, n.ball_radius + mu) {
             cands.push(cand_of(n));
+            owner.push(i as u32);
         }
     }
     let mut qs = [Vector3::zeros(); 8];
@@ -1304,7 +1330,8 @@ fn track_safe(
     let mut allowed = mu;
     'levels: for depth in 0..=SPLITS {
         split.clear();
-        for chunk in cands.chunks(8) {
+        split_owner.clear();
+        for (chunk, och) in cands.chunks(8).zip(owner.chunks(8)) {
             for (k, c) in chunk.iter().enumerate() {
                 qs[k] = ro.to_other(&c.centre);
             }
@@ -1336,10 +1363,13 @@ fn track_safe(
                 let a = (-bound / (2.0 * lip)).max(0.0);
                 if a < 0.1 * mu && depth < SPLITS {
                     split.push(*c);
+                    split_owner.push(och[k]);
                     continue;
                 }
-                allowed = allowed.min(a);
-                if allowed <= 0.0 {
+                let o = och[k] as usize;
+                allow[o] = allow[o].min(a);
+                if a <= 0.0 {
+                    allowed = 0.0;
                     break 'levels;
                 }
             }
@@ -1352,12 +1382,29 @@ fn track_safe(
             cells.extend_from_slice(&c.cell.quarters());
         }
         cands.clear();
-        sub_cands(me, &cells, &mut cands);
-        cands.retain(|c| !cap_clear(omap, &ro.to_other(&c.centre), c.rho + mu));
+        owner.clear();
+        let top = me.top();
+        make_nodes(
+            &top.evaluator,
+            &cells,
+            top.bounds,
+            Some(&top.map),
+            |i, n| {
+                let c = cand_of(&n);
+                if !cap_clear(omap, &ro.to_other(&c.centre), c.rho + mu) {
+                    cands.push(c);
+                    owner.push(split_owner[i / 4]);
+                }
+            },
+        );
+    }
+    if allowed > 0.0 {
+        allowed = allow.iter().fold(allowed, |m, &a| m.min(a)).max(0.0);
     }
     scratch.next = cands;
     scratch.cand = split;
     scratch.cells = cells;
+    scratch.owner = [owner, split_owner];
     allowed
 }
 
@@ -1415,7 +1462,9 @@ fn track_geos(
         return None;
     }
     let t = cache.track.as_mut()?;
-    if t.steps_left == 0 || t.patches.len() != cache.patches.len() {
+    // a window without patches has nothing a detection could refresh: no call limit
+    let limited = !t.patches.is_empty();
+    if (limited && t.steps_left == 0) || t.patches.len() != cache.patches.len() {
         return None;
     }
     if map_motion(&t.rotation, &t.shift, &ra.rot, &ra.shift, rad_a, rad_b) > t.margin {
@@ -1423,10 +1472,21 @@ fn track_geos(
         // call count runs on, so a detection still comes every `track_steps` calls)
         let watch = t.watch.as_ref()?;
         let mu = opts.track_margin.max(0.0) * 0.5 * link;
+        let moved = map_motion(&t.rotation, &t.shift, &ra.rot, &ra.shift, rad_a, rad_b);
+        let allow = t.allow.get_or_insert_with(Default::default);
         let mut allowed = mu;
         for (ri, ro) in [&ra, &rb].into_iter().enumerate() {
             if allowed > 0.0 {
-                allowed = track_safe(ro, &watch[ri], allowed, opts.certified_top, scratch);
+                let a = track_safe(
+                    ro,
+                    &watch[ri],
+                    &mut allow[ri],
+                    moved,
+                    mu,
+                    opts.certified_top,
+                    scratch,
+                );
+                allowed = allowed.min(a);
             }
         }
         if allowed < 0.01 * mu {
@@ -1477,7 +1537,9 @@ fn track_geos(
             maxima: Default::default(),
         });
     }
-    t.steps_left -= 1;
+    if limited {
+        t.steps_left -= 1;
+    }
     (t.last_rotation, t.last_shift) = map_arrays(&ra.rot, &ra.shift);
     Some(geos)
 }
@@ -1501,10 +1563,20 @@ fn open_track(
     let rb = Role::new(sb, sa);
     let mut allowed = mu;
     let mut watch: [Vec<u32>; 2] = Default::default();
+    let mut allow: [Vec<f64>; 2] = Default::default();
     for (ri, ro) in [&ra, &rb].into_iter().enumerate() {
         if allowed > 0.0 {
             watch_nodes(ro, &det.kept[ri], &scratch.asperities, link, &mut watch[ri]);
-            allowed = track_safe(ro, &watch[ri], allowed, opts.certified_top, scratch);
+            let a = track_safe(
+                ro,
+                &watch[ri],
+                &mut allow[ri],
+                0.0,
+                mu,
+                opts.certified_top,
+                scratch,
+            );
+            allowed = allowed.min(a);
         }
     }
     // below 1 % of the largest allowance a window would close at once
@@ -1531,6 +1603,7 @@ fn open_track(
             })
             .collect(),
         watch: Some(watch),
+        allow: Some(allow),
     })
 }
 
