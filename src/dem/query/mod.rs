@@ -1400,6 +1400,9 @@ fn track_safe(
     }
     if allowed > 0.0 {
         allowed = allow.iter().fold(allowed, |m, &a| m.min(a)).max(0.0);
+    } else {
+        // stopped part-way: some entries are not certified, none is kept
+        allow.clear();
     }
     scratch.next = cands;
     scratch.cand = split;
@@ -1545,7 +1548,10 @@ fn track_geos(
 }
 
 /// Opens a tracking window after a detection ([`TrackCache`]), or `None` when a kept node
-/// outside the patches is not safe for the window's motion allowance.
+/// outside the patches is not safe for the window's motion allowance. `prev`: the window that
+/// ended at this call, on the same kept nodes (a warm detection); a role whose watched nodes
+/// are the same carries their allowances on (reduced by the motion since, [`track_safe`]).
+#[allow(clippy::too_many_arguments)]
 fn open_track(
     sa: &Side,
     sb: &Side,
@@ -1554,6 +1560,7 @@ fn open_track(
     link: f64,
     opts: &DetectOptions,
     geos: &[PatchGeo],
+    prev: Option<&TrackCache>,
 ) -> Option<TrackCache> {
     let mu = opts.track_margin.max(0.0) * 0.5 * link;
     if mu <= 0.0 {
@@ -1564,14 +1571,27 @@ fn open_track(
     let mut allowed = mu;
     let mut watch: [Vec<u32>; 2] = Default::default();
     let mut allow: [Vec<f64>; 2] = Default::default();
+    let (rad_a, rad_b) = (
+        sa.shape.max_radius_about_origin(),
+        sb.shape.max_radius_about_origin(),
+    );
     for (ri, ro) in [&ra, &rb].into_iter().enumerate() {
         if allowed > 0.0 {
             watch_nodes(ro, &det.kept[ri], &scratch.asperities, link, &mut watch[ri]);
+            let mut moved = 0.0;
+            if let Some(p) = prev {
+                if let (Some(w), Some(a)) = (&p.watch, &p.allow) {
+                    if w[ri] == watch[ri] && a[ri].len() == watch[ri].len() {
+                        allow[ri].clone_from(&a[ri]);
+                        moved = map_motion(&p.rotation, &p.shift, &ra.rot, &ra.shift, rad_a, rad_b);
+                    }
+                }
+            }
             let a = track_safe(
                 ro,
                 &watch[ri],
                 &mut allow[ri],
-                0.0,
+                moved,
                 mu,
                 opts.certified_top,
                 scratch,
@@ -1962,7 +1982,7 @@ pub fn contact_pair_with(
         }
         return apply_laws(res, geos, state_a, state_b, a, b, model, dt, cache);
     }
-    cache.track = None;
+    let prev_track = cache.track.take();
     let warm = coherent
         && cache.detection.as_ref().is_some_and(|d| {
             d.node_counts == counts
@@ -2010,10 +2030,10 @@ pub fn contact_pair_with(
         cache.volume_axes = None;
         if tracking {
             // a window without patches: no detection while the kept nodes stay cleared
-            cache.track = cache
-                .detection
-                .as_ref()
-                .and_then(|d| open_track(&sa, &sb, d, scratch, link, opts, &[]));
+            cache.track = cache.detection.as_ref().and_then(|d| {
+                let prev = prev_track.as_ref().filter(|_| warm);
+                open_track(&sa, &sb, d, scratch, link, opts, &[], prev)
+            });
         }
         return Ok(res);
     }
@@ -2203,10 +2223,10 @@ pub fn contact_pair_with(
         }
     }
     let track = if tracking {
-        cache
-            .detection
-            .as_ref()
-            .and_then(|d| open_track(&sa, &sb, d, scratch, link, opts, &geos))
+        cache.detection.as_ref().and_then(|d| {
+            let prev = prev_track.as_ref().filter(|_| warm);
+            open_track(&sa, &sb, d, scratch, link, opts, &geos, prev)
+        })
     } else {
         None
     };
