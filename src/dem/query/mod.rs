@@ -1579,13 +1579,13 @@ fn open_track(
         if allowed > 0.0 {
             watch_nodes(ro, &det.kept[ri], &scratch.asperities, link, &mut watch[ri]);
             let mut moved = 0.0;
-            if let Some(p) = prev {
-                if let (Some(w), Some(a)) = (&p.watch, &p.allow) {
-                    if w[ri] == watch[ri] && a[ri].len() == watch[ri].len() {
-                        allow[ri].clone_from(&a[ri]);
-                        moved = map_motion(&p.rotation, &p.shift, &ra.rot, &ra.shift, rad_a, rad_b);
-                    }
-                }
+            if let Some(p) = prev
+                && let (Some(w), Some(a)) = (&p.watch, &p.allow)
+                && w[ri] == watch[ri]
+                && a[ri].len() == watch[ri].len()
+            {
+                allow[ri].clone_from(&a[ri]);
+                moved = map_motion(&p.rotation, &p.shift, &ra.rot, &ra.shift, rad_a, rad_b);
             }
             let a = track_safe(
                 ro,
