@@ -15,11 +15,8 @@ use shtool::shape::Particle;
 use std::path::PathBuf;
 use std::sync::Arc;
 
-fn nist(family: &str, i: usize, degree: usize) -> Particle {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist");
-    shtool::dem::reference::nist_particle(&root, family, i, degree)
-        .unwrap_or_else(|e| panic!("{e}"))
-}
+mod common;
+use common::dem::nist;
 
 fn plan(p: &Particle, density: usize) -> Arc<RigidShape> {
     RigidShape::plan(

@@ -11,7 +11,6 @@ use shtool::dem::query::{DetectOptions, contact_pair_with};
 use shtool::dem::reference::{dense_surface, random_rotation, random_unit, touching_distance};
 use shtool::dem::{
     BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, PairResult, Pose, RigidShape,
-    RigidShapeOptions,
 };
 use shtool::math::ShCoeffs;
 use shtool::shape::Particle;
@@ -19,17 +18,8 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 mod common;
-use common::sim::{Table, assert_ok, run_scene_ok};
-
-fn nist(family: &str, i: usize, degree: usize) -> Particle {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist");
-    shtool::dem::reference::nist_particle(&root, family, i, degree)
-        .unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn plan(p: &Particle) -> Arc<RigidShape> {
-    RigidShape::plan(p, &RigidShapeOptions::default()).unwrap()
-}
+use common::dem::{nist, plan};
+use common::sim::{Table, assert_ok, collision_scene, run_scene_ok};
 
 fn state(pose: Pose) -> BodyState {
     BodyState {
@@ -213,20 +203,7 @@ fn volume_law_on_two_spheres_is_the_lens_force() {
 /// momentum within 1e-12.
 #[test]
 fn elastic_volume_law_collision_conserves_the_ledger_through_one_contact() {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let data = root.join("../shared/data/sh/nist/ma165");
-    for i in [1, 2] {
-        let f = data.join(format!("ma165-anm-{i:05}.dat"));
-        assert!(f.exists(), "real data missing: {}", f.display());
-    }
-    let text = std::fs::read_to_string(root.join("examples/dem/collision.toml"))
-        .expect("examples/dem/collision.toml")
-        .replace(
-            "../../../shared/data",
-            &root.join("../shared/data").to_string_lossy(),
-        )
-        .replace("steps = 10000", "steps = 900")
-        .replace("output_every = 5", "output_every = 1");
+    let text = collision_scene(900);
     let dir = common::tmpdir("dem-energy");
     let series = Table::series(&run_scene_ok(&dir, &text, &[]));
     let in_contact = series

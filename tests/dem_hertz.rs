@@ -11,21 +11,11 @@ use shtool::dem::query::{DetectOptions, contact_pair_with};
 use shtool::dem::reference::{dense_surface, random_rotation, random_unit, touching_distance};
 use shtool::dem::{
     BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, PairResult, Pose, RigidShape,
-    RigidShapeOptions,
 };
-use shtool::shape::Particle;
-use std::path::PathBuf;
-use std::sync::Arc;
 
-fn nist(family: &str, i: usize, degree: usize) -> Particle {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist");
-    shtool::dem::reference::nist_particle(&root, family, i, degree)
-        .unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn plan(p: &Particle) -> Arc<RigidShape> {
-    RigidShape::plan(p, &RigidShapeOptions::default()).unwrap()
-}
+mod common;
+use common::dem::{nist, plan};
+use common::sim::{Table, collision_scene, run_scene_ok};
 
 /// One evaluation at rest (no damping, no friction) with a copy of `cache`: its patches carry
 /// Hertz's R*, frozen, so that U is one function of the pose. No coherence: every call is a
@@ -193,64 +183,22 @@ fn pair_force_and_torque_are_the_gradient_of_the_energy_of_delta() {
 /// law of session 9, F(δ) along the normal: 1.6e-1 on the same steps).
 #[test]
 fn elastic_hertz_collision_conserves_the_ledger() {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let data = root.join("../shared/data/sh/nist/ma165");
-    for i in [1, 2] {
-        let f = data.join(format!("ma165-anm-{i:05}.dat"));
-        assert!(f.exists(), "real data missing: {}", f.display());
-    }
-    let text = std::fs::read_to_string(root.join("examples/dem/collision.toml"))
-        .expect("examples/dem/collision.toml")
-        .replace(
-            "../../../shared/data",
-            &root.join("../shared/data").to_string_lossy(),
-        )
+    let text = collision_scene(900)
         .replace("law = \"volume\"", "law = \"hertz\"")
         .replace("stiffness = 2.2833215734e9\n", "")
-        .replace("exponent = 1.25\n", "")
-        .replace("steps = 10000", "steps = 900")
-        .replace("output_every = 5", "output_every = 1");
+        .replace("exponent = 1.25\n", "");
     assert!(text.contains("law = \"hertz\"") && !text.contains("exponent"));
-    let dir = std::env::temp_dir().join(format!("shtool-dem-hertz-{}", std::process::id()));
+    let dir = common::tmpdir("dem-hertz");
+    let series = Table::series(&run_scene_ok(&dir, &text, &[]));
     let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let scene = dir.join("collision.toml");
-    std::fs::write(&scene, text).unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_shtool"))
-        .arg("simulate")
-        .arg(&scene)
-        .arg("--out")
-        .arg(dir.join("out"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let series = std::fs::read_to_string(dir.join("out/series.csv")).unwrap();
-    let _ = std::fs::remove_dir_all(&dir);
-    let mut lines = series.lines();
-    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
-    let (ct, cc, cp, cl) = (col("total"), col("contacts"), col("px"), col("lz"));
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-        .collect();
-    let (t0, p0, l0) = (rows[0][ct], rows[0][cp], rows[0][cl]);
-    let in_contact = rows.iter().filter(|r| r[cc] > 0.0).count();
-    let worst = rows
+    let in_contact = series
+        .column("contacts")
         .iter()
-        .map(|r| (r[ct] - t0).abs() / t0)
-        .fold(0.0, f64::max);
-    let worst_p = rows
-        .iter()
-        .map(|r| (r[cp] - p0).abs() / p0.abs())
-        .fold(0.0, f64::max);
-    let worst_l = rows
-        .iter()
-        .map(|r| (r[cl] - l0).abs() / l0.abs())
-        .fold(0.0, f64::max);
+        .filter(|&&c| c > 0.0)
+        .count();
+    let worst = series.ledger_drift();
+    let worst_p = series.drift("px", 0, series.at(0, "px").abs());
+    let worst_l = series.drift("lz", 0, series.at(0, "lz").abs());
     eprintln!(
         "hertz collision: {in_contact} rows in contact, worst |Δtotal|/total {worst:.2e}, \
          px {worst_p:.1e}, lz {worst_l:.1e}"

@@ -6,21 +6,20 @@
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use shtool::dem::query::wall::{Wall, WallCache, WallQuadrature};
-use shtool::dem::{ContactModel, NormalLaw, RigidShape, RigidShapeOptions};
+use shtool::dem::{ContactModel, NormalLaw, RigidShape};
 use shtool::math::ShCoeffs;
 use shtool::shape::Particle;
 use std::f64::consts::PI;
 use std::path::PathBuf;
 use std::sync::Arc;
 
+mod common;
+use common::dem::plan;
+
 fn grain(i: usize, degree: usize) -> Particle {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/sh/nist");
     shtool::dem::reference::nist_particle(&root, "ma165", i, degree)
         .unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn plan(p: &Particle) -> Arc<RigidShape> {
-    RigidShape::plan(p, &RigidShapeOptions::default()).unwrap()
 }
 
 fn sphere(r: f64) -> Arc<RigidShape> {

@@ -995,14 +995,7 @@ mod tests {
     #[test]
     fn radial_map_bounds_hold_on_dense_samples() {
         // a bumpy degree-12 surface with deterministic coefficients
-        let mut c = ShCoeffs::sphere(1.0, 12);
-        let mut x = 0.37f64;
-        for n in 1..=12usize {
-            for m in -(n as i64)..=(n as i64) {
-                x = (x * 997.0 + 0.123).fract();
-                c.set(n, m, (x - 0.5) * 0.6 / (n * n) as f64).unwrap();
-            }
-        }
+        let c = crate::dem::reference::bumpy_sphere(12);
         let ev = PointEvaluator::new(&c);
         let sup = crate::shape::truncations::degree_sup_bounds(&c);
         let s2: f64 = sup

@@ -7,6 +7,22 @@ use super::rigid_shape::RigidShape;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use rand::RngExt;
 
+/// A bumpy star-shaped test surface of degree `degree`: the unit sphere plus every
+/// coefficient (n ≥ 1) set to a deterministic pseudo-random value in ±0.3/n² (the internal
+/// convention of `ShCoeffs`: real, orthonormal, no Condon–Shortley phase), the same in every test.
+pub fn bumpy_sphere(degree: usize) -> crate::math::ShCoeffs {
+    let mut c = crate::math::ShCoeffs::sphere(1.0, degree);
+    let mut x = 0.37f64;
+    for n in 1..=degree {
+        for m in -(n as i64)..=(n as i64) {
+            x = (x * 997.0 + 0.123).fract();
+            c.set(n, m, (x - 0.5) * 0.6 / (n * n) as f64)
+                .expect("n, m within the degree");
+        }
+    }
+    c
+}
+
 /// A random rotation: the normalised quaternion of four uniform numbers in [−½, ½) (w first).
 /// Four draws per call, so a seeded generator gives the same poses in every tool.
 pub fn random_rotation<R: rand::Rng + ?Sized>(rng: &mut R) -> UnitQuaternion<f64> {

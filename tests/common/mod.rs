@@ -3,6 +3,7 @@ use shtool::io::{CoeffFile, ReadOptions};
 use shtool::math::ShCoeffs;
 use std::path::{Path, PathBuf};
 
+pub mod dem;
 pub mod sim;
 
 /// `../shared/data/scans` relative to the repository root.

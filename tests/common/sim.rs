@@ -143,3 +143,24 @@ pub fn rows_from(series: &str, from: u64) -> Vec<String> {
         .map(String::from)
         .collect()
 }
+
+/// `examples/dem/collision.toml` (two MA165 grains at degree 20, elastic, no gravity) with its
+/// data path pointed at `../shared/data`, `steps` steps and a row every step; panics naming the
+/// grain files when the shared data is missing.
+pub fn collision_scene(steps: usize) -> String {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let data = root.join("../shared/data/sh/nist/ma165");
+    for i in [1, 2] {
+        let f = data.join(format!("ma165-anm-{i:05}.dat"));
+        assert!(f.exists(), "real data missing: {}", f.display());
+    }
+    let text = std::fs::read_to_string(root.join("examples/dem/collision.toml"))
+        .expect("examples/dem/collision.toml");
+    assert!(text.contains("steps = 10000") && text.contains("output_every = 5"));
+    text.replace(
+        "../../../shared/data",
+        &root.join("../shared/data").to_string_lossy(),
+    )
+    .replace("steps = 10000", &format!("steps = {steps}"))
+    .replace("output_every = 5", "output_every = 1")
+}

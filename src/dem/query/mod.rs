@@ -2487,14 +2487,7 @@ mod tests {
     /// differences' fallback, step 1e-6 |q|, against a step of 3e-6 |q| here).
     #[test]
     fn depth_gradient_matches_central_differences() {
-        let mut c = crate::math::ShCoeffs::sphere(1.0, 12);
-        let mut x = 0.37f64;
-        for n in 1..=12usize {
-            for m in -(n as i64)..=(n as i64) {
-                x = (x * 997.0 + 0.123).fract();
-                c.set(n, m, (x - 0.5) * 0.6 / (n * n) as f64).unwrap();
-            }
-        }
+        let c = crate::dem::reference::bumpy_sphere(12);
         let ev = PointEvaluator::new(&c);
         let depth = |q: &Vector3<f64>| {
             let mut o = [(0.0, 0.0, Vector3::zeros())];
@@ -2503,6 +2496,7 @@ mod tests {
             (o[0].0 - l) * (q / l).dot(&o[0].2).max(0.0)
         };
         let mut dirs = Vec::new();
+        let mut x = 0.61f64;
         for _ in 0..40 {
             x = (x * 997.0 + 0.123).fract();
             let z = 2.0 * x - 1.0;
