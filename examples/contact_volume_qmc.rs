@@ -6,9 +6,7 @@ use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use shtool::dem::query::{DetectOptions, contact_pair_with};
-use shtool::dem::reference::{
-    dense_surface, qmc_overlap_volume, random_rotation, random_unit, touching_distance,
-};
+use shtool::dem::reference::{dense_surface, qmc_overlap_volume, random_touching};
 use shtool::dem::{BodyState, ContactModel, ContactScratch, PairCache, Pose, RigidShape};
 use std::path::PathBuf;
 
@@ -34,10 +32,7 @@ fn main() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
         let (mut n, mut errs) = (0, Vec::new());
         while n < poses {
-            let pa = Pose::new(Vector3::zeros(), random_rotation(&mut rng));
-            let rb = random_rotation(&mut rng);
-            let e = random_unit(&mut rng);
-            let Some(s) = touching_distance(&a, &da, &pa, &b, &db, rb, e, 1e-6) else {
+            let Some((pa, rb, e, s)) = random_touching(&a, &da, &b, &db, &mut rng, 1e-6) else {
                 continue;
             };
             let pb = Pose::new(e * (frac * s), rb);

@@ -8,7 +8,8 @@ use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use shtool::dem::query::{DetectOptions, contact_pair_with};
 use shtool::dem::reference::{
-    dense_surface, qmc_overlap_volume, random_rotation, random_unit, touching_distance,
+    dense_surface, qmc_overlap_volume, random_rotation, random_touching, random_unit,
+    touching_distance,
 };
 use shtool::dem::{
     BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, PairResult, Pose, RigidShape,
@@ -307,10 +308,7 @@ fn detection_agrees_with_brute_force_and_dense_sampling() {
         let da = dense_surface(&a, 60);
         let db = dense_surface(&b, 60);
         for _ in 0..75 {
-            let pa = Pose::new(Vector3::zeros(), random_rotation(&mut rng));
-            let rb = random_rotation(&mut rng);
-            let e = random_unit(&mut rng);
-            let Some(s) = touching_distance(&a, &da, &pa, &b, &db, rb, e, 1e-5) else {
+            let Some((pa, rb, e, s)) = random_touching(&a, &da, &b, &db, &mut rng, 1e-5) else {
                 continue;
             };
             for (f, want) in [(0.998, true), (1.002, false)] {
@@ -398,10 +396,7 @@ fn overlap_volume_matches_quasi_monte_carlo_on_real_pairs() {
     let fa = dense_surface(&a, 80);
     let fb = dense_surface(&b, 80);
     while n < 4 {
-        let pa = Pose::new(Vector3::zeros(), random_rotation(&mut rng));
-        let rb = random_rotation(&mut rng);
-        let e = random_unit(&mut rng);
-        let Some(s) = touching_distance(&a, &da, &pa, &b, &db, rb, e, 1e-6) else {
+        let Some((pa, rb, e, s)) = random_touching(&a, &da, &b, &db, &mut rng, 1e-6) else {
             continue;
         };
         let pb = Pose::new(e * (0.98 * s), rb);
@@ -438,10 +433,7 @@ fn overlap_volume_at_degree_4_matches_quasi_monte_carlo() {
     for frac in [0.98, 0.96] {
         let mut n = 0;
         while n < 3 {
-            let pa = Pose::new(Vector3::zeros(), random_rotation(&mut rng));
-            let rb = random_rotation(&mut rng);
-            let e = random_unit(&mut rng);
-            let Some(s) = touching_distance(&a, &da, &pa, &b, &db, rb, e, 1e-6) else {
+            let Some((pa, rb, e, s)) = random_touching(&a, &da, &b, &db, &mut rng, 1e-6) else {
                 continue;
             };
             let pb = Pose::new(e * (frac * s), rb);

@@ -8,7 +8,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use shtool::dem::query::{DetectOptions, contact_pair_with};
-use shtool::dem::reference::{dense_surface, random_rotation, random_unit, touching_distance};
+use shtool::dem::reference::{dense_surface, random_rotation, random_touching, random_unit};
 use shtool::dem::{
     BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, PairResult, Pose, RigidShape,
 };
@@ -81,10 +81,7 @@ fn volume_law_force_and_torque_are_the_gradient_of_the_overlap_volume() {
     while poses < 4 {
         tries += 1;
         assert!(tries < 100, "too few overlapping poses found");
-        let pa = Pose::new(Vector3::zeros(), random_rotation(&mut rng));
-        let rb = random_rotation(&mut rng);
-        let e = random_unit(&mut rng);
-        let Some(s) = touching_distance(&a, &da, &pa, &b, &db, rb, e, 1e-7) else {
+        let Some((pa, rb, e, s)) = random_touching(&a, &da, &b, &db, &mut rng, 1e-7) else {
             continue;
         };
         let pb = Pose::new(e * (0.985 * s), rb);

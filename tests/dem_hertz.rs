@@ -8,7 +8,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use shtool::dem::query::{DetectOptions, contact_pair_with};
-use shtool::dem::reference::{dense_surface, random_rotation, random_unit, touching_distance};
+use shtool::dem::reference::{dense_surface, random_touching};
 use shtool::dem::{
     BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, PairResult, Pose, RigidShape,
 };
@@ -83,10 +83,7 @@ fn pair_force_and_torque_are_the_gradient_of_the_energy_of_delta() {
         while found < 3 {
             tries += 1;
             assert!(tries < 100, "too few overlapping poses found");
-            let pa = Pose::new(Vector3::zeros(), random_rotation(&mut rng));
-            let rb = random_rotation(&mut rng);
-            let e = random_unit(&mut rng);
-            let Some(s) = touching_distance(&a, &da, &pa, &b, &db, rb, e, 1e-7) else {
+            let Some((pa, rb, e, s)) = random_touching(&a, &da, &b, &db, &mut rng, 1e-7) else {
                 continue;
             };
             let shrink = [0.995, 0.985, 0.97][found];

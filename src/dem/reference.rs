@@ -109,6 +109,25 @@ pub fn dense_overlap(
         || any_inside(pts_b, &fb, a, &fa, &mut buf, &mut rbuf)
 }
 
+/// A random touching configuration: A at the origin with a [`random_rotation`], B with another
+/// and the direction e a [`random_unit`] (drawn in that order), and the distance s along e at
+/// which they touch ([`touching_distance`] to `tol`). B at s·e (s scaled below 1) overlaps A.
+/// None when they do not overlap along e from the origin.
+pub fn random_touching<R: rand::Rng + ?Sized>(
+    a: &RigidShape,
+    pts_a: &[Vector3<f64>],
+    b: &RigidShape,
+    pts_b: &[Vector3<f64>],
+    rng: &mut R,
+    tol: f64,
+) -> Option<(Pose, UnitQuaternion<f64>, Vector3<f64>, f64)> {
+    let pa = Pose::new(Vector3::zeros(), random_rotation(rng));
+    let rb = random_rotation(rng);
+    let e = random_unit(rng);
+    let s = touching_distance(a, pts_a, &pa, b, pts_b, rb, e, tol)?;
+    Some((pa, rb, e, s))
+}
+
 /// Largest s with A at `pa` and B at `pb` shifted by s·`dir` in overlap (by [`dense_overlap`]),
 /// bisected to relative `tol` between 0 and the bounding spheres' reach; B starts at
 /// pb.position + s·dir. None if they do not overlap at s = 0.
