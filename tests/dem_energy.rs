@@ -4,7 +4,7 @@
 //! no torque about the centres). Real particles are read from ../shared/data/sh/nist
 //! (relative to the repository root).
 
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use shtool::dem::query::{DetectOptions, contact_pair_with};
@@ -18,7 +18,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 mod common;
-use common::dem::{nist, plan};
+use common::dem::{minus_gradient, nist, plan};
 use common::sim::{Table, assert_ok, collision_scene, run_scene_ok};
 
 fn state(pose: Pose) -> BodyState {
@@ -94,20 +94,9 @@ fn volume_law_force_and_torque_are_the_gradient_of_the_overlap_volume() {
         let v0 = volume(&r);
         let h = 1e-6 * scale;
         let ha = 1e-6;
-        let mut fd_f = Vector3::zeros();
-        let mut fd_t = Vector3::zeros();
-        for k in 0..3 {
-            let mut ek = Vector3::zeros();
-            ek[k] = 1.0;
-            let shifted = |t: f64| Pose::new(pb.position + ek * t, pb.rotation);
-            let vp = volume(&eval(&a, &pa, &b, &shifted(h), &model, &mut cache.clone()));
-            let vm = volume(&eval(&a, &pa, &b, &shifted(-h), &model, &mut cache.clone()));
-            fd_f[k] = -(vp - vm) / (2.0 * h);
-            let turned = |t: f64| Pose::new(pb.position, UnitQuaternion::new(ek * t) * pb.rotation);
-            let vp = volume(&eval(&a, &pa, &b, &turned(ha), &model, &mut cache.clone()));
-            let vm = volume(&eval(&a, &pa, &b, &turned(-ha), &model, &mut cache.clone()));
-            fd_t[k] = -(vp - vm) / (2.0 * ha);
-        }
+        let (fd_f, fd_t) = minus_gradient(&pb, h, ha, |p| {
+            volume(&eval(&a, &pa, &b, p, &model, &mut cache.clone()))
+        });
         let ef = (r.force_on_b - fd_f).norm() / fd_f.norm();
         let et = (r.torque_on_b - fd_t).norm() / (fd_f.norm() * scale);
         let mom = (r.torque_on_a

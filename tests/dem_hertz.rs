@@ -4,7 +4,7 @@
 //! and an elastic Hertz collision of two real degree-20 grains keeps its ledger. Real particles
 //! are read from ../shared/data/sh/nist (relative to the repository root).
 
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use shtool::dem::query::{DetectOptions, contact_pair_with};
@@ -14,7 +14,7 @@ use shtool::dem::{
 };
 
 mod common;
-use common::dem::{nist, plan};
+use common::dem::{minus_gradient, nist, plan};
 use common::sim::{Table, collision_scene, run_scene_ok};
 
 /// One evaluation at rest (no damping, no friction) with a copy of `cache`: its patches carry
@@ -116,21 +116,8 @@ fn pair_force_and_torque_are_the_gradient_of_the_energy_of_delta() {
                 }
                 let h = 1e-6 * scale;
                 let ha = 1e-6;
-                let mut fd_f = Vector3::zeros();
-                let mut fd_t = Vector3::zeros();
-                for k in 0..3 {
-                    let mut ek = Vector3::zeros();
-                    ek[k] = 1.0;
-                    let shifted = |t: f64| Pose::new(pb.position + ek * t, pb.rotation);
-                    let up = energy(&eval(&a, &pa, &b, &shifted(h), model, &cache));
-                    let um = energy(&eval(&a, &pa, &b, &shifted(-h), model, &cache));
-                    fd_f[k] = -(up - um) / (2.0 * h);
-                    let turned =
-                        |t: f64| Pose::new(pb.position, UnitQuaternion::new(ek * t) * pb.rotation);
-                    let up = energy(&eval(&a, &pa, &b, &turned(ha), model, &cache));
-                    let um = energy(&eval(&a, &pa, &b, &turned(-ha), model, &cache));
-                    fd_t[k] = -(up - um) / (2.0 * ha);
-                }
+                let (fd_f, fd_t) =
+                    minus_gradient(&pb, h, ha, |p| energy(&eval(&a, &pa, &b, p, model, &cache)));
                 let ef = (r.force_on_b - fd_f).norm() / fd_f.norm();
                 let et = (r.torque_on_b - fd_t).norm() / (fd_f.norm() * scale);
                 let old: Vector3<f64> = r.patches.iter().map(|p| p.normal * p.normal_force).sum();
