@@ -20,6 +20,7 @@ pub mod legendre;
 pub mod legendre_table;
 pub mod normalization;
 pub mod principal_axes;
+pub mod ring_eval;
 pub mod quadrature;
 pub mod sht;
 pub mod simd;
