@@ -121,6 +121,19 @@ pub(crate) fn local(ev: &PointEvaluator, u: [f64; 3]) -> SurfacePoint {
     };
     let theta = st.atan2(ct);
     let phi = sp.atan2(cp);
+    from_derivs(u, ev.eval_d2(theta, phi))
+}
+
+/// Geometry at unit `u` from r and its (θ, φ) derivatives there (sin θ > 0; well conditioned
+/// for sin θ not small: [`local`] keeps sin θ ≥ 1/√2).
+pub(crate) fn from_derivs(u: [f64; 3], d: Derivs2) -> SurfacePoint {
+    let st = u[0].hypot(u[1]);
+    let ct = u[2];
+    let (cp, sp) = if st > 0.0 {
+        (u[0] / st, u[1] / st)
+    } else {
+        (1.0, 0.0)
+    };
     let Derivs2 {
         r,
         r_t,
@@ -128,7 +141,7 @@ pub(crate) fn local(ev: &PointEvaluator, u: [f64; 3]) -> SurfacePoint {
         r_tt,
         r_tp,
         r_pp,
-    } = ev.eval_d2(theta, phi);
+    } = d;
     let ut = [ct * cp, ct * sp, -st];
     let up = [-st * sp, st * cp, 0.0];
     let utp = [-ct * sp, ct * cp, 0.0];

@@ -17,6 +17,9 @@
 use crate::dem::law::{ContactModel, PatchGeometry, TangentialSpring, hertz_radius};
 use crate::dem::rigid_shape::RigidShape;
 use crate::math::GaussLegendre;
+use crate::math::eval::Derivs2;
+use crate::math::ring_eval::{Longitudes, RingEvaluator, RingValues};
+use crate::shape::local_geometry::from_derivs;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -78,6 +81,29 @@ pub fn wall_grid(degree: usize) -> (usize, usize) {
     })
 }
 
+/// An element's mean curvature H and C = (k₁² + k₂²)/16 − k₁k₂/24 from longitude `j` of the
+/// ring `rv` at (cos θ, sin θ) = (`ct`, `st`), φ = `phi`; (0, 0) where r ≤ 0 (no surface).
+fn element_curvature(rv: &RingValues, j: usize, ct: f64, st: f64, phi: f64) -> (f64, f64) {
+    let d = Derivs2 {
+        r: rv.r[j],
+        r_t: rv.r_t[j],
+        r_p: rv.r_p[j],
+        r_tt: rv.r_tt[j],
+        r_tp: rv.r_tp[j],
+        r_pp: rv.r_pp[j],
+    };
+    let (sp, cp) = phi.sin_cos();
+    let g = from_derivs([st * cp, st * sp, ct], d);
+    if g.radius.is_nan() || g.radius <= 0.0 {
+        return (0.0, 0.0);
+    }
+    let [k1, k2] = g.principal_curvatures;
+    (
+        g.mean_curvature,
+        (k1 * k1 + k2 * k2) / 16.0 - k1 * k2 / 24.0,
+    )
+}
+
 impl WallQuadrature {
     /// The quadrature of `shape` on the default grid [`wall_grid`].
     pub fn of(shape: &RigidShape) -> Self {
@@ -108,22 +134,22 @@ impl WallQuadrature {
         let o = shape.sh_origin_body();
         let mut areas = Vec::with_capacity(dirs.len());
         let mut cells = Vec::with_capacity(dirs.len());
+        // the curvatures a ring at a time in the SH frame's (θ, φ) (every ring has
+        // sin θ ≥ sin θ₁ ≈ 2.4/(rings + ½), far from the parametrisation's poles)
+        let mut ring = RingEvaluator::new(shape.coeffs());
+        let lon = Longitudes::centred(lons, shape.degree(), false);
+        let mut rv = RingValues::default();
         for k in 0..dirs.len() {
+            let (kr, j) = (k / lons, k % lons);
+            let (ct, st) = (gl.cos_theta[kr], gl.sin_theta[kr]);
+            if j == 0 {
+                ring.ring(ct, st, &lon, true, &mut rv);
+            }
             let r = (points[k] - o).norm();
             let un = dirs[k].dot(&normals[k]).max(1e-3);
             let a = normals[k] * (r * r / un * weights[k]);
             let rho2 = a.norm() / std::f64::consts::PI;
-            let v = m.transpose() * dirs[k];
-            let (h, c) = match shape.geometry().at([v.x, v.y, v.z]) {
-                Ok(g) => {
-                    let [k1, k2] = g.principal_curvatures;
-                    (
-                        g.mean_curvature,
-                        (k1 * k1 + k2 * k2) / 16.0 - k1 * k2 / 24.0,
-                    )
-                }
-                Err(_) => (0.0, 0.0),
-            };
+            let (h, c) = element_curvature(&rv, j, ct, st, lon.phi(j));
             let reach = 0.25 * h.abs() * rho2 + (0.75 * rho2.max(rho2 * rho2 * c)).sqrt();
             cells.push([rho2, h, c.max(0.0), reach * (1.0 + 1e-12)]);
             areas.push(a);
@@ -607,5 +633,45 @@ fn debug_wall(o: &WallOverlap) {
             o.max_depth,
             o.grad_x.norm()
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dem::rigid_shape::RigidShapeOptions;
+    use crate::shape::Particle;
+
+    /// The ring-at-a-time curvatures of the elements against the one-point
+    /// `SurfaceGeometry::at` (which switches to the rotated expansion near the poles) on drawn
+    /// shapes of degree 10 and 20, over each quantity's largest magnitude.
+    #[test]
+    fn element_curvatures_match_the_one_point_geometry() {
+        for (f, k) in [("sample-00001.json", 10usize), ("sample-00004.json", 20)] {
+            let p = Particle::read(format!("data/samples/{f}")).unwrap();
+            let p = p.truncated(k).unwrap();
+            let shape = RigidShape::plan(&p, &RigidShapeOptions::default()).unwrap();
+            let q = WallQuadrature::with_grid(&shape, 64, 128);
+            let gl = GaussLegendre::new(64);
+            let (mut err, mut scale) = ([0.0f64; 2], [0.0f64; 2]);
+            for (e, cell) in q.cells.iter().enumerate() {
+                let (kr, j) = (e / 128, e % 128);
+                let phi = (j as f64 + 0.5) * (2.0 * std::f64::consts::PI / 128.0);
+                let (st, ct) = (gl.sin_theta[kr], gl.cos_theta[kr]);
+                let g = shape
+                    .geometry()
+                    .at([st * phi.cos(), st * phi.sin(), ct])
+                    .unwrap();
+                let [k1, k2] = g.principal_curvatures;
+                let want = [g.mean_curvature, (k1 * k1 + k2 * k2) / 16.0 - k1 * k2 / 24.0];
+                for i in 0..2 {
+                    err[i] = err[i].max((cell[1 + i] - want[i]).abs());
+                    scale[i] = scale[i].max(want[i].abs());
+                }
+            }
+            let rel = [err[0] / scale[0], err[1] / scale[1]];
+            eprintln!("{f} degree {k}: H {:.2e}, C {:.2e}", rel[0], rel[1]);
+            assert!(rel[0] < 1e-12 && rel[1] < 1e-12, "{f}: {rel:?}");
+        }
     }
 }
