@@ -15,6 +15,7 @@
 
 use crate::math::PointEvaluator;
 use crate::math::eval::RGrad;
+use crate::math::ring_eval::{Longitudes, RingEvaluator, RingValues};
 use std::f64::consts::PI;
 
 /// A cell of directions: θ range and (unwrapped) φ range, radians.
@@ -346,6 +347,7 @@ type DilationRow = (usize, usize, Option<(i64, i64)>);
 /// Scratch rows of [`RadialMap::dilate`].
 struct DilateScratch {
     rowmax: Vec<f64>,
+    col: Vec<f64>,
     ext: Vec<f64>,
     pre: Vec<f64>,
     suf: Vec<f64>,
@@ -400,13 +402,12 @@ impl RadialMap {
             lo.fill(r - e);
             hi.fill(r + e);
         } else {
-            // the samples are a regular grid: the sub-cell centres, row by row
+            // the samples are a regular grid: the sub-cell centres, row by row (a ring at a
+            // time, math::ring_eval; the longitudes' tables are shared by every shape)
             let ncol = nph * sub;
-            let cols: Vec<(f64, f64)> = (0..ncol)
-                .map(|c| (-PI + (c as f64 + 0.5) * sp).sin_cos())
-                .collect();
-            let mut dirs = vec![[0.0; 3]; ncol];
-            let mut g = vec![RGrad::default(); ncol];
+            let lon = Longitudes::centred(ncol, ev.degree(), true);
+            let mut ring = RingEvaluator::new(ev.coeffs());
+            let mut g = RingValues::default();
             for a in 0..nt * sub {
                 let t0 = a as f64 * st;
                 let t1 = (t0 + st).min(PI);
@@ -425,19 +426,23 @@ impl RadialMap {
                     };
                     0.5 * (t1 - t0) + smax * 0.5 * sp
                 };
-                for (dv, &(spp, cpp)) in dirs.iter_mut().zip(&cols) {
-                    *dv = [s * cpp, s * spp, c];
-                }
-                ev.eval_grad_dirs(&dirs, &mut g);
+                ring.ring(c, s, &lon, false, &mut g);
                 let row = (a / sub) * nph;
                 let inv_s = 1.0 / s;
-                for (cc, gv) in g.iter().enumerate() {
-                    let gp = gv.dr_dphi * inv_s;
-                    let gn = (gv.dr_dtheta * gv.dr_dtheta + gp * gp).sqrt() * (1.0 + 1e-15);
-                    let e = (d * gn + 0.5 * d * d * second) * (1.0 + 1e-12) + 1e-15 * gv.r.abs();
-                    let k = row + cc / sub;
-                    lo[k] = lo[k].min(gv.r - e);
-                    hi[k] = hi[k].max(gv.r + e);
+                let (lo_row, hi_row) = (&mut lo[row..row + nph], &mut hi[row..row + nph]);
+                let samples = g.r.chunks_exact(sub).zip(g.r_t.chunks_exact(sub));
+                for (((r, rt), rp), (l, h)) in samples
+                    .zip(g.r_p.chunks_exact(sub))
+                    .zip(lo_row.iter_mut().zip(hi_row.iter_mut()))
+                {
+                    for i in 0..sub {
+                        let gp = rp[i] * inv_s;
+                        let gn = (rt[i] * rt[i] + gp * gp).sqrt() * (1.0 + 1e-15);
+                        let e =
+                            (d * gn + 0.5 * d * d * second) * (1.0 + 1e-12) + 1e-15 * r[i].abs();
+                        *l = l.min(r[i] - e);
+                        *h = h.max(r[i] + e);
+                    }
                 }
             }
         }
@@ -471,6 +476,7 @@ impl RadialMap {
         let rows = m.dilation_rows();
         let mut scratch = DilateScratch {
             rowmax: vec![0.0; nt],
+            col: vec![0.0; nph],
             ext: vec![0.0; 2 * nph],
             pre: vec![0.0; 2 * nph],
             suf: vec![0.0; 2 * nph],
@@ -565,47 +571,42 @@ impl RadialMap {
                 orow.fill(v);
                 continue;
             };
-            orow.fill(f64::NEG_INFINITY);
+            // the max over the rows first (exact, so the order does not matter), then one
+            // circular window max over the columns
             let w = (hi - lo + 1) as usize;
-            for row in r0..=r1 {
-                // circular window max: ext[k] = src[row][(k + lo) mod nph], k < nph + w − 1
-                let s = &src[row * nph..(row + 1) * nph];
-                let n = nph + w - 1;
-                let mut c = lo.rem_euclid(nph as i64) as usize;
-                for e in scratch.ext[..n].iter_mut() {
-                    *e = s[c];
-                    c += 1;
-                    if c == nph {
-                        c = 0;
-                    }
+            let col = &mut scratch.col[..nph];
+            col.copy_from_slice(&src[r0 * nph..(r0 + 1) * nph]);
+            for row in r0 + 1..=r1 {
+                for (c, &v) in col.iter_mut().zip(&src[row * nph..(row + 1) * nph]) {
+                    *c = c.max(v);
                 }
-                // van Herk / Gil–Werman: block prefix and suffix maxima, blocks of w
-                let ext = &scratch.ext[..n];
-                let (g, h) = (&mut scratch.pre[..n], &mut scratch.suf[..n]);
-                let mut b = 0;
-                for k in 0..n {
-                    g[k] = if b == 0 { ext[k] } else { g[k - 1].max(ext[k]) };
-                    b += 1;
-                    if b == w {
-                        b = 0;
-                    }
+            }
+            // ext[k] = col[(k + lo) mod nph], k < nph + w − 1
+            let n = nph + w - 1;
+            let mut c = lo.rem_euclid(nph as i64) as usize;
+            for e in scratch.ext[..n].iter_mut() {
+                *e = col[c];
+                c += 1;
+                if c == nph {
+                    c = 0;
                 }
-                // k + 1 is a multiple of w exactly when k is the last of its block
-                let mut b = n % w;
-                for k in (0..n).rev() {
-                    if b == 0 {
-                        b = w;
-                    }
-                    h[k] = if k + 1 == n || b == w {
-                        ext[k]
-                    } else {
-                        h[k + 1].max(ext[k])
-                    };
-                    b -= 1;
+            }
+            // van Herk / Gil–Werman: prefix and suffix maxima within blocks of w
+            let ext = &scratch.ext[..n];
+            let (g, h) = (&mut scratch.pre[..n], &mut scratch.suf[..n]);
+            for b0 in (0..n).step_by(w) {
+                let b1 = (b0 + w).min(n);
+                g[b0] = ext[b0];
+                for k in b0 + 1..b1 {
+                    g[k] = g[k - 1].max(ext[k]);
                 }
-                for (ip, o) in orow.iter_mut().enumerate() {
-                    *o = o.max(h[ip].max(g[ip + w - 1]));
+                h[b1 - 1] = ext[b1 - 1];
+                for k in (b0..b1 - 1).rev() {
+                    h[k] = h[k + 1].max(ext[k]);
                 }
+            }
+            for (ip, o) in orow.iter_mut().enumerate() {
+                *o = h[ip].max(g[ip + w - 1]);
             }
         }
     }

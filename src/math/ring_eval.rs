@@ -200,7 +200,12 @@ impl RingEvaluator {
     }
 }
 
-fn ring_sums_impl<F: MulAdd>(fm: &[[f64; 6]], lon: &Longitudes, second: bool, out: &mut RingValues) {
+fn ring_sums_impl<F: MulAdd>(
+    fm: &[[f64; 6]],
+    lon: &Longitudes,
+    second: bool,
+    out: &mut RingValues,
+) {
     let n = lon.n;
     for (m, f) in fm.iter().enumerate() {
         let c = &lon.cos[m * n..(m + 1) * n];
@@ -277,7 +282,10 @@ mod tests {
                 let c = p.coeffs().truncated(k).unwrap();
                 for (rings, nlon, flip) in [(33usize, 64usize, false), (40, 90, true)] {
                     let w = worst(&c, rings, nlon, flip);
-                    eprintln!("{f} degree {k} {rings}x{nlon}: {:?}", w.map(|e| format!("{e:.1e}")));
+                    eprintln!(
+                        "{f} degree {k} {rings}x{nlon}: {:?}",
+                        w.map(|e| format!("{e:.1e}"))
+                    );
                     assert!(w.iter().all(|&e| e <= 1e-12), "{f} degree {k}: {w:?}");
                 }
             }

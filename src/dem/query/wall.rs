@@ -663,7 +663,10 @@ mod tests {
                     .at([st * phi.cos(), st * phi.sin(), ct])
                     .unwrap();
                 let [k1, k2] = g.principal_curvatures;
-                let want = [g.mean_curvature, (k1 * k1 + k2 * k2) / 16.0 - k1 * k2 / 24.0];
+                let want = [
+                    g.mean_curvature,
+                    (k1 * k1 + k2 * k2) / 16.0 - k1 * k2 / 24.0,
+                ];
                 for i in 0..2 {
                     err[i] = err[i].max((cell[1 + i] - want[i]).abs());
                     scale[i] = scale[i].max(want[i].abs());
