@@ -1244,6 +1244,11 @@ pub struct TrackCache {
     pub margin: f64,
     /// Calls left in the window.
     pub steps_left: u32,
+    /// The window's call limit: `track_steps`, doubled (up to [`TRACK_LIMIT_GROWTH`] ×) each
+    /// time the detection that ends a window finds the same patches and maxima again
+    /// ([`same_patches`]). 0 (earlier restart files): `track_steps`.
+    #[serde(default)]
+    pub limit: u32,
     /// One entry per patch of [`PairCache::patches`], same order (none: a window of a pair
     /// not in contact).
     pub patches: Vec<TrackedPatch>,
@@ -1561,8 +1566,8 @@ fn track_geos(
     let ra = Role::new(sa, sb);
     let rb = Role::new(sb, sa);
     let (rad_a, rad_b) = (a.max_radius_about_origin(), b.max_radius_about_origin());
-    let det = cache.detection.as_ref()?;
-    if det.node_counts != counts || det.motion(&ra.rot, &ra.shift, rad_a, rad_b) > det.margin {
+    let det = cache.detection.as_mut()?;
+    if det.node_counts != counts {
         return None;
     }
     let t = cache.track.as_mut()?;
@@ -1571,7 +1576,13 @@ fn track_geos(
     if (limited && t.steps_left == 0) || t.patches.len() != cache.patches.len() {
         return None;
     }
-    if map_motion(&t.rotation, &t.shift, &ra.rot, &ra.shift, rad_a, rad_b) > t.margin {
+    // the detection's allowance is used up: its kept nodes anew at this pose, the window on
+    let recert = if det.motion(&ra.rot, &ra.shift, rad_a, rad_b) > det.margin {
+        refresh_kept(sa, sb, det, t, &ra)?
+    } else {
+        false
+    };
+    if recert || map_motion(&t.rotation, &t.shift, &ra.rot, &ra.shift, rad_a, rad_b) > t.margin {
         // the allowance is used up: test the watched nodes again at this pose (the window's
         // call count runs on, so a detection still comes every `track_steps` calls)
         let watch = t.watch.as_ref()?;
@@ -1648,6 +1659,77 @@ fn track_geos(
     Some(geos)
 }
 
+/// Renews the [`DetectionCache`] `det` of an open window `t` at the current pose (map `ra`)
+/// when the motion has passed its allowance, instead of a new detection: the kept nodes
+/// ([`kept_nodes`], the cap test of every top-level node) at this pose; the window's watched
+/// nodes become the new kept ones outside the patches' neighbourhoods (the old kept nodes
+/// that were not watched). Every node then stays cleared by the new cache, or is watched, or
+/// lies in a patch's neighbourhood, as at the window's opening. Returns whether watched
+/// nodes were added (they have no allowance yet: the caller re-certifies), `None` when the
+/// window has no watched nodes (earlier restart files).
+fn refresh_kept(
+    sa: &Side,
+    sb: &Side,
+    det: &mut DetectionCache,
+    t: &mut TrackCache,
+    ra: &Role,
+) -> Option<bool> {
+    let watch = t.watch.as_mut()?;
+    let kept = kept_nodes(sa, sb, det.margin);
+    let allow = t.allow.get_or_insert_with(Default::default);
+    let mut added = false;
+    for ri in 0..2 {
+        // kept and watched lists are ascending node indices
+        let (old_kept, old_watch) = (&det.kept[ri], &watch[ri]);
+        let near =
+            |j: &u32| old_kept.binary_search(j).is_ok() && old_watch.binary_search(j).is_err();
+        let new_watch: Vec<u32> = kept[ri].iter().copied().filter(|j| !near(j)).collect();
+        if new_watch == *old_watch {
+            continue;
+        }
+        let has = allow[ri].len() == old_watch.len();
+        let new_allow: Vec<f64> = new_watch
+            .iter()
+            .map(|j| match old_watch.binary_search(j) {
+                Ok(i) if has => allow[ri][i],
+                _ => {
+                    added = true;
+                    f64::NEG_INFINITY
+                }
+            })
+            .collect();
+        watch[ri] = new_watch;
+        allow[ri] = new_allow;
+    }
+    det.kept = kept;
+    (det.rotation, det.shift) = map_arrays(&ra.rot, &ra.shift);
+    Some(added)
+}
+
+/// Most calls of a window, as a multiple of `track_steps` ([`TrackCache::limit`]).
+pub const TRACK_LIMIT_GROWTH: u32 = 8;
+
+/// Whether the detection that ended window `prev` found its patches again: as many patches,
+/// each with the same depth signs and, per role, as many local maxima, each within `tol` (SH
+/// direction, rad) of one that the window tracked.
+fn same_patches(prev: &TrackCache, geos: &[PatchGeo], tol: f64) -> bool {
+    let near = |m: &Vector3<f64>, ts: &[[f64; 3]]| {
+        ts.iter()
+            .any(|t| (Vector3::from(*t) - m).norm_squared() <= tol * tol)
+    };
+    !geos.is_empty()
+        && prev.patches.len() == geos.len()
+        && geos.iter().all(|g| {
+            prev.patches.iter().any(|p| {
+                p.positive == [g.da.0 > 0.0, g.db.0 > 0.0]
+                    && (0..2).all(|r| {
+                        p.maxima[r].len() == g.maxima[r].len()
+                            && g.maxima[r].iter().all(|m| near(&m.1, &p.maxima[r]))
+                    })
+            })
+        })
+}
+
 /// Opens a tracking window after a detection ([`TrackCache`]), or `None` when a kept node
 /// outside the patches is not safe for the window's motion allowance. `prev`: the window that
 /// ended at this call, on the same kept nodes (a warm detection); a role whose watched nodes
@@ -1706,13 +1788,25 @@ fn open_track(
     }
     let mu = allowed * (1.0 - 1e-9);
     let (rot, shift) = map_arrays(&ra.rot, &ra.shift);
+    // a window ended by its call limit whose patches were found again: twice the limit
+    let base = opts.track_steps;
+    let tol = 0.05 * link / sa.shape.mean_radius().max(sb.shape.mean_radius());
+    let limit = match prev {
+        Some(p) if p.steps_left == 0 && same_patches(p, geos, tol) => {
+            let last = if p.limit == 0 { base } else { p.limit };
+            last.saturating_mul(2)
+                .min(base.saturating_mul(TRACK_LIMIT_GROWTH))
+        }
+        _ => base,
+    };
     Some(TrackCache {
         rotation: rot,
         shift,
         last_rotation: rot,
         last_shift: shift,
         margin: mu,
-        steps_left: opts.track_steps,
+        steps_left: limit,
+        limit,
         patches: geos
             .iter()
             .map(|g| TrackedPatch {
