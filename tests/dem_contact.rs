@@ -638,19 +638,28 @@ fn warm_detection_matches_full_detection_along_a_trajectory() {
     // a slow approach (the motion per call below the clearance): windows without patches
     // carry the pair up to the contact, which must start at the same call
     let slow = (1.006, 0.996, 120, 2e-5);
-    let clear = warm_against_full(&DetectOptions::default(), 1e-6, true, slow);
+    let (clear, _) = warm_against_full(&DetectOptions::default(), 1e-6, true, slow);
     assert!(clear >= 20, "only {clear} calls out of contact in a window");
+    // rolling in contact at a fixed distance (1e-3 rad per call): the motion passes the
+    // detection cache's allowance inside windows, which renew the cache instead of detecting
+    let rolling = (0.995, 0.995, 60, 1e-3);
+    let (_, renewed) = warm_against_full(&DetectOptions::default(), 1e-6, true, rolling);
+    assert!(
+        renewed >= 2,
+        "only {renewed} calls renewed the detection cache"
+    );
 }
 
 /// Along two trajectories (scale of the touching distance from `f0` to `f1` in `n` calls, a
 /// rotation of `rot` rad per call), `warm_opts` with a carried cache against full detections;
-/// returns the calls out of contact made in a window without patches.
+/// returns the calls out of contact made in a window without patches and the tracked calls
+/// that renewed the detection cache.
 fn warm_against_full(
     warm_opts: &DetectOptions,
     tol: f64,
     tracking: bool,
     (f0, f1, n, rot): (f64, f64, usize, f64),
-) -> usize {
+) -> (usize, usize) {
     let a = plan(&nist("ma165", 3, 10), 32);
     let b = plan(&nist("ma165", 4, 10), 32);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
@@ -662,6 +671,8 @@ fn warm_against_full(
     let (mut steps, mut reused, mut tracked, mut worst) = (0, 0, 0, 0.0f64);
     // calls of a window without patches (no detection) before and after the contact
     let mut clear = 0;
+    // tracked calls that renewed the detection cache (its pose moved without a detection)
+    let mut renewed = 0;
     for _ in 0..2 {
         let e = random_unit(&mut rng);
         let s = touching_at_identity(&a, &b, e, 40, 1e-7);
@@ -680,6 +691,7 @@ fn warm_against_full(
                 mass: 1.0,
             };
             let sa = state(Pose::identity());
+            let pose_before = cw.detection.as_ref().map(|d| d.rotation);
             let w = contact_pair_with(
                 &a,
                 &sa,
@@ -692,6 +704,8 @@ fn warm_against_full(
                 warm_opts,
             )
             .unwrap();
+            let pose_after = cw.detection.as_ref().map(|d| d.rotation);
+            renewed += (w.tracked && pose_before.is_some() && pose_after != pose_before) as usize;
             let c = contact_pair_with(&a, &sa, &b, &sb, &model, 1e-3, &mut cc, &mut scratch, &full)
                 .unwrap();
             assert_eq!(w.in_contact, c.in_contact, "step {k}");
@@ -710,8 +724,11 @@ fn warm_against_full(
         }
     }
     eprintln!(
-        "coherence: {steps} contact steps, {reused} reused, {tracked} tracked, worst relative {worst:e}; {clear} calls out of contact in a window"
+        "coherence: {steps} contact steps, {reused} reused, {tracked} tracked, worst relative {worst:e}; {clear} calls out of contact in a window, {renewed} renewed the detection cache"
     );
+    if !tracking {
+        assert_eq!(renewed, 0);
+    }
     assert!(steps >= 40, "only {steps} steps in contact");
     assert!(
         reused * 2 >= steps,
@@ -726,7 +743,7 @@ fn warm_against_full(
         assert_eq!(tracked + clear, 0);
     }
     assert!(worst <= tol, "warm and full detection differ by {worst:e}");
-    clear
+    (clear, renewed)
 }
 
 #[test]
