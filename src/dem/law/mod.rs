@@ -8,6 +8,7 @@
 //! v_n = v_rel·n < 0 while approaching.
 
 pub mod lj_pair;
+pub mod onset;
 pub mod rolling;
 
 use super::DemError;
@@ -171,6 +172,13 @@ pub struct ContactModel {
     /// (then absent from serde output).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub rolling_damping: f64,
+    /// Onset energy per unit mass e₀ (J/kg) of the wall law's power law (Hertz, volume):
+    /// below V₀, where the pure law's U(V₀) = m e₀ (m the particle's mass), U continues as
+    /// the quartic of [`onset::power_law`], so that a flat face's touch stiffness is bounded.
+    /// Set by the scene's set-up from the design impact when `SHTOOL_WALL_ONSET` asks for it
+    /// (a study knob); 0: the pure law (the default; then absent from serde output).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub wall_onset: f64,
 }
 
 pub(crate) fn is_zero(v: &f64) -> bool {
@@ -195,6 +203,7 @@ impl Default for ContactModel {
             compute_volume: false,
             rolling_friction: 0.0,
             rolling_damping: 0.0,
+            wall_onset: 0.0,
         }
     }
 }
@@ -213,6 +222,7 @@ impl ContactModel {
             ("friction coefficient", self.friction),
             ("tangential stiffness ratio", self.tangential_ratio),
             ("rolling friction coefficient", self.rolling_friction),
+            ("wall onset energy", self.wall_onset),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(DemError::InvalidParameter(format!(
@@ -296,12 +306,24 @@ impl ContactModel {
     /// law's U = k V^m, the other laws' U(δ_eq) of the sphere of radius R* = `g.radius`,
     /// δ_eq = sqrt(V/(π R*)) (`g.penetration`), so U' = F(δ_eq)/(2π R* δ_eq) and a sphere on
     /// a plane, V ≈ π R δ², keeps the law's F(δ); the stiffness is the law's dF/dδ at δ_eq
-    /// (exact for the sphere: W'' (dV/dδ)² + W' d²V/dδ² with dV/dδ = 2π R* δ).
+    /// (exact for the sphere: W'' (dV/dδ)² + W' d²V/dδ² with dV/dδ = 2π R* δ). With
+    /// `wall_onset` > 0 the power laws (Hertz, volume) take [`onset::power_law`] below V₀.
     pub fn wall_elastic(&self, g: &PatchInput) -> (f64, f64, f64, f64) {
         let v = g.volume.max(0.0);
         let a = g.volume_gradient;
         let r = g.radius.max(1e-300);
         let de = (v / (std::f64::consts::PI * r)).sqrt();
+        if self.wall_onset > 0.0
+            && let Some((k, m, zeta)) = self.wall_power_law(r)
+        {
+            let v0 = onset::onset_volume(k, m, g.effective_mass * self.wall_onset);
+            if v < v0 {
+                // the onset quartic; the stiffness W'' (dV/dδ)² + W' d²V/dδ² of the sphere
+                let (u, u1, u2) = onset::power_law(k, m, v, v0);
+                let tpr = 2.0 * std::f64::consts::PI * r;
+                return (u1 * a, u2 * (tpr * de).powi(2) + u1 * tpr, u, zeta);
+            }
+        }
         match self.normal {
             NormalLaw::Volume {
                 stiffness,
@@ -333,6 +355,29 @@ impl ContactModel {
                 };
                 (w1 * a, k, u, zeta)
             }
+        }
+    }
+}
+
+impl ContactModel {
+    /// (k, m, damping ratio) of the wall law as k V^m, for the laws that are power laws of V
+    /// at a wall of R* = `r`: the volume law, Hertz (U = 8/15 E* √R* δ_eq^{5/2}
+    /// = 8/15 E* π^{−5/4} R*^{−3/4} V^{5/4}).
+    fn wall_power_law(&self, r: f64) -> Option<(f64, f64, f64)> {
+        match self.normal {
+            NormalLaw::Volume {
+                stiffness,
+                exponent,
+            } => Some((stiffness, exponent, self.damping_ratio())),
+            NormalLaw::Hertz { youngs, poisson } => Some((
+                8.0 / 15.0
+                    * NormalLaw::effective_modulus(youngs, poisson)
+                    * std::f64::consts::PI.powf(-1.25)
+                    * r.powf(-0.75),
+                1.25,
+                self.damping_ratio() * (5.0f64 / 6.0).sqrt(),
+            )),
+            _ => None,
         }
     }
 }

@@ -81,6 +81,21 @@ pub fn parse_final_csv(text: &str) -> Result<Vec<PoseRow>, String> {
     Ok(rows)
 }
 
+/// The fraction ε of the design impact energy below which the wall law takes its onset
+/// quartic (`ContactModel::wall_onset` = ε ½ v_ref²): off (0) unless `SHTOOL_WALL_ONSET=ε`,
+/// a study knob — on the flat landings it measured no gain (docs/simulation.md, "Session 11:
+/// flat faces"). Read once per process.
+pub fn wall_onset_fraction() -> f64 {
+    static EPS: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+    *EPS.get_or_init(|| {
+        std::env::var("SHTOOL_WALL_ONSET")
+            .ok()
+            .and_then(|s| s.trim().parse::<f64>().ok())
+            .filter(|e| e.is_finite() && *e >= 0.0)
+            .unwrap_or(0.0)
+    })
+}
+
 /// What [`build`] decided, for the log.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SetupReport {
@@ -437,6 +452,12 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
         check_periodic_size(pb, rmax_all)?;
     }
     let vref = vref.max(1e-3 * rmax_all.max(1e-300));
+    // The wall law's onset (law::onset, off by default): the pure law above the volume where
+    // its energy is a fraction of the design impact's ½ m v_ref² (docs/contact.md, "Walls").
+    let onset = wall_onset_fraction() * 0.5 * vref * vref;
+    for m in &mut models {
+        m.wall_onset = onset;
+    }
     let mut kmax: f64 = 0.0;
     for m in &models {
         kmax = kmax.max(design_stiffness(m, 0.5 * mmin, 0.5 * rmin, vref));
