@@ -198,15 +198,11 @@ fn fully_behind_the_wall_is_the_volume() {
     assert!(behind.grad_x.norm() <= 1e-9 * vol / rb);
 }
 
-/// The ledger of three MA165 grains (degree 10, E = 1e5 Pa as in `settle-60.toml`, friction
-/// 0.5, restitution 0.5) thrown flat onto a plane (their shortest principal axis nearly
-/// vertical) at 0.5 m/s, rows every step, safety 0.05 (`WALL_SAFETY` overrides it; the
-/// error is Verlet's and falls as dt², docs/simulation.md): `total` stays within 1e-3 of
-/// total₀ and no step changes it by more than 2e-4 of it. The per-maximum wall law of
-/// session 8 fails this (maxima born and dying at full depth on a face nearly parallel to the
-/// wall).
-#[test]
-fn grains_landing_flat_on_a_plane_close_the_ledger() {
+/// One run of [`grains_landing_flat_on_a_plane_close_the_ledger`]'s scene: (steps, steps with
+/// wall contacts, total₀, dissipated at the end, worst |Δtotal|, largest one-step |Δtotal|).
+/// `spheres`: each grain replaced by the sphere of its mean radius, its lowest point at the
+/// grain's height, the same speed (the control).
+fn flat_landing(spheres: bool, safety: &str) -> (u64, u32, f64, f64, f64, f64) {
     use shtool::dem::pipeline::scene::Scene;
     use shtool::dem::pipeline::setup::{Loaded, build};
     let grains = [3usize, 5, 7];
@@ -250,9 +246,19 @@ material = "sand"
             UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(Vector3::from(ax)), ang);
         let r = *tilt.to_rotation_matrix().matrix();
         let rb = s.outer_radius();
-        // centroid so that the lowest surface sample is 0.2 rb above the floor
+        // the session-9 pose: the centroid lowered from z = r_b by the deepest sample's depth
+        // there plus 0.2 r_b
         let mut x = Vector3::new(3.0 * rb * k as f64, 0.0, rb);
         x.z -= floor().overlap(&q, &x, &r).max_depth + 0.2 * rb;
+        let (s, shape) = if spheres {
+            let rm = s.mean_radius();
+            // the grain's lowest sample is −max_depth above the floor
+            x.z = rm - floor().overlap(&q, &x, &r).max_depth;
+            let sp = Particle::new(ShCoeffs::sphere(rm / 1e-4, 10), [0.0; 3]).unwrap();
+            (plan(&sp.scaled(1e-4)), sp)
+        } else {
+            (s, grain(g, 10))
+        };
         let file_rot = tilt * s.file_to_body();
         let fp = x + r * s.sh_origin_body();
         text.push_str(&format!(
@@ -260,13 +266,10 @@ material = "sand"
             fp.x, fp.y, fp.z, file_rot.w, file_rot.i, file_rot.j, file_rot.k
         ));
         // the scene scales the loaded shape by its size_scale
-        loaded.push(Loaded::One(grain(g, 10)));
+        loaded.push(Loaded::One(shape));
     }
-    let text = text.replace(
-        "SAFETY",
-        &std::env::var("WALL_SAFETY").unwrap_or("0.05".into()),
-    );
-    if let Some(path) = std::env::var_os("WALL_SCENE") {
+    let text = text.replace("SAFETY", safety);
+    if let Some(path) = std::env::var_os("WALL_SCENE").filter(|_| !spheres) {
         // the same scene for `shtool simulate` (shape files instead of the loaded grains)
         let mut t = text.clone();
         for &g in &grains {
@@ -301,16 +304,169 @@ material = "sand"
         in_contact += (row.contacts > 0) as u32;
     }
     let end = sim.row();
-    eprintln!(
-        "flat landing: {} steps, {in_contact} with wall contacts, total₀ {:.4e} J, dissipated {:.3e} J, KE at the end {:.2e} J; worst |Δtotal|/total₀ {:.2e}, largest one-step |Δtotal|/total₀ {:.2e}",
+    (
         sim.settings.steps,
+        in_contact,
         r0.total,
         end.dissipated,
-        end.kinetic_translational + end.kinetic_rotational,
-        worst / r0.total,
-        jump / r0.total
+        worst,
+        jump,
+    )
+}
+
+/// The ledger of three MA165 grains (degree 10, E = 1e5 Pa as in `settle-60.toml`, friction
+/// 0.5, restitution 0.5) thrown flat onto a plane (their shortest principal axis nearly
+/// vertical) at 0.5 m/s, rows every step, safety 0.05 (`WALL_SAFETY` overrides it; the
+/// error is Verlet's and falls as dt², docs/simulation.md): `total` stays within 1e-3 of
+/// total₀ and no step changes it by more than 2e-4 of it. The per-maximum wall law of
+/// session 8 fails this (maxima born and dying at full depth on a face nearly parallel to the
+/// wall). Control (session 11): spheres of the grains' mean radii landing the same way; the
+/// flat faces may cost at most 1.5× their ledger error (measured 1.13× at 0.05, 0.93× at the
+/// default 0.1, 1.78× at 0.25: a single Hertz impact with damping loses ≈ 1.2e-3 at 0.1
+/// whatever the shape, docs/simulation.md "Session 11: flat faces").
+#[test]
+fn grains_landing_flat_on_a_plane_close_the_ledger() {
+    let safety = std::env::var("WALL_SAFETY").unwrap_or("0.05".into());
+    let (steps, in_contact, total0, dissipated, worst, jump) = flat_landing(false, &safety);
+    let (_, s_contact, s_total0, s_dissipated, s_worst, _) = flat_landing(true, &safety);
+    eprintln!(
+        "flat landing: {steps} steps, {in_contact} with wall contacts, total₀ {total0:.4e} J, dissipated {dissipated:.3e} J; worst |Δtotal|/total₀ {:.2e}, largest one-step |Δtotal|/total₀ {:.2e}; spheres: {s_contact} with contacts, total₀ {s_total0:.4e} J, dissipated {s_dissipated:.3e} J, worst {:.2e} (grains/spheres {:.2})",
+        worst / total0,
+        jump / total0,
+        s_worst / s_total0,
+        (worst / total0) / (s_worst / s_total0)
     );
-    assert!(in_contact > 100 && end.dissipated > 0.3 * r0.total);
-    assert!(worst <= 1e-3 * r0.total, "ledger {:e}", worst / r0.total);
-    assert!(jump <= 2e-4 * r0.total, "one step {:e}", jump / r0.total);
+    assert!(in_contact > 100 && dissipated > 0.3 * total0);
+    assert!(s_contact > 100 && s_dissipated > 0.3 * s_total0);
+    assert!(worst <= 1e-3 * total0, "ledger {:e}", worst / total0);
+    assert!(jump <= 2e-4 * total0, "one step {:e}", jump / total0);
+    assert!(
+        worst / total0 <= 1.5 * s_worst / s_total0,
+        "flat faces {:e} against spheres {:e}",
+        worst / total0,
+        s_worst / s_total0
+    );
+}
+
+/// The onset quartic of the wall's power law (`dem::law::onset`, a study option): for
+/// exponents 1 to 1.9 it is the pure k V^m at and above V₀ (the same bits), meets it with U,
+/// U', U'' at V₀, starts at U = U' = 0, has U' = dU/dV and U'' = dU'/dV (central differences),
+/// stays repulsive, and its U'' is bounded by `onset_max_curvature` (reached on the grid)
+/// where the pure law's is not. A flat face V = A d: F = U'(A d) A = dU/dd.
+#[test]
+fn onset_quartic_is_a_c2_continuation_with_bounded_curvature() {
+    use shtool::dem::law::onset::{
+        onset_coefficients, onset_max_curvature, onset_volume, power_law,
+    };
+    let (a, b, c) = onset_coefficients(1.25);
+    assert!((a - 77.0 / 32.0).abs() < 1e-15 && (b + 33.0 / 16.0).abs() < 1e-15);
+    assert!((c - 21.0 / 32.0).abs() < 1e-15);
+    let k = 3.7e5;
+    for m in [1.0, 1.25, 1.5, 1.9] {
+        let v0 = 2.0e-12;
+        for v in [v0, 1.5 * v0, 10.0 * v0, 1e3 * v0] {
+            assert_eq!(
+                power_law(k, m, v, v0),
+                power_law(k, m, v, 0.0),
+                "m {m} V {v:e}"
+            );
+        }
+        let pure = power_law(k, m, v0, 0.0);
+        let below = power_law(k, m, v0 * (1.0 - 1e-12), v0);
+        let jumps = [
+            (below.0 - pure.0).abs() / pure.0,
+            (below.1 - pure.1).abs() / pure.1,
+            (below.2 - pure.2).abs() / pure.2.max(k * v0.powf(m - 2.0)),
+        ];
+        assert!(jumps.iter().all(|j| *j <= 1e-9), "m {m}: {jumps:?}");
+        assert_eq!(power_law(k, m, 0.0, v0).0, 0.0);
+        assert_eq!(power_law(k, m, 0.0, v0).1, 0.0);
+        let bound = onset_max_curvature(k, m, v0);
+        let (mut top, mut worst) = (0.0f64, [0.0f64; 3]);
+        let area = 3.0e-7;
+        for i in 1..1000 {
+            let v = v0 * i as f64 / 1000.0;
+            let (u, u1, u2) = power_law(k, m, v, v0);
+            let h = 1e-5 * v0;
+            let (up, um) = (power_law(k, m, v + h, v0), power_law(k, m, v - h, v0));
+            worst[0] = worst[0].max(((up.0 - um.0) / (2.0 * h) - u1).abs() / (m * u / v));
+            worst[1] = worst[1].max(((up.1 - um.1) / (2.0 * h) - u2).abs() / bound);
+            // the flat face: U(A d) against F = U'(A d) A
+            let (d, hd) = (v / area, h / area);
+            let fd = (power_law(k, m, area * (d + hd), v0).0
+                - power_law(k, m, area * (d - hd), v0).0)
+                / (2.0 * hd);
+            worst[2] = worst[2].max((fd - u1 * area).abs() / (u1 * area));
+            assert!(u > 0.0 && u1 > 0.0, "m {m} V {v:e}: U {u:e} U' {u1:e}");
+            assert!(u2 <= bound * (1.0 + 1e-12), "m {m}: U'' {u2:e} > {bound:e}");
+            top = top.max(u2);
+        }
+        eprintln!(
+            "m = {m}: U'' ≤ {:.3} k V₀^(m−2) (on the grid {:.3}); dU/dV, dU'/dV, dU/dd against central differences {:.1e} {:.1e} {:.1e}",
+            bound / (k * v0.powf(m - 2.0)),
+            top / (k * v0.powf(m - 2.0)),
+            worst[0],
+            worst[1],
+            worst[2]
+        );
+        assert!(worst.iter().all(|w| *w <= 1e-6), "m {m}: {worst:?}");
+        assert!(top >= 0.99 * bound);
+        if m > 1.0 && m <= 1.5 {
+            assert!(power_law(k, m, 1e-4 * v0, 0.0).2 > 10.0 * bound);
+        }
+        // V₀ of an energy
+        let e = 4.2e-9;
+        assert!((k * onset_volume(k, m, e).powf(m) - e).abs() <= 1e-12 * e);
+    }
+    assert_eq!(onset_volume(k, 2.0, 1.0), 0.0);
+    assert_eq!(onset_volume(k, 1.25, 0.0), 0.0);
+}
+
+/// `ContactModel::wall_elastic` with the onset on (Hertz): V₀ is where the pure law
+/// U = 8/15 E* π^{−5/4} R*^{−3/4} V^{5/4} has the energy m e₀; at and above it the force,
+/// stiffness and energy are those of the pure law (the same bits); below, the quartic's.
+#[test]
+fn wall_hertz_onset_changes_nothing_above_its_volume() {
+    use shtool::dem::law::PatchInput;
+    use shtool::dem::law::onset::power_law;
+    let (youngs, poisson, r, mass): (f64, f64, f64, f64) = (1.0e7, 0.25, 1.0e-3, 3.7e-5);
+    let pure = ContactModel {
+        normal: NormalLaw::Hertz { youngs, poisson },
+        restitution: 0.5,
+        ..Default::default()
+    };
+    let on = ContactModel {
+        wall_onset: 1e-3 * 0.5,
+        ..pure
+    };
+    let es = NormalLaw::effective_modulus(youngs, poisson);
+    let k = 8.0 / 15.0 * es * PI.powf(-1.25) * r.powf(-0.75);
+    let v0 = (mass * on.wall_onset / k).powf(0.8);
+    let input = |v: f64| PatchInput {
+        penetration: (v / (PI * r)).sqrt(),
+        radius: r,
+        volume: v,
+        volume_gradient: 2.0 * PI * r * (v / (PI * r)).sqrt(),
+        effective_mass: mass,
+        wall_volume: true,
+        ..Default::default()
+    };
+    for v in [v0, 2.0 * v0, 1e3 * v0] {
+        assert_eq!(on.wall_elastic(&input(v)), pure.wall_elastic(&input(v)));
+    }
+    // the pure law is Hertz through δ_eq: energy 8/15 E* √R δ^{5/2}
+    let d = (v0 / (PI * r)).sqrt();
+    let u = pure.wall_elastic(&input(v0)).2;
+    assert!((u - 8.0 / 15.0 * es * r.sqrt() * d.powf(2.5)).abs() <= 1e-12 * u);
+    assert!((u - mass * on.wall_onset).abs() <= 1e-9 * u);
+    for v in [1e-3 * v0, 0.3 * v0, 0.999 * v0] {
+        let (f, _, e, _) = on.wall_elastic(&input(v));
+        let (u, u1, _) = power_law(k, 1.25, v, v0);
+        assert!(
+            (e - u).abs() <= 1e-12 * u && (f - u1 * input(v).volume_gradient).abs() <= 1e-12 * f
+        );
+    }
+    // near touch the quartic's force is far below the pure law's (F ∝ V, not V^{1/4})
+    let v = 1e-3 * v0;
+    assert!(on.wall_elastic(&input(v)).0 < 0.1 * pure.wall_elastic(&input(v)).0);
 }
