@@ -470,3 +470,39 @@ fn wall_hertz_onset_changes_nothing_above_its_volume() {
     let v = 1e-3 * v0;
     assert!(on.wall_elastic(&input(v)).0 < 0.1 * pure.wall_elastic(&input(v)).0);
 }
+
+/// `query::wall::max_wall_stiffness` (the study option `SHTOOL_WALL_SWEEP`): for a sphere at a
+/// shallow design overlap (E = 1e7 Pa, δ_s/R ≈ 0.09) it is the design stiffness the auto step
+/// uses (Hertz at the impact, 2 E* sqrt(R δ_s)) to the mapping's O(δ/R); for MA165 grain 3 at
+/// E = 1e5 (the flat test's stiffest) it exceeds it, as the smoothed-cut sweep of
+/// `examples/wall_flat_stiffness.rs` finds (2.78 × over 300 directions).
+#[test]
+fn wall_stiffness_sweep_is_the_design_for_a_sphere_and_more_for_a_grain() {
+    use shtool::dem::law::hertz_radius;
+    use shtool::dem::pipeline::sim::design_stiffness;
+    use shtool::dem::query::wall::max_wall_stiffness;
+    let model = |youngs: f64| ContactModel {
+        normal: NormalLaw::Hertz {
+            youngs,
+            poisson: 0.25,
+        },
+        ..Default::default()
+    };
+    let mut ratios = vec![];
+    for (s, youngs, nd) in [
+        (sphere(1.4e-3), 1e7, 60),
+        (plan(&grain(3, 10).scaled(1e-4)), 1e5, 100),
+    ] {
+        let q = WallQuadrature::of(&s);
+        let m = s.mass(2650.0);
+        let r = hertz_radius(s.mean_radius(), f64::INFINITY, 0.0);
+        let k = max_wall_stiffness(&q, &model(youngs), m, r, 1.0, nd);
+        ratios.push(k / design_stiffness(&model(youngs), m, r, 1.0));
+    }
+    eprintln!(
+        "wall stiffness sweep / design stiffness: sphere {:.3}, grain 3 {:.2}",
+        ratios[0], ratios[1]
+    );
+    assert!((ratios[0] - 1.0).abs() <= 0.05, "{ratios:?}");
+    assert!(ratios[1] >= 2.0, "{ratios:?}");
+}

@@ -96,6 +96,18 @@ pub fn wall_onset_fraction() -> f64 {
     })
 }
 
+/// `SHTOOL_WALL_SWEEP=N`: the critical step also covers each body's wall stiffness swept over
+/// N landing directions (a study option, off by default). Read once per process.
+pub fn wall_sweep_directions() -> Option<usize> {
+    static N: std::sync::OnceLock<Option<usize>> = std::sync::OnceLock::new();
+    *N.get_or_init(|| {
+        std::env::var("SHTOOL_WALL_SWEEP")
+            .ok()
+            .and_then(|s| s.trim().parse::<usize>().ok())
+            .filter(|n| *n > 0)
+    })
+}
+
 /// What [`build`] decided, for the log.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SetupReport {
@@ -467,10 +479,29 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
         kmax = kmax.max(design_stiffness(m, mmin, rmin, vref));
     }
     let lj_pair = super::sim::lj::law_of(scene)?;
-    let crit = match &lj_pair {
+    let mut crit = match &lj_pair {
         Some(l) => super::sim::lj::critical_step(l, 0.5 * mmin, rmin, vref),
         None => critical_time_step(kmax, 0.5 * mmin),
     };
+    // Study option: the wall stiffness of the actual shapes (start representations), swept
+    // over landing directions (query::wall::max_wall_stiffness).
+    if let Some(nd) = wall_sweep_directions() {
+        for b in &inits {
+            let f = &mut families[b.family];
+            let n = f.degree();
+            let rep = f.rep(n, n, &plan)?;
+            let m = rep.shape.mass(scene.material[b.material].density);
+            let r = crate::dem::law::hertz_radius(rep.shape.mean_radius(), f64::INFINITY, 0.0);
+            for (_, wm) in &walls {
+                let model = &models[b.material * nmat + *wm];
+                let k =
+                    super::wall::max_wall_stiffness(&rep.wall_quadrature, model, m, r, vref, nd);
+                if k > 0.0 {
+                    crit = crit.min(critical_time_step(k, 0.5 * m));
+                }
+            }
+        }
+    }
     let dt = match scene.simulation.dt {
         Dt::Seconds(dt) => {
             if dt > crit {

@@ -609,3 +609,80 @@ fn debug_wall(o: &WallOverlap) {
         );
     }
 }
+
+/// The largest secant normal stiffness (N/m) of a wall contact of the law `model` for the shape
+/// of `q` (mass `mass`, R* `radius`) pressed onto a plane along `directions` Fibonacci
+/// directions, from touch to the depth where U = ½ `mass` `speed`², over depth steps of
+/// δ_s/30 (δ_s: the sphere of R* at that energy, V = π R* δ²), with V and |∂V/∂x| of
+/// [`Wall::overlap`]. For the auto step of walled scenes (`SHTOOL_WALL_SWEEP`, a study
+/// option; docs/simulation.md, "Session 11: flat faces").
+pub fn max_wall_stiffness(
+    q: &WallQuadrature,
+    model: &ContactModel,
+    mass: f64,
+    radius: f64,
+    speed: f64,
+    directions: usize,
+) -> f64 {
+    use crate::dem::law::PatchInput;
+    let pi = std::f64::consts::PI;
+    let e_imp = 0.5 * mass * speed * speed;
+    let law = |v: f64, a: f64| {
+        let (f, _, u, _) = model.wall_elastic(&PatchInput {
+            penetration: (v.max(0.0) / (pi * radius)).sqrt(),
+            radius,
+            volume: v,
+            volume_gradient: a,
+            effective_mass: mass,
+            wall_volume: true,
+            ..Default::default()
+        });
+        (f, u)
+    };
+    // δ_s of the sphere by bisection on U(π R* δ²)
+    let (mut lo, mut hi) = (0.0f64, radius);
+    while law(pi * radius * hi * hi, 2.0 * pi * radius * hi).1 < e_imp && hi < 1e3 * radius {
+        hi *= 2.0;
+    }
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if law(pi * radius * mid * mid, 2.0 * pi * radius * mid).1 < e_imp {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let step = hi / 30.0;
+    let reach = 2.0 * q.points.iter().map(|p| p.norm()).fold(0.0, f64::max);
+    let floor = Wall::Plane {
+        point: Vector3::zeros(),
+        normal: Vector3::z(),
+    };
+    let n = directions.max(1);
+    let mut kmax = 0.0f64;
+    for i in 0..n {
+        let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+        let phi = 2.399_963_229_728_653 * i as f64;
+        let s = (1.0 - z * z).max(0.0).sqrt();
+        let u = Vector3::new(s * phi.cos(), s * phi.sin(), z);
+        // the body turned so that u points down
+        let rot =
+            nalgebra::UnitQuaternion::rotation_between(&u, &(-Vector3::z())).unwrap_or_else(|| {
+                nalgebra::UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
+            });
+        let rot = *rot.to_rotation_matrix().matrix();
+        let z0 = floor.overlap(q, &Vector3::zeros(), &rot).max_depth;
+        let mut f0 = 0.0;
+        for j in 1.. {
+            let d = step * j as f64;
+            let o = floor.overlap(q, &Vector3::new(0.0, 0.0, z0 - d), &rot);
+            let (f, u) = law(o.volume, o.grad_x.norm());
+            kmax = kmax.max((f - f0) / step);
+            f0 = f;
+            if u >= e_imp || d >= reach {
+                break;
+            }
+        }
+    }
+    kmax
+}
