@@ -321,9 +321,9 @@ material = "sand"
 /// total₀ and no step changes it by more than 2e-4 of it. The per-maximum wall law of
 /// session 8 fails this (maxima born and dying at full depth on a face nearly parallel to the
 /// wall). Control (session 11): spheres of the grains' mean radii landing the same way; the
-/// flat faces may cost at most 1.5× their ledger error (measured 1.13× at 0.05, 0.93× at the
-/// default 0.1, 1.78× at 0.25: a single Hertz impact with damping loses ≈ 1.2e-3 at 0.1
-/// whatever the shape, docs/simulation.md "Session 11: flat faces").
+/// flat faces may cost at most 1.5× their ledger error (measured 1.35× at 0.05 and at the
+/// default 0.1, 1.50× at 0.25: the spheres themselves lose 2.4e-4 / 8.3e-4 / 5.7e-3, velocity
+/// Verlet's error of a damped Hertz impact; docs/simulation.md "Session 11: flat faces").
 #[test]
 fn grains_landing_flat_on_a_plane_close_the_ledger() {
     let safety = std::env::var("WALL_SAFETY").unwrap_or("0.05".into());
