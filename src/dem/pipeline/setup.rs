@@ -81,6 +81,33 @@ pub fn parse_final_csv(text: &str) -> Result<Vec<PoseRow>, String> {
     Ok(rows)
 }
 
+/// The fraction ε of the design impact energy below which the wall law takes its onset
+/// quartic (`ContactModel::wall_onset` = ε ½ v_ref²): off (0) unless `SHTOOL_WALL_ONSET=ε`,
+/// a study knob — on the flat landings it measured no gain (docs/simulation.md, "Session 11:
+/// flat faces"). Read once per process.
+pub fn wall_onset_fraction() -> f64 {
+    static EPS: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+    *EPS.get_or_init(|| {
+        std::env::var("SHTOOL_WALL_ONSET")
+            .ok()
+            .and_then(|s| s.trim().parse::<f64>().ok())
+            .filter(|e| e.is_finite() && *e >= 0.0)
+            .unwrap_or(0.0)
+    })
+}
+
+/// `SHTOOL_WALL_SWEEP=N`: the critical step also covers each body's wall stiffness swept over
+/// N landing directions (a study option, off by default). Read once per process.
+pub fn wall_sweep_directions() -> Option<usize> {
+    static N: std::sync::OnceLock<Option<usize>> = std::sync::OnceLock::new();
+    *N.get_or_init(|| {
+        std::env::var("SHTOOL_WALL_SWEEP")
+            .ok()
+            .and_then(|s| s.trim().parse::<usize>().ok())
+            .filter(|n| *n > 0)
+    })
+}
+
 /// What [`build`] decided, for the log.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SetupReport {
@@ -437,6 +464,12 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
         check_periodic_size(pb, rmax_all)?;
     }
     let vref = vref.max(1e-3 * rmax_all.max(1e-300));
+    // The wall law's onset (law::onset, off by default): the pure law above the volume where
+    // its energy is a fraction of the design impact's ½ m v_ref² (docs/contact.md, "Walls").
+    let onset = wall_onset_fraction() * 0.5 * vref * vref;
+    for m in &mut models {
+        m.wall_onset = onset;
+    }
     let mut kmax: f64 = 0.0;
     for m in &models {
         kmax = kmax.max(design_stiffness(m, 0.5 * mmin, 0.5 * rmin, vref));
@@ -446,10 +479,29 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
         kmax = kmax.max(design_stiffness(m, mmin, rmin, vref));
     }
     let lj_pair = super::sim::lj::law_of(scene)?;
-    let crit = match &lj_pair {
+    let mut crit = match &lj_pair {
         Some(l) => super::sim::lj::critical_step(l, 0.5 * mmin, rmin, vref),
         None => critical_time_step(kmax, 0.5 * mmin),
     };
+    // Study option: the wall stiffness of the actual shapes (start representations), swept
+    // over landing directions (query::wall::max_wall_stiffness).
+    if let Some(nd) = wall_sweep_directions() {
+        for b in &inits {
+            let f = &mut families[b.family];
+            let n = f.degree();
+            let rep = f.rep(n, n, &plan)?;
+            let m = rep.shape.mass(scene.material[b.material].density);
+            let r = crate::dem::law::hertz_radius(rep.shape.mean_radius(), f64::INFINITY, 0.0);
+            for (_, wm) in &walls {
+                let model = &models[b.material * nmat + *wm];
+                let k =
+                    super::wall::max_wall_stiffness(&rep.wall_quadrature, model, m, r, vref, nd);
+                if k > 0.0 {
+                    crit = crit.min(critical_time_step(k, 0.5 * m));
+                }
+            }
+        }
+    }
     let dt = match scene.simulation.dt {
         Dt::Seconds(dt) => {
             if dt > crit {
