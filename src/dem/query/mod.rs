@@ -1001,6 +1001,10 @@ type Deep = (f64, Vector3<f64>, Vector3<f64>, Vector3<f64>);
 
 /// Most starts refined per patch and role by [`deepest_in_patch`].
 const MAX_STARTS: usize = 4;
+/// Most patches of a pair for which an unmatched patch continues a cached one's R*.
+const MAX_INHERIT: usize = 16;
+/// Most warm starts (the last step's maxima of a matched patch) per role in [`deepest_in_patch`].
+const MAX_WARM: usize = 5;
 /// Grid half-width (points each side) of the scan of [`deepest_in_patch`].
 const SCAN_HALF: i32 = 10;
 
@@ -1036,6 +1040,7 @@ fn deepest_in_patch(
     role: u8,
     p: usize,
     start: Vector3<f64>,
+    warm: &[Vector3<f64>],
     h0: f64,
     iters: u32,
     asps: &[Asperity],
@@ -1165,6 +1170,18 @@ fn deepest_in_patch(
             best_any = Some(r);
         }
         if in_region(&buf.dirs, &r.1) && best.is_none_or(|b| r.0 > b.0) {
+            best = Some(r);
+        }
+    }
+    // the maxima this patch followed at the last step, refined again: a maximum that still
+    // exists is found whatever the grid's starts, so D does not drop (or flicker between two
+    // maxima) on a detection; such a result counts inside the region
+    for u in warm {
+        let r = deepest_point(ro, *u, h_start, iters);
+        if maxima.iter().all(|m| m.1.dot(&r.1) < 1.0 - 1e-14) {
+            maxima.push(r);
+        }
+        if best.is_none_or(|b| r.0 > b.0) {
             best = Some(r);
         }
     }
@@ -1806,6 +1823,30 @@ fn regroup(
             }
         }
     }
+    // every part of an overlap is bounded by both surfaces: a group with the peaks of one role
+    // only (on a deep overlap the arc to the direction of B's deepest point can leave A's
+    // overlap) joins the group of the nearest peak of the other role, else the overlap would be
+    // two contacts with one role's whole depth each (a one-step spike of U)
+    for k in 0..peaks.len() {
+        let rk = find(&mut parent, k as u32);
+        let other = 1 - peaks[k].0;
+        let lacks =
+            (0..peaks.len()).all(|j| peaks[j].0 != other || find(&mut parent, j as u32) != rk);
+        if !lacks {
+            continue;
+        }
+        let nearest = (0..peaks.len())
+            .filter(|&j| peaks[j].0 == other)
+            .min_by(|&x, &y| {
+                (peaks[x].1.2 - peaks[k].1.2)
+                    .norm_squared()
+                    .total_cmp(&(peaks[y].1.2 - peaks[k].1.2).norm_squared())
+            });
+        if let Some(j) = nearest {
+            let rj = find(&mut parent, j as u32);
+            parent[rk.max(rj) as usize] = rk.min(rj);
+        }
+    }
     let roots: Vec<u32> = (0..peaks.len() as u32)
         .map(|i| find(&mut parent, i))
         .collect();
@@ -2187,6 +2228,30 @@ pub fn contact_pair_with(
                 (m_b.transpose() * (w - o_b)).normalize()
             }
         };
+        // warm starts: the cached patch's deepest directions and the maxima its tracking
+        // window followed (a fixed array: no allocation)
+        let mut warm = [[Vector3::zeros(); MAX_WARM]; 2];
+        let mut n_warm = [0usize; 2];
+        if let Some(c) = cached {
+            let mut push = |r: usize, u: Vector3<f64>| {
+                if n_warm[r] < MAX_WARM && u.norm() > 0.0 {
+                    warm[r][n_warm[r]] = u;
+                    n_warm[r] += 1;
+                }
+            };
+            push(0, Vector3::from(c.deepest_a));
+            push(1, Vector3::from(c.deepest_b));
+            if let Some(t) = prev_track.as_ref()
+                && let Some(k) = cache.patches.iter().position(|x| x.id == c.id)
+                && let Some(tp) = t.patches.get(k)
+            {
+                for r in 0..2 {
+                    for m in &tp.maxima[r] {
+                        push(r, Vector3::from(*m));
+                    }
+                }
+            }
+        }
         scratch.maxima[0].clear();
         scratch.maxima[1].clear();
         let da = deepest_in_patch(
@@ -2194,6 +2259,7 @@ pub fn contact_pair_with(
             0,
             p,
             start_a,
+            &warm[0][..n_warm[0]],
             h0,
             opts.deepest_iterations,
             &scratch.asperities,
@@ -2206,6 +2272,7 @@ pub fn contact_pair_with(
             1,
             p,
             start_b,
+            &warm[1][..n_warm[1]],
             h0,
             opts.deepest_iterations,
             &scratch.asperities,
@@ -2358,7 +2425,40 @@ fn apply_laws(
     let volume_law = matches!(model.normal, super::law::NormalLaw::Volume { .. });
     let hertz_law = matches!(model.normal, super::law::NormalLaw::Hertz { .. });
     let (fa, fb) = (a.sh_frame(&state_a.pose), b.sh_frame(&state_b.pose));
-    for g in geos {
+    // Hertz: a patch without a cached match (its point moved more than the match reach, as
+    // when a deeper maximum is found at the other end of a deep overlap) continues the nearest
+    // cached patch that no other patch continues, one to one, and keeps its R*: U(δ) at fixed
+    // δ does not jump with a re-frozen R*. Only patches beyond those get a new R*.
+    let mut inherit = [0.0f64; MAX_INHERIT];
+    if hertz_law && geos.len() <= MAX_INHERIT && geos.iter().any(|g| g.cached.is_none()) {
+        let mut used = [false; MAX_INHERIT];
+        let ncached = cache.patches.len().min(MAX_INHERIT);
+        for g in &geos {
+            if let Some(c) = g.cached
+                && let Some(k) = cache.patches[..ncached].iter().position(|x| x.id == c.id)
+            {
+                used[k] = true;
+            }
+        }
+        for (gi, g) in geos.iter().enumerate() {
+            if g.cached.is_some() {
+                continue;
+            }
+            let p = state_a.pose.inverse_transform_point(&g.point);
+            let near = (0..ncached)
+                .filter(|&k| !used[k] && cache.patches[k].radius > 0.0)
+                .min_by(|&x, &y| {
+                    (cache.patches[x].point_in_a - p)
+                        .norm_squared()
+                        .total_cmp(&(cache.patches[y].point_in_a - p).norm_squared())
+                });
+            if let Some(k) = near {
+                used[k] = true;
+                inherit[gi] = cache.patches[k].radius;
+            }
+        }
+    }
+    for (gi, g) in geos.into_iter().enumerate() {
         let PatchGeo {
             count,
             area_mean,
@@ -2383,6 +2483,7 @@ fn apply_laws(
         let radius = match (hertz_law, cached) {
             (false, _) => hertz_r,
             (true, Some(c)) if c.radius > 0.0 => c.radius,
+            (true, _) if gi < MAX_INHERIT && inherit[gi] > 0.0 => inherit[gi],
             (true, _) => local_hertz_radius(a, &da, b, &db).unwrap_or(hertz_r),
         };
         // the pair laws of δ: the elastic force and couple are −U'(δ) ∂δ/∂(x_B, θ_B)
