@@ -12,6 +12,7 @@ use shtool::dem::reference::{dense_surface, random_touching};
 use shtool::dem::{
     BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, PairResult, Pose, RigidShape,
 };
+use std::path::Path;
 
 mod common;
 use common::dem::{minus_gradient, nist, plan};
@@ -194,4 +195,161 @@ fn elastic_hertz_collision_conserves_the_ledger() {
     assert!(worst <= 1e-4, "energy drift {worst:e}");
     assert!(worst_p <= 1e-12, "momentum drift {worst_p:e}");
     assert!(worst_l <= 1e-12, "angular momentum drift {worst_l:e}");
+}
+
+/// A patch that loses its cache match (its contact point moved beyond the match reach, as when
+/// a deeper maximum is found at the other end of a deep overlap) keeps the R* of the cached
+/// patch it continues: at the same pose its energy equals that of the matched patch. Before
+/// (96636ac) it froze R* again from the curvatures at the new deepest points, a jump of U at
+/// fixed δ by √(R*_new/R*_old) (the class-(b) events of docs/contact.md).
+#[test]
+fn a_patch_that_loses_its_match_keeps_its_frozen_radius() {
+    let hertz = ContactModel {
+        normal: NormalLaw::Hertz {
+            youngs: 1.0e8,
+            poisson: 0.25,
+        },
+        ..Default::default()
+    };
+    let a = plan(&nist("ma165", 1, 10));
+    let b = plan(&nist("ma165", 2, 10));
+    let (da, db) = (dense_surface(&a, 40), dense_surface(&b, 40));
+    let scale = a.mean_radius().max(b.mean_radius());
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+    let mut checked = 0;
+    let mut worst = 0.0f64;
+    let mut largest_refreeze = 0.0f64;
+    for _ in 0..60 {
+        if checked == 3 {
+            break;
+        }
+        let Some((pa, rb, e, s)) = random_touching(&a, &da, &b, &db, &mut rng, 1e-7) else {
+            continue;
+        };
+        let p1 = Pose::new(e * (0.985 * s), rb);
+        let mut first = PairCache::default();
+        let r1 = eval_into(&a, &pa, &b, &p1, &hertz, &mut first);
+        if r1.patches.len() != 1 {
+            continue;
+        }
+        // the second pose: B turned by 0.1 rad about an axis ⟂ e through its centre, moved in
+        let axis = e.cross(&Vector3::new(0.3, -0.5, 0.8)).normalize();
+        let turn = nalgebra::UnitQuaternion::from_scaled_axis(axis * 0.1);
+        let p2 = Pose::new(e * (0.98 * s), turn * rb);
+        let mut fresh = PairCache::default();
+        let r2 = eval_into(&a, &pa, &b, &p2, &hertz, &mut fresh);
+        if r2.patches.len() != 1 {
+            continue;
+        }
+        let (r_old, r_new) = (first.patches[0].radius, fresh.patches[0].radius);
+        if (r_new / r_old - 1.0).abs() < 0.01 {
+            continue;
+        }
+        // matched: the cached patch at the new contact point; lost: the same patch 2 mean
+        // radii away (beyond any match reach)
+        let mut matched = first.clone();
+        matched.patches[0].point_in_a = fresh.patches[0].point_in_a;
+        let mut lost = first.clone();
+        lost.patches[0].point_in_a += Vector3::new(2.0 * scale, 0.0, 0.0);
+        let um = energy(&eval_into(&a, &pa, &b, &p2, &hertz, &mut matched));
+        let ul = energy(&eval_into(&a, &pa, &b, &p2, &hertz, &mut lost));
+        let uf = energy(&r2);
+        let rel = (ul - um).abs() / um;
+        eprintln!(
+            "R* {r_old:.4e} frozen, {r_new:.4e} re-frozen: U matched {um:.6e}, lost {ul:.6e} \
+             (rel {rel:.1e}, lost id new: {}), re-frozen {uf:.6e} ({:+.2e})",
+            lost.patches[0].id != first.patches[0].id,
+            uf / um - 1.0
+        );
+        assert_eq!(matched.patches[0].radius, r_old);
+        assert_eq!(lost.patches[0].radius, r_old, "the lost patch re-froze R*");
+        worst = worst.max(rel);
+        largest_refreeze = largest_refreeze.max((uf / um - 1.0).abs());
+        checked += 1;
+    }
+    assert_eq!(
+        checked, 3,
+        "too few poses with one patch and a different R*"
+    );
+    assert!(
+        worst <= 1e-12,
+        "U of the lost patch against the matched: {worst:e}"
+    );
+    assert!(
+        largest_refreeze >= 5e-3,
+        "re-freezing would not have changed U"
+    );
+}
+
+/// [`eval`] that keeps the cache it advances.
+fn eval_into(
+    a: &RigidShape,
+    pa: &Pose,
+    b: &RigidShape,
+    pb: &Pose,
+    model: &ContactModel,
+    cache: &mut PairCache,
+) -> PairResult {
+    let st = |pose: &Pose| BodyState {
+        pose: *pose,
+        ..Default::default()
+    };
+    contact_pair_with(
+        a,
+        &st(pa),
+        b,
+        &st(pb),
+        model,
+        0.0,
+        cache,
+        &mut ContactScratch::default(),
+        &DetectOptions {
+            coherence: false,
+            ..Default::default()
+        },
+    )
+    .unwrap()
+}
+
+/// The elastic 60-grain bed (examples/dem/settle-60.toml with restitution 1 and friction 0:
+/// no damping, no friction; 1000 steps at safety 0.25, rows every step), soft grains whose
+/// overlaps are deep: 96636ac gained +1.98e-2 of total₀ at worst, with one-row spikes of
+/// ±2.2e-2 where `regroup` split one overlap into two single-role contacts for a step
+/// (docs/simulation.md, "The ledger on 60 grains"). One chaotic trajectory: a bound on it,
+/// not a rate.
+#[test]
+fn elastic_settle_60_has_no_split_spikes() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("examples/dem/settle-60.toml")).unwrap();
+    let fp = root.join("data/ma165-fingerprint.json");
+    let text = text
+        .replace("output_every = 5", "output_every = 1")
+        .replace("duration = 0.15", "steps = 1000")
+        .replace("restitution = 0.5", "restitution = 1.0")
+        .replace("friction = 0.5", "friction = 0.0")
+        .replace("../../data/ma165-fingerprint.json", fp.to_str().unwrap());
+    assert!(text.contains("steps = 1000") && text.contains("friction = 0.0"));
+    let dir = common::tmpdir("dem-hertz-elastic60");
+    let series = Table::series(&run_scene_ok(&dir, &text, &[]));
+    let _ = std::fs::remove_dir_all(&dir);
+    let total = series.column("total");
+    let t0 = total[0].abs();
+    let worst = series.ledger_drift();
+    let jump = total
+        .windows(2)
+        .map(|w| (w[1] - w[0]).abs() / t0)
+        .fold(0.0, f64::max);
+    eprintln!(
+        "elastic settle-60: {} rows, worst |Δtotal|/total₀ {worst:.3e}, largest row {jump:.3e}",
+        total.len()
+    );
+    assert_eq!(total.len(), 1001);
+    assert!(
+        worst <= 4e-3,
+        "worst ledger error {worst:e} (96636ac: 1.98e-2)"
+    );
+    assert!(
+        jump <= 2.5e-3,
+        "largest one-row change {jump:e} (96636ac: 2.18e-2)"
+    );
 }
