@@ -95,6 +95,19 @@ fn bad_scenes_are_clear_errors() {
         &["contact.stiffness", "-5"],
     );
     fails_with(
+        "absurd-sweep",
+        &ok.replace(
+            "seed = 1",
+            "seed = 1\nwall_stiffness_directions = 1000000000",
+        ),
+        &["simulation.wall_stiffness_directions", "1000000000"],
+    );
+    fails_with(
+        "negative-onset",
+        &ok.replace("law = \"hertz\"", "law = \"hertz\"\nwall_onset = -0.5"),
+        &["contact.wall_onset", "-0.5"],
+    );
+    fails_with(
         "dt-above-critical",
         &ok.replace("dt = \"auto\"", "dt = 0.01"),
         &["simulation.dt", "critical"],

@@ -219,10 +219,12 @@ output_every = 1
 frame_every = 0
 threads = 1
 safety = SAFETY
+wall_stiffness_directions = SWEEP
 gravity = [0.0, 0.0, -9.81]
 
 [contact]
 law = "hertz"
+wall_onset = ONSET
 
 [[material]]
 name = "sand"
@@ -268,7 +270,14 @@ material = "sand"
         // the scene scales the loaded shape by its size_scale
         loaded.push(Loaded::One(shape));
     }
-    let text = text.replace("SAFETY", safety);
+    // study knobs of this test: WALL_SWEEP=N and WALL_ONSET=ε set the scene keys
+    // `simulation.wall_stiffness_directions` and `contact.wall_onset` (both off by default)
+    let sweep = std::env::var("WALL_SWEEP").unwrap_or("0".into());
+    let onset = std::env::var("WALL_ONSET").unwrap_or("0.0".into());
+    let text = text
+        .replace("SAFETY", safety)
+        .replace("SWEEP", &sweep)
+        .replace("ONSET", &onset);
     if let Some(path) = std::env::var_os("WALL_SCENE").filter(|_| !spheres) {
         // the same scene for `shtool simulate` (shape files instead of the loaded grains)
         let mut t = text.clone();
@@ -471,7 +480,7 @@ fn wall_hertz_onset_changes_nothing_above_its_volume() {
     assert!(on.wall_elastic(&input(v)).0 < 0.1 * pure.wall_elastic(&input(v)).0);
 }
 
-/// `query::wall::max_wall_stiffness` (the study option `SHTOOL_WALL_SWEEP`): for a sphere at a
+/// `query::wall::max_wall_stiffness` (the scene key `simulation.wall_stiffness_directions`): for a sphere at a
 /// shallow design overlap (E = 1e7 Pa, δ_s/R ≈ 0.09) it is the design stiffness the auto step
 /// uses (Hertz at the impact, 2 E* sqrt(R δ_s)) to the mapping's O(δ/R); for MA165 grain 3 at
 /// E = 1e5 (the flat test's stiffest) it exceeds it, as the smoothed-cut sweep of

@@ -175,7 +175,7 @@ pub struct ContactModel {
     /// Onset energy per unit mass e₀ (J/kg) of the wall law's power law (Hertz, volume):
     /// below V₀, where the pure law's U(V₀) = m e₀ (m the particle's mass), U continues as
     /// the quartic of [`onset::power_law`], so that a flat face's touch stiffness is bounded.
-    /// Set by the scene's set-up from the design impact when `SHTOOL_WALL_ONSET` asks for it
+    /// Set by the scene's set-up from the design impact when `contact.wall_onset` asks for it
     /// (a study knob); 0: the pure law (the default; then absent from serde output).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub wall_onset: f64,

@@ -90,6 +90,12 @@ pub struct Simulation {
     /// `poses`); by default an overlap at the start is an error.
     #[serde(default)]
     pub allow_initial_overlap: bool,
+    /// `dt = "auto"` also covers the stiffest wall contact of each start shape, found by
+    /// pressing it onto a plane along this many landing directions (0, the default: off; the
+    /// design stiffness of a sphere of R* only). Costs ~1.5 s CPU per distinct shape at 100;
+    /// docs/scenes.md, "Time step".
+    #[serde(default)]
+    pub wall_stiffness_directions: usize,
 }
 
 fn one() -> u64 {
@@ -132,6 +138,11 @@ pub struct ContactSection {
     /// Friction on (default) or off.
     #[serde(default = "yes")]
     pub friction: bool,
+    /// Wall law's onset quartic below the overlap volume where the pure law's energy is this
+    /// fraction of the design impact's ½ m v_ref² (0, the default: the pure power law;
+    /// `law::onset`). A study option: it measured no gain on flat landings (docs/simulation.md).
+    #[serde(default)]
+    pub wall_onset: f64,
 }
 
 fn default_exponent() -> f64 {
@@ -157,6 +168,7 @@ impl Default for ContactSection {
             node_density: None,
             damping: true,
             friction: true,
+            wall_onset: 0.0,
         }
     }
 }
@@ -481,6 +493,15 @@ impl Scene {
         if s.display_rings < 2 {
             return Err(bad("simulation.display_rings", "must be at least 2"));
         }
+        if s.wall_stiffness_directions > 100_000 {
+            return Err(bad(
+                "simulation.wall_stiffness_directions",
+                format!(
+                    "{} directions is far more than needed (100-300 resolve a grain); use at most 100000",
+                    s.wall_stiffness_directions
+                ),
+            ));
+        }
         let c = &self.contact;
         if !matches!(
             c.law.as_str(),
@@ -495,6 +516,15 @@ impl Scene {
             ));
         }
         super::sim::lj::validate(self)?;
+        if !(c.wall_onset.is_finite() && (0.0..=1.0).contains(&c.wall_onset)) {
+            return Err(bad(
+                "contact.wall_onset",
+                format!(
+                    "must be a fraction of the impact energy in [0, 1], got {}",
+                    c.wall_onset
+                ),
+            ));
+        }
         for (k, v) in [("contact.epsilon", c.epsilon), ("contact.sigma", c.sigma)] {
             if let Some(v) = v {
                 positive(k, v)?;

@@ -81,33 +81,6 @@ pub fn parse_final_csv(text: &str) -> Result<Vec<PoseRow>, String> {
     Ok(rows)
 }
 
-/// The fraction ε of the design impact energy below which the wall law takes its onset
-/// quartic (`ContactModel::wall_onset` = ε ½ v_ref²): off (0) unless `SHTOOL_WALL_ONSET=ε`,
-/// a study knob — on the flat landings it measured no gain (docs/simulation.md, "Session 11:
-/// flat faces"). Read once per process.
-pub fn wall_onset_fraction() -> f64 {
-    static EPS: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
-    *EPS.get_or_init(|| {
-        std::env::var("SHTOOL_WALL_ONSET")
-            .ok()
-            .and_then(|s| s.trim().parse::<f64>().ok())
-            .filter(|e| e.is_finite() && *e >= 0.0)
-            .unwrap_or(0.0)
-    })
-}
-
-/// `SHTOOL_WALL_SWEEP=N`: the critical step also covers each body's wall stiffness swept over
-/// N landing directions (a study option, off by default). Read once per process.
-pub fn wall_sweep_directions() -> Option<usize> {
-    static N: std::sync::OnceLock<Option<usize>> = std::sync::OnceLock::new();
-    *N.get_or_init(|| {
-        std::env::var("SHTOOL_WALL_SWEEP")
-            .ok()
-            .and_then(|s| s.trim().parse::<usize>().ok())
-            .filter(|n| *n > 0)
-    })
-}
-
 /// What [`build`] decided, for the log.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SetupReport {
@@ -464,9 +437,10 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
         check_periodic_size(pb, rmax_all)?;
     }
     let vref = vref.max(1e-3 * rmax_all.max(1e-300));
-    // The wall law's onset (law::onset, off by default): the pure law above the volume where
-    // its energy is a fraction of the design impact's ½ m v_ref² (docs/contact.md, "Walls").
-    let onset = wall_onset_fraction() * 0.5 * vref * vref;
+    // The wall law's onset (law::onset, `contact.wall_onset`, off by default): the pure law
+    // above the volume where its energy is a fraction of the design impact's ½ m v_ref²
+    // (docs/contact.md, "Walls").
+    let onset = scene.contact.wall_onset * 0.5 * vref * vref;
     for m in &mut models {
         m.wall_onset = onset;
     }
@@ -483,10 +457,16 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
         Some(l) => super::sim::lj::critical_step(l, 0.5 * mmin, rmin, vref),
         None => critical_time_step(kmax, 0.5 * mmin),
     };
-    // Study option: the wall stiffness of the actual shapes (start representations), swept
-    // over landing directions (query::wall::max_wall_stiffness).
-    if let Some(nd) = wall_sweep_directions() {
+    // `simulation.wall_stiffness_directions`: the wall stiffness of the actual start shapes,
+    // swept over landing directions (query::wall::max_wall_stiffness), once per distinct
+    // (family, material).
+    let nd = scene.simulation.wall_stiffness_directions;
+    if nd > 0 && !walls.is_empty() {
+        let mut seen = std::collections::BTreeSet::new();
         for b in &inits {
+            if !seen.insert((b.family, b.material)) {
+                continue;
+            }
             let f = &mut families[b.family];
             let n = f.degree();
             let rep = f.rep(n, n, &plan)?;

@@ -640,8 +640,8 @@ fn debug_wall(o: &WallOverlap) {
 /// of `q` (mass `mass`, R* `radius`) pressed onto a plane along `directions` Fibonacci
 /// directions, from touch to the depth where U = ½ `mass` `speed`², over depth steps of
 /// δ_s/30 (δ_s: the sphere of R* at that energy, V = π R* δ²), with V and |∂V/∂x| of
-/// [`Wall::overlap`]. For the auto step of walled scenes (`SHTOOL_WALL_SWEEP`, a study
-/// option; docs/simulation.md, "Session 11: flat faces").
+/// [`Wall::overlap`]. For the auto step of walled scenes (`simulation.wall_stiffness_directions`,
+/// off by default; docs/simulation.md, "Session 11: flat faces").
 pub fn max_wall_stiffness(
     q: &WallQuadrature,
     model: &ContactModel,
