@@ -641,9 +641,14 @@ fn warm_detection_matches_full_detection_along_a_trajectory() {
     let (clear, _) = warm_against_full(&DetectOptions::default(), 1e-6, true, slow);
     assert!(clear >= 20, "only {clear} calls out of contact in a window");
     // rolling in contact at a fixed distance (1e-3 rad per call): the motion passes the
-    // detection cache's allowance inside windows, which renew the cache instead of detecting
+    // detection cache's allowance inside windows with patches, which end in a detection (a
+    // renewal there would skip the search for new maxima: docs/contact.md, rule (g))
     let rolling = (0.995, 0.995, 60, 1e-3);
     let (_, renewed) = warm_against_full(&DetectOptions::default(), 1e-6, true, rolling);
+    assert_eq!(renewed, 0, "a window with patches renewed its detection cache");
+    // rolling towards contact: the windows before it have no patches and renew the cache
+    let near = (1.008, 0.997, 120, 1e-3);
+    let (_, renewed) = warm_against_full(&DetectOptions::default(), 1e-6, true, near);
     assert!(
         renewed >= 2,
         "only {renewed} calls renewed the detection cache"

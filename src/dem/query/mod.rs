@@ -1595,6 +1595,12 @@ fn track_geos(
     }
     // the detection's allowance is used up: its kept nodes anew at this pose, the window on
     let recert = if det.motion(&ra.rot, &ra.shift, rad_a, rad_b) > det.margin {
+        // only a window without patches renews: one with patches ends in a detection, which
+        // re-refines its maxima and finds ones the tracked ones missed (renewing them made the
+        // pair energy jump more: docs/contact.md, rule (g))
+        if limited {
+            return None;
+        }
         refresh_kept(sa, sb, det, t, &ra)?
     } else {
         false
@@ -1724,7 +1730,7 @@ fn refresh_kept(
 }
 
 /// Most calls of a window, as a multiple of `track_steps` ([`TrackCache::limit`]).
-pub const TRACK_LIMIT_GROWTH: u32 = 8;
+pub const TRACK_LIMIT_GROWTH: u32 = 1;
 
 /// Whether the detection that ended window `prev` found its patches again: as many patches,
 /// each with the same depth signs and, per role, as many local maxima, each within `tol` (SH
