@@ -15,8 +15,8 @@ use super::pose::Pose;
 use crate::math::{ByDegreeEvaluator, PointEvaluator, ShCoeffs};
 use crate::shape::certify::{CertifyOptions, RatioPair, certify_ratios};
 use crate::shape::hierarchy::{hierarchy, validate_levels};
+use crate::shape::mass_properties::mass_moments;
 use crate::shape::truncations::degree_sup_bounds;
-use crate::shape::{MeasureOptions, measure};
 use crate::shape::{Particle, SurfaceGeometry};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use std::sync::Arc;
@@ -148,16 +148,11 @@ impl RigidShape {
         let n = p.degree();
         let c = p.coeffs().clone();
         let levels = validate_levels(opts.levels.as_deref().unwrap_or(&default_levels(n)), n)?;
-        let m = measure(
-            &p,
-            None,
-            &MeasureOptions {
-                dimensions: false,
-                certify_radii: false,
-                area_rel_tol: 1e-6,
-                ..Default::default()
-            },
-        )?;
+        // volume, centroid, inertia on the exact grid of measure (which then refines the area
+        // and ∫H dA, unused here: same quantities within 1e-14, unit test in mass_properties)
+        let m = mass_moments(&c)?;
+        // Eq. 5–6, and r_N > 0 certified (the denominators of the ratios below)
+        let h = hierarchy(&p, &levels, &opts.certify)?;
         // body frame: principal axes (rows), made right-handed
         let ax = m.principal_axes;
         let mut rows = [
@@ -177,7 +172,7 @@ impl RigidShape {
         let file_to_body = UnitQuaternion::from_rotation_matrix(&rot);
         let file_to_body_m = *file_to_body.to_rotation_matrix().matrix();
         let o = Vector3::from(p.centre());
-        let cen = Vector3::from(m.centroid);
+        let cen = Vector3::from(m.centroid_offset) + o;
         let origin_body = file_to_body_m * (o - cen);
         // certified radii of r_N and the lower factors r_N ≥ r_K / M_K
         let r0 = c.mean();
@@ -200,7 +195,6 @@ impl RigidShape {
                 res[..np - 2].iter().map(|r| r.upper).collect::<Vec<_>>(),
             )
         };
-        let h = hierarchy(&p, &levels, &opts.certify)?;
         let mut out_levels = Vec::with_capacity(levels.len());
         for (j, hl) in h.levels.iter().enumerate() {
             let top = j + 1 == h.levels.len();

@@ -144,6 +144,59 @@ fn positive_on_grid(degree: usize, sums: &SurfaceSums) -> Result<(), ShapeError>
     Ok(())
 }
 
+/// Volume, centroid and inertia of an expansion (unit density), what a rigid body needs.
+#[derive(Debug, Clone, Copy)]
+pub struct MassMoments {
+    /// Volume (Eq. 14).
+    pub volume: f64,
+    /// Centroid minus the SH origin.
+    pub centroid_offset: [f64; 3],
+    /// Inertia tensor about the centroid, unit density.
+    pub inertia: [[f64; 3]; 3],
+    /// Ascending ([`crate::math::principal_axes`], as [`Measures::principal_moments`]).
+    pub principal_moments: [f64; 3],
+    /// Unit axes as rows, one per principal moment (as [`Measures::principal_axes`]).
+    pub principal_axes: [[f64; 3]; 3],
+}
+
+/// Centroid, inertia about it and principal frame from the sums of one grid.
+fn moments_of(cur: &SurfaceSums) -> MassMoments {
+    let v = cur.volume;
+    let cen = [cur.m1[0] / v, cur.m1[1] / v, cur.m1[2] / v];
+    let c2 = dot(cen, cen);
+    let mut inertia = [[0.0; 3]; 3];
+    for a in 0..3 {
+        for b in 0..3 {
+            let d = if a == b { 1.0 } else { 0.0 };
+            inertia[a][b] = cur.j[a][b] - v * (c2 * d - cen[a] * cen[b]);
+        }
+    }
+    // the principal-axis convention of math::principal_axes; no third moment is computed here,
+    // so e₁ and e₂ have their largest component positive
+    let frame = crate::math::principal_axes::principal_frame(
+        inertia,
+        crate::math::principal_axes::TensorKind::Inertia,
+        None,
+    );
+    MassMoments {
+        volume: v,
+        centroid_offset: cen,
+        inertia,
+        principal_moments: frame.values,
+        principal_axes: frame.axes,
+    }
+}
+
+/// [`MassMoments`] of `c` on the one grid exact for r⁵ (degree 5K + 2, as in [`measure`]), with
+/// no refinement (the area and ∫H dA are not needed) and no certification: r > 0 is checked
+/// on the grid only, the caller certifies it. `NotPositive` if r ≤ 0 at a node.
+pub fn mass_moments(c: &ShCoeffs) -> Result<MassMoments, ShapeError> {
+    let k = c.degree();
+    let sums = surface_sums(c, &SurfaceQuadrature::for_band(5 * k + 2, k), false);
+    positive_on_grid(k, &sums)?;
+    Ok(moments_of(&sums))
+}
+
 /// All measures of `particle` truncated at `degree` (None: its full degree).
 pub fn measure(
     particle: &Particle,
@@ -216,24 +269,13 @@ pub fn measure(
             Some((ci.value, ci.error_estimate))
         }
     };
-    let v = cur.volume;
-    let cen = [cur.m1[0] / v, cur.m1[1] / v, cur.m1[2] / v];
-    let c2 = dot(cen, cen);
-    let mut inertia = [[0.0; 3]; 3];
-    for a in 0..3 {
-        for b in 0..3 {
-            let d = if a == b { 1.0 } else { 0.0 };
-            inertia[a][b] = cur.j[a][b] - v * (c2 * d - cen[a] * cen[b]);
-        }
-    }
-    // the principal-axis convention of math::principal_axes; no third moment is computed here,
-    // so e₁ and e₂ have their largest component positive
-    let frame = crate::math::principal_axes::principal_frame(
+    let MassMoments {
+        volume: v,
+        centroid_offset: cen,
         inertia,
-        crate::math::principal_axes::TensorKind::Inertia,
-        None,
-    );
-    let (principal_moments, principal_axes) = (frame.values, frame.axes);
+        principal_moments,
+        principal_axes,
+    } = moments_of(&cur);
     let deq = (6.0 * v / PI).cbrt();
     let area = cur.area;
     // L, W, T from the surface points of a grid of ~2K rings and of one 1.5× finer (reported);
@@ -354,6 +396,57 @@ pub fn volume_area_by_degree(
             return Err(ShapeError::NotCertified(format!(
                 "areas did not converge to {area_rel_tol:e} within {max_nlat} rings"
             )));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exact_grid_moments_match_the_refined_measure_on_real_shapes() {
+        // drawn shapes (data/samples) of degree 30 truncated to 10, 20, 30: the one exact grid
+        // of mass_moments against measure's last refined grid (the options RigidShape used);
+        // both are exact quadratures, so they differ by round-off only
+        let opts = MeasureOptions {
+            dimensions: false,
+            certify_radii: false,
+            area_rel_tol: 1e-6,
+            ..Default::default()
+        };
+        for f in [
+            "sample-00001.json",
+            "sample-00002.json",
+            "sample-00003.json",
+        ] {
+            let p = Particle::read(format!("data/samples/{f}")).unwrap();
+            for k in [10usize, 20, 30] {
+                let c = p.coeffs().truncated(k).unwrap();
+                let m = measure(&p, Some(k), &opts).unwrap();
+                let e = mass_moments(&c).unwrap();
+                assert!(m.grid[0] > SurfaceQuadrature::for_band(5 * k + 2, k).nlat());
+                let o = p.centre();
+                let rv = ((e.volume - m.volume) / m.volume).abs();
+                let rc = (0..3)
+                    .map(|a| (e.centroid_offset[a] + o[a] - m.centroid[a]).abs())
+                    .fold(0.0, f64::max)
+                    / c.mean();
+                let imax = m.principal_moments[2];
+                let ri = (0..9)
+                    .map(|q| (e.inertia[q / 3][q % 3] - m.inertia[q / 3][q % 3]).abs())
+                    .fold(0.0, f64::max)
+                    / imax;
+                let rp = (0..3)
+                    .map(|a| (e.principal_moments[a] - m.principal_moments[a]).abs())
+                    .fold(0.0, f64::max)
+                    / imax;
+                eprintln!(
+                    "{f} degree {k} grid {:?}: volume {rv:.1e}, centroid {rc:.1e} (of r̄), inertia {ri:.1e}, moments {rp:.1e} (of the largest)",
+                    m.grid
+                );
+                assert!(rv.max(rc).max(ri).max(rp) <= 1e-12, "{f} degree {k}");
+            }
         }
     }
 }
