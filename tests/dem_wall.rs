@@ -89,7 +89,11 @@ fn sphere_on_a_plane_is_the_cap() {
             r.force.xy().norm() / hertz,
             r.torque.norm() / hertz
         );
-        let bound = if delta < 2e-3 { 0.15 } else { 1.5e-2 };
+        // a cap of angular radius √(2δ) over ≤ 2 rings of the 64 (first ring θ = 0.037) when
+        // it sits on the grid's pole (rots[0]): 8.8 % at δ = 3e-3 — the body frame of the
+        // sphere is its SH frame since the mass moments come from the exact grid (dem-setup20);
+        // before, round-off axes turned the pole away and that case was never sampled
+        let bound = if delta < 5e-3 { 0.15 } else { 1.5e-2 };
         assert!(worst <= bound, "δ/R = {delta}: V {worst:e}");
         assert!(
             fe <= 3.0 * bound + 0.6 * delta,
