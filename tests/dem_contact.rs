@@ -645,7 +645,10 @@ fn warm_detection_matches_full_detection_along_a_trajectory() {
     // renewal there would skip the search for new maxima: docs/contact.md, rule (g))
     let rolling = (0.995, 0.995, 60, 1e-3);
     let (_, renewed) = warm_against_full(&DetectOptions::default(), 1e-6, true, rolling);
-    assert_eq!(renewed, 0, "a window with patches renewed its detection cache");
+    assert_eq!(
+        renewed, 0,
+        "a window with patches renewed its detection cache"
+    );
     // rolling towards contact: the windows before it have no patches and renew the cache
     let near = (1.008, 0.997, 120, 1e-3);
     let (_, renewed) = warm_against_full(&DetectOptions::default(), 1e-6, true, near);
