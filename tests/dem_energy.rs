@@ -7,26 +7,17 @@
 use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
-use shtool::dem::query::{DetectOptions, contact_pair_with};
+use shtool::dem::query::DetectOptions;
 use shtool::dem::reference::{dense_surface, random_rotation, random_touching, random_unit};
-use shtool::dem::{
-    BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, PairResult, Pose, RigidShape,
-};
+use shtool::dem::{ContactModel, NormalLaw, PairCache, PairResult, Pose, RigidShape};
 use shtool::math::ShCoeffs;
 use shtool::shape::Particle;
 use std::path::PathBuf;
 use std::sync::Arc;
 
 mod common;
-use common::dem::{minus_gradient, nist, plan};
+use common::dem::{minus_gradient, nist, pair_at, plan};
 use common::sim::{Table, assert_ok, collision_scene, run_scene_ok};
-
-fn state(pose: Pose) -> BodyState {
-    BodyState {
-        pose,
-        ..Default::default()
-    }
-}
 
 /// W = V (k = 1, m = 1): the force on B is −∂V/∂x_B, the torque −∂V/∂θ_B.
 fn unit_volume_law() -> ContactModel {
@@ -49,18 +40,7 @@ fn eval(
     model: &ContactModel,
     cache: &mut PairCache,
 ) -> PairResult {
-    contact_pair_with(
-        a,
-        &state(*pa),
-        b,
-        &state(*pb),
-        model,
-        0.0,
-        cache,
-        &mut ContactScratch::default(),
-        &DetectOptions::default(),
-    )
-    .unwrap()
+    pair_at(a, pa, b, pb, model, cache, &DetectOptions::default())
 }
 
 fn volume(r: &PairResult) -> f64 {

@@ -15,7 +15,7 @@ use shtool::dem::{
 use std::path::Path;
 
 mod common;
-use common::dem::{minus_gradient, nist, plan};
+use common::dem::{minus_gradient, nist, pair_at, plan};
 use common::sim::{Table, collision_scene, run_scene_ok};
 
 /// One evaluation at rest (no damping, no friction) with a copy of `cache`: its patches carry
@@ -29,25 +29,18 @@ fn eval(
     model: &ContactModel,
     cache: &PairCache,
 ) -> PairResult {
-    let st = |pose: &Pose| BodyState {
-        pose: *pose,
-        ..Default::default()
-    };
-    contact_pair_with(
+    pair_at(
         a,
-        &st(pa),
+        pa,
         b,
-        &st(pb),
+        pb,
         model,
-        0.0,
         &mut cache.clone(),
-        &mut ContactScratch::default(),
         &DetectOptions {
             coherence: false,
             ..Default::default()
         },
     )
-    .unwrap()
 }
 
 fn energy(r: &PairResult) -> f64 {
@@ -290,25 +283,18 @@ fn eval_into(
     model: &ContactModel,
     cache: &mut PairCache,
 ) -> PairResult {
-    let st = |pose: &Pose| BodyState {
-        pose: *pose,
-        ..Default::default()
-    };
-    contact_pair_with(
+    pair_at(
         a,
-        &st(pa),
+        pa,
         b,
-        &st(pb),
+        pb,
         model,
-        0.0,
         cache,
-        &mut ContactScratch::default(),
         &DetectOptions {
             coherence: false,
             ..Default::default()
         },
     )
-    .unwrap()
 }
 
 /// The elastic 60-grain bed (examples/dem/settle-60.toml with restitution 1 and friction 0:

@@ -1,5 +1,9 @@
 //! Shapes for the DEM tests: real grains from `../shared/data/sh/nist` and their plans.
 use nalgebra::{UnitQuaternion, Vector3};
+use shtool::dem::law::ContactModel;
+use shtool::dem::query::{
+    BodyState, ContactScratch, DetectOptions, PairCache, PairResult, contact_pair_with,
+};
 use shtool::dem::{Pose, RigidShape, RigidShapeOptions};
 use shtool::shape::Particle;
 use std::path::PathBuf;
@@ -38,4 +42,33 @@ pub fn minus_gradient(
         fd_t[k] = -(energy(&turned(ha)) - energy(&turned(-ha))) / (2.0 * ha);
     }
     (fd_f, fd_t)
+}
+
+/// One `contact_pair_with` of `a` at pose `pa` and `b` at `pb`, both at rest, dt 0, advancing
+/// `cache`, with the detection options `opts`.
+pub fn pair_at(
+    a: &RigidShape,
+    pa: &Pose,
+    b: &RigidShape,
+    pb: &Pose,
+    model: &ContactModel,
+    cache: &mut PairCache,
+    opts: &DetectOptions,
+) -> PairResult {
+    let st = |pose: &Pose| BodyState {
+        pose: *pose,
+        ..Default::default()
+    };
+    contact_pair_with(
+        a,
+        &st(pa),
+        b,
+        &st(pb),
+        model,
+        0.0,
+        cache,
+        &mut ContactScratch::default(),
+        opts,
+    )
+    .unwrap()
 }
