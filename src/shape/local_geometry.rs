@@ -112,28 +112,25 @@ impl SurfaceGeometry {
 
 /// Geometry from the (θ, φ) parametrisation of `ev` at unit `u` (sin θ ≥ 1/√2 by the caller).
 pub(crate) fn local(ev: &PointEvaluator, u: [f64; 3]) -> SurfacePoint {
+    let (st, ct, cp, sp) = polar_trig(u);
+    from_derivs(u, ev.eval_d2(st.atan2(ct), sp.atan2(cp)))
+}
+
+/// sin θ, cos θ, cos φ, sin φ of unit `u` (φ = 0 on the axis).
+fn polar_trig(u: [f64; 3]) -> (f64, f64, f64, f64) {
     let st = u[0].hypot(u[1]);
-    let ct = u[2];
     let (cp, sp) = if st > 0.0 {
         (u[0] / st, u[1] / st)
     } else {
         (1.0, 0.0)
     };
-    let theta = st.atan2(ct);
-    let phi = sp.atan2(cp);
-    from_derivs(u, ev.eval_d2(theta, phi))
+    (st, u[2], cp, sp)
 }
 
 /// Geometry at unit `u` from r and its (θ, φ) derivatives there (sin θ > 0; well conditioned
 /// for sin θ not small: [`local`] keeps sin θ ≥ 1/√2).
 pub(crate) fn from_derivs(u: [f64; 3], d: Derivs2) -> SurfacePoint {
-    let st = u[0].hypot(u[1]);
-    let ct = u[2];
-    let (cp, sp) = if st > 0.0 {
-        (u[0] / st, u[1] / st)
-    } else {
-        (1.0, 0.0)
-    };
+    let (st, ct, cp, sp) = polar_trig(u);
     let Derivs2 {
         r,
         r_t,
