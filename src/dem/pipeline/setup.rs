@@ -462,6 +462,9 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
     // (family, material).
     let nd = scene.simulation.wall_stiffness_directions;
     if nd > 0 && !walls.is_empty() {
+        // the sweep presses onto one plane: walls of the same material give the same stiffness
+        let wall_materials: std::collections::BTreeSet<usize> =
+            walls.iter().map(|(_, wm)| *wm).collect();
         let mut seen = std::collections::BTreeSet::new();
         for b in &inits {
             if !seen.insert((b.family, b.material)) {
@@ -472,8 +475,8 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
             let rep = f.rep(n, n, &plan)?;
             let m = rep.shape.mass(scene.material[b.material].density);
             let r = crate::dem::law::hertz_radius(rep.shape.mean_radius(), f64::INFINITY, 0.0);
-            for (_, wm) in &walls {
-                let model = &models[b.material * nmat + *wm];
+            for &wm in &wall_materials {
+                let model = &models[b.material * nmat + wm];
                 let k =
                     super::wall::max_wall_stiffness(&rep.wall_quadrature, model, m, r, vref, nd);
                 if k > 0.0 {
