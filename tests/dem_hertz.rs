@@ -7,11 +7,9 @@
 use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
-use shtool::dem::query::{DetectOptions, contact_pair_with};
+use shtool::dem::query::DetectOptions;
 use shtool::dem::reference::{dense_surface, random_touching};
-use shtool::dem::{
-    BodyState, ContactModel, ContactScratch, NormalLaw, PairCache, PairResult, Pose, RigidShape,
-};
+use shtool::dem::{ContactModel, NormalLaw, PairCache, PairResult, Pose, RigidShape};
 use std::path::Path;
 
 mod common;
@@ -84,27 +82,7 @@ fn pair_force_and_torque_are_the_gradient_of_the_energy_of_delta() {
             let pb = Pose::new(e * (shrink * s), rb);
             for (name, model) in [("hooke", &hooke), ("hertz", &hertz)] {
                 let mut cache = PairCache::default();
-                let r = contact_pair_with(
-                    &a,
-                    &BodyState {
-                        pose: pa,
-                        ..Default::default()
-                    },
-                    &b,
-                    &BodyState {
-                        pose: pb,
-                        ..Default::default()
-                    },
-                    model,
-                    0.0,
-                    &mut cache,
-                    &mut ContactScratch::default(),
-                    &DetectOptions {
-                        coherence: false,
-                        ..Default::default()
-                    },
-                )
-                .unwrap();
+                let r = eval_into(&a, &pa, &b, &pb, model, &mut cache);
                 if !r.in_contact || energy(&r) <= 0.0 {
                     continue;
                 }
