@@ -1,7 +1,7 @@
 //! Pairs of asperities within a cut-off, and the paper's pairwise Lennard-Jones force
 //! (Sec. 4; the law in [`crate::dem::law::lj_pair`]).
 //!
-//! Unlike the contact detection of `query/mod.rs`, which reports overlapping patches, an
+//! Unlike the contact detection of `query/detect.rs`, which reports overlapping patches, an
 //! interaction of range r_c acts before the surfaces touch, so every level is inflated by r_c:
 //! 1. bounding spheres about the SH origins: apart by more than r_c → nothing;
 //! 2. per role, the cell balls of the coarse levels' nodes (they contain the degree-N surface

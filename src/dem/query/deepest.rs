@@ -1,0 +1,306 @@
+//! Deepest points of a patch: depth batches, the local Newton ascent, the scan and starts.
+
+use super::*;
+
+/// Depth (along the other's normal) of my surface point at SH direction `u`, for a batch;
+/// also the point (world) and the other's normal (world).
+pub(super) fn depth_batch(
+    ro: &Role,
+    us: &[Vector3<f64>],
+    out: &mut [(f64, Vector3<f64>, Vector3<f64>)],
+) {
+    let me = ro.me.shape.top();
+    let ot = ro.other.shape.top();
+    let mut dirs = [[0.0; 3]; 8];
+    let mut r = [0.0; 8];
+    let mut qs = [Vector3::zeros(); 8];
+    let mut o = [(0.0, 0.0, Vector3::zeros()); 8];
+    for (ci, chunk) in us.chunks(8).enumerate() {
+        for (k, u) in chunk.iter().enumerate() {
+            dirs[k] = [u.x, u.y, u.z];
+        }
+        me.evaluator
+            .eval_dirs(&dirs[..chunk.len()], &mut r[..chunk.len()]);
+        for (k, u) in chunk.iter().enumerate() {
+            qs[k] = ro.to_other(&(u * r[k]));
+        }
+        eval_other(&ot.evaluator, &qs[..chunk.len()], &mut o[..chunk.len()]);
+        for (k, u) in chunk.iter().enumerate() {
+            let q = qs[k];
+            let d = q.norm();
+            let (ro_, _, n) = o[k];
+            let w = q / d;
+            let depth = (ro_ - d) * w.dot(&n).max(0.0);
+            out[ci * 8 + k] = (
+                depth,
+                ro.me.origin + ro.me.rot * (u * r[k]),
+                ro.other.rot * n,
+            );
+        }
+    }
+}
+
+/// Local maximisation of the depth over my directions from `u0` (quadratic fits on an
+/// 8-point stencil — the 3 × 3 square without one corner, one SIMD batch; the mixed
+/// derivative from three corners is exact for quadratics — Newton steps where the fit is
+/// concave). Returns (depth, SH direction, world
+/// point, other's world normal).
+pub(super) fn deepest_point(ro: &Role, u0: Vector3<f64>, h0: f64, iters: u32) -> Deep {
+    let mut u = u0.normalize();
+    let mut h = h0.max(1e-6);
+    let mut out = [(0.0, Vector3::zeros(), Vector3::zeros()); 8];
+    let mut best = (f64::NEG_INFINITY, u, Vector3::zeros(), Vector3::zeros());
+    for _ in 0..iters {
+        let (e1, e2) = tangent_basis(&u);
+        let offs = [
+            (0.0, 0.0),
+            (1.0, 0.0),
+            (-1.0, 0.0),
+            (0.0, 1.0),
+            (0.0, -1.0),
+            (1.0, 1.0),
+            (1.0, -1.0),
+            (-1.0, 1.0),
+        ];
+        let us: [Vector3<f64>; 8] =
+            offs.map(|(a, b)| (u + e1 * (a * h) + e2 * (b * h)).normalize());
+        depth_batch(ro, &us, &mut out);
+        let f = |i: usize| out[i].0;
+        if f(0) > best.0 {
+            best = (f(0), us[0], out[0].1, out[0].2);
+        }
+        let mut arg = 0;
+        for i in 1..8 {
+            if f(i) > f(arg) {
+                arg = i;
+            }
+        }
+        if f(arg) > best.0 {
+            best = (f(arg), us[arg], out[arg].1, out[arg].2);
+        }
+        let g1 = (f(1) - f(2)) / (2.0 * h);
+        let g2 = (f(3) - f(4)) / (2.0 * h);
+        let h11 = (f(1) - 2.0 * f(0) + f(2)) / (h * h);
+        let h22 = (f(3) - 2.0 * f(0) + f(4)) / (h * h);
+        let h12 = (f(5) - f(6) - f(3) + f(4)) / (2.0 * h * h);
+        let det = h11 * h22 - h12 * h12;
+        let (s1, s2) = if h11 < 0.0 && det > 0.0 {
+            (-(h22 * g1 - h12 * g2) / det, -(-h12 * g1 + h11 * g2) / det)
+        } else {
+            let (a, b) = offs[arg];
+            (a * h, b * h)
+        };
+        let len = crate::dem::nodes::hypot_fast(s1, s2);
+        let step = len.min(2.0 * h);
+        let sc = if len > 0.0 { step / len } else { 0.0 };
+        let cand = (u + e1 * (s1 * sc) + e2 * (s2 * sc)).normalize();
+        // accept the step only if it does not leave the best region; otherwise shrink
+        u = if arg == 0 && step < 1e-14 { u } else { cand };
+        if arg != 0 && !(h11 < 0.0 && det > 0.0) {
+            u = best.1;
+        }
+        h = (step * 0.5).clamp(3e-6, h);
+        if step < 1e-10 {
+            break;
+        }
+    }
+    let mut last = [(0.0, Vector3::zeros(), Vector3::zeros())];
+    depth_batch(ro, &[u], &mut last);
+    if last[0].0 > best.0 {
+        best = (last[0].0, u, last[0].1, last[0].2);
+    }
+    best
+}
+
+/// Result of a deepest-point search: (depth, SH direction, world point, other's world normal).
+pub(super) type Deep = (f64, Vector3<f64>, Vector3<f64>, Vector3<f64>);
+
+/// Most starts refined per patch and role by [`deepest_in_patch`].
+pub(super) const MAX_STARTS: usize = 4;
+/// Most patches of a pair for which an unmatched patch continues a cached one's R*.
+pub(super) const MAX_INHERIT: usize = 16;
+/// Most warm starts (the last step's maxima of a matched patch) per role in [`deepest_in_patch`].
+pub(super) const MAX_WARM: usize = 5;
+/// Grid half-width (points each side) of the scan of [`deepest_in_patch`].
+pub(super) const SCAN_HALF: i32 = 10;
+
+/// Scratch of [`deepest_in_patch`].
+#[derive(Debug, Default)]
+pub(super) struct PatchBuf {
+    /// Directions (my SH frame) of the patch's asperities, with my depth there (−∞ for the
+    /// other role's asperities).
+    pub(super) dirs: Vec<(Vector3<f64>, f64)>,
+    pub(super) grid: Vec<f64>,
+    pub(super) gdir: Vec<Vector3<f64>>,
+    pub(super) idx: Vec<usize>,
+    pub(super) us: Vec<Vector3<f64>>,
+    pub(super) out: Vec<(f64, Vector3<f64>, Vector3<f64>)>,
+    pub(super) starts: Vec<(f64, Vector3<f64>)>,
+}
+
+/// Global maximum of the depth D(u) of my surface in the other body over patch `p` (role
+/// `role`, asperities grouped by `parent`).
+///
+/// The patch region is the set of my directions within one node spacing (2·`h0`) of a
+/// direction of one of its asperities (either role, projected from my SH origin); separate
+/// patches are more than 2 spacings apart, so their regions are disjoint. The region is
+/// scanned on a grid of spacing π/(2N) (N: my degree; a density-independent resolution of the
+/// surface's bumps; coarser only when the patch is wider than 2·`SCAN_HALF` grid steps); the
+/// grid's local maxima and the asperities deeper than their neighbours are the starts; the
+/// [`MAX_STARTS`] deepest distinct starts are refined by [`deepest_point`] and the deepest
+/// result inside the region is returned. Every distinct refined maximum is appended to
+/// `maxima`.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn deepest_in_patch(
+    ro: &Role,
+    role: u8,
+    p: usize,
+    start: Vector3<f64>,
+    warm: &[Vector3<f64>],
+    h0: f64,
+    iters: u32,
+    asps: &[Asperity],
+    parent: &[u32],
+    buf: &mut PatchBuf,
+    maxima: &mut Vec<Deep>,
+) -> Deep {
+    let mt = ro.me.rot.transpose();
+    buf.dirs.clear();
+    for (i, a) in asps.iter().enumerate() {
+        if parent[i] as usize != p {
+            continue;
+        }
+        if a.role == role {
+            buf.dirs.push((a.dir, a.depth));
+        } else {
+            let d = mt * (a.world - ro.me.origin);
+            let n = d.norm();
+            if n > 0.0 {
+                buf.dirs.push((d / n, f64::NEG_INFINITY));
+            }
+        }
+    }
+    let c = start.normalize();
+    if buf.dirs.is_empty() {
+        let r = deepest_point(ro, c, h0, iters);
+        maxima.push(r);
+        return r;
+    }
+    let pad = 2.0 * h0;
+    let cos_pad = pad.min(std::f64::consts::PI).cos();
+    let in_region = |dirs: &[(Vector3<f64>, f64)], u: &Vector3<f64>| {
+        dirs.iter().any(|(d, _)| d.dot(u) >= cos_pad)
+    };
+    let mut alpha = 0.0f64;
+    for (d, _) in &buf.dirs {
+        alpha = alpha.max(c.dot(d).clamp(-1.0, 1.0).acos());
+    }
+    alpha = (alpha + pad).min(0.45 * std::f64::consts::PI);
+    let n_deg = ro.me.shape.degree().max(1) as f64;
+    let mut hg = 0.5 * std::f64::consts::PI / n_deg;
+    let mut k = (alpha.tan() / hg).ceil() as i32;
+    if k > SCAN_HALF {
+        k = SCAN_HALF;
+        hg = alpha.tan() / SCAN_HALF as f64;
+    }
+    let w = (2 * k + 1) as usize;
+    let (e1, e2) = tangent_basis(&c);
+    buf.grid.clear();
+    buf.grid.resize(w * w, f64::NEG_INFINITY);
+    buf.gdir.clear();
+    buf.idx.clear();
+    buf.us.clear();
+    for i in -k..=k {
+        for j in -k..=k {
+            let u = (c + e1 * (i as f64 * hg) + e2 * (j as f64 * hg)).normalize();
+            buf.gdir.push(u);
+            if in_region(&buf.dirs, &u) {
+                buf.idx.push(buf.gdir.len() - 1);
+                buf.us.push(u);
+            }
+        }
+    }
+    buf.out.clear();
+    buf.out
+        .resize(buf.us.len(), (0.0, Vector3::zeros(), Vector3::zeros()));
+    depth_batch(ro, &buf.us, &mut buf.out);
+    for (m, &g) in buf.idx.iter().enumerate() {
+        buf.grid[g] = buf.out[m].0;
+    }
+    buf.starts.clear();
+    for &g in &buf.idx {
+        let (gi, gj) = ((g / w) as i32, (g % w) as i32);
+        let v = buf.grid[g];
+        let mut is_max = true;
+        for di in -1..=1 {
+            for dj in -1..=1 {
+                let (ni, nj) = (gi + di, gj + dj);
+                if (di, dj) == (0, 0) || ni < 0 || nj < 0 || ni >= w as i32 || nj >= w as i32 {
+                    continue;
+                }
+                if buf.grid[ni as usize * w + nj as usize] > v {
+                    is_max = false;
+                }
+            }
+        }
+        if is_max {
+            buf.starts.push((v, buf.gdir[g]));
+        }
+    }
+    // asperities of mine deeper than every asperity of mine within 1.5 node spacings
+    let cos_nb = (3.0 * h0).min(std::f64::consts::PI).cos();
+    for (d, v) in &buf.dirs {
+        if *v == f64::NEG_INFINITY {
+            continue;
+        }
+        if buf.dirs.iter().all(|(e, x)| *x <= *v || e.dot(d) < cos_nb) {
+            buf.starts.push((*v, *d));
+        }
+    }
+    buf.starts.sort_by(|x, y| y.0.total_cmp(&x.0));
+    // distinct starts: more than half a grid step apart
+    let cos_sep = (0.5 * hg.min(pad)).cos();
+    let mut n_kept = 0;
+    for s in 0..buf.starts.len() {
+        let u = buf.starts[s].1;
+        if buf.starts[..n_kept]
+            .iter()
+            .all(|(_, x)| x.dot(&u) < cos_sep)
+        {
+            buf.starts[n_kept] = buf.starts[s];
+            n_kept += 1;
+            if n_kept == MAX_STARTS {
+                break;
+            }
+        }
+    }
+    let h_start = h0.min(0.5 * hg);
+    let mut best: Option<Deep> = None;
+    let mut best_any: Option<Deep> = None;
+    for s in 0..n_kept {
+        let r = deepest_point(ro, buf.starts[s].1, h_start, iters);
+        if maxima.iter().all(|m| m.1.dot(&r.1) < 1.0 - 1e-14) {
+            maxima.push(r);
+        }
+        if best_any.is_none_or(|b| r.0 > b.0) {
+            best_any = Some(r);
+        }
+        if in_region(&buf.dirs, &r.1) && best.is_none_or(|b| r.0 > b.0) {
+            best = Some(r);
+        }
+    }
+    // the maxima this patch followed at the last step, refined again: a maximum that still
+    // exists is found whatever the grid's starts, so D does not drop (or flicker between two
+    // maxima) on a detection; such a result counts inside the region
+    for u in warm {
+        let r = deepest_point(ro, *u, h_start, iters);
+        if maxima.iter().all(|m| m.1.dot(&r.1) < 1.0 - 1e-14) {
+            maxima.push(r);
+        }
+        if best.is_none_or(|b| r.0 > b.0) {
+            best = Some(r);
+        }
+    }
+    best.or(best_any)
+        .unwrap_or_else(|| deepest_point(ro, c, h0, iters))
+}

@@ -1,0 +1,534 @@
+//! Tracking windows between detections: motion bounds, watched nodes and their allowances,
+//! the geometry of a tracked call, opening and renewing a window.
+
+use super::*;
+
+/// Largest displacement of a point of A's (B's) bounding sphere (radius `ra`, `rb` about its
+/// SH origin) seen in B's (A's) SH frame between the map A → B (`r0`, `s0`) and (`rot`,
+/// `shift`) ([`op_norm_bound`] of the change of the rotation).
+pub(super) fn map_motion(
+    r0: &[[f64; 3]; 3],
+    s0: &[f64; 3],
+    rot: &Matrix3<f64>,
+    shift: &Vector3<f64>,
+    ra: f64,
+    rb: f64,
+) -> f64 {
+    let r0 = Matrix3::from_fn(|i, j| r0[i][j]);
+    let s0 = Vector3::from(*s0);
+    // ‖Mᵀ‖₂ = ‖M‖₂
+    let dr = op_norm_bound(&(rot - r0));
+    let m_a = dr * ra + (shift - s0).norm();
+    let m_b = dr * rb + (rot.transpose() * shift - r0.transpose() * s0).norm();
+    m_a.max(m_b)
+}
+
+pub(super) fn map_arrays(rot: &Matrix3<f64>, shift: &Vector3<f64>) -> ([[f64; 3]; 3], [f64; 3]) {
+    (
+        [0, 1, 2].map(|i| [0, 1, 2].map(|j| rot[(i, j)])),
+        [shift.x, shift.y, shift.z],
+    )
+}
+
+/// One patch followed by [`TrackCache`].
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct TrackedPatch {
+    /// The refined local maxima of the depth (SH directions), role A then role B.
+    pub maxima: [Vec<[f64; 3]>; 2],
+    /// Whether each role's deepest depth was positive when the window opened.
+    pub positive: [bool; 2],
+    /// Asperity counts, mean area and asperity volume estimate at the window's start (kept
+    /// for the patch result; the law does not use them except through the volume law, for
+    /// which no window is opened).
+    pub count: [u32; 2],
+    /// See [`Self::count`].
+    pub area: f64,
+    /// See [`Self::count`].
+    pub volume: f64,
+}
+
+/// A tracking window (`DetectOptions::track_steps`): the patches of a detection followed by
+/// Newton steps from their last deepest points instead of a new detection.
+///
+/// Opened after a detection that left a [`DetectionCache`], with the largest motion
+/// allowance μ ≤ `track_margin`·d_p under which every kept top-level node farther than the
+/// patch link from the patch asperities stays cleared: by the certified ball test with the
+/// ball inflated by μ, or by the top-level bound b (second-order bound, or the first-order
+/// estimate unless `certified_top`) with b + 2Λμ < 0, Λ = 1 + (|∇r_o| + β S2_o)/(|q| − μ)
+/// (β = asin(μ/(|q| − ρ))) the Lipschitz constant of the radial penetration F under a
+/// displacement μ of the point (F's change, certified; the second Λμ covers the change of
+/// the linear term, not bounded). While the motion since the
+/// window's start stays ≤ μ (and the [`DetectionCache`] stays valid), no asperity can appear
+/// outside the patches' neighbourhoods; each patch's deepest point is the best of its tracked
+/// local maxima, each refined from its last position.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct TrackCache {
+    /// Map A's SH frame → B's at the window's start.
+    pub rotation: [[f64; 3]; 3],
+    /// See [`Self::rotation`].
+    pub shift: [f64; 3],
+    /// The map at the last call (sets the Newton stencil).
+    pub last_rotation: [[f64; 3]; 3],
+    /// See [`Self::last_rotation`].
+    pub last_shift: [f64; 3],
+    /// Motion allowance μ (length units of the shapes).
+    pub margin: f64,
+    /// Calls left in the window.
+    pub steps_left: u32,
+    /// The window's call limit: `track_steps`, doubled (up to [`TRACK_LIMIT_GROWTH`] ×) each
+    /// time the detection that ends a window finds the same patches and maxima again
+    /// ([`same_patches`]). 0 (earlier restart files): `track_steps`.
+    #[serde(default)]
+    pub limit: u32,
+    /// One entry per patch of [`PairCache::patches`], same order (none: a window of a pair
+    /// not in contact).
+    pub patches: Vec<TrackedPatch>,
+    /// The kept top-level nodes outside the patches' neighbourhoods at the window's detection
+    /// (nodes of A, nodes of B): when the motion passes the allowance they are tested again
+    /// at the current pose for a new allowance from there. `None` (restart files of earlier
+    /// versions): the window closes instead.
+    #[serde(default)]
+    pub watch: Option<[Vec<u32>; 2]>,
+    /// Per watched node, the motion allowance certified for it from the window's start pose
+    /// ([`Self::rotation`]); a re-certification tests again only the nodes whose allowance
+    /// left is below half the cap. `None` (earlier restart files): all are tested.
+    #[serde(default)]
+    pub allow: Option<[Vec<f64>; 2]>,
+}
+
+/// The kept nodes of role `ro` outside the patches' neighbourhoods (farther than `link` from
+/// every asperity of that role's side), into `out`.
+pub(super) fn watch_nodes(
+    ro: &Role,
+    kept: &[u32],
+    asps: &[Asperity],
+    link: f64,
+    out: &mut Vec<u32>,
+) {
+    let nodes = &ro.me.shape.top().nodes.nodes;
+    let l2 = link * link;
+    out.clear();
+    for &j in kept {
+        let x = ro.me.origin + ro.me.rot * Vector3::from(nodes[j as usize].point);
+        if asps.iter().all(|a| (a.world - x).norm_squared() > l2) {
+            out.push(j);
+        }
+    }
+}
+
+/// The largest motion allowance ≤ `mu` under which every top-level node `watch` of role `ro`
+/// stays cleared from the current pose on ([`TrackCache`]); 0 when one is not cleared now. A
+/// node whose ball inflated by `mu` passes the cap test needs no evaluation; a cell whose own
+/// bound would hold the allowance below a tenth of `mu` is split in four (at most 3 times) and
+/// the parts are tested the same way.
+///
+/// `allow`: per watched node, its allowance from the pose of its last test (empty: none yet),
+/// reduced here by `moved`, the motion bound since that pose. A node whose allowance left is
+/// ≥ `mu`/2 is not tested again: the motion bound bounds the displacement of every point, so
+/// by the triangle inequality every pose within the allowance left of this one is within the
+/// tested allowance of the earlier pose. Tested nodes get their new allowance.
+pub(super) fn track_safe(
+    ro: &Role,
+    watch: &[u32],
+    allow: &mut Vec<f64>,
+    moved: f64,
+    mu: f64,
+    certified: bool,
+    scratch: &mut ContactScratch,
+) -> f64 {
+    const SPLITS: usize = 3;
+    let me = ro.me.shape;
+    let other = ro.other.shape;
+    let omap = &other.top().map;
+    let tb = TopBounds::of(me, other);
+    let s2_o = other.top().bounds.second;
+    let mut cands = std::mem::take(&mut scratch.next);
+    let mut split = std::mem::take(&mut scratch.cand);
+    let mut cells = std::mem::take(&mut scratch.cells);
+    let [mut owner, mut split_owner] = std::mem::take(&mut scratch.owner);
+    if allow.len() == watch.len() {
+        allow.iter_mut().for_each(|a| *a -= moved);
+    } else {
+        allow.clear();
+        allow.resize(watch.len(), f64::NEG_INFINITY);
+    }
+    let retest = 0.5 * mu;
+    cands.clear();
+    owner.clear();
+    for (i, &j) in watch.iter().enumerate() {
+        if allow[i] >= retest {
+            continue;
+        }
+        allow[i] = mu;
+        let n = &me.top().nodes.nodes[j as usize];
+        let q = ro.to_other(&Vector3::from(n.ball_centre));
+        if !cap_clear(omap, &q, n.ball_radius + mu) {
+            cands.push(cand_of(n));
+            owner.push(i as u32);
+        }
+    }
+    let mut qs = [Vector3::zeros(); 8];
+    let mut out = [(0.0, 0.0, Vector3::zeros()); 8];
+    let mut allowed = mu;
+    'levels: for depth in 0..=SPLITS {
+        split.clear();
+        split_owner.clear();
+        for (chunk, och) in cands.chunks(8).zip(owner.chunks(8)) {
+            for (k, c) in chunk.iter().enumerate() {
+                qs[k] = ro.to_other(&c.centre);
+            }
+            eval_other(
+                &other.top().evaluator,
+                &qs[..chunk.len()],
+                &mut out[..chunk.len()],
+            );
+            for (k, c) in chunk.iter().enumerate() {
+                let q = qs[k];
+                let d = q.norm();
+                let (r, gn, n) = out[k];
+                if d < r || d - c.rho - mu <= 0.0 {
+                    allowed = 0.0;
+                    break 'levels;
+                }
+                let slack = 1e-12 * (r + d);
+                let alpha = ((c.rho + mu) / d).min(1.0).asin();
+                let ball = r + alpha * gn + 0.5 * alpha * alpha * s2_o - (d - c.rho - mu) + slack;
+                if ball < 0.0 {
+                    continue;
+                }
+                // Λ at the largest allowance (it grows with μ): μ ≤ −bound / (2Λ) keeps the node
+                let w = q / d;
+                let beta = (mu / (d - c.rho)).min(1.0).asin();
+                let lip = 1.0 + (gn + beta * s2_o) / (d - mu);
+                let (p2, first) = second_order_bound(ro, c, &tb, r - d, d, &w, r, gn, &n);
+                let bound = if certified { p2 } else { p2.min(first) } + slack;
+                let a = (-bound / (2.0 * lip)).max(0.0);
+                if a < 0.1 * mu && depth < SPLITS {
+                    split.push(*c);
+                    split_owner.push(och[k]);
+                    continue;
+                }
+                let o = och[k] as usize;
+                allow[o] = allow[o].min(a);
+                if a <= 0.0 {
+                    allowed = 0.0;
+                    break 'levels;
+                }
+            }
+        }
+        if split.is_empty() {
+            break;
+        }
+        cells.clear();
+        for c in &split {
+            cells.extend_from_slice(&c.cell.quarters());
+        }
+        cands.clear();
+        owner.clear();
+        let top = me.top();
+        make_nodes(
+            &top.evaluator,
+            &cells,
+            top.bounds,
+            Some(&top.map),
+            |i, n| {
+                let c = cand_of(&n);
+                if !cap_clear(omap, &ro.to_other(&c.centre), c.rho + mu) {
+                    cands.push(c);
+                    owner.push(split_owner[i / 4]);
+                }
+            },
+        );
+    }
+    if allowed > 0.0 {
+        allowed = allow.iter().fold(allowed, |m, &a| m.min(a)).max(0.0);
+    } else {
+        // stopped part-way: some entries are not certified, none is kept
+        allow.clear();
+    }
+    scratch.next = cands;
+    scratch.cand = split;
+    scratch.cells = cells;
+    scratch.owner = [owner, split_owner];
+    allowed
+}
+
+/// The geometry of a tracked call ([`TrackCache`]), or `None` when the window is closed (out
+/// of steps, motion above an allowance that cannot be re-certified, a patch whose roles
+/// changed sign): the caller then runs a detection.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn track_geos(
+    sa: &Side,
+    sb: &Side,
+    cache: &mut PairCache,
+    opts: &DetectOptions,
+    counts: [u32; 2],
+    h0: f64,
+    link: f64,
+    scratch: &mut ContactScratch,
+) -> Option<Vec<PatchGeo>> {
+    let (a, b) = (sa.shape, sb.shape);
+    let ra = Role::new(sa, sb);
+    let rb = Role::new(sb, sa);
+    let (rad_a, rad_b) = (a.max_radius_about_origin(), b.max_radius_about_origin());
+    let det = cache.detection.as_mut()?;
+    if det.node_counts != counts {
+        return None;
+    }
+    let t = cache.track.as_mut()?;
+    // a window without patches has nothing a detection could refresh: no call limit
+    let limited = !t.patches.is_empty();
+    if (limited && t.steps_left == 0) || t.patches.len() != cache.patches.len() {
+        return None;
+    }
+    // the detection's allowance is used up: its kept nodes anew at this pose, the window on
+    let recert = if det.motion(&ra.rot, &ra.shift, rad_a, rad_b) > det.margin {
+        // only a window without patches renews: one with patches ends in a detection, which
+        // re-refines its maxima and finds ones the tracked ones missed (renewing them made the
+        // pair energy jump more: docs/contact.md, rule (g))
+        if limited {
+            return None;
+        }
+        refresh_kept(sa, sb, det, t, &ra)?
+    } else {
+        false
+    };
+    if recert || map_motion(&t.rotation, &t.shift, &ra.rot, &ra.shift, rad_a, rad_b) > t.margin {
+        // the allowance is used up: test the watched nodes again at this pose (the window's
+        // call count runs on, so a detection still comes every `track_steps` calls)
+        let watch = t.watch.as_ref()?;
+        let mu = opts.track_margin.max(0.0) * 0.5 * link;
+        let moved = map_motion(&t.rotation, &t.shift, &ra.rot, &ra.shift, rad_a, rad_b);
+        let allow = t.allow.get_or_insert_with(Default::default);
+        let mut allowed = mu;
+        for (ri, ro) in [&ra, &rb].into_iter().enumerate() {
+            if allowed > 0.0 {
+                let a = track_safe(
+                    ro,
+                    &watch[ri],
+                    &mut allow[ri],
+                    moved,
+                    mu,
+                    opts.certified_top,
+                    scratch,
+                );
+                allowed = allowed.min(a);
+            }
+        }
+        if allowed < 0.01 * mu {
+            return None;
+        }
+        (t.rotation, t.shift) = map_arrays(&ra.rot, &ra.shift);
+        t.margin = allowed * (1.0 - 1e-9);
+    }
+    // Newton stencil: the angular motion since the last call
+    let step = map_motion(
+        &t.last_rotation,
+        &t.last_shift,
+        &ra.rot,
+        &ra.shift,
+        rad_a,
+        rad_b,
+    );
+    let h = (step / a.mean_radius().min(b.mean_radius())).clamp(1e-5, h0);
+    let mut geos = Vec::with_capacity(t.patches.len());
+    for (pi, tp) in t.patches.iter_mut().enumerate() {
+        let mut best: [Option<Deep>; 2] = [None, None];
+        for (role, ro) in [&ra, &rb].into_iter().enumerate() {
+            for m in tp.maxima[role].iter_mut() {
+                let r = deepest_point(ro, Vector3::from(*m), h, opts.track_iterations);
+                *m = [r.1.x, r.1.y, r.1.z];
+                if best[role].is_none_or(|x| r.0 > x.0) {
+                    best[role] = Some(r);
+                }
+            }
+        }
+        let (da, db) = (best[0]?, best[1]?);
+        if (da.0 > 0.0) != tp.positive[0] || (db.0 > 0.0) != tp.positive[1] {
+            return None;
+        }
+        let (penetration, normal, point) = patch_frame(&da, &db, da.2);
+        geos.push(PatchGeo {
+            count: tp.count,
+            area_mean: tp.area,
+            volume: tp.volume,
+            vgrad: Vector3::zeros(),
+            vmoment: Vector3::zeros(),
+            da,
+            db,
+            penetration,
+            normal: normal?,
+            point,
+            cached: Some(cache.patches[pi]),
+            maxima: Default::default(),
+        });
+    }
+    if limited {
+        t.steps_left -= 1;
+    }
+    (t.last_rotation, t.last_shift) = map_arrays(&ra.rot, &ra.shift);
+    Some(geos)
+}
+
+/// Renews the [`DetectionCache`] `det` of an open window `t` at the current pose (map `ra`)
+/// when the motion has passed its allowance, instead of a new detection: the kept nodes
+/// ([`kept_nodes`], the cap test of every top-level node) at this pose; the window's watched
+/// nodes become the new kept ones outside the patches' neighbourhoods (the old kept nodes
+/// that were not watched). Every node then stays cleared by the new cache, or is watched, or
+/// lies in a patch's neighbourhood, as at the window's opening. Returns whether watched
+/// nodes were added (they have no allowance yet: the caller re-certifies), `None` when the
+/// window has no watched nodes (earlier restart files).
+pub(super) fn refresh_kept(
+    sa: &Side,
+    sb: &Side,
+    det: &mut DetectionCache,
+    t: &mut TrackCache,
+    ra: &Role,
+) -> Option<bool> {
+    let watch = t.watch.as_mut()?;
+    let kept = kept_nodes(sa, sb, det.margin);
+    let allow = t.allow.get_or_insert_with(Default::default);
+    let mut added = false;
+    for ri in 0..2 {
+        // kept and watched lists are ascending node indices
+        let (old_kept, old_watch) = (&det.kept[ri], &watch[ri]);
+        let near =
+            |j: &u32| old_kept.binary_search(j).is_ok() && old_watch.binary_search(j).is_err();
+        let new_watch: Vec<u32> = kept[ri].iter().copied().filter(|j| !near(j)).collect();
+        if new_watch == *old_watch {
+            continue;
+        }
+        let has = allow[ri].len() == old_watch.len();
+        let new_allow: Vec<f64> = new_watch
+            .iter()
+            .map(|j| match old_watch.binary_search(j) {
+                Ok(i) if has => allow[ri][i],
+                _ => {
+                    added = true;
+                    f64::NEG_INFINITY
+                }
+            })
+            .collect();
+        watch[ri] = new_watch;
+        allow[ri] = new_allow;
+    }
+    det.kept = kept;
+    (det.rotation, det.shift) = map_arrays(&ra.rot, &ra.shift);
+    Some(added)
+}
+
+/// Most calls of a window, as a multiple of `track_steps` ([`TrackCache::limit`]).
+pub const TRACK_LIMIT_GROWTH: u32 = 1;
+
+/// Whether the detection that ended window `prev` found its patches again: as many patches,
+/// each with the same depth signs and, per role, as many local maxima, each within `tol` (SH
+/// direction, rad) of one that the window tracked.
+pub(super) fn same_patches(prev: &TrackCache, geos: &[PatchGeo], tol: f64) -> bool {
+    let near = |m: &Vector3<f64>, ts: &[[f64; 3]]| {
+        ts.iter()
+            .any(|t| (Vector3::from(*t) - m).norm_squared() <= tol * tol)
+    };
+    !geos.is_empty()
+        && prev.patches.len() == geos.len()
+        && geos.iter().all(|g| {
+            prev.patches.iter().any(|p| {
+                p.positive == [g.da.0 > 0.0, g.db.0 > 0.0]
+                    && (0..2).all(|r| {
+                        p.maxima[r].len() == g.maxima[r].len()
+                            && g.maxima[r].iter().all(|m| near(&m.1, &p.maxima[r]))
+                    })
+            })
+        })
+}
+
+/// Opens a tracking window after a detection ([`TrackCache`]), or `None` when a kept node
+/// outside the patches is not safe for the window's motion allowance. `prev`: the window that
+/// ended at this call, on the same kept nodes (a warm detection); a role whose watched nodes
+/// are the same carries their allowances on (reduced by the motion since, [`track_safe`]).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn open_track(
+    sa: &Side,
+    sb: &Side,
+    det: &DetectionCache,
+    scratch: &mut ContactScratch,
+    link: f64,
+    opts: &DetectOptions,
+    geos: &[PatchGeo],
+    prev: Option<&TrackCache>,
+) -> Option<TrackCache> {
+    let mu = opts.track_margin.max(0.0) * 0.5 * link;
+    if mu <= 0.0 {
+        return None;
+    }
+    let ra = Role::new(sa, sb);
+    let rb = Role::new(sb, sa);
+    let mut allowed = mu;
+    let mut watch: [Vec<u32>; 2] = Default::default();
+    let mut allow: [Vec<f64>; 2] = Default::default();
+    let (rad_a, rad_b) = (
+        sa.shape.max_radius_about_origin(),
+        sb.shape.max_radius_about_origin(),
+    );
+    for (ri, ro) in [&ra, &rb].into_iter().enumerate() {
+        if allowed > 0.0 {
+            watch_nodes(ro, &det.kept[ri], &scratch.asperities, link, &mut watch[ri]);
+            let mut moved = 0.0;
+            if let Some(p) = prev
+                && let (Some(w), Some(a)) = (&p.watch, &p.allow)
+                && w[ri] == watch[ri]
+                && a[ri].len() == watch[ri].len()
+            {
+                allow[ri].clone_from(&a[ri]);
+                moved = map_motion(&p.rotation, &p.shift, &ra.rot, &ra.shift, rad_a, rad_b);
+            }
+            let a = track_safe(
+                ro,
+                &watch[ri],
+                &mut allow[ri],
+                moved,
+                mu,
+                opts.certified_top,
+                scratch,
+            );
+            allowed = allowed.min(a);
+        }
+    }
+    // below 1 % of the largest allowance a window would close at once
+    if allowed < 0.01 * mu {
+        return None;
+    }
+    let mu = allowed * (1.0 - 1e-9);
+    let (rot, shift) = map_arrays(&ra.rot, &ra.shift);
+    // a window ended by its call limit whose patches were found again: twice the limit
+    let base = opts.track_steps;
+    let tol = 0.05 * link / sa.shape.mean_radius().max(sb.shape.mean_radius());
+    let limit = match prev {
+        Some(p) if p.steps_left == 0 && same_patches(p, geos, tol) => {
+            let last = if p.limit == 0 { base } else { p.limit };
+            last.saturating_mul(2)
+                .min(base.saturating_mul(TRACK_LIMIT_GROWTH))
+        }
+        _ => base,
+    };
+    Some(TrackCache {
+        rotation: rot,
+        shift,
+        last_rotation: rot,
+        last_shift: shift,
+        margin: mu,
+        steps_left: limit,
+        limit,
+        patches: geos
+            .iter()
+            .map(|g| TrackedPatch {
+                maxima: [0, 1].map(|r| g.maxima[r].iter().map(|m| [m.1.x, m.1.y, m.1.z]).collect()),
+                positive: [g.da.0 > 0.0, g.db.0 > 0.0],
+                count: g.count,
+                area: g.area_mean,
+                volume: g.volume,
+            })
+            .collect(),
+        watch: Some(watch),
+        allow: Some(allow),
+    })
+}
