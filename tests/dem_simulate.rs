@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::sim::{Table, rows_from, run_scene_with, simulate_ok};
+use common::sim::{Table, assert_ok, rows_from, run_scene_with, simulate as simulate_args};
 use std::path::{Path, PathBuf};
 
 fn grain() -> PathBuf {
@@ -174,13 +174,56 @@ fn deterministic_restart_and_ledger() {
     let rf = h.join("restart-000001500.json");
     assert!(rf.exists(), "no restart file in {}", h.display());
     let c = d.join("c");
-    simulate_ok(&[
+    let cont_out = simulate_args(&[
         "--restart",
         rf.to_str().unwrap(),
         "--out",
         c.to_str().unwrap(),
     ]);
+    assert_ok(&cont_out);
+    let cont_err = String::from_utf8_lossy(&cont_out.stderr);
+    assert!(
+        !cont_err.contains("warning: restart file"),
+        "a restart file of this build has caveats: {cont_err}"
+    );
     assert_eq!(read(&a.join("final.csv")), read(&c.join("final.csv")));
+    // A file as written before sessions 10 and 12 (no time step, no writer) continues, and
+    // says what it cannot promise; a newer format version is refused without a panic.
+    let mut old: serde_json::Value = serde_json::from_slice(&read(&rf)).unwrap();
+    assert!(old["written_by"].is_string() && old["snapshot"]["dt"].is_number());
+    old.as_object_mut().unwrap().remove("written_by");
+    old["snapshot"].as_object_mut().unwrap().remove("dt");
+    let old_rf = d.join("old-restart.json");
+    std::fs::write(&old_rf, serde_json::to_string(&old).unwrap()).unwrap();
+    let o = d.join("old");
+    let out = simulate_args(&[
+        "--restart",
+        old_rf.to_str().unwrap(),
+        "--out",
+        o.to_str().unwrap(),
+    ]);
+    assert_ok(&out);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("records no time step") && err.contains("does not say which shtool"),
+        "no caveats for an old restart file: {err}"
+    );
+    assert_eq!(read(&a.join("final.csv")), read(&o.join("final.csv")));
+    old["version"] = serde_json::json!(99);
+    std::fs::write(&old_rf, serde_json::to_string(&old).unwrap()).unwrap();
+    let out = simulate_args(&[
+        "--restart",
+        old_rf.to_str().unwrap(),
+        "--out",
+        d.join("new").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success()
+            && err.contains("newer than this shtool reads")
+            && !err.contains("panicked"),
+        "a newer restart version is not refused clearly: {err}"
+    );
     let full = String::from_utf8(read(&a.join("series.csv"))).unwrap();
     let cont = String::from_utf8(read(&c.join("series.csv"))).unwrap();
     let cl: Vec<&str> = cont.lines().skip(1).collect();

@@ -171,11 +171,13 @@ pub(crate) fn load(scene: &Scene, dir: &Path) -> Result<Vec<Loaded>> {
     Ok(out)
 }
 
-/// Run `shtool simulate`.
 /// Runs `shtool simulate`: reads the scene (or a restart file), runs it and writes the outputs.
 pub fn run_cli(a: SimulateArgs) -> Result<()> {
     let (scene_text, scene_dir, scene_file, snapshot) = if let Some(r) = &a.restart {
         let rf = read_restart(r).map_err(sim_error)?;
+        for c in rf.caveats() {
+            eprintln!("warning: restart file {}: {c}", r.display());
+        }
         (
             rf.scene_text,
             PathBuf::from(rf.scene_dir),

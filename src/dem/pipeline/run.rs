@@ -16,6 +16,8 @@ use std::path::{Path, PathBuf};
 
 /// Format tag of restart files.
 pub const RESTART_FORMAT: &str = "shtool-dem-restart";
+/// Format version written; files of a higher version are refused.
+pub const RESTART_VERSION: u32 = 1;
 
 /// A restart file.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -32,6 +34,28 @@ pub struct RestartFile {
     pub scene_file: String,
     /// The state to continue from.
     pub snapshot: Snapshot,
+    /// The shtool version that wrote the file (absent before session 12). A continuation is
+    /// bit-identical to the uninterrupted run only on the build that wrote it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub written_by: Option<String>,
+}
+
+impl RestartFile {
+    /// What a continuation from this file cannot promise, one line each (empty: nothing):
+    /// a file without the time step it was written with (before session 10) or from another
+    /// shtool version.
+    pub fn caveats(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if self.snapshot.dt.is_none() {
+            out.push("it records no time step (written before session 10): the scene's step is used unchecked; with dt = \"auto\" it may differ from the one the file was written with".to_string());
+        }
+        match &self.written_by {
+            Some(v) if v == env!("CARGO_PKG_VERSION") => {}
+            Some(v) => out.push(format!("it was written by shtool {v}, this is {}: the continuation need not repeat the uninterrupted run bit for bit", env!("CARGO_PKG_VERSION"))),
+            None => out.push("it does not say which shtool wrote it (before session 12): the continuation repeats the uninterrupted run bit for bit only on the build that wrote it".to_string()),
+        }
+        out
+    }
 }
 
 /// Options of [`run`].
@@ -78,6 +102,17 @@ pub fn read_restart(path: &Path) -> Result<RestartFile, SimError> {
             "{}: format `{}` is not `{RESTART_FORMAT}`",
             path.display(),
             r.format
+        )));
+    }
+    if r.version > RESTART_VERSION {
+        return Err(SimError::Restart(format!(
+            "{}: restart format version {} is newer than this shtool reads ({RESTART_VERSION}); continue it with the shtool that wrote it{}",
+            path.display(),
+            r.version,
+            r.written_by
+                .as_ref()
+                .map(|v| format!(" ({v})"))
+                .unwrap_or_default()
         )));
     }
     Ok(r)
@@ -143,11 +178,12 @@ pub fn run(
         {
             let r = RestartFile {
                 format: RESTART_FORMAT.into(),
-                version: 1,
+                version: RESTART_VERSION,
                 scene_text: opts.scene_text.clone(),
                 scene_dir: opts.scene_dir.clone(),
                 scene_file: opts.scene_file.clone(),
                 snapshot: sim.snapshot(),
+                written_by: Some(env!("CARGO_PKG_VERSION").to_string()),
             };
             let text = serde_json::to_string(&r)
                 .map_err(|e| SimError::Restart(format!("cannot serialise: {e}")))?;
