@@ -340,6 +340,13 @@ pub fn cell_ball_range(lo: f64, hi: f64, r: f64, delta: f64, lower_factor: f64) 
 /// Radii j·b (b the bin size) of the caps [`RadialMap::max_over_cap`] answers from a table.
 const CAP_STEPS: [usize; 5] = [1, 2, 4, 8, 16];
 
+/// The f32 nearest `v` rounded up: the least f32 ≥ `v` (∞ above f32::MAX, NaN stays NaN).
+#[inline]
+fn f32_up(v: f64) -> f32 {
+    let f = v as f32;
+    if (f as f64) < v { f.next_up() } else { f }
+}
+
 /// Neighbourhood of a row of bins in [`RadialMap::dilate`]: source rows r0..=r1 and the column
 /// window (lo, hi) relative to the bin's column, `None` for every column.
 type DilationRow = (usize, usize, Option<(i64, i64)>);
@@ -362,7 +369,7 @@ struct DilateScratch {
 /// `[lo, hi]` holds r over the whole bin. The cap table holds, for each bin and each radius
 /// R = j·b, the largest `hi` over the bins that meet the R-neighbourhood of the bin (computed by
 /// repeated dilation by b: the b-neighbourhood of the (j·b)-neighbourhood contains the
-/// ((j + 1)·b)-neighbourhood on the sphere).
+/// ((j + 1)·b)-neighbourhood on the sphere); the queries read it in f32, each entry rounded up.
 #[derive(Debug, Clone)]
 pub struct RadialMap {
     nt: usize,
@@ -371,6 +378,7 @@ pub struct RadialMap {
     dph: f64,
     lo: Vec<f64>,
     hi: Vec<f64>,
+    /// The cap tables in f64 while [`Self::build`] makes them (then empty: [`CapQuery::caps`]).
     caps: Vec<Vec<f64>>,
     global_hi: f64,
     /// sin of each cap radius j·b (shrunk by 4e-12 relative; ∞ past π/2): a cap of angular
@@ -380,6 +388,22 @@ pub struct RadialMap {
     row_cos: Vec<f64>,
     /// tan(k·Δφ), k = 1..nph/4 − 1: the column inside a quadrant (empty when nph % 4 ≠ 0).
     col_tan: Vec<f64>,
+    /// The query tables ([`Self::pack_cap_queries`], made at the end of [`Self::build`]).
+    query: CapQuery,
+}
+
+/// What the cap queries read: the cap tables in f32 and the bin lookup's starting points.
+#[derive(Debug, Clone, Default)]
+struct CapQuery {
+    /// Cap table k (radius `CAP_STEPS[k]`·b) at `[k·nb, (k + 1)·nb)`, each entry the f64 bound
+    /// of [`RadialMap::caps`] rounded UP to f32 (never below it: an upper bound still).
+    caps: Vec<f32>,
+    /// Per cell i of cos θ ∈ (1 − 2(i + 1)/M, 1 − 2i/M] (M = `row_start.len()`): a row index
+    /// ≤ the row of every direction in the cell (the count of `row_cos` ≥ 1 − 2i/M + 1e-9).
+    row_start: Vec<u16>,
+    /// Per cell j of t = b/(a + b) ∈ [j/M, (j + 1)/M) inside a quadrant (M = `col_start.len()`):
+    /// a column ≤ the column of every direction in the cell.
+    col_start: Vec<u16>,
 }
 
 impl RadialMap {
@@ -470,6 +494,7 @@ impl RadialMap {
             } else {
                 vec![]
             },
+            query: CapQuery::default(),
         };
         let mut cur = m.hi.clone();
         let mut next = vec![0.0; nb];
@@ -490,7 +515,40 @@ impl RadialMap {
             }
             m.caps.push(cur.clone());
         }
+        m.pack_cap_queries();
         m
+    }
+
+    /// The cap tables in f32 rounded outward and the bin lookup's tables ([`CapQuery`]), from
+    /// the f64 tables (dropped) and `row_cos`, `col_tan`.
+    fn pack_cap_queries(&mut self) {
+        let mut caps = Vec::with_capacity(self.caps.iter().map(Vec::len).sum());
+        for t in &self.caps {
+            caps.extend(t.iter().map(|&v| f32_up(v)));
+        }
+        // a start may be any index ≤ the true one: saturating to u16 keeps it valid
+        let m = 4 * self.nt;
+        let row_start = (0..m)
+            .map(|i| {
+                let c_max = 1.0 - 2.0 * i as f64 / m as f64 + 1e-9;
+                let n = self.row_cos.partition_point(|&t| t >= c_max);
+                n.min(u16::MAX as usize) as u16
+            })
+            .collect();
+        let mc = 2 * self.col_tan.len().max(1);
+        let col_start = (0..mc)
+            .map(|j| {
+                let t_min = j as f64 / mc as f64 - 1e-9;
+                let n = self.col_tan.partition_point(|&t| t / (1.0 + t) <= t_min);
+                n.min(u16::MAX as usize) as u16
+            })
+            .collect();
+        self.query = CapQuery {
+            caps,
+            row_start,
+            col_start,
+        };
+        self.caps = Vec::new();
     }
 
     /// Bins of row `it` whose φ range meets [p0, p1] (unwrapped): `f(bin index)`.
@@ -635,7 +693,13 @@ impl RadialMap {
         let (t, p) = angles(*u);
         let it = ((t / self.bin) as usize).min(self.nt - 1);
         let ip = (((p + PI) / self.dph) as usize).min(self.nph - 1);
-        self.caps[k][it * self.nph + ip]
+        self.cap_entry(k, it * self.nph + ip)
+    }
+
+    /// Entry `bin` of cap table `k` (f32, rounded up), as f64.
+    #[inline(always)]
+    fn cap_entry(&self, k: usize, bin: usize) -> f64 {
+        self.query.caps[k * self.nt * self.nph + bin] as f64
     }
 
     /// Bin of the direction `u` (any length, not zero) by comparisons with the bin edges'
@@ -644,36 +708,89 @@ impl RadialMap {
     #[inline]
     fn bin_of(&self, u: &[f64; 3]) -> usize {
         let [x, y, z] = *u;
+        self.bin_of_len(u, (x * x + y * y + z * z).sqrt())
+    }
+
+    /// [`Self::bin_of`] for `u` of length `l` (computed as √(x² + y² + z²), left to right).
+    /// The row and column are the counts of `row_cos` ≥ cos θ and of `col_tan` under the
+    /// quadrant's tangent (the same comparisons as a binary search, so the same bin), each
+    /// counted up from a start read from [`CapQuery`] (≤ 3 steps on the 64 × 128 grid).
+    #[inline]
+    fn bin_of_len(&self, u: &[f64; 3], l: f64) -> usize {
+        let [x, y, z] = *u;
         if self.col_tan.is_empty() {
             let (t, p) = angles(*u);
             let it = ((t / self.bin) as usize).min(self.nt - 1);
             let ip = (((p + PI) / self.dph) as usize).min(self.nph - 1);
             return it * self.nph + ip;
         }
-        let l = (x * x + y * y + z * z).sqrt();
+        let q = &self.query;
         let c = z / l;
-        let it = self.row_cos.partition_point(|&t| c <= t);
+        let m = q.row_start.len();
+        let cell = (((1.0 - c) * (0.5 * m as f64)) as usize).min(m - 1);
+        let mut it = q.row_start[cell] as usize;
+        while it < self.row_cos.len() && c <= self.row_cos[it] {
+            it += 1;
+        }
         // ψ = φ + π is the angle of (−x, −y) in [0, 2π); quadrant, then (a, b) rotated into it
         let (xx, yy) = (-x, -y);
-        let (q, a, b) = if yy >= 0.0 {
+        let (qd, a, b) = if yy >= 0.0 {
             if xx > 0.0 { (0, xx, yy) } else { (1, yy, -xx) }
         } else if xx < 0.0 {
             (2, -xx, -yy)
         } else {
             (3, -yy, xx)
         };
-        let col = self.col_tan.partition_point(|&t| t * a <= b);
-        it * self.nph + q * (self.nph / 4) + col
+        let mc = q.col_start.len();
+        let cell = ((b / (a + b) * mc as f64) as usize).min(mc - 1);
+        let mut col = q.col_start[cell] as usize;
+        while col < self.col_tan.len() && self.col_tan[col] * a <= b {
+            col += 1;
+        }
+        it * self.nph + qd * (self.nph / 4) + col
+    }
+
+    /// Index of the smallest tabled cap radius whose sine is ≥ `s` (`CAP_STEPS.len()`: none).
+    #[inline(always)]
+    fn cap_index(&self, s: f64) -> usize {
+        // cap_sin ascends: the count of entries s is not within (NaN: all, the global bound)
+        self.cap_sin.iter().map(|&t| !(s <= t) as usize).sum()
     }
 
     /// [`Self::max_over_cap`] for the cap of angular radius asin(`s`) (0 ≤ s < 1) about `u`,
     /// without inverse trigonometry.
     #[inline]
     pub fn max_over_cap_sin(&self, u: &[f64; 3], s: f64) -> f64 {
-        let Some(k) = self.cap_sin.iter().position(|&t| s <= t) else {
+        let k = self.cap_index(s);
+        if k == CAP_STEPS.len() {
             return self.global_hi;
-        };
-        self.caps[k][self.bin_of(u)]
+        }
+        self.cap_entry(k, self.bin_of(u))
+    }
+
+    /// [`Self::max_over_cap_sin`] for `u` of length `l` = √(x² + y² + z²) (left to right, as
+    /// `Vector3::norm`).
+    #[inline]
+    pub fn max_over_cap_sin_len(&self, u: &[f64; 3], l: f64, s: f64) -> f64 {
+        match self.cap_slot(u, l, s) {
+            Some(i) => self.cap_at(i),
+            None => self.global_hi,
+        }
+    }
+
+    /// Where [`Self::max_over_cap_sin_len`] reads its bound: an index for [`Self::cap_at`], or
+    /// `None` for the global bound [`Self::max`]. Split from the load so that a caller can
+    /// find several indices before it loads (the loads, often cache misses, then overlap).
+    #[inline]
+    pub fn cap_slot(&self, u: &[f64; 3], l: f64, s: f64) -> Option<usize> {
+        let k = self.cap_index(s);
+        (k < CAP_STEPS.len()).then(|| k * self.nt * self.nph + self.bin_of_len(u, l))
+    }
+
+    /// The table entry at `slot` ([`Self::cap_slot`]), as f64.
+    #[inline(always)]
+    pub fn cap_at(&self, slot: usize) -> f64 {
+        self.query.caps[slot] as f64
     }
 
     /// Certified upper bound of r over the sphere.
@@ -1067,9 +1184,11 @@ mod tests {
                 std::mem::swap(&mut cur, &mut next);
                 j += 1;
             }
-            for (a, b) in map.caps[k].iter().zip(&cur) {
-                assert!(a >= b, "cap {k}: {a} < {b}");
-                equal += (a == b) as usize;
+            // the tables are read in f32 rounded up (monotone: equal f64 entries stay equal)
+            for (bin, b) in cur.iter().enumerate() {
+                let a = map.cap_entry(k, bin);
+                assert!(a >= *b, "cap {k}: {a} < {b}");
+                equal += (a == f32_up(*b) as f64) as usize;
             }
         }
         assert!(
@@ -1116,6 +1235,154 @@ mod tests {
             ] {
                 assert!(map.bin_of(&v) < map.nt * map.nph);
             }
+        }
+    }
+
+    /// The bin by binary searches over the edges' cosines and tangents (the lookup before
+    /// [`CapQuery`]'s starts).
+    fn bin_by_search(map: &RadialMap, u: &[f64; 3]) -> usize {
+        let [x, y, z] = *u;
+        let l = (x * x + y * y + z * z).sqrt();
+        let it = map.row_cos.partition_point(|&t| z / l <= t);
+        let (xx, yy) = (-x, -y);
+        let (q, a, b) = if yy >= 0.0 {
+            if xx > 0.0 { (0, xx, yy) } else { (1, yy, -xx) }
+        } else if xx < 0.0 {
+            (2, -xx, -yy)
+        } else {
+            (3, -yy, xx)
+        };
+        let col = map.col_tan.partition_point(|&t| t * a <= b);
+        it * map.nph + q * (map.nph / 4) + col
+    }
+
+    #[test]
+    fn bin_lookup_from_starts_is_the_binary_search() {
+        let ev = PointEvaluator::new(&ShCoeffs::sphere(1.0, 0));
+        for nt in [4, 16, 64, 100] {
+            let map = RadialMap::build(&ev, 0.0, nt, 1);
+            let mut x = 0.29f64;
+            let mut rnd = || {
+                x = (x * 997.0 + 0.123).fract();
+                x
+            };
+            let mut dirs = Vec::new();
+            for _ in 0..100_000 {
+                let v = [2.0 * rnd() - 1.0, 2.0 * rnd() - 1.0, 2.0 * rnd() - 1.0];
+                dirs.push(v.map(|c| c * 3.7e-4));
+            }
+            // on and next to the row and column edges, and at their corners
+            for k in 0..=map.nt {
+                for j in 0..=map.nph {
+                    for (dt, dp) in [(0.0, 0.0), (1e-15, -1e-15), (-1e-15, 1e-15), (0.0, 0.3)] {
+                        let t = k as f64 * map.bin + dt;
+                        let p = -PI + (j as f64 + dp) * map.dph;
+                        dirs.push(direction(t, p));
+                        dirs.push(direction(t, p).map(|c| -c));
+                    }
+                }
+            }
+            for v in [
+                [0.0, 0.0, 1.0],
+                [0.0, 0.0, -1.0],
+                [-0.0, 0.0, 2.0],
+                [1.0, 0.0, 0.0],
+            ] {
+                dirs.push(v);
+            }
+            for v in &dirs {
+                let [x, y, z] = *v;
+                let l = (x * x + y * y + z * z).sqrt();
+                let want = bin_by_search(&map, v);
+                assert_eq!(map.bin_of(v), want, "nt {nt}: {v:?}");
+                assert_eq!(map.bin_of_len(v, l), want, "nt {nt}: {v:?}");
+            }
+        }
+        // the length cap_clear passes is Vector3::norm, the same bits
+        let mut x = 0.71f64;
+        for _ in 0..10_000 {
+            let mut v = [0.0; 3];
+            for c in v.iter_mut() {
+                x = (x * 997.0 + 0.123).fract();
+                *c = (2.0 * x - 1.0) * 1e-3;
+            }
+            let [a, b, c] = v;
+            let n = nalgebra::Vector3::from(v).norm();
+            assert_eq!(n.to_bits(), (a * a + b * b + c * c).sqrt().to_bits());
+        }
+    }
+
+    #[test]
+    fn f32_cap_tables_never_fall_below_the_f64_bounds() {
+        // f32_up: the least f32 ≥ v
+        let mut x = 0.37f64;
+        let mut vals = vec![
+            0.0,
+            -0.0,
+            1.0,
+            1e-4,
+            0.1,
+            f32::MAX as f64,
+            1e39,
+            -1e39,
+            1e-45,
+            1e-320,
+            -2.5e-5,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for i in 0..100_000 {
+            x = (x * 997.0 + 0.123).fract();
+            vals.push((x - 0.5) * 10f64.powi(i % 24 - 12));
+        }
+        let mut above = 0;
+        for &v in &vals {
+            let f = f32_up(v);
+            assert!(f as f64 >= v, "{v}: {f}");
+            if f != f32::NEG_INFINITY {
+                assert!((f.next_down() as f64) < v, "{v}: {f} is not the least");
+            }
+            above += (f as f64 > v) as usize;
+        }
+        assert!(above * 2 > vals.len(), "{above}");
+        // the packed tables of a map: every entry ≥ its f64 bound, and the queries read them
+        let c = crate::dem::reference::bumpy_sphere(8);
+        let ev = PointEvaluator::new(&c);
+        let mut map = RadialMap::build(&ev, 50.0, 16, 2);
+        let nb = map.nt * map.nph;
+        let tables: Vec<Vec<f64>> = (0..CAP_STEPS.len())
+            .map(|k| {
+                (0..nb)
+                    .map(|b| {
+                        x = (x * 997.0 + 0.123).fract();
+                        map.hi[b] * (1.0 + 0.01 * k as f64) + 1e-9 * x
+                    })
+                    .collect()
+            })
+            .collect();
+        map.caps = tables.clone();
+        map.pack_cap_queries();
+        let mut strictly = 0;
+        for (k, t) in tables.iter().enumerate() {
+            for (b, &v) in t.iter().enumerate() {
+                let e = map.cap_entry(k, b);
+                assert!(e >= v, "table {k} bin {b}: {e} < {v}");
+                assert!(e - v <= 1.2e-7 * v.abs(), "table {k} bin {b}: {e} ≫ {v}");
+                strictly += (e > v) as usize;
+            }
+        }
+        assert!(strictly * 2 > nb * CAP_STEPS.len(), "{strictly}");
+        for _ in 0..10_000 {
+            let mut u = [0.0; 3];
+            for c in u.iter_mut() {
+                x = (x * 997.0 + 0.123).fract();
+                *c = 2.0 * x - 1.0;
+            }
+            x = (x * 997.0 + 0.123).fract();
+            let s = 0.3 * x;
+            let k = map.cap_sin.iter().position(|&t| s <= t).unwrap();
+            let want = tables[k][bin_by_search(&map, &u)];
+            assert!(map.max_over_cap_sin(&u, s) >= want);
         }
     }
 
