@@ -247,7 +247,68 @@ pub(super) fn cap_clear(map: &RadialMap, q: &Vector3<f64>, rho: f64) -> bool {
     if d - rho > map.max() * (1.0 + 1e-12) {
         return true;
     }
-    d - rho > map.max_over_cap_sin(&[q.x, q.y, q.z], rho / d) * (1.0 + 1e-12)
+    d - rho > map.max_over_cap_sin_len(&[q.x, q.y, q.z], d, rho / d) * (1.0 + 1e-12)
+}
+
+/// [`cap_clear`] of the balls of `nodes` (`(tag, node)`; centre in my SH frame, radius the
+/// node's ball radius + `margin`) against `map`, eight at a time: every table index first,
+/// then the loads (independent cache misses overlap). `f(tag, node)` for each ball NOT
+/// cleared, in order; the verdicts are [`cap_clear`]'s, bit for bit.
+#[inline]
+pub(super) fn for_each_uncleared<'n>(
+    ro: &Role,
+    map: &RadialMap,
+    margin: f64,
+    nodes: impl Iterator<Item = (u32, &'n Node)>,
+    mut f: impl FnMut(u32, &'n Node),
+) {
+    let reach = map.max() * (1.0 + 1e-12);
+    let mut buf: [Option<(u32, &'n Node)>; 8] = [None; 8];
+    let mut len = 0;
+    let mut flush = |buf: &[Option<(u32, &'n Node)>]| {
+        // NONE: cleared or refused without a load; GLOBAL: the global bound (fails here)
+        const NONE: usize = usize::MAX;
+        let mut slot = [NONE; 8];
+        let mut gap = [0.0; 8];
+        let mut clear = [false; 8];
+        for (k, e) in buf.iter().enumerate() {
+            let n = e.expect("filled").1;
+            let q = ro.to_other(&Vector3::from(n.ball_centre));
+            let rho = n.ball_radius + margin;
+            let d = q.norm();
+            if d <= rho {
+                continue;
+            }
+            gap[k] = d - rho;
+            if gap[k] > reach {
+                clear[k] = true;
+                continue;
+            }
+            if let Some(i) = map.cap_slot(&[q.x, q.y, q.z], d, rho / d) {
+                slot[k] = i;
+            }
+        }
+        for (k, e) in buf.iter().enumerate() {
+            if slot[k] != NONE {
+                clear[k] = gap[k] > map.cap_at(slot[k]) * (1.0 + 1e-12);
+            }
+            if !clear[k] {
+                let (tag, n) = e.expect("filled");
+                f(tag, n);
+            }
+        }
+    };
+    for item in nodes {
+        buf[len] = Some(item);
+        len += 1;
+        if len == 8 {
+            flush(&buf);
+            len = 0;
+        }
+    }
+    if len > 0 {
+        flush(&buf[..len]);
+    }
 }
 
 /// Level indices used at each stage for a shape with `n_stages` stages (degree-0 levels are
@@ -328,22 +389,16 @@ pub(super) fn detect(
             match prev_level {
                 None if warm.is_some() => {
                     let nodes = &my_level.nodes.nodes;
-                    for &j in &warm.expect("warm")[ri] {
-                        let n = &nodes[j as usize];
-                        let q = ro.to_other(&Vector3::from(n.ball_centre));
-                        if !cap_clear(omap, &q, n.ball_radius) {
-                            scratch.cand.push(cand_of(n));
-                        }
-                    }
+                    let warm = warm.expect("warm")[ri].iter();
+                    let cand = &mut scratch.cand;
+                    let items = warm.map(|&j| (j, &nodes[j as usize]));
+                    for_each_uncleared(ro, omap, 0.0, items, |_, n| cand.push(cand_of(n)));
                 }
                 None => {
                     // the lens: nodes whose ball reaches the other's bounding sphere
-                    for n in &my_level.nodes.nodes {
-                        let q = ro.to_other(&Vector3::from(n.ball_centre));
-                        if !cap_clear(omap, &q, n.ball_radius) {
-                            scratch.cand.push(cand_of(n));
-                        }
-                    }
+                    let items = my_level.nodes.nodes.iter().map(|n| (0, n));
+                    let cand = &mut scratch.cand;
+                    for_each_uncleared(ro, omap, 0.0, items, |_, n| cand.push(cand_of(n)));
                 }
                 Some(p) if p == lm => {
                     std::mem::swap(&mut scratch.cand, &mut scratch.keep[ri]);
@@ -421,17 +476,9 @@ pub(super) fn kept_nodes(sa: &Side, sb: &Side, margin: f64) -> [Vec<u32>; 2] {
     let mut out = [Vec::new(), Vec::new()];
     for (ri, ro) in [&ra, &rb].into_iter().enumerate() {
         let omap = &ro.other.shape.top().map;
-        let reach = omap.max();
-        for (j, n) in ro.me.shape.top().nodes.nodes.iter().enumerate() {
-            let q = ro.to_other(&Vector3::from(n.ball_centre));
-            let rho = n.ball_radius + margin;
-            if q.norm() - rho > reach * (1.0 + 1e-12) {
-                continue;
-            }
-            if !cap_clear(omap, &q, rho) {
-                out[ri].push(j as u32);
-            }
-        }
+        let items = (0u32..).zip(&ro.me.shape.top().nodes.nodes);
+        let o = &mut out[ri];
+        for_each_uncleared(ro, omap, margin, items, |j, _| o.push(j));
     }
     out
 }

@@ -155,18 +155,19 @@ pub(super) fn track_safe(
     let retest = 0.5 * mu;
     cands.clear();
     owner.clear();
-    for (i, &j) in watch.iter().enumerate() {
-        if allow[i] >= retest {
-            continue;
+    let nodes = &me.top().nodes.nodes;
+    let items = watch.iter().zip(allow.iter_mut()).enumerate();
+    let items = items.filter_map(|(i, (&j, a))| {
+        if *a >= retest {
+            return None;
         }
-        allow[i] = mu;
-        let n = &me.top().nodes.nodes[j as usize];
-        let q = ro.to_other(&Vector3::from(n.ball_centre));
-        if !cap_clear(omap, &q, n.ball_radius + mu) {
-            cands.push(cand_of(n));
-            owner.push(i as u32);
-        }
-    }
+        *a = mu;
+        Some((i as u32, &nodes[j as usize]))
+    });
+    for_each_uncleared(ro, omap, mu, items, |i, n| {
+        cands.push(cand_of(n));
+        owner.push(i);
+    });
     let mut qs = [Vector3::zeros(); 8];
     let mut out = [(0.0, 0.0, Vector3::zeros()); 8];
     let mut allowed = mu;
