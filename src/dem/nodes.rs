@@ -753,8 +753,13 @@ impl RadialMap {
     /// Index of the smallest tabled cap radius whose sine is ≥ `s` (`CAP_STEPS.len()`: none).
     #[inline(always)]
     fn cap_index(&self, s: f64) -> usize {
-        // cap_sin ascends: the count of entries s is not within (NaN: all, the global bound)
-        self.cap_sin.iter().map(|&t| !(s <= t) as usize).sum()
+        // cap_sin ascends: the entries s is within are a suffix (NaN: none, the global bound)
+        CAP_STEPS.len()
+            - self
+                .cap_sin
+                .iter()
+                .map(|&t| (s <= t) as usize)
+                .sum::<usize>()
     }
 
     /// [`Self::max_over_cap`] for the cap of angular radius asin(`s`) (0 ≤ s < 1) about `u`,

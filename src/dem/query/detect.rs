@@ -578,3 +578,64 @@ pub(super) fn asperity(
         dir: c.point.normalize(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dem::rigid_shape::RigidShapeOptions;
+    use crate::shape::Particle;
+    use nalgebra::UnitQuaternion;
+
+    /// The batched cap tests give `cap_clear`'s verdict for every node, in order, at poses from
+    /// overlapping to apart, with and without a margin (also partial last batches).
+    #[test]
+    fn batched_cap_tests_are_cap_clear() {
+        let p = Particle::read("data/samples/sample-00001.json").unwrap();
+        let p = p.truncated(6).unwrap();
+        let shape = RigidShape::plan(&p, &RigidShapeOptions::default()).unwrap();
+        let r = shape.outer_radius();
+        let a = Side {
+            shape: &shape,
+            origin: Vector3::zeros(),
+            rot: Matrix3::identity(),
+        };
+        let nodes = &shape.top().nodes.nodes;
+        let (mut cleared, mut kept) = (0, 0);
+        for (i, dist) in [0.5, 1.2, 1.6, 1.9, 2.05, 2.5].into_iter().enumerate() {
+            let axis = Vector3::new(0.3, -0.5 + 0.2 * i as f64, 0.8).normalize();
+            let rot = UnitQuaternion::from_scaled_axis(axis * (0.7 * i as f64));
+            let b = Side {
+                shape: &shape,
+                origin: Vector3::new(dist * r, 0.1 * r * i as f64, -0.05 * r),
+                rot: *rot.to_rotation_matrix().matrix(),
+            };
+            for ro in [Role::new(&a, &b), Role::new(&b, &a)] {
+                let omap = &ro.other.shape.top().map;
+                for margin in [0.0, 1e-3 * r, 3e-2 * r] {
+                    for take in [nodes.len(), 13] {
+                        let mut got = Vec::new();
+                        let items = (0u32..).zip(nodes).take(take);
+                        for_each_uncleared(&ro, omap, margin, items, |j, _| got.push(j));
+                        let want: Vec<u32> = (0u32..)
+                            .zip(nodes)
+                            .take(take)
+                            .filter(|(_, n)| {
+                                let q = ro.to_other(&Vector3::from(n.ball_centre));
+                                !cap_clear(omap, &q, n.ball_radius + margin)
+                            })
+                            .map(|(j, _)| j)
+                            .collect();
+                        assert_eq!(got, want, "distance {dist}, margin {margin}");
+                        kept += want.len();
+                        cleared += take - want.len();
+                    }
+                }
+            }
+        }
+        // both verdicts occur
+        assert!(
+            kept > 100 && cleared > 100,
+            "{kept} kept, {cleared} cleared"
+        );
+    }
+}
