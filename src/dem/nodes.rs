@@ -16,7 +16,10 @@
 use crate::math::PointEvaluator;
 use crate::math::eval::RGrad;
 use crate::math::ring_eval::{Longitudes, RingEvaluator, RingValues};
+use crate::math::simd::MulAdd;
+use std::collections::HashMap;
 use std::f64::consts::PI;
+use std::sync::{Arc, Mutex, OnceLock};
 
 /// A cell of directions: θ range and (unwrapped) φ range, radians.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -344,9 +347,196 @@ const CAP_STEPS: [usize; 5] = [1, 2, 4, 8, 16];
 /// window (lo, hi) relative to the bin's column, `None` for every column.
 type DilationRow = (usize, usize, Option<(i64, i64)>);
 
+/// The bound of one ring of sub-cells in [`RadialMap::build`]: covering radius `d` of its
+/// sub-cells, `curv` = ½d²·S2, 1/sin θ of the ring.
+#[derive(Debug, Clone, Copy)]
+struct RingBounds {
+    d: f64,
+    curv: f64,
+    inv_s: f64,
+}
+
+/// One ring of [`RadialMap::build`]: at each of its samples (r, ∂θr, ∂φr in `g`), the range
+/// r ∓ ((d|∇r| + ½d²S2)(1 + 1e-12) + 1e-15|r|) folded into `lo`/`hi` of that longitude
+/// (sample by sample: the bins' folds come after the bin's rings).
+fn ring_bounds_impl<F: MulAdd>(g: &RingValues, b: RingBounds, lo: &mut [f64], hi: &mut [f64]) {
+    let n = lo.len();
+    let (r, rt, rp) = (&g.r[..n], &g.r_t[..n], &g.r_p[..n]);
+    let hi = &mut hi[..n];
+    for j in 0..n {
+        let gp = rp[j] * b.inv_s;
+        let gn = (rt[j] * rt[j] + gp * gp).sqrt() * (1.0 + 1e-15);
+        let e = (b.d * gn + b.curv) * (1.0 + 1e-12) + 1e-15 * r[j].abs();
+        lo[j] = lo[j].min(r[j] - e);
+        hi[j] = hi[j].max(r[j] + e);
+    }
+}
+
+crate::dispatch_kernel!(fn ring_bounds(g: &RingValues, b: RingBounds, lo: &mut [f64], hi: &mut [f64]) => ring_bounds_impl);
+
+/// The neighbourhood of each row of an `nt` × 2`nt` [`RadialMap`] for [`RadialMap::dilate`]:
+/// (r0, r1, None) when it takes every column of rows r0..=r1, else the column window (lo, hi)
+/// relative to the bin's own column (the union over the row's bins of the windows `for_cols`
+/// gives for [p0 − Δφ, p1 + Δφ]). The same for every shape: planned once per `nt`.
+fn dilation_rows(nt: usize) -> Arc<Vec<DilationRow>> {
+    type Cache = Mutex<HashMap<usize, Arc<Vec<DilationRow>>>>;
+    static CACHE: OnceLock<Cache> = OnceLock::new();
+    let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+    if let Some(r) = cache.lock().ok().and_then(|m| m.get(&nt).cloned()) {
+        return r;
+    }
+    let nph = 2 * nt;
+    let bin = PI / nt as f64;
+    let dph = 2.0 * PI / nph as f64;
+    let r = bin;
+    let rows: Vec<DilationRow> = (0..nt)
+        .map(|it| {
+            let t0 = it as f64 * bin;
+            let t1 = t0 + bin;
+            let r0 = ((t0 - r) / bin).floor().max(0.0) as usize;
+            let r1 = (((t1 + r) / bin).floor() as usize).min(nt - 1);
+            let smin = t0.sin().min(t1.sin());
+            if t0 - r <= 0.0 || t1 + r >= PI || r.sin() >= smin {
+                return (r0, r1, None);
+            }
+            let dphi = (r.sin() / smin).asin();
+            let (mut lo, mut hi) = (i64::MAX, i64::MIN);
+            for ip in 0..nph {
+                let p0 = -PI + ip as f64 * dph;
+                let i0 = ((p0 - dphi + PI) / dph).floor() as i64;
+                let i1 = ((p0 + dph + dphi + PI) / dph).floor() as i64;
+                lo = lo.min(i0 - ip as i64);
+                hi = hi.max(i1 - ip as i64);
+            }
+            if hi - lo + 1 >= nph as i64 {
+                (r0, r1, None)
+            } else {
+                (r0, r1, Some((lo, hi)))
+            }
+        })
+        .collect();
+    let rows = Arc::new(rows);
+    if let Ok(mut m) = cache.lock() {
+        if m.len() > 64 {
+            m.clear();
+        }
+        m.insert(nt, rows.clone());
+    }
+    rows
+}
+
+/// Widest column window [`RadialMap::dilate`] takes as shifted maxima (w − 1 passes over the
+/// row) rather than by van Herk's prefix and suffix maxima (three passes, sequential).
+const NARROW_WINDOW: usize = 12;
+
+/// (min, max) of a row, in four running lanes (exact: min and max do not round).
+#[inline]
+fn row_min_max(v: &[f64]) -> (f64, f64) {
+    let (mut lo, mut hi) = ([f64::INFINITY; 4], [f64::NEG_INFINITY; 4]);
+    let mut chunks = v.chunks_exact(4);
+    for c in &mut chunks {
+        for k in 0..4 {
+            lo[k] = lo[k].min(c[k]);
+            hi[k] = hi[k].max(c[k]);
+        }
+    }
+    for &x in chunks.remainder() {
+        lo[0] = lo[0].min(x);
+        hi[0] = hi[0].max(x);
+    }
+    (
+        lo[0].min(lo[1]).min(lo[2].min(lo[3])),
+        hi[0].max(hi[1]).max(hi[2].max(hi[3])),
+    )
+}
+
+/// [`RadialMap::dilate`] on rows of `nph` bins.
+fn dilate_rows_impl<F: MulAdd>(
+    nph: usize,
+    rows: &[DilationRow],
+    src: &[f64],
+    out: &mut [f64],
+    scratch: &mut DilateScratch,
+) {
+    for (row, (m, flat)) in scratch
+        .rowmax
+        .iter_mut()
+        .zip(scratch.flat.iter_mut())
+        .enumerate()
+    {
+        let (lo, hi) = row_min_max(&src[row * nph..(row + 1) * nph]);
+        *m = hi;
+        *flat = lo == hi;
+    }
+    for (it, &(r0, r1, win)) in rows.iter().enumerate() {
+        let orow = &mut out[it * nph..(it + 1) * nph];
+        let all_rows = || {
+            scratch.rowmax[r0..=r1]
+                .iter()
+                .fold(f64::NEG_INFINITY, |a, &b| a.max(b))
+        };
+        let Some((lo, hi)) = win else {
+            // every column of rows r0..=r1
+            orow.fill(all_rows());
+            continue;
+        };
+        if scratch.flat[r0..=r1].iter().all(|&f| f) {
+            orow.fill(all_rows());
+            continue;
+        }
+        let w = (hi - lo + 1) as usize;
+        let col = &mut scratch.col[..nph];
+        col.copy_from_slice(&src[r0 * nph..(r0 + 1) * nph]);
+        for row in r0 + 1..=r1 {
+            for (c, &v) in col.iter_mut().zip(&src[row * nph..(row + 1) * nph]) {
+                *c = c.max(v);
+            }
+        }
+        // ext[k] = col[(k + lo) mod nph], k < nph + w − 1
+        let n = nph + w - 1;
+        let (mut k, mut c) = (0, lo.rem_euclid(nph as i64) as usize);
+        while k < n {
+            let len = (nph - c).min(n - k);
+            scratch.ext[k..k + len].copy_from_slice(&col[c..c + len]);
+            k += len;
+            c = 0;
+        }
+        let ext = &scratch.ext[..n];
+        if w <= NARROW_WINDOW {
+            orow.copy_from_slice(&ext[..nph]);
+            for s in 1..w {
+                for (o, &e) in orow.iter_mut().zip(&ext[s..s + nph]) {
+                    *o = o.max(e);
+                }
+            }
+            continue;
+        }
+        // van Herk / Gil–Werman: prefix and suffix maxima within blocks of w
+        let (g, h) = (&mut scratch.pre[..n], &mut scratch.suf[..n]);
+        for b0 in (0..n).step_by(w) {
+            let b1 = (b0 + w).min(n);
+            g[b0] = ext[b0];
+            for k in b0 + 1..b1 {
+                g[k] = g[k - 1].max(ext[k]);
+            }
+            h[b1 - 1] = ext[b1 - 1];
+            for k in (b0..b1 - 1).rev() {
+                h[k] = h[k + 1].max(ext[k]);
+            }
+        }
+        for (ip, o) in orow.iter_mut().enumerate() {
+            *o = h[ip].max(g[ip + w - 1]);
+        }
+    }
+}
+
+crate::dispatch_kernel!(fn dilate_rows(nph: usize, rows: &[DilationRow], src: &[f64], out: &mut [f64], scratch: &mut DilateScratch) => dilate_rows_impl);
+
 /// Scratch rows of [`RadialMap::dilate`].
 struct DilateScratch {
     rowmax: Vec<f64>,
+    /// Whether the row is one value.
+    flat: Vec<bool>,
     col: Vec<f64>,
     ext: Vec<f64>,
     pre: Vec<f64>,
@@ -403,11 +593,14 @@ impl RadialMap {
             hi.fill(r + e);
         } else {
             // the samples are a regular grid: the sub-cell centres, row by row (a ring at a
-            // time, math::ring_eval; the longitudes' tables are shared by every shape)
+            // time: math::ring_eval's Fourier coefficients per ring, the longitudes' tables
+            // shared by every shape), the bounds sample by sample and into the bins per bin row
             let ncol = nph * sub;
             let lon = Longitudes::centred(ncol, ev.degree(), true);
             let mut ring = RingEvaluator::new(ev.coeffs());
             let mut g = RingValues::default();
+            let (mut acc_lo, mut acc_hi) =
+                (vec![f64::INFINITY; ncol], vec![f64::NEG_INFINITY; ncol]);
             for a in 0..nt * sub {
                 let t0 = a as f64 * st;
                 let t1 = (t0 + st).min(PI);
@@ -426,23 +619,25 @@ impl RadialMap {
                     };
                     0.5 * (t1 - t0) + smax * 0.5 * sp
                 };
-                ring.ring(c, s, &lon, false, &mut g);
                 let row = (a / sub) * nph;
-                let inv_s = 1.0 / s;
-                let (lo_row, hi_row) = (&mut lo[row..row + nph], &mut hi[row..row + nph]);
-                let samples = g.r.chunks_exact(sub).zip(g.r_t.chunks_exact(sub));
-                for (((r, rt), rp), (l, h)) in samples
-                    .zip(g.r_p.chunks_exact(sub))
-                    .zip(lo_row.iter_mut().zip(hi_row.iter_mut()))
-                {
-                    for i in 0..sub {
-                        let gp = rp[i] * inv_s;
-                        let gn = (rt[i] * rt[i] + gp * gp).sqrt() * (1.0 + 1e-15);
-                        let e =
-                            (d * gn + 0.5 * d * d * second) * (1.0 + 1e-12) + 1e-15 * r[i].abs();
-                        *l = l.min(r[i] - e);
-                        *h = h.max(r[i] + e);
+                ring.ring(c, s, &lon, false, &mut g);
+                let bounds = RingBounds {
+                    d,
+                    curv: 0.5 * d * d * second,
+                    inv_s: 1.0 / s,
+                };
+                ring_bounds(&g, bounds, &mut acc_lo, &mut acc_hi);
+                if (a + 1) % sub == 0 {
+                    // the bin row's last ring: fold its sub × sub samples into the bins
+                    let bins = lo[row..row + nph].iter_mut().zip(&mut hi[row..row + nph]);
+                    for ((l, h), (al, ah)) in
+                        bins.zip(acc_lo.chunks_exact(sub).zip(acc_hi.chunks_exact(sub)))
+                    {
+                        *l = al.iter().fold(*l, |x, &y| x.min(y));
+                        *h = ah.iter().fold(*h, |x, &y| x.max(y));
                     }
+                    acc_lo.fill(f64::INFINITY);
+                    acc_hi.fill(f64::NEG_INFINITY);
                 }
             }
         }
@@ -471,26 +666,52 @@ impl RadialMap {
                 vec![]
             },
         };
-        let mut cur = m.hi.clone();
-        let mut next = vec![0.0; nb];
-        let rows = m.dilation_rows();
-        let mut scratch = DilateScratch {
-            rowmax: vec![0.0; nt],
-            col: vec![0.0; nph],
-            ext: vec![0.0; 2 * nph],
-            pre: vec![0.0; 2 * nph],
-            suf: vec![0.0; 2 * nph],
+        m.caps = if ev.degree() == 0 {
+            // a constant map: every maximum over bins is the constant (what dilate gives)
+            vec![m.hi.clone(); CAP_STEPS.len()]
+        } else {
+            m.cap_tables()
         };
+        m
+    }
+
+    /// The cap tables: `hi` dilated 1, 2, 4, 8, 16 times (each dilation writes the next
+    /// table or a scratch table: nothing is copied).
+    fn cap_tables(&self) -> Vec<Vec<f64>> {
+        let nb = self.nt * self.nph;
+        let rows = dilation_rows(self.nt);
+        let mut scratch = DilateScratch {
+            rowmax: vec![0.0; self.nt],
+            flat: vec![false; self.nt],
+            col: vec![0.0; self.nph],
+            ext: vec![0.0; 2 * self.nph],
+            pre: vec![0.0; 2 * self.nph],
+            suf: vec![0.0; 2 * self.nph],
+        };
+        let mut caps: Vec<Vec<f64>> = Vec::with_capacity(CAP_STEPS.len());
+        // the last dilation when it is not a cap table, and the next one's output
+        let (mut last, mut next) = (vec![], vec![]);
         let mut j = 0;
         for &step in &CAP_STEPS {
             while j < step {
-                m.dilate(&rows, &cur, &mut next, &mut scratch);
-                std::mem::swap(&mut cur, &mut next);
+                let src: &[f64] = match (j, caps.len()) {
+                    (0, _) => &self.hi,
+                    (_, k) if k > 0 && CAP_STEPS[k - 1] == j => &caps[k - 1],
+                    _ => &last,
+                };
                 j += 1;
+                if j == step {
+                    let mut out = vec![0.0; nb];
+                    self.dilate(&rows, src, &mut out, &mut scratch);
+                    caps.push(out);
+                } else {
+                    next.resize(nb, 0.0);
+                    self.dilate(&rows, src, &mut next, &mut scratch);
+                    std::mem::swap(&mut last, &mut next);
+                }
             }
-            m.caps.push(cur.clone());
         }
-        m
+        caps
     }
 
     /// Bins of row `it` whose φ range meets [p0, p1] (unwrapped): `f(bin index)`.
@@ -513,41 +734,11 @@ impl RadialMap {
         }
     }
 
-    /// The neighbourhood of each row for [`Self::dilate`]: (r0, r1, None) when it takes every
-    /// column of rows r0..=r1, else the column window (lo, hi) relative to the bin's own column
-    /// (the union over the row's bins of the windows `for_cols` gives for [p0 − Δφ, p1 + Δφ]).
-    fn dilation_rows(&self) -> Vec<DilationRow> {
-        let r = self.bin;
-        (0..self.nt)
-            .map(|it| {
-                let t0 = it as f64 * self.bin;
-                let t1 = t0 + self.bin;
-                let r0 = ((t0 - r) / self.bin).floor().max(0.0) as usize;
-                let r1 = (((t1 + r) / self.bin).floor() as usize).min(self.nt - 1);
-                let smin = t0.sin().min(t1.sin());
-                if t0 - r <= 0.0 || t1 + r >= PI || r.sin() >= smin {
-                    return (r0, r1, None);
-                }
-                let dphi = (r.sin() / smin).asin();
-                let (mut lo, mut hi) = (i64::MAX, i64::MIN);
-                for ip in 0..self.nph {
-                    let p0 = -PI + ip as f64 * self.dph;
-                    let i0 = ((p0 - dphi + PI) / self.dph).floor() as i64;
-                    let i1 = ((p0 + self.dph + dphi + PI) / self.dph).floor() as i64;
-                    lo = lo.min(i0 - ip as i64);
-                    hi = hi.max(i1 - ip as i64);
-                }
-                if hi - lo + 1 >= self.nph as i64 {
-                    (r0, r1, None)
-                } else {
-                    (r0, r1, Some((lo, hi)))
-                }
-            })
-            .collect()
-    }
-
     /// out[b] = max of `src` over the bins meeting the b-neighbourhood of bin b (`rows`:
-    /// [`Self::dilation_rows`]; `rowmax`, `win`, `ext`: scratch).
+    /// [`dilation_rows`]). Maxima are exact, so their order is free: per row of bins the max
+    /// over its source rows first, then one circular window max over the columns (shifted
+    /// maxima for narrow windows, van Herk / Gil–Werman for wide ones); a row whose source
+    /// rows are each one value is their max.
     fn dilate(
         &self,
         rows: &[DilationRow],
@@ -555,60 +746,7 @@ impl RadialMap {
         out: &mut [f64],
         scratch: &mut DilateScratch,
     ) {
-        let nph = self.nph;
-        for (row, m) in scratch.rowmax.iter_mut().enumerate() {
-            *m = src[row * nph..(row + 1) * nph]
-                .iter()
-                .fold(f64::NEG_INFINITY, |a, &b| a.max(b));
-        }
-        for (it, &(r0, r1, win)) in rows.iter().enumerate() {
-            let orow = &mut out[it * nph..(it + 1) * nph];
-            let Some((lo, hi)) = win else {
-                // every column of rows r0..=r1
-                let v = scratch.rowmax[r0..=r1]
-                    .iter()
-                    .fold(f64::NEG_INFINITY, |a, &b| a.max(b));
-                orow.fill(v);
-                continue;
-            };
-            // the max over the rows first (exact, so the order does not matter), then one
-            // circular window max over the columns
-            let w = (hi - lo + 1) as usize;
-            let col = &mut scratch.col[..nph];
-            col.copy_from_slice(&src[r0 * nph..(r0 + 1) * nph]);
-            for row in r0 + 1..=r1 {
-                for (c, &v) in col.iter_mut().zip(&src[row * nph..(row + 1) * nph]) {
-                    *c = c.max(v);
-                }
-            }
-            // ext[k] = col[(k + lo) mod nph], k < nph + w − 1
-            let n = nph + w - 1;
-            let mut c = lo.rem_euclid(nph as i64) as usize;
-            for e in scratch.ext[..n].iter_mut() {
-                *e = col[c];
-                c += 1;
-                if c == nph {
-                    c = 0;
-                }
-            }
-            // van Herk / Gil–Werman: prefix and suffix maxima within blocks of w
-            let ext = &scratch.ext[..n];
-            let (g, h) = (&mut scratch.pre[..n], &mut scratch.suf[..n]);
-            for b0 in (0..n).step_by(w) {
-                let b1 = (b0 + w).min(n);
-                g[b0] = ext[b0];
-                for k in b0 + 1..b1 {
-                    g[k] = g[k - 1].max(ext[k]);
-                }
-                h[b1 - 1] = ext[b1 - 1];
-                for k in (b0..b1 - 1).rev() {
-                    h[k] = h[k + 1].max(ext[k]);
-                }
-            }
-            for (ip, o) in orow.iter_mut().enumerate() {
-                *o = h[ip].max(g[ip + w - 1]);
-            }
-        }
+        dilate_rows(self.nph, rows, src, out, scratch);
     }
 
     /// Certified (min, max) of r over the directions of `c`.
