@@ -183,16 +183,22 @@ impl RigidShape {
         let (r_max, r_min, lower_m) = if n == 0 {
             (r0, r0, vec![])
         } else {
+            let nk = pairs.len();
             pairs.push(RatioPair { num: n, den: 0 });
-            pairs.push(RatioPair { num: 0, den: n });
+            // max r_0/r_N is the lowest level's M_K when that level is 0 (the same item:
+            // certified once, the same number)
+            let inv = RatioPair { num: 0, den: n };
+            let i_min = pairs.iter().position(|&p| p == inv).unwrap_or_else(|| {
+                pairs.push(inv);
+                pairs.len() - 1
+            });
             let ev = ByDegreeEvaluator::new(&c);
             let sup = degree_sup_bounds(&c);
             let res = certify_ratios(&ev, &sup, &pairs, &opts.certify)?;
-            let np = res.len();
             (
-                r0 * res[np - 2].upper,
-                r0 / res[np - 1].upper,
-                res[..np - 2].iter().map(|r| r.upper).collect::<Vec<_>>(),
+                r0 * res[nk].upper,
+                r0 / res[i_min].upper,
+                res[..nk].iter().map(|r| r.upper).collect::<Vec<_>>(),
             )
         };
         let mut out_levels = Vec::with_capacity(levels.len());
