@@ -1132,6 +1132,62 @@ mod tests {
     }
 
     #[test]
+    fn cap_tables_are_the_windowed_maxima_bin_by_bin() {
+        // the production grid (64 × 128): its rows take every column, wide windows (van Herk)
+        // and narrow ones (shifted maxima)
+        let nt = 64;
+        let rows = dilation_rows(nt);
+        let widths: Vec<i64> = rows
+            .iter()
+            .filter_map(|&(_, _, w)| w.map(|(lo, hi)| hi - lo + 1))
+            .collect();
+        assert!(widths.len() < nt, "no row takes every column");
+        assert!(widths.iter().any(|&w| w as usize > NARROW_WINDOW));
+        assert!(widths.iter().any(|&w| w as usize <= NARROW_WINDOW));
+        let c = crate::dem::reference::bumpy_sphere(12);
+        let ev = PointEvaluator::new(&c);
+        let map = RadialMap::build(&ev, 1.0, nt, 2);
+        let nph = map.nph;
+        // out[b] = max of src over rows r0..=r1, columns c + lo..=c + hi (mod nph), one bin
+        // at a time: every cap table must be exactly this, applied 1, 2, 4, 8, 16 times
+        let mut cur = map.hi.clone();
+        let mut flat_rows = 0;
+        let mut j = 0;
+        for (k, &step) in CAP_STEPS.iter().enumerate() {
+            while j < step {
+                let mut next = vec![f64::NEG_INFINITY; cur.len()];
+                for (it, &(r0, r1, win)) in rows.iter().enumerate() {
+                    for ip in 0..nph {
+                        let v = &mut next[it * nph + ip];
+                        for row in r0..=r1 {
+                            let (lo, hi) = win.unwrap_or((0, nph as i64 - 1));
+                            for dc in lo..=hi {
+                                let col = if win.is_some() {
+                                    (ip as i64 + dc).rem_euclid(nph as i64) as usize
+                                } else {
+                                    dc as usize
+                                };
+                                *v = v.max(cur[row * nph + col]);
+                            }
+                        }
+                    }
+                    let row = &next[it * nph..(it + 1) * nph];
+                    flat_rows += (win.is_some() && row.iter().all(|&x| x == row[0])) as usize;
+                }
+                cur = next;
+                j += 1;
+            }
+            let equal = map.caps[k].iter().zip(&cur).all(|(a, b)| a == b);
+            assert!(equal, "cap table {k} (radius {step} bins) differs");
+        }
+        // the flat-row shortcut was taken (windowed rows that became one value)
+        assert!(flat_rows > 0);
+        // a degree-0 map skips the dilations: its caps are its (constant) hi
+        let sphere = RadialMap::build(&PointEvaluator::new(&ShCoeffs::sphere(2.0, 0)), 0.0, 8, 1);
+        assert!(sphere.caps.iter().all(|t| t == &sphere.hi));
+    }
+
+    #[test]
     fn radial_map_bounds_hold_on_dense_samples() {
         // a bumpy degree-12 surface with deterministic coefficients
         let c = crate::dem::reference::bumpy_sphere(12);
