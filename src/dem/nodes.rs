@@ -359,6 +359,8 @@ struct RingBounds {
 /// One ring of [`RadialMap::build`]: at each of its samples (r, ∂θr, ∂φr in `g`), the range
 /// r ∓ ((d|∇r| + ½d²S2)(1 + 1e-12) + 1e-15|r|) folded into `lo`/`hi` of that longitude
 /// (sample by sample: the bins' folds come after the bin's rings).
+// F only names the dispatch path: the kernel wants its target features, not its fma
+#[allow(clippy::extra_unused_type_parameters)]
 fn ring_bounds_impl<F: MulAdd>(g: &RingValues, b: RingBounds, lo: &mut [f64], hi: &mut [f64]) {
     let n = lo.len();
     let (r, rt, rp) = (&g.r[..n], &g.r_t[..n], &g.r_p[..n]);
@@ -451,6 +453,8 @@ fn row_min_max(v: &[f64]) -> (f64, f64) {
 }
 
 /// [`RadialMap::dilate`] on rows of `nph` bins.
+// F only names the dispatch path: the kernel wants its target features, not its fma
+#[allow(clippy::extra_unused_type_parameters)]
 fn dilate_rows_impl<F: MulAdd>(
     nph: usize,
     rows: &[DilationRow],
