@@ -116,26 +116,46 @@ pub fn contact_pair_with(
         return apply_laws(res, geos, state_a, state_b, a, b, model, dt, cache);
     }
     let prev_track = cache.track.take();
-    let warm = coherent
+    let (rad_a, rad_b) = (a.max_radius_about_origin(), b.max_radius_about_origin());
+    let mut warm = coherent
         && cache.detection.as_ref().is_some_and(|d| {
-            d.node_counts == counts
-                && d.motion(
-                    &rel.rot,
-                    &rel.shift,
-                    a.max_radius_about_origin(),
-                    b.max_radius_about_origin(),
-                ) <= d.margin
+            d.node_counts == counts && d.motion(&rel.rot, &rel.shift, rad_a, rad_b) <= d.margin
         });
+    // rule (j): a window whose detection cache ran out renews the cache at this pose (the cap
+    // test of every top-level node) and detects on its kept nodes, the full detection's
+    // top-level candidates and more: the same asperities, patches and maxima without the
+    // coarse levels (docs/contact.md)
+    if tracking
+        && !warm
+        && prev_track.is_some()
+        && let Some(d) = cache.detection.as_mut()
+        && d.node_counts == counts
+    {
+        d.kept = kept_nodes(&sa, &sb, d.margin);
+        (d.rotation, d.shift) = map_arrays(&rel.rot, &rel.shift);
+        warm = true;
+    }
     if !warm {
         cache.detection = None;
     }
+    // a warm detection after a window leaves out the watched nodes whose certificate still
+    // holds here (their allowance exceeds the motion since it was given: rule (d)); they
+    // cannot hold an asperity, so the detection finds the same ones
+    let skip = prev_track
+        .as_ref()
+        .filter(|_| warm)
+        .and_then(|t| {
+            let d = cache.detection.as_ref()?;
+            certified_out(t, &d.kept, &rel, rad_a, rad_b)
+        });
     let ds = detect(
         &sa,
         &sb,
         opts,
         link,
         scratch,
-        cache.detection.as_ref().map(|d| &d.kept),
+        skip.as_ref()
+            .or(cache.detection.as_ref().map(|d| &d.kept)),
     );
     // the kept cells are planned from the second call of a pair near contact on (a single
     // call with a fresh cache does not pay for them)
@@ -392,6 +412,35 @@ pub fn contact_pair_with(
     let res = apply_laws(res, geos, state_a, state_b, a, b, model, dt, cache)?;
     cache.track = track;
     Ok(res)
+}
+
+/// The kept nodes `kept` of each role without the watched nodes of window `t` whose allowance
+/// left (from the window's pose, [`TrackCache::allow`]) exceeds the motion since (map `rel`):
+/// their certificate holds at this pose, so a detection need not test them. `None` when no
+/// node is left out.
+fn certified_out(
+    t: &TrackCache,
+    kept: &[Vec<u32>; 2],
+    rel: &Role,
+    rad_a: f64,
+    rad_b: f64,
+) -> Option<[Vec<u32>; 2]> {
+    let (w, al) = (t.watch.as_ref()?, t.allow.as_ref()?);
+    let moved = map_motion(&t.rotation, &t.shift, &rel.rot, &rel.shift, rad_a, rad_b);
+    let ok = |ri: usize, j: &u32| {
+        al[ri].len() == w[ri].len()
+            && w[ri]
+                .binary_search(j)
+                .is_ok_and(|i| al[ri][i] > moved)
+    };
+    let out = [0, 1].map(|ri| {
+        kept[ri]
+            .iter()
+            .copied()
+            .filter(|j| !ok(ri, j))
+            .collect::<Vec<u32>>()
+    });
+    (out[0].len() < kept[0].len() || out[1].len() < kept[1].len()).then_some(out)
 }
 
 /// The contact laws on the patches' geometry: forces, torques, springs, the new patch cache.

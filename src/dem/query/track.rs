@@ -475,10 +475,19 @@ pub(super) fn open_track(
             let mut moved = 0.0;
             if let Some(p) = prev
                 && let (Some(w), Some(a)) = (&p.watch, &p.allow)
-                && w[ri] == watch[ri]
-                && a[ri].len() == watch[ri].len()
+                && a[ri].len() == w[ri].len()
             {
-                allow[ri].clone_from(&a[ri]);
+                // node by node (both lists ascending): a node watched before keeps its
+                // allowance, a new one has none and is tested
+                if w[ri] == watch[ri] {
+                    allow[ri].clone_from(&a[ri]);
+                } else {
+                    allow[ri].extend(watch[ri].iter().map(|j| {
+                        w[ri]
+                            .binary_search(j)
+                            .map_or(f64::NEG_INFINITY, |i| a[ri][i])
+                    }));
+                }
                 moved = map_motion(&p.rotation, &p.shift, &ra.rot, &ra.shift, rad_a, rad_b);
             }
             let a = track_safe(
