@@ -638,20 +638,26 @@ fn warm_detection_matches_full_detection_along_a_trajectory() {
     // a slow approach (the motion per call below the clearance): windows without patches
     // carry the pair up to the contact, which must start at the same call
     let slow = (1.006, 0.996, 120, 2e-5);
-    let (clear, _) = warm_against_full(&DetectOptions::default(), 1e-6, true, slow);
+    let (clear, _, _) = warm_against_full(&DetectOptions::default(), 1e-6, true, slow);
     assert!(clear >= 20, "only {clear} calls out of contact in a window");
     // rolling in contact at a fixed distance (1e-3 rad per call): the motion passes the
-    // detection cache's allowance inside windows with patches, which end in a detection (a
-    // renewal there would skip the search for new maxima: docs/contact.md, rule (g))
+    // detection cache's allowance inside windows with patches; no tracked call renews it (that
+    // would skip the search for new maxima: docs/contact.md, rule (g)), the call runs a
+    // detection on the renewed cache's kept nodes instead (rule (j)), whose contacts and
+    // forces are those of the full detection (checked call by call in warm_against_full)
     let rolling = (0.995, 0.995, 60, 1e-3);
-    let (_, renewed) = warm_against_full(&DetectOptions::default(), 1e-6, true, rolling);
+    let (_, renewed, detected) = warm_against_full(&DetectOptions::default(), 1e-6, true, rolling);
     assert_eq!(
         renewed, 0,
         "a window with patches renewed its detection cache"
     );
+    assert!(
+        detected >= 2,
+        "only {detected} detections on a renewed cache in contact"
+    );
     // rolling towards contact: the windows before it have no patches and renew the cache
     let near = (1.008, 0.997, 120, 1e-3);
-    let (_, renewed) = warm_against_full(&DetectOptions::default(), 1e-6, true, near);
+    let (_, renewed, _) = warm_against_full(&DetectOptions::default(), 1e-6, true, near);
     assert!(
         renewed >= 2,
         "only {renewed} calls renewed the detection cache"
@@ -660,14 +666,15 @@ fn warm_detection_matches_full_detection_along_a_trajectory() {
 
 /// Along two trajectories (scale of the touching distance from `f0` to `f1` in `n` calls, a
 /// rotation of `rot` rad per call), `warm_opts` with a carried cache against full detections;
-/// returns the calls out of contact made in a window without patches and the tracked calls
-/// that renewed the detection cache.
+/// returns the calls out of contact made in a window without patches, the tracked calls
+/// that renewed the detection cache and the detections in contact on a renewed cache (rule
+/// (j)), whose patch depths must match the full detection's to `tol` relative.
 fn warm_against_full(
     warm_opts: &DetectOptions,
     tol: f64,
     tracking: bool,
     (f0, f1, n, rot): (f64, f64, usize, f64),
-) -> (usize, usize) {
+) -> (usize, usize, usize) {
     let a = plan(&nist("ma165", 3, 10), 32);
     let b = plan(&nist("ma165", 4, 10), 32);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
@@ -681,6 +688,8 @@ fn warm_against_full(
     let mut clear = 0;
     // tracked calls that renewed the detection cache (its pose moved without a detection)
     let mut renewed = 0;
+    // detections in contact on a renewed cache, and their worst relative depth difference
+    let (mut detected, mut worst_depth) = (0, 0.0f64);
     for _ in 0..2 {
         let e = random_unit(&mut rng);
         let s = touching_at_identity(&a, &b, e, 40, 1e-7);
@@ -719,6 +728,18 @@ fn warm_against_full(
             assert_eq!(w.in_contact, c.in_contact, "step {k}");
             assert_eq!(w.patches.len(), c.patches.len(), "step {k}");
             clear += (w.tracked && !c.in_contact) as usize;
+            if c.in_contact
+                && !w.tracked
+                && w.reused_detection
+                && pose_before.is_some()
+                && pose_after != pose_before
+            {
+                detected += 1;
+                for (p, q) in w.patches.iter().zip(&c.patches) {
+                    let d = (p.max_penetration - q.max_penetration).abs() / q.max_penetration;
+                    worst_depth = worst_depth.max(d);
+                }
+            }
             if c.in_contact {
                 steps += 1;
                 reused += w.reused_detection as usize;
@@ -732,7 +753,11 @@ fn warm_against_full(
         }
     }
     eprintln!(
-        "coherence: {steps} contact steps, {reused} reused, {tracked} tracked, worst relative {worst:e}; {clear} calls out of contact in a window, {renewed} renewed the detection cache"
+        "coherence: {steps} contact steps, {reused} reused, {tracked} tracked, worst relative {worst:e}; {clear} calls out of contact in a window, {renewed} renewed the detection cache, {detected} detected on a renewed cache in contact (depths within {worst_depth:e})"
+    );
+    assert!(
+        worst_depth <= tol,
+        "a detection on a renewed cache differs in depth by {worst_depth:e}"
     );
     if !tracking {
         assert_eq!(renewed, 0);
@@ -751,7 +776,7 @@ fn warm_against_full(
         assert_eq!(tracked + clear, 0);
     }
     assert!(worst <= tol, "warm and full detection differ by {worst:e}");
-    (clear, renewed)
+    (clear, renewed, detected)
 }
 
 #[test]

@@ -141,21 +141,17 @@ pub fn contact_pair_with(
     // a warm detection after a window leaves out the watched nodes whose certificate still
     // holds here (their allowance exceeds the motion since it was given: rule (d)); they
     // cannot hold an asperity, so the detection finds the same ones
-    let skip = prev_track
-        .as_ref()
-        .filter(|_| warm)
-        .and_then(|t| {
-            let d = cache.detection.as_ref()?;
-            certified_out(t, &d.kept, &rel, rad_a, rad_b)
-        });
+    let skip = prev_track.as_ref().filter(|_| warm).and_then(|t| {
+        let d = cache.detection.as_ref()?;
+        certified_out(t, &d.kept, &rel, rad_a, rad_b)
+    });
     let ds = detect(
         &sa,
         &sb,
         opts,
         link,
         scratch,
-        skip.as_ref()
-            .or(cache.detection.as_ref().map(|d| &d.kept)),
+        skip.as_ref().or(cache.detection.as_ref().map(|d| &d.kept)),
     );
     // the kept cells are planned from the second call of a pair near contact on (a single
     // call with a fresh cache does not pay for them)
@@ -428,10 +424,7 @@ fn certified_out(
     let (w, al) = (t.watch.as_ref()?, t.allow.as_ref()?);
     let moved = map_motion(&t.rotation, &t.shift, &rel.rot, &rel.shift, rad_a, rad_b);
     let ok = |ri: usize, j: &u32| {
-        al[ri].len() == w[ri].len()
-            && w[ri]
-                .binary_search(j)
-                .is_ok_and(|i| al[ri][i] > moved)
+        al[ri].len() == w[ri].len() && w[ri].binary_search(j).is_ok_and(|i| al[ri][i] > moved)
     };
     let out = [0, 1].map(|ri| {
         kept[ri]
