@@ -39,67 +39,101 @@ fn floor() -> Wall {
     }
 }
 
-/// A sphere of radius 1 on a plane, in three orientations of its grid (the cap at a pole of
-/// the quadrature, on its equator, in between): V_h against the cap π δ² (R − δ/3).
+/// The rotations (body → world) that put the cap of a body lying on the floor z = 0 at its
+/// wall quadrature's south pole, north pole and on its equator (the grid is fixed in the SH
+/// frame; `sh_to_body` turns it into the body frame), and 16 more spread over the sphere.
+fn grid_orientations(s: &RigidShape) -> [Vec<Matrix3<f64>>; 3] {
+    let m = s.sh_to_body().transpose();
+    let poles = vec![m, rot([1.0, 0.0, 0.0], PI) * m];
+    let equator = vec![
+        rot([1.0, 0.0, 0.0], PI / 2.0) * m,
+        rot([0.0, 1.0, 0.0], PI / 2.0) * m,
+    ];
+    // Fibonacci axes, golden-ratio angles
+    let others = (0..16)
+        .map(|i| {
+            let z = 1.0 - 2.0 * (i as f64 + 0.5) / 16.0;
+            let ph = 2.399_963_229_728_653 * i as f64;
+            let sz = (1.0 - z * z).sqrt();
+            rot(
+                [sz * ph.cos(), sz * ph.sin(), z],
+                0.3 + 2.0 * PI * ((0.618_034 * i as f64) % 1.0),
+            )
+        })
+        .collect();
+    [poles, equator, others]
+}
+
+/// A sphere of radius 1 on a plane with its cap at a pole of the wall quadrature (both poles:
+/// the grid's worst case), on its equator, and in 16 other orientations: V_h against the cap
+/// π δ² (R − δ/3), and the Hertz force through δ_eq against 4/3 E* √R δ^{3/2}.
 #[test]
 fn sphere_on_a_plane_is_the_cap() {
     let s = sphere(1.0);
     let q = WallQuadrature::of(&s);
     let v0 = 4.0 / 3.0 * PI;
     let dv = (q.enclosed_volume() - v0).abs() / v0;
-    eprintln!("grid {:?}: enclosed volume error {dv:.1e}", q.grid);
+    eprintln!(
+        "grid {:?}, {} elements: enclosed volume error {dv:.1e}",
+        q.grid,
+        q.len()
+    );
     assert!(dv <= 1e-12, "{dv:e}");
-    let rots = [
-        Matrix3::identity(),
-        rot([1.0, 0.0, 0.0], PI / 2.0),
-        rot([0.3, 0.7, 0.2], 1.1),
-    ];
-    for delta in [1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.3] {
+    let groups = grid_orientations(&s);
+    let model = ContactModel {
+        normal: NormalLaw::Hertz {
+            youngs: 1e6,
+            poisson: 0.25,
+        },
+        ..Default::default()
+    };
+    let es = NormalLaw::effective_modulus(1e6, 0.25);
+    eprintln!(
+        "δ/R | worst |V_h − cap|/cap: poles, equator, 16 others | worst Hertz force error: the same"
+    );
+    let mut fails = vec![];
+    for delta in [1e-3, 2e-3, 3e-3, 5e-3, 1e-2, 3e-2, 0.1, 0.3] {
         let exact = PI * delta * delta * (1.0 - delta / 3.0);
-        let mut worst = 0.0f64;
-        for r in &rots {
-            let o = floor().overlap(&q, &Vector3::new(0.0, 0.0, 1.0 - delta), r);
-            worst = worst.max((o.volume - exact).abs() / exact);
-        }
-        // Hertz through δ_eq = sqrt(V/(π R)): the force of a sphere on a plane to O(δ/R)
-        let model = ContactModel {
-            normal: NormalLaw::Hertz {
-                youngs: 1e6,
-                poisson: 0.25,
-            },
-            ..Default::default()
-        };
-        let r = floor().contact(
-            &s,
-            &q,
-            &Vector3::new(0.0, 0.0, 1.0 - delta),
-            &rots[2],
-            &Vector3::zeros(),
-            &Vector3::zeros(),
-            1.0,
-            &model,
-            1e-4,
-            &mut WallCache::default(),
-        );
-        let es = NormalLaw::effective_modulus(1e6, 0.25);
+        let x = Vector3::new(0.0, 0.0, 1.0 - delta);
+        let (mut worst, mut fe) = ([0.0f64; 3], [0.0f64; 3]);
         let hertz = 4.0 / 3.0 * es * delta.powf(1.5);
-        let fe = (r.force.z - hertz).abs() / hertz;
+        for (g, rs) in groups.iter().enumerate() {
+            for r in rs {
+                let o = floor().overlap(&q, &x, r);
+                worst[g] = worst[g].max((o.volume - exact).abs() / exact);
+                // Hertz through δ_eq = sqrt(V/(π R)): the force of a sphere on a plane to O(δ/R)
+                let c = floor().contact(
+                    &s,
+                    &q,
+                    &x,
+                    r,
+                    &Vector3::zeros(),
+                    &Vector3::zeros(),
+                    1.0,
+                    &model,
+                    1e-4,
+                    &mut WallCache::default(),
+                );
+                fe[g] = fe[g].max((c.force.z - hertz).abs() / hertz);
+            }
+        }
         eprintln!(
-            "δ/R = {delta:.0e}: worst |V_h − cap|/cap {worst:.2e}, Hertz force {fe:.2e}, |F_t|/F {:.1e}, |torque| {:.1e} F R",
-            r.force.xy().norm() / hertz,
-            r.torque.norm() / hertz
+            "{delta:.0e} | {:.2e} {:.2e} {:.2e} | {:.2e} {:.2e} {:.2e}",
+            worst[0], worst[1], worst[2], fe[0], fe[1], fe[2]
         );
-        // a cap of angular radius √(2δ) over ≤ 2 rings of the 64 (first ring θ = 0.037) when
-        // it sits on the grid's pole (rots[0]): 8.8 % at δ = 3e-3 — the body frame of the
-        // sphere is its SH frame since the mass moments come from the exact grid (dem-setup20);
-        // before, round-off axes turned the pole away and that case was never sampled
-        let bound = if delta < 5e-3 { 0.15 } else { 1.5e-2 };
-        assert!(worst <= bound, "δ/R = {delta}: V {worst:e}");
-        assert!(
-            fe <= 3.0 * bound + 0.6 * delta,
-            "δ/R = {delta}: force {fe:e}"
-        );
+        // the cap of angular radius √(2δ) is a few elements across at δ = 1e-3
+        let bound = if delta < 2e-3 { 0.15 } else { 1.5e-2 };
+        for g in 0..3 {
+            let name = ["pole", "equator", "others"][g];
+            if worst[g] > bound {
+                fails.push(format!("δ/R = {delta}, {name}: V {:e}", worst[g]));
+            }
+            if fe[g] > 3.0 * bound + 0.6 * delta {
+                fails.push(format!("δ/R = {delta}, {name}: force {:e}", fe[g]));
+            }
+        }
     }
+    assert!(fails.is_empty(), "{fails:#?}");
 }
 
 /// V_h(pose) of a real grain near a wall by central differences against the reported
