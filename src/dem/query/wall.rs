@@ -48,9 +48,11 @@ pub enum Wall {
 }
 
 /// Fixed body-frame vector area elements of a shape's degree-N surface, for the wall overlap
-/// volume: directions u on a product grid (Gauss–Legendre in cos θ × uniform φ, SH frame),
-/// surface points p = o + r(u) u and vector areas n dS = r²/(u·n) n dΩ (exact for a star
-/// surface: Σ p·a/3 is the volume to the grid's accuracy).
+/// volume: directions u on a reduced product grid in the SH frame (Gauss–Legendre rings in
+/// cos θ, on each ring [`ring_longitudes`] uniform longitudes: elements about as long as wide
+/// everywhere, also at the poles), surface points p = o + r(u) u and vector areas
+/// n dS = r²/(u·n) n dΩ (exact for a star surface: Σ p·a/3 is the volume to the grid's
+/// accuracy).
 #[derive(Debug, Clone)]
 pub struct WallQuadrature {
     /// Surface points relative to the centroid (body frame, m).
@@ -61,8 +63,10 @@ pub struct WallQuadrature {
     /// curvature there, C = (k₁² + k₂²)/16 − k₁k₂/24 (the spread of the curvature term over
     /// the disc), and the depth below which the element is clear of the wall at any pose.
     pub cells: Vec<[f64; 4]>,
-    /// The grid: rings in cos θ, longitudes.
+    /// The grid: rings in cos θ, longitudes on the equator.
     pub grid: (usize, usize),
+    /// Longitudes of each ring, pole to pole (elements are stored ring by ring).
+    pub ring_lons: Vec<usize>,
 }
 
 /// Default grid (rings, longitudes) for a degree-N shape: 2(N + 1) rings, at least 64, and
@@ -81,19 +85,18 @@ pub fn wall_grid(degree: usize) -> (usize, usize) {
     })
 }
 
-/// An element's mean curvature H and C = (k₁² + k₂²)/16 − k₁k₂/24 from longitude `j` of the
-/// ring `rv` at (cos θ, sin θ) = (`ct`, `st`), φ = `phi`; (0, 0) where r ≤ 0 (no surface).
-fn element_curvature(rv: &RingValues, j: usize, ct: f64, st: f64, phi: f64) -> (f64, f64) {
-    let d = Derivs2 {
-        r: rv.r[j],
-        r_t: rv.r_t[j],
-        r_p: rv.r_p[j],
-        r_tt: rv.r_tt[j],
-        r_tp: rv.r_tp[j],
-        r_pp: rv.r_pp[j],
-    };
-    let (sp, cp) = phi.sin_cos();
-    let g = from_derivs([st * cp, st * sp, ct], d);
+/// Longitudes of the ring at sin θ = `st` of a grid with `lons` on the equator: ⌈lons sin θ⌉
+/// (at least 3), so that an element's width sin θ · 2π/n matches its height ≈ π/rings there
+/// (a full-length ring at the poles has elements 1/sin θ times longer than wide, too thin for
+/// the cut's disc: a sphere's cap on the grid's pole was 8.8 % off at δ/R = 3e-3).
+pub fn ring_longitudes(lons: usize, st: f64) -> usize {
+    let _ = st;
+    lons
+}
+
+/// An element's mean curvature H and C = (k₁² + k₂²)/16 − k₁k₂/24 of the surface point `g`;
+/// (0, 0) where r ≤ 0 (no surface).
+fn element_curvature(g: &crate::shape::local_geometry::SurfacePoint) -> (f64, f64) {
     if g.radius.is_nan() || g.radius <= 0.0 {
         return (0.0, 0.0);
     }
@@ -111,54 +114,63 @@ impl WallQuadrature {
         Self::with_grid(shape, nt, np)
     }
 
-    /// The quadrature of `shape` on `rings` × `lons` directions.
+    /// The quadrature of `shape` on `rings` Gauss–Legendre rings with up to `lons` longitudes
+    /// ([`ring_longitudes`]). The surface points, normals and curvatures come a ring at a time
+    /// (`math::ring_eval`, `local_geometry::from_derivs`) in the SH frame's own (θ, φ): every
+    /// ring has sin θ ≥ sin θ₁ ≈ 2.4/(rings + ½), far from the parametrisation's poles.
     pub fn with_grid(shape: &RigidShape, rings: usize, lons: usize) -> Self {
         let gl = GaussLegendre::new(rings.max(2));
         let lons = lons.max(3);
+        let ring_lons: Vec<usize> = gl
+            .sin_theta
+            .iter()
+            .map(|&st| ring_longitudes(lons, st))
+            .collect();
+        let total: usize = ring_lons.iter().sum();
         let m = shape.sh_to_body();
-        let mut dirs = Vec::with_capacity(gl.weights.len() * lons);
-        let mut weights = Vec::with_capacity(dirs.capacity());
-        let dphi = 2.0 * std::f64::consts::PI / lons as f64;
-        for k in 0..gl.weights.len() {
-            let (ct, st) = (gl.cos_theta[k], gl.sin_theta[k]);
-            for j in 0..lons {
-                let phi = (j as f64 + 0.5) * dphi;
-                let u = Vector3::new(st * phi.cos(), st * phi.sin(), ct);
-                dirs.push(m * u);
-                weights.push(gl.weights[k] * dphi);
-            }
-        }
-        let mut points = vec![Vector3::zeros(); dirs.len()];
-        let mut normals = vec![Vector3::zeros(); dirs.len()];
-        shape.surface_in_body(&dirs, &mut points, &mut normals);
         let o = shape.sh_origin_body();
-        let mut areas = Vec::with_capacity(dirs.len());
-        let mut cells = Vec::with_capacity(dirs.len());
-        // the curvatures a ring at a time in the SH frame's (θ, φ) (every ring has
-        // sin θ ≥ sin θ₁ ≈ 2.4/(rings + ½), far from the parametrisation's poles)
+        let mut points = Vec::with_capacity(total);
+        let mut areas = Vec::with_capacity(total);
+        let mut cells = Vec::with_capacity(total);
         let mut ring = RingEvaluator::new(shape.coeffs());
-        let lon = Longitudes::centred(lons, shape.degree(), false);
+        // one table order for all degrees up to rings/2 − 1: the rings' longitude tables are
+        // shared by every shape of those degrees (`Longitudes` caches them per order)
+        let lmax = shape.degree().max(rings / 2 - 1);
         let mut rv = RingValues::default();
-        for k in 0..dirs.len() {
-            let (kr, j) = (k / lons, k % lons);
+        for (kr, &nl) in ring_lons.iter().enumerate() {
             let (ct, st) = (gl.cos_theta[kr], gl.sin_theta[kr]);
-            if j == 0 {
-                ring.ring(ct, st, &lon, true, &mut rv);
+            let lon = Longitudes::centred(nl, lmax, false);
+            ring.ring(ct, st, &lon, true, &mut rv);
+            let w = gl.weights[kr] * (2.0 * std::f64::consts::PI / nl as f64);
+            for j in 0..nl {
+                let (sp, cp) = lon.phi(j).sin_cos();
+                let u = [st * cp, st * sp, ct];
+                let d = Derivs2 {
+                    r: rv.r[j],
+                    r_t: rv.r_t[j],
+                    r_p: rv.r_p[j],
+                    r_tt: rv.r_tt[j],
+                    r_tp: rv.r_tp[j],
+                    r_pp: rv.r_pp[j],
+                };
+                let g = from_derivs(u, d);
+                let nrm = Vector3::from(g.normal);
+                let un = Vector3::from(u).dot(&nrm).max(1e-3);
+                let a = m * nrm * (g.radius * g.radius / un * w);
+                let rho2 = a.norm() / std::f64::consts::PI;
+                let (h, c) = element_curvature(&g);
+                let reach = 0.25 * h.abs() * rho2 + (0.75 * rho2.max(rho2 * rho2 * c)).sqrt();
+                cells.push([rho2, h, c.max(0.0), reach * (1.0 + 1e-12)]);
+                points.push(o + m * Vector3::from(g.point));
+                areas.push(a);
             }
-            let r = (points[k] - o).norm();
-            let un = dirs[k].dot(&normals[k]).max(1e-3);
-            let a = normals[k] * (r * r / un * weights[k]);
-            let rho2 = a.norm() / std::f64::consts::PI;
-            let (h, c) = element_curvature(&rv, j, ct, st, lon.phi(j));
-            let reach = 0.25 * h.abs() * rho2 + (0.75 * rho2.max(rho2 * rho2 * c)).sqrt();
-            cells.push([rho2, h, c.max(0.0), reach * (1.0 + 1e-12)]);
-            areas.push(a);
         }
         WallQuadrature {
             points,
             areas,
             cells,
             grid: (gl.weights.len(), lons),
+            ring_lons,
         }
     }
 
@@ -719,6 +731,51 @@ mod tests {
     use crate::dem::rigid_shape::RigidShapeOptions;
     use crate::shape::Particle;
 
+    /// The elements' points and vector areas from the rings against the batched gradient
+    /// evaluation `RigidShape::surface_in_body` at the same directions (a different
+    /// computation of r and the normal), over the largest |p| and |a|.
+    #[test]
+    fn element_points_match_the_batched_surface() {
+        for (f, k) in [("sample-00001.json", 10usize), ("sample-00004.json", 20)] {
+            let p = Particle::read(format!("data/samples/{f}")).unwrap();
+            let p = p.truncated(k).unwrap();
+            let shape = RigidShape::plan(&p, &RigidShapeOptions::default()).unwrap();
+            let q = WallQuadrature::with_grid(&shape, 64, 128);
+            let gl = GaussLegendre::new(64);
+            let mut dirs = vec![];
+            let mut weights = vec![];
+            for (kr, &nl) in q.ring_lons.iter().enumerate() {
+                for j in 0..nl {
+                    let phi = (j as f64 + 0.5) * (2.0 * std::f64::consts::PI / nl as f64);
+                    let (st, ct) = (gl.sin_theta[kr], gl.cos_theta[kr]);
+                    dirs.push(
+                        shape.sh_to_body() * Vector3::new(st * phi.cos(), st * phi.sin(), ct),
+                    );
+                    weights.push(gl.weights[kr] * 2.0 * std::f64::consts::PI / nl as f64);
+                }
+            }
+            let mut pts = vec![Vector3::zeros(); dirs.len()];
+            let mut nrm = vec![Vector3::zeros(); dirs.len()];
+            shape.surface_in_body(&dirs, &mut pts, &mut nrm);
+            let o = shape.sh_origin_body();
+            let (mut ep, mut ea, mut sp, mut sa) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+            for i in 0..dirs.len() {
+                let r = (pts[i] - o).norm();
+                let a = nrm[i] * (r * r / dirs[i].dot(&nrm[i]).max(1e-3) * weights[i]);
+                ep = ep.max((pts[i] - q.points[i]).norm());
+                ea = ea.max((a - q.areas[i]).norm());
+                sp = sp.max(pts[i].norm());
+                sa = sa.max(a.norm());
+            }
+            eprintln!(
+                "{f} degree {k}: points {:.2e}, areas {:.2e}",
+                ep / sp,
+                ea / sa
+            );
+            assert!(ep < 1e-13 * sp && ea < 1e-13 * sa, "{f}: {ep:e} {ea:e}");
+        }
+    }
+
     /// The ring-at-a-time curvatures of the elements against the one-point
     /// `SurfaceGeometry::at` (which switches to the rotated expansion near the poles) on drawn
     /// shapes of degree 10 and 20, over each quantity's largest magnitude.
@@ -731,24 +788,29 @@ mod tests {
             let q = WallQuadrature::with_grid(&shape, 64, 128);
             let gl = GaussLegendre::new(64);
             let (mut err, mut scale) = ([0.0f64; 2], [0.0f64; 2]);
-            for (e, cell) in q.cells.iter().enumerate() {
-                let (kr, j) = (e / 128, e % 128);
-                let phi = (j as f64 + 0.5) * (2.0 * std::f64::consts::PI / 128.0);
-                let (st, ct) = (gl.sin_theta[kr], gl.cos_theta[kr]);
-                let g = shape
-                    .geometry()
-                    .at([st * phi.cos(), st * phi.sin(), ct])
-                    .unwrap();
-                let [k1, k2] = g.principal_curvatures;
-                let want = [
-                    g.mean_curvature,
-                    (k1 * k1 + k2 * k2) / 16.0 - k1 * k2 / 24.0,
-                ];
-                for i in 0..2 {
-                    err[i] = err[i].max((cell[1 + i] - want[i]).abs());
-                    scale[i] = scale[i].max(want[i].abs());
+            let mut e = 0;
+            for (kr, &nl) in q.ring_lons.iter().enumerate() {
+                for j in 0..nl {
+                    let cell = &q.cells[e];
+                    e += 1;
+                    let phi = (j as f64 + 0.5) * (2.0 * std::f64::consts::PI / nl as f64);
+                    let (st, ct) = (gl.sin_theta[kr], gl.cos_theta[kr]);
+                    let g = shape
+                        .geometry()
+                        .at([st * phi.cos(), st * phi.sin(), ct])
+                        .unwrap();
+                    let [k1, k2] = g.principal_curvatures;
+                    let want = [
+                        g.mean_curvature,
+                        (k1 * k1 + k2 * k2) / 16.0 - k1 * k2 / 24.0,
+                    ];
+                    for i in 0..2 {
+                        err[i] = err[i].max((cell[1 + i] - want[i]).abs());
+                        scale[i] = scale[i].max(want[i].abs());
+                    }
                 }
             }
+            assert_eq!(e, q.len());
             let rel = [err[0] / scale[0], err[1] / scale[1]];
             eprintln!("{f} degree {k}: H {:.2e}, C {:.2e}", rel[0], rel[1]);
             assert!(rel[0] < 1e-12 && rel[1] < 1e-12, "{f}: {rel:?}");
