@@ -121,8 +121,15 @@ fn sphere_on_a_plane_is_the_cap() {
             "{delta:.0e} | {:.2e} {:.2e} {:.2e} | {:.2e} {:.2e} {:.2e}",
             worst[0], worst[1], worst[2], fe[0], fe[1], fe[2]
         );
-        // the cap of angular radius √(2δ) is a few elements across at δ = 1e-3
-        let bound = if delta < 2e-3 { 0.15 } else { 1.5e-2 };
+        // the cap of angular radius √(2δ) is 1.0 / 1.3 elements across at δ/R = 1e-3 / 2e-3
+        // (2e-3 is a new point: 1.6e-2 on the equator, 0.16 on the pole on 31f7a40)
+        let bound = if delta < 2e-3 {
+            0.15
+        } else if delta < 3e-3 {
+            6e-2
+        } else {
+            1.5e-2
+        };
         for g in 0..3 {
             let name = ["pole", "equator", "others"][g];
             if worst[g] > bound {
@@ -204,36 +211,40 @@ fn force_and_torque_are_the_gradient_of_the_wall_volume() {
 }
 
 /// A grain fully behind the wall: V_h is its volume (the divergence theorem on the elements),
-/// behind a plane and outside a drum; clear of the wall: 0.
+/// behind a plane and outside a drum, at degree 12 and 20; clear of the wall: 0.
 #[test]
 fn fully_behind_the_wall_is_the_volume() {
-    let s = plan(&grain(5, 12).scaled(1e-4));
-    let q = WallQuadrature::of(&s);
-    let rb = s.outer_radius();
-    let r0 = rot([0.2, 0.4, -1.0], 0.7);
-    let vol = s.volume();
-    let behind = floor().overlap(&q, &Vector3::new(0.0, 0.0, -1.5 * rb), &r0);
-    let drum = Wall::Cylinder {
-        point: Vector3::zeros(),
-        axis: Vector3::new(0.0, 0.0, 1.0),
-        radius: 3.0 * rb,
-        omega: 0.0,
-    };
-    let outside = drum.overlap(&q, &Vector3::new(4.5 * rb, 0.0, 0.0), &r0);
-    let clear = floor().overlap(&q, &Vector3::new(0.0, 0.0, 1.01 * rb), &r0);
-    let e = [
-        (behind.volume - vol).abs() / vol,
-        (outside.volume - vol).abs() / vol,
-    ];
-    eprintln!(
-        "behind the plane {:.1e}, outside the drum {:.1e} (grid {:?})",
-        e[0], e[1], q.grid
-    );
-    assert!(e[0] <= 1e-9 && e[1] <= 1e-9, "{e:?}");
-    assert_eq!(clear.volume, 0.0);
-    // a grain behind a plane is pushed out along its normal, with no torque about... its
-    // gradient is the wall's area of the section (zero: fully behind)
-    assert!(behind.grad_x.norm() <= 1e-9 * vol / rb);
+    for (gi, degree) in [(5usize, 12usize), (7, 20)] {
+        let s = plan(&grain(gi, degree).scaled(1e-4));
+        let q = WallQuadrature::of(&s);
+        let rb = s.outer_radius();
+        let r0 = rot([0.2, 0.4, -1.0], 0.7);
+        let vol = s.volume();
+        let behind = floor().overlap(&q, &Vector3::new(0.0, 0.0, -1.5 * rb), &r0);
+        let drum = Wall::Cylinder {
+            point: Vector3::zeros(),
+            axis: Vector3::new(0.0, 0.0, 1.0),
+            radius: 3.0 * rb,
+            omega: 0.0,
+        };
+        let outside = drum.overlap(&q, &Vector3::new(4.5 * rb, 0.0, 0.0), &r0);
+        let clear = floor().overlap(&q, &Vector3::new(0.0, 0.0, 1.01 * rb), &r0);
+        let e = [
+            (behind.volume - vol).abs() / vol,
+            (outside.volume - vol).abs() / vol,
+        ];
+        eprintln!(
+            "grain {gi} degree {degree}: behind the plane {:.1e}, outside the drum {:.1e} (grid {:?}, {} elements)",
+            e[0],
+            e[1],
+            q.grid,
+            q.len()
+        );
+        assert!(e[0] <= 1e-9 && e[1] <= 1e-9, "{e:?}");
+        assert_eq!(clear.volume, 0.0);
+        // fully behind: no section of the wall, so no push along its normal
+        assert!(behind.grad_x.norm() <= 1e-9 * vol / rb);
+    }
 }
 
 /// One run of [`grains_landing_flat_on_a_plane_close_the_ledger`]'s scene: (steps, steps with
@@ -368,9 +379,11 @@ material = "sand"
 /// total₀ and no step changes it by more than 2e-4 of it. The per-maximum wall law of
 /// session 8 fails this (maxima born and dying at full depth on a face nearly parallel to the
 /// wall). Control (session 11): spheres of the grains' mean radii landing the same way; the
-/// flat faces may cost at most 1.5× their ledger error (measured 1.35× at 0.05 and at the
-/// default 0.1, 1.50× at 0.25: the spheres themselves lose 2.4e-4 / 8.3e-4 / 5.7e-3, velocity
-/// Verlet's error of a damped Hertz impact; docs/simulation.md "Session 11: flat faces").
+/// flat faces may cost at most 1.5× their ledger error. The spheres land on their wall
+/// quadrature's pole; with the pole resolved (session 12, the reduced 72 × 144 grid) grains
+/// 3.26e-4, spheres 2.32e-4 at 0.05 (1.41×; 64 × 128 full, session 11: 3.21e-4 / 2.37e-4,
+/// 1.35×); the ratio moves with the grid (1.64–1.70× on reduced grids of 48, 64, 80, 96, 128
+/// rings: docs/contact.md "Walls").
 #[test]
 fn grains_landing_flat_on_a_plane_close_the_ledger() {
     let safety = std::env::var("WALL_SAFETY").unwrap_or("0.05".into());
@@ -552,4 +565,58 @@ fn wall_stiffness_sweep_is_the_design_for_a_sphere_and_more_for_a_grain() {
     );
     assert!((ratios[0] - 1.0).abs() <= 0.05, "{ratios:?}");
     assert!(ratios[1] >= 2.0, "{ratios:?}");
+}
+
+/// `max_wall_stiffness` (elements sorted by the depth they enter the band, directions in
+/// parallel) against the brute force it replaced: a full serial `Wall::overlap` per depth
+/// step, δ_s of Hertz in closed form (15 m v²/(16 E* √R*))^{2/5}, on MA165 grain 3
+/// (degree 10, E = 1e5, the flat test's stiffest) and a sphere, 24 directions.
+#[test]
+fn wall_stiffness_sweep_matches_the_brute_force() {
+    use shtool::dem::law::hertz_radius;
+    use shtool::dem::query::wall::{max_wall_stiffness, sweep_rotation, wall_law};
+    let (youngs, speed, nd) = (1e5, 1.0, 24);
+    let model = ContactModel {
+        normal: NormalLaw::Hertz {
+            youngs,
+            poisson: 0.25,
+        },
+        ..Default::default()
+    };
+    for s in [plan(&grain(3, 10).scaled(1e-4)), sphere(1.4e-3)] {
+        let q = WallQuadrature::of(&s);
+        let m = s.mass(2650.0);
+        let r = hertz_radius(s.mean_radius(), f64::INFINITY, 0.0);
+        let t0 = std::time::Instant::now();
+        let fast = max_wall_stiffness(&q, &model, m, r, speed, nd);
+        let t_fast = t0.elapsed().as_secs_f64();
+        let es = NormalLaw::effective_modulus(youngs, 0.25);
+        let ds = (15.0 * m * speed * speed / (16.0 * es * r.sqrt())).powf(0.4);
+        let (step, e_imp) = (ds / 30.0, 0.5 * m * speed * speed);
+        let reach = 2.0 * q.points.iter().map(|p| p.norm()).fold(0.0, f64::max);
+        let t0 = std::time::Instant::now();
+        let mut brute = 0.0f64;
+        for i in 0..nd {
+            let rot = sweep_rotation(i, nd);
+            let z0 = floor().overlap(&q, &Vector3::zeros(), &rot).max_depth;
+            let mut f0 = 0.0;
+            for j in 1.. {
+                let d = step * j as f64;
+                let o = floor().overlap(&q, &Vector3::new(0.0, 0.0, z0 - d), &rot);
+                let (f, u) = wall_law(&model, m, r, o.volume, o.grad_x.norm());
+                brute = brute.max((f - f0) / step);
+                f0 = f;
+                if u >= e_imp || d >= reach {
+                    break;
+                }
+            }
+        }
+        let t_brute = t0.elapsed().as_secs_f64();
+        let rel = (fast - brute).abs() / brute;
+        eprintln!(
+            "sweep {fast:.6e} N/m, brute force {brute:.6e} (rel {rel:.1e}); wall time {t_fast:.3} s against {t_brute:.3} s ({} elements, {nd} directions)",
+            q.len()
+        );
+        assert!(rel <= 1e-9, "{fast:e} vs {brute:e}");
+    }
 }

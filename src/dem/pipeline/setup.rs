@@ -466,6 +466,7 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
         let wall_materials: std::collections::BTreeSet<usize> =
             walls.iter().map(|(_, wm)| *wm).collect();
         let mut seen = std::collections::BTreeSet::new();
+        let mut jobs = vec![];
         for b in &inits {
             if !seen.insert((b.family, b.material)) {
                 continue;
@@ -476,14 +477,29 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
             let m = rep.shape.mass(scene.material[b.material].density);
             let r = crate::dem::law::hertz_radius(rep.shape.mean_radius(), f64::INFINITY, 0.0);
             for &wm in &wall_materials {
-                let model = &models[b.material * nmat + wm];
-                let k =
-                    super::wall::max_wall_stiffness(&rep.wall_quadrature, model, m, r, vref, nd);
-                if k > 0.0 {
-                    crit = crit.min(critical_time_step(k, 0.5 * m));
-                }
+                jobs.push((rep.clone(), m, r, b.material * nmat + wm));
             }
         }
+        // in parallel over the shapes (and their directions); the min is order-free
+        let k_crit = jobs
+            .par_iter()
+            .map(|(rep, m, r, mi)| {
+                let k = super::wall::max_wall_stiffness(
+                    &rep.wall_quadrature,
+                    &models[*mi],
+                    *m,
+                    *r,
+                    vref,
+                    nd,
+                );
+                if k > 0.0 {
+                    critical_time_step(k, 0.5 * m)
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .reduce(|| f64::INFINITY, f64::min);
+        crit = crit.min(k_crit);
     }
     let dt = match scene.simulation.dt {
         Dt::Seconds(dt) => {

@@ -69,8 +69,9 @@ pub struct WallQuadrature {
     pub ring_lons: Vec<usize>,
 }
 
-/// Default grid (rings, longitudes) for a degree-N shape: 2(N + 1) rings, at least 64, and
-/// twice as many longitudes; `SHTOOL_WALL_QUADRATURE=RINGS,LONS` overrides it (studies).
+/// Default grid (rings, longitudes on the equator) for a degree-N shape: 2(N + 1) rings, at
+/// least 72, and twice as many longitudes (72 × 144 reduced: 6812 elements up to degree 35);
+/// `SHTOOL_WALL_QUADRATURE=RINGS,LONS` overrides it (studies).
 pub fn wall_grid(degree: usize) -> (usize, usize) {
     static OVERRIDE: std::sync::OnceLock<Option<(usize, usize)>> = std::sync::OnceLock::new();
     let o = *OVERRIDE.get_or_init(|| {
@@ -80,18 +81,19 @@ pub fn wall_grid(degree: usize) -> (usize, usize) {
         (a >= 2 && b >= 3).then_some((a, b))
     });
     o.unwrap_or_else(|| {
-        let nt = (2 * (degree + 1)).max(64);
+        let nt = (2 * (degree + 1)).max(72);
         (nt, 2 * nt)
     })
 }
 
-/// Longitudes of the ring at sin θ = `st` of a grid with `lons` on the equator: ⌈lons sin θ⌉
-/// (at least 3), so that an element's width sin θ · 2π/n matches its height ≈ π/rings there
-/// (a full-length ring at the poles has elements 1/sin θ times longer than wide, too thin for
-/// the cut's disc: a sphere's cap on the grid's pole was 8.8 % off at δ/R = 3e-3).
+/// Longitudes of the ring at sin θ = `st` of a grid with `lons` on the equator:
+/// ⌈lons sin θ⌉ + 2 (at most `lons`), so that an element's width sin θ · 2π/n is about its
+/// height ≈ π/rings (a full-length ring near a pole has elements 1/sin θ times longer than
+/// wide, too thin for the cut's disc: a sphere's cap on the grid's pole was 8.8 % off at
+/// δ/R = 3e-3); the + 2 keeps the polar rings' Fourier sums exact enough for the surface's
+/// orders there (a fully submerged grain's volume to ≤ 1.3e-10 at degree 20, 4e-9 without).
 pub fn ring_longitudes(lons: usize, st: f64) -> usize {
-    let _ = st;
-    lons
+    ((lons as f64 * st).ceil() as usize + 2).min(lons)
 }
 
 /// An element's mean curvature H and C = (k₁² + k₂²)/16 − k₁k₂/24 of the surface point `g`;
@@ -652,8 +654,11 @@ fn debug_wall(o: &WallOverlap) {
 /// of `q` (mass `mass`, R* `radius`) pressed onto a plane along `directions` Fibonacci
 /// directions, from touch to the depth where U = ½ `mass` `speed`², over depth steps of
 /// δ_s/30 (δ_s: the sphere of R* at that energy, V = π R* δ²), with V and |∂V/∂x| of
-/// [`Wall::overlap`]. For the auto step of walled scenes (`simulation.wall_stiffness_directions`,
-/// off by default; docs/simulation.md, "Session 11: flat faces").
+/// [`Wall::overlap`] (the same terms, summed in another order). For the auto step of walled
+/// scenes (`simulation.wall_stiffness_directions`, off by default; docs/simulation.md,
+/// "Session 11: flat faces"). Per direction the elements are sorted once by the depth at
+/// which they enter the band, so a depth step visits only the elements in it; the directions
+/// run in parallel (rayon; the max does not depend on the order).
 pub fn max_wall_stiffness(
     q: &WallQuadrature,
     model: &ContactModel,
@@ -662,21 +667,10 @@ pub fn max_wall_stiffness(
     speed: f64,
     directions: usize,
 ) -> f64 {
-    use crate::dem::law::PatchInput;
+    use rayon::prelude::*;
     let pi = std::f64::consts::PI;
     let e_imp = 0.5 * mass * speed * speed;
-    let law = |v: f64, a: f64| {
-        let (f, _, u, _) = model.wall_elastic(&PatchInput {
-            penetration: (v.max(0.0) / (pi * radius)).sqrt(),
-            radius,
-            volume: v,
-            volume_gradient: a,
-            effective_mass: mass,
-            wall_volume: true,
-            ..Default::default()
-        });
-        (f, u)
-    };
+    let law = |v: f64, a: f64| wall_law(model, mass, radius, v, a);
     // δ_s of the sphere by bisection on U(π R* δ²)
     let (mut lo, mut hi) = (0.0f64, radius);
     while law(pi * radius * hi * hi, 2.0 * pi * radius * hi).1 < e_imp && hi < 1e3 * radius {
@@ -692,37 +686,76 @@ pub fn max_wall_stiffness(
     }
     let step = hi / 30.0;
     let reach = 2.0 * q.points.iter().map(|p| p.norm()).fold(0.0, f64::max);
-    let floor = Wall::Plane {
-        point: Vector3::zeros(),
-        normal: Vector3::z(),
-    };
     let n = directions.max(1);
-    let mut kmax = 0.0f64;
-    for i in 0..n {
-        let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
-        let phi = 2.399_963_229_728_653 * i as f64;
-        let s = (1.0 - z * z).max(0.0).sqrt();
-        let u = Vector3::new(s * phi.cos(), s * phi.sin(), z);
-        // the body turned so that u points down
-        let rot =
-            nalgebra::UnitQuaternion::rotation_between(&u, &(-Vector3::z())).unwrap_or_else(|| {
-                nalgebra::UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
-            });
-        let rot = *rot.to_rotation_matrix().matrix();
-        let z0 = floor.overlap(q, &Vector3::zeros(), &rot).max_depth;
-        let mut f0 = 0.0;
-        for j in 1.. {
-            let d = step * j as f64;
-            let o = floor.overlap(q, &Vector3::new(0.0, 0.0, z0 - d), &rot);
-            let (f, u) = law(o.volume, o.grad_x.norm());
-            kmax = kmax.max((f - f0) / step);
-            f0 = f;
-            if u >= e_imp || d >= reach {
-                break;
+    (0..n)
+        .into_par_iter()
+        .map_init(Vec::new, |buf: &mut Vec<(f64, f64, f64, f64, usize)>, i| {
+            // the body turned so that u points down: the wall's normal in the body frame is
+            // m = Rᵀ ẑ, and the element depths at centroid height s are −s − m·p
+            let m = sweep_rotation(i, n).transpose() * Vector3::z();
+            buf.clear();
+            let mut z0 = f64::NEG_INFINITY;
+            for (k, (p, a)) in q.points.iter().zip(&q.areas).enumerate() {
+                let h = -m.dot(p);
+                z0 = z0.max(h);
+                let ma = m.dot(a);
+                // in the band (overlap's test d > −reach) once s < reach + h
+                buf.push((q.cells[k][3] + h, h, ma, ma / a.norm(), k));
             }
-        }
-    }
-    kmax
+            buf.sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
+            let (mut kmax, mut f0, mut active) = (0.0f64, 0.0, 0usize);
+            for j in 1.. {
+                let d = step * j as f64;
+                let s = z0 - d;
+                while active < buf.len() && buf[active].0 > s {
+                    active += 1;
+                }
+                let (mut v, mut gs) = (0.0, 0.0);
+                for &(_, h, ma, mu, k) in &buf[..active] {
+                    let (sv, sd, _) = cut(h - s, mu, &q.cells[k]);
+                    v -= sv * ma;
+                    gs += sd * ma;
+                }
+                let (f, u) = law(v, gs.abs());
+                kmax = kmax.max((f - f0) / step);
+                f0 = f;
+                if u >= e_imp || d >= reach {
+                    break;
+                }
+            }
+            kmax
+        })
+        .reduce(|| 0.0, f64::max)
+}
+
+/// (force, energy) of the wall law `model` at overlap volume `v` and |∂V/∂x| = `a` for a body
+/// of `mass` and R* `radius` (`ContactModel::wall_elastic` through δ_eq = sqrt(V/(π R*))).
+pub fn wall_law(model: &ContactModel, mass: f64, radius: f64, v: f64, a: f64) -> (f64, f64) {
+    use crate::dem::law::PatchInput;
+    let (f, _, u, _) = model.wall_elastic(&PatchInput {
+        penetration: (v.max(0.0) / (std::f64::consts::PI * radius)).sqrt(),
+        radius,
+        volume: v,
+        volume_gradient: a,
+        effective_mass: mass,
+        wall_volume: true,
+        ..Default::default()
+    });
+    (f, u)
+}
+
+/// Rotation (body → world) of direction `i` of the `n` Fibonacci landing directions u of
+/// [`max_wall_stiffness`]: the one that turns u onto −ẑ.
+pub fn sweep_rotation(i: usize, n: usize) -> Matrix3<f64> {
+    let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+    let phi = 2.399_963_229_728_653 * i as f64;
+    let s = (1.0 - z * z).max(0.0).sqrt();
+    let u = Vector3::new(s * phi.cos(), s * phi.sin(), z);
+    let rot =
+        nalgebra::UnitQuaternion::rotation_between(&u, &(-Vector3::z())).unwrap_or_else(|| {
+            nalgebra::UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
+        });
+    *rot.to_rotation_matrix().matrix()
 }
 
 #[cfg(test)]
