@@ -137,7 +137,7 @@ impl WallQuadrature {
         let mut ring = RingEvaluator::new(shape.coeffs());
         // one table order for all degrees up to rings/2 − 1: the rings' longitude tables are
         // shared by every shape of those degrees (`Longitudes` caches them per order)
-        let lmax = shape.degree().max(rings / 2 - 1);
+        let lmax = shape.degree().max(gl.weights.len() / 2 - 1);
         let mut rv = RingValues::default();
         for (kr, &nl) in ring_lons.iter().enumerate() {
             let (ct, st) = (gl.cos_theta[kr], gl.sin_theta[kr]);
@@ -657,7 +657,8 @@ fn debug_wall(o: &WallOverlap) {
 /// [`Wall::overlap`] (the same terms, summed in another order). For the auto step of walled
 /// scenes (`simulation.wall_stiffness_directions`, off by default; docs/simulation.md,
 /// "Session 11: flat faces"). Per direction the elements are sorted once by the depth at
-/// which they enter the band, so a depth step visits only the elements in it; the directions
+/// which they enter the band; a depth step visits only the elements between entry and
+/// submersion (the submerged ones are two running sums: their S is the depth); the directions
 /// run in parallel (rayon; the max does not depend on the order).
 pub fn max_wall_stiffness(
     q: &WallQuadrature,
@@ -689,43 +690,95 @@ pub fn max_wall_stiffness(
     let n = directions.max(1);
     (0..n)
         .into_par_iter()
-        .map_init(Vec::new, |buf: &mut Vec<(f64, f64, f64, f64, usize)>, i| {
-            // the body turned so that u points down: the wall's normal in the body frame is
-            // m = Rᵀ ẑ, and the element depths at centroid height s are −s − m·p
-            let m = sweep_rotation(i, n).transpose() * Vector3::z();
-            buf.clear();
-            let mut z0 = f64::NEG_INFINITY;
-            for (k, (p, a)) in q.points.iter().zip(&q.areas).enumerate() {
-                let h = -m.dot(p);
-                z0 = z0.max(h);
-                let ma = m.dot(a);
-                // in the band (overlap's test d > −reach) once s < reach + h
-                buf.push((q.cells[k][3] + h, h, ma, ma / a.norm(), k));
-            }
-            buf.sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
-            let (mut kmax, mut f0, mut active) = (0.0f64, 0.0, 0usize);
-            for j in 1.. {
-                let d = step * j as f64;
-                let s = z0 - d;
-                while active < buf.len() && buf[active].0 > s {
-                    active += 1;
+        .map_init(
+            || (Vec::new(), Vec::new()),
+            |(buf, band): &mut (Vec<(f64, f64, f64, f64, usize)>, Vec<Banded>), i| {
+                // the body turned so that u points down: the wall's normal in the body frame is
+                // m = Rᵀ ẑ; at depth d past first touch an element is at depth h + d, h = −m·p − z₀
+                let m = sweep_rotation(i, n).transpose() * Vector3::z();
+                let z0 = q
+                    .points
+                    .iter()
+                    .map(|p| -m.dot(p))
+                    .fold(f64::NEG_INFINITY, f64::max);
+                buf.clear();
+                for (k, (p, a)) in q.points.iter().zip(&q.areas).enumerate() {
+                    let h = -m.dot(p) - z0;
+                    let ma = m.dot(a);
+                    // in the band (overlap's test: depth > −reach) once d > −reach − h
+                    buf.push((-q.cells[k][3] - h, h, ma, ma / a.norm(), k));
                 }
-                let (mut v, mut gs) = (0.0, 0.0);
-                for &(_, h, ma, mu, k) in &buf[..active] {
-                    let (sv, sd, _) = cut(h - s, mu, &q.cells[k]);
-                    v -= sv * ma;
-                    gs += sd * ma;
+                buf.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+                band.clear();
+                let (mut kmax, mut f0, mut next) = (0.0f64, 0.0, 0usize);
+                // submerged elements (S = depth, ∂S/∂d = 1): Σ h (m·a) and Σ m·a
+                let (mut sub_h, mut sub_a) = (0.0, 0.0);
+                for j in 1.. {
+                    let d = step * j as f64;
+                    while next < buf.len() && buf[next].0 < d {
+                        let (_, h, ma, mu, k) = buf[next];
+                        band.push(Banded {
+                            h,
+                            ma,
+                            mu,
+                            k,
+                            deep: submerged_depth(mu, &q.cells[k]),
+                        });
+                        next += 1;
+                    }
+                    let (mut v, mut gs) = (0.0, 0.0);
+                    let mut e = 0;
+                    while e < band.len() {
+                        let b = band[e];
+                        if b.h + d > b.deep {
+                            sub_h += b.h * b.ma;
+                            sub_a += b.ma;
+                            band.swap_remove(e);
+                            continue;
+                        }
+                        let (sv, sd, _) = cut(b.h + d, b.mu, &q.cells[b.k]);
+                        v -= sv * b.ma;
+                        gs += sd * b.ma;
+                        e += 1;
+                    }
+                    v -= sub_h + d * sub_a;
+                    gs += sub_a;
+                    let (f, u) = law(v, gs.abs());
+                    kmax = kmax.max((f - f0) / step);
+                    f0 = f;
+                    if u >= e_imp || d >= reach {
+                        break;
+                    }
                 }
-                let (f, u) = law(v, gs.abs());
-                kmax = kmax.max((f - f0) / step);
-                f0 = f;
-                if u >= e_imp || d >= reach {
-                    break;
-                }
-            }
-            kmax
-        })
+                kmax
+            },
+        )
         .reduce(|| 0.0, f64::max)
+}
+
+/// An element in the sweep's band: depth offset h, m·a, μ, index, and the depth past which
+/// its cut is the point value ([`submerged_depth`]).
+#[derive(Debug, Clone, Copy)]
+struct Banded {
+    h: f64,
+    ma: f64,
+    mu: f64,
+    k: usize,
+    deep: f64,
+}
+
+/// The depth past which [`cut`] of an element (cosine `mu` with the wall normal) is the point
+/// value S = d, ∂S/∂d = 1 (to round-off): the blend's u = (d̄ − ε)/ρ ≥ 1, or d̄ > 0 for an
+/// element with no spread.
+fn submerged_depth(mu: f64, cell: &[f64; 4]) -> f64 {
+    let [rho2, h, c, _] = *cell;
+    let ddb = 0.25 * h * rho2;
+    let e2 = 0.75 * ((1.0 - mu * mu) * rho2 + mu * mu * rho2 * rho2 * c);
+    if e2 > 1e-30 * rho2 {
+        e2.sqrt() + rho2.sqrt() - mu * ddb
+    } else {
+        -mu * ddb
+    }
 }
 
 /// (force, energy) of the wall law `model` at overlap volume `v` and |∂V/∂x| = `a` for a body
