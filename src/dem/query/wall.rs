@@ -692,7 +692,7 @@ pub fn max_wall_stiffness(
         .into_par_iter()
         .map_init(
             || (Vec::new(), Vec::new()),
-            |(buf, band): &mut (Vec<(f64, f64, f64, f64, usize)>, Vec<Banded>), i| {
+            |(buf, band): &mut (Vec<Entry>, Vec<Banded>), i| {
                 // the body turned so that u points down: the wall's normal in the body frame is
                 // m = Rᵀ ẑ; at depth d past first touch an element is at depth h + d, h = −m·p − z₀
                 let m = sweep_rotation(i, n).transpose() * Vector3::z();
@@ -755,6 +755,9 @@ pub fn max_wall_stiffness(
         )
         .reduce(|| 0.0, f64::max)
 }
+
+/// An element of the sweep in its order of entry: (entry depth, h, m·a, μ, index).
+type Entry = (f64, f64, f64, f64, usize);
 
 /// An element in the sweep's band: depth offset h, m·a, μ, index, and the depth past which
 /// its cut is the point value ([`submerged_depth`]).
