@@ -280,7 +280,10 @@ fn eval_into(
 /// overlaps are deep: 96636ac gained +1.98e-2 of total₀ at worst, with one-row spikes of
 /// ±2.2e-2 where `regroup` split one overlap into two single-role contacts for a step
 /// (docs/simulation.md, "The ledger on 60 grains"). One chaotic trajectory: a bound on it,
-/// not a rate.
+/// not a rate. The same events on another trajectory (session 12's wall grid, which moves
+/// the grains' wall landings) gave +4.61e-3 worst (rows 2.02e-3) against −3.75e-3 (1.27e-3)
+/// before it: the worst bound leaves room for that spread (still 3.3× below the bug's), the
+/// row bound catches the split spikes.
 #[test]
 fn elastic_settle_60_has_no_split_spikes() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -309,7 +312,7 @@ fn elastic_settle_60_has_no_split_spikes() {
     );
     assert_eq!(total.len(), 1001);
     assert!(
-        worst <= 4e-3,
+        worst <= 6e-3,
         "worst ledger error {worst:e} (96636ac: 1.98e-2)"
     );
     assert!(
