@@ -827,6 +827,27 @@ pub struct Node {
     pub ball_radius: f64,
 }
 
+/// A node's covering ball alone ([`Node::ball_centre`], [`Node::ball_radius`], the same f64
+/// values): the cap tests scan these, 32 bytes a node instead of a whole [`Node`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(32))]
+pub struct Ball {
+    /// Centre (SH frame).
+    pub centre: [f64; 3],
+    /// Radius.
+    pub radius: f64,
+}
+
+impl Ball {
+    /// The ball of `n`.
+    pub fn of(n: &Node) -> Self {
+        Ball {
+            centre: n.ball_centre,
+            radius: n.ball_radius,
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy)]
 struct Ring {
     count: u32,
@@ -846,6 +867,8 @@ pub struct NodeSet {
     slots: Vec<[u32; 2]>,
     /// The nodes, ring by ring (a base node followed by its NINT extras).
     pub nodes: Vec<Node>,
+    /// `balls[j]` = the ball of `nodes[j]` ([`NodeSet::balls`]); made with the nodes.
+    balls: Vec<Ball>,
 }
 
 impl NodeSet {
@@ -942,6 +965,7 @@ impl NodeSet {
         }
         let mut nodes = Vec::with_capacity(cells.len());
         make_nodes(ev, &cells, b, map, |_, n| nodes.push(n));
+        let balls = nodes.iter().map(Ball::of).collect();
         NodeSet {
             equator_points: np,
             spacing: dp,
@@ -949,7 +973,15 @@ impl NodeSet {
             rings,
             slots,
             nodes,
+            balls,
         }
+    }
+
+    /// The nodes' covering balls, in the order of [`NodeSet::nodes`] (same values).
+    #[inline]
+    pub fn balls(&self) -> &[Ball] {
+        debug_assert_eq!(self.balls.len(), self.nodes.len());
+        &self.balls
     }
 
     /// Number of nodes.

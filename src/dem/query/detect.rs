@@ -2,6 +2,7 @@
 //! levels, the kept nodes, refinement of unresolved top-level cells, asperities.
 
 use super::*;
+use crate::dem::nodes::NodeSet;
 
 /// A body seen from the pair: its SH frame in the world and the map into the other's SH frame.
 pub(super) struct Side<'s> {
@@ -250,31 +251,35 @@ pub(super) fn cap_clear(map: &RadialMap, q: &Vector3<f64>, rho: f64) -> bool {
     d - rho > map.max_over_cap_sin_len(&[q.x, q.y, q.z], d, rho / d) * (1.0 + 1e-12)
 }
 
-/// [`cap_clear`] of the balls of `nodes` (`(tag, node)`; centre in my SH frame, radius the
-/// node's ball radius + `margin`) against `map`, eight at a time: every table index first,
-/// then the loads (independent cache misses overlap). `f(tag, node)` for each ball NOT
-/// cleared, in order; the verdicts are [`cap_clear`]'s, bit for bit.
+/// [`cap_clear`] of the balls of `set` (`(tag, j)`: node `j`, read from the compact
+/// [`NodeSet::balls`]; centre in my SH frame, radius the ball radius + `margin`) against `map`,
+/// eight at a time: every table index first, then the loads (independent cache misses
+/// overlap). `f(tag, &set.nodes[j])` for each ball NOT cleared, in order; the verdicts are
+/// [`cap_clear`]'s, bit for bit.
 #[inline]
 pub(super) fn for_each_uncleared<'n>(
     ro: &Role,
     map: &RadialMap,
     margin: f64,
-    nodes: impl Iterator<Item = (u32, &'n Node)>,
+    set: &'n NodeSet,
+    items: impl Iterator<Item = (u32, u32)>,
     mut f: impl FnMut(u32, &'n Node),
 ) {
     let reach = map.max() * (1.0 + 1e-12);
-    let mut buf: [Option<(u32, &'n Node)>; 8] = [None; 8];
+    let balls = set.balls();
+    let nodes = &set.nodes;
+    let mut buf = [(0u32, 0u32); 8];
     let mut len = 0;
-    let mut flush = |buf: &[Option<(u32, &'n Node)>]| {
+    let mut flush = |buf: &[(u32, u32)]| {
         // NONE: cleared or refused without a load; GLOBAL: the global bound (fails here)
         const NONE: usize = usize::MAX;
         let mut slot = [NONE; 8];
         let mut gap = [0.0; 8];
         let mut clear = [false; 8];
-        for (k, e) in buf.iter().enumerate() {
-            let n = e.expect("filled").1;
-            let q = ro.to_other(&Vector3::from(n.ball_centre));
-            let rho = n.ball_radius + margin;
+        for (k, &(_, j)) in buf.iter().enumerate() {
+            let b = &balls[j as usize];
+            let q = ro.to_other(&Vector3::from(b.centre));
+            let rho = b.radius + margin;
             let d = q.norm();
             if d <= rho {
                 continue;
@@ -288,18 +293,17 @@ pub(super) fn for_each_uncleared<'n>(
                 slot[k] = i;
             }
         }
-        for (k, e) in buf.iter().enumerate() {
+        for (k, &(tag, j)) in buf.iter().enumerate() {
             if slot[k] != NONE {
                 clear[k] = gap[k] > map.cap_at(slot[k]) * (1.0 + 1e-12);
             }
             if !clear[k] {
-                let (tag, n) = e.expect("filled");
-                f(tag, n);
+                f(tag, &nodes[j as usize]);
             }
         }
     };
-    for item in nodes {
-        buf[len] = Some(item);
+    for item in items {
+        buf[len] = item;
         len += 1;
         if len == 8 {
             flush(&buf);
@@ -388,17 +392,17 @@ pub(super) fn detect(
             scratch.cand.clear();
             match prev_level {
                 None if warm.is_some() => {
-                    let nodes = &my_level.nodes.nodes;
-                    let warm = warm.expect("warm")[ri].iter();
+                    let set = &my_level.nodes;
+                    let items = warm.expect("warm")[ri].iter().map(|&j| (j, j));
                     let cand = &mut scratch.cand;
-                    let items = warm.map(|&j| (j, &nodes[j as usize]));
-                    for_each_uncleared(ro, omap, 0.0, items, |_, n| cand.push(cand_of(n)));
+                    for_each_uncleared(ro, omap, 0.0, set, items, |_, n| cand.push(cand_of(n)));
                 }
                 None => {
                     // the lens: nodes whose ball reaches the other's bounding sphere
-                    let items = my_level.nodes.nodes.iter().map(|n| (0, n));
+                    let set = &my_level.nodes;
+                    let items = (0..set.len() as u32).map(|j| (0, j));
                     let cand = &mut scratch.cand;
-                    for_each_uncleared(ro, omap, 0.0, items, |_, n| cand.push(cand_of(n)));
+                    for_each_uncleared(ro, omap, 0.0, set, items, |_, n| cand.push(cand_of(n)));
                 }
                 Some(p) if p == lm => {
                     std::mem::swap(&mut scratch.cand, &mut scratch.keep[ri]);
@@ -410,10 +414,10 @@ pub(super) fn detect(
                         my_level.nodes.for_each_meeting(&k.cell, |j| {
                             if scratch.stamps[j] != ep {
                                 scratch.stamps[j] = ep;
-                                let n = &my_level.nodes.nodes[j];
-                                let q = ro.to_other(&Vector3::from(n.ball_centre));
-                                if !cap_clear(omap, &q, n.ball_radius) {
-                                    scratch.cand.push(cand_of(n));
+                                let b = &my_level.nodes.balls()[j];
+                                let q = ro.to_other(&Vector3::from(b.centre));
+                                if !cap_clear(omap, &q, b.radius) {
+                                    scratch.cand.push(cand_of(&my_level.nodes.nodes[j]));
                                 }
                             }
                         });
@@ -476,9 +480,10 @@ pub(super) fn kept_nodes(sa: &Side, sb: &Side, margin: f64) -> [Vec<u32>; 2] {
     let mut out = [Vec::new(), Vec::new()];
     for (ri, ro) in [&ra, &rb].into_iter().enumerate() {
         let omap = &ro.other.shape.top().map;
-        let items = (0u32..).zip(&ro.me.shape.top().nodes.nodes);
+        let set = &ro.me.shape.top().nodes;
+        let items = (0..set.len() as u32).map(|j| (j, j));
         let o = &mut out[ri];
-        for_each_uncleared(ro, omap, margin, items, |j, _| o.push(j));
+        for_each_uncleared(ro, omap, margin, set, items, |j, _| o.push(j));
     }
     out
 }
@@ -614,8 +619,9 @@ mod tests {
                 for margin in [0.0, 1e-3 * r, 3e-2 * r] {
                     for take in [nodes.len(), 13] {
                         let mut got = Vec::new();
-                        let items = (0u32..).zip(nodes).take(take);
-                        for_each_uncleared(&ro, omap, margin, items, |j, _| got.push(j));
+                        let set = &shape.top().nodes;
+                        let items = (0..set.len() as u32).map(|j| (j, j)).take(take);
+                        for_each_uncleared(&ro, omap, margin, set, items, |j, _| got.push(j));
                         let want: Vec<u32> = (0u32..)
                             .zip(nodes)
                             .take(take)

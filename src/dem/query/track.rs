@@ -155,16 +155,16 @@ pub(super) fn track_safe(
     let retest = 0.5 * mu;
     cands.clear();
     owner.clear();
-    let nodes = &me.top().nodes.nodes;
+    let set = &me.top().nodes;
     let items = watch.iter().zip(allow.iter_mut()).enumerate();
     let items = items.filter_map(|(i, (&j, a))| {
         if *a >= retest {
             return None;
         }
         *a = mu;
-        Some((i as u32, &nodes[j as usize]))
+        Some((i as u32, j))
     });
-    for_each_uncleared(ro, omap, mu, items, |i, n| {
+    for_each_uncleared(ro, omap, mu, set, items, |i, n| {
         cands.push(cand_of(n));
         owner.push(i);
     });
