@@ -591,6 +591,30 @@ mod tests {
     use crate::shape::Particle;
     use nalgebra::UnitQuaternion;
 
+    /// Every level's compact ball array is its nodes' balls, same order, same bits, 32 bytes
+    /// each on a 32-byte boundary (one cache line per ball).
+    #[test]
+    fn node_balls_are_the_nodes_balls() {
+        let p = Particle::read("data/samples/sample-00001.json").unwrap();
+        let p = p.truncated(6).unwrap();
+        let shape = RigidShape::plan(&p, &RigidShapeOptions::default()).unwrap();
+        assert_eq!(std::mem::size_of::<crate::dem::nodes::Ball>(), 32);
+        assert_eq!(std::mem::align_of::<crate::dem::nodes::Ball>(), 32);
+        let mut total = 0;
+        for level in shape.levels() {
+            let set = &level.nodes;
+            assert_eq!(set.balls().len(), set.nodes.len());
+            for (b, n) in set.balls().iter().zip(&set.nodes) {
+                for i in 0..3 {
+                    assert_eq!(b.centre[i].to_bits(), n.ball_centre[i].to_bits());
+                }
+                assert_eq!(b.radius.to_bits(), n.ball_radius.to_bits());
+            }
+            total += set.len();
+        }
+        assert!(total > 100, "{total} nodes");
+    }
+
     /// The batched cap tests give `cap_clear`'s verdict for every node, in order, at poses from
     /// overlapping to apart, with and without a margin (also partial last batches).
     #[test]
