@@ -29,7 +29,7 @@ echo "== 6. sample 100 particles from the ma165 fingerprint and compare them wit
 $st sample --fingerprint data/ma165-fingerprint.json -n 100 --seed 7 -o "$out/samples" --force
 $st compare-populations "$out/samples" --against data/samples --plot "$out/compare.svg" --force
 echo "== 7. r and its gradient of the analytic ellipsoid (semi-axes 1, 2, 5 mm) at 50 directions"
-$st info data/ellipsoid-1-2-5.json | head -6
+$st info data/ellipsoid-1-2-5.json > "$out/ellipsoid-info.txt"; head -6 "$out/ellipsoid-info.txt"
 $st eval data/ellipsoid-1-2-5.json --directions data/directions.csv -o "$out/ellipsoid-eval.csv" --force
 head -3 "$out/ellipsoid-eval.csv"
 echo "== 8. the engine's speed on this machine"

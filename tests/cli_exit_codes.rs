@@ -464,3 +464,33 @@ fn a_failed_check_exits_4() {
     );
     assert!(lenient.is_file());
 }
+
+/// A reader of stdout that goes away (`shtool info … | head`) ends the process by SIGPIPE, as
+/// for C tools, not by a panic in `println!` (exit 101; the main job's `| head -6` hit it).
+/// The pipe is closed before shtool writes, so the first write always meets a closed pipe.
+#[cfg(unix)]
+#[test]
+fn closed_stdout_ends_by_sigpipe_not_a_panic() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::{Command, Stdio};
+    let f = repo("data/ellipsoid-1-2-5.json");
+    let args: Vec<&str> = std::iter::once("info")
+        .chain(std::iter::repeat_n(f.as_str(), 400))
+        .collect();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_shtool"))
+        .args(&args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run shtool");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("wait for shtool");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "panic on a closed stdout: {err}");
+    assert_eq!(
+        out.status.signal(),
+        Some(13),
+        "not ended by SIGPIPE: {:?}, stderr {err}",
+        out.status
+    );
+}
