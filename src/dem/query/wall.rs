@@ -819,18 +819,35 @@ mod tests {
     use super::*;
     use crate::dem::rigid_shape::RigidShapeOptions;
     use crate::shape::Particle;
+    use std::sync::Arc;
+
+    /// Two drawn shapes (degree 10 and 20, `data/samples`), planned, with their wall quadrature
+    /// on 64 rings × 128 longitudes and its Gauss–Legendre rule.
+    fn drawn_quadratures() -> Vec<(
+        &'static str,
+        usize,
+        Arc<RigidShape>,
+        WallQuadrature,
+        GaussLegendre,
+    )> {
+        [("sample-00001.json", 10usize), ("sample-00004.json", 20)]
+            .into_iter()
+            .map(|(f, k)| {
+                let p = Particle::read(format!("data/samples/{f}")).unwrap();
+                let p = p.truncated(k).unwrap();
+                let shape = RigidShape::plan(&p, &RigidShapeOptions::default()).unwrap();
+                let q = WallQuadrature::with_grid(&shape, 64, 128);
+                (f, k, shape, q, GaussLegendre::new(64))
+            })
+            .collect()
+    }
 
     /// The elements' points and vector areas from the rings against the batched gradient
     /// evaluation `RigidShape::surface_in_body` at the same directions (a different
     /// computation of r and the normal), over the largest |p| and |a|.
     #[test]
     fn element_points_match_the_batched_surface() {
-        for (f, k) in [("sample-00001.json", 10usize), ("sample-00004.json", 20)] {
-            let p = Particle::read(format!("data/samples/{f}")).unwrap();
-            let p = p.truncated(k).unwrap();
-            let shape = RigidShape::plan(&p, &RigidShapeOptions::default()).unwrap();
-            let q = WallQuadrature::with_grid(&shape, 64, 128);
-            let gl = GaussLegendre::new(64);
+        for (f, k, shape, q, gl) in drawn_quadratures() {
             let mut dirs = vec![];
             let mut weights = vec![];
             for (kr, &nl) in q.ring_lons.iter().enumerate() {
@@ -870,12 +887,7 @@ mod tests {
     /// shapes of degree 10 and 20, over each quantity's largest magnitude.
     #[test]
     fn element_curvatures_match_the_one_point_geometry() {
-        for (f, k) in [("sample-00001.json", 10usize), ("sample-00004.json", 20)] {
-            let p = Particle::read(format!("data/samples/{f}")).unwrap();
-            let p = p.truncated(k).unwrap();
-            let shape = RigidShape::plan(&p, &RigidShapeOptions::default()).unwrap();
-            let q = WallQuadrature::with_grid(&shape, 64, 128);
-            let gl = GaussLegendre::new(64);
+        for (f, k, shape, q, gl) in drawn_quadratures() {
             let (mut err, mut scale) = ([0.0f64; 2], [0.0f64; 2]);
             let mut e = 0;
             for (kr, &nl) in q.ring_lons.iter().enumerate() {
