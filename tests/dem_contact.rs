@@ -969,3 +969,51 @@ fn degree_30_force_does_not_depend_on_the_density() {
         "degree-30 force depends on the density: {worst:e}"
     );
 }
+
+/// `plan_first_call` (what the simulator sets): a pair's first call plans its kept cells and
+/// window, so the second call, at the same pose, is tracked and gives the first call's
+/// force; without it (the default, for single calls) the second call is a detection.
+#[test]
+fn plan_first_call_makes_the_second_call_tracked() {
+    let (a, b) = (sphere(1.0, 24), sphere(0.8, 24));
+    let model = hertz_with_friction(0.25, 1.0);
+    let (pa, pb) = (
+        Pose::identity(),
+        Pose::new(Vector3::new(1.79, 0.0, 0.0), Pose::identity().rotation),
+    );
+    let mut counts = vec![];
+    for plan_first_call in [false, true] {
+        let opts = DetectOptions {
+            plan_first_call,
+            ..Default::default()
+        };
+        let (mut cache, mut scratch) = (PairCache::default(), ContactScratch::default());
+        let mut call = || {
+            contact_pair_with(
+                &a,
+                &state(pa),
+                &b,
+                &state(pb),
+                &model,
+                0.0,
+                &mut cache,
+                &mut scratch,
+                &opts,
+            )
+            .unwrap()
+        };
+        let (first, second) = (call(), call());
+        assert!(first.in_contact && !first.tracked);
+        let (f1, f2) = (
+            first.patches[0].normal_force,
+            second.patches[0].normal_force,
+        );
+        assert!((f1 - f2).abs() <= 1e-9 * f1.abs(), "{f1} against {f2}");
+        counts.push(second.tracked);
+    }
+    assert_eq!(
+        counts,
+        [false, true],
+        "second call tracked (default, plan_first_call)"
+    );
+}

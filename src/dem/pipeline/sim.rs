@@ -21,7 +21,9 @@ use super::wall::{Wall, WallCache, WallQuadrature, WallResult};
 use crate::dem::law::lj_pair::LjPair;
 use crate::dem::law::{ContactModel, NormalLaw, hertz_stiffness};
 use crate::dem::pose::Pose;
-use crate::dem::query::{BodyState, ContactScratch, PairCache, PairResult, contact_pair};
+use crate::dem::query::{
+    BodyState, ContactScratch, DetectOptions, PairCache, PairResult, contact_pair_with,
+};
 use crate::dem::rigid_shape::{RigidShape, RigidShapeOptions};
 use crate::shape::Particle;
 use nalgebra::{Matrix3, Vector3};
@@ -684,6 +686,13 @@ impl Simulation {
         let bodies = &self.bodies;
         let settings = &self.settings;
         let cs_ref = &cs;
+        // every pair is called again next step: its first call (the set-up's force
+        // evaluation, a new pair) plans its kept cells and window, so its next call is tracked
+        let detect = DetectOptions {
+            plan_first_call: true,
+            ..Default::default()
+        };
+        let detect = &detect;
         self.in_pool(|| {
             slots.par_iter_mut().zip(keys.par_iter()).for_each_init(
                 ContactScratch::default,
@@ -694,7 +703,7 @@ impl Simulation {
                     if let Some(pb) = &periodic {
                         sj.pose.position += image_shift(pb, &cs_ref[i as usize].0, &sj);
                     }
-                    let r = contact_pair(
+                    let r = contact_pair_with(
                         &bi.contact.shape,
                         &cs_ref[i as usize].0,
                         &bj.contact.shape,
@@ -703,6 +712,7 @@ impl Simulation {
                         dt,
                         &mut slot.cache,
                         scratch,
+                        detect,
                     );
                     slot.result = Some(r.map_err(|e| e.to_string()));
                 },

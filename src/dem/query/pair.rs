@@ -154,8 +154,8 @@ pub fn contact_pair_with(
         skip.as_ref().or(cache.detection.as_ref().map(|d| &d.kept)),
     );
     // the kept cells are planned from the second call of a pair near contact on (a single
-    // call with a fresh cache does not pay for them)
-    if coherent && !warm && cache.last_stage > 0 {
+    // call with a fresh cache does not pay for them), or at once for callers that say so
+    if coherent && !warm && (cache.last_stage > 0 || opts.plan_first_call) {
         let margin = opts.coherence_margin.max(0.0) * 0.5 * link;
         cache.detection = Some(DetectionCache {
             rotation: [0, 1, 2].map(|i| [0, 1, 2].map(|j| rel.rot[(i, j)])),

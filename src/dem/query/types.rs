@@ -254,6 +254,10 @@ pub struct DetectOptions {
     pub track_margin: f64,
     /// Newton iterations per tracked maximum and call.
     pub track_iterations: u32,
+    /// Plan the kept cells ([`DetectionCache`]) and open a tracking window at a pair's first
+    /// call too, for callers that call the pair again (the simulator: its step 1 is then
+    /// tracked). `false` (default): from the second call on, so a single call does not pay.
+    pub plan_first_call: bool,
 }
 
 impl Default for DetectOptions {
@@ -270,6 +274,7 @@ impl Default for DetectOptions {
             track_steps: 32,
             track_margin: 0.1,
             track_iterations: 3,
+            plan_first_call: false,
         }
     }
 }
