@@ -572,8 +572,6 @@ pub struct RadialMap {
     dph: f64,
     lo: Vec<f64>,
     hi: Vec<f64>,
-    /// The cap tables in f64 while [`Self::build`] makes them (then empty: [`CapQuery::caps`]).
-    caps: Vec<Vec<f64>>,
     global_hi: f64,
     /// sin of each cap radius j·b (shrunk by 4e-12 relative; ∞ past π/2): a cap of angular
     /// radius asin(s)·(1 + 1e-12) fits in radius j·b when s ≤ this.
@@ -590,7 +588,7 @@ pub struct RadialMap {
 #[derive(Debug, Clone, Default)]
 struct CapQuery {
     /// Cap table k (radius `CAP_STEPS[k]`·b) at `[k·nb, (k + 1)·nb)`, each entry the f64 bound
-    /// of [`RadialMap::caps`] rounded UP to f32 (never below it: an upper bound still).
+    /// of `RadialMap::cap_tables` rounded UP to f32 (never below it: an upper bound still).
     caps: Vec<f32>,
     /// Per cell i of cos θ ∈ (1 − 2(i + 1)/M, 1 − 2i/M] (M = `row_start.len()`): a row index
     /// ≤ the row of every direction in the cell (the count of `row_cos` ≥ 1 − 2i/M + 1e-9).
@@ -677,7 +675,6 @@ impl RadialMap {
             dph,
             lo,
             hi,
-            caps: Vec::with_capacity(CAP_STEPS.len()),
             global_hi,
             cap_sin: CAP_STEPS.map(|j| {
                 let a = j as f64 * bin;
@@ -695,13 +692,13 @@ impl RadialMap {
             },
             query: CapQuery::default(),
         };
-        m.caps = if ev.degree() == 0 {
+        let caps = if ev.degree() == 0 {
             // a constant map: every maximum over bins is the constant (what dilate gives)
             vec![m.hi.clone(); CAP_STEPS.len()]
         } else {
             m.cap_tables()
         };
-        m.pack_cap_queries();
+        m.pack_cap_queries(&caps);
         m
     }
 
@@ -745,10 +742,10 @@ impl RadialMap {
     }
 
     /// The cap tables in f32 rounded outward and the bin lookup's tables ([`CapQuery`]), from
-    /// the f64 tables (dropped) and `row_cos`, `col_tan`.
-    fn pack_cap_queries(&mut self) {
-        let mut caps = Vec::with_capacity(self.caps.iter().map(Vec::len).sum());
-        for t in &self.caps {
+    /// the f64 cap tables `tables` (one per cap radius) and `row_cos`, `col_tan`.
+    fn pack_cap_queries(&mut self, tables: &[Vec<f64>]) {
+        let mut caps = Vec::with_capacity(tables.iter().map(Vec::len).sum());
+        for t in tables {
             caps.extend(t.iter().map(|&v| f32_up(v)));
         }
         // a start may be any index ≤ the true one: saturating to u16 keeps it valid
@@ -773,7 +770,6 @@ impl RadialMap {
             row_start,
             col_start,
         };
-        self.caps = Vec::new();
     }
 
     /// Bins of row `it` whose φ range meets [p0, p1] (unwrapped): `f(bin index)`.
@@ -1606,8 +1602,7 @@ mod tests {
                     .collect()
             })
             .collect();
-        map.caps = tables.clone();
-        map.pack_cap_queries();
+        map.pack_cap_queries(&tables);
         let mut strictly = 0;
         for (k, t) in tables.iter().enumerate() {
             for (b, &v) in t.iter().enumerate() {
