@@ -52,7 +52,9 @@ pub enum Wall {
 /// cos θ, on each ring [`ring_longitudes`] uniform longitudes: elements about as long as wide
 /// everywhere, also at the poles), surface points p = o + r(u) u and vector areas
 /// n dS = r²/(u·n) n dΩ (exact for a star surface: Σ p·a/3 is the volume to the grid's
-/// accuracy).
+/// accuracy). The elements are also grouped into blocks ([`ElementBlocks`], built with them)
+/// whose bounds let [`Wall::overlap`] skip the elements that cannot reach the wall: the
+/// public fields are read-only after the build (editing them would leave the blocks stale).
 #[derive(Debug, Clone)]
 pub struct WallQuadrature {
     /// Surface points relative to the centroid (body frame, m).
@@ -67,6 +69,285 @@ pub struct WallQuadrature {
     pub grid: (usize, usize),
     /// Longitudes of each ring, pole to pole (elements are stored ring by ring).
     pub ring_lons: Vec<usize>,
+    /// The elements' blocks and their bounds (derived from `points` and `cells`).
+    blocks: ElementBlocks,
+}
+
+/// Rings per block group of [`ElementBlocks`].
+const BLOCK_RINGS: usize = 4;
+/// Longitudes per block (about) on a group's longest ring; at most 64 blocks per group.
+const BLOCK_LONS: usize = 4;
+
+/// The elements of a [`WallQuadrature`] in blocks for culling: groups of [`BLOCK_RINGS`]
+/// consecutive rings, each cut into longitude sectors of about [`BLOCK_LONS`] elements on its
+/// longest ring; a block (group × sector) is one contiguous index range per ring. Its bound:
+/// a centre c and the radii r_p = max |p_k − c|, r_r = max (|p_k − c| + reach_k) over its
+/// elements (+∞ if any of them is not finite, −∞ for an empty block).
+#[derive(Debug, Clone, Default)]
+struct ElementBlocks {
+    groups: Vec<BlockGroup>,
+    bounds: Vec<BlockBound>,
+    /// Per ring of a group, its sectors' start indices and the ring's end (sectors + 1 each).
+    cuts: Vec<u32>,
+    /// max |p_k| + max r_r (finite values): the scale of the culling tests' round-off margin.
+    scale: f64,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct BlockGroup {
+    rings: u32,
+    sectors: u32,
+    block0: u32,
+    cut0: u32,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct BlockBound {
+    c: Vector3<f64>,
+    rp: f64,
+    rr: f64,
+}
+
+impl BlockGroup {
+    /// The element range of sector `j` on ring `i` of the group.
+    #[inline]
+    fn range(&self, cuts: &[u32], i: usize, j: usize) -> std::ops::Range<usize> {
+        let b = self.cut0 as usize + i * (self.sectors as usize + 1) + j;
+        cuts[b] as usize..cuts[b + 1] as usize
+    }
+}
+
+impl ElementBlocks {
+    /// Calls `element(k)` in index order for the elements of every block whose bound may
+    /// reach the band: not proved clear by t + κ r_r < −tol (t = `depth` of its centre, κ the
+    /// caller's Lipschitz bound of the depth in the body-frame point, ≥ 1; NaN: visited).
+    /// Returns the largest t + κ r_p of the skipped blocks (a bound of their depths).
+    #[inline(always)]
+    fn visit(
+        &self,
+        kappa: f64,
+        tol: f64,
+        depth: impl Fn(&Vector3<f64>) -> f64,
+        mut element: impl FnMut(usize),
+    ) -> f64 {
+        let mut ub = f64::NEG_INFINITY;
+        for g in &self.groups {
+            let bounds = &self.bounds[g.block0 as usize..(g.block0 + g.sectors) as usize];
+            let mut mask = 0u64;
+            for (j, b) in bounds.iter().enumerate() {
+                let t = depth(&b.c);
+                if t + kappa * b.rr < -tol {
+                    ub = ub.max(t + kappa * b.rp);
+                } else {
+                    mask |= 1 << j;
+                }
+            }
+            if mask == 0 {
+                continue;
+            }
+            for i in 0..g.rings as usize {
+                let mut mm = mask;
+                while mm != 0 {
+                    let j = mm.trailing_zeros() as usize;
+                    mm &= mm - 1;
+                    for k in g.range(&self.cuts, i, j) {
+                        element(k);
+                    }
+                }
+            }
+        }
+        ub
+    }
+
+    /// The skipped blocks of [`ElementBlocks::visit`] (same `kappa`, `tol`, `depth`) whose
+    /// depth bound t + κ r_p is not below `max_depth` − tol: their elements' `depth_of(k)`
+    /// into `max_depth`.
+    fn deepest_skipped(
+        &self,
+        kappa: f64,
+        tol: f64,
+        depth: impl Fn(&Vector3<f64>) -> f64,
+        depth_of: impl Fn(usize) -> f64,
+        max_depth: &mut f64,
+    ) {
+        for g in &self.groups {
+            let bounds = &self.bounds[g.block0 as usize..(g.block0 + g.sectors) as usize];
+            for (j, b) in bounds.iter().enumerate() {
+                let t = depth(&b.c);
+                if !(t + kappa * b.rr < -tol) || t + kappa * b.rp + tol < *max_depth {
+                    continue;
+                }
+                for i in 0..g.rings as usize {
+                    for k in g.range(&self.cuts, i, j) {
+                        *max_depth = max_depth.max(depth_of(k));
+                    }
+                }
+            }
+        }
+    }
+
+    fn build(points: &[Vector3<f64>], cells: &[[f64; 4]], ring_lons: &[usize]) -> Self {
+        let mut out = ElementBlocks::default();
+        let mut ring0 = 0usize; // first element of the group's first ring
+        for lons in ring_lons.chunks(BLOCK_RINGS) {
+            let longest = lons.iter().copied().max().unwrap_or(0);
+            let sectors = (longest / BLOCK_LONS).clamp(1, 64);
+            let g = BlockGroup {
+                rings: lons.len() as u32,
+                sectors: sectors as u32,
+                block0: out.bounds.len() as u32,
+                cut0: out.cuts.len() as u32,
+            };
+            let mut start = ring0;
+            for &nl in lons {
+                for j in 0..=sectors {
+                    out.cuts.push((start + j * nl / sectors) as u32);
+                }
+                start += nl;
+            }
+            for j in 0..sectors {
+                let ks = || (0..lons.len()).flat_map(|i| g.range(&out.cuts, i, j));
+                let (mut lo, mut hi) = (
+                    Vector3::repeat(f64::INFINITY),
+                    Vector3::repeat(-f64::INFINITY),
+                );
+                let mut finite = true;
+                for k in ks() {
+                    finite &= points[k].iter().all(|v| v.is_finite()) && cells[k][3].is_finite();
+                    lo = lo.inf(&points[k]);
+                    hi = hi.sup(&points[k]);
+                }
+                let mut b = BlockBound {
+                    c: Vector3::zeros(),
+                    rp: f64::NEG_INFINITY,
+                    rr: f64::NEG_INFINITY,
+                };
+                if !finite {
+                    (b.rp, b.rr) = (f64::INFINITY, f64::INFINITY);
+                } else if lo.x <= hi.x {
+                    b.c = 0.5 * (lo + hi);
+                    for k in ks() {
+                        let r = (points[k] - b.c).norm();
+                        b.rp = b.rp.max(r);
+                        b.rr = b.rr.max(r + cells[k][3]);
+                    }
+                    // round-off of the radii: the tests' margin covers it, this is cheap extra
+                    b.rp *= 1.0 + 1e-12;
+                    b.rr *= 1.0 + 1e-12;
+                    out.scale = out.scale.max(b.c.norm() + b.rr);
+                }
+                out.bounds.push(b);
+            }
+            out.groups.push(g);
+            ring0 = start;
+        }
+        out
+    }
+}
+
+/// Running sums of the plane branch of [`Wall::overlap`] (body frame).
+#[derive(Default)]
+struct PlaneSums {
+    v: f64,
+    gs: f64,
+    pv: Vector3<f64>,
+    mom: Vector3<f64>,
+    count: u32,
+}
+
+/// Element `k` of the plane branch of [`Wall::overlap`] (wall at signed distance `s` of the
+/// centroid, body-frame normal `m`): its depth into `max_depth`, its terms into `acc`.
+#[inline(always)]
+fn plane_element(
+    q: &WallQuadrature,
+    k: usize,
+    s: f64,
+    m: &Vector3<f64>,
+    acc: &mut PlaneSums,
+    max_depth: &mut f64,
+) {
+    let p = &q.points[k];
+    let d = -s - m.dot(p);
+    *max_depth = max_depth.max(d);
+    let cell = &q.cells[k];
+    if d <= -cell[3] {
+        return;
+    }
+    let a = &q.areas[k];
+    let ma = m.dot(a);
+    let b = a.norm();
+    let (sv, sd, smu) = cut(d, ma / b, cell);
+    if sv == 0.0 && sd == 0.0 {
+        return;
+    }
+    let f = -sv * ma;
+    acc.v += f;
+    acc.gs += sd * ma;
+    // ∂f/∂θ = [S_d (m·a) p − (S + μ S_μ) a] × m (body), μ = m·a/|a|
+    acc.pv += p * (sd * ma) - a * (sv + ma / b * smu);
+    acc.mom += p * f;
+    acc.count += 1;
+}
+
+/// Element `k` of the cylinder branch of [`Wall::overlap`] (centroid − axis point `x0`, unit
+/// `axis`, radius `rc`): its depth and terms into `o`.
+#[inline(always)]
+fn cylinder_element(
+    q: &WallQuadrature,
+    k: usize,
+    x0: &Vector3<f64>,
+    rot: &Matrix3<f64>,
+    axis: &Vector3<f64>,
+    rc: f64,
+    o: &mut WallOverlap,
+) {
+    let r = rot * q.points[k];
+    let y = x0 + r;
+    let yp = y - axis * axis.dot(&y);
+    let rho = yp.norm();
+    let d = rho - rc;
+    o.max_depth = o.max_depth.max(d);
+    let cell = &q.cells[k];
+    if d <= -cell[3] || rho <= 0.0 {
+        return;
+    }
+    let big_a = rot * q.areas[k];
+    let b = big_a.norm();
+    let nu = big_a / b;
+    let rh = yp / rho;
+    let mu = rh.dot(&nu);
+    // the cut's μ is the wall normal's (−ρ̂) cosine with ν
+    let (sv, sd, smu) = cut(d, -mu, cell);
+    if sv == 0.0 && sd == 0.0 {
+        return;
+    }
+    let smu = -smu;
+    let af = (rho + rc) / (2.0 * rho * rho);
+    let da = -(rho + 2.0 * rc) / (2.0 * rho * rho * rho);
+    let fv = yp * af;
+    let qa = fv.dot(&big_a);
+    let f = sv * qa;
+    let ap = big_a - axis * axis.dot(&big_a);
+    // ∂μ/∂y = (ν⊥ − ρ̂ μ)/ρ, ∂μ/∂θ (ν fixed in the body) adds ν × ρ̂
+    let nup = nu - axis * axis.dot(&nu);
+    let dmu = (nup - rh * mu) / rho;
+    // ∂f/∂y = S' (F·A) ρ̂ + S (∂F/∂y)ᵀ A + (F·A) ∂S/∂μ ∂μ/∂y,
+    // ∂F/∂y = a P⊥ + a' ρ ρ̂ ρ̂ᵀ
+    let gy = rh * (sd * qa) + (ap * af + rh * (da * rho * rh.dot(&big_a))) * sv + dmu * (qa * smu);
+    o.volume += f;
+    o.grad_x += gy;
+    o.grad_theta += r.cross(&gy) + big_a.cross(&(fv * sv)) + nu.cross(&rh) * (qa * smu);
+    o.moment += r * f;
+    o.elements += 1;
+}
+
+/// An upper bound of the spectral norm of `a` (√ of the largest absolute row sum of aᵀa).
+fn spectral_bound(a: &Matrix3<f64>) -> f64 {
+    let g = a.transpose() * a;
+    let row = (0..3)
+        .map(|i| g.row(i).iter().map(|v| v.abs()).sum::<f64>())
+        .fold(0.0, f64::max);
+    row.sqrt() * (1.0 + 1e-12)
 }
 
 /// Default grid (rings, longitudes on the equator) for a degree-N shape: 2(N + 1) rings, at
@@ -167,12 +448,14 @@ impl WallQuadrature {
                 areas.push(a);
             }
         }
+        let blocks = ElementBlocks::build(&points, &cells, &ring_lons);
         WallQuadrature {
             points,
             areas,
             cells,
             grid: (gl.weights.len(), lons),
             ring_lons,
+            blocks,
         }
     }
 
@@ -407,48 +690,44 @@ impl Wall {
     /// with the wall's outside: V_h = Σ_k S_k(d_k) F(y_k)·A_k over the elements (d_k the
     /// depth of the element's point behind the wall, S_k its smoothed cut, F the field of
     /// divergence 1 that vanishes on the wall), with its derivatives in the centroid and in a
-    /// rotation about it (the same sum differentiated: exact for V_h). Allocates nothing.
+    /// rotation about it (the same sum differentiated: exact for V_h). Only the blocks of
+    /// elements whose bound reaches the band are visited, in index order: the sums, the
+    /// count and `max_depth` are those of the loop over every element bit for bit
+    /// (docs/contact.md, "Session 13"). Allocates nothing.
     pub fn overlap(&self, q: &WallQuadrature, x: &Vector3<f64>, rot: &Matrix3<f64>) -> WallOverlap {
         let mut o = WallOverlap {
             max_depth: f64::NEG_INFINITY,
             ..Default::default()
         };
+        let bl = &q.blocks;
         match *self {
             Wall::Plane { point, normal } => {
                 // body frame: d = −s − m·p, F·A = −m·a (F = −d n, m = Rᵀn); ∂f/∂y = S' (m·a) n
                 let s = (x - point).dot(&normal);
                 let m = rot.transpose() * normal;
-                let (mut v, mut gs) = (0.0, 0.0);
-                let (mut pv, mut mom) = (Vector3::zeros(), Vector3::zeros());
-                let mut count = 0u32;
-                for k in 0..q.points.len() {
-                    let p = &q.points[k];
-                    let d = -s - m.dot(p);
-                    o.max_depth = o.max_depth.max(d);
-                    let cell = &q.cells[k];
-                    if d <= -cell[3] {
-                        continue;
-                    }
-                    let a = &q.areas[k];
-                    let ma = m.dot(a);
-                    let b = a.norm();
-                    let (sv, sd, smu) = cut(d, ma / b, cell);
-                    if sv == 0.0 && sd == 0.0 {
-                        continue;
-                    }
-                    let f = -sv * ma;
-                    v += f;
-                    gs += sd * ma;
-                    // ∂f/∂θ = [S_d (m·a) p − (S + μ S_μ) a] × m (body), μ = m·a/|a|
-                    pv += p * (sd * ma) - a * (sv + ma / b * smu);
-                    mom += p * f;
-                    count += 1;
+                // d_k ≤ −s − m·c + |m| |p_k − c|
+                let kappa = m.norm().max(1.0);
+                let tol = 1e-9 * (s.abs() + kappa * bl.scale);
+                let depth = |c: &Vector3<f64>| -s - m.dot(c);
+                let mut acc = PlaneSums::default();
+                let md = &mut o.max_depth;
+                let ub = bl.visit(kappa, tol, depth, |k| {
+                    plane_element(q, k, s, &m, &mut acc, md)
+                });
+                if !(ub + tol < o.max_depth) {
+                    bl.deepest_skipped(
+                        kappa,
+                        tol,
+                        depth,
+                        |k| depth(&q.points[k]),
+                        &mut o.max_depth,
+                    );
                 }
-                o.volume = v;
-                o.grad_x = normal * gs;
-                o.grad_theta = (rot * pv).cross(&normal);
-                o.moment = rot * mom;
-                o.elements = count;
+                o.volume = acc.v;
+                o.grad_x = normal * acc.gs;
+                o.grad_theta = (rot * acc.pv).cross(&normal);
+                o.moment = rot * acc.mom;
+                o.elements = acc.count;
             }
             Wall::Cylinder {
                 point,
@@ -459,48 +738,66 @@ impl Wall {
                 // F = a(ρ) y⊥, a = (ρ + R)/(2ρ²) (= g(ρ) ρ̂), d = ρ − R
                 let rc = radius;
                 let x0 = x - point;
-                for k in 0..q.points.len() {
-                    let r = rot * q.points[k];
-                    let y = x0 + r;
-                    let yp = y - axis * axis.dot(&y);
-                    let rho = yp.norm();
-                    let d = rho - rc;
-                    o.max_depth = o.max_depth.max(d);
-                    let cell = &q.cells[k];
-                    if d <= -cell[3] || rho <= 0.0 {
-                        continue;
-                    }
-                    let big_a = rot * q.areas[k];
-                    let b = big_a.norm();
-                    let nu = big_a / b;
-                    let rh = yp / rho;
-                    let mu = rh.dot(&nu);
-                    // the cut's μ is the wall normal's (−ρ̂) cosine with ν
-                    let (sv, sd, smu) = cut(d, -mu, cell);
-                    if sv == 0.0 && sd == 0.0 {
-                        continue;
-                    }
-                    let smu = -smu;
-                    let af = (rho + rc) / (2.0 * rho * rho);
-                    let da = -(rho + 2.0 * rc) / (2.0 * rho * rho * rho);
-                    let fv = yp * af;
-                    let qa = fv.dot(&big_a);
-                    let f = sv * qa;
-                    let ap = big_a - axis * axis.dot(&big_a);
-                    // ∂μ/∂y = (ν⊥ − ρ̂ μ)/ρ, ∂μ/∂θ (ν fixed in the body) adds ν × ρ̂
-                    let nup = nu - axis * axis.dot(&nu);
-                    let dmu = (nup - rh * mu) / rho;
-                    // ∂f/∂y = S' (F·A) ρ̂ + S (∂F/∂y)ᵀ A + (F·A) ∂S/∂μ ∂μ/∂y,
-                    // ∂F/∂y = a P⊥ + a' ρ ρ̂ ρ̂ᵀ
-                    let gy = rh * (sd * qa)
-                        + (ap * af + rh * (da * rho * rh.dot(&big_a))) * sv
-                        + dmu * (qa * smu);
-                    o.volume += f;
-                    o.grad_x += gy;
-                    o.grad_theta +=
-                        r.cross(&gy) + big_a.cross(&(fv * sv)) + nu.cross(&rh) * (qa * smu);
-                    o.moment += r * f;
-                    o.elements += 1;
+                // ρ_k ≤ ρ(y_c) + ‖P⊥‖ ‖R‖ |p_k − c|, ‖P⊥‖ = max(1, |1 − |axis|²|)
+                let a2 = axis.norm_squared();
+                let kappa = (spectral_bound(rot) * (1.0f64).max((1.0 - a2).abs())).max(1.0);
+                let tol = 1e-9 * ((1.0 + a2) * (x0.norm() + kappa * bl.scale) + rc.abs());
+                let depth = |p: &Vector3<f64>| {
+                    let y = x0 + rot * p;
+                    (y - axis * axis.dot(&y)).norm() - rc
+                };
+                let ub = bl.visit(kappa, tol, depth, |k| {
+                    cylinder_element(q, k, &x0, rot, &axis, rc, &mut o)
+                });
+                if !(ub + tol < o.max_depth) {
+                    bl.deepest_skipped(
+                        kappa,
+                        tol,
+                        depth,
+                        |k| depth(&q.points[k]),
+                        &mut o.max_depth,
+                    );
+                }
+            }
+        }
+        o
+    }
+
+    /// [`Wall::overlap`] by the loop over every element (the reference of the culling).
+    #[cfg(test)]
+    fn overlap_every_element(
+        &self,
+        q: &WallQuadrature,
+        x: &Vector3<f64>,
+        rot: &Matrix3<f64>,
+    ) -> WallOverlap {
+        let mut o = WallOverlap {
+            max_depth: f64::NEG_INFINITY,
+            ..Default::default()
+        };
+        match *self {
+            Wall::Plane { point, normal } => {
+                let s = (x - point).dot(&normal);
+                let m = rot.transpose() * normal;
+                let mut acc = PlaneSums::default();
+                for k in 0..q.len() {
+                    plane_element(q, k, s, &m, &mut acc, &mut o.max_depth);
+                }
+                o.volume = acc.v;
+                o.grad_x = normal * acc.gs;
+                o.grad_theta = (rot * acc.pv).cross(&normal);
+                o.moment = rot * acc.mom;
+                o.elements = acc.count;
+            }
+            Wall::Cylinder {
+                point,
+                axis,
+                radius,
+                ..
+            } => {
+                let x0 = x - point;
+                for k in 0..q.len() {
+                    cylinder_element(q, k, &x0, rot, &axis, radius, &mut o);
                 }
             }
         }
@@ -916,5 +1213,185 @@ mod tests {
             eprintln!("{f} degree {k}: H {:.2e}, C {:.2e}", rel[0], rel[1]);
             assert!(rel[0] < 1e-12 && rel[1] < 1e-12, "{f}: {rel:?}");
         }
+    }
+
+    /// A splitmix64 stream: uniform in [0, 1).
+    struct Draw(u64);
+    impl Draw {
+        fn next(&mut self) -> f64 {
+            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        }
+        fn unit(&mut self) -> Vector3<f64> {
+            let z = 2.0 * self.next() - 1.0;
+            let ph = 2.0 * std::f64::consts::PI * self.next();
+            let s = (1.0 - z * z).sqrt();
+            Vector3::new(s * ph.cos(), s * ph.sin(), z)
+        }
+        fn rotation(&mut self) -> Matrix3<f64> {
+            let ax = nalgebra::Unit::new_normalize(self.unit());
+            let ang = 2.0 * std::f64::consts::PI * self.next();
+            *nalgebra::UnitQuaternion::from_axis_angle(&ax, ang)
+                .to_rotation_matrix()
+                .matrix()
+        }
+    }
+
+    /// The bits of every field of an overlap (NaN and −0 told apart).
+    fn bits(o: &WallOverlap) -> Vec<u64> {
+        let mut v = vec![o.volume.to_bits(), o.max_depth.to_bits(), o.elements as u64];
+        for w in [o.grad_x, o.grad_theta, o.moment] {
+            v.extend(w.iter().map(|c| c.to_bits()));
+        }
+        v
+    }
+
+    /// The culled [`Wall::overlap`] against the loop over every element, bit for bit (volume,
+    /// gradients, moment, element count, deepest depth), on drawn grains (`data/samples`,
+    /// degree 10 and 20), the 1:2:5 ellipsoid, a spike of height 0.8 R on the grid's pole
+    /// (degree 24), on the default grid and two odd ones (13 × 40; 8 × 600: the 64-sector
+    /// cap), for random poses against random planes (the grain clear by 1.5 R to fully behind,
+    /// grazing at ±1e-6 R, cut to 0.5 R) and drums (inside, grazing, cut, outside); a few
+    /// with a non-orthonormal rotation, a non-unit normal or axis (the bounds' Lipschitz
+    /// factors). Also: the share of the elements the plane's culling visits in shallow cuts.
+    #[test]
+    fn culled_overlap_is_the_full_loop_bit_for_bit() {
+        let mut shapes: Vec<(String, Arc<RigidShape>)> = vec![];
+        let opts = RigidShapeOptions::default();
+        for (f, k) in [
+            ("samples/sample-00001.json", 10usize),
+            ("samples/sample-00004.json", 20),
+            ("ellipsoid-1-2-5.json", 10),
+        ] {
+            let p = Particle::read(format!("data/{f}")).unwrap();
+            let p = p.truncated(k.min(p.coeffs().degree())).unwrap();
+            shapes.push((format!("{f}@{k}"), RigidShape::plan(&p, &opts).unwrap()));
+        }
+        // r = 1 + 0.8 × a Fejér-weighted zonal kernel Σ w_n (2n+1)/(4π) P_n(cos θ)
+        let n_max = 24;
+        let mut c = crate::math::ShCoeffs::sphere(1.0, n_max);
+        let w = |n: usize| 1.0 - n as f64 / (n_max + 1) as f64;
+        let four_pi = 4.0 * std::f64::consts::PI;
+        let peak: f64 = (1..=n_max)
+            .map(|n| w(n) * (2 * n + 1) as f64 / four_pi)
+            .sum();
+        for n in 1..=n_max {
+            let v = 0.8 / peak * w(n) * ((2 * n + 1) as f64 / four_pi).sqrt();
+            c.set(n, 0, v).unwrap();
+        }
+        let spike = Particle::new(c, [0.0; 3]).unwrap();
+        shapes.push(("spike@24".into(), RigidShape::plan(&spike, &opts).unwrap()));
+        let mut rng = Draw(13);
+        let (mut cases, mut touching) = (0usize, 0usize);
+        let (mut visited, mut elements) = (0usize, 0usize);
+        for (name, shape) in &shapes {
+            let rb = shape.outer_radius();
+            let mut quads = vec![WallQuadrature::of(shape)];
+            if name.starts_with("samples/sample-00001") {
+                quads.push(WallQuadrature::with_grid(shape, 13, 40));
+                quads.push(WallQuadrature::with_grid(shape, 8, 600));
+            }
+            for q in &quads {
+                // the blocks: ring by ring, sector by sector, they are 0..len in order, and
+                // their radii cover their elements' points and reaches
+                let bl = &q.blocks;
+                let mut next = 0usize;
+                for g in &bl.groups {
+                    for i in 0..g.rings as usize {
+                        for j in 0..g.sectors as usize {
+                            let b = bl.bounds[g.block0 as usize + j];
+                            for k in g.range(&bl.cuts, i, j) {
+                                assert_eq!(k, next);
+                                next += 1;
+                                let r = (q.points[k] - b.c).norm();
+                                assert!(r <= b.rp && r + q.cells[k][3] <= b.rr, "{name} {k}");
+                            }
+                        }
+                    }
+                }
+                assert_eq!(next, q.len());
+                for pose in 0..60 {
+                    let mut rot = rng.rotation();
+                    let odd = pose % 10 == 9;
+                    if odd {
+                        rot *= 1.05;
+                    }
+                    let n = rng.unit() * if odd { 1.3 } else { 1.0 };
+                    let point = (rng.unit() * 2.0 - Vector3::repeat(1.0)) * rb;
+                    // deepest element depth −s + max(−m·p) = δ rb
+                    let m = rot.transpose() * n;
+                    let z = q
+                        .points
+                        .iter()
+                        .map(|p| -m.dot(p))
+                        .fold(f64::NEG_INFINITY, f64::max);
+                    let mut deltas = vec![
+                        -1.5, -0.3, -0.03, -1e-3, -1e-6, 0.0, 1e-6, 1e-3, 0.02, 0.1, 0.5, 3.0,
+                    ];
+                    deltas.push(0.2 * rng.next() - 0.05);
+                    let mut check = |wall: Wall, x: Vector3<f64>| {
+                        let full = wall.overlap_every_element(q, &x, &rot);
+                        let fast = wall.overlap(q, &x, &rot);
+                        assert_eq!(
+                            bits(&fast),
+                            bits(&full),
+                            "{name} grid {:?} {wall:?} x {x:?} rot {rot:?}\n{fast:?}\n{full:?}",
+                            q.grid
+                        );
+                        cases += 1;
+                        touching += (full.elements > 0) as usize;
+                    };
+                    for &d in &deltas {
+                        let s = (z - d * rb) / n.norm();
+                        let wall = Wall::Plane { point, normal: n };
+                        let x = point + n / n.norm() * s;
+                        check(wall, x);
+                        if (0.0..=0.02).contains(&d) && !odd {
+                            // the plane's culling test as in `overlap`: elements visited
+                            let s = (x - point).dot(&n);
+                            let kappa = m.norm().max(1.0);
+                            let tol = 1e-9 * (s.abs() + kappa * q.blocks.scale);
+                            let mut k = 0usize;
+                            q.blocks.visit(kappa, tol, |c| -s - m.dot(c), |_| k += 1);
+                            visited += k;
+                            elements += q.len();
+                        }
+                    }
+                    // a drum of radius 3–8 rb about a random axis
+                    let axis = rng.unit() * if odd { 1.1 } else { 1.0 };
+                    let rc = (3.0 + 5.0 * rng.next()) * rb;
+                    let drum = Wall::Cylinder {
+                        point,
+                        axis,
+                        radius: rc,
+                        omega: 1.0,
+                    };
+                    let e = {
+                        let a = axis / axis.norm();
+                        let v = rng.unit();
+                        (v - a * a.dot(&v)).normalize()
+                    };
+                    for &d in &[-2.0, -0.3, -0.02, -1e-6, 0.0, 1e-6, 0.01, 0.2, 3.0] {
+                        let mut x = point + e * (rc - rb);
+                        for _ in 0..4 {
+                            let md = drum.overlap_every_element(q, &x, &rot).max_depth;
+                            x -= e * (md - d * rb);
+                        }
+                        check(drum, x);
+                    }
+                    check(drum, point);
+                }
+            }
+        }
+        let frac = visited as f64 / elements as f64;
+        eprintln!(
+            "{cases} poses bit for bit, {touching} with elements in the band; planes cut to 0–0.02 rb: {:.1} % of the elements visited",
+            100.0 * frac
+        );
+        assert!(touching > cases / 3, "{touching} of {cases}");
+        assert!(frac < 0.5, "culling visits {frac}");
     }
 }
