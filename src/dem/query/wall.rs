@@ -121,7 +121,8 @@ impl ElementBlocks {
     /// Calls `element(k)` in index order for the elements of every block whose bound may
     /// reach the band: not proved clear by t + κ r_r < −tol (t = `depth` of its centre, κ the
     /// caller's Lipschitz bound of the depth in the body-frame point, ≥ 1; NaN: visited).
-    /// Returns the largest t + κ r_p of the skipped blocks (a bound of their depths).
+    /// Returns the largest t + κ r_p of the skipped blocks (a bound of their depths) and that
+    /// block (group, sector).
     #[inline(always)]
     fn visit(
         &self,
@@ -129,15 +130,19 @@ impl ElementBlocks {
         tol: f64,
         depth: impl Fn(&Vector3<f64>) -> f64,
         mut element: impl FnMut(usize),
-    ) -> f64 {
+    ) -> (f64, (usize, usize)) {
         let mut ub = f64::NEG_INFINITY;
-        for g in &self.groups {
+        let mut top = (usize::MAX, 0);
+        for (gi, g) in self.groups.iter().enumerate() {
             let bounds = &self.bounds[g.block0 as usize..(g.block0 + g.sectors) as usize];
             let mut mask = 0u64;
             for (j, b) in bounds.iter().enumerate() {
                 let t = depth(&b.c);
                 if t + kappa * b.rr < -tol {
-                    ub = ub.max(t + kappa * b.rp);
+                    let u = t + kappa * b.rp;
+                    if u > ub {
+                        (ub, top) = (u, (gi, j));
+                    }
                 } else {
                     mask |= 1 << j;
                 }
@@ -156,25 +161,37 @@ impl ElementBlocks {
                 }
             }
         }
-        ub
+        (ub, top)
     }
 
     /// The skipped blocks of [`ElementBlocks::visit`] (same `kappa`, `tol`, `depth`) whose
     /// depth bound t + κ r_p is not below `max_depth` − tol: their elements' `depth_of(k)`
-    /// into `max_depth`.
+    /// into `max_depth`; the block `top` of the largest bound first (the max does not depend
+    /// on the order; it raises `max_depth` early so that fewer blocks pass).
     fn deepest_skipped(
         &self,
         kappa: f64,
         tol: f64,
         depth: impl Fn(&Vector3<f64>) -> f64,
         depth_of: impl Fn(usize) -> f64,
+        top: (usize, usize),
         max_depth: &mut f64,
     ) {
-        for g in &self.groups {
+        if let Some(g) = self.groups.get(top.0) {
+            for i in 0..g.rings as usize {
+                for k in g.range(&self.cuts, i, top.1) {
+                    *max_depth = max_depth.max(depth_of(k));
+                }
+            }
+        }
+        for (gi, g) in self.groups.iter().enumerate() {
             let bounds = &self.bounds[g.block0 as usize..(g.block0 + g.sectors) as usize];
             for (j, b) in bounds.iter().enumerate() {
                 let t = depth(&b.c);
-                if !(t + kappa * b.rr < -tol) || t + kappa * b.rp + tol < *max_depth {
+                if (gi, j) == top
+                    || !(t + kappa * b.rr < -tol)
+                    || t + kappa * b.rp + tol < *max_depth
+                {
                     continue;
                 }
                 for i in 0..g.rings as usize {
@@ -711,17 +728,12 @@ impl Wall {
                 let depth = |c: &Vector3<f64>| -s - m.dot(c);
                 let mut acc = PlaneSums::default();
                 let md = &mut o.max_depth;
-                let ub = bl.visit(kappa, tol, depth, |k| {
+                let (ub, top) = bl.visit(kappa, tol, depth, |k| {
                     plane_element(q, k, s, &m, &mut acc, md)
                 });
                 if !(ub + tol < o.max_depth) {
-                    bl.deepest_skipped(
-                        kappa,
-                        tol,
-                        depth,
-                        |k| depth(&q.points[k]),
-                        &mut o.max_depth,
-                    );
+                    let depth_of = |k: usize| depth(&q.points[k]);
+                    bl.deepest_skipped(kappa, tol, depth, depth_of, top, &mut o.max_depth);
                 }
                 o.volume = acc.v;
                 o.grad_x = normal * acc.gs;
@@ -746,17 +758,12 @@ impl Wall {
                     let y = x0 + rot * p;
                     (y - axis * axis.dot(&y)).norm() - rc
                 };
-                let ub = bl.visit(kappa, tol, depth, |k| {
+                let (ub, top) = bl.visit(kappa, tol, depth, |k| {
                     cylinder_element(q, k, &x0, rot, &axis, rc, &mut o)
                 });
                 if !(ub + tol < o.max_depth) {
-                    bl.deepest_skipped(
-                        kappa,
-                        tol,
-                        depth,
-                        |k| depth(&q.points[k]),
-                        &mut o.max_depth,
-                    );
+                    let depth_of = |k: usize| depth(&q.points[k]);
+                    bl.deepest_skipped(kappa, tol, depth, depth_of, top, &mut o.max_depth);
                 }
             }
         }
