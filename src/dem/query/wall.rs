@@ -22,6 +22,7 @@ use crate::math::ring_eval::{Longitudes, RingEvaluator, RingValues};
 use crate::shape::local_geometry::from_derivs;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// A wall in world coordinates.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -189,7 +190,7 @@ impl ElementBlocks {
             for (j, b) in bounds.iter().enumerate() {
                 let t = depth(&b.c);
                 if (gi, j) == top
-                    || !(t + kappa * b.rr < -tol)
+                    || !below(t + kappa * b.rr, -tol)
                     || t + kappa * b.rp + tol < *max_depth
                 {
                     continue;
@@ -358,6 +359,12 @@ fn cylinder_element(
     o.elements += 1;
 }
 
+/// a < b (false if either is NaN: a culling test that fails to prove visits).
+#[inline(always)]
+fn below(a: f64, b: f64) -> bool {
+    a < b
+}
+
 /// An upper bound of the spectral norm of `a` (√ of the largest absolute row sum of aᵀa).
 fn spectral_bound(a: &Matrix3<f64>) -> f64 {
     let g = a.transpose() * a;
@@ -407,6 +414,46 @@ fn element_curvature(g: &crate::shape::local_geometry::SurfacePoint) -> (f64, f6
     )
 }
 
+/// The longitude tables of every ring of the grid `grid` (rings, longitudes; ring sizes
+/// `ring_lons`) at order `lmax`, kept per (grid, order) for the last 8 of them. The shared
+/// cache of `Longitudes::centred` clears itself past 64 tables: above degree 35 every degree
+/// has its own grid of 2(N + 1) rings (≥ 37 tables), so shapes of two such degrees planned in
+/// turn re-planned all their tables (session 13: 7.4 and 14.5 ms a quadrature at degrees
+/// 40 and 50, against 2.4 and 4.1 ms warm). The tables are the same either way.
+fn ring_tables(
+    ring_lons: &[usize],
+    grid: (usize, usize),
+    lmax: usize,
+) -> Arc<Vec<Arc<Longitudes>>> {
+    type Tables = Arc<Vec<Arc<Longitudes>>>;
+    type Cache = std::sync::Mutex<Vec<((usize, usize, usize), Tables)>>;
+    static CACHE: std::sync::OnceLock<Cache> = std::sync::OnceLock::new();
+    let key = (grid.0, grid.1, lmax);
+    let cache = CACHE.get_or_init(Default::default);
+    if let Some(t) = cache
+        .lock()
+        .ok()
+        .and_then(|c| c.iter().find(|(k, _)| *k == key).map(|(_, t)| t.clone()))
+    {
+        return t;
+    }
+    let t: Tables = Arc::new(
+        ring_lons
+            .iter()
+            .map(|&nl| Longitudes::centred(nl, lmax, false))
+            .collect(),
+    );
+    if let Ok(mut c) = cache.lock()
+        && !c.iter().any(|(k, _)| *k == key)
+    {
+        if c.len() >= 8 {
+            c.remove(0);
+        }
+        c.push((key, t.clone()));
+    }
+    t
+}
+
 impl WallQuadrature {
     /// The quadrature of `shape` on the default grid [`wall_grid`].
     pub fn of(shape: &RigidShape) -> Self {
@@ -434,13 +481,15 @@ impl WallQuadrature {
         let mut cells = Vec::with_capacity(total);
         let mut ring = RingEvaluator::new(shape.coeffs());
         // one table order for all degrees up to rings/2 − 1: the rings' longitude tables are
-        // shared by every shape of those degrees (`Longitudes` caches them per order)
+        // shared by every shape of those degrees ([`ring_tables`] keeps them per grid)
         let lmax = shape.degree().max(gl.weights.len() / 2 - 1);
+        let tables = ring_tables(&ring_lons, (gl.weights.len(), lons), lmax);
         let mut rv = RingValues::default();
         for (kr, &nl) in ring_lons.iter().enumerate() {
             let (ct, st) = (gl.cos_theta[kr], gl.sin_theta[kr]);
-            let lon = Longitudes::centred(nl, lmax, false);
-            ring.ring(ct, st, &lon, true, &mut rv);
+            let lon = &tables[kr];
+            debug_assert_eq!(lon.len(), nl.max(1));
+            ring.ring(ct, st, lon, true, &mut rv);
             let w = gl.weights[kr] * (2.0 * std::f64::consts::PI / nl as f64);
             for j in 0..nl {
                 let (sp, cp) = lon.phi(j).sin_cos();
@@ -731,7 +780,7 @@ impl Wall {
                 let (ub, top) = bl.visit(kappa, tol, depth, |k| {
                     plane_element(q, k, s, &m, &mut acc, md)
                 });
-                if !(ub + tol < o.max_depth) {
+                if !below(ub + tol, o.max_depth) {
                     let depth_of = |k: usize| depth(&q.points[k]);
                     bl.deepest_skipped(kappa, tol, depth, depth_of, top, &mut o.max_depth);
                 }
@@ -761,7 +810,7 @@ impl Wall {
                 let (ub, top) = bl.visit(kappa, tol, depth, |k| {
                     cylinder_element(q, k, &x0, rot, &axis, rc, &mut o)
                 });
-                if !(ub + tol < o.max_depth) {
+                if !below(ub + tol, o.max_depth) {
                     let depth_of = |k: usize| depth(&q.points[k]);
                     bl.deepest_skipped(kappa, tol, depth, depth_of, top, &mut o.max_depth);
                 }
