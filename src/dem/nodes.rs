@@ -59,12 +59,16 @@ impl Cell {
         if self.theta[1] >= PI {
             return PI - self.theta[0];
         }
-        let smax = if self.theta[0] <= 0.5 * PI && self.theta[1] >= 0.5 * PI {
+        0.5 * (self.theta[1] - self.theta[0]) + self.sin_max() * 0.5 * (self.phi[1] - self.phi[0])
+    }
+
+    /// max sin θ over [θ₀, θ₁]: 1 when the range holds π/2, else the larger end's sin θ.
+    pub fn sin_max(&self) -> f64 {
+        if self.theta[0] <= 0.5 * PI && self.theta[1] >= 0.5 * PI {
             1.0
         } else {
             self.theta[0].sin().max(self.theta[1].sin())
-        };
-        0.5 * (self.theta[1] - self.theta[0]) + smax * 0.5 * (self.phi[1] - self.phi[0])
+        }
     }
 
     /// Solid angle.
@@ -963,6 +967,11 @@ pub struct Node {
     pub ball_centre: [f64; 3],
     /// Radius of the covering ball.
     pub ball_radius: f64,
+    /// The cell's covering radius about `dir` ([`Cell::sample_covering_radius`], the same f64).
+    pub delta: f64,
+    /// max sin θ over the cell's θ range (1 when it spans the equator), as the detection's
+    /// linear term uses it; made once here so that no test calls `sin`.
+    pub sin_max: f64,
 }
 
 /// A node's covering ball alone ([`Node::ball_centre`], [`Node::ball_radius`], the same f64
@@ -1210,6 +1219,8 @@ fn node_from_eval(
         area: jac * c.solid_angle(),
         ball_centre: [tm * dir[0], tm * dir[1], tm * dir[2]],
         ball_radius: rho,
+        delta,
+        sin_max: c.sin_max(),
     }
 }
 

@@ -115,7 +115,7 @@ pub(super) fn second_order_bound(
     let u = c.point / c.r;
     let ug = u.dot(&gam);
     let grad_f = (gam - u * ug) * c.r + c.grad * ug;
-    let first = f0 + linear_reach(&c.cell, &u, &grad_f).min(c.delta * grad_f.norm());
+    let first = f0 + linear_reach(c, &u, &grad_f).min(c.delta * grad_f.norm());
     if dmin <= 0.0 {
         return (f64::INFINITY, first);
     }
@@ -129,28 +129,22 @@ pub(super) fn second_order_bound(
 }
 
 /// Max over a (θ, φ) cell of the linear term ∇F·(v − u), to first order in the cell size:
-/// |∂F/∂θ|·Δθ/2 + |∇F·φ̂|·max sin θ·Δφ/2 (a cap: its angular radius × |∇F|).
+/// |∂F/∂θ|·Δθ/2 + |∇F·φ̂|·max sin θ·Δφ/2 (a cap: its angular radius × |∇F|). The cell's
+/// quantities come with the candidate ([`Cand::sin_max`], half-widths, δ): no trigonometry.
 #[inline]
-pub(super) fn linear_reach(cell: &Cell, u: &Vector3<f64>, grad: &Vector3<f64>) -> f64 {
-    if cell.is_cap() {
-        return cell.sample_covering_radius() * grad.norm();
+pub(super) fn linear_reach(c: &Cand, u: &Vector3<f64>, grad: &Vector3<f64>) -> f64 {
+    if c.cell.is_cap() {
+        return c.delta * grad.norm();
     }
     let rxy = crate::dem::nodes::hypot_fast(u.x, u.y);
     if rxy < 1e-12 {
-        return cell.sample_covering_radius() * grad.norm();
+        return c.delta * grad.norm();
     }
     let (cp, sp) = (u.x / rxy, u.y / rxy);
     let th = Vector3::new(u.z * cp, u.z * sp, -rxy);
     let ph = Vector3::new(-sp, cp, 0.0);
-    let smax = if cell.theta[0] <= 0.5 * std::f64::consts::PI
-        && cell.theta[1] >= 0.5 * std::f64::consts::PI
-    {
-        1.0
-    } else {
-        cell.theta[0].sin().max(cell.theta[1].sin())
-    };
-    grad.dot(&th).abs() * 0.5 * (cell.theta[1] - cell.theta[0])
-        + grad.dot(&ph).abs() * smax * 0.5 * (cell.phi[1] - cell.phi[0])
+    // (a·0.5)·b = a·(0.5·b) exactly (a power of two): the same f64 as the Δθ/2 form
+    grad.dot(&th).abs() * c.half_theta + grad.dot(&ph).abs() * c.sin_max * c.half_phi
 }
 
 /// Tests a batch of candidates of role `ro` against the other's level `lvl`; `top`: also the
@@ -223,7 +217,10 @@ pub(super) fn cand_of(n: &Node) -> Cand {
         area: n.area,
         r: n.radius,
         grad,
-        delta: n.cell.sample_covering_radius(),
+        delta: n.delta,
+        sin_max: n.sin_max,
+        half_theta: 0.5 * (n.cell.theta[1] - n.cell.theta[0]),
+        half_phi: 0.5 * (n.cell.phi[1] - n.cell.phi[0]),
     }
 }
 

@@ -295,6 +295,11 @@ pub(super) struct Cand {
     pub(super) r: f64,
     pub(super) grad: Vector3<f64>,
     pub(super) delta: f64,
+    /// [`Node::sin_max`] and the half-widths ½(θ₁ − θ₀), ½(φ₁ − φ₀) of the cell, for
+    /// [`linear_reach`] (carried from the node: no `sin` per test).
+    pub(super) sin_max: f64,
+    pub(super) half_theta: f64,
+    pub(super) half_phi: f64,
 }
 
 /// One asperity: a point of one body's degree-N surface inside the other.
