@@ -1001,6 +1001,9 @@ struct Ring {
     first_slot: u32,
 }
 
+/// Source of [`NodeSet::id`].
+static NEXT_SET_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+
 /// The nodes of one level.
 #[derive(Debug, Clone)]
 pub struct NodeSet {
@@ -1016,6 +1019,8 @@ pub struct NodeSet {
     pub nodes: Vec<Node>,
     /// `balls[j]` = the ball of `nodes[j]` ([`NodeSet::balls`]); made with the nodes.
     balls: Vec<Ball>,
+    /// [`NodeSet::id`].
+    id: u64,
 }
 
 impl NodeSet {
@@ -1121,7 +1126,15 @@ impl NodeSet {
             slots,
             nodes,
             balls,
+            id: NEXT_SET_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         }
+    }
+
+    /// An identity of this set, unique among the sets built in the process (a clone keeps it:
+    /// it holds the same nodes). Caches of things made from a set's cells key on it.
+    #[inline]
+    pub fn id(&self) -> u64 {
+        self.id
     }
 
     /// The nodes' covering balls, in the order of [`NodeSet::nodes`] (same values).

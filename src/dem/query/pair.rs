@@ -115,7 +115,12 @@ pub fn contact_pair_with(
         }
         return apply_laws(res, geos, state_a, state_b, a, b, model, dt, cache);
     }
-    let prev_track = cache.track.take();
+    let mut prev_track = cache.track.take();
+    // the split cells' quarters are the shapes', not the window's: the next window keeps them
+    let splits = prev_track
+        .as_mut()
+        .map(|t| std::mem::take(&mut t.splits))
+        .unwrap_or_default();
     let (rad_a, rad_b) = (a.max_radius_about_origin(), b.max_radius_about_origin());
     let mut warm = coherent
         && cache.detection.as_ref().is_some_and(|d| {
@@ -141,18 +146,28 @@ pub fn contact_pair_with(
     // a warm detection after a window leaves out the watched nodes whose certificate still
     // holds here (their allowance exceeds the motion since it was given: rule (d)); they
     // cannot hold an asperity, so the detection finds the same ones
-    let skip = prev_track.as_ref().filter(|_| warm).and_then(|t| {
-        let d = cache.detection.as_ref()?;
-        certified_out(t, &d.kept, &rel, rad_a, rad_b)
-    });
+    let mut skip = std::mem::take(&mut scratch.skip);
+    let skipped = if warm
+        && let Some(t) = prev_track.as_ref()
+        && let Some(d) = cache.detection.as_ref()
+    {
+        certified_out(t, &d.kept, &rel, rad_a, rad_b, &mut skip)
+    } else {
+        false
+    };
     let ds = detect(
         &sa,
         &sb,
         opts,
         link,
         scratch,
-        skip.as_ref().or(cache.detection.as_ref().map(|d| &d.kept)),
+        if skipped {
+            Some(&skip)
+        } else {
+            cache.detection.as_ref().map(|d| &d.kept)
+        },
     );
+    scratch.skip = skip;
     // the kept cells are planned from the second call of a pair near contact on (a single
     // call with a fresh cache does not pay for them), or at once for callers that say so
     if coherent && !warm && (cache.last_stage > 0 || opts.plan_first_call) {
@@ -181,7 +196,7 @@ pub fn contact_pair_with(
             // a window without patches: no detection while the kept nodes stay cleared
             cache.track = cache.detection.as_ref().and_then(|d| {
                 let prev = prev_track.as_ref().filter(|_| warm);
-                open_track(&sa, &sb, d, scratch, link, opts, &[], prev)
+                open_track(&sa, &sb, d, scratch, link, opts, &[], prev, splits)
             });
         }
         return Ok(res);
@@ -400,7 +415,7 @@ pub fn contact_pair_with(
     let track = if tracking {
         cache.detection.as_ref().and_then(|d| {
             let prev = prev_track.as_ref().filter(|_| warm);
-            open_track(&sa, &sb, d, scratch, link, opts, &geos, prev)
+            open_track(&sa, &sb, d, scratch, link, opts, &geos, prev, splits)
         })
     } else {
         None
@@ -412,28 +427,28 @@ pub fn contact_pair_with(
 
 /// The kept nodes `kept` of each role without the watched nodes of window `t` whose allowance
 /// left (from the window's pose, [`TrackCache::allow`]) exceeds the motion since (map `rel`):
-/// their certificate holds at this pose, so a detection need not test them. `None` when no
-/// node is left out.
+/// their certificate holds at this pose, so a detection need not test them. Into `out`
+/// (scratch); false when no node is left out.
 fn certified_out(
     t: &TrackCache,
     kept: &[Vec<u32>; 2],
     rel: &Role,
     rad_a: f64,
     rad_b: f64,
-) -> Option<[Vec<u32>; 2]> {
-    let (w, al) = (t.watch.as_ref()?, t.allow.as_ref()?);
+    out: &mut [Vec<u32>; 2],
+) -> bool {
+    let (Some(w), Some(al)) = (t.watch.as_ref(), t.allow.as_ref()) else {
+        return false;
+    };
     let moved = map_motion(&t.rotation, &t.shift, &rel.rot, &rel.shift, rad_a, rad_b);
     let ok = |ri: usize, j: &u32| {
         al[ri].len() == w[ri].len() && w[ri].binary_search(j).is_ok_and(|i| al[ri][i] > moved)
     };
-    let out = [0, 1].map(|ri| {
-        kept[ri]
-            .iter()
-            .copied()
-            .filter(|j| !ok(ri, j))
-            .collect::<Vec<u32>>()
-    });
-    (out[0].len() < kept[0].len() || out[1].len() < kept[1].len()).then_some(out)
+    for ri in 0..2 {
+        out[ri].clear();
+        out[ri].extend(kept[ri].iter().copied().filter(|j| !ok(ri, j)));
+    }
+    out[0].len() < kept[0].len() || out[1].len() < kept[1].len()
 }
 
 /// The contact laws on the patches' geometry: forces, torques, springs, the new patch cache.

@@ -94,6 +94,10 @@ pub struct TrackCache {
     /// left is below half the cap. `None` (earlier restart files): all are tested.
     #[serde(default)]
     pub allow: Option<[Vec<f64>; 2]>,
+    /// Sub-cells of the cells the window's tests split, per role ([`SplitSide`]); carried
+    /// from window to window of the pair, not written to restart files.
+    #[serde(skip)]
+    pub(super) splits: SplitCache,
 }
 
 /// The kept nodes of role `ro` outside the patches' neighbourhoods (farther than `link` from
@@ -134,6 +138,7 @@ pub(super) fn track_safe(
     moved: f64,
     mu: f64,
     certified: bool,
+    splits: &mut SplitSide,
     scratch: &mut ContactScratch,
 ) -> f64 {
     const SPLITS: usize = 3;
@@ -146,6 +151,9 @@ pub(super) fn track_safe(
     let mut split = std::mem::take(&mut scratch.cand);
     let mut cells = std::mem::take(&mut scratch.cells);
     let [mut owner, mut split_owner] = std::mem::take(&mut scratch.owner);
+    let mut fresh = std::mem::take(&mut scratch.fresh);
+    let mut fresh_at = std::mem::take(&mut scratch.fresh_at);
+    splits.bind(me.top().nodes.id());
     if allow.len() == watch.len() {
         allow.iter_mut().for_each(|a| *a -= moved);
     } else {
@@ -220,26 +228,47 @@ pub(super) fn track_safe(
         if split.is_empty() {
             break;
         }
+        // the quarters of each split cell (fresh[4k..4k + 4] for split[k]): kept from an
+        // earlier split, else made here (the misses together, eight evaluations at a time)
+        // and kept
         cells.clear();
+        fresh.clear();
+        fresh_at.clear();
         for c in &split {
-            cells.extend_from_slice(&c.cell.quarters());
+            match splits.get(&c.cell) {
+                Some(q) => fresh.extend_from_slice(q),
+                None => {
+                    fresh_at.push(fresh.len() as u32);
+                    fresh.extend_from_slice(&[*c; 4]);
+                    cells.extend_from_slice(&c.cell.quarters());
+                }
+            }
+        }
+        if !cells.is_empty() {
+            let top = me.top();
+            make_nodes(
+                &top.evaluator,
+                &cells,
+                top.bounds,
+                Some(&top.map),
+                |i, n| fresh[fresh_at[i / 4] as usize + i % 4] = cand_of(&n),
+            );
         }
         cands.clear();
         owner.clear();
-        let top = me.top();
-        make_nodes(
-            &top.evaluator,
-            &cells,
-            top.bounds,
-            Some(&top.map),
-            |i, n| {
-                let c = cand_of(&n);
+        let mut misses = fresh_at.iter().peekable();
+        for (k, (s, &o)) in split.iter().zip(&split_owner).enumerate() {
+            let q = &fresh[4 * k..4 * k + 4];
+            if misses.next_if(|&&at| at as usize == 4 * k).is_some() {
+                splits.put(&s.cell, [q[0], q[1], q[2], q[3]]);
+            }
+            for c in q {
                 if !cap_clear(omap, &ro.to_other(&c.centre), c.rho + mu) {
-                    cands.push(c);
-                    owner.push(split_owner[i / 4]);
+                    cands.push(*c);
+                    owner.push(o);
                 }
-            },
-        );
+            }
+        }
     }
     if allowed > 0.0 {
         allowed = allow.iter().fold(allowed, |m, &a| m.min(a)).max(0.0);
@@ -251,6 +280,41 @@ pub(super) fn track_safe(
     scratch.cand = split;
     scratch.cells = cells;
     scratch.owner = [owner, split_owner];
+    scratch.fresh = fresh;
+    scratch.fresh_at = fresh_at;
+    allowed
+}
+
+/// [`track_safe`] of both roles in turn (`roles`: A against B, then B against A), stopping
+/// at the first that leaves no allowance: the window's allowance ≤ `mu`. `moved`: per role,
+/// the motion bound since its allowances were given.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn certify_roles(
+    roles: [&Role; 2],
+    watch: &[Vec<u32>; 2],
+    allow: &mut [Vec<f64>; 2],
+    moved: [f64; 2],
+    mu: f64,
+    certified: bool,
+    splits: &mut SplitCache,
+    scratch: &mut ContactScratch,
+) -> f64 {
+    let mut allowed = mu;
+    for ri in 0..2 {
+        if allowed > 0.0 {
+            let a = track_safe(
+                roles[ri],
+                &watch[ri],
+                &mut allow[ri],
+                moved[ri],
+                mu,
+                certified,
+                &mut splits.0[ri],
+                scratch,
+            );
+            allowed = allowed.min(a);
+        }
+    }
     allowed
 }
 
@@ -301,21 +365,16 @@ pub(super) fn track_geos(
         let mu = opts.track_margin.max(0.0) * 0.5 * link;
         let moved = map_motion(&t.rotation, &t.shift, &ra.rot, &ra.shift, rad_a, rad_b);
         let allow = t.allow.get_or_insert_with(Default::default);
-        let mut allowed = mu;
-        for (ri, ro) in [&ra, &rb].into_iter().enumerate() {
-            if allowed > 0.0 {
-                let a = track_safe(
-                    ro,
-                    &watch[ri],
-                    &mut allow[ri],
-                    moved,
-                    mu,
-                    opts.certified_top,
-                    scratch,
-                );
-                allowed = allowed.min(a);
-            }
-        }
+        let allowed = certify_roles(
+            [&ra, &rb],
+            watch,
+            allow,
+            [moved; 2],
+            mu,
+            opts.certified_top,
+            &mut t.splits,
+            scratch,
+        );
         if allowed < 0.01 * mu {
             return None;
         }
@@ -446,6 +505,7 @@ pub(super) fn same_patches(prev: &TrackCache, geos: &[PatchGeo], tol: f64) -> bo
 /// outside the patches is not safe for the window's motion allowance. `prev`: the window that
 /// ended at this call, on the same kept nodes (a warm detection); a role whose watched nodes
 /// are the same carries their allowances on (reduced by the motion since, [`track_safe`]).
+/// `splits`: the pair's split cells so far ([`TrackCache::splits`]), kept by the new window.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn open_track(
     sa: &Side,
@@ -456,6 +516,7 @@ pub(super) fn open_track(
     opts: &DetectOptions,
     geos: &[PatchGeo],
     prev: Option<&TrackCache>,
+    mut splits: SplitCache,
 ) -> Option<TrackCache> {
     let mu = opts.track_margin.max(0.0) * 0.5 * link;
     if mu <= 0.0 {
@@ -463,46 +524,43 @@ pub(super) fn open_track(
     }
     let ra = Role::new(sa, sb);
     let rb = Role::new(sb, sa);
-    let mut allowed = mu;
     let mut watch: [Vec<u32>; 2] = Default::default();
     let mut allow: [Vec<f64>; 2] = Default::default();
+    let mut moved = [0.0; 2];
     let (rad_a, rad_b) = (
         sa.shape.max_radius_about_origin(),
         sb.shape.max_radius_about_origin(),
     );
     for (ri, ro) in [&ra, &rb].into_iter().enumerate() {
-        if allowed > 0.0 {
-            watch_nodes(ro, &det.kept[ri], &scratch.asperities, link, &mut watch[ri]);
-            let mut moved = 0.0;
-            if let Some(p) = prev
-                && let (Some(w), Some(a)) = (&p.watch, &p.allow)
-                && a[ri].len() == w[ri].len()
-            {
-                // node by node (both lists ascending): a node watched before keeps its
-                // allowance, a new one has none and is tested
-                if w[ri] == watch[ri] {
-                    allow[ri].clone_from(&a[ri]);
-                } else {
-                    allow[ri].extend(watch[ri].iter().map(|j| {
-                        w[ri]
-                            .binary_search(j)
-                            .map_or(f64::NEG_INFINITY, |i| a[ri][i])
-                    }));
-                }
-                moved = map_motion(&p.rotation, &p.shift, &ra.rot, &ra.shift, rad_a, rad_b);
+        watch_nodes(ro, &det.kept[ri], &scratch.asperities, link, &mut watch[ri]);
+        if let Some(p) = prev
+            && let (Some(w), Some(a)) = (&p.watch, &p.allow)
+            && a[ri].len() == w[ri].len()
+        {
+            // node by node (both lists ascending): a node watched before keeps its
+            // allowance, a new one has none and is tested
+            if w[ri] == watch[ri] {
+                allow[ri].clone_from(&a[ri]);
+            } else {
+                allow[ri].extend(watch[ri].iter().map(|j| {
+                    w[ri]
+                        .binary_search(j)
+                        .map_or(f64::NEG_INFINITY, |i| a[ri][i])
+                }));
             }
-            let a = track_safe(
-                ro,
-                &watch[ri],
-                &mut allow[ri],
-                moved,
-                mu,
-                opts.certified_top,
-                scratch,
-            );
-            allowed = allowed.min(a);
+            moved[ri] = map_motion(&p.rotation, &p.shift, &ra.rot, &ra.shift, rad_a, rad_b);
         }
     }
+    let allowed = certify_roles(
+        [&ra, &rb],
+        &watch,
+        &mut allow,
+        moved,
+        mu,
+        opts.certified_top,
+        &mut splits,
+        scratch,
+    );
     // below 1 % of the largest allowance a window would close at once
     if allowed < 0.01 * mu {
         return None;
@@ -540,5 +598,6 @@ pub(super) fn open_track(
             .collect(),
         watch: Some(watch),
         allow: Some(allow),
+        splits,
     })
 }

@@ -302,6 +302,75 @@ pub(super) struct Cand {
     pub(super) half_phi: f64,
 }
 
+/// Most split cells a [`SplitSide`] holds (beyond: made afresh each time, not kept).
+pub(super) const SPLIT_CELLS: usize = 32;
+
+/// The four sub-cells' candidates of top-level cells that a re-certification split
+/// ([`track_safe`]), for one role of a pair: they are pose-independent (my SH frame; my top
+/// level's evaluator, bounds and map, identified by
+/// [`crate::dem::nodes::NodeSet::id`]), so a later split of the
+/// same cell reads them instead of evaluating the surface again. At most [`SPLIT_CELLS`]
+/// cells; keys ascending.
+#[derive(Debug, Clone, Default)]
+pub(super) struct SplitSide {
+    /// `NodeSet::id` of the top level the entries were made from (0: none).
+    set: u64,
+    /// The split cell's bits (θ₀, θ₁, φ₀, φ₁), ascending.
+    keys: Vec<[u64; 4]>,
+    /// Its quarters' candidates ([`Cell::quarters`] order).
+    subs: Vec<[Cand; 4]>,
+}
+
+impl SplitSide {
+    fn key(c: &Cell) -> [u64; 4] {
+        [c.theta[0], c.theta[1], c.phi[0], c.phi[1]].map(f64::to_bits)
+    }
+
+    /// Empties the table unless it was made from the set `id`.
+    pub(super) fn bind(&mut self, id: u64) {
+        if self.set != id {
+            self.keys.clear();
+            self.subs.clear();
+            self.set = id;
+        }
+    }
+
+    /// The quarters of `c`, if held.
+    #[inline]
+    pub(super) fn get(&self, c: &Cell) -> Option<&[Cand; 4]> {
+        let k = Self::key(c);
+        self.keys.binary_search(&k).ok().map(|i| &self.subs[i])
+    }
+
+    /// Keeps the quarters `q` of `c` (nothing when full or already held).
+    pub(super) fn put(&mut self, c: &Cell, q: [Cand; 4]) {
+        let k = Self::key(c);
+        if let Err(i) = self.keys.binary_search(&k)
+            && self.keys.len() < SPLIT_CELLS
+        {
+            self.keys.insert(i, k);
+            self.subs.insert(i, q);
+        }
+    }
+
+    /// Cells held.
+    #[cfg(test)]
+    pub(super) fn len(&self) -> usize {
+        self.keys.len()
+    }
+}
+
+/// The split cells of both roles ([`SplitSide`]); a cache of values made from the shapes, so
+/// two of them always compare equal and serde skips them (a restart makes them again).
+#[derive(Debug, Clone, Default)]
+pub(super) struct SplitCache(pub(super) [SplitSide; 2]);
+
+impl PartialEq for SplitCache {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
 /// One asperity: a point of one body's degree-N surface inside the other.
 #[derive(Debug, Clone, Copy)]
 pub struct Asperity {
@@ -335,6 +404,12 @@ pub struct ContactScratch {
     pub(super) cells: Vec<Cell>,
     /// Index of the watched node each candidate of [`track_safe`] belongs to (`next`, `cand`).
     pub(super) owner: [Vec<u32>; 2],
+    /// [`track_safe`]'s sub-cells made afresh, and per split cell the index of its first one
+    /// there (`u32::MAX`: read from the [`SplitSide`]).
+    pub(super) fresh: Vec<Cand>,
+    pub(super) fresh_at: Vec<u32>,
+    /// `certified_out`'s node lists (query/pair.rs).
+    pub(super) skip: [Vec<u32>; 2],
     /// Asperities of the last call (both roles).
     pub asperities: Vec<Asperity>,
     pub(super) parent: Vec<u32>,
