@@ -120,9 +120,14 @@ pub(super) fn watch_nodes(
     }
 }
 
+/// The inflations (× μ, widest first) of [`track_safe`]'s cap test before the test at μ: a
+/// node cleared at k·μ carries the allowance k·μ (rule (n), docs/contact.md).
+pub(super) const WIDER: [f64; 2] = [4.0, 2.0];
+
 /// The largest motion allowance ≤ `mu` under which every top-level node `watch` of role `ro`
 /// stays cleared from the current pose on ([`TrackCache`]); 0 when one is not cleared now. A
-/// node whose ball inflated by `mu` passes the cap test needs no evaluation; a cell whose own
+/// node whose ball inflated by k·`mu` passes the cap test needs no evaluation and gets the
+/// allowance k·`mu` (the widest k of [`WIDER`] and 1 that passes: rule (n)); a cell whose own
 /// bound would hold the allowance below a tenth of `mu` is split in four (at most 3 times) and
 /// the parts are tested the same way.
 ///
@@ -164,18 +169,34 @@ pub(super) fn track_safe(
     cands.clear();
     owner.clear();
     let set = &me.top().nodes;
+    // rule (n): the inflated cap test at the widest grade first; a node it clears carries that
+    // allowance, the others go on to the next grade, then to μ and evaluation
+    let [mut pend, mut next] = std::mem::take(&mut scratch.grade);
+    pend.clear();
+    let wide = WIDER[0] * mu;
     let items = watch.iter().zip(allow.iter_mut()).enumerate();
     let items = items.filter_map(|(i, (&j, a))| {
         if *a >= retest {
             return None;
         }
-        *a = mu;
+        *a = wide;
         Some((i as u32, j))
     });
+    for_each_uncleared(ro, omap, wide, set, items, |i, _| pend.push(i));
+    for &k in &WIDER[1..] {
+        next.clear();
+        pend.iter().for_each(|&i| allow[i as usize] = k * mu);
+        let items = pend.iter().map(|&i| (i, watch[i as usize]));
+        for_each_uncleared(ro, omap, k * mu, set, items, |i, _| next.push(i));
+        std::mem::swap(&mut pend, &mut next);
+    }
+    pend.iter().for_each(|&i| allow[i as usize] = mu);
+    let items = pend.iter().map(|&i| (i, watch[i as usize]));
     for_each_uncleared(ro, omap, mu, set, items, |i, n| {
         cands.push(cand_of(n));
         owner.push(i);
     });
+    scratch.grade = [pend, next];
     let mut qs = [Vector3::zeros(); 8];
     let mut out = [(0.0, 0.0, Vector3::zeros()); 8];
     let mut allowed = mu;
@@ -600,4 +621,183 @@ pub(super) fn open_track(
         allow: Some(allow),
         splits,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dem::nodes::direction;
+    use crate::dem::rigid_shape::RigidShapeOptions;
+    use crate::shape::Particle;
+    use nalgebra::UnitQuaternion;
+
+    /// Smallest r_o(q̂) − |q| margin, sign flipped (> 0: every sample outside), of the
+    /// surface of `me` over `cell` sampled on a 12 × 12 (θ, φ) grid, seen through `ro`'s map
+    /// with the extra shift `s` (the other's SH frame).
+    fn sampled_gap(ro: &Role, cell: &Cell, s: &Vector3<f64>) -> f64 {
+        const K: usize = 12;
+        let mut dirs = [[0.0; 3]; K * K];
+        for a in 0..K {
+            for b in 0..K {
+                let t =
+                    cell.theta[0] + (a as f64 + 0.5) / K as f64 * (cell.theta[1] - cell.theta[0]);
+                let p = cell.phi[0] + (b as f64 + 0.5) / K as f64 * (cell.phi[1] - cell.phi[0]);
+                dirs[a * K + b] = direction(t, p);
+            }
+        }
+        let mut r = [0.0; K * K];
+        ro.me.shape.top().evaluator.eval_dirs(&dirs, &mut r);
+        let qs: Vec<[f64; 3]> = (0..K * K)
+            .map(|i| {
+                let x = Vector3::from(dirs[i]) * r[i];
+                let q = ro.to_other(&x) + s;
+                [q.x, q.y, q.z]
+            })
+            .collect();
+        let mut ro_r = vec![0.0; K * K];
+        ro.other.shape.top().evaluator.eval_dirs(&qs, &mut ro_r);
+        qs.iter()
+            .zip(&ro_r)
+            .map(|(q, r)| Vector3::from(*q).norm() - r)
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Rule (n): a watched node's allowance A (a grade k·μ of the inflated cap test, or
+    /// evaluated, certified) holds for a motion just under A: the node's cell, moved by
+    /// 0.999 999·A straight at the other (along −q̂ and along the other's −normal), stays
+    /// outside at 144 samples. All four kinds of allowance occur; for some node the samples
+    /// penetrate below 4 A along one of those lines (a rule that gave 4 × what its test
+    /// proved would fail here). Item 2: the test run again on the split cells it kept gives
+    /// the same allowances, bit for bit.
+    #[test]
+    fn watched_allowances_hold_under_the_motion_they_allow() {
+        let p = Particle::read("data/samples/sample-00001.json").unwrap();
+        let shape =
+            RigidShape::plan(&p.truncated(6).unwrap(), &RigidShapeOptions::default()).unwrap();
+        let r = shape.outer_radius();
+        let d_p = shape.top().nodes.spacing;
+        let mu = 0.1 * d_p;
+        let a = Side {
+            shape: &shape,
+            origin: Vector3::zeros(),
+            rot: Matrix3::identity(),
+        };
+        let mut scratch = ContactScratch::default();
+        let mut grades = [0usize; 4];
+        let (mut checked, mut reused) = (0, 0);
+        // per grade, the least multiple of the allowance at which the samples penetrate
+        let mut first = [f64::INFINITY; 4];
+        // four orientations, each at the first few distances (from near contact outwards) at
+        // which the watched nodes are certified
+        let mut poses = 0;
+        for (i, k) in (0..4).flat_map(|i| (0..48).map(move |k| (i, k))) {
+            if k == 0 {
+                poses = 0;
+            }
+            if poses >= 4 {
+                continue;
+            }
+            let dist = 1.5 + 0.0075 * k as f64;
+            let axis = Vector3::new(0.2, 0.7 - 0.3 * i as f64, 0.5).normalize();
+            let rot = UnitQuaternion::from_scaled_axis(axis * (0.9 + 0.6 * i as f64));
+            let b = Side {
+                shape: &shape,
+                origin: Vector3::new(dist * r, 0.05 * r * i as f64, 0.1 * r),
+                rot: *rot.to_rotation_matrix().matrix(),
+            };
+            let kept = kept_nodes(&a, &b, 6.0 * mu);
+            for (ri, ro) in [Role::new(&a, &b), Role::new(&b, &a)].iter().enumerate() {
+                let watch = &kept[ri];
+                let mut allow = Vec::new();
+                let mut splits = SplitSide::default();
+                let got = track_safe(
+                    ro,
+                    watch,
+                    &mut allow,
+                    0.0,
+                    mu,
+                    true,
+                    &mut splits,
+                    &mut scratch,
+                );
+                if got <= 0.0 || watch.is_empty() {
+                    continue;
+                }
+                poses += 1;
+                assert_eq!(allow.len(), watch.len());
+                // the same test reading the split cells kept by the first: the same bits
+                let mut again = Vec::new();
+                let held = splits.len();
+                assert!(held <= SPLIT_CELLS);
+                let got2 = track_safe(
+                    ro,
+                    watch,
+                    &mut again,
+                    0.0,
+                    mu,
+                    true,
+                    &mut splits,
+                    &mut scratch,
+                );
+                assert_eq!(got2.to_bits(), got.to_bits());
+                assert!(
+                    again
+                        .iter()
+                        .zip(&allow)
+                        .all(|(x, y)| x.to_bits() == y.to_bits())
+                );
+                reused += held;
+                let nodes = &ro.me.shape.top().nodes.nodes;
+                for (&j, &al) in watch.iter().zip(&allow) {
+                    assert!(al > 0.0 && al <= WIDER[0] * mu, "allowance {al}, μ {mu}");
+                    let g = [WIDER[0], WIDER[1], 1.0]
+                        .iter()
+                        .position(|&k| al == k * mu)
+                        .unwrap_or(3);
+                    grades[g] += 1;
+                    let n = &nodes[j as usize];
+                    let q = ro.to_other(&Vector3::from(n.ball_centre));
+                    let mut nr = [0.0];
+                    ro.other
+                        .shape
+                        .top()
+                        .evaluator
+                        .eval_dirs(&[[q.x, q.y, q.z]], &mut nr);
+                    let mut no = [(0.0, 0.0, Vector3::zeros())];
+                    eval_other(&ro.other.shape.top().evaluator, &[q], &mut no);
+                    let mut pierce = f64::INFINITY;
+                    for e in [-q.normalize(), -no[0].2] {
+                        // a translation by s·e moves every point by exactly s: the motion bound
+                        let s = e * (al * (1.0 - 1e-6));
+                        let (r0, s0) = map_arrays(&ro.rot, &ro.shift);
+                        let m = map_motion(&r0, &s0, &ro.rot, &(ro.shift + s), 0.0, 0.0);
+                        assert!(m <= al, "motion {m} over the allowance {al}");
+                        let gap = sampled_gap(ro, &n.cell, &s);
+                        assert!(
+                            gap > 0.0,
+                            "node {j}: allowance {al} (μ {mu}), gap {gap} under it"
+                        );
+                        // the first penetrating multiple of the allowance along e (coarse)
+                        let mut f = 1.0;
+                        while f < 8.0 && sampled_gap(ro, &n.cell, &(e * f * al)) > 0.0 {
+                            f += 0.25;
+                        }
+                        pierce = pierce.min(f);
+                    }
+                    checked += 1;
+                    first[g] = first[g].min(pierce);
+                }
+            }
+        }
+        println!(
+            "grades 4μ/2μ/μ/evaluated {grades:?}, checked {checked}, split cells read again \
+             {reused}, first penetration at {first:?} × the allowance"
+        );
+        assert!(grades.iter().all(|&g| g > 0), "{grades:?}");
+        assert!(reused > 0, "no split cell was read again");
+        // teeth: a rule that gave a node 4 × what its test proved (a μ node the 4μ grade)
+        // would fail the check above for some node
+        let least = first.iter().copied().fold(f64::INFINITY, f64::min);
+        assert!(least < WIDER[0], "{first:?}: the check has no teeth");
+    }
 }

@@ -408,6 +408,8 @@ pub struct ContactScratch {
     /// there (`u32::MAX`: read from the [`SplitSide`]).
     pub(super) fresh: Vec<Cand>,
     pub(super) fresh_at: Vec<u32>,
+    /// [`track_safe`]'s nodes left by a grade of the inflated cap test, and the next grade's.
+    pub(super) grade: [Vec<u32>; 2],
     /// `certified_out`'s node lists (query/pair.rs).
     pub(super) skip: [Vec<u32>; 2],
     /// Asperities of the last call (both roles).
