@@ -120,14 +120,15 @@ pub(super) fn watch_nodes(
     }
 }
 
-/// The inflations (× μ, widest first) of [`track_safe`]'s cap test before the test at μ: a
-/// node cleared at k·μ carries the allowance k·μ (rule (n), docs/contact.md).
-pub(super) const WIDER: [f64; 2] = [4.0, 2.0];
+/// The inflations (× μ, tried in this order) of [`track_safe`]'s cap test after the test at
+/// μ: a node cleared at k·μ carries the allowance k·μ (rule (n), docs/contact.md).
+pub(super) const WIDER: [f64; 2] = [2.0, 4.0];
 
 /// The largest motion allowance ≤ `mu` under which every top-level node `watch` of role `ro`
 /// stays cleared from the current pose on ([`TrackCache`]); 0 when one is not cleared now. A
 /// node whose ball inflated by k·`mu` passes the cap test needs no evaluation and gets the
-/// allowance k·`mu` (the widest k of [`WIDER`] and 1 that passes: rule (n)); a cell whose own
+/// allowance k·`mu` (the widest k of 1 and [`WIDER`], tried upwards, that passes: rule (n)); a
+/// cell whose own
 /// bound would hold the allowance below a tenth of `mu` is split in four (at most 3 times) and
 /// the parts are tested the same way.
 ///
@@ -169,34 +170,46 @@ pub(super) fn track_safe(
     cands.clear();
     owner.clear();
     let set = &me.top().nodes;
-    // rule (n): the inflated cap test at the widest grade first; a node it clears carries that
-    // allowance, the others go on to the next grade, then to μ and evaluation
-    let [mut pend, mut next] = std::mem::take(&mut scratch.grade);
+    // rule (n): the cap test at μ first (the nodes it does not clear are evaluated); a node
+    // it clears is tried at the wider grades in turn and carries the widest that clears it
+    let [mut pend, mut next, mut unc] = std::mem::take(&mut scratch.grade);
     pend.clear();
-    let wide = WIDER[0] * mu;
     let items = watch.iter().zip(allow.iter_mut()).enumerate();
     let items = items.filter_map(|(i, (&j, a))| {
         if *a >= retest {
             return None;
         }
-        *a = wide;
+        *a = mu;
+        pend.push(i as u32);
         Some((i as u32, j))
     });
-    for_each_uncleared(ro, omap, wide, set, items, |i, _| pend.push(i));
-    for &k in &WIDER[1..] {
-        next.clear();
-        pend.iter().for_each(|&i| allow[i as usize] = k * mu);
-        let items = pend.iter().map(|&i| (i, watch[i as usize]));
-        for_each_uncleared(ro, omap, k * mu, set, items, |i, _| next.push(i));
-        std::mem::swap(&mut pend, &mut next);
-    }
-    pend.iter().for_each(|&i| allow[i as usize] = mu);
-    let items = pend.iter().map(|&i| (i, watch[i as usize]));
     for_each_uncleared(ro, omap, mu, set, items, |i, n| {
         cands.push(cand_of(n));
         owner.push(i);
     });
-    scratch.grade = [pend, next];
+    // `next`: the nodes of `pend` that the last grade cleared (both lists ascending)
+    let cleared = |pend: &[u32], unc: &[u32], next: &mut Vec<u32>| {
+        next.clear();
+        let mut u = unc.iter().peekable();
+        for &i in pend {
+            if u.next_if(|&&x| x == i).is_none() {
+                next.push(i);
+            }
+        }
+    };
+    cleared(&pend, &owner, &mut next);
+    for &k in &WIDER {
+        std::mem::swap(&mut pend, &mut next);
+        if pend.is_empty() {
+            break;
+        }
+        unc.clear();
+        let items = pend.iter().map(|&i| (i, watch[i as usize]));
+        for_each_uncleared(ro, omap, k * mu, set, items, |i, _| unc.push(i));
+        cleared(&pend, &unc, &mut next);
+        next.iter().for_each(|&i| allow[i as usize] = k * mu);
+    }
+    scratch.grade = [pend, next, unc];
     let mut qs = [Vector3::zeros(); 8];
     let mut out = [(0.0, 0.0, Vector3::zeros()); 8];
     let mut allowed = mu;
@@ -749,8 +762,8 @@ mod tests {
                 reused += held;
                 let nodes = &ro.me.shape.top().nodes.nodes;
                 for (&j, &al) in watch.iter().zip(&allow) {
-                    assert!(al > 0.0 && al <= WIDER[0] * mu, "allowance {al}, μ {mu}");
-                    let g = [WIDER[0], WIDER[1], 1.0]
+                    assert!(al > 0.0 && al <= WIDER[1] * mu, "allowance {al}, μ {mu}");
+                    let g = [WIDER[1], WIDER[0], 1.0]
                         .iter()
                         .position(|&k| al == k * mu)
                         .unwrap_or(3);
@@ -798,6 +811,6 @@ mod tests {
         // teeth: a rule that gave a node 4 × what its test proved (a μ node the 4μ grade)
         // would fail the check above for some node
         let least = first.iter().copied().fold(f64::INFINITY, f64::min);
-        assert!(least < WIDER[0], "{first:?}: the check has no teeth");
+        assert!(least < WIDER[1], "{first:?}: the check has no teeth");
     }
 }

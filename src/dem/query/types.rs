@@ -408,8 +408,9 @@ pub struct ContactScratch {
     /// there (`u32::MAX`: read from the [`SplitSide`]).
     pub(super) fresh: Vec<Cand>,
     pub(super) fresh_at: Vec<u32>,
-    /// [`track_safe`]'s nodes left by a grade of the inflated cap test, and the next grade's.
-    pub(super) grade: [Vec<u32>; 2],
+    /// [`track_safe`]'s nodes tried at a grade of the inflated cap test, those it cleared and
+    /// those it did not.
+    pub(super) grade: [Vec<u32>; 3],
     /// `certified_out`'s node lists (query/pair.rs).
     pub(super) skip: [Vec<u32>; 2],
     /// Asperities of the last call (both roles).
