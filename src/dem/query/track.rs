@@ -137,6 +137,7 @@ pub(super) const WIDER: [f64; 2] = [2.0, 4.0];
 /// ≥ `mu`/2 is not tested again: the motion bound bounds the displacement of every point, so
 /// by the triangle inequality every pose within the allowance left of this one is within the
 /// tested allowance of the earlier pose. Tested nodes get their new allowance.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn track_safe(
     ro: &Role,
     watch: &[u32],
