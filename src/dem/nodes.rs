@@ -59,12 +59,16 @@ impl Cell {
         if self.theta[1] >= PI {
             return PI - self.theta[0];
         }
-        let smax = if self.theta[0] <= 0.5 * PI && self.theta[1] >= 0.5 * PI {
+        0.5 * (self.theta[1] - self.theta[0]) + self.sin_max() * 0.5 * (self.phi[1] - self.phi[0])
+    }
+
+    /// max sin θ over [θ₀, θ₁]: 1 when the range holds π/2, else the larger end's sin θ.
+    pub fn sin_max(&self) -> f64 {
+        if self.theta[0] <= 0.5 * PI && self.theta[1] >= 0.5 * PI {
             1.0
         } else {
             self.theta[0].sin().max(self.theta[1].sin())
-        };
-        0.5 * (self.theta[1] - self.theta[0]) + smax * 0.5 * (self.phi[1] - self.phi[0])
+        }
     }
 
     /// Solid angle.
@@ -963,6 +967,11 @@ pub struct Node {
     pub ball_centre: [f64; 3],
     /// Radius of the covering ball.
     pub ball_radius: f64,
+    /// The cell's covering radius about `dir` ([`Cell::sample_covering_radius`], the same f64).
+    pub delta: f64,
+    /// max sin θ over the cell's θ range (1 when it spans the equator), as the detection's
+    /// linear term uses it; made once here so that no test calls `sin`.
+    pub sin_max: f64,
 }
 
 /// A node's covering ball alone ([`Node::ball_centre`], [`Node::ball_radius`], the same f64
@@ -992,6 +1001,9 @@ struct Ring {
     first_slot: u32,
 }
 
+/// Source of [`NodeSet::id`].
+static NEXT_SET_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+
 /// The nodes of one level.
 #[derive(Debug, Clone)]
 pub struct NodeSet {
@@ -1007,6 +1019,8 @@ pub struct NodeSet {
     pub nodes: Vec<Node>,
     /// `balls[j]` = the ball of `nodes[j]` ([`NodeSet::balls`]); made with the nodes.
     balls: Vec<Ball>,
+    /// [`NodeSet::id`].
+    id: u64,
 }
 
 impl NodeSet {
@@ -1112,7 +1126,15 @@ impl NodeSet {
             slots,
             nodes,
             balls,
+            id: NEXT_SET_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         }
+    }
+
+    /// An identity of this set, unique among the sets built in the process (a clone keeps it:
+    /// it holds the same nodes). Caches of things made from a set's cells key on it.
+    #[inline]
+    pub fn id(&self) -> u64 {
+        self.id
     }
 
     /// The nodes' covering balls, in the order of [`NodeSet::nodes`] (same values).
@@ -1210,6 +1232,8 @@ fn node_from_eval(
         area: jac * c.solid_angle(),
         ball_centre: [tm * dir[0], tm * dir[1], tm * dir[2]],
         ball_radius: rho,
+        delta,
+        sin_max: c.sin_max(),
     }
 }
 

@@ -94,6 +94,10 @@ pub struct TrackCache {
     /// left is below half the cap. `None` (earlier restart files): all are tested.
     #[serde(default)]
     pub allow: Option<[Vec<f64>; 2]>,
+    /// Sub-cells of the cells the window's tests split, per role ([`SplitSide`]); carried
+    /// from window to window of the pair, not written to restart files.
+    #[serde(skip)]
+    pub(super) splits: SplitCache,
 }
 
 /// The kept nodes of role `ro` outside the patches' neighbourhoods (farther than `link` from
@@ -116,9 +120,15 @@ pub(super) fn watch_nodes(
     }
 }
 
+/// The inflations (× μ, tried in this order) of [`track_safe`]'s cap test after the test at
+/// μ: a node cleared at k·μ carries the allowance k·μ (rule (n), docs/contact.md).
+pub(super) const WIDER: [f64; 2] = [2.0, 4.0];
+
 /// The largest motion allowance ≤ `mu` under which every top-level node `watch` of role `ro`
 /// stays cleared from the current pose on ([`TrackCache`]); 0 when one is not cleared now. A
-/// node whose ball inflated by `mu` passes the cap test needs no evaluation; a cell whose own
+/// node whose ball inflated by k·`mu` passes the cap test needs no evaluation and gets the
+/// allowance k·`mu` (the widest k of 1 and [`WIDER`], tried upwards, that passes: rule (n)); a
+/// cell whose own
 /// bound would hold the allowance below a tenth of `mu` is split in four (at most 3 times) and
 /// the parts are tested the same way.
 ///
@@ -127,6 +137,7 @@ pub(super) fn watch_nodes(
 /// ≥ `mu`/2 is not tested again: the motion bound bounds the displacement of every point, so
 /// by the triangle inequality every pose within the allowance left of this one is within the
 /// tested allowance of the earlier pose. Tested nodes get their new allowance.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn track_safe(
     ro: &Role,
     watch: &[u32],
@@ -134,6 +145,7 @@ pub(super) fn track_safe(
     moved: f64,
     mu: f64,
     certified: bool,
+    splits: &mut SplitSide,
     scratch: &mut ContactScratch,
 ) -> f64 {
     const SPLITS: usize = 3;
@@ -146,6 +158,9 @@ pub(super) fn track_safe(
     let mut split = std::mem::take(&mut scratch.cand);
     let mut cells = std::mem::take(&mut scratch.cells);
     let [mut owner, mut split_owner] = std::mem::take(&mut scratch.owner);
+    let mut fresh = std::mem::take(&mut scratch.fresh);
+    let mut fresh_at = std::mem::take(&mut scratch.fresh_at);
+    splits.bind(me.top().nodes.id());
     if allow.len() == watch.len() {
         allow.iter_mut().for_each(|a| *a -= moved);
     } else {
@@ -156,18 +171,46 @@ pub(super) fn track_safe(
     cands.clear();
     owner.clear();
     let set = &me.top().nodes;
+    // rule (n): the cap test at μ first (the nodes it does not clear are evaluated); a node
+    // it clears is tried at the wider grades in turn and carries the widest that clears it
+    let [mut pend, mut next, mut unc] = std::mem::take(&mut scratch.grade);
+    pend.clear();
     let items = watch.iter().zip(allow.iter_mut()).enumerate();
     let items = items.filter_map(|(i, (&j, a))| {
         if *a >= retest {
             return None;
         }
         *a = mu;
+        pend.push(i as u32);
         Some((i as u32, j))
     });
     for_each_uncleared(ro, omap, mu, set, items, |i, n| {
         cands.push(cand_of(n));
         owner.push(i);
     });
+    // `next`: the nodes of `pend` that the last grade cleared (both lists ascending)
+    let cleared = |pend: &[u32], unc: &[u32], next: &mut Vec<u32>| {
+        next.clear();
+        let mut u = unc.iter().peekable();
+        for &i in pend {
+            if u.next_if(|&&x| x == i).is_none() {
+                next.push(i);
+            }
+        }
+    };
+    cleared(&pend, &owner, &mut next);
+    for &k in &WIDER {
+        std::mem::swap(&mut pend, &mut next);
+        if pend.is_empty() {
+            break;
+        }
+        unc.clear();
+        let items = pend.iter().map(|&i| (i, watch[i as usize]));
+        for_each_uncleared(ro, omap, k * mu, set, items, |i, _| unc.push(i));
+        cleared(&pend, &unc, &mut next);
+        next.iter().for_each(|&i| allow[i as usize] = k * mu);
+    }
+    scratch.grade = [pend, next, unc];
     let mut qs = [Vector3::zeros(); 8];
     let mut out = [(0.0, 0.0, Vector3::zeros()); 8];
     let mut allowed = mu;
@@ -220,26 +263,47 @@ pub(super) fn track_safe(
         if split.is_empty() {
             break;
         }
+        // the quarters of each split cell (fresh[4k..4k + 4] for split[k]): kept from an
+        // earlier split, else made here (the misses together, eight evaluations at a time)
+        // and kept
         cells.clear();
+        fresh.clear();
+        fresh_at.clear();
         for c in &split {
-            cells.extend_from_slice(&c.cell.quarters());
+            match splits.get(&c.cell) {
+                Some(q) => fresh.extend_from_slice(q),
+                None => {
+                    fresh_at.push(fresh.len() as u32);
+                    fresh.extend_from_slice(&[*c; 4]);
+                    cells.extend_from_slice(&c.cell.quarters());
+                }
+            }
+        }
+        if !cells.is_empty() {
+            let top = me.top();
+            make_nodes(
+                &top.evaluator,
+                &cells,
+                top.bounds,
+                Some(&top.map),
+                |i, n| fresh[fresh_at[i / 4] as usize + i % 4] = cand_of(&n),
+            );
         }
         cands.clear();
         owner.clear();
-        let top = me.top();
-        make_nodes(
-            &top.evaluator,
-            &cells,
-            top.bounds,
-            Some(&top.map),
-            |i, n| {
-                let c = cand_of(&n);
+        let mut misses = fresh_at.iter().peekable();
+        for (k, (s, &o)) in split.iter().zip(&split_owner).enumerate() {
+            let q = &fresh[4 * k..4 * k + 4];
+            if misses.next_if(|&&at| at as usize == 4 * k).is_some() {
+                splits.put(&s.cell, [q[0], q[1], q[2], q[3]]);
+            }
+            for c in q {
                 if !cap_clear(omap, &ro.to_other(&c.centre), c.rho + mu) {
-                    cands.push(c);
-                    owner.push(split_owner[i / 4]);
+                    cands.push(*c);
+                    owner.push(o);
                 }
-            },
-        );
+            }
+        }
     }
     if allowed > 0.0 {
         allowed = allow.iter().fold(allowed, |m, &a| m.min(a)).max(0.0);
@@ -251,6 +315,41 @@ pub(super) fn track_safe(
     scratch.cand = split;
     scratch.cells = cells;
     scratch.owner = [owner, split_owner];
+    scratch.fresh = fresh;
+    scratch.fresh_at = fresh_at;
+    allowed
+}
+
+/// [`track_safe`] of both roles in turn (`roles`: A against B, then B against A), stopping
+/// at the first that leaves no allowance: the window's allowance ≤ `mu`. `moved`: per role,
+/// the motion bound since its allowances were given.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn certify_roles(
+    roles: [&Role; 2],
+    watch: &[Vec<u32>; 2],
+    allow: &mut [Vec<f64>; 2],
+    moved: [f64; 2],
+    mu: f64,
+    certified: bool,
+    splits: &mut SplitCache,
+    scratch: &mut ContactScratch,
+) -> f64 {
+    let mut allowed = mu;
+    for ri in 0..2 {
+        if allowed > 0.0 {
+            let a = track_safe(
+                roles[ri],
+                &watch[ri],
+                &mut allow[ri],
+                moved[ri],
+                mu,
+                certified,
+                &mut splits.0[ri],
+                scratch,
+            );
+            allowed = allowed.min(a);
+        }
+    }
     allowed
 }
 
@@ -301,21 +400,16 @@ pub(super) fn track_geos(
         let mu = opts.track_margin.max(0.0) * 0.5 * link;
         let moved = map_motion(&t.rotation, &t.shift, &ra.rot, &ra.shift, rad_a, rad_b);
         let allow = t.allow.get_or_insert_with(Default::default);
-        let mut allowed = mu;
-        for (ri, ro) in [&ra, &rb].into_iter().enumerate() {
-            if allowed > 0.0 {
-                let a = track_safe(
-                    ro,
-                    &watch[ri],
-                    &mut allow[ri],
-                    moved,
-                    mu,
-                    opts.certified_top,
-                    scratch,
-                );
-                allowed = allowed.min(a);
-            }
-        }
+        let allowed = certify_roles(
+            [&ra, &rb],
+            watch,
+            allow,
+            [moved; 2],
+            mu,
+            opts.certified_top,
+            &mut t.splits,
+            scratch,
+        );
         if allowed < 0.01 * mu {
             return None;
         }
@@ -446,6 +540,7 @@ pub(super) fn same_patches(prev: &TrackCache, geos: &[PatchGeo], tol: f64) -> bo
 /// outside the patches is not safe for the window's motion allowance. `prev`: the window that
 /// ended at this call, on the same kept nodes (a warm detection); a role whose watched nodes
 /// are the same carries their allowances on (reduced by the motion since, [`track_safe`]).
+/// `splits`: the pair's split cells so far ([`TrackCache::splits`]), kept by the new window.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn open_track(
     sa: &Side,
@@ -456,6 +551,7 @@ pub(super) fn open_track(
     opts: &DetectOptions,
     geos: &[PatchGeo],
     prev: Option<&TrackCache>,
+    mut splits: SplitCache,
 ) -> Option<TrackCache> {
     let mu = opts.track_margin.max(0.0) * 0.5 * link;
     if mu <= 0.0 {
@@ -463,46 +559,43 @@ pub(super) fn open_track(
     }
     let ra = Role::new(sa, sb);
     let rb = Role::new(sb, sa);
-    let mut allowed = mu;
     let mut watch: [Vec<u32>; 2] = Default::default();
     let mut allow: [Vec<f64>; 2] = Default::default();
+    let mut moved = [0.0; 2];
     let (rad_a, rad_b) = (
         sa.shape.max_radius_about_origin(),
         sb.shape.max_radius_about_origin(),
     );
     for (ri, ro) in [&ra, &rb].into_iter().enumerate() {
-        if allowed > 0.0 {
-            watch_nodes(ro, &det.kept[ri], &scratch.asperities, link, &mut watch[ri]);
-            let mut moved = 0.0;
-            if let Some(p) = prev
-                && let (Some(w), Some(a)) = (&p.watch, &p.allow)
-                && a[ri].len() == w[ri].len()
-            {
-                // node by node (both lists ascending): a node watched before keeps its
-                // allowance, a new one has none and is tested
-                if w[ri] == watch[ri] {
-                    allow[ri].clone_from(&a[ri]);
-                } else {
-                    allow[ri].extend(watch[ri].iter().map(|j| {
-                        w[ri]
-                            .binary_search(j)
-                            .map_or(f64::NEG_INFINITY, |i| a[ri][i])
-                    }));
-                }
-                moved = map_motion(&p.rotation, &p.shift, &ra.rot, &ra.shift, rad_a, rad_b);
+        watch_nodes(ro, &det.kept[ri], &scratch.asperities, link, &mut watch[ri]);
+        if let Some(p) = prev
+            && let (Some(w), Some(a)) = (&p.watch, &p.allow)
+            && a[ri].len() == w[ri].len()
+        {
+            // node by node (both lists ascending): a node watched before keeps its
+            // allowance, a new one has none and is tested
+            if w[ri] == watch[ri] {
+                allow[ri].clone_from(&a[ri]);
+            } else {
+                allow[ri].extend(watch[ri].iter().map(|j| {
+                    w[ri]
+                        .binary_search(j)
+                        .map_or(f64::NEG_INFINITY, |i| a[ri][i])
+                }));
             }
-            let a = track_safe(
-                ro,
-                &watch[ri],
-                &mut allow[ri],
-                moved,
-                mu,
-                opts.certified_top,
-                scratch,
-            );
-            allowed = allowed.min(a);
+            moved[ri] = map_motion(&p.rotation, &p.shift, &ra.rot, &ra.shift, rad_a, rad_b);
         }
     }
+    let allowed = certify_roles(
+        [&ra, &rb],
+        &watch,
+        &mut allow,
+        moved,
+        mu,
+        opts.certified_top,
+        &mut splits,
+        scratch,
+    );
     // below 1 % of the largest allowance a window would close at once
     if allowed < 0.01 * mu {
         return None;
@@ -540,5 +633,185 @@ pub(super) fn open_track(
             .collect(),
         watch: Some(watch),
         allow: Some(allow),
+        splits,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dem::nodes::direction;
+    use crate::dem::rigid_shape::RigidShapeOptions;
+    use crate::shape::Particle;
+    use nalgebra::UnitQuaternion;
+
+    /// Smallest r_o(q̂) − |q| margin, sign flipped (> 0: every sample outside), of the
+    /// surface of `me` over `cell` sampled on a 12 × 12 (θ, φ) grid, seen through `ro`'s map
+    /// with the extra shift `s` (the other's SH frame).
+    fn sampled_gap(ro: &Role, cell: &Cell, s: &Vector3<f64>) -> f64 {
+        const K: usize = 12;
+        let mut dirs = [[0.0; 3]; K * K];
+        for a in 0..K {
+            for b in 0..K {
+                let t =
+                    cell.theta[0] + (a as f64 + 0.5) / K as f64 * (cell.theta[1] - cell.theta[0]);
+                let p = cell.phi[0] + (b as f64 + 0.5) / K as f64 * (cell.phi[1] - cell.phi[0]);
+                dirs[a * K + b] = direction(t, p);
+            }
+        }
+        let mut r = [0.0; K * K];
+        ro.me.shape.top().evaluator.eval_dirs(&dirs, &mut r);
+        let qs: Vec<[f64; 3]> = (0..K * K)
+            .map(|i| {
+                let x = Vector3::from(dirs[i]) * r[i];
+                let q = ro.to_other(&x) + s;
+                [q.x, q.y, q.z]
+            })
+            .collect();
+        let mut ro_r = vec![0.0; K * K];
+        ro.other.shape.top().evaluator.eval_dirs(&qs, &mut ro_r);
+        qs.iter()
+            .zip(&ro_r)
+            .map(|(q, r)| Vector3::from(*q).norm() - r)
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Rule (n): a watched node's allowance A (a grade k·μ of the inflated cap test, or
+    /// evaluated, certified) holds for a motion just under A: the node's cell, moved by
+    /// 0.999 999·A straight at the other (along −q̂ and along the other's −normal), stays
+    /// outside at 144 samples. All four kinds of allowance occur; for some node the samples
+    /// penetrate below 4 A along one of those lines (a rule that gave 4 × what its test
+    /// proved would fail here). Item 2: the test run again on the split cells it kept gives
+    /// the same allowances, bit for bit.
+    #[test]
+    fn watched_allowances_hold_under_the_motion_they_allow() {
+        let p = Particle::read("data/samples/sample-00001.json").unwrap();
+        let shape =
+            RigidShape::plan(&p.truncated(6).unwrap(), &RigidShapeOptions::default()).unwrap();
+        let r = shape.outer_radius();
+        let d_p = shape.top().nodes.spacing;
+        let mu = 0.1 * d_p;
+        let a = Side {
+            shape: &shape,
+            origin: Vector3::zeros(),
+            rot: Matrix3::identity(),
+        };
+        let mut scratch = ContactScratch::default();
+        let mut grades = [0usize; 4];
+        let (mut checked, mut reused) = (0, 0);
+        // per grade, the least multiple of the allowance at which the samples penetrate
+        let mut first = [f64::INFINITY; 4];
+        // four orientations, each at the first few distances (from near contact outwards) at
+        // which the watched nodes are certified
+        let mut poses = 0;
+        for (i, k) in (0..4).flat_map(|i| (0..48).map(move |k| (i, k))) {
+            if k == 0 {
+                poses = 0;
+            }
+            if poses >= 4 {
+                continue;
+            }
+            let dist = 1.5 + 0.0075 * k as f64;
+            let axis = Vector3::new(0.2, 0.7 - 0.3 * i as f64, 0.5).normalize();
+            let rot = UnitQuaternion::from_scaled_axis(axis * (0.9 + 0.6 * i as f64));
+            let b = Side {
+                shape: &shape,
+                origin: Vector3::new(dist * r, 0.05 * r * i as f64, 0.1 * r),
+                rot: *rot.to_rotation_matrix().matrix(),
+            };
+            let kept = kept_nodes(&a, &b, 6.0 * mu);
+            for (ri, ro) in [Role::new(&a, &b), Role::new(&b, &a)].iter().enumerate() {
+                let watch = &kept[ri];
+                let mut allow = Vec::new();
+                let mut splits = SplitSide::default();
+                let got = track_safe(
+                    ro,
+                    watch,
+                    &mut allow,
+                    0.0,
+                    mu,
+                    true,
+                    &mut splits,
+                    &mut scratch,
+                );
+                if got <= 0.0 || watch.is_empty() {
+                    continue;
+                }
+                poses += 1;
+                assert_eq!(allow.len(), watch.len());
+                // the same test reading the split cells kept by the first: the same bits
+                let mut again = Vec::new();
+                let held = splits.len();
+                assert!(held <= SPLIT_CELLS);
+                let got2 = track_safe(
+                    ro,
+                    watch,
+                    &mut again,
+                    0.0,
+                    mu,
+                    true,
+                    &mut splits,
+                    &mut scratch,
+                );
+                assert_eq!(got2.to_bits(), got.to_bits());
+                assert!(
+                    again
+                        .iter()
+                        .zip(&allow)
+                        .all(|(x, y)| x.to_bits() == y.to_bits())
+                );
+                reused += held;
+                let nodes = &ro.me.shape.top().nodes.nodes;
+                for (&j, &al) in watch.iter().zip(&allow) {
+                    assert!(al > 0.0 && al <= WIDER[1] * mu, "allowance {al}, μ {mu}");
+                    let g = [WIDER[1], WIDER[0], 1.0]
+                        .iter()
+                        .position(|&k| al == k * mu)
+                        .unwrap_or(3);
+                    grades[g] += 1;
+                    let n = &nodes[j as usize];
+                    let q = ro.to_other(&Vector3::from(n.ball_centre));
+                    let mut nr = [0.0];
+                    ro.other
+                        .shape
+                        .top()
+                        .evaluator
+                        .eval_dirs(&[[q.x, q.y, q.z]], &mut nr);
+                    let mut no = [(0.0, 0.0, Vector3::zeros())];
+                    eval_other(&ro.other.shape.top().evaluator, &[q], &mut no);
+                    let mut pierce = f64::INFINITY;
+                    for e in [-q.normalize(), -no[0].2] {
+                        // a translation by s·e moves every point by exactly s: the motion bound
+                        let s = e * (al * (1.0 - 1e-6));
+                        let (r0, s0) = map_arrays(&ro.rot, &ro.shift);
+                        let m = map_motion(&r0, &s0, &ro.rot, &(ro.shift + s), 0.0, 0.0);
+                        assert!(m <= al, "motion {m} over the allowance {al}");
+                        let gap = sampled_gap(ro, &n.cell, &s);
+                        assert!(
+                            gap > 0.0,
+                            "node {j}: allowance {al} (μ {mu}), gap {gap} under it"
+                        );
+                        // the first penetrating multiple of the allowance along e (coarse)
+                        let mut f = 1.0;
+                        while f < 8.0 && sampled_gap(ro, &n.cell, &(e * f * al)) > 0.0 {
+                            f += 0.25;
+                        }
+                        pierce = pierce.min(f);
+                    }
+                    checked += 1;
+                    first[g] = first[g].min(pierce);
+                }
+            }
+        }
+        println!(
+            "grades 4μ/2μ/μ/evaluated {grades:?}, checked {checked}, split cells read again \
+             {reused}, first penetration at {first:?} × the allowance"
+        );
+        assert!(grades.iter().all(|&g| g > 0), "{grades:?}");
+        assert!(reused > 0, "no split cell was read again");
+        // teeth: a rule that gave a node 4 × what its test proved (a μ node the 4μ grade)
+        // would fail the check above for some node
+        let least = first.iter().copied().fold(f64::INFINITY, f64::min);
+        assert!(least < WIDER[1], "{first:?}: the check has no teeth");
+    }
 }
