@@ -14,7 +14,7 @@
 //! certainly contains the part of the degree-N surface over the cell (see [`cell_ball`]).
 
 use crate::math::PointEvaluator;
-use crate::math::eval::RGrad;
+use crate::math::eval::{RGrad, SurfacePoint};
 use crate::math::ring_eval::{Longitudes, RingEvaluator, RingValues};
 use crate::math::simd::MulAdd;
 use std::collections::HashMap;
@@ -270,26 +270,24 @@ pub fn surface_batch(
     mut sink: impl FnMut(usize, f64, [f64; 3], [f64; 3], f64),
 ) {
     let mut ds = [[0.0; 3]; 8];
-    let mut g = [RGrad::default(); 8];
+    let mut sp = [SurfacePoint::default(); 8];
     for start in (0..n).step_by(8) {
         let len = (n - start).min(8);
         for (k, d) in ds[..len].iter_mut().enumerate() {
             *d = dir(start + k);
         }
-        ev.eval_grad_dirs(&ds[..len], &mut g[..len]);
+        ev.eval_surface_dirs(&ds[..len], &mut sp[..len]);
         for k in 0..len {
-            let [x, y, z] = ds[k];
-            let rxy = hypot_fast(x, y);
-            let l = hypot_fast(rxy, z);
-            let (xs, nrm, gn) = if rxy <= 1e-12 * l {
-                let (t, p) = angles(ds[k]);
-                let (g1, pole) = eval_point(ev, t, p);
-                g[k] = g1;
-                surface_from_grad(t, p, g1, pole)
+            let p = &sp[k];
+            if p.sin_theta <= 1e-12 {
+                // at and next to a pole: the gradient from the pole's two meridians
+                let (t, ph) = angles(ds[k]);
+                let (g1, pole) = eval_point(ev, t, ph);
+                let (xs, nrm, gn) = surface_from_grad(t, ph, g1, pole);
+                sink(start + k, g1.r, xs, nrm, gn);
             } else {
-                surface_from_trig(rxy / l, z / l, y / rxy, x / rxy, g[k], None)
-            };
-            sink(start + k, g[k].r, xs, nrm, gn);
+                sink(start + k, p.r, p.point, p.normal, p.grad_norm);
+            }
         }
     }
 }

@@ -73,6 +73,21 @@ pub struct Derivs2 {
     pub r_pp: f64,
 }
 
+/// The surface at one direction ([`PointEvaluator::eval_surface_dirs`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SurfacePoint {
+    /// r (length unit).
+    pub r: f64,
+    /// r·û (body frame).
+    pub point: [f64; 3],
+    /// Outward unit normal (body frame).
+    pub normal: [f64; 3],
+    /// |∇_S r| = √(r_θ² + (r_φ / sin θ)²).
+    pub grad_norm: f64,
+    /// sin θ of the direction (0 at a pole, where `grad_norm` and `normal` omit r_φ).
+    pub sin_theta: f64,
+}
+
 /// One (n, m) term of the scalar (ascending n) stream.
 #[derive(Debug, Clone, Copy, Default)]
 #[repr(C)]
@@ -539,21 +554,26 @@ impl PointEvaluator {
 
     /// Values and gradients at up to [`LANES`] lanes (`out.len()` of them).
     fn grad_lanes(&self, lanes: &Lanes<W>, out: &mut [RGrad]) {
-        let n = out.len();
+        let (r, dt, dp) = self.grad_arrays(lanes, out.len());
+        for k in 0..out.len() {
+            out[k] = RGrad {
+                r: r[k],
+                dr_dtheta: dt[k],
+                dr_dphi: dp[k],
+            };
+        }
+    }
+
+    /// (r, ∂r/∂θ, ∂r/∂φ) at the first `n` lanes (unscaled; the other lanes are unspecified).
+    #[inline]
+    fn grad_arrays(&self, lanes: &Lanes<W>, n: usize) -> ([f64; W], [f64; W], [f64; W]) {
+        let (mut r, mut dt, mut dp) = ([0.0; W], [0.0; W], [0.0; W]);
         if let Some(ch) = &self.cheb {
-            let (mut r, mut dt, mut dp) = ([0.0; W], [0.0; W], [0.0; W]);
             cheb_grad(self.degree, ch, lanes, &mut r, &mut dt, &mut dp);
-            for k in 0..n {
-                out[k] = RGrad {
-                    r: r[k] * self.unscale,
-                    dr_dtheta: dt[k] * self.unscale,
-                    dr_dphi: dp[k] * self.unscale,
-                };
-            }
         } else if self.degree <= FAST_PATH_MAX_DEGREE {
             for h in 0..n.div_ceil(WG) {
                 let half = lanes.half(h);
-                let (mut r, mut dt, mut dp) = ([0.0; WG], [0.0; WG], [0.0; WG]);
+                let (mut hr, mut ht, mut hp) = ([0.0; WG], [0.0; WG], [0.0; WG]);
                 let kernel = if self.no_flush(&half.s) {
                     clenshaw_grad_plain
                 } else {
@@ -564,23 +584,49 @@ impl PointEvaluator {
                     &self.clen,
                     &self.offsets,
                     &half,
-                    &mut r,
-                    &mut dt,
-                    &mut dp,
+                    &mut hr,
+                    &mut ht,
+                    &mut hp,
                 );
-                for k in 0..WG.min(n - h * WG) {
-                    out[h * WG + k] = RGrad {
-                        r: r[k] * self.unscale,
-                        dr_dtheta: dt[k] * self.unscale,
-                        dr_dphi: dp[k] * self.unscale,
-                    };
-                }
+                r[h * WG..(h + 1) * WG].copy_from_slice(&hr);
+                dt[h * WG..(h + 1) * WG].copy_from_slice(&ht);
+                dp[h * WG..(h + 1) * WG].copy_from_slice(&hp);
             }
         } else {
             for k in 0..n {
-                out[k] = self.eval_extended(lanes.get(k));
+                let g = self.eval_extended(lanes.get(k));
+                (r[k], dt[k], dp[k]) = (g.r, g.dr_dtheta, g.dr_dphi);
             }
+            return (r, dt, dp);
         }
+        for k in 0..W {
+            r[k] *= self.unscale;
+            dt[k] *= self.unscale;
+            dp[k] *= self.unscale;
+        }
+        (r, dt, dp)
+    }
+
+    /// The surface at many direction vectors (body frame, any length): r, the point r·û, the
+    /// outward unit normal (r û − ∇_S r)/|r û − ∇_S r| with ∇_S r = r_θ θ̂ + (r_φ / sin θ) φ̂, and
+    /// |∇_S r|, from the same lane geometry as the values (one pass of divisions and square
+    /// roots per batch, vectorised). At a pole (`sin_theta` = 0) ∇_S r is taken as r_θ θ̂ only
+    /// (r_φ/sin θ undefined): callers that need the pole's gradient evaluate it there apart.
+    pub fn eval_surface_dirs(&self, dirs: &[[f64; 3]], out: &mut [SurfacePoint]) {
+        for_batches(dirs, out, vector_lanes, |l, o| {
+            let (r, dt, dp) = self.grad_arrays(l, o.len());
+            let mut sf = SurfaceLanes::default();
+            surface_lanes(l, &r, &dt, &dp, &mut sf);
+            for k in 0..o.len() {
+                o[k] = SurfacePoint {
+                    r: r[k],
+                    point: [sf.px[k], sf.py[k], sf.pz[k]],
+                    normal: [sf.nx[k], sf.ny[k], sf.nz[k]],
+                    grad_norm: sf.gn[k],
+                    sin_theta: l.s[k],
+                };
+            }
+        });
     }
 
     /// The same sums by the forward recurrence of `terms` (the layout the scalar paths use),
@@ -819,44 +865,136 @@ pub fn basis_values(table: &super::LegendreTable, d: [f64; 3], p: &mut [f64], ou
 fn for_batches<D, T>(
     dirs: &[D],
     out: &mut [T],
-    lanes_of: fn(&[D]) -> Lanes<W>,
+    lanes_of: fn(&[D], &mut Lanes<W>),
     mut kernel: impl FnMut(&Lanes<W>, &mut [T]),
 ) {
     assert_eq!(dirs.len(), out.len(), "one output per direction");
+    let mut lanes = Lanes::<W>::POLE;
     for (cd, co) in dirs.chunks(W).zip(out.chunks_mut(W)) {
-        kernel(&lanes_of(cd), co);
+        lanes_of(cd, &mut lanes);
+        kernel(&lanes, co);
     }
 }
 
-/// Lane geometry of up to [`LANES`] direction vectors (unused lanes at the pole). Squared norms
-/// in [1e-290, 1e290] go through plain square roots (no libm call); others, and NaN, through
-/// [`trig_from_vector`]'s `hypot`.
-fn vector_lanes(dirs: &[[f64; 3]]) -> Lanes<W> {
-    let mut lanes = Lanes::<W>::POLE;
-    for (k, d) in dirs.iter().enumerate() {
-        let n2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-        if (1e-290..=1e290).contains(&n2) {
-            let inv = 1.0 / n2.sqrt();
-            let (x, y, z) = (d[0] * inv, d[1] * inv, d[2] * inv);
-            lanes.set(k, trig_from_unit(x, y, z, (x * x + y * y).sqrt()));
-        } else {
-            lanes.set(k, trig_from_vector(*d));
+/// Point, normal and |∇_S r| of every lane, struct of arrays.
+#[derive(Default)]
+struct SurfaceLanes {
+    px: [f64; W],
+    py: [f64; W],
+    pz: [f64; W],
+    nx: [f64; W],
+    ny: [f64; W],
+    nz: [f64; W],
+    gn: [f64; W],
+}
+
+/// Surface point r û, normal ∝ r û − ∇_S r and |∇_S r| from r, r_θ, r_φ at every lane, with
+/// û = (s cos φ, s sin φ, cos θ), θ̂ = (cos θ cos φ, cos θ sin φ, −s), φ̂ = (−sin φ, cos φ, 0)
+/// (s = sin θ; r_φ is dropped where s = 0). Vectorised over the lanes; the rare lane whose
+/// |∇_S r|² or normal length² lies outside [1e-290, 1e290] is redone by `hypot`.
+#[inline(always)]
+#[allow(clippy::extra_unused_type_parameters)] // the dispatch macro passes one
+fn surface_lanes_impl<F: MulAdd>(
+    g: &Lanes<W>,
+    r: &[f64; W],
+    dt: &[f64; W],
+    dp: &[f64; W],
+    o: &mut SurfaceLanes,
+) {
+    let mut ok = true;
+    for k in 0..W {
+        let (s, ct, cp, sp) = (g.s[k], g.x[k], g.cp[k], g.sp[k]);
+        let u = [s * cp, s * sp, ct];
+        let gp = if s > 0.0 { dp[k] / s } else { 0.0 };
+        let t = dt[k];
+        let grad = [t * (ct * cp) - gp * sp, t * (ct * sp) + gp * cp, -(t * s)];
+        let g2 = t * t + gp * gp;
+        let rr = r[k];
+        let n = [
+            rr * u[0] - grad[0],
+            rr * u[1] - grad[1],
+            rr * u[2] - grad[2],
+        ];
+        let l2 = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
+        ok &= (g2 == 0.0 || (1e-290..=1e290).contains(&g2)) && (1e-290..=1e290).contains(&l2);
+        let l = l2.sqrt();
+        o.px[k] = rr * u[0];
+        o.py[k] = rr * u[1];
+        o.pz[k] = rr * u[2];
+        o.nx[k] = n[0] / l;
+        o.ny[k] = n[1] / l;
+        o.nz[k] = n[2] / l;
+        o.gn[k] = g2.sqrt();
+    }
+    if !ok {
+        for k in 0..W {
+            let (s, ct, cp, sp) = (g.s[k], g.x[k], g.cp[k], g.sp[k]);
+            let gp = if s > 0.0 { dp[k] / s } else { 0.0 };
+            let t = dt[k];
+            let grad = [t * (ct * cp) - gp * sp, t * (ct * sp) + gp * cp, -(t * s)];
+            let n = [
+                r[k] * s * cp - grad[0],
+                r[k] * s * sp - grad[1],
+                r[k] * ct - grad[2],
+            ];
+            let l = n[0].hypot(n[1]).hypot(n[2]);
+            o.nx[k] = n[0] / l;
+            o.ny[k] = n[1] / l;
+            o.nz[k] = n[2] / l;
+            o.gn[k] = t.hypot(gp);
         }
     }
-    lanes
 }
 
-/// Angle pairs into lane geometry (padding lanes sit at the pole).
+crate::dispatch_kernel!(fn surface_lanes(g: &Lanes<W>, r: &[f64; W], dt: &[f64; W], dp: &[f64; W], o: &mut SurfaceLanes) => surface_lanes_impl);
+
+/// Lane geometry of up to [`LANES`] direction vectors (unused lanes at the pole), all lanes at
+/// once (vectorised: the same operations as [`trig_from_unit`] per lane, so the same bits).
+/// Squared norms in [1e-290, 1e290] go through plain square roots (no libm call); others, and
+/// NaN, through [`trig_from_vector`]'s `hypot`.
+#[inline(always)]
+#[allow(clippy::extra_unused_type_parameters)] // the dispatch macro passes one
+fn vector_lanes_impl<F: MulAdd>(dirs: &[[f64; 3]], lanes: &mut Lanes<W>) {
+    let (mut vx, mut vy, mut vz) = ([0.0; W], [0.0; W], [1.0; W]);
+    for (k, d) in dirs.iter().take(W).enumerate() {
+        vx[k] = d[0];
+        vy[k] = d[1];
+        vz[k] = d[2];
+    }
+    let mut ok = true;
+    for k in 0..W {
+        let n2 = vx[k] * vx[k] + vy[k] * vy[k] + vz[k] * vz[k];
+        ok &= (1e-290..=1e290).contains(&n2);
+        let inv = 1.0 / n2.sqrt();
+        let (x, y, z) = (vx[k] * inv, vy[k] * inv, vz[k] * inv);
+        let s = (x * x + y * y).sqrt();
+        let pos = s > 0.0;
+        lanes.x[k] = if pos { z } else { 1f64.copysign(z) };
+        lanes.s[k] = if pos { s } else { 0.0 };
+        lanes.cp[k] = if pos { x / s } else { 1.0 };
+        lanes.sp[k] = if pos { y / s } else { 0.0 };
+    }
+    if !ok {
+        for (k, d) in dirs.iter().take(W).enumerate() {
+            let n2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            if !(1e-290..=1e290).contains(&n2) {
+                lanes.set(k, trig_from_vector(*d));
+            }
+        }
+    }
+}
+
+crate::dispatch_kernel!(fn vector_lanes(dirs: &[[f64; 3]], lanes: &mut Lanes<W>) => vector_lanes_impl);
+
+/// Angle pairs into lane geometry (padding lanes sit at the pole; every lane is written).
 #[inline]
-fn angle_lanes(dirs: &[(f64, f64)]) -> Lanes<W> {
+fn angle_lanes(dirs: &[(f64, f64)], lanes: &mut Lanes<W>) {
     let (mut th, mut ph) = ([0.0; W], [0.0; W]);
     for (k, d) in dirs.iter().enumerate() {
         th[k] = d.0;
         ph[k] = d.1;
     }
-    let mut lanes = Lanes::<W>::POLE;
-    lanes_from_angles(&th, &ph, &mut lanes);
-    lanes
+    lanes_from_angles(&th, &ph, lanes);
 }
 
 /// sin^m θ for the next order: `p *= s`, flushed to zero below [`FLUSH_BELOW`]; false when every
@@ -1529,6 +1667,114 @@ mod tests {
             worst.0 < 1e-13 && worst.1 < 1e-13,
             "worst relative differences {worst:?}"
         );
+    }
+
+    /// Random unit-ish directions (lengths 0.3–3) plus both poles, the equator and near-pole
+    /// directions with x, y ≈ 1e-13.
+    fn batch_test_dirs() -> Vec<[f64; 3]> {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let mut d: Vec<[f64; 3]> = (0..197)
+            .map(|_| {
+                let v = [next(), next(), next()];
+                let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt().max(1e-3);
+                let len = 1.65 + 1.35 * next();
+                v.map(|c| c * len / n)
+            })
+            .collect();
+        d.extend([
+            [0.0, 0.0, 1.0],
+            [0.0, 0.0, -2.0],
+            [1e-13, -1e-13, 1.0],
+            [-1e-13, 2e-13, -0.5],
+            [1.0, 0.0, 0.0],
+            [0.3, -0.4, 0.0],
+            [0.0, -1.0, 1e-14],
+        ]);
+        d
+    }
+
+    /// The batch calls on direction vectors (vectorised lane geometry, Chebyshev or Legendre
+    /// kernels) against the scalar second-derivative path `eval_d2` at the same (θ, φ), on
+    /// every kernel path of this CPU, degree 0..=20; and the lane geometry against the
+    /// per-lane `trig_from_unit` it replaces (same bits). Differences relative to Σ|c|
+    /// (derivatives: to N·Σ|c|).
+    #[test]
+    fn vector_batches_match_scalar_second_derivative_path() {
+        let dirs = batch_test_dirs();
+        for isa in crate::math::simd::supported_isas() {
+            crate::math::simd::with_isa(isa, || {
+                for chunk in dirs.chunks(W) {
+                    let mut got = Lanes::<W>::POLE;
+                    vector_lanes(chunk, &mut got);
+                    for (k, d) in chunk.iter().enumerate() {
+                        let inv = 1.0 / (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                        let (x, y, z) = (d[0] * inv, d[1] * inv, d[2] * inv);
+                        let want = trig_from_unit(x, y, z, (x * x + y * y).sqrt());
+                        let g = got.get(k);
+                        assert_eq!(
+                            [g.x, g.s, g.cp, g.sp].map(f64::to_bits),
+                            [want.x, want.s, want.cp, want.sp].map(f64::to_bits),
+                            "{isa:?} lane geometry of {d:?}"
+                        );
+                    }
+                }
+                let mut worst = [0.0f64; 4];
+                for l in 0..=20 {
+                    let c = test_coeffs(l);
+                    let ev = PointEvaluator::new(&c);
+                    let (mut v, mut g) =
+                        (vec![0.0; dirs.len()], vec![RGrad::default(); dirs.len()]);
+                    let mut sp = vec![SurfacePoint::default(); dirs.len()];
+                    ev.eval_dirs(&dirs, &mut v);
+                    ev.eval_grad_dirs(&dirs, &mut g);
+                    ev.eval_surface_dirs(&dirs, &mut sp);
+                    let norm = c.l1_norm();
+                    let dnorm = norm * l.max(1) as f64;
+                    for (i, d) in dirs.iter().enumerate() {
+                        let (t, p) = (d[0].hypot(d[1]).atan2(d[2]), d[1].atan2(d[0]));
+                        let w = ev.eval_d2(t, p);
+                        let e = [
+                            (v[i] - w.r).abs().max((g[i].r - w.r).abs()) / norm,
+                            (g[i].dr_dtheta - w.r_t).abs() / dnorm,
+                            (g[i].dr_dphi - w.r_p).abs() / dnorm,
+                            (sp[i].r - w.r).abs() / norm,
+                        ];
+                        for j in 0..4 {
+                            assert!(e[j].is_finite(), "{isa:?} l={l} {d:?}");
+                            worst[j] = worst[j].max(e[j]);
+                        }
+                        // the surface against the scalar conversion of the same gradient
+                        let s = t.sin();
+                        if s > 1e-12 {
+                            let (pt, nr, gn) =
+                                crate::dem::nodes::surface_from_grad(t, p, g[i], None);
+                            let scale = norm * (1.0 + l as f64);
+                            for a in 0..3 {
+                                assert!(
+                                    (sp[i].point[a] - pt[a]).abs() < 1e-13 * scale
+                                        && (sp[i].normal[a] - nr[a]).abs() < 1e-13 * scale,
+                                    "{isa:?} l={l} {d:?}: {:?} vs {pt:?} {nr:?}",
+                                    sp[i]
+                                );
+                            }
+                            assert!((sp[i].grad_norm - gn).abs() < 1e-13 * scale);
+                            assert!((sp[i].sin_theta - s).abs() < 1e-15);
+                        } else {
+                            assert!(sp[i].sin_theta <= 1e-12, "{d:?}");
+                        }
+                    }
+                }
+                eprintln!("{isa:?} worst {worst:?}");
+                assert!(worst.iter().all(|&e| e <= 1e-13), "{isa:?} worst {worst:?}");
+            })
+            .unwrap();
+        }
     }
 
     #[test]
