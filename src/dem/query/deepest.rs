@@ -45,7 +45,27 @@ pub(super) fn depth_batch(
 /// derivative from three corners is exact for quadratics — Newton steps where the fit is
 /// concave). Returns (depth, SH direction, world
 /// point, other's world normal).
+///
+/// Early stop: when the stencil's centre is its deepest point and the fit is concave, the
+/// full Newton step s = −H⁻¹g gains g·s + ½ sᵀHs = ½ g·s on the quadratic model; when that is
+/// at most [`DEPTH_STOP_REL`]·|D| + 4ε·r (r: my radius there, the depth's own rounding) the
+/// centre is returned without the step's evaluation (a further step would gain less).
 pub(super) fn deepest_point(ro: &Role, u0: Vector3<f64>, h0: f64, iters: u32) -> Deep {
+    deepest_point_with(ro, u0, h0, iters, true)
+}
+
+/// Relative depth change below which [`deepest_point`] stops (the model's predicted gain).
+pub(super) const DEPTH_STOP_REL: f64 = 1e-13;
+
+/// [`deepest_point`], with the early stop or without (`stop` false: every iteration and the
+/// final evaluation run, the converged reference of the tests).
+pub(super) fn deepest_point_with(
+    ro: &Role,
+    u0: Vector3<f64>,
+    h0: f64,
+    iters: u32,
+    stop: bool,
+) -> Deep {
     let mut u = u0.normalize();
     let mut h = h0.max(1e-6);
     let mut out = [(0.0, Vector3::zeros(), Vector3::zeros()); 8];
@@ -84,13 +104,21 @@ pub(super) fn deepest_point(ro: &Role, u0: Vector3<f64>, h0: f64, iters: u32) ->
         let h22 = (f(3) - 2.0 * f(0) + f(4)) / (h * h);
         let h12 = (f(5) - f(6) - f(3) + f(4)) / (2.0 * h * h);
         let det = h11 * h22 - h12 * h12;
-        let (s1, s2) = if h11 < 0.0 && det > 0.0 {
+        let newton = h11 < 0.0 && det > 0.0;
+        let (s1, s2) = if newton {
             (-(h22 * g1 - h12 * g2) / det, -(-h12 * g1 + h11 * g2) / det)
         } else {
             let (a, b) = offs[arg];
             (a * h, b * h)
         };
         let len = crate::dem::nodes::hypot_fast(s1, s2);
+        if stop && newton && arg == 0 && len <= 2.0 * h {
+            let gain = 0.5 * (g1 * s1 + g2 * s2);
+            let r = (out[0].1 - ro.me.origin).norm();
+            if gain <= DEPTH_STOP_REL * f(0).abs() + 4.0 * f64::EPSILON * r {
+                return best;
+            }
+        }
         let step = len.min(2.0 * h);
         let sc = if len > 0.0 { step / len } else { 0.0 };
         let cand = (u + e1 * (s1 * sc) + e2 * (s2 * sc)).normalize();
@@ -303,4 +331,109 @@ pub(super) fn deepest_in_patch(
     }
     best.or(best_any)
         .unwrap_or_else(|| deepest_point(ro, c, h0, iters))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shape::Particle;
+    use nalgebra::UnitQuaternion;
+
+    /// Tracked searches (3 iterations from the last maximum, stencil = the motion, with the
+    /// early stop) against converged searches (40 iterations, no early stop) from the same
+    /// start, over 60 poses of two grains overlapping by 0.3–3 % of the radius, each moved by
+    /// 1e-4–3e-3 rad and as much shift: depths within 1e-12 relative of the converged ones (where
+    /// the plain 3 iterations converge) and of the plain 3 iterations (all); the stop engages.
+    #[test]
+    fn early_stop_keeps_tracked_depths_of_converged_searches() {
+        let pa = Particle::read("data/samples/sample-00001.json").unwrap();
+        let pb = Particle::read("data/samples/sample-00002.json").unwrap();
+        let opts = crate::dem::RigidShapeOptions::default();
+        let a = RigidShape::plan(&pa.truncated(6).unwrap(), &opts).unwrap();
+        let b = RigidShape::plan(&pb.truncated(6).unwrap(), &opts).unwrap();
+        let (ra, rb) = (a.outer_radius(), b.outer_radius());
+        let sa = Side {
+            shape: &a,
+            origin: Vector3::zeros(),
+            rot: Matrix3::identity(),
+        };
+        let (mut worst, mut worst_plain, mut stopped, mut n) = (0.0f64, 0.0f64, 0, 0);
+        let mut x = 0.318f64;
+        let mut rnd = || {
+            x = (x * 997.0 + 0.123).fract();
+            x
+        };
+        for i in 0..60 {
+            let e = Vector3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
+            let rot = UnitQuaternion::from_scaled_axis(
+                Vector3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 6.0,
+            );
+            let h0 = 0.05;
+            // touching distance along e by bisection on the converged depth of A in B
+            let depth_at = |dist: f64, rot: &UnitQuaternion<f64>, shift: Vector3<f64>| {
+                let sb = Side {
+                    shape: &b,
+                    origin: e * dist + shift,
+                    rot: *rot.to_rotation_matrix().matrix(),
+                };
+                let ro = Role::new(&sa, &sb);
+                let u0 = ro.me.rot.transpose() * e;
+                let mut d = deepest_point_with(&ro, u0, h0, 40, false);
+                for s in [0.6, -0.6] {
+                    let t = Vector3::new(s, 0.3, -0.2).cross(&e).normalize();
+                    let r = deepest_point_with(&ro, (u0 + 0.3 * t).normalize(), h0, 40, false);
+                    if r.0 > d.0 {
+                        d = r;
+                    }
+                }
+                d
+            };
+            let (mut lo, mut hi) = (0.0, ra + rb);
+            for _ in 0..30 {
+                let mid = 0.5 * (lo + hi);
+                if depth_at(mid, &rot, Vector3::zeros()).0 > 0.0 {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            let dist = lo - (0.003 + 0.027 * rnd()) * ra.min(rb);
+            let start = depth_at(dist, &rot, Vector3::zeros());
+            // the motion of one step
+            let ang = 1e-4 * 30f64.powf(rnd());
+            let w = Vector3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize() * ang;
+            let moved = UnitQuaternion::from_scaled_axis(w) * rot;
+            let shift = Vector3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * (ang * ra);
+            let sb = Side {
+                shape: &b,
+                origin: e * dist + shift,
+                rot: *moved.to_rotation_matrix().matrix(),
+            };
+            let ro = Role::new(&sa, &sb);
+            let h = (2.0 * ang).clamp(1e-5, h0);
+            let conv = deepest_point_with(&ro, start.1, h, 40, false);
+            let track = deepest_point(&ro, start.1, h, 3);
+            let plain = deepest_point_with(&ro, start.1, h, 3, false);
+            assert!(conv.0 > 0.0, "pose {i}: depth {}", conv.0);
+            // the early stop against the plain 3 iterations, every pose
+            worst_plain = worst_plain.max((track.0 - plain.0).abs() / conv.0);
+            stopped += usize::from(track.0.to_bits() != plain.0.to_bits() || track.1 != plain.1);
+            // against the converged search where 3 plain iterations reach it (at large motion
+            // they may not: a property of the tracked search, not of the stop)
+            if (plain.0 - conv.0).abs() > 1e-13 * conv.0 {
+                continue;
+            }
+            worst = worst.max((track.0 - conv.0).abs() / conv.0);
+            n += 1;
+        }
+        eprintln!(
+            "tracked depth with the early stop: vs converged {worst:.2e} ({n} poses where the \
+             plain search converges), vs the plain 3 iterations {worst_plain:.2e} (60 poses, \
+             {stopped} stopped early)"
+        );
+        assert!(worst <= 1e-12, "early stop vs converged {worst:e}");
+        assert!(worst_plain <= 1e-12, "early stop vs plain {worst_plain:e}");
+        assert!(stopped > 0, "the early stop never engaged");
+        assert!(n >= 40, "{n} poses on the same maximum");
+    }
 }
