@@ -358,7 +358,7 @@ mod tests {
             rot: Matrix3::identity(),
         };
         let (mut worst, mut worst_plain, mut stopped, mut n) = (0.0f64, 0.0f64, 0, 0);
-        let mut x = 0.318f64;
+        let mut x = 0.427f64;
         let mut rnd = || {
             x = (x * 997.0 + 0.123).fract();
             x
