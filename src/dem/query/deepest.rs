@@ -48,14 +48,19 @@ pub(super) fn depth_batch(
 ///
 /// Early stop: when the stencil's centre is its deepest point and the fit is concave, the
 /// full Newton step s = −H⁻¹g gains g·s + ½ sᵀHs = ½ g·s on the quadratic model; when that is
-/// at most [`DEPTH_STOP_REL`]·|D| + 4ε·r (r: my radius there, the depth's own rounding) the
-/// centre is returned without the step's evaluation (a further step would gain less).
+/// at most [`DEPTH_STOP_REL`]·|D| + 4ε·r (r: my radius there, the depth's own rounding) and
+/// |s| ≤ [`STEP_STOP`], the centre is returned without the step's evaluation.
 pub(super) fn deepest_point(ro: &Role, u0: Vector3<f64>, h0: f64, iters: u32) -> Deep {
     deepest_point_with(ro, u0, h0, iters, true)
 }
 
 /// Relative depth change below which [`deepest_point`] stops (the model's predicted gain).
 pub(super) const DEPTH_STOP_REL: f64 = 1e-13;
+/// Longest Newton step (rad) after which [`deepest_point`] may stop: the centre is then within
+/// about this of the maximum, so the point and the normal (the force's direction) are too; the
+/// depth bound alone allows √(2·tol/D'') ≈ 1e-8 rad, more than the two-sphere test's 1e-8 on the
+/// force direction.
+pub(super) const STEP_STOP: f64 = 1e-9;
 
 /// [`deepest_point`], with the early stop or without (`stop` false: every iteration and the
 /// final evaluation run, the converged reference of the tests).
@@ -112,7 +117,7 @@ pub(super) fn deepest_point_with(
             (a * h, b * h)
         };
         let len = crate::dem::nodes::hypot_fast(s1, s2);
-        if stop && newton && arg == 0 && len <= 2.0 * h {
+        if stop && newton && arg == 0 && len <= STEP_STOP.min(2.0 * h) {
             let gain = 0.5 * (g1 * s1 + g2 * s2);
             let r = (out[0].1 - ro.me.origin).norm();
             if gain <= DEPTH_STOP_REL * f(0).abs() + 4.0 * f64::EPSILON * r {
