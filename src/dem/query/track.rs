@@ -238,6 +238,21 @@ pub(super) fn track_safe(
                 let alpha = ((c.rho + mu) / d).min(1.0).asin();
                 let ball = r + alpha * gn + 0.5 * alpha * alpha * s2_o - (d - c.rho - mu) + slack;
                 if ball < 0.0 {
+                    // rule (n): the same ball test at k·μ, widest first (one candidate per node)
+                    if depth == 0 {
+                        for &g in WIDER.iter().rev() {
+                            let m = g * mu;
+                            if d - c.rho - m <= 0.0 {
+                                continue;
+                            }
+                            let al = ((c.rho + m) / d).min(1.0).asin();
+                            let bl = r + al * gn + 0.5 * al * al * s2_o - (d - c.rho - m) + slack;
+                            if bl < 0.0 {
+                                allow[och[k] as usize] = m;
+                                break;
+                            }
+                        }
+                    }
                     continue;
                 }
                 // Λ at the largest allowance (it grows with μ): μ ≤ −bound / (2Λ) keeps the node
@@ -254,6 +269,24 @@ pub(super) fn track_safe(
                 }
                 let o = och[k] as usize;
                 allow[o] = allow[o].min(a);
+                // rule (n) for an evaluated node (one candidate at depth 0): the ball test or the
+                // bound with Λ at k·μ (Λ grows with the allowance, the bound is this pose's)
+                if depth == 0 && a >= mu {
+                    for &g in WIDER.iter().rev() {
+                        let m = g * mu;
+                        if d - c.rho - m <= 0.0 || d - m <= 0.0 {
+                            continue;
+                        }
+                        let al = ((c.rho + m) / d).min(1.0).asin();
+                        let bl = r + al * gn + 0.5 * al * al * s2_o - (d - c.rho - m) + slack;
+                        let be = (m / (d - c.rho)).min(1.0).asin();
+                        let lp = 1.0 + (gn + be * s2_o) / (d - m);
+                        if bl < 0.0 || -bound / (2.0 * lp) >= m {
+                            allow[o] = m;
+                            break;
+                        }
+                    }
+                }
                 if a <= 0.0 {
                     allowed = 0.0;
                     break 'levels;
