@@ -273,6 +273,18 @@ struct PlaneSums {
     count: u32,
 }
 
+impl PlaneSums {
+    /// The sums as the overlap's volume, gradients and moment (world frame; wall normal
+    /// `normal`, body → world `rot`).
+    fn write(&self, normal: &Vector3<f64>, rot: &Matrix3<f64>, o: &mut WallOverlap) {
+        o.volume = self.v;
+        o.grad_x = normal * self.gs;
+        o.grad_theta = (rot * self.pv).cross(normal);
+        o.moment = rot * self.mom;
+        o.elements = self.count;
+    }
+}
+
 /// Element `k` of the plane branch of [`Wall::overlap`] (wall at signed distance `s` of the
 /// centroid, body-frame normal `m`): its depth into `max_depth`, its terms into `acc`.
 #[inline(always)]
@@ -784,11 +796,7 @@ impl Wall {
                     let depth_of = |k: usize| depth(&q.points[k]);
                     bl.deepest_skipped(kappa, tol, depth, depth_of, top, &mut o.max_depth);
                 }
-                o.volume = acc.v;
-                o.grad_x = normal * acc.gs;
-                o.grad_theta = (rot * acc.pv).cross(&normal);
-                o.moment = rot * acc.mom;
-                o.elements = acc.count;
+                acc.write(&normal, rot, &mut o);
             }
             Wall::Cylinder {
                 point,
@@ -839,11 +847,7 @@ impl Wall {
                 for k in 0..q.len() {
                     plane_element(q, k, s, &m, &mut acc, &mut o.max_depth);
                 }
-                o.volume = acc.v;
-                o.grad_x = normal * acc.gs;
-                o.grad_theta = (rot * acc.pv).cross(&normal);
-                o.moment = rot * acc.mom;
-                o.elements = acc.count;
+                acc.write(&normal, rot, &mut o);
             }
             Wall::Cylinder {
                 point,
