@@ -127,10 +127,10 @@ pub(super) const WIDER: [f64; 2] = [2.0, 4.0];
 /// The largest motion allowance ≤ `mu` under which every top-level node `watch` of role `ro`
 /// stays cleared from the current pose on ([`TrackCache`]); 0 when one is not cleared now. A
 /// node whose ball inflated by k·`mu` passes the cap test needs no evaluation and gets the
-/// allowance k·`mu` (the widest k of 1 and [`WIDER`], tried upwards, that passes: rule (n)); a
-/// cell whose own
-/// bound would hold the allowance below a tenth of `mu` is split in four (at most 3 times) and
-/// the parts are tested the same way.
+/// allowance k·`mu` (the widest k of 1 and [`WIDER`], tried upwards, that passes: rule (n)); an
+/// evaluated node whose ball test or bound (Λ at k·`mu`) holds at k·`mu` carries it too (rule
+/// (n′)); a cell whose own bound would hold the allowance below a tenth of `mu` is split in four
+/// (at most 3 times) and the parts are tested the same way (at `mu`).
 ///
 /// `allow`: per watched node, its allowance from the pose of its last test (empty: none yet),
 /// reduced here by `moved`, the motion bound since that pose. A node whose allowance left is
