@@ -275,6 +275,14 @@ pub fn run_cli(a: SimulateArgs) -> Result<()> {
     let secs = t1.elapsed().as_secs_f64();
     let steps = sim.step - start_step;
     let (med_wall, med_cpu) = (median(&mut step_wall), median(&mut step_cpu));
+    // `median` sorted them: the spread of the per-step times (which steps are the costly ones)
+    let spread = |v: &[f64]| {
+        serde_json::json!({
+            "p10": quantile_sorted(v, 0.1),
+            "p90": quantile_sorted(v, 0.9),
+            "max": v.last().copied().unwrap_or(0.0),
+        })
+    };
     let row = sim.row();
     let summary = serde_json::json!({
         "particles": sim.bodies.len(),
@@ -287,6 +295,8 @@ pub fn run_cli(a: SimulateArgs) -> Result<()> {
         "particle_steps_per_second": (sim.bodies.len() as f64 * steps as f64) / secs.max(1e-12),
         "median_step_seconds": med_wall,
         "median_step_cpu_seconds": med_cpu,
+        "step_seconds_spread": spread(&step_wall),
+        "step_cpu_seconds_spread": spread(&step_cpu),
         "final_total_energy": row.total,
         "contacts": row.contacts,
         "outside": row.outside,
@@ -320,6 +330,15 @@ fn process_cpu_seconds() -> f64 {
 }
 
 /// Median of the values (0 when there are none); sorts them.
+/// The `q`-quantile (0 ≤ q ≤ 1) of sorted `v`, nearest rank; 0 for an empty slice.
+fn quantile_sorted(v: &[f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let i = ((q * (v.len() - 1) as f64).round() as usize).min(v.len() - 1);
+    v[i]
+}
+
 fn median(v: &mut [f64]) -> f64 {
     if v.is_empty() {
         return 0.0;
