@@ -22,7 +22,7 @@ use crate::dem::law::lj_pair::LjPair;
 use crate::dem::law::{ContactModel, NormalLaw, hertz_stiffness};
 use crate::dem::pose::Pose;
 use crate::dem::query::{
-    BodyState, ContactScratch, DetectOptions, PairCache, PairResult, contact_pair_with,
+    BodyState, ContactScratch, DetectOptions, PairCache, PairResult, PatchResult, contact_pair_with,
 };
 use crate::dem::rigid_shape::{RigidShape, RigidShapeOptions};
 use crate::shape::Particle;
@@ -304,11 +304,76 @@ pub struct BodySnapshot {
     pub wear: f64,
 }
 
-/// Pair slot of one step.
+/// Pair slot of one step, boxed in [`Simulation`]'s list: carrying a pair over to the next
+/// step's sorted list moves a pointer, not its cache (the serial part of a step).
 #[derive(Debug, Default)]
 struct PairSlot {
     cache: PairCache,
     result: Option<Result<PairResult, String>>,
+}
+
+/// What the serial reduction of a step reads of one pair's contact, made beside the contact
+/// in the parallel loop and kept in one contiguous list (the results themselves sit behind the
+/// boxed slots: reading them there is a cache miss per pair in the serial part). Every value
+/// is computed by the same operations as the reduction did on the result: the sums are the
+/// same bits.
+#[derive(Debug, Default, Clone, Copy)]
+struct PairSum {
+    /// The call returned a result (else an error, read from the slot).
+    ok: bool,
+    in_contact: bool,
+    nodes_tested: u64,
+    force_on_a: Vector3<f64>,
+    force_on_b: Vector3<f64>,
+    /// About the bodies' centroids: the result's torques plus the contact offsets' moments.
+    torque_a: Vector3<f64>,
+    torque_b: Vector3<f64>,
+    /// The patches, up to [`PairSum::INLINE`] (more: read from the slot's result).
+    n_patches: usize,
+    patches: [PatchSum; PairSum::INLINE],
+}
+
+impl PairSum {
+    const INLINE: usize = 2;
+}
+
+/// One patch of a [`PairSum`].
+#[derive(Debug, Default, Clone, Copy)]
+struct PatchSum {
+    elastic: f64,
+    /// The non-conservative force on B (on A: its negative).
+    nc_force: Vector3<f64>,
+    /// Its moments about A's and B's centroids.
+    nc_torque_a: Vector3<f64>,
+    nc_torque_b: Vector3<f64>,
+    rolling_couple: Vector3<f64>,
+    /// Archard's W·F_n·slip (Eq. 16), 0 without wear.
+    wear: f64,
+}
+
+impl PatchSum {
+    fn of(
+        p: &PatchResult,
+        xi: &Vector3<f64>,
+        oi: &Vector3<f64>,
+        xj: &Vector3<f64>,
+        oj: &Vector3<f64>,
+        wij: f64,
+    ) -> Self {
+        let f = p.nonconservative_force;
+        PatchSum {
+            elastic: p.elastic_energy,
+            nc_force: f,
+            nc_torque_a: (p.point - xi + oi).cross(&(-f)),
+            nc_torque_b: (p.point - xj + oj).cross(&f),
+            rolling_couple: p.rolling_couple,
+            wear: if wij > 0.0 {
+                wij * p.normal_force.max(0.0) * p.slip
+            } else {
+                0.0
+            },
+        }
+    }
 }
 
 /// A running simulation.
@@ -326,7 +391,9 @@ pub struct Simulation {
     cells: CellList,
     pcells: PeriodicCells,
     pair_keys: Vec<(u32, u32)>,
-    slots: Vec<PairSlot>,
+    slots: Vec<Box<PairSlot>>,
+    /// The last step's [`PairSum`]s (kept for their allocation).
+    pair_sums: Vec<PairSum>,
     /// Wall caches keyed (body, wall).
     wall_caches: BTreeMap<(u32, u32), WallCache>,
     pool: Option<rayon::ThreadPool>,
@@ -556,6 +623,7 @@ impl Simulation {
             pcells: PeriodicCells::new(),
             pair_keys: vec![],
             slots: vec![],
+            pair_sums: vec![],
             wall_caches: BTreeMap::new(),
             pool,
             last_nodes_tested: 0,
@@ -658,11 +726,14 @@ impl Simulation {
             return self.compute_lj_forces(&law, check_overlap);
         }
         let n = self.bodies.len();
+        // in the pool: the serial part of a step leaves the other thread idle
         let cs: Vec<(BodyState, Vector3<f64>)> =
-            self.bodies.iter().map(Self::contact_state).collect();
+            self.in_pool(|| self.bodies.par_iter().map(Self::contact_state).collect());
         let periodic = self.settings.periodic;
         let keys = self.neighbour_pairs(&cs, 0.0)?;
-        // Carry the caches of pairs that are still near (both lists are sorted).
+        // Carry the slots of pairs that are still near (both lists are sorted); a carried
+        // slot's last result is replaced in the parallel loop, the slots of pairs that left
+        // are dropped here
         let mut old = std::mem::take(&mut self.slots).into_iter();
         let old_keys = std::mem::take(&mut self.pair_keys);
         let mut oi = 0usize;
@@ -673,14 +744,12 @@ impl Simulation {
                 oi += 1;
                 cur = old.next();
             }
-            if oi < old_keys.len() && old_keys[oi] == *k {
-                let c = cur.take().map(|s| s.cache).unwrap_or_default();
-                slots.push(PairSlot {
-                    cache: c,
-                    result: None,
-                });
-            } else {
-                slots.push(PairSlot::default());
+            match cur.take() {
+                Some(slot) if oi < old_keys.len() && old_keys[oi] == *k => slots.push(slot),
+                other => {
+                    cur = other;
+                    slots.push(Box::default());
+                }
             }
         }
         let bodies = &self.bodies;
@@ -693,30 +762,56 @@ impl Simulation {
             ..Default::default()
         };
         let detect = &detect;
+        let mut sums = std::mem::take(&mut self.pair_sums);
+        sums.clear();
+        sums.resize(keys.len(), PairSum::default());
+        let wear_of = &self.settings.wear;
         self.in_pool(|| {
-            slots.par_iter_mut().zip(keys.par_iter()).for_each_init(
-                ContactScratch::default,
-                |scratch, (slot, &(i, j))| {
-                    let (bi, bj) = (&bodies[i as usize], &bodies[j as usize]);
-                    let model = &settings.models[bi.material * settings.nmat + bj.material];
-                    let mut sj = cs_ref[j as usize].0;
-                    if let Some(pb) = &periodic {
-                        sj.pose.position += image_shift(pb, &cs_ref[i as usize].0, &sj);
-                    }
-                    let r = contact_pair_with(
-                        &bi.contact.shape,
-                        &cs_ref[i as usize].0,
-                        &bj.contact.shape,
-                        &sj,
-                        model,
-                        dt,
-                        &mut slot.cache,
-                        scratch,
-                        detect,
-                    );
-                    slot.result = Some(r.map_err(|e| e.to_string()));
-                },
-            );
+            slots
+                .par_iter_mut()
+                .zip(sums.par_iter_mut())
+                .zip(keys.par_iter())
+                .for_each_init(
+                    ContactScratch::default,
+                    |scratch, ((slot, sum), &(i, j))| {
+                        let (bi, bj) = (&bodies[i as usize], &bodies[j as usize]);
+                        let model = &settings.models[bi.material * settings.nmat + bj.material];
+                        let mut sj = cs_ref[j as usize].0;
+                        if let Some(pb) = &periodic {
+                            sj.pose.position += image_shift(pb, &cs_ref[i as usize].0, &sj);
+                        }
+                        let r = contact_pair_with(
+                            &bi.contact.shape,
+                            &cs_ref[i as usize].0,
+                            &bj.contact.shape,
+                            &sj,
+                            model,
+                            dt,
+                            &mut slot.cache,
+                            scratch,
+                            detect,
+                        );
+                        if let Ok(r) = &r {
+                            let (ci, cj) = (&cs_ref[i as usize], &cs_ref[j as usize]);
+                            sum.ok = true;
+                            sum.in_contact = r.in_contact;
+                            sum.nodes_tested = r.nodes_tested;
+                            if r.in_contact {
+                                sum.force_on_a = r.force_on_a;
+                                sum.force_on_b = r.force_on_b;
+                                sum.torque_a = r.torque_on_a + ci.1.cross(&r.force_on_a);
+                                sum.torque_b = r.torque_on_b + cj.1.cross(&r.force_on_b);
+                                let wij = wear_of[bi.material].max(wear_of[bj.material]);
+                                let (xi, xj) = (ci.0.pose.position, sj.pose.position);
+                                sum.n_patches = r.patches.len();
+                                for (ps, p) in sum.patches.iter_mut().zip(&r.patches) {
+                                    *ps = PatchSum::of(p, &xi, &ci.1, &xj, &cj.1, wij);
+                                }
+                            }
+                        }
+                        slot.result = Some(r.map_err(|e| e.to_string()));
+                    },
+                );
         });
         // Walls: one slot per (body, wall) whose bounding ball reaches the wall.
         let mut wall_keys = vec![];
@@ -788,7 +883,7 @@ impl Simulation {
         // evaluation (docs/simulation.md, "The ledger on 60 grains")
         static DEBUG: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
         let dbg = *DEBUG.get_or_init(|| std::env::var_os("SHTOOL_PAIRDEBUG").is_some());
-        for (slot, &(i, j)) in slots.iter().zip(keys.iter()) {
+        for (k, (slot, &(i, j))) in slots.iter().zip(keys.iter()).enumerate() {
             if let (true, Some(Ok(r))) = (dbg && slot.cache.last_stage > 0, slot.result.as_ref()) {
                 let e: f64 = r.patches.iter().map(|p| p.elastic_energy).sum();
                 let d = r
@@ -807,21 +902,25 @@ impl Simulation {
                     r.hidden_penetration
                 );
             }
-            let r = match slot.result.as_ref() {
-                Some(Ok(r)) => r,
-                Some(Err(e)) => {
+            let sum = &sums[k];
+            if !sum.ok {
+                if let Some(Err(e)) = slot.result.as_ref() {
                     return Err(SimError::NonFinite {
                         step: self.step,
                         msg: format!("contact of particles {i} and {j}: {e}"),
                     });
                 }
-                None => continue,
-            };
-            nodes_tested += r.nodes_tested;
-            if !r.in_contact {
+                continue;
+            }
+            nodes_tested += sum.nodes_tested;
+            if !sum.in_contact {
                 continue;
             }
             if check_overlap {
+                let r = match slot.result.as_ref() {
+                    Some(Ok(r)) => r,
+                    _ => continue,
+                };
                 return Err(SimError::Setup(format!(
                     "particles {i} and {j} overlap at the start (penetration {:.3e}); move them apart",
                     r.patches
@@ -831,36 +930,48 @@ impl Simulation {
                 )));
             }
             let (i, j) = (i as usize, j as usize);
-            let ta = r.torque_on_a + cs[i].1.cross(&r.force_on_a);
-            let tb = r.torque_on_b + cs[j].1.cross(&r.force_on_b);
-            add(&mut force[i], &r.force_on_a);
-            add(&mut force[j], &r.force_on_b);
-            add(&mut torque[i], &ta);
-            add(&mut torque[j], &tb);
-            let wij = self.settings.wear[self.bodies[i].material]
-                .max(self.settings.wear[self.bodies[j].material]);
-            let xi = cs[i].0.pose.position;
-            let mut xj = cs[j].0.pose.position;
-            if let Some(pb) = &periodic {
-                xj += image_shift(pb, &cs[i].0, &cs[j].0);
-            }
-            for p in &r.patches {
+            add(&mut force[i], &sum.force_on_a);
+            add(&mut force[j], &sum.force_on_b);
+            add(&mut torque[i], &sum.torque_a);
+            add(&mut torque[j], &sum.torque_b);
+            let mut spill = [PatchSum::default()];
+            let patches: &[PatchSum] = if sum.n_patches <= PairSum::INLINE {
+                &sum.patches[..sum.n_patches]
+            } else {
+                &spill[..0]
+            };
+            let mut add_patch = |p: &PatchSum| {
                 contacts += 1;
-                elastic += p.elastic_energy;
-                let f = p.nonconservative_force;
-                add(&mut ncf[i], &(-f));
-                add(&mut ncf[j], &f);
-                add(&mut nct[i], &((p.point - xi + cs[i].1).cross(&(-f))));
-                add(&mut nct[j], &((p.point - xj + cs[j].1).cross(&f)));
+                elastic += p.elastic;
+                add(&mut ncf[i], &(-p.nc_force));
+                add(&mut ncf[j], &p.nc_force);
+                add(&mut nct[i], &p.nc_torque_a);
+                add(&mut nct[j], &p.nc_torque_b);
                 if p.rolling_couple != Vector3::zeros() {
                     // the rolling couple: a pure couple, non-conservative
                     add(&mut nct[i], &(-p.rolling_couple));
                     add(&mut nct[j], &p.rolling_couple);
                 }
-                if wij > 0.0 {
-                    let q = wij * p.normal_force.max(0.0) * p.slip;
-                    wear[i] += q;
-                    wear[j] += q;
+                if p.wear != 0.0 {
+                    wear[i] += p.wear;
+                    wear[j] += p.wear;
+                }
+            };
+            patches.iter().for_each(&mut add_patch);
+            if sum.n_patches > PairSum::INLINE
+                && let Some(Ok(r)) = slot.result.as_ref()
+            {
+                // more patches than the inline ones: from the result, the same operations
+                let wij = self.settings.wear[self.bodies[i].material]
+                    .max(self.settings.wear[self.bodies[j].material]);
+                let xi = cs[i].0.pose.position;
+                let mut xj = cs[j].0.pose.position;
+                if let Some(pb) = &periodic {
+                    xj += image_shift(pb, &cs[i].0, &cs[j].0);
+                }
+                for p in &r.patches {
+                    spill[0] = PatchSum::of(p, &xi, &cs[i].1, &xj, &cs[j].1, wij);
+                    add_patch(&spill[0]);
                 }
             }
         }
@@ -924,6 +1035,7 @@ impl Simulation {
         self.last_nodes_tested = nodes_tested;
         self.pair_keys = keys;
         self.slots = slots;
+        self.pair_sums = sums;
         Ok(())
     }
 
@@ -1336,9 +1448,11 @@ impl Simulation {
         self.slots = s
             .pairs
             .iter()
-            .map(|p| PairSlot {
-                cache: p.2.clone(),
-                result: None,
+            .map(|p| {
+                Box::new(PairSlot {
+                    cache: p.2.clone(),
+                    result: None,
+                })
             })
             .collect();
         self.wall_caches = s.walls.iter().map(|w| ((w.0, w.1), w.2.clone())).collect();
