@@ -391,6 +391,9 @@ pub struct Simulation {
     cells: CellList,
     pcells: PeriodicCells,
     pair_keys: Vec<(u32, u32)>,
+    /// Boxed on purpose (clippy's vec_box): the sorted list is rebuilt every step and a carried
+    /// slot moves as a pointer ([`PairSlot`]).
+    #[allow(clippy::vec_box)]
     slots: Vec<Box<PairSlot>>,
     /// The last step's [`PairSum`]s (kept for their allocation).
     pair_sums: Vec<PairSum>,
