@@ -765,8 +765,8 @@ impl Simulation {
             ..Default::default()
         };
         let detect = &detect;
+        // the loop writes every field the reduction reads: the last step's entries stay
         let mut sums = std::mem::take(&mut self.pair_sums);
-        sums.clear();
         sums.resize(keys.len(), PairSum::default());
         let wear_of = &self.settings.wear;
         self.in_pool(|| {
@@ -794,9 +794,9 @@ impl Simulation {
                             scratch,
                             detect,
                         );
+                        sum.ok = r.is_ok();
                         if let Ok(r) = &r {
                             let (ci, cj) = (&cs_ref[i as usize], &cs_ref[j as usize]);
-                            sum.ok = true;
                             sum.in_contact = r.in_contact;
                             sum.nodes_tested = r.nodes_tested;
                             if r.in_contact {
