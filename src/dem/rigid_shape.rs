@@ -41,6 +41,12 @@ pub struct RigidShapeOptions {
     pub size_scale: f64,
     /// Options of the certified bounds (hierarchy and radii).
     pub certify: CertifyOptions,
+    /// Plan the levels' radial maps and node sets for contact (the default). `false`: at
+    /// their coarsest (a 4 × 8-bin map, 4 nodes on the equator, no NINT points) — still
+    /// certified, so a contact query on the shape stays right, only slow — for a shape used
+    /// for its mass, frames, radii, evaluation and display while another degree carries its
+    /// contact (a scene's fidelity rules): every other quantity is the same, bit for bit.
+    pub contact_tables: bool,
 }
 
 impl Default for RigidShapeOptions {
@@ -52,6 +58,7 @@ impl Default for RigidShapeOptions {
             nint: true,
             size_scale: 1.0,
             certify: CertifyOptions::default(),
+            contact_tables: true,
         }
     }
 }
@@ -90,6 +97,10 @@ pub struct Level {
 /// θ bins of each level's [`RadialMap`] (2× as many φ bins) and samples per bin side.
 const MAP_BINS: usize = 64;
 const MAP_SUB: usize = 4;
+/// The same without contact tables ([`RigidShapeOptions::contact_tables`]), and its nodes.
+const COARSE_MAP_BINS: usize = 4;
+const COARSE_MAP_SUB: usize = 1;
+const COARSE_DENSITY: usize = 4;
 
 /// A particle planned for contact; share it with `Arc`.
 #[derive(Debug, Clone)]
@@ -107,6 +118,7 @@ pub struct RigidShape {
     mean_radius: f64,
     levels: Vec<Level>,
     geometry: SurfaceGeometry,
+    contact_tables: bool,
 }
 
 fn sup_sums(c: &ShCoeffs) -> (f64, f64) {
@@ -240,9 +252,14 @@ impl RigidShape {
             } else {
                 lc.mean() + degree_sup_bounds(&lc).iter().skip(1).sum::<f64>()
             };
-            let map = RadialMap::build(&ev, second, MAP_BINS, MAP_SUB);
+            let (bins, sub, np, nint) = if opts.contact_tables {
+                (MAP_BINS, MAP_SUB, np, opts.nint)
+            } else {
+                (COARSE_MAP_BINS, COARSE_MAP_SUB, COARSE_DENSITY, false)
+            };
+            let map = RadialMap::build(&ev, second, bins, sub);
             let max_radius = max_radius.min(map.max());
-            let nodes = NodeSet::build(&ev, lc.mean(), np, bounds, opts.nint, Some(&map));
+            let nodes = NodeSet::build(&ev, lc.mean(), np, bounds, nint, Some(&map));
             out_levels.push(Level {
                 degree: hl.degree,
                 scale: hl.scale,
@@ -269,7 +286,13 @@ impl RigidShape {
             mean_radius: r0,
             levels: out_levels,
             geometry,
+            contact_tables: opts.contact_tables,
         }))
+    }
+
+    /// Whether the levels carry contact tables ([`RigidShapeOptions::contact_tables`]).
+    pub fn has_contact_tables(&self) -> bool {
+        self.contact_tables
     }
 
     /// Degree N of the shape.

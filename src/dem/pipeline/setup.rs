@@ -106,6 +106,10 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
     let plan = PlanOptions {
         levels: scene.contact.levels.clone(),
         node_density: scene.contact.node_density,
+        fidelity_max: scene
+            .fidelity
+            .as_ref()
+            .map(|f| f.rule.iter().map(|r| r.degree).fold(f.default, usize::max)),
     };
     // Families and where they go.
     let mut families = vec![];
@@ -146,12 +150,13 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
     // Abrasion ladders (certified s_K, Eq. 12) where a material wears.
     let wears = scene.material.iter().any(|m| m.wear_coefficient > 0.0);
     let abrasion = wears || scene.abrasion.is_some();
-    // Plan the full representation of every family (in parallel: shapes are independent).
+    // Plan the physical shape of every family (in parallel: shapes are independent); its
+    // contact tables only where the fidelity rules can use them (`Family::phys`).
     let results: Vec<Result<(), SimError>> = families
         .par_iter_mut()
         .map(|f| {
             let n = f.degree();
-            f.rep(n, n, &plan)?;
+            f.phys(n, &plan)?;
             if abrasion && n > 0 {
                 let s = abrasion_scales(&f.particle, &CertifyOptions::default())
                     .map_err(|e| SimError::Setup(format!("abrasion scales: {e}")))?;
@@ -164,11 +169,11 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
                     };
                 ladder.sort_unstable_by(|a, b| b.cmp(a));
                 ladder.dedup();
-                let v0 = f.rep(n, n, &plan)?.shape.volume();
+                let v0 = f.phys(n, &plan)?.shape.volume();
                 let mut loss = vec![0.0];
                 let mut degs = vec![n];
                 for k in ladder {
-                    let v = f.rep(k, k, &plan)?.shape.volume();
+                    let v = f.phys(k, &plan)?.shape.volume();
                     loss.push(v0 - v);
                     degs.push(k);
                 }
@@ -253,7 +258,7 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
             .iter_mut()
             .map(|f| {
                 let n = f.degree();
-                f.rep(n, n, &plan).map(|r| r.shape.outer_radius())
+                f.phys(n, &plan).map(|r| r.shape.outer_radius())
             })
             .collect::<Result<Vec<_>, _>>()?;
         let mut order: Vec<usize> = (0..count).collect();
@@ -336,7 +341,7 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
             for (k, c) in centre.iter().enumerate() {
                 let f = &mut families[first + k];
                 let n = f.degree();
-                let rep = f.rep(n, n, &plan)?;
+                let rep = f.phys(n, &plan)?;
                 // Body centroid at c with identity file orientation.
                 let p0 = rep.shape.pose_from_file_pose(&Pose::identity()).position;
                 inits.push(BodyInit {
@@ -406,7 +411,7 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
     for (bi, b) in inits.iter().enumerate() {
         let f = &mut families[b.family];
         let n = f.degree();
-        let rep = f.rep(n, n, &plan)?;
+        let rep = f.phys(n, &plan)?;
         let r = rep.shape.outer_radius();
         rmax_all = rmax_all.max(r);
         vref = vref.max(norm(b.velocity) * 2.0 + 2.0 * norm(b.angular_velocity) * r);
@@ -414,7 +419,7 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
         // lowers the mass, and the step is fixed for the whole run.
         let ladder = f.ladder.clone();
         for a in ladder {
-            let rep = f.rep(a, a, &plan)?;
+            let rep = f.phys(a, &plan)?;
             let m = rep.shape.mass(scene.material[b.material].density);
             if m < mmin {
                 mmin = m;
@@ -473,7 +478,7 @@ pub fn build(scene: &Scene, loaded: Vec<Loaded>) -> Result<(Simulation, SetupRep
             }
             let f = &mut families[b.family];
             let n = f.degree();
-            let rep = f.rep(n, n, &plan)?;
+            let rep = f.phys(n, &plan)?;
             let m = rep.shape.mass(scene.material[b.material].density);
             let r = crate::dem::law::hertz_radius(rep.shape.mean_radius(), f64::INFINITY, 0.0);
             for &wm in &wall_materials {
@@ -576,4 +581,109 @@ fn check_periodic_size(pb: &PeriodicBox, rmax: f64) -> Result<(), SimError> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shape::Particle;
+    use std::sync::Arc;
+
+    /// Two degree-10 grains apart above a floor, with `fidelity` appended to the scene.
+    fn two_grains(fidelity: &str) -> Simulation {
+        let text = format!(
+            r#"[simulation]
+dt = "auto"
+steps = 10
+output_every = 10
+threads = 1
+gravity = [0.0, 0.0, -9.81]
+
+[contact]
+levels = [0, 4, 10]
+
+[[material]]
+name = "sand"
+density = 2650.0
+youngs_modulus = 1.0e7
+poisson = 0.25
+restitution = 0.5
+friction = 0.5
+
+[[particles]]
+shape = "a.json"
+material = "sand"
+position = [0.0, 0.0, 0.03]
+
+[[particles]]
+shape = "b.json"
+material = "sand"
+position = [0.06, 0.0, 0.03]
+orientation = [0.9238795325112867, 0.3826834323650898, 0.0, 0.0]
+
+[[walls]]
+plane = {{ point = [0.0, 0.0, 0.0], normal = [0.0, 0.0, 1.0] }}
+material = "sand"
+{fidelity}
+"#
+        );
+        let scene = Scene::from_toml(&text, "two-grains.toml").unwrap();
+        let grain = |f: &str| {
+            let p = Particle::read(f).unwrap().truncated(10).unwrap();
+            Loaded::One(p.scaled(1.0e-3))
+        };
+        let loaded = vec![
+            grain("data/samples/sample-00001.json"),
+            grain("data/samples/sample-00004.json"),
+        ];
+        build(&scene, loaded).unwrap().0
+    }
+
+    /// A scene whose fidelity rules keep contact below the grains' degree plans their
+    /// physical shapes without contact tables, with the same mass, frames and radii as the
+    /// scene without rules (bit for bit), and contact shapes with tables; a rule that can
+    /// reach the full degree keeps the full shape's tables.
+    #[test]
+    fn physical_shapes_skip_the_contact_tables_a_scene_cannot_use() {
+        let plain = two_grains("");
+        let low = two_grains("[fidelity]\ndefault = 4\n");
+        let high = two_grains(
+            "[fidelity]\ndefault = 4\n[[fidelity.rule]]\ndegree = 12\nregion = { box = [[0.5, 0.5, 0.5], [0.6, 0.6, 0.6]] }\n",
+        );
+        assert_eq!(plain.bodies.len(), 2);
+        for ((p, l), h) in plain.bodies.iter().zip(&low.bodies).zip(&high.bodies) {
+            // without rules: one representation with its tables
+            assert!(Arc::ptr_eq(&p.phys, &p.contact));
+            assert!(p.phys.shape.has_contact_tables());
+            assert_eq!((p.phys_degree, p.contact_degree), (10, 10));
+            // rules at most 4: the degree-10 shape without tables, contact at 4 with them
+            assert!(
+                !l.phys.shape.has_contact_tables(),
+                "phys planned with tables"
+            );
+            assert!(l.contact.shape.has_contact_tables());
+            assert_eq!((l.phys_degree, l.contact_degree), (10, 4));
+            assert!(l.phys.shape.top().nodes.len() < p.phys.shape.top().nodes.len() / 10);
+            // a rule that can reach degree 10 (in a region nobody is in): tables planned
+            assert!(h.phys.shape.has_contact_tables());
+            assert_eq!(h.contact_degree, 4);
+            for b in [l, h] {
+                let (sp, sb) = (&p.phys.shape, &b.phys.shape);
+                assert_eq!(b.mass.mass.to_bits(), p.mass.mass.to_bits());
+                for k in 0..3 {
+                    assert_eq!(b.mass.inertia[k].to_bits(), p.mass.inertia[k].to_bits());
+                    assert_eq!(b.state.position[k].to_bits(), p.state.position[k].to_bits());
+                    let (ob, op) = (sb.sh_origin_body(), sp.sh_origin_body());
+                    assert_eq!(ob[k].to_bits(), op[k].to_bits());
+                }
+                assert_eq!(sb.file_to_body(), sp.file_to_body());
+                assert_eq!(sb.volume().to_bits(), sp.volume().to_bits());
+                assert_eq!(sb.outer_radius().to_bits(), sp.outer_radius().to_bits());
+                assert_eq!(b.phys.wall_quadrature.len(), p.phys.wall_quadrature.len());
+            }
+        }
+        // the wall-stiffness sweep ran on the same degree-10 quadrature: the same step
+        assert_eq!(low.settings.dt.to_bits(), plain.settings.dt.to_bits());
+        assert_eq!(high.settings.dt.to_bits(), plain.settings.dt.to_bits());
+    }
 }

@@ -56,6 +56,8 @@ pub struct Family {
     /// V_N − V(A) for each ladder degree (same order).
     pub ladder_loss: Vec<f64>,
     reps: BTreeMap<(usize, usize), Arc<Representation>>,
+    /// Physical shapes (A, A) planned without contact tables ([`Family::phys`]).
+    phys_only: BTreeMap<usize, Arc<Representation>>,
 }
 
 impl Family {
@@ -68,6 +70,7 @@ impl Family {
             ladder: vec![n],
             ladder_loss: vec![0.0],
             reps: BTreeMap::new(),
+            phys_only: BTreeMap::new(),
         }
     }
 
@@ -84,10 +87,23 @@ pub struct PlanOptions {
     pub levels: Option<Vec<usize>>,
     /// Surface-node density (default: the contact module's).
     pub node_density: Option<usize>,
+    /// The highest contact degree the scene's fidelity rules can ask for (its default and
+    /// every rule's degree); `None`: no fidelity rules, contact at the physical degree.
+    /// A physical shape of a higher degree is planned without contact tables
+    /// ([`Family::phys`]).
+    pub fidelity_max: Option<usize>,
+}
+
+impl PlanOptions {
+    /// Whether the contact geometry of a body of physical degree `a` can be the degree-`a`
+    /// shape itself.
+    pub fn full_contact_at(&self, a: usize) -> bool {
+        self.fidelity_max.is_none_or(|m| m >= a)
+    }
 }
 
 impl Family {
-    /// Representation (A, K), planned on first use.
+    /// Representation (A, K) for contact (with contact tables), planned on first use.
     pub fn rep(
         &mut self,
         a: usize,
@@ -97,11 +113,46 @@ impl Family {
         if let Some(r) = self.reps.get(&(a, k)) {
             return Ok(r.clone());
         }
+        let r = self.plan(a, k, po, true)?;
+        self.reps.insert((a, k), r.clone());
+        Ok(r)
+    }
+
+    /// The physical shape (A, A) (mass, frames, radii, display, the wall-stiffness sweep):
+    /// [`Family::rep`]`(A, A)` when planned or when the scene's contact can be at degree A
+    /// ([`PlanOptions::full_contact_at`]); else the same shape without contact tables,
+    /// planned once — the same mass, frames and radii, bit for bit, for a fraction of the
+    /// set-up (the scene skips the tables it cannot use).
+    pub fn phys(&mut self, a: usize, po: &PlanOptions) -> Result<Arc<Representation>, SimError> {
+        if let Some(r) = self.reps.get(&(a, a)) {
+            return Ok(r.clone());
+        }
+        if po.full_contact_at(a) {
+            return self.rep(a, a, po);
+        }
+        if let Some(r) = self.phys_only.get(&a) {
+            return Ok(r.clone());
+        }
+        let r = self.plan(a, a, po, false)?;
+        self.phys_only.insert(a, r.clone());
+        Ok(r)
+    }
+
+    fn plan(
+        &self,
+        a: usize,
+        k: usize,
+        po: &PlanOptions,
+        contact_tables: bool,
+    ) -> Result<Arc<Representation>, SimError> {
         let p = self
             .particle
             .scaled_truncation(k, self.abrasion_scale[a])
             .map_err(|e| SimError::Setup(format!("truncating to degree {k}: {e}")))?;
-        let mut opts = RigidShapeOptions::default();
+        let mut opts = RigidShapeOptions {
+            contact_tables,
+            ..Default::default()
+        };
         if let Some(l) = &po.levels {
             let v: Vec<usize> = l.iter().copied().filter(|&d| d < k).collect();
             opts.levels = Some(v);
@@ -112,12 +163,10 @@ impl Family {
         let shape = RigidShape::plan(&p, &opts)
             .map_err(|e| SimError::Setup(format!("planning a degree-{k} shape: {e}")))?;
         let wall_quadrature = WallQuadrature::of(&shape);
-        let r = Arc::new(Representation {
+        Ok(Arc::new(Representation {
             shape,
             wall_quadrature,
-        });
-        self.reps.insert((a, k), r.clone());
-        Ok(r)
+        }))
     }
 }
 
@@ -580,7 +629,9 @@ impl Simulation {
         for b in inits {
             let fam = &mut families[b.family];
             let n = fam.degree();
-            let phys = fam.rep(n, n, &settings.plan)?;
+            // the contact geometry is set by apply_fidelity below when the physical shape has
+            // no contact tables (or the rules ask for another degree)
+            let phys = fam.phys(n, &settings.plan)?;
             let mass = mass_props(&phys.shape, settings.densities[b.material]);
             let fp = Pose::new(v3(b.file_position), to_unit_quaternion(&b.orientation));
             let mut pose = phys.shape.pose_from_file_pose(&fp);
@@ -1205,7 +1256,8 @@ impl Simulation {
             .iter()
             .filter_map(|b| {
                 let k = self.fidelity_degree(b);
-                (k != b.contact_degree).then_some((b.family, b.phys_degree, k))
+                let planned = b.contact.shape.has_contact_tables();
+                (k != b.contact_degree || !planned).then_some((b.family, b.phys_degree, k))
             })
             .collect();
         if want.is_empty() {
@@ -1215,11 +1267,15 @@ impl Simulation {
         for i in 0..self.bodies.len() {
             let k = self.fidelity_degree(&self.bodies[i]);
             let b = &self.bodies[i];
-            if k != b.contact_degree {
+            if k != b.contact_degree || !b.contact.shape.has_contact_tables() {
                 let a = b.phys_degree;
                 let rep = self.families[b.family].rep(a, k, &self.settings.plan)?;
                 let b = &mut self.bodies[i];
                 b.contact_degree = k;
+                if k == a {
+                    // the same shape with its tables: one representation, as without rules
+                    b.phys = rep.clone();
+                }
                 b.contact = rep;
             }
         }
@@ -1254,8 +1310,9 @@ impl Simulation {
             let k = self.fidelity_degree(b).min(target);
             let density = self.settings.densities[b.material];
             let fam = &mut self.families[b.family];
-            let phys = fam.rep(target, target, &self.settings.plan)?;
+            // contact first: at k = target the physical shape is that representation
             let contact = fam.rep(target, k, &self.settings.plan)?;
+            let phys = fam.phys(target, &self.settings.plan)?;
             let b = &mut self.bodies[i];
             // The SH origin and file axes stay where they are; the new centroid moves with
             // the old body's rigid motion.
@@ -1433,8 +1490,8 @@ impl Simulation {
                     "a degree does not match the scene".into(),
                 ));
             }
-            b.phys = fam.rep(bs.phys_degree, bs.phys_degree, &self.settings.plan)?;
             b.contact = fam.rep(bs.phys_degree, bs.contact_degree, &self.settings.plan)?;
+            b.phys = fam.phys(bs.phys_degree, &self.settings.plan)?;
             b.mass = mass_props(&b.phys.shape, self.settings.densities[b.material]);
             b.phys_degree = bs.phys_degree;
             b.contact_degree = bs.contact_degree;
