@@ -66,6 +66,9 @@ pub struct WallQuadrature {
     /// curvature there, C = (k₁² + k₂²)/16 − k₁k₂/24 (the spread of the curvature term over
     /// the disc), and the depth below which the element is clear of the wall at any pose.
     pub cells: Vec<[f64; 4]>,
+    /// Per element the cut's pose-independent numbers (|a|, √ρ², H ρ²/4, ρ⁴C − ρ²), computed
+    /// once here by the same expressions the per-call code used (the same bits).
+    consts: Vec<[f64; 4]>,
     /// The grid: rings in cos θ, longitudes on the equator.
     pub grid: (usize, usize),
     /// Longitudes of each ring, pole to pole (elements are stored ring by ring).
@@ -304,9 +307,10 @@ fn plane_element(
         return;
     }
     let a = &q.areas[k];
+    let pre = &q.consts[k];
     let ma = m.dot(a);
-    let b = a.norm();
-    let (sv, sd, smu) = cut(d, ma / b, cell);
+    let b = pre[0];
+    let (sv, sd, smu) = cut(d, ma / b, cell, pre);
     if sv == 0.0 && sd == 0.0 {
         return;
     }
@@ -347,7 +351,7 @@ fn cylinder_element(
     let rh = yp / rho;
     let mu = rh.dot(&nu);
     // the cut's μ is the wall normal's (−ρ̂) cosine with ν
-    let (sv, sd, smu) = cut(d, -mu, cell);
+    let (sv, sd, smu) = cut(d, -mu, cell, &q.consts[k]);
     if sv == 0.0 && sd == 0.0 {
         return;
     }
@@ -527,10 +531,23 @@ impl WallQuadrature {
             }
         }
         let blocks = ElementBlocks::build(&points, &cells, &ring_lons);
+        let consts = areas
+            .iter()
+            .zip(&cells)
+            .map(|(a, &[rho2, h, c, _])| {
+                [
+                    a.norm(),
+                    rho2.sqrt(),
+                    0.25 * h * rho2,
+                    rho2 * rho2 * c - rho2,
+                ]
+            })
+            .collect();
         WallQuadrature {
             points,
             areas,
             cells,
+            consts,
             grid: (gl.weights.len(), lons),
             ring_lons,
             blocks,
@@ -601,18 +618,18 @@ fn ramp(d: f64, e: f64) -> (f64, f64, f64) {
 /// on the curved surface, d + σ x₁ + ½ μ xᵀ II x (σ = sqrt(1 − μ²)): its depths have mean
 /// d̄ = d + μ H ρ²/4 and variance σ² ρ²/4 + μ² ρ⁴ C/4, taken as uniform on [d̄ − ε, d̄ + ε]
 /// (exact for a sphere's cap inside one element); deeper than ε + ρ the point value d
-/// returns, blended back by a smooth step. C¹ in the pose.
+/// returns, blended back by a smooth step. C¹ in the pose. `pre`: the element's
+/// [`WallQuadrature::consts`] (√ρ², H ρ²/4 and ρ⁴C − ρ² of `cell`, computed once).
 #[inline]
-fn cut(d: f64, mu: f64, cell: &[f64; 4]) -> (f64, f64, f64) {
-    let [rho2, h, c, _] = *cell;
-    let ddb = 0.25 * h * rho2;
+fn cut(d: f64, mu: f64, cell: &[f64; 4], pre: &[f64; 4]) -> (f64, f64, f64) {
+    let [rho2, _, c, _] = *cell;
+    let [_, l, ddb, q4] = *pre;
     let db = d + mu * ddb;
     let e2 = 0.75 * ((1.0 - mu * mu) * rho2 + mu * mu * rho2 * rho2 * c);
     let (r, rd, rmu) = if e2 > 1e-30 * rho2 {
         let e = e2.sqrt();
-        let de = 0.75 * mu * (rho2 * rho2 * c - rho2) / e;
+        let de = 0.75 * mu * q4 / e;
         let (r, rd, re) = ramp(db, e);
-        let l = rho2.sqrt();
         let u = (db - e) / l;
         if u <= 0.0 {
             (r, rd, rd * ddb + re * de)
@@ -1093,7 +1110,7 @@ pub fn max_wall_stiffness(
                             band.swap_remove(e);
                             continue;
                         }
-                        let (sv, sd, _) = cut(b.h + d, b.mu, &q.cells[b.k]);
+                        let (sv, sd, _) = cut(b.h + d, b.mu, &q.cells[b.k], &q.consts[b.k]);
                         v -= sv * b.ma;
                         gs += sd * b.ma;
                         e += 1;
