@@ -677,17 +677,17 @@ impl ContactModel {
         let n = g.normal;
         let vn = g.relative_velocity.dot(&n);
         let vt = g.relative_velocity - n * vn;
+        let gl = g.volume_gradient.norm();
         let no = self.normal(&PatchInput {
             penetration: g.penetration,
             radius: g.radius,
             volume: g.volume,
-            volume_gradient: g.volume_gradient.norm(),
+            volume_gradient: gl,
             normal_speed: vn,
             effective_mass: g.effective_mass,
             wall_volume,
         });
         let f_normal = no.elastic + no.damping;
-        let gl = g.volume_gradient.norm();
         let volume_law =
             (wall_volume || matches!(self.normal, NormalLaw::Volume { .. })) && gl > 0.0;
         let dir = if volume_law {

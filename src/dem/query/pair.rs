@@ -466,7 +466,6 @@ pub(super) fn apply_laws(
 ) -> Result<PairResult, DemError> {
     let meff = crate::dem::law::effective_mass(state_a.mass, state_b.mass);
     let hertz_r = crate::dem::law::hertz_radius(a.mean_radius(), b.mean_radius(), 0.0);
-    let mut new_cache: Vec<CachedPatch> = Vec::with_capacity(geos.len());
     let xa = state_a.pose.position;
     let xb = state_b.pose.position;
     let v_total: f64 = geos.iter().map(|g| g.volume).sum();
@@ -506,6 +505,12 @@ pub(super) fn apply_laws(
             }
         }
     }
+    // the new patch cache in the old one's buffer (its patches were read above; the loop reads
+    // only the copies in `geos`): no allocation once a pair has had its most patches
+    let mut new_cache = std::mem::take(&mut cache.patches);
+    new_cache.clear();
+    new_cache.reserve(geos.len());
+    res.patches.reserve_exact(geos.len());
     for (gi, g) in geos.into_iter().enumerate() {
         let PatchGeo {
             count,

@@ -75,6 +75,8 @@ pub struct WallQuadrature {
     pub ring_lons: Vec<usize>,
     /// The elements' blocks and their bounds (derived from `points` and `cells`).
     blocks: ElementBlocks,
+    /// Unique per build (clones share it: same elements), for [`WallWindow`]s.
+    id: u64,
 }
 
 /// Rings per block group of [`ElementBlocks`].
@@ -95,6 +97,8 @@ struct ElementBlocks {
     cuts: Vec<u32>,
     /// max |p_k| + max r_r (finite values): the scale of the culling tests' round-off margin.
     scale: f64,
+    /// max |c| + r_p over the finite blocks: a bound of |p_k| of every element a test can skip.
+    pmax: f64,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -123,17 +127,19 @@ impl BlockGroup {
 
 impl ElementBlocks {
     /// Calls `element(k)` in index order for the elements of every block whose bound may
-    /// reach the band: not proved clear by t + κ r_r < −tol (t = `depth` of its centre, κ the
-    /// caller's Lipschitz bound of the depth in the body-frame point, ≥ 1; NaN: visited).
+    /// reach the band: not proved clear by t + κ r_r < `thr` (−tol; a window's −tol − A; t =
+    /// `depth` of its centre, κ the caller's Lipschitz bound of the depth in the body-frame
+    /// point, ≥ 1; NaN: visited), and `group(g, mask)` for each group with visited sectors.
     /// Returns the largest t + κ r_p of the skipped blocks (a bound of their depths) and that
     /// block (group, sector).
     #[inline(always)]
     fn visit(
         &self,
         kappa: f64,
-        tol: f64,
+        thr: f64,
         depth: impl Fn(&Vector3<f64>) -> f64,
         mut element: impl FnMut(usize),
+        mut group: impl FnMut(usize, u64),
     ) -> (f64, (usize, usize)) {
         let mut ub = f64::NEG_INFINITY;
         let mut top = (usize::MAX, 0);
@@ -142,7 +148,7 @@ impl ElementBlocks {
             let mut mask = 0u64;
             for (j, b) in bounds.iter().enumerate() {
                 let t = depth(&b.c);
-                if t + kappa * b.rr < -tol {
+                if t + kappa * b.rr < thr {
                     let u = t + kappa * b.rp;
                     if u > ub {
                         (ub, top) = (u, (gi, j));
@@ -154,6 +160,7 @@ impl ElementBlocks {
             if mask == 0 {
                 continue;
             }
+            group(gi, mask);
             for i in 0..g.rings as usize {
                 let mut mm = mask;
                 while mm != 0 {
@@ -168,13 +175,15 @@ impl ElementBlocks {
         (ub, top)
     }
 
-    /// The skipped blocks of [`ElementBlocks::visit`] (same `kappa`, `tol`, `depth`) whose
+    /// The skipped blocks of [`ElementBlocks::visit`] (same `kappa`, `thr`, `depth`) whose
     /// depth bound t + κ r_p is not below `max_depth` − tol: their elements' `depth_of(k)`
     /// into `max_depth`; the block `top` of the largest bound first (the max does not depend
     /// on the order; it raises `max_depth` early so that fewer blocks pass).
+    #[allow(clippy::too_many_arguments)]
     fn deepest_skipped(
         &self,
         kappa: f64,
+        thr: f64,
         tol: f64,
         depth: impl Fn(&Vector3<f64>) -> f64,
         depth_of: impl Fn(usize) -> f64,
@@ -193,9 +202,57 @@ impl ElementBlocks {
             for (j, b) in bounds.iter().enumerate() {
                 let t = depth(&b.c);
                 if (gi, j) == top
-                    || !below(t + kappa * b.rr, -tol)
+                    || !below(t + kappa * b.rr, thr)
                     || t + kappa * b.rp + tol < *max_depth
                 {
+                    continue;
+                }
+                for i in 0..g.rings as usize {
+                    for k in g.range(&self.cuts, i, j) {
+                        *max_depth = max_depth.max(depth_of(k));
+                    }
+                }
+            }
+        }
+    }
+
+    /// Calls `element(k)` in index order for the elements of a window's blocks (`groups`:
+    /// (group, sector mask), groups in increasing order).
+    #[inline(always)]
+    fn visit_window(&self, groups: &[(u32, u64)], mut element: impl FnMut(usize)) {
+        for &(gi, mask) in groups {
+            let g = &self.groups[gi as usize];
+            for i in 0..g.rings as usize {
+                let mut mm = mask;
+                while mm != 0 {
+                    let j = mm.trailing_zeros() as usize;
+                    mm &= mm - 1;
+                    for k in g.range(&self.cuts, i, j) {
+                        element(k);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The blocks outside a window (`groups` of [`ElementBlocks::visit_window`]) whose depth
+    /// bound t + κ r_p at this pose is not below `max_depth` − tol: their elements'
+    /// `depth_of(k)` into `max_depth` (the max does not depend on the order).
+    fn deepest_outside(
+        &self,
+        groups: &[(u32, u64)],
+        kappa: f64,
+        tol: f64,
+        depth: impl Fn(&Vector3<f64>) -> f64,
+        depth_of: impl Fn(usize) -> f64,
+        max_depth: &mut f64,
+    ) {
+        let mut w = groups.iter().peekable();
+        for (gi, g) in self.groups.iter().enumerate() {
+            let mask = w.next_if(|x| x.0 as usize == gi).map_or(0, |x| x.1);
+            let bounds = &self.bounds[g.block0 as usize..(g.block0 + g.sectors) as usize];
+            for (j, b) in bounds.iter().enumerate() {
+                if mask >> j & 1 == 1 || depth(&b.c) + kappa * b.rp + tol < *max_depth {
                     continue;
                 }
                 for i in 0..g.rings as usize {
@@ -256,6 +313,7 @@ impl ElementBlocks {
                     b.rp *= 1.0 + 1e-12;
                     b.rr *= 1.0 + 1e-12;
                     out.scale = out.scale.max(b.c.norm() + b.rr);
+                    out.pmax = out.pmax.max((b.c.norm() + b.rp) * (1.0 + 1e-12));
                 }
                 out.bounds.push(b);
             }
@@ -264,6 +322,35 @@ impl ElementBlocks {
         }
         out
     }
+}
+
+/// A wall window's allowance A as a multiple of the quadrature's block scale (≈ the
+/// particle's bounding radius): the bound of the elements' depth change since the anchor
+/// pose up to which the window's blocks are reused ([`Wall::overlap_in_window`]).
+const WINDOW_ALLOWANCE: f64 = 2e-3;
+/// Block groups a [`WallWindow`] holds at most (a window needing more is not kept).
+const WINDOW_GROUPS: usize = 12;
+
+/// The blocks of a [`WallQuadrature`] that may reach a wall's band while the particle's motion
+/// relative to the wall since the anchor pose changes no element's depth by more than the
+/// allowance ([`Wall::overlap_in_window`]; docs/contact.md, "Session 14"). Not in restart
+/// files: a restart renews it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WallWindow {
+    /// [`WallQuadrature`] id and the wall it was made for.
+    quad: u64,
+    wall: Wall,
+    /// Anchor pose: plane (s, m = Rᵀn), drum (x − point, R).
+    s: f64,
+    v: Vector3<f64>,
+    rot: Matrix3<f64>,
+    /// A, the anchor's tol, and the largest depth bound t + κ r_p of the blocks left out.
+    allowance: f64,
+    tol: f64,
+    ub: f64,
+    /// (group, sector mask) of the blocks kept, groups in increasing order.
+    n: u8,
+    groups: [(u32, u64); WINDOW_GROUPS],
 }
 
 /// Running sums of the plane branch of [`Wall::overlap`] (body frame).
@@ -543,6 +630,7 @@ impl WallQuadrature {
                 ]
             })
             .collect();
+        static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
         WallQuadrature {
             points,
             areas,
@@ -551,6 +639,7 @@ impl WallQuadrature {
             grid: (gl.weights.len(), lons),
             ring_lons,
             blocks,
+            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         }
     }
 
@@ -670,6 +759,9 @@ pub struct WallCache {
     /// work audit of `SHTOOL_PAIRDEBUG` (not in restart files).
     #[serde(skip)]
     pub last: Option<Audit>,
+    /// The overlap's block window ([`Wall::overlap_in_window`]; not in restart files).
+    #[serde(skip)]
+    pub window: Option<WallWindow>,
 }
 
 /// One per-maximum wall patch of restart files before session 9 (read only).
@@ -806,12 +898,16 @@ impl Wall {
                 let depth = |c: &Vector3<f64>| -s - m.dot(c);
                 let mut acc = PlaneSums::default();
                 let md = &mut o.max_depth;
-                let (ub, top) = bl.visit(kappa, tol, depth, |k| {
-                    plane_element(q, k, s, &m, &mut acc, md)
-                });
+                let (ub, top) = bl.visit(
+                    kappa,
+                    -tol,
+                    depth,
+                    |k| plane_element(q, k, s, &m, &mut acc, md),
+                    |_, _| {},
+                );
                 if !below(ub + tol, o.max_depth) {
                     let depth_of = |k: usize| depth(&q.points[k]);
-                    bl.deepest_skipped(kappa, tol, depth, depth_of, top, &mut o.max_depth);
+                    bl.deepest_skipped(kappa, -tol, tol, depth, depth_of, top, &mut o.max_depth);
                 }
                 acc.write(&normal, rot, &mut o);
             }
@@ -832,12 +928,145 @@ impl Wall {
                     let y = x0 + rot * p;
                     (y - axis * axis.dot(&y)).norm() - rc
                 };
-                let (ub, top) = bl.visit(kappa, tol, depth, |k| {
-                    cylinder_element(q, k, &x0, rot, &axis, rc, &mut o)
-                });
+                let (ub, top) = bl.visit(
+                    kappa,
+                    -tol,
+                    depth,
+                    |k| cylinder_element(q, k, &x0, rot, &axis, rc, &mut o),
+                    |_, _| {},
+                );
                 if !below(ub + tol, o.max_depth) {
                     let depth_of = |k: usize| depth(&q.points[k]);
-                    bl.deepest_skipped(kappa, tol, depth, depth_of, top, &mut o.max_depth);
+                    bl.deepest_skipped(kappa, -tol, tol, depth, depth_of, top, &mut o.max_depth);
+                }
+            }
+        }
+        o
+    }
+
+    /// [`Wall::overlap`] with temporal coherence: while the particle's motion relative to the
+    /// wall since the anchor pose of `window` bounds every element's depth change by at most
+    /// the window's allowance A, only the window's blocks are visited (no block tests); the
+    /// others, proved clear by A at the anchor, stay clear. Otherwise (or on another wall or
+    /// quadrature) the blocks are tested at this pose with the margin A and the window renewed
+    /// here. The same sums and `max_depth` as [`Wall::overlap`], bit for bit (docs/contact.md,
+    /// "Session 14"). Allocates nothing.
+    pub fn overlap_in_window(
+        &self,
+        q: &WallQuadrature,
+        x: &Vector3<f64>,
+        rot: &Matrix3<f64>,
+        window: &mut Option<WallWindow>,
+    ) -> WallOverlap {
+        let mut o = WallOverlap {
+            max_depth: f64::NEG_INFINITY,
+            ..Default::default()
+        };
+        let bl = &q.blocks;
+        let allowance = WINDOW_ALLOWANCE * bl.scale;
+        let valid = window
+            .as_ref()
+            .filter(|w| w.quad == q.id && w.wall == *self);
+        let mut anchor = WallWindow {
+            quad: q.id,
+            wall: *self,
+            s: 0.0,
+            v: Vector3::zeros(),
+            rot: *rot,
+            allowance,
+            tol: 0.0,
+            ub: f64::NEG_INFINITY,
+            n: 0,
+            groups: [(0, 0); WINDOW_GROUPS],
+        };
+        let mut full = false;
+        let mut record = |gi: usize, mask: u64| {
+            if anchor.n as usize == WINDOW_GROUPS {
+                full = true;
+            } else {
+                anchor.groups[anchor.n as usize] = (gi as u32, mask);
+                anchor.n += 1;
+            }
+        };
+        match *self {
+            Wall::Plane { point, normal } => {
+                let s = (x - point).dot(&normal);
+                let m = rot.transpose() * normal;
+                let kappa = m.norm().max(1.0);
+                let tol = 1e-9 * (s.abs() + kappa * bl.scale);
+                let depth = |c: &Vector3<f64>| -s - m.dot(c);
+                let depth_of = |k: usize| depth(&q.points[k]);
+                let mut acc = PlaneSums::default();
+                let md = &mut o.max_depth;
+                // |Δd_k| ≤ |s − s₀| + |m − m₀| |p_k|
+                let moved = valid.map(|w| (w, (s - w.s).abs() + (m - w.v).norm() * bl.pmax));
+                if let Some((w, dl)) = moved.filter(|(w, dl)| *dl <= w.allowance) {
+                    let groups = &w.groups[..w.n as usize];
+                    bl.visit_window(groups, |k| plane_element(q, k, s, &m, &mut acc, md));
+                    if !below(w.ub + dl + w.tol, o.max_depth) {
+                        bl.deepest_outside(groups, kappa, tol, depth, depth_of, &mut o.max_depth);
+                    }
+                } else {
+                    let thr = -tol - allowance;
+                    let (ub, top) = bl.visit(
+                        kappa,
+                        thr,
+                        depth,
+                        |k| plane_element(q, k, s, &m, &mut acc, md),
+                        &mut record,
+                    );
+                    if !below(ub + tol, o.max_depth) {
+                        bl.deepest_skipped(kappa, thr, tol, depth, depth_of, top, &mut o.max_depth);
+                    }
+                    (anchor.s, anchor.v, anchor.tol, anchor.ub) = (s, m, tol, ub);
+                    *window = (!full).then_some(anchor);
+                }
+                acc.write(&normal, rot, &mut o);
+            }
+            Wall::Cylinder {
+                point,
+                axis,
+                radius,
+                ..
+            } => {
+                let rc = radius;
+                let x0 = x - point;
+                let a2 = axis.norm_squared();
+                let pperp = (1.0f64).max((1.0 - a2).abs());
+                let kappa = (spectral_bound(rot) * pperp).max(1.0);
+                let tol = 1e-9 * ((1.0 + a2) * (x0.norm() + kappa * bl.scale) + rc.abs());
+                let depth = |p: &Vector3<f64>| {
+                    let y = x0 + rot * p;
+                    (y - axis * axis.dot(&y)).norm() - rc
+                };
+                let depth_of = |k: usize| depth(&q.points[k]);
+                // |Δρ_k| ≤ ‖P⊥‖ (|Δx₀| + ‖ΔR‖_F |p_k|)
+                let moved = valid.map(|w| {
+                    let dl = pperp * ((x0 - w.v).norm() + (rot - w.rot).norm() * bl.pmax);
+                    (w, dl)
+                });
+                if let Some((w, dl)) = moved.filter(|(w, dl)| *dl <= w.allowance) {
+                    let groups = &w.groups[..w.n as usize];
+                    bl.visit_window(groups, |k| {
+                        cylinder_element(q, k, &x0, rot, &axis, rc, &mut o)
+                    });
+                    if !below(w.ub + dl + w.tol, o.max_depth) {
+                        bl.deepest_outside(groups, kappa, tol, depth, depth_of, &mut o.max_depth);
+                    }
+                } else {
+                    let thr = -tol - allowance;
+                    let (ub, top) = bl.visit(
+                        kappa,
+                        thr,
+                        depth,
+                        |k| cylinder_element(q, k, &x0, rot, &axis, rc, &mut o),
+                        &mut record,
+                    );
+                    if !below(ub + tol, o.max_depth) {
+                        bl.deepest_skipped(kappa, thr, tol, depth, depth_of, top, &mut o.max_depth);
+                    }
+                    (anchor.v, anchor.tol, anchor.ub) = (x0, tol, ub);
+                    *window = (!full).then_some(anchor);
                 }
             }
         }
@@ -905,9 +1134,10 @@ impl Wall {
         let last = cache.last.take();
         if self.ball_gap(x, shape.outer_radius()) > 0.0 {
             cache.spring = None;
+            cache.window = None;
             return res;
         }
-        let o = self.overlap(nodes, x, rot);
+        let o = self.overlap_in_window(nodes, x, rot, &mut cache.window);
         res.max_penetration = o.max_depth;
         let gl = o.grad_x.norm();
         debug_wall(&o);
@@ -1432,7 +1662,8 @@ mod tests {
                             let kappa = m.norm().max(1.0);
                             let tol = 1e-9 * (s.abs() + kappa * q.blocks.scale);
                             let mut k = 0usize;
-                            q.blocks.visit(kappa, tol, |c| -s - m.dot(c), |_| k += 1);
+                            let depth = |c: &Vector3<f64>| -s - m.dot(c);
+                            q.blocks.visit(kappa, -tol, depth, |_| k += 1, |_, _| {});
                             visited += k;
                             elements += q.len();
                         }
@@ -1470,5 +1701,227 @@ mod tests {
         );
         assert!(touching > cases / 3, "{touching} of {cases}");
         assert!(frac < 0.5, "culling visits {frac}");
+    }
+
+    /// [`Wall::overlap_in_window`] along slow walks (planes and drums; a drawn grain of degree
+    /// 10 and the 1:2:5 ellipsoid; each step up to A/2 into the wall for 50 steps, then out;
+    /// small slides and turns) against the loop over every element, all fields bit for bit;
+    /// and at each call served by a window, every block left out of it would also be skipped
+    /// by the block test at this pose (t + κ r_r < −tol, 1 % slack for the change of tol): the
+    /// allowance's claim itself, which a too generous allowance breaks (docs/contact.md,
+    /// "Session 14": A × 2 fails).
+    #[test]
+    fn windowed_overlap_is_the_full_loop_bit_for_bit() {
+        let opts = RigidShapeOptions::default();
+        let mut rng = Draw(14);
+        let (mut calls, mut served, mut touching) = (0usize, 0usize, 0usize);
+        for f in ["samples/sample-00001.json", "ellipsoid-1-2-5.json"] {
+            let p = Particle::read(format!("data/{f}")).unwrap();
+            let p = p.truncated(10.min(p.coeffs().degree())).unwrap();
+            let shape = RigidShape::plan(&p, &opts).unwrap();
+            let q = WallQuadrature::of(&shape);
+            let bl = &q.blocks;
+            let rb = shape.outer_radius();
+            let a = WINDOW_ALLOWANCE * bl.scale;
+            for walk in 0..8 {
+                let drum = walk % 2 == 1;
+                let n = rng.unit();
+                let point = rng.unit() * rb;
+                let rc = (3.0 + 5.0 * rng.next()) * rb;
+                let (wall, e) = if drum {
+                    let v = rng.unit();
+                    let wall = Wall::Cylinder {
+                        point,
+                        axis: n,
+                        radius: rc,
+                        omega: 1.0,
+                    };
+                    (wall, (v - n * n.dot(&v)).normalize())
+                } else {
+                    (Wall::Plane { point, normal: n }, -n)
+                };
+                let mut rot = rng.rotation();
+                // the deepest element from 1 % R clear to 1 % R behind
+                let d0 = (0.02 * rng.next() - 0.01) * rb;
+                let mut x = point + if drum { e * (rc - rb) } else { n * rb };
+                for _ in 0..4 {
+                    let md = wall.overlap_every_element(&q, &x, &rot).max_depth;
+                    x += e * (d0 - md);
+                }
+                let mut window = None;
+                for step in 0..80 {
+                    let sign = if step < 50 { 1.0 } else { -1.0 };
+                    x += e * (sign * 0.5 * a * rng.next()) + rng.unit() * (0.05 * a);
+                    let ax = nalgebra::Unit::new_normalize(rng.unit());
+                    let turn = nalgebra::Rotation3::from_axis_angle(&ax, 0.1 * a / rb);
+                    rot = turn.matrix() * rot;
+                    let before = window;
+                    let fast = wall.overlap_in_window(&q, &x, &rot, &mut window);
+                    let full = wall.overlap_every_element(&q, &x, &rot);
+                    assert_eq!(
+                        bits(&fast),
+                        bits(&full),
+                        "{f} {wall:?} step {step}\n{fast:?}\n{full:?}"
+                    );
+                    calls += 1;
+                    touching += (full.elements > 0) as usize;
+                    let Some(w) = window.filter(|w| before == Some(*w)) else {
+                        continue;
+                    };
+                    served += 1;
+                    // the block test at this pose on the blocks left out
+                    let (kappa, tol, depth): (f64, f64, Box<dyn Fn(&Vector3<f64>) -> f64>) =
+                        match wall {
+                            Wall::Plane { point, normal } => {
+                                let s = (x - point).dot(&normal);
+                                let m = rot.transpose() * normal;
+                                let kappa = m.norm().max(1.0);
+                                let tol = 1e-9 * (s.abs() + kappa * bl.scale);
+                                (kappa, tol, Box::new(move |c| -s - m.dot(c)))
+                            }
+                            Wall::Cylinder {
+                                point,
+                                axis,
+                                radius,
+                                ..
+                            } => {
+                                let x0 = x - point;
+                                let a2 = axis.norm_squared();
+                                let kappa = (spectral_bound(&rot) * (1.0f64).max((1.0 - a2).abs()))
+                                    .max(1.0);
+                                let tol = 1e-9
+                                    * ((1.0 + a2) * (x0.norm() + kappa * bl.scale) + radius.abs());
+                                let depth = move |c: &Vector3<f64>| {
+                                    let y = x0 + rot * c;
+                                    (y - axis * axis.dot(&y)).norm() - radius
+                                };
+                                (kappa, tol, Box::new(depth))
+                            }
+                        };
+                    let groups = &w.groups[..w.n as usize];
+                    for (gi, g) in bl.groups.iter().enumerate() {
+                        let mask = groups
+                            .iter()
+                            .find(|x| x.0 as usize == gi)
+                            .map_or(0, |x| x.1);
+                        for j in 0..g.sectors as usize {
+                            let b = bl.bounds[g.block0 as usize + j];
+                            let t = depth(&b.c) + kappa * b.rr;
+                            assert!(
+                                mask >> j & 1 == 1 || t < -0.99 * tol,
+                                "{f} {wall:?} step {step}: block ({gi}, {j}) left out at {t:e}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        eprintln!("{calls} calls bit for bit, {served} served by a window, {touching} touching");
+        assert!(
+            served > calls / 2 && touching > calls / 3,
+            "{served} {touching} of {calls}"
+        );
+    }
+}
+
+#[cfg(test)]
+mod timing {
+    use super::*;
+    use crate::cli::bench::thread_cpu_seconds;
+    use crate::dem::rigid_shape::RigidShapeOptions;
+    use crate::shape::Particle;
+
+    /// Ad-hoc per-call thread-CPU timing of `Wall::overlap` (plane and drum, 256 orientations,
+    /// median of 7): `cargo test --release --lib time_overlap -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn time_overlap() {
+        let p = Particle::read("data/samples/sample-00002.json")
+            .unwrap()
+            .truncated(10)
+            .unwrap();
+        let shape = RigidShape::plan(&p, &RigidShapeOptions::default()).unwrap();
+        let q = WallQuadrature::of(&shape);
+        let rb = shape.outer_radius();
+        let rots: Vec<Matrix3<f64>> = (0..256)
+            .map(|i| {
+                let ax = nalgebra::Unit::new_normalize(Vector3::new(
+                    0.3 + i as f64,
+                    1.0 - 0.1 * i as f64,
+                    0.7,
+                ));
+                *nalgebra::UnitQuaternion::from_axis_angle(&ax, 0.37 * i as f64)
+                    .to_rotation_matrix()
+                    .matrix()
+            })
+            .collect();
+        let plane = Wall::Plane {
+            point: Vector3::zeros(),
+            normal: Vector3::z(),
+        };
+        let drum = Wall::Cylinder {
+            point: Vector3::zeros(),
+            axis: Vector3::x(),
+            radius: 5.0 * rb,
+            omega: 1.0,
+        };
+        for (name, wall) in [("plane", plane), ("drum", drum)] {
+            let mut tot = 0.0;
+            for d in [-0.05, 0.0, 0.003, 0.01, 0.02, 0.04] {
+                let xs: Vec<Vector3<f64>> = rots
+                    .iter()
+                    .map(|r| {
+                        let mut x = match wall {
+                            Wall::Plane { .. } => Vector3::zeros(),
+                            _ => Vector3::new(0.0, 0.0, -4.0 * rb),
+                        };
+                        for _ in 0..4 {
+                            let md = wall.overlap(&q, &x, r).max_depth;
+                            x.z += md - d * rb;
+                        }
+                        x
+                    })
+                    .collect();
+                let mut sink = 0.0;
+                let mut wins: Vec<Option<WallWindow>> = rots
+                    .iter()
+                    .zip(&xs)
+                    .map(|(r, x)| {
+                        let mut w = None;
+                        wall.overlap_in_window(&q, x, r, &mut w);
+                        w
+                    })
+                    .collect();
+                let kept = wins.iter().filter(|w| w.is_some()).count();
+                let mut med = [0.0; 3];
+                for (mode, slot) in med.iter_mut().enumerate() {
+                    let mut t = vec![];
+                    for _ in 0..7 {
+                        let t0 = thread_cpu_seconds();
+                        for _ in 0..10 {
+                            for ((r, x), w) in rots.iter().zip(&xs).zip(wins.iter_mut()) {
+                                let o = match mode {
+                                    0 => wall.overlap(&q, x, r),
+                                    // a window at this pose: served
+                                    1 => wall.overlap_in_window(&q, x, r, w),
+                                    // no window: the anchor's pass
+                                    _ => wall.overlap_in_window(&q, x, r, &mut None),
+                                };
+                                sink += o.volume + o.max_depth;
+                            }
+                        }
+                        t.push((thread_cpu_seconds() - t0) / (10.0 * 256.0) * 1e6);
+                    }
+                    t.sort_by(f64::total_cmp);
+                    *slot = t[3];
+                }
+                tot += med[0];
+                eprintln!(
+                    "{name} depth {d}: culled {:.3} us, window served {:.3}, anchor {:.3}; windows kept {kept}/256 ({sink:e})",
+                    med[0], med[1], med[2]
+                );
+            }
+            eprintln!("{name} sum {tot:.3} us");
+        }
     }
 }
