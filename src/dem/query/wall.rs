@@ -1770,34 +1770,34 @@ mod tests {
                     };
                     served += 1;
                     // the block test at this pose on the blocks left out
-                    let (kappa, tol, depth): (f64, f64, Box<dyn Fn(&Vector3<f64>) -> f64>) =
-                        match wall {
-                            Wall::Plane { point, normal } => {
-                                let s = (x - point).dot(&normal);
-                                let m = rot.transpose() * normal;
-                                let kappa = m.norm().max(1.0);
-                                let tol = 1e-9 * (s.abs() + kappa * bl.scale);
-                                (kappa, tol, Box::new(move |c| -s - m.dot(c)))
-                            }
-                            Wall::Cylinder {
-                                point,
-                                axis,
-                                radius,
-                                ..
-                            } => {
-                                let x0 = x - point;
-                                let a2 = axis.norm_squared();
-                                let kappa = (spectral_bound(&rot) * (1.0f64).max((1.0 - a2).abs()))
-                                    .max(1.0);
-                                let tol = 1e-9
-                                    * ((1.0 + a2) * (x0.norm() + kappa * bl.scale) + radius.abs());
-                                let depth = move |c: &Vector3<f64>| {
-                                    let y = x0 + rot * c;
-                                    (y - axis * axis.dot(&y)).norm() - radius
-                                };
-                                (kappa, tol, Box::new(depth))
-                            }
-                        };
+                    type Depth = Box<dyn Fn(&Vector3<f64>) -> f64>;
+                    let (kappa, tol, depth): (f64, f64, Depth) = match wall {
+                        Wall::Plane { point, normal } => {
+                            let s = (x - point).dot(&normal);
+                            let m = rot.transpose() * normal;
+                            let kappa = m.norm().max(1.0);
+                            let tol = 1e-9 * (s.abs() + kappa * bl.scale);
+                            (kappa, tol, Box::new(move |c| -s - m.dot(c)))
+                        }
+                        Wall::Cylinder {
+                            point,
+                            axis,
+                            radius,
+                            ..
+                        } => {
+                            let x0 = x - point;
+                            let a2 = axis.norm_squared();
+                            let kappa =
+                                (spectral_bound(&rot) * (1.0f64).max((1.0 - a2).abs())).max(1.0);
+                            let tol =
+                                1e-9 * ((1.0 + a2) * (x0.norm() + kappa * bl.scale) + radius.abs());
+                            let depth = move |c: &Vector3<f64>| {
+                                let y = x0 + rot * c;
+                                (y - axis * axis.dot(&y)).norm() - radius
+                            };
+                            (kappa, tol, Box::new(depth))
+                        }
+                    };
                     let groups = &w.groups[..w.n as usize];
                     for (gi, g) in bl.groups.iter().enumerate() {
                         let mask = groups
