@@ -17,7 +17,7 @@ use super::SimError;
 use super::broad::CellList;
 use super::integrator::{MassProps, RigidState, rotate, to_unit_quaternion};
 use super::periodic::{PeriodicBox, PeriodicCells};
-use super::wall::{Wall, WallCache, WallQuadrature, WallResult};
+use super::wall::{Wall, WallCache, WallQuadrature, WallResult, WallWindow};
 use crate::dem::law::lj_pair::LjPair;
 use crate::dem::law::{ContactModel, NormalLaw, hertz_stiffness};
 use crate::dem::pose::Pose;
@@ -448,6 +448,9 @@ pub struct Simulation {
     pair_sums: Vec<PairSum>,
     /// Wall caches keyed (body, wall).
     wall_caches: BTreeMap<(u32, u32), WallCache>,
+    /// The block windows of (body, wall) slots out of contact ([`WallCache::window`]): kept
+    /// while the bounding ball reaches the wall (not in restart files, like the window).
+    wall_windows: BTreeMap<(u32, u32), WallWindow>,
     pool: Option<rayon::ThreadPool>,
     /// Counters of the last force evaluation.
     pub last_nodes_tested: u64,
@@ -679,6 +682,7 @@ impl Simulation {
             slots: vec![],
             pair_sums: vec![],
             wall_caches: BTreeMap::new(),
+            wall_windows: BTreeMap::new(),
             pool,
             last_nodes_tested: 0,
         };
@@ -884,7 +888,13 @@ impl Simulation {
             .iter()
             .map(|k| {
                 (
-                    self.wall_caches.get(k).cloned().unwrap_or_default(),
+                    {
+                        let mut c = self.wall_caches.remove(k).unwrap_or_default();
+                        if c.window.is_none() {
+                            c.window = self.wall_windows.get(k).copied();
+                        }
+                        c
+                    },
                     WallResult::default(),
                 )
             })
@@ -1030,7 +1040,11 @@ impl Simulation {
             }
         }
         self.wall_caches.clear();
+        self.wall_windows.clear();
         for (slot, &(bi, wi)) in wall_slots.iter().zip(wall_keys.iter()) {
+            if let Some(w) = slot.0.window {
+                self.wall_windows.insert((bi, wi), w);
+            }
             let r = &slot.1;
             if dbg && (r.in_contact || r.work_residual != 0.0) {
                 eprintln!(

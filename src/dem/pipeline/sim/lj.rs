@@ -241,6 +241,7 @@ impl Simulation {
         self.pair_keys.clear();
         self.slots.clear();
         self.wall_caches.clear();
+        self.wall_windows.clear();
         Ok(())
     }
 }
