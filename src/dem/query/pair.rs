@@ -151,7 +151,7 @@ pub fn contact_pair_with(
         && let Some(t) = prev_track.as_ref()
         && let Some(d) = cache.detection.as_ref()
     {
-        certified_out(t, &d.kept, &rel, rad_a, rad_b, &mut skip)
+        certified_out(t, &d.kept, &rel, &mut skip, &mut scratch.left[0][0])
     } else {
         false
     };
@@ -426,27 +426,47 @@ pub fn contact_pair_with(
 }
 
 /// The kept nodes `kept` of each role without the watched nodes of window `t` whose allowance
-/// left (from the window's pose, [`TrackCache::allow`]) exceeds the motion since (map `rel`):
-/// their certificate holds at this pose, so a detection need not test them. Into `out`
-/// (scratch); false when no node is left out.
+/// left at this pose (map `rel`, A's role: [`allowance_left`], rule (o)) is positive: their
+/// certificate holds here, so a detection need not test them. Into `out` (scratch; `left`:
+/// scratch); false when no node is left out.
 fn certified_out(
     t: &TrackCache,
     kept: &[Vec<u32>; 2],
     rel: &Role,
-    rad_a: f64,
-    rad_b: f64,
     out: &mut [Vec<u32>; 2],
+    left: &mut Vec<f64>,
 ) -> bool {
     let (Some(w), Some(al)) = (t.watch.as_ref(), t.allow.as_ref()) else {
         return false;
     };
-    let moved = map_motion(&t.rotation, &t.shift, &rel.rot, &rel.shift, rad_a, rad_b);
-    let ok = |ri: usize, j: &u32| {
-        al[ri].len() == w[ri].len() && w[ri].binary_search(j).is_ok_and(|i| al[ri][i] > moved)
+    let legacy;
+    let poses = match &t.poses {
+        Some(p) => p,
+        None => {
+            legacy = NodePoses::at((t.rotation, t.shift), [al[0].len(), al[1].len()]);
+            &legacy
+        }
     };
     for ri in 0..2 {
+        let side = if ri == 0 { rel.me } else { rel.other };
+        allowance_left(
+            &side.shape.top().nodes.nodes,
+            &w[ri],
+            &al[ri],
+            &poses.slot[ri],
+            &poses.maps,
+            ri,
+            &rel.rot,
+            &rel.shift,
+            left,
+        );
         out[ri].clear();
-        out[ri].extend(kept[ri].iter().copied().filter(|j| !ok(ri, j)));
+        out[ri].extend(
+            kept[ri]
+                .iter()
+                .copied()
+                .filter(|j| w[ri].binary_search(j).map_or(true, |i| left[i] <= 0.0)),
+        );
     }
     out[0].len() < kept[0].len() || out[1].len() < kept[1].len()
 }

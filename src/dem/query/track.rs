@@ -23,6 +23,161 @@ pub(super) fn map_motion(
     m_a.max(m_b)
 }
 
+/// One map A → B (rotation rows, shift), as stored in the caches.
+pub type MapArrays = ([[f64; 3]; 3], [f64; 3]);
+
+/// Slots of [`NodePoses`]: a re-certification that tests nodes when all are taken reuses the
+/// oldest, and the nodes last tested there move onto the present pose (their allowance reduced
+/// by their motion since, rule (o)).
+pub const POSE_SLOTS: usize = 8;
+
+/// The poses at which a window's watched nodes were last tested (rule (o), docs/contact.md).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct NodePoses {
+    /// Maps A → B of the test poses, at most [`POSE_SLOTS`].
+    pub maps: Vec<MapArrays>,
+    /// Per watched node (nodes of A, of B, in [`TrackCache::watch`]'s order), its slot in `maps`.
+    pub slot: [Vec<u8>; 2],
+    /// The slot the next test pose takes once `maps` is full.
+    pub next: u8,
+}
+
+impl NodePoses {
+    /// Every allowance counting from the one pose `map` (restart files without `poses`).
+    pub(super) fn at(map: MapArrays, counts: [usize; 2]) -> Self {
+        NodePoses {
+            maps: vec![map],
+            slot: counts.map(|n| vec![0; n]),
+            next: 0,
+        }
+    }
+}
+
+/// Role `ri`'s map (0: A → B, 1: B → A) from the map A → B (`rot`, `shift`).
+pub(super) fn role_map(
+    ri: usize,
+    rot: &Matrix3<f64>,
+    shift: &Vector3<f64>,
+) -> (Matrix3<f64>, Vector3<f64>) {
+    if ri == 0 {
+        (*rot, *shift)
+    } else {
+        let rt = rot.transpose();
+        (rt, -(rt * shift))
+    }
+}
+
+/// The change of role `ri`'s map from the stored map A → B `from` to (`rot`, `shift`): ΔQ, Δu,
+/// [`op_norm_bound`] of ΔQ and the scale |u₀| + |u₁| of the rounding slack ([`ball_motion`]).
+pub(super) fn map_change(
+    ri: usize,
+    from: &MapArrays,
+    rot: &Matrix3<f64>,
+    shift: &Vector3<f64>,
+) -> (Matrix3<f64>, Vector3<f64>, f64, f64) {
+    let r0 = Matrix3::from_fn(|i, j| from.0[i][j]);
+    let (q0, u0) = role_map(ri, &r0, &Vector3::from(from.1));
+    let (q1, u1) = role_map(ri, rot, shift);
+    let dq = q1 - q0;
+    (dq, u1 - u0, op_norm_bound(&dq), u0.norm() + u1.norm())
+}
+
+/// Rule (o): the largest displacement, seen in the other's SH frame, of a point of the ball
+/// (`c`, `rho`) of my SH frame under the change (ΔQ, Δu) of my map x ↦ Qx + u:
+/// |ΔQ·c + Δu| + ‖ΔQ‖₂·ρ (`dr` ≥ ‖ΔQ‖₂), plus 1e-12 × the size of the terms for rounding.
+#[inline]
+pub(super) fn ball_motion(
+    change: &(Matrix3<f64>, Vector3<f64>, f64, f64),
+    c: &Vector3<f64>,
+    rho: f64,
+) -> f64 {
+    let (dq, du, dr, scale) = change;
+    (dq * c + du).norm() + dr * rho + 1e-12 * (c.norm() + rho + scale)
+}
+
+/// Per watched node `watch` of role `ri`, its allowance left at the map A → B (`rot`,
+/// `shift`): its allowance `allow` from the pose of its slot in `maps` less its
+/// [`ball_motion`] since (rule (o)); −∞ for all when `allow` or `slots` do not match `watch`.
+/// Into `out`.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn allowance_left(
+    nodes: &[Node],
+    watch: &[u32],
+    allow: &[f64],
+    slots: &[u8],
+    maps: &[MapArrays],
+    ri: usize,
+    rot: &Matrix3<f64>,
+    shift: &Vector3<f64>,
+    out: &mut Vec<f64>,
+) {
+    out.clear();
+    if allow.len() != watch.len() || slots.len() != watch.len() || maps.is_empty() {
+        out.resize(watch.len(), f64::NEG_INFINITY);
+        return;
+    }
+    let mut change = [(Matrix3::zeros(), Vector3::zeros(), 0.0, 0.0); POSE_SLOTS];
+    for (k, m) in maps.iter().enumerate().take(POSE_SLOTS) {
+        change[k] = map_change(ri, m, rot, shift);
+    }
+    out.extend(watch.iter().zip(allow).zip(slots).map(|((&j, &a), &k)| {
+        let n = &nodes[j as usize];
+        match change.get(k as usize) {
+            Some(ch) if (k as usize) < maps.len() => {
+                a - ball_motion(ch, &Vector3::from(n.ball_centre), n.ball_radius)
+            }
+            _ => f64::NEG_INFINITY,
+        }
+    }));
+}
+
+/// A ball (centre in role `ri`'s SH frame, radius) holding the balls of the nodes `watch`
+/// (radius −1: none).
+pub(super) fn reach_of(nodes: &[Node], watch: &[u32]) -> [f64; 4] {
+    if watch.is_empty() {
+        return [0.0, 0.0, 0.0, -1.0];
+    }
+    let (mut lo, mut hi) = (
+        Vector3::repeat(f64::INFINITY),
+        Vector3::repeat(f64::NEG_INFINITY),
+    );
+    for &j in watch {
+        let c = Vector3::from(nodes[j as usize].ball_centre);
+        lo = lo.inf(&c);
+        hi = hi.sup(&c);
+    }
+    let w = 0.5 * (lo + hi);
+    let r = watch.iter().fold(0.0f64, |m, &j| {
+        let n = &nodes[j as usize];
+        m.max((Vector3::from(n.ball_centre) - w).norm() + n.ball_radius)
+    });
+    [w.x, w.y, w.z, r * (1.0 + 1e-12)]
+}
+
+/// The window's trigger: the largest displacement of a point of a watched node's ball since
+/// the window's pose ([`TrackCache::rotation`]) at the map A → B (`rot`, `shift`), by
+/// [`ball_motion`] of each role's [`TrackCache::reach`] (without it, [`map_motion`] with the
+/// bounding-sphere radii `ra`, `rb`).
+pub(super) fn watch_motion(
+    t: &TrackCache,
+    rot: &Matrix3<f64>,
+    shift: &Vector3<f64>,
+    ra: f64,
+    rb: f64,
+) -> f64 {
+    let Some(reach) = t.reach else {
+        return map_motion(&t.rotation, &t.shift, rot, shift, ra, rb);
+    };
+    let from = (t.rotation, t.shift);
+    (0..2)
+        .filter(|&ri| reach[ri][3] >= 0.0)
+        .map(|ri| {
+            let w = Vector3::new(reach[ri][0], reach[ri][1], reach[ri][2]);
+            ball_motion(&map_change(ri, &from, rot, shift), &w, reach[ri][3])
+        })
+        .fold(0.0, f64::max)
+}
+
 pub(super) fn map_arrays(rot: &Matrix3<f64>, shift: &Vector3<f64>) -> ([[f64; 3]; 3], [f64; 3]) {
     (
         [0, 1, 2].map(|i| [0, 1, 2].map(|j| rot[(i, j)])),
@@ -71,7 +226,8 @@ pub struct TrackCache {
     pub last_rotation: [[f64; 3]; 3],
     /// See [`Self::last_rotation`].
     pub last_shift: [f64; 3],
-    /// Motion allowance μ (length units of the shapes).
+    /// The least allowance left of the watched nodes at [`Self::rotation`] (≤ μ, length units
+    /// of the shapes): the window re-certifies when [`watch_motion`] passes it.
     pub margin: f64,
     /// Calls left in the window.
     pub steps_left: u32,
@@ -89,11 +245,20 @@ pub struct TrackCache {
     /// versions): the window closes instead.
     #[serde(default)]
     pub watch: Option<[Vec<u32>; 2]>,
-    /// Per watched node, the motion allowance certified for it from the window's start pose
-    /// ([`Self::rotation`]); a re-certification tests again only the nodes whose allowance
-    /// left is below half the cap. `None` (earlier restart files): all are tested.
+    /// Per watched node, the motion allowance certified for it at the pose of its last test
+    /// ([`Self::poses`]); a re-certification tests again only the nodes whose allowance left
+    /// ([`allowance_left`]) is below half the cap. `None` (earlier restart files): all are
+    /// tested.
     #[serde(default)]
     pub allow: Option<[Vec<f64>; 2]>,
+    /// The poses of the watched nodes' last tests (rule (o)). `None` (earlier restart files):
+    /// every allowance counts from [`Self::rotation`].
+    #[serde(default)]
+    pub poses: Option<NodePoses>,
+    /// Per role, a ball holding its watched nodes' balls ([`reach_of`]) for the window's
+    /// trigger ([`watch_motion`]). `None` (earlier restart files): the bounding spheres.
+    #[serde(default)]
+    pub reach: Option<[[f64; 4]; 2]>,
     /// Sub-cells of the cells the window's tests split, per role ([`SplitSide`]); carried
     /// from window to window of the pair, not written to restart files.
     #[serde(skip)]
@@ -133,10 +298,11 @@ pub(super) const WIDER: [f64; 2] = [2.0, 4.0];
 /// (at most 3 times) and the parts are tested the same way (at `mu`).
 ///
 /// `allow`: per watched node, its allowance from the pose of its last test (empty: none yet),
-/// reduced here by `moved`, the motion bound since that pose. A node whose allowance left is
-/// ≥ `mu`/2 is not tested again: the motion bound bounds the displacement of every point, so
-/// by the triangle inequality every pose within the allowance left of this one is within the
-/// tested allowance of the earlier pose. Tested nodes get their new allowance.
+/// reduced here by `moved`, a bound of its ball's motion since that pose ([`certify_roles`]
+/// passes the allowances left of rule (o) and 0). A node whose allowance left is ≥ `mu`/2 is
+/// not tested again: the motion bounds the displacement of every point of its ball, so by the
+/// triangle inequality every pose within the allowance left of this one is within the tested
+/// allowance of the earlier pose. Tested nodes get their new allowance.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn track_safe(
     ro: &Role,
@@ -354,27 +520,62 @@ pub(super) fn track_safe(
 }
 
 /// [`track_safe`] of both roles in turn (`roles`: A against B, then B against A), stopping
-/// at the first that leaves no allowance: the window's allowance ≤ `mu`. `moved`: per role,
-/// the motion bound since its allowances were given.
+/// at the first that leaves no allowance: the window's allowance ≤ `mu` at the present pose
+/// (`roles[0]`'s map). Each watched node's allowance left is its allowance less its
+/// [`ball_motion`] since the pose of its last test (`poses`, rule (o)); the nodes tested here
+/// take this pose's slot (a new one, else the oldest: its other nodes move onto this pose with
+/// their allowance left).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn certify_roles(
     roles: [&Role; 2],
     watch: &[Vec<u32>; 2],
     allow: &mut [Vec<f64>; 2],
-    moved: [f64; 2],
+    poses: &mut NodePoses,
     mu: f64,
     certified: bool,
     splits: &mut SplitCache,
     scratch: &mut ContactScratch,
 ) -> f64 {
+    let (rot, shift) = (&roles[0].rot, &roles[0].shift);
+    let retest = 0.5 * mu;
+    let [mut left, mut was] = std::mem::take(&mut scratch.left);
+    let mut any = false;
+    for ri in 0..2 {
+        allowance_left(
+            &roles[ri].me.shape.top().nodes.nodes,
+            &watch[ri],
+            &allow[ri],
+            &poses.slot[ri],
+            &poses.maps,
+            ri,
+            rot,
+            shift,
+            &mut left[ri],
+        );
+        any |= left[ri].iter().any(|&l| l < retest);
+    }
+    // this pose's slot, when nodes are tested here
+    let slot = if !any {
+        u8::MAX
+    } else if poses.maps.len() < POSE_SLOTS {
+        poses.maps.push(map_arrays(rot, shift));
+        (poses.maps.len() - 1) as u8
+    } else {
+        let k = poses.next;
+        poses.next = (k + 1) % POSE_SLOTS as u8;
+        poses.maps[k as usize] = map_arrays(rot, shift);
+        k
+    };
     let mut allowed = mu;
     for ri in 0..2 {
-        if allowed > 0.0 {
+        was[ri].clone_from(&left[ri]);
+        let ran = allowed > 0.0;
+        if ran {
             let a = track_safe(
                 roles[ri],
                 &watch[ri],
-                &mut allow[ri],
-                moved[ri],
+                &mut left[ri],
+                0.0,
                 mu,
                 certified,
                 &mut splits.0[ri],
@@ -382,7 +583,30 @@ pub(super) fn certify_roles(
             );
             allowed = allowed.min(a);
         }
+        let (al, sl) = (&mut allow[ri], &mut poses.slot[ri]);
+        let n = watch[ri].len();
+        if (ran && left[ri].len() != n) || ((al.len() != n || sl.len() != n) && !ran) {
+            // stopped part-way (none is kept), or no allowances and none given
+            al.clear();
+            sl.clear();
+        } else if al.len() != n || sl.len() != n {
+            // every node was tested here
+            al.clone_from(&left[ri]);
+            sl.clear();
+            sl.resize(n, slot);
+        } else {
+            for i in 0..n {
+                if ran && was[ri][i] < retest {
+                    al[i] = left[ri][i];
+                    sl[i] = slot;
+                } else if sl[i] == slot {
+                    // the slot is reused: onto this pose
+                    al[i] = was[ri][i];
+                }
+            }
+        }
     }
+    scratch.left = [left, was];
     allowed
 }
 
@@ -426,18 +650,21 @@ pub(super) fn track_geos(
     } else {
         false
     };
-    if recert || map_motion(&t.rotation, &t.shift, &ra.rot, &ra.shift, rad_a, rad_b) > t.margin {
-        // the allowance is used up: test the watched nodes again at this pose (the window's
-        // call count runs on, so a detection still comes every `track_steps` calls)
+    if recert || watch_motion(t, &ra.rot, &ra.shift, rad_a, rad_b) > t.margin {
+        // a watched node's allowance may be used up: the nodes whose allowance left is low are
+        // tested again at this pose (the window's call count runs on, so a detection still
+        // comes every `track_steps` calls)
         let watch = t.watch.as_ref()?;
         let mu = opts.track_margin.max(0.0) * 0.5 * link;
-        let moved = map_motion(&t.rotation, &t.shift, &ra.rot, &ra.shift, rad_a, rad_b);
         let allow = t.allow.get_or_insert_with(Default::default);
+        let poses = t.poses.get_or_insert_with(|| {
+            NodePoses::at((t.rotation, t.shift), [allow[0].len(), allow[1].len()])
+        });
         let allowed = certify_roles(
             [&ra, &rb],
             watch,
             allow,
-            [moved; 2],
+            poses,
             mu,
             opts.certified_top,
             &mut t.splits,
@@ -516,6 +743,10 @@ pub(super) fn refresh_kept(
     let watch = t.watch.as_mut()?;
     let kept = kept_nodes(sa, sb, det.margin);
     let allow = t.allow.get_or_insert_with(Default::default);
+    let poses = t.poses.get_or_insert_with(|| {
+        NodePoses::at((t.rotation, t.shift), [allow[0].len(), allow[1].len()])
+    });
+    let reach = t.reach.get_or_insert([[0.0; 4]; 2]);
     let mut added = false;
     for ri in 0..2 {
         // kept and watched lists are ascending node indices
@@ -526,19 +757,23 @@ pub(super) fn refresh_kept(
         if new_watch == *old_watch {
             continue;
         }
-        let has = allow[ri].len() == old_watch.len();
-        let new_allow: Vec<f64> = new_watch
+        let has = allow[ri].len() == old_watch.len() && poses.slot[ri].len() == old_watch.len();
+        let (new_allow, new_slot): (Vec<f64>, Vec<u8>) = new_watch
             .iter()
             .map(|j| match old_watch.binary_search(j) {
-                Ok(i) if has => allow[ri][i],
+                Ok(i) if has => (allow[ri][i], poses.slot[ri][i]),
                 _ => {
                     added = true;
-                    f64::NEG_INFINITY
+                    (f64::NEG_INFINITY, 0)
                 }
             })
-            .collect();
+            .unzip();
         watch[ri] = new_watch;
         allow[ri] = new_allow;
+        poses.slot[ri] = new_slot;
+    }
+    for (ri, s) in [sa, sb].into_iter().enumerate() {
+        reach[ri] = reach_of(&s.shape.top().nodes.nodes, &watch[ri]);
     }
     det.kept = kept;
     (det.rotation, det.shift) = map_arrays(&ra.rot, &ra.shift);
@@ -594,11 +829,13 @@ pub(super) fn open_track(
     let rb = Role::new(sb, sa);
     let mut watch: [Vec<u32>; 2] = Default::default();
     let mut allow: [Vec<f64>; 2] = Default::default();
-    let mut moved = [0.0; 2];
-    let (rad_a, rad_b) = (
-        sa.shape.max_radius_about_origin(),
-        sb.shape.max_radius_about_origin(),
-    );
+    // the earlier window's test poses: its allowances count from them (rule (o))
+    let mut poses = match prev {
+        Some(p) if p.poses.is_some() => p.poses.clone().unwrap_or_default(),
+        Some(p) => NodePoses::at((p.rotation, p.shift), [0, 0]),
+        None => NodePoses::default(),
+    };
+    let old_slots = std::mem::take(&mut poses.slot);
     for (ri, ro) in [&ra, &rb].into_iter().enumerate() {
         watch_nodes(ro, &det.kept[ri], &scratch.asperities, link, &mut watch[ri]);
         if let Some(p) = prev
@@ -606,24 +843,26 @@ pub(super) fn open_track(
             && a[ri].len() == w[ri].len()
         {
             // node by node (both lists ascending): a node watched before keeps its
-            // allowance, a new one has none and is tested
-            if w[ri] == watch[ri] {
-                allow[ri].clone_from(&a[ri]);
-            } else {
-                allow[ri].extend(watch[ri].iter().map(|j| {
-                    w[ri]
-                        .binary_search(j)
-                        .map_or(f64::NEG_INFINITY, |i| a[ri][i])
-                }));
+            // allowance and its test pose, a new one has none and is tested
+            for &j in &watch[ri] {
+                let got = w[ri].binary_search(&j).ok().and_then(|i| {
+                    let k = match p.poses {
+                        Some(_) => *old_slots[ri].get(i)?,
+                        None => 0,
+                    };
+                    Some((a[ri][i], k))
+                });
+                let (al, k) = got.unwrap_or((f64::NEG_INFINITY, 0));
+                allow[ri].push(al);
+                poses.slot[ri].push(k);
             }
-            moved[ri] = map_motion(&p.rotation, &p.shift, &ra.rot, &ra.shift, rad_a, rad_b);
         }
     }
     let allowed = certify_roles(
         [&ra, &rb],
         &watch,
         &mut allow,
-        moved,
+        &mut poses,
         mu,
         opts.certified_top,
         &mut splits,
@@ -664,8 +903,10 @@ pub(super) fn open_track(
                 volume: g.volume,
             })
             .collect(),
+        reach: Some([0, 1].map(|ri| reach_of(&[sa, sb][ri].shape.top().nodes.nodes, &watch[ri]))),
         watch: Some(watch),
         allow: Some(allow),
+        poses: Some(poses),
         splits,
     })
 }
@@ -682,6 +923,11 @@ mod tests {
     /// surface of `me` over `cell` sampled on a 12 × 12 (θ, φ) grid, seen through `ro`'s map
     /// with the extra shift `s` (the other's SH frame).
     fn sampled_gap(ro: &Role, cell: &Cell, s: &Vector3<f64>) -> f64 {
+        sampled_gap_at(ro, cell, &ro.rot, &(ro.shift + s))
+    }
+
+    /// [`sampled_gap`] with my map to the other's SH frame replaced by x ↦ `q`·x + `u`.
+    fn sampled_gap_at(ro: &Role, cell: &Cell, q: &Matrix3<f64>, u: &Vector3<f64>) -> f64 {
         const K: usize = 12;
         let mut dirs = [[0.0; 3]; K * K];
         for a in 0..K {
@@ -697,7 +943,7 @@ mod tests {
         let qs: Vec<[f64; 3]> = (0..K * K)
             .map(|i| {
                 let x = Vector3::from(dirs[i]) * r[i];
-                let q = ro.to_other(&x) + s;
+                let q = q * x + u;
                 [q.x, q.y, q.z]
             })
             .collect();
@@ -846,5 +1092,175 @@ mod tests {
         // would fail the check above for some node
         let least = first.iter().copied().fold(f64::INFINITY, f64::min);
         assert!(least < WIDER[1], "{first:?}: the check has no teeth");
+    }
+
+    /// Rule (o): a watched node's charged motion ([`ball_motion`] of its ball since the pose
+    /// of its test) bounds the displacement of every point of its ball, and a motion charged
+    /// just under its allowance keeps its cell outside. For every node certified by
+    /// [`track_safe`] (three allowance caps μ, four orientations, the first distances at which
+    /// both roles certify) and five rigid motions with rotations (about the other's origin,
+    /// about my origin, about the node's centre, about a point beyond it, each with a
+    /// translation at the other), scaled so that the charge is 0.999 999 × the allowance: 26
+    /// points of the ball's surface move by at most the charge (and the farthest by ≥ ½ of it:
+    /// a rule that charged half fails the first check), and the cell's 144 samples stay
+    /// outside. Dozens of evaluated nodes carry the wider grades of rule (n′).
+    #[test]
+    fn charged_motion_bounds_the_ball_and_keeps_the_cell_outside() {
+        let p = Particle::read("data/samples/sample-00001.json").unwrap();
+        let shape =
+            RigidShape::plan(&p.truncated(6).unwrap(), &RigidShapeOptions::default()).unwrap();
+        let r = shape.outer_radius();
+        let d_p = shape.top().nodes.spacing;
+        let a = Side {
+            shape: &shape,
+            origin: Vector3::zeros(),
+            rot: Matrix3::identity(),
+        };
+        let mut scratch = ContactScratch::default();
+        // the ball's surface: the 26 directions of {−1, 0, 1}³ ∖ 0
+        let dirs: Vec<Vector3<f64>> = (0..27)
+            .filter(|&i| i != 13)
+            .map(|i| {
+                Vector3::new(
+                    (i / 9) as f64 - 1.0,
+                    (i / 3 % 3) as f64 - 1.0,
+                    (i % 3) as f64 - 1.0,
+                )
+                .normalize()
+            })
+            .collect();
+        let (mut checked, mut wide_eval, mut motions) = (0, 0, 0);
+        let mut tight = 0.0f64;
+        let mut least_gap = f64::INFINITY;
+        for mu_f in [0.1, 0.03, 0.015] {
+            let mu = mu_f * d_p;
+            for i in 0..4 {
+                let mut poses = 0;
+                for k in 0..64 {
+                    if poses >= 4 {
+                        break;
+                    }
+                    let dist = 1.5 + 0.006 * k as f64;
+                    let axis = Vector3::new(0.2, 0.7 - 0.3 * i as f64, 0.5).normalize();
+                    let rot = UnitQuaternion::from_scaled_axis(axis * (0.9 + 0.6 * i as f64));
+                    let b = Side {
+                        shape: &shape,
+                        origin: Vector3::new(dist * r, 0.05 * r * i as f64, 0.1 * r),
+                        rot: *rot.to_rotation_matrix().matrix(),
+                    };
+                    let kept = kept_nodes(&a, &b, (6.0 * mu).max(0.3 * d_p));
+                    let roles = [Role::new(&a, &b), Role::new(&b, &a)];
+                    let mut allows: [Vec<f64>; 2] = Default::default();
+                    let mut ok = true;
+                    for ri in 0..2 {
+                        let mut splits = SplitSide::default();
+                        let got = track_safe(
+                            &roles[ri],
+                            &kept[ri],
+                            &mut allows[ri],
+                            0.0,
+                            mu,
+                            true,
+                            &mut splits,
+                            &mut scratch,
+                        );
+                        ok &= got > 0.0 && !kept[ri].is_empty();
+                    }
+                    if !ok {
+                        continue;
+                    }
+                    poses += 1;
+                    for (ri, ro) in roles.iter().enumerate() {
+                        let nodes = &ro.me.shape.top().nodes.nodes;
+                        let omap = &ro.other.shape.top().map;
+                        for (&j, &al) in kept[ri].iter().zip(&allows[ri]) {
+                            let n = &nodes[j as usize];
+                            let c = Vector3::from(n.ball_centre);
+                            let qc = ro.to_other(&c);
+                            if al >= WIDER[0] * mu && !cap_clear(omap, &qc, n.ball_radius + mu) {
+                                wide_eval += 1;
+                            }
+                            let at = -qc.normalize();
+                            let side = at.cross(&Vector3::new(0.3, -0.5, 0.8)).normalize();
+                            // (pivot, axis, translation per unit angle)
+                            let pivots = [
+                                (Vector3::zeros(), side, at * r),
+                                (ro.shift, side, at * r),
+                                (qc, at.cross(&side), at * r),
+                                (qc - at * (2.0 * r), side, at * (0.5 * r)),
+                                (qc, at, Vector3::zeros()),
+                            ];
+                            for (pv, ax, tr) in pivots {
+                                let motion = |lam: f64| {
+                                    let rm = *UnitQuaternion::from_scaled_axis(ax * lam)
+                                        .to_rotation_matrix()
+                                        .matrix();
+                                    let q1 = rm * ro.rot;
+                                    let u1 = rm * (ro.shift - pv) + pv + tr * lam;
+                                    (q1, u1)
+                                };
+                                // as the window charges it: from the maps A → B
+                                let charge = |lam: f64| {
+                                    let (q1, u1) = motion(lam);
+                                    let (r1, s1) = role_map(ri, &q1, &u1);
+                                    let from = map_arrays(&roles[0].rot, &roles[0].shift);
+                                    let ch = map_change(ri, &from, &r1, &s1);
+                                    ball_motion(&ch, &c, n.ball_radius)
+                                };
+                                // the largest scale charged ≤ 0.999 999 A (bisection)
+                                let target = al * (1.0 - 1e-6);
+                                let (mut lo, mut hi) = (0.0, 1e-3);
+                                while charge(hi) < target && hi < 1.0 {
+                                    hi *= 2.0;
+                                }
+                                if charge(hi) < target {
+                                    continue;
+                                }
+                                for _ in 0..60 {
+                                    let m = 0.5 * (lo + hi);
+                                    if charge(m) <= target {
+                                        lo = m;
+                                    } else {
+                                        hi = m;
+                                    }
+                                }
+                                let ch = charge(lo);
+                                assert!(
+                                    ch <= al && ch > 0.99 * target,
+                                    "charge {ch}, allowance {al}"
+                                );
+                                let (q1, u1) = motion(lo);
+                                let far = dirs
+                                    .iter()
+                                    .map(|e| {
+                                        let x = c + e * n.ball_radius;
+                                        (q1 * x + u1 - ro.to_other(&x)).norm()
+                                    })
+                                    .chain(std::iter::once((q1 * c + u1 - qc).norm()))
+                                    .fold(0.0, f64::max);
+                                assert!(far <= ch, "node {j}: a point moves {far}, charged {ch}");
+                                tight = tight.max(far / ch);
+                                let gap = sampled_gap_at(ro, &n.cell, &q1, &u1);
+                                assert!(gap > 0.0, "node {j}: allowance {al} (μ {mu}), gap {gap}");
+                                least_gap = least_gap.min(gap / al);
+                                motions += 1;
+                            }
+                            checked += 1;
+                        }
+                    }
+                }
+            }
+        }
+        println!(
+            "nodes {checked}, motions {motions}, evaluated nodes at a wider grade {wide_eval}, \
+             largest sampled displacement / charge {tight}, least gap / allowance {least_gap}"
+        );
+        assert!(checked > 1000, "{checked}");
+        assert!(
+            wide_eval >= 24,
+            "{wide_eval} evaluated nodes at a wider grade"
+        );
+        // teeth: for some node the farthest point moves by more than half the charge
+        assert!(tight > 0.5, "{tight}");
     }
 }

@@ -411,6 +411,9 @@ pub struct ContactScratch {
     /// [`track_safe`]'s nodes tried at a grade of the inflated cap test, those it cleared and
     /// those it did not.
     pub(super) grade: [Vec<u32>; 3],
+    /// Per role, the watched nodes' allowances left and a copy ([`certify_roles`],
+    /// `certified_out`).
+    pub(super) left: [[Vec<f64>; 2]; 2],
     /// `certified_out`'s node lists (query/pair.rs).
     pub(super) skip: [Vec<u32>; 2],
     /// Asperities of the last call (both roles).
