@@ -1263,4 +1263,179 @@ mod tests {
         // teeth: for some node the farthest point moves by more than half the charge
         assert!(tight > 0.5, "{tight}");
     }
+
+    /// Rule (o)'s bookkeeping: [`certify_roles`] along a rattle of B (rotation about its centre
+    /// and a sideways shift, oscillating; 16 re-certifications that test nodes, so the 8 slots
+    /// are reused), the window re-certifying when [`reach_of`]'s ball moves past its margin.
+    /// At every pose and for every watched node: its allowance left ([`allowance_left`]) is ≥ 0
+    /// (the trigger's guarantee), it is ≤ the allowance the node got at its last test less its
+    /// charge since that pose (recomputed here from the trajectory, independently of the slots:
+    /// a wrong slot or a slot reused without moving its nodes would give more), and the node's
+    /// cell stays outside at 144 samples.
+    #[test]
+    fn certify_roles_along_a_rattle_keeps_its_books() {
+        let p = Particle::read("data/samples/sample-00001.json").unwrap();
+        let shape =
+            RigidShape::plan(&p.truncated(6).unwrap(), &RigidShapeOptions::default()).unwrap();
+        let r = shape.outer_radius();
+        let d_p = shape.top().nodes.spacing;
+        let mu = 0.1 * d_p;
+        let a = Side {
+            shape: &shape,
+            origin: Vector3::zeros(),
+            rot: Matrix3::identity(),
+        };
+        let axis = Vector3::new(0.2, 0.4, 0.5).normalize();
+        let base = *UnitQuaternion::from_scaled_axis(axis * 1.5)
+            .to_rotation_matrix()
+            .matrix();
+        let spin = Vector3::new(0.3, -0.8, 0.5).normalize();
+        let pose = |dist: f64, k: usize| {
+            let th = 1.5 * mu / r * (0.9 * k as f64).sin();
+            let rm = *UnitQuaternion::from_scaled_axis(spin * th)
+                .to_rotation_matrix()
+                .matrix();
+            Side {
+                shape: &shape,
+                origin: Vector3::new(dist * r, 0.0, 0.1 * r)
+                    + Vector3::new(0.0, 0.8 * mu * (1.3 * k as f64).cos(), 0.0),
+                rot: rm * base,
+            }
+        };
+        // the nearest distance at which both roles certify with room
+        let mut scratch = ContactScratch::default();
+        let dist = (0..80)
+            .map(|k| 1.5 + 0.006 * k as f64)
+            .find(|&d| {
+                let b = pose(d, 0);
+                let kept = kept_nodes(&a, &b, 6.0 * mu);
+                let roles = [&Role::new(&a, &b), &Role::new(&b, &a)];
+                let mut allow = Default::default();
+                let mut poses = NodePoses::default();
+                let got = certify_roles(
+                    roles,
+                    &kept,
+                    &mut allow,
+                    &mut poses,
+                    mu,
+                    true,
+                    &mut SplitCache::default(),
+                    &mut scratch,
+                );
+                got > 0.3 * mu && !kept[0].is_empty() && !kept[1].is_empty()
+            })
+            .unwrap();
+        let b0 = pose(dist, 0);
+        let watch = kept_nodes(&a, &b0, 6.0 * mu);
+        let reach = [0, 1].map(|ri| reach_of(&shape.top().nodes.nodes, &watch[ri]));
+        let mut allow: [Vec<f64>; 2] = Default::default();
+        let mut poses = NodePoses::default();
+        let mut splits = SplitCache::default();
+        // per node: (the pose index of its last test, its allowance then)
+        let mut last: [Vec<(usize, f64)>; 2] = [0, 1].map(|ri| vec![(0, 0.0); watch[ri].len()]);
+        let mut maps: Vec<(Matrix3<f64>, Vector3<f64>)> = Vec::new();
+        let (mut window, mut margin) = (map_arrays(&Matrix3::zeros(), &Vector3::zeros()), -1.0);
+        let (mut tests, mut checks) = (0, 0);
+        let mut left = Vec::new();
+        for k in 0..400 {
+            let b = pose(dist, k);
+            let (ra, rb) = (Role::new(&a, &b), Role::new(&b, &a));
+            let roles = [&ra, &rb];
+            maps.push((ra.rot, ra.shift));
+            let trig = (0..2)
+                .map(|ri| {
+                    let w = Vector3::new(reach[ri][0], reach[ri][1], reach[ri][2]);
+                    ball_motion(
+                        &map_change(ri, &window, &ra.rot, &ra.shift),
+                        &w,
+                        reach[ri][3],
+                    )
+                })
+                .fold(0.0, f64::max);
+            if trig > margin {
+                let mut low = [Vec::new(), Vec::new()];
+                for ri in 0..2 {
+                    allowance_left(
+                        &shape.top().nodes.nodes,
+                        &watch[ri],
+                        &allow[ri],
+                        &poses.slot[ri],
+                        &poses.maps,
+                        ri,
+                        &ra.rot,
+                        &ra.shift,
+                        &mut left,
+                    );
+                    low[ri] = left.iter().map(|&l| l < 0.5 * mu).collect::<Vec<bool>>();
+                }
+                let got = certify_roles(
+                    roles,
+                    &watch,
+                    &mut allow,
+                    &mut poses,
+                    mu,
+                    true,
+                    &mut splits,
+                    &mut scratch,
+                );
+                assert!(got >= 0.01 * mu, "pose {k}: the rattle closed the window");
+                if low.iter().flatten().any(|&x| x) {
+                    tests += 1;
+                }
+                for ri in 0..2 {
+                    assert_eq!(allow[ri].len(), watch[ri].len());
+                    for (i, &lw) in low[ri].iter().enumerate() {
+                        if lw {
+                            last[ri][i] = (k, allow[ri][i]);
+                        }
+                    }
+                }
+                window = map_arrays(&ra.rot, &ra.shift);
+                margin = got * (1.0 - 1e-9);
+            }
+            for (ri, ro) in roles.into_iter().enumerate() {
+                allowance_left(
+                    &shape.top().nodes.nodes,
+                    &watch[ri],
+                    &allow[ri],
+                    &poses.slot[ri],
+                    &poses.maps,
+                    ri,
+                    &ra.rot,
+                    &ra.shift,
+                    &mut left,
+                );
+                for (i, &j) in watch[ri].iter().enumerate() {
+                    let n = &shape.top().nodes.nodes[j as usize];
+                    let (kt, at) = last[ri][i];
+                    let from = map_arrays(&maps[kt].0, &maps[kt].1);
+                    let ch = ball_motion(
+                        &map_change(ri, &from, &ra.rot, &ra.shift),
+                        &Vector3::from(n.ball_centre),
+                        n.ball_radius,
+                    );
+                    assert!(
+                        left[i] >= 0.0,
+                        "pose {k}, node {j}: allowance left {}",
+                        left[i]
+                    );
+                    assert!(
+                        left[i] <= at - ch + 1e-12 * r,
+                        "pose {k}, node {j}: left {} over {at} − {ch}",
+                        left[i]
+                    );
+                    if k % 8 == 0 {
+                        assert!(sampled_gap(ro, &n.cell, &Vector3::zeros()) > 0.0);
+                    }
+                    checks += 1;
+                }
+            }
+            if tests >= 2 * POSE_SLOTS {
+                break;
+            }
+        }
+        println!("re-certifications that tested nodes {tests}, node checks {checks}");
+        assert!(tests >= 2 * POSE_SLOTS, "{tests}");
+        assert_eq!(poses.maps.len(), POSE_SLOTS);
+    }
 }
