@@ -464,7 +464,7 @@ pub(super) fn track_geos(
         let mut best: [Option<Deep>; 2] = [None, None];
         for (role, ro) in [&ra, &rb].into_iter().enumerate() {
             for m in tp.maxima[role].iter_mut() {
-                let r = deepest_point(ro, Vector3::from(*m), h, opts.track_iterations);
+                let r = deepest_tracked(ro, Vector3::from(*m), h, opts.track_iterations);
                 *m = [r.1.x, r.1.y, r.1.z];
                 if best[role].is_none_or(|x| r.0 > x.0) {
                     best[role] = Some(r);
