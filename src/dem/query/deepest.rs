@@ -153,7 +153,7 @@ pub(super) fn deepest_point_with(
     best
 }
 
-/// Parameters of [`deepest_tracked_with`].
+/// Parameters of [`deepest_tracked_with`] (the tests' variants; [`TRACK_SEARCH`] is used).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct TrackSearch {
     /// Largest stencil of the first iteration (rad; the motion's stencil above it is capped).
@@ -203,7 +203,13 @@ fn stencil_interp(v: &[Vector3<f64>; 8], h: f64, s1: f64, s2: f64) -> Vector3<f6
         + (v[5] - v[6] - v[3] + v[4]) * (0.5 * a * b)
 }
 
-/// Tracked deepest point from the last maximum `u0` (`h_motion`: the motion since, rad).
+/// Tracked deepest point from the last maximum `u0` (`h_motion`: the motion since, rad), at
+/// most `iters` stencils. Each stencil ([`OFFS`], 1e-5 rad: fit truncation ½h²·D‴/D″ and the
+/// depth's rounding 4ε·r/(h·D″) both ≈ 1e-10 rad in the step) gives g and H; the Newton step
+/// s = −H⁻¹g (at most 2·`h_motion`; uphill by `h_motion` where the fit is not concave). When
+/// |s| ≤ 1e-5 rad the search ends on the fit's maximum: depth D₀ + ½ g·s, point and normal
+/// interpolated quadratically from the stencil's ([`stencil_interp`]), no evaluation there.
+/// Else it ends on the deepest evaluated point. Typically two stencils (docs/contact.md).
 pub(super) fn deepest_tracked(ro: &Role, u0: Vector3<f64>, h_motion: f64, iters: u32) -> Deep {
     deepest_tracked_with(ro, u0, h_motion, iters, &TRACK_SEARCH)
 }
