@@ -42,10 +42,11 @@ pub struct RigidShapeOptions {
     /// Options of the certified bounds (hierarchy and radii).
     pub certify: CertifyOptions,
     /// Plan the levels' radial maps and node sets for contact (the default). `false`: at
-    /// their coarsest (a 4 × 8-bin map, 4 nodes on the equator, no NINT points) — still
-    /// certified, so a contact query on the shape stays right, only slow — for a shape used
-    /// for its mass, frames, radii, evaluation and display while another degree carries its
-    /// contact (a scene's fidelity rules): every other quantity is the same, bit for bit.
+    /// their coarsest (a 4 × 8-bin map, 4 nodes on the equator, no NINT points), and contact
+    /// queries refuse the shape ([`crate::dem::query::contact_pair_with`] returns an error) —
+    /// for a shape used for its mass, frames, radii, evaluation and display while another
+    /// degree carries its contact (a scene's fidelity rules): every other quantity is the
+    /// same, bit for bit.
     pub contact_tables: bool,
 }
 

@@ -682,6 +682,31 @@ material = "sand"
                 assert_eq!(b.phys.wall_quadrature.len(), p.phys.wall_quadrature.len());
             }
         }
+        // a shape without contact tables is refused by the contact query, clearly
+        let st = |x: f64| crate::dem::query::BodyState {
+            pose: crate::dem::pose::Pose::new(Vector3::new(x, 0.0, 0.0), Default::default()),
+            velocity: Vector3::zeros(),
+            angular_velocity: Vector3::zeros(),
+            mass: 1.0,
+        };
+        let (lp, lc) = (&low.bodies[0].phys.shape, &low.bodies[0].contact.shape);
+        let call = |a: &crate::dem::rigid_shape::RigidShape,
+                    b: &crate::dem::rigid_shape::RigidShape| {
+            crate::dem::query::contact_pair(
+                a,
+                &st(0.0),
+                b,
+                &st(0.5),
+                &low.settings.models[0],
+                1e-6,
+                &mut Default::default(),
+                &mut Default::default(),
+            )
+        };
+        let err = call(lp, lc).unwrap_err().to_string();
+        assert!(err.contains("without contact tables"), "{err}");
+        assert!(call(lc, lp).is_err());
+        assert!(call(lc, lc).is_ok());
         // the wall-stiffness sweep ran on the same degree-10 quadrature: the same step
         assert_eq!(low.settings.dt.to_bits(), plain.settings.dt.to_bits());
         assert_eq!(high.settings.dt.to_bits(), plain.settings.dt.to_bits());

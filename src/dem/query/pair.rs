@@ -55,6 +55,13 @@ pub fn contact_pair_with(
     scratch: &mut ContactScratch,
     opts: &DetectOptions,
 ) -> Result<PairResult, DemError> {
+    if !(a.has_contact_tables() && b.has_contact_tables()) {
+        return Err(DemError::InvalidParameter(
+            "a shape planned without contact tables (RigidShapeOptions::contact_tables = false) \
+             cannot be used for contact: plan it with them"
+                .into(),
+        ));
+    }
     // stage 0: certified bounding spheres about the SH origins
     let oa = state_a.pose.position + state_a.pose.rotation * a.sh_origin_body();
     let ob = state_b.pose.position + state_b.pose.rotation * b.sh_origin_body();
