@@ -2,6 +2,20 @@
 
 use super::*;
 
+/// The quadratic fit of the 8-point stencil `OFFS` (values `f(0..8)`, step `h` rad): the
+/// gradient (g1, g2) by central differences and the Hessian (h11, h22, h12) in the tangent
+/// basis (e1, e2).
+#[inline]
+fn stencil_fit(f: &impl Fn(usize) -> f64, h: f64) -> (f64, f64, f64, f64, f64) {
+    (
+        (f(1) - f(2)) / (2.0 * h),
+        (f(3) - f(4)) / (2.0 * h),
+        (f(1) - 2.0 * f(0) + f(2)) / (h * h),
+        (f(3) - 2.0 * f(0) + f(4)) / (h * h),
+        (f(5) - f(6) - f(3) + f(4)) / (2.0 * h * h),
+    )
+}
+
 #[cfg(test)]
 thread_local! {
     /// Depth batches evaluated by this thread (tests count a search's cost).
@@ -111,11 +125,7 @@ pub(super) fn deepest_point_with(
         if f(arg) > best.0 {
             best = (f(arg), us[arg], out[arg].1, out[arg].2);
         }
-        let g1 = (f(1) - f(2)) / (2.0 * h);
-        let g2 = (f(3) - f(4)) / (2.0 * h);
-        let h11 = (f(1) - 2.0 * f(0) + f(2)) / (h * h);
-        let h22 = (f(3) - 2.0 * f(0) + f(4)) / (h * h);
-        let h12 = (f(5) - f(6) - f(3) + f(4)) / (2.0 * h * h);
+        let (g1, g2, h11, h22, h12) = stencil_fit(&f, h);
         let det = h11 * h22 - h12 * h12;
         let newton = h11 < 0.0 && det > 0.0;
         let (s1, s2) = if newton {
@@ -242,11 +252,7 @@ pub(super) fn deepest_tracked_with(
         if f(arg) > best.0 {
             best = (f(arg), us[arg], out[arg].1, out[arg].2);
         }
-        let g1 = (f(1) - f(2)) / (2.0 * h);
-        let g2 = (f(3) - f(4)) / (2.0 * h);
-        let h11 = (f(1) - 2.0 * f(0) + f(2)) / (h * h);
-        let h22 = (f(3) - 2.0 * f(0) + f(4)) / (h * h);
-        let h12 = (f(5) - f(6) - f(3) + f(4)) / (2.0 * h * h);
+        let (g1, g2, h11, h22, h12) = stencil_fit(&f, h);
         let det = h11 * h22 - h12 * h12;
         if !(h11 < 0.0 && det > 0.0) {
             if p.wide {

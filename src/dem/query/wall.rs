@@ -375,6 +375,37 @@ impl PlaneSums {
     }
 }
 
+/// The drum's culling terms at offset `x0` (grain SH origin − axis point) and rotation `rot`:
+/// ‖P⊥‖ = max(1, |1 − |axis|²|), the Lipschitz bound κ = max(1, ‖R‖₂‖P⊥‖) of an element's
+/// depth in its body-frame point (ρ_k ≤ ρ(y_c) + ‖P⊥‖ ‖R‖ |p_k − c|), and the round-off
+/// tolerance of the block tests (1e-9 × the terms' scale; `scale`: the blocks' bounding scale).
+fn cylinder_culling(
+    rot: &Matrix3<f64>,
+    axis: &Vector3<f64>,
+    x0: &Vector3<f64>,
+    rc: f64,
+    scale: f64,
+) -> (f64, f64, f64) {
+    let a2 = axis.norm_squared();
+    let pperp = (1.0f64).max((1.0 - a2).abs());
+    let kappa = (spectral_bound(rot) * pperp).max(1.0);
+    let tol = 1e-9 * ((1.0 + a2) * (x0.norm() + kappa * scale) + rc.abs());
+    (pperp, kappa, tol)
+}
+
+/// Depth ρ − R of body-frame point `p` behind the drum wall (> 0: outside the drum's radius).
+#[inline]
+fn cylinder_depth(
+    x0: &Vector3<f64>,
+    rot: &Matrix3<f64>,
+    axis: &Vector3<f64>,
+    rc: f64,
+    p: &Vector3<f64>,
+) -> f64 {
+    let y = x0 + rot * p;
+    (y - axis * axis.dot(&y)).norm() - rc
+}
+
 /// Element `k` of the plane branch of [`Wall::overlap`] (wall at signed distance `s` of the
 /// centroid, body-frame normal `m`): its depth into `max_depth`, its terms into `acc`.
 #[inline(always)]
@@ -920,14 +951,8 @@ impl Wall {
                 // F = a(ρ) y⊥, a = (ρ + R)/(2ρ²) (= g(ρ) ρ̂), d = ρ − R
                 let rc = radius;
                 let x0 = x - point;
-                // ρ_k ≤ ρ(y_c) + ‖P⊥‖ ‖R‖ |p_k − c|, ‖P⊥‖ = max(1, |1 − |axis|²|)
-                let a2 = axis.norm_squared();
-                let kappa = (spectral_bound(rot) * (1.0f64).max((1.0 - a2).abs())).max(1.0);
-                let tol = 1e-9 * ((1.0 + a2) * (x0.norm() + kappa * bl.scale) + rc.abs());
-                let depth = |p: &Vector3<f64>| {
-                    let y = x0 + rot * p;
-                    (y - axis * axis.dot(&y)).norm() - rc
-                };
+                let (_, kappa, tol) = cylinder_culling(rot, &axis, &x0, rc, bl.scale);
+                let depth = |p: &Vector3<f64>| cylinder_depth(&x0, rot, &axis, rc, p);
                 let (ub, top) = bl.visit(
                     kappa,
                     -tol,
@@ -1031,14 +1056,8 @@ impl Wall {
             } => {
                 let rc = radius;
                 let x0 = x - point;
-                let a2 = axis.norm_squared();
-                let pperp = (1.0f64).max((1.0 - a2).abs());
-                let kappa = (spectral_bound(rot) * pperp).max(1.0);
-                let tol = 1e-9 * ((1.0 + a2) * (x0.norm() + kappa * bl.scale) + rc.abs());
-                let depth = |p: &Vector3<f64>| {
-                    let y = x0 + rot * p;
-                    (y - axis * axis.dot(&y)).norm() - rc
-                };
+                let (pperp, kappa, tol) = cylinder_culling(rot, &axis, &x0, rc, bl.scale);
+                let depth = |p: &Vector3<f64>| cylinder_depth(&x0, rot, &axis, rc, p);
                 let depth_of = |k: usize| depth(&q.points[k]);
                 // |Δρ_k| ≤ ‖P⊥‖ (|Δx₀| + ‖ΔR‖_F |p_k|)
                 let moved = valid.map(|w| {
