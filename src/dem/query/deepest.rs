@@ -2,6 +2,26 @@
 
 use super::*;
 
+/// The deepest point of a stencil (`us`, their `depth_batch` results; the first of equal
+/// depths): its index, and `best` raised to it when deeper.
+#[inline]
+fn stencil_best(
+    us: &[Vector3<f64>; 8],
+    out: &[(f64, Vector3<f64>, Vector3<f64>); 8],
+    best: &mut Deep,
+) -> usize {
+    let mut arg = 0;
+    for i in 1..8 {
+        if out[i].0 > out[arg].0 {
+            arg = i;
+        }
+    }
+    if out[arg].0 > best.0 {
+        *best = (out[arg].0, us[arg], out[arg].1, out[arg].2);
+    }
+    arg
+}
+
 /// The quadratic fit of the 8-point stencil `OFFS` (values `f(0..8)`, step `h` rad): the
 /// gradient (g1, g2) by central differences and the Hessian (h11, h22, h12) in the tangent
 /// basis (e1, e2).
@@ -116,15 +136,7 @@ pub(super) fn deepest_point_with(
         if f(0) > best.0 {
             best = (f(0), us[0], out[0].1, out[0].2);
         }
-        let mut arg = 0;
-        for i in 1..8 {
-            if f(i) > f(arg) {
-                arg = i;
-            }
-        }
-        if f(arg) > best.0 {
-            best = (f(arg), us[arg], out[arg].1, out[arg].2);
-        }
+        let arg = stencil_best(&us, &out, &mut best);
         let (g1, g2, h11, h22, h12) = stencil_fit(&f, h);
         let det = h11 * h22 - h12 * h12;
         let newton = h11 < 0.0 && det > 0.0;
@@ -243,15 +255,7 @@ pub(super) fn deepest_tracked_with(
             OFFS.map(|(a, b)| (u + e1 * (a * h) + e2 * (b * h)).normalize());
         depth_batch(ro, &us, &mut out);
         let f = |i: usize| out[i].0;
-        let mut arg = 0;
-        for i in 1..8 {
-            if f(i) > f(arg) {
-                arg = i;
-            }
-        }
-        if f(arg) > best.0 {
-            best = (f(arg), us[arg], out[arg].1, out[arg].2);
-        }
+        let arg = stencil_best(&us, &out, &mut best);
         let (g1, g2, h11, h22, h12) = stencil_fit(&f, h);
         let det = h11 * h22 - h12 * h12;
         if !(h11 < 0.0 && det > 0.0) {
