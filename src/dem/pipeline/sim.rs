@@ -377,6 +377,10 @@ struct PairSum {
     /// About the bodies' centroids: the result's torques plus the contact offsets' moments.
     torque_a: Vector3<f64>,
     torque_b: Vector3<f64>,
+    /// B's centroid as the contact saw it (the periodic image nearest A) and the pair's
+    /// Archard W (the larger of the materials'): for patches beyond the inline ones.
+    xj: Vector3<f64>,
+    wear: f64,
     /// The patches, up to [`PairSum::INLINE`] (more: read from the slot's result).
     n_patches: usize,
     patches: [PatchSum; PairSum::INLINE],
@@ -861,6 +865,7 @@ impl Simulation {
                                 sum.torque_b = r.torque_on_b + cj.1.cross(&r.force_on_b);
                                 let wij = wear_of[bi.material].max(wear_of[bj.material]);
                                 let (xi, xj) = (ci.0.pose.position, sj.pose.position);
+                                (sum.xj, sum.wear) = (xj, wij);
                                 sum.n_patches = r.patches.len();
                                 for (ps, p) in sum.patches.iter_mut().zip(&r.patches) {
                                     *ps = PatchSum::of(p, &xi, &ci.1, &xj, &cj.1, wij);
@@ -998,12 +1003,6 @@ impl Simulation {
             add(&mut force[j], &sum.force_on_b);
             add(&mut torque[i], &sum.torque_a);
             add(&mut torque[j], &sum.torque_b);
-            let mut spill = [PatchSum::default()];
-            let patches: &[PatchSum] = if sum.n_patches <= PairSum::INLINE {
-                &sum.patches[..sum.n_patches]
-            } else {
-                &spill[..0]
-            };
             let mut add_patch = |p: &PatchSum| {
                 contacts += 1;
                 elastic += p.elastic;
@@ -1021,21 +1020,13 @@ impl Simulation {
                     wear[j] += p.wear;
                 }
             };
-            patches.iter().for_each(&mut add_patch);
-            if sum.n_patches > PairSum::INLINE
-                && let Some(Ok(r)) = slot.result.as_ref()
-            {
+            if sum.n_patches <= PairSum::INLINE {
+                sum.patches[..sum.n_patches].iter().for_each(add_patch);
+            } else if let Some(Ok(r)) = slot.result.as_ref() {
                 // more patches than the inline ones: from the result, the same operations
-                let wij = self.settings.wear[self.bodies[i].material]
-                    .max(self.settings.wear[self.bodies[j].material]);
                 let xi = cs[i].0.pose.position;
-                let mut xj = cs[j].0.pose.position;
-                if let Some(pb) = &periodic {
-                    xj += image_shift(pb, &cs[i].0, &cs[j].0);
-                }
                 for p in &r.patches {
-                    spill[0] = PatchSum::of(p, &xi, &cs[i].1, &xj, &cs[j].1, wij);
-                    add_patch(&spill[0]);
+                    add_patch(&PatchSum::of(p, &xi, &cs[i].1, &sum.xj, &cs[j].1, sum.wear));
                 }
             }
         }
