@@ -119,18 +119,8 @@ pub(super) fn deepest_point_with(
     let mut best = (f64::NEG_INFINITY, u, Vector3::zeros(), Vector3::zeros());
     for _ in 0..iters {
         let (e1, e2) = tangent_basis(&u);
-        let offs = [
-            (0.0, 0.0),
-            (1.0, 0.0),
-            (-1.0, 0.0),
-            (0.0, 1.0),
-            (0.0, -1.0),
-            (1.0, 1.0),
-            (1.0, -1.0),
-            (-1.0, 1.0),
-        ];
         let us: [Vector3<f64>; 8] =
-            offs.map(|(a, b)| (u + e1 * (a * h) + e2 * (b * h)).normalize());
+            OFFS.map(|(a, b)| (u + e1 * (a * h) + e2 * (b * h)).normalize());
         depth_batch(ro, &us, &mut out);
         let f = |i: usize| out[i].0;
         if f(0) > best.0 {
@@ -143,7 +133,7 @@ pub(super) fn deepest_point_with(
         let (s1, s2) = if newton {
             (-(h22 * g1 - h12 * g2) / det, -(-h12 * g1 + h11 * g2) / det)
         } else {
-            let (a, b) = offs[arg];
+            let (a, b) = OFFS[arg];
             (a * h, b * h)
         };
         let len = crate::dem::nodes::hypot_fast(s1, s2);
