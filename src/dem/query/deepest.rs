@@ -2,6 +2,22 @@
 
 use super::*;
 
+/// The 8 directions of the stencil [`OFFS`] about `u` (step `h` rad along the tangent basis
+/// e1, e2) and their [`depth_batch`] results into `out`.
+#[inline]
+fn stencil_at(
+    ro: &Role,
+    u: &Vector3<f64>,
+    e1: &Vector3<f64>,
+    e2: &Vector3<f64>,
+    h: f64,
+    out: &mut [(f64, Vector3<f64>, Vector3<f64>); 8],
+) -> [Vector3<f64>; 8] {
+    let us = OFFS.map(|(a, b)| (u + e1 * (a * h) + e2 * (b * h)).normalize());
+    depth_batch(ro, &us, out);
+    us
+}
+
 /// The deepest point of a stencil (`us`, their `depth_batch` results; the first of equal
 /// depths): its index, and `best` raised to it when deeper.
 #[inline]
@@ -119,9 +135,7 @@ pub(super) fn deepest_point_with(
     let mut best = (f64::NEG_INFINITY, u, Vector3::zeros(), Vector3::zeros());
     for _ in 0..iters {
         let (e1, e2) = tangent_basis(&u);
-        let us: [Vector3<f64>; 8] =
-            OFFS.map(|(a, b)| (u + e1 * (a * h) + e2 * (b * h)).normalize());
-        depth_batch(ro, &us, &mut out);
+        let us = stencil_at(ro, &u, &e1, &e2, h, &mut out);
         let f = |i: usize| out[i].0;
         if f(0) > best.0 {
             best = (f(0), us[0], out[0].1, out[0].2);
@@ -241,9 +255,7 @@ pub(super) fn deepest_tracked_with(
     let mut best = (f64::NEG_INFINITY, u, Vector3::zeros(), Vector3::zeros());
     for _ in 0..iters {
         let (e1, e2) = tangent_basis(&u);
-        let us: [Vector3<f64>; 8] =
-            OFFS.map(|(a, b)| (u + e1 * (a * h) + e2 * (b * h)).normalize());
-        depth_batch(ro, &us, &mut out);
+        let us = stencil_at(ro, &u, &e1, &e2, h, &mut out);
         let f = |i: usize| out[i].0;
         let arg = stencil_best(&us, &out, &mut best);
         let (g1, g2, h11, h22, h12) = stencil_fit(&f, h);

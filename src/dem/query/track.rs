@@ -918,6 +918,13 @@ mod tests {
     use crate::dem::rigid_shape::RigidShapeOptions;
     use crate::shape::Particle;
     use nalgebra::UnitQuaternion;
+    use std::sync::Arc;
+
+    /// sample-00001 truncated to degree 6, planned with the default options (the tests' shape).
+    fn degree6_sample() -> Arc<RigidShape> {
+        let p = Particle::read("data/samples/sample-00001.json").unwrap();
+        RigidShape::plan(&p.truncated(6).unwrap(), &RigidShapeOptions::default()).unwrap()
+    }
 
     /// Smallest r_o(q̂) − |q| margin, sign flipped (> 0: every sample outside), of the
     /// surface of `me` over `cell` sampled on a 12 × 12 (θ, φ) grid, seen through `ro`'s map
@@ -964,9 +971,7 @@ mod tests {
     /// the same allowances, bit for bit.
     #[test]
     fn watched_allowances_hold_under_the_motion_they_allow() {
-        let p = Particle::read("data/samples/sample-00001.json").unwrap();
-        let shape =
-            RigidShape::plan(&p.truncated(6).unwrap(), &RigidShapeOptions::default()).unwrap();
+        let shape = degree6_sample();
         let r = shape.outer_radius();
         let d_p = shape.top().nodes.spacing;
         let mu = 0.1 * d_p;
@@ -1106,9 +1111,7 @@ mod tests {
     /// outside. Dozens of evaluated nodes carry the wider grades of rule (n′).
     #[test]
     fn charged_motion_bounds_the_ball_and_keeps_the_cell_outside() {
-        let p = Particle::read("data/samples/sample-00001.json").unwrap();
-        let shape =
-            RigidShape::plan(&p.truncated(6).unwrap(), &RigidShapeOptions::default()).unwrap();
+        let shape = degree6_sample();
         let r = shape.outer_radius();
         let d_p = shape.top().nodes.spacing;
         let a = Side {
@@ -1274,9 +1277,7 @@ mod tests {
     /// cell stays outside at 144 samples.
     #[test]
     fn certify_roles_along_a_rattle_keeps_its_books() {
-        let p = Particle::read("data/samples/sample-00001.json").unwrap();
-        let shape =
-            RigidShape::plan(&p.truncated(6).unwrap(), &RigidShapeOptions::default()).unwrap();
+        let shape = degree6_sample();
         let r = shape.outer_radius();
         let d_p = shape.top().nodes.spacing;
         let mu = 0.1 * d_p;
